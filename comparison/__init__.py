@@ -10,7 +10,7 @@ Modules (one per stage):
 - :mod:`comparison.sweep`: rasterizer and reference sweeps, Pareto front, budget pick, crossover;
 - :mod:`comparison.analysis`: the per-scene analysis (references, chain, gap, sweep, figures);
 - :mod:`comparison.artefact_measures`: the artefact measures and stability sweeps a scene's
-  ``[study] measures`` names (built on :mod:`localillum.artefacts`);
+  ``[study] measures`` names (built on :mod:`comparison.artefacts`);
 - :mod:`comparison.stability`: stability sweeps where methods fail (rasterizer and reference noise);
 - :mod:`comparison.stability_report`: the report's Stability page built from those sweeps;
 - :mod:`comparison.charts`: matplotlib figures (PNG + reproducible SVG);

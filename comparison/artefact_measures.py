@@ -2,7 +2,7 @@
 
 A scene names its measures in ``[study] measures`` (:data:`localillum.scene.MEASURES`); each name
 maps to a function in :data:`MEASURES` that renders what it needs at the report's size, applies
-the pure measures of :mod:`localillum.artefacts` and returns a section for the page:
+the pure measures of :mod:`comparison.artefacts` and returns a section for the page:
 ``{"name", "title", "method", "table": {"columns", "rows"}, "headline", "figure", "values"}``
 ("values" is the machine-readable part; "figure" the chart files, if any).
 
@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from localillum import artefacts as art
-from localillum.metrics import relmse
+from comparison import artefacts as art
+from comparison.metrics import relmse
 from localillum.render import render
 from localillum.settings import RenderSettings
 
@@ -117,7 +117,7 @@ def mach_bands(ctx: ArtefactContext) -> dict:
     head = ", ".join(f"{k} {v['relative']:.3g}" for k, v in values.items())
     return {"name": "mach_bands", "title": "Mach bands along a scan line",
             "method": (f"Row {row}: centre-surround (difference-of-Gaussians, sigma 1 and 3 px) response of "
-                       "the luminance profile minus the fine Phong profile (localillum.artefacts."
+                       "the luminance profile minus the fine Phong profile (comparison.artefacts."
                        f"mach_band_overshoot), at tessellation {ctx.chosen.tessellation}, over the covered "
                        "pixels at least 3 px from a silhouette; relative = strongest band / peak luminance "
                        "of the row."),
@@ -163,7 +163,7 @@ def highlight(ctx: ArtefactContext) -> dict:
     return {"name": "highlight", "title": "Missed highlights (peak and position)",
             "method": ("Peak luminance and its sub-pixel position inside each glossy shape (eroded coverage), "
                        "Gouraud and Phong shading against the unshadowed Mitsuba reference "
-                       "(localillum.artefacts.missed_highlight_error; negative = too dim or missed). "
+                       "(comparison.artefacts.missed_highlight_error; negative = too dim or missed). "
                        "For classic materials the reference is the physical lobe with the same peak at "
                        "normal incidence (reference.translate)."),
             "table": _rows(["shape", "tessellation", "Gouraud peak error", "Gouraud offset px",
@@ -197,7 +197,7 @@ def silhouette(ctx: ArtefactContext) -> dict:
     return {"name": "silhouette", "title": "Silhouette faceting against tessellation",
             "method": ("Pixels whose shape id differs between the rasterizer (Image.shape) and Mitsuba's exact "
                        "shapes, both sampled at pixel centres (reference.render.render_aovs): the area error of "
-                       "the inscribed polygon; its order fitted by localillum.artefacts.fit_convergence_order "
+                       "the inscribed polygon; its order fitted by comparison.artefacts.fit_convergence_order "
                        "over the levels with a non-zero count. Also |rasterizer - unshadowed reference| in a "
                        "2 px band around both outlines (silhouette_band_error), which floors at the "
                        "reference's pixel averaging (anti-aliasing)."),
@@ -232,10 +232,10 @@ def orientation(ctx: ArtefactContext) -> dict:
     return {"name": "orientation", "title": "Orientation dependence (rotate, render, rotate back)",
             "method": ("The camera is rolled so that the image turns counter-clockwise by the angle, the render "
                        "is rotated back (bilinear) and compared with the unrotated one inside both coverages, "
-                       "eroded 1 px (localillum.artefacts.orientation_dependence), at tessellation "
+                       "eroded 1 px (comparison.artefacts.orientation_dependence), at tessellation "
                        f"{ctx.chosen.tessellation}. A triangle rasterizer is covariant under the rotation, so "
                        "both columns measure resampling only; the lecture's scan-line interpolation of a quad "
-                       "is not (localillum.artefacts.split_quad_gap gives its closed-form gap)."),
+                       "is not (comparison.artefacts.split_quad_gap gives its closed-form gap)."),
             "table": _rows(["angle deg", "Gouraud mean |diff|", "Phong mean |diff|"], rows),
             "headline": (f"Largest mean difference: Gouraud {max(r[1] for r in rows):.3g}, "
                          f"Phong {max(r[2] for r in rows):.3g}."),
@@ -261,7 +261,7 @@ def perspective(ctx: ArtefactContext) -> dict:
                         ylabel="mean |screen - perspective| / mean", title="perspective dependence", logx=True)
     return {"name": "perspective", "title": "Perspective dependence (screen-linear vs perspective-correct)",
             "method": ("Mean |screen-linear - perspective-correct interpolation| over the covered pixels, "
-                       "relative to the mean radiance (localillum.artefacts.perspective_error), Gouraud and "
+                       "relative to the mean radiance (comparison.artefacts.perspective_error), Gouraud and "
                        "Phong shading."),
             "table": _rows(["tessellation", "Gouraud mean |diff|", "Gouraud relative", "Phong mean |diff|",
                             "Phong relative"], rows),
@@ -294,7 +294,7 @@ def refinement(ctx: ArtefactContext) -> dict:
                        "unshadowed Mitsuba reference, so only interpolation, tessellation and pixel sampling "
                        "remain; the knee is the first level whose next doubling removes less than 10 % of "
                        "the error, or whose error is at the reference's noise "
-                       f"({noise:.2g}) (localillum.artefacts.refinement_knee)."),
+                       f"({noise:.2g}) (comparison.artefacts.refinement_knee)."),
             "table": _rows(["shading", *[f"t{lv}" for lv in levels], "knee level", "why"], rows),
             "headline": "Refinement stops paying at " + ", ".join(
                 f"{s} t{int(k.level)} ({k.reason})" for s, k in knees.items()) + ".",

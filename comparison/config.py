@@ -10,7 +10,7 @@ tessellation 16, levels 4..128, budget 0.02).
 
 Error budget ("model no more than the scene needs")
 ---------------------------------------------------
-relMSE against the converged GI reference (the definition of :func:`localillum.metrics.relmse`):
+relMSE against the converged GI reference (the definition of :func:`comparison.metrics.relmse`):
 ``ReportConfig.scene_budgets`` (name -> budget) overrides the scene's ``study.error_budget``. The
 sweep marks the cheapest configuration (either renderer) whose error is within the budget.
 

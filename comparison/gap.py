@@ -24,7 +24,7 @@ The error of the empirical image, e = I0 - I5 (per pixel and channel), telescope
 
 so a cause's *signed* contribution is e_k itself (negative: it makes the empirical image too dark).
 Norm-based split: with the relMSE weights w = 1 / (I5^2 + epsilon) of
-:func:`localillum.metrics.relmse` (epsilon = 1e-2) and "mean" over pixels and channels,
+:func:`comparison.metrics.relmse` (epsilon = 1e-2) and "mean" over pixels and channels,
 
     relMSE(I5, I0) = mean(w e^2) = sum_k mean(w e_k e) =: sum_k c_k
 

@@ -3,7 +3,7 @@
 Per scene (stages, each with a progress bar): load -> references (converged unshadowed, direct and
 GI, from the reference cache) -> empirical chain (the rasterizer images of the gap chain) -> gap
 (:mod:`comparison.gap`) -> sweep (:mod:`comparison.sweep`, timed) -> artefacts (where the scene
-calls for one and :mod:`localillum.artefacts` provides it) -> figures -> page.
+calls for one and :mod:`comparison.artefacts` provides it) -> figures -> page.
 
 Output under ``--out`` (default ``reports/latest``)::
 

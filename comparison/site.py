@@ -241,7 +241,7 @@ def _metrics_section(result: dict) -> str:
     return ("<h2>Metrics against the GI reference</h2><p class=\"note\">relMSE = mean((t&minus;r)&sup2;/"
             "(r&sup2;+0.01)); PSNR peak 1.0 on linear values (inf for identical images); SSIM, "
             "CIEDE2000 and LDR-FLIP on the display images (Reinhard, exposure 0); HDR-FLIP on linear "
-            "values (localillum.metrics).</p>"
+            "values (comparison.metrics).</p>"
             + _table(["image", "relMSE", "MSE", "PSNR dB", "SSIM", "&Delta;E00", "HDR-FLIP", "LDR-FLIP"], rows))
 
 

@@ -41,7 +41,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from localillum.artefacts import is_finite_bounded, max_relative_jump
+from comparison.artefacts import is_finite_bounded, max_relative_jump
 from localillum.scene import Scene, parse_scene
 from localillum.settings import RenderSettings
 

@@ -2,7 +2,7 @@
 
 Every configuration is timed by :func:`comparison.timing.time_call` (warm-up, then the median of
 repeats, in the same run) from scene to image, and its image is measured against the converged GI
-reference with relMSE (:func:`localillum.metrics.relmse`, the primary error) plus the metrics
+reference with relMSE (:func:`comparison.metrics.relmse`, the primary error) plus the metrics
 named in ``ReportConfig.metrics`` (HDR-FLIP, CIEDE2000).
 
 Definitions
@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from localillum.metrics import evaluate_metrics, flip_hdr, relmse
+from comparison.metrics import evaluate_metrics, flip_hdr, relmse
 
 from .timing import Timing, time_call
 
@@ -244,7 +244,7 @@ def flip_exposure_bracket(truth: np.ndarray) -> tuple[float, float] | None:
 
 
 def metric_result(truth: np.ndarray, image: np.ndarray, name: str, exclude=None):
-    """One :mod:`localillum.metrics` result; display metrics on the Reinhard tone map, HDR-FLIP
+    """One :mod:`comparison.metrics` result; display metrics on the Reinhard tone map, HDR-FLIP
     with :func:`flip_exposure_bracket`. exclude: (H, W) bool pixels left out of the value.
     Raises ValueError where the metric is undefined."""
     if name == "flip_hdr":

@@ -252,7 +252,7 @@ def relative_noise(reference: Reference, *, exclude=None, epsilon: float = 1e-2)
     """RMS relative standard error: sqrt(mean(variance_of_mean / (radiance^2 + epsilon))).
 
     The mean runs over pixel-channels not in ``exclude`` ((H, W) bool, True = left out). Its
-    square is the relMSE (``localillum.metrics.relmse``, same epsilon) that the reference's own
+    square is the relMSE (``comparison.metrics.relmse``, same epsilon) that the reference's own
     noise contributes against its converged value, so it can be set directly against a measured
     relMSE between two images.
     """

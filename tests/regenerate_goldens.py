@@ -21,7 +21,7 @@ import numpy as np
 from golden_cases import (CASES, GOLDEN_DIR, REFERENCE_CASES, REFERENCE_GOLDEN_SPP, case_scene,
                           lambert_sphere_closed_form, reference_case_scene)
 from localillum import render
-from localillum.regression import write_golden
+from comparison.regression import write_golden
 from peers.opengl import gl_info, render_opengl
 
 TOLERANCE = 1e-4
@@ -55,7 +55,7 @@ def main() -> int:
 
 
 def regenerate_reference_goldens() -> list[str]:
-    from localillum.metrics import mitsuba_variance_floor, z_test
+    from comparison.metrics import mitsuba_variance_floor, z_test
     from reference.render import render_reference
 
     failed = []

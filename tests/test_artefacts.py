@@ -1,4 +1,4 @@
-"""Pins for localillum.artefacts: each measure on a synthetic case whose answer is derived here in
+"""Pins for comparison.artefacts: each measure on a synthetic case whose answer is derived here in
 closed form (or bounded in closed form), independently of the implementation."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from localillum import artefacts as A
+from comparison import artefacts as A
 from localillum.camera import project_points
 from localillum.scene import Camera
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from localillum import load_scene
-from localillum.cli import main
+from localillum_cli.main import main
 from localillum.imageio import read_exr
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,7 +37,7 @@ def test_render_command_writes_exr_with_header_and_preview(tmp_path, capsys):
 def test_bad_scene_exits_2_with_the_file_and_key(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[camera]\norigin = [0, 0, 5]\ntarget = [0, 0, 0]\nfov = 40\nwidht = 3\n')
-    result = subprocess.run([sys.executable, "-m", "localillum.cli", "render", str(bad), "-o",
+    result = subprocess.run([sys.executable, "-m", "localillum_cli.main", "render", str(bad), "-o",
                              str(tmp_path / "x.exr")], capture_output=True, text=True, cwd=ROOT)
     assert result.returncode == 2
     assert str(bad) in result.stderr and "camera.widht" in result.stderr and "'width'" in result.stderr
@@ -46,7 +46,7 @@ def test_bad_scene_exits_2_with_the_file_and_key(tmp_path):
 
 def test_render_never_imports_mitsuba(tmp_path):
     code = ("import sys, localillum\n"
-            "from localillum.cli import main\n"
+            "from localillum_cli.main import main\n"
             f"main(['render', {str(ROOT / 'scenes' / 'lambert_sphere.toml')!r}, '--width', '16', "
             f"'--height', '16', '-o', {str(tmp_path / 'o.exr')!r}])\n"
             "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in ('mitsuba', 'drjit', 'reference'))))")

@@ -1,6 +1,6 @@
 """Tests for comparison.gap: the telescoping decomposition adds up, closed cases, the ambient fit.
 
-Independent checks: totals are recomputed with localillum.metrics (relmse, mse), not with the
+Independent checks: totals are recomputed with comparison.metrics (relmse, mse), not with the
 code under test; closed forms are worked out by hand in each test.
 """
 
@@ -11,7 +11,7 @@ import pytest
 
 from comparison.gap import ChainImage, decompose, fit_ambient, relmse_weights
 from comparison.scene_variants import physical_scene, with_ambient
-from localillum.metrics import mse, relmse
+from comparison.metrics import mse, relmse
 from localillum.scene import parse_scene
 
 

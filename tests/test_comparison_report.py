@@ -26,7 +26,7 @@ from comparison import stability as st
 from comparison.config import QUICK_STABILITY, quick_config
 from comparison.results import read_json, to_jsonable, write_json
 from comparison.stability_report import SCENE_MEASURE_SWEEPS, report_stability
-from localillum.cli import main
+from localillum_cli.main import main
 
 BOX = """
 name = "tiny_box"

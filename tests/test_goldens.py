@@ -12,7 +12,7 @@ import pytest
 from golden_cases import (CASES, GOLDEN_DIR, REFERENCE_CASES, REFERENCE_TEST_SPP, case_scene,
                           reference_case_scene)
 from localillum import render
-from localillum.regression import compare_to_golden, compare_to_golden_ztest, read_golden
+from comparison.regression import compare_to_golden, compare_to_golden_ztest, read_golden
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts" / "goldens"
 

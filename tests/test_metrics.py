@@ -1,4 +1,4 @@
-"""Tests for localillum.metrics: closed forms, library cross-checks, the z-test, silhouette bands."""
+"""Tests for comparison.metrics: closed forms, library cross-checks, the z-test, silhouette bands."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from localillum.metrics import (
+from comparison.metrics import (
     METRICS,
     compute_metrics,
     delta_e2000,

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from localillum.cli import main
+from localillum_cli.main import main
 from localillum.imageio import read_exr
 from localillum.scene import parse_scene
 from reference.render import (DEFAULT_BATCHES, Reference, batch_plan, converge, relative_noise,
@@ -168,7 +168,7 @@ def test_reference_ladder_inside_a_closed_diffuse_sphere():
     # rho = 0.5, I = pi I_p = pi at the centre of a unit sphere seen from inside: the direct
     # radiance is (rho / pi) I / r^2 = 0.5 everywhere and GI sums the geometric series
     # 0.5 / (1 - rho) = 1 (FACTS.md, "Analytic checks").
-    from localillum.metrics import mitsuba_variance_floor, z_test
+    from comparison.metrics import mitsuba_variance_floor, z_test
 
     scene = parse_scene({"camera": {"origin": [0, 0, 0.3], "target": [0, 0, -1], "fov": 60,
                                     "width": 16, "height": 16, "near": 0.001},

@@ -16,7 +16,7 @@ import pytest
 
 from localillum.camera import project_points
 from localillum.database import build_world
-from localillum.metrics import mitsuba_variance_floor, z_test
+from comparison.metrics import mitsuba_variance_floor, z_test
 from localillum.scene import parse_scene
 from localillum.settings import RenderSettings
 from reference.render import render_reference

@@ -20,7 +20,7 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from localillum.cli import main
+from localillum_cli.main import main
 
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 
 from localillum import RenderSettings, render
-from localillum.metrics import mitsuba_variance_floor, silhouette_band, z_test
+from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum.scene import parse_scene
 from reference.render import render_aovs, render_reference
 

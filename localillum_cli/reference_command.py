@@ -1,4 +1,4 @@
-"""``localillum reference``: render a Mitsuba reference of a scene file (parser: ``localillum.cli``).
+"""``localillum reference``: render a Mitsuba reference of a scene file (parser: ``localillum_cli.main``).
 
 ::
 

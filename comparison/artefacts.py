@@ -318,7 +318,7 @@ def silhouette_band_error(test: np.ndarray, reference: np.ndarray, ids_test: np.
                           ids_reference: np.ndarray | None = None, width: int = 2) -> SilhouetteError:
     """Error in a band around the silhouettes (the lecture's "polygon silhouette").
 
-    Method: the band is the union of :func:`localillum.metrics.silhouette_band` of both id maps
+    Method: the band is the union of :func:`comparison.metrics.silhouette_band` of both id maps
     (every pixel within ``width`` pixels, Chebyshev, of a pixel carrying another id) and of every
     pixel whose id differs between test and reference, so both outlines and the whole region
     between them count however far the silhouette moved. Ids are coverage masks (bool) or

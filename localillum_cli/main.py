@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
+from localillum.settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
 
 __all__ = ["main", "build_parser"]
 
@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(path: Path, width: int | None, height: int | None):
-    from .scene import load_scene
+    from localillum.scene import load_scene
 
     scene = load_scene(path)
     changes = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
@@ -66,8 +66,8 @@ def _load(path: Path, width: int | None, height: int | None):
 
 
 def _render(args: argparse.Namespace) -> int:
-    from .output import save_image
-    from .render import render
+    from localillum.output import save_image
+    from localillum.render import render
 
     scene = _load(args.scene, args.width, args.height)
     settings = RenderSettings(shading=args.shading, tessellation=args.tessellation,
@@ -85,13 +85,13 @@ def _render(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .scene import SceneError
+    from localillum.scene import SceneError
 
     try:
         if args.command == "render":
             return _render(args)
         if args.command == "reference":
-            from reference.cli import run_reference
+            from localillum_cli.reference_command import run_reference
 
             return run_reference(args, _load(args.scene, args.width, args.height))
         from comparison.report import run_report
