@@ -2,7 +2,7 @@
 
 Rasterizer goldens (CASES): built-in scenes at 64 x 64, one setting each; each EXR is the
 rasterizer's output, written only after the same scene rendered by OpenGL (Mesa llvmpipe,
-peers/opengl.py) agreed with it on every pixel both assign to the same triangle.
+peers/opengl/) agreed with it on every pixel both assign to the same triangle.
 
 Reference goldens (REFERENCE_CASES): Mitsuba references of lambert_sphere at 32 x 32 and
 REFERENCE_GOLDEN_SPP samples, with their variance of the mean; each is written only after it

@@ -2,7 +2,7 @@
 
 Rasterizer goldens:
 For every case of tests/golden_cases.py the scene is rendered by localillum and by OpenGL (Mesa,
-peers/opengl.py, from the same arrays). The golden is written only if every pixel whose centre
+peers/opengl/, from the same arrays). The golden is written only if every pixel whose centre
 both renderers assign to the same triangle (or both to the background) agrees within 1e-4: within
 one triangle the colour is a smooth function of the pixel centre, so only pixels where the two
 fill rules pick different triangles may differ. The header records the maximum difference and

@@ -1,0 +1,104 @@
+"""Geometry upload: the rasterizer's world arrays as GL vertex and index buffers, batched by material.
+
+The vertices are exactly ``localillum.database.build_world``'s (world frame, scene units): GL
+transforms them with the same view and clip matrices as the rasterizer, so both draw the same
+triangles.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+
+import numpy as np
+
+from localillum.database import WorldGeometry, face_normals
+from localillum.settings import RenderSettings
+
+from .context import GL
+
+__all__ = ["Batches", "bind_arrays", "material_batches", "unbind_arrays", "vertex_data"]
+
+
+@dataclass(frozen=True)
+class Batches:
+    """Faces sorted by material; per material a contiguous range of the index buffer.
+
+    order: (F,) int64 world face index of each drawn triangle. ranges: (material, first, count).
+    """
+
+    order: np.ndarray
+    ranges: tuple[tuple[int, int, int], ...]
+
+
+def material_batches(world: WorldGeometry) -> Batches:
+    """The world's faces sorted by material (stable, so each batch keeps the face order)."""
+    order = np.argsort(world.face_material, kind="stable")
+    materials = world.face_material[order]
+    ranges = []
+    for m in np.unique(materials):
+        where = np.flatnonzero(materials == m)
+        ranges.append((int(m), int(where[0]), int(where.size)))
+    return Batches(order, tuple(ranges))
+
+
+def vertex_data(world: WorldGeometry, settings: RenderSettings, batches: Batches,
+                soup: bool) -> tuple[np.ndarray, np.ndarray, int]:
+    """(vertices, indices, stride): interleaved float32 world-frame vertices and uint32 indices.
+
+    vertices: (V, stride) float32 position, normal[, lit point] [scene units, world frame].
+    indices: (3 F,) uint32 in batch order, so batch (m, first, count) is indices[3 first:].
+
+    soup: a triangle soup (3 vertices per drawn face) carrying the point and normal at which a
+    flat-shaded face is lit (``settings.flat_at``), for the GLSL flat path.
+    """
+    faces = world.faces[batches.order]
+    if not soup:
+        vertices = np.concatenate([world.p_world, world.n_world], axis=1)
+        return np.ascontiguousarray(vertices, dtype=np.float32), \
+            np.ascontiguousarray(faces.reshape(-1), dtype=np.uint32), 6
+    corners = world.p_world[faces]  # (F, 3, 3)
+    if settings.flat_at == "centroid":
+        lit_p = corners.mean(axis=1)
+        lit_n, _ = face_normals(world.p_world, faces)
+    else:
+        vertex = faces[:, 0 if settings.flat_at == "first" else 2]
+        lit_p, lit_n = world.p_world[vertex], world.n_world[vertex]
+    count = faces.shape[0]
+    vertices = np.empty((count, 3, 9))
+    vertices[:, :, 0:3] = corners
+    vertices[:, :, 3:6] = lit_n[:, None, :]
+    vertices[:, :, 6:9] = lit_p[:, None, :]
+    return np.ascontiguousarray(vertices.reshape(-1, 9), dtype=np.float32), \
+        np.arange(3 * count, dtype=np.uint32), 9
+
+
+def bind_arrays(vertices: np.ndarray, indices: np.ndarray, stride_floats: int) -> list[int]:
+    """Upload to new VBO/IBO, point position, normal (and attribute 6 = lit point) at them."""
+    buffers = [int(b) for b in GL.glGenBuffers(2)]
+    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, buffers[0])
+    GL.glBufferData(GL.GL_ARRAY_BUFFER, vertices.nbytes, vertices, GL.GL_STATIC_DRAW)
+    GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, buffers[1])
+    GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, indices.nbytes, indices, GL.GL_STATIC_DRAW)
+    stride = 4 * stride_floats
+    GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
+    GL.glVertexPointer(3, GL.GL_FLOAT, stride, ctypes.c_void_p(0))
+    GL.glEnableClientState(GL.GL_NORMAL_ARRAY)
+    GL.glNormalPointer(GL.GL_FLOAT, stride, ctypes.c_void_p(12))
+    if stride_floats > 6:
+        GL.glEnableVertexAttribArray(6)
+        GL.glVertexAttribPointer(6, 3, GL.GL_FLOAT, GL.GL_FALSE, stride, ctypes.c_void_p(24))
+    else:
+        GL.glDisableVertexAttribArray(6)
+    return buffers
+
+
+
+def unbind_arrays(buffers: list[int]) -> None:
+    """Disable the vertex arrays and delete ``buffers`` (the names :func:`bind_arrays` returned)."""
+    GL.glDisableClientState(GL.GL_VERTEX_ARRAY)
+    GL.glDisableClientState(GL.GL_NORMAL_ARRAY)
+    GL.glDisableVertexAttribArray(6)
+    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+    GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, 0)
+    GL.glDeleteBuffers(len(buffers), buffers)
