@@ -47,7 +47,7 @@ def _metrics_row(truth: np.ndarray, image: np.ndarray, exclude=None) -> tuple[di
     row, maps = {}, {}
     for name in CHAIN_METRICS:
         try:
-            result = metric_result(truth, image, name, exclude)
+            result = metric_result(image_true=truth, image_test=image, name=name, exclude=exclude)
         except ValueError as error:
             row[name] = None
             row.setdefault("undefined", {})[name] = str(error)
@@ -168,13 +168,14 @@ def analyse_scene(scene, config: ReportConfig, references, scene_dir: Path, stag
     if not gap.adds_up:
         notes.append(f"gap decomposition closure above tolerance {config.gap_tolerance}: "
                      f"relMSE {gap.closure_relmse:.3g}, mean {gap.closure_mean_signed:.3g}")
-    ambient = fit_ambient(base, basis, gi, scene_ambient=scene.ambient,
+    ambient = fit_ambient(image_true=gi, base=base, basis=basis, scene_ambient=scene.ambient,
                           base_name="I2 (local model, physical BRDF) without ambient", exclude=exclude)
     ambient_shadowed = None
     if not np.any(scene.ambient > 0):
         # With no ambient light in the scene the direct reference is "shadows, no ambient": the
         # best ambient on top of it is what a shadowing rasterizer + ambient could reach.
-        ambient_shadowed = fit_ambient(np.asarray(refs["direct"].radiance, np.float64), basis, gi,
+        ambient_shadowed = fit_ambient(image_true=gi, basis=basis,
+                                       base=np.asarray(refs["direct"].radiance, np.float64),
                                        scene_ambient=scene.ambient,
                                        base_name="I4 (direct reference, with shadows), no ambient",
                                        exclude=exclude)

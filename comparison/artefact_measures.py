@@ -44,9 +44,9 @@ class ArtefactContext:
     original: object
     exclude: np.ndarray | None = None
 
-    def relmse(self, truth: np.ndarray, image: np.ndarray) -> float:
+    def relmse(self, image_true: np.ndarray, image_test: np.ndarray) -> float:
         """relMSE without the pixels the report leaves out (seen light sources)."""
-        return relmse(truth, image, exclude=self.exclude).value
+        return relmse(image_true, image_test, exclude=self.exclude).value
 
     def noise(self) -> float:
         """mean(Var / (L^2 + 0.01)) of the unshadowed reference: its own relMSE noise."""
@@ -145,7 +145,7 @@ def highlight(ctx: ArtefactContext) -> dict:
             errors = []
             for level in levels:
                 image = ctx.render(ctx.chosen.replace(shading=shading, tessellation=level))
-                result = art.missed_highlight_error(image.radiance, truth, mask)
+                result = art.missed_highlight_error(image_true=truth, image_test=image.radiance, mask=mask)
                 errors.append(result.relative_peak_error)
                 values.setdefault(name, {}).setdefault(shading, {})[str(level)] = {
                     "relative_peak_error": result.relative_peak_error, "offset_px": result.offset_px}
@@ -181,7 +181,8 @@ def silhouette(ctx: ArtefactContext) -> dict:
     rows, sums, mismatches = [], [], []
     for level in levels:
         image = ctx.render(ctx.chosen.replace(tessellation=level))
-        result = art.silhouette_band_error(image.radiance, truth, image.shape, ids_reference, width=2)
+        result = art.silhouette_band_error(image_true=truth, image_test=image.radiance, ids_test=image.shape,
+                                           ids_true=ids_reference, width=2)
         rows.append([level, result.mismatched, result.mean_abs, result.sum_abs, result.band_pixels])
         sums.append(result.sum_abs)
         mismatches.append(result.mismatched)
@@ -280,7 +281,7 @@ def refinement(ctx: ArtefactContext) -> dict:
         errors, costs = [], []
         for level in levels:
             image = ctx.render(ctx.chosen.replace(shading=shading, tessellation=level), physical)
-            errors.append(ctx.relmse(truth, image.radiance))
+            errors.append(ctx.relmse(image_true=truth, image_test=image.radiance))
             costs.append(float(image.triangle_count))
         series[shading] = errors
         knee = art.refinement_knee(levels, errors, noise_floor=noise)
@@ -425,7 +426,7 @@ def area_light(ctx: ArtefactContext) -> dict:
     physical, _ = physical_scene(ctx.scene)
     for n in xs:
         image = ctx.render(ctx.chosen.replace(area_light_samples=n), physical)
-        errors.append(ctx.relmse(truth, image.radiance))
+        errors.append(ctx.relmse(image_true=truth, image_test=image.radiance))
         times.append(sum(image.timings.values()))
     noise = ctx.noise()
     figure = ctx.figure("area_light", [n * n for n in xs], {"relMSE vs unshadowed reference": errors},

@@ -263,18 +263,20 @@ def highlight_peak(image: np.ndarray, mask: np.ndarray | None = None, *, fit: st
     return HighlightPeak(value, row, col, row + offsets[0], col + offsets[1])
 
 
-def missed_highlight_error(test: np.ndarray, reference: np.ndarray, mask: np.ndarray | None = None,
-                           *, reference_mask: np.ndarray | None = None, fit: str = "gaussian") -> HighlightError:
+def missed_highlight_error(image_true: np.ndarray, image_test: np.ndarray, mask: np.ndarray | None = None,
+                           *, mask_true: np.ndarray | None = None, fit: str = "gaussian") -> HighlightError:
     """How far a highlight is missed: relative peak error and position offset.
 
     relative_peak_error = (peak_test - peak_ref) / peak_ref (negative: the highlight is too dim or
     missed, as Gouraud does when the highlight falls inside a polygon); offset_px = Euclidean
     distance between the sub-pixel peak positions of :func:`highlight_peak` (same ``fit``);
-    offset_yx = test - reference. mask restricts the test image (and the reference too unless
-    reference_mask is given). Raises ValueError if the reference peak is not > 0.
+    offset_yx = test - reference. image_true is the reference, image_test the image judged (the
+    argument order of every comparison function, as in scikit-image). mask restricts the test
+    image (and the reference too unless mask_true is given). Raises ValueError if the reference
+    peak is not > 0.
     """
-    t = highlight_peak(test, mask, fit=fit)
-    r = highlight_peak(reference, mask if reference_mask is None else reference_mask, fit=fit)
+    t = highlight_peak(image_test, mask, fit=fit)
+    r = highlight_peak(image_true, mask if mask_true is None else mask_true, fit=fit)
     if not r.value > 0:
         raise ValueError(f"missed_highlight_error: reference peak must be > 0, got {r.value!r}")
     dy, dx = t.y - r.y, t.x - r.x
@@ -314,8 +316,8 @@ def _ids(ids: np.ndarray, what: str) -> np.ndarray:
     return a.astype(np.int64)
 
 
-def silhouette_band_error(test: np.ndarray, reference: np.ndarray, ids_test: np.ndarray,
-                          ids_reference: np.ndarray | None = None, width: int = 2) -> SilhouetteError:
+def silhouette_band_error(image_true: np.ndarray, image_test: np.ndarray, ids_test: np.ndarray,
+                          ids_true: np.ndarray | None = None, width: int = 2) -> SilhouetteError:
     """Error in a band around the silhouettes (the lecture's "polygon silhouette").
 
     Method: the band is the union of :func:`comparison.metrics.silhouette_band` of both id maps
@@ -326,18 +328,19 @@ def silhouette_band_error(test: np.ndarray, reference: np.ndarray, ids_test: np.
     whose ids change at every triangle edge. Against tessellation level n, an inscribed polygon's
     area deficit falls as n^-2 (:func:`fit_convergence_order`).
 
-    test, reference: (H, W) or (H, W, C) images of the same shape. ids_reference defaults to
-    ids_test (a reference without its own ids, e.g. one path-traced image).
+    image_true (the reference), image_test: (H, W) or (H, W, C) images of the same shape.
+    ids_test: (H, W) ids of image_test; ids_true (of the reference) defaults to ids_test (a
+    reference without its own ids, e.g. one path-traced image).
     """
     from .metrics import silhouette_band
 
-    t = np.asarray(test, dtype=np.float64)
-    r = np.asarray(reference, dtype=np.float64)
+    t = np.asarray(image_test, dtype=np.float64)
+    r = np.asarray(image_true, dtype=np.float64)
     if t.shape != r.shape or t.ndim not in (2, 3):
-        raise ValueError(f"silhouette_band_error: test {t.shape} and reference {r.shape} must be equal "
-                         "(H, W) or (H, W, C) images")
+        raise ValueError(f"silhouette_band_error: image_test {t.shape} and image_true {r.shape} must be "
+                         "equal (H, W) or (H, W, C) images")
     a = _ids(ids_test, "ids_test")
-    b = a if ids_reference is None else _ids(ids_reference, "ids_reference")
+    b = a if ids_true is None else _ids(ids_true, "ids_true")
     if a.shape != t.shape[:2] or b.shape != t.shape[:2]:
         raise ValueError(f"silhouette_band_error: id maps {a.shape}, {b.shape} must match the image {t.shape[:2]}")
     band = silhouette_band(a, width) | silhouette_band(b, width) | (a != b)

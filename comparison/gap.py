@@ -295,31 +295,32 @@ def _fit_scalar(base: np.ndarray, basis: np.ndarray, target: np.ndarray, w: np.n
     return max(0.0, float(np.sum(w * basis * (target - base))) / denominator)
 
 
-def fit_ambient(base: np.ndarray, basis: np.ndarray, truth: np.ndarray, *, scene_ambient: np.ndarray,
+def fit_ambient(image_true: np.ndarray, base: np.ndarray, basis: np.ndarray, *, scene_ambient: np.ndarray,
                 base_name: str = "local model without ambient",
                 epsilon: float = RELMSE_EPSILON, exclude=None) -> AmbientFit:
-    """Fit the grey ambient intensity a >= 0 minimising relMSE(truth, base + a * basis).
+    """Fit the grey ambient intensity a >= 0 minimising relMSE(image_true, base + a * basis).
 
+    image_true: (H, W, 3) the GI reference (first, as in every comparison function).
     base: (H, W, 3) the local-model image without ambient light. basis: (H, W, 3) the image of an
-    ambient light of intensity 1 alone (k_a per pixel). truth: (H, W, 3) the GI reference.
-    scene_ambient: (3,) the scene's own I_a. The weights are the relMSE weights of ``truth``.
+    ambient light of intensity 1 alone (k_a per pixel).
+    scene_ambient: (3,) the scene's own I_a. The weights are the relMSE weights of ``image_true``.
     exclude: optional (H, W) bool, pixels left out of the fit and of the errors.
     """
-    base, basis, truth = (np.asarray(a, dtype=np.float64) for a in (base, basis, truth))
-    if not (base.shape == basis.shape == truth.shape):
-        raise ValueError(f"fit_ambient: shapes {base.shape}, {basis.shape}, {truth.shape} differ")
-    w = relmse_weights(truth, epsilon)
+    base, basis, image_true = (np.asarray(a, dtype=np.float64) for a in (base, basis, image_true))
+    if not (base.shape == basis.shape == image_true.shape):
+        raise ValueError(f"fit_ambient: shapes {base.shape}, {basis.shape}, {image_true.shape} differ")
+    w = relmse_weights(image_true, epsilon)
     if exclude is not None:
         # Zero weight = left out of the sums; the errors are renormalised to the included pixels.
         w = w * ~np.asarray(exclude, dtype=bool)[..., None]
     scale = w.size / max(int(np.count_nonzero(w)), 1)
 
     def relmse_with(a) -> float:
-        d = base + np.asarray(a) * basis - truth
+        d = base + np.asarray(a) * basis - image_true
         return float(np.mean(w * d * d)) * scale
 
-    a_grey = _fit_scalar(base, basis, truth, w)
-    a_rgb = tuple(_fit_scalar(base[..., c], basis[..., c], truth[..., c], w[..., c]) for c in range(3))
+    a_grey = _fit_scalar(base, basis, image_true, w)
+    a_rgb = tuple(_fit_scalar(base[..., c], basis[..., c], image_true[..., c], w[..., c]) for c in range(3))
     scene_a = np.asarray(scene_ambient, dtype=np.float64)
     without = relmse_with(0.0)
     best = relmse_with(a_grey)

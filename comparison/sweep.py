@@ -227,14 +227,14 @@ def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
 FLIP_X_MAX = 2.118
 
 
-def flip_exposure_bracket(truth: np.ndarray) -> tuple[float, float] | None:
+def flip_exposure_bracket(image_true: np.ndarray) -> tuple[float, float] | None:
     """HDR-FLIP's own exposure bracket, with the median over the non-black pixels only.
 
     flip-evaluator takes the median over all pixels: on a scene with mostly black background the
     median is ~0, the bracket spans 20+ stops (20+ LDR-FLIP evaluations, seconds per image) and most
     of them judge an image that is black everywhere. None for an all-black reference.
     """
-    Y = np.asarray(truth, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    Y = np.asarray(image_true, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     lit = Y[Y > 0]
     if lit.size == 0 or not lit.max() > 1e-6:
         return None
@@ -243,25 +243,28 @@ def flip_exposure_bracket(truth: np.ndarray) -> tuple[float, float] | None:
     return start, max(stop, start)
 
 
-def metric_result(truth: np.ndarray, image: np.ndarray, name: str, exclude=None):
+def metric_result(image_true: np.ndarray, image_test: np.ndarray, name: str, exclude=None):
     """One :mod:`comparison.metrics` result; display metrics on the Reinhard tone map, HDR-FLIP
     with :func:`flip_exposure_bracket`. exclude: (H, W) bool pixels left out of the value.
     Raises ValueError where the metric is undefined."""
     if name == "flip_hdr":
-        bracket = flip_exposure_bracket(truth if exclude is None else np.where(exclude[..., None], 0.0, truth))
+        lit = image_true if exclude is None else np.where(exclude[..., None], 0.0, image_true)
+        bracket = flip_exposure_bracket(lit)
         if bracket is None:
             raise ValueError("HDR-FLIP: the reference is black")
-        return flip_hdr(truth, image, start_exposure=bracket[0], stop_exposure=bracket[1], exclude=exclude)
-    return evaluate_metrics(truth, image, [name], tonemap="reinhard", exclude=exclude)[name]
+        return flip_hdr(image_true, image_test, start_exposure=bracket[0], stop_exposure=bracket[1],
+                        exclude=exclude)
+    return evaluate_metrics(image_true, image_test, [name], tonemap="reinhard", exclude=exclude)[name]
 
 
-def measure(truth: np.ndarray, image: np.ndarray, metric_names: Sequence[str], exclude=None) -> tuple[float, dict]:
-    """relMSE and the secondary metrics of ``image`` against ``truth`` ((H, W, 3) linear)."""
-    value = relmse(truth, image, exclude=exclude).value
+def measure(image_true: np.ndarray, image_test: np.ndarray, metric_names: Sequence[str],
+            exclude=None) -> tuple[float, dict]:
+    """relMSE and the secondary metrics of ``image_test`` against ``image_true`` ((H, W, 3) linear)."""
+    value = relmse(image_true, image_test, exclude=exclude).value
     metrics: dict = {}
     for name in metric_names:
         try:
-            metrics[name] = float(metric_result(truth, image, name, exclude).value)
+            metrics[name] = float(metric_result(image_true, image_test, name, exclude).value)
         except ValueError:
             # e.g. HDR-FLIP of an all-black reference: undefined, recorded as None.
             metrics[name] = None
@@ -269,18 +272,19 @@ def measure(truth: np.ndarray, image: np.ndarray, metric_names: Sequence[str], e
 
 
 def time_and_measure(renderer: str, label: str, params: dict, run: Callable[[], np.ndarray],
-                     truth: np.ndarray, config, exclude=None) -> tuple[SweepPoint, np.ndarray]:
+                     image_true: np.ndarray, config, exclude=None) -> tuple[SweepPoint, np.ndarray]:
     """Time ``run()`` (returns the (H, W, 3) image) and measure the relMSE of its last image
-    against ``truth`` (``exclude``: pixels left out). Returns the point (no secondary metrics yet)
-    and the image."""
+    against ``image_true`` (``exclude``: pixels left out). Returns the point (no secondary metrics
+    yet) and the image."""
     image, timing = time_call(run, repeats=config.repeats, warmup=config.warmup,
                               max_seconds=config.max_timing_seconds)
     image = np.asarray(image)
-    value = relmse(truth, image, exclude=exclude).value
+    value = relmse(image_true, image, exclude=exclude).value
     return SweepPoint(renderer, label, params, timing.seconds, value, {}, timing), image
 
 
-def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.ndarray], truth: np.ndarray,
+def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.ndarray],
+                           image_true: np.ndarray,
                            metric_names: Sequence[str], budget: float, exclude=None) -> list[SweepPoint]:
     """Add the secondary metrics to the points that the report discusses: the Pareto front, the
     budget pick and each renderer's most accurate point (HDR-FLIP costs ~0.25 s per 128^2 image,
@@ -296,7 +300,8 @@ def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.nda
         chosen.add(min(own, key=lambda i: errors[i]))
     result = list(points)
     for i in sorted(chosen):
-        _, metrics = measure(truth, images[i], metric_names, exclude)
+        _, metrics = measure(image_true=image_true, image_test=images[i], metric_names=metric_names,
+                             exclude=exclude)
         p = points[i]
         result[i] = SweepPoint(p.renderer, p.label, p.params, p.seconds, p.relmse, metrics, p.timing)
     return result

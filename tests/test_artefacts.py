@@ -175,12 +175,12 @@ def test_highlight_peak_respects_mask_and_uses_luminance():
 def test_missed_highlight_error_closed_form():
     reference = _blob((48, 64), 20.0, 31.0, 2.0, 2.0)
     test = _blob((48, 64), 22.0, 30.0, 1.2, 3.0)
-    err = A.missed_highlight_error(test, reference)
+    err = A.missed_highlight_error(image_true=reference, image_test=test)
     assert err.relative_peak_error == pytest.approx(-0.4, abs=1e-12)
     assert err.offset_yx == pytest.approx((2.0, -1.0), abs=1e-9)
     assert err.offset_px == pytest.approx(math.sqrt(5.0), abs=1e-9)
     with pytest.raises(ValueError, match="reference peak"):
-        A.missed_highlight_error(test, np.zeros_like(reference))
+        A.missed_highlight_error(image_true=np.zeros_like(reference), image_test=test)
     with pytest.raises(ValueError, match="mask shape"):
         A.highlight_peak(test, np.ones((3, 3), bool))
 
@@ -232,13 +232,15 @@ def _deficit(n_sides):
 def test_silhouette_band_error_is_the_polygon_area_deficit(n_sides):
     disc, polygon, disc_cov, polygon_cov = _disc_and_polygon(n_sides)
     # Centre-sampled binary images: the error is the mismatched pixel count.
-    binary = A.silhouette_band_error(polygon.astype(float), disc.astype(float), polygon, disc, width=2)
+    binary = A.silhouette_band_error(image_true=disc.astype(float), image_test=polygon.astype(float),
+                                     ids_test=polygon, ids_true=disc, width=2)
     assert binary.sum_abs == binary.mismatched
     # Pixel coverages (the area-averaged image an ideal renderer makes): the band's summed error
     # is the area deficit, up to the 4x4 supersampling of the coverage.
     test = polygon_cov.copy()
     test[150:170, 150:170] += 0.5  # an interior error far from the silhouette must not count
-    err = A.silhouette_band_error(test, disc_cov, polygon, disc, width=2)
+    err = A.silhouette_band_error(image_true=disc_cov, image_test=test, ids_test=polygon, ids_true=disc,
+                                  width=2)
     assert err.sum_abs == pytest.approx(_deficit(n_sides), rel=0.01)
     assert err.outside_mean_abs > 0
     assert err.band_pixels < 0.2 * disc.sum()
@@ -249,7 +251,8 @@ def test_silhouette_convergence_order_is_two():
     errors = []
     for n_sides in levels:
         disc, polygon, disc_cov, polygon_cov = _disc_and_polygon(n_sides)
-        errors.append(A.silhouette_band_error(polygon_cov, disc_cov, polygon, disc).sum_abs)
+        errors.append(A.silhouette_band_error(image_true=disc_cov, image_test=polygon_cov, ids_test=polygon,
+                                              ids_true=disc).sum_abs)
     exact = [_deficit(n) for n in levels]
     np.testing.assert_allclose(errors, exact, rtol=0.02)
     fit = A.fit_convergence_order(levels, errors)
@@ -264,15 +267,15 @@ def test_silhouette_convergence_order_is_two():
 def test_silhouette_band_error_input_checks():
     img = np.zeros((8, 8))
     with pytest.raises(ValueError, match="must match"):
-        A.silhouette_band_error(img, img, np.zeros((4, 4), bool))
+        A.silhouette_band_error(image_true=img, image_test=img, ids_test=np.zeros((4, 4), bool))
     with pytest.raises(ValueError, match="bool or integer"):
-        A.silhouette_band_error(img, img, np.zeros((8, 8), float))
+        A.silhouette_band_error(image_true=img, image_test=img, ids_test=np.zeros((8, 8), float))
     with pytest.raises(ValueError, match="NaN or Inf"):
         bad = img.copy()
         bad[0, 0] = np.nan
         ids = np.zeros((8, 8), bool)
         ids[2:6, 2:6] = True
-        A.silhouette_band_error(bad, img, ids)
+        A.silhouette_band_error(image_true=img, image_test=bad, ids_test=ids)
 
 
 def test_fit_convergence_order_exact_and_noisy():
@@ -539,3 +542,20 @@ def test_luminance():
     assert A.luminance(np.ones((2, 2, 3))) == pytest.approx(np.ones((2, 2)))
     with pytest.raises(ValueError, match="linear RGB"):
         A.luminance(np.ones((4, 4)))
+
+
+def test_comparison_functions_take_image_true_then_image_test():
+    """Positional order (image_true, image_test) everywhere: a swap changes these values."""
+    from comparison.metrics import relmse
+    from comparison.sweep import measure
+
+    reference = _blob((48, 64), 20.0, 31.0, 2.0, 2.0)  # peak 2.0
+    test = _blob((48, 64), 22.0, 30.0, 1.2, 3.0)  # peak 1.2
+    assert A.missed_highlight_error(reference, test).relative_peak_error == pytest.approx(-0.4, abs=1e-12)
+    # Swapped: (2.0 - 1.2) / 1.2 = +2/3, a brighter highlight instead of a dimmer one.
+    assert A.missed_highlight_error(test, reference).relative_peak_error == pytest.approx(2 / 3, abs=1e-12)
+    # relMSE weighs by the truth: true 1, test 2 gives 1 / (1 + 0.01); swapped 1 / (4 + 0.01).
+    one, two = np.ones((4, 4, 3)), np.full((4, 4, 3), 2.0)
+    assert relmse(one, two).value == pytest.approx(1 / 1.01, rel=1e-12)
+    assert measure(one, two, [])[0] == pytest.approx(1 / 1.01, rel=1e-12)
+    assert measure(two, one, [])[0] == pytest.approx(1 / 4.01, rel=1e-12)

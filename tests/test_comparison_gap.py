@@ -121,7 +121,7 @@ def test_fit_ambient_recovers_a_known_ambient():
     base = rng.uniform(0, 1, (6, 7, 3))
     basis = rng.uniform(0.1, 0.9, (6, 7, 3))  # k_a per pixel
     truth = base + 0.37 * basis
-    fit = fit_ambient(base, basis, truth, scene_ambient=np.zeros(3))
+    fit = fit_ambient(image_true=truth, base=base, basis=basis, scene_ambient=np.zeros(3))
     assert fit.best_ambient == pytest.approx(0.37, rel=1e-12)
     assert fit.relmse_best == pytest.approx(0.0, abs=1e-20)
     assert fit.recovered == pytest.approx(1.0)
@@ -133,7 +133,7 @@ def test_fit_ambient_per_channel_and_clamped_at_zero():
     base = np.full((2, 2, 3), 0.5)
     basis = np.full((2, 2, 3), 0.5)
     truth = base + basis * np.array([0.2, 0.4, -0.3])  # blue would need a negative ambient
-    fit = fit_ambient(base, basis, truth, scene_ambient=np.array([0.1, 0.1, 0.1]))
+    fit = fit_ambient(image_true=truth, base=base, basis=basis, scene_ambient=np.array([0.1, 0.1, 0.1]))
     assert fit.best_ambient_rgb == pytest.approx((0.2, 0.4, 0.0))
     assert fit.best_ambient >= 0
     # the grey optimum in these uniform weights is the weighted mean of the per-channel optima
@@ -216,6 +216,6 @@ def test_excluded_pixels_leave_every_mean():
     basis = np.full((6, 6, 3), 0.5)
     truth = base + 0.3 * basis
     truth[2, 3] = 50.0
-    fit = fit_ambient(base, basis, truth, scene_ambient=np.zeros(3), exclude=exclude)
+    fit = fit_ambient(image_true=truth, base=base, basis=basis, scene_ambient=np.zeros(3), exclude=exclude)
     assert fit.best_ambient == pytest.approx(0.3)
     assert fit.relmse_best == pytest.approx(0.0, abs=1e-20)
