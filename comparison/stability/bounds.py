@@ -94,4 +94,6 @@ def _closeness_check(name: str, measured, expected, rule: str, *, rtol: float, a
         ratio = np.where(tol > 0, err / tol, np.where(err > 0, np.inf, 0.0))
     ratio = np.where(np.isfinite(ratio), ratio, np.inf)
     worst = float(ratio.max()) if ratio.size else 0.0
-    return Check(name, worst <= 1.0, worst, 1.0, rule + f" (|error| / (rtol {rtol:g} |expected| + atol {atol:g}))")
+    return Check(
+        name, worst <= 1.0, worst, 1.0, rule + f" (|error| / (rtol {rtol:g} |expected| + atol {atol:g}))"
+    )

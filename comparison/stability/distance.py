@@ -77,22 +77,39 @@ def distance_sweep(config: StabilityConfig | None = None, *,
         series[f"{short} peak"] = tuple(peak)
         series[f"{short} mean"] = tuple(mean)
         checks.append(_finite_check(stack, short))
-        checks.append(_closeness_check(f"{short} peak = k_d I_p f_att(d) at the foot", stack[:, centre, centre, 0],
-                                       expected_peak, "closed form at the centre pixel (n.l = 1, distance d)",
-                                       rtol=_REL))
-        checks.append(_ratio_check(f"{short} peak is the foot pixel", peak, stack[:, centre, centre, :].max(axis=1),
-                                   "cos(theta) f_att(r) / ... is largest where r = d (directly below the light)"))
+        checks.append(
+            _closeness_check(
+                f"{short} peak = k_d I_p f_att(d) at the foot",
+                stack[:, centre, centre, 0],
+                expected_peak,
+                "closed form at the centre pixel (n.l = 1, distance d)",
+                rtol=_REL,
+            )
+        )
+        checks.append(
+            _ratio_check(
+                f"{short} peak is the foot pixel",
+                peak,
+                stack[:, centre, centre, :].max(axis=1),
+                "cos(theta) f_att(r) / ... is largest where r = d (directly below the light)",
+            )
+        )
         if c1 > 0:
             top = k_d * i_p * (1.0 if clamp else 1.0 / c1)
             bounds[f"{short} bound k_d I_p {'(clamp)' if clamp else '/ c1'}"] = (top,) * d_values.size
             checks.append(_ratio_check(f"{short} peak <= k_d I_p {'(clamp)' if clamp else '/ c1'}", peak,
                                        np.full(d_values.size, top),
                                        "min(f, 1) <= 1" if clamp else "c1 + c2 d + c3 d^2 >= c1 for d >= 0"))
-        checks.append(_ratio_check(f"{short} per-pixel relative step <= 1 - exp(-2 dln d)", _step_jumps(stack),
-                                   step_bound,
-                                   "L = k_d I_p (d/r) f_att(r), r^2 = d^2 + rho^2: d ln L / d ln d = 1 - x + s x, "
-                                   "x = d^2/r^2 in (0, 1], s = d ln f_att / d ln r in [-2, 0], so |.| <= 2",
-                                   slack=1e-4))
+        checks.append(
+            _ratio_check(
+                f"{short} per-pixel relative step <= 1 - exp(-2 dln d)",
+                _step_jumps(stack),
+                step_bound,
+                "L = k_d I_p (d/r) f_att(r), r^2 = d^2 + rho^2: d ln L / d ln d = 1 - x + s x, "
+                "x = d^2/r^2 in (0, 1], s = d ln f_att / d ln r in [-2, 0], so |.| <= 2",
+                slack=1e-4,
+            )
+        )
         far = d_values >= far_from
         slope_mean = loglog_slope(d_values[far], mean[far])
         slope_peak = loglog_slope(d_values[far], peak[far])
@@ -100,12 +117,25 @@ def distance_sweep(config: StabilityConfig | None = None, *,
         if c2 == 0 and c1 == 0:
             d_a = float(d_values[far].min())
             upper = -2.0 + 3.0 * rho_max ** 2 / (d_a ** 2 + rho_max ** 2)
-            checks.append(Check(f"{short} peak slope = -2 for d >= {far_from:g}", abs(slope_peak + 2.0) <= 1e-4,
-                                slope_peak, -2.0, "closed form k_d I_p / d^2 at the foot pixel (|slope + 2| <= 1e-4)"))
-            checks.append(Check(f"{short} mean slope in [-2, {upper:.4f}] for d >= {far_from:g}",
-                                -2.0 - 1e-4 <= slope_mean <= upper + 1e-4, slope_mean, upper,
-                                "per pixel d ln L / d ln d = -2 + 3 rho^2 / r^2 <= -2 + 3 rho_max^2/(d^2 + rho_max^2); "
-                                "a least-squares slope is a positive average of the local slopes"))
+            checks.append(
+                Check(
+                    f"{short} peak slope = -2 for d >= {far_from:g}",
+                    abs(slope_peak + 2.0) <= 1e-4,
+                    slope_peak,
+                    -2.0,
+                    "closed form k_d I_p / d^2 at the foot pixel (|slope + 2| <= 1e-4)",
+                )
+            )
+            checks.append(
+                Check(
+                    f"{short} mean slope in [-2, {upper:.4f}] for d >= {far_from:g}",
+                    -2.0 - 1e-4 <= slope_mean <= upper + 1e-4,
+                    slope_mean,
+                    upper,
+                    "per pixel d ln L / d ln d = -2 + 3 rho^2 / r^2 <= -2 + 3 rho_max^2/(d^2 + rho_max^2); "
+                    "a least-squares slope is a positive average of the local slopes",
+                )
+            )
             headline["1/d^2 peak growth peak(1e-3)/peak(1)"] = float(_interp_log(d_values, peak, 1e-3)
                                                                     / _interp_log(d_values, peak, 1.0))
             headline["1/d^2 peak at d_min"] = float(peak[0])

@@ -30,7 +30,12 @@ def far_vertex_sweep(config: StabilityConfig | None = None, *,
     k_d, i_p = 0.8, 1.0
     l = np.array([0.2, 0.9, 0.4])
     l /= np.linalg.norm(l)
-    series = {"facing covered fraction": [], "floor covered fraction": [], "facing peak": [], "floor peak": []}
+    series = {
+        "facing covered fraction": [],
+        "floor covered fraction": [],
+        "facing peak": [],
+        "floor peak": [],
+    }
     wrong = {"facing": 0, "floor": 0}
     error = {"facing": 0.0, "floor": 0.0}
     nonfinite = 0
@@ -74,7 +79,13 @@ def far_vertex_sweep(config: StabilityConfig | None = None, *,
                 series[f"{kind} covered fraction"].append(float(covered.mean()))
                 series[f"{kind} peak"].append(float(radiance.max()))
     checks = [
-        Check("renders (no exception)", not crashes, float(len(crashes)), 0.0, "; ".join(crashes) or "no exception"),
+        Check(
+            "renders (no exception)",
+            not crashes,
+            float(len(crashes)),
+            0.0,
+            "; ".join(crashes) or "no exception",
+        ),
         Check("finite", nonfinite == 0, float(nonfinite), 0.0, "NaN/Inf pixels over the sweep"),
     ]
     for kind in ("facing", "floor"):

@@ -150,21 +150,39 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
                 jump = float(np.abs(stack[j] - stack[i]).max())
                 predicted = float(np.abs(expected[j] - expected[i]).max())
                 headline[f"{label} jump at the horizon ({angles[i]:g} -> {angles[j]:g} deg)"] = jump
-                checks.append(_closeness_check(f"{label} horizon jump = k_s I_p (r.v)^n (model discontinuity)",
-                                               jump, predicted,
-                                               "the classic lobe has no cos(theta_i) factor: it is cut from "
-                                               "k_s I_p (r.v)^n to 0 where n.l changes sign", rtol=1e-3))
+                checks.append(
+                    _closeness_check(
+                        f"{label} horizon jump = k_s I_p (r.v)^n (model discontinuity)",
+                        jump,
+                        predicted,
+                        "the classic lobe has no cos(theta_i) factor: it is cut from "
+                        "k_s I_p (r.v)^n to 0 where n.l changes sign",
+                        rtol=1e-3,
+                    )
+                )
             worst_split = max(split) if split else 0
             headline[f"{label} pixels on the minority side of the cut at n.l = 0"] = worst_split
-            checks.append(Check(f"{label} coherent cut at n.l = 0 (exactly grazing light)", worst_split == 0,
-                                float(worst_split), 0.0,
-                                "at an angle where n.l = 0 up to rounding every pixel of the flat plane must take "
-                                "the same side of the classic lobe's n.l > 0 cut (else rounding of the "
-                                "interpolated normal scatters highlights over the plane)"))
+            checks.append(
+                Check(
+                    f"{label} coherent cut at n.l = 0 (exactly grazing light)",
+                    worst_split == 0,
+                    float(worst_split),
+                    0.0,
+                    "at an angle where n.l = 0 up to rounding every pixel of the flat plane must take "
+                    "the same side of the classic lobe's n.l > 0 cut (else rounding of the "
+                    "interpolated normal scatters highlights over the plane)",
+                )
+            )
             below = np.flatnonzero(cos_l <= -_TIE)
-            checks.append(Check(f"{label} = 0 with the light below the plane",
-                                bool(np.all(peak[below] == 0.0)), float(peak[below].max()) if below.size else 0.0,
-                                0.0, "n.l <= 0: no diffuse and (OpenGL f_i) no specular term"))
+            checks.append(
+                Check(
+                    f"{label} = 0 with the light below the plane",
+                    bool(np.all(peak[below] == 0.0)),
+                    float(peak[below].max()) if below.size else 0.0,
+                    0.0,
+                    "n.l <= 0: no diffuse and (OpenGL f_i) no specular term",
+                )
+            )
         headline[f"{label} worst per-pixel step (radiance)"] = float(changes.max())
         headline[f"{label} peak at 89.99 deg"] = float(np.interp(89.99, angles, peak))
     extra["angles where n.l = 0 up to rounding (either side of the cut accepted)"] = sorted(set(ties))
@@ -226,22 +244,37 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
                 upper.append(hi)
         stack, expected = np.stack(stack), np.stack(expected)
         checks.append(_finite_check(stack, label))
-        checks.append(_closeness_check(f"{label} = closed form per covered pixel", stack[..., 0], expected,
-                                       "Lambert: k_d I_p cos(30 deg) whatever the view; Phong: its closed form",
-                                       rtol=1e-4, atol=1e-7))
+        checks.append(
+            _closeness_check(
+                f"{label} = closed form per covered pixel",
+                stack[..., 0],
+                expected,
+                "Lambert: k_d I_p cos(30 deg) whatever the view; Phong: its closed form",
+                rtol=1e-4,
+                atol=1e-7,
+            )
+        )
         with np.errstate(invalid="ignore", divide="ignore"):
-            mean = np.array([s[..., 0][s[..., 0] > 0].mean() if (s[..., 0] > 0).any() else 0.0 for s in stack])
+            mean = np.array(
+                [s[..., 0][s[..., 0] > 0].mean() if (s[..., 0] > 0).any() else 0.0 for s in stack]
+            )
         series[f"{label} mean over covered"] = tuple(mean)
         series[f"{label} peak"] = tuple(stack.max(axis=(1, 2, 3)))
         if label == "lambert":
             counts = covered_px
     counts_a = np.asarray(counts, dtype=np.float64)
-    checks.append(Check("covered pixels within the lattice bounds of the projected plane",
-                        bool(np.all(counts_a >= np.asarray(lower) - 1e-9)
-                             and np.all(counts_a <= np.asarray(upper) + 1e-9)),
-                        float(np.max(np.maximum(np.asarray(lower) - counts_a, counts_a - np.asarray(upper)))), 0.0,
-                        "A - P r <= N <= A + P r + pi r^2, r = sqrt(2)/2, A and P of the projected quad "
-                        "(lattice_count_bounds); measured = worst excess (<= 0 passes)"))
+    checks.append(
+        Check(
+            "covered pixels within the lattice bounds of the projected plane",
+            bool(
+                np.all(counts_a >= np.asarray(lower) - 1e-9) and np.all(counts_a <= np.asarray(upper) + 1e-9)
+            ),
+            float(np.max(np.maximum(np.asarray(lower) - counts_a, counts_a - np.asarray(upper)))),
+            0.0,
+            "A - P r <= N <= A + P r + pi r^2, r = sqrt(2)/2, A and P of the projected quad "
+            "(lattice_count_bounds); measured = worst excess (<= 0 passes)",
+        )
+    )
     series["covered pixels"] = tuple(counts_a)
     by_elevation = dict(zip(elevations.tolist(), counts))
     headline["covered pixels at the first / 1 deg / last elevation"] = (

@@ -98,7 +98,9 @@ def _measure(reference, converged, cfg: StabilityConfig) -> NoiseRung:
     Lc = np.asarray(converged.radiance, dtype=np.float64)[lit]
     var_c = np.asarray(converged.variance_of_mean, dtype=np.float64)[lit]
     if var.size == 0:
-        raise ValueError(f"noise measure: no lit pixel in {converged.scene_hash[:8]} (lit_fraction {cfg.lit_fraction})")
+        raise ValueError(
+            f"noise measure: no lit pixel in {converged.scene_hash[:8]} (lit_fraction {cfg.lit_fraction})"
+        )
     rse = np.sqrt(var) / Lc
     predicted = _per_sample_variance(converged)[lit] / reference.spp + var_c
     z = (L - Lc) / np.sqrt(np.maximum(predicted, 1e-300))
@@ -116,11 +118,13 @@ def _reference(scene: Scene, integrator: str, spp: int, seed: int, cfg: Stabilit
 
 
 def _criteria(cfg: StabilityConfig) -> str:
-    return (f"the {cfg.quantile:g} quantile of the relative standard error sqrt(variance_of_mean) / L_conv over "
-            f"lit pixel-channels <= {cfg.target:g}, and at most {cfg.max_firefly_fraction:g} of them fireflies "
-            f"(z > {cfg.firefly_k:g} above the converged mean, z with the converged render's per-sample "
-            f"variance); lit: fully covered, not on the silhouette, >= {cfg.lit_fraction:g} x the 90th "
-            "percentile of the covered values")
+    return (
+        f"the {cfg.quantile:g} quantile of the relative standard error sqrt(variance_of_mean) / L_conv over "
+        f"lit pixel-channels <= {cfg.target:g}, and at most {cfg.max_firefly_fraction:g} of them fireflies "
+        f"(z > {cfg.firefly_k:g} above the converged mean, z with the converged render's per-sample "
+        f"variance); lit: fully covered, not on the silhouette, >= {cfg.lit_fraction:g} x the 90th "
+        "percentile of the covered values"
+    )
 
 
 def trustworthy_spp(scene: Scene, integrator: str, target: float | None = None, *,
@@ -193,15 +197,22 @@ def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None =
               f"|slope + 1| <= {tolerance:.3f} (4 x the slope's standard error {slope_se:.3f} from the "
               "variance estimates' chi-square noise, + 0.05)"),
     )
-    headline = {"variance slope": slope, "slope tolerance": tolerance, "median variance slope": median_slope,
-                "trustworthy spp in the ladder (vs the converged reference)": trusted if trusted else "not reached",
-                "firefly share at the lowest rung": rungs[0].firefly_fraction,
-                "max L / L_conv at the lowest rung": rungs[0].max_ratio,
-                "quantile RSE at the top rung": rungs[-1].quantile_rse,
-                "seconds at the top rung": rungs[-1].seconds}
-    method = (f"{label}: {integrator} references at {ladder} spp, {scene.camera.width}x{scene.camera.height} px, "
-              f"each against a converged one of {converged.spp} spp (seed {converged.seed}). Trustworthy: "
-              + _criteria(cfg) + ".")
+    headline = {
+        "variance slope": slope,
+        "slope tolerance": tolerance,
+        "median variance slope": median_slope,
+        "trustworthy spp in the ladder (vs the converged reference)": trusted if trusted else "not reached",
+        "firefly share at the lowest rung": rungs[0].firefly_fraction,
+        "max L / L_conv at the lowest rung": rungs[0].max_ratio,
+        "quantile RSE at the top rung": rungs[-1].quantile_rse,
+        "seconds at the top rung": rungs[-1].seconds,
+    }
+    method = (
+        f"{label}: {integrator} references at {ladder} spp, {scene.camera.width}x{scene.camera.height} px, "
+        f"each against a converged one of {converged.spp} spp (seed {converged.seed}). Trustworthy: "
+        + _criteria(cfg)
+        + "."
+    )
     ideal = variance[0] * spp[0] / spp
     return StabilitySweep(
         f"noise_{label}", f"Reference noise against spp: {label} ({integrator})", "samples per pixel",

@@ -42,16 +42,22 @@ class StabilityConfig:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.resolution, int) and self.resolution >= 9 and self.resolution % 2 == 1):
-            raise ValueError(f"StabilityConfig.resolution: expected an odd integer >= 9, got {self.resolution!r}")
+            raise ValueError(
+                f"StabilityConfig.resolution: expected an odd integer >= 9, got {self.resolution!r}"
+            )
         if not (isinstance(self.tessellation, int) and self.tessellation >= 3):
-            raise ValueError(f"StabilityConfig.tessellation: expected an integer >= 3, got {self.tessellation!r}")
+            raise ValueError(
+                f"StabilityConfig.tessellation: expected an integer >= 3, got {self.tessellation!r}"
+            )
         ladder = tuple(self.spp_ladder)
         if (len(ladder) < 2 or any((not isinstance(s, int)) or s < 2 for s in ladder)
                 or list(ladder) != sorted(set(ladder))):
             raise ValueError("StabilityConfig.spp_ladder: expected >= 2 increasing integers >= 2, "
                              f"got {self.spp_ladder!r}")
         if not 0 < self.target < 1:
-            raise ValueError(f"StabilityConfig.target: expected a relative error in (0, 1), got {self.target!r}")
+            raise ValueError(
+                f"StabilityConfig.target: expected a relative error in (0, 1), got {self.target!r}"
+            )
         if not 0 < self.quantile <= 1:
             raise ValueError(f"StabilityConfig.quantile: expected a value in (0, 1], got {self.quantile!r}")
         if self.converged_factor < 2:

@@ -95,7 +95,9 @@ def _ray_sphere(pinhole: _Pinhole, center: np.ndarray, radius: float) -> tuple[n
     return hit, normal
 
 
-def _ray_triangles(pinhole: _Pinhole, triangles: np.ndarray, offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def _ray_triangles(
+    pinhole: _Pinhole, triangles: np.ndarray, offset: tuple[float, float] = (0.0, 0.0)
+) -> np.ndarray:
     """(H, W) view depth of the nearest hit of the pixel-centre rays with world triangles (inf: none).
 
     triangles: (T, 3, 3) float64. Moller-Trumbore in float64, written here; rays have a unit

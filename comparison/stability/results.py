@@ -94,7 +94,9 @@ class StabilitySweep:
         lines = [f"{self.title}: {'PASS' if self.passed else 'FAIL'}"]
         lines += [f"  {k} = {_fmt(v)}" for k, v in self.headline.items()]
         for c in self.checks:
-            lines.append(f"  [{'ok' if c.passed else 'FAIL'}] {c.name}: {_fmt(c.measured)} vs {_fmt(c.bound)}")
+            lines.append(
+                f"  [{'ok' if c.passed else 'FAIL'}] {c.name}: {_fmt(c.measured)} vs {_fmt(c.bound)}"
+            )
         return "\n".join(lines)
 
     def plot(self, ax):
@@ -216,8 +218,11 @@ class Trust:
         ax.set_xscale("log", base=2)
         ax.set_yscale("log", nonpositive="mask")
         ax.set_xlabel("samples per pixel")
-        ax.set_title(f"{self.name} ({self.integrator}): "
-                     + (f"trustworthy at {self.spp} spp" if self.spp else "not trustworthy in the ladder"), fontsize=8)
+        ax.set_title(
+            f"{self.name} ({self.integrator}): "
+            + (f"trustworthy at {self.spp} spp" if self.spp else "not trustworthy in the ladder"),
+            fontsize=8,
+        )
         ax.legend(fontsize=6)
         ax.grid(True, which="both", linewidth=0.3, alpha=0.5)
         return ax

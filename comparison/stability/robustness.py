@@ -85,7 +85,9 @@ def _robustness_case_list(cfg: StabilityConfig, directory: Path) -> list[_Case]:
     cases.append(_Case("triangle from z = -5 to 1e8 behind the camera", behind, settings, judge_behind))
 
     # A triangle entirely behind the camera: nothing drawn.
-    obj = _write_obj(directory, "all_behind", np.array([[-1.0, -1, 2], [1, -1, 2], [0, 1, 2]]), np.array([[0, 1, 2]]))
+    obj = _write_obj(
+        directory, "all_behind", np.array([[-1.0, -1, 2], [1, -1, 2], [0, 1, 2]]), np.array([[0, 1, 2]])
+    )
     all_behind = _scene("all_behind", {
         "camera": _camera([0, 0, 0], [0, 0, -1], size, fov=60.0),
         "materials": {"m": {"k_d": k_d, "k_a": 0.0, "two_sided": True}},
@@ -118,7 +120,10 @@ def _robustness_case_list(cfg: StabilityConfig, directory: Path) -> list[_Case]:
                   "facet points lie within angle a = 2 pi / n of a vertex: distance >= cos(a), interpolated "
                   "normal within 2a of the radial light direction; L = k_d I_p (n.l) / d^2"),
         ]
-    cases.append(_Case("camera inside a sphere", inside_sphere, settings.replace(tessellation=n_sphere), judge_sphere))
+
+    cases.append(
+        _Case("camera inside a sphere", inside_sphere, settings.replace(tessellation=n_sphere), judge_sphere)
+    )
 
     # Camera at the centre of a two-sided box [-1, 1]^3, point light at the camera.
     inside_box = _scene("inside_box", {
@@ -171,10 +176,20 @@ def _robustness_case_list(cfg: StabilityConfig, directory: Path) -> list[_Case]:
         others, ambiguous_others = _expected_coverage(pin, tris[2:])
         values = radiance[..., 0][in_square]
         return [
-            _coverage_check("square covered exactly", image.coverage & ~others, in_square & ~others,
-                            ambiguous | ambiguous_others, "pixel-centre rays against the two square triangles"),
-            _closeness_check("square radiance = k_d I_p", values, k_d * i_p,
-                             "Lambert facing a directional light head-on", rtol=1e-5),
+            _coverage_check(
+                "square covered exactly",
+                image.coverage & ~others,
+                in_square & ~others,
+                ambiguous | ambiguous_others,
+                "pixel-centre rays against the two square triangles",
+            ),
+            _closeness_check(
+                "square radiance = k_d I_p",
+                values,
+                k_d * i_p,
+                "Lambert facing a directional light head-on",
+                rtol=1e-5,
+            ),
         ]
     cases.append(_Case("zero-area, repeated-vertex, needle and far-vertex triangles", degenerate, settings,
                        judge_degenerate))

@@ -58,22 +58,48 @@ def shininess_sweep(config: StabilityConfig | None = None, *,
     checks = (
         _finite_check(stacks["classic"], "classic"),
         _finite_check(stacks["physical"], "physical"),
-        _ratio_check("classic peak <= I_p (k_d + k_s)", peak["classic"], bound_classic,
-                     "n.l <= 1 and (r.v)^n <= 1 in L = I_p [k_d (n.l) + k_s (r.v)^n]"),
-        _ratio_check("physical peak <= I_p (k_d + k_s (n+2)/2)", peak["physical"], bound_physical,
-                     "n.l <= 1 and (r.v)^n <= 1 in L = I_p (n.l) [k_d + k_s (n+2)/2 (r.v)^n]"),
-        _closeness_check("classic mirror pixel = I_p (k_d + k_s)", mirror["classic"], bound_classic,
-                         "closed form at the centre pixel, where n = l = v = r", rtol=_REL),
-        _closeness_check("physical mirror pixel = I_p (k_d + k_s (n+2)/2)", mirror["physical"], bound_physical,
-                         "closed form at the centre pixel: the bound is attained, peak grows like (n+2)/2",
-                         rtol=_REL),
-        _ratio_check("classic per-pixel step <= k_s I_p dln(n)/e", changes["classic"], step_classic,
-                     "|d (c^n) / d ln n| = n c^n |ln c| <= 1/e for c in [0, 1]; diffuse term does not "
-                     "depend on n; integrated over the step", slack=1e-4),
-        _ratio_check("physical per-pixel step <= k_s I_p [dn/2 + (dn + 2 dln n)/(2e)]", changes["physical"],
-                     step_physical,
-                     "d/d ln n [(n+2)/2 c^n] = (n/2) c^n + (n+2)/2 n c^n ln c, |.| <= n/2 + (n+2)/(2e); "
-                     "integrated over the step", slack=1e-4),
+        _ratio_check(
+            "classic peak <= I_p (k_d + k_s)",
+            peak["classic"],
+            bound_classic,
+            "n.l <= 1 and (r.v)^n <= 1 in L = I_p [k_d (n.l) + k_s (r.v)^n]",
+        ),
+        _ratio_check(
+            "physical peak <= I_p (k_d + k_s (n+2)/2)",
+            peak["physical"],
+            bound_physical,
+            "n.l <= 1 and (r.v)^n <= 1 in L = I_p (n.l) [k_d + k_s (n+2)/2 (r.v)^n]",
+        ),
+        _closeness_check(
+            "classic mirror pixel = I_p (k_d + k_s)",
+            mirror["classic"],
+            bound_classic,
+            "closed form at the centre pixel, where n = l = v = r",
+            rtol=_REL,
+        ),
+        _closeness_check(
+            "physical mirror pixel = I_p (k_d + k_s (n+2)/2)",
+            mirror["physical"],
+            bound_physical,
+            "closed form at the centre pixel: the bound is attained, peak grows like (n+2)/2",
+            rtol=_REL,
+        ),
+        _ratio_check(
+            "classic per-pixel step <= k_s I_p dln(n)/e",
+            changes["classic"],
+            step_classic,
+            "|d (c^n) / d ln n| = n c^n |ln c| <= 1/e for c in [0, 1]; diffuse term does not "
+            "depend on n; integrated over the step",
+            slack=1e-4,
+        ),
+        _ratio_check(
+            "physical per-pixel step <= k_s I_p [dn/2 + (dn + 2 dln n)/(2e)]",
+            changes["physical"],
+            step_physical,
+            "d/d ln n [(n+2)/2 c^n] = (n/2) c^n + (n+2)/2 n c^n ln c, |.| <= n/2 + (n+2)/(2e); "
+            "integrated over the step",
+            slack=1e-4,
+        ),
     )
     # The highlight half-width in alpha is sqrt(2 ln 2 / n) rad (cos^n = 1/2); near the pole the
     # normal turns by 1/R_px rad per pixel and alpha = 2 x that angle.
@@ -106,12 +132,27 @@ def shininess_sweep(config: StabilityConfig | None = None, *,
         f"Above n ~ {n_unresolved:.0f} the highlight is narrower than a pixel: the mean is then a "
         "point sample of the lobe, not its integral (aliasing, a property of centre sampling).")
     return StabilitySweep(
-        "shininess", "Shininess n = 1 .. 1e4 (Phong-shaded sphere)", "shininess n",
+        "shininess",
+        "Shininess n = 1 .. 1e4 (Phong-shaded sphere)",
+        "shininess n",
         tuple(float(v) for v in n_values),
-        {"classic peak": tuple(peak["classic"]), "classic mean": tuple(mean["classic"]),
-         "physical peak": tuple(peak["physical"]), "physical mean": tuple(mean["physical"])},
-        {"classic bound": tuple(bound_classic), "physical bound I_p(k_d + k_s(n+2)/2)": tuple(bound_physical)},
-        checks, headline, method,
-        extra={"per_pixel_step_classic": changes["classic"].tolist(),
-               "per_pixel_step_physical": changes["physical"].tolist(),
-               "step_bound_classic": step_classic.tolist(), "step_bound_physical": step_physical.tolist()})
+        {
+            "classic peak": tuple(peak["classic"]),
+            "classic mean": tuple(mean["classic"]),
+            "physical peak": tuple(peak["physical"]),
+            "physical mean": tuple(mean["physical"]),
+        },
+        {
+            "classic bound": tuple(bound_classic),
+            "physical bound I_p(k_d + k_s(n+2)/2)": tuple(bound_physical),
+        },
+        checks,
+        headline,
+        method,
+        extra={
+            "per_pixel_step_classic": changes["classic"].tolist(),
+            "per_pixel_step_physical": changes["physical"].tolist(),
+            "step_bound_classic": step_classic.tolist(),
+            "step_bound_physical": step_physical.tolist(),
+        },
+    )

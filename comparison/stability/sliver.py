@@ -27,8 +27,12 @@ def sliver_sweep(config: StabilityConfig | None = None, *,
     of the lit square.
     """
     cfg = config or StabilityConfig()
-    eps_values = np.asarray(values if values is not None else
-                            [1.0, 0.3, 0.1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 0.0], dtype=np.float64)
+    eps_values = np.asarray(
+        values
+        if values is not None
+        else [1.0, 0.3, 0.1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 0.0],
+        dtype=np.float64,
+    )
     k_d, i_p = 0.8, 1.0
     offset = np.array([0.013, 0.021, 0.0])
     square = np.array([[-1.0, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]) + offset
@@ -62,9 +66,16 @@ def sliver_sweep(config: StabilityConfig | None = None, *,
             peaks.append(float(radiance.max()))
             lows.append(float(values_in.min()) if values_in.size else float("nan"))
     checks.append(Check("finite", nonfinite == 0, float(nonfinite), 0.0, "NaN/Inf pixels over the sweep"))
-    checks.append(Check("covered = pixel centres inside the square (watertight for every eps)", wrong_total == 0,
-                        float(wrong_total), 0.0, "ray cast against the square's two triangles; pixels within "
-                        "1/256 px of its outline may go either way"))
+    checks.append(
+        Check(
+            "covered = pixel centres inside the square (watertight for every eps)",
+            wrong_total == 0,
+            float(wrong_total),
+            0.0,
+            "ray cast against the square's two triangles; pixels within "
+            "1/256 px of its outline may go either way",
+        )
+    )
     checks.append(Check("every covered pixel = k_d I_p", radiance_error <= _REL * k_d * i_p, radiance_error,
                         _REL * k_d * i_p, "Lambert facing the directional light; needle normals are exact"))
     headline = {"aspect ratio 2/eps at the smallest eps > 0": float(2.0 / eps_values[eps_values > 0].min()),

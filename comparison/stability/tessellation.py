@@ -75,19 +75,43 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
     order_rmse = loglog_slope(levels[resolved], rmse_a[resolved]) if resolved.sum() >= 2 else float("nan")
     checks = (
         _finite_check(stack, "all levels"),
-        Check("0 <= L <= k_d I_p", bool(is_finite_bounded(stack, k_d * i_p * (1 + _REL), lower=0.0)),
-              float(np.nanmax(stack)), k_d * i_p, "unit interpolated normals: 0 <= max(n.l, 0) <= 1"),
-        Check("doubling the level never raises the RMS error by more than one pixel", worst_rise <= pixel_floor,
-              worst_rise, pixel_floor, "max over level pairs (n_i, n_j >= 2 n_i) of rmse_j - rmse_i <= "
-              "k_d I_p / sqrt(pixels), the RMS weight of one pixel wrong by the full range"),
-        Check("interior error converges at order <= -1.5 (expected -2)", order_mae <= -1.5, order_mae, -1.5,
-              "normal interpolation and hit-point displacement are both O(h^2), h = 2 pi / n"),
-        Check("error vs exact at the finest level <= one pixel's RMS", rmse_a[-1] <= pixel_floor, float(rmse_a[-1]),
-              pixel_floor, "at n = 512 the polygon is within 7.5e-5 of the sphere: only silhouette pixels "
-              "whose centre lies in the gap can differ"),
+        Check(
+            "0 <= L <= k_d I_p",
+            bool(is_finite_bounded(stack, k_d * i_p * (1 + _REL), lower=0.0)),
+            float(np.nanmax(stack)),
+            k_d * i_p,
+            "unit interpolated normals: 0 <= max(n.l, 0) <= 1",
+        ),
+        Check(
+            "doubling the level never raises the RMS error by more than one pixel",
+            worst_rise <= pixel_floor,
+            worst_rise,
+            pixel_floor,
+            "max over level pairs (n_i, n_j >= 2 n_i) of rmse_j - rmse_i <= "
+            "k_d I_p / sqrt(pixels), the RMS weight of one pixel wrong by the full range",
+        ),
+        Check(
+            "interior error converges at order <= -1.5 (expected -2)",
+            order_mae <= -1.5,
+            order_mae,
+            -1.5,
+            "normal interpolation and hit-point displacement are both O(h^2), h = 2 pi / n",
+        ),
+        Check(
+            "error vs exact at the finest level <= one pixel's RMS",
+            rmse_a[-1] <= pixel_floor,
+            float(rmse_a[-1]),
+            pixel_floor,
+            "at n = 512 the polygon is within 7.5e-5 of the sphere: only silhouette pixels "
+            "whose centre lies in the gap can differ",
+        ),
     )
-    headline = {f"rmse vs exact at n={int(n)}": float(e) for n, e in zip(levels, rmse_a) if n in (8, 32, 128, 512)}
-    headline.update({f"mae interior at n={int(n)}": float(e) for n, e in zip(levels, mae_a) if n in (8, 32, 128, 512)})
+    headline = {
+        f"rmse vs exact at n={int(n)}": float(e) for n, e in zip(levels, rmse_a) if n in (8, 32, 128, 512)
+    }
+    headline.update(
+        {f"mae interior at n={int(n)}": float(e) for n, e in zip(levels, mae_a) if n in (8, 32, 128, 512)}
+    )
     headline["fitted order of the interior error"] = order_mae
     headline["fitted order of the rms error (gap >= 1 px)"] = order_rmse
     headline["ms per frame at n=512"] = 1e3 * float(seconds[-1]) if levels[-1] == 512 else float("nan")
