@@ -64,7 +64,7 @@ def _reference_record(ref) -> dict:
 
 
 def _mapping_list(mapping) -> list:
-    """[item, status, note] of every entry of a ``reference.translate.Mapping``."""
+    """[item, status, note] of every entry of a ``reference.mapping.Mapping``."""
     if mapping is None:
         return []
     return [[entry.item, entry.status, entry.note] for entry in mapping.entries]

@@ -12,6 +12,7 @@ import copy
 
 import numpy as np
 
+from localillum.radiometry import physical_k_s
 from localillum.scene import Scene, parse_scene
 
 __all__ = ["scene_variant", "physical_scene", "with_ambient", "resized_scene", "has_area_light"]
@@ -38,8 +39,9 @@ def scene_variant(scene: Scene, label: str, edit) -> Scene:
 def physical_scene(scene: Scene) -> tuple[Scene, list[str]]:
     """Every material switched to ``normalization = "physical"``, as the reference maps it.
 
-    The mapping is the one of ``reference.translate`` (so that I2 of the gap chain is what the
-    unshadowed reference renders): a classic lobe k_s (.)^n becomes the physical lobe of the same
+    The mapping is the one of ``reference.translate``, both calling
+    ``localillum.radiometry.physical_k_s`` (so that I2 of the gap chain is what the unshadowed
+    reference renders): a classic lobe k_s (.)^n becomes the physical lobe of the same
     shape and the same peak at normal incidence, k_s' = 2 k_s / (n + 2) (Phong) or
     8 k_s / (n + 8) (Blinn-Phong), lowered where needed so that k_d + k_s' <= 1; k_a, k_d and n
     are kept. Materials that are already physical are unchanged. Returns the scene and one note per
@@ -56,13 +58,12 @@ def physical_scene(scene: Scene) -> tuple[Scene, list[str]]:
             if not np.any(material.k_s > 0):
                 continue
             n = float(material.shininess)
-            factor = 2.0 / (n + 2.0) if material.specular == "phong" else 8.0 / (n + 8.0)
-            k_s = np.minimum(material.k_s * factor, np.maximum(1.0 - material.k_d, 0.0))
+            k_s, lowered = physical_k_s(material.k_s, material.k_d, material.specular, n)
             table["k_s"] = [float(v) for v in k_s]
             notes.append(f"material {name!r}: classic k_s {material.k_s.tolist()} -> physical "
                          f"k_s' = {[round(float(v), 6) for v in k_s]} "
                          f"({'2/(n+2)' if material.specular == 'phong' else '8/(n+8)'} k_s, n = {n:g}"
-                         f"{', lowered to 1 - k_d' if np.any(k_s < material.k_s * factor) else ''})")
+                         f"{', lowered to 1 - k_d' if lowered else ''})")
 
     return scene_variant(scene, "physical", edit), notes
 

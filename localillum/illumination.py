@@ -12,7 +12,7 @@ with, per material (``localillum.database.MaterialTable``):
 * ``physical`` normalisation: specular = k_s (n+2)/2 (r.v)^n (n.l) (modified Phong of Lafortune &
   Willems) or k_s (n+8)/8 (n.h)^n (n.l) (normalised Blinn-Phong). With I = pi I_p these are exactly
   the BSDF f = k_d/pi + k_s (n+2)/(2 pi) cos^n times E = I cos(theta_i)/d^2 that the Mitsuba side
-  renders (``shared/FACTS.md``, "Radiometric mapping").
+  renders (``localillum.radiometry``).
 
 Conventions and decisions (tested in ``tests/test_illumination.py``):
 
@@ -57,6 +57,7 @@ from typing import Callable
 import numpy as np
 
 from .database import MaterialTable
+from .radiometry import lobe_peak_factor
 from .scene import DepthCue, Light
 
 __all__ = ["illuminate", "depth_cue", "SPOT_FALLOFFS", "attenuation", "SPECULAR_NORMALIZATION"]
@@ -101,8 +102,8 @@ SPOT_FALLOFFS: dict[str, Callable[[np.ndarray, Light], np.ndarray]] = {
 SPECULAR_NORMALIZATION: dict[tuple[str, str], tuple[Callable[[np.ndarray], np.ndarray], bool]] = {
     ("classic", "phong"): (lambda n: np.ones_like(n), False),
     ("classic", "blinn"): (lambda n: np.ones_like(n), False),
-    ("physical", "phong"): (lambda n: (n + 2.0) / 2.0, True),
-    ("physical", "blinn"): (lambda n: (n + 8.0) / 8.0, True),
+    ("physical", "phong"): (lambda n: lobe_peak_factor("phong", n), True),
+    ("physical", "blinn"): (lambda n: lobe_peak_factor("blinn", n), True),
 }
 
 

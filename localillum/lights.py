@@ -4,7 +4,7 @@ Area lights are the one kind the local model cannot evaluate directly; the lectu
 point sources ... area" is taken literally: an area light of radiance L_e becomes N x N point
 lights at the cell centres of its rectangle, each with I_p = L_e * A_cell / pi and a cosine
 emission lobe about the light's normal (a small planar emitter of area A has radiant intensity
-I(theta) = L_e A cos(theta); I_p = I / pi by the units of ``scene``).
+I(theta) = L_e A cos(theta); I_p = I / pi by the units of ``scene``: ``localillum.radiometry``).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .radiometry import empirical_intensity
 from .scene import Light, Scene
 from .settings import RenderSettings
 
@@ -27,7 +28,8 @@ def area_light_samples(light: Light, n: int) -> tuple[Light, ...]:
     p_object = np.stack([u.ravel(), v.ravel(), np.zeros(u.size), np.ones(u.size)], axis=1)
     p_world = p_object @ matrix.T
     area = np.linalg.norm(np.cross(matrix[:3, 0], matrix[:3, 1])) * 4.0
-    intensity = light.intensity * (area / (n * n)) / np.pi
+    # A cell of area A_cell emits I(theta) = L_e A_cell cos(theta) [W/sr]; the point light's I_p = I / pi.
+    intensity = empirical_intensity(light.intensity * (area / (n * n)))
     return tuple(
         Light(kind="point", intensity=intensity, position=p[:3].copy(), normal=light.normal)
         for p in p_world

@@ -1,25 +1,19 @@
 """Mitsuba 3 path-tracing references for the localillum scenes.
 
-Importing this package does not import Mitsuba: call
-``reference.variant.import_mitsuba()`` to get the ``mitsuba`` module with a
-working variant, then ``reference.register_plugins(mi)`` (or the functions in
-``reference.bsdfs`` / ``reference.integrators``) to register the project's
-plugins for that variant.
+Importing this package (or any of its modules) does not import Mitsuba: call
+``reference.variant.import_mitsuba()`` to get the ``mitsuba`` module with a working variant, then
+``reference.register_plugins(mi)`` (``reference.plugins``) to register the project's plugins
+(BSDFs, the Warn-spot emitter, the ``unshadowed`` integrator) for that variant.
+
+Modules: ``variant`` (choosing a working Mitsuba variant), ``bsdfs`` / ``emitters`` /
+``integrators`` (the Python plugins), ``plugins`` (registering them all), ``mapping`` (the record
+of what a translation represents exactly), ``translate`` (scene -> Mitsuba scene), ``result``
+(the :class:`~reference.result.Reference` image with its noise), ``cache`` (references on disk),
+``render`` (rendering references and geometry AOVs).
 """
 
 from __future__ import annotations
 
+from reference.plugins import register_plugins
+
 __all__ = ["register_plugins"]
-
-
-def register_plugins(mi):
-    """Register every localillum Mitsuba plugin for ``mi``'s current variant.
-
-    Idempotent. Registers the BSDFs ``localillum_phong`` and
-    ``localillum_blinn`` and the integrator ``unshadowed``.
-    """
-    from reference.bsdfs import register_bsdfs
-    from reference.integrators import register_integrators
-
-    register_bsdfs(mi)
-    register_integrators(mi)

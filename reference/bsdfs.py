@@ -121,7 +121,7 @@ def bsdf_classes(variant: str) -> dict[str, type]:
     types of that variant, so they keep working if another variant is set
     later in the same process.
     """
-    import drjit as dr
+    import drjit as dr  # lazy: Mitsuba/Dr.Jit are optional and load only when a plugin is needed
 
     ns = VariantNamespace(variant)
     flags = ns.BSDFFlags

@@ -2,14 +2,14 @@
 
 Key: SHA-256 of the JSON of (``scene.content_hash()`` (the canonical scene including the bytes of
 every mesh file), integrator, spp, seed, batches, Mitsuba variant, Mitsuba version,
-``reference.translate.TRANSLATION_VERSION``, the render settings that change the translation
+``reference.mapping.TRANSLATION_VERSION``, the render settings that change the translation
 (``reference.translate.translation_settings``: mesh normals)). Anything that can change the pixels
 changes the key; nothing else does.
 
 File: ``<cache_dir>/<key[:2]>/<key>.exr``, written by :func:`write_reference_exr` (also the
 CLI's output format): layers ``RGB`` = radiance, ``var`` = variance of the mean, ``A`` = coverage
 (float32, ZIP, lossless) and the header attribute ``localillum_reference`` holding the JSON of
-:meth:`reference.render.Reference.metadata` (settings, seed, spp, variant, versions, timing and
+:meth:`reference.result.Reference.metadata` (settings, seed, spp, variant, versions, timing and
 the translation mapping). Writes are atomic (``localillum.imageio.write_exr``: temporary file +
 ``os.replace``), so a reader sees either no file or a whole one.
 
@@ -35,7 +35,9 @@ import numpy as np
 from localillum.imageio import ImageFileError, read_exr, write_exr
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
-from reference.translate import TRANSLATION_VERSION, Mapping, translation_settings
+from reference.mapping import TRANSLATION_VERSION, Mapping
+from reference.result import Reference
+from reference.translate import translation_settings
 
 __all__ = [
     "CACHE_ENV",
@@ -85,16 +87,14 @@ def cache_path(cache_dir, key: str) -> Path:
     return Path(cache_dir) / key[:2] / f"{key}.exr"
 
 
-def write_reference_exr(path, reference) -> Path:
-    """Write a :class:`~reference.render.Reference` as EXR (layout: module docstring), atomically."""
+def write_reference_exr(path, reference: Reference) -> Path:
+    """Write a :class:`~reference.result.Reference` as EXR (layout: module docstring), atomically."""
     return write_exr(path, {"RGB": reference.radiance, "var": reference.variance_of_mean,
                             "A": reference.coverage}, {HEADER_KEY: reference.metadata()})
 
 
-def read_reference_exr(path, *, cache_hit: bool = True):
+def read_reference_exr(path, *, cache_hit: bool = True) -> Reference:
     """Read a reference EXR back; raises ``ImageFileError`` or ``ValueError`` when malformed."""
-    from reference.render import Reference
-
     channels, header = read_exr(path)
     meta = header.get(HEADER_KEY)
     if not isinstance(meta, dict):
@@ -121,7 +121,7 @@ def read_reference_exr(path, *, cache_hit: bool = True):
         cache_hit=cache_hit)
 
 
-def load_reference(cache_dir, key: str, scene: Scene):
+def load_reference(cache_dir, key: str, scene: Scene) -> Reference | None:
     """The cached reference for ``key``, or None (missing, or unusable: then a CacheWarning)."""
     path = cache_path(cache_dir, key)
     if not path.exists():
@@ -141,7 +141,7 @@ def load_reference(cache_dir, key: str, scene: Scene):
     return reference
 
 
-def store_reference(cache_dir, reference) -> Path:
+def store_reference(cache_dir, reference: Reference) -> Path:
     """Write ``reference`` to its cache file (atomically; directories are created)."""
     path = cache_path(cache_dir, reference.key)
     path.parent.mkdir(parents=True, exist_ok=True)

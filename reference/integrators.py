@@ -48,7 +48,7 @@ UNSHADOWED = "unshadowed"
 @functools.lru_cache(maxsize=None)
 def integrator_classes(variant: str) -> dict[str, type]:
     """The integrator classes for ``variant`` (which must be set), by name."""
-    import drjit as dr
+    import drjit as dr  # lazy: Mitsuba/Dr.Jit are optional and load only when a plugin is needed
 
     ns = VariantNamespace(variant)
     emitter_flags = ns.EmitterFlags

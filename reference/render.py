@@ -39,18 +39,24 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
+from localillum.database import build_world
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
-from reference.translate import INTEGRATORS, Mapping, shape_index_from_key, translation_settings
+from reference import cache as reference_cache
+from reference.plugins import register_plugins
+from reference.result import Reference
+from reference.translate import (INTEGRATORS, emission_scene, mitsuba_scene, shape_index_from_key,
+                                 translation_settings)
+from reference.variant import import_mitsuba, select_variant
 
 __all__ = [
     "DEFAULT_BATCHES",
     "SEED_STRIDE",
-    "Reference",
     "Aovs",
     "render_reference",
     "render_aovs",
@@ -66,71 +72,14 @@ SEED_STRIDE = 1024
 _MAX_SEED = (1 << 32) // SEED_STRIDE
 
 
-@dataclass(frozen=True, eq=False)
-class Reference:
-    """A Monte Carlo reference image and its measured noise (H x W pixels, row 0 at the top).
-
-    radiance: (H, W, 3) float32 linear RGB radiance [W m^-2 sr^-1], the mean over all samples.
-    variance_of_mean: (H, W, 3) float32 estimated variance of ``radiance`` (module docstring).
-    coverage: (H, W) float32 fraction of the pixel's samples that hit a surface (0 = background).
-    spp, seed, batches: samples per pixel, the seed, the number of batches K.
-    integrator: "gi", "direct" or "unshadowed". variant, mitsuba_version: what rendered it.
-    scene_hash: ``scene.content_hash()``. key: the cache key (``reference.cache``).
-    seconds: wall time of the render (translation + all batches), also on a cache hit (then it
-    is the stored time of the original render). mapping: the translation record. settings: the
-    render settings that shaped the translation (``reference.translate.translation_settings``).
-    cache_hit: True when this object was read from the cache.
-
-    Equality (``==``) is bitwise equality of the arrays and equality of everything else except
-    ``cache_hit``.
-    """
-
-    radiance: np.ndarray
-    variance_of_mean: np.ndarray
-    coverage: np.ndarray
-    spp: int
-    seed: int
-    batches: int
-    integrator: str
-    variant: str
-    mitsuba_version: str
-    scene_hash: str
-    key: str
-    seconds: float
-    mapping: Mapping
-    settings: dict = field(default_factory=dict)
-    cache_hit: bool = field(default=False, compare=False)
-
-    def __eq__(self, other) -> bool:
-        if not isinstance(other, Reference):
-            return NotImplemented
-        arrays = ("radiance", "variance_of_mean", "coverage")
-        return (all(getattr(self, a).shape == getattr(other, a).shape
-                    and getattr(self, a).tobytes() == getattr(other, a).tobytes() for a in arrays)
-                and self.metadata() == other.metadata())
-
-    @property
-    def standard_error(self) -> np.ndarray:
-        """(H, W, 3) float32 sqrt(variance_of_mean)."""
-        return np.sqrt(self.variance_of_mean)
-
-    def metadata(self) -> dict:
-        """JSON-serialisable description (everything but the arrays)."""
-        return {"spp": self.spp, "seed": self.seed, "batches": self.batches,
-                "integrator": self.integrator, "variant": self.variant,
-                "mitsuba_version": self.mitsuba_version, "scene_hash": self.scene_hash,
-                "key": self.key, "seconds": self.seconds, "mapping": self.mapping.to_json(),
-                "settings": dict(self.settings),
-                "height": int(self.radiance.shape[0]), "width": int(self.radiance.shape[1])}
-
-
 def batch_plan(spp: int, batches: int | None = None) -> list[int]:
     """Samples per batch: K = min(batches or DEFAULT_BATCHES, spp) sizes summing to spp."""
     if isinstance(spp, bool) or not isinstance(spp, (int, np.integer)) or spp < 2:
         raise ValueError(f"render_reference: spp must be an integer >= 2 (the variance is measured "
                          f"from at least two batches), got {spp!r}")
     wanted = DEFAULT_BATCHES if batches is None else batches
-    if isinstance(wanted, bool) or not isinstance(wanted, (int, np.integer)) or not 2 <= wanted <= SEED_STRIDE:
+    if (isinstance(wanted, bool) or not isinstance(wanted, (int, np.integer))
+            or not 2 <= wanted <= SEED_STRIDE):
         raise ValueError(f"render_reference: batches must be an integer in [2, {SEED_STRIDE}], "
                          f"got {batches!r}")
     count = min(int(wanted), int(spp))
@@ -140,7 +89,8 @@ def batch_plan(spp: int, batches: int | None = None) -> list[int]:
 
 def _check_args(scene: Scene, integrator: str, seed: int) -> None:
     if not isinstance(scene, Scene):
-        raise TypeError(f"render_reference: scene must be a localillum.scene.Scene, got {type(scene).__name__}")
+        raise TypeError(f"render_reference: scene must be a localillum.scene.Scene, "
+                        f"got {type(scene).__name__}")
     if integrator not in INTEGRATORS:
         raise ValueError(f"render_reference: integrator must be one of {', '.join(INTEGRATORS)}, "
                          f"got {integrator!r}")
@@ -149,19 +99,12 @@ def _check_args(scene: Scene, integrator: str, seed: int) -> None:
 
 
 def _mitsuba(variant: str | None):
-    from reference import register_plugins
-    from reference.translate import register_emitters
-    from reference.variant import import_mitsuba
-
     mi = import_mitsuba(variant)
     register_plugins(mi)
-    register_emitters(mi)
     return mi
 
 
-def _progress(total: int, description: str, enabled: bool):
-    from tqdm import tqdm
-
+def _progress(total: int, description: str, enabled: bool) -> tqdm:
     return tqdm(total=total, unit="spp", desc=description, leave=False,
                 disable=not (enabled and sys.stderr.isatty()))
 
@@ -180,9 +123,6 @@ def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed:
     samples (shown only on a terminal). settings: render settings that affect the translation
     (``normals`` of meshes). batches: K (default :data:`DEFAULT_BATCHES`).
     """
-    from reference import cache as reference_cache
-    from reference.variant import select_variant
-
     _check_args(scene, integrator, seed)
     plan = batch_plan(spp, batches)
     chosen = select_variant(variant)
@@ -202,8 +142,6 @@ def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed:
 
 def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, variant: str,
             settings: RenderSettings | None, key: str, progress: bool) -> Reference:
-    from reference.translate import emission_scene, mitsuba_scene
-
     start = time.perf_counter()
     mi_scene, mapping = mitsuba_scene(scene, integrator=integrator, settings=settings, variant=variant)
     emitters = emission_scene(scene, settings=settings, variant=variant)
@@ -251,10 +189,12 @@ def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, varia
 def relative_noise(reference: Reference, *, exclude=None, epsilon: float = 1e-2) -> float:
     """RMS relative standard error: sqrt(mean(variance_of_mean / (radiance^2 + epsilon))).
 
-    The mean runs over pixel-channels not in ``exclude`` ((H, W) bool, True = left out). Its
-    square is the relMSE (``comparison.metrics.relmse``, same epsilon) that the reference's own
-    noise contributes against its converged value, so it can be set directly against a measured
-    relMSE between two images.
+    The mean runs over pixel-channels not in ``exclude`` ((H, W) bool, True = left out); epsilon
+    [(W m^-2 sr^-1)^2] keeps dark pixels from dominating. Its square is the relative mean squared
+    error relMSE(x, y) = mean((x - y)^2 / (y^2 + epsilon)) over the same pixel-channels that the
+    reference's own noise contributes against its converged value y (E[(x - y)^2] =
+    variance_of_mean), so it can be set directly against a relMSE measured between two images with
+    the same epsilon.
     """
     var = np.asarray(reference.variance_of_mean, dtype=np.float64)
     L = np.asarray(reference.radiance, dtype=np.float64)
@@ -306,7 +246,9 @@ class Aovs:
         from the hit point, so it is the rasterizer's ``Image.depth`` quantity).
     normal: (H, W, 3) float32 unit world-frame shading normal, 0 on a miss.
     position: (H, W, 3) float32 world hit point, 0 on a miss.
-    shape: (H, W) int32 scene shape index, -1 on a miss, -2 on an area-light rectangle.
+    shape: (H, W) int32 surface id as the rasterizer's ``Image`` numbers it: the scene shape index,
+        ``len(scene.shapes) + k`` on the rectangle of area light k (0-based among the scene's area
+        lights, in scene order; docs/CONVENTIONS.md), -1 on a miss.
     prim_index: (H, W) int32 Mitsuba's primitive index within its shape, -1 on a miss.
     triangle: (H, W) int32 index into ``build_world(scene, settings).faces`` (the rasterizer's
         ``Image.triangle``) on mesh shapes, whose triangles are the rasterizer's own; -1 on
@@ -322,8 +264,8 @@ class Aovs:
     variant: str
 
 
-def _centre_hits_jit(mi, mi_scene, width: int, height: int):
-    import drjit as dr
+def _centre_hits_jit(mi, mi_scene, width: int, height: int, shape_count: int):
+    import drjit as dr  # lazy: Dr.Jit comes with the optional Mitsuba; loaded only to render
 
     index = dr.arange(mi.UInt32, width * height)
     x = mi.Float(index % width) + 0.5
@@ -335,7 +277,7 @@ def _centre_hits_jit(mi, mi_scene, width: int, height: int):
     valid = np.asarray(si.is_valid()).astype(bool)
     shapes = mi_scene.shapes()
     ids = np.asarray(dr.reinterpret_array(mi.UInt32, mi_scene.shapes_dr())).astype(np.int64)
-    lookup = {int(r): shape_index_from_key(s.id()) for r, s in zip(ids, shapes)}
+    lookup = {int(r): shape_index_from_key(s.id(), shape_count) for r, s in zip(ids, shapes)}
     # Only a handful of distinct registry ids: one vectorised comparison each.
     shape_index = np.full(registry.shape, -1, dtype=np.int64)
     for r, s in lookup.items():
@@ -347,7 +289,7 @@ def _centre_hits_jit(mi, mi_scene, width: int, height: int):
     return valid, p.astype(np.float64), n.astype(np.float64), shape_index, prim
 
 
-def _centre_hits_scalar(mi, mi_scene, width: int, height: int):
+def _centre_hits_scalar(mi, mi_scene, width: int, height: int, shape_count: int):
     sensor = mi_scene.sensors()[0]
     count = width * height
     valid = np.zeros(count, dtype=bool)
@@ -366,7 +308,7 @@ def _centre_hits_scalar(mi, mi_scene, width: int, height: int):
             valid[k] = True
             p[k] = [si.p.x, si.p.y, si.p.z]
             n[k] = [si.sh_frame.n.x, si.sh_frame.n.y, si.sh_frame.n.z]
-            shape_index[k] = shape_index_from_key(si.shape.id())
+            shape_index[k] = shape_index_from_key(si.shape.id(), shape_count)
             prim[k] = int(si.prim_index)
     return valid, p, n, shape_index, prim
 
@@ -379,10 +321,6 @@ def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
     ``localillum.database.build_world(scene, settings)`` does. See the module docstring for why
     centre rays rather than the jittered ``aov`` integrator.
     """
-    from localillum.database import build_world
-    from reference.translate import mitsuba_scene
-    from reference.variant import select_variant
-
     settings = settings or RenderSettings()
     chosen = select_variant(variant)
     mi = _mitsuba(chosen)
@@ -390,7 +328,7 @@ def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
                              variant=chosen)
     width, height = scene.camera.width, scene.camera.height
     hits = _centre_hits_scalar if chosen.startswith("scalar") else _centre_hits_jit
-    valid, p, n, shape_index, prim = hits(mi, mi_scene, width, height)
+    valid, p, n, shape_index, prim = hits(mi, mi_scene, width, height, len(scene.shapes))
     shape_index = np.where(valid, shape_index, -1)
     prim = np.where(valid, prim, -1)
     camera = scene.camera
@@ -398,11 +336,13 @@ def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
     forward /= np.linalg.norm(forward)
     depth = np.where(valid, (p - np.asarray(camera.origin, np.float64)) @ forward, np.inf)
     triangle = np.full(valid.shape, -1, dtype=np.int64)
+    area_lights = sum(light.kind == "area" for light in scene.lights)
     if scene.shapes:
         world = build_world(scene, settings)
-        counts = np.bincount(world.face_shape.astype(np.int64), minlength=len(scene.shapes))
+        counts = np.bincount(world.face_shape.astype(np.int64), minlength=len(scene.shapes) + area_lights)
         offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        is_mesh = np.array([s.kind == "mesh" for s in scene.shapes], dtype=bool)
+        # Area-light rectangles (ids len(shapes) + k) are exact Mitsuba rectangles: no triangles.
+        is_mesh = np.array([s.kind == "mesh" for s in scene.shapes] + [False] * area_lights, dtype=bool)
         safe = np.clip(shape_index, 0, None)
         on_mesh = valid & (shape_index >= 0) & is_mesh[safe]
         triangle = np.where(on_mesh, offsets[safe] + prim, -1)

@@ -38,7 +38,7 @@ lights
     otherwise physical 1/d^2 with I = pi I_p and the empirical attenuation recorded as not
     represented. Directional: E = pi I_p [W/m^2], ``direction`` as ours. Spot, linear falloff:
     Mitsuba's ``spot`` (``cutoff_angle``, ``beam_width`` half-angles in degrees), exact. Spot, Warn
-    cos^n: the Python emitter ``localillum_warn_spot`` (:func:`register_emitters`) with
+    cos^n: the Python emitter ``localillum_warn_spot`` (``reference.emitters``) with
     I(theta) = pi I_p cos^n(theta) inside the cutoff, exact. Area: an ``area`` emitter of radiance
     L_e on a black ``rectangle`` with the light's ``world_from_object`` (front side only, as ours).
     Ambient: one ``constant`` emitter of radiance I_a = sum of the ambient lights: exact for diffuse
@@ -56,38 +56,34 @@ depth cueing, empirical attenuation and its clamp
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from localillum.database import build_world
 from localillum.meshio import TriangleMesh
+from localillum.radiometry import classic_to_physical_factor, irradiance, physical_k_s, radiant_intensity
 from localillum.scene import Light, Material, Scene, Shape
 from localillum.settings import RenderSettings
 from localillum.tessellation import box as tessellate_box
 from localillum.tessellation import tessellate
+from reference.emitters import WARN_SPOT
+from reference.mapping import Mapping, MappingRecorder
+from reference.plugins import register_plugins
+from reference.variant import import_mitsuba
 
 __all__ = [
-    "TRANSLATION_VERSION",
     "FALLBACK_TESSELLATION",
     "INTEGRATORS",
-    "STATUSES",
-    "MappingEntry",
-    "Mapping",
     "scene_dict",
     "mitsuba_scene",
+    "emission_scene",
     "shape_key",
+    "area_light_key",
     "shape_index_from_key",
     "translation_settings",
-    "register_emitters",
-    "WARN_SPOT",
 ]
-
-#: Changes whenever the translation (and so every reference rendered through it) changes.
-TRANSLATION_VERSION = "localillum-translate-2"  # 2: directly visible area emitters
 
 #: Tessellation level of the mesh that replaces a sphere/cylinder Mitsuba cannot represent exactly.
 FALLBACK_TESSELLATION = 512
@@ -101,91 +97,8 @@ INTEGRATORS = {
     "unshadowed": {"type": "unshadowed", "hide_emitters": True},
 }
 
-STATUSES = ("exact", "approximated", "not represented")
-
-WARN_SPOT = "localillum_warn_spot"
-
 # Similarity test tolerance on M^T M = s^2 I (relative).
 _SIMILARITY_TOL = 1e-9
-
-
-# ------------------------------------------------------------------------------------ Mapping
-
-
-@dataclass(frozen=True)
-class MappingEntry:
-    """How one scene item is represented: ``status`` in :data:`STATUSES`, ``note`` says how/why."""
-
-    item: str
-    status: str
-    note: str
-
-    def __post_init__(self) -> None:
-        if self.status not in STATUSES:
-            raise ValueError(f"MappingEntry {self.item!r}: status must be one of {STATUSES}, "
-                             f"got {self.status!r}")
-
-    def line(self) -> str:
-        return f"{self.item}: {self.status}: {self.note}"
-
-
-@dataclass(frozen=True)
-class Mapping:
-    """Item-by-item record of the translation of one scene (in scene order).
-
-    Items are named like the scene keys: ``camera``, ``shapes[0] (sphere 'ball')``,
-    ``materials.shiny``, ``lights[2] (spot)``, ``ambient``, ``background``, ``depth_cue``.
-    """
-
-    entries: tuple[MappingEntry, ...]
-    version: str = TRANSLATION_VERSION
-
-    @property
-    def exact(self) -> bool:
-        """True when every item is represented exactly."""
-        return all(entry.status == "exact" for entry in self.entries)
-
-    def with_status(self, status: str) -> tuple[MappingEntry, ...]:
-        return tuple(entry for entry in self.entries if entry.status == status)
-
-    @property
-    def approximations(self) -> tuple[MappingEntry, ...]:
-        return self.with_status("approximated")
-
-    @property
-    def not_represented(self) -> tuple[MappingEntry, ...]:
-        return self.with_status("not represented")
-
-    def __getitem__(self, item: str) -> MappingEntry:
-        """The entry whose item is ``item`` or starts with ``item + " "`` (``"shapes[0]"``)."""
-        for entry in self.entries:
-            if entry.item == item or entry.item.startswith(item + " "):
-                return entry
-        raise KeyError(item)
-
-    def notes(self) -> list[str]:
-        """One line per item that is not exact (empty when the mapping is exact)."""
-        return [entry.line() for entry in self.entries if entry.status != "exact"]
-
-    def to_json(self) -> dict:
-        return {"version": self.version,
-                "entries": [[entry.item, entry.status, entry.note] for entry in self.entries]}
-
-    @classmethod
-    def from_json(cls, data: dict) -> "Mapping":
-        try:
-            entries = tuple(MappingEntry(str(i), str(s), str(n)) for i, s, n in data["entries"])
-            return cls(entries, str(data["version"]))
-        except (KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"Mapping.from_json: not a mapping record ({error})") from None
-
-
-class _Recorder:
-    def __init__(self) -> None:
-        self.entries: list[MappingEntry] = []
-
-    def add(self, item: str, status: str, note: str) -> None:
-        self.entries.append(MappingEntry(item, status, note))
 
 
 # ------------------------------------------------------------------------------ small helpers
@@ -224,21 +137,31 @@ def _orthonormal_up(axis: np.ndarray) -> list[float]:
 
 def shape_key(index: int) -> str:
     """Dictionary key (and Mitsuba id) of scene shape ``index``."""
-    return f"shape_{index:04d}"
+    return f"{_SHAPE_PREFIX}{index:04d}"
 
 
+_SHAPE_PREFIX = "shape_"
 _AREA_PREFIX = "arealight_"
 
 
-def shape_index_from_key(key: str) -> int:
-    """Scene shape index of a Mitsuba shape id: >= 0 for scene shapes, -2 for area-light
-    rectangles (not shapes of the empirical scene), -1 for anything else."""
-    if key.startswith("shape_"):
-        try:
-            return int(key[len("shape_"):])
-        except ValueError:
-            return -1
-    return -2 if key.startswith(_AREA_PREFIX) else -1
+def area_light_key(k: int) -> str:
+    """Dictionary key (and Mitsuba id) of the rectangle of area light ``k`` (0-based among the
+    scene's area lights, in scene order)."""
+    return f"{_AREA_PREFIX}{k:04d}"
+
+
+def shape_index_from_key(key: str, shape_count: int) -> int:
+    """Surface id of a Mitsuba shape id, as the rasterizer numbers surfaces (docs/CONVENTIONS.md).
+
+    ``shape_NNNN`` (:func:`shape_key`) -> the scene shape index NNNN; ``arealight_KKKK``
+    (:func:`area_light_key`) -> ``shape_count + KKKK`` (shape_count = ``len(scene.shapes)``), the id
+    ``localillum.database.build_world`` gives area light K's rectangle; anything else -> -1.
+    """
+    for prefix, base in ((_SHAPE_PREFIX, 0), (_AREA_PREFIX, shape_count)):
+        if key.startswith(prefix):
+            digits = key[len(prefix):]
+            return base + int(digits) if digits.isdigit() else -1
+    return -1
 
 
 def translation_settings(scene: Scene, settings: RenderSettings | None) -> dict:
@@ -253,124 +176,10 @@ def translation_settings(scene: Scene, settings: RenderSettings | None) -> dict:
     return {}
 
 
-# ------------------------------------------------------------------------------------ emitters
-
-
-@functools.lru_cache(maxsize=None)
-def _emitter_classes(variant: str) -> dict[str, type]:
-    import drjit as dr
-
-    from reference.variant import VariantNamespace
-
-    ns = VariantNamespace(variant)
-
-    class WarnSpot(ns.Emitter):
-        """Warn spot light: I(theta) = I cos^n(theta) inside the cutoff half-angle, 0 outside.
-
-        theta is the angle to the spot axis (+z of ``to_world``, which must be rigid). A delta
-        position emitter like Mitsuba's ``spot``; only the direct-lighting interface is
-        implemented (``sample_direction``/``eval_direction``), which is what ``path`` and
-        ``unshadowed`` use; light tracing (``sample_ray``) is not supported.
-        Parameters: ``to_world``, ``intensity`` (RGB, W/sr on the axis), ``cutoff_angle``
-        (degrees, half-angle, default 20), ``exponent`` (n >= 0, default 0).
-        """
-
-        def __init__(self, props):
-            ns.Emitter.__init__(self, props)
-            self.m_flags = ns.EmitterFlags.DeltaPosition
-            to_world = props.get("to_world", ns.ScalarTransform4f())
-            matrix = np.array(to_world.matrix, dtype=np.float64)
-            axis = matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
-            self._position = matrix[:3, 3].copy()
-            self._axis = axis
-            self.position = ns.Point3f(*(float(c) for c in self._position))
-            self.axis = ns.Vector3f(*(float(c) for c in axis))
-            value = props.get("intensity", 1.0)
-            rgb = (float(value),) * 3 if isinstance(value, (int, float)) else tuple(float(c) for c in value)
-            self._rgb = rgb
-            self.intensity = ns.Color3f(*rgb)
-            self._cutoff = float(props.get("cutoff_angle", 20.0))
-            self._exponent = float(props.get("exponent", 0.0))
-            if not 0.0 < self._cutoff <= 90.0 or self._exponent < 0.0:
-                raise ValueError(f"{WARN_SPOT}: expected 0 < cutoff_angle <= 90 and exponent >= 0, "
-                                 f"got {self._cutoff}, {self._exponent}")
-            self.cos_cutoff = ns.Float(math.cos(math.radians(self._cutoff)))
-            self.exponent = ns.Float(self._exponent)
-
-        def _falloff(self, cos_theta):
-            # n = 0 gives 1 inside the cone (GL's pow(x, 0) = 1), as the rasterizer.
-            inside = cos_theta >= self.cos_cutoff
-            value = dr.power(dr.maximum(cos_theta, 0.0), self.exponent)
-            if self._exponent == 0.0:
-                value = ns.Float(1.0)
-            return dr.select(inside, value, 0.0)
-
-        def sample_direction(self, it, sample, active=True):
-            ds = dr.zeros(ns.DirectionSample3f)
-            to_light = self.position - it.p
-            dist2 = dr.squared_norm(to_light)
-            dist = dr.sqrt(dist2)
-            ds.p = self.position
-            ds.d = to_light / dist
-            ds.dist = dist
-            ds.pdf = 1.0
-            ds.delta = True
-            ds.time = it.time
-            ds.emitter = ns.EmitterPtr(self)
-            weight = self.intensity * self._falloff(-dr.dot(ds.d, self.axis)) / dist2
-            return ds, dr.select(active & (dist2 > 0.0), weight, 0.0)
-
-        def pdf_direction(self, it, ds, active=True):
-            return ns.Float(0.0)
-
-        def eval_direction(self, it, ds, active=True):
-            to_light = self.position - it.p
-            dist2 = dr.squared_norm(to_light)
-            cos_theta = -dr.dot(to_light, self.axis) / dr.sqrt(dist2)
-            return dr.select(active, self.intensity * self._falloff(cos_theta) / dist2, 0.0)
-
-        def eval(self, si, active=True):
-            return ns.Color3f(0.0)
-
-        def sample_ray(self, time, sample1, sample2, sample3, active=True):
-            raise NotImplementedError(f"{WARN_SPOT}: light tracing (sample_ray) is not supported")
-
-        def sample_position(self, time, sample, active=True):
-            raise NotImplementedError(f"{WARN_SPOT}: sample_position is not supported")
-
-        def bbox(self):
-            return ns.ScalarBoundingBox3f(ns.ScalarPoint3f(*(float(c) for c in self._position)))
-
-        def traverse(self, callback):
-            callback.put("intensity", self.intensity, ns.ParamFlags.NonDifferentiable)
-
-        def parameters_changed(self, keys):
-            pass
-
-        def to_string(self):
-            return (f"WarnSpot[position={self._position.tolist()}, axis={self._axis.tolist()}, "
-                    f"intensity={self._rgb}, cutoff_angle={self._cutoff}, exponent={self._exponent}]")
-
-    return {WARN_SPOT: WarnSpot}
-
-
-def register_emitters(mi) -> None:
-    """Register ``localillum_warn_spot`` for the current variant of ``mi``. Idempotent."""
-    from reference.variant import VariantNamespace, plugin_factory
-
-    variant = mi.variant()
-    if variant is None:
-        raise RuntimeError("register_emitters: no Mitsuba variant is set")
-    ns = VariantNamespace(variant)
-    for name, cls in _emitter_classes(variant).items():
-        ns.register_emitter(name, plugin_factory(cls))
-
-
-
 # ---------------------------------------------------------------------------------- materials
 
 
-def _material_bsdf(material: Material, record: _Recorder) -> dict:
+def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
     item = f"materials.{material.name}"
     k_d = np.asarray(material.k_d, dtype=np.float64)
     k_s = np.asarray(material.k_s, dtype=np.float64)
@@ -382,7 +191,6 @@ def _material_bsdf(material: Material, record: _Recorder) -> dict:
         note = f"diffuse, rho = k_d = {_fmt(k_d)}"
     else:
         phong = material.specular == "phong"
-        norm = 2.0 / (n + 2.0) if phong else 8.0 / (n + 8.0)
         model = ("modified Phong (localillum_phong), f_s = k_s (n+2)/(2 pi) cos^n(alpha)" if phong
                  else "normalised Blinn-Phong (localillum_blinn), f_s = k_s (n+8)/(8 pi) cos^n(theta_h)")
         if material.normalization == "physical":
@@ -390,15 +198,14 @@ def _material_bsdf(material: Material, record: _Recorder) -> dict:
             note = f"{model}, k_d = {_fmt(k_d)}, k_s = {_fmt(k_s)}, n = {n:g}"
         else:
             status = "approximated"
-            k_s_phys = k_s * norm
-            clamp = np.minimum(k_s_phys, np.maximum(1.0 - k_d, 0.0))
+            k_s_phys, lowered = physical_k_s(k_s, k_d, material.specular, n)
             factor = "2/(n+2)" if phong else "8/(n+8)"
+            scaled = k_s * classic_to_physical_factor(material.specular, n)
             note = (f"classic k_s (.)^n (no cos(theta_i), no reciprocal BRDF) -> {model} with "
-                    f"k_s' = {factor} k_s = {_fmt(k_s_phys)}: same lobe shape, same peak at normal "
+                    f"k_s' = {factor} k_s = {_fmt(scaled)}: same lobe shape, same peak at normal "
                     "incidence; away from it the classic lobe is 1/cos(theta_i) times brighter")
-            if np.any(clamp < k_s_phys):
-                note += f"; k_s' lowered to {_fmt(clamp)} so that k_d + k_s' <= 1"
-                k_s_phys = clamp
+            if lowered:
+                note += f"; k_s' lowered to {_fmt(k_s_phys)} so that k_d + k_s' <= 1"
             note += f"; k_d = {_fmt(k_d)}, n = {n:g}"
         if n == 0.0:
             status = "approximated"
@@ -464,7 +271,7 @@ def _fallback_mesh(scene: Scene, shape: Shape, mesh: TriangleMesh) -> TriangleMe
 
 
 def _shape_entry(mi, scene: Scene, index: int, shape: Shape, bsdf, settings: RenderSettings,
-                 record: _Recorder):
+                 record: MappingRecorder):
     key = shape_key(index)
     item = f"shapes[{index}] ({shape.kind} {shape.name!r})"
     matrix = np.asarray(shape.world_from_object, dtype=np.float64)
@@ -511,7 +318,7 @@ def _shape_entry(mi, scene: Scene, index: int, shape: Shape, bsdf, settings: Ren
 def _point_intensity(light: Light) -> tuple[np.ndarray, str, str]:
     """(I = pi I_p (/ c3 where that is exact) [W/sr], status, note) of a point or spot light."""
     c1, c2, c3 = (float(c) for c in light.attenuation)
-    intensity = math.pi * np.asarray(light.intensity, dtype=np.float64)
+    intensity = radiant_intensity(light.intensity)
     base = f"I = pi I_p = {_fmt(intensity)} W/sr"
     if c1 == 0.0 and c2 == 0.0 and not light.clamp:
         if c3 != 1.0:
@@ -536,7 +343,9 @@ def _spot_to_world(mi, light: Light):
                                           up=_orthonormal_up(axis))
 
 
-def _light_entries(mi, index: int, light: Light, record: _Recorder) -> dict:
+def _light_entries(mi, index: int, area_index: int, light: Light, record: MappingRecorder) -> dict:
+    """The dictionary entries of ``scene.lights[index]``; ``area_index``: its index among the
+    scene's area lights (its rectangle's id, :func:`area_light_key`), -1 if it is not one."""
     item = f"lights[{index}] ({light.kind})"
     key = f"light_{index:04d}"
     if light.kind == "point":
@@ -544,11 +353,11 @@ def _light_entries(mi, index: int, light: Light, record: _Recorder) -> dict:
         record.add(item, status, note)
         return {key: {"type": "point", "position": _vec(light.position), "intensity": _rgb(intensity)}}
     if light.kind == "directional":
-        irradiance = math.pi * np.asarray(light.intensity, dtype=np.float64)
-        record.add(item, "exact", f"directional: E = pi I_p = {_fmt(irradiance)} W/m^2, direction "
+        e = irradiance(light.intensity)
+        record.add(item, "exact", f"directional: E = pi I_p = {_fmt(e)} W/m^2, direction "
                    f"{_fmt(light.direction)} (the way light travels)")
         return {key: {"type": "directional", "direction": _vec(light.direction),
-                      "irradiance": _rgb(irradiance)}}
+                      "irradiance": _rgb(e)}}
     if light.kind == "spot":
         intensity, status, note = _point_intensity(light)
         to_world = _spot_to_world(mi, light)
@@ -574,15 +383,15 @@ def _light_entries(mi, index: int, light: Light, record: _Recorder) -> dict:
                    "draws it (an emission pass: path max_depth 1 without the environment); the "
                    "rasterizer lights the scene with N x N point samples of it, the reference "
                    "integrates it")
-        return {f"{_AREA_PREFIX}{index:04d}": {
+        return {area_light_key(area_index): {
             "type": "rectangle", "to_world": _transform(mi, matrix), "flip_normals": flip,
             "bsdf": {"type": "diffuse", "reflectance": _rgb([0.0, 0.0, 0.0])},
             "emitter": {"type": "area", "radiance": _rgb(light.intensity)},
-            "id": f"{_AREA_PREFIX}{index:04d}"}}
+            "id": area_light_key(area_index)}}
     raise ValueError(f"scene_dict: {item}: unknown light kind {light.kind!r}")  # pragma: no cover
 
 
-def _ambient_entry(scene: Scene, integrator: str, record: _Recorder) -> dict:
+def _ambient_entry(scene: Scene, integrator: str, record: MappingRecorder) -> dict:
     ambient = np.asarray(scene.ambient, dtype=np.float64)
     if not np.any(ambient > 0):
         return {}
@@ -633,17 +442,14 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
     dictionary holds instantiated meshes and BSDFs of that variant.
 
     Load with ``mi.load_dict(d, optimize=False)``. Shapes have the ids ``shape_0000``... in scene
-    order (:func:`shape_key`), area-light rectangles ``arealight_0000``... (by light index).
+    order (:func:`shape_key`), area-light rectangles ``arealight_0000``... (:func:`area_light_key`:
+    numbered among the area lights, so :func:`shape_index_from_key` gives the rasterizer's ids).
     """
-    from reference import register_plugins
-    from reference.variant import import_mitsuba
-
     mi = import_mitsuba(variant)
     register_plugins(mi)
-    register_emitters(mi)
     settings = settings or RenderSettings()
     name, integrator_dict = _integrator_dict(integrator)
-    record = _Recorder()
+    record = MappingRecorder()
     camera = scene.camera
     result: dict = {
         "type": "scene",
@@ -673,9 +479,12 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
     for index, shape in enumerate(scene.shapes):
         result[shape_key(index)] = _shape_entry(mi, scene, index, shape, bsdfs[shape.material],
                                                 settings, record)
+    area_lights = 0
     for index, light in enumerate(scene.lights):
         if light.kind != "ambient":
-            result.update(_light_entries(mi, index, light, record))
+            area_index = area_lights if light.kind == "area" else -1
+            area_lights += light.kind == "area"
+            result.update(_light_entries(mi, index, area_index, light, record))
     result.update(_ambient_entry(scene, name, record))
     background = np.asarray(scene.background, dtype=np.float64)
     record.add("background", "exact", f"background {_fmt(background)} composited where camera "
@@ -685,27 +494,23 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
         record.add("depth_cue", "not represented", f"depth cueing (front {cue.front:g}, back "
                    f"{cue.back:g}, s {cue.s_front:g}..{cue.s_back:g}, colour {_fmt(cue.colour)}) has "
                    "no physical counterpart (it would be a participating medium): rendered without")
-    return result, Mapping(tuple(record.entries))
+    return result, record.mapping()
 
 
 def emission_scene(scene: Scene, *, settings: RenderSettings | None = None, variant: str):
     """The scene's directly visible area emitters alone (``path`` with max_depth 1, no
     environment), or None without area lights. Integrators run with ``hide_emitters``, so this
     pass adds what the camera sees of the lights, as the rasterizer draws them."""
-    import mitsuba as mi
-
     if not any(light.kind == "area" for light in scene.lights):
         return None
     d, _ = scene_dict(scene, integrator={"type": "path", "max_depth": 1, "hide_emitters": False},
                       settings=settings, variant=variant)
     d.pop("ambient", None)
-    return mi.load_dict(d, optimize=False)
+    return import_mitsuba(variant).load_dict(d, optimize=False)
 
 
 def mitsuba_scene(scene: Scene, *, integrator, settings: RenderSettings | None = None,
                variant: str):
     """``(mi.Scene, Mapping)``: :func:`scene_dict` loaded with ``optimize=False``."""
-    import mitsuba as mi
-
     d, mapping = scene_dict(scene, integrator=integrator, settings=settings, variant=variant)
-    return mi.load_dict(d, optimize=False), mapping
+    return import_mitsuba(variant).load_dict(d, optimize=False), mapping

@@ -33,6 +33,7 @@ import ctypes.util
 import dataclasses
 import functools
 import glob
+import importlib
 import json
 import os
 import re
@@ -266,14 +267,14 @@ def _prepare_process_environment() -> str | None:
 
 
 def _available_variants() -> tuple[str, ...]:
-    import mitsuba  # importing is safe; only compiling a kernel can abort
+    import mitsuba  # lazy: Mitsuba is optional; importing is safe, only compiling a kernel can abort
 
     return tuple(mitsuba.variants())
 
 
 def _loaded_llvm_major() -> int:
     """Major version of the libLLVM this process's Dr.Jit loaded (-1: none)."""
-    import drjit
+    import drjit  # lazy: loads libLLVM, so only after the path is set (module docstring)
 
     return int(drjit.detail.llvm_version()[0])
 
@@ -355,7 +356,7 @@ def import_mitsuba(variant: str | None = None):
     same library the probe tested.
     """
     chosen = select_variant(variant)
-    import mitsuba as mi
+    import mitsuba as mi  # lazy: Mitsuba is optional, and must load after DRJIT_LIBLLVM_PATH is set
 
     if mi.variant() != chosen:
         mi.set_variant(chosen)
@@ -369,9 +370,7 @@ class VariantNamespace:
     ``BSDFContext`` and the flag enums live)."""
 
     def __init__(self, variant: str):
-        import importlib
-
-        import mitsuba
+        import mitsuba  # lazy: Mitsuba is optional
 
         self.variant = variant
         self._module = importlib.import_module(f"mitsuba.{variant}")

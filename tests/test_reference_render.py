@@ -11,9 +11,10 @@ import pytest
 from localillum_cli.main import main
 from localillum.imageio import read_exr
 from localillum.scene import parse_scene
-from reference.render import (DEFAULT_BATCHES, Reference, batch_plan, converge, relative_noise,
+from reference.mapping import Mapping
+from reference.render import (DEFAULT_BATCHES, batch_plan, converge, relative_noise,
                               render_reference)
-from reference.translate import Mapping
+from reference.result import Reference
 
 ROOT = Path(__file__).resolve().parents[1]
 

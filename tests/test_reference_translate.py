@@ -20,8 +20,8 @@ from comparison.metrics import mitsuba_variance_floor, z_test
 from localillum.scene import parse_scene
 from localillum.settings import RenderSettings
 from reference.render import render_reference
-from reference.translate import (FALLBACK_TESSELLATION, INTEGRATORS, Mapping, MappingEntry,
-                                 mitsuba_scene, scene_dict)
+from reference.mapping import Mapping, MappingEntry
+from reference.translate import FALLBACK_TESSELLATION, INTEGRATORS, mitsuba_scene, scene_dict
 
 
 def pinhole_directions(camera: dict, width: int, height: int, sub: int) -> np.ndarray:
