@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from localillum.imageio import write_png_preview
+from localillum.radiometry import REC709_LUMINANCE
 from localillum.render import render
 
 from .config import ReportConfig
@@ -26,7 +27,7 @@ __all__ = ["analyse_scene", "display_exposure", "CHAIN_METRICS"]
 #: Metrics of the table "each chain image against the GI reference".
 CHAIN_METRICS = ("relmse", "mse", "psnr", "ssim", "delta_e2000", "flip_hdr", "flip_ldr")
 
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+LUMINANCE = np.asarray(REC709_LUMINANCE)
 
 
 def display_exposure(radiance: np.ndarray, percentile: float = 99.0, target: float = 0.9) -> float:

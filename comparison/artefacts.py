@@ -18,6 +18,8 @@ import numpy as np
 import scipy.ndimage
 import scipy.special
 
+from localillum.radiometry import REC709_LUMINANCE
+
 __all__ = [
     "luminance",
     "MachBands",
@@ -46,7 +48,7 @@ __all__ = [
     "is_finite_bounded",
 ]
 
-REC709 = np.array([0.2126, 0.7152, 0.0722])
+REC709 = np.asarray(REC709_LUMINANCE)
 
 
 def luminance(image: np.ndarray) -> np.ndarray:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from localillum.radiometry import REC709_LUMINANCE
+
 from .results import write_text
 
 __all__ = ["save_figure", "gap_chart", "sweep_chart", "heatmap_figure", "step_maps_figure", "series_chart",
@@ -228,7 +230,7 @@ def step_maps_figure(steps: list[tuple[str, np.ndarray]], title: str):
     """
     from matplotlib.colors import Normalize
 
-    weights = np.array([0.2126, 0.7152, 0.0722])
+    weights = np.asarray(REC709_LUMINANCE)
     lum = [np.asarray(e, dtype=np.float64) @ weights for _, e in steps]
     stacked = np.abs(np.concatenate([m.ravel() for m in lum])) if lum else np.zeros(1)
     limit = float(np.percentile(stacked, 99.5)) if stacked.size else 1.0

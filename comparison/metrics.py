@@ -46,6 +46,7 @@ import scipy.ndimage
 import scipy.special
 
 from localillum.imageio import to_display_linear, to_display_srgb
+from localillum.radiometry import REC709_LUMINANCE
 
 __all__ = [
     "METRICS",
@@ -233,7 +234,7 @@ def delta_e2000(
 # a reference whose peak luminance is below ~FLT_EPSILON gives start > stop and flip-evaluator calls
 # exit() from C++, killing the whole process. Refuse such references well above that limit.
 _FLIP_MIN_PEAK_LUMINANCE = 1e-6
-_LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722])
+_LUMINANCE_WEIGHTS = np.asarray(REC709_LUMINANCE)
 
 
 def flip(

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from comparison.metrics import evaluate_metrics, flip_hdr, relmse
+from localillum.radiometry import REC709_LUMINANCE
 
 from .timing import Timing, time_call
 
@@ -234,7 +235,7 @@ def flip_exposure_bracket(truth: np.ndarray) -> tuple[float, float] | None:
     median is ~0, the bracket spans 20+ stops (20+ LDR-FLIP evaluations, seconds per image) and most
     of them judge an image that is black everywhere. None for an all-black reference.
     """
-    Y = np.asarray(truth, dtype=np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    Y = np.asarray(truth, dtype=np.float64) @ np.asarray(REC709_LUMINANCE)
     lit = Y[Y > 0]
     if lit.size == 0 or not lit.max() > 1e-6:
         return None

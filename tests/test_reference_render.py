@@ -210,3 +210,41 @@ def test_area_light_is_seen_by_the_camera_with_its_radiance_like_the_rasterizer(
     np.testing.assert_allclose(front.radiance[inside], raster.radiance[inside], rtol=1e-6)
     back = render_reference(scene(-3.0), "gi", spp=16, seed=1, cache_dir=None, progress=False)
     assert np.all(back.radiance == 0.0)  # one-sided emitter, black rectangle
+
+
+def test_area_light_surface_ids_agree_with_the_rasterizer():
+    """One id scheme on both sides (docs/CONVENTIONS.md): area light k (0-based among the scene's
+    area lights, in scene order) has surface id len(scene.shapes) + k, here 2 and 3 although the
+    area lights are lights[1] and lights[3] (a point and an ambient light sit between them)."""
+    from comparison.metrics import silhouette_band
+    from localillum import RenderSettings, render
+    from reference.render import render_aovs
+
+    scene = parse_scene({
+        "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 50, "width": 48, "height": 32},
+        "materials": {"d": {"k_d": 0.5}},
+        "shapes": [{"type": "sphere", "material": "d", "radius": 0.6, "center": [0, 0, 0]},
+                   {"type": "rectangle", "material": "d",
+                    "transform": [{"scale": [4.0, 3.0, 1.0]}, {"translate": [0, 0, -1.5]}]}],
+        "lights": [{"type": "point", "intensity": 1.0, "position": [0, 3, 3]},
+                   {"type": "area", "radiance": 2.0,
+                    "transform": [{"scale": 0.4}, {"translate": [-1.4, 0.6, 0.5]}]},
+                   {"type": "ambient", "intensity": 0.1},
+                   {"type": "area", "radiance": 3.0,
+                    "transform": [{"scale": 0.4}, {"translate": [1.4, -0.6, 0.5]}]}],
+    })
+    settings = RenderSettings()
+    image = render(scene, settings)
+    aovs = render_aovs(scene, settings)
+    assert aovs.shape.dtype == np.int32 and aovs.shape.shape == (32, 48)
+    seen = set(np.unique(aovs.shape).tolist())
+    assert {0, 1, 2, 3} <= seen and -2 not in seen
+    assert set(np.unique(image.shape).tolist()) == seen
+    # Away from silhouettes (the sphere is tessellated on one side only) the ids are the same.
+    keep = ~(silhouette_band(image.shape, 1) | silhouette_band(aovs.shape, 1))
+    assert keep.sum() > 0.6 * keep.size
+    np.testing.assert_array_equal(aovs.shape[keep], image.shape[keep])
+    for k in (2, 3):
+        assert (keep & (aovs.shape == k)).sum() >= 9  # each rectangle covers a 3 x 3 core or more
+    # Area-light rectangles are exact Mitsuba rectangles: no rasterizer triangle numbers.
+    assert (aovs.triangle[aovs.shape >= 2] == -1).all()
