@@ -348,6 +348,7 @@ def _illuminate_source(lights: tuple[Light, ...], local_viewer: bool, specular: 
              "    vec3 v = " + ("normalize(-p);" if local_viewer else "vec3(0.0, 0.0, 1.0);"),
              "    vec3 L = u_k_a * u_ambient;",
              "    vec3 l; float w; float nl;"]
+    # Lobe factors written again on purpose (not localillum.radiometry): GL is an independent check.
     if specular == "phong":
         lobe_base = "max(2.0 * nl * dot(n, v) - dot(l, v), 0.0)"
         factor = "(u_shininess + 2.0) / 2.0 * nl"

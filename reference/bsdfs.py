@@ -67,6 +67,7 @@ from reference.variant import VariantNamespace, plugin_factory
 PHONG = "localillum_phong"
 BLINN = "localillum_blinn"
 
+# Written here again on purpose, not from localillum.radiometry: the BSDFs are an independent check.
 #: Blinn-Phong specular normalisations: n (a Dr.Jit or Python float) -> factor.
 BLINN_NORMALIZATIONS = {
     "approximate": lambda n: (n + 8.0) / (8.0 * math.pi),
