@@ -15,9 +15,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_light_unit_mappings():
     i_p = np.array([1.0, 0.5, 2.0])
-    np.testing.assert_array_equal(radiometry.radiant_intensity(i_p), np.array([math.pi, math.pi / 2, 2 * math.pi]))
-    np.testing.assert_array_equal(radiometry.irradiance(i_p), np.array([math.pi, math.pi / 2, 2 * math.pi]))
-    np.testing.assert_allclose(radiometry.empirical_intensity(radiometry.radiant_intensity(i_p)), i_p, rtol=1e-15)
+    expected = np.array([math.pi, math.pi / 2, 2 * math.pi])
+    np.testing.assert_array_equal(radiometry.radiant_intensity(i_p), expected)
+    np.testing.assert_array_equal(radiometry.irradiance(i_p), expected)
+    np.testing.assert_allclose(radiometry.empirical_intensity(expected), i_p, rtol=1e-15)
     assert radiometry.radiant_intensity(2.0).dtype == np.float64
 
 

@@ -2,7 +2,8 @@
 
 Nothing here imports the code under test (``reference``): these are the
 independent formulas that the BSDF and integrator tests compare Mitsuba
-against (they do not use ``localillum.radiometry`` either, on purpose). The tests at the bottom check the helpers themselves (quadratures
+against (they do not use ``localillum.radiometry`` either, on purpose). The
+tests at the bottom check the helpers themselves (quadratures
 against derived closed forms, the camera model against Mitsuba's sensor).
 
 Directions are (N, 3) float64 arrays in the local shading frame (z = normal)
