@@ -170,6 +170,7 @@ def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, varia
             sum_d2 += samples * d * d
             coverage += samples * alpha
             bar.update(samples)
+    assert shift is not None  # batch_plan gives at least two batches
     mean = shift + sum_d / total
     spread = np.maximum(sum_d2 - sum_d * sum_d / total, 0.0)
     variance_of_mean = spread / ((len(plan) - 1) * total)

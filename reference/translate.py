@@ -187,7 +187,7 @@ def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
     notes: list[str] = []
     status = "exact"
     if not np.any(k_s > 0):
-        bsdf = {"type": "diffuse", "reflectance": _rgb(k_d)}
+        bsdf: dict[str, object] = {"type": "diffuse", "reflectance": _rgb(k_d)}
         note = f"diffuse, rho = k_d = {_fmt(k_d)}"
     else:
         phong = material.specular == "phong"
