@@ -67,6 +67,7 @@ from reference.variant import VariantNamespace, plugin_factory
 PHONG = "localillum_phong"
 BLINN = "localillum_blinn"
 
+# Written here again on purpose, not from localillum.radiometry: the BSDFs are an independent check.
 #: Blinn-Phong specular normalisations: n (a Dr.Jit or Python float) -> factor.
 BLINN_NORMALIZATIONS = {
     "approximate": lambda n: (n + 8.0) / (8.0 * math.pi),
@@ -121,7 +122,7 @@ def bsdf_classes(variant: str) -> dict[str, type]:
     types of that variant, so they keep working if another variant is set
     later in the same process.
     """
-    import drjit as dr
+    import drjit as dr  # lazy: Mitsuba/Dr.Jit are optional and load only when a plugin is needed
 
     ns = VariantNamespace(variant)
     flags = ns.BSDFFlags
