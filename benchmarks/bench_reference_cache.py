@@ -29,7 +29,7 @@ _RENDER_CHILD = r"""
 import json, statistics, sys, time, warnings
 warnings.simplefilter("ignore")
 sys.path.insert(0, sys.argv[1])
-from localillum.scene import load_scene
+from localillum.scenefile import load_scene
 from reference.render import render_reference
 scene_path, variant, size, low, high, repeats = sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
 scene = load_scene(scene_path).with_camera(width=size, height=size)
@@ -55,7 +55,7 @@ import json, sys, time, warnings
 warnings.simplefilter("ignore")
 start = time.perf_counter()
 sys.path.insert(0, sys.argv[1])
-from localillum.scene import load_scene
+from localillum.scenefile import load_scene
 from reference.render import render_reference
 scene = load_scene(sys.argv[2]).with_camera(width=int(sys.argv[4]), height=int(sys.argv[4]))
 loaded = time.perf_counter()

@@ -19,6 +19,7 @@ from .config import ReportConfig
 from .gap import CHAIN_NAMES, ChainImage, decompose, fit_ambient
 from .results import read_json, to_jsonable, write_json
 from .scene_variants import physical_scene, with_ambient
+from .study import study_of
 from .sweep import SweepPoint, metric_result, rasterizer_grid, summarise, time_and_measure, with_secondary_metrics
 
 __all__ = ["analyse_scene", "display_exposure", "CHAIN_METRICS"]
@@ -276,7 +277,7 @@ def analyse_scene(scene, config: ReportConfig, references, scene_dir: Path, stag
         "figures": figures,
         "notes": notes,
         "settings": {"chosen": chosen.to_dict(), "fine": config.fine.to_dict(),
-                     "study": _study_dict(scene.study)},
+                     "study": _study_dict(study_of(scene))},
     })
 
 

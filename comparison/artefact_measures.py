@@ -1,6 +1,6 @@
 """Artefact measures and stability sweeps on the report pages, where a scene calls for them.
 
-A scene names its measures in ``[study] measures`` (:data:`localillum.scene.MEASURES`); each name
+A scene names its measures in ``[study] measures`` (:data:`comparison.study.MEASURES`); each name
 maps to a function in :data:`MEASURES` that renders what it needs at the report's size, applies
 the pure measures of :mod:`comparison.artefacts` and returns a section for the page:
 ``{"name", "title", "method", "table": {"columns", "rows"}, "headline", "figure", "values"}``
@@ -26,6 +26,7 @@ from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .scene_variants import physical_scene, scene_variant
+from .study import study_of
 
 __all__ = ["MEASURES", "ArtefactContext", "scene_artefacts"]
 
@@ -61,7 +62,7 @@ class ArtefactContext:
         return np.asarray(self.references["unshadowed"].radiance, dtype=np.float64)
 
     def levels(self) -> list[int]:
-        return sorted(set(self.scene.study.tessellation_levels))
+        return sorted(set(study_of(self.scene).tessellation_levels))
 
     def figure(self, name: str, x, series: dict, *, xlabel: str, ylabel: str, title: str,
                logx: bool = False, logy: bool = False) -> dict:
@@ -87,7 +88,7 @@ def _finite(values) -> bool:
 
 def mach_bands(ctx: ArtefactContext) -> dict:
     scene = ctx.scene
-    row = scene.study.scan_row
+    row = study_of(scene).scan_row
     if row < 0:
         row = scene.camera.height // 2
     else:
@@ -495,7 +496,7 @@ def scene_artefacts(ctx: ArtefactContext) -> dict | None:
     """The artefact section of one scene: {"measures": [...], "notes": [...]}, or None when the
     scene's study names no measure. A measure that fails is reported with its traceback; the
     others still run."""
-    names = list(ctx.scene.study.measures)
+    names = list(study_of(ctx.scene).measures)
     if not names:
         return None
     measures, notes = [], []

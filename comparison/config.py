@@ -2,7 +2,7 @@
 
 What comes from the scene
 -------------------------
-A scene's optional ``[study]`` table (:class:`localillum.scene.Study`) says how the report studies
+A scene's optional ``[study]`` table (:class:`comparison.study.Study`) says how the report studies
 it: the judged empirical configuration (shading, tessellation, normals: image I0 of the gap
 chain), the tessellation levels of its sweep and refinement measures, its relMSE error budget and
 the artefact measures its page shows. Without the table the parser's defaults apply (Gouraud,
@@ -24,15 +24,15 @@ time and are cached, so a second run takes seconds.
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
+from localillum.hashing import stable_hash
 from localillum.settings import RenderSettings
 
 from .stability import EMPIRICAL_SWEEPS, StabilityConfig
+from .study import study_of
 
 __all__ = ["ReportConfig", "default_config", "quick_config", "DEFAULT_SCENE_BUDGETS",
            "DEFAULT_STABILITY", "QUICK_STABILITY", "STABILITY_REFERENCES"]
@@ -117,17 +117,17 @@ class ReportConfig:
 
     def budget_for(self, scene) -> float:
         """The relMSE budget of one scene: the report override, else its ``study.error_budget``."""
-        return dict(self.scene_budgets).get(scene.name, scene.study.error_budget)
+        return dict(self.scene_budgets).get(scene.name, study_of(scene).error_budget)
 
     def chosen_for(self, scene) -> RenderSettings:
         """The judged empirical configuration (I0): the scene's study, other options as ``fine``."""
-        study = scene.study
+        study = study_of(scene)
         return self.fine.replace(shading=study.shading, tessellation=study.tessellation,
                                  normals=study.normals)
 
     def sweep_levels(self, scene) -> tuple[int, ...]:
         """The tessellation levels of the scene's sweep (see the class docstring)."""
-        levels = sorted(set(scene.study.tessellation_levels))
+        levels = sorted(set(study_of(scene).tessellation_levels))
         if len(levels) <= self.max_sweep_levels:
             return tuple(levels)
         picks = np.unique(np.round(np.linspace(0, len(levels) - 1, self.max_sweep_levels)).astype(int))
@@ -149,13 +149,13 @@ class ReportConfig:
         data = self.to_dict()
         for key in ("stability", "stability_sweeps", "stability_references"):
             data.pop(key)
-        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+        return stable_hash(data)
 
     def stability_digest(self) -> str:
         """SHA-256 of the stability options (part of the Stability page's inputs hash)."""
         data = {"stability": asdict(self.stability), "sweeps": list(self.stability_sweeps),
                 "references": list(self.stability_references)}
-        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+        return stable_hash(data)
 
 
 def default_config() -> ReportConfig:

@@ -34,8 +34,6 @@ e.g. for tests.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import platform
 import sys
@@ -43,6 +41,8 @@ import time
 import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
+
+from localillum.hashing import stable_hash
 
 from .config import ReportConfig, default_config, quick_config
 from .results import code_digest, read_json, write_json, write_text
@@ -266,7 +266,7 @@ def _inputs(job: SceneJob, scene, config: ReportConfig, env: dict, reference_inf
 
 
 def _hash(inputs: dict) -> str:
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+    return stable_hash(inputs)
 
 
 def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: References, env: dict) -> dict:
@@ -297,7 +297,7 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         stage("load")
         if job.path is None:
             raise FileNotFoundError(job.problem)
-        from localillum.scene import load_scene
+        from localillum.scenefile import load_scene
 
         from .scene_variants import resized_scene
 

@@ -1,38 +1,32 @@
-"""Modified copies of a scene, built by editing a copy of ``scene.raw`` and re-validating it.
+"""Modified copies of a scene, built by editing the scene's table and re-validating it.
 
-Every variant goes through :func:`localillum.scene.parse_scene`, so it is validated like a file and
+The table is :func:`localillum.scenefile.scene_table` (the scene written back as a fresh dict,
+mesh files by absolute path, so the variant does not depend on the working directory). Every
+variant goes through :func:`localillum.scenefile.parse_scene`, so it is validated like a file and
 its ``content_hash`` describes what is actually rendered (the reference cache keys on it).
-Mesh files are passed by absolute path (``Shape.file``), so the variant does not depend on the
-working directory.
 """
 
 from __future__ import annotations
 
-import copy
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-from localillum.scene import Scene, parse_scene
+from localillum.scene import Scene
+from localillum.scenefile import parse_scene, scene_table
 
 __all__ = ["scene_variant", "physical_scene", "with_ambient", "resized_scene", "has_area_light"]
 
 
-def _editable_raw(scene: Scene) -> dict:
-    raw = copy.deepcopy(scene.raw)
-    for shape_raw, shape in zip(raw.get("shapes", []), scene.shapes):
-        if shape.file is not None:
-            shape_raw["file"] = str(shape.file)
-    return raw
-
-
-def scene_variant(scene: Scene, label: str, edit) -> Scene:
-    """``edit(raw)`` (in place) on a copy of the scene's raw table, then parse it again.
+def scene_variant(scene: Scene, label: str, edit: Callable[[dict[str, Any]], None]) -> Scene:
+    """``edit(table)`` (in place) on a fresh copy of the scene's table, then parse it again.
 
     label: appended to ``scene.source`` so that an error in the edited scene names the variant.
     """
-    raw = _editable_raw(scene)
-    edit(raw)
-    return parse_scene(raw, source=f"{scene.source} [{label}]")
+    table = scene_table(scene)
+    edit(table)
+    return parse_scene(table, source=f"{scene.source} [{label}]")
 
 
 def physical_scene(scene: Scene) -> tuple[Scene, list[str]]:

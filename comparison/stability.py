@@ -42,7 +42,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from comparison.artefacts import is_finite_bounded, max_relative_jump
-from localillum.scene import Scene, parse_scene
+from localillum.scene import Scene
+from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 
 __all__ = [

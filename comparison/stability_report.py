@@ -22,13 +22,13 @@ the status is "failed" so the next run retries); a failed check is a result, not
 
 from __future__ import annotations
 
-import hashlib
 import html
-import json
 import time
 import traceback
 from dataclasses import asdict
 from pathlib import Path
+
+from localillum.hashing import stable_hash
 
 from .config import ReportConfig
 from .results import code_digest, read_json, write_json, write_text
@@ -60,7 +60,7 @@ def stability_inputs(config: ReportConfig, env: dict, reference_info: dict) -> d
 
 
 def _hash(inputs: dict) -> str:
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+    return stable_hash(inputs)
 
 
 def _empirical(name: str, cfg, directory: Path) -> dict:

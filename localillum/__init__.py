@@ -12,7 +12,8 @@ No Mitsuba import happens anywhere in this package; the physical side lives in `
 
 from .output import save_image
 from .render import Image, render
-from .scene import Scene, SceneError, load_scene, parse_scene
+from .scene import Scene, SceneError
+from .scenefile import load_scene, parse_scene
 from .settings import RenderSettings
 
 __all__ = ["Image", "RenderSettings", "Scene", "SceneError", "load_scene", "parse_scene", "render",

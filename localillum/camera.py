@@ -29,8 +29,7 @@ __all__ = [
 
 def view_from_world(camera: Camera) -> np.ndarray:
     """(4, 4) float64 rigid transform world -> view, with Mitsuba's look-at (left = up x forward)."""
-    forward = camera.target - camera.origin
-    forward = forward / np.linalg.norm(forward)
+    forward = camera.forward
     right = np.cross(forward, camera.up)
     right = right / np.linalg.norm(right)
     up = np.cross(right, forward)

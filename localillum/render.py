@@ -98,7 +98,7 @@ def render(scene: Scene, settings: RenderSettings | None = None,
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model
-    forward = (camera.target - camera.origin) / np.linalg.norm(camera.target - camera.origin)
+    forward = camera.forward
     context = ShadingContext(world, expand_lights(scene, settings), scene.ambient, eye, -forward,
                              front, settings, world_from_raster(camera), camera.width)
     shaded = shade(fragments, context)

@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(path: Path, width: int | None, height: int | None):
-    from localillum.scene import load_scene
+    from localillum.scenefile import load_scene
 
     scene = load_scene(path)
     changes = {k: v for k, v in (("width", width), ("height", height)) if v is not None}

@@ -24,8 +24,6 @@ Default directory: ``$LOCALILLUM_CACHE`` or ``~/.cache/localillum`` (:func:`defa
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import warnings
 from pathlib import Path
@@ -33,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from localillum.imageio import ImageFileError, read_exr, write_exr
+from localillum.hashing import stable_hash
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 from reference.translate import TRANSLATION_VERSION, Mapping, translation_settings
@@ -78,7 +77,7 @@ def reference_key(scene: Scene, integrator: str, spp: int, seed: int, variant: s
         "translation": TRANSLATION_VERSION,
         "settings": translation_settings(scene, settings),
     }
-    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
+    return stable_hash(record)
 
 
 def cache_path(cache_dir, key: str) -> Path:

@@ -394,8 +394,7 @@ def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
     shape_index = np.where(valid, shape_index, -1)
     prim = np.where(valid, prim, -1)
     camera = scene.camera
-    forward = np.asarray(camera.target, np.float64) - np.asarray(camera.origin, np.float64)
-    forward /= np.linalg.norm(forward)
+    forward = camera.forward
     depth = np.where(valid, (p - np.asarray(camera.origin, np.float64)) @ forward, np.inf)
     triangle = np.full(valid.shape, -1, dtype=np.int64)
     if scene.shapes:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from localillum.camera import clip_from_view, project_points, view_from_world
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 
 
 def mitsuba_pinhole(origin, target, up, fov_deg, fov_axis, width, height, p):

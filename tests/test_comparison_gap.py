@@ -12,7 +12,7 @@ import pytest
 from comparison.gap import ChainImage, decompose, fit_ambient, relmse_weights
 from comparison.scene_variants import physical_scene, with_ambient
 from comparison.metrics import mse, relmse
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 
 
 def _chain(images, variances=None):

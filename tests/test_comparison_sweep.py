@@ -21,7 +21,7 @@ from comparison.sweep import (
     summarise,
 )
 from comparison.timing import time_call
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 
 TIMES = [1.0, 2.0, 3.0, 4.0, 0.5, 2.0, 5.0, 4.0]
 ERRORS = [10.0, 5.0, 7.0, 1.0, 20.0, 5.0, 1.0, 3.0]
@@ -131,7 +131,7 @@ def test_rasterizer_grid_size_and_area_samples():
                          "lights": [{"type": "point", "position": [0, 0, 3], "intensity": 1}]})
     grid = rasterizer_grid(config, plain)
     levels = config.sweep_levels(plain)
-    # the study defaults of localillum.scene.Study are 4..128 (6 levels): 5 are kept, ends included
+    # the study defaults of comparison.study.Study are 4..128 (6 levels): 5 are kept, ends included
     assert len(levels) == config.max_sweep_levels == 5 and levels[0] == 4 and levels[-1] == 128
     assert set(levels) <= {4, 8, 16, 32, 64, 128}
     assert len(grid) == len(config.sweep_shading) * len(levels) * len(config.sweep_local_viewer)

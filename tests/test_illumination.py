@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 from localillum.database import MaterialTable, material_table
 from localillum.illumination import SPOT_FALLOFFS, attenuation, depth_cue, illuminate
 from localillum.lights import area_light_samples, expand_lights
-from localillum.scene import DepthCue, Light, parse_scene
+from localillum.scene import DepthCue, Light
+from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 
 UP = np.array([0.0, 0.0, 1.0])

@@ -26,7 +26,7 @@ from scipy import ndimage
 from localillum import render
 from localillum.camera import view_from_world
 from localillum.database import build_world
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 from peers import opengl
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 from reference.cache import (CACHE_ENV, CacheWarning, cache_path, default_cache_dir,
                              read_reference_exr, reference_key, write_reference_exr)

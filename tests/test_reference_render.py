@@ -10,7 +10,7 @@ import pytest
 
 from localillum_cli.main import main
 from localillum.imageio import read_exr
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 from reference.render import (DEFAULT_BATCHES, Reference, batch_plan, converge, relative_noise,
                               render_reference)
 from reference.translate import Mapping

@@ -17,7 +17,7 @@ import pytest
 from localillum.camera import project_points
 from localillum.database import build_world
 from comparison.metrics import mitsuba_variance_floor, z_test
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 from reference.render import render_reference
 from reference.translate import (FALLBACK_TESSELLATION, INTEGRATORS, Mapping, MappingEntry,

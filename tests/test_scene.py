@@ -5,7 +5,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from localillum.scene import SceneError, load_scene, parse_scene
+from localillum.scene import SceneError
+from localillum.scenefile import load_scene, parse_scene
 
 BASE = """
 [camera]

@@ -14,7 +14,7 @@ import pytest
 
 from localillum.camera import project_points
 from localillum.database import build_world
-from localillum.scene import load_scene
+from localillum.scenefile import load_scene
 from localillum.settings import RenderSettings
 
 SCENES_DIR = Path(__file__).resolve().parents[1] / "scenes"

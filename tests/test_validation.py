@@ -32,7 +32,7 @@ import pytest
 
 from localillum import RenderSettings, render
 from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
-from localillum.scene import parse_scene
+from localillum.scenefile import parse_scene
 from reference.render import render_aovs, render_reference
 
 EXTERNAL = Path(__file__).resolve().parents[1].parent / "shared" / "external"
