@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frozen import lock_arrays
+
 __all__ = ["ClippedTriangles", "clip_triangles", "GUARD_BAND", "CLIP_PLANES"]
 
 GUARD_BAND = 16.0
@@ -34,7 +36,7 @@ CLIP_PLANES = np.array([
 ])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClippedTriangles:
     """Triangles inside the clip volume (T of them).
 
@@ -46,6 +48,9 @@ class ClippedTriangles:
     p_clip: np.ndarray
     source_face: np.ndarray
     weights: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)
 
 
 def clip_triangles(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) -> ClippedTriangles:

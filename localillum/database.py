@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frozen import lock_arrays
 from .meshio import TriangleMesh, read_mesh
 from .scene import Scene
 from .settings import RenderSettings
@@ -21,7 +22,7 @@ __all__ = ["MaterialTable", "WorldGeometry", "build_world", "material_table", "s
            "vertex_normals", "face_normals"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MaterialTable:
     """Materials as arrays, indexed by material id (M materials).
 
@@ -41,8 +42,11 @@ class MaterialTable:
     two_sided: np.ndarray
     emission: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        lock_arrays(self)
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class WorldGeometry:
     """All triangles of a scene in the world frame.
 
@@ -61,6 +65,9 @@ class WorldGeometry:
     face_material: np.ndarray
     face_shape: np.ndarray
     materials: MaterialTable
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)
 
     @property
     def triangle_count(self) -> int:

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .frozen import lock_arrays
+
 __all__ = ["MeshError", "TriangleMesh", "read_mesh", "read_obj", "read_ply", "check_mesh"]
 
 
@@ -22,7 +24,7 @@ class MeshError(ValueError):
     """A mesh file is missing, malformed, empty or not a manifold triangle mesh."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TriangleMesh:
     """Indexed triangle mesh in its object frame.
 
@@ -34,6 +36,9 @@ class TriangleMesh:
     positions: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)
 
 
 def read_mesh(path: str | os.PathLike) -> TriangleMesh:

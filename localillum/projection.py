@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import clip_from_view, raster_from_ndc, view_from_world
+from .frozen import lock_arrays
 from .scene import Camera
 
 __all__ = ["ClipVertices", "ScreenTriangles", "to_clip", "to_raster", "SUBPIXEL_BITS"]
@@ -20,19 +21,20 @@ __all__ = ["ClipVertices", "ScreenTriangles", "to_clip", "to_raster", "SUBPIXEL_
 SUBPIXEL_BITS = 8
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClipVertices:
     """Vertices after the viewing transform.
 
-    p_view: (V, 3) float64 view-frame positions (x right, y up, camera looks down -z).
     p_clip: (V, 4) float64 homogeneous clip coordinates, w = -z_view.
     """
 
-    p_view: np.ndarray
     p_clip: np.ndarray
 
+    def __post_init__(self) -> None:
+        lock_arrays(self)
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class ScreenTriangles:
     """Clipped triangles in raster space, ready for the rasterizer (T triangles).
 
@@ -55,6 +57,9 @@ class ScreenTriangles:
     source_face: np.ndarray
     weights: np.ndarray
 
+    def __post_init__(self) -> None:
+        lock_arrays(self)
+
 
 def to_clip(p_world: np.ndarray, camera: Camera) -> ClipVertices:
     """Apply view_from_world and clip_from_view. p_world: (V, 3) float64, world frame."""
@@ -66,7 +71,7 @@ def to_clip(p_world: np.ndarray, camera: Camera) -> ClipVertices:
     p_clip[:, 1] = clip[1, 1] * p_view[:, 1]
     p_clip[:, 2] = clip[2, 2] * p_view[:, 2] + clip[2, 3]
     p_clip[:, 3] = -p_view[:, 2]
-    return ClipVertices(p_view, p_clip)
+    return ClipVertices(p_clip)
 
 
 def to_raster(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray,

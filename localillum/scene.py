@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .frozen import read_only
 from .hashing import stable_hash
 
 __all__ = [
@@ -43,7 +44,6 @@ __all__ = [
     "Shape",
     "DepthCue",
     "Scene",
-    "read_only",
     "freeze_table",
     "thaw_table",
 ]
@@ -59,13 +59,6 @@ class SceneError(ValueError):
         self.source = source
         self.key = key
         super().__init__(f"{source}: {key}: {message}")
-
-
-def read_only(value: Any, dtype: Any = np.float64) -> np.ndarray:
-    """A read-only copy of ``value`` as an array of ``dtype`` (the caller's array stays writable)."""
-    array = np.array(value, dtype=dtype, copy=True)
-    array.setflags(write=False)
-    return array
 
 
 def freeze_table(value: Any) -> Any:
