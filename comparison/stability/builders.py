@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from localillum.render import render
-from localillum.scene import Scene, parse_scene
+from localillum.scene import Scene
+from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 
 from .pinhole import _Pinhole, _plane_points
