@@ -325,7 +325,12 @@ class SweepResult:
 
 
 def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 0.0) -> SweepResult:
-    """Pareto front, budget pick and crossover of a list of measured points."""
+    """Pareto front, budget pick and crossover of a list of measured points.
+
+    noise_floor: the reference's own relMSE (finite, >= 0); recorded, it does not move the choice.
+    """
+    if not (math.isfinite(noise_floor) and noise_floor >= 0):
+        raise ValueError(f"summarise: noise_floor {noise_floor!r} must be a finite relMSE >= 0")
     times = [p.seconds for p in points]
     errors = [p.relmse for p in points]
     return SweepResult(tuple(points), tuple(pareto_front(times, errors)), budget,
