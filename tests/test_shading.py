@@ -156,3 +156,12 @@ def test_no_specular_where_the_light_is_behind_the_surface(tmp_path: Path, specu
     l, v = unit(light - p), unit(-p)
     assert float(np.array([0.0, 0.0, 1.0]) @ unit(l + v)) > 0.1  # the gate matters
     check(image, lambda p, bary: K_A * I_A)
+
+
+def test_gouraud_two_sided_back_face_lights_vertices_with_flipped_normals(tmp_path: Path) -> None:
+    # As the Phong case above, but the vertex colours are computed once per corner with the
+    # negated file normals (= NORMALS) and then interpolated.
+    back = scene(tmp_path, order=(0, 2, 1), normal_sign=-1.0, two_sided=True)
+    image = render(back, RenderSettings(shading="gouraud", culling=True, threads=1))
+    colours = np.array([local_model(VERTICES[k], NORMALS[k], unit(-VERTICES[k])) for k in range(3)])
+    check(image, lambda p, bary: float(bary @ colours))
