@@ -82,7 +82,7 @@ def emitter_mask(image, scene) -> np.ndarray | None:
     """
     import scipy.ndimage
 
-    mask = np.asarray(image.shape) >= len(scene.shapes)
+    mask = np.asarray(image.shape_id) >= len(scene.shapes)
     if not mask.any():
         return None
     return scipy.ndimage.binary_dilation(mask, iterations=1)

@@ -137,7 +137,7 @@ def highlight(ctx: ArtefactContext) -> dict:
     rows, values = [], {}
     series: dict = {}
     for index in glossy:
-        mask = scipy.ndimage.binary_erosion(fine.shape == index, iterations=1)
+        mask = scipy.ndimage.binary_erosion(fine.shape_id == index, iterations=1)
         if not mask.any() or not (art.luminance(truth)[mask] > 0).any():
             continue
         name = scene.shapes[index].name
@@ -181,7 +181,7 @@ def silhouette(ctx: ArtefactContext) -> dict:
     rows, sums, mismatches = [], [], []
     for level in levels:
         image = ctx.render(ctx.chosen.replace(tessellation=level))
-        result = art.silhouette_band_error(image.radiance, truth, image.shape, ids_reference, width=2)
+        result = art.silhouette_band_error(image.radiance, truth, image.shape_id, ids_reference, width=2)
         rows.append([level, result.mismatched, result.mean_abs, result.sum_abs, result.band_pixels])
         sums.append(result.sum_abs)
         mismatches.append(result.mismatched)

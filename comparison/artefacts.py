@@ -322,7 +322,7 @@ def silhouette_band_error(test: np.ndarray, reference: np.ndarray, ids_test: np.
     (every pixel within ``width`` pixels, Chebyshev, of a pixel carrying another id) and of every
     pixel whose id differs between test and reference, so both outlines and the whole region
     between them count however far the silhouette moved. Ids are coverage masks (bool) or
-    per-object ids with -1 for background, such as ``Image.shape``; do not pass ``Image.triangle``,
+    per-object ids with -1 for background, such as ``Image.shape_id``; do not pass ``Image.face``,
     whose ids change at every triangle edge. Against tessellation level n, an inscribed polygon's
     area deficit falls as n^-2 (:func:`fit_convergence_order`).
 

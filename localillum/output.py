@@ -14,13 +14,13 @@ __all__ = ["save_image", "image_channels"]
 
 def image_channels(image: Image) -> dict[str, np.ndarray]:
     """EXR layers of a frame: RGB radiance, Z view depth (inf where empty), N world normal,
-    ``ID`` = triangle index + 1 (uint32, 0 where empty), ``shape_id`` = shape index + 1."""
+    ``ID`` = world face index + 1 (uint32, 0 where empty), ``shape_id`` = shape index + 1."""
     return {
         "RGB": image.radiance,
         "Z": image.depth,
         "N": image.normal,
-        "ID": (image.triangle.astype(np.int64) + 1).astype(np.uint32),
-        "shape_id": (image.shape.astype(np.int64) + 1).astype(np.uint32),
+        "ID": (image.face.astype(np.int64) + 1).astype(np.uint32),
+        "shape_id": (image.shape_id.astype(np.int64) + 1).astype(np.uint32),
     }
 
 

@@ -40,8 +40,9 @@ class Fragments:
     Stored compactly, one entry per covered pixel (P of them), in row-major pixel order:
 
     pixel: (P,) int64 flat pixel index j * width + i, ascending.
-    face: (P,) int64 world face index of the nearest triangle covering the pixel centre.
-    triangle: (P,) int64 index of the clipped screen triangle (diagnostics).
+    face: (P,) int64 index into ``world.faces`` of the world face seen at the pixel centre.
+    clipped: (P,) int64 index into the ``ScreenTriangles`` (the clipped triangle) seen there;
+        ``screen.source_face[clipped] == face``.
     depth: (P,) float64 view depth d = -z_view [scene units] at the pixel centre.
     bary: (P, 3) float64 barycentric weights of the pixel centre with respect to the three world
         vertices of ``face`` (perspective-correct, or screen-linear when asked for).
@@ -54,7 +55,7 @@ class Fragments:
     height: int
     pixel: np.ndarray
     face: np.ndarray
-    triangle: np.ndarray
+    clipped: np.ndarray
     depth: np.ndarray
     bary: np.ndarray
 
@@ -68,8 +69,8 @@ class Fragments:
         return self._dense(self.face, -1, np.int64)
 
     @property
-    def pix_to_triangle(self) -> np.ndarray:
-        return self._dense(self.triangle, -1, np.int64)
+    def pix_to_clipped(self) -> np.ndarray:
+        return self._dense(self.clipped, -1, np.int64)
 
     @property
     def zbuf(self) -> np.ndarray:

@@ -32,16 +32,17 @@ class Image:
     depth: (H, W) float32 view depth d = -z_view [scene units], +inf where empty.
     normal: (H, W, 3) float32 unit world-frame shading normal, 0 where empty (and everywhere when
         ``settings.aovs`` is off for flat/Gouraud shading).
-    triangle: (H, W) int32 index into ``world.faces``, -1 where empty.
-    shape: (H, W) int32 index into ``scene.shapes``, -1 where empty.
+    face: (H, W) int32 index into ``world.faces`` (the world face seen), -1 where empty.
+    shape_id: (H, W) int32 surface id: index into ``scene.shapes``, or ``len(scene.shapes) + k``
+        for the k-th area light's emitter; -1 where empty.
     timings: seconds per pipeline stage (not part of the image; excluded from equality).
     """
 
     radiance: np.ndarray
     depth: np.ndarray
     normal: np.ndarray
-    triangle: np.ndarray
-    shape: np.ndarray
+    face: np.ndarray
+    shape_id: np.ndarray
     settings: RenderSettings
     scene_hash: str
     triangle_count: int
@@ -50,7 +51,7 @@ class Image:
     @property
     def coverage(self) -> np.ndarray:
         """(H, W) bool: pixels covered by a surface."""
-        return self.triangle >= 0
+        return self.face >= 0
 
 
 class _Clock:
@@ -124,8 +125,8 @@ def _assemble(scene, settings, world, fragments: Fragments, pixel, L, n_world) -
     radiance[:] = scene.background.astype(np.float32)
     normal = np.zeros((count, 3), dtype=np.float32)
     depth = np.full(count, np.inf, dtype=np.float32)
-    shape = np.full(count, -1, dtype=np.int32)
-    triangle = np.full(count, -1, dtype=np.int32)
+    shape_id = np.full(count, -1, dtype=np.int32)
+    face = np.full(count, -1, dtype=np.int32)
     bad = np.zeros(1 + pixel.size // CHUNK, dtype=np.int64)
 
     def scatter(part: slice) -> None:
@@ -140,8 +141,8 @@ def _assemble(scene, settings, world, fragments: Fragments, pixel, L, n_world) -
             normal[where] = n_world[part]
         depth[where] = fragments.depth[part]
         faces = fragments.face[part]
-        shape[where] = world.face_shape[faces]
-        triangle[where] = faces
+        shape_id[where] = world.face_shape[faces]
+        face[where] = faces
 
     for_chunks(pixel.size, scatter, settings.threads)
     if bad.sum():
@@ -153,6 +154,6 @@ def _assemble(scene, settings, world, fragments: Fragments, pixel, L, n_world) -
         "radiance": radiance.reshape(height, width, 3),
         "depth": depth.reshape(height, width),
         "normal": normal.reshape(height, width, 3),
-        "triangle": triangle.reshape(height, width),
-        "shape": shape.reshape(height, width),
+        "face": face.reshape(height, width),
+        "shape_id": shape_id.reshape(height, width),
     }

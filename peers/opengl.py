@@ -106,7 +106,7 @@ class GLImage:
     radiance: (H, W, 3) float32 linear RGB radiance; background where empty.
     depth: (H, W) float32 view depth d = -z_eye [scene units] (interpolated eye z), +inf where
         empty.
-    triangle: (H, W) int32 index into ``build_world(scene, settings).faces`` from
+    face: (H, W) int32 index into ``build_world(scene, settings).faces`` from
         ``gl_PrimitiveID``, -1 where empty.
     pipeline: "fixed" or "glsl", the pipeline that produced ``radiance``.
     timings: seconds: "context" (creation, 0 when cached), "compile" (GLSL, 0 when cached),
@@ -118,7 +118,7 @@ class GLImage:
 
     radiance: np.ndarray
     depth: np.ndarray
-    triangle: np.ndarray
+    face: np.ndarray
     pipeline: str
     timings: dict = field(default_factory=dict, compare=False, repr=False)
     renderer: str = ""
@@ -883,8 +883,8 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     aux = framebuffer.aux[::-1]
     drawn = np.rint(aux[..., 0]).astype(np.int64)
     covered = drawn >= 0
-    triangle = np.full((height, width), -1, dtype=np.int32)
-    triangle[covered] = batches.order[drawn[covered]]
+    face = np.full((height, width), -1, dtype=np.int32)
+    face[covered] = batches.order[drawn[covered]]
     depth = np.where(covered, aux[..., 1], np.inf).astype(np.float32)
     GL.glUseProgram(0)
     timings["aux"] = time.perf_counter() - t0
@@ -897,5 +897,5 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
         GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, 0)
         GL.glDeleteBuffers(len(buffers), buffers)
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
-    return GLImage(radiance=radiance, depth=depth, triangle=triangle, pipeline=chosen,
+    return GLImage(radiance=radiance, depth=depth, face=face, pipeline=chosen,
                    timings=timings, renderer=context.renderer)

@@ -309,7 +309,7 @@ class Aovs:
     shape: (H, W) int32 scene shape index, -1 on a miss, -2 on an area-light rectangle.
     prim_index: (H, W) int32 Mitsuba's primitive index within its shape, -1 on a miss.
     triangle: (H, W) int32 index into ``build_world(scene, settings).faces`` (the rasterizer's
-        ``Image.triangle``) on mesh shapes, whose triangles are the rasterizer's own; -1 on
+        ``Image.face``) on mesh shapes, whose triangles are the rasterizer's own; -1 on
         analytic shapes (exact in Mitsuba, they have no triangles) and misses.
     """
 

@@ -34,7 +34,7 @@ def main() -> int:
         scene = case_scene(scene_name)
         ours = render(scene, settings)
         gl = render_opengl(scene, settings)
-        same = ours.triangle == gl.triangle
+        same = ours.face == gl.face
         diff = np.abs(ours.radiance - gl.radiance).max(axis=-1)
         worst = float(diff[same].max())
         line = (f"{name}: max |ours - GL| = {worst:.2e} over the {int(same.sum())} px with the same "

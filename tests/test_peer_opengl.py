@@ -180,11 +180,11 @@ def test_fixed_gouraud_matches_gl_equation_with_exact_barycentrics(local_viewer)
     vertex_colour = _gl_equation(world.p_world, world.n_world, v_vertex, **MATERIAL,
                                  ambient=scene.ambient, lights=_closed_form_lights(scene))
     q = _hit_plane(scene.camera, [0.0, 0.0, 0.0], np.array([0.0, 0.0, 1.0]))
-    covered = image.triangle >= 0
+    covered = image.face >= 0
     assert covered.sum() > 500
     expected = np.zeros_like(q)
-    for face_id in np.unique(image.triangle[covered]):
-        where = image.triangle == face_id
+    for face_id in np.unique(image.face[covered]):
+        where = image.face == face_id
         a, b, c = (world.p_world[k] for k in world.faces[face_id])
         bary = _barycentric(q[where], a, b, c)
         expected[where] = bary @ vertex_colour[world.faces[face_id]]
@@ -201,7 +201,7 @@ def test_glsl_phong_matches_gl_equation_per_pixel(local_viewer):
     image = opengl.render_opengl(scene, settings.replace(shading="phong"))
     assert image.pipeline == "glsl"
     q = _hit_plane(scene.camera, [0.0, 0.0, 0.0], np.array([0.0, 0.0, 1.0]))
-    covered = image.triangle >= 0
+    covered = image.face >= 0
     n = np.tile([0.0, 0.0, 1.0], (int(covered.sum()), 1))
     expected = _gl_equation(q[covered], n, _view_vectors(scene, q[covered], local_viewer),
                             **MATERIAL, ambient=scene.ambient, lights=_closed_form_lights(scene))
@@ -230,12 +230,12 @@ def test_fixed_flat_lights_the_provoking_vertex(flat_at, corner):
     p = world.p_world[vertex]
     expected = _gl_equation(p, world.n_world[vertex], _view_vectors(scene, p, True), **MATERIAL,
                             ambient=scene.ambient, lights=_closed_form_lights(scene))
-    covered = image.triangle >= 0
-    error = np.abs(image.radiance[covered] - expected[image.triangle[covered]]).max()
+    covered = image.face >= 0
+    error = np.abs(image.radiance[covered] - expected[image.face[covered]]).max()
     assert error < 1e-5
     # GLSL's flat path (per-corner lit point) agrees with fixed function's provoking vertex.
     glsl = opengl.render_opengl(scene, settings, pipeline="glsl")
-    assert np.array_equal(glsl.triangle, image.triangle)
+    assert np.array_equal(glsl.face, image.face)
     assert np.abs(glsl.radiance - image.radiance).max() < 1e-5
 
 
@@ -249,7 +249,7 @@ def test_linear_fog_is_depth_cue_with_view_depth():
                    materials={"m": {"k_d": 0.7, "k_a": 0.5}})
     settings = RenderSettings(shading="flat", flat_at="last", tessellation=4)
     image = opengl.render_opengl(scene, settings, pipeline="fixed")
-    covered = image.triangle >= 0
+    covered = image.face >= 0
     n = np.array([0.0, math.sin(math.radians(70.0)), math.cos(math.radians(70.0))])
     colour = 0.5 * 0.1 + 0.7 * 1.0 * n[2]
     f = np.clip((cue["back"] - image.depth) / (cue["back"] - cue["front"]), 0.0, 1.0)
@@ -266,12 +266,12 @@ def test_hdr_output_is_not_clamped_and_background_is_kept():
     background = [0.05, 1.5, 0.25]
     scene = _scene([_quad(0.8)], lights, background=background)
     image = opengl.render_opengl(scene, RenderSettings(shading="gouraud", tessellation=16))
-    covered = image.triangle >= 0
+    covered = image.face >= 0
     assert image.radiance[covered].max() > 5.0  # k_d I_p / d^2 + specular near the light
     np.testing.assert_allclose(image.radiance[~covered],
                                np.broadcast_to(background, (int((~covered).sum()), 3)), atol=1e-7)
     assert image.radiance.dtype == np.float32 and image.radiance.shape == (48, 64, 3)
-    assert image.depth.dtype == np.float32 and image.triangle.dtype == np.int32
+    assert image.depth.dtype == np.float32 and image.face.dtype == np.int32
     assert np.all(np.isfinite(image.radiance))
 
 
@@ -282,7 +282,7 @@ def test_hdr_ambient_and_fog_colour_are_not_clamped_by_fixed_function():
                    materials={"m": {"k_d": 0.7, "k_a": 0.5}})
     settings = RenderSettings(shading="gouraud", tessellation=4)
     fixed = opengl.render_opengl(scene, settings, pipeline="fixed")
-    covered = fixed.triangle >= 0
+    covered = fixed.face >= 0
     f = np.clip((cue["back"] - fixed.depth) / (cue["back"] - cue["front"]), 0.0, 1.0)[covered]
     expected = f[:, None] * 1.5 + (1.0 - f[:, None]) * np.array(cue["colour"])
     assert np.abs(fixed.radiance[covered] - expected).max() < 1e-5
@@ -302,7 +302,7 @@ def test_glsl_vertex_lighting_agrees_with_fixed_function(shading):
     fixed = opengl.render_opengl(scene, settings, pipeline="fixed")
     glsl = opengl.render_opengl(scene, settings, pipeline="glsl")
     assert (fixed.pipeline, glsl.pipeline) == ("fixed", "glsl")
-    assert np.array_equal(fixed.triangle, glsl.triangle)
+    assert np.array_equal(fixed.face, glsl.face)
     assert np.abs(fixed.radiance - glsl.radiance).max() < 1e-5
 
 
@@ -322,7 +322,7 @@ def test_culling_and_two_sided_lighting():
         scene = _scene([_quad(1.0, material=material)], lights, materials, origin=(0.0, 0.0, -5.0))
         image = opengl.render_opengl(scene, RenderSettings(shading="gouraud", tessellation=4,
                                                            culling=culling))
-        covered = image.triangle >= 0
+        covered = image.face >= 0
         assert covered.any() == expect_covered, (material, culling)
         if expect_covered:
             expected = 0.5 if expect_lit else 0.0
@@ -362,7 +362,7 @@ def test_mesa_shininess_zero_quirk_is_real_and_avoided():
     settings = RenderSettings(shading="gouraud", tessellation=8)
     fixed = opengl.render_opengl(scene, settings, pipeline="fixed")
     auto = opengl.render_opengl(scene, settings)
-    covered = auto.triangle >= 0
+    covered = auto.face >= 0
     assert auto.pipeline == "glsl"
     # GL rule: f_att k_s I_p * 1 wherever n.l > 0 (the whole quad faces the light).
     np.testing.assert_allclose(auto.radiance[covered], 1.0, atol=1e-6)
@@ -374,7 +374,7 @@ def test_mesa_shininess_zero_quirk_is_real_and_avoided():
 def test_zero_size_and_empty_scene():
     scene = _scene([], [{"type": "ambient", "intensity": 1.0}], background=[0.1, 0.2, 0.3])
     image = opengl.render_opengl(scene, RenderSettings())
-    assert np.all(image.triangle == -1) and np.all(np.isinf(image.depth))
+    assert np.all(image.face == -1) and np.all(np.isinf(image.depth))
     np.testing.assert_allclose(image.radiance, np.broadcast_to([0.1, 0.2, 0.3], (48, 64, 3)),
                                atol=1e-7)
 
@@ -523,13 +523,13 @@ def compare(scene, settings, pipeline):
     """
     ours = render(scene, settings)
     gl = opengl.render_opengl(scene, settings, pipeline=pipeline)
-    inside = interior(ours.triangle, gl.triangle)
+    inside = interior(ours.face, gl.face)
     difference = np.abs(ours.radiance.astype(np.float64) - gl.radiance).max(axis=-1)
-    covered = (ours.triangle >= 0) | (gl.triangle >= 0)
+    covered = (ours.face >= 0) | (gl.face >= 0)
     near_clipped = np.zeros_like(covered)
     if settings.interpolation == "screen":
         crossing = _near_clipped_faces(scene, settings)
-        near_clipped = (ours.triangle >= 0) & crossing[np.maximum(ours.triangle, 0)]
+        near_clipped = (ours.face >= 0) & crossing[np.maximum(ours.face, 0)]
     checked = inside & ~near_clipped
     edge = covered & ~inside
     return {
@@ -542,7 +542,7 @@ def compare(scene, settings, pipeline):
         "near_clipped": int(near_clipped.sum()),
         "near_clipped_differing": int((near_clipped & (difference > 1e-4)).sum()),
         "differing_elsewhere": int((~near_clipped & covered & (difference > 1e-4)).sum()),
-        "id_mismatch": int((ours.triangle != gl.triangle).sum()),
+        "id_mismatch": int((ours.face != gl.face).sum()),
         "depth_interior": float(np.abs(ours.depth[checked] - gl.depth[checked]).max()
                                 / gl.depth[checked].max()) if checked.any() else 0.0,
         "peak": float(gl.radiance.max()),

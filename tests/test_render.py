@@ -60,7 +60,7 @@ def test_render_is_bit_for_bit_repeatable():
         a = render(scene, RenderSettings(shading=shading, tessellation=24, threads=1))
         b = render(scene, RenderSettings(shading=shading, tessellation=24, max_fragments=4096,
                                          threads=2))
-        for field in ("radiance", "depth", "normal", "triangle"):
+        for field in ("radiance", "depth", "normal", "face", "shape_id"):
             assert getattr(a, field).tobytes() == getattr(b, field).tobytes(), (shading, field)
 
 
@@ -176,6 +176,6 @@ def test_area_light_is_drawn_as_an_emitting_rectangle_front_side_only():
         })
     front = render(scene(3.0), RenderSettings())
     np.testing.assert_array_equal(front.radiance[8, 8], [3.0, 2.0, 1.0])
-    assert front.shape[8, 8] == 0  # first id after the (zero) scene shapes
+    assert front.shape_id[8, 8] == 0  # first id after the (zero) scene shapes
     back = render(scene(-3.0), RenderSettings())
     assert not back.coverage.any()  # one-sided: culled from behind, emits nothing backwards

@@ -104,7 +104,7 @@ def rasterize(scene, supersample: int = SUPERSAMPLE, tessellation: int = TESSELL
     s = supersample
     image = render(scene.with_camera(width=width * s, height=height * s), settings)
     radiance = image.radiance.astype(np.float64).reshape(height, s, width, s, 3).mean(axis=(1, 3))
-    ids = image.shape.reshape(height, s, width, s)
+    ids = image.shape_id.reshape(height, s, width, s)
     normals = image.normal.astype(np.float64).reshape(height, s, width, s, 3)
     mean_normal = normals.mean(axis=(1, 3))
     spread = np.einsum("hawbc,hwc->hawb", normals, mean_normal / np.maximum(
@@ -258,12 +258,12 @@ def test_geometry_buffers_agree_with_mitsuba_aovs(tmp_path: Path):
     settings = RenderSettings(shading="phong", tessellation=TESSELLATION, culling=False)
     image = render(scene, settings)
     aovs = render_aovs(scene, settings)
-    band = silhouette_band(image.shape, 1) | silhouette_band(aovs.shape, 1)
+    band = silhouette_band(image.shape_id, 1) | silhouette_band(aovs.shape, 1)
     keep = ~band
     assert keep.mean() > 0.8
 
     # Shape ids agree everywhere outside the band (including the background).
-    assert (image.shape[keep] == aovs.shape[keep]).all()
+    assert (image.shape_id[keep] == aovs.shape[keep]).all()
 
     hit = keep & (aovs.shape >= 0)
     eye = np.asarray(scene.camera.origin, float)
@@ -298,8 +298,8 @@ def test_geometry_buffers_agree_with_mitsuba_aovs(tmp_path: Path):
     # The mesh's triangles are the rasterizer's own: the same triangle at every pixel centre
     # except within a pixel of a triangle edge (the rasterizer snaps vertices to 1/256 px).
     on_mesh = hit & (aovs.shape == 4)
-    same = image.triangle[on_mesh] == aovs.triangle[on_mesh]
-    edges = silhouette_band(image.triangle, 1)[on_mesh]
+    same = image.face[on_mesh] == aovs.triangle[on_mesh]
+    edges = silhouette_band(image.face, 1)[on_mesh]
     print(f"mesh: {on_mesh.sum()} px, triangle ids agree at {same.mean():.2%}, all others within "
           f"1 px of a triangle edge: {bool(edges[~same].all())}")
     assert same.mean() > 0.99 and edges[~same].all()
