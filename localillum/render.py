@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -12,12 +12,11 @@ from .camera import camera_position, world_from_raster
 from .clipping import clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
-from .illumination import depth_cue
+from .framebuffer import FrameBuffer, box_downsample
 from .lights import expand_lights
-from .parallel import CHUNK, for_chunks
 from .projection import to_clip, to_raster
-from .rasterizer import Fragments, rasterize
-from .scene import Scene
+from .rasterizer import rasterize
+from .scene import Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
 
@@ -59,10 +58,11 @@ class _Clock:
         self.timings: dict[str, float] = {}
         self._last = time.perf_counter()
 
-    def lap(self, name: str) -> None:
+    def lap(self, name: str) -> float:
         now = time.perf_counter()
-        self.timings[name] = now - self._last
+        self.timings[name] = elapsed = now - self._last
         self._last = now
+        return elapsed
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
@@ -71,14 +71,32 @@ def render(scene: Scene, settings: RenderSettings | None = None,
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
     must have been built with the same tessellation/normal settings).
+    With ``settings.samples_per_pixel`` = n^2 > 1 the pipeline runs on the n x n stratified
+    sample grid of each pixel (the pixel centres of an (n H, n W) frame of the same camera) and
+    :func:`~localillum.framebuffer.box_downsample` box-filters the radiance and keeps the sample
+    nearest the centre for depth, normal and ids.
     """
     settings = settings or RenderSettings()
-    camera = scene.camera
     clock = _Clock()
-    eye = camera_position(camera)
     # 1. extract polygons from the scene database, transform to world coordinates
     world = world if world is not None else build_world(scene, settings)
     clock.lap("database")
+    n = settings.samples_per_side
+    camera = scene.camera
+    if n > 1:
+        camera = dataclasses.replace(camera, width=camera.width * n, height=camera.height * n)
+    arrays = _render_frame(scene, camera, settings, world, clock)
+    if n > 1:
+        arrays = box_downsample(arrays, n)
+        clock.timings["output"] += clock.lap("downsample")
+    return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
+                 triangle_count=world.triangle_count, timings=clock.timings)
+
+
+def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
+                  clock: _Clock) -> dict[str, np.ndarray]:
+    """Stages 2-6 for one camera (one sample per pixel): the dense (H, W, ...) buffers."""
+    eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped in 4.
         vertices = to_clip(world.p_world, camera)
@@ -98,62 +116,13 @@ def render(scene: Scene, settings: RenderSettings | None = None,
                           perspective=settings.interpolation == "perspective",
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
-    # 6.3 shading (flat, Gouraud, Phong) with the illumination model
+    target = FrameBuffer.allocate(fragments, world, front, scene.background, scene.depth_cue)
+    clock.lap("output")
+    # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
+    # 6.4 depth cueing and the scatter into the frame buffer
     forward = (camera.target - camera.origin) / np.linalg.norm(camera.target - camera.origin)
     context = ShadingContext(world, expand_lights(scene, settings), scene.ambient, eye, -forward,
                              front, settings, world_from_raster(camera), camera.width)
-    shaded = shade(fragments, context)
-    L = shaded.L
-    emission = world.materials.emission
-    if emission is not None:
-        L = L + emission[world.face_material[fragments.face]] * front[fragments.face][:, None]
+    shade(fragments, context, target)
     clock.lap("shading")
-    # 6.4 depth cueing (atmospheric perspective)
-    if scene.depth_cue is not None:
-        L = depth_cue(L, fragments.depth, scene.depth_cue)
-    image = _assemble(scene, settings, world, fragments, shaded.pixel, L, shaded.n_world)
-    clock.lap("output")
-    return Image(**image, settings=settings, scene_hash=scene.content_hash(),
-                 triangle_count=world.triangle_count, timings=clock.timings)
-
-
-def _assemble(scene, settings, world, fragments: Fragments, pixel, L, n_world) -> dict:
-    """Scatter the covered pixels' values into the dense output buffers (chunked, threaded)."""
-    height, width = fragments.height, fragments.width
-    count = height * width
-    radiance = np.empty((count, 3), dtype=np.float32)
-    radiance[:] = scene.background.astype(np.float32)
-    normal = np.zeros((count, 3), dtype=np.float32)
-    depth = np.full(count, np.inf, dtype=np.float32)
-    shape_id = np.full(count, -1, dtype=np.int32)
-    face = np.full(count, -1, dtype=np.int32)
-    bad = np.zeros(1 + pixel.size // CHUNK, dtype=np.int64)
-
-    def scatter(part: slice) -> None:
-        where = pixel[part]
-        values = L[part].astype(np.float32)  # overflow to float32 inf is caught below too
-        finite = np.isfinite(values).all(axis=1)
-        if not finite.all():
-            bad[part.start // CHUNK] = int((~finite).sum())
-            values[~finite] = 0.0
-        radiance[where] = values
-        if n_world is not None:
-            normal[where] = n_world[part]
-        depth[where] = fragments.depth[part]
-        faces = fragments.face[part]
-        shape_id[where] = world.face_shape[faces]
-        face[where] = faces
-
-    for_chunks(pixel.size, scatter, settings.threads)
-    if bad.sum():
-        # Only non-finite scene input that slipped past validation can get here (or a radiance
-        # beyond float32): say so; the pixels were set to 0, never NaN/Inf.
-        warnings.warn(f"render: {int(bad.sum())} pixels had non-finite radiance and were set to 0",
-                      RuntimeWarning, stacklevel=3)
-    return {
-        "radiance": radiance.reshape(height, width, 3),
-        "depth": depth.reshape(height, width),
-        "normal": normal.reshape(height, width, 3),
-        "face": face.reshape(height, width),
-        "shape_id": shape_id.reshape(height, width),
-    }
+    return target.arrays()

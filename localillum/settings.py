@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, replace
 
 __all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT"]
@@ -35,6 +36,11 @@ class RenderSettings:
     threads: worker threads for the rasterizer and the shaders (0: one per core). The output is
         bit-for-bit the same for any thread count.
     aovs: also produce the world-normal buffer (``Image.normal``); off saves a little time.
+    samples_per_pixel: n^2 stratified samples per pixel on the regular n x n grid of sub-pixel
+        centres ((i + (a + 1/2) / n, j + (b + 1/2) / n), a, b < n), box-filtered: the mean over
+        the pixel's area, as Mitsuba's box reconstruction of the same pixel. Must be a perfect
+        square; 1 (the default) is the pixel centre. Depth, normal and ids take the sample
+        nearest the centre (``framebuffer.box_downsample``). Time and memory grow n^2-fold.
     """
 
     shading: str = "phong"
@@ -48,6 +54,7 @@ class RenderSettings:
     max_fragments: int = 1 << 20
     threads: int = 0
     aovs: bool = True
+    samples_per_pixel: int = 1
 
     def __post_init__(self) -> None:
         checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
@@ -63,8 +70,17 @@ class RenderSettings:
                              f"got {self.area_light_samples!r}")
         if not isinstance(self.threads, int) or self.threads < 0:
             raise ValueError(f"RenderSettings.threads: expected an integer >= 0, got {self.threads!r}")
+        spp = self.samples_per_pixel
+        if not isinstance(spp, int) or isinstance(spp, bool) or spp < 1 or math.isqrt(spp) ** 2 != spp:
+            raise ValueError("RenderSettings.samples_per_pixel: expected a perfect square >= 1 "
+                             f"(1, 4, 9, 16, ...), got {spp!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
+
+    @property
+    def samples_per_side(self) -> int:
+        """n of the n x n sample grid."""
+        return math.isqrt(self.samples_per_pixel)
 
     def replace(self, **changes) -> "RenderSettings":
         return replace(self, **changes)

@@ -10,7 +10,15 @@
 
 Faces of two-sided materials seen from behind are lit with the flipped normal (OpenGL's two-sided
 lighting); one-sided faces seen from behind (only visible with culling off) keep their normal.
-All shaders return the radiance of covered pixels only; empty pixels are filled by ``render``.
+Each shader works in chunks of fragments and hands every chunk's radiance and normals to the
+:class:`~localillum.framebuffer.FrameBuffer` at once (output fused into shading); empty pixels
+keep the background the frame buffer was allocated with.
+
+Precision: float64 throughout. The illumination model (``localillum.illumination``) is float64;
+per-pixel positions, normals and view vectors feed it, and its specular power n amplifies
+their relative rounding error n-fold (n up to hundreds): float32 inputs would put the golden
+images' rtol 1e-5 at risk for little gain, since the model's own float64 passes dominate.
+The stored results are float32 (see ``framebuffer``).
 """
 
 from __future__ import annotations
@@ -20,13 +28,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .database import WorldGeometry, face_normals
+from .framebuffer import FrameBuffer
 from .illumination import illuminate
 from .parallel import for_chunks
 from .rasterizer import Fragments
 from .scene import Light
 from .settings import RenderSettings
 
-__all__ = ["ShadingContext", "Shaded", "SHADING", "shade"]
+__all__ = ["ShadingContext", "SHADING", "shade"]
 
 
 @dataclass(frozen=True)
@@ -55,26 +64,13 @@ class ShadingContext:
     width: int
 
 
-@dataclass(frozen=True)
-class Shaded:
-    """Radiance of the covered pixels.
-
-    pixel: (P,) int64 flat indices (row-major) of covered pixels; L: (P, 3) float64 radiance
-    [W m^-2 sr^-1]; n_world: (P, 3) float64 unit shading normals (after the two-sided flip) for
-    the normal AOV, or None when ``settings.aovs`` is off (Phong shading always has them).
-    """
-
-    pixel: np.ndarray
-    L: np.ndarray
-    n_world: np.ndarray | None
-
-
 def _normalize(vectors: np.ndarray) -> np.ndarray:
+    """Rows of (N, 3) ``vectors`` scaled to unit length, in place; zero rows stay zero."""
     length = np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
     ok = length > 1e-300
-    out = vectors / np.where(ok, length, 1.0)[:, None]
-    out[~ok] = 0.0
-    return out
+    np.divide(vectors, np.where(ok, length, 1.0)[:, None], out=vectors)
+    vectors[~ok] = 0.0
+    return vectors
 
 
 def _view_vectors(p_world: np.ndarray, context: ShadingContext) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -91,15 +87,12 @@ def _flip(faces: np.ndarray, context: ShadingContext) -> np.ndarray:
     return context.world.materials.two_sided[mats] & ~context.front_facing[faces]
 
 
-def _light(p, n, face, context, flip):
+def _light(p: np.ndarray, n: np.ndarray, face: np.ndarray, context: ShadingContext,
+           flip: np.ndarray) -> np.ndarray:
     v, v_constant = _view_vectors(p, context)
     mats = context.world.face_material[face]
     return illuminate(p, n, v, mats, context.world.materials, context.lights, context.ambient,
                       two_sided_flip=flip, v_constant=v_constant, check_finite=False)
-
-
-def _covered(fragments: Fragments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return fragments.pixel, fragments.face, fragments.bary
 
 
 def _interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
@@ -118,17 +111,21 @@ def _unique(ids: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _surface_points(pixel: np.ndarray, depth: np.ndarray, context: ShadingContext) -> np.ndarray:
-    """(P, 3) world points seen at pixel centres ``pixel`` (flat indices) at view depth ``depth``."""
-    x = (pixel % context.width) + 0.5
-    y = (pixel // context.width) + 0.5
-    m = context.world_from_raster
-    p = np.empty((pixel.size, 3))
-    for c in range(3):
-        p[:, c] = context.eye_world[c] + depth * (m[c, 0] * x + m[c, 1] * y + m[c, 2])
+    """(P, 3) world points seen at pixel centres ``pixel`` (flat indices) at view depth ``depth``:
+    eye + depth * M (x, y, 1), as one (P, 3) x (3, 3) product."""
+    raster = np.empty((pixel.size, 3))
+    np.remainder(pixel, context.width, out=raster[:, 0], casting="unsafe")
+    np.floor_divide(pixel, context.width, out=raster[:, 1], casting="unsafe")
+    raster[:, :2] += 0.5
+    raster[:, 2] = 1.0
+    p = raster @ context.world_from_raster.T
+    p *= depth[:, None]
+    p += context.eye_world
     return p
 
 
-def _pixel_normals(corners, bary, face, context) -> np.ndarray:
+def _pixel_normals(corners: np.ndarray, bary: np.ndarray, face: np.ndarray,
+                   context: ShadingContext) -> np.ndarray:
     """Interpolated, renormalised vertex normals; the face normal where they cancel."""
     world = context.world
     n = _normalize(_interpolate(world.n_world, corners, bary))
@@ -139,12 +136,15 @@ def _pixel_normals(corners, bary, face, context) -> np.ndarray:
     return n
 
 
-def _outputs(count: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.empty((count, 3)), np.empty((count, 3))
+def _signed(n: np.ndarray, flip: np.ndarray) -> np.ndarray:
+    """n with the rows of back-facing two-sided faces negated (in place)."""
+    if flip.any():
+        n[flip] *= -1.0
+    return n
 
 
-def shade_flat(fragments: Fragments, context: ShadingContext) -> Shaded:
-    pixel, face, bary = _covered(fragments)
+def shade_flat(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
+    face = fragments.face
     world = context.world
     unique_faces, inverse = _unique(face, world.faces.shape[0])
     corners = world.faces[unique_faces]
@@ -157,13 +157,17 @@ def shade_flat(fragments: Fragments, context: ShadingContext) -> Shaded:
         p, n = world.p_world[vertex], world.n_world[vertex]
     flip = _flip(unique_faces, context)
     colour = _light(p, n, unique_faces, context, flip)
-    n_face = np.where(flip[:, None], -n, n)
-    aovs = context.settings.aovs
-    return Shaded(pixel, colour[inverse], n_face[inverse] if aovs else None)
+    n_face = np.where(flip[:, None], -n, n) if context.settings.aovs else None
+
+    def work(part: slice) -> None:
+        rows = inverse[part]
+        target.write(part, colour[rows], None if n_face is None else n_face[rows])
+
+    for_chunks(face.size, work, context.settings.threads)
 
 
-def shade_gouraud(fragments: Fragments, context: ShadingContext) -> Shaded:
-    pixel, face, bary = _covered(fragments)
+def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
+    face, bary = fragments.face, fragments.bary
     world = context.world
     unique_faces, inverse = _unique(face, world.faces.shape[0])
     corners = world.faces[unique_faces]  # (Fu, 3)
@@ -182,46 +186,42 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext) -> Shaded:
         corner_colour[flip] = _light(world.p_world[flipped_corners], world.n_world[flipped_corners],
                                      flipped_faces, context,
                                      np.ones(flipped_corners.size, dtype=bool)).reshape(-1, 3, 3)
-    L, n_out = _outputs(pixel.size)
     aovs = context.settings.aovs
 
     def work(part: slice) -> None:
-        b = bary[part]
-        L[part] = np.einsum("pk,pkc->pc", b, corner_colour[inverse[part]])
+        b, rows = bary[part], inverse[part]
+        L = np.einsum("pk,pkc->pc", b, corner_colour[rows])
+        n = None
         if aovs:
-            n = _pixel_normals(world.faces[face[part]], b, face[part], context)
-            n_out[part] = np.where(flip[inverse[part]][:, None], -n, n)
+            n = _signed(_pixel_normals(world.faces[face[part]], b, face[part], context), flip[rows])
+        target.write(part, L, n)
 
-    for_chunks(pixel.size, work, context.settings.threads)
-    return Shaded(pixel, L, n_out if aovs else None)
+    for_chunks(face.size, work, context.settings.threads)
 
 
-def shade_phong(fragments: Fragments, context: ShadingContext) -> Shaded:
-    pixel, face, bary = _covered(fragments)
+def shade_phong(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
+    face, bary = fragments.face, fragments.bary
     world = context.world
-    L, n_out = _outputs(pixel.size)
-
     perspective = context.settings.interpolation == "perspective"
 
     def work(part: slice) -> None:
         f, b = face[part], bary[part]
         corners = world.faces[f]
         if perspective:
-            p = _surface_points(pixel[part], fragments.depth[part], context)
+            p = _surface_points(fragments.pixel[part], fragments.depth[part], context)
         else:  # the scan-line artefact interpolates positions screen-linearly too
             p = _interpolate(world.p_world, corners, b)
         n = _pixel_normals(corners, b, f, context)
         flip = _flip(f, context)
-        L[part] = _light(p, n, f, context, flip)
-        n_out[part] = np.where(flip[:, None], -n, n)
+        L = _light(p, n, f, context, flip)
+        target.write(part, L, _signed(n, flip))
 
-    for_chunks(pixel.size, work, context.settings.threads)
-    return Shaded(pixel, L, n_out)
+    for_chunks(face.size, work, context.settings.threads)
 
 
 SHADING = {"flat": shade_flat, "gouraud": shade_gouraud, "phong": shade_phong}
 
 
-def shade(fragments: Fragments, context: ShadingContext) -> Shaded:
-    """Dispatch on ``context.settings.shading``."""
-    return SHADING[context.settings.shading](fragments, context)
+def shade(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
+    """Shade every fragment into ``target`` (dispatch on ``context.settings.shading``)."""
+    SHADING[context.settings.shading](fragments, context, target)
