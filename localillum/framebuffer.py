@@ -20,7 +20,7 @@ import numpy as np
 
 from .database import WorldGeometry
 from .illumination import depth_cue
-from .parallel import CHUNK
+from .parallel import CHUNK, rows
 from .rasterizer import Fragments
 from .scene import DepthCue
 
@@ -75,13 +75,13 @@ class FrameBuffer:
         if self.cue is not None:
             L = depth_cue(L, fragments.depth[part], self.cue)
         values = L.astype(np.float32)  # overflow to float32 inf is caught below too
-        finite = np.isfinite(values).all(axis=1)
-        if not finite.all():
+        if not np.isfinite(values).all():  # one flat pass; the per-row test only when needed
+            finite = np.isfinite(values).all(axis=1)
             self.bad[part.start // CHUNK] = int((~finite).sum())
             values[~finite] = 0.0
-        self.radiance[where] = values
+        rows(self.radiance)[where] = rows(values)
         if n_world is not None:
-            self.normal[where] = n_world
+            rows(self.normal)[where] = rows(n_world.astype(np.float32))
         self.depth[where] = fragments.depth[part]
         self.face[where] = faces
         self.shape_id[where] = world.face_shape[faces]

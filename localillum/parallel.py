@@ -13,7 +13,9 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from typing import Callable
 
-__all__ = ["for_chunks", "thread_count"]
+import numpy as np
+
+__all__ = ["for_chunks", "thread_count", "rows", "take_rows"]
 
 CHUNK = 1 << 16
 
@@ -43,3 +45,22 @@ def for_chunks(count: int, work: Callable[[slice], None], threads: int, chunk: i
         return
     for future in [_pool(workers).submit(work, piece) for piece in slices]:
         future.result()
+
+
+def rows(array: np.ndarray) -> np.ndarray:
+    """(N,) view of a C-contiguous (N, ...) array with one opaque item per row.
+
+    NumPy's fancy indexing moves a whole (3,) float row as one item this way, 2-3x faster than
+    indexing the (N, 3) array (which loops over the trailing axis per row)."""
+    if not array.flags.c_contiguous:
+        raise ValueError("rows: expected a C-contiguous array")
+    row_bytes = array.dtype.itemsize * (array.size // max(array.shape[0], 1))
+    return array.reshape(array.shape[0], -1).view(np.dtype((np.void, row_bytes))).reshape(array.shape[0])
+
+
+def take_rows(table: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``table[index]`` for a C-contiguous (M, ...) table and an integer index array of any
+    shape: shape index.shape + table.shape[1:], same dtype, bit-identical, faster."""
+    table = np.ascontiguousarray(table)
+    picked = np.take(rows(table), index)
+    return picked.view(table.dtype).reshape(*index.shape, *table.shape[1:])

@@ -30,7 +30,7 @@ import numpy as np
 from .database import WorldGeometry, face_normals
 from .framebuffer import FrameBuffer
 from .illumination import illuminate
-from .parallel import for_chunks
+from .parallel import for_chunks, take_rows
 from .rasterizer import Fragments
 from .scene import Light
 from .settings import RenderSettings
@@ -97,7 +97,7 @@ def _light(p: np.ndarray, n: np.ndarray, face: np.ndarray, context: ShadingConte
 
 def _interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """Sum_k bary[:, k] * values[corners[:, k]] for (P, 3) corners and (P, 3) bary."""
-    return np.einsum("pk,pkc->pc", bary, np.take(values, corners, axis=0))
+    return np.einsum("pk,pkc->pc", bary, take_rows(values, corners))
 
 
 def _unique(ids: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -112,15 +112,19 @@ def _unique(ids: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _surface_points(pixel: np.ndarray, depth: np.ndarray, context: ShadingContext) -> np.ndarray:
     """(P, 3) world points seen at pixel centres ``pixel`` (flat indices) at view depth ``depth``:
-    eye + depth * M (x, y, 1), as one (P, 3) x (3, 3) product."""
-    raster = np.empty((pixel.size, 3))
-    np.remainder(pixel, context.width, out=raster[:, 0], casting="unsafe")
-    np.floor_divide(pixel, context.width, out=raster[:, 1], casting="unsafe")
-    raster[:, :2] += 0.5
-    raster[:, 2] = 1.0
-    p = raster @ context.world_from_raster.T
-    p *= depth[:, None]
-    p += context.eye_world
+    eye + depth * M (x, y, 1). Elementwise per component: a (P, 3) x (3, 3) matmul would go to
+    BLAS, whose own threads ignore ``settings.threads``."""
+    x = (pixel % context.width) + 0.5
+    y = (pixel // context.width) + 0.5
+    m = context.world_from_raster
+    p = np.empty((pixel.size, 3))
+    column = np.empty(pixel.size)
+    for c in range(3):
+        np.multiply(x, m[c, 0], out=column)
+        column += m[c, 1] * y
+        column += m[c, 2]
+        column *= depth
+        np.add(column, context.eye_world[c], out=p[:, c])
     return p
 
 
@@ -161,7 +165,7 @@ def shade_flat(fragments: Fragments, context: ShadingContext, target: FrameBuffe
 
     def work(part: slice) -> None:
         rows = inverse[part]
-        target.write(part, colour[rows], None if n_face is None else n_face[rows])
+        target.write(part, take_rows(colour, rows), None if n_face is None else take_rows(n_face, rows))
 
     for_chunks(face.size, work, context.settings.threads)
 
@@ -190,10 +194,11 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
 
     def work(part: slice) -> None:
         b, rows = bary[part], inverse[part]
-        L = np.einsum("pk,pkc->pc", b, corner_colour[rows])
+        L = np.einsum("pk,pkc->pc", b, take_rows(corner_colour, rows))
         n = None
         if aovs:
-            n = _signed(_pixel_normals(world.faces[face[part]], b, face[part], context), flip[rows])
+            n = _signed(_pixel_normals(take_rows(world.faces, face[part]), b, face[part], context),
+                        flip[rows])
         target.write(part, L, n)
 
     for_chunks(face.size, work, context.settings.threads)
@@ -206,7 +211,7 @@ def shade_phong(fragments: Fragments, context: ShadingContext, target: FrameBuff
 
     def work(part: slice) -> None:
         f, b = face[part], bary[part]
-        corners = world.faces[f]
+        corners = take_rows(world.faces, f)
         if perspective:
             p = _surface_points(fragments.pixel[part], fragments.depth[part], context)
         else:  # the scan-line artefact interpolates positions screen-linearly too
