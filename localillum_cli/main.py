@@ -36,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--non-local-viewer", action="store_true", help="viewer at infinity (constant v)")
     r.add_argument("--flat-at", choices=FLAT_AT, default="centroid")
     r.add_argument("--area-light-samples", type=int, default=4)
+    r.add_argument("--samples-per-pixel", type=int, default=1,
+                   help="stratified n x n samples per pixel, box-filtered (a perfect square: 1, 4, 9, 16, ...)")
     r.add_argument("--exposure", type=float, default=0.0, help="preview exposure in stops")
     _add_size(r)
 
@@ -73,7 +75,8 @@ def _render(args: argparse.Namespace) -> int:
     settings = RenderSettings(shading=args.shading, tessellation=args.tessellation,
                               normals=args.normals, interpolation=args.interpolation,
                               culling=not args.no_culling, local_viewer=not args.non_local_viewer,
-                              flat_at=args.flat_at, area_light_samples=args.area_light_samples)
+                              flat_at=args.flat_at, area_light_samples=args.area_light_samples,
+                              samples_per_pixel=args.samples_per_pixel)
     image = render(scene, settings)
     save_image(image, args.output, exposure=args.exposure)
     total = sum(image.timings.values())

@@ -15,8 +15,8 @@ Two parts, both against Mitsuba itself (no mocks):
    A Mitsuba pixel is the box-filtered *area average* of its samples, a rasterizer pixel the value
    at its centre. The two differ by about (h^2 / 24) * Laplacian(L), which at 256 spp exceeds the
    reference noise on sharp highlights and on the kink of a linear spot falloff. The rasterizer is
-   therefore compared at the reference's pixel footprint: rendered at 4 x 4 times the resolution
-   and box-averaged (the same pipeline, 16 stratified centre samples per pixel). The test also
+   therefore compared at the reference's pixel footprint: ``samples_per_pixel = 16`` (4 x 4
+   stratified samples per pixel, box-filtered like Mitsuba's reconstruction). The test also
    runs the 1-sample rasterizer and checks that each of its z-test rejections is accounted for by
    that footprint difference, and two negative controls show that the z-test has the power to
    reject a 1 % intensity error and a coarse tessellation.
@@ -96,14 +96,15 @@ def ambient_scene() -> dict:
 
 
 def rasterize(scene, supersample: int = SUPERSAMPLE, tessellation: int = TESSELLATION):
-    """The rasterizer's radiance box-averaged over supersample^2 centre samples per pixel, and
-    the band to exclude: pixels whose sub-samples straddle a silhouette or a crease (shape ids
-    differ or normals differ by more than 10 degrees), grown by one pixel."""
+    """The rasterizer's radiance box-averaged over supersample^2 stratified samples per pixel
+    (``samples_per_pixel``), and the band to exclude: pixels whose sub-samples straddle a
+    silhouette or a crease (shape ids differ or normals differ by more than 10 degrees), grown
+    by one pixel; the band needs every sub-sample's ids, so it comes from the (s H, s W) frame."""
     settings = RenderSettings(shading="phong", tessellation=tessellation, normals="analytic")
     height, width = scene.camera.height, scene.camera.width
     s = supersample
+    radiance = render(scene, settings.replace(samples_per_pixel=s * s)).radiance.astype(np.float64)
     image = render(scene.with_camera(width=width * s, height=height * s), settings)
-    radiance = image.radiance.astype(np.float64).reshape(height, s, width, s, 3).mean(axis=(1, 3))
     ids = image.shape_id.reshape(height, s, width, s)
     normals = image.normal.astype(np.float64).reshape(height, s, width, s, 3)
     mean_normal = normals.mean(axis=(1, 3))
