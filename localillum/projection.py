@@ -2,6 +2,10 @@
 
 Stages 2 and 5 of the lecture's pipeline ("transform to WC and VRC", "projection of clipped
 polygons"). Frames and ranges are those of ``localillum.camera`` / ``docs/CONVENTIONS.md``.
+
+Precision: float64 throughout (per vertex or per clipped triangle, so cheap): the snapped
+int64 positions must not depend on a float32 rounding of the projection, or two renders of the
+same mesh under nearby cameras would disagree with the OpenGL peer on shared edges.
 """
 
 from __future__ import annotations

@@ -14,6 +14,14 @@ lower triangle index. The result does not depend on processing order: bit-for-bi
 Vectorisation: triangles are grouped by the rounded-up size of their pixel bounding box; each
 group is processed as one (triangles, rows, columns) block, in chunks of at most
 ``settings.max_fragments`` candidates. This per-group loop is the only loop of the pipeline.
+
+Precision, per step: coverage is exact int64 (edge functions of 1/256-pixel fixed-point
+positions; products reach 2^41 at 4K, beyond int32 and beyond float32's 24-bit mantissa). Depth
+for visibility is evaluated in float64 and compared as float32 bits (the key's 32 high bits):
+evaluating it in float32 would move near-coplanar ties (intersection lines, the golden images'
+and the OpenGL test's pixels) from one triangle to another. Barycentrics and view depth are
+float64: near-clipped triangles have 1/w varying by orders of magnitude, and a float32 q-plane
+loses the 1e-6 agreement the oracle test asks for.
 """
 
 from __future__ import annotations

@@ -88,7 +88,7 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     arrays = _render_frame(scene, camera, settings, world, clock)
     if n > 1:
         arrays = box_downsample(arrays, n)
-        clock.timings["output"] += clock.lap("downsample")
+        clock.lap("downsample")
     return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
                  triangle_count=world.triangle_count, timings=clock.timings)
 
