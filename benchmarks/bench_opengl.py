@@ -145,8 +145,7 @@ def main() -> None:
                 ours = median_ms(lambda: render(scene, settings, world=world), n, warmup)
                 ratio = f"{ours / gl_time:8.1f}"
                 ours_text = f"{ours:9.1f}"
-                if width > 1000:
-                    stages_1080[shading] = ours_stages(scene, settings, world, 1)
+                stages_1080[f"{width}x{height} {shading}"] = ours_stages(scene, settings, world, 1)
             else:
                 ratio, ours_text = f"{'-':>8}", f"{'-':>9}"
             print(f"{width:>5}x{height:<4} {world.triangle_count:>9} {shading:>8} {ours_text} "
@@ -155,11 +154,23 @@ def main() -> None:
     if render is None:
         return
 
-    print("\n## where our time goes at 1920x1080, ~100k triangles (ms per stage, one run)")
+    print("\n## where our time goes (ms per stage, one run; output = frame buffer allocation, the "
+          "scatter is fused into shading)")
     stage_names = list(next(iter(stages_1080.values())))
-    print(f"{'shading':>8} " + " ".join(f"{s[:13]:>13}" for s in stage_names))
-    for shading, stages in stages_1080.items():
-        print(f"{shading:>8} " + " ".join(f"{stages[s]:13.1f}" for s in stage_names))
+    print(f"{'case':>22} " + " ".join(f"{s[:13]:>13}" for s in stage_names))
+    for case, stages in stages_1080.items():
+        print(f"{case:>22} " + " ".join(f"{stages.get(s, 0.0):13.1f}" for s in stage_names))
+
+    print("\n## antialiasing cost: ours Phong at samples_per_pixel vs GL Phong at 1 spp, 512x512")
+    scene = two_spheres(512, 512)
+    base = RenderSettings(shading="phong", tessellation=32)
+    world = build_world(scene, base)
+    gl_time, _, _ = gl_ms(scene, base, world, repeats, warmup)
+    print(f"{'spp':>4} {'ours':>9} {'GL 1spp':>8} {'ours/GL':>8}")
+    for spp in (1, 4, 16):
+        settings = base.replace(samples_per_pixel=spp)
+        ours = median_ms(lambda: render(scene, settings, world=world), 1 if args.quick else 3, 1)
+        print(f"{spp:>4} {ours:9.1f} {gl_time:8.1f} {ours / gl_time:8.1f}", flush=True)
 
     sweep_repeats = 1 if args.quick else 2
     print("\n## ours (Phong) vs triangle count at 1920x1080")

@@ -5,7 +5,8 @@ polygons"). Frames and ranges are those of ``localillum.camera`` / ``docs/CONVEN
 
 Precision: float64 throughout (per vertex or per clipped triangle, so cheap): the snapped
 int64 positions must not depend on a float32 rounding of the projection, or two renders of the
-same mesh under nearby cameras would disagree with the OpenGL peer on shared edges.
+same mesh would be snapped differently from the OpenGL peer's float32-free reference (kept
+float64; the stage is a few ms, so float32 would not pay).
 """
 
 from __future__ import annotations

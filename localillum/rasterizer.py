@@ -20,8 +20,8 @@ positions; products reach 2^41 at 4K, beyond int32 and beyond float32's 24-bit m
 for visibility is evaluated in float64 and compared as float32 bits (the key's 32 high bits):
 evaluating it in float32 would move near-coplanar ties (intersection lines, the golden images'
 and the OpenGL test's pixels) from one triangle to another. Barycentrics and view depth are
-float64: near-clipped triangles have 1/w varying by orders of magnitude, and a float32 q-plane
-loses the 1e-6 agreement the oracle test asks for.
+float64: near-clipped triangles have 1/w varying by orders of magnitude, so a float32 q-plane
+would put the oracle test's 1e-6 agreement at risk (kept float64; float32 here was not tried).
 """
 
 from __future__ import annotations

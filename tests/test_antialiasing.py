@@ -77,7 +77,8 @@ def test_coverage_of_a_half_plane_edge_equals_its_area(spp):
     assert image.face.shape == (SIZE, SIZE) and image.depth.dtype == np.float32
 
 
-def _lambert_radiance(x: np.ndarray, y: np.ndarray, light: np.ndarray, k_d: float, power: float) -> np.ndarray:
+def _lambert_radiance(x: np.ndarray, y: np.ndarray, light: np.ndarray, k_d: float,
+                      power: float) -> np.ndarray:
     """Closed form of a Lambert plane z = 0 under a point light with 1/d^2 falloff, at raster
     positions (x, y): L = k_d I cos(theta) / d^2 = k_d I h / d^3."""
     half = DISTANCE * math.tan(math.radians(FOV) / 2.0)
