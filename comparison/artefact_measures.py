@@ -138,7 +138,7 @@ def highlight(ctx: ArtefactContext) -> dict:
     rows, values = [], {}
     series: dict = {}
     for index in glossy:
-        mask = scipy.ndimage.binary_erosion(fine.shape == index, iterations=1)
+        mask = scipy.ndimage.binary_erosion(fine.shape_id == index, iterations=1)
         if not mask.any() or not (art.luminance(truth)[mask] > 0).any():
             continue
         name = scene.shapes[index].name
@@ -177,12 +177,12 @@ def silhouette(ctx: ArtefactContext) -> dict:
 
     truth = ctx.unshadowed()
     aovs = render_aovs(ctx.scene, ctx.config.fine)
-    ids_reference = np.asarray(aovs.shape, dtype=np.int64)
+    ids_reference = np.asarray(aovs.shape_id, dtype=np.int64)
     levels = ctx.levels()
     rows, sums, mismatches = [], [], []
     for level in levels:
         image = ctx.render(ctx.chosen.replace(tessellation=level))
-        result = art.silhouette_band_error(image_true=truth, image_test=image.radiance, ids_test=image.shape,
+        result = art.silhouette_band_error(image_true=truth, image_test=image.radiance, ids_test=image.shape_id,
                                            ids_true=ids_reference, width=2)
         rows.append([level, result.mismatched, result.mean_abs, result.sum_abs, result.band_pixels])
         sums.append(result.sum_abs)

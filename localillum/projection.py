@@ -2,6 +2,11 @@
 
 Stages 2 and 5 of the lecture's pipeline ("transform to WC and VRC", "projection of clipped
 polygons"). Frames and ranges are those of ``localillum.camera`` / ``docs/CONVENTIONS.md``.
+
+Precision: float64 throughout (per vertex or per clipped triangle, so cheap): the snapped
+int64 positions must not depend on a float32 rounding of the projection, or two renders of the
+same mesh would be snapped differently from the OpenGL peer's float32-free reference (kept
+float64; the stage is a few ms, so float32 would not pay).
 """
 
 from __future__ import annotations

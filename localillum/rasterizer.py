@@ -14,6 +14,14 @@ lower triangle index. The result does not depend on processing order: bit-for-bi
 Vectorisation: triangles are grouped by the rounded-up size of their pixel bounding box; each
 group is processed as one (triangles, rows, columns) block, in chunks of at most
 ``settings.max_fragments`` candidates. This per-group loop is the only loop of the pipeline.
+
+Precision, per step: coverage is exact int64 (edge functions of 1/256-pixel fixed-point
+positions; products reach 2^41 at 4K, beyond int32 and beyond float32's 24-bit mantissa). Depth
+for visibility is evaluated in float64 and compared as float32 bits (the key's 32 high bits):
+evaluating it in float32 would move near-coplanar ties (intersection lines, the golden images'
+and the OpenGL test's pixels) from one triangle to another. Barycentrics and view depth are
+float64: near-clipped triangles have 1/w varying by orders of magnitude, so a float32 q-plane
+would put the oracle test's 1e-6 agreement at risk (kept float64; float32 here was not tried).
 """
 
 from __future__ import annotations
@@ -40,8 +48,9 @@ class Fragments:
     Stored compactly, one entry per covered pixel (P of them), in row-major pixel order:
 
     pixel: (P,) int64 flat pixel index j * width + i, ascending.
-    face: (P,) int64 world face index of the nearest triangle covering the pixel centre.
-    triangle: (P,) int64 index of the clipped screen triangle (diagnostics).
+    face: (P,) int64 index into ``world.faces`` of the world face seen at the pixel centre.
+    clipped: (P,) int64 index into the ``ScreenTriangles`` (the clipped triangle) seen there;
+        ``screen.source_face[clipped] == face``.
     depth: (P,) float64 view depth d = -z_view [scene units] at the pixel centre.
     bary: (P, 3) float64 barycentric weights of the pixel centre with respect to the three world
         vertices of ``face`` (perspective-correct, or screen-linear when asked for).
@@ -54,7 +63,7 @@ class Fragments:
     height: int
     pixel: np.ndarray
     face: np.ndarray
-    triangle: np.ndarray
+    clipped: np.ndarray
     depth: np.ndarray
     bary: np.ndarray
 
@@ -68,8 +77,8 @@ class Fragments:
         return self._dense(self.face, -1, np.int64)
 
     @property
-    def pix_to_triangle(self) -> np.ndarray:
-        return self._dense(self.triangle, -1, np.int64)
+    def pix_to_clipped(self) -> np.ndarray:
+        return self._dense(self.clipped, -1, np.int64)
 
     @property
     def zbuf(self) -> np.ndarray:

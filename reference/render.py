@@ -247,21 +247,21 @@ class Aovs:
         from the hit point, so it is the rasterizer's ``Image.depth`` quantity).
     normal: (H, W, 3) float32 unit world-frame shading normal, 0 on a miss.
     position: (H, W, 3) float32 world hit point, 0 on a miss.
-    shape: (H, W) int32 surface id as the rasterizer's ``Image`` numbers it: the scene shape index,
+    shape_id: (H, W) int32 surface id as the rasterizer's ``Image`` numbers it: the scene shape index,
         ``len(scene.shapes) + k`` on the rectangle of area light k (0-based among the scene's area
         lights, in scene order; docs/CONVENTIONS.md), -1 on a miss.
     prim_index: (H, W) int32 Mitsuba's primitive index within its shape, -1 on a miss.
-    triangle: (H, W) int32 index into ``build_world(scene, settings).faces`` (the rasterizer's
-        ``Image.triangle``) on mesh shapes, whose triangles are the rasterizer's own; -1 on
+    face: (H, W) int32 index into ``build_world(scene, settings).faces`` (the rasterizer's
+        ``Image.face``) on mesh shapes, whose triangles are the rasterizer's own; -1 on
         analytic shapes (exact in Mitsuba, they have no triangles) and misses.
     """
 
     depth: np.ndarray
     normal: np.ndarray
     position: np.ndarray
-    shape: np.ndarray
+    shape_id: np.ndarray
     prim_index: np.ndarray
-    triangle: np.ndarray
+    face: np.ndarray
     variant: str
 
 
@@ -351,8 +351,8 @@ def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
         depth=depth.reshape(shape_hw).astype(np.float32),
         normal=np.where(valid[:, None], n, 0.0).reshape(*shape_hw, 3).astype(np.float32),
         position=np.where(valid[:, None], p, 0.0).reshape(*shape_hw, 3).astype(np.float32),
-        shape=shape_index.reshape(shape_hw).astype(np.int32),
+        shape_id=shape_index.reshape(shape_hw).astype(np.int32),
         prim_index=prim.reshape(shape_hw).astype(np.int32),
-        triangle=triangle.reshape(shape_hw).astype(np.int32),
+        face=triangle.reshape(shape_hw).astype(np.int32),
         variant=chosen,
     )

@@ -236,15 +236,15 @@ def test_area_light_surface_ids_agree_with_the_rasterizer():
     settings = RenderSettings()
     image = render(scene, settings)
     aovs = render_aovs(scene, settings)
-    assert aovs.shape.dtype == np.int32 and aovs.shape.shape == (32, 48)
-    seen = set(np.unique(aovs.shape).tolist())
+    assert aovs.shape_id.dtype == np.int32 and aovs.shape_id.shape == (32, 48)
+    seen = set(np.unique(aovs.shape_id).tolist())
     assert {0, 1, 2, 3} <= seen and -2 not in seen
-    assert set(np.unique(image.shape).tolist()) == seen
+    assert set(np.unique(image.shape_id).tolist()) == seen
     # Away from silhouettes (the sphere is tessellated on one side only) the ids are the same.
-    keep = ~(silhouette_band(image.shape, 1) | silhouette_band(aovs.shape, 1))
+    keep = ~(silhouette_band(image.shape_id, 1) | silhouette_band(aovs.shape_id, 1))
     assert keep.sum() > 0.6 * keep.size
-    np.testing.assert_array_equal(aovs.shape[keep], image.shape[keep])
+    np.testing.assert_array_equal(aovs.shape_id[keep], image.shape_id[keep])
     for k in (2, 3):
-        assert (keep & (aovs.shape == k)).sum() >= 9  # each rectangle covers a 3 x 3 core or more
+        assert (keep & (aovs.shape_id == k)).sum() >= 9  # each rectangle covers a 3 x 3 core or more
     # Area-light rectangles are exact Mitsuba rectangles: no rasterizer triangle numbers.
-    assert (aovs.triangle[aovs.shape >= 2] == -1).all()
+    assert (aovs.face[aovs.shape_id >= 2] == -1).all()

@@ -115,7 +115,7 @@ def test_mitsuba_centre_rays_hit_what_the_rasterizer_projects_to_pixel_centres(f
            "shapes": [{"type": "rectangle", "material": "white", "transform": [{"scale": 10.0}]}]}
     scene = parse_scene(raw)
     aovs = render_aovs(scene)
-    assert (aovs.shape == 0).all()
+    assert (aovs.shape_id == 0).all()
     xy, depth = project_points(scene.camera, aovs.position.reshape(-1, 3).astype(np.float64))
     jj, ii = np.mgrid[0:height, 0:width] + 0.5
     error = np.abs(xy - np.stack([ii.ravel(), jj.ravel()], -1)).max()

@@ -15,8 +15,8 @@ Two parts, both against Mitsuba itself (no mocks):
    A Mitsuba pixel is the box-filtered *area average* of its samples, a rasterizer pixel the value
    at its centre. The two differ by about (h^2 / 24) * Laplacian(L), which at 256 spp exceeds the
    reference noise on sharp highlights and on the kink of a linear spot falloff. The rasterizer is
-   therefore compared at the reference's pixel footprint: rendered at 4 x 4 times the resolution
-   and box-averaged (the same pipeline, 16 stratified centre samples per pixel). The test also
+   therefore compared at the reference's pixel footprint: ``samples_per_pixel = 16`` (4 x 4
+   stratified samples per pixel, box-filtered like Mitsuba's reconstruction). The test also
    runs the 1-sample rasterizer and checks that each of its z-test rejections is accounted for by
    that footprint difference, and two negative controls show that the z-test has the power to
    reject a 1 % intensity error and a coarse tessellation.
@@ -96,15 +96,16 @@ def ambient_scene() -> dict:
 
 
 def rasterize(scene, supersample: int = SUPERSAMPLE, tessellation: int = TESSELLATION):
-    """The rasterizer's radiance box-averaged over supersample^2 centre samples per pixel, and
-    the band to exclude: pixels whose sub-samples straddle a silhouette or a crease (shape ids
-    differ or normals differ by more than 10 degrees), grown by one pixel."""
+    """The rasterizer's radiance box-averaged over supersample^2 stratified samples per pixel
+    (``samples_per_pixel``), and the band to exclude: pixels whose sub-samples straddle a
+    silhouette or a crease (shape ids differ or normals differ by more than 10 degrees), grown
+    by one pixel; the band needs every sub-sample's ids, so it comes from the (s H, s W) frame."""
     settings = RenderSettings(shading="phong", tessellation=tessellation, normals="analytic")
     height, width = scene.camera.height, scene.camera.width
     s = supersample
+    radiance = render(scene, settings.replace(samples_per_pixel=s * s)).radiance.astype(np.float64)
     image = render(scene.with_camera(width=width * s, height=height * s), settings)
-    radiance = image.radiance.astype(np.float64).reshape(height, s, width, s, 3).mean(axis=(1, 3))
-    ids = image.shape.reshape(height, s, width, s)
+    ids = image.shape_id.reshape(height, s, width, s)
     normals = image.normal.astype(np.float64).reshape(height, s, width, s, 3)
     mean_normal = normals.mean(axis=(1, 3))
     spread = np.einsum("hawbc,hwc->hawb", normals, mean_normal / np.maximum(
@@ -258,14 +259,14 @@ def test_geometry_buffers_agree_with_mitsuba_aovs(tmp_path: Path):
     settings = RenderSettings(shading="phong", tessellation=TESSELLATION, culling=False)
     image = render(scene, settings)
     aovs = render_aovs(scene, settings)
-    band = silhouette_band(image.shape, 1) | silhouette_band(aovs.shape, 1)
+    band = silhouette_band(image.shape_id, 1) | silhouette_band(aovs.shape_id, 1)
     keep = ~band
     assert keep.mean() > 0.8
 
     # Shape ids agree everywhere outside the band (including the background).
-    assert (image.shape[keep] == aovs.shape[keep]).all()
+    assert (image.shape_id[keep] == aovs.shape_id[keep]).all()
 
-    hit = keep & (aovs.shape >= 0)
+    hit = keep & (aovs.shape_id >= 0)
     eye = np.asarray(scene.camera.origin, float)
     ray = aovs.position.astype(np.float64) - eye
     ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
@@ -282,7 +283,7 @@ def test_geometry_buffers_agree_with_mitsuba_aovs(tmp_path: Path):
     n = TESSELLATION
     sagitta = {0: 0.9 * (1 - math.cos(math.sqrt(2) * math.pi / n)), 2: 0.5 * (1 - math.cos(math.pi / n))}
     for index, shape in enumerate(scene.shapes):
-        mask = hit & (aovs.shape == index)
+        mask = hit & (aovs.shape_id == index)
         bound = sagitta.get(index, 0.0) / np.maximum(cos_view[mask], 0.05) + 2e-6 * aovs.depth[mask]
         print(f"shape {index} ({shape.kind}): {mask.sum()} px, max depth error "
               f"{depth_error[mask].max():.3g} (bound {bound.max():.3g}), median normal angle "
@@ -297,10 +298,10 @@ def test_geometry_buffers_agree_with_mitsuba_aovs(tmp_path: Path):
 
     # The mesh's triangles are the rasterizer's own: the same triangle at every pixel centre
     # except within a pixel of a triangle edge (the rasterizer snaps vertices to 1/256 px).
-    on_mesh = hit & (aovs.shape == 4)
-    same = image.triangle[on_mesh] == aovs.triangle[on_mesh]
-    edges = silhouette_band(image.triangle, 1)[on_mesh]
+    on_mesh = hit & (aovs.shape_id == 4)
+    same = image.face[on_mesh] == aovs.face[on_mesh]
+    edges = silhouette_band(image.face, 1)[on_mesh]
     print(f"mesh: {on_mesh.sum()} px, triangle ids agree at {same.mean():.2%}, all others within "
           f"1 px of a triangle edge: {bool(edges[~same].all())}")
     assert same.mean() > 0.99 and edges[~same].all()
-    assert (aovs.triangle[hit & (aovs.shape != 4)] == -1).all()
+    assert (aovs.face[hit & (aovs.shape_id != 4)] == -1).all()
