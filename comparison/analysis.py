@@ -1,27 +1,34 @@
-"""The per-scene analysis of the report: references, gap chain, sweep, artefacts, figures.
+"""The per-scene analysis of the report: references, empirical gap chain, gap, sweep.
 
 :func:`analyse_scene` is called by :func:`comparison.report.report_scene` for one resized scene
-and returns the JSON-able part of that scene's ``results.json``; it writes the scene's images and
-figures into ``scene_dir``. Stage progress is reported through the ``stage``/``lap`` callbacks.
+and returns a :class:`SceneAnalysis`: the numbers and the arrays the figures need. It writes no
+output file (the only file it touches is the timed sweep's cache entry, ``sweep_cache``, so a
+re-run does not re-time); :mod:`comparison.scene_figures` writes the images and charts and
+:meth:`SceneAnalysis.findings` turns it into the typed :class:`~comparison.report_results.SceneFindings`.
+Stage progress is reported through the ``stage``/``lap`` callbacks.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any, Callable, Mapping
 
 import numpy as np
+import scipy.ndimage
 
-from localillum.imageio import write_png_preview
 from localillum.render import render
+from localillum.settings import RenderSettings
 
 from .config import ReportConfig
-from .gap import CHAIN_NAMES, ChainImage, decompose, fit_ambient
+from .gap import CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose, fit_ambient
+from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
 from .results import read_json, to_jsonable, write_json
 from .scene_variants import physical_scene, with_ambient
-from .sweep import SweepPoint, metric_result, rasterizer_grid, summarise, time_and_measure, with_secondary_metrics
+from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, summarise, time_and_measure, with_secondary_metrics
 
-__all__ = ["analyse_scene", "display_exposure", "CHAIN_METRICS"]
+__all__ = ["analyse_scene", "SceneAnalysis", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
 
 #: Metrics of the table "each chain image against the GI reference".
 CHAIN_METRICS = ("relmse", "mse", "psnr", "ssim", "delta_e2000", "flip_hdr", "flip_ldr")
@@ -42,35 +49,37 @@ def display_exposure(radiance: np.ndarray, percentile: float = 99.0, target: flo
     return round(4.0 * math.log2(target / level)) / 4.0
 
 
-def _metrics_row(truth: np.ndarray, image: np.ndarray, exclude=None) -> tuple[dict, dict]:
-    """({metric: value}, {metric: (H, W) error map}) of ``image`` against ``truth``."""
-    row, maps = {}, {}
+def _metrics_row(image_name: str, truth: np.ndarray, image: np.ndarray,
+                 exclude: np.ndarray | None = None) -> tuple[ChainMetrics, dict[str, np.ndarray]]:
+    """(metrics, {metric: (H, W) float64 error map}) of ``image`` against ``truth``."""
+    values: dict[str, float | None] = {}
+    undefined: dict[str, str] = {}
+    maps: dict[str, np.ndarray] = {}
     for name in CHAIN_METRICS:
         try:
             result = metric_result(truth, image, name, exclude)
         except ValueError as error:
-            row[name] = None
-            row.setdefault("undefined", {})[name] = str(error)
+            values[name] = None
+            undefined[name] = str(error)
             continue
-        row[name], maps[name] = result.value, result.error_map
-    return row, maps
+        values[name], maps[name] = float(result.value), result.error_map
+    return ChainMetrics(image_name, values, undefined), maps
 
 
-def _reference_record(ref) -> dict:
-    return {"integrator": ref.integrator, "spp": ref.spp, "seed": ref.seed, "variant": ref.variant,
-            "mitsuba_version": ref.mitsuba_version, "seconds": ref.seconds,
-            "cache_hit": ref.cache_hit, "scene_hash": ref.scene_hash,
-            "mapping": _mapping_list(ref.mapping)}
+def _image_record(name: str, label: str, ref: Any | None, seconds: float | None) -> ChainImageRecord:
+    """The record of one chain image (``ref``: its ``reference.render`` result, None for a
+    rasterizer image, which has ``seconds`` instead)."""
+    png = f"img_{name}.png"
+    if ref is None:
+        return ChainImageRecord(name, label, png, seconds)
+    mapping = () if ref.mapping is None else tuple(
+        (entry.item, entry.status, entry.note) for entry in ref.mapping.entries)
+    return ChainImageRecord(name, label, png, ref.seconds, integrator=ref.integrator, spp=ref.spp,
+                            seed=ref.seed, variant=ref.variant, mitsuba_version=ref.mitsuba_version,
+                            cache_hit=ref.cache_hit, scene_hash=ref.scene_hash, mapping=mapping)
 
 
-def _mapping_list(mapping) -> list:
-    """[item, status, note] of every entry of a ``reference.translate.Mapping``."""
-    if mapping is None:
-        return []
-    return [[entry.item, entry.status, entry.note] for entry in mapping.entries]
-
-
-def emitter_mask(image, scene) -> np.ndarray | None:
+def emitter_mask(image: Any, scene: Any) -> np.ndarray | None:
     """(H, W) bool: pixels where the camera sees an area light (the rasterizer draws it as an
     emitting rectangle with a shape index >= the scene's shape count), dilated by one pixel for
     the reference's partly covered edge pixels; None when there is none.
@@ -80,16 +89,14 @@ def emitter_mask(image, scene) -> np.ndarray | None:
     pixel-area average and the rasterizer's centre sample differ, and one such pixel at
     L_e ~ 18 outweighs the rest of the image in relMSE.
     """
-    import scipy.ndimage
-
     mask = np.asarray(image.shape) >= len(scene.shapes)
     if not mask.any():
         return None
     return scipy.ndimage.binary_dilation(mask, iterations=1)
 
 
-def _sweep_points(scene, config: ReportConfig, references, gi: np.ndarray, sweep_cache: Path | None,
-                  exclude=None) -> list[SweepPoint]:
+def _sweep_points(scene: Any, config: ReportConfig, references: Any, gi: np.ndarray, sweep_cache: Path | None,
+                  exclude: np.ndarray | None = None) -> list[SweepPoint]:
     if sweep_cache is not None:
         cached = read_json(sweep_cache)
         if cached and cached.get("points"):
@@ -119,10 +126,77 @@ def _sweep_points(scene, config: ReportConfig, references, gi: np.ndarray, sweep
     return points
 
 
-def analyse_scene(scene, config: ReportConfig, references, scene_dir: Path, stage, lap,
-                  sweep_key: str | None = None, original=None) -> dict:
-    """Run every analysis of one scene (``scene``: resized; ``original``: as in its file, for row
-    numbers at the native resolution); returns its results (JSON-able)."""
+@dataclass(frozen=True, eq=False)
+class SceneAnalysis:
+    """Everything the analysis of one scene computed (equality by identity: it holds arrays).
+
+    arrays: chain image name -> (H, W, 3) float64 linear radiance (rasterizer images in the
+        scene's radiance unit, references as rendered); best_ambient: (H, W, 3) float64, I2
+        without ambient plus the best ambient term; exclude: (H, W) bool pixels left out of every
+        measure, or None; error_maps: chain image -> metric -> (H, W) float64 error map against GI;
+        refs: integrator -> ``reference.render`` result (the artefact measures read them);
+        chosen: the judged empirical settings (I0).
+    """
+
+    scene: Any
+    original: Any
+    chosen: RenderSettings
+    refs: Mapping[str, Any]
+    arrays: Mapping[str, np.ndarray]
+    best_ambient: np.ndarray
+    exclude: np.ndarray | None
+    exposure: float
+    images: tuple[ChainImageRecord, ...]
+    triangles: Mapping[str, int]
+    metrics: tuple[ChainMetrics, ...]
+    error_maps: Mapping[str, Mapping[str, np.ndarray]]
+    gap: GapDecomposition
+    ambient: AmbientFit
+    ambient_shadowed: AmbientFit | None
+    sweep: SweepResult
+    notes: tuple[str, ...]
+    settings: Mapping[str, Any]
+
+    def headline(self) -> Headline:
+        """The index row's numbers of this scene."""
+        sweep = self.sweep
+        pick = None if sweep.pick is None else sweep.points[sweep.pick]
+        return Headline(total_relmse=self.gap.total_relmse,
+                        fractions={s.key: s.fraction for s in self.gap.steps},
+                        ambient_recovered=self.ambient.recovered, best_ambient=self.ambient.best_ambient,
+                        budget=sweep.budget, pick=None if pick is None else pick.label,
+                        pick_renderer=None if pick is None else pick.renderer,
+                        pick_seconds=None if pick is None else pick.seconds,
+                        crossover_relmse=sweep.crossover.error,
+                        rasterizer_floor_relmse=sweep.crossover.rasterizer_floor)
+
+    def findings(self, config: ReportConfig, artefacts: Mapping[str, Any] | None,
+                 figures: Mapping[str, FigureFiles]) -> SceneFindings:
+        """The typed results of this scene, with the artefact measures' JSON and the chart files."""
+        scene = self.scene
+        shadowed = None if self.ambient_shadowed is None else to_jsonable(self.ambient_shadowed.to_dict())
+        return SceneFindings(
+            scene_name=scene.name, size=(scene.camera.width, scene.camera.height),
+            scene_hash=scene.content_hash(), triangles=dict(self.triangles),
+            excluded_pixels=0 if self.exclude is None else int(self.exclude.sum()),
+            exposure=self.exposure, tonemap=config.tonemap, images=self.images, metrics=self.metrics,
+            gap=to_jsonable(self.gap.to_dict()), ambient=to_jsonable(self.ambient.to_dict()),
+            ambient_shadowed=shadowed, sweep=to_jsonable(self.sweep.to_dict()), headline=self.headline(),
+            artefacts=None if artefacts is None else to_jsonable(artefacts), figures=dict(figures),
+            notes=self.notes, settings=to_jsonable(self.settings))
+
+
+#: The error maps of the heat-map figure: (metric, title, colour scale).
+HEATMAPS = (("relmse", "relMSE map (empirical vs GI)", "log"),
+            ("flip_hdr", "HDR-FLIP (empirical vs GI)", "unit"),
+            ("delta_e2000", "CIEDE2000 (empirical vs GI)", "linear"))
+
+
+def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Callable[[str], None],
+                  lap: Callable[[str], None], sweep_cache: Path | None = None,
+                  original: Any = None) -> SceneAnalysis:
+    """Run the analyses of one scene (``scene``: resized; ``original``: as in its file, for row
+    numbers at the native resolution); see the module docstring."""
     original = original if original is not None else scene
     notes: list[str] = []
     # -- references (cached) ---------------------------------------------------------------
@@ -138,6 +212,7 @@ def analyse_scene(scene, config: ReportConfig, references, scene_dir: Path, stag
     stage("empirical")
     empirical, seconds, triangles = {}, {}, {}
     chosen = config.chosen_for(scene)
+    exclude = None
     for name, settings in (("empirical", chosen), ("fine_phong", config.fine)):
         image = render(scene, settings)
         empirical[name], seconds[name] = image.radiance, sum(image.timings.values())
@@ -160,8 +235,9 @@ def analyse_scene(scene, config: ReportConfig, references, scene_dir: Path, stag
     stage("gap")
     arrays = {**empirical, "unshadowed": refs["unshadowed"].radiance, "direct": refs["direct"].radiance,
               "gi": refs["gi"].radiance}
+    arrays = {k: np.asarray(v, np.float64) for k, v in arrays.items()}
     variances = {k: refs[k].variance_of_mean for k in ("unshadowed", "direct", "gi")}
-    chain = [ChainImage(name, label, np.asarray(arrays[name], np.float64),
+    chain = [ChainImage(name, label, arrays[name],
                         None if variances.get(name) is None else np.asarray(variances[name], np.float64))
              for name, label in CHAIN_NAMES]
     gap = decompose(chain, tolerance=config.gap_tolerance, exclude=exclude)
@@ -174,118 +250,31 @@ def analyse_scene(scene, config: ReportConfig, references, scene_dir: Path, stag
     if not np.any(scene.ambient > 0):
         # With no ambient light in the scene the direct reference is "shadows, no ambient": the
         # best ambient on top of it is what a shadowing rasterizer + ambient could reach.
-        ambient_shadowed = fit_ambient(np.asarray(refs["direct"].radiance, np.float64), basis, gi,
-                                       scene_ambient=scene.ambient,
+        ambient_shadowed = fit_ambient(arrays["direct"], basis, gi, scene_ambient=scene.ambient,
                                        base_name="I4 (direct reference, with shadows), no ambient",
                                        exclude=exclude)
-    metrics, error_maps = {}, {}
+    metrics, error_maps = [], {}
     for name, _ in CHAIN_NAMES:
-        metrics[name], error_maps[name] = _metrics_row(gi, np.asarray(arrays[name], np.float64), exclude)
+        row, error_maps[name] = _metrics_row(name, gi, arrays[name], exclude)
+        metrics.append(row)
     lap("gap")
 
     # -- sweep ----------------------------------------------------------------------------
     stage("sweep")
-    sweep_cache = None
-    if sweep_key and references.cache_dir is not None:
-        sweep_cache = Path(references.cache_dir) / "comparison" / f"sweep-{sweep_key}.json"
     points = _sweep_points(scene, config, references, gi, sweep_cache, exclude)
     noise_map = np.asarray(refs["gi"].variance_of_mean, np.float64) / (gi * gi + 1e-2)
     noise_floor = float(np.mean(noise_map if exclude is None else noise_map[~exclude]))
     sweep = summarise(points, config.budget_for(scene), noise_floor)
     lap("sweep")
 
-    # -- artefacts ------------------------------------------------------------------------
-    stage("artefacts")
-    from .artefact_measures import ArtefactContext, scene_artefacts
-
-    artefacts = scene_artefacts(ArtefactContext(scene, config, refs, chosen, scene_dir, original, exclude))
-    lap("artefacts")
-
-    # -- figures --------------------------------------------------------------------------
-    stage("figures")
-    from . import charts
-
-    exposure = display_exposure(gi)
-    images = {}
-    for name, label in CHAIN_NAMES:
-        file = f"img_{name}.png"
-        write_png_preview(scene_dir / file, np.asarray(arrays[name], np.float64), exposure=exposure,
-                          tonemap=config.tonemap)
-        record = {"label": label, "png": file}
-        if name in refs:
-            record.update(_reference_record(refs[name]))
-        else:
-            record["seconds"] = seconds[name]
-        images[name] = record
-    write_png_preview(scene_dir / "img_best_ambient.png", base + ambient.best_ambient * basis,
-                      exposure=exposure, tonemap=config.tonemap)
-    figures = {}
-    title = scene.name
-    figure = charts.gap_chart(to_jsonable(gap.to_dict()), to_jsonable(ambient.to_dict()),
-                              f"{title}: the gap split into its causes")
-    figures["gap"] = _save(charts, figure, scene_dir / "gap")
-    figure = charts.sweep_chart(to_jsonable(sweep.to_dict()), f"{title}: speed vs accuracy")
-    figures["sweep"] = _save(charts, figure, scene_dir / "sweep")
-    maps = []
-    for key, name, scale in (("relmse", "relMSE map (empirical vs GI)", "log"),
-                             ("flip_hdr", "HDR-FLIP (empirical vs GI)", "unit"),
-                             ("delta_e2000", "CIEDE2000 (empirical vs GI)", "linear")):
-        if key in error_maps["empirical"]:
-            shown = error_maps["empirical"][key]
-            if exclude is not None:
-                shown = np.where(exclude, 0.0, shown)  # left out of the measures: shown as 0
-            maps.append((name, shown, scale))
-        else:
-            notes.append(f"{name} undefined: {metrics['empirical']['undefined'][key]}")
-    figure = charts.heatmap_figure(maps, f"{title}: error of the empirical image")
-    figures["heatmaps"] = _save(charts, figure, scene_dir / "heatmaps")
-    keep = 1.0 if exclude is None else (~exclude)[..., None]
-    figure = charts.step_maps_figure([(s.label, s.error_signed * keep) for s in gap.steps],
-                                     f"{title}: signed error of each cause, e_k = I_k - I_(k+1)")
-    figures["steps"] = _save(charts, figure, scene_dir / "steps")
-    lap("figures")
-
-    pick = None if sweep.pick is None else sweep.points[sweep.pick]
-    return to_jsonable({
-        "scene_name": scene.name,
-        "size": [scene.camera.width, scene.camera.height],
-        "scene_hash": scene.content_hash(),
-        "triangles": triangles,
-        "excluded_pixels": 0 if exclude is None else int(exclude.sum()),
-        "exposure": exposure,
-        "tonemap": config.tonemap,
-        "images": images,
-        "metrics": metrics,
-        "gap": gap.to_dict(),
-        "ambient": ambient.to_dict(),
-        "ambient_shadowed": ambient_shadowed.to_dict() if ambient_shadowed else None,
-        "sweep": sweep.to_dict(),
-        "headline": {
-            "total_relmse": gap.total_relmse,
-            "fractions": {s.key: s.fraction for s in gap.steps},
-            "ambient_recovered": ambient.recovered,
-            "best_ambient": ambient.best_ambient,
-            "budget": sweep.budget,
-            "pick": None if pick is None else pick.label,
-            "pick_renderer": None if pick is None else pick.renderer,
-            "pick_seconds": None if pick is None else pick.seconds,
-            "crossover_relmse": sweep.crossover.error,
-            "rasterizer_floor_relmse": sweep.crossover.rasterizer_floor,
-        },
-        "artefacts": artefacts,
-        "figures": figures,
-        "notes": notes,
-        "settings": {"chosen": chosen.to_dict(), "fine": config.fine.to_dict(),
-                     "study": _study_dict(scene.study)},
-    })
-
-
-def _study_dict(study) -> dict:
-    from dataclasses import asdict
-
-    return asdict(study)
-
-
-def _save(charts, figure, stem: Path) -> dict:
-    png, svg = charts.save_figure(figure, stem)
-    return {"png": png.name, "svg": svg.name}
+    empirical_metrics = metrics[0]
+    for key, title, _ in HEATMAPS:
+        if key not in error_maps["empirical"]:
+            notes.append(f"{title} undefined: {empirical_metrics.undefined[key]}")
+    images = tuple(_image_record(name, label, refs.get(name), seconds.get(name)) for name, label in CHAIN_NAMES)
+    return SceneAnalysis(
+        scene=scene, original=original, chosen=chosen, refs=refs, arrays=arrays,
+        best_ambient=base + ambient.best_ambient * basis, exclude=exclude, exposure=display_exposure(gi),
+        images=images, triangles=triangles, metrics=tuple(metrics), error_maps=error_maps, gap=gap,
+        ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes),
+        settings={"chosen": chosen.to_dict(), "fine": config.fine.to_dict(), "study": asdict(scene.study)})

@@ -54,7 +54,6 @@ per-channel (RGB) fit.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -336,8 +335,3 @@ def fit_ambient(base: np.ndarray, basis: np.ndarray, truth: np.ndarray, *, scene
         recovered=1.0 - best / without if without > 0 else 0.0,
         recovered_rgb=1.0 - best_rgb / without if without > 0 else 0.0,
     )
-
-
-def finite_or_none(value: float) -> float | None:
-    """JSON helper: None for NaN/Inf."""
-    return value if math.isfinite(value) else None

@@ -28,13 +28,17 @@ Batch behaviour:
   a row in the index, and the batch goes on; ``run_report`` returns 1 when any scene failed;
 - ``--quick``: :func:`comparison.config.quick_config` (64 px, low spp, coarse sweep).
 
-Environment: ``LOCALILLUM_REPORT_SIZE`` overrides the image size (pixels along the longer side),
-e.g. for tests.
+Every option is a field of the :class:`~comparison.config.ReportConfig` given to
+:func:`run_report` (the image size too: ``ReportConfig.size``); results are the typed
+:class:`~comparison.report_results.SceneResult` / ``StabilityResult`` / ``ReportIndex``.
+Library code raises :class:`ReportError` (never ``SystemExit``); the command line turns it into
+an exit code.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata as metadata
 import json
 import os
 import platform
@@ -43,15 +47,31 @@ import time
 import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
 
-from .config import ReportConfig, default_config, quick_config
+from localillum.scene import load_scene
+
+from .analysis import analyse_scene
+from .artefact_measures import ArtefactContext, scene_artefacts
+from .config import ReportConfig
+from .report_layout import STABILITY_DIR
+from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
+from .scene_cache import restore_folder, store_folder
+from .scene_figures import write_scene_figures
+from .scene_variants import resized_scene
+from .site import write_index, write_scene_page
+from .stability_report import report_stability
 
-__all__ = ["run_report", "resolve_scenes", "SceneJob", "environment", "report_scene", "RESULTS_FORMAT"]
+__all__ = ["run_report", "resolve_scenes", "SceneJob", "environment", "report_scene", "References",
+           "ReportError", "RESULTS_FORMAT"]
 
-RESULTS_FORMAT = 1
 REPO_ROOT = Path(__file__).resolve().parents[1]
-ENV_SIZE = "LOCALILLUM_REPORT_SIZE"
+
+
+class ReportError(Exception):
+    """A report that cannot run at all (e.g. ``out`` is not a directory); one failing scene is not
+    one (it is recorded and the batch goes on)."""
 
 
 @dataclass(frozen=True)
@@ -72,7 +92,7 @@ def _scene_dirs() -> list[Path]:
     return unique
 
 
-def resolve_scenes(names: list[str] | None) -> list[SceneJob]:
+def resolve_scenes(names: Sequence[str | os.PathLike[str]] | None) -> list[SceneJob]:
     """``--scenes`` entries (names or files) -> jobs. Default: every ``scenes/*.toml`` (the first of
     ./scenes and the repository's scenes/ that exists), sorted by name."""
     if not names:
@@ -82,7 +102,8 @@ def resolve_scenes(names: list[str] | None) -> list[SceneJob]:
                 return [SceneJob(f.stem, f.resolve()) for f in files]
         return []
     jobs, seen = [], set()
-    for entry in names:
+    for item in names:
+        entry = os.fspath(item)
         candidate = Path(entry)
         path = None
         if candidate.suffix == ".toml" or candidate.exists() or os.sep in entry:
@@ -106,10 +127,8 @@ def resolve_scenes(names: list[str] | None) -> list[SceneJob]:
     return jobs
 
 
-def environment() -> dict:
+def environment() -> dict[str, Any]:
     """Versions of everything that shapes the numbers (no Mitsuba import: see ``reference_info``)."""
-    import importlib.metadata as metadata
-
     versions = {"python": sys.version.split()[0], "platform": platform.platform(),
                 "machine": platform.machine(), "cpu_count": os.cpu_count()}
     for package in ("numpy", "scipy", "matplotlib", "colour-science", "flip-evaluator",
@@ -150,22 +169,24 @@ class References:
     def __init__(self, cache_dir: Path | None, progress: bool):
         self.cache_dir = cache_dir
         self.progress = progress
-        self._module = None
+        self._module: Any = None
 
     @property
-    def module(self):
+    def module(self) -> Any:
         if self._module is None:
+            # lazy: Mitsuba loads only when a reference is needed (a report of failing scenes,
+            # or one whose scenes all come from the cache, never loads it)
             from reference import render as module
 
             self._module = module
         return self._module
 
-    def converged(self, scene, integrator: str, spp: int, seed: int):
+    def converged(self, scene: Any, integrator: str, spp: int, seed: int) -> Any:
         """A cached reference (rendered once, then read from the cache)."""
         return self.module.render_reference(scene, integrator, spp=spp, seed=seed,
                                             cache_dir=self.cache_dir, progress=self.progress)
 
-    def uncached(self, scene, integrator: str, spp: int, seed: int):
+    def uncached(self, scene: Any, integrator: str, spp: int, seed: int) -> Any:
         """A reference rendered now, bypassing the cache (what the sweep times).
 
         Rendered in the fewest batches ``reference.render`` allows (2): the sweep times the image,
@@ -174,9 +195,10 @@ class References:
         return self.module.render_reference(scene, integrator, spp=spp, seed=seed,
                                             cache_dir=None, progress=False, batches=2)
 
-    def info(self) -> dict:
+    def info(self) -> dict[str, Any]:
         variant = None
         try:
+            # lazy: Mitsuba is probed here, not when comparison is imported
             from reference.variant import select_variant
 
             variant = select_variant()
@@ -185,11 +207,9 @@ class References:
         return {"variant": variant}
 
 
-def _default_cache(args_cache) -> Path:
-    """``--cache``, else the reference package's default (``$LOCALILLUM_CACHE`` or
-    ``~/.cache/localillum``)."""
-    if args_cache is not None:
-        return Path(args_cache)
+def default_cache() -> Path:
+    """The reference package's default cache (``$LOCALILLUM_CACHE`` or ``~/.cache/localillum``)."""
+    # lazy: importing reference.cache is cheap, but keeps `comparison` importable without Mitsuba
     from reference.cache import default_cache_dir
 
     return default_cache_dir()
@@ -199,18 +219,11 @@ def _default_cache(args_cache) -> Path:
 # the batch
 
 
-def _config_for(args) -> ReportConfig:
-    config = quick_config() if getattr(args, "quick", False) else default_config()
-    size = os.environ.get(ENV_SIZE)
-    if size:
-        try:
-            config = config.replace(size=int(size))
-        except ValueError:
-            raise SystemExit(f"localillum report: {ENV_SIZE}={size!r}: expected an integer >= 8") from None
-    return config
+Progress = Callable[..., Any]
 
 
-def _progress(iterable=None, **kwargs):
+def _progress(iterable: Iterable[Any] | None = None, **kwargs: Any) -> Any:
+    # lazy: tqdm only draws the bars of a run
     from tqdm.auto import tqdm
 
     kwargs.setdefault("file", sys.stderr)
@@ -219,22 +232,25 @@ def _progress(iterable=None, **kwargs):
     return tqdm(iterable, **kwargs)
 
 
-def run_report(args, config: ReportConfig | None = None) -> int:
-    """Run the report for ``args.scenes`` into ``args.out`` (see the module docstring).
+def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | None, out: str | os.PathLike[str],
+               cache: str | os.PathLike[str] | None = None) -> int:
+    """Run the report of ``scenes`` (names or files; None: every built-in scene) into ``out``,
+    with references and finished folders cached under ``cache`` (None: :func:`default_cache`).
 
     Returns 0 when every scene and the Stability page succeeded, 1 when any failed (the report is
-    written either way; a failed stability *check* is a result, not a failure).
+    written either way; a failed stability *check* is a result, not a failure). Raises
+    :class:`ReportError` when ``out`` cannot be a directory.
     """
-    config = config or _config_for(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cache_dir = _default_cache(getattr(args, "cache", None))
-    jobs = resolve_scenes(getattr(args, "scenes", None))
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as error:
+        raise ReportError(f"report output {out}: not a directory ({error})") from None
+    cache_dir = Path(cache) if cache is not None else default_cache()
+    jobs = resolve_scenes(scenes)
     env = environment()
     references = References(cache_dir, progress=True)
     started = time.perf_counter()
-    from .stability_report import STABILITY_DIR, report_stability
-
     # The Stability page has its own folder: a scene of that name gets another one.
     jobs = [replace(job, name=f"{job.name}_scene") if job.name == STABILITY_DIR else job for job in jobs]
     results = []
@@ -243,38 +259,42 @@ def run_report(args, config: ReportConfig | None = None) -> int:
         bar.set_postfix_str(job.name)
         results.append(report_scene(job, config, out, references, env))
     stability = report_stability(config, out, references.cache_dir, env, references.info(), progress=_progress)
-    from .site import write_index
-
     write_index(out, results, config, env, seconds=time.perf_counter() - started, stability=stability)
-    failed = [r["scene"] for r in results if r.get("status") != "ok"]
-    skipped = sum(1 for r in results if r.get("skipped"))
+    failed = [r.scene for r in results if not r.ok]
+    skipped = sum(1 for r in results if r.skipped)
     print(f"localillum report: {len(results) - len(failed)} of {len(results)} scenes ok "
-          f"({skipped} unchanged, reused); stability sweeps {stability.get('status')}"
-          f"{' (unchanged, reused)' if stability.get('skipped') else ''}; "
+          f"({skipped} unchanged, reused); stability sweeps {stability.status}"
+          f"{' (unchanged, reused)' if stability.skipped else ''}; "
           f"{time.perf_counter() - started:.1f} s -> {out / 'index.html'}", file=sys.stderr)
     if failed:
         print(f"localillum report: failed: {', '.join(failed)} (tracebacks on their pages)", file=sys.stderr)
-    if stability.get("status") != "ok":
-        print(f"localillum report: stability: {stability.get('error')} (see {out / STABILITY_DIR / 'index.html'})",
+    if stability.status != "ok":
+        print(f"localillum report: stability: {stability.error} (see {out / STABILITY_DIR / 'index.html'})",
               file=sys.stderr)
-    return 1 if failed or stability.get("status") != "ok" else 0
+    return 1 if failed or stability.status != "ok" else 0
 
 
-def _inputs(job: SceneJob, scene, config: ReportConfig, env: dict, reference_info: dict) -> dict:
+def _inputs(scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:
     return {"format": RESULTS_FORMAT, "scene_hash": scene.content_hash(), "config": config.digest(),
             "code": code_digest(), "mitsuba": env.get("mitsuba"), "variant": reference_info.get("variant")}
 
 
-def _hash(inputs: dict) -> str:
+def _hash(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 
-def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: References, env: dict) -> dict:
+def _reused(data: dict[str, Any] | None, inputs_hash: str, from_cache: bool) -> SceneResult | None:
+    """The stored results when they are finished and of the same inputs, marked as reused."""
+    if not data or data.get("status") != "ok" or data.get("inputs_hash") != inputs_hash:
+        return None
+    return replace(SceneResult.from_json(data), skipped=True, restored_from_cache=from_cache)
+
+
+def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: References,
+                 env: dict[str, Any]) -> SceneResult:
     """Process one scene; never raises except KeyboardInterrupt/SystemExit. Returns its results."""
     scene_dir = out / job.name
     results_path = scene_dir / "results.json"
-    result = {"scene": job.name, "source": str(job.path) if job.path else None, "status": "failed",
-              "format": RESULTS_FORMAT}
     stages = ["load", "references", "empirical", "gap", "sweep", "artefacts", "figures", "page"]
     bar = _progress(total=len(stages), desc=job.name, unit="stage")
     timings: dict[str, float] = {}
@@ -292,108 +312,66 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         timings[name] = timings.get(name, 0.0) + now - clock[0]
         clock[0] = now
 
+    result = SceneResult(scene=job.name, source=str(job.path) if job.path else None, status="failed",
+                         versions=env, config=config.to_dict())
     try:
         scene_dir.mkdir(parents=True, exist_ok=True)
         stage("load")
         if job.path is None:
             raise FileNotFoundError(job.problem)
-        from localillum.scene import load_scene
-
-        from .scene_variants import resized_scene
-
         original = load_scene(job.path)
         scene = resized_scene(original, config.size)
-        result.update(description=original.description, name_in_file=original.name)
+        result = replace(result, description=original.description, name_in_file=original.name)
         reference_info = references.info()
-        inputs = _inputs(job, scene, config, env, reference_info)
+        inputs = _inputs(scene, config, env, reference_info)
         inputs_hash = _hash(inputs)
-        previous = read_json(results_path)
-        if (previous and previous.get("status") == "ok" and previous.get("inputs_hash") == inputs_hash
-                and (scene_dir / "index.html").is_file()):
-            previous["skipped"] = True
+        reused = _reused(read_json(results_path), inputs_hash, from_cache=False)
+        if reused is not None and (scene_dir / "index.html").is_file():
             bar.close()
-            return previous
-        stored = _restore_from_cache(references.cache_dir, inputs_hash, scene_dir)
-        if stored is not None:
-            stored["skipped"] = True
-            stored["restored_from_cache"] = True
+            return reused
+        reused = _reused(restore_folder(references.cache_dir, inputs_hash, scene_dir), inputs_hash,
+                         from_cache=True)
+        if reused is not None:
             bar.close()
-            return stored
+            return reused
         lap("load")
-        from .analysis import analyse_scene
-
-        computed = analyse_scene(scene, config, references, scene_dir, stage, lap,
-                                 sweep_key=f"{inputs_hash}-{platform.node()}", original=original)
-        result.update(computed)
-        result.update(status="ok", inputs=inputs, inputs_hash=inputs_hash,
-                      reference=reference_info, versions=env, config=config.to_dict())
+        sweep_cache = None
+        if references.cache_dir is not None:
+            sweep_key = f"{inputs_hash}-{platform.node()}"
+            sweep_cache = Path(references.cache_dir) / "comparison" / f"sweep-{sweep_key}.json"
+        analysis = analyse_scene(scene, config, references, stage, lap, sweep_cache=sweep_cache,
+                                 original=original)
+        stage("artefacts")
+        # The artefact measures draw their own charts into scene_dir (comparison.artefact_measures).
+        artefacts = scene_artefacts(ArtefactContext(scene, config, analysis.refs, analysis.chosen, scene_dir,
+                                                    original, analysis.exclude))
+        lap("artefacts")
+        stage("figures")
+        figures = write_scene_figures(analysis, config, scene_dir)
+        lap("figures")
+        result = replace(result, status="ok", findings=analysis.findings(config, artefacts, figures),
+                         inputs=inputs, inputs_hash=inputs_hash, reference=reference_info)
     except (KeyboardInterrupt, SystemExit):
         bar.close()
         raise
     except Exception as error:  # one failing scene must not kill the batch
-        result.update(status="failed", error=f"{type(error).__name__}: {error}",
-                      traceback=traceback.format_exc(), versions=env, config=config.to_dict())
-    result["timings"] = timings
-    result["seconds"] = sum(timings.values())
+        result = replace(result, status="failed", error=f"{type(error).__name__}: {error}",
+                         traceback=traceback.format_exc())
+    result = replace(result, timings=dict(timings), seconds=sum(timings.values()))
     try:
-        from .site import write_scene_page
-
         stage("page")
         write_scene_page(scene_dir, result)
         lap("page")
-        result["seconds"] = sum(timings.values())
+        result = replace(result, timings=dict(timings), seconds=sum(timings.values()))
     except (KeyboardInterrupt, SystemExit):
         bar.close()
         raise
     except Exception as error:
-        result.update(status="failed", error=f"page: {type(error).__name__}: {error}",
-                      traceback=traceback.format_exc())
+        result = replace(result, status="failed", error=f"page: {type(error).__name__}: {error}",
+                         traceback=traceback.format_exc())
         write_text(scene_dir / "index.html", f"<pre>{traceback.format_exc()}</pre>")
-    write_json(results_path, result)
-    if result.get("status") == "ok":
-        _store_in_cache(references.cache_dir, result.get("inputs_hash"), scene_dir)
+    write_json(results_path, result.to_json())
+    if result.ok:
+        store_folder(references.cache_dir, result.inputs_hash, scene_dir)
     bar.close()
     return result
-
-
-def _cache_entry(cache_dir, inputs_hash: str | None) -> Path | None:
-    if cache_dir is None or not inputs_hash:
-        return None
-    return Path(cache_dir) / "comparison" / "scenes" / inputs_hash
-
-
-def _store_in_cache(cache_dir, inputs_hash: str | None, scene_dir: Path) -> None:
-    """Keep a finished scene's folder in the cache (so a report into a new --out reuses it)."""
-    import shutil
-    import tempfile
-
-    entry = _cache_entry(cache_dir, inputs_hash)
-    if entry is None or entry.is_dir():
-        return
-    entry.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(dir=entry.parent, prefix=f".{entry.name}."))
-    try:
-        for item in scene_dir.iterdir():
-            if item.is_file():
-                shutil.copy2(item, staging / item.name)
-        os.replace(staging, entry)
-    except OSError:
-        shutil.rmtree(staging, ignore_errors=True)
-
-
-def _restore_from_cache(cache_dir, inputs_hash: str, scene_dir: Path) -> dict | None:
-    """Copy a cached finished scene into ``scene_dir`` (results.json last); its results or None."""
-    import shutil
-
-    entry = _cache_entry(cache_dir, inputs_hash)
-    if entry is None:
-        return None
-    stored = read_json(entry / "results.json")
-    if not stored or stored.get("status") != "ok" or stored.get("inputs_hash") != inputs_hash:
-        return None
-    scene_dir.mkdir(parents=True, exist_ok=True)
-    for item in sorted(entry.iterdir()):
-        if item.is_file() and item.name != "results.json":
-            shutil.copy2(item, scene_dir / item.name)
-    write_text(scene_dir / "results.json", (entry / "results.json").read_bytes())
-    return stored

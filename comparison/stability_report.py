@@ -27,58 +27,47 @@ import html
 import json
 import time
 import traceback
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
+from typing import Any, Callable
 
 from .config import ReportConfig
+from .report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
+from .report_results import STABILITY_FORMAT, FigureFiles, StabilityEntry, StabilityResult
 from .results import code_digest, read_json, write_json, write_text
+from .scene_cache import restore_folder, store_folder
+from .site import write_stability_page
+from .stability import EMPIRICAL_SWEEPS, StabilityConfig, noise_ladder, noise_scenes, trustworthy_spp
 
 __all__ = ["report_stability", "stability_inputs", "STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor",
            "STABILITY_FORMAT"]
 
-STABILITY_FORMAT = 1
-#: Folder of the Stability page under the report's ``--out``.
-STABILITY_DIR = "stability"
 
-#: A scene's ``[study] measures`` entry -> the Stability page's sweeps it corresponds to.
-SCENE_MEASURE_SWEEPS = {
-    "stability_shininess": ("shininess",),
-    "stability_distance": ("distance",),
-    "stability_grazing": ("grazing_light", "grazing_view"),
-}
-
-
-def anchor(sweep_name: str) -> str:
-    """The id of a sweep's section on the Stability page."""
-    return f"sweep-{sweep_name}"
-
-
-def stability_inputs(config: ReportConfig, env: dict, reference_info: dict) -> dict:
+def stability_inputs(config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:
     """What the Stability page's results depend on (hashed for resume)."""
     return {"format": STABILITY_FORMAT, "stability": config.stability_digest(), "code": code_digest(),
             "mitsuba": env.get("mitsuba"), "variant": reference_info.get("variant")}
 
 
-def _hash(inputs: dict) -> str:
+def _hash(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 
-def _empirical(name: str, cfg, directory: Path) -> dict:
+def _empirical(name: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
+    # lazy: matplotlib (behind comparison.charts) is loaded only when figures are drawn
     from . import charts
-    from .stability import EMPIRICAL_SWEEPS
 
     start = time.perf_counter()
     sweep = EMPIRICAL_SWEEPS[name](cfg)
     seconds = time.perf_counter() - start
     png, svg = charts.save_figure(charts.stability_chart(sweep), directory / name)
-    entry = sweep.to_dict()
-    entry.update(name=name, side="empirical", figure={"png": png.name, "svg": svg.name}, seconds=seconds)
-    return entry
+    return StabilityEntry(name=name, side="empirical", body=sweep.to_dict(),
+                          figure=FigureFiles(png.name, svg.name), seconds=seconds)
 
 
-def _reference(case: str, cfg, directory: Path) -> dict:
+def _reference(case: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
+    # lazy: matplotlib (behind comparison.charts) is loaded only when figures are drawn
     from . import charts
-    from .stability import noise_ladder, noise_scenes, trustworthy_spp
 
     cases = noise_scenes(cfg)
     if case not in cases:
@@ -91,86 +80,86 @@ def _reference(case: str, cfg, directory: Path) -> dict:
     seconds = time.perf_counter() - start
     name = f"noise_{case}"
     png, svg = charts.save_figure(charts.noise_chart(ladder, trust), directory / name)
-    entry = ladder.to_dict()
-    entry.update(name=name, side="reference", case=case, integrator=integrator, trust=trust.to_dict(),
-                 trustworthy_spp=trust.spp, max_spp=cfg.max_spp,
-                 figure={"png": png.name, "svg": svg.name}, seconds=seconds)
-    return entry
+    body = {**ladder.to_dict(), "case": case, "integrator": integrator, "trust": trust.to_dict(),
+            "trustworthy_spp": trust.spp, "max_spp": cfg.max_spp}
+    return StabilityEntry(name=name, side="reference", body=body, figure=FigureFiles(png.name, svg.name),
+                          seconds=seconds)
 
 
-def _jobs(config: ReportConfig) -> list[tuple[str, str, object]]:
-    from .stability import EMPIRICAL_SWEEPS
+Job = Callable[[str, StabilityConfig, Path], StabilityEntry]
 
+
+def _jobs(config: ReportConfig) -> list[tuple[str, str, Job]]:
     unknown = [n for n in config.stability_sweeps if n not in EMPIRICAL_SWEEPS]
     if unknown:
         raise ValueError(f"ReportConfig.stability_sweeps: unknown sweep {unknown[0]!r}; expected one of "
                          f"{', '.join(EMPIRICAL_SWEEPS)}")
-    jobs = [("empirical", name, _empirical) for name in config.stability_sweeps]
+    jobs: list[tuple[str, str, Job]] = [("empirical", name, _empirical) for name in config.stability_sweeps]
     jobs += [("reference", f"noise_{case}", lambda _, cfg, d, case=case: _reference(case, cfg, d))
              for case in config.stability_references]
     return jobs
 
 
-def report_stability(config: ReportConfig, out: Path, cache_dir, env: dict, reference_info: dict,
-                     progress=None) -> dict:
+def _reused(data: dict[str, Any] | None, inputs_hash: str, from_cache: bool) -> StabilityResult | None:
+    if not data or data.get("status") != "ok" or data.get("inputs_hash") != inputs_hash:
+        return None
+    return replace(StabilityResult.from_json(data), skipped=True, restored_from_cache=from_cache)
+
+
+def report_stability(config: ReportConfig, out: Path, cache_dir: Path | None, env: dict[str, Any],
+                     reference_info: dict[str, Any], progress: Callable[..., Any] | None = None) -> StabilityResult:
     """Compute (or reuse) the Stability page under ``out``/stability and write it.
 
-    Never raises except KeyboardInterrupt/SystemExit. Returns the results dict (also written to
+    Never raises except KeyboardInterrupt/SystemExit. Returns its results (also written to
     ``results.json``). progress: optional tqdm-like factory ``progress(iterable, **kwargs)``.
     """
-    from .report import _restore_from_cache, _store_in_cache
-    from .site import write_stability_page
-
     directory = Path(out) / STABILITY_DIR
     results_path = directory / "results.json"
-    result = {"name": STABILITY_DIR, "status": "failed", "format": STABILITY_FORMAT,
-              "config": asdict(config.stability), "cases": list(config.stability_references),
-              "versions": env, "reference": reference_info, "sweeps": []}
+    result = StabilityResult(status="failed", config=asdict(config.stability),
+                             cases=tuple(config.stability_references), versions=env, reference=reference_info)
+    sweeps: list[StabilityEntry] = []
     start = time.perf_counter()
     try:
         directory.mkdir(parents=True, exist_ok=True)
         inputs = stability_inputs(config, env, reference_info)
         inputs_hash = _hash(inputs)
-        result.update(inputs=inputs, inputs_hash=inputs_hash)
-        previous = read_json(results_path)
-        if (previous and previous.get("status") == "ok" and previous.get("inputs_hash") == inputs_hash
-                and (directory / "index.html").is_file()):
-            previous["skipped"] = True
-            return previous
-        stored = _restore_from_cache(cache_dir, inputs_hash, directory)
-        if stored is not None:
-            stored.update(skipped=True, restored_from_cache=True)
-            return stored
+        result = replace(result, inputs=inputs, inputs_hash=inputs_hash)
+        reused = _reused(read_json(results_path), inputs_hash, from_cache=False)
+        if reused is not None and (directory / "index.html").is_file():
+            return reused
+        reused = _reused(restore_folder(cache_dir, inputs_hash, directory), inputs_hash, from_cache=True)
+        if reused is not None:
+            return reused
         jobs = _jobs(config)
         iterator = progress(jobs, desc="stability", unit="sweep") if progress else jobs
         for side, name, run in iterator:
             if hasattr(iterator, "set_postfix_str"):
                 iterator.set_postfix_str(name)
             try:
-                result["sweeps"].append(run(name, config.stability, directory))
+                sweeps.append(run(name, config.stability, directory))
             except (KeyboardInterrupt, SystemExit):
                 raise
             except Exception as error:  # one failing sweep must not hide the others
-                result["sweeps"].append({"name": name, "side": side, "error": f"{type(error).__name__}: {error}",
-                                         "traceback": traceback.format_exc()})
-        errors = [s["name"] for s in result["sweeps"] if "error" in s]
-        result["status"] = "failed" if errors else "ok"
-        if errors:
-            result["error"] = f"sweeps that raised: {', '.join(errors)}"
+                sweeps.append(StabilityEntry(name=name, side=side, error=f"{type(error).__name__}: {error}",
+                                             traceback=traceback.format_exc()))
+        errors = [s.name for s in sweeps if s.error is not None]
+        result = replace(result, sweeps=tuple(sweeps), status="failed" if errors else "ok",
+                         error=f"sweeps that raised: {', '.join(errors)}" if errors else None)
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as error:
-        result.update(status="failed", error=f"{type(error).__name__}: {error}", traceback=traceback.format_exc())
-    result["seconds"] = time.perf_counter() - start
+        result = replace(result, sweeps=tuple(sweeps), status="failed", error=f"{type(error).__name__}: {error}",
+                         traceback=traceback.format_exc())
+    result = replace(result, seconds=time.perf_counter() - start)
     try:
         write_stability_page(directory, result)
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as error:
-        result.update(status="failed", error=f"page: {type(error).__name__}: {error}",
-                      traceback=traceback.format_exc())
+        result = replace(result, status="failed", error=f"page: {type(error).__name__}: {error}",
+                         traceback=traceback.format_exc())
         write_text(directory / "index.html", f"<pre>{html.escape(traceback.format_exc())}</pre>")
-    write_json(results_path, result)
-    if result["status"] == "ok":
-        _store_in_cache(cache_dir, result.get("inputs_hash"), directory)
+    write_json(results_path, result.to_json())
+    if result.status == "ok":
+        store_folder(cache_dir, result.inputs_hash, directory)
     return result

@@ -2,7 +2,8 @@
 
 ``render`` is the empirical pipeline (NumPy only). ``reference`` (package ``reference``, Mitsuba)
 and ``report`` (package ``comparison``) are imported lazily, so ``localillum render`` never loads
-Mitsuba.
+Mitsuba. The defaults of ``render``'s options are those of :class:`localillum.settings.RenderSettings`
+(read from it, not repeated here).
 """
 
 from __future__ import annotations
@@ -11,9 +12,21 @@ import argparse
 import sys
 from pathlib import Path
 
-from localillum.settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
+from localillum.output import save_image
+from localillum.render import render
+from localillum.scene import Scene, SceneError, load_scene
+from localillum.settings import (
+    FLAT_AT,
+    INTERPOLATIONS,
+    NORMAL_MODES,
+    SHADING_MODES,
+    RenderSettings,
+)
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "render_settings", "report_config"]
+
+#: The defaults of the render options.
+DEFAULTS = RenderSettings()
 
 
 def _add_size(parser: argparse.ArgumentParser) -> None:
@@ -28,14 +41,26 @@ def build_parser() -> argparse.ArgumentParser:
     r = commands.add_parser("render", help="render a scene with the empirical rasterizer")
     r.add_argument("scene", type=Path, help="scene TOML file")
     r.add_argument("-o", "--output", type=Path, required=True, help="output EXR path (a .png preview is written beside it)")
-    r.add_argument("--shading", choices=SHADING_MODES, default="phong")
-    r.add_argument("--tessellation", type=int, default=64)
-    r.add_argument("--normals", choices=NORMAL_MODES, default="analytic")
-    r.add_argument("--interpolation", choices=INTERPOLATIONS, default="perspective")
-    r.add_argument("--no-culling", action="store_true", help="disable backface culling")
-    r.add_argument("--non-local-viewer", action="store_true", help="viewer at infinity (constant v)")
-    r.add_argument("--flat-at", choices=FLAT_AT, default="centroid")
-    r.add_argument("--area-light-samples", type=int, default=4)
+    r.add_argument("--shading", choices=SHADING_MODES, default=DEFAULTS.shading)
+    r.add_argument("--tessellation", type=int, default=DEFAULTS.tessellation)
+    r.add_argument("--normals", choices=NORMAL_MODES, default=DEFAULTS.normals)
+    r.add_argument("--interpolation", choices=INTERPOLATIONS, default=DEFAULTS.interpolation)
+    culling = r.add_mutually_exclusive_group()
+    culling.add_argument("--culling", dest="culling", action="store_true", default=DEFAULTS.culling,
+                         help="enable backface culling" + (" (default)" if DEFAULTS.culling else ""))
+    culling.add_argument("--no-culling", dest="culling", action="store_false",
+                         help="disable backface culling" + ("" if DEFAULTS.culling else " (default)"))
+    viewer = r.add_mutually_exclusive_group()
+    viewer.add_argument("--local-viewer", dest="local_viewer", action="store_true", default=DEFAULTS.local_viewer,
+                        help="v per point" + (" (default)" if DEFAULTS.local_viewer else ""))
+    viewer.add_argument("--non-local-viewer", dest="local_viewer", action="store_false",
+                        help="viewer at infinity (constant v)" + ("" if DEFAULTS.local_viewer else " (default)"))
+    r.add_argument("--flat-at", choices=FLAT_AT, default=DEFAULTS.flat_at)
+    r.add_argument("--area-light-samples", type=int, default=DEFAULTS.area_light_samples)
+    r.add_argument("--max-fragments", type=int, default=DEFAULTS.max_fragments,
+                   help="fragment budget of one tile pass")
+    r.add_argument("--threads", type=int, default=DEFAULTS.threads,
+                   help="worker threads of the rasterizer (0: one per core; the image is the same for any count)")
     r.add_argument("--exposure", type=float, default=0.0, help="preview exposure in stops")
     _add_size(r)
 
@@ -54,26 +79,38 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", type=Path, default=Path("reports/latest"), help="report directory")
     rep.add_argument("--quick", action="store_true", help="small sizes for a fast look")
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
+    rep.add_argument("--size", type=int, default=None,
+                     help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)")
     return parser
 
 
-def _load(path: Path, width: int | None, height: int | None):
-    from localillum.scene import load_scene
+def render_settings(args: argparse.Namespace) -> RenderSettings:
+    """The RenderSettings of ``localillum render``'s options (the others keep their defaults)."""
+    return DEFAULTS.replace(shading=args.shading, tessellation=args.tessellation, normals=args.normals,
+                            interpolation=args.interpolation, culling=args.culling,
+                            local_viewer=args.local_viewer, flat_at=args.flat_at,
+                            area_light_samples=args.area_light_samples, max_fragments=args.max_fragments,
+                            threads=args.threads)
 
+
+def report_config(args: argparse.Namespace):  # -> comparison.config.ReportConfig (lazy import)
+    """The ReportConfig of ``localillum report``'s options: the preset, with ``--size``."""
+    # lazy: the comparison package (and its scientific dependencies) loads only for `report`
+    from comparison.config import default_config, quick_config
+
+    config = quick_config() if args.quick else default_config()
+    return config if args.size is None else config.replace(size=args.size)
+
+
+def _load(path: Path, width: int | None, height: int | None) -> Scene:
     scene = load_scene(path)
     changes = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
     return scene.with_camera(**changes) if changes else scene
 
 
 def _render(args: argparse.Namespace) -> int:
-    from localillum.output import save_image
-    from localillum.render import render
-
     scene = _load(args.scene, args.width, args.height)
-    settings = RenderSettings(shading=args.shading, tessellation=args.tessellation,
-                              normals=args.normals, interpolation=args.interpolation,
-                              culling=not args.no_culling, local_viewer=not args.non_local_viewer,
-                              flat_at=args.flat_at, area_light_samples=args.area_light_samples)
+    settings = render_settings(args)
     image = render(scene, settings)
     save_image(image, args.output, exposure=args.exposure)
     total = sum(image.timings.values())
@@ -85,18 +122,27 @@ def _render(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from localillum.scene import SceneError
-
     try:
         if args.command == "render":
             return _render(args)
         if args.command == "reference":
+            # lazy: Mitsuba loads only for `reference` and `report`
             from localillum_cli.reference_command import run_reference
 
             return run_reference(args, _load(args.scene, args.width, args.height))
-        from comparison.report import run_report
+        # lazy: as above
+        from comparison.report import ReportError, run_report
 
-        return run_report(args)
+        try:
+            config = report_config(args)
+        except ValueError as error:  # e.g. --size below the minimum
+            print(f"localillum report: error: {error}", file=sys.stderr)
+            return 2
+        try:
+            return run_report(config, args.scenes, args.out, args.cache)
+        except ReportError as error:
+            print(f"localillum report: error: {error}", file=sys.stderr)
+            return 2
     except SceneError as error:
         print(f"localillum: error: {error}", file=sys.stderr)
         return 2

@@ -53,3 +53,39 @@ def test_render_never_imports_mitsuba(tmp_path):
     result = subprocess.run([sys.executable, "-c", "import json\n" + code], capture_output=True,
                             text=True, cwd=ROOT, check=True)
     assert json.loads(result.stdout.strip().splitlines()[-1]) == []
+
+
+def test_render_option_defaults_are_the_render_settings_defaults():
+    from dataclasses import fields
+
+    from localillum.settings import RenderSettings
+    from localillum_cli.main import build_parser, render_settings
+
+    args = build_parser().parse_args(["render", "s.toml", "-o", "o.exr"])
+    settings, defaults = render_settings(args), RenderSettings()
+    for f in fields(RenderSettings):
+        assert getattr(settings, f.name) == getattr(defaults, f.name), f.name
+
+
+def test_render_options_reach_the_settings_threads_included():
+    from localillum_cli.main import build_parser, render_settings
+
+    args = build_parser().parse_args(["render", "s.toml", "-o", "o.exr", "--threads", "3", "--no-culling",
+                                      "--non-local-viewer", "--shading", "flat", "--tessellation", "7"])
+    settings = render_settings(args)
+    assert (settings.threads, settings.culling, settings.local_viewer) == (3, False, False)
+    assert (settings.shading, settings.tessellation) == ("flat", 7)
+
+
+def test_report_size_option_builds_the_config():
+    from comparison.config import quick_config
+    from localillum_cli.main import build_parser, report_config
+
+    config = report_config(build_parser().parse_args(["report", "--quick", "--size", "24"]))
+    assert config == quick_config().replace(size=24)
+    assert report_config(build_parser().parse_args(["report", "--quick"])).size == quick_config().size
+
+
+def test_report_size_below_minimum_exits_2(capsys):
+    assert main(["report", "--quick", "--size", "3", "--scenes", "lambert_sphere"]) == 2
+    assert "size" in capsys.readouterr().err

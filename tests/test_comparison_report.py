@@ -24,6 +24,7 @@ pytest.importorskip("mitsuba")
 from comparison import charts
 from comparison import stability as st
 from comparison.config import QUICK_STABILITY, quick_config
+from comparison.report import run_report
 from comparison.results import read_json, to_jsonable, write_json
 from comparison.stability_report import SCENE_MEASURE_SWEEPS, report_stability
 from localillum_cli.main import main
@@ -121,7 +122,7 @@ def _strict_json(path: Path):
 
 def _run(out: Path, scenes: list[Path], cache: Path) -> tuple[int, float]:
     start = time.perf_counter()
-    rc = main(["report", "--quick", "--out", str(out), "--cache", str(cache), "--scenes", *map(str, scenes)])
+    rc = run_report(quick_config(size=32), scenes, out, cache)
     return rc, time.perf_counter() - start
 
 
@@ -136,24 +137,20 @@ def batch(tmp_path_factory):
     files = [scenes / "tiny_box.toml", scenes / "tiny_sphere.toml", scenes / "broken.toml"]
     out, cache = root / "site", root / "cache"
     stability_mtime = []
-    mp = pytest.MonkeyPatch()
-    mp.setenv("LOCALILLUM_REPORT_SIZE", "32")
-    try:
-        rc1, t1 = _run(out, files, cache)
-        first = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/results.json")}
-        index1 = _strict_json(out / "index.json")
-        rc2, t2 = _run(out, files, cache)
-        index2 = _strict_json(out / "index.json")
-        second = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/results.json")}
-        # change one scene: it must be redone, the other reused
-        (scenes / "tiny_box.toml").write_text(BOX.replace("INTENSITY", "1.5"))
-        rc3, t3 = _run(out, files, cache)
-        index3 = _strict_json(out / "index.json")
-        # a new --out with the same (warm) cache: unchanged scenes are copied from the cache
-        rc4, t4 = _run(root / "site2", files, cache)
-        index4 = _strict_json(root / "site2" / "index.json")
-    finally:
-        mp.undo()
+    # the image size is a ReportConfig field (it was the LOCALILLUM_REPORT_SIZE variable)
+    rc1, t1 = _run(out, files, cache)
+    first = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/results.json")}
+    index1 = _strict_json(out / "index.json")
+    rc2, t2 = _run(out, files, cache)
+    index2 = _strict_json(out / "index.json")
+    second = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/results.json")}
+    # change one scene: it must be redone, the other reused
+    (scenes / "tiny_box.toml").write_text(BOX.replace("INTENSITY", "1.5"))
+    rc3, t3 = _run(out, files, cache)
+    index3 = _strict_json(out / "index.json")
+    # a new --out with the same (warm) cache: unchanged scenes are copied from the cache
+    rc4, t4 = _run(root / "site2", files, cache)
+    index4 = _strict_json(root / "site2" / "index.json")
     return {"root": root, "out": out, "cache": cache, "rc": (rc1, rc2, rc3, rc4), "t": (t1, t2, t3, t4),
             "index": (index1, index2, index3, index4), "mtimes": (first, second)}
 
@@ -273,10 +270,9 @@ def test_json_encoding_of_non_finite_values(tmp_path):
     assert read_json(tmp_path / "bad.json") is None  # a truncated file counts as absent
 
 
-def test_unknown_scene_name_fails_alone(batch, tmp_path, monkeypatch):
-    monkeypatch.setenv("LOCALILLUM_REPORT_SIZE", "16")
+def test_unknown_scene_name_fails_alone(batch, tmp_path):
     # the batch's cache: the Stability page is restored from it, not recomputed
-    rc = main(["report", "--quick", "--out", str(tmp_path / "o"), "--cache", str(batch["cache"]),
+    rc = main(["report", "--quick", "--size", "16", "--out", str(tmp_path / "o"), "--cache", str(batch["cache"]),
                "--scenes", "no_such_scene_anywhere"])
     assert rc == 1
     rows = _rows(_strict_json(tmp_path / "o" / "index.json"))
@@ -365,7 +361,7 @@ def test_a_failing_stability_sweep_is_reported_and_the_others_still_run(tmp_path
     from comparison.report import environment
 
     config = quick_config().replace(stability_sweeps=("robustness",), stability_references=("no_such_case",))
-    result = report_stability(config, tmp_path, tmp_path / "cache", environment(), {"variant": None})
+    result = report_stability(config, tmp_path, tmp_path / "cache", environment(), {"variant": None}).to_json()
     assert result["status"] == "failed" and "noise_no_such_case" in result["error"]
     ok, failed = result["sweeps"]
     assert ok["name"] == "robustness" and ok["checks"] and "error" not in ok

@@ -20,7 +20,8 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from localillum_cli.main import main
+from comparison.config import quick_config
+from comparison.report import run_report
 
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")
@@ -76,13 +77,7 @@ def _chromium(user_data: Path, *arguments: str) -> subprocess.CompletedProcess:
 def site(tmp_path_factory):
     root = tmp_path_factory.mktemp("browser")
     (root / "browser_box.toml").write_text(SCENE)
-    mp = pytest.MonkeyPatch()
-    mp.setenv("LOCALILLUM_REPORT_SIZE", "32")
-    try:
-        rc = main(["report", "--quick", "--out", str(root / "site"), "--cache", str(root / "cache"),
-                   "--scenes", str(root / "browser_box.toml")])
-    finally:
-        mp.undo()
+    rc = run_report(quick_config(size=32), [root / "browser_box.toml"], root / "site", root / "cache")
     assert rc == 0
     return root
 
