@@ -14,6 +14,7 @@ import numpy as np
 
 from localillum.imageio import write_png_preview
 
+from . import charts
 from .analysis import HEATMAPS, SceneAnalysis
 from .config import ReportConfig
 from .report_results import FigureFiles
@@ -22,7 +23,7 @@ from .results import to_jsonable
 __all__ = ["write_scene_figures"]
 
 
-def _save(charts: Any, figure: Any, stem: Path) -> FigureFiles:
+def _save(figure: Any, stem: Path) -> FigureFiles:
     png, svg = charts.save_figure(figure, stem)
     return FigureFiles(png=png.name, svg=svg.name)
 
@@ -30,9 +31,6 @@ def _save(charts: Any, figure: Any, stem: Path) -> FigureFiles:
 def write_scene_figures(analysis: SceneAnalysis, config: ReportConfig, scene_dir: Path) -> dict[str, FigureFiles]:
     """Write the chain images, ``img_best_ambient.png`` and the gap, sweep, heat-map and
     step-map charts into ``scene_dir``; returns chart name -> files."""
-    # lazy: matplotlib (behind comparison.charts) is loaded only when figures are drawn
-    from . import charts
-
     exposure = analysis.exposure
     for record in analysis.images:
         write_png_preview(scene_dir / record.png, analysis.arrays[record.name], exposure=exposure,
@@ -44,9 +42,9 @@ def write_scene_figures(analysis: SceneAnalysis, config: ReportConfig, scene_dir
     figures = {}
     figure = charts.gap_chart(to_jsonable(analysis.gap.to_dict()), to_jsonable(analysis.ambient.to_dict()),
                               f"{title}: the gap split into its causes")
-    figures["gap"] = _save(charts, figure, scene_dir / "gap")
+    figures["gap"] = _save(figure, scene_dir / "gap")
     figure = charts.sweep_chart(to_jsonable(analysis.sweep.to_dict()), f"{title}: speed vs accuracy")
-    figures["sweep"] = _save(charts, figure, scene_dir / "sweep")
+    figures["sweep"] = _save(figure, scene_dir / "sweep")
     maps = []
     for key, name, scale in HEATMAPS:
         if key in analysis.error_maps["empirical"]:
@@ -55,9 +53,9 @@ def write_scene_figures(analysis: SceneAnalysis, config: ReportConfig, scene_dir
                 shown = np.where(exclude, 0.0, shown)  # left out of the measures: shown as 0
             maps.append((name, shown, scale))
     figure = charts.heatmap_figure(maps, f"{title}: error of the empirical image")
-    figures["heatmaps"] = _save(charts, figure, scene_dir / "heatmaps")
+    figures["heatmaps"] = _save(figure, scene_dir / "heatmaps")
     keep = 1.0 if exclude is None else (~exclude)[..., None]
     figure = charts.step_maps_figure([(s.label, s.error_signed * keep) for s in analysis.gap.steps],
                                      f"{title}: signed error of each cause, e_k = I_k - I_(k+1)")
-    figures["steps"] = _save(charts, figure, scene_dir / "steps")
+    figures["steps"] = _save(figure, scene_dir / "steps")
     return figures

@@ -31,13 +31,25 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any, Callable
 
+from . import charts
 from .config import ReportConfig
 from .report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
-from .report_results import STABILITY_FORMAT, FigureFiles, StabilityEntry, StabilityResult
+from .report_results import (
+    STABILITY_FORMAT,
+    FigureFiles,
+    StabilityEntry,
+    StabilityResult,
+)
 from .results import code_digest, read_json, write_json, write_text
 from .scene_cache import restore_folder, store_folder
 from .site import write_stability_page
-from .stability import EMPIRICAL_SWEEPS, StabilityConfig, noise_ladder, noise_scenes, trustworthy_spp
+from .stability import (
+    EMPIRICAL_SWEEPS,
+    StabilityConfig,
+    noise_ladder,
+    noise_scenes,
+    trustworthy_spp,
+)
 
 __all__ = ["report_stability", "stability_inputs", "STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor",
            "STABILITY_FORMAT"]
@@ -54,9 +66,6 @@ def _hash(inputs: dict[str, Any]) -> str:
 
 
 def _empirical(name: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
-    # lazy: matplotlib (behind comparison.charts) is loaded only when figures are drawn
-    from . import charts
-
     start = time.perf_counter()
     sweep = EMPIRICAL_SWEEPS[name](cfg)
     seconds = time.perf_counter() - start
@@ -66,9 +75,6 @@ def _empirical(name: str, cfg: StabilityConfig, directory: Path) -> StabilityEnt
 
 
 def _reference(case: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
-    # lazy: matplotlib (behind comparison.charts) is loaded only when figures are drawn
-    from . import charts
-
     cases = noise_scenes(cfg)
     if case not in cases:
         raise ValueError(f"ReportConfig.stability_references: unknown case {case!r}; expected one of "
