@@ -44,6 +44,8 @@ import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from localillum import scenes as builtin_scenes
+
 from .config import ReportConfig, default_config, quick_config
 from .results import code_digest, read_json, write_json, write_text
 
@@ -64,7 +66,7 @@ class SceneJob:
 
 
 def _scene_dirs() -> list[Path]:
-    dirs = [Path.cwd() / "scenes", REPO_ROOT / "scenes"]
+    dirs = [Path.cwd() / "scenes", builtin_scenes.directory()]
     unique = []
     for d in dirs:
         if d.resolve() not in [u.resolve() for u in unique]:

@@ -11,6 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from localillum import scenes as builtin_scenes
 from localillum.settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
 
 __all__ = ["main", "build_parser"]
@@ -26,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     r = commands.add_parser("render", help="render a scene with the empirical rasterizer")
-    r.add_argument("scene", type=Path, help="scene TOML file")
+    r.add_argument("scene", type=Path, help="scene TOML file, or the name of a built-in scene")
     r.add_argument("-o", "--output", type=Path, required=True, help="output EXR path (a .png preview is written beside it)")
     r.add_argument("--shading", choices=SHADING_MODES, default="phong")
     r.add_argument("--tessellation", type=int, default=64)
@@ -57,10 +58,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _scene_file(entry: Path) -> Path:
+    """A scene argument -> its file: an existing path, else the built-in scene of that name."""
+    if entry.exists() or entry.suffix == ".toml" or len(entry.parts) > 1:
+        return entry
+    try:
+        return builtin_scenes.path(str(entry))
+    except FileNotFoundError as error:
+        raise SystemExit(f"localillum: {entry}: no such file, and {error}") from None
+
+
 def _load(path: Path, width: int | None, height: int | None):
     from localillum.scene import load_scene
 
-    scene = load_scene(path)
+    scene = load_scene(_scene_file(path))
     changes = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
     return scene.with_camera(**changes) if changes else scene
 

@@ -1,0 +1,64 @@
+"""Import direction (issue 9): packages import one way, and the renderer never loads Mitsuba.
+
+Two independent checks. (a) import-linter reads every import statement of every module (including
+the lazy ones inside functions) and checks the contracts in pyproject.toml's ``[tool.importlinter]``:
+``localillum_cli > comparison > reference > localillum``, ``peers`` on ``localillum`` only, and
+``localillum`` free of Mitsuba/drjit and the report stack. (b) Each package is imported in a fresh
+interpreter and ``sys.modules`` is inspected afterwards: what the import really loads, transitive
+third-party imports included, which a static check of our own files cannot see.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Top-level modules that must not be loaded by importing the key (a module or package).
+HEAVY = ("mitsuba", "drjit", "matplotlib", "scipy", "skimage", "colour", "flip_evaluator")
+FORBIDDEN_AFTER_IMPORT: dict[str, tuple[str, ...]] = {
+    "localillum": ("reference", "comparison", "peers", "localillum_cli", "OpenGL", "tqdm", *HEAVY),
+    "localillum.render": ("reference", "comparison", "peers", "localillum_cli", "OpenGL", "tqdm", *HEAVY),
+    "localillum.scenes": ("reference", "comparison", "peers", "localillum_cli", *HEAVY),
+    # peers: the OpenGL peer loads PyOpenGL, nothing from the physical side or the report.
+    "peers": ("reference", "comparison", "localillum_cli", *HEAVY),
+    # reference imports Mitsuba lazily (variant probing), so even it leaves mitsuba unloaded on import.
+    "reference": ("comparison", "peers", "localillum_cli", "mitsuba", "drjit", "matplotlib"),
+    "comparison": ("peers", "localillum_cli", "mitsuba", "drjit"),
+}
+
+_PROBE = "import importlib, json, sys; importlib.import_module(sys.argv[1]); print(json.dumps(sorted(sys.modules)))"
+
+
+def loaded_after_import(module: str) -> set[str]:
+    """Top-level names in ``sys.modules`` of a fresh interpreter after ``import module``."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-c", _PROBE, module], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f"import {module} failed:\n{done.stderr}"
+    return {name.split(".")[0] for name in json.loads(done.stdout.strip().splitlines()[-1])}
+
+
+@pytest.mark.parametrize("module", sorted(FORBIDDEN_AFTER_IMPORT))
+def test_fresh_import_loads_nothing_from_above(module: str) -> None:
+    loaded = loaded_after_import(module)
+    assert module.split(".")[0] in loaded  # the probe really imported it
+    wrong = sorted(loaded & set(FORBIDDEN_AFTER_IMPORT[module]))
+    assert not wrong, f"`import {module}` loaded {wrong}"
+
+
+def test_import_contracts_hold() -> None:
+    """``lint-imports`` on pyproject.toml's contracts; its report is the failure message."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    code = ("import sys; from importlinter.cli import lint_imports; "
+            "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True, no_logo=True))")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, f"import contracts broken:\n{done.stdout}\n{done.stderr}"
+    assert "0 broken" in done.stdout and " kept" in done.stdout, done.stdout
