@@ -18,7 +18,7 @@ Sizes and sample counts
 -----------------------
 The report renders every scene with about ``size``^2 pixels (aspect ratio kept), so
 that the default run on all built-in scenes fits ~10 minutes on 2 cores with Mitsuba's LLVM
-variant (FACTS.md: 128^2 Cornell box, path depth 8, 256 spp ~1.5 s); references dominate that
+variant (docs/FACTS.md: 128^2 Cornell box, path depth 8, 256 spp ~1.5 s); references dominate that
 time and are cached, so a second run takes seconds.
 """
 

@@ -12,7 +12,7 @@ with, per material (``localillum.database.MaterialTable``):
 * ``physical`` normalisation: specular = k_s (n+2)/2 (r.v)^n (n.l) (modified Phong of Lafortune &
   Willems) or k_s (n+8)/8 (n.h)^n (n.l) (normalised Blinn-Phong). With I = pi I_p these are exactly
   the BSDF f = k_d/pi + k_s (n+2)/(2 pi) cos^n times E = I cos(theta_i)/d^2 that the Mitsuba side
-  renders (``shared/FACTS.md``, "Radiometric mapping").
+  renders (``docs/FACTS.md``, "Radiometric mapping").
 
 Conventions and decisions (tested in ``tests/test_illumination.py``):
 

@@ -15,6 +15,7 @@ closely each golden was checked.
 from pathlib import Path
 
 from localillum import RenderSettings, load_scene
+from support.pinhole import camera_directions
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN_DIR = Path(__file__).resolve().parent / "goldens"
@@ -58,18 +59,11 @@ def lambert_sphere_closed_form(scene, subsamples: int = 8):
     cam = scene.camera
     (sphere,), (light,) = scene.shapes, scene.lights
     k_d = scene.materials[sphere.material].k_d
-    forward = (cam.target - cam.origin) / np.linalg.norm(cam.target - cam.origin)
-    right = np.cross(forward, cam.up)
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    tan_x, tan_y = cam.tan_half_fov
     offsets = (np.arange(subsamples) + 0.5) / subsamples
     x = (np.arange(cam.width)[:, None] + offsets[None, :]).ravel()
     y = (np.arange(cam.height)[:, None] + offsets[None, :]).ravel()
     yy, xx = np.meshgrid(y, x, indexing="ij")
-    d = (forward + ((2 * xx / cam.width - 1) * tan_x)[..., None] * right
-         + ((1 - 2 * yy / cam.height) * tan_y)[..., None] * up)
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    d = camera_directions(cam, np.stack([xx, yy], axis=-1))
     o = cam.origin - sphere.center
     b = d @ o
     disc = b * b - (o @ o - sphere.radius ** 2)

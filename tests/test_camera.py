@@ -1,28 +1,21 @@
 """Camera convention: our projection against Mitsuba's pinhole model, written out independently
-from FACTS.md (look_at with left = normalize(up x f), up' = f x left, fov along x by default,
+from docs/FACTS.md (look_at with left = normalize(up x f), up' = f x left, fov along x by default,
 pixel centres at +0.5, row 0 at the top). No Mitsuba import is needed for this formula; the
 reference tests check the same alignment against Mitsuba renders."""
-
-import math
 
 import numpy as np
 import pytest
 
 from localillum.camera import clip_from_view, project_points, view_from_world
 from localillum.scene import parse_scene
+from support.pinhole import look_at_frame, tan_half_fov
 
 
 def mitsuba_pinhole(origin, target, up, fov_deg, fov_axis, width, height, p):
-    f = target - origin
-    f = f / np.linalg.norm(f)
-    left = np.cross(up, f)
-    left /= np.linalg.norm(left)
-    up2 = np.cross(f, left)
+    f, right, up2 = look_at_frame(origin, target, up)
     d = p - origin
-    x_cam, y_cam, z_cam = d @ left, d @ up2, d @ f
-    aspect = width / height
-    t = math.tan(math.radians(fov_deg) / 2)
-    tan_x, tan_y = (t, t / aspect) if fov_axis == "x" else (t * aspect, t)
+    x_cam, y_cam, z_cam = d @ -right, d @ up2, d @ f  # x_cam along left = -right
+    tan_x, tan_y = tan_half_fov(fov_deg, fov_axis, width, height)
     # +left is towards the image's left edge (smaller column), +up towards row 0.
     col = width / 2 * (1 - (x_cam / z_cam) / tan_x)
     row = height / 2 * (1 - (y_cam / z_cam) / tan_y)

@@ -110,7 +110,7 @@ def test_lambert_directional_cosine(theta):
 
 
 def test_radiometric_mapping_identity_matches_mitsuba_lambert():
-    # FACTS.md: Mitsuba's diffuse under a point light of intensity I gives
+    # docs/FACTS.md: Mitsuba's diffuse under a point light of intensity I gives
     # L = (rho/pi) I cos(theta) / d^2; the empirical side with k_d = rho, I_p = I/pi,
     # f_att = 1/d^2 must give the same number. Directional: E = pi I_p.
     rho, intensity = 0.63, 5.0

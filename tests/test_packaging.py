@@ -15,7 +15,6 @@ import sys
 import venv
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -29,6 +29,7 @@ from localillum.database import build_world
 from localillum.scene import parse_scene
 from localillum.settings import RenderSettings
 from peers import opengl
+from support.pinhole import camera_directions, pixel_centres
 
 REASON = opengl.unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenGL peer unavailable: {REASON}")
@@ -98,13 +99,7 @@ def _gl_equation(p, n, v, k_a, k_d, k_s, shininess, ambient, lights):
 
 def _pixel_rays(camera):
     """(H, W, 3) unit world directions through the pixel centres (row 0 at the top)."""
-    tan_x, tan_y = camera.tan_half_fov
-    i = (np.arange(camera.width) + 0.5) / camera.width * 2.0 - 1.0
-    j = 1.0 - (np.arange(camera.height) + 0.5) / camera.height * 2.0
-    x, y = np.meshgrid(i * tan_x, j * tan_y)
-    d_view = np.stack([x, y, -np.ones_like(x)], axis=-1)
-    d_world = d_view @ view_from_world(camera)[:3, :3]
-    return d_world / np.linalg.norm(d_world, axis=-1, keepdims=True)
+    return camera_directions(camera, pixel_centres(camera.width, camera.height))
 
 
 def _hit_plane(camera, point, normal):
@@ -353,7 +348,7 @@ def test_fixed_pipeline_refuses_what_it_cannot_express():
 
 def test_mesa_shininess_zero_quirk_is_real_and_avoided():
     """Mesa's fixed function computes (n.h)^0 as (n.l)^(n.l)-like values with positional lights
-    (FACTS.md); GL's own rule is pow(x, 0) = 1. "auto" routes shininess 0 to GLSL."""
+    (docs/FACTS.md); GL's own rule is pow(x, 0) = 1. "auto" routes shininess 0 to GLSL."""
     # Attenuation 1/0.5 = 2: Mesa takes its exact path when the attenuation is trivially 1.
     lights = [{"type": "point", "position": [0.3, 0.2, 1.5], "intensity": 1.0,
                "attenuation": [0.5, 0.0, 0.0]}]

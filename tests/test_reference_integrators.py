@@ -26,8 +26,8 @@ from scipy import interpolate
 
 from reference import register_plugins
 from reference.variant import import_mitsuba
-from test_reference_analytic import (blinn_eval, phong_eval, phong_specular_albedo,
-                                     pixel_ray_directions, pixel_subsamples, sidak_z)
+from support.closed_forms import blinn_eval, phong_eval, phong_specular_albedo, sidak_z
+from support.pinhole import pixel_ray_directions, pixel_subsamples
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RES = 32

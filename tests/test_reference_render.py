@@ -167,7 +167,7 @@ def test_cli_reports_the_mapping_notes_and_bad_arguments(tmp_path, capsys):
 def test_reference_ladder_inside_a_closed_diffuse_sphere():
     # rho = 0.5, I = pi I_p = pi at the centre of a unit sphere seen from inside: the direct
     # radiance is (rho / pi) I / r^2 = 0.5 everywhere and GI sums the geometric series
-    # 0.5 / (1 - rho) = 1 (FACTS.md, "Analytic checks").
+    # 0.5 / (1 - rho) = 1 (docs/FACTS.md, "Analytic checks").
     from comparison.metrics import mitsuba_variance_floor, z_test
 
     scene = parse_scene({"camera": {"origin": [0, 0, 0.3], "target": [0, 0, -1], "fov": 60,

@@ -1,6 +1,6 @@
 """Tests of reference.translate against Mitsuba itself (no mocks).
 
-Closed forms used here are independent of the code under test: the pinhole ray of FACTS.md
+Closed forms used here are independent of the code under test: the pinhole ray of docs/FACTS.md
 ("Camera": look_at frame (left, up', forward), pixel (i, j) centred at +0.5, row 0 at the top),
 the ray-plane intersection, and L = (rho / pi) E for a Lambert surface with E = I cos(theta) / d^2
 (point, spot), E = E_0 cos(theta) (directional) and L = rho L_env (constant environment).
@@ -20,6 +20,7 @@ from comparison.metrics import mitsuba_variance_floor, z_test
 from localillum.scene import parse_scene
 from localillum.settings import RenderSettings
 from reference.render import render_reference
+from support.pinhole import film_directions, pixel_subsamples, tan_half_fov
 from reference.translate import (FALLBACK_TESSELLATION, INTEGRATORS, Mapping, MappingEntry,
                                  mitsuba_scene, scene_dict)
 
@@ -27,31 +28,13 @@ from reference.translate import (FALLBACK_TESSELLATION, INTEGRATORS, Mapping, Ma
 def pinhole_directions(camera: dict, width: int, height: int, sub: int) -> np.ndarray:
     """(H, W, sub*sub, 3) unit world ray directions at a sub x sub grid of points per pixel.
 
-    Mitsuba's pinhole (FACTS.md): forward f = normalize(target - origin), left = normalize(up x f),
-    up' = f x left; film point (x, y) in pixels maps to the local direction
-    (-(2x/W - 1) tan_x, -(2y/H - 1) tan_y, 1) in (left, up', f).
+    Mitsuba's pinhole (docs/FACTS.md), written once in tests/support/pinhole.py: forward
+    f = normalize(target - origin), left = normalize(up x f), up' = f x left; film point (x, y) in
+    pixels maps to the local direction (-(2x/W - 1) tan_x, -(2y/H - 1) tan_y, 1) in (left, up', f).
     """
-    origin, target = np.array(camera["origin"], float), np.array(camera["target"], float)
-    up = np.array(camera.get("up", [0.0, 1.0, 0.0]), float)
-    f = (target - origin) / np.linalg.norm(target - origin)
-    left = np.cross(up, f)
-    left /= np.linalg.norm(left)
-    up2 = np.cross(f, left)
-    t = math.tan(math.radians(camera["fov"]) / 2)
-    aspect = width / height
-    axis = camera.get("fov_axis", "x")
-    if axis == "smaller":
-        axis = "y" if width >= height else "x"
-    elif axis == "larger":
-        axis = "x" if width >= height else "y"
-    tan_x, tan_y = (t, t / aspect) if axis == "x" else (t * aspect, t)
-    offsets = (np.arange(sub) + 0.5) / sub
-    ox, oy = np.meshgrid(offsets, offsets, indexing="xy")
-    x = np.arange(width)[None, :, None] + ox.ravel()[None, None, :]
-    y = np.arange(height)[:, None, None] + oy.ravel()[None, None, :]
-    x, y = np.broadcast_arrays(x, y)
-    d = (-(2 * x / width - 1) * tan_x)[..., None] * left + (-(2 * y / height - 1) * tan_y)[..., None] * up2 + f
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    tan_x, tan_y = tan_half_fov(camera["fov"], camera.get("fov_axis", "x"), width, height)
+    return film_directions(camera["origin"], camera["target"], camera.get("up", [0.0, 1.0, 0.0]),
+                           tan_x, tan_y, width, height, pixel_subsamples(width, height, sub))
 
 
 def plane_closed_form(camera: dict, width: int, height: int, point, normal, radiance_at, sub=16):

@@ -8,6 +8,7 @@ import pytest
 
 from localillum import RenderSettings, parse_scene, render
 from localillum.database import build_world
+from support.pinhole import camera_directions, pixel_centres
 
 
 def sphere_scene(width=48, height=48, light=None, material=None, **camera):
@@ -23,12 +24,7 @@ def sphere_scene(width=48, height=48, light=None, material=None, **camera):
 def ray_sphere(scene):
     """Exact hit points and normals of the unit sphere for every pixel-centre ray."""
     cam = scene.camera
-    tan_x, tan_y = cam.tan_half_fov
-    i, j = np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5)
-    x = (2 * i / cam.width - 1) * tan_x
-    y = (1 - 2 * j / cam.height) * tan_y
-    d = np.stack([x, y, -np.ones_like(x)], -1)
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    d = camera_directions(cam, pixel_centres(cam.width, cam.height))
     o = cam.origin
     b = d @ o
     disc = b * b - (o @ o - 1.0)

@@ -1,7 +1,7 @@
 """The built-in scenes (scenes/*.toml): they load, build and render, and each one's stated facts hold.
 
 The Cornell box is checked against the published Cornell data (vertices, camera) and Mitsuba's RGB
-albedos and light radiance (../shared/FACTS.md), written out here independently of the scene file.
+albedos and light radiance (docs/FACTS.md), written out here independently of the scene file.
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ CORNELL_INWARD = {"floor": (0, 1, 0), "ceiling": (0, -1, 0), "back_wall": (0, 0,
 CORNELL_SHORT_TOP = [(130.0, 65.0), (82.0, 225.0), (240.0, 272.0), (290.0, 114.0)]  # (x, z), y = 0 and 165
 CORNELL_TALL_TOP = [(423.0, 247.0), (265.0, 296.0), (314.0, 456.0), (472.0, 406.0)]  # (x, z), y = 0 and 330
 CORNELL_LIGHT = [(343.0, 548.8, 227.0), (343.0, 548.8, 332.0), (213.0, 548.8, 332.0), (213.0, 548.8, 227.0)]
-# Mitsuba's mi.cornell_box() (FACTS.md): spectra -> linear sRGB without D65 normalisation.
+# Mitsuba's mi.cornell_box() (docs/FACTS.md): spectra -> linear sRGB without D65 normalisation.
 MITSUBA_WHITE = (0.885809, 0.698859, 0.666422)
 MITSUBA_GREEN = (0.105421, 0.37798, 0.076425)
 MITSUBA_RED = (0.570068, 0.0430135, 0.0443706)
