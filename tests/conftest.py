@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ast
 import functools
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -23,8 +22,14 @@ EXTERNAL = ROOT.parent / "shared" / "external"
 # Marker -> imported modules (a name or a dotted prefix) that make a test module need it.
 # comparison.report / comparison.stability and the command line render Mitsuba references.
 _IMPORT_MARKERS: dict[str, tuple[str, ...]] = {
-    "mitsuba": ("mitsuba", "drjit", "reference", "comparison.report", "comparison.stability",
-                "localillum_cli"),
+    "mitsuba": (
+        "mitsuba",
+        "drjit",
+        "reference",
+        "comparison.report",
+        "comparison.stability",
+        "localillum_cli",
+    ),
     "opengl": ("OpenGL", "peers"),
 }
 
@@ -47,9 +52,12 @@ def _imported_modules(path: Path) -> frozenset[str]:
 def _mentions_chromium(path: Path) -> bool:
     """True if a string literal of the module names the Chromium executable."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    return any(isinstance(node, ast.Constant) and isinstance(node.value, str)
-               and node.value.rsplit("/", 1)[-1] in ("chromium", "chromium-browser")
-               for node in ast.walk(tree))
+    return any(
+        isinstance(node, ast.Constant)
+        and isinstance(node.value, str)
+        and node.value.rsplit("/", 1)[-1] in ("chromium", "chromium-browser")
+        for node in ast.walk(tree)
+    )
 
 
 def _needs(imported: frozenset[str], prefixes: tuple[str, ...]) -> bool:
@@ -90,9 +98,9 @@ def external_dir() -> Path:
 
 
 @pytest.fixture
-def tmp_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+def tmp_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """An empty reference cache directory for one test (``LOCALILLUM_CACHE`` points at it)."""
     cache = tmp_path / "reference-cache"
     cache.mkdir()
     monkeypatch.setenv("LOCALILLUM_CACHE", str(cache))
-    yield cache
+    return cache

@@ -33,14 +33,18 @@ FORBIDDEN_AFTER_IMPORT: dict[str, tuple[str, ...]] = {
     "comparison": ("peers", "localillum_cli", "mitsuba", "drjit"),
 }
 
-_PROBE = "import importlib, json, sys; importlib.import_module(sys.argv[1]); print(json.dumps(sorted(sys.modules)))"
+_PROBE = (
+    "import importlib, json, sys; importlib.import_module(sys.argv[1]); "
+    "print(json.dumps(sorted(sys.modules)))"
+)
 
 
 def loaded_after_import(module: str) -> set[str]:
     """Top-level names in ``sys.modules`` of a fresh interpreter after ``import module``."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    done = subprocess.run([sys.executable, "-c", _PROBE, module], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-c", _PROBE, module], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, f"import {module} failed:\n{done.stderr}"
     return {name.split(".")[0] for name in json.loads(done.stdout.strip().splitlines()[-1])}
 
@@ -56,9 +60,12 @@ def test_fresh_import_loads_nothing_from_above(module: str) -> None:
 def test_import_contracts_hold() -> None:
     """``lint-imports`` on pyproject.toml's contracts; its report is the failure message."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    code = ("import sys; from importlinter.cli import lint_imports; "
-            "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True, no_logo=True))")
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=300)
+    code = (
+        "import sys; from importlinter.cli import lint_imports; "
+        "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True, no_logo=True))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, f"import contracts broken:\n{done.stdout}\n{done.stderr}"
     assert "0 broken" in done.stdout and " kept" in done.stdout, done.stdout

@@ -29,9 +29,24 @@ def test_unknown_name_is_refused_naming_it_and_the_known_ones() -> None:
 
 def test_render_command_takes_a_builtin_scene_by_name_outside_the_checkout(tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
-    assert main(["render", "lambert_sphere", "--tessellation", "8", "--width", "24", "--height", "16",
-                 "-o", "x.exr"]) == 0
-    channels, header = read_exr(tmp_path / "x.exr")
+    assert (
+        main(
+            [
+                "render",
+                "lambert_sphere",
+                "--tessellation",
+                "8",
+                "--width",
+                "24",
+                "--height",
+                "16",
+                "-o",
+                "x.exr",
+            ]
+        )
+        == 0
+    )
+    channels, _ = read_exr(tmp_path / "x.exr")
     assert channels["RGB"].shape == (16, 24, 3)
     assert np.isfinite(channels["RGB"]).all() and channels["RGB"].max() > 0
     with pytest.raises(SystemExit, match="no_such_scene"):

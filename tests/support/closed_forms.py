@@ -51,9 +51,10 @@ def clamped_power(c, n):
 def phong_eval(wi, wo, k_d, k_s, n):
     """Modified Phong f * cos(theta_o), shape (N, 3) (RGB)."""
     cos_a = np.sum(wo * mirror(wi), axis=-1)
-    f = (np.asarray(k_d)[None, :] / math.pi
-         + np.asarray(k_s)[None, :] * (n + 2.0) / (2.0 * math.pi)
-         * clamped_power(cos_a, n)[:, None])
+    f = (
+        np.asarray(k_d)[None, :] / math.pi
+        + np.asarray(k_s)[None, :] * (n + 2.0) / (2.0 * math.pi) * clamped_power(cos_a, n)[:, None]
+    )
     upper = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     return np.where(upper[:, None], f * wo[:, 2:3], 0.0)
 
@@ -61,8 +62,7 @@ def phong_eval(wi, wo, k_d, k_s, n):
 def phong_pdf(wi, wo, k_d, k_s, n):
     p_s = lobe_probability(k_d, k_s)
     cos_a = np.sum(wo * mirror(wi), axis=-1)
-    pdf = ((1 - p_s) * wo[:, 2] / math.pi
-           + p_s * (n + 1.0) / (2.0 * math.pi) * clamped_power(cos_a, n))
+    pdf = (1 - p_s) * wo[:, 2] / math.pi + p_s * (n + 1.0) / (2.0 * math.pi) * clamped_power(cos_a, n)
     return np.where((wi[:, 2] > 0) & (wo[:, 2] > 0), pdf, 0.0)
 
 
@@ -75,8 +75,7 @@ def blinn_eval(wi, wo, k_d, k_s, n, norm=blinn_norm_approximate):
     with np.errstate(invalid="ignore", divide="ignore"):
         cos_h = np.clip(half_vector(wi, wo)[:, 2], 0.0, None)
     cos_h = np.nan_to_num(cos_h)
-    f = (np.asarray(k_d)[None, :] / math.pi
-         + np.asarray(k_s)[None, :] * norm(n) * (cos_h ** n)[:, None])
+    f = np.asarray(k_d)[None, :] / math.pi + np.asarray(k_s)[None, :] * norm(n) * (cos_h**n)[:, None]
     upper = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     return np.where(upper[:, None], f * wo[:, 2:3], 0.0)
 
@@ -86,8 +85,7 @@ def blinn_pdf(wi, wo, k_d, k_s, n):
     upper = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     with np.errstate(invalid="ignore", divide="ignore"):
         h = half_vector(wi, wo)
-        spec = (n + 1.0) / (2.0 * math.pi) * np.clip(h[:, 2], 0, None) ** n / (
-            4.0 * np.sum(wo * h, axis=-1))
+        spec = (n + 1.0) / (2.0 * math.pi) * np.clip(h[:, 2], 0, None) ** n / (4.0 * np.sum(wo * h, axis=-1))
     pdf = (1 - p_s) * wo[:, 2] / math.pi + p_s * np.nan_to_num(spec)
     return np.where(upper, pdf, 0.0)
 
@@ -120,8 +118,9 @@ def phong_specular_albedo(n: float, theta_i: float) -> float:
 
     kink = s_t ** (n + 1.0)
     pieces = [(0.0, kink), (kink, 1.0)] if 0.0 < kink < 1.0 else [(0.0, 1.0)]
-    total = sum(integrate.quad(integrand, lo, hi, epsabs=1e-12, epsrel=1e-10, limit=400)[0]
-                for lo, hi in pieces)
+    total = sum(
+        integrate.quad(integrand, lo, hi, epsabs=1e-12, epsrel=1e-10, limit=400)[0] for lo, hi in pieces
+    )
     return (n + 2.0) / (2.0 * math.pi) * total / (n + 1.0)
 
 
@@ -147,8 +146,7 @@ def grid_specular_albedo(lobe: str, n: float, theta_i: float, order: int = 16) -
     1D form and the closed form by the tests below.
     """
     wi = np.array([math.sin(theta_i), 0.0, math.cos(theta_i)])
-    edges = np.unique(np.concatenate([np.linspace(0.0, 1.0, 65),
-                                      1.0 - np.geomspace(1e-9, 1.0, 80)]))
+    edges = np.unique(np.concatenate([np.linspace(0.0, 1.0, 65), 1.0 - np.geomspace(1e-9, 1.0, 80)]))
     mu, wmu = _gauss_legendre(edges, order)
     phi, wphi = _gauss_legendre(np.linspace(0.0, math.pi, 129), order)
     mu = mu[:, None]
@@ -158,12 +156,12 @@ def grid_specular_albedo(lobe: str, n: float, theta_i: float, order: int = 16) -
         r = mirror(wi[None, :])[0]
         a = np.array([math.cos(theta_i), 0.0, math.sin(theta_i)])
         cos_o = mu * r[2] + sin_mu * cos_p * a[2]
-        g = mu ** n * np.clip(cos_o, 0.0, None) * (n + 2.0) / (2.0 * math.pi)
+        g = mu**n * np.clip(cos_o, 0.0, None) * (n + 2.0) / (2.0 * math.pi)
     elif lobe == "blinn":
         h = np.stack([sin_mu * cos_p, sin_mu * sin_p, mu * np.ones_like(cos_p)], axis=-1)
         wi_h = h @ wi
         cos_o = 2.0 * wi_h * h[..., 2] - wi[2]
-        g = mu ** n * np.where(wi_h > 0, 4.0 * wi_h * np.clip(cos_o, 0.0, None), 0.0)
+        g = mu**n * np.where(wi_h > 0, 4.0 * wi_h * np.clip(cos_o, 0.0, None), 0.0)
     else:
         raise ValueError(lobe)
     return float(2.0 * (wmu @ g @ wphi))

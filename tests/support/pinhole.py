@@ -14,8 +14,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["camera_directions", "film_directions", "look_at_frame", "pixel_centres",
-           "pixel_ray_directions", "pixel_subsamples", "tan_half_fov"]
+__all__ = [
+    "camera_directions",
+    "film_directions",
+    "look_at_frame",
+    "pixel_centres",
+    "pixel_ray_directions",
+    "pixel_subsamples",
+    "tan_half_fov",
+]
 
 
 def look_at_frame(origin: Any, target: Any, up: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -39,18 +46,28 @@ def tan_half_fov(fov_deg: float, fov_axis: str, width: int, height: int) -> tupl
     return (t, t / aspect) if fov_axis == "x" else (t * aspect, t)
 
 
-def film_directions(origin: Any, target: Any, up: Any, tan_x: float, tan_y: float, width: int,
-                    height: int, film_xy: np.ndarray) -> np.ndarray:
+def film_directions(
+    origin: Any,
+    target: Any,
+    up: Any,
+    tan_x: float,
+    tan_y: float,
+    width: int,
+    height: int,
+    film_xy: np.ndarray,
+) -> np.ndarray:
     """(..., 3) unit world directions of the pinhole rays through film positions (..., 2) [pixels]."""
     f, right, up2 = look_at_frame(origin, target, up)
     x = (2.0 * film_xy[..., 0] / width - 1.0) * tan_x
     y = (1.0 - 2.0 * film_xy[..., 1] / height) * tan_y
     d = f + x[..., None] * right + y[..., None] * up2
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    unit: np.ndarray = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return unit
 
 
-def pixel_ray_directions(origin: Any, target: Any, up: Any, fov_x_deg: float, width: int, height: int,
-                         film_xy: np.ndarray) -> np.ndarray:
+def pixel_ray_directions(
+    origin: Any, target: Any, up: Any, fov_x_deg: float, width: int, height: int, film_xy: np.ndarray
+) -> np.ndarray:
     """:func:`film_directions` with the field of view along x (Mitsuba's default fov_axis)."""
     tan_x, tan_y = tan_half_fov(fov_x_deg, "x", width, height)
     return film_directions(origin, target, up, tan_x, tan_y, width, height, film_xy)
@@ -59,8 +76,9 @@ def pixel_ray_directions(origin: Any, target: Any, up: Any, fov_x_deg: float, wi
 def camera_directions(camera: Any, film_xy: np.ndarray) -> np.ndarray:
     """:func:`film_directions` for a ``localillum.scene.Camera`` (its origin, target, up, fov)."""
     tan_x, tan_y = camera.tan_half_fov
-    return film_directions(camera.origin, camera.target, camera.up, tan_x, tan_y, camera.width,
-                           camera.height, film_xy)
+    return film_directions(
+        camera.origin, camera.target, camera.up, tan_x, tan_y, camera.width, camera.height, film_xy
+    )
 
 
 def pixel_centres(width: int, height: int) -> np.ndarray:
