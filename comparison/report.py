@@ -47,6 +47,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
+from localillum import scenes as builtin_scenes
 from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
 
@@ -83,7 +84,7 @@ class SceneJob:
 
 
 def _scene_dirs() -> list[Path]:
-    dirs = [Path.cwd() / "scenes", REPO_ROOT / "scenes"]
+    dirs = [Path.cwd() / "scenes", builtin_scenes.directory()]
     unique = []
     for d in dirs:
         if d.resolve() not in [u.resolve() for u in unique]:
