@@ -2,7 +2,7 @@
 orientation and perspective dependence, "refine the triangulation", and stability of sweeps.
 
 Every measure is a pure function of images or arrays (NumPy/SciPy), never of the renderer, so each
-can be pinned on a synthetic case whose answer is known in closed form (``tests/test_artefacts.py``).
+can be pinned on a synthetic case whose answer is known in closed form (``tests/comparison/test_artefacts.py``).
 Image conventions are those of :class:`localillum.render.Image`: arrays (H, W) or (H, W, C), row 0
 at the top, pixel (row i, col j) centred at raster (j + 0.5, i + 0.5). Where a measure needs one
 value per pixel, colour images are reduced to the Rec. 709 luminance of linear RGB (:func:`luminance`).

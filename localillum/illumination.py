@@ -14,7 +14,7 @@ with, per material (``localillum.database.MaterialTable``):
   the BSDF f = k_d/pi + k_s (n+2)/(2 pi) cos^n times E = I cos(theta_i)/d^2 that the Mitsuba side
   renders (``localillum.radiometry``).
 
-Conventions and decisions (tested in ``tests/test_illumination.py``):
+Conventions and decisions (tested in ``tests/localillum/test_illumination.py``):
 
 * l points from the surface point toward the light; a directional light has l = -direction
   (``direction`` is the way light travels). v points toward the viewer.

@@ -1,7 +1,7 @@
 """Regenerate the golden EXRs (tests/goldens/*.exr): ``python tests/regenerate_goldens.py``.
 
 Rasterizer goldens:
-For every case of tests/golden_cases.py the scene is rendered by localillum and by OpenGL (Mesa,
+For every case of tests/support/golden_cases.py the scene is rendered by localillum and by OpenGL (Mesa,
 peers/opengl/, from the same arrays). The golden is written only if every pixel whose centre
 both renderers assign to the same triangle (or both to the background) agrees within 1e-4: within
 one triangle the colour is a smooth function of the pixel centre, so only pixels where the two
@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from golden_cases import (CASES, GOLDEN_DIR, REFERENCE_CASES, REFERENCE_GOLDEN_SPP, case_scene,
+from support.golden_cases import (CASES, GOLDEN_DIR, REFERENCE_CASES, REFERENCE_GOLDEN_SPP, case_scene,
                           lambert_sphere_closed_form, reference_case_scene)
 from localillum import render
 from comparison.regression import write_golden

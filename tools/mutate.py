@@ -2,8 +2,8 @@
 
 Usage (from the repository root, ``PYTHONPATH=$PWD``)::
 
-    python3 tools/mutate.py localillum/clipping.py --tests tests/test_clipping.py \
-        tests/test_clipping_planes.py [--limit 80] [--seed 0] [--timeout 60] [--lines 40-123]
+    python3 tools/mutate.py localillum/clipping.py --tests tests/localillum/test_clipping.py \
+        tests/localillum/test_clipping_planes.py [--limit 80] [--seed 0] [--timeout 60] [--lines 40-123]
 
 Mutations: comparison operators (< <= > >= == != swapped for their neighbours), arithmetic
 operators (+ - * / swapped), numeric constants (+1 and -1; 0 and 1 also to each other), boolean

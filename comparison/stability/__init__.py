@@ -46,7 +46,7 @@ Importing this package does not import Mitsuba (nor matplotlib).
 from __future__ import annotations
 
 # The ``_`` names are package-private helpers shared by the modules; they are re-exported
-# (``x as x``: an explicit re-export) because tests/test_stability.py exercises them directly.
+# (``x as x``: an explicit re-export) because tests/comparison/test_stability.py exercises them directly.
 from .bounds import _finite_check as _finite_check
 from .bounds import _ratio_check as _ratio_check
 from .bounds import _step_jumps as _step_jumps

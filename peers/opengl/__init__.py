@@ -19,7 +19,7 @@ Modules, in the order a frame uses them:
 * ``render``: :func:`render_opengl` and its result :class:`GLImage`. ``pipeline="auto"`` takes
   fixed function wherever it can.
 
-What cross-validation against ``localillum.render`` found (``tests/test_peer_opengl.py``):
+What cross-validation against ``localillum.render`` found (``tests/peers/test_peer_opengl.py``):
 
 * Interior pixels agree to <= 2e-5 (float32 rounding in GL; most scenes <= 2e-6) for flat,
   Gouraud and Phong, fixed function and GLSL. GL's Gouraud interpolation equals exact

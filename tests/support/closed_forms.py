@@ -2,7 +2,7 @@
 densities and albedos, and the Sidak z threshold.
 
 Nothing here imports the code under test (``reference``): these are the independent formulas that
-the BSDF and integrator tests compare Mitsuba against (tests/test_reference_analytic.py checks them).
+the BSDF and integrator tests compare Mitsuba against (tests/reference/test_reference_analytic.py checks them).
 Directions are (N, 3) float64 arrays in the local shading frame (z = normal) unless said otherwise.
 """
 

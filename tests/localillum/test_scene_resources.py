@@ -12,7 +12,7 @@ from localillum import scenes
 from localillum.imageio import read_exr
 from localillum_cli.main import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_names_are_the_scene_files_of_the_repository() -> None:

@@ -10,7 +10,7 @@ import pytest
 
 from localillum import radiometry
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_light_unit_mappings():

@@ -35,7 +35,7 @@ from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum.scenefile import parse_scene
 from reference.render import render_aovs, render_reference
 
-EXTERNAL = Path(__file__).resolve().parents[1].parent / "shared" / "external"
+EXTERNAL = Path(__file__).resolve().parents[2].parent / "shared" / "external"
 SUPERSAMPLE = 4
 SPP = 256
 TESSELLATION = 256

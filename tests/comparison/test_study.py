@@ -54,5 +54,5 @@ def test_measure_names_match_the_measure_functions():
 
 def test_built_in_scene_studies_are_valid():
 
-    for path in sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml")):
+    for path in sorted((Path(__file__).resolve().parents[2] / "scenes").glob("*.toml")):
         study_of(load_scene(path))

@@ -1,5 +1,5 @@
 """Rasterizer: hand-drawn coverage grids, the top-left rule, watertightness, and the per-pixel
-oracle (tests/oracle.py) on random small triangle sets."""
+oracle (tests/support/oracle.py) on random small triangle sets."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 
 from localillum.projection import ScreenTriangles
 from localillum.rasterizer import rasterize
-from oracle import rasterize_oracle
+from support.oracle import rasterize_oracle
 
 
 def screen(tris_px, z=None, inv_w=None):

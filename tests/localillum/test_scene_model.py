@@ -14,7 +14,7 @@ from localillum.render import render
 from localillum.scenefile import load_scene, parse_scene, scene_table
 from localillum.settings import RenderSettings
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 RAW = {
     "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},

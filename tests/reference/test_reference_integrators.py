@@ -29,7 +29,7 @@ from reference.variant import import_mitsuba
 from support.closed_forms import blinn_eval, phong_eval, phong_specular_albedo, sidak_z
 from support.pinhole import pixel_ray_directions, pixel_subsamples
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 RES = 32
 
 

@@ -16,7 +16,7 @@ from reference.render import (DEFAULT_BATCHES, batch_plan, converge, relative_no
                               render_reference)
 from reference.result import Reference
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def noisy_scene(width=32, height=32) -> dict:

@@ -11,7 +11,7 @@ from localillum import load_scene
 from localillum_cli.main import main
 from localillum.imageio import read_exr
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_render_command_writes_exr_with_header_and_preview(tmp_path, capsys):

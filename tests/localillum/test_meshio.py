@@ -8,7 +8,7 @@ import pytest
 
 from localillum.meshio import MeshError, read_mesh
 
-EXTERNAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "external"
+EXTERNAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "external"
 
 
 def test_obj_quads_negative_indices_and_normals(tmp_path):

@@ -17,8 +17,8 @@ from pathlib import Path
 from localillum import RenderSettings, load_scene
 from support.pinhole import camera_directions
 
-ROOT = Path(__file__).resolve().parents[1]
-GOLDEN_DIR = Path(__file__).resolve().parent / "goldens"
+ROOT = Path(__file__).resolve().parents[2]
+GOLDEN_DIR = Path(__file__).resolve().parents[1] / "goldens"
 SIZE = 64
 
 CASES = {

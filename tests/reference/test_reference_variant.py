@@ -18,7 +18,7 @@ import pytest
 
 from reference import variant
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 LLVM15 = [p for p in ("/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1",
                       "/usr/lib/x86_64-linux-gnu/libLLVM-15.so",
                       "/usr/lib/aarch64-linux-gnu/libLLVM-15.so.1") if os.path.exists(p)]

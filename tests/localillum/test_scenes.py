@@ -17,7 +17,7 @@ from localillum.database import build_world
 from localillum.scenefile import load_scene
 from localillum.settings import RenderSettings
 
-SCENES_DIR = Path(__file__).resolve().parents[1] / "scenes"
+SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes"
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
 
 # One scene per lecture topic (issue 5), plus documented twins.

@@ -26,7 +26,7 @@ from support.closed_forms import (blinn_eval, blinn_norm_approximate, blinn_norm
                                    blinn_pdf, grid_specular_albedo, phong_eval, phong_pdf,
                                    phong_specular_albedo, sidak_z)
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 WRONG_PHONG_PDF = "test_wrong_phong_pdf"
 WRONG_BLINN_JACOBIAN = "test_wrong_blinn_jacobian"
 WRONG_PHONG_NORMALISATION = "test_wrong_phong_normalisation"
