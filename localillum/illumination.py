@@ -218,7 +218,8 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
                material_id: np.ndarray, materials: MaterialTable, lights: tuple[Light, ...],
                ambient: np.ndarray, *, two_sided_flip: np.ndarray | None = None,
                v_constant: np.ndarray | None = None, min_distance: float = 1e-12,
-               chunk_size: int = 16384, check_finite: bool = True) -> np.ndarray:
+               chunk_size: int = 16384, check_finite: bool = True,
+               visibility: np.ndarray | None = None) -> np.ndarray:
     """Reflected radiance of the local illumination model at N points.
 
     p_world: (N, 3) float64 world positions, scene units.
@@ -241,6 +242,9 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
     check_finite: raise on NaN/Inf in the point arrays (the default). The renderer's shaders pass
         False: their inputs come from validated, clipped geometry, and the output stage still
         refuses to let a non-finite pixel through.
+    visibility: optional (N, len(lights)) float64 in [0, 1]: the fraction of each light that
+        reaches each point (shadows, ``localillum.shadows``); it scales both the diffuse and the
+        specular term of that light. None: every light reaches every point (the local model).
 
     Returns L: (N, 3) float64 linear RGB radiance (C-contiguous), finite and >= 0.
     """
@@ -288,6 +292,12 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
         _check_light(index, light)
     if not (isinstance(chunk_size, int) and chunk_size >= 1):
         raise ValueError(f"illuminate: chunk_size must be an integer >= 1, got {chunk_size!r}")
+    vis = None
+    if visibility is not None:
+        vis = np.asarray(visibility, dtype=np.float64)
+        if vis.shape != (count, len(lights)):
+            raise ValueError(f"illuminate: visibility must have shape ({count}, {len(lights)}), "
+                             f"got {vis.shape}")
     table = _material_arrays(materials)
     if count == 0:
         return np.zeros((0, 3))
@@ -322,7 +332,8 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
         stop = min(start + chunk_size, count)
         _illuminate_chunk(plan, radiance[start:stop], p[start:stop], n[start:stop],
                           None if v is None else v[start:stop], mid[start:stop],
-                          None if flip is None else flip[start:stop])
+                          None if flip is None else flip[start:stop],
+                          None if vis is None else vis[start:stop])
     return radiance
 
 
@@ -372,7 +383,8 @@ def _prepare_light(light: Light) -> _PreparedLight:
 
 
 def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray,
-                      v: np.ndarray | None, mid: np.ndarray, flip: np.ndarray | None) -> None:
+                      v: np.ndarray | None, mid: np.ndarray, flip: np.ndarray | None,
+                      vis: np.ndarray | None = None) -> None:
     """Write L for one chunk of C points into ``out`` (C, 3)."""
     table, uniform = plan.table, plan.uniform
     count = p.shape[0]
@@ -398,7 +410,7 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
 
     # Per-light sums of weight * I_p: (C,) for grey lights, (3, C) otherwise.
     sums: dict[str, np.ndarray | None] = {"diffuse": None, "specular": None}
-    for prepared in plan.lights:
+    for index, prepared in enumerate(plan.lights):
         light = prepared.light
         scale = float(prepared.intensity[0]) if plan.grey else prepared.intensity
         if prepared.l_dir is not None:
@@ -423,7 +435,9 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
                 lobe *= inv_d
                 np.maximum(lobe, 0.0, out=lobe)
                 weight *= lobe
-
+        if vis is not None:
+            # Shadows: the light's share that reaches the point scales diffuse and specular.
+            weight = vis[:, index].copy() if weight is None else weight * vis[:, index]
         lambert = np.maximum(n_dot_l, 0.0)
         if weight is not None:
             lambert *= weight

@@ -20,6 +20,7 @@ from .rasterizer import Fragments, rasterize
 from .scene import Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
+from .shadows import build_shadowing
 
 __all__ = ["Image", "render"]
 
@@ -98,9 +99,13 @@ def render(scene: Scene, settings: RenderSettings | None = None,
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model
+    # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
+    lights = expand_lights(scene, settings)
+    shadowing = build_shadowing(world, lights, settings, np.unique(fragments.face))
+    clock.lap("shadows")
     forward = (camera.target - camera.origin) / np.linalg.norm(camera.target - camera.origin)
-    context = ShadingContext(world, expand_lights(scene, settings), scene.ambient, eye, -forward,
-                             front, settings, world_from_raster(camera), camera.width)
+    context = ShadingContext(world, lights, scene.ambient, eye, -forward, front, settings,
+                             world_from_raster(camera), camera.width, shadowing)
     shaded = shade(fragments, context)
     L = shaded.L
     emission = world.materials.emission

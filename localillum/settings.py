@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT"]
+__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT", "SHADOW_MODES"]
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 NORMAL_MODES = ("analytic", "face", "average", "area", "angle")
 INTERPOLATIONS = ("perspective", "screen")
 FLAT_AT = ("centroid", "first", "last")
+SHADOW_MODES = ("none", "vertex", "map")
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,14 @@ class RenderSettings:
     threads: worker threads for the rasterizer and the shaders (0: one per core). The output is
         bit-for-bit the same for any thread count.
     aovs: also produce the world-normal buffer (``Image.normal``); off saves a little time.
+    shadows: "none" (the local model: every light reaches every point), "vertex" (the lecture's
+        vertex visibility: a ray cast from each vertex to each light, interpolated by the shading)
+        or "map" (shadow maps rendered by the rasterizer; ``localillum.shadows``). A shadowed
+        light contributes neither diffuse nor specular.
+    shadow_map_resolution: texels per side of each shadow map (and of each cube-map face).
+    shadow_bias_constant, shadow_bias_slope: depth bias in texels at the receiver,
+        texel * (constant + slope * tan(theta)), theta the angle between face normal and light.
+    shadow_pcf: percentage-closer filtering kernel size k (odd; k x k bilinear taps; 1 = one).
     """
 
     shading: str = "phong"
@@ -48,10 +58,15 @@ class RenderSettings:
     max_fragments: int = 1 << 20
     threads: int = 0
     aovs: bool = True
+    shadows: str = "none"
+    shadow_map_resolution: int = 1024
+    shadow_bias_constant: float = 1.0
+    shadow_bias_slope: float = 1.0
+    shadow_pcf: int = 3
 
     def __post_init__(self) -> None:
         checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
-                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT)]
+                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT), ("shadows", SHADOW_MODES)]
         for name, choices in checks:
             if getattr(self, name) not in choices:
                 raise ValueError(f"RenderSettings.{name}: expected one of {', '.join(choices)}, "
@@ -63,6 +78,15 @@ class RenderSettings:
                              f"got {self.area_light_samples!r}")
         if not isinstance(self.threads, int) or self.threads < 0:
             raise ValueError(f"RenderSettings.threads: expected an integer >= 0, got {self.threads!r}")
+        if not isinstance(self.shadow_map_resolution, int) or not 16 <= self.shadow_map_resolution <= 16384:
+            raise ValueError("RenderSettings.shadow_map_resolution: expected an integer in [16, 16384], "
+                             f"got {self.shadow_map_resolution!r}")
+        for name in ("shadow_bias_constant", "shadow_bias_slope"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
+        if not isinstance(self.shadow_pcf, int) or self.shadow_pcf < 1 or self.shadow_pcf % 2 == 0:
+            raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
 

@@ -25,6 +25,7 @@ from .parallel import for_chunks
 from .rasterizer import Fragments
 from .scene import Light
 from .settings import RenderSettings
+from .shadows import Shadowing
 
 __all__ = ["ShadingContext", "Shaded", "SHADING", "shade"]
 
@@ -42,6 +43,7 @@ class ShadingContext:
         surface point of a pixel is eye + depth * direction (exact for perspective-correct
         interpolation, cheaper than interpolating positions).
     width: image width in pixels (to turn flat pixel indices into raster positions).
+    shadowing: per-light visibility (``settings.shadows``), or None: no shadows.
     """
 
     world: WorldGeometry
@@ -53,6 +55,7 @@ class ShadingContext:
     settings: RenderSettings
     world_from_raster: np.ndarray
     width: int
+    shadowing: Shadowing | None = None
 
 
 @dataclass(frozen=True)
@@ -94,8 +97,11 @@ def _flip(faces: np.ndarray, context: ShadingContext) -> np.ndarray:
 def _light(p, n, face, context, flip):
     v, v_constant = _view_vectors(p, context)
     mats = context.world.face_material[face]
+    shadowing = context.shadowing
+    visibility = None if shadowing is None else shadowing.visibility(p, face)
     return illuminate(p, n, v, mats, context.world.materials, context.lights, context.ambient,
-                      two_sided_flip=flip, v_constant=v_constant, check_finite=False)
+                      two_sided_flip=flip, v_constant=v_constant, check_finite=False,
+                      visibility=visibility)
 
 
 def _covered(fragments: Fragments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,299 @@
+"""Raster shadows: shadow maps and the lecture's vertex-visibility shadows (per-light visibility).
+
+The local model lights every point by every light. Shadows turn that into ``visibility`` in
+[0, 1] per (point, light), which ``illumination.illuminate`` multiplies into *both* the diffuse and
+the specular term of that light ("no highlights in areas which are in shadow").
+
+* ``"map"``: per light a shadow map rendered by our own rasterizer (``localillum.lightview``):
+  directional lights an orthographic view fitted to the visible geometry, spot lights (cutoff
+  < 90 degrees) a perspective view over the cone, point lights (and wider spots) a cube map, each
+  sample of an area light a hemicube about the light's normal (so each of the N x N samples casts
+  its own shadow). A lookup compares the stored depth with the depth of the receiver's plane
+  (the plane of the receiving face) on the ray of each texel looked at, minus a bias of
+  ``texel * (bias_constant + bias_slope * tan(theta))`` (texel: the world size of one texel at
+  the receiver, theta: angle between the face normal and the light direction, tan clamped at
+  10). Percentage-closer filtering averages k x k taps one texel apart, each tap a bilinear
+  blend of the 2 x 2 nearest depth comparisons.
+* ``"vertex"`` (the lecture's optimisation 8): visibility decided per vertex by an exact ray cast
+  between the vertex and the light against the world triangles, then interpolated with the
+  barycentrics of the shaded point (Gouraud shading therefore interpolates lit colours; Phong
+  shading the visibility).
+
+Casters are the world faces that do not emit (an area light's own rectangle never shadows its
+samples). Everything is deterministic (no random numbers, fixed evaluation order).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .database import WorldGeometry, face_normals
+from .lightview import LightView, cube_views, directional_view, spot_view
+from .scene import Light
+from .settings import RenderSettings
+
+__all__ = ["ShadowMap", "Shadowing", "build_shadow_map", "map_visibility", "ray_visibility",
+           "caster_faces", "build_shadowing"]
+
+_TAN_CAP = 10.0
+# Fraction of a shadow ray's length ignored at its start: the ray leaves the vertex's own faces.
+_RAY_EPS = 1e-7
+
+
+@dataclass(frozen=True)
+class ShadowMap:
+    """The shadow map of one light.
+
+    kind: "orthographic" (directional), "perspective" (spot) or "cube" (point, wide spot, area
+    sample). views: one :class:`LightView` (or six for a cube, None for a skipped face).
+    position: (3,) float64 world position of the light (None for directional).
+    cube_from_world: (3, 3) float64 rotation into the cube's frame (identity unless a hemicube).
+    Invariant: a cube's non-None views share position and depth range; face k of a cube looks
+    along ``lightview.CUBE_FACES[k]`` in the cube frame.
+    """
+
+    kind: str
+    views: tuple[LightView | None, ...]
+    position: np.ndarray | None
+    cube_from_world: np.ndarray
+
+
+def caster_faces(world: WorldGeometry) -> np.ndarray:
+    """(K,) int64 ids of the faces that cast shadows: all faces except emitters."""
+    emission = world.materials.emission
+    if emission is None:
+        return np.arange(world.faces.shape[0])
+    return np.flatnonzero(~np.any(emission[world.face_material] > 0, axis=1))
+
+
+def _frame_about(normal: np.ndarray) -> np.ndarray:
+    """(3, 3) world_from_cube whose +z column is ``normal`` (unit)."""
+    z = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def build_shadow_map(world: WorldGeometry, light: Light, resolution: int, *,
+                     receivers_world: np.ndarray | None = None, margin_texels: int = 2,
+                     threads: int = 1) -> ShadowMap:
+    """Render the shadow map of one (expanded: no ambient, no area) light.
+
+    receivers_world: (N, 3) float64 points to be looked up (fits a directional light's extent;
+    default all geometry). margin_texels: texels beyond the cone / cube face (>= PCF radius + 1).
+    """
+    casters = caster_faces(world)
+    if light.kind == "directional":
+        view = directional_view(world, np.asarray(light.direction), resolution,
+                                bounds_world=receivers_world, faces=casters, threads=threads)
+        return ShadowMap("orthographic", (view,), None, np.eye(3))
+    position = np.asarray(light.position, dtype=np.float64)
+    if light.kind == "spot" and light.cutoff < 89.0:
+        view = spot_view(world, position, np.asarray(light.direction), light.cutoff, resolution,
+                         margin_texels=margin_texels, faces=casters, threads=threads)
+        return ShadowMap("perspective", (view,), position, np.eye(3))
+    if light.kind not in ("point", "spot"):
+        raise ValueError(f"build_shadow_map: expected a directional, point or spot light, got {light.kind!r}")
+    world_from_cube = np.eye(3) if light.normal is None else _frame_about(light.normal)
+    skip = () if light.normal is None else (5,)  # a one-sided emitter sees no -normal face
+    views = cube_views(world, position, resolution, margin_texels=margin_texels,
+                       rotation=world_from_cube, skip=skip, faces=casters, threads=threads)
+    return ShadowMap("cube", views, position, world_from_cube.T)
+
+
+def _receiver_plane_depth(view: LightView, xy: np.ndarray, p: np.ndarray, n: np.ndarray,
+                          d: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """View depth of the receiver's plane (point p, normal n; (N, 3)) on the rays through raster
+    positions xy (N, 2), clamped to d +- cap (grazing planes)."""
+    origin, direction = view.texel_rays(xy)
+    num = np.einsum("ij,ij->i", n, p - origin)
+    den = np.einsum("ij,ij->i", n, direction)
+    t = np.divide(num, den, out=d.copy(), where=np.abs(den) > 1e-12)
+    return np.clip(t, d - cap, d + cap)
+
+
+def _lookup(view: LightView, p: np.ndarray, n: np.ndarray, cos_theta: np.ndarray,
+            bias_constant: float, bias_slope: float, kernel: int) -> np.ndarray:
+    """Filtered visibility (N,) of points p (N, 3) with face normals n (N, 3) in one view."""
+    xy, d = view.project(p)
+    texel = view.texel_size(d)
+    c = np.clip(np.abs(cos_theta), 1e-6, 1.0)
+    tan_theta = np.minimum(np.sqrt(1.0 - c * c) / c, _TAN_CAP)
+    bias = texel * (bias_constant + bias_slope * tan_theta)
+    radius = kernel // 2
+    cap = texel * (radius + 2.0) * _TAN_CAP
+    total = np.zeros(p.shape[0])
+    depth = view.depth
+    for dv in range(-radius, radius + 1):
+        for du in range(-radius, radius + 1):
+            # Bilinear PCF: the tap at xy + (du, dv) blends its four nearest texel comparisons.
+            tx = xy[:, 0] + du - 0.5
+            ty = xy[:, 1] + dv - 0.5
+            i0, j0 = np.floor(tx), np.floor(ty)
+            fx, fy = tx - i0, ty - j0
+            lit = []
+            for oi, oj in ((0, 0), (1, 0), (0, 1), (1, 1)):
+                i = np.clip(i0 + oi, 0, view.width - 1).astype(np.int64)
+                j = np.clip(j0 + oj, 0, view.height - 1).astype(np.int64)
+                centre = np.stack([i + 0.5, j + 0.5], axis=1)
+                plane = _receiver_plane_depth(view, centre, p, n, d, cap)
+                lit.append((depth[j, i] >= plane - bias).astype(np.float64))
+            # Lerps, not a weighted sum: four equal comparisons give exactly 0 or 1.
+            top = lit[0] + fx * (lit[1] - lit[0])
+            bottom = lit[2] + fx * (lit[3] - lit[2])
+            total += top + fy * (bottom - top)
+    return total / (kernel * kernel)
+
+
+def map_visibility(shadow_map: ShadowMap, p_world: np.ndarray, n_face_world: np.ndarray, *,
+                   bias_constant: float = 1.0, bias_slope: float = 1.0, kernel: int = 3) -> np.ndarray:
+    """(N,) float64 visibility in [0, 1] of the light at points p_world (N, 3) on faces with unit
+    geometric normals n_face_world (N, 3), both world frame; kernel: PCF size k (odd, 1 = one
+    bilinear tap). Points outside a spot's map are lit (the spot's own falloff darkens them)."""
+    p = np.asarray(p_world, dtype=np.float64)
+    n = np.asarray(n_face_world, dtype=np.float64)
+    if shadow_map.position is None:
+        view = shadow_map.views[0]
+        assert view is not None
+        to_light = np.broadcast_to(view.view_from_world[2, :3], p.shape)  # -forward
+        return _lookup(view, p, n, np.einsum("ij,ij->i", n, to_light), bias_constant, bias_slope, kernel)
+    to_light = shadow_map.position - p
+    distance = np.linalg.norm(to_light, axis=1)
+    cos_theta = np.einsum("ij,ij->i", n, to_light) / np.where(distance > 0, distance, 1.0)
+    visibility = np.ones(p.shape[0])
+    if shadow_map.kind == "perspective":
+        view = shadow_map.views[0]
+        assert view is not None
+        _, d = view.project(p)
+        inside = np.flatnonzero(d > 0)
+        visibility[inside] = _lookup(view, p[inside], n[inside], cos_theta[inside], bias_constant,
+                                     bias_slope, kernel)
+        return visibility
+    # Cube: each point is looked up in the face of its dominant axis (cube frame).
+    local = -to_light @ shadow_map.cube_from_world.T
+    axis = np.argmax(np.abs(local), axis=1)
+    sign = local[np.arange(p.shape[0]), axis] < 0
+    face = 2 * axis + sign
+    for index, view in enumerate(shadow_map.views):
+        select = np.flatnonzero(face == index)
+        if view is None or select.size == 0:
+            continue  # behind a one-sided emitter: its lobe is 0 there anyway
+        visibility[select] = _lookup(view, p[select], n[select], cos_theta[select], bias_constant,
+                                     bias_slope, kernel)
+    return visibility
+
+
+def ray_visibility(world: WorldGeometry, light: Light, p_world: np.ndarray, *,
+                   skip_vertex: np.ndarray | None = None, block: int = 1 << 22) -> np.ndarray:
+    """(N,) bool: True where the segment from p_world (N, 3) to the light (to infinity against a
+    directional light's direction) hits no caster triangle (Moller-Trumbore, float64, exact up to
+    rounding). skip_vertex: (N,) int vertex id of each point, whose own faces are ignored."""
+    p = np.asarray(p_world, dtype=np.float64)
+    casters = caster_faces(world)
+    tri = world.p_world[world.faces[casters]]  # (F, 3, 3)
+    a, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    if light.kind == "directional":
+        extent = float(np.ptp(world.p_world, axis=0).max()) if world.p_world.size else 1.0
+        span = 4.0 * extent + float(np.abs(p).max(initial=0.0))
+        d = np.broadcast_to(-np.asarray(light.direction, np.float64) /
+                            np.linalg.norm(light.direction) * span, p.shape)
+    else:
+        d = np.asarray(light.position, dtype=np.float64) - p
+    visible = np.ones(p.shape[0], dtype=bool)
+    step = max(1, block // max(1, casters.size))
+    for start in range(0, p.shape[0], step):
+        part = slice(start, min(start + step, p.shape[0]))
+        o, r = p[part, None, :], d[part, None, :]
+        h = np.cross(r, e2[None])
+        det = np.einsum("pfc,fc->pf", h, e1)
+        ok = np.abs(det) > 1e-300
+        inv = np.divide(1.0, det, out=np.zeros_like(det), where=ok)
+        s = o - a[None]
+        u = np.einsum("pfc,pfc->pf", s, h) * inv
+        q = np.cross(s, e1[None])
+        v = np.einsum("pfc,pfc->pf", q, r) * inv
+        t = np.einsum("pfc,fc->pf", q, e2) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > _RAY_EPS) & (t < 1.0 - _RAY_EPS)
+        if skip_vertex is not None:
+            own = np.any(world.faces[casters][None, :, :] == skip_vertex[part, None, None], axis=2)
+            hit &= ~own
+        visible[part] = ~hit.any(axis=1)
+    return visible
+
+
+@dataclass(frozen=True)
+class Shadowing:
+    """Per-light visibility for the shading stage (L lights, the expanded lights in order).
+
+    mode: "map" or "vertex". maps: L :class:`ShadowMap` (map mode, else empty).
+    vertex_visible: (V, L) float64 in {0, 1} per world vertex (vertex mode; 1 for vertices of
+    faces that were not seen, which are never shaded), else None.
+    bias_constant, bias_slope, kernel: the lookup parameters (map mode).
+    """
+
+    mode: str
+    world: WorldGeometry
+    maps: tuple[ShadowMap, ...]
+    vertex_visible: np.ndarray | None
+    bias_constant: float
+    bias_slope: float
+    kernel: int
+
+    def visibility(self, p_world: np.ndarray, face: np.ndarray) -> np.ndarray:
+        """(N, L) float64 visibility in [0, 1] of each light at points p_world (N, 3) lying on
+        world faces ``face`` (N,) int."""
+        corners = self.world.faces[face]
+        if self.mode == "vertex":
+            assert self.vertex_visible is not None
+            bary = _barycentrics(self.world.p_world[corners], p_world)
+            return np.einsum("pk,pkl->pl", bary, self.vertex_visible[corners])
+        n_face, _ = face_normals(self.world.p_world, corners)
+        out = np.empty((p_world.shape[0], len(self.maps)))
+        for index, shadow_map in enumerate(self.maps):
+            out[:, index] = map_visibility(shadow_map, p_world, n_face, bias_constant=self.bias_constant,
+                                           bias_slope=self.bias_slope, kernel=self.kernel)
+        return out
+
+
+def _barycentrics(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(N, 3) barycentrics of points p (N, 3) projected into triangles tri (N, 3, 3), clipped to
+    [0, 1] and renormalised (a degenerate triangle gives its first vertex)."""
+    e1, e2, s = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], p - tri[:, 0]
+    d11, d12, d22 = (np.einsum("ij,ij->i", x, y) for x, y in ((e1, e1), (e1, e2), (e2, e2)))
+    s1, s2 = np.einsum("ij,ij->i", s, e1), np.einsum("ij,ij->i", s, e2)
+    det = d11 * d22 - d12 * d12
+    ok = det > 1e-300 * np.maximum(d11 * d22, 1e-300)
+    safe = np.where(ok, det, 1.0)
+    v = np.where(ok, (d22 * s1 - d12 * s2) / safe, 0.0)
+    w = np.where(ok, (d11 * s2 - d12 * s1) / safe, 0.0)
+    bary = np.clip(np.stack([1.0 - v - w, v, w], axis=1), 0.0, 1.0)
+    return bary / bary.sum(axis=1, keepdims=True)
+
+
+def build_shadowing(world: WorldGeometry, lights: tuple[Light, ...], settings: RenderSettings,
+                    visible_faces: np.ndarray) -> Shadowing | None:
+    """The shadows of ``settings.shadows`` for the expanded lights, or None for "none".
+
+    visible_faces: (K,) int ids of the world faces seen by the camera (fits directional maps and
+    limits the vertex ray casts to the vertices that will be shaded).
+    """
+    if settings.shadows == "none":
+        return None
+    faces = np.asarray(visible_faces, dtype=np.int64)
+    vertices = np.unique(world.faces[faces]) if faces.size else np.zeros(0, np.int64)
+    if settings.shadows == "vertex":
+        table = np.ones((world.p_world.shape[0], len(lights)))
+        for index, light in enumerate(lights):
+            table[vertices, index] = ray_visibility(world, light, world.p_world[vertices],
+                                                    skip_vertex=vertices)
+        return Shadowing("vertex", world, (), table, 0.0, 0.0, 1)
+    receivers = world.p_world[vertices] if vertices.size else None
+    margin = settings.shadow_pcf // 2 + 2
+    maps = tuple(build_shadow_map(world, light, settings.shadow_map_resolution,
+                                  receivers_world=receivers, margin_texels=margin,
+                                  threads=settings.threads) for light in lights)
+    return Shadowing("map", world, maps, None, settings.shadow_bias_constant,
+                     settings.shadow_bias_slope, settings.shadow_pcf)
