@@ -11,7 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from localillum.settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
+from localillum.settings import (FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, SHADOW_MODES,
+                                 RenderSettings)
 
 __all__ = ["main", "build_parser"]
 
@@ -36,6 +37,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--non-local-viewer", action="store_true", help="viewer at infinity (constant v)")
     r.add_argument("--flat-at", choices=FLAT_AT, default="centroid")
     r.add_argument("--area-light-samples", type=int, default=4)
+    r.add_argument("--shadows", choices=SHADOW_MODES, default="none",
+                   help="raster shadows: none, vertex (ray cast per vertex), map (shadow maps)")
+    r.add_argument("--shadow-map-resolution", type=int, default=1024, help="texels per side of a shadow map")
+    r.add_argument("--shadow-bias-constant", type=float, default=1.0, help="depth bias in texels")
+    r.add_argument("--shadow-bias-slope", type=float, default=1.0, help="slope-scaled bias (texels per tan)")
+    r.add_argument("--shadow-pcf", type=int, default=3, help="percentage-closer filter size k (odd)")
     r.add_argument("--exposure", type=float, default=0.0, help="preview exposure in stops")
     _add_size(r)
 
@@ -73,7 +80,10 @@ def _render(args: argparse.Namespace) -> int:
     settings = RenderSettings(shading=args.shading, tessellation=args.tessellation,
                               normals=args.normals, interpolation=args.interpolation,
                               culling=not args.no_culling, local_viewer=not args.non_local_viewer,
-                              flat_at=args.flat_at, area_light_samples=args.area_light_samples)
+                              flat_at=args.flat_at, area_light_samples=args.area_light_samples,
+                              shadows=args.shadows, shadow_map_resolution=args.shadow_map_resolution,
+                              shadow_bias_constant=args.shadow_bias_constant,
+                              shadow_bias_slope=args.shadow_bias_slope, shadow_pcf=args.shadow_pcf)
     image = render(scene, settings)
     save_image(image, args.output, exposure=args.exposure)
     total = sum(image.timings.values())

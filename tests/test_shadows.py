@@ -164,6 +164,10 @@ def test_no_shadow_acne_with_the_default_bias(light):
     plain = render(scene, RenderSettings(tessellation=32))
     shadowed = render(scene, RenderSettings(tessellation=32, shadows="map", shadow_map_resolution=512))
     np.testing.assert_array_equal(shadowed.radiance, plain.radiance)
+    # The check has power: without any bias the plane shadows itself (acne).
+    unbiased = render(scene, RenderSettings(tessellation=32, shadows="map", shadow_map_resolution=512,
+                                            shadow_bias_constant=0.0, shadow_bias_slope=0.0))
+    assert (unbiased.radiance != plain.radiance).any(axis=2).mean() > 0.05
     # Sphere alone, camera on it: self-shadowing only where it faces away from the light.
     camera = {"origin": [5.0, 2.0, -2.0], "target": [5.0, 0.75, -5.0], "fov": 40, "width": 96, "height": 96}
     scene = scene_of([sphere], [light], camera=camera)
@@ -211,3 +215,18 @@ def test_shadow_settings_are_validated():
                 {"shadow_bias_constant": -1.0}, {"shadow_bias_slope": float("nan")}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             RenderSettings(**bad)
+
+
+def test_render_command_takes_the_shadow_options(tmp_path):
+    from localillum.imageio import read_exr
+    from localillum_cli.main import main
+
+    out = tmp_path / "shadowed.exr"
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    assert main(["render", str(root / "scenes" / "lights_point.toml"), "--tessellation", "16",
+                 "--width", "40", "--height", "30", "--shadows", "map", "--shadow-map-resolution", "128",
+                 "--shadow-pcf", "5", "--shadow-bias-slope", "2.5", "-o", str(out)]) == 0
+    _, header = read_exr(out)
+    settings = header["localillum_settings"]
+    assert (settings["shadows"], settings["shadow_map_resolution"], settings["shadow_pcf"],
+            settings["shadow_bias_slope"]) == ("map", 128, 5, 2.5)
