@@ -112,7 +112,8 @@ def _receiver_plane_depth(view: LightView, xy: np.ndarray, p: np.ndarray, n: np.
     num = np.einsum("ij,ij->i", n, p - origin)
     den = np.einsum("ij,ij->i", n, direction)
     t = np.divide(num, den, out=d.copy(), where=np.abs(den) > 1e-12)
-    return np.clip(t, d - cap, d + cap)
+    clipped: np.ndarray = np.clip(t, d - cap, d + cap)
+    return clipped
 
 
 def _lookup(view: LightView, p: np.ndarray, n: np.ndarray, cos_theta: np.ndarray,
@@ -198,8 +199,8 @@ def ray_visibility(world: WorldGeometry, light: Light, p_world: np.ndarray, *,
     if light.kind == "directional":
         extent = float(np.ptp(world.p_world, axis=0).max()) if world.p_world.size else 1.0
         span = 4.0 * extent + float(np.abs(p).max(initial=0.0))
-        d = np.broadcast_to(-np.asarray(light.direction, np.float64) /
-                            np.linalg.norm(light.direction) * span, p.shape)
+        direction = np.asarray(light.direction, dtype=np.float64)
+        d = np.broadcast_to(-direction / np.linalg.norm(direction) * span, p.shape)
     else:
         d = np.asarray(light.position, dtype=np.float64) - p
     visible = np.ones(p.shape[0], dtype=bool)
@@ -249,7 +250,8 @@ class Shadowing:
         if self.mode == "vertex":
             assert self.vertex_visible is not None
             bary = _barycentrics(self.world.p_world[corners], p_world)
-            return np.einsum("pk,pkl->pl", bary, self.vertex_visible[corners])
+            interpolated: np.ndarray = np.einsum("pk,pkl->pl", bary, self.vertex_visible[corners])
+            return interpolated
         n_face, _ = face_normals(self.world.p_world, corners)
         out = np.empty((p_world.shape[0], len(self.maps)))
         for index, shadow_map in enumerate(self.maps):
@@ -269,8 +271,9 @@ def _barycentrics(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
     safe = np.where(ok, det, 1.0)
     v = np.where(ok, (d22 * s1 - d12 * s2) / safe, 0.0)
     w = np.where(ok, (d11 * s2 - d12 * s1) / safe, 0.0)
-    bary = np.clip(np.stack([1.0 - v - w, v, w], axis=1), 0.0, 1.0)
-    return bary / bary.sum(axis=1, keepdims=True)
+    bary: np.ndarray = np.clip(np.stack([1.0 - v - w, v, w], axis=1), 0.0, 1.0)
+    normalised: np.ndarray = bary / bary.sum(axis=1, keepdims=True)
+    return normalised
 
 
 def build_shadowing(world: WorldGeometry, lights: tuple[Light, ...], settings: RenderSettings,
