@@ -1,7 +1,7 @@
 """Shadow maps against the unshadowed frame, measured in the same run (issue 10's target: shadow
 maps add at most 1.5x to a 1080p / 100k-triangle Phong frame with one light).
 
-Usage: python benchmarks/bench_shadows.py [--width 1920 --height 1080 --tessellation 224 --repeat 2]
+Usage: python benchmarks/bench_shadows.py [--width 1920 --height 1080 --tessellation 320 --repeat 2]
 Prints the triangle count, the best-of-``repeat`` seconds per frame for shadows none / map (each
 resolution asked for) / vertex, and the ratio to the unshadowed frame. Timings depend on the load
 of the machine: compare ratios, not seconds, and say when the machine was shared.
@@ -44,7 +44,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--width", type=int, default=1920)
     parser.add_argument("--height", type=int, default=1080)
-    parser.add_argument("--tessellation", type=int, default=224, help="224: ~100k sphere triangles")
+    parser.add_argument("--tessellation", type=int, default=320, help="320: ~100k sphere triangles")
     parser.add_argument("--resolutions", type=int, nargs="*", default=[1024, 2048])
     parser.add_argument("--pcf", type=int, default=3)
     parser.add_argument("--vertex", action="store_true", help="also time vertex visibility (slow)")
