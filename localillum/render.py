@@ -19,6 +19,7 @@ from .rasterizer import rasterize
 from .scene import Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
+from .shadows import build_shadowing
 
 __all__ = ["Image", "render"]
 
@@ -118,11 +119,14 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     clock.lap("rasterization")
     target = FrameBuffer.allocate(fragments, world, front, scene.background, scene.depth_cue)
     clock.lap("output")
+    # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
+    lights = expand_lights(scene, settings)
+    shadowing = build_shadowing(world, lights, settings, np.unique(fragments.face))
+    clock.lap("shadows")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
-    forward = camera.forward
-    context = ShadingContext(world, expand_lights(scene, settings), scene.ambient, eye, -forward,
-                             front, settings, world_from_raster(camera), camera.width)
+    context = ShadingContext(world, lights, scene.ambient, eye, -camera.forward, front, settings,
+                             world_from_raster(camera), camera.width, shadowing)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

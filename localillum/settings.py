@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT"]
+__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT", "SHADOW_MODES"]
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 NORMAL_MODES = ("analytic", "face", "average", "area", "angle")
 INTERPOLATIONS = ("perspective", "screen")
 FLAT_AT = ("centroid", "first", "last")
+SHADOW_MODES = ("none", "vertex", "map")
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,14 @@ class RenderSettings:
         the pixel's area, as Mitsuba's box reconstruction of the same pixel. Must be a perfect
         square; 1 (the default) is the pixel centre. Depth, normal and ids take the sample
         nearest the centre (``framebuffer.box_downsample``). Time and memory grow n^2-fold.
+    shadows: "none" (the local model: every light reaches every point), "vertex" (the lecture's
+        vertex visibility: a ray cast from each vertex to each light, interpolated by the shading)
+        or "map" (shadow maps rendered by the rasterizer; ``localillum.shadows``). A shadowed
+        light contributes neither diffuse nor specular.
+    shadow_map_resolution: texels per side of each shadow map (and of each cube-map face).
+    shadow_bias_constant, shadow_bias_slope: depth bias in texels at the receiver,
+        texel * (constant + slope * tan(theta)), theta the angle between face normal and light.
+    shadow_pcf: percentage-closer filtering kernel size k (odd; k x k bilinear taps; 1 = one).
     """
 
     shading: str = "phong"
@@ -55,10 +64,15 @@ class RenderSettings:
     threads: int = 0
     aovs: bool = True
     samples_per_pixel: int = 1
+    shadows: str = "none"
+    shadow_map_resolution: int = 1024
+    shadow_bias_constant: float = 1.0
+    shadow_bias_slope: float = 1.0
+    shadow_pcf: int = 3
 
     def __post_init__(self) -> None:
         checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
-                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT)]
+                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT), ("shadows", SHADOW_MODES)]
         for name, choices in checks:
             if getattr(self, name) not in choices:
                 raise ValueError(f"RenderSettings.{name}: expected one of {', '.join(choices)}, "
@@ -74,6 +88,15 @@ class RenderSettings:
         if not isinstance(spp, int) or isinstance(spp, bool) or spp < 1 or math.isqrt(spp) ** 2 != spp:
             raise ValueError("RenderSettings.samples_per_pixel: expected a perfect square >= 1 "
                              f"(1, 4, 9, 16, ...), got {spp!r}")
+        if not isinstance(self.shadow_map_resolution, int) or not 16 <= self.shadow_map_resolution <= 16384:
+            raise ValueError("RenderSettings.shadow_map_resolution: expected an integer in [16, 16384], "
+                             f"got {self.shadow_map_resolution!r}")
+        for name in ("shadow_bias_constant", "shadow_bias_slope"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
+        if not isinstance(self.shadow_pcf, int) or self.shadow_pcf < 1 or self.shadow_pcf % 2 == 0:
+            raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
 

@@ -34,6 +34,7 @@ from .parallel import for_chunks, take_rows
 from .rasterizer import Fragments
 from .scene import Light
 from .settings import RenderSettings
+from .shadows import Shadowing
 
 __all__ = ["ShadingContext", "SHADING", "shade"]
 
@@ -51,6 +52,7 @@ class ShadingContext:
         surface point of a pixel is eye + depth * direction (exact for perspective-correct
         interpolation, cheaper than interpolating positions).
     width: image width in pixels (to turn flat pixel indices into raster positions).
+    shadowing: per-light visibility (``settings.shadows``), or None: no shadows.
     """
 
     world: WorldGeometry
@@ -62,6 +64,7 @@ class ShadingContext:
     settings: RenderSettings
     world_from_raster: np.ndarray
     width: int
+    shadowing: Shadowing | None = None
 
 
 def _normalize(vectors: np.ndarray) -> np.ndarray:
@@ -91,8 +94,11 @@ def _light(p: np.ndarray, n: np.ndarray, face: np.ndarray, context: ShadingConte
            flip: np.ndarray) -> np.ndarray:
     v, v_constant = _view_vectors(p, context)
     mats = context.world.face_material[face]
+    shadowing = context.shadowing
+    visibility = None if shadowing is None else shadowing.visibility(p, face)
     return illuminate(p, n, v, mats, context.world.materials, context.lights, context.ambient,
-                      two_sided_flip=flip, v_constant=v_constant, check_finite=False)
+                      two_sided_flip=flip, v_constant=v_constant, check_finite=False,
+                      visibility=visibility)
 
 
 def _interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from localillum.settings import (
     INTERPOLATIONS,
     NORMAL_MODES,
     SHADING_MODES,
+    SHADOW_MODES,
     RenderSettings,
 )
 
@@ -65,6 +66,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fragment budget of one tile pass")
     r.add_argument("--threads", type=int, default=DEFAULTS.threads,
                    help="worker threads of the rasterizer (0: one per core; the image is the same for any count)")
+    r.add_argument("--shadows", choices=SHADOW_MODES, default=DEFAULTS.shadows,
+                   help="raster shadows: none, vertex (ray cast per vertex), map (shadow maps)")
+    r.add_argument("--shadow-map-resolution", type=int, default=DEFAULTS.shadow_map_resolution,
+                   help="texels per side of a shadow map")
+    r.add_argument("--shadow-bias-constant", type=float, default=DEFAULTS.shadow_bias_constant,
+                   help="depth bias in texels")
+    r.add_argument("--shadow-bias-slope", type=float, default=DEFAULTS.shadow_bias_slope,
+                   help="slope-scaled bias (texels per tan)")
+    r.add_argument("--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf,
+                   help="percentage-closer filter size k (odd)")
     r.add_argument("--exposure", type=float, default=0.0, help="preview exposure in stops")
     _add_size(r)
 
@@ -94,8 +105,10 @@ def render_settings(args: argparse.Namespace) -> RenderSettings:
                             interpolation=args.interpolation, culling=args.culling,
                             local_viewer=args.local_viewer, flat_at=args.flat_at,
                             area_light_samples=args.area_light_samples, samples_per_pixel=args.samples_per_pixel,
-                            max_fragments=args.max_fragments,
-                            threads=args.threads)
+                            max_fragments=args.max_fragments, threads=args.threads,
+                            shadows=args.shadows, shadow_map_resolution=args.shadow_map_resolution,
+                            shadow_bias_constant=args.shadow_bias_constant,
+                            shadow_bias_slope=args.shadow_bias_slope, shadow_pcf=args.shadow_pcf)
 
 
 def report_config(args: argparse.Namespace):  # -> comparison.config.ReportConfig (lazy import)
