@@ -46,7 +46,7 @@ def floor_points(image, scene):
     d = (f + ((2 * i / cam.width - 1) * tan_x)[..., None] * right
          + ((1 - 2 * j / cam.height) * tan_y)[..., None] * up)
     t = -cam.origin[1] / d[..., 1]
-    return cam.origin + t[..., None] * d, image.shape == 0
+    return cam.origin + t[..., None] * d, image.shape_id == 0
 
 
 def band_of(mask, pixels):
@@ -173,7 +173,7 @@ def test_no_shadow_acne_with_the_default_bias(light):
     scene = scene_of([sphere], [light], camera=camera)
     plain = render(scene, RenderSettings(tessellation=48))
     shadowed = render(scene, RenderSettings(tessellation=48, shadows="map", shadow_map_resolution=512))
-    covered = plain.shape >= 0
+    covered = plain.shape_id >= 0
     assert covered.sum() > 2000
     # n.l > ~0.25 (diffuse: radiance ~ n.l): away from the terminator, where a facet can face
     # away from the light while its interpolated normal does not (a real polygonal shadow).

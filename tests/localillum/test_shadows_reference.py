@@ -38,7 +38,7 @@ def raster(scene, settings: RenderSettings):
 def bands(image, shadowed_sub: np.ndarray, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
     """(silhouette/crease band, shadow-edge band), (H, W) bool, as described in the docstring."""
     s = SUPERSAMPLE
-    ids = image.shape.reshape(height, s, width, s)
+    ids = image.shape_id.reshape(height, s, width, s)
     normals = image.normal.astype(np.float64).reshape(height, s, width, s, 3)
     mean = normals.mean(axis=(1, 3))
     mean /= np.maximum(np.linalg.norm(mean, axis=-1, keepdims=True), 1e-12)
