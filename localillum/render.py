@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -16,6 +16,9 @@ from .illumination import depth_cue
 from .lights import expand_lights
 from .parallel import CHUNK, for_chunks
 from .projection import to_clip, to_raster
+from .radiosity.patches import patch_world
+from .radiosity.precompute import Baked, precompute
+from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import Fragments, rasterize
 from .scene import Scene
 from .settings import RenderSettings
@@ -66,17 +69,24 @@ class _Clock:
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
-           world: WorldGeometry | None = None) -> Image:
+           world: WorldGeometry | None = None, radiosity: Baked | None = None) -> Image:
     """Render ``scene`` with the empirical pipeline.
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
     must have been built with the same tessellation/normal settings).
+    radiosity: with ``settings.indirect`` != "none", the precomputed solution to display
+    (``localillum.radiosity.precompute.load_or_precompute`` caches it by content); computed here,
+    uncached, when None. Its world replaces ``world``: "vertex" draws the patch mesh.
     """
     settings = settings or RenderSettings()
     camera = scene.camera
     clock = _Clock()
     eye = camera_position(camera)
     # 1. extract polygons from the scene database, transform to world coordinates
+    if settings.indirect != "none":
+        radiosity = radiosity if radiosity is not None else precompute(scene, settings, world=world)
+        world = radiosity.world if settings.indirect == "lightmap" else patch_world(radiosity.patches,
+                                                                                     radiosity.world)
     world = world if world is not None else build_world(scene, settings)
     clock.lap("database")
     # 2. transform to VRC (view) and clip coordinates
@@ -104,10 +114,26 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     shadowing = build_shadowing(world, lights, settings, np.unique(fragments.face))
     clock.lap("shadows")
     forward = (camera.target - camera.origin) / np.linalg.norm(camera.target - camera.origin)
-    context = ShadingContext(world, lights, scene.ambient, eye, -forward, front, settings,
-                             world_from_raster(camera), camera.width, shadowing)
-    shaded = shade(fragments, context)
-    L = shaded.L
+    if settings.indirect == "none":
+        context = ShadingContext(world, lights, scene.ambient, eye, -forward, front, settings,
+                                 world_from_raster(camera), camera.width, shadowing)
+        shaded = shade(fragments, context)
+        L = shaded.L
+    else:
+        # Radiosity holds the diffuse light (direct, shadowed, and interreflected): the local
+        # model keeps only its view-dependent specular term (k_d = k_a = 0, no ambient light),
+        # with the same shadowing as the local model (a shadowed light gives no highlight).
+        materials = replace(world.materials, k_d=np.zeros_like(world.materials.k_d),
+                            k_a=np.zeros_like(world.materials.k_a))
+        context = ShadingContext(replace(world, materials=materials), lights, np.zeros(3), eye, -forward,
+                                 front, settings, world_from_raster(camera), camera.width, shadowing)
+        shaded = shade(fragments, context)
+        assert radiosity is not None
+        lookup = gouraud_lookup(radiosity.vertex, fragments.face, fragments.bary) \
+            if settings.indirect == "vertex" else lightmap_lookup(radiosity.lightmap, fragments.face,
+                                                                   fragments.bary)
+        # One-sided patches carry radiance on their front only.
+        L = shaded.L + lookup * front[fragments.face][:, None]
     emission = world.materials.emission
     if emission is not None:
         L = L + emission[world.face_material[fragments.face]] * front[fragments.face][:, None]

@@ -5,13 +5,16 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT", "SHADOW_MODES"]
+__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT", "SHADOW_MODES",
+           "INDIRECT_MODES", "RADIOSITY_SOLVERS"]
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 NORMAL_MODES = ("analytic", "face", "average", "area", "angle")
 INTERPOLATIONS = ("perspective", "screen")
 FLAT_AT = ("centroid", "first", "last")
 SHADOW_MODES = ("none", "vertex", "map")
+INDIRECT_MODES = ("none", "vertex", "lightmap")
+RADIOSITY_SOLVERS = ("progressive", "jacobi", "gauss_seidel")
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,25 @@ class RenderSettings:
     shadow_bias_constant, shadow_bias_slope: depth bias in texels at the receiver,
         texel * (constant + slope * tan(theta)), theta the angle between face normal and light.
     shadow_pcf: percentage-closer filtering kernel size k (odd; k x k bilinear taps; 1 = one).
+    indirect: global diffuse light from a precomputed radiosity solution (``localillum.radiosity``):
+        "none" (the local model alone), "vertex" (radiosity at the patch mesh's vertices, Gouraud
+        interpolated) or "lightmap" (per-triangle texel grids, bilinear lookup). When not "none",
+        the stored radiosity *replaces* the local model's diffuse and ambient terms (it already
+        holds the direct diffuse light, shadowed, plus all diffuse interreflection; ambient light
+        stands in for exactly that interreflection, so it is dropped) and the renderer adds only
+        the view-dependent specular term of the lights (radiosity transports diffuse light only).
+    radiosity_patches: target patch count of the radiosity mesh (uniform subdivision of every
+        world triangle); used when ``radiosity_max_edge`` is 0.
+    radiosity_max_edge: if > 0, subdivide every world triangle until no patch edge is longer than
+        this [scene units] (then ``radiosity_patches`` is ignored).
+    hemicube_resolution: cells per side of a hemicube's top face (the side faces have half as many
+        rows); the form factors' visibility resolution.
+    radiosity_solver: "progressive" (shoot the largest unshot power first), "jacobi" or
+        "gauss_seidel" (gathering over the full form-factor matrix).
+    radiosity_tolerance: convergence: stop when the unshot (progressive) or residual (gathering)
+        power is below this fraction of the power put in by the lights.
+    radiosity_max_iterations: cap on shots (progressive) or sweeps (gathering).
+    lightmap_resolution: texels per side of each world triangle's light map.
     """
 
     shading: str = "phong"
@@ -63,10 +85,19 @@ class RenderSettings:
     shadow_bias_constant: float = 1.0
     shadow_bias_slope: float = 1.0
     shadow_pcf: int = 3
+    indirect: str = "none"
+    radiosity_patches: int = 1024
+    radiosity_max_edge: float = 0.0
+    hemicube_resolution: int = 64
+    radiosity_solver: str = "progressive"
+    radiosity_tolerance: float = 1e-3
+    radiosity_max_iterations: int = 100000
+    lightmap_resolution: int = 8
 
     def __post_init__(self) -> None:
         checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
-                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT), ("shadows", SHADOW_MODES)]
+                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT), ("shadows", SHADOW_MODES),
+                  ("indirect", INDIRECT_MODES), ("radiosity_solver", RADIOSITY_SOLVERS)]
         for name, choices in checks:
             if getattr(self, name) not in choices:
                 raise ValueError(f"RenderSettings.{name}: expected one of {', '.join(choices)}, "
@@ -89,6 +120,21 @@ class RenderSettings:
             raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
+        for name, low in (("radiosity_patches", 1), ("hemicube_resolution", 4), ("radiosity_max_iterations", 1),
+                          ("lightmap_resolution", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"RenderSettings.{name}: expected an integer >= {low}, got {value!r}")
+        if self.hemicube_resolution % 2:
+            raise ValueError("RenderSettings.hemicube_resolution: expected an even integer (the side faces "
+                             f"are half a face), got {self.hemicube_resolution!r}")
+        for name in ("radiosity_max_edge", "radiosity_tolerance"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value < float("inf"):
+                raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
+        if not 0.0 < self.radiosity_tolerance < 1.0:
+            raise ValueError("RenderSettings.radiosity_tolerance: expected a fraction in (0, 1), "
+                             f"got {self.radiosity_tolerance!r}")
 
     def replace(self, **changes) -> "RenderSettings":
         return replace(self, **changes)
