@@ -19,8 +19,9 @@ and the point-at-the-centroid assumption (large for neighbouring patches at a cr
 reciprocity A_i F_ij = A_j F_ji only to that error (measured in ``tests/test_radiosity_formfactors``).
 
 A cell that sees the back of a one-sided patch contributes to no patch: its power is absorbed by
-that back side (one-sided materials are black behind, as in Mitsuba); the solver counts it with
-the power that escapes to the background (row sum below 1).
+that back side (one-sided materials are black behind, as in Mitsuba). :meth:`HemicubeRows.back`
+gives that fraction per shooter, so that the solver books it as absorbed; the rest of a row's
+deficit (1 - row sum - back) escapes to the background.
 """
 
 from __future__ import annotations
@@ -127,6 +128,7 @@ class HemicubeRows:
     _cells: HemicubeCells = field(init=False, repr=False)
     _near: float = field(init=False, repr=False)
     _far: float = field(init=False, repr=False)
+    _back: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         self._mesh = patch_world(self.patches, self.world)
@@ -161,6 +163,7 @@ class HemicubeRows:
         for axis in (u, -u, v, -v):
             views.append((axis, n, half, r // 2, cells.side, cells.side_dir))
         normals = np.asarray(patches.normal_world)
+        back = 0.0
         for forward, up, clip, height_px, weights, directions in views:
             view = look_at(c, forward, up)
             seen = render_view(self._mesh, view, clip, "perspective", r, height_px, self._near, self._far,
@@ -170,6 +173,12 @@ class HemicubeRows:
             d_world = directions[hit] @ view[:3, :3]  # view-frame direction -> world
             front = np.einsum("kc,kc->k", d_world, normals[ids]) < 0.0
             row += np.bincount(ids[front], weights=weights[hit][front], minlength=count)
+            back += float(weights[hit][~front].sum())
+        self._back[i] = back
         self.renders += 1
         self.seconds += time.perf_counter() - start
         return row
+
+    def back(self, i: int) -> float:
+        """The fraction of patch i's hemicube that sees back sides (after ``self(i)``; else 0)."""
+        return float(self._back.get(i, 0.0))

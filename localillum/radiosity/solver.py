@@ -23,8 +23,9 @@ Solvers (``RenderSettings.radiosity_solver``):
 Convergence: the unshot power (progressive) or the residual power pi sum_i A_i |r_i| with
 r = L0 + rho F L - L (gathering), as a fraction of the input power, falls below
 ``radiosity_tolerance``. Energy book-keeping (every shot or sweep): input power = emitted +
-direct received; absorbed sum_i (1 - rho_i) Phi_in,i; escaped = power that left a patch towards
-no patch (open scenes); at convergence input = absorbed + escaped + unshot.
+direct received; absorbed sum_i (1 - rho_i) Phi_in,i plus what hits the back of one-sided patches;
+escaped = power that left a patch towards no patch (open scenes); at convergence input = absorbed +
+escaped + unshot.
 """
 
 from __future__ import annotations
@@ -43,8 +44,14 @@ __all__ = ["Solution", "solve", "MAX_MATRIX_PATCHES", "SOLVERS"]
 #: (4096^2 * 8 bytes = 128 MiB).
 MAX_MATRIX_PATCHES = 4096
 
-#: A row source: i -> (P,) float64 form factors F_ij (hemicube at patch i).
+#: A row source: i -> (P,) float64 form factors F_ij (hemicube at patch i). It may also have a
+#: method ``back(i) -> float``: the fraction of the row that hits back sides (absorbed there).
 RowSource = Callable[[int], np.ndarray]
+
+
+def _back(rows: RowSource, i: int) -> float:
+    method = getattr(rows, "back", None)
+    return float(method(i)) if method is not None else 0.0
 
 
 @dataclass(frozen=True)
@@ -118,7 +125,9 @@ def _progressive(patches: Patches, rows: RowSource, l0: np.ndarray, input_power:
         shot = unshot[shooter].copy()
         unshot[shooter] = 0.0
         phi = np.pi * area[shooter] * np.outer(row, shot)  # (P, 3) power reaching each patch
-        escaped += np.pi * area[shooter] * shot * (1.0 - row.sum())
+        back = _back(rows, shooter)
+        escaped += np.pi * area[shooter] * shot * (1.0 - row.sum() - back)
+        absorbed = absorbed + np.pi * area[shooter] * shot * back
         received += phi
         gain = rho * phi / (np.pi * np.where(area > 0, area, 1.0))[:, None]
         radiance += gain
@@ -142,6 +151,7 @@ def _gather(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.n
     area = np.asarray(patches.area)
     rho = np.asarray(patches.rho)
     matrix = np.stack([rows(i) for i in range(count)]) if count else np.zeros((0, 0))
+    back = np.array([_back(rows, i) for i in range(count)])
     radiance = l0.copy()
     total_in = max(float(input_power.sum()), 1e-300)
     history = []
@@ -161,7 +171,8 @@ def _gather(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.n
     # Power leaving each patch, split by the matrix: received by others, or escaped.
     leaving = np.pi * radiance * area[:, None]
     received = matrix.T @ leaving
-    escaped = ((1.0 - matrix.sum(axis=1))[:, None] * leaving).sum(axis=0)
+    escaped = ((1.0 - matrix.sum(axis=1) - back)[:, None] * leaving).sum(axis=0)
+    absorbed = absorbed + (back[:, None] * leaving).sum(axis=0)
     # The power the last sweep has not yet moved (the residual) plays the role of "unshot".
     residual = l0 + rho * (matrix @ radiance) - radiance
     unshot_power = np.pi * (residual * area[:, None]).sum(axis=0)

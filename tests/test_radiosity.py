@@ -1,0 +1,229 @@
+"""Radiosity solver, meshing, storage, cache and render setting (``localillum.radiosity``)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from localillum import RenderSettings, render
+from localillum.database import build_world
+from localillum.radiosity.direct import direct_irradiance
+from localillum.radiosity.formfactors import HemicubeRows
+from localillum.radiosity.patches import build_patches, subdivision_levels
+from localillum.radiosity.precompute import load_or_precompute, precompute, solution_key
+import localillum.radiosity.solver as solver_module
+from localillum.radiosity.solver import solve
+from localillum.radiosity.storage import gouraud_lookup, light_maps, lightmap_lookup, vertex_radiance
+from localillum.scene import parse_scene
+
+CAMERA = {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": 60.0, "width": 16, "height": 16}
+
+
+def box_scene(rho: float = 0.5, light: bool = False) -> dict:
+    raw = {"camera": dict(CAMERA), "materials": {"wall": {"k_d": rho, "normalization": "physical"}},
+           "shapes": [{"type": "box", "material": "wall", "flip_normals": True,
+                       "transform": [{"scale": [1.0, 0.7, 0.5]}]}], "lights": []}
+    if light:
+        raw["lights"] = [{"type": "area", "radiance": [3.0, 2.0, 1.0],
+                          "transform": [{"scale": 0.2}, {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                                        {"translate": [0.0, 0.69, 0.0]}]}]
+    return raw
+
+
+def _box_patches(raw: dict, count: int):
+    world = build_world(parse_scene(raw), RenderSettings(tessellation=4))
+    return world, build_patches(world, patches=count)
+
+
+# ---- meshing -----------------------------------------------------------------------------------
+
+def test_patches_tile_their_parent_triangles():
+    world, patches = _box_patches(box_scene(), 300)
+    assert 150 < patches.count <= 300
+    parent_area = np.zeros(world.triangle_count)
+    np.add.at(parent_area, np.asarray(patches.parent), np.asarray(patches.area))
+    p = world.p_world[world.faces]
+    expected = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    np.testing.assert_allclose(parent_area, expected, rtol=1e-12)
+    # same winding as the parent: the normals agree
+    n_parent = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    assert (np.einsum("pc,pc->p", np.asarray(patches.normal_world), n_parent[patches.parent]) > 0).all()
+    np.testing.assert_array_equal(patches.rho, 0.5)
+
+
+def test_max_edge_meshing_bounds_every_edge():
+    world, _ = _box_patches(box_scene(), 1)
+    patches = build_patches(world, max_edge=0.3)
+    corners = np.asarray(patches.p_world)[np.asarray(patches.faces)]
+    edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
+    assert edges.max() <= 0.3 + 1e-12
+    levels = subdivision_levels(world, max_edge=0.3)
+    assert patches.count == int((levels ** 2).sum())
+
+
+def test_area_lights_are_emitting_patches():
+    world, patches = _box_patches(box_scene(light=True), 400)
+    emitting = np.asarray(patches.emission).any(axis=1)
+    assert emitting.any()
+    np.testing.assert_array_equal(np.asarray(patches.emission)[emitting], np.broadcast_to([3.0, 2.0, 1.0],
+                                                                                         (emitting.sum(), 3)))
+    np.testing.assert_allclose(np.asarray(patches.area)[emitting].sum(), 0.4 * 0.4, rtol=1e-12)
+    np.testing.assert_array_equal(np.asarray(patches.rho)[emitting], 0.0)
+
+
+# ---- the solver --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel", "progressive"])
+def test_uniform_enclosure_converges_to_e_over_one_minus_rho(solver):
+    rho, emitted = 0.6, np.array([1.0, 2.0, 0.5])
+    world, patches = _box_patches(box_scene(rho), 96)
+    patches = replace(patches, emission=np.broadcast_to(emitted, (patches.count, 3)).copy())
+    rows = HemicubeRows(patches, world, 32)
+    solution = solve(patches, rows, solver=solver, tolerance=1e-6)
+    expected = emitted / (1.0 - rho)
+    error = np.abs(solution.radiance / expected - 1.0)
+    print(f"\n{solver}: {solution.iterations} iterations, max |L / (E / (1 - rho)) - 1| = {error.max():.2e}")
+    assert solution.converged
+    if solver == "progressive":
+        # Shooting uses A_i F_ij / A_j for F_ji: exact only up to the hemicube's reciprocity
+        # error (tests/test_radiosity_formfactors.py; measured 9.2 % at this coarse mesh); the
+        # area-weighted mean is still right.
+        assert error.max() < 0.12
+        assert abs(float((solution.radiance * np.asarray(patches.area)[:, None]).sum(axis=0)[0]
+                         / np.asarray(patches.area).sum()) / expected[0] - 1.0) < 2e-3
+    else:
+        # Gathering: rows sum to 1 (up to a lost cell), so the uniform answer is its fixed point.
+        assert error.max() < 2e-3
+
+
+def test_energy_balance_at_convergence():
+    world, patches = _box_patches(box_scene(0.7, light=True), 200)
+    rows = HemicubeRows(patches, world, 32)
+    solution = solve(patches, rows, solver="progressive", tolerance=1e-5)
+    emitted = math.pi * (np.asarray(patches.emission) * np.asarray(patches.area)[:, None]).sum(axis=0)
+    np.testing.assert_allclose(solution.input_power, emitted, rtol=1e-12)
+    balance = np.abs(solution.absorbed_power - emitted) / emitted
+    print(f"\nemitted {emitted}, absorbed {solution.absorbed_power}, escaped {solution.escaped_power}, "
+          f"unshot {solution.unshot_power}; |absorbed - emitted| / emitted = {balance}")
+    assert solution.converged and (balance < 1e-3).all()
+    assert solution.energy_error < 1e-9  # the book-keeping itself closes exactly
+    # The history is the unshot fraction: it ends below the tolerance and never grows.
+    assert solution.history[-1] < 1e-5 and (np.diff(solution.history) <= 1e-15).all()
+
+
+def test_gathering_refuses_a_matrix_that_does_not_fit(monkeypatch):
+    world, patches = _box_patches(box_scene(), 48)
+    monkeypatch.setattr(solver_module, "MAX_MATRIX_PATCHES", 10)
+    with pytest.raises(ValueError, match="at most 10 patches"):
+        solve(patches, HemicubeRows(patches, world, 8), solver="jacobi")
+
+
+def test_point_light_first_shot_is_the_local_model_with_shadows():
+    raw = {"camera": dict(CAMERA, origin=[0.0, 3.0, 3.0], target=[0.0, 0.0, 0.0]),
+           "materials": {"floor": {"k_d": 0.5}},
+           "shapes": [{"type": "rectangle", "material": "floor",
+                       "transform": [{"scale": 2.0}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
+                      {"type": "rectangle", "material": "floor",  # a blocker above x < 0
+                       "transform": [{"scale": [0.5, 0.5, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                                     {"translate": [-1.0, 1.0, 0.0]}]}],
+           "lights": [{"type": "point", "position": [0.0, 2.0, 0.0], "intensity": 4.0}]}
+    scene = parse_scene(raw)
+    settings = RenderSettings(tessellation=4)
+    world = build_world(scene, settings)
+    patches = build_patches(world, patches=2000)
+    irradiance = direct_irradiance(patches, world, tuple(scene.lights), settings)
+    floor = np.asarray(patches.face_shape) == 0
+    c = np.asarray(patches.centroid_world)
+    d = np.array([0.0, 2.0, 0.0]) - c
+    closed = math.pi * 4.0 * d[:, 1] / np.linalg.norm(d, axis=1) ** 3  # pi I cos / r^2
+    # Far from the blocker's shadow: the closed form (up to averaging 4 points per patch).
+    lit = floor & (c[:, 0] > 0.3)
+    np.testing.assert_allclose(irradiance[lit, 0], closed[lit], rtol=0.02)
+    # The blocker (x in [-1.5, -0.5], z in [-0.5, 0.5] at height 1) casts x in [-3, -1],
+    # z in [-1, 1] onto the floor from the light at height 2: deep inside, nothing arrives.
+    dark = floor & (c[:, 0] > -1.8) & (c[:, 0] < -1.2) & (np.abs(c[:, 2]) < 0.6)
+    assert dark.any() and (irradiance[dark] == 0.0).all()
+    free = direct_irradiance(patches, world, tuple(scene.lights), settings, shadows=False)
+    assert (free[dark] > 0.0).all()
+
+
+# ---- storage -----------------------------------------------------------------------------------
+
+def test_vertex_values_and_light_maps_reproduce_a_linear_field():
+    world, patches = _box_patches(box_scene(), 200)
+    # A field linear in position is reproduced exactly by area-weighted vertex averaging only at
+    # vertices surrounded symmetrically; a constant field must come back everywhere.
+    stored = vertex_radiance(patches, np.full((patches.count, 3), 0.25))
+    np.testing.assert_allclose(stored.values, 0.25, rtol=1e-12)
+    maps = light_maps(patches, stored, world.triangle_count, 6)
+    rng = np.random.default_rng(0)
+    b = rng.dirichlet(np.ones(3), size=500)
+    faces = rng.integers(0, world.triangle_count, size=500)
+    np.testing.assert_allclose(lightmap_lookup(maps, faces, b), 0.25, rtol=1e-6)
+    # Texel centres inside a triangle hold the Gouraud field at that point.
+    values = rng.random((patches.p_world.shape[0], 3))
+    stored = replace(stored, values=values)
+    maps = light_maps(patches, stored, world.triangle_count, 8)
+    parent = np.asarray(patches.parent)
+    s = (np.arange(8) + 0.5) / 8
+    for patch in range(0, patches.count, 17):
+        tri = int(parent[patch])
+        corners = np.asarray(patches.bary)[patch]  # (3, 3) barycentrics in the parent
+        centre = corners.mean(axis=0)
+        a, bb = np.rint(centre[1] * 8 - 0.5).astype(int), np.rint(centre[2] * 8 - 0.5).astype(int)
+        point = np.array([1 - s[a] - s[bb], s[a], s[bb]])
+        if point[0] < 0:
+            continue
+        # barycentrics of the texel centre within this patch, if it lies inside it
+        m = corners.T
+        w = np.linalg.solve(m, point)
+        if (w < -1e-12).any():
+            continue
+        expected = w @ values[np.asarray(patches.faces)[patch]]
+        np.testing.assert_allclose(maps.texels[tri, a, bb], expected, rtol=1e-5)
+        np.testing.assert_allclose(gouraud_lookup(stored, np.array([patch]), w[None])[0], expected, rtol=1e-12)
+
+
+def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
+    scene = parse_scene(box_scene(light=True))
+    settings = RenderSettings(tessellation=4, radiosity_patches=48, hemicube_resolution=16,
+                              radiosity_tolerance=1e-2)
+    key = solution_key(scene, settings)
+    assert solution_key(scene.with_camera(width=64, height=32), settings) == key
+    assert solution_key(scene, settings.replace(shading="flat", indirect="vertex")) == key
+    assert solution_key(scene, settings.replace(hemicube_resolution=32)) != key
+    assert solution_key(scene, settings.replace(radiosity_patches=64)) != key
+    first = load_or_precompute(scene, settings, tmp_path)
+    assert list((tmp_path / "radiosity").glob("*.npz")) == [tmp_path / "radiosity" / f"{key}.npz"]
+    second = load_or_precompute(scene, settings, tmp_path)
+    assert second.stats.get("cache_hit") and not first.stats.get("cache_hit")
+    np.testing.assert_array_equal(first.reflected, second.reflected)
+    np.testing.assert_array_equal(first.lightmap.texels, second.lightmap.texels)
+
+
+def test_precomputation_and_frames_are_deterministic():
+    scene = parse_scene(box_scene(light=True))
+    settings = RenderSettings(tessellation=4, radiosity_patches=64, hemicube_resolution=16,
+                              radiosity_tolerance=1e-3, indirect="vertex")
+    a, b = precompute(scene, settings), precompute(scene, settings)
+    assert a.reflected.tobytes() == b.reflected.tobytes()
+    for mode in ("vertex", "lightmap"):
+        one = render(scene, settings.replace(indirect=mode, threads=1), radiosity=a)
+        two = render(scene, settings.replace(indirect=mode, threads=2), radiosity=b)
+        assert one.radiance.tobytes() == two.radiance.tobytes()
+        assert np.isfinite(one.radiance).all() and one.radiance.max() > 0
+
+
+def test_settings_refuse_bad_radiosity_options():
+    for change, message in ((dict(indirect="texture"), "indirect"),
+                            (dict(radiosity_solver="newton"), "radiosity_solver"),
+                            (dict(hemicube_resolution=33), "even"),
+                            (dict(radiosity_patches=0), "radiosity_patches"),
+                            (dict(radiosity_tolerance=0.0), "radiosity_tolerance"),
+                            (dict(radiosity_max_edge=-1.0), "radiosity_max_edge"),
+                            (dict(lightmap_resolution=0), "lightmap_resolution")):
+        with pytest.raises(ValueError, match=message):
+            RenderSettings(**change)
