@@ -1,0 +1,88 @@
+"""Benchmark of radiosity on the Cornell box: relMSE against converged GI vs patch count, with the
+precomputation time, the per-frame time and the fitted convergence rate.
+
+For each target patch count: precompute (patches, hemicubes at ``--hemicube``, progressive
+refinement to an unshot fraction of 1e-3), then draw 128^2 frames with ``indirect = "vertex"`` and
+``"lightmap"`` (median of ``--repeats`` after a warm-up). The peers measured in the same run: the
+plain rasterizer frame (local model, no radiosity) and the Mitsuba GI reference's own time (read
+from the cache when it was rendered before; then it is the stored time of that render). The rate is
+the least-squares slope of log relMSE against log patch count (relMSE ~ P^slope). The reference's
+own noise (variance of its mean over radiance^2, ~1e-4 at 4096 spp) is printed as the floor.
+This is a benchmark, not a test: it asserts nothing. The machine may be shared: timings then vary.
+
+    python benchmarks/bench_radiosity.py [--patches 128 256 512 1024] [--hemicube 32] [--spp 4096]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from comparison.metrics import relmse
+from localillum import RenderSettings, load_scene, render
+from localillum.radiosity.precompute import precompute
+from reference.cache import default_cache_dir
+from reference.render import render_reference
+
+SCENE = Path(__file__).resolve().parents[1] / "scenes" / "cornell_box.toml"
+
+
+def frame_ms(scene, settings, baked, repeats: int) -> float:
+    render(scene, settings, radiosity=baked)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        render(scene, settings, radiosity=baked)
+        times.append(time.perf_counter() - start)
+    return 1000.0 * statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--patches", type=int, nargs="+", default=[128, 256, 512, 1024])
+    parser.add_argument("--hemicube", type=int, default=32)
+    parser.add_argument("--spp", type=int, default=4096)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    scene = load_scene(SCENE)
+    reference = render_reference(scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(), progress=False)
+    noise = float(np.mean(reference.variance_of_mean / (reference.radiance.astype(np.float64) ** 2 + 1e-2)))
+    base = RenderSettings(shading="gouraud", tessellation=4, hemicube_resolution=args.hemicube,
+                          radiosity_tolerance=1e-3, threads=1)
+    local = render(scene, base)
+    local_ms = frame_ms(scene, base, None, args.repeats)
+    print(f"Cornell box {scene.camera.width}x{scene.camera.height}; {os.cpu_count()} cores (possibly shared)")
+    print(f"reference: Mitsuba GI {reference.spp} spp, {reference.seconds:.1f} s "
+          f"({'cache hit, stored time' if reference.cache_hit else 'rendered now'}); noise floor relMSE {noise:.1e}")
+    print(f"local model (no radiosity): relMSE {relmse(reference.radiance, local.radiance).value:.4f}, "
+          f"frame {local_ms:.1f} ms")
+    print(f"{'target':>6s} {'patches':>7s} {'hemicubes':>9s} {'shots':>6s} {'precompute s':>12s} "
+          f"{'relMSE vertex':>13s} {'relMSE lmap':>11s} {'vertex ms':>9s} {'lmap ms':>8s} {'x local':>7s}")
+    counts, errors = [], []
+    for target in args.patches:
+        settings = base.replace(radiosity_patches=target)
+        start = time.perf_counter()
+        baked = precompute(scene, settings)
+        seconds = time.perf_counter() - start
+        row = {}
+        for mode in ("vertex", "lightmap"):
+            image = render(scene, settings.replace(indirect=mode), radiosity=baked)
+            row[mode] = (relmse(reference.radiance, image.radiance).value,
+                         frame_ms(scene, settings.replace(indirect=mode), baked, args.repeats))
+        counts.append(baked.patches.count)
+        errors.append(row["vertex"][0])
+        print(f"{target:6d} {baked.patches.count:7d} {baked.stats['hemicubes']:9d} {baked.stats['iterations']:6d} "
+              f"{seconds:12.1f} {row['vertex'][0]:13.4f} {row['lightmap'][0]:11.4f} {row['vertex'][1]:9.1f} "
+              f"{row['lightmap'][1]:8.1f} {row['vertex'][1] / local_ms:7.2f}", flush=True)
+    if len(counts) >= 2:
+        slope = np.polyfit(np.log(counts), np.log(errors), 1)[0]
+        print(f"fitted rate (vertex): relMSE ~ P^{slope:.2f}")
+
+
+if __name__ == "__main__":
+    main()
