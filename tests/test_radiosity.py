@@ -8,13 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import localillum.radiosity.solver as solver_module
 from localillum import RenderSettings, render
 from localillum.database import build_world
 from localillum.radiosity.direct import direct_irradiance
 from localillum.radiosity.formfactors import HemicubeRows
 from localillum.radiosity.patches import build_patches, subdivision_levels
 from localillum.radiosity.precompute import load_or_precompute, precompute, solution_key
-import localillum.radiosity.solver as solver_module
 from localillum.radiosity.solver import solve
 from localillum.radiosity.storage import gouraud_lookup, light_maps, lightmap_lookup, vertex_radiance
 from localillum.scene import parse_scene
@@ -65,7 +65,7 @@ def test_max_edge_meshing_bounds_every_edge():
 
 
 def test_area_lights_are_emitting_patches():
-    world, patches = _box_patches(box_scene(light=True), 400)
+    _, patches = _box_patches(box_scene(light=True), 400)
     emitting = np.asarray(patches.emission).any(axis=1)
     assert emitting.any()
     np.testing.assert_array_equal(np.asarray(patches.emission)[emitting], np.broadcast_to([3.0, 2.0, 1.0],
@@ -218,12 +218,12 @@ def test_precomputation_and_frames_are_deterministic():
 
 
 def test_settings_refuse_bad_radiosity_options():
-    for change, message in ((dict(indirect="texture"), "indirect"),
-                            (dict(radiosity_solver="newton"), "radiosity_solver"),
-                            (dict(hemicube_resolution=33), "even"),
-                            (dict(radiosity_patches=0), "radiosity_patches"),
-                            (dict(radiosity_tolerance=0.0), "radiosity_tolerance"),
-                            (dict(radiosity_max_edge=-1.0), "radiosity_max_edge"),
-                            (dict(lightmap_resolution=0), "lightmap_resolution")):
+    for change, message in (({"indirect": "texture"}, "indirect"),
+                            ({"radiosity_solver": "newton"}, "radiosity_solver"),
+                            ({"hemicube_resolution": 33}, "even"),
+                            ({"radiosity_patches": 0}, "radiosity_patches"),
+                            ({"radiosity_tolerance": 0.0}, "radiosity_tolerance"),
+                            ({"radiosity_max_edge": -1.0}, "radiosity_max_edge"),
+                            ({"lightmap_resolution": 0}, "lightmap_resolution")):
         with pytest.raises(ValueError, match=message):
             RenderSettings(**change)

@@ -22,7 +22,6 @@ from localillum.radiosity.formfactors import HemicubeRows, delta_form_factors
 from localillum.radiosity.patches import build_patches
 from localillum.scene import parse_scene
 
-
 # ---- closed forms (the oracles) ----------------------------------------------------------------
 
 def parallel_rectangles(a: float, b: float, c: float) -> float:

@@ -22,7 +22,7 @@ from ..settings import RenderSettings
 from ..shadows import build_shadow_map, map_visibility
 from .patches import Patches, patch_world
 
-__all__ = ["direct_irradiance", "SAMPLES"]
+__all__ = ["SAMPLES", "direct_irradiance"]
 
 #: Sample points per patch (barycentric weights): centroid, and halfway from it to each corner.
 SAMPLES = np.array([[1 / 3, 1 / 3, 1 / 3], [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6],

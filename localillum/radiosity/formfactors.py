@@ -128,7 +128,7 @@ class HemicubeRows:
     _cells: HemicubeCells = field(init=False, repr=False)
     _near: float = field(init=False, repr=False)
     _far: float = field(init=False, repr=False)
-    _back: dict = field(init=False, repr=False, default_factory=dict)
+    _back: dict[int, float] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         self._mesh = patch_world(self.patches, self.world)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..database import WorldGeometry, face_normals
 
-__all__ = ["Patches", "build_patches", "subdivision_levels", "patch_world"]
+__all__ = ["Patches", "build_patches", "patch_world", "subdivision_levels"]
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,8 @@ class Patches:
 def _longest_edges(world: WorldGeometry) -> np.ndarray:
     p = world.p_world[world.faces]
     edges = p - np.roll(p, -1, axis=1)
-    return np.sqrt(np.einsum("fkc,fkc->fk", edges, edges)).max(axis=1)
+    longest: np.ndarray = np.sqrt(np.einsum("fkc,fkc->fk", edges, edges)).max(axis=1)
+    return longest
 
 
 def subdivision_levels(world: WorldGeometry, *, max_edge: float = 0.0, patches: int = 1024) -> np.ndarray:
@@ -102,13 +103,13 @@ def subdivision_levels(world: WorldGeometry, *, max_edge: float = 0.0, patches: 
 
 def _triangle_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Barycentric lattice of one triangle split n ways: (K, 3) points, (n^2, 3) CCW faces."""
-    index = {}
-    points = []
+    index: dict[tuple[int, int], int] = {}
+    points: list[tuple[int, int, int]] = []
     for i in range(n + 1):
         for j in range(n + 1 - i):
             index[(i, j)] = len(points)
             points.append((n - i - j, i, j))
-    faces = []
+    faces: list[tuple[int, int, int]] = []
     for i in range(n):
         for j in range(n - i):
             faces.append((index[(i, j)], index[(i + 1, j)], index[(i, j + 1)]))

@@ -17,6 +17,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from .patches import Patches, build_patches
 from .solver import Solution, solve
 from .storage import LightMaps, VertexRadiance, light_maps, vertex_radiance
 
-__all__ = ["Baked", "precompute", "solution_key", "SOLUTION_SETTINGS", "load_or_precompute"]
+__all__ = ["SOLUTION_SETTINGS", "Baked", "load_or_precompute", "precompute", "solution_key"]
 
 #: The render settings a radiosity solution depends on (the rest only change the display).
 SOLUTION_SETTINGS = ("tessellation", "normals", "shadow_map_resolution", "shadow_bias_constant",
@@ -58,7 +59,7 @@ class Baked:
     vertex: VertexRadiance
     lightmap: LightMaps
     key: str
-    stats: dict = field(default_factory=dict, compare=False)
+    stats: dict[str, Any] = field(default_factory=dict, compare=False)
 
 
 def _scene_geometry_hash(scene: Scene) -> str:
@@ -79,7 +80,7 @@ def solution_key(scene: Scene, settings: RenderSettings) -> str:
 
 def precompute(scene: Scene, settings: RenderSettings, *, world: WorldGeometry | None = None) -> Baked:
     """Compute the radiosity of ``scene`` (module docstring); no cache."""
-    clock = {}
+    clock: dict[str, float] = {}
     start = time.perf_counter()
     world = world if world is not None else build_world(scene, settings)
     patches = build_patches(world, max_edge=settings.radiosity_max_edge, patches=settings.radiosity_patches)
@@ -105,7 +106,7 @@ def precompute(scene: Scene, settings: RenderSettings, *, world: WorldGeometry |
                  _stats(solution, rows.renders, clock))
 
 
-def _stats(solution: Solution, hemicubes: int, clock: dict) -> dict:
+def _stats(solution: Solution, hemicubes: int, clock: dict[str, float]) -> dict[str, Any]:
     return {"solver": solution.solver, "iterations": solution.iterations, "converged": solution.converged,
             "final_fraction": float(solution.history[-1]) if solution.iterations else 0.0,
             "energy_error": solution.energy_error, "hemicubes": hemicubes,

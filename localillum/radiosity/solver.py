@@ -31,14 +31,14 @@ escaped + unshot.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from .patches import Patches
 
-__all__ = ["Solution", "solve", "MAX_MATRIX_PATCHES", "SOLVERS"]
+__all__ = ["MAX_MATRIX_PATCHES", "SOLVERS", "Solution", "solve"]
 
 #: Largest patch count for which gathering builds the full P x P float64 form-factor matrix
 #: (4096^2 * 8 bytes = 128 MiB).
@@ -47,6 +47,10 @@ MAX_MATRIX_PATCHES = 4096
 #: A row source: i -> (P,) float64 form factors F_ij (hemicube at patch i). It may also have a
 #: method ``back(i) -> float``: the fraction of the row that hits back sides (absorbed there).
 RowSource = Callable[[int], np.ndarray]
+
+
+# radiance, received, history, converged, absorbed, escaped, unshot power
+_Outcome = tuple[np.ndarray, np.ndarray, list[float], bool, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _back(rows: RowSource, i: int) -> float:
@@ -102,14 +106,14 @@ def _input(patches: Patches, direct_irradiance: np.ndarray) -> tuple[np.ndarray,
 
 
 def _progressive(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.ndarray,
-                 absorbed: np.ndarray, tolerance: float, max_iterations: int):
+                 absorbed: np.ndarray, tolerance: float, max_iterations: int) -> _Outcome:
     area = np.asarray(patches.area)
     rho = np.asarray(patches.rho)
     radiance = l0.copy()
     unshot = l0.copy()
     received = np.zeros_like(l0)  # power received from other patches [W]
     escaped = np.zeros(3)
-    history = []
+    history: list[float] = []
     total_in = max(float(input_power.sum()), 1e-300)
     cache: dict[int, np.ndarray] = {}
     converged = False
@@ -143,7 +147,7 @@ def _progressive(patches: Patches, rows: RowSource, l0: np.ndarray, input_power:
 
 
 def _gather(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.ndarray,
-            absorbed: np.ndarray, tolerance: float, max_iterations: int, seidel: bool):
+            absorbed: np.ndarray, tolerance: float, max_iterations: int, seidel: bool) -> _Outcome:
     count = patches.count
     if count > MAX_MATRIX_PATCHES:
         raise ValueError(f"radiosity: gathering needs the full {count} x {count} form-factor matrix; "
@@ -154,7 +158,7 @@ def _gather(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.n
     back = np.array([_back(rows, i) for i in range(count)])
     radiance = l0.copy()
     total_in = max(float(input_power.sum()), 1e-300)
-    history = []
+    history: list[float] = []
     converged = False
     while len(history) < max_iterations:
         if seidel:

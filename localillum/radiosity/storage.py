@@ -26,8 +26,14 @@ import numpy as np
 
 from .patches import Patches
 
-__all__ = ["VertexRadiance", "LightMaps", "vertex_radiance", "light_maps", "gouraud_lookup",
-           "lightmap_lookup"]
+__all__ = [
+    "LightMaps",
+    "VertexRadiance",
+    "gouraud_lookup",
+    "light_maps",
+    "lightmap_lookup",
+    "vertex_radiance",
+]
 
 
 @dataclass(frozen=True)
@@ -64,7 +70,8 @@ def vertex_radiance(patches: Patches, reflected: np.ndarray) -> VertexRadiance:
 
 def gouraud_lookup(stored: VertexRadiance, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """(N, 3) float64 interpolated radiance on patch faces ``face`` (N,) at ``bary`` (N, 3)."""
-    return np.einsum("nk,nkc->nc", bary, stored.values[stored.faces[face]])
+    values: np.ndarray = np.einsum("nk,nkc->nc", bary, stored.values[stored.faces[face]])
+    return values
 
 
 def _lattice_codes(patches: Patches) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -128,5 +135,6 @@ def lightmap_lookup(maps: LightMaps, face: np.ndarray, bary: np.ndarray) -> np.n
     fa, fb = (x - a)[:, None], (y - b)[:, None]
     a1, b1 = np.minimum(a + 1, r - 1), np.minimum(b + 1, r - 1)
     t = maps.texels
-    return ((1 - fa) * (1 - fb) * t[face, a, b] + fa * (1 - fb) * t[face, a1, b]
-            + (1 - fa) * fb * t[face, a, b1] + fa * fb * t[face, a1, b1]).astype(np.float64)
+    out: np.ndarray = ((1 - fa) * (1 - fb) * t[face, a, b] + fa * (1 - fb) * t[face, a1, b]
+                       + (1 - fa) * fb * t[face, a, b1] + fa * fb * t[face, a1, b1]).astype(np.float64)
+    return out
