@@ -17,7 +17,7 @@ from .lights import expand_lights
 from .parallel import CHUNK, for_chunks
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
-from .radiosity.precompute import Baked, precompute
+from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import Fragments, rasterize
 from .scene import Scene
@@ -76,7 +76,9 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     must have been built with the same tessellation/normal settings).
     radiosity: with ``settings.indirect`` != "none", the precomputed solution to display
     (``localillum.radiosity.precompute.load_or_precompute`` caches it by content); computed here,
-    uncached, when None. Its world replaces ``world``: "vertex" draws the patch mesh.
+    uncached, when None. Its world replaces ``world``: "vertex" draws the patch mesh (then
+    ``Image.triangle`` indexes the patch faces). A solution made for another scene or other solver
+    settings is refused (its key must be ``solution_key(scene, settings)``).
     """
     settings = settings or RenderSettings()
     camera = scene.camera
@@ -84,7 +86,11 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     eye = camera_position(camera)
     # 1. extract polygons from the scene database, transform to world coordinates
     if settings.indirect != "none":
-        radiosity = radiosity if radiosity is not None else precompute(scene, settings, world=world)
+        if radiosity is None:
+            radiosity = precompute(scene, settings, world=world)
+        elif radiosity.key != solution_key(scene, settings):
+            raise ValueError("render: the radiosity solution was computed for another scene or other "
+                             "solver settings (localillum.radiosity.precompute.SOLUTION_SETTINGS)")
         world = radiosity.world if settings.indirect == "lightmap" else patch_world(radiosity.patches,
                                                                                      radiosity.world)
     world = world if world is not None else build_world(scene, settings)

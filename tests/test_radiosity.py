@@ -227,3 +227,13 @@ def test_settings_refuse_bad_radiosity_options():
                             ({"lightmap_resolution": 0}, "lightmap_resolution")):
         with pytest.raises(ValueError, match=message):
             RenderSettings(**change)
+
+
+def test_render_refuses_a_solution_of_other_settings():
+    scene = parse_scene(box_scene(light=True))
+    settings = RenderSettings(tessellation=4, radiosity_patches=32, hemicube_resolution=8,
+                              radiosity_tolerance=1e-2, indirect="vertex")
+    baked = precompute(scene, settings)
+    render(scene, settings.replace(shading="flat"), radiosity=baked)  # display settings: fine
+    with pytest.raises(ValueError, match="another scene or other solver settings"):
+        render(scene, settings.replace(radiosity_patches=64), radiosity=baked)
