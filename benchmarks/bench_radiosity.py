@@ -11,6 +11,7 @@ own noise (variance of its mean over radiance^2, ~1e-4 at 4096 spp) is printed a
 This is a benchmark, not a test: it asserts nothing. The machine may be shared: timings then vary.
 
     python benchmarks/bench_radiosity.py [--patches 128 256 512 1024] [--hemicube 32] [--spp 4096]
+                                         [--split 512]
 """
 
 from __future__ import annotations
@@ -19,13 +20,15 @@ import argparse
 import os
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from comparison.metrics import relmse
+from comparison.metrics import relmse, silhouette_band
 from localillum import RenderSettings, load_scene, render
 from localillum.radiosity.precompute import precompute
+from localillum.radiosity.storage import VertexRadiance
 from reference.cache import default_cache_dir
 from reference.render import render_reference
 
@@ -48,6 +51,8 @@ def main() -> None:
     parser.add_argument("--hemicube", type=int, default=32)
     parser.add_argument("--spp", type=int, default=4096)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--split", type=int, default=512,
+                        help="patch count of the error split (0: none)")
     args = parser.parse_args()
     scene = load_scene(SCENE)
     reference = render_reference(scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(), progress=False)
@@ -82,6 +87,36 @@ def main() -> None:
     if len(counts) >= 2:
         slope = np.polyfit(np.log(counts), np.log(errors), 1)[0]
         print(f"fitted rate (vertex): relMSE ~ P^{slope:.2f}")
+    if args.split:
+        split(scene, reference.radiance, base.replace(radiosity_patches=args.split), args.hemicube)
+
+
+def split(scene, truth: np.ndarray, settings: RenderSettings, hemicube: int) -> None:
+    """The remaining error at one patch count, in parts: form factors (hemicube at 2x resolution),
+    interpolation (the patch constants drawn flat vs Gouraud vertex values vs light maps); what
+    is left is meshing (falls with the patch count: the table above) and the local specular/
+    emitter pixels."""
+    def error(baked, mode: str) -> float:
+        return relmse(truth, render(scene, settings.replace(indirect=mode), radiosity=baked).radiance).value
+
+    coarse = precompute(scene, settings)
+    fine_settings = settings.replace(hemicube_resolution=2 * hemicube)
+    fine = precompute(scene, fine_settings)
+    count = coarse.patches.count
+    flat = replace(coarse, vertex=VertexRadiance(np.repeat(coarse.reflected, 3, axis=0),
+                                                 np.arange(3 * count, dtype=np.int64).reshape(count, 3)))
+    vertex, lightmap, constant = error(coarse, "vertex"), error(coarse, "lightmap"), error(flat, "vertex")
+    fine_vertex = relmse(truth, render(scene, fine_settings.replace(indirect="vertex"),
+                                       radiosity=fine).radiance).value
+    image = render(scene, settings.replace(indirect="vertex"), radiosity=coarse)
+    band = silhouette_band(image.shape, 1)
+    inside = relmse(truth, image.radiance, exclude=band).value
+    print(f"pixel footprint: outside a 1-pixel band around shape edges ({band.mean():.0%} of pixels) "
+          f"relMSE {inside:.4f} (Mitsuba's pixels are area averages, the raster's centre samples)")
+    print(f"error split at {count} patches: vertex {vertex:.4f}; hemicube {2 * hemicube} instead of "
+          f"{hemicube}: {fine_vertex:.4f} (form-factor part {vertex - fine_vertex:+.4f}); patch constants "
+          f"drawn flat {constant:.4f} (interpolation gain {constant - vertex:+.4f}); light map "
+          f"{lightmap:.4f} ({lightmap - vertex:+.4f} vs vertex)")
 
 
 if __name__ == "__main__":
