@@ -55,7 +55,8 @@ def main() -> None:
                         help="patch count of the error split (0: none)")
     args = parser.parse_args()
     scene = load_scene(SCENE)
-    reference = render_reference(scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(), progress=False)
+    reference = render_reference(scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(),
+                                 progress=False)
     noise = float(np.mean(reference.variance_of_mean / (reference.radiance.astype(np.float64) ** 2 + 1e-2)))
     base = RenderSettings(shading="gouraud", tessellation=4, hemicube_resolution=args.hemicube,
                           radiosity_tolerance=1e-3, threads=1)
@@ -63,7 +64,8 @@ def main() -> None:
     local_ms = frame_ms(scene, base, None, args.repeats)
     print(f"Cornell box {scene.camera.width}x{scene.camera.height}; {os.cpu_count()} cores (possibly shared)")
     print(f"reference: Mitsuba GI {reference.spp} spp, {reference.seconds:.1f} s "
-          f"({'cache hit, stored time' if reference.cache_hit else 'rendered now'}); noise floor relMSE {noise:.1e}")
+          f"({'cache hit, stored time' if reference.cache_hit else 'rendered now'}); "
+          f"noise floor relMSE {noise:.1e}")
     print(f"local model (no radiosity): relMSE {relmse(reference.radiance, local.radiance).value:.4f}, "
           f"frame {local_ms:.1f} ms")
     print(f"{'target':>6s} {'patches':>7s} {'hemicubes':>9s} {'shots':>6s} {'precompute s':>12s} "
@@ -81,7 +83,8 @@ def main() -> None:
                          frame_ms(scene, settings.replace(indirect=mode), baked, args.repeats))
         counts.append(baked.patches.count)
         errors.append(row["vertex"][0])
-        print(f"{target:6d} {baked.patches.count:7d} {baked.stats['hemicubes']:9d} {baked.stats['iterations']:6d} "
+        print(f"{target:6d} {baked.patches.count:7d} {baked.stats['hemicubes']:9d} "
+              f"{baked.stats['iterations']:6d} "
               f"{seconds:12.1f} {row['vertex'][0]:13.4f} {row['lightmap'][0]:11.4f} {row['vertex'][1]:9.1f} "
               f"{row['lightmap'][1]:8.1f} {row['vertex'][1] / local_ms:7.2f}", flush=True)
     if len(counts) >= 2:

@@ -120,8 +120,8 @@ class RenderSettings:
             raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
-        for name, low in (("radiosity_patches", 1), ("hemicube_resolution", 4), ("radiosity_max_iterations", 1),
-                          ("lightmap_resolution", 1)):
+        for name, low in (("radiosity_patches", 1), ("hemicube_resolution", 4),
+                          ("radiosity_max_iterations", 1), ("lightmap_resolution", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"RenderSettings.{name}: expected an integer >= {low}, got {value!r}")
@@ -130,7 +130,8 @@ class RenderSettings:
                              f"are half a face), got {self.hemicube_resolution!r}")
         for name in ("radiosity_max_edge", "radiosity_tolerance"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value < float("inf"):
+            finite = isinstance(value, (int, float)) and 0.0 <= value < float("inf")
+            if isinstance(value, bool) or not finite:
                 raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
         if not 0.0 < self.radiosity_tolerance < 1.0:
             raise ValueError("RenderSettings.radiosity_tolerance: expected a fraction in (0, 1), "

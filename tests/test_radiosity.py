@@ -184,7 +184,8 @@ def test_vertex_values_and_light_maps_reproduce_a_linear_field():
             continue
         expected = w @ values[np.asarray(patches.faces)[patch]]
         np.testing.assert_allclose(maps.texels[tri, a, bb], expected, rtol=1e-5)
-        np.testing.assert_allclose(gouraud_lookup(stored, np.array([patch]), w[None])[0], expected, rtol=1e-12)
+        np.testing.assert_allclose(gouraud_lookup(stored, np.array([patch]), w[None])[0], expected,
+                                   rtol=1e-12)
 
 
 def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
