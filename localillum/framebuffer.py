@@ -35,6 +35,8 @@ class FrameBuffer:
     float32 unit world normals, 0 where empty. depth: (H W,) float32 view depth, +inf where
     empty. face: (H W,) int32 world face index, -1 where empty. shape_id: (H W,) int32 surface
     id, -1 where empty. bad: (chunks,) int64 count of non-finite radiance pixels per chunk.
+    indirect: (P,) x 3 float64 precomputed radiance per fragment (radiosity), added to the shaded
+    radiance before emission and depth cueing, or None.
     Written once per covered pixel by :meth:`write`; read through :meth:`arrays`.
     """
 
@@ -50,10 +52,12 @@ class FrameBuffer:
     world: WorldGeometry
     front_facing: np.ndarray
     cue: DepthCue | None
+    indirect: np.ndarray | None = None
 
     @classmethod
     def allocate(cls, fragments: Fragments, world: WorldGeometry, front_facing: np.ndarray,
-                 background: np.ndarray, cue: DepthCue | None) -> "FrameBuffer":
+                 background: np.ndarray, cue: DepthCue | None,
+                 indirect: np.ndarray | None = None) -> "FrameBuffer":
         count = fragments.width * fragments.height
         radiance = np.empty((count, 3), dtype=np.float32)
         radiance[:] = np.asarray(background, dtype=np.float32)
@@ -61,7 +65,7 @@ class FrameBuffer:
                    np.zeros((count, 3), dtype=np.float32), np.full(count, np.inf, dtype=np.float32),
                    np.full(count, -1, dtype=np.int32), np.full(count, -1, dtype=np.int32),
                    np.zeros(1 + fragments.pixel.size // CHUNK, dtype=np.int64),
-                   fragments, world, front_facing, cue)
+                   fragments, world, front_facing, cue, indirect)
 
     def write(self, part: slice, L: np.ndarray, n_world: np.ndarray | None) -> None:
         """Store fragments ``part``: L (C, 3) float64 reflected radiance (modified in place),
@@ -69,6 +73,8 @@ class FrameBuffer:
         fragments, world = self.fragments, self.world
         where = fragments.pixel[part]
         faces = fragments.face[part]
+        if self.indirect is not None:
+            L += self.indirect[part]
         emission = world.materials.emission
         if emission is not None:
             L += emission[world.face_material[faces]] * self.front_facing[faces][:, None]

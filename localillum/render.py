@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -15,6 +15,9 @@ from .database import WorldGeometry, build_world
 from .framebuffer import FrameBuffer, box_downsample
 from .lights import expand_lights
 from .projection import to_clip, to_raster
+from .radiosity.patches import patch_world
+from .radiosity.precompute import Baked, precompute, solution_key
+from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import rasterize
 from .scene import Camera, Scene
 from .settings import RenderSettings
@@ -67,7 +70,7 @@ class _Clock:
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
-           world: WorldGeometry | None = None) -> Image:
+           world: WorldGeometry | None = None, radiosity: Baked | None = None) -> Image:
     """Render ``scene`` with the empirical pipeline.
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
@@ -76,17 +79,30 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     sample grid of each pixel (the pixel centres of an (n H, n W) frame of the same camera) and
     :func:`~localillum.framebuffer.box_downsample` box-filters the radiance and keeps the sample
     nearest the centre for depth, normal and ids.
+    radiosity: with ``settings.indirect`` != "none", the precomputed solution to display
+    (``localillum.radiosity.precompute.load_or_precompute`` caches it by content); computed here,
+    uncached, when None. Its world replaces ``world``: "vertex" draws the patch mesh (then
+    ``Image.face`` indexes the patch faces). A solution made for another scene or other solver
+    settings is refused (its key must be ``solution_key(scene, settings)``).
     """
     settings = settings or RenderSettings()
     clock = _Clock()
     # 1. extract polygons from the scene database, transform to world coordinates
+    if settings.indirect != "none":
+        if radiosity is None:
+            radiosity = precompute(scene, settings, world=world)
+        elif radiosity.key != solution_key(scene, settings):
+            raise ValueError("render: the radiosity solution was computed for another scene or other "
+                             "solver settings (localillum.radiosity.precompute.SOLUTION_SETTINGS)")
+        world = radiosity.world if settings.indirect == "lightmap" else patch_world(radiosity.patches,
+                                                                                     radiosity.world)
     world = world if world is not None else build_world(scene, settings)
     clock.lap("database")
     n = settings.samples_per_side
     camera = scene.camera
     if n > 1:
         camera = dataclasses.replace(camera, width=camera.width * n, height=camera.height * n)
-    arrays = _render_frame(scene, camera, settings, world, clock)
+    arrays = _render_frame(scene, camera, settings, world, clock, radiosity)
     if n > 1:
         arrays = box_downsample(arrays, n)
         clock.lap("downsample")
@@ -95,7 +111,7 @@ def render(scene: Scene, settings: RenderSettings | None = None,
 
 
 def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
-                  clock: _Clock) -> dict[str, np.ndarray]:
+                  clock: _Clock, radiosity: Baked | None = None) -> dict[str, np.ndarray]:
     """Stages 2-6 for one camera (one sample per pixel): the dense (H, W, ...) buffers."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
@@ -117,7 +133,21 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
                           perspective=settings.interpolation == "perspective",
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
-    target = FrameBuffer.allocate(fragments, world, front, scene.background, scene.depth_cue)
+    ambient = scene.ambient
+    indirect = None
+    if radiosity is not None:
+        # Radiosity holds the diffuse light (direct, shadowed, and interreflected): the local
+        # model keeps only its view-dependent specular term (k_d = k_a = 0, no ambient light),
+        # with the same shadowing as the local model (a shadowed light gives no highlight).
+        lookup = gouraud_lookup(radiosity.vertex, fragments.face, fragments.bary) \
+            if settings.indirect == "vertex" else lightmap_lookup(radiosity.lightmap, fragments.face,
+                                                                   fragments.bary)
+        indirect = lookup * front[fragments.face][:, None]  # one-sided patches: front only
+        materials = replace(world.materials, k_d=np.zeros_like(world.materials.k_d),
+                            k_a=np.zeros_like(world.materials.k_a))
+        world, ambient = replace(world, materials=materials), np.zeros(3)
+    target = FrameBuffer.allocate(fragments, world, front, scene.background, scene.depth_cue,
+                                  indirect=indirect)
     clock.lap("output")
     # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
     lights = expand_lights(scene, settings)
@@ -125,7 +155,7 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     clock.lap("shadows")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
-    context = ShadingContext(world, lights, scene.ambient, eye, -camera.forward, front, settings,
+    context = ShadingContext(world, lights, ambient, eye, -camera.forward, front, settings,
                              world_from_raster(camera), camera.width, shadowing)
     shade(fragments, context, target)
     clock.lap("shading")
