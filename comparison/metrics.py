@@ -43,10 +43,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.ndimage
-import scipy.special
 
 from localillum.imageio import to_display_linear, to_display_srgb
 from localillum.radiometry import REC709_LUMINANCE
+from localillum.testing import relmse_map
+from localillum.ztest import ZTestResult, mitsuba_variance_floor, z_test
 
 __all__ = [
     "METRICS",
@@ -148,7 +149,7 @@ def relmse(image_true, image_test, *, exclude=None, epsilon: float = 1e-2) -> Me
     if not (epsilon > 0 and math.isfinite(epsilon)):
         raise ValueError(f"epsilon {epsilon!r} must be a positive finite number")
     r, t = _check_pair(image_true, image_test)
-    error_map = np.mean((t - r) ** 2 / (r * r + epsilon), axis=-1)
+    error_map = relmse_map(r, t, epsilon)
     return MetricResult(
         "relmse", _masked_mean(error_map, _include_mask(exclude, r.shape[:2])), error_map,
         info={"epsilon": epsilon},
@@ -380,125 +381,8 @@ def compute_metrics(
 
 
 # ----------------------------------------------------------------------------------------------
-# variance-aware z-test
-
-
-@dataclass(frozen=True)
-class ZTestResult:
-    """Outcome of :func:`z_test`. Arrays have the images' (H, W, C) shape; excluded pixels have
-    z = 0, p = 1, accepted = True and are not counted."""
-
-    passed: bool
-    accepted_fraction: float
-    required_fraction: float
-    alpha: float
-    alpha_per_test: float
-    n_tests: int
-    z: np.ndarray
-    p_value: np.ndarray
-    accepted: np.ndarray
-    tested: np.ndarray
-
-    @property
-    def n_rejected(self) -> int:
-        return int(self.n_tests - np.count_nonzero(self.accepted[self.tested]))
-
-    def summary(self) -> str:
-        verdict = "passed" if self.passed else "FAILED"
-        return (
-            f"z-test {verdict}: {self.accepted_fraction:.4%} of {self.n_tests} pixel-channels accept "
-            f"(need >= {self.required_fraction:.2%}); {self.n_rejected} rejected at per-test "
-            f"alpha {self.alpha_per_test:.3g} (family alpha {self.alpha}); max z {float(self.z.max()):.3g}"
-        )
-
-
-def mitsuba_variance_floor(spp: int, sample_variance_floor: float = 1e-4) -> float:
-    """The floor Mitsuba's render regression test puts on the variance, as a variance *of the mean*.
-
-    Mitsuba computes z = |img - ref| * sqrt(spp / max(var, 1e-4)) with ``var`` the per-sample
-    variance, i.e. it floors the variance of the mean at 1e-4 / spp.
-    """
-    if int(spp) != spp or spp < 1:
-        raise ValueError(f"spp {spp!r} must be a positive integer")
-    return float(sample_variance_floor) / int(spp)
-
-
-def z_test(
-    image,
-    reference,
-    variance_of_mean,
-    *,
-    min_variance_of_mean: float,
-    image_variance_of_mean=None,
-    alpha: float = 0.01,
-    required_fraction: float = 0.9975,
-    sidak: bool = True,
-    exclude=None,
-) -> ZTestResult:
-    """Per-pixel-channel two-sided z-test of ``image`` against a Monte Carlo ``reference``.
-
-    z = |image - reference| / sqrt(max(V, min_variance_of_mean)),
-    V = variance_of_mean (the reference's) + image_variance_of_mean (0 for a deterministic image,
-    e.g. the rasterizer; the image's own variance of the mean for noisy-vs-noisy).
-    p = erfc(z / sqrt 2). A pixel-channel accepts when p > alpha_per_test, with the Sidak correction
-    alpha_per_test = 1 - (1 - alpha)^(1/n), n = number of tested pixel-channels (``sidak=False``
-    uses alpha itself). The test passes when the accepted fraction >= ``required_fraction``.
-
-    The floor is on the variance *of the mean* because that is what is passed in; Mitsuba's
-    per-sample floor 1e-4 corresponds to ``mitsuba_variance_floor(spp) = 1e-4 / spp``. It is a
-    required keyword: pixels whose estimated variance is zero (every sample equal) would otherwise
-    reject any difference, even float rounding.
-
-    Arrays: image, reference, variance_of_mean, image_variance_of_mean: (H, W, C) float, finite,
-    variances >= 0. exclude: (H, W) bool, True = pixel not tested.
-    """
-    img = np.asarray(image, dtype=np.float64)
-    ref = np.asarray(reference, dtype=np.float64)
-    var = np.asarray(variance_of_mean, dtype=np.float64)
-    if img.ndim != 3 or img.shape[0] == 0 or img.shape[1] == 0:
-        raise ValueError(f"z_test: image has shape {img.shape}; expected (H, W, C)")
-    arrays = {"image": img, "reference": ref, "variance_of_mean": var}
-    if image_variance_of_mean is not None:
-        arrays["image_variance_of_mean"] = np.asarray(image_variance_of_mean, dtype=np.float64)
-    for what, a in arrays.items():
-        if a.shape != img.shape:
-            raise ValueError(f"z_test: {what} has shape {a.shape}; expected {img.shape} like image")
-        if not np.isfinite(a).all():
-            raise ValueError(f"z_test: {what} has {int((~np.isfinite(a)).sum())} non-finite values")
-    for what in ("variance_of_mean", "image_variance_of_mean"):
-        if what in arrays and (arrays[what] < 0).any():
-            raise ValueError(f"z_test: {what} has negative values; expected variances >= 0")
-    if not (min_variance_of_mean > 0 and math.isfinite(min_variance_of_mean)):
-        raise ValueError(f"z_test: min_variance_of_mean {min_variance_of_mean!r} must be positive and finite")
-    if not 0 < alpha < 1:
-        raise ValueError(f"z_test: alpha {alpha!r} must lie in (0, 1)")
-    if not 0 < required_fraction <= 1:
-        raise ValueError(f"z_test: required_fraction {required_fraction!r} must lie in (0, 1]")
-
-    tested = _include_mask(exclude, img.shape[:2])
-    total_var = var + arrays.get("image_variance_of_mean", 0.0)
-    z = np.abs(img - ref) / np.sqrt(np.maximum(total_var, min_variance_of_mean))
-    p_value = scipy.special.erfc(z / math.sqrt(2.0))
-    n_tests = int(np.count_nonzero(tested)) * img.shape[2]
-    # log1p/expm1 keep 1 - (1 - alpha)^(1/n) accurate for large n.
-    alpha_per_test = -math.expm1(math.log1p(-alpha) / n_tests) if sidak else alpha
-    accepted = p_value > alpha_per_test
-    z = np.where(tested[..., None], z, 0.0)
-    p_value = np.where(tested[..., None], p_value, 1.0)
-    accepted = accepted | ~tested[..., None]
-    accepted_fraction = float(np.count_nonzero(accepted[tested])) / n_tests
-    return ZTestResult(
-        passed=accepted_fraction >= required_fraction,
-        accepted_fraction=accepted_fraction,
-        required_fraction=required_fraction,
-        alpha=alpha,
-        alpha_per_test=alpha_per_test,
-        n_tests=n_tests,
-        z=z,
-        p_value=p_value,
-        accepted=accepted,
-        tested=tested,
-    )
+# variance-aware z-test: ``z_test``, ``ZTestResult`` and ``mitsuba_variance_floor`` are those of
+# localillum.ztest (imported above), the one home of the formula, shared with localillum.testing.
 
 
 # ----------------------------------------------------------------------------------------------
