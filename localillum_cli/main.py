@@ -11,6 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from localillum_cli.compare_command import add_compare_parser, run_compare
 from localillum.settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
 
 __all__ = ["main", "build_parser"]
@@ -54,6 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", type=Path, default=Path("reports/latest"), help="report directory")
     rep.add_argument("--quick", action="store_true", help="small sizes for a fast look")
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
+
+    add_compare_parser(commands)
     return parser
 
 
@@ -90,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "render":
             return _render(args)
+        if args.command == "compare":
+            return run_compare(args)
         if args.command == "reference":
             from localillum_cli.reference_command import run_reference
 
