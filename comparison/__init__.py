@@ -19,7 +19,13 @@ Modules (one per stage):
 - :mod:`comparison.report`: :func:`~comparison.report.run_report`, the batch driver behind
   ``localillum report``.
 
+Public API (notebooks): ``comparison.compare(image_true, image_test, variance=...)`` returns a
+:class:`~comparison.image_comparison.Comparison` (every metric, the z-test, the verdict, ``to_json``);
+:class:`~comparison.image_comparison.Tolerances` holds its pass criteria.
+
 Importing this package imports neither Mitsuba nor matplotlib.
 """
 
-__all__ = ["config", "gap", "sweep", "report"]
+from comparison.image_comparison import Comparison, Tolerances, compare
+
+__all__ = ["Comparison", "Tolerances", "compare", "config", "gap", "sweep", "report"]

@@ -152,8 +152,8 @@ def _perceptual(r: NDArray[np.float64], t: NDArray[np.float64], exclude: NDArray
 
 
 def compare(
-    image_true: ArrayLike,
-    image_test: ArrayLike,
+    image_true: ArrayLike | Any,
+    image_test: ArrayLike | Any,
     *,
     variance: ArrayLike | None = None,
     image_variance: ArrayLike | None = None,
@@ -167,6 +167,11 @@ def compare(
 ) -> Comparison:
     """Compare ``image_test`` with the reference ``image_true`` (both (H, W, 3) linear radiance).
 
+    Either may also be an object with a ``radiance`` array (``localillum.render.Image``,
+    ``reference.result.Reference``); a reference object given as ``image_true`` supplies
+    ``variance`` (its ``variance_of_mean``) and ``spp`` unless they are passed, and as
+    ``image_test`` its ``image_variance`` likewise (noisy against noisy).
+
     variance: (H, W, 3) the reference's variance of the mean: enables the z-test, whose floor is
     ``min_variance_of_mean`` or else Mitsuba's 1e-4 / ``spp`` (one of the two is then required).
     image_variance: the test image's own variance of the mean (noisy against noisy). exclude: (H, W)
@@ -174,6 +179,14 @@ def compare(
     mapping of SSIM and CIEDE2000 (``localillum.imageio``).
     """
     tol = tolerances or Tolerances()
+    if hasattr(image_true, "radiance"):
+        variance = getattr(image_true, "variance_of_mean", None) if variance is None else variance
+        spp = getattr(image_true, "spp", None) if spp is None else spp
+        image_true = image_true.radiance
+    if hasattr(image_test, "radiance"):
+        if image_variance is None and variance is not None:
+            image_variance = getattr(image_test, "variance_of_mean", None)
+        image_test = image_test.radiance
     floor = min_variance_of_mean
     if variance is not None and floor is None:
         if spp is None:

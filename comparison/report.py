@@ -34,6 +34,7 @@ e.g. for tests.
 
 from __future__ import annotations
 
+import importlib
 import os
 import platform
 import sys
@@ -155,7 +156,8 @@ class References:
     @property
     def module(self):
         if self._module is None:
-            from reference import render as module
+            # The module, not reference.render (the package's render function, reference.api).
+            module = importlib.import_module("reference.render")
 
             self._module = module
         return self._module

@@ -12,6 +12,7 @@ from .camera import camera_position, world_from_raster
 from .clipping import clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
+from .display import RadianceDisplay
 from .illumination import depth_cue
 from .lights import expand_lights
 from .parallel import CHUNK, for_chunks
@@ -25,7 +26,7 @@ __all__ = ["Image", "render"]
 
 
 @dataclass(frozen=True)
-class Image:
+class Image(RadianceDisplay):
     """A rendered frame and its geometry buffers (H x W pixels, row 0 at the top).
 
     radiance: (H, W, 3) float32 linear RGB radiance [W m^-2 sr^-1]; background where empty.

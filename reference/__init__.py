@@ -14,6 +14,8 @@ of what a translation represents exactly), ``translate`` (scene -> Mitsuba scene
 
 from __future__ import annotations
 
+from reference.api import RUNGS, render
 from reference.plugins import register_plugins
+from reference.result import Reference
 
-__all__ = ["register_plugins"]
+__all__ = ["RUNGS", "Reference", "register_plugins", "render"]

@@ -10,13 +10,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from localillum.display import RadianceDisplay
 from reference.mapping import Mapping
 
 __all__ = ["Reference"]
 
 
 @dataclass(frozen=True, eq=False)
-class Reference:
+class Reference(RadianceDisplay):
     """A Monte Carlo reference image and its measured noise (H x W pixels, row 0 at the top).
 
     radiance: (H, W, 3) float32 linear RGB radiance [W m^-2 sr^-1], the mean over all samples.
