@@ -61,7 +61,8 @@ def _spp(header: dict[str, object]) -> int | None:
     return int(value) if isinstance(value, (int, float)) and value >= 1 else None
 
 
-def _variance(path: Path, array: NDArray[np.float32], shape: tuple[int, ...], what: str) -> NDArray[np.float64]:
+def _variance(path: Path, array: NDArray[np.float32], shape: tuple[int, ...],
+              what: str) -> NDArray[np.float64]:
     a = np.asarray(array, dtype=np.float64)
     if a.shape != shape:
         raise InputError(f"{str(path)!r}: {what} has shape {a.shape}; expected {shape}")

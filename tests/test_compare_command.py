@@ -38,7 +38,8 @@ def references() -> tuple[Reference, Reference]:
 
 
 @pytest.fixture(scope="session")
-def files(references: tuple[Reference, Reference], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+def files(references: tuple[Reference, Reference],
+          tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """ref.exr (seed 0), independent.exr (seed 1), both with 'var'; scaled.exr = 1.01 x ref, no 'var';
     scaled_noisy.exr = 1.01 x independent with its variance scaled by 1.01^2."""
     directory = tmp_path_factory.mktemp("compare")
