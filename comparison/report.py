@@ -37,6 +37,7 @@ an exit code.
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata as metadata
 import os
 import platform
@@ -174,9 +175,9 @@ class References:
     @property
     def module(self) -> Any:
         if self._module is None:
-            # lazy: Mitsuba loads only when a reference is needed (a report of failing scenes,
-            # or one whose scenes all come from the cache, never loads it)
-            from reference import render as module
+            # lazy: Mitsuba loads only when a reference is needed; the module, not the
+            # package's render function (reference.api)
+            module = importlib.import_module("reference.render")
 
             self._module = module
         return self._module

@@ -25,6 +25,7 @@ from localillum.settings import (
     SHADOW_MODES,
     RenderSettings,
 )
+from localillum_cli.compare_command import add_compare_parser, run_compare
 
 __all__ = ["main", "build_parser", "render_settings", "report_config"]
 
@@ -96,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
     rep.add_argument("--size", type=int, default=None,
                      help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)")
+
+    add_compare_parser(commands)
     return parser
 
 
@@ -153,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "render":
             return _render(args)
+        if args.command == "compare":
+            return run_compare(args)
         if args.command == "reference":
             # lazy: Mitsuba loads only for `reference` and `report`
             from localillum_cli.reference_command import run_reference
