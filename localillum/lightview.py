@@ -126,6 +126,41 @@ class LightView:
         o_view = np.stack([(ndc_x - ox) / sx, (ndc_y - oy) / sy, np.zeros_like(ndc_x)], axis=1)
         return o_view @ rotation + eye, np.broadcast_to(-rotation[2], o_view.shape)
 
+    def plane_depth_coefficients(self, p_world: np.ndarray, n_world: np.ndarray
+                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Closed form of the view depth of a receiver's plane across texels (one matrix product
+        per point instead of a ray per texel).
+
+        p_world (N, 3) float64 points, n_world (N, 3) their plane normals, world frame. Returns
+        (xy, d, g, base), float64: xy (N, 2) the raster positions [texels] and d (N,) the view depths
+        of the points; g (N, 2) and base (N,) such that the plane's depth on the ray through the
+        raster position xy + delta is
+        perspective: d_plane = num / (base + g . delta) with num = n_view . p_view = base * d;
+        orthographic: d_plane = d + g . delta (base = 0, the plane is linear in raster position).
+        For a plane containing the eye (perspective) or the view direction (orthographic) the
+        form is degenerate: ``base`` resp. the n_z guard give ``d_plane = d``-style fallbacks
+        to the caller (see ``localillum.shadows``).
+        """
+        p = np.asarray(p_world, dtype=np.float64)
+        n = np.asarray(n_world, dtype=np.float64)
+        view = self.view_from_world
+        p_view = p @ view[:3, :3].T + view[:3, 3]
+        n_view = n @ view[:3, :3].T
+        d = -p_view[:, 2]
+        h = p @ self.raster_from_world[:, :3].T + self.raster_from_world[:, 3]
+        xy = h[:, :2] / np.where(h[:, 2] > 0, h[:, 2], 1.0)[:, None]
+        # d(ndc_x)/dx = 2 / W, d(ndc_y)/dy = -2 / H; the view ray's x, y are ndc / scale.
+        gx = n_view[:, 0] * (2.0 / (self.width * self.clip_from_view[0, 0]))
+        gy = n_view[:, 1] * (-2.0 / (self.height * self.clip_from_view[1, 1]))
+        if self.projection == "perspective":
+            # Ray through xy: t * (x_ndc / sx, y_ndc / sy, -1); at the point itself t = d.
+            base = np.einsum("ij,ij->i", n_view, p_view) / np.where(d > 0, d, 1.0)
+            return xy, d, np.stack([gx, gy], axis=1), base
+        nz = n_view[:, 2]
+        ok = np.abs(nz) > 1e-12
+        scale = np.divide(1.0, nz, out=np.zeros_like(nz), where=ok)
+        return xy, d, np.stack([gx * scale, gy * scale], axis=1), np.zeros_like(d)
+
     def texel_size(self, depth: np.ndarray) -> np.ndarray:
         """World-space width [scene units] of one texel at view depths ``depth`` (N,) float64."""
         size = 2.0 / (self.clip_from_view[0, 0] * self.width)
@@ -174,13 +209,19 @@ def render_view(world: WorldGeometry, view_from_world: np.ndarray, clip_from_vie
     face_ids = np.arange(world.faces.shape[0]) if faces is None else np.asarray(faces, np.int64)
     clip_from_world = clip_from_view @ view_from_world
     p_clip = world.p_world @ clip_from_world[:, :3].T + clip_from_world[:, 3]
+    face_ids = _inside_side_planes(p_clip, world.faces, face_ids)
     clipped = clip_triangles(p_clip, world.faces, face_ids)
     fragments = rasterize(_screen(clipped.p_clip, clipped.source_face, clipped.weights, width, height),
                           width, height, perspective=True, threads=threads)
-    corners = world.p_world[world.faces[fragments.face]]  # (P, 3, 3)
-    p_hit = np.einsum("pk,pkc->pc", fragments.bary, corners)
     depth = np.full(width * height, np.inf)
-    depth[fragments.pixel] = -(p_hit @ view_from_world[2, :3] + view_from_world[2, 3])
+    if projection == "perspective":
+        # w_clip = d: the rasterizer's perspective-correct 1 / sum(b_k / w_k) is the view depth.
+        depth[fragments.pixel] = fragments.depth
+    else:
+        # View depth is affine in the world point: interpolate the corners' depths (3 values per
+        # fragment instead of their 9 coordinates).
+        d_vertex = -(world.p_world @ view_from_world[2, :3] + view_from_world[2, 3])
+        depth[fragments.pixel] = np.einsum("pk,pk->p", fragments.bary, d_vertex[world.faces[fragments.face]])
     face = np.full(width * height, -1, dtype=np.int64)
     face[fragments.pixel] = fragments.face
     viewport = np.array([[width / 2.0, 0.0, width / 2.0], [0.0, -height / 2.0, height / 2.0],
@@ -189,6 +230,22 @@ def render_view(world: WorldGeometry, view_from_world: np.ndarray, clip_from_vie
     return LightView(projection, depth.reshape(height, width), face.reshape(height, width),
                      view_from_world, clip_from_view, clip_from_world, raster_from_world,
                      float(near), float(far))
+
+
+def _inside_side_planes(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) -> np.ndarray:
+    """The ids among ``face_ids`` of triangles not wholly outside one of the four side planes
+    (-w <= x, y <= w) of the view volume: the others cannot cover a texel, and dropping them
+    first spares the clipper (a cube face sees about a sixth of the scene). The test is the
+    clipper's own half-space test, so nothing it would keep is dropped."""
+    if face_ids.size == 0:
+        return face_ids
+    corners = p_clip[faces[face_ids]]  # (K, 3, 4)
+    w = corners[..., 3]
+    outside = np.zeros(face_ids.size, dtype=bool)
+    for axis in (0, 1):
+        outside |= np.all(corners[..., axis] > w, axis=1) | np.all(corners[..., axis] < -w, axis=1)
+    kept: np.ndarray = face_ids[~outside]
+    return kept
 
 
 def _screen(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray, width: int,

@@ -78,12 +78,14 @@ def _frame_about(normal: np.ndarray) -> np.ndarray:
 
 
 def build_shadow_map(world: WorldGeometry, light: Light, resolution: int, *,
-                     receivers_world: np.ndarray | None = None, margin_texels: int = 2,
-                     threads: int = 1) -> ShadowMap:
+                     receivers_world: np.ndarray | None = None, receiver_faces: np.ndarray | None = None,
+                     margin_texels: int = 2, threads: int = 1) -> ShadowMap:
     """Render the shadow map of one (expanded: no ambient, no area) light.
 
     receivers_world: (N, 3) float64 points to be looked up (fits a directional light's extent;
-    default all geometry). margin_texels: texels beyond the cone / cube face (>= PCF radius + 1).
+    default all geometry). receiver_faces: (K,) int world faces whose points will be looked up;
+    a cube face that none of them can project into is not rendered (default: all six).
+    margin_texels: texels beyond the cone / cube face (>= PCF radius + 1).
     """
     casters = caster_faces(world)
     if light.kind == "directional":
@@ -98,55 +100,87 @@ def build_shadow_map(world: WorldGeometry, light: Light, resolution: int, *,
     if light.kind not in ("point", "spot"):
         raise ValueError(f"build_shadow_map: expected a directional, point or spot light, got {light.kind!r}")
     world_from_cube = np.eye(3) if light.normal is None else _frame_about(light.normal)
-    skip = () if light.normal is None else (5,)  # a one-sided emitter sees no -normal face
+    skip: tuple[int, ...] = () if light.normal is None else (5,)  # a one-sided emitter sees no -normal face
+    if receiver_faces is not None:
+        unused = _unreached_cube_faces(world, np.asarray(receiver_faces, np.int64), position,
+                                       world_from_cube.T)
+        skip = tuple(sorted(set(skip) | set(unused)))
     views = cube_views(world, position, resolution, margin_texels=margin_texels,
                        rotation=world_from_cube, skip=skip, faces=casters, threads=threads)
     return ShadowMap("cube", views, position, world_from_cube.T)
 
 
-def _receiver_plane_depth(view: LightView, xy: np.ndarray, p: np.ndarray, n: np.ndarray,
-                          d: np.ndarray, cap: np.ndarray) -> np.ndarray:
-    """View depth of the receiver's plane (point p, normal n; (N, 3)) on the rays through raster
-    positions xy (N, 2), clamped to d +- cap (grazing planes)."""
-    origin, direction = view.texel_rays(xy)
-    num = np.einsum("ij,ij->i", n, p - origin)
-    den = np.einsum("ij,ij->i", n, direction)
-    t = np.divide(num, den, out=d.copy(), where=np.abs(den) > 1e-12)
-    clipped: np.ndarray = np.clip(t, d - cap, d + cap)
-    return clipped
+def _unreached_cube_faces(world: WorldGeometry, faces: np.ndarray, position: np.ndarray,
+                          cube_from_world: np.ndarray) -> tuple[int, ...]:
+    """Cube faces (indices of ``lightview.CUBE_FACES``) into which no point of the triangles
+    ``faces`` can look up: a point uses face (axis a, sign s) where s x_a >= |x_b| for both other
+    axes b (cube frame, light at the origin), a cone bounded by four planes; a triangle cannot
+    reach it when all three corners lie strictly outside one of those planes (conservative: a
+    triangle that passes every plane test may still miss the cone, never the reverse)."""
+    if faces.size == 0:
+        return tuple(range(6))
+    local = (world.p_world[world.faces[faces]] - position) @ cube_from_world.T  # (K, 3, 3)
+    # Margin: shaded points lie on the triangles up to rounding (1e-9 of their distance).
+    slack = 1e-9 * np.abs(local).max(axis=2)
+    unreached = []
+    for index in range(6):
+        axis, sign = divmod(index, 2)
+        main = (-1.0 if sign else 1.0) * local[..., axis]
+        reach = np.ones(faces.size, dtype=bool)
+        for other in (b for b in range(3) if b != axis):
+            for side in (1.0, -1.0):
+                reach &= np.any(main + side * local[..., other] >= -slack, axis=1)
+        if not reach.any():
+            unreached.append(index)
+    return tuple(unreached)
 
 
 def _lookup(view: LightView, p: np.ndarray, n: np.ndarray, cos_theta: np.ndarray,
             bias_constant: float, bias_slope: float, kernel: int) -> np.ndarray:
-    """Filtered visibility (N,) of points p (N, 3) with face normals n (N, 3) in one view."""
-    xy, d = view.project(p)
+    """Filtered visibility (N,) float64 of points p (N, 3) with face normals n (N, 3) in one view.
+
+    The k x k bilinear taps one texel apart read the same (k + 1) x (k + 1) texels (the taps
+    share their fractional offsets), so each texel is compared once and the taps' bilinear weights
+    add up per texel: along each axis (1 - f, 1, ..., 1, f). The receiver plane's depth at those
+    texels comes from the closed form of :meth:`LightView.plane_depth_coefficients`, written as
+    d + delta: the offset delta (|delta| <= cap, the clamp) is float32, its relative error ~1e-7
+    is ~1e-6 texel; the stored depth minus d is taken in float64, so the knife edge of a
+    comparison without bias is decided at float64 precision as with a ray per texel.
+    """
+    xy, d, g, base = view.plane_depth_coefficients(p, n)
     texel = view.texel_size(d)
     c = np.clip(np.abs(cos_theta), 1e-6, 1.0)
     tan_theta = np.minimum(np.sqrt(1.0 - c * c) / c, _TAN_CAP)
     bias = texel * (bias_constant + bias_slope * tan_theta)
     radius = kernel // 2
-    cap = texel * (radius + 2.0) * _TAN_CAP
-    total = np.zeros(p.shape[0])
-    depth = view.depth
-    for dv in range(-radius, radius + 1):
-        for du in range(-radius, radius + 1):
-            # Bilinear PCF: the tap at xy + (du, dv) blends its four nearest texel comparisons.
-            tx = xy[:, 0] + du - 0.5
-            ty = xy[:, 1] + dv - 0.5
-            i0, j0 = np.floor(tx), np.floor(ty)
-            fx, fy = tx - i0, ty - j0
-            lit = []
-            for oi, oj in ((0, 0), (1, 0), (0, 1), (1, 1)):
-                i = np.clip(i0 + oi, 0, view.width - 1).astype(np.int64)
-                j = np.clip(j0 + oj, 0, view.height - 1).astype(np.int64)
-                centre = np.stack([i + 0.5, j + 0.5], axis=1)
-                plane = _receiver_plane_depth(view, centre, p, n, d, cap)
-                lit.append((depth[j, i] >= plane - bias).astype(np.float64))
-            # Lerps, not a weighted sum: four equal comparisons give exactly 0 or 1.
-            top = lit[0] + fx * (lit[1] - lit[0])
-            bottom = lit[2] + fx * (lit[3] - lit[2])
-            total += top + fy * (bottom - top)
-    return total / (kernel * kernel)
+    cap = (texel * (radius + 2.0) * _TAN_CAP).astype(np.float32)[:, None, None]
+    steps = np.arange(-radius, radius + 2)  # (k + 1,) texel offsets from the lowest tap's texel
+    tx, ty = xy[:, 0] - 0.5, xy[:, 1] - 0.5
+    i0, j0 = np.floor(tx), np.floor(ty)
+    fx, fy = tx - i0, ty - j0
+    cols = np.clip(i0[:, None] + steps, 0, view.width - 1)  # (N, k + 1), float64 integers
+    rows = np.clip(j0[:, None] + steps, 0, view.height - 1)
+    dx = (cols + 0.5 - xy[:, :1]).astype(np.float32)
+    dy = (rows + 0.5 - xy[:, 1:]).astype(np.float32)
+    g32 = g.astype(np.float32)
+    slope = g32[:, None, 1:] * dy[:, :, None] + g32[:, None, :1] * dx[:, None, :]  # (N, k+1, k+1)
+    if view.projection == "perspective":
+        # num / (base + slope) - d = -d slope / (base + slope); a plane through the eye keeps d.
+        den = slope + base.astype(np.float32)[:, None, None]
+        ok = np.abs(den) > 1e-12
+        delta = np.where(ok, -d.astype(np.float32)[:, None, None] * slope / np.where(ok, den, 1.0), 0.0)
+    else:
+        delta = slope
+    delta = np.clip(delta, -cap, cap) - bias.astype(np.float32)[:, None, None]
+    flat = rows.astype(np.int64)[:, :, None] * view.width + cols.astype(np.int64)[:, None, :]
+    stored = view.depth.ravel()[flat]
+    stored -= d[:, None, None]
+    lit = (stored >= delta).astype(np.float64)
+    # Weights (1 - f, 1, ..., 1, f) written as lerps: all comparisons equal give exactly 0 or 1.
+    across = lit[:, :, 0] + fx[:, None] * (lit[:, :, -1] - lit[:, :, 0]) + lit[:, :, 1:-1].sum(axis=2)
+    total = across[:, 0] + fy * (across[:, -1] - across[:, 0]) + across[:, 1:-1].sum(axis=1)
+    out: np.ndarray = total / (kernel * kernel)
+    return out
 
 
 def map_visibility(shadow_map: ShadowMap, p_world: np.ndarray, n_face_world: np.ndarray, *,
@@ -296,7 +330,7 @@ def build_shadowing(world: WorldGeometry, lights: tuple[Light, ...], settings: R
     receivers = world.p_world[vertices] if vertices.size else None
     margin = settings.shadow_pcf // 2 + 2
     maps = tuple(build_shadow_map(world, light, settings.shadow_map_resolution,
-                                  receivers_world=receivers, margin_texels=margin,
+                                  receivers_world=receivers, receiver_faces=faces, margin_texels=margin,
                                   threads=settings.threads) for light in lights)
     return Shadowing("map", world, maps, None, settings.shadow_bias_constant,
                      settings.shadow_bias_slope, settings.shadow_pcf)

@@ -1,0 +1,114 @@
+"""The fast shadow-map lookup (closed-form receiver depth, (k+1)^2 shared texel comparisons,
+skipped cube faces) against the per-tap, per-texel ray evaluation written here from the
+definition in ``localillum.shadows``' docstring (k x k bilinear taps, each blending its 2 x 2
+nearest comparisons of the stored depth with the receiver plane's depth on the texel's ray)."""
+
+import numpy as np
+import pytest
+
+from localillum import RenderSettings, parse_scene
+from localillum.database import build_world, face_normals
+from localillum.lights import expand_lights
+from localillum.shadows import build_shadow_map, map_visibility
+
+TAN_CAP = 10.0
+
+
+def scene_with(light):
+    return parse_scene({
+        "camera": {"origin": [0.0, 3.0, 5.5], "target": [0.0, 0.3, 0.0], "fov": 50.0,
+                   "width": 32, "height": 24},
+        "materials": {"m": {"k_d": 0.8}},
+        "shapes": [{"type": "rectangle", "material": "m",
+                    "transform": [{"scale": [4.0, 4.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
+                   {"type": "sphere", "material": "m", "center": [0.0, 0.75, 0.0], "radius": 0.75},
+                   {"type": "box", "material": "m",
+                    "transform": [{"scale": 0.3}, {"translate": [-1.2, 0.5, 0.8]}]}],
+        "lights": [light]})
+
+
+def oracle_lookup(view, p, n, cos_theta, bias_constant, bias_slope, kernel):
+    """The definition, one texel ray at a time per tap corner (as the first implementation did)."""
+    xy, d = view.project(p)
+    texel = view.texel_size(d)
+    c = np.clip(np.abs(cos_theta), 1e-6, 1.0)
+    bias = texel * (bias_constant + bias_slope * np.minimum(np.sqrt(1 - c * c) / c, TAN_CAP))
+    radius = kernel // 2
+    cap = texel * (radius + 2.0) * TAN_CAP
+    total = np.zeros(p.shape[0])
+    for dv in range(-radius, radius + 1):
+        for du in range(-radius, radius + 1):
+            tx, ty = xy[:, 0] + du - 0.5, xy[:, 1] + dv - 0.5
+            i0, j0 = np.floor(tx), np.floor(ty)
+            fx, fy = tx - i0, ty - j0
+            lit = []
+            for oi, oj in ((0, 0), (1, 0), (0, 1), (1, 1)):
+                i = np.clip(i0 + oi, 0, view.width - 1).astype(int)
+                j = np.clip(j0 + oj, 0, view.height - 1).astype(int)
+                origin, direction = view.texel_rays(np.stack([i + 0.5, j + 0.5], axis=1))
+                num = np.einsum("ij,ij->i", n, p - origin)
+                den = np.einsum("ij,ij->i", n, direction)
+                t = np.divide(num, den, out=d.copy(), where=np.abs(den) > 1e-12)
+                plane = np.clip(t, d - cap, d + cap)
+                lit.append((view.depth[j, i] >= plane - bias).astype(float))
+            top = lit[0] + fx * (lit[1] - lit[0])
+            bottom = lit[2] + fx * (lit[3] - lit[2])
+            total += top + fy * (bottom - top)
+    return total / kernel**2
+
+
+def oracle_visibility(shadow_map, p, n, kernel, bias=(1.0, 1.0)):
+    if shadow_map.position is None:
+        view = shadow_map.views[0]
+        cos = n @ view.view_from_world[2, :3]
+        return oracle_lookup(view, p, n, cos, *bias, kernel)
+    to_light = shadow_map.position - p
+    cos = np.einsum("ij,ij->i", n, to_light) / np.linalg.norm(to_light, axis=1)
+    out = np.ones(p.shape[0])
+    if shadow_map.kind == "perspective":
+        inside = shadow_map.views[0].project(p)[1] > 0
+        out[inside] = oracle_lookup(shadow_map.views[0], p[inside], n[inside], cos[inside], *bias, kernel)
+        return out
+    local = -to_light @ shadow_map.cube_from_world.T
+    axis = np.argmax(np.abs(local), axis=1)
+    face = 2 * axis + (local[np.arange(p.shape[0]), axis] < 0)
+    for k in range(6):
+        sel = face == k
+        if sel.any():
+            view = shadow_map.views[k]
+            assert view is not None, f"cube face {k} was skipped but points look it up"
+            out[sel] = oracle_lookup(view, p[sel], n[sel], cos[sel], *bias, kernel)
+    return out
+
+
+LIGHTS = [
+    {"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 6.0},
+    {"type": "directional", "direction": [-0.5, -1.0, -0.6], "intensity": 0.7},
+    {"type": "spot", "position": [0.5, 2.5, 0.5], "direction": [0.0, -1.0, 0.0], "cutoff": 40.0,
+     "falloff": "linear", "beam_width": 20.0, "intensity": 3.0},
+]
+
+
+@pytest.mark.parametrize("kernel", [1, 3, 5])
+@pytest.mark.parametrize("light", LIGHTS)
+def test_fast_lookup_matches_the_per_texel_ray_definition(light, kernel):
+    scene = scene_with(light)
+    settings = RenderSettings(tessellation=24)
+    world = build_world(scene, settings)
+    rng = np.random.default_rng(1)
+    faces = rng.integers(0, world.faces.shape[0], 4000)
+    bary = rng.dirichlet([1.0, 1.0, 1.0], faces.size)
+    p = np.einsum("pk,pkc->pc", bary, world.p_world[world.faces[faces]])
+    n, _ = face_normals(world.p_world, world.faces[faces])
+    # Receivers: the sampled faces (the cube faces they cannot reach are skipped).
+    shadow_map = build_shadow_map(world, expand_lights(scene, settings)[0], 256,
+                                  receivers_world=p, receiver_faces=np.unique(faces))
+    got = map_visibility(shadow_map, p, n, kernel=kernel)
+    expected = oracle_visibility(shadow_map, p, n, kernel)
+    shadowed = expected < 1.0
+    assert 50 < shadowed.sum() < p.shape[0] - 50  # lit and shadowed points
+    # Equal up to rounding, except at knife edges of single comparisons (float32 plane offsets).
+    close = np.abs(got - expected) <= 1e-9
+    assert close.mean() >= 0.998, f"{(~close).sum()} of {close.size} differ"
+    assert np.all(got[close] == got[close].clip(0, 1))
+    np.testing.assert_array_equal(got[expected == 0.0] == 0.0, np.ones((expected == 0.0).sum(), bool))
