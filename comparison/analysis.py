@@ -22,14 +22,15 @@ from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
-from .gap import CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose, fit_ambient
+from .gap import (SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose,
+                  fit_ambient, raster_shadowed_image)
 from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
 from .results import read_json, to_jsonable, write_json
 from .scene_variants import physical_scene, with_ambient
 from localillum.radiometry import REC709_LUMINANCE
 
 from .study import study_of
-from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, summarise, time_and_measure, with_secondary_metrics
+from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, shadowed_grid, summarise, time_and_measure, with_secondary_metrics
 
 __all__ = ["analyse_scene", "SceneAnalysis", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
 
@@ -105,7 +106,7 @@ def _sweep_points(scene: Any, config: ReportConfig, references: Any, gi: np.ndar
         if cached and cached.get("points"):
             return [SweepPoint.from_dict(p) for p in cached["points"]]
     points, images = [], []
-    for label, params in rasterizer_grid(config, scene):
+    for label, params in rasterizer_grid(config, scene) + shadowed_grid(config, scene):
         settings = config.fine.replace(**params)
         point, image = time_and_measure("rasterizer", label, params,
                                         lambda settings=settings: render(scene, settings).radiance, gi, config,
@@ -230,6 +231,11 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     notes += physical_notes
     image = render(physical, config.fine)
     empirical["physical"], seconds["physical"] = image.radiance, sum(image.timings.values())
+    # I2s: I2 with the raster's shadow maps; it splits the chain's shadow step (comparison.gap).
+    resolution, pcf = config.gap_shadows
+    image = render(physical, config.fine.replace(shadows="map", shadow_map_resolution=int(resolution),
+                                                 shadow_pcf=int(pcf)))
+    physical_shadowed, seconds["raster_shadowed"] = image.radiance, sum(image.timings.values())
     base = render(with_ambient(physical, None), config.fine).radiance.astype(np.float64)
     basis = render(with_ambient(physical, 1.0), config.fine).radiance.astype(np.float64) - base
     lap("empirical")
@@ -239,7 +245,10 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     arrays = {**empirical, "unshadowed": refs["unshadowed"].radiance, "direct": refs["direct"].radiance,
               "gi": refs["gi"].radiance}
     arrays = {k: np.asarray(v, np.float64) for k, v in arrays.items()}
+    arrays["raster_shadowed"] = raster_shadowed_image(arrays["unshadowed"], arrays["physical"],
+                                                      physical_shadowed)
     variances = {k: refs[k].variance_of_mean for k in ("unshadowed", "direct", "gi")}
+    variances["raster_shadowed"] = refs["unshadowed"].variance_of_mean  # I2, I2s are deterministic
     chain = [ChainImage(name, label, arrays[name],
                         None if variances.get(name) is None else np.asarray(variances[name], np.float64))
              for name, label in CHAIN_NAMES]

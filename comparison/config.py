@@ -77,6 +77,13 @@ class ReportConfig:
     gap_tolerance: relative tolerance the norm-based gap split is checked to add up within.
     stability: options of the Stability page's sweeps (:mod:`comparison.stability`);
     stability_sweeps: the empirical sweeps it runs (names of ``EMPIRICAL_SWEEPS``, default all);
+    sweep_shadow_maps: (shadow-map resolution, PCF size) of the shadowed raster configurations
+        of the sweep (Phong, local viewer, at the two finest sweep levels, each with
+        ``shadows = "map"``); sweep_vertex_shadows: also sweep the lecture's vertex visibility
+        (``shadows = "vertex"``, Gouraud and Phong, the sweep levels up to ``max_vertex_level``:
+        its ray cast grows with vertices x triangles).
+    gap_shadows: (resolution, PCF size) of the shadow maps of I2s, which splits the gap chain's
+        shadow step into what the raster's shadows recover and the residual (``comparison.gap``).
     stability_references: the reference-side noise cases it runs. None of these is part of
     :meth:`digest` (the scenes' inputs): the Stability page has its own inputs hash.
     """
@@ -103,6 +110,10 @@ class ReportConfig:
     stability: StabilityConfig = DEFAULT_STABILITY
     stability_sweeps: tuple[str, ...] = tuple(EMPIRICAL_SWEEPS)
     stability_references: tuple[str, ...] = STABILITY_REFERENCES
+    sweep_shadow_maps: tuple[tuple[int, int], ...] = ((512, 1), (1024, 3), (2048, 3))
+    sweep_vertex_shadows: bool = True
+    max_vertex_level: int = 64
+    gap_shadows: tuple[int, int] = (2048, 3)
 
     def __post_init__(self) -> None:
         if self.size < 8:
@@ -180,4 +191,7 @@ def quick_config(size: int = 64) -> ReportConfig:
         warmup=1,
         quick=True,
         stability=QUICK_STABILITY,
+        sweep_shadow_maps=((256, 1), (512, 3)),
+        max_vertex_level=32,
+        gap_shadows=(512, 3),
     )

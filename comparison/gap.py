@@ -22,6 +22,19 @@ The error of the empirical image, e = I0 - I5 (per pixel and channel), telescope
     e = sum_k e_k,   e_k = I_k - I_{k+1},   k = 0..4
     (interpolation, BRDF model, mapping residual, shadows, indirect light)
 
+With the raster's shadows (the report's chain) one more image splits the shadow step: I3' =
+I3 - (I2 - I2s), the unshadowed reference darkened by exactly what the raster's shadow maps take
+away from I2 (I2s: I2 rendered with ``shadows = "map"``, ``ReportConfig.gap_shadows``). Seven
+images, six steps (:data:`SHADOW_SPLIT_STEPS`, :data:`SHADOW_SPLIT_CHAIN_NAMES`):
+
+    interpolation (I0 - I1), BRDF model (I1 - I2), mapping residual (I2 - I3),
+    shadows the raster recovers (I3 - I3' = I2 - I2s),
+    shadow residual (I3' - I4 = (I3 - I4) - (I2 - I2s): aliasing, bias, penumbra, light leaks),
+    indirect light (I4 - I5)
+
+and the two shadow shares add up to the unsplit chain's "shadows" share exactly (the other
+steps are unchanged), so the telescoping below holds as it does for six images.
+
 so a cause's *signed* contribution is e_k itself (negative: it makes the empirical image too dark).
 Norm-based split: with the relMSE weights w = 1 / (I5^2 + epsilon) of
 :func:`comparison.metrics.relmse` (epsilon = 1e-2) and "mean" over pixels and channels,
@@ -61,6 +74,10 @@ import numpy as np
 
 __all__ = [
     "STEPS",
+    "SHADOW_SPLIT_STEPS",
+    "SHADOW_SPLIT_CHAIN_NAMES",
+    "SHADOW_STEP_KEYS",
+    "raster_shadowed_image",
     "ChainImage",
     "GapStep",
     "GapDecomposition",
@@ -79,6 +96,30 @@ STEPS: tuple[tuple[str, str], ...] = (
     ("mapping", "mapping residual (rasterizer -> unshadowed ref.)"),
     ("shadows", "shadows"),
     ("indirect", "indirect light"),
+)
+
+#: The steps of the chain with the shadow step split (seven images; module docstring).
+SHADOW_SPLIT_STEPS: tuple[tuple[str, str], ...] = (
+    ("interpolation", "interpolation / tessellation"),
+    ("brdf", "BRDF model (classic -> physical)"),
+    ("mapping", "mapping residual (rasterizer -> unshadowed ref.)"),
+    ("shadows_raster", "shadows the raster recovers (shadow maps)"),
+    ("shadows_residual", "shadow residual (aliasing, bias, penumbra)"),
+    ("indirect", "indirect light"),
+)
+
+#: Keys of the steps that together are the unsplit chain's "shadows" step.
+SHADOW_STEP_KEYS = ("shadows_raster", "shadows_residual")
+
+#: (name, label) of the seven images of the split chain.
+SHADOW_SPLIT_CHAIN_NAMES: tuple[tuple[str, str], ...] = (
+    ("empirical", "I0 empirical (chosen)"),
+    ("fine_phong", "I1 Phong, fine tessellation"),
+    ("physical", "I2 physical BRDF"),
+    ("unshadowed", "I3 unshadowed reference"),
+    ("raster_shadowed", "I3' unshadowed reference with the raster's shadows, I3 - (I2 - I2s)"),
+    ("direct", "I4 direct reference"),
+    ("gi", "I5 GI reference"),
 )
 
 CHAIN_NAMES: tuple[tuple[str, str], ...] = (
@@ -167,6 +208,17 @@ class GapDecomposition:
         return data
 
 
+def raster_shadowed_image(unshadowed: np.ndarray, physical: np.ndarray,
+                          physical_shadowed: np.ndarray) -> np.ndarray:
+    """I3' = I3 - (I2 - I2s), (H, W, 3) float64: the unshadowed reference ``unshadowed`` (I3)
+    darkened by what the raster's shadows take from ``physical`` (I2 -> ``physical_shadowed``,
+    I2s). All (H, W, 3) linear radiance; it may dip below 0 where I3 < I2 (mapping noise)."""
+    i3, i2, i2s = (np.asarray(a, dtype=np.float64) for a in (unshadowed, physical, physical_shadowed))
+    if not (i3.shape == i2.shape == i2s.shape):
+        raise ValueError(f"raster_shadowed_image: shapes {i3.shape}, {i2.shape}, {i2s.shape} differ")
+    return i3 - (i2 - i2s)
+
+
 def relmse_weights(image_true: np.ndarray, epsilon: float = RELMSE_EPSILON) -> np.ndarray:
     """w = 1 / (r^2 + epsilon), (H, W, 3) float64: the per-pixel-channel weights of relMSE."""
     r = np.asarray(image_true, dtype=np.float64)
@@ -205,7 +257,8 @@ def decompose(chain: Sequence[ChainImage], *, steps: Sequence[tuple[str, str]] |
     """Split e = I0 - I_last into the steps of ``chain`` (module docstring).
 
     chain: ChainImage I0 .. I_n, same (H, W, 3) shape; the last one is the truth.
-    steps: (key, label) of each of the n steps (default :data:`STEPS` when n = 5, else step_k).
+    steps: (key, label) of each of the n steps (default :data:`STEPS` when n = 5,
+    :data:`SHADOW_SPLIT_STEPS` when n = 6, else step_k).
     exclude: optional (H, W) bool, True = pixel left out of every mean (e.g. light sources seen
     by the camera); the signed per-pixel maps cover every pixel.
     """
@@ -213,7 +266,8 @@ def decompose(chain: Sequence[ChainImage], *, steps: Sequence[tuple[str, str]] |
     mean = _masked_mean_function(exclude, images[0].shape)
     n = len(images) - 1
     if steps is None:
-        steps = STEPS if n == len(STEPS) else tuple((f"step{k}", f"step {k}") for k in range(n))
+        known = {len(STEPS): STEPS, len(SHADOW_SPLIT_STEPS): SHADOW_SPLIT_STEPS}
+        steps = known.get(n, tuple((f"step{k}", f"step {k}") for k in range(n)))
     if len(steps) != n:
         raise ValueError(f"decompose: {len(steps)} step labels for a chain of {n} steps")
     truth = images[-1]

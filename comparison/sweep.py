@@ -42,6 +42,7 @@ __all__ = [
     "cheapest_within_budget",
     "crossover",
     "rasterizer_grid",
+    "shadowed_grid",
     "measure",
     "summarise",
     "time_and_measure",
@@ -204,7 +205,8 @@ def _ms(seconds: float) -> str:
 
 
 def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
-    """(label, RenderSettings fields) of every rasterizer configuration the report sweeps."""
+    """(label, RenderSettings fields) of the unshadowed rasterizer configurations the report sweeps
+    (the shadowed ones are :func:`shadowed_grid`)."""
     from .scene_variants import has_area_light
 
     area = config.sweep_area_samples if has_area_light(scene) else (None,)
@@ -219,6 +221,32 @@ def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
                         params["area_light_samples"] = int(samples)
                         label += f" area{samples}x{samples}"
                     grid.append((label, params))
+    return grid
+
+
+def shadowed_grid(config, scene) -> list[tuple[str, dict]]:
+    """(label, RenderSettings fields) of the sweep's shadowed raster configurations: shadow maps
+    (``config.sweep_shadow_maps``: resolution, PCF) with Phong at the two finest sweep levels, and
+    the lecture's vertex visibility with Gouraud and Phong at the levels up to
+    ``config.max_vertex_level`` (both local viewer; area lights at the largest swept sample count)."""
+    from .scene_variants import has_area_light
+
+    levels = config.sweep_levels(scene)
+    extra = {"area_light_samples": int(max(config.sweep_area_samples))} if has_area_light(scene) else {}
+    suffix = f" area{extra['area_light_samples']}x{extra['area_light_samples']}" if extra else ""
+    grid = []
+    for tessellation in levels[-2:]:
+        for resolution, pcf in config.sweep_shadow_maps:
+            params = {"shading": "phong", "tessellation": int(tessellation), "local_viewer": True,
+                      "shadows": "map", "shadow_map_resolution": int(resolution), "shadow_pcf": int(pcf),
+                      **extra}
+            grid.append((f"phong t{tessellation} map{resolution} pcf{pcf}{suffix}", params))
+    if config.sweep_vertex_shadows:
+        for shading in ("gouraud", "phong"):
+            for tessellation in (t for t in levels if t <= config.max_vertex_level):
+                params = {"shading": shading, "tessellation": int(tessellation), "local_viewer": True,
+                          "shadows": "vertex", **extra}
+                grid.append((f"{shading} t{tessellation} vertex-shadows{suffix}", params))
     return grid
 
 

@@ -9,6 +9,7 @@ from typing import Any, Mapping, Sequence
 
 from ..report_layout import STABILITY_DIR
 from ..config import ReportConfig
+from ..gap import SHADOW_STEP_KEYS
 from ..report_results import IndexRow, ReportIndex, SceneResult, StabilityIndex, StabilityResult
 from ..results import write_csv, write_json, write_text
 from .markup import (
@@ -26,7 +27,8 @@ __all__ = ["write_index", "build_index", "index_row", "INDEX_COLUMNS"]
 
 INDEX_COLUMNS = [
     "scene", "status", "skipped", "width", "height", "total_relmse", "fraction_interpolation",
-    "fraction_brdf", "fraction_mapping", "fraction_shadows", "fraction_indirect", "best_ambient",
+    "fraction_brdf", "fraction_mapping", "fraction_shadows", "fraction_shadows_raster",
+    "fraction_shadows_residual", "fraction_indirect", "best_ambient",
     "ambient_recovered", "budget", "pick", "pick_renderer", "pick_seconds", "crossover_relmse",
     "rasterizer_floor_relmse", "seconds", "error",
 ]
@@ -46,8 +48,11 @@ def index_row(result: SceneResult) -> IndexRow:
         row[key] = None if headline is None else getattr(headline, key)
     row.update(seconds=result.seconds, error=result.error, page=f"{result.scene}/index.html",
                results=f"{result.scene}/results.json")
-    for key in ("interpolation", "brdf", "mapping", "shadows", "indirect"):
+    for key in ("interpolation", "brdf", "mapping", "shadows", "indirect", *SHADOW_STEP_KEYS):
         row[f"fraction_{key}"] = fractions.get(key)
+    if row["fraction_shadows"] is None and all(fractions.get(k) is not None for k in SHADOW_STEP_KEYS):
+        # The split chain: "shadows" is the sum of its two steps (comparison.gap).
+        row["fraction_shadows"] = sum(fractions[k] for k in SHADOW_STEP_KEYS)
     return IndexRow(row)
 
 
@@ -117,11 +122,11 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             thumbs = ""
         table_rows.append([link, status, f"<span class=\"thumbs\">{thumbs}</span>", fmt(row["total_relmse"]), pct(row["fraction_interpolation"]),
                            pct(row["fraction_brdf"]), pct(row["fraction_mapping"]), pct(row["fraction_shadows"]),
-                           pct(row["fraction_indirect"]), pct(row["ambient_recovered"]), fmt(row["budget"]),
+                           pct(row.values.get("fraction_shadows_residual")), pct(row["fraction_indirect"]), pct(row["ambient_recovered"]), fmt(row["budget"]),
                            fmt(row["pick"]), fmt(row["crossover_relmse"]), fmt(row["seconds"], 3)])
         classes.append("")
     table = html_table(["scene", "status", "empirical | GI", "relMSE total", "interp.", "BRDF", "mapping",
-                    "shadows", "indirect", "ambient recovers", "budget", "cheapest within budget",
+                    "shadows", "of which residual", "indirect", "ambient recovers", "budget", "cheapest within budget",
                     "crossover relMSE", "s"], table_rows, classes, left=3)
     ok = sum(1 for r in rows if r["status"] == "ok")
     reused = sum(1 for r in rows if r["skipped"])

@@ -14,7 +14,7 @@ from .markup import figure, fmt, fmt_seconds, html_table, json_block, page, pct
 
 __all__ = ["write_scene_page", "in_chain_order", "CHAIN_ORDER"]
 
-CHAIN_ORDER = ("empirical", "fine_phong", "physical", "unshadowed", "direct", "gi")
+CHAIN_ORDER = ("empirical", "fine_phong", "physical", "unshadowed", "raster_shadowed", "direct", "gi")
 
 
 def in_chain_order(mapping: dict) -> list:
@@ -63,7 +63,10 @@ def _gap_section(result: dict) -> str:
                f"<b>{'yes' if gap['adds_up'] else 'NO'}</b>.")
     explain = ("<p class=\"note\">Chain I0 (chosen empirical) &rarr; I1 (Phong shading, fine "
                "tessellation) &rarr; I2 (physical BRDF) &rarr; I3 (unshadowed Mitsuba reference) "
-               "&rarr; I4 (direct with shadows) &rarr; I5 (GI). e_k = I_k &minus; I_(k+1) sums to "
+               "&rarr; I3' (I3 darkened by what the raster's shadow maps take from I2: I3 &minus; (I2 &minus; "
+               "I2s)) &rarr; I4 (direct with shadows) &rarr; I5 (GI); the two shadow steps split "
+               "the reference's shadows into what the raster's shadows recover and the residual "
+               "(aliasing, bias, penumbra). e_k = I_k &minus; I_(k+1) sums to "
                "e = I0 &minus; I5 exactly; c_k = mean(w e_k e), w = 1/(I5&sup2; + 0.01), sums to "
                "relMSE(I5, I0) exactly (negative: the cause cancels part of another's error). "
                "Each cause is measured with the causes before it removed. Noise part: expected Monte "
