@@ -25,6 +25,9 @@ Modules (imports go down this list only: no cycles):
   * :mod:`.robustness`, :mod:`.sliver`, :mod:`.far_vertex`: :func:`robustness_cases`,
     :func:`sliver_sweep`, :func:`far_vertex_sweep`: triangles crossing the near plane, the camera
     inside objects, degenerate, needle and huge triangles;
+  * :mod:`.shadows`: :func:`shadow_bias_sweep` (acne and peter-panning against the depth bias),
+    :func:`shadow_resolution_sweep` (aliasing against the map resolution),
+    :func:`shadow_grazing_sweep` (the light sinking to 3 degrees), against the exact shadow of a box;
 
 - :mod:`.registry`: :data:`EMPIRICAL_SWEEPS`, the empirical sweeps by name;
 - :mod:`.noise`, reference side (Mitsuba, :func:`reference.render.render_reference`):
@@ -61,6 +64,7 @@ from .pinhole import _polygon_area_perimeter as _polygon_area_perimeter
 from .registry import EMPIRICAL_SWEEPS
 from .results import Check, NoiseRung, StabilitySweep, Trust
 from .robustness import robustness_cases
+from .shadows import shadow_bias_sweep, shadow_grazing_sweep, shadow_resolution_sweep
 from .shininess import shininess_sweep
 from .sliver import sliver_sweep
 from .tessellation import tessellation_sweep
@@ -79,6 +83,9 @@ __all__ = [
     "robustness_cases",
     "sliver_sweep",
     "far_vertex_sweep",
+    "shadow_bias_sweep",
+    "shadow_resolution_sweep",
+    "shadow_grazing_sweep",
     "EMPIRICAL_SWEEPS",
     "noise_scenes",
     "noise_ladder",

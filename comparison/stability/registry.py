@@ -10,6 +10,7 @@ from .grazing import grazing_light_sweep, grazing_view_sweep
 from .options import StabilityConfig
 from .results import StabilitySweep
 from .robustness import robustness_cases
+from .shadows import shadow_bias_sweep, shadow_grazing_sweep, shadow_resolution_sweep
 from .shininess import shininess_sweep
 from .sliver import sliver_sweep
 from .tessellation import tessellation_sweep
@@ -24,4 +25,7 @@ EMPIRICAL_SWEEPS: dict[str, Callable[[StabilityConfig], StabilitySweep]] = {
     "robustness": robustness_cases,
     "sliver": sliver_sweep,
     "far_vertex": far_vertex_sweep,
+    "shadow_bias": shadow_bias_sweep,
+    "shadow_resolution": shadow_resolution_sweep,
+    "shadow_grazing": shadow_grazing_sweep,
 }

@@ -47,4 +47,4 @@ def test_public_names_are_exported():
         assert hasattr(comparison.stability, name), name
     assert set(comparison.stability.EMPIRICAL_SWEEPS) == {
         "shininess", "distance", "grazing_light", "grazing_view", "tessellation", "robustness", "sliver",
-        "far_vertex"}
+        "far_vertex", "shadow_bias", "shadow_resolution", "shadow_grazing"}
