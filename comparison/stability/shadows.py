@@ -81,7 +81,8 @@ class _Exact:
 
 def _scene(direction: np.ndarray):
     return parse_scene({
-        "camera": {"origin": [0.0, 5.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 45, "width": 16, "height": 16},
+        "camera": {"origin": [0.0, 5.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 45,
+                   "width": 16, "height": 16},
         "materials": {"m": {"k_d": 0.8}},
         "shapes": [{"type": "rectangle", "material": "m",
                     "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
@@ -102,7 +103,8 @@ def _measure(direction: np.ndarray, resolution: int, bias: tuple[float, float], 
     xz = np.stack([x.ravel(), z.ravel()], axis=1)
     p = np.stack([xz[:, 0], np.zeros(xz.shape[0]), xz[:, 1]], axis=1)
     receivers = np.concatenate([p, _box_corners()])
-    shadow_map = build_shadow_map(world, expand_lights(scene, settings)[0], resolution, receivers_world=receivers)
+    shadow_map = build_shadow_map(world, expand_lights(scene, settings)[0], resolution,
+                                  receivers_world=receivers)
     n = np.tile([0.0, 1.0, 0.0], (p.shape[0], 1))
     visible = map_visibility(shadow_map, p, n, bias_constant=bias[0], bias_slope=bias[1], kernel=kernel)
     exact = _Exact(direction)
@@ -133,7 +135,8 @@ def shadow_bias_sweep(config: StabilityConfig | None = None, *,
                       values: Sequence[float] | None = None) -> StabilitySweep:
     """Acne and peter-panning against the bias b (constant = slope = b texels), light at 35 degrees."""
     _ = config or StabilityConfig()
-    biases = np.asarray(values if values is not None else [0.0, 0.01, 0.1, 0.5, 1.0, 2.0, 8.0, 32.0, 128.0])
+    default_biases = [0.0, 0.01, 0.1, 0.5, 1.0, 2.0, 8.0, 32.0, 128.0]
+    biases = np.asarray(values if values is not None else default_biases)
     direction = _direction(35.0)
     rows = [_measure(direction, 512, (float(b), float(b)), 3, 301, 3.0) for b in biases]
     acne = np.array([r["acne"] for r in rows])
@@ -190,7 +193,8 @@ def shadow_resolution_sweep(config: StabilityConfig | None = None, *,
     ]
     headline = {"mean |visibility - exact| at the finest map": float(error[-1]), "log-log slope": slope}
     method = ("Box on a floor, directional light at 50 degrees, PCF 1, bias (1, 1); mean |V - exact| "
-              "over a 401^2 floor grid, and misjudged points farther than 2 projected texels from the outline.")
+              "over a 401^2 floor grid, and misjudged points farther than 2 projected texels from the "
+              "outline.")
     return StabilitySweep("shadow_resolution", "Shadow-map aliasing against the map resolution",
                           "map resolution [texels]", tuple(float(r) for r in resolutions),
                           {"mean |V - exact|": tuple(error)}, {}, tuple(checks), headline, method,
@@ -216,7 +220,8 @@ def shadow_grazing_sweep(config: StabilityConfig | None = None, *,
     ]
     headline = {f"acne at {elevations[-1]:g} degrees": float(acne[-1]),
                 f"leak at {elevations[-1]:g} degrees": float(leak[-1])}
-    method = ("Box on a floor, directional light sinking from 60 to 3 degrees elevation, 1024^2 map, 3x3 PCF, "
+    method = ("Box on a floor, directional light sinking from 60 to 3 degrees elevation, 1024^2 map, "
+              "3x3 PCF, "
               "default bias; acne / leak 3 projected texels from the exact outline (the shadow grows long).")
     return StabilitySweep("shadow_grazing", "Shadow maps under grazing light", "light elevation [degrees]",
                           tuple(float(e) for e in elevations),

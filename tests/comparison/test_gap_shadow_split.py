@@ -35,7 +35,8 @@ def test_split_telescopes_and_refines_the_unsplit_shadow_step(seed):
     assert sum(s.relmse_share for s in split.steps) == pytest.approx(relmse(i5, i0).value, rel=1e-10)
     # What the raster recovers is exactly its own darkening of I2; the residual the rest.
     np.testing.assert_allclose(split.step("shadows_raster").error_signed, i2 - i2s, atol=1e-14)
-    np.testing.assert_allclose(split.step("shadows_residual").error_signed, (i3 - i4) - (i2 - i2s), atol=1e-14)
+    np.testing.assert_allclose(split.step("shadows_residual").error_signed, (i3 - i4) - (i2 - i2s),
+                               atol=1e-14)
     both = split.step("shadows_raster").relmse_share + split.step("shadows_residual").relmse_share
     assert both == pytest.approx(plain.step("shadows").relmse_share, rel=1e-10, abs=1e-14)
     for key in ("interpolation", "brdf", "mapping", "indirect"):
@@ -47,8 +48,8 @@ def test_perfect_raster_shadows_leave_no_residual():
     i0, i1, i2, _, i3, i4, i5 = _images(4)
     i2s = i2 - (i3 - i4)
     split = decompose([ChainImage(n, "", a) for (n, _), a in
-                       zip(SHADOW_SPLIT_CHAIN_NAMES, (i0, i1, i2, i3, raster_shadowed_image(i3, i2, i2s), i4, i5),
-                           strict=True)])
+                       zip(SHADOW_SPLIT_CHAIN_NAMES,
+                           (i0, i1, i2, i3, raster_shadowed_image(i3, i2, i2s), i4, i5), strict=True)])
     assert np.abs(split.step("shadows_residual").error_signed).max() < 1e-14
     assert split.step("shadows_residual").relmse_share == pytest.approx(0.0, abs=1e-14)
     assert split.step("shadows_raster").mean_signed == pytest.approx(float(np.mean(i3 - i4)))
