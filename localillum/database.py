@@ -14,7 +14,7 @@ import numpy as np
 
 from .frozen import lock_arrays
 from .meshio import TriangleMesh, read_mesh
-from .scene import Scene
+from .scene import LIGHTING_MODES, Scene
 from .settings import RenderSettings
 from .tessellation import tessellate
 
@@ -30,6 +30,7 @@ class MaterialTable:
     instead of R.V). physical: (M,) bool (energy-normalised lobe times cos(theta_i)).
     two_sided: (M,) bool. names: tuple of M material names. emission: (M, 3) float64 emitted
     radiance [W m^-2 sr^-1] of the front side (area-light rectangles), or None when nothing emits.
+    lighting: (M,) int8 index into ``scene.LIGHTING_MODES`` (0 = "full"), or None: all "full".
     """
 
     names: tuple[str, ...]
@@ -41,9 +42,16 @@ class MaterialTable:
     physical: np.ndarray
     two_sided: np.ndarray
     emission: np.ndarray | None = None
+    lighting: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         lock_arrays(self)
+
+    def lighting_codes(self) -> np.ndarray:
+        """(M,) int8 lighting mode per material (index into ``LIGHTING_MODES``)."""
+        if self.lighting is None:
+            return np.zeros(len(self.names), dtype=np.int8)
+        return self.lighting
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +96,7 @@ def material_table(scene: Scene) -> MaterialTable:
         blinn=np.array([m.specular == "blinn" for m in mats]),
         physical=np.array([m.normalization == "physical" for m in mats]),
         two_sided=np.array([m.two_sided for m in mats]),
+        lighting=np.array([LIGHTING_MODES.index(m.lighting) for m in mats], dtype=np.int8),
     )
 
 
@@ -105,6 +114,7 @@ def _with_emitters(materials: MaterialTable, radiance: np.ndarray) -> MaterialTa
         physical=np.concatenate([materials.physical, np.zeros(k, bool)]),
         two_sided=np.concatenate([materials.two_sided, np.zeros(k, bool)]),
         emission=np.concatenate([old_emission, radiance]),
+        lighting=np.concatenate([materials.lighting_codes(), np.zeros(k, np.int8)]),
     )
 
 
@@ -184,7 +194,11 @@ def build_world(scene: Scene, settings: RenderSettings) -> WorldGeometry:
         p = mesh.positions @ matrix[:3, :3].T + matrix[:3, 3]
         # Normals transform with the inverse transpose; a mirroring transform flips the winding.
         normal_matrix = np.linalg.inv(matrix[:3, :3]).T
-        n = _normalize(mesh.normals @ normal_matrix.T)
+        n = mesh.normals @ normal_matrix.T
+        if not settings.prenormalised_normals:
+            # The lecture's optimisation 4 skips this: unit object normals stay unit under a rigid
+            # transform, but not under a (non-uniform) scale.
+            n = _normalize(n)
         f = mesh.faces
         if (np.linalg.det(matrix[:3, :3]) < 0) != shape.flip_normals:
             f = f[:, ::-1]

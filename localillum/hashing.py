@@ -4,7 +4,9 @@
 written as lists, NumPy scalars as Python numbers, floats by ``repr`` (the shortest text that
 reads back to the same float, which is what :mod:`json` writes), bytes by their own SHA-256. A value
 made only of JSON types hashes exactly as ``sha256(json.dumps(value, sort_keys=True))`` did, so
-keys written before this module existed stay valid.
+keys written before this module existed stay valid. A dataclass field whose metadata has
+``HASH_OMIT_DEFAULT`` set is left out while it holds its default: a field added later then keeps
+every earlier hash (and the reference caches keyed by them) valid.
 """
 
 from __future__ import annotations
@@ -18,7 +20,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["stable_hash", "canonical"]
+__all__ = ["stable_hash", "canonical", "HASH_OMIT_DEFAULT"]
+
+#: Field metadata key: omit the field from the hash while it equals its default.
+HASH_OMIT_DEFAULT = "hash_omit_default"
 
 
 def canonical(value: Any) -> Any:
@@ -43,7 +48,8 @@ def canonical(value: Any) -> Any:
     if isinstance(value, PurePath):
         return value.as_posix()
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {f.name: canonical(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(value, f.name) == f.default)}
     raise TypeError(f"stable_hash: cannot hash a value of type {type(value).__name__}")
 
 

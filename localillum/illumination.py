@@ -21,7 +21,8 @@ Conventions and decisions (tested in ``tests/localillum/test_illumination.py``):
 * Exponents: bases are clamped to 0 first, then raised to n; n = 0 gives 1 everywhere on the lit
   side (n.l > 0), including where the base clamps to 0 (GL's pow(max(dot, 0), 0) = 1; not Mesa's
   (n.l)^(n.l) quirk). The same rule holds for the Warn spot exponent inside the cutoff.
-* f_att = 1 for directional lights, 1 / (c1 + c2 d + c3 d^2) for point and spot lights, min(., 1)
+* f_att = 1 for directional lights, 1 / (c1 + c2 d + c3 d^2) for point and spot lights (or the
+  lecture's general 1 / (a d^n + b) where ``light.attenuation_power`` is set), min(., 1)
   when ``light.clamp``. The denominator is floored at 1e-30 so that f_att <= 1e30 (reached only
   with tiny attenuation coefficients; physical 1/d^2 at d >= ``min_distance`` stays exact).
 * A light closer to the point than ``min_distance`` (default 1e-12 scene units, e.g. the light
@@ -41,7 +42,10 @@ Conventions and decisions (tested in ``tests/localillum/test_illumination.py``):
 Lecture optimisations that are real in NumPy: specular terms are evaluated only at the lit points
 of materials with k_s != 0; with a non-local viewer (``v_constant``) and a directional light the
 half vector h is computed once; grey lights accumulate scalar weights (one multiply per point, not
-three); a single-material batch uses broadcast coefficients instead of per-point gathers. All
+three); a spot's in-cone test runs first and the rest of its terms only inside the cone; a
+single-material batch uses broadcast coefficients instead of per-point gathers. The first four can
+be switched off (``light_constants``, ``skip_zero_specular``) to measure what they save; the
+image stays the same (bit for bit, except h: to 1e-12). All
 arithmetic is float64 and deterministic: points are evaluated in chunks (``chunk_size``) so that
 temporaries stay in cache, vectors are handled as three component arrays (NumPy is slow on a
 trailing axis of length 3), and dot products are summed in a fixed order (no BLAS), so a point's
@@ -66,6 +70,7 @@ __all__ = ["illuminate", "depth_cue", "SPOT_FALLOFFS", "attenuation", "SPECULAR_
 _ATTENUATION_FLOOR = 1e-30
 # |l + v| below which the half vector is undefined (l = -v); n.h is then taken as 0.
 _HALF_VECTOR_EPS = 1e-12
+_TERMS = ("all", "ambient_diffuse", "specular")
 
 
 def _warn_falloff(cos_theta: np.ndarray, light: Light) -> np.ndarray:
@@ -114,10 +119,18 @@ def attenuation(d: np.ndarray, light: Light, d_squared: np.ndarray | None = None
     1 / (c1 + c2 d + c3 d^2), min(., 1) when ``light.clamp``; the denominator is floored at 1e-30
     (f_att <= 1e30). ``d_squared`` and ``inv_d`` (1/d) may pass what the caller already has;
     with (c1, c2, c3) = (0, 0, 1) f_att is then inv_d^2 (0 where the caller set inv_d = 0).
+    With ``light.attenuation_power`` = (a, n, b) it is the lecture's 1 / (a d^n + b) instead.
     """
     c1, c2, c3 = (float(c) for c in light.attenuation)
     d2 = d * d if d_squared is None else d_squared
-    if (c1, c2, c3) == (0.0, 0.0, 1.0) and inv_d is not None:
+    if light.attenuation_power is not None:
+        a, exponent, b = light.attenuation_power
+        denominator = d2.copy() if exponent == 2.0 else _power(np.array(d, dtype=np.float64), exponent)
+        denominator *= a
+        denominator += b
+        np.maximum(denominator, _ATTENUATION_FLOOR, out=denominator)
+        f_att = np.reciprocal(denominator, out=denominator)
+    elif (c1, c2, c3) == (0.0, 0.0, 1.0) and inv_d is not None:
         # The physical inverse square law: a multiply instead of a division.
         f_att = inv_d * inv_d
     else:
@@ -220,7 +233,8 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
                ambient: np.ndarray, *, two_sided_flip: np.ndarray | None = None,
                v_constant: np.ndarray | None = None, min_distance: float = 1e-12,
                chunk_size: int = 16384, check_finite: bool = True,
-               visibility: np.ndarray | None = None) -> np.ndarray:
+               visibility: np.ndarray | None = None, light_constants: bool = True,
+               skip_zero_specular: bool = True, terms: str = "all") -> np.ndarray:
     """Reflected radiance of the local illumination model at N points.
 
     p_world: (N, 3) float64 world positions, scene units.
@@ -246,6 +260,11 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
     visibility: optional (N, len(lights)) float64 in [0, 1]: the fraction of each light that
         reaches each point (shadows, ``localillum.shadows``); it scales both the diffuse and the
         specular term of that light. None: every light reaches every point (the local model).
+    light_constants: the lecture's optimisation 2 (directional l and h once, grey lights in one
+        channel, the spot in-cone early out); False evaluates them per point (same result).
+    skip_zero_specular: optimisation 7, no specular work for k_s = 0; False evaluates it anyway.
+    terms: "all", "ambient_diffuse" (no specular: the view-independent part, optimisation 8) or
+        "specular" (only the view-dependent specular term).
 
     Returns L: (N, 3) float64 linear RGB radiance (C-contiguous), finite and >= 0.
     """
@@ -299,7 +318,11 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
         if vis.shape != (count, len(lights)):
             raise ValueError(f"illuminate: visibility must have shape ({count}, {len(lights)}), "
                              f"got {vis.shape}")
+    if terms not in _TERMS:
+        raise ValueError(f"illuminate: terms must be one of {', '.join(_TERMS)}, got {terms!r}")
     table = _material_arrays(materials)
+    if not skip_zero_specular:
+        table["has_specular"] = np.ones_like(table["has_specular"])
     if count == 0:
         return np.zeros((0, 3))
     lo, hi = int(mid.min()), int(mid.max())
@@ -320,14 +343,19 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
         table=table,
         uniform=uniform,
         lights=tuple(_prepare_light(light) for light in lights),
-        grey=all(light.is_grey for light in lights),
-        specular=specular_present.size > 0 and len(lights) > 0,
+        grey=light_constants and all(light.is_grey for light in lights),
+        specular=specular_present.size > 0 and len(lights) > 0 and terms != "ambient_diffuse",
         blinn=bool(table["blinn"][specular_present].any()),
         phong=bool((~table["blinn"][specular_present]).any()),
         v_constant=None if v_const is None else tuple(float(c) for c in v_const),
         min_distance=float(min_distance),
         exponents=tuple(float(e) for e in np.unique(table["shininess"][specular_present])),
+        light_constants=light_constants,
+        diffuse=terms != "specular",
     )
+    if terms == "specular" and not plan.specular:
+        # Nothing view-dependent to add (optimisation 8 with k_s = 0): skip the light loop.
+        return np.zeros((count, 3))
     radiance = np.empty((count, 3))
     for start in range(0, count, chunk_size):
         stop = min(start + chunk_size, count)
@@ -352,6 +380,8 @@ class _Plan:
     v_constant: tuple[float, float, float] | None
     min_distance: float
     exponents: tuple[float, ...]  # distinct shininess values of the specular materials present
+    light_constants: bool  # optimisation 2 on (see illuminate)
+    diffuse: bool  # ambient and diffuse terms wanted (terms != "specular")
 
 
 @dataclass(frozen=True)
@@ -414,9 +444,18 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
     for index, prepared in enumerate(plan.lights):
         light = prepared.light
         scale = float(prepared.intensity[0]) if plan.grey else prepared.intensity
-        if prepared.l_dir is not None:
+        if prepared.l_dir is not None and plan.light_constants:
             n_dot_l = _dot3(n_c, prepared.l_dir)
             weight = inv_d = to_light = None
+        elif prepared.l_dir is not None:
+            # Without optimisation 2: the direction normalised again at every point.
+            assert light.direction is not None
+            minus = tuple(np.full(count, -float(c)) for c in light.direction)
+            length = np.sqrt(_dot3(minus, minus))
+            to_light = tuple(c / length for c in minus)
+            inv_d = np.ones(count)
+            n_dot_l = _dot3(n_c, to_light)
+            weight = None
         else:
             to_light = tuple(prepared.position[i] - p_c[i] for i in range(3))
             d2 = _dot3(to_light, to_light)
@@ -424,10 +463,14 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
             # inv_d = 0 for a light closer than min_distance makes n.l = 0: no contribution.
             inv_d = np.zeros(count)
             np.divide(1.0, d, out=inv_d, where=d >= plan.min_distance)
-            n_dot_l = _dot3(n_c, to_light)
-            n_dot_l *= inv_d
-            weight = attenuation(d, light, d2, inv_d)
-            if prepared.minus_axis is not None:
+            early_out = prepared.minus_axis is not None and plan.light_constants and light.cutoff < 180.0
+            if early_out:
+                n_dot_l, weight = _spot_in_cone(prepared, n_c, to_light, d, d2, inv_d)
+            else:
+                n_dot_l = _dot3(n_c, to_light)
+                n_dot_l *= inv_d
+                weight = attenuation(d, light, d2, inv_d)
+            if prepared.minus_axis is not None and not early_out:
                 cos_theta = _dot3(to_light, prepared.minus_axis)
                 cos_theta *= inv_d
                 weight *= SPOT_FALLOFFS[light.falloff](cos_theta, light)
@@ -439,10 +482,11 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         if vis is not None:
             # Shadows: the light's share that reaches the point scales diffuse and specular.
             weight = vis[:, index].copy() if weight is None else weight * vis[:, index]
-        lambert = np.maximum(n_dot_l, 0.0)
-        if weight is not None:
-            lambert *= weight
-        _accumulate(sums, "diffuse", lambert, scale, count, plan.grey)
+        if plan.diffuse:
+            lambert = np.maximum(n_dot_l, 0.0)
+            if weight is not None:
+                lambert *= weight
+            _accumulate(sums, "diffuse", lambert, scale, count, plan.grey)
 
         if not plan.specular:
             continue
@@ -461,6 +505,7 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         nl = pick(n_dot_l)
         nv = pick(n_dot_v)
         if to_light is None:
+            assert prepared.l_dir is not None
             # A scalar for a directional light and a non-local viewer.
             l_dot_v = (_dot3(prepared.l_dir, plan.v_constant) if v is None
                        else _dot3(tuple(pick(c) for c in v_c), prepared.l_dir))
@@ -519,13 +564,38 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
     column = np.empty(count)
     for channel in range(3):
         column.fill(0.0)
-        column += per_point("k_a I_a", channel=channel)
+        if plan.diffuse:
+            column += per_point("k_a I_a", channel=channel)
         for key, coefficient in (("diffuse", "k_d"), ("specular", "k_s")):
             total = sums[key]
             if total is not None:
                 column += per_point(coefficient, channel=channel) * (total if plan.grey
                                                                      else total[channel])
         out[:, channel] = column
+
+
+def _spot_in_cone(prepared: "_PreparedLight", n_c: tuple, to_light: tuple, d: np.ndarray,
+                  d2: np.ndarray, inv_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n.l, f_att * spot) of a spot light, both 0 outside its cone: the lecture's in-cone test
+    first, then attenuation, n.l and falloff only at the points inside (optimisation 2)."""
+    light = prepared.light
+    assert prepared.minus_axis is not None
+    cos_theta = _dot3(to_light, prepared.minus_axis)
+    cos_theta *= inv_d
+    if light.falloff == "linear":
+        inside = np.flatnonzero(cos_theta > math.cos(math.radians(light.cutoff)))
+    else:
+        inside = np.flatnonzero(cos_theta >= math.cos(math.radians(light.cutoff)))
+    n_dot_l = np.zeros(d.shape[0])
+    weight = np.zeros(d.shape[0])
+    if inside.size:
+        nl = _dot3(tuple(c[inside] for c in n_c), tuple(c[inside] for c in to_light))
+        nl *= inv_d[inside]
+        n_dot_l[inside] = nl
+        w = attenuation(d[inside], light, d2[inside], inv_d[inside])
+        w *= SPOT_FALLOFFS[light.falloff](cos_theta[inside], light)
+        weight[inside] = w
+    return n_dot_l, weight
 
 
 def _accumulate(sums: dict, key: str, weight: np.ndarray, scale: float | np.ndarray, count: int,
@@ -593,7 +663,8 @@ def _check_light(index: int, light: Light) -> None:
 
 
 def depth_cue(L: np.ndarray, depth: np.ndarray, cue: DepthCue) -> np.ndarray:
-    """The lecture's depth cueing I' = s0 I + (1 - s0) I_b.
+    """The lecture's depth cueing I' = s0 I + (1 - s0) I_b, s0 linear in depth or, with
+    ``cue.power`` = (a, n, b), the lecture's general s0 = min(1, 1 / (a d^n + b)).
 
     L: (..., 3) float64 linear RGB radiance. depth: (...) float64 view depth (distance along the
     view axis, scene units; +inf allowed, e.g. for background). cue: s0 goes linearly from
@@ -608,9 +679,16 @@ def depth_cue(L: np.ndarray, depth: np.ndarray, cue: DepthCue) -> np.ndarray:
                          f"{depth.shape}")
     if np.isnan(depth).any():
         raise ValueError("depth_cue: depth contains NaN")
+    colour = np.asarray(cue.colour, dtype=np.float64)
+    if cue.power is not None:
+        # The lecture's "fog = I/(a d^n + b)": s0 = min(1, 1/(a d^n + b)).
+        a, exponent, b = cue.power
+        with np.errstate(over="ignore"):
+            denominator = a * _power(np.maximum(depth, 0.0), exponent) + b
+        s0 = np.minimum(1.0, 1.0 / np.maximum(denominator, _ATTENUATION_FLOOR))
+        return s0[..., None] * L + (1.0 - s0)[..., None] * colour
     if not cue.back > cue.front:
         raise ValueError(f"depth_cue: expected back > front, got front {cue.front}, back {cue.back}")
     t = np.clip((depth - cue.front) / (cue.back - cue.front), 0.0, 1.0)
     s0 = cue.s_front + (cue.s_back - cue.s_front) * t
-    colour = np.asarray(cue.colour, dtype=np.float64)
     return s0[..., None] * L + (1.0 - s0)[..., None] * colour

@@ -16,10 +16,11 @@ from .framebuffer import FrameBuffer, box_downsample
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .rasterizer import rasterize
-from .scene import Camera, Scene
+from .scene import LIGHTING_MODES, Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
 from .shadows import build_shadowing
+from .static_lighting import StaticLighting, precompute_static_lighting
 
 __all__ = ["Image", "render"]
 
@@ -67,11 +68,16 @@ class _Clock:
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
-           world: WorldGeometry | None = None) -> Image:
+           world: WorldGeometry | None = None, static: StaticLighting | None = None) -> Image:
     """Render ``scene`` with the empirical pipeline.
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
     must have been built with the same tessellation/normal settings).
+    static: precomputed static lighting (the lecture's optimisation 8,
+    :func:`~localillum.static_lighting.precompute_static_lighting` of this scene and settings; the
+    camera may differ): its world is used (stage 1 is skipped), ambient + diffuse come from its
+    vertex colours and only the view-dependent specular term is evaluated per frame; its vertex
+    visibility replaces the per-frame shadow pass. None: full lighting per frame.
     With ``settings.samples_per_pixel`` = n^2 > 1 the pipeline runs on the n x n stratified
     sample grid of each pixel (the pixel centres of an (n H, n W) frame of the same camera) and
     :func:`~localillum.framebuffer.box_downsample` box-filters the radiance and keeps the sample
@@ -79,6 +85,11 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     """
     settings = settings or RenderSettings()
     clock = _Clock()
+    if static is not None:
+        static.check(scene, settings)
+        if world is not None and world is not static.world:
+            raise ValueError("render: pass either world or static (which carries its world), not both")
+        world = static.world
     # 1. extract polygons from the scene database, transform to world coordinates
     world = world if world is not None else build_world(scene, settings)
     clock.lap("database")
@@ -86,7 +97,7 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     camera = scene.camera
     if n > 1:
         camera = dataclasses.replace(camera, width=camera.width * n, height=camera.height * n)
-    arrays = _render_frame(scene, camera, settings, world, clock)
+    arrays = _render_frame(scene, camera, settings, world, clock, static)
     if n > 1:
         arrays = box_downsample(arrays, n)
         clock.lap("downsample")
@@ -95,7 +106,7 @@ def render(scene: Scene, settings: RenderSettings | None = None,
 
 
 def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
-                  clock: _Clock) -> dict[str, np.ndarray]:
+                  clock: _Clock, static: StaticLighting | None = None) -> dict[str, np.ndarray]:
     """Stages 2-6 for one camera (one sample per pixel): the dense (H, W, ...) buffers."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
@@ -121,12 +132,25 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     clock.lap("output")
     # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
     lights = expand_lights(scene, settings)
-    shadowing = build_shadowing(world, lights, settings, np.unique(fragments.face))
-    clock.lap("shadows")
+    visible = np.unique(fragments.face)
+    if static is None:
+        shadowing = build_shadowing(world, lights, settings, visible)
+        clock.lap("shadows")
+    else:
+        shadowing = None  # the static lighting stored its vertex visibility once
+    # 6.3b the lecture's optimisation 1: colours of "baked" materials computed at their vertices
+    bake = static
+    if bake is None and np.any(world.materials.lighting_codes() == LIGHTING_MODES.index("baked")):
+        baked_faces = visible[world.materials.lighting_codes()[world.face_material[visible]]
+                              == LIGHTING_MODES.index("baked")]
+        # Shadow maps are view-bound: baked colours take the vertex visibility instead.
+        bake_settings = settings if settings.shadows != "map" else settings.replace(shadows="vertex")
+        bake = precompute_static_lighting(scene, bake_settings, world, np.unique(world.faces[baked_faces]))
+        clock.lap("bake")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
     context = ShadingContext(world, lights, scene.ambient, eye, -camera.forward, front, settings,
-                             world_from_raster(camera), camera.width, shadowing)
+                             world_from_raster(camera), camera.width, shadowing, static, bake)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

@@ -34,7 +34,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .frozen import read_only
-from .hashing import stable_hash
+from .hashing import HASH_OMIT_DEFAULT, stable_hash
 
 __all__ = [
     "SceneError",
@@ -46,7 +46,17 @@ __all__ = [
     "Scene",
     "freeze_table",
     "thaw_table",
+    "LIGHTING_MODES",
 ]
+
+#: Per-material lighting (the lecture's optimisation 1, "is lighting needed?"): "full" (the local
+#: model), "unlit" (the material's colour k_d drawn as radiance, no lighting at all), "baked"
+#: (ambient + diffuse computed once at the vertices and interpolated: colours at the vertices),
+#: "ambient" (k_a I_a only).
+LIGHTING_MODES = ("full", "unlit", "baked", "ambient")
+
+# A field added after the scene hashes were first written: hashed only when not at its default.
+_NEW_FIELD = {HASH_OMIT_DEFAULT: True}
 
 
 class SceneError(ValueError):
@@ -180,6 +190,7 @@ class Material(_Value):
     k_s (.)^n with no cos(theta_i); "physical" = the energy-normalised BRDF times cos(theta_i)
     (modified Phong of Lafortune & Willems: k_s (n+2)/2 (R.V)^n (N.L); Blinn-Phong: k_s (n+8)/8
     (N.H)^n (N.L)), which is what the Mitsuba side renders exactly.
+    lighting: one of :data:`LIGHTING_MODES` (how the rasterizer lights it; the reference ignores it).
     """
 
     name: str
@@ -190,6 +201,7 @@ class Material(_Value):
     specular: str = "phong"
     normalization: str = "classic"
     two_sided: bool = False
+    lighting: str = field(default="full", metadata=_NEW_FIELD)
 
     _hash_fields = ("name", "shininess")
 
@@ -210,6 +222,8 @@ class Light(_Value):
     world_from_object: (4, 4) float64 placement of an area light's canonical rectangle [-1, 1]^2, normal +z.
     normal: (3,) unit world normal of an area light, or of one point sample of it (then the
     point emits I_p * max(0, normal . (-l)): a cosine lobe, front side only); None otherwise.
+    attenuation_power: (a, n, b) of the lecture's general falloff f_att = 1/(a d^n + b), replacing
+    ``attenuation`` (point and spot lights); None: the polynomial ``attenuation``.
     """
 
     kind: str
@@ -224,12 +238,16 @@ class Light(_Value):
     beam_width: float = 0.0
     world_from_object: np.ndarray | None = None
     normal: np.ndarray | None = None
+    attenuation_power: tuple[float, float, float] | None = field(default=None, metadata=_NEW_FIELD)
 
     _hash_fields = ("kind",)
 
     def __post_init__(self) -> None:
         _freeze_arrays(self, "intensity", "position", "direction", "world_from_object", "normal")
         object.__setattr__(self, "attenuation", tuple(float(c) for c in self.attenuation))
+        if self.attenuation_power is not None:
+            power = tuple(float(c) for c in self.attenuation_power)
+            object.__setattr__(self, "attenuation_power", power)
 
     @property
     def is_grey(self) -> bool:
@@ -270,6 +288,8 @@ class DepthCue(_Value):
 
     s0 goes linearly from ``s_front`` at view depth ``front`` to ``s_back`` at ``back`` (scene
     units along the view axis) and is held constant outside; ``colour`` is I_b (3,) linear RGB.
+    power: (a, n, b) of the lecture's "fog = I/(a d^n + b)": then s0 = min(1, 1/(a d^n + b)) at view
+    depth d instead of the linear ramp (front, back, s_front, s_back are not used); None: linear.
     """
 
     front: float
@@ -277,6 +297,7 @@ class DepthCue(_Value):
     s_front: float = 1.0
     s_back: float = 0.0
     colour: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    power: tuple[float, float, float] | None = field(default=None, metadata=_NEW_FIELD)
 
     _hash_fields = ("front", "back")
 

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from .meshio import MeshError, read_mesh
-from .scene import Camera, DepthCue, Light, Material, Scene, SceneError, Shape, thaw_table
+from .scene import (LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, SceneError, Shape,
+                    thaw_table)
 from .tables import TableReader
 from .transforms import transform_from_ops
 
@@ -114,11 +115,13 @@ def _parse_materials(source: str, table: Any) -> dict[str, Material]:
         specular = r.string("specular", "phong", SPECULAR_MODELS)
         normalization = r.string("normalization", "classic", NORMALIZATIONS)
         two_sided = r.boolean("two_sided", False)
+        lighting = r.string("lighting", "full", LIGHTING_MODES)
         r.finish()
         if normalization == "physical" and np.any(k_d + k_s > 1.0 + 1e-9):
             raise r.error("k_s", "expected k_d + k_s <= 1 per channel for a physical (energy "
                           f"conserving) material, got k_d + k_s = {(k_d + k_s).tolist()}")
-        materials[name] = Material(name, k_a, k_d, k_s, shininess, specular, normalization, two_sided)
+        materials[name] = Material(name, k_a, k_d, k_s, shininess, specular, normalization, two_sided,
+                                  lighting)
     return materials
 
 
@@ -194,6 +197,11 @@ def _parse_light(source: str, path: str, table: Any) -> Light:
         attenuation = r.vector("attenuation", [0.0, 0.0, 1.0], minimum=0.0, nonzero=True)
         fields["attenuation"] = tuple(float(a) for a in attenuation)
         fields["clamp"] = r.boolean("clamp", False)
+        if r.has("attenuation_power"):
+            if r.has("attenuation"):
+                raise r.error("attenuation_power", "expected either 'attenuation' or "
+                              "'attenuation_power', not both")
+            fields["attenuation_power"] = _power_law(r, "attenuation_power")
     if kind == "spot":
         if r.has("direction") == r.has("target"):
             raise r.error("direction", "expected exactly one of 'direction' or 'target' for a spot")
@@ -216,8 +224,26 @@ def _parse_light(source: str, path: str, table: Any) -> Light:
     return Light(**fields)
 
 
+def _power_law(r: TableReader, name: str) -> tuple[float, float, float]:
+    """The lecture's I/(a d^n + b): a table {a, n, b} (defaults 1, 2, 0), a >= 0, b >= 0, not both 0."""
+    law = TableReader(r.source, r.key(name), r.get(name))
+    a = law.number("a", 1.0, minimum=0.0)
+    n = law.number("n", 2.0, minimum=0.0, maximum=16.0)
+    b = law.number("b", 0.0, minimum=0.0)
+    law.finish()
+    if a == 0.0 and b == 0.0:
+        raise law.error("b", "expected a > 0 or b > 0 (1/(a d^n + b) would be infinite)")
+    return a, n, b
+
+
 def _parse_depth_cue(source: str, table: Any) -> DepthCue:
     r = TableReader(source, "depth_cue", table)
+    mode = r.string("mode", "linear", ("linear", "power"))
+    if mode == "power":
+        power = _power_law(r, "power")
+        colour = r.vector("colour", [0.0, 0.0, 0.0], allow_scalar=True, minimum=0.0)
+        r.finish()
+        return DepthCue(0.0, 1.0, colour=colour, power=power)
     front = r.number("front", required=True, minimum=0.0)
     back = r.number("back", required=True, minimum=0.0)
     s_front = r.number("s_front", 1.0, minimum=0.0, maximum=1.0)
@@ -250,7 +276,8 @@ def scene_table(scene: Scene) -> dict[str, Any]:
                    "height": cam.height, "near": cam.near, "far": cam.far},
         "materials": {name: {"k_a": vec(m.k_a), "k_d": vec(m.k_d), "k_s": vec(m.k_s),
                              "shininess": m.shininess, "specular": m.specular,
-                             "normalization": m.normalization, "two_sided": m.two_sided}
+                             "normalization": m.normalization, "two_sided": m.two_sided,
+                             "lighting": m.lighting}
                       for name, m in scene.materials.items()},
         "shapes": [], "lights": [],
     }
@@ -279,8 +306,11 @@ def scene_table(scene: Scene) -> dict[str, Any]:
             entry["direction"] = vec(light.direction)
         if light.kind in ("point", "spot"):
             assert light.position is not None
-            entry.update(position=vec(light.position), attenuation=list(light.attenuation),
-                         clamp=light.clamp)
+            entry.update(position=vec(light.position), clamp=light.clamp)
+            if light.attenuation_power is None:
+                entry["attenuation"] = list(light.attenuation)
+            else:
+                entry["attenuation_power"] = dict(zip("anb", light.attenuation_power, strict=True))
         if light.kind == "spot":
             entry.update(cutoff=light.cutoff, falloff=light.falloff, beam_width=light.beam_width)
             if light.falloff == "warn":
@@ -288,8 +318,10 @@ def scene_table(scene: Scene) -> dict[str, Any]:
         table["lights"].append(entry)
     if scene.depth_cue is not None:
         cue = scene.depth_cue
-        table["depth_cue"] = {"front": cue.front, "back": cue.back, "s_front": cue.s_front,
-                              "s_back": cue.s_back, "colour": vec(cue.colour)}
+        table["depth_cue"] = ({"front": cue.front, "back": cue.back, "s_front": cue.s_front,
+                               "s_back": cue.s_back, "colour": vec(cue.colour)} if cue.power is None
+                              else {"mode": "power", "power": dict(zip("anb", cue.power, strict=True)),
+                                    "colour": vec(cue.colour)})
     if scene.study_table:
         table["study"] = thaw_table(scene.study_table)
     return table

@@ -50,6 +50,17 @@ class RenderSettings:
     shadow_bias_constant, shadow_bias_slope: depth bias in texels at the receiver,
         texel * (constant + slope * tan(theta)), theta the angle between face normal and light.
     shadow_pcf: percentage-closer filtering kernel size k (odd; k x k bilinear taps; 1 = one).
+
+    The lecture's lighting optimisations (``docs/optimisations.md``; the ones that keep the image
+    are on by default, the ones that change it off):
+    light_constants: (2) directional l and, with a non-local viewer, Blinn's h once per light
+        and scene; grey lights as one channel; the spot in-cone test as an early out. Off: l, h
+        per point, three channels, the spot falloff evaluated everywhere (same image; h to 1e-12).
+    skip_zero_specular: (7) no specular term for materials with k_s = 0 (same image).
+    prenormalised_normals: (4) skip renormalising vertex normals after the world transform
+        (right only for rigid transforms: a scaled model gets non-unit normals).
+    one_sided_lighting: (6) back-facing points get the ambient term only (no light loop, no second
+        Gouraud pass for flipped corners): wrong where the back of an open mesh is seen.
     """
 
     shading: str = "phong"
@@ -69,6 +80,10 @@ class RenderSettings:
     shadow_bias_constant: float = 1.0
     shadow_bias_slope: float = 1.0
     shadow_pcf: int = 3
+    light_constants: bool = True
+    skip_zero_specular: bool = True
+    prenormalised_normals: bool = False
+    one_sided_lighting: bool = False
 
     def __post_init__(self) -> None:
         checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
@@ -97,6 +112,11 @@ class RenderSettings:
                 raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
         if not isinstance(self.shadow_pcf, int) or self.shadow_pcf < 1 or self.shadow_pcf % 2 == 0:
             raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
+        for name in ("light_constants", "skip_zero_specular", "prenormalised_normals",
+                     "one_sided_lighting"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"RenderSettings.{name}: expected true or false, "
+                                 f"got {getattr(self, name)!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
 

@@ -10,6 +10,13 @@
 
 Faces of two-sided materials seen from behind are lit with the flipped normal (OpenGL's two-sided
 lighting); one-sided faces seen from behind (only visible with culling off) keep their normal.
+
+The lecture's lighting optimisations that act here (``docs/optimisations.md``): per-material
+``lighting`` (1: "unlit" draws k_d, "ambient" k_a I_a, "baked" interpolates colours computed once
+at the vertices, all without the light loop); ``one_sided_lighting`` (6: back-facing points get
+k_a I_a only, and Gouraud skips its second pass for flipped corners); precomputed static lighting
+(8: ``context.static``: ambient + diffuse interpolated from the vertices, only the specular term
+evaluated per frame).
 Each shader works in chunks of fragments and hands every chunk's radiance and normals to the
 :class:`~localillum.framebuffer.FrameBuffer` at once (output fused into shading); empty pixels
 keep the background the frame buffer was allocated with.
@@ -35,6 +42,7 @@ from .rasterizer import Fragments
 from .scene import Light
 from .settings import RenderSettings
 from .shadows import Shadowing
+from .static_lighting import StaticLighting
 
 __all__ = ["ShadingContext", "SHADING", "shade"]
 
@@ -53,6 +61,8 @@ class ShadingContext:
         interpolation, cheaper than interpolating positions).
     width: image width in pixels (to turn flat pixel indices into raster positions).
     shadowing: per-light visibility (``settings.shadows``), or None: no shadows.
+    static: precomputed ambient + diffuse at the vertices (optimisation 8), or None.
+    bake: the vertex colours of "baked" materials (a :class:`StaticLighting`), or None.
     """
 
     world: WorldGeometry
@@ -65,6 +75,8 @@ class ShadingContext:
     world_from_raster: np.ndarray
     width: int
     shadowing: Shadowing | None = None
+    static: StaticLighting | None = None
+    bake: StaticLighting | None = None
 
 
 def _normalize(vectors: np.ndarray) -> np.ndarray:
@@ -90,15 +102,74 @@ def _flip(faces: np.ndarray, context: ShadingContext) -> np.ndarray:
     return context.world.materials.two_sided[mats] & ~context.front_facing[faces]
 
 
+# Lighting mode codes (index into scene.LIGHTING_MODES).
+_FULL, _UNLIT, _BAKED, _AMBIENT = range(4)
+
+
+def _static_colour(source: StaticLighting | None, corners: np.ndarray, bary: np.ndarray,
+                   flip: np.ndarray) -> np.ndarray | None:
+    """Stored ambient + diffuse interpolated at points with corner vertices (N, 3) and weights
+    (N, 3); the back-side colours where ``flip``."""
+    if source is None:
+        return None
+    colour = _interpolate(source.front, corners, bary)
+    if source.back is not None and flip.any():
+        colour[flip] = _interpolate(source.back, corners[flip], bary[flip])
+    return colour
+
+
 def _light(p: np.ndarray, n: np.ndarray, face: np.ndarray, context: ShadingContext,
-           flip: np.ndarray) -> np.ndarray:
+           flip: np.ndarray, stored: np.ndarray | None = None, baked: np.ndarray | None = None,
+           ambient_only: np.ndarray | None = None,
+           visibility: np.ndarray | None = None) -> np.ndarray:
+    """(N, 3) radiance at N points on world faces ``face``.
+
+    stored: (N, 3) ambient + diffuse from ``context.static`` (then only specular is evaluated);
+    baked: (N, 3) colours of "baked" materials; ambient_only: (N,) bool points lit by k_a I_a
+    only (one-sided lighting of back faces); visibility: (N, L) shadows to use instead of
+    ``context.shadowing`` (precomputed). None: not used.
+    """
+    world = context.world
+    mats = world.face_material[face]
+    codes = world.materials.lighting_codes()[mats]
+    full = codes == _FULL
+    if ambient_only is not None:
+        full &= ~ambient_only
+    if full.all():
+        return _illuminate_full(p, n, face, mats, context, flip, stored, visibility)
+    out = np.empty(p.shape)
+    table = world.materials
+    rest = ~full
+    out[rest] = table.k_a[mats[rest]] * context.ambient
+    unlit = codes == _UNLIT
+    out[unlit] = table.k_d[mats[unlit]]
+    is_baked = codes == _BAKED
+    if is_baked.any():
+        assert baked is not None
+        out[is_baked] = baked[is_baked]
+    if full.any():
+        pick = np.flatnonzero(full)
+        out[pick] = _illuminate_full(p[pick], n[pick], face[pick], mats[pick], context, flip[pick],
+                                     None if stored is None else stored[pick],
+                                     None if visibility is None else visibility[pick])
+    return out
+
+
+def _illuminate_full(p: np.ndarray, n: np.ndarray, face: np.ndarray, mats: np.ndarray,
+                     context: ShadingContext, flip: np.ndarray, stored: np.ndarray | None,
+                     visibility: np.ndarray | None) -> np.ndarray:
+    settings = context.settings
     v, v_constant = _view_vectors(p, context)
-    mats = context.world.face_material[face]
-    shadowing = context.shadowing
-    visibility = None if shadowing is None else shadowing.visibility(p, face)
-    return illuminate(p, n, v, mats, context.world.materials, context.lights, context.ambient,
-                      two_sided_flip=flip, v_constant=v_constant, check_finite=False,
-                      visibility=visibility)
+    if visibility is None and context.shadowing is not None:
+        visibility = context.shadowing.visibility(p, face)
+    L = illuminate(p, n, v, mats, context.world.materials, context.lights, context.ambient,
+                   two_sided_flip=flip, v_constant=v_constant, check_finite=False,
+                   visibility=visibility, light_constants=settings.light_constants,
+                   skip_zero_specular=settings.skip_zero_specular,
+                   terms="all" if stored is None else "specular")
+    if stored is not None:
+        L += stored
+    return L
 
 
 def _interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
@@ -166,7 +237,12 @@ def shade_flat(fragments: Fragments, context: ShadingContext, target: FrameBuffe
         vertex = corners[:, 0 if where == "first" else 2]
         p, n = world.p_world[vertex], world.n_world[vertex]
     flip = _flip(unique_faces, context)
-    colour = _light(p, n, unique_faces, context, flip)
+    third = np.full(corners.shape, 1.0 / 3.0)
+    stored = _static_colour(context.static, corners, third, flip)
+    baked = _static_colour(context.bake, corners, third, flip)
+    ambient_only = ~context.front_facing[unique_faces] if context.settings.one_sided_lighting else None
+    colour = _light(p, n, unique_faces, context, flip, stored, baked, ambient_only,
+                    _stored_visibility(context, corners, third))
     n_face = np.where(flip[:, None], -n, n) if context.settings.aovs else None
 
     def work(part: slice) -> None:
@@ -176,26 +252,59 @@ def shade_flat(fragments: Fragments, context: ShadingContext, target: FrameBuffe
     for_chunks(face.size, work, context.settings.threads)
 
 
+def _stored_visibility(context: ShadingContext, corners: np.ndarray,
+                       bary: np.ndarray) -> np.ndarray | None:
+    """Vertex shadows stored with the static lighting, interpolated (N, L); None if there are none."""
+    static = context.static
+    if static is None or static.visibility is None:
+        return None
+    stored: np.ndarray = np.einsum("pk,pkl->pl", bary, static.visibility[corners])
+    return stored
+
+
+def _vertex_light(vertices: np.ndarray, faces: np.ndarray, context: ShadingContext,
+                  flip: bool) -> np.ndarray:
+    """(K, 3) radiance at world vertices (K,) owned by world faces (K,), flipped normals if ``flip``."""
+    world = context.world
+    flips = np.full(vertices.shape[0], flip)
+    stored = baked = visibility = None
+    if context.static is not None:
+        source = context.static.back if flip and context.static.back is not None else context.static.front
+        stored = source[vertices]
+        if context.static.visibility is not None:
+            visibility = context.static.visibility[vertices]
+    if context.bake is not None:
+        bake = context.bake.back if flip and context.bake.back is not None else context.bake.front
+        baked = bake[vertices]
+    return _light(world.p_world[vertices], world.n_world[vertices], faces, context, flips, stored,
+                  baked, None, visibility)
+
+
 def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
     face, bary = fragments.face, fragments.bary
     world = context.world
     unique_faces, inverse = _unique(face, world.faces.shape[0])
     corners = world.faces[unique_faces]  # (Fu, 3)
     # Light each vertex once; corners of back-facing two-sided faces again with flipped normals.
-    vertices, vertex_inverse = _unique(corners.reshape(-1), world.p_world.shape[0])
-    vertex_inverse = vertex_inverse.reshape(corners.shape)
+    one_sided = context.settings.one_sided_lighting
+    back_faces = ~context.front_facing[unique_faces] if one_sided else np.zeros(unique_faces.shape, bool)
+    # One-sided lighting lights only the vertices of front faces; back faces get k_a I_a.
+    lit_corners = corners[~back_faces] if one_sided else corners
+    vertices, vertex_inverse = _unique(lit_corners.reshape(-1), world.p_world.shape[0])
     owner = np.zeros(vertices.shape[0], dtype=np.int64)
-    owner[vertex_inverse.ravel()] = np.repeat(unique_faces, 3)
-    vertex_colour = _light(world.p_world[vertices], world.n_world[vertices], owner, context,
-                           np.zeros(vertices.shape[0], dtype=bool))
-    corner_colour = vertex_colour[vertex_inverse]  # (Fu, 3, 3)
-    flip = _flip(unique_faces, context)
+    owner[vertex_inverse] = np.repeat(unique_faces[~back_faces] if one_sided else unique_faces, 3)
+    vertex_colour = _vertex_light(vertices, owner, context, False)
+    corner_colour = np.empty(corners.shape + (3,))
+    corner_colour[~back_faces] = vertex_colour[vertex_inverse.reshape(-1, 3)]
+    if back_faces.any():
+        mats = world.face_material[unique_faces[back_faces]]
+        corner_colour[back_faces] = (world.materials.k_a[mats] * context.ambient)[:, None, :]
+    flip = _flip(unique_faces, context) & ~back_faces
     if np.any(flip):
         flipped_corners = corners[flip].reshape(-1)
         flipped_faces = np.repeat(unique_faces[flip], 3)
-        corner_colour[flip] = _light(world.p_world[flipped_corners], world.n_world[flipped_corners],
-                                     flipped_faces, context,
-                                     np.ones(flipped_corners.size, dtype=bool)).reshape(-1, 3, 3)
+        corner_colour[flip] = _vertex_light(flipped_corners, flipped_faces, context,
+                                            True).reshape(-1, 3, 3)
     aovs = context.settings.aovs
 
     def work(part: slice) -> None:
@@ -224,7 +333,10 @@ def shade_phong(fragments: Fragments, context: ShadingContext, target: FrameBuff
             p = _interpolate(world.p_world, corners, b)
         n = _pixel_normals(corners, b, f, context)
         flip = _flip(f, context)
-        L = _light(p, n, f, context, flip)
+        ambient_only = ~context.front_facing[f] if context.settings.one_sided_lighting else None
+        L = _light(p, n, f, context, flip, _static_colour(context.static, corners, b, flip),
+                   _static_colour(context.bake, corners, b, flip), ambient_only,
+                   _stored_visibility(context, corners, b))
         target.write(part, L, _signed(n, flip))
 
     for_chunks(face.size, work, context.settings.threads)
