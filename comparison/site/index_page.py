@@ -138,6 +138,8 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             "ambient term removes. Crossover: the relMSE level at and below which the Mitsuba "
             "reference is at least as fast as the rasterizer.</p>" + table
             + _stability_index_section(stability_entry, stability)
+            + ("<p><a href=\"optimisations.html\">Lighting optimisations</a></p>"
+               if (out / "optimisations.html").exists() else "")
             + "<h2>Versions</h2>" + json_block(dict(env)))
     write_text(out / "index.html", page("localillum report", body, "style.css"))
     return index

@@ -1,0 +1,85 @@
+"""The lecture's lighting optimisations 1-8, each against the same configuration without it, in the
+same run (issue 10, scope 3).
+
+Usage: python benchmarks/bench_optimisations.py [--sizes 512x512 1920x1080] [--tessellation 64]
+       [--repeat 2] [--frames 30] [--gi WxH] [--out DIR]
+Scene: ``heavy`` (30 glossy spheres on a floor, one directional and one point light; 119552
+triangles at tessellation 64). For every optimisation it prints the best-of-``repeat`` seconds per
+frame without / with it, the speed-up, the seconds of the stage it acts on (the profile: that
+stage must shrink), and the error of the optimised image against the unoptimised one (relMSE, max
+|difference|, mean CIEDE2000, FLIP); optimisation 8 is the time per frame over a camera path of
+``frames`` positions, the precomputation included. ``--gi WxH`` adds both images' relMSE against
+Mitsuba's GI reference at that (small) size, from the reference cache. ``--out`` writes the
+"Lighting optimisations" report page there. Timings depend on the load of the machine: compare
+ratios, not seconds, and say when the machine was shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from comparison.optimisations import JND_DELTA_E2000, OptimisationStudy, measure_optimisations
+from comparison.site.optimisations_page import write_optimisations_page
+from localillum import RenderSettings
+from localillum import scenes
+from localillum.scenefile import load_scene
+
+
+def report(study: OptimisationStudy) -> None:
+    print(f"\n{study.scene} {study.width}x{study.height}, {study.triangles} triangles "
+          f"(optimisation 8 over {study.frames} frames)")
+    print(f"{'#':>2} {'optimisation':<22} {'without s':>9} {'with s':>8} {'speed-up':>8} {'stage':>9} "
+          f"{'stage x':>7} {'relMSE':>9} {'max|d|':>8} {'dE00':>6} {'FLIP':>6} {'GI relMSE w/o -> w':>20}  verdict")
+    for r in study.rows:
+        stage_x = r.stage_without / r.stage_with if r.stage_with > 0 else float("inf")
+        gi = ("" if r.gi_relmse_without is None else f"{r.gi_relmse_without:.4f} -> {r.gi_relmse_with:.4f}")
+        print(f"{r.number:>2} {r.key:<22} {r.seconds_without:9.3f} {r.seconds_with:8.3f} {r.speedup:8.2f} "
+              f"{r.stage:>9} {stage_x:7.2f} {r.relmse:9.2e} {r.max_abs:8.1e} {r.delta_e2000:6.3f} "
+              f"{r.flip:6.4f} {gi:>20}  {r.verdict}")
+    base = study.light_cost[0][1]
+    costs = ", ".join(f"{n} lights {t:.3f} s" for n, t in study.light_cost)
+    per = (study.light_cost[-1][1] - base) / (study.light_cost[-1][0] - study.light_cost[0][0])
+    print(f"cost per added light: {costs}; {per:.3f} s per light ({per / base:.0%} of a 1-light frame)")
+    print(f"JND: mean CIEDE2000 {JND_DELTA_E2000:g} (Sharma, Wu & Dalal 2005)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", nargs="+", default=["512x512", "1920x1080"])
+    parser.add_argument("--tessellation", type=int, default=64)
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--frames", type=int, default=30)
+    parser.add_argument("--gi", default=None, help="WxH of the GI comparison (e.g. 160x90)")
+    parser.add_argument("--spp", type=int, default=64)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    scene = load_scene(scenes.path("heavy"))
+    settings = RenderSettings(tessellation=args.tessellation)
+    studies = []
+    for size in args.sizes:
+        w, h = (int(x) for x in size.split("x"))
+        start = time.perf_counter()
+        study = measure_optimisations(scene.with_camera(width=w, height=h), settings, repeat=args.repeat,
+                                      frames=args.frames)
+        report(study)
+        print(f"({time.perf_counter() - start:.0f} s for this size)")
+        studies.append(study)
+    if args.gi:
+        from reference.render import render_reference  # lazy: Mitsuba is optional
+
+        w, h = (int(x) for x in args.gi.split("x"))
+        small = scene.with_camera(width=w, height=h)
+        gi = np.asarray(render_reference(small, "gi", args.spp, 0, progress=False).radiance)
+        study = measure_optimisations(small, settings, repeat=1, frames=args.frames, gi=gi)
+        report(study)
+        studies.append(study)
+    if args.out:
+        print("page:", write_optimisations_page(studies, args.out))
+
+
+if __name__ == "__main__":
+    main()

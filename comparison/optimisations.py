@@ -1,0 +1,267 @@
+"""The lecture's "Lighting Optimization 1-8": each measured for speed and error against the same
+configuration without it, in the same run.
+
+:func:`measure_optimisations` renders every pair (unoptimised, optimised) of :data:`OPTIMISATIONS`
+on one scene, best of ``repeat`` frames each, and returns an :class:`OptimisationStudy` (frozen,
+``to_json``): the speed-up of the frame and of the stage the optimisation acts on, the error of
+the optimised image against the unoptimised one (relMSE, max |difference|, CIEDE2000, FLIP) and,
+when a GI reference is given, both images' relMSE against it. Optimisation 3's highlight shift is
+measured in pixels (:func:`highlight_shift`) and against a just-noticeable difference: mean
+CIEDE2000 of 1.0 (Sharma, Wu & Dalal 2005, "The CIEDE2000 color-difference formula", the unit of
+the formula is scaled so that 1 is about one just-noticeable difference), stated on the page.
+Optimisation 8 is timed per frame over a camera path (``frames`` >= 30 positions on a circle).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from localillum import RenderSettings, Scene, render
+from localillum.database import build_world
+from localillum.render import Image
+from localillum.scenefile import parse_scene, scene_table
+from localillum.static_lighting import precompute_static_lighting
+
+from . import metrics
+
+__all__ = ["OPTIMISATIONS", "Optimisation", "OptimisationRow", "OptimisationStudy", "highlight_shift",
+           "measure_optimisations", "JND_DELTA_E2000"]
+
+#: Mean CIEDE2000 below which a difference is taken as not noticeable (Sharma et al. 2005).
+JND_DELTA_E2000 = 1.0
+
+
+@dataclass(frozen=True)
+class Optimisation:
+    """One of the lecture's optimisations: number, key, the lecture's words, the stage it shrinks,
+    and whether the claim says the image stays the same."""
+
+    number: str
+    key: str
+    claim: str
+    stage: str
+    same_image: bool
+
+
+OPTIMISATIONS = (
+    Optimisation("1", "baked_floor", "Is lighting needed? ... colors at the vertices ... Example: background "
+                 "polygon", "shading", False),
+    Optimisation("2", "light_constants", "Directional light source gives normalised vector; Spot light: in-cone "
+                 "test for vertices; Gray-scale light source is faster than a colored light source",
+                 "shading", True),
+    Optimisation("3", "non_local_viewer", "Non-local viewer trick (camera at infinity) ... the error (slight "
+                 "shift in the locations of the specular highlights) ... is not usually detectable",
+                 "shading", False),
+    Optimisation("4", "prenormalised_normals", "If the model will be not scaled during rendering all normals "
+                 "should be normalised as a preprocess", "database", True),
+    Optimisation("5", "flat", "Flat shading is faster than the Gouraud one", "shading", False),
+    Optimisation("6", "one_sided", "If a non needed lighting is computed for both sides of a polygon then "
+                 "turn this feature off", "shading", True),
+    Optimisation("7", "zero_specular", "If possible, set the material specular component to (0,0,0) to "
+                 "supress the expensive higlight calculations", "shading", True),
+    Optimisation("8", "static_lighting", "If the light sources are static with respect to geometry ... the "
+                 "diffuse and ambient lighting can be precomputed and stored as colors at the vertices",
+                 "frame", True),
+)
+
+
+@dataclass(frozen=True)
+class OptimisationRow:
+    """Measured figures of one optimisation (seconds are best-of-repeat per frame)."""
+
+    number: str
+    key: str
+    claim: str
+    seconds_without: float
+    seconds_with: float
+    stage: str
+    stage_without: float
+    stage_with: float
+    relmse: float
+    max_abs: float
+    delta_e2000: float
+    flip: float
+    gi_relmse_without: float | None
+    gi_relmse_with: float | None
+    highlight_shift_px: float | None
+    same_image_claimed: bool
+    verdict: str
+
+    @property
+    def speedup(self) -> float:
+        return self.seconds_without / self.seconds_with if self.seconds_with > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class OptimisationStudy:
+    """Every optimisation on one scene at one size; ``images`` maps key -> (without, with) radiance
+    (H, W, 3) float32 (not serialised)."""
+
+    scene: str
+    width: int
+    height: int
+    triangles: int
+    frames: int
+    rows: tuple[OptimisationRow, ...]
+    light_cost: tuple[tuple[int, float], ...]  # (lights, seconds per frame)
+    images: dict[str, tuple[np.ndarray, np.ndarray]] = dataclasses.field(compare=False, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"scene": self.scene, "width": self.width, "height": self.height,
+                "triangles": self.triangles, "frames": self.frames,
+                "rows": [{**dataclasses.asdict(r), "speedup": r.speedup} for r in self.rows],
+                "light_cost": [list(x) for x in self.light_cost],
+                "jnd_delta_e2000": JND_DELTA_E2000}
+
+
+def highlight_shift(image_true: np.ndarray, image_test: np.ndarray, mask: np.ndarray) -> float:
+    """Distance in pixels between the brightest pixels (Rec. 709 luminance) of two images inside
+    ``mask`` (H, W) bool: where the highlight moved."""
+    weights = np.array([0.2126, 0.7152, 0.0722])
+    positions = []
+    for image in (image_true, image_test):
+        y = np.where(mask, np.asarray(image, dtype=np.float64) @ weights, -np.inf)
+        positions.append(np.array(np.unravel_index(int(np.argmax(y)), y.shape), dtype=np.float64))
+    return float(np.linalg.norm(positions[0] - positions[1]))
+
+
+def _timed(scene: Scene, settings: RenderSettings, repeat: int, **kwargs: Any) -> tuple[float, Image]:
+    best, image = math.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        frame = render(scene, settings, **kwargs)
+        elapsed = time.perf_counter() - start
+        if elapsed < best:
+            best, image = elapsed, frame
+    assert image is not None
+    return best, image
+
+
+def _with_material(scene: Scene, name: str, **keys: Any) -> Scene:
+    table = scene_table(scene)
+    table["materials"][name].update(keys)
+    return parse_scene(table, scene.source)
+
+
+def _camera_path(scene: Scene, frames: int) -> list[Scene]:
+    """``frames`` cameras on a circle about the target, at the camera's height and distance."""
+    cam = scene.camera
+    offset = cam.origin - cam.target
+    radius, height = float(np.hypot(offset[0], offset[2])), float(offset[1])
+    start = math.atan2(offset[0], offset[2])
+    path = []
+    for k in range(frames):
+        angle = start + 0.5 * math.sin(2 * math.pi * k / frames)  # a +-0.5 rad swing
+        origin = cam.target + np.array([radius * math.sin(angle), height, radius * math.cos(angle)])
+        path.append(scene.with_camera(origin=origin))
+    return path
+
+
+def _verdict(row: dict[str, Any], claim_same: bool, speedup: float) -> str:
+    faster = "faster" if speedup > 1.05 else "no faster" if speedup > 0.95 else "slower"
+    if claim_same:
+        same = row["max_abs"] <= 1e-5
+        return f"holds: {faster}, same image" if same and faster == "faster" else \
+            f"{'same image' if same else 'image changed'}, {faster} here"
+    if row.get("highlight_shift_px") is not None:
+        noticed = row["delta_e2000"] > JND_DELTA_E2000
+        return (f"{faster}; highlight moved {row['highlight_shift_px']:.1f} px, mean dE00 "
+                f"{row['delta_e2000']:.2f} {'above' if noticed else 'below'} the JND {JND_DELTA_E2000:g}")
+    return f"{faster}; image changes (relMSE {row['relmse']:.2g})"
+
+
+def _errors(without: Image, with_: Image, gi: np.ndarray | None) -> dict[str, Any]:
+    a, b = without.radiance.astype(np.float64), with_.radiance.astype(np.float64)
+    out: dict[str, Any] = {
+        "relmse": metrics.relmse(a, b).value, "max_abs": float(np.abs(a - b).max()),
+        "delta_e2000": metrics.delta_e2000(a, b).value, "flip": metrics.flip(a, b).value,
+        "gi_relmse_without": None, "gi_relmse_with": None}
+    if gi is not None and gi.shape == a.shape:
+        out["gi_relmse_without"] = metrics.relmse(gi, a).value
+        out["gi_relmse_with"] = metrics.relmse(gi, b).value
+    return out
+
+
+def measure_optimisations(scene: Scene, base: RenderSettings, *, repeat: int = 2, frames: int = 30,
+                          gi: np.ndarray | None = None, floor: str = "floor") -> OptimisationStudy:
+    """Render every optimisation of :data:`OPTIMISATIONS` against its unoptimised twin on ``scene``.
+
+    base: the unoptimised settings (Phong unless a pair says otherwise). gi: (H, W, 3) GI reference
+    radiance of ``scene`` at its size, or None. floor: the material baked by optimisation 1 (the
+    lecture's "background polygon").
+    """
+    world = build_world(scene, base)
+    pairs: dict[str, tuple[Any, Any]] = {
+        "baked_floor": ((scene, base), (_with_material(scene, floor, lighting="baked"), base)),
+        "light_constants": ((scene, base.replace(local_viewer=False, light_constants=False)),
+                            (scene, base.replace(local_viewer=False))),
+        "non_local_viewer": ((scene, base), (scene, base.replace(local_viewer=False))),
+        "prenormalised_normals": ((scene, base), (scene, base.replace(prenormalised_normals=True))),
+        "flat": ((scene, base.replace(shading="gouraud")), (scene, base.replace(shading="flat"))),
+        "one_sided": ((scene, base), (scene, base.replace(one_sided_lighting=True))),
+        "zero_specular": ((scene, base.replace(skip_zero_specular=False)), (scene, base)),
+    }
+    rows, images = [], {}
+    for spec in OPTIMISATIONS:
+        if spec.key == "static_lighting":
+            row, pair = _static_row(spec, scene, base.replace(shading="gouraud"), frames, gi)
+        else:
+            (s0, c0), (s1, c1) = pairs[spec.key]
+            # Stage 1 is shared unless the optimisation acts on it.
+            shared = spec.stage != "database"
+            t0, i0 = _timed(s0, c0, repeat, **({"world": world} if shared else {}))
+            t1, i1 = _timed(s1, c1, repeat, **({"world": build_world(s1, c1)} if shared else {}))
+            fields = _errors(i0, i1, gi)
+            fields["highlight_shift_px"] = (highlight_shift(i0.radiance, i1.radiance, i0.face >= 0)
+                                            if spec.key == "non_local_viewer" else None)
+            row = OptimisationRow(spec.number, spec.key, spec.claim, t0, t1, spec.stage,
+                                  float(i0.timings.get(spec.stage, t0)), float(i1.timings.get(spec.stage, t1)),
+                                  same_image_claimed=spec.same_image,
+                                  verdict=_verdict(fields, spec.same_image, t0 / t1), **fields)
+            pair = (i0.radiance, i1.radiance)
+        rows.append(row)
+        images[spec.key] = pair
+    light_cost = []
+    for count in (1, 2, 4):
+        table = scene_table(scene)
+        lit = [e for e in table["lights"] if e["type"] != "ambient"]
+        table["lights"] = [e for e in table["lights"] if e["type"] == "ambient"] + [
+            lit[k % len(lit)] for k in range(count)]
+        t, _ = _timed(parse_scene(table, scene.source), base, repeat, world=world)
+        light_cost.append((count, t))
+    return OptimisationStudy(scene.name, scene.camera.width, scene.camera.height, world.triangle_count,
+                             frames, tuple(rows), tuple(light_cost), images)
+
+
+def _static_row(spec: Optimisation, scene: Scene, settings: RenderSettings, frames: int,
+                gi: np.ndarray | None) -> tuple[OptimisationRow, tuple[np.ndarray, np.ndarray]]:
+    """Optimisation 8: time per frame over a camera path, static lighting against full lighting."""
+    path = _camera_path(scene, frames)
+    world = build_world(scene, settings)
+    start = time.perf_counter()
+    full = [render(frame, settings, world=world) for frame in path]
+    t_full = (time.perf_counter() - start) / frames
+    start = time.perf_counter()
+    static = precompute_static_lighting(scene, settings, world)
+    t_pre = time.perf_counter() - start
+    start = time.perf_counter()
+    fast = [render(frame, settings, static=static) for frame in path]
+    t_static = (time.perf_counter() - start + t_pre) / frames  # the precomputation is paid once, included
+    fields = _errors(full[0], fast[0], None)
+    worst = max(float(np.abs(a.radiance - b.radiance).max()) for a, b in zip(full, fast, strict=True))
+    fields["max_abs"] = worst
+    fields["highlight_shift_px"] = None
+    if gi is not None:
+        first = _errors(render(scene, settings, world=world), render(scene, settings, static=static), gi)
+        fields["gi_relmse_without"], fields["gi_relmse_with"] = first["gi_relmse_without"], first["gi_relmse_with"]
+    shade0 = float(np.mean([f.timings["shading"] for f in full]))
+    shade1 = float(np.mean([f.timings["shading"] for f in fast]))
+    row = OptimisationRow(spec.number, spec.key, spec.claim, t_full, t_static, "shading", shade0, shade1,
+                          same_image_claimed=True, verdict=_verdict(fields, True, t_full / t_static), **fields)
+    return row, (full[0].radiance, fast[0].radiance)
