@@ -320,6 +320,16 @@ def _point_intensity(light: Light) -> tuple[np.ndarray, str, str]:
     c1, c2, c3 = (float(c) for c in light.attenuation)
     intensity = radiant_intensity(light.intensity)
     base = f"I = pi I_p = {_fmt(intensity)} W/sr"
+    if light.attenuation_power is not None:
+        # The lecture's I/(a d^n + b): physical (inverse square, I / a) only for n = 2, b = 0.
+        a, n, b = light.attenuation_power
+        exact = n == 2.0 and b == 0.0 and not light.clamp
+        intensity = intensity / a if a > 0 else intensity
+        note = (f"1/(a d^n + b) with a = {a:g}, n = {n:g}, b = {b:g}"
+                + ("" if exact else (" and the clamp" if light.clamp else "")
+                   + ": approximated by physical 1/d^2")
+                + f" with I = pi I_p / a = {_fmt(intensity)} W/sr")
+        return intensity, "exact" if exact else "approximated", note
     if c1 == 0.0 and c2 == 0.0 and not light.clamp:
         if c3 != 1.0:
             intensity = intensity / c3
