@@ -20,10 +20,11 @@ from .radiosity.patches import patch_world
 from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import rasterize
-from .scene import Camera, Scene
+from .scene import LIGHTING_MODES, Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
 from .shadows import build_shadowing
+from .static_lighting import StaticLighting, precompute_static_lighting
 
 __all__ = ["Image", "render"]
 
@@ -71,11 +72,17 @@ class _Clock:
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
-           world: WorldGeometry | None = None, radiosity: Baked | None = None) -> Image:
+           world: WorldGeometry | None = None, static: StaticLighting | None = None,
+           radiosity: Baked | None = None) -> Image:
     """Render ``scene`` with the empirical pipeline.
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
     must have been built with the same tessellation/normal settings).
+    static: precomputed static lighting (the lecture's optimisation 8,
+    :func:`~localillum.static_lighting.precompute_static_lighting` of this scene and settings; the
+    camera may differ): its world is used (stage 1 is skipped), ambient + diffuse come from its
+    vertex colours and only the view-dependent specular term is evaluated per frame; its vertex
+    visibility replaces the per-frame shadow pass. None: full lighting per frame.
     With ``settings.samples_per_pixel`` = n^2 > 1 the pipeline runs on the n x n stratified
     sample grid of each pixel (the pixel centres of an (n H, n W) frame of the same camera) and
     :func:`~localillum.framebuffer.box_downsample` box-filters the radiance and keeps the sample
@@ -88,8 +95,16 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     """
     settings = settings or RenderSettings()
     clock = _Clock()
+    if static is not None:
+        static.check(scene, settings)
+        if world is not None and world is not static.world:
+            raise ValueError("render: pass either world or static (which carries its world), not both")
+        world = static.world
     # 1. extract polygons from the scene database, transform to world coordinates
     if settings.indirect != "none":
+        if static is not None:
+            raise ValueError("render: static lighting and radiosity both replace the diffuse term; "
+                             "pass one of them")
         if radiosity is None:
             radiosity = precompute(scene, settings, world=world)
         elif radiosity.key != solution_key(scene, settings):
@@ -103,7 +118,7 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     camera = scene.camera
     if n > 1:
         camera = dataclasses.replace(camera, width=camera.width * n, height=camera.height * n)
-    arrays = _render_frame(scene, camera, settings, world, clock, radiosity)
+    arrays = _render_frame(scene, camera, settings, world, clock, static, radiosity)
     if n > 1:
         arrays = box_downsample(arrays, n)
         clock.lap("downsample")
@@ -112,7 +127,8 @@ def render(scene: Scene, settings: RenderSettings | None = None,
 
 
 def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
-                  clock: _Clock, radiosity: Baked | None = None) -> dict[str, np.ndarray]:
+                  clock: _Clock, static: StaticLighting | None = None,
+                  radiosity: Baked | None = None) -> dict[str, np.ndarray]:
     """Stages 2-6 for one camera (one sample per pixel): the dense (H, W, ...) buffers."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
@@ -152,12 +168,25 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     clock.lap("output")
     # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
     lights = expand_lights(scene, settings)
-    shadowing = build_shadowing(world, lights, settings, np.unique(fragments.face))
-    clock.lap("shadows")
+    visible = np.unique(fragments.face)
+    if static is None:
+        shadowing = build_shadowing(world, lights, settings, visible)
+        clock.lap("shadows")
+    else:
+        shadowing = None  # the static lighting stored its vertex visibility once
+    # 6.3b the lecture's optimisation 1: colours of "baked" materials computed at their vertices
+    bake = static
+    if bake is None and np.any(world.materials.lighting_codes() == LIGHTING_MODES.index("baked")):
+        baked_faces = visible[world.materials.lighting_codes()[world.face_material[visible]]
+                              == LIGHTING_MODES.index("baked")]
+        # Shadow maps are view-bound: baked colours take the vertex visibility instead.
+        bake_settings = settings if settings.shadows != "map" else settings.replace(shadows="vertex")
+        bake = precompute_static_lighting(scene, bake_settings, world, np.unique(world.faces[baked_faces]))
+        clock.lap("bake")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
     context = ShadingContext(world, lights, ambient, eye, -camera.forward, front, settings,
-                             world_from_raster(camera), camera.width, shadowing)
+                             world_from_raster(camera), camera.width, shadowing, static, bake)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

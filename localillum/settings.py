@@ -72,6 +72,17 @@ class RenderSettings:
         power is below this fraction of the power put in by the lights.
     radiosity_max_iterations: cap on shots (progressive) or sweeps (gathering).
     lightmap_resolution: texels per side of each world triangle's light map.
+
+    The lecture's lighting optimisations (``docs/optimisations.md``; the ones that keep the image
+    are on by default, the ones that change it off):
+    light_constants: (2) directional l and, with a non-local viewer, Blinn's h once per light
+        and scene; grey lights as one channel; the spot in-cone test as an early out. Off: l, h
+        per point, three channels, the spot falloff evaluated everywhere (same image; h to 1e-12).
+    skip_zero_specular: (7) no specular term for materials with k_s = 0 (same image).
+    prenormalised_normals: (4) skip renormalising vertex normals after the world transform
+        (right only for rigid transforms: a scaled model gets non-unit normals).
+    one_sided_lighting: (6) back-facing points get the ambient term only (no light loop, no second
+        Gouraud pass for flipped corners): wrong where the back of an open mesh is seen.
     """
 
     shading: str = "phong"
@@ -99,6 +110,10 @@ class RenderSettings:
     radiosity_tolerance: float = 1e-3
     radiosity_max_iterations: int = 100000
     lightmap_resolution: int = 8
+    light_constants: bool = True
+    skip_zero_specular: bool = True
+    prenormalised_normals: bool = False
+    one_sided_lighting: bool = False
 
     def __post_init__(self) -> None:
         checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
@@ -128,6 +143,11 @@ class RenderSettings:
                 raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
         if not isinstance(self.shadow_pcf, int) or self.shadow_pcf < 1 or self.shadow_pcf % 2 == 0:
             raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
+        for name in ("light_constants", "skip_zero_specular", "prenormalised_normals",
+                     "one_sided_lighting"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"RenderSettings.{name}: expected true or false, "
+                                 f"got {getattr(self, name)!r}")
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
         for name, low in (("radiosity_patches", 1), ("hemicube_resolution", 4),
