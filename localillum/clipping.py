@@ -88,13 +88,15 @@ def clip_triangles(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) 
                             np.concatenate(out_w))
 
 
-def _intersect(pa, wa, da, pb, wb, db):
+def _intersect(pa: np.ndarray, wa: np.ndarray, da: np.ndarray, pb: np.ndarray, wb: np.ndarray,
+               db: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Point on segment a -> b where the plane distance is 0; a is the inside vertex."""
     t = (da / (da - db))[:, None]
     return pa + t * (pb - pa), wa + t * (wb - wa)
 
 
-def _clip_one_plane(p, w, src, plane):
+def _clip_one_plane(p: np.ndarray, w: np.ndarray, src: np.ndarray,
+                    plane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     d = p @ plane  # (T, 3)
     inside = d >= 0
     count = inside.sum(axis=1)

@@ -21,7 +21,8 @@ def facing(p_world: np.ndarray, faces: np.ndarray, eye_world: np.ndarray) -> np.
     """
     p0 = p_world[faces[:, 0]]
     n_geometric = np.cross(p_world[faces[:, 1]] - p0, p_world[faces[:, 2]] - p0)
-    return np.einsum("ij,ij->i", n_geometric, eye_world - p0) > 0
+    front: np.ndarray = np.einsum("ij,ij->i", n_geometric, eye_world - p0) > 0
+    return front
 
 
 def cull_mask(front_facing: np.ndarray, two_sided: np.ndarray, enabled: bool) -> np.ndarray:
@@ -32,4 +33,5 @@ def cull_mask(front_facing: np.ndarray, two_sided: np.ndarray, enabled: bool) ->
     """
     if not enabled:
         return np.ones(front_facing.shape, dtype=bool)
-    return front_facing | two_sided
+    keep: np.ndarray = front_facing | two_sided
+    return keep

@@ -68,6 +68,8 @@ class FrameBuffer:
         n_world (C, 3) unit shading normals or None (the normal buffer then stays 0)."""
         fragments, world = self.fragments, self.world
         where = fragments.pixel[part]
+        if where.size == 0:
+            return
         faces = fragments.face[part]
         emission = world.materials.emission
         if emission is not None:
@@ -79,12 +81,17 @@ class FrameBuffer:
             finite = np.isfinite(values).all(axis=1)
             self.bad[part.start // CHUNK] = int((~finite).sum())
             values[~finite] = 0.0
-        rows(self.radiance)[where] = rows(values)
+        # The fragments' pixels ascend, so a chunk's pixels lie in [lo, hi): writing through a
+        # boolean mask of that range is about 5x faster than scattering by index (measured).
+        lo, hi = int(where[0]), int(where[-1]) + 1
+        mask = np.zeros(hi - lo, dtype=bool)
+        mask[where - lo] = True
+        rows(self.radiance[lo:hi])[mask] = rows(values)
         if n_world is not None:
-            rows(self.normal)[where] = rows(n_world.astype(np.float32))
-        self.depth[where] = fragments.depth[part]
-        self.face[where] = faces
-        self.shape_id[where] = world.face_shape[faces]
+            rows(self.normal[lo:hi])[mask] = rows(n_world.astype(np.float32))
+        self.depth[lo:hi][mask] = fragments.depth[part]
+        self.face[lo:hi][mask] = faces
+        self.shape_id[lo:hi][mask] = world.face_shape[faces]
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The (H, W, ...) views of the buffers, warning once if any pixel was non-finite."""

@@ -39,6 +39,11 @@ _ONE = 1 << SUBPIXEL_BITS
 _HALF = _ONE // 2
 _EMPTY = np.uint64(np.iinfo(np.uint64).max)
 _LOW32 = np.uint64(0xFFFFFFFF)
+#: int32 edge sums are used when |E| < 2^30 over the block; -2^30 marks candidates outside the box.
+_OUTSIDE = 1 << 30
+#: Candidates scanned per block: the block's int32 sums, masks and covered-candidate arrays stay
+#: in the L2 cache (a few MiB) instead of streaming through memory.
+_SCAN_CANDIDATES = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,7 @@ class Fragments:
     depth: np.ndarray
     bary: np.ndarray
 
-    def _dense(self, values: np.ndarray, fill, dtype) -> np.ndarray:
+    def _dense(self, values: np.ndarray, fill: float, dtype: type[np.generic]) -> np.ndarray:
         out = np.full((self.width * self.height, *values.shape[1:]), fill, dtype=dtype)
         out[self.pixel] = values
         return out.reshape(self.height, self.width, *values.shape[1:])
@@ -162,10 +167,10 @@ def rasterize(screen: ScreenTriangles, width: int, height: int, *, perspective: 
         sorted_ids, sorted_codes = triangle_ids[order], group_code[order]
         starts = np.flatnonzero(np.r_[True, sorted_codes[1:] != sorted_codes[:-1]])
         ends = np.r_[starts[1:], sorted_codes.size]
-        for start, end in zip(starts, ends):
+        for start, end in zip(starts, ends, strict=True):
             gw = int(_BLOCK_SIZES[sorted_codes[start] // 64])
             gh = int(_BLOCK_SIZES[sorted_codes[start] % 64])
-            per_chunk = max(1, max_fragments // (gw * gh))
+            per_chunk = max(1, min(max_fragments, _SCAN_CANDIDATES) // (gw * gh))
             for chunk_start in range(start, end, per_chunk):
                 blocks.append((sorted_ids[chunk_start:min(end, chunk_start + per_chunk)], gw, gh))
 
@@ -189,25 +194,29 @@ def rasterize(screen: ScreenTriangles, width: int, height: int, *, perspective: 
     depth = np.empty(pixel.size)
 
     # Component-major copies (coefficient, k, T): gathering rows of a (T,) array is about 3x
-    # faster than gathering (3, 3) blocks of a (T, 3, 3) one.
+    # faster than gathering (3, 3) blocks of a (T, 3, 3) one, and faster than one gather of
+    # 72-byte rows (take_rows) followed by strided arithmetic (measured).
     q_soa = np.ascontiguousarray(planes.q.transpose(1, 2, 0))
     lam_soa = None if perspective else np.ascontiguousarray(planes.lam.transpose(1, 2, 0))
     any_clipped = bool(planes.clipped.any())
 
     def evaluate(soa: np.ndarray, t: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        values = np.take(soa[2], t, axis=1)  # (k, p)
+        """(3, C) plane values, (1 term + x term) + y term."""
+        values = np.take(soa[2], t, axis=1)
         values += np.take(soa[0], t, axis=1) * px
         values += np.take(soa[1], t, axis=1) * py
         return values
 
     def resolve(part: slice) -> None:
         t = tri[part]
-        px = (pixel[part] % width) + 0.5
-        py = (pixel[part] // width) + 0.5
+        row = pixel[part] // width
+        px = (pixel[part] - row * width) + 0.5
+        py = row + 0.5
         q_at = evaluate(q_soa, t, px, py)
-        total = q_at.sum(axis=0)
-        depth[part] = 1.0 / total
-        w = (q_at / total if perspective else evaluate(lam_soa, t, px, py)).T
+        total = q_at[0] + q_at[1]
+        total += q_at[2]
+        np.divide(1.0, total, out=depth[part])
+        w = (np.divide(q_at, total, out=q_at) if lam_soa is None else evaluate(lam_soa, t, px, py)).T
         # Only triangles cut by the clipper need their weights mapped back to the source face.
         if any_clipped:
             clipped = planes.clipped[t]
@@ -255,27 +264,58 @@ def _attribute_planes(screen: ScreenTriangles) -> _Planes:
     return _Planes(lam, q, z, clipped)
 
 
-def _scan_block(ids, gw, gh, edges, i_min, j_min, box_w, box_h, z_plane, width, zkey):
-    """Coverage and depth of the (len(ids), gh, gw) candidate block; min-merge into zkey."""
+def _scan_block(ids: np.ndarray, gw: int, gh: int, edges: EdgeSetup, i_min: np.ndarray,
+                j_min: np.ndarray, box_w: np.ndarray, box_h: np.ndarray, z_plane: np.ndarray,
+                width: int, zkey: np.ndarray) -> None:
+    """Coverage and depth of the (len(ids), gh, gw) candidate block; min-merge into zkey.
+
+    E_k at candidate (dx, dy) of a block is row_k(dy) + col_k(dx), with row_k = E_k(origin) +
+    B_k ONE dy and col_k = A_k ONE dx: two small (n, gh) and (n, gw) tables and one broadcast
+    add per edge into a reused buffer. The sum is exact in int32 when the block's bound on |E|
+    is below 2^30 (triangles up to about 60 x 60 pixels; checked per block, int64 otherwise):
+    half the memory traffic of int64 with the same integers. Candidates outside the triangle's
+    pixel box get a row/column term on edge 0 below minus the bound of the other term (-2^30 in
+    int32), so they fail the test without a separate mask pass.
+    """
+    n = ids.size
     dx = np.arange(gw, dtype=np.int64)
     dy = np.arange(gh, dtype=np.int64)
-    x0 = i_min[ids] * _ONE + _HALF
-    y0 = j_min[ids] * _ONE + _HALF
+    i0, j0 = i_min[ids], j_min[ids]
     a, b = edges.a[ids], edges.b[ids]
-    e_origin = a * x0[:, None] + b * y0[:, None] + edges.c[ids] + edges.bias[ids]  # (n, 3)
-    inside = (dx[None, None, :] < box_w[ids][:, None, None]) & (dy[None, :, None] < box_h[ids][:, None, None])
+    e_origin = a * (i0 * _ONE + _HALF)[:, None] + b * (j0 * _ONE + _HALF)[:, None] + edges.c[ids]
+    e_origin += edges.bias[ids]  # (n, 3)
+    step_x, step_y = a * _ONE, b * _ONE
+    bound = np.abs(e_origin) + np.abs(step_x) * (gw - 1) + np.abs(step_y) * (gh - 1)
+    largest = int(bound.max())
+    dtype = np.int32 if largest < _OUTSIDE else np.int64
+    outside = _OUTSIDE if largest < _OUTSIDE else largest + 1  # row or column term alone <= bound
+    buffer = np.empty((n, gh, gw), dtype=dtype)
+    test = np.empty((n, gh, gw), dtype=bool)
+    inside = np.empty((n, gh, gw), dtype=bool)
     for k in range(3):
-        e_k = (e_origin[:, k, None, None] + (b[:, k, None, None] * _ONE) * dy[None, :, None]
-               + (a[:, k, None, None] * _ONE) * dx[None, None, :])
-        inside &= e_k >= 0
-    # Depth and pixel index are affine in (dx, dy): evaluate on the block, keep covered ones.
+        row = e_origin[:, k, None] + step_y[:, k, None] * dy  # (n, gh) int64, exact
+        col = step_x[:, k, None] * dx  # (n, gw)
+        if k == 0:
+            row[dy[None, :] >= box_h[ids][:, None]] = -outside
+            col[dx[None, :] >= box_w[ids][:, None]] = -outside
+        np.add(row.astype(dtype)[:, :, None], col.astype(dtype)[:, None, :], out=buffer)
+        if k == 0:
+            np.greater_equal(buffer, 0, out=inside)
+        else:
+            np.greater_equal(buffer, 0, out=test)
+            inside &= test
+    # Depth and pixel index only at covered candidates (a third to a half of the block):
+    # z = (z0 + z_y dy) + z_x dx, the same operations in the same order as on the whole block.
+    t, cy, cx = np.nonzero(inside)
     plane = z_plane[ids]
-    z0 = plane[:, 0] * (i_min[ids] + 0.5) + plane[:, 1] * (j_min[ids] + 0.5) + plane[:, 2]
-    z = (z0[:, None, None] + plane[:, 1, None, None] * dy[None, :, None]
-         + plane[:, 0, None, None] * dx[None, None, :])[inside]
-    z_bits = np.clip(z, 0.0, 1.0).astype(np.float32).view(np.uint32).astype(np.uint64)
-    tri = np.broadcast_to(ids[:, None, None].astype(np.uint64), inside.shape)[inside]
-    key = (z_bits << np.uint64(32)) | tri
-    base = j_min[ids] * width + i_min[ids]
-    pixel = (base[:, None, None] + dy[None, :, None] * width + dx[None, None, :])[inside]
+    z0 = plane[:, 0] * (i0 + 0.5) + plane[:, 1] * (j0 + 0.5) + plane[:, 2]
+    z = z0[t] + plane[t, 1] * cy
+    z += plane[t, 0] * cx
+    np.clip(z, 0.0, 1.0, out=z)
+    key = z.astype(np.float32).view(np.uint32).astype(np.uint64)
+    key <<= np.uint64(32)
+    key |= ids[t].astype(np.uint64)
+    pixel = (j0 * width + i0)[t]
+    pixel += cy * width
+    pixel += cx
     np.minimum.at(zkey, pixel, key)

@@ -46,7 +46,7 @@ class Image:
     settings: RenderSettings
     scene_hash: str
     triangle_count: int
-    timings: dict = field(default_factory=dict, compare=False, repr=False)
+    timings: dict[str, float] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def coverage(self) -> np.ndarray:
@@ -121,7 +121,11 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     clock.lap("output")
     # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
     lights = expand_lights(scene, settings)
-    shadowing = build_shadowing(world, lights, settings, np.unique(fragments.face))
+    shadowing = None
+    if settings.shadows != "none":  # the visible faces: a mask, O(P + F), where np.unique sorts P
+        seen = np.zeros(world.faces.shape[0], dtype=bool)
+        seen[fragments.face] = True
+        shadowing = build_shadowing(world, lights, settings, np.flatnonzero(seen))
     clock.lap("shadows")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer

@@ -145,3 +145,19 @@ def test_bit_for_bit_repeatable():
                   rasterize(s, 32, 32, threads=3)):
         for name in ("pix_to_face", "zbuf", "bary_image"):
             assert getattr(a, name).tobytes() == getattr(other, name).tobytes()
+
+
+def test_large_triangles_past_the_int32_edge_range_match_oracle():
+    # Triangles hundreds of pixels across, partly off the image: their edge functions exceed the
+    # rasterizer's int32 fast path (|E| >= 2^30), and the candidates beyond the image-clipped pixel
+    # box must be rejected by the int64 path too (a wrong sentinel wrote past the buffer).
+    rng = np.random.default_rng(21)
+    tris = rng.uniform(-300, 340, size=(6, 3, 2))
+    tris[0] = [[-200.5, -150.0], [330.0, 12.25], [4.0, 290.0]]
+    z = rng.uniform(0, 1, size=(6, 3))
+    s = screen(tris, z=z)
+    f = rasterize(s, 40, 36)
+    ids, zb, _ = rasterize_oracle(s.xy_fixed, s.z_ndc, s.inv_w, 40, 36)
+    np.testing.assert_array_equal(f.pix_to_face, ids)
+    covered = ids >= 0
+    np.testing.assert_allclose(f.zbuf[covered], zb[covered], rtol=1e-6)
