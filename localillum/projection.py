@@ -80,11 +80,14 @@ def to_clip(p_world: np.ndarray, camera: Camera) -> ClipVertices:
 
 
 def to_raster(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray,
-              camera: Camera) -> ScreenTriangles:
+              camera: Camera, offset: tuple[float, float] = (0.0, 0.0)) -> ScreenTriangles:
     """Perspective divide and viewport for clipped triangles.
 
     p_clip: (T, 3, 4) float64 clip coordinates, every vertex inside the (guard-band) clip volume
-    so w >= near > 0.
+    so w >= near > 0. offset: (ox, oy) [pixels] sub-pixel sample position relative to the pixel
+    centre: the raster is shifted by -offset before snapping, so the rasterizer's pixel centre
+    (i + 0.5, j + 0.5) samples the camera's raster position (i + 0.5 + ox, j + 0.5 + oy).
+    (0, 0) leaves the positions bit for bit as without it.
     """
     w = p_clip[..., 3]
     inv_w = 1.0 / w
@@ -93,8 +96,8 @@ def to_raster(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray,
     z_ndc = np.clip(p_clip[..., 2] * inv_w, 0.0, 1.0)
     viewport = raster_from_ndc(camera)
     scale = float(1 << SUBPIXEL_BITS)
-    x = (ndc_x * viewport[0, 0] + viewport[0, 2]) * scale
-    y = (ndc_y * viewport[1, 1] + viewport[1, 2]) * scale
+    x = (ndc_x * viewport[0, 0] + (viewport[0, 2] - offset[0])) * scale
+    y = (ndc_y * viewport[1, 1] + (viewport[1, 2] - offset[1])) * scale
     xy_fixed = np.stack([np.rint(x), np.rint(y)], axis=-1).astype(np.int64)
     xy_raster = np.stack([x, y], axis=-1) / scale
     return ScreenTriangles(xy_fixed, xy_raster, z_ndc, inv_w, source_face, weights)

@@ -2,24 +2,23 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .camera import camera_position, world_from_raster
-from .clipping import clip_triangles
+from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
-from .framebuffer import FrameBuffer, box_downsample
+from .framebuffer import FrameBuffer
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .rasterizer import rasterize
 from .scene import Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
-from .shadows import build_shadowing
+from .shadows import Shadowing, build_shadowing
 
 __all__ = ["Image", "render"]
 
@@ -55,15 +54,28 @@ class Image:
 
 
 class _Clock:
+    """Seconds per stage; a stage run several times (once per sub-pixel sample) adds up."""
+
     def __init__(self) -> None:
         self.timings: dict[str, float] = {}
         self._last = time.perf_counter()
 
     def lap(self, name: str) -> float:
         now = time.perf_counter()
-        self.timings[name] = elapsed = now - self._last
+        elapsed = now - self._last
+        self.timings[name] = self.timings.get(name, 0.0) + elapsed
         self._last = now
         return elapsed
+
+
+@dataclass(frozen=True)
+class _Clipped:
+    """Stages 2-4, which do not depend on the sub-pixel sample position: the clipped triangles,
+    the (F,) bool front-facing mask and the shadowing built for them."""
+
+    clipped: ClippedTriangles
+    front: np.ndarray
+    shadowing: Shadowing | None
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
@@ -72,31 +84,42 @@ def render(scene: Scene, settings: RenderSettings | None = None,
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
     must have been built with the same tessellation/normal settings).
-    With ``settings.samples_per_pixel`` = n^2 > 1 the pipeline runs on the n x n stratified
-    sample grid of each pixel (the pixel centres of an (n H, n W) frame of the same camera) and
-    :func:`~localillum.framebuffer.box_downsample` box-filters the radiance and keeps the sample
-    nearest the centre for depth, normal and ids.
+    With ``settings.samples_per_pixel`` = n^2 > 1, stages 5-6 run once per sample of the n x n
+    stratified grid, each an (H, W) frame whose pixel centres sit at the sub-pixel position
+    (i + (a + 1/2) / n, j + (b + 1/2) / n) (``projection.to_raster``'s offset): the radiance is
+    the box-filtered mean of the n^2 frames, summed in float64 in a fixed order; depth, normal
+    and ids are those of sample (n // 2, n // 2), the pixel centre itself for odd n. Peak memory
+    is that of one 1-spp frame plus the (H, W, 3) float64 sum, whatever n.
     """
     settings = settings or RenderSettings()
     clock = _Clock()
     # 1. extract polygons from the scene database, transform to world coordinates
     world = world if world is not None else build_world(scene, settings)
     clock.lap("database")
-    n = settings.samples_per_side
     camera = scene.camera
-    if n > 1:
-        camera = dataclasses.replace(camera, width=camera.width * n, height=camera.height * n)
-    arrays = _render_frame(scene, camera, settings, world, clock)
-    if n > 1:
-        arrays = box_downsample(arrays, n)
-        clock.lap("downsample")
+    prepared = _clip(scene, camera, settings, world, clock)
+    n = settings.samples_per_side
+    if n == 1:
+        arrays = _render_sample(scene, camera, settings, world, prepared, (0.0, 0.0), clock)
+    else:
+        total = np.zeros((camera.height, camera.width, 3))
+        for b in range(n):
+            for a in range(n):
+                offset = ((a + 0.5) / n - 0.5, (b + 0.5) / n - 0.5)
+                sample = _render_sample(scene, camera, settings, world, prepared, offset, clock)
+                total += sample["radiance"]
+                if a == n // 2 and b == n // 2:
+                    arrays = sample
+                clock.lap("accumulate")
+        total /= n * n
+        arrays["radiance"] = total.astype(np.float32)
     return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
                  triangle_count=world.triangle_count, timings=clock.timings)
 
 
-def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
-                  clock: _Clock) -> dict[str, np.ndarray]:
-    """Stages 2-6 for one camera (one sample per pixel): the dense (H, W, ...) buffers."""
+def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
+          clock: _Clock) -> _Clipped:
+    """Stages 2-4 and the shadowing, once per frame."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped in 4.
@@ -109,8 +132,30 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     # 4. clip against the view volume in homogeneous coordinates
     clipped = clip_triangles(vertices.p_clip, world.faces, np.flatnonzero(keep))
     clock.lap("clipping")
+    shadowing = None
+    if settings.samples_per_side > 1 and settings.shadows != "none":
+        # One shadowing for all samples, fitted to every face that survived clipping (a superset
+        # of the faces any sample sees), instead of n^2 shadow-map renders.
+        shadowing = build_shadowing(world, expand_lights(scene, settings), settings,
+                                    _used(clipped.source_face, world.faces.shape[0]))
+        clock.lap("shadows")
+    return _Clipped(clipped, front, shadowing)
+
+
+def _used(ids: np.ndarray, size: int) -> np.ndarray:
+    """The sorted distinct values of ``ids`` (in range(size)): a mask, O(len(ids) + size)."""
+    seen = np.zeros(size, dtype=bool)
+    seen[ids] = True
+    return np.flatnonzero(seen)
+
+
+def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
+                   prepared: _Clipped, offset: tuple[float, float],
+                   clock: _Clock) -> dict[str, np.ndarray]:
+    """Stages 5-6 for one sample position: the dense (H, W, ...) buffers."""
+    clipped, front = prepared.clipped, prepared.front
     # 5. perspective projection and viewport
-    screen = to_raster(clipped.p_clip, clipped.source_face, clipped.weights, camera)
+    screen = to_raster(clipped.p_clip, clipped.source_face, clipped.weights, camera, offset)
     clock.lap("projection")
     # 6.1-6.2 rasterize with a z-buffer
     fragments = rasterize(screen, camera.width, camera.height,
@@ -121,16 +166,17 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     clock.lap("output")
     # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
     lights = expand_lights(scene, settings)
-    shadowing = None
-    if settings.shadows != "none":  # the visible faces: a mask, O(P + F), where np.unique sorts P
-        seen = np.zeros(world.faces.shape[0], dtype=bool)
-        seen[fragments.face] = True
-        shadowing = build_shadowing(world, lights, settings, np.flatnonzero(seen))
+    shadowing = prepared.shadowing
+    if shadowing is None and settings.shadows != "none":  # fitted to the faces seen
+        shadowing = build_shadowing(world, lights, settings, _used(fragments.face, world.faces.shape[0]))
     clock.lap("shadows")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
-    context = ShadingContext(world, lights, scene.ambient, eye, -camera.forward, front, settings,
-                             world_from_raster(camera), camera.width, shadowing)
+    to_world = world_from_raster(camera)
+    if offset != (0.0, 0.0):  # the shaders' pixel centre (x + 1/2, y + 1/2) is the sample's
+        to_world = to_world @ np.array([[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]])
+    context = ShadingContext(world, lights, scene.ambient, camera_position(camera), -camera.forward,
+                             front, settings, to_world, camera.width, shadowing)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

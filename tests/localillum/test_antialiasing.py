@@ -7,6 +7,7 @@ a Lambert plane's radiance integrated with Gauss-Legendre quadrature), never by 
 from __future__ import annotations
 
 import math
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -141,3 +142,25 @@ def test_supersampled_render_is_repeatable_for_any_thread_count():
     # n = 3 is odd: the geometry buffers are the 1-spp frame's own (the centre sample).
     centre = render(scene, RenderSettings(tessellation=16))
     assert np.array_equal(a.face, centre.face) and np.array_equal(a.depth, centre.depth)
+
+
+def test_supersampling_peak_memory_does_not_grow_with_the_sample_count():
+    # The n^2 samples are rendered one (H, W) frame at a time and summed, so the peak traced
+    # memory of a 16-spp frame stays near that of a 1-spp frame (an (n H, n W) frame would hold
+    # 16x the fragments and buffers).
+    scene = parse_scene({
+        "camera": _camera(),
+        "materials": {"m": {"k_d": 0.5, "k_s": 0.4, "shininess": 30}},
+        "shapes": [{"type": "sphere", "material": "m"}],
+        "lights": [{"type": "point", "position": [2, 2, 3], "intensity": 5.0}],
+    })
+    peaks = {}
+    for spp in (1, 16):
+        settings = RenderSettings(samples_per_pixel=spp, tessellation=16, threads=1)
+        render(scene, settings)  # warm caches (thread pools, lazy imports) outside the trace
+        tracemalloc.start()
+        render(scene, settings)
+        peaks[spp] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    print(f"\npeak traced memory: 1 spp {peaks[1] / 2**20:.1f} MiB, 16 spp {peaks[16] / 2**20:.1f} MiB")
+    assert peaks[16] < 2.5 * peaks[1]
