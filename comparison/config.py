@@ -24,6 +24,7 @@ time and are cached, so a second run takes seconds.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -68,6 +69,8 @@ class ReportConfig:
         counts only for scenes with an area light); its tessellation levels are the scene's
         ``study.tessellation_levels``, at most ``max_sweep_levels`` of them (evenly picked,
         always the coarsest and the finest).
+    sweep_samples_per_pixel: samples_per_pixel levels of the grid; levels above 1 are swept on the
+        Phong, local-viewer configurations only (the footprint error is what they trade time for).
     repeats, warmup, max_timing_seconds: timing protocol (median of ``repeats`` after ``warmup``
         untimed calls; fewer repeats, at least 1, when they would take over ``max_timing_seconds``).
     metrics: secondary metrics of the sweep (relMSE is always computed, it is the primary).
@@ -91,6 +94,7 @@ class ReportConfig:
     max_sweep_levels: int = 5
     sweep_local_viewer: tuple[bool, ...] = (True, False)
     sweep_area_samples: tuple[int, ...] = (1, 4)
+    sweep_samples_per_pixel: tuple[int, ...] = (1, 16)
     repeats: int = 3
     warmup: int = 1
     max_timing_seconds: float = 1.0
@@ -114,6 +118,10 @@ class ReportConfig:
             raise ValueError(f"ReportConfig.ladder_spp: expected spp values >= 2 (the reference measures its variance from >= 2 batches), got {self.ladder_spp}")
         if self.max_sweep_levels < 1:
             raise ValueError(f"ReportConfig.max_sweep_levels: expected >= 1, got {self.max_sweep_levels}")
+        spp = self.sweep_samples_per_pixel
+        if not spp or any(not isinstance(n, int) or n < 1 or math.isqrt(n) ** 2 != n for n in spp):
+            raise ValueError("ReportConfig.sweep_samples_per_pixel: expected perfect squares >= 1 "
+                             f"(1, 4, 16, ...), got {spp!r}")
 
     def budget_for(self, scene) -> float:
         """The relMSE budget of one scene: the report override, else its ``study.error_budget``."""
@@ -176,6 +184,7 @@ def quick_config(size: int = 64) -> ReportConfig:
         max_sweep_levels=2,
         sweep_local_viewer=(True,),
         sweep_area_samples=(2,),
+        sweep_samples_per_pixel=(1, 4),
         repeats=2,
         warmup=1,
         quick=True,

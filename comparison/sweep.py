@@ -219,6 +219,12 @@ def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
                         params["area_light_samples"] = int(samples)
                         label += f" area{samples}x{samples}"
                     grid.append((label, params))
+    # Supersampled rungs: the Phong, local-viewer configurations at every tessellation level.
+    for spp in config.sweep_samples_per_pixel:
+        if spp == 1:
+            continue
+        grid += [(f"{label} spp{spp}", {**params, "samples_per_pixel": int(spp)}) for label, params in list(grid)
+                 if params["shading"] == "phong" and params["local_viewer"] and " spp" not in label]
     return grid
 
 

@@ -134,13 +134,21 @@ def test_rasterizer_grid_size_and_area_samples():
     # the study defaults of comparison.study.Study are 4..128 (6 levels): 5 are kept, ends included
     assert len(levels) == config.max_sweep_levels == 5 and levels[0] == 4 and levels[-1] == 128
     assert set(levels) <= {4, 8, 16, 32, 64, 128}
-    assert len(grid) == len(config.sweep_shading) * len(levels) * len(config.sweep_local_viewer)
+    base = [(label, params) for label, params in grid if "samples_per_pixel" not in params]
+    assert len(base) == len(config.sweep_shading) * len(levels) * len(config.sweep_local_viewer)
     assert len({label for label, _ in grid}) == len(grid)
+    # samples_per_pixel rungs above 1: the Phong, local-viewer configuration at every level
+    supersampled = [params for _, params in grid if "samples_per_pixel" in params]
+    assert len(supersampled) == len(levels) * (len(config.sweep_samples_per_pixel) - 1)
+    assert all(p["shading"] == "phong" and p["local_viewer"] and p["samples_per_pixel"] > 1
+               for p in supersampled)
+    assert {p["tessellation"] for p in supersampled} == set(levels)
     area = parse_scene({"camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
                         "materials": {"m": {}}, "shapes": [{"type": "sphere", "material": "m"}],
                         "lights": [{"type": "area", "radiance": 1, "transform": [{"translate": [0, 0, 2]}]}]})
     grid_area = rasterizer_grid(config, area)
-    assert len(grid_area) == len(grid) * len(config.sweep_area_samples)
+    assert len([g for g in grid_area if "samples_per_pixel" not in g[1]]) == len(base) * len(
+        config.sweep_area_samples)
     assert all("area_light_samples" in params for _, params in grid_area)
     quick = rasterizer_grid(quick_config(), plain)
     assert len(quick) < len(grid)
