@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -11,7 +12,7 @@ from .camera import camera_position, world_from_raster
 from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
-from .framebuffer import FrameBuffer
+from .framebuffer import FrameBuffer, box_downsample
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .rasterizer import rasterize
@@ -84,12 +85,15 @@ def render(scene: Scene, settings: RenderSettings | None = None,
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
     must have been built with the same tessellation/normal settings).
-    With ``settings.samples_per_pixel`` = n^2 > 1, stages 5-6 run once per sample of the n x n
-    stratified grid, each an (H, W) frame whose pixel centres sit at the sub-pixel position
-    (i + (a + 1/2) / n, j + (b + 1/2) / n) (``projection.to_raster``'s offset): the radiance is
-    the box-filtered mean of the n^2 frames, summed in float64 in a fixed order; depth, normal
-    and ids are those of sample (n // 2, n // 2), the pixel centre itself for odd n. Peak memory
-    is that of one 1-spp frame plus the (H, W, 3) float64 sum, whatever n.
+    With ``settings.samples_per_pixel`` = n^2 > 1, the n x n stratified samples
+    (i + (a + 1/2) / n, j + (b + 1/2) / n) are drawn as m x m frames of (k H, k W) pixels, n = m k:
+    frame (a_m, b_m) is the k-fold camera shifted by ((a_m + 1/2) / m - 1/2, ...) of its pixels
+    (``projection.to_raster``'s offset), so its pixel centres are the samples a = k_index m + a_m.
+    :func:`~localillum.framebuffer.box_downsample` box-filters each frame; the radiance is the mean
+    over frames, summed in float64 in a fixed order; depth, normal and ids are those of sample
+    (n // 2, n // 2), the pixel centre itself for odd n. k is the largest divisor of n whose frame
+    holds at most max(H W, 2^22) samples (``_samples_per_frame_side``): small images are one
+    frame (per-frame overhead paid once), large ones stay within a 1-spp-sized frame's memory.
     """
     settings = settings or RenderSettings()
     clock = _Clock()
@@ -97,29 +101,46 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     world = world if world is not None else build_world(scene, settings)
     clock.lap("database")
     camera = scene.camera
-    prepared = _clip(scene, camera, settings, world, clock)
     n = settings.samples_per_side
+    k = _samples_per_frame_side(n, camera.width * camera.height)
+    m = n // k
+    prepared = _clip(scene, camera, settings, world, m * m, clock)
     if n == 1:
         arrays = _render_sample(scene, camera, settings, world, prepared, (0.0, 0.0), clock)
     else:
+        frame_camera = dataclasses.replace(camera, width=camera.width * k, height=camera.height * k)
         total = np.zeros((camera.height, camera.width, 3))
-        for b in range(n):
-            for a in range(n):
-                offset = ((a + 0.5) / n - 0.5, (b + 0.5) / n - 0.5)
-                sample = _render_sample(scene, camera, settings, world, prepared, offset, clock)
-                total += sample["radiance"]
-                if a == n // 2 and b == n // 2:
-                    arrays = sample
-                clock.lap("accumulate")
-        total /= n * n
-        arrays["radiance"] = total.astype(np.float32)
+        centre = (n // 2) % m  # sample n // 2 = in-frame k // 2 (box_downsample's) of frame centre
+        for b in range(m):
+            for a in range(m):
+                offset = ((a + 0.5) / m - 0.5, (b + 0.5) / m - 0.5)  # in frame pixels; 0 if m = 1
+                sample = _render_sample(scene, frame_camera, settings, world, prepared, offset, clock)
+                reduced = box_downsample(sample, k)
+                total += reduced["radiance"]
+                if a == centre and b == centre:
+                    arrays = reduced
+                clock.lap("downsample")
+        if m > 1:
+            total /= m * m
+            arrays["radiance"] = total.astype(np.float32)
     return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
                  triangle_count=world.triangle_count, timings=clock.timings)
 
 
-def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
+#: Samples a supersampled frame may hold (unless the 1-spp frame is larger): about 0.5 GiB of
+#: fragments and buffers; above it the samples are split over several frames.
+_FRAME_SAMPLES = 1 << 22
+
+
+def _samples_per_frame_side(n: int, pixels: int) -> int:
+    """k: the largest divisor of n with k^2 pixels <= max(pixels, _FRAME_SAMPLES)."""
+    limit = max(pixels, _FRAME_SAMPLES)
+    return max(k for k in range(1, n + 1) if n % k == 0 and k * k * pixels <= limit) if n > 1 else 1
+
+
+def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry, frames: int,
           clock: _Clock) -> _Clipped:
-    """Stages 2-4 and the shadowing, once per frame."""
+    """Stages 2-4, once per image; with several sample frames also the shadowing."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped in 4.
@@ -133,7 +154,7 @@ def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGe
     clipped = clip_triangles(vertices.p_clip, world.faces, np.flatnonzero(keep))
     clock.lap("clipping")
     shadowing = None
-    if settings.samples_per_side > 1 and settings.shadows != "none":
+    if frames > 1 and settings.shadows != "none":
         # One shadowing for all samples, fitted to every face that survived clipping (a superset
         # of the faces any sample sees), instead of n^2 shadow-map renders.
         shadowing = build_shadowing(world, expand_lights(scene, settings), settings,

@@ -6,6 +6,7 @@ a Lambert plane's radiance integrated with Gauss-Legendre quadrature), never by 
 
 from __future__ import annotations
 
+import importlib
 import math
 import tracemalloc
 
@@ -13,6 +14,8 @@ import numpy as np
 import pytest
 
 from localillum import RenderSettings, parse_scene, render
+
+render_module = importlib.import_module("localillum.render")  # the module; localillum.render is the function
 
 SIZE = 16
 FOV = 50.0
@@ -144,16 +147,21 @@ def test_supersampled_render_is_repeatable_for_any_thread_count():
     assert np.array_equal(a.face, centre.face) and np.array_equal(a.depth, centre.depth)
 
 
-def test_supersampling_peak_memory_does_not_grow_with_the_sample_count():
-    # The n^2 samples are rendered one (H, W) frame at a time and summed, so the peak traced
-    # memory of a 16-spp frame stays near that of a 1-spp frame (an (n H, n W) frame would hold
-    # 16x the fragments and buffers).
-    scene = parse_scene({
-        "camera": _camera(),
+def _sphere_scene(size: int):
+    camera = dict(_camera(), width=size, height=size)
+    return parse_scene({
+        "camera": camera,
         "materials": {"m": {"k_d": 0.5, "k_s": 0.4, "shininess": 30}},
         "shapes": [{"type": "sphere", "material": "m"}],
         "lights": [{"type": "point", "position": [2, 2, 3], "intensity": 5.0}],
     })
+
+
+def test_supersampling_splits_large_frames_and_bounds_peak_memory():
+    # 520^2 pixels x 16 spp = 4.3M samples > the 2^22 a frame may hold: the samples are drawn as
+    # 2 x 2 frames of 2x resolution, so the peak traced memory stays near 4x the 1-spp frame's
+    # (one (4 H, 4 W) frame would hold 16x the fragments and buffers).
+    scene = _sphere_scene(520)
     peaks = {}
     for spp in (1, 16):
         settings = RenderSettings(samples_per_pixel=spp, tessellation=16, threads=1)
@@ -163,4 +171,23 @@ def test_supersampling_peak_memory_does_not_grow_with_the_sample_count():
         peaks[spp] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     print(f"\npeak traced memory: 1 spp {peaks[1] / 2**20:.1f} MiB, 16 spp {peaks[16] / 2**20:.1f} MiB")
-    assert peaks[16] < 2.5 * peaks[1]
+    assert peaks[16] < 8 * peaks[1]
+
+
+@pytest.mark.parametrize("frame_samples", [1, 4 * 48 * 48])
+def test_split_sample_frames_agree_with_one_frame(monkeypatch, frame_samples):
+    # The same 16 sample positions drawn as one (4 H, 4 W) frame, as 2 x 2 frames of (2 H, 2 W)
+    # or as 16 shifted (H, W) frames: only the 1/256-pixel snapping differs (it is relative to
+    # each frame's pixels), so coverage may differ at a few edge samples and nothing else.
+    scene = _sphere_scene(48)
+    settings = RenderSettings(samples_per_pixel=16, tessellation=24, threads=1)
+    one = render(scene, settings)
+    monkeypatch.setattr(render_module, "_FRAME_SAMPLES", frame_samples)
+    split = render(scene, settings)
+    same = one.face == split.face
+    assert same.mean() > 0.99
+    difference = np.abs(split.radiance - one.radiance)
+    interior = same & (one.face >= 0)
+    assert np.quantile(difference[interior], 0.9) < 1e-5 * max(1.0, float(one.radiance.max()))
+    assert difference.mean() < 1e-3 * float(one.radiance.max())
+    np.testing.assert_allclose(split.depth[interior], one.depth[interior], rtol=1e-5)
