@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from localillum.radiometry import REC709_LUMINANCE
 from localillum import RenderSettings, Scene, render
 from localillum.database import build_world
 from localillum.render import Image
@@ -123,7 +124,7 @@ class OptimisationStudy:
 def highlight_shift(image_true: np.ndarray, image_test: np.ndarray, mask: np.ndarray) -> float:
     """Distance in pixels between the brightest pixels (Rec. 709 luminance) of two images inside
     ``mask`` (H, W) bool: where the highlight moved."""
-    weights = np.array([0.2126, 0.7152, 0.0722])
+    weights = np.asarray(REC709_LUMINANCE)
     positions = []
     for image in (image_true, image_test):
         y = np.where(mask, np.asarray(image, dtype=np.float64) @ weights, -np.inf)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .camera import camera_position, world_from_raster
-from .clipping import clip_triangles
+from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
 from .display import RadianceDisplay
@@ -19,11 +19,11 @@ from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
 from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
-from .rasterizer import rasterize
+from .rasterizer import Fragments, rasterize
 from .scene import LIGHTING_MODES, Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
-from .shadows import build_shadowing
+from .shadows import Shadowing, build_shadowing
 from .static_lighting import StaticLighting, precompute_static_lighting
 
 __all__ = ["Image", "render"]
@@ -51,7 +51,7 @@ class Image(RadianceDisplay):
     settings: RenderSettings
     scene_hash: str
     triangle_count: int
-    timings: dict = field(default_factory=dict, compare=False, repr=False)
+    timings: dict[str, float] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def coverage(self) -> np.ndarray:
@@ -60,15 +60,28 @@ class Image(RadianceDisplay):
 
 
 class _Clock:
+    """Seconds per stage; a stage run several times (once per sub-pixel sample) adds up."""
+
     def __init__(self) -> None:
         self.timings: dict[str, float] = {}
         self._last = time.perf_counter()
 
     def lap(self, name: str) -> float:
         now = time.perf_counter()
-        self.timings[name] = elapsed = now - self._last
+        elapsed = now - self._last
+        self.timings[name] = self.timings.get(name, 0.0) + elapsed
         self._last = now
         return elapsed
+
+
+@dataclass(frozen=True)
+class _Clipped:
+    """Stages 2-4, which do not depend on the sub-pixel sample position: the clipped triangles,
+    the (F,) bool front-facing mask and the shadowing built for them."""
+
+    clipped: ClippedTriangles
+    front: np.ndarray
+    shadowing: Shadowing | None
 
 
 def render(scene: Scene, settings: RenderSettings | None = None,
@@ -83,53 +96,112 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     camera may differ): its world is used (stage 1 is skipped), ambient + diffuse come from its
     vertex colours and only the view-dependent specular term is evaluated per frame; its vertex
     visibility replaces the per-frame shadow pass. None: full lighting per frame.
-    With ``settings.samples_per_pixel`` = n^2 > 1 the pipeline runs on the n x n stratified
-    sample grid of each pixel (the pixel centres of an (n H, n W) frame of the same camera) and
-    :func:`~localillum.framebuffer.box_downsample` box-filters the radiance and keeps the sample
-    nearest the centre for depth, normal and ids.
     radiosity: with ``settings.indirect`` != "none", the precomputed solution to display
     (``localillum.radiosity.precompute.load_or_precompute`` caches it by content); computed here,
     uncached, when None. Its world replaces ``world``: "vertex" draws the patch mesh (then
     ``Image.face`` indexes the patch faces). A solution made for another scene or other solver
     settings is refused (its key must be ``solution_key(scene, settings)``).
+    With ``settings.samples_per_pixel`` = n^2 > 1, the n x n stratified samples
+    (i + (a + 1/2) / n, j + (b + 1/2) / n) are drawn as m x m frames of (k H, k W) pixels, n = m k:
+    frame (a_m, b_m) is the k-fold camera shifted by ((a_m + 1/2) / m - 1/2, ...) of its pixels
+    (``projection.to_raster``'s offset), so its pixel centres are the samples a = k_index m + a_m.
+    :func:`~localillum.framebuffer.box_downsample` box-filters each frame; the radiance is the mean
+    over frames, summed in float64 in a fixed order; depth, normal and ids are those of sample
+    (n // 2, n // 2), the pixel centre itself for odd n. k is the largest divisor of n whose frame
+    holds at most max(H W, 2^22) samples (``_samples_per_frame_side``): small images are one
+    frame (per-frame overhead paid once), large ones stay within a 1-spp-sized frame's memory.
     """
     settings = settings or RenderSettings()
     clock = _Clock()
+    # 1. extract polygons from the scene database, transform to world coordinates
+    world, radiosity = _precomputed_world(scene, settings, world, static, radiosity)
+    world = world if world is not None else build_world(scene, settings)
+    clock.lap("database")
+    camera = scene.camera
+    n = settings.samples_per_side
+    k = _samples_per_frame_side(n, camera.width * camera.height)
+    m = n // k
+    prepared = _clip(scene, camera, settings, world, m * m, clock, static_shadows=static is not None)
+    if n == 1:
+        arrays = _render_sample(scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity)
+    else:
+        frame_camera = dataclasses.replace(camera, width=camera.width * k, height=camera.height * k)
+        total = np.zeros((camera.height, camera.width, 3))
+        centre = (n // 2) % m  # sample n // 2 = in-frame k // 2 (box_downsample's) of frame centre
+        for b in range(m):
+            for a in range(m):
+                offset = ((a + 0.5) / m - 0.5, (b + 0.5) / m - 0.5)  # in frame pixels; 0 if m = 1
+                sample = _render_sample(scene, frame_camera, settings, world, prepared, offset, clock, static,
+                                        radiosity)
+                reduced = box_downsample(sample, k)
+                total += reduced["radiance"]
+                if a == centre and b == centre:
+                    arrays = reduced
+                clock.lap("downsample")
+        if m > 1:
+            total /= m * m
+            arrays["radiance"] = total.astype(np.float32)
+    return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
+                 triangle_count=world.triangle_count, timings=clock.timings)
+
+
+def _precomputed_world(scene: Scene, settings: RenderSettings, world: WorldGeometry | None,
+                       static: StaticLighting | None,
+                       radiosity: Baked | None) -> tuple[WorldGeometry | None, Baked | None]:
+    """The world of a precomputed lighting (static vertex colours or radiosity), checked against
+    the scene and settings, and the radiosity solution to display (computed when not given)."""
     if static is not None:
         static.check(scene, settings)
         if world is not None and world is not static.world:
             raise ValueError("render: pass either world or static (which carries its world), not both")
         world = static.world
-    # 1. extract polygons from the scene database, transform to world coordinates
-    if settings.indirect != "none":
-        if static is not None:
-            raise ValueError("render: static lighting and radiosity both replace the diffuse term; "
-                             "pass one of them")
-        if radiosity is None:
-            radiosity = precompute(scene, settings, world=world)
-        elif radiosity.key != solution_key(scene, settings):
-            raise ValueError("render: the radiosity solution was computed for another scene or other "
-                             "solver settings (localillum.radiosity.precompute.SOLUTION_SETTINGS)")
-        world = radiosity.world if settings.indirect == "lightmap" else patch_world(radiosity.patches,
-                                                                                     radiosity.world)
-    world = world if world is not None else build_world(scene, settings)
-    clock.lap("database")
-    n = settings.samples_per_side
-    camera = scene.camera
-    if n > 1:
-        camera = dataclasses.replace(camera, width=camera.width * n, height=camera.height * n)
-    arrays = _render_frame(scene, camera, settings, world, clock, static, radiosity)
-    if n > 1:
-        arrays = box_downsample(arrays, n)
-        clock.lap("downsample")
-    return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
-                 triangle_count=world.triangle_count, timings=clock.timings)
+    if settings.indirect == "none":
+        return world, None
+    if static is not None:
+        raise ValueError("render: static lighting and radiosity both replace the diffuse term; "
+                         "pass one of them")
+    if radiosity is None:
+        radiosity = precompute(scene, settings, world=world)
+    elif radiosity.key != solution_key(scene, settings):
+        raise ValueError("render: the radiosity solution was computed for another scene or other "
+                         "solver settings (localillum.radiosity.precompute.SOLUTION_SETTINGS)")
+    if settings.indirect == "lightmap":
+        return radiosity.world, radiosity
+    return patch_world(radiosity.patches, radiosity.world), radiosity
 
 
-def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
-                  clock: _Clock, static: StaticLighting | None = None,
-                  radiosity: Baked | None = None) -> dict[str, np.ndarray]:
-    """Stages 2-6 for one camera (one sample per pixel): the dense (H, W, ...) buffers."""
+def _radiosity_terms(world: WorldGeometry, fragments: Fragments, front: np.ndarray,
+                     settings: RenderSettings,
+                     radiosity: Baked) -> tuple[WorldGeometry, np.ndarray]:
+    """The world with k_d = k_a = 0 and the (P, 3) stored radiosity of each fragment.
+
+    Radiosity holds the diffuse light (direct, shadowed, and interreflected): the local model keeps
+    only its view-dependent specular term, with the same shadowing as the local model (a shadowed
+    light gives no highlight), and no ambient light."""
+    if settings.indirect == "vertex":
+        lookup = gouraud_lookup(radiosity.vertex, fragments.face, fragments.bary)
+    else:
+        lookup = lightmap_lookup(radiosity.lightmap, fragments.face, fragments.bary)
+    indirect = lookup * front[fragments.face][:, None]  # one-sided patches: front only
+    materials = replace(world.materials, k_d=np.zeros_like(world.materials.k_d),
+                        k_a=np.zeros_like(world.materials.k_a))
+    return replace(world, materials=materials), indirect
+
+
+#: Samples a supersampled frame may hold (unless the 1-spp frame is larger): about 0.5 GiB of
+#: fragments and buffers; above it the samples are split over several frames.
+_FRAME_SAMPLES = 1 << 22
+
+
+def _samples_per_frame_side(n: int, pixels: int) -> int:
+    """k: the largest divisor of n with k^2 pixels <= max(pixels, _FRAME_SAMPLES)."""
+    limit = max(pixels, _FRAME_SAMPLES)
+    return max(k for k in range(1, n + 1) if n % k == 0 and k * k * pixels <= limit) if n > 1 else 1
+
+
+def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry, frames: int,
+          clock: _Clock, static_shadows: bool = False) -> _Clipped:
+    """Stages 2-4, once per image; with several sample frames also the shadowing."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped in 4.
@@ -142,51 +214,68 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     # 4. clip against the view volume in homogeneous coordinates
     clipped = clip_triangles(vertices.p_clip, world.faces, np.flatnonzero(keep))
     clock.lap("clipping")
+    shadowing = None
+    if frames > 1 and settings.shadows != "none" and not static_shadows:
+        # One shadowing for all samples, fitted to every face that survived clipping (a superset
+        # of the faces any sample sees), instead of n^2 shadow-map renders.
+        shadowing = build_shadowing(world, expand_lights(scene, settings), settings,
+                                    _used(clipped.source_face, world.faces.shape[0]))
+        clock.lap("shadows")
+    return _Clipped(clipped, front, shadowing)
+
+
+def _used(ids: np.ndarray, size: int) -> np.ndarray:
+    """The sorted distinct values of ``ids`` (in range(size)): a mask, O(len(ids) + size)."""
+    seen = np.zeros(size, dtype=bool)
+    seen[ids] = True
+    return np.flatnonzero(seen)
+
+
+def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
+                   prepared: _Clipped, offset: tuple[float, float], clock: _Clock,
+                   static: StaticLighting | None = None,
+                   radiosity: Baked | None = None) -> dict[str, np.ndarray]:
+    """Stages 5-6 for one sample position: the dense (H, W, ...) buffers."""
+    clipped, front = prepared.clipped, prepared.front
     # 5. perspective projection and viewport
-    screen = to_raster(clipped.p_clip, clipped.source_face, clipped.weights, camera)
+    screen = to_raster(clipped.p_clip, clipped.source_face, clipped.weights, camera, offset)
     clock.lap("projection")
     # 6.1-6.2 rasterize with a z-buffer
     fragments = rasterize(screen, camera.width, camera.height,
                           perspective=settings.interpolation == "perspective",
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
-    ambient = scene.ambient
-    indirect = None
+    ambient, indirect = scene.ambient, None
     if radiosity is not None:
-        # Radiosity holds the diffuse light (direct, shadowed, and interreflected): the local
-        # model keeps only its view-dependent specular term (k_d = k_a = 0, no ambient light),
-        # with the same shadowing as the local model (a shadowed light gives no highlight).
-        lookup = gouraud_lookup(radiosity.vertex, fragments.face, fragments.bary) \
-            if settings.indirect == "vertex" else lightmap_lookup(radiosity.lightmap, fragments.face,
-                                                                   fragments.bary)
-        indirect = lookup * front[fragments.face][:, None]  # one-sided patches: front only
-        materials = replace(world.materials, k_d=np.zeros_like(world.materials.k_d),
-                            k_a=np.zeros_like(world.materials.k_a))
-        world, ambient = replace(world, materials=materials), np.zeros(3)
+        world, indirect = _radiosity_terms(world, fragments, front, settings, radiosity)
+        ambient = np.zeros(3)
     target = FrameBuffer.allocate(fragments, world, front, scene.background, scene.depth_cue,
                                   indirect=indirect)
     clock.lap("output")
-    # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for
+    # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for;
+    # static lighting stored its vertex visibility once
     lights = expand_lights(scene, settings)
-    visible = np.unique(fragments.face)
-    if static is None:
-        shadowing = build_shadowing(world, lights, settings, visible)
+    shadowing = prepared.shadowing
+    if shadowing is None and settings.shadows != "none" and static is None:  # fitted to the faces seen
+        shadowing = build_shadowing(world, lights, settings, _used(fragments.face, world.faces.shape[0]))
         clock.lap("shadows")
-    else:
-        shadowing = None  # the static lighting stored its vertex visibility once
     # 6.3b the lecture's optimisation 1: colours of "baked" materials computed at their vertices
     bake = static
-    if bake is None and np.any(world.materials.lighting_codes() == LIGHTING_MODES.index("baked")):
-        baked_faces = visible[world.materials.lighting_codes()[world.face_material[visible]]
-                              == LIGHTING_MODES.index("baked")]
+    codes = world.materials.lighting_codes()
+    if bake is None and np.any(codes == LIGHTING_MODES.index("baked")):
+        visible = _used(fragments.face, world.faces.shape[0])
+        baked_faces = visible[codes[world.face_material[visible]] == LIGHTING_MODES.index("baked")]
         # Shadow maps are view-bound: baked colours take the vertex visibility instead.
         bake_settings = settings if settings.shadows != "map" else settings.replace(shadows="vertex")
         bake = precompute_static_lighting(scene, bake_settings, world, np.unique(world.faces[baked_faces]))
         clock.lap("bake")
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
-    context = ShadingContext(world, lights, ambient, eye, -camera.forward, front, settings,
-                             world_from_raster(camera), camera.width, shadowing, static, bake)
+    to_world = world_from_raster(camera)
+    if offset != (0.0, 0.0):  # the shaders' pixel centre (x + 1/2, y + 1/2) is the sample's
+        to_world = to_world @ np.array([[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]])
+    context = ShadingContext(world, lights, ambient, camera_position(camera), -camera.forward,
+                             front, settings, to_world, camera.width, shadowing, static, bake)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()
