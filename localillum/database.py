@@ -14,11 +14,11 @@ import numpy as np
 
 from .frozen import lock_arrays
 from .meshio import TriangleMesh, read_mesh
-from .scene import Scene
+from .scene import Scene, Shape
 from .settings import RenderSettings
 from .tessellation import tessellate
 
-__all__ = ["MaterialTable", "WorldGeometry", "build_world", "material_table", "shape_mesh",
+__all__ = ["MaterialTable", "WorldGeometry", "build_world", "material_table", "object_mesh", "shape_mesh",
            "vertex_normals", "face_normals"]
 
 
@@ -155,14 +155,23 @@ def _normalize(vectors: np.ndarray) -> np.ndarray:
     return np.where(length > 1e-300, vectors / np.where(length > 1e-300, length, 1.0), 0.0)
 
 
-def shape_mesh(shape, settings: RenderSettings) -> TriangleMesh:
+def object_mesh(shape: Shape) -> TriangleMesh:
+    """Object-frame mesh of a ``mesh`` shape: its file, or its inline arrays (exact, as given)."""
+    if shape.file is not None:
+        return read_mesh(shape.file)
+    assert shape.vertices is not None and shape.faces is not None, "a mesh shape has file or arrays"
+    return TriangleMesh(shape.vertices, shape.faces, shape.normals)
+
+
+def shape_mesh(shape: Shape, settings: RenderSettings) -> TriangleMesh:
     """Object-frame mesh of one shape with vertex normals chosen by ``settings.normals``."""
-    mesh = read_mesh(shape.file) if shape.kind == "mesh" else tessellate(shape, settings.tessellation)
+    mesh = object_mesh(shape) if shape.kind == "mesh" else tessellate(shape, settings.tessellation)
     mode = settings.normals
     if mode == "analytic":
         if mesh.normals is not None:
             return mesh
-        mode = "angle"
+        # An inline polygon mesh is exact geometry: its exact normal is the face's plane normal.
+        mode = "face" if shape.kind == "mesh" and shape.file is None else "angle"
     if mode == "face":
         corners = mesh.faces.reshape(-1)
         positions = mesh.positions[corners]

@@ -244,7 +244,10 @@ class Shape(_Value):
 
     Canonical forms follow Mitsuba: sphere (center, radius); rectangle [-1, 1]^2 at z = 0, normal
     +z; box [-1, 1]^3; disk of radius 1 at z = 0, normal +z; cylinder from p0 to p1 with radius,
-    open ended; mesh from ``file`` (OBJ or PLY, absolute path after loading).
+    open ended; mesh from ``file`` (OBJ or PLY, absolute path after loading) or inline (``file``
+    None): ``vertices`` (V, 3) float64 object frame, ``faces`` (F, 3) int64 triangles (the fan
+    triangulation of the scene file's validated planar convex polygons, counter-clockwise seen from
+    the front), ``normals`` (V, 3) float64 unit vertex normals or None; all read-only.
     """
 
     kind: str
@@ -257,11 +260,16 @@ class Shape(_Value):
     file: str | None = None
     flip_normals: bool = False
     name: str = ""
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+    normals: np.ndarray | None = None
 
     _hash_fields = ("kind", "material", "name")
 
     def __post_init__(self) -> None:
-        _freeze_arrays(self, "world_from_object", "center", "p0", "p1")
+        _freeze_arrays(self, "world_from_object", "center", "p0", "p1", "vertices", "normals")
+        if self.faces is not None:
+            object.__setattr__(self, "faces", read_only(self.faces, np.int64))
 
 
 @dataclass(frozen=True, eq=False)

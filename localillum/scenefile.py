@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .meshio import MeshError, read_mesh
+from .polygons import PolygonError, triangulate_polygons
 from .scene import Camera, DepthCue, Light, Material, Scene, SceneError, Shape, thaw_table
 from .tables import TableReader
 from .transforms import transform_from_ops
@@ -145,6 +146,8 @@ def _parse_shape(source: str, path: str, table: Any, materials: dict[str, Materi
         fields["radius"] = r.number("radius", 1.0, minimum=0.0, exclusive_minimum=True)
         if np.linalg.norm(fields["p1"] - fields["p0"]) == 0:
             raise r.error("p1", "expected p1 different from p0")
+    elif kind == "mesh" and not r.has("file"):
+        fields.update(_inline_mesh(r))
     elif kind == "mesh":
         file_name = r.string("file", required=True)
         file_path = (base_dir / file_name).resolve()
@@ -156,13 +159,24 @@ def _parse_shape(source: str, path: str, table: Any, materials: dict[str, Materi
     r.finish()
     shape = Shape(kind=kind, material=material, world_from_object=world_from_object,
                   flip_normals=flip, name=name, **fields)
-    if kind == "mesh":
+    if kind == "mesh" and shape.file is not None:
         # Validate the mesh now so that a bad file is reported against the scene key.
         try:
             read_mesh(shape.file)
         except MeshError as error:
             raise SceneError(source, f"{path}.file", str(error)) from None
     return shape
+
+
+def _inline_mesh(r: TableReader) -> dict[str, Any]:
+    """``vertices``/``faces``/``normals`` of an inline mesh (:mod:`localillum.polygons`)."""
+    if not r.has("vertices") or not r.has("faces"):
+        raise r.error("file", "a mesh needs either a 'file' or inline 'vertices' and 'faces'")
+    try:
+        mesh = triangulate_polygons(r.get("vertices"), r.get("faces"), r.get("normals"))
+    except PolygonError as error:
+        raise r.error(error.key, str(error)) from None
+    return {"vertices": mesh.positions, "faces": mesh.faces, "normals": mesh.normals}
 
 
 def _unit(vector: np.ndarray) -> np.ndarray:
@@ -233,7 +247,7 @@ def scene_table(scene: Scene) -> dict[str, Any]:
     """The inverse of :func:`parse_scene`: a fresh, writable table that parses back to ``scene``.
 
     Placements are written as one ``matrix`` operation, spot axes as ``direction``, mesh files by
-    absolute path, so the table does not depend on the working directory. Used to build validated
+    absolute path, inline meshes as their triangles, so the table does not depend on the working directory. Used to build validated
     variants of a scene (edit the table, parse it again).
     """
     def vec(array: np.ndarray) -> list[float]:
@@ -265,6 +279,11 @@ def scene_table(scene: Scene) -> dict[str, Any]:
                 entry[key] = vec(getattr(shape, key))
         if shape.file is not None:
             entry["file"] = shape.file
+        elif shape.vertices is not None and shape.faces is not None:
+            entry["vertices"] = [vec(row) for row in shape.vertices]
+            entry["faces"] = [[int(i) for i in face] for face in shape.faces]
+            if shape.normals is not None:
+                entry["normals"] = [vec(row) for row in shape.normals]
         table["shapes"].append(entry)
     for light in scene.lights:
         entry = {"type": light.kind}

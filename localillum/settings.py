@@ -20,7 +20,7 @@ class RenderSettings:
         (lit at the vertices, colours interpolated) or "phong" (normals interpolated, lit per pixel).
     tessellation: level for analytic shapes (segments around a circle; see ``tessellation``).
     normals: vertex normals: "analytic" (exact for analytic shapes; file normals or "angle" for
-        meshes), "face" (each corner gets its face normal), "average", "area" or "angle" weighted
+        mesh files; given normals or the exact face normals for inline polygon meshes), "face" (each corner gets its face normal), "average", "area" or "angle" weighted
         averages of the adjacent face normals (vertices welded by position first).
     interpolation: "perspective" (correct) or "screen" (linear in raster space: the lecture's
         perspective-dependent artefact).

@@ -121,33 +121,45 @@ def _max_matched_distance(published, corners):
     return distance[np.arange(len(published)), nearest].max()
 
 
-def test_cornell_box_walls_match_the_published_quads():
+def test_cornell_box_walls_are_the_published_quads():
+    """Issue 13: the walls are the published quads verbatim (no idealisation: exact numbers), their
+    fan triangles face into the box; the red wall, 3.2 mm out of plane, is its two triangles."""
     scene = _scene("cornell_box")
     shapes = {shape.name: shape for shape in scene.shapes}
-    square = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=np.float64)
     for name, quad in CORNELL_WALLS.items():
         shape = shapes[name]
-        assert shape.kind == "rectangle"
-        corners = _corners(shape.world_from_object, square)
-        assert _max_matched_distance(quad, corners) <= 3.2 + 1e-9, name
-        normal = shape.world_from_object[:3, :3] @ np.array([0.0, 0.0, 1.0])
-        np.testing.assert_allclose(normal / np.linalg.norm(normal), CORNELL_INWARD[name], atol=1e-12)
-    # Minimax width: the published x extents of the far side run from 549.6 to 556.0 mm.
+        assert shape.kind == "mesh" and shape.file is None
+        np.testing.assert_array_equal(shape.vertices, quad)
+        np.testing.assert_array_equal(shape.faces, [[0, 1, 2], [0, 2, 3]])
+        np.testing.assert_array_equal(shape.world_from_object, np.eye(4))
+        p = shape.vertices
+        for face in shape.faces:
+            normal = np.cross(p[face[1]] - p[face[0]], p[face[2]] - p[face[0]])
+            assert np.dot(normal / np.linalg.norm(normal), CORNELL_INWARD[name]) > 0.9999, name
+    red = np.asarray(CORNELL_WALLS["left_wall_red"])
+    normal = np.cross(red[1] - red[0], red[3] - red[0])
+    off_plane = abs(np.dot(red[2] - red[0], normal / np.linalg.norm(normal)))
+    assert off_plane == pytest.approx(3.2, abs=0.01)
+    # The published x extents of the far side run from 549.6 to 556.0 mm (minimax centre 552.8).
     x_extent = [corner[0] for quad in CORNELL_WALLS.values() for corner in quad if corner[0] > 500]
     assert (min(x_extent) + max(x_extent)) / 2 == pytest.approx(552.8)
 
 
 @pytest.mark.parametrize("name, top, height", [("short_block", CORNELL_SHORT_TOP, 165.0),
                                                ("tall_block", CORNELL_TALL_TOP, 330.0)])
-def test_cornell_box_blocks_match_the_published_vertices(name, top, height):
+def test_cornell_box_blocks_are_the_published_vertices(name, top, height):
     scene = _scene("cornell_box")
     shape = next(s for s in scene.shapes if s.name == name)
-    assert shape.kind == "box"
-    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64)
-    corners = _corners(shape.world_from_object, cube)
-    published = [(x, y, z) for x, z in top for y in (0.0, height)]
-    assert _max_matched_distance(published, corners) <= 1.1
-    np.testing.assert_allclose(sorted(set(np.round(corners[:, 1], 9))), [0.0, height], atol=1e-9)
+    assert shape.kind == "mesh" and shape.file is None
+    published = [(x, height, z) for x, z in top] + [(x, 0.0, z) for x, z in top]
+    np.testing.assert_array_equal(shape.vertices, published)
+    assert shape.faces.shape == (10, 3)  # five published quads, two fan triangles each
+    # Outward: every face normal points away from the block's centre.
+    p = shape.vertices
+    centre = p.mean(axis=0)
+    for face in shape.faces:
+        normal = np.cross(p[face[1]] - p[face[0]], p[face[2]] - p[face[0]])
+        assert np.dot(normal, p[face].mean(axis=0) - centre) > 0, (name, face)
 
 
 def test_cornell_box_materials_light_and_camera():
