@@ -14,6 +14,7 @@ import numpy as np
 
 from .frozen import lock_arrays
 from .meshio import TriangleMesh, read_mesh
+from .polygons import subdivide
 from .scene import Scene, Shape
 from .settings import RenderSettings
 from .tessellation import tessellate
@@ -155,17 +156,18 @@ def _normalize(vectors: np.ndarray) -> np.ndarray:
     return np.where(length > 1e-300, vectors / np.where(length > 1e-300, length, 1.0), 0.0)
 
 
-def object_mesh(shape: Shape) -> TriangleMesh:
-    """Object-frame mesh of a ``mesh`` shape: its file, or its inline arrays (exact, as given)."""
+def object_mesh(shape: Shape, tessellation: int) -> TriangleMesh:
+    """Object-frame mesh of a ``mesh`` shape: its file, or its inline polygons (exact geometry)
+    refined into max(1, tessellation // 4)^2 triangles each (``localillum.polygons.subdivide``)."""
     if shape.file is not None:
         return read_mesh(shape.file)
     assert shape.vertices is not None and shape.faces is not None, "a mesh shape has file or arrays"
-    return TriangleMesh(shape.vertices, shape.faces, shape.normals)
+    return subdivide(TriangleMesh(shape.vertices, shape.faces, shape.normals), max(1, tessellation // 4))
 
 
 def shape_mesh(shape: Shape, settings: RenderSettings) -> TriangleMesh:
     """Object-frame mesh of one shape with vertex normals chosen by ``settings.normals``."""
-    mesh = object_mesh(shape) if shape.kind == "mesh" else tessellate(shape, settings.tessellation)
+    mesh = object_mesh(shape, settings.tessellation) if shape.kind == "mesh" else tessellate(shape, settings.tessellation)
     mode = settings.normals
     if mode == "analytic":
         if mesh.normals is not None:

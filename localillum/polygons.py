@@ -7,6 +7,11 @@ Each polygon must be planar, convex and non-degenerate, so that its fan triangul
 ``(v0, v_i, v_i+1)`` covers exactly the polygon the file describes: the published Cornell box
 quads and blocks are written this way, verbatim. A non-planar quad (the Cornell box's red wall is
 3.2 mm out of plane) must be given as the two triangles the data means.
+
+The rasterizer refines each triangle into ``cells^2`` smaller ones (:func:`subdivide`, ``cells`` =
+``max(1, tessellation // 4)`` as for the analytic flat patches), so that Gouraud shading of a big
+wall under a point light refines with the tessellation level as the analytic rectangle does; the
+sub-triangles lie in the triangle's plane, so the geometry stays exactly the given one.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import numpy as np
 
 from .meshio import TriangleMesh
 
-__all__ = ["PolygonError", "PLANARITY_TOLERANCE", "triangulate_polygons"]
+__all__ = ["PolygonError", "PLANARITY_TOLERANCE", "triangulate_polygons", "subdivide"]
 
 #: Largest spread of a polygon's vertices across its (Newell) plane, relative to its diameter.
 PLANARITY_TOLERANCE = 1e-9
@@ -114,3 +119,43 @@ def _rows(key: str, value: object) -> np.ndarray:
         if not all(np.isfinite(float(c)) for c in row):
             raise PolygonError(f"{key}[{index}]", "expected finite numbers")
     return np.asarray(value, dtype=np.float64).reshape(-1, 3)
+
+
+def subdivide(mesh: TriangleMesh, cells: int) -> TriangleMesh:
+    """Each triangle split into ``cells^2`` triangles on the grid of barycentrics (i/cells, j/cells).
+
+    Positions are affine combinations of the triangle's corners (on its plane, corners exact);
+    normals, when given, are interpolated linearly and renormalised (as a renderer interpolates
+    them across the triangle). Vertices are not shared between input triangles. ``cells == 1``
+    returns ``mesh`` itself.
+    """
+    if cells <= 1:
+        return mesh
+    k = int(cells)
+    i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
+    keep = (i + j) <= k
+    u, v = (i[keep] / k), (j[keep] / k)  # barycentrics of corners 1 and 2, (P,)
+    index = -np.ones((k + 1, k + 1), dtype=np.int64)
+    index[keep] = np.arange(int(keep.sum()))
+    local: list[tuple[int, int, int]] = []
+    for a in range(k):
+        for b in range(k - a):
+            local.append((index[a, b], index[a + 1, b], index[a, b + 1]))
+            if a + b + 1 < k:
+                local.append((index[a + 1, b], index[a + 1, b + 1], index[a, b + 1]))
+    local_faces = np.asarray(local, dtype=np.int64)
+    weights = np.stack([1.0 - u - v, u, v], axis=1)  # (P, 3)
+    corners = mesh.positions[mesh.faces]  # (F, 3, 3)
+    positions = np.einsum("pc,fcx->fpx", weights, corners)
+    count = weights.shape[0]
+    # Corners exactly as given (the affine combination is exact there up to rounding of 1 - 0 - 0).
+    positions[:, index[0, 0]] = corners[:, 0]
+    positions[:, index[k, 0]] = corners[:, 1]
+    positions[:, index[0, k]] = corners[:, 2]
+    faces = (local_faces[None] + count * np.arange(mesh.faces.shape[0])[:, None, None]).reshape(-1, 3)
+    normals = None
+    if mesh.normals is not None:
+        blended = np.einsum("pc,fcx->fpx", weights, mesh.normals[mesh.faces]).reshape(-1, 3)
+        length = np.linalg.norm(blended, axis=1, keepdims=True)
+        normals = blended / np.where(length > 0, length, 1.0)
+    return TriangleMesh(positions.reshape(-1, 3), faces, normals)

@@ -167,10 +167,14 @@ def shape_index_from_key(key: str, shape_count: int) -> int:
 def translation_settings(scene: Scene, settings: RenderSettings | None) -> dict:
     """The render settings that change the translated scene (part of the reference cache key).
 
-    Only meshes read settings (``normals`` chooses their vertex normals); analytic shapes stay
-    exact and fallbacks use the fixed :data:`FALLBACK_TESSELLATION`.
+    Only meshes read settings (``normals`` chooses their vertex normals; inline polygon meshes are
+    also refined with ``tessellation``, in their own planes); analytic shapes stay exact and
+    fallbacks use the fixed :data:`FALLBACK_TESSELLATION`.
     """
     settings = settings or RenderSettings()
+    if any(shape.kind == "mesh" and shape.file is None for shape in scene.shapes):
+        # Inline polygon meshes are refined with the tessellation level (the same plane).
+        return {"normals": settings.normals, "tessellation": settings.tessellation}
     if any(shape.kind == "mesh" for shape in scene.shapes):
         return {"normals": settings.normals}
     return {}

@@ -83,7 +83,8 @@ def test_inline_mesh_renders_exactly_like_the_same_mesh_from_a_file(tmp_path: Pa
                    + "f 1//1 2//2 3//3\nf 1//1 3//3 4//4\n")
     inline = parse_scene(_scene({"vertices": vertices, "faces": faces, "normals": normals}))
     from_file = parse_scene(_scene({"file": str(obj)}))
-    settings = RenderSettings(shading="phong", threads=1)
+    # Tessellation 4: one cell, the inline polygons are not refined (file meshes never are).
+    settings = RenderSettings(shading="phong", threads=1, tessellation=4)
     a, b = render(inline, settings), render(from_file, settings)
     assert np.any(a.radiance > 0)
     np.testing.assert_array_equal(a.radiance, b.radiance)
@@ -110,3 +111,23 @@ def test_mitsuba_gets_the_inline_arrays_exactly() -> None:
     world = build_world(scene, RenderSettings())
     np.testing.assert_array_equal(positions, world.p_world.astype(np.float32))
     assert mapping["shapes[0]"].status == "exact"
+
+
+def test_subdivision_refines_on_the_plane_and_keeps_the_corners() -> None:
+    from localillum.meshio import TriangleMesh
+    from localillum.polygons import subdivide
+
+    corners = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 1.0], [0.0, 2.0, 1.0]])
+    mesh = subdivide(TriangleMesh(corners, np.array([[0, 1, 2]])), 4)
+    assert mesh.faces.shape == (16, 3)
+    normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    np.testing.assert_allclose((mesh.positions - corners[0]) @ normal, 0.0, atol=1e-12)
+    for corner in corners:
+        assert np.any(np.all(mesh.positions == corner, axis=1))
+    p = mesh.positions
+    areas = 0.5 * np.linalg.norm(np.cross(p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]],
+                                          p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]]), axis=1)
+    np.testing.assert_allclose(areas, 0.5 * np.linalg.norm(normal) / 16, rtol=1e-12)
+    # Same winding as the input triangle everywhere.
+    sub_normals = np.cross(p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]], p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]])
+    assert np.all(sub_normals @ normal > 0)
