@@ -1,0 +1,80 @@
+"""Loading a Mitsuba 3 XML scene with Mitsuba's own loader, and reading what it exposes.
+
+``mi.load_file(path, optimize=False)`` resolves includes, ``<default>``/``$param``, ``<path>``,
+references, transforms and serialized/OBJ/PLY meshes exactly as Mitsuba renders them;
+``optimize=False`` keeps Mitsuba from merging the meshes that share a BSDF, so shapes stay one per
+``<shape>`` element. Every failure becomes an :class:`XMLImportError` naming the file and the
+element (Mitsuba's message names the line and the plugin).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from reference.variant import import_mitsuba
+
+__all__ = ["XMLImportError", "load_xml", "class_name", "matrix_of", "vector_of", "param"]
+
+
+class XMLImportError(ValueError):
+    """An XML scene cannot be imported: ``source`` (the file), ``element`` and what is wrong."""
+
+    def __init__(self, source: str, element: str, message: str):
+        self.source = source
+        self.element = element
+        super().__init__(f"{source}: {element}: {message}")
+
+
+def load_xml(path: str | Path, params: dict[str, Any] | None = None, variant: str | None = None) -> Any:
+    """``(mi, scene)``: the loaded ``mi.Scene`` of ``path`` (``params`` fill ``$name``)."""
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise XMLImportError(source, "<file>", "XML scene file not found")
+    mi = import_mitsuba(variant)
+    try:
+        scene = mi.load_file(str(path.resolve()), optimize=False, **(params or {}))
+    except Exception as error:  # Mitsuba raises RuntimeError with the line and plugin named
+        message = " ".join(str(error).split())
+        raise XMLImportError(source, _element_of(message), f"Mitsuba cannot load it: {message}") from None
+    return mi, scene
+
+
+def _element_of(message: str) -> str:
+    """The element Mitsuba's message points to (``near line 12, col 5``), or ``<scene>``."""
+    marker = "near line"
+    if marker in message:
+        start = message.index(marker)
+        end = message.find(")", start)
+        return message[start:end if end > 0 else None].replace("near ", "")
+    return "<scene>"
+
+
+def class_name(obj: Any) -> str:
+    """The C++ class of a Mitsuba object (``Sphere``, ``SmoothDiffuse``, ``SpotLight``, ...)."""
+    return str(obj).split("[", 1)[0].strip()
+
+
+def matrix_of(transform: Any) -> np.ndarray:
+    """(4, 4) float64 matrix of a Mitsuba ``Transform4f``."""
+    array = np.array(transform.matrix, dtype=np.float64)
+    return array.reshape(4, 4) if array.size == 16 else array[..., 0].reshape(4, 4)
+
+
+def vector_of(value: Any, size: int = 3) -> np.ndarray:
+    """(size,) float64 of a Mitsuba colour/float parameter; a single value is broadcast."""
+    array = np.array(value, dtype=np.float64).reshape(-1)
+    if array.size == 1:
+        return np.full(size, float(array[0]))
+    if array.size != size:
+        raise ValueError(f"expected {size} values, got {array.size}")
+    return array
+
+
+def param(mi: Any, obj: Any, key: str) -> Any:
+    """``mi.traverse(obj)[key]`` or None where the object has no such parameter."""
+    params = mi.traverse(obj)
+    return params[key] if key in params.keys() else None
