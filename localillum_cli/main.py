@@ -1,4 +1,4 @@
-"""Command line: ``localillum render | reference | report``.
+"""Command line: ``localillum render | reference | report | import``.
 
 ``render`` is the empirical pipeline (NumPy only). ``reference`` (package ``reference``, Mitsuba)
 and ``report`` (package ``comparison``) are imported lazily, so ``localillum render`` never loads
@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from localillum.settings import FLAT_AT, INTERPOLATIONS, NORMAL_MODES, SHADING_MODES, RenderSettings
+from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
 __all__ = ["main", "build_parser"]
 
@@ -26,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     r = commands.add_parser("render", help="render a scene with the empirical rasterizer")
-    r.add_argument("scene", type=Path, help="scene TOML file")
+    r.add_argument("scene", type=Path, help="scene TOML file (or a Mitsuba XML, imported)")
     r.add_argument("-o", "--output", type=Path, required=True, help="output EXR path (a .png preview is written beside it)")
     r.add_argument("--shading", choices=SHADING_MODES, default="phong")
     r.add_argument("--tessellation", type=int, default=64)
@@ -54,15 +55,21 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", type=Path, default=Path("reports/latest"), help="report directory")
     rep.add_argument("--quick", action="store_true", help="small sizes for a fast look")
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
+    add_import_parser(commands)
     return parser
 
 
 def _load(path: Path, width: int | None, height: int | None):
     from localillum.scenefile import load_scene
 
-    scene = load_scene(path)
+    scene = load_scene(_scene_path(path))
     changes = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
     return scene.with_camera(**changes) if changes else scene
+
+
+def _scene_path(path: Path) -> Path:
+    """A scene TOML path; a Mitsuba XML is imported first (``localillum_cli.xml_scenes``)."""
+    return imported_toml(path) if is_xml(path) else path
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -88,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
     from localillum.scene import SceneError
 
     try:
+        if args.command == "import":
+            return run_import(args)
+        if args.command == "report" and args.scenes:
+            args.scenes = [str(_scene_path(Path(s))) if is_xml(s) else s for s in args.scenes]
         if args.command == "render":
             return _render(args)
         if args.command == "reference":
@@ -97,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         from comparison.report import run_report
 
         return run_report(args)
-    except SceneError as error:
+    except SceneError as error:  # XMLImportError is one
         print(f"localillum: error: {error}", file=sys.stderr)
         return 2
 

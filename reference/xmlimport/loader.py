@@ -14,18 +14,21 @@ from typing import Any
 
 import numpy as np
 
+from localillum.scene import SceneError
 from reference.variant import import_mitsuba
 
 __all__ = ["XMLImportError", "load_xml", "class_name", "matrix_of", "vector_of", "param"]
 
 
-class XMLImportError(ValueError):
-    """An XML scene cannot be imported: ``source`` (the file), ``element`` and what is wrong."""
+class XMLImportError(SceneError):
+    """An XML scene cannot be imported: ``source`` (the file), ``element`` and what is wrong.
+
+    A :class:`~localillum.scene.SceneError` (its ``key`` is the element), so every caller that
+    reports bad scene files reports bad XML scenes the same way."""
 
     def __init__(self, source: str, element: str, message: str):
-        self.source = source
         self.element = element
-        super().__init__(f"{source}: {element}: {message}")
+        super().__init__(source, element, message)
 
 
 def load_xml(path: str | Path, params: dict[str, Any] | None = None, variant: str | None = None) -> Any:
