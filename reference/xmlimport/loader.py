@@ -9,6 +9,7 @@ element (Mitsuba's message names the line and the plugin).
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -41,19 +42,18 @@ def load_xml(path: str | Path, params: dict[str, Any] | None = None, variant: st
     try:
         scene = mi.load_file(str(path.resolve()), optimize=False, **(params or {}))
     except Exception as error:  # Mitsuba raises RuntimeError with the line and plugin named
-        message = " ".join(str(error).split())
+        message = re.sub(r"^\[[\w.]+:\d+\]\s*", "", " ".join(str(error).split()))
         raise XMLImportError(source, _element_of(message), f"Mitsuba cannot load it: {message}") from None
     return mi, scene
 
 
 def _element_of(message: str) -> str:
-    """The element Mitsuba's message points to (``near line 12, col 5``), or ``<scene>``."""
-    marker = "near line"
-    if marker in message:
-        start = message.index(marker)
-        end = message.find(")", start)
-        return message[start:end if end > 0 else None].replace("near ", "")
-    return "<scene>"
+    """The place Mitsuba's message points to (``line 12, col 5``; the tag where it names one), or
+    ``<scene>``."""
+    place = re.search(r"line (\d+), col (\d+)", message)
+    tag = re.search(r"(\w+) plugin of type \"(\w+)\"", message)
+    where = f"line {place.group(1)}, col {place.group(2)}" if place else "<scene>"
+    return f"{where} <{tag.group(1)} type=\"{tag.group(2)}\">" if tag else where
 
 
 def class_name(obj: Any) -> str:

@@ -133,13 +133,11 @@ def _diffuse(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str
 
 def _fitted(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str,
             prefix: str) -> dict[str, Any]:
-    alpha = param(mi, bsdf, prefix + "alpha")
-    if alpha is None and param(mi, bsdf, prefix + "alpha_u") is not None:
-        alpha = 0.5 * (float(np.array(param(mi, bsdf, prefix + "alpha_u")).reshape(-1)[0])
-                       + float(np.array(param(mi, bsdf, prefix + "alpha_v")).reshape(-1)[0]))
     smooth = plugin.split("(")[-1].startswith("Smooth")
-    a = None if alpha is None else float(np.array(alpha).reshape(-1)[0])
-    n = SMOOTH_EXPONENT if smooth or a is None else max(1.0, 2.0 / (a * a) - 2.0)
+    a = None if smooth else _roughness(mi, bsdf, prefix)
+    if not smooth and a is None:
+        raise ValueError(f"{plugin}: no roughness parameter found")  # pragma: no cover
+    n = SMOOTH_EXPONENT if a is None else max(1.0, 2.0 / (a * a) - 2.0)
     # Least squares on f cos over direction pairs: columns cos/pi (Lambert) and the lobe.
     rng = np.random.default_rng(7)
     count = 4096
@@ -155,8 +153,10 @@ def _fitted(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str,
     for c in range(3):
         if smooth:
             k_d[c] = max(0.0, float(np.dot(lambert, target[:, c]) / np.dot(lambert, lambert)))
-            # The delta lobe: what Mitsuba's sampled albedo has beyond the fitted diffuse part.
-            k_s[c] = max(0.0, float(np.mean(albedo_mi[:, c] - k_d[c]) / np.mean(lobe_albedo)))
+            # The delta lobe: what Mitsuba's sampled albedo has beyond the fitted diffuse part
+            # (least squares over the incidence angles).
+            excess = albedo_mi[:, c] - k_d[c]
+            k_s[c] = max(0.0, float(np.dot(lobe_albedo, excess) / np.dot(lobe_albedo, lobe_albedo)))
         else:
             design = np.stack([lambert, lobe], axis=1)
             solution, *_ = np.linalg.lstsq(design, target[:, c], rcond=None)
@@ -177,6 +177,16 @@ def _fitted(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str,
                f"{', '.join(f'{t:g}' for t in ALBEDO_ANGLES)} deg; lobe shape and Fresnel not matched")
     return {"k_d": [float(c) for c in k_d], "k_a": [float(c) for c in k_a], "k_s": [float(c) for c in k_s],
             "shininess": float(n), "specular": "blinn", "normalization": "physical"}
+
+
+def _roughness(mi: Any, bsdf: Any, prefix: str) -> float | None:
+    """Beckmann/GGX alpha of a rough BSDF (the mean of alpha_u and alpha_v if anisotropic)."""
+    values = []
+    for key in ("alpha", "alpha.value", "alpha_u", "alpha_u.value", "alpha_v", "alpha_v.value"):
+        value = param(mi, bsdf, prefix + key)
+        if value is not None:
+            values.append(float(np.array(value, dtype=np.float64).reshape(-1)[0]))
+    return float(np.mean(values)) if values else None
 
 
 def _sample_hemisphere(rng: np.random.Generator, count: int) -> np.ndarray:
