@@ -22,7 +22,7 @@ import numpy as np
 
 from .meshio import TriangleMesh
 
-__all__ = ["PolygonError", "PLANARITY_TOLERANCE", "triangulate_polygons", "subdivide"]
+__all__ = ["PLANARITY_TOLERANCE", "PolygonError", "subdivide", "triangulate_polygons"]
 
 #: Largest spread of a polygon's vertices across its (Newell) plane, relative to its diameter.
 PLANARITY_TOLERANCE = 1e-9
@@ -39,7 +39,8 @@ class PolygonError(ValueError):
 def _polygon_normal(points: np.ndarray) -> np.ndarray:
     """Newell's normal of a polygon (N, 3): twice its area vector, exact for planar polygons."""
     following = np.roll(points, -1, axis=0)
-    return np.sum(np.cross(points, following), axis=0)
+    normal: np.ndarray = np.sum(np.cross(points, following), axis=0)
+    return normal
 
 
 def _check_polygon(index: int, face: Sequence[int], positions: np.ndarray) -> None:

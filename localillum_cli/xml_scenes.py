@@ -14,7 +14,7 @@ import hashlib
 import sys
 from pathlib import Path
 
-__all__ = ["is_xml", "imported_toml", "run_import", "add_import_parser"]
+__all__ = ["add_import_parser", "imported_toml", "is_xml", "run_import"]
 
 
 def is_xml(path: str | Path) -> bool:

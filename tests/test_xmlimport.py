@@ -30,15 +30,15 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test  # noqa: E402
-from localillum import RenderSettings, render  # noqa: E402
-from localillum.meshio import read_mesh, read_obj  # noqa: E402
-from localillum.radiometry import empirical_intensity  # noqa: E402
-from localillum.scene import Scene  # noqa: E402
-from reference.render import render_aovs  # noqa: E402
-from reference.xmlimport import XMLImportError, import_xml, read_record  # noqa: E402
-from reference.xmlimport.loader import load_xml  # noqa: E402
-from reference.xmlimport.original import render_original  # noqa: E402
+from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
+from localillum import RenderSettings, render
+from localillum.meshio import read_mesh, read_obj
+from localillum.radiometry import empirical_intensity
+from localillum.scene import Scene
+from reference.render import render_aovs
+from reference.xmlimport import XMLImportError, import_xml, read_record
+from reference.xmlimport.loader import load_xml
+from reference.xmlimport.original import render_original
 
 
 def _external() -> Path | None:

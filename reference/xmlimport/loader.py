@@ -18,7 +18,7 @@ import numpy as np
 from localillum.scene import SceneError
 from reference.variant import import_mitsuba
 
-__all__ = ["XMLImportError", "load_xml", "class_name", "matrix_of", "vector_of", "param"]
+__all__ = ["XMLImportError", "class_name", "load_xml", "matrix_of", "param", "vector_of"]
 
 
 class XMLImportError(SceneError):
@@ -41,7 +41,7 @@ def load_xml(path: str | Path, params: dict[str, Any] | None = None, variant: st
     mi = import_mitsuba(variant)
     try:
         scene = mi.load_file(str(path.resolve()), optimize=False, **(params or {}))
-    except Exception as error:  # Mitsuba raises RuntimeError with the line and plugin named
+    except (RuntimeError, ValueError) as error:  # Mitsuba's, with the line and plugin named
         message = re.sub(r"^\[[\w.]+:\d+\]\s*", "", " ".join(str(error).split()))
         raise XMLImportError(source, _element_of(message), f"Mitsuba cannot load it: {message}") from None
     return mi, scene
@@ -80,4 +80,4 @@ def vector_of(value: Any, size: int = 3) -> np.ndarray:
 def param(mi: Any, obj: Any, key: str) -> Any:
     """``mi.traverse(obj)[key]`` or None where the object has no such parameter."""
     params = mi.traverse(obj)
-    return params[key] if key in params.keys() else None
+    return params[key] if key in params else None

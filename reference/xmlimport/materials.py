@@ -30,7 +30,7 @@ import numpy as np
 from reference.mapping import MappingRecorder
 from reference.xmlimport.loader import XMLImportError, class_name, param
 
-__all__ = ["material_entry", "ALBEDO_ANGLES", "SMOOTH_EXPONENT", "FITTED_PLUGINS"]
+__all__ = ["ALBEDO_ANGLES", "FITTED_PLUGINS", "SMOOTH_EXPONENT", "material_entry"]
 
 #: Incidence angles [deg] at which directional albedos are compared.
 ALBEDO_ANGLES = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0)
@@ -54,10 +54,15 @@ def _interaction(mi: Any, wi: np.ndarray, uv: np.ndarray) -> Any:
 
 
 def _colour(value: Any, count: int) -> np.ndarray:
-    """(count, 3) float64 of a Mitsuba Color3f / Float result (broadcast where uniform)."""
+    """(count, 3) float64 of a Mitsuba Color3f (3, N) / (3, 1) or Float (N,) result, broadcast."""
     array = np.array(value, dtype=np.float64)
-    array = array.reshape(3, -1) if array.ndim == 2 or array.size % 3 == 0 else array.reshape(1, -1)
-    return np.broadcast_to(array.T if array.shape[0] == 3 else array.T, (count, 3)).copy()
+    if array.ndim == 2 and array.shape[0] == 3:
+        rows = array.T
+    elif array.ndim == 1 and array.size == 3:
+        rows = array[None]
+    else:
+        rows = array.reshape(-1, 1)
+    return np.broadcast_to(rows, (count, 3)).copy()
 
 
 def _eval(mi: Any, bsdf: Any, wi: np.ndarray, wo: np.ndarray, uv: np.ndarray) -> np.ndarray:

@@ -59,15 +59,14 @@ def render_original(xml_path: str | Path, integrator: str = "gi", spp: int = 256
     mi_integrator = mi.load_dict(rung)
     plan = batch_plan(int(spp), batches)
     total = sum(plan)
-    sum_x = sum_x2 = None
+    width, height = (int(c) for c in np.array(scene.sensors()[0].film().size()).reshape(-1)[:2])
+    sum_x = np.zeros((height, width, 3))
+    sum_x2 = np.zeros((height, width, 3))
     for k, samples in enumerate(plan):
         image = np.asarray(mi.render(scene, integrator=mi_integrator, seed=seed * SEED_STRIDE + k,
                                      spp=samples), dtype=np.float64)[..., :3]
-        if sum_x is None:
-            sum_x, sum_x2 = np.zeros_like(image), np.zeros_like(image)
-        sum_x = sum_x + samples * image
-        sum_x2 = sum_x2 + samples * image * image
-    assert sum_x is not None and sum_x2 is not None
+        sum_x += samples * image
+        sum_x2 += samples * image * image
     mean = sum_x / total
     variance_of_mean = np.maximum(sum_x2 / total - mean * mean, 0.0) / (len(plan) - 1)
     key_text = json.dumps({"xml": str(Path(xml_path).resolve()), "bytes": hashlib.sha256(

@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 
 from reference.mapping import MappingRecorder
-from reference.xmlimport.loader import XMLImportError, class_name, matrix_of, vector_of, param
+from reference.xmlimport.loader import XMLImportError, class_name, matrix_of, param, vector_of
 from reference.xmlimport.meshfiles import MeshBuffers, face_normal_mesh
 
-__all__ = ["ANALYTIC", "shape_entry", "area_light_entry", "mesh_buffers"]
+__all__ = ["ANALYTIC", "area_light_entry", "mesh_buffers", "shape_entry"]
 
 #: Mitsuba class -> the scene model's analytic kind.
 ANALYTIC = {"Sphere": "sphere", "Rectangle": "rectangle", "Disk": "disk", "Cylinder": "cylinder"}
