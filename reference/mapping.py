@@ -15,7 +15,8 @@ __all__ = ["TRANSLATION_VERSION", "STATUSES", "MappingEntry", "Mapping", "Mappin
 
 #: Changes whenever the translation (and so every reference rendered through it) changes; part of
 #: every :class:`Mapping` and of the reference cache key.
-TRANSLATION_VERSION = "localillum-translate-2"  # 2: directly visible area emitters
+# 2: directly visible area emitters; 3: meshes no longer carry the area-light rectangles.
+TRANSLATION_VERSION = "localillum-translate-3"
 
 STATUSES = ("exact", "approximated", "not represented")
 

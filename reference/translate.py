@@ -255,8 +255,9 @@ def _mesh_object(mi, key: str, mesh: TriangleMesh, bsdf) -> object:
 
 
 def _world_mesh(scene: Scene, shape: Shape, settings: RenderSettings) -> TriangleMesh:
-    """The rasterizer's world arrays of one shape (``build_world`` of a scene holding only it)."""
-    world = build_world(dataclasses.replace(scene, shapes=(shape,)), settings)
+    """The rasterizer's world arrays of one shape (``build_world`` of a scene holding only it; no
+    lights, since build_world appends the rectangles of area lights to the triangles)."""
+    world = build_world(dataclasses.replace(scene, shapes=(shape,), lights=()), settings)
     return TriangleMesh(world.p_world, world.faces, world.n_world)
 
 

@@ -4,6 +4,7 @@ round trip and the Mitsuba translation of the very arrays."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 from typing import Any
@@ -131,3 +132,23 @@ def test_subdivision_refines_on_the_plane_and_keeps_the_corners() -> None:
     # Same winding as the input triangle everywhere.
     sub_normals = np.cross(p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]], p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]])
     assert np.all(sub_normals @ normal > 0)
+
+
+def test_translated_meshes_hold_only_their_own_triangles_beside_an_area_light() -> None:
+    """Defect found with the exact Cornell box: ``reference.translate`` built each mesh from
+    ``build_world`` of a scene keeping the lights, so every Mitsuba mesh also held the area
+    light's rectangle (a black occluder on top of the emitter: the directly seen luminaire of
+    the Cornell box came out at about 1/5 of L_e)."""
+    pytest.importorskip("mitsuba")
+    from reference.translate import mitsuba_scene
+
+    raw = _scene({"vertices": QUAD, "faces": [[0, 1, 2, 3]]})
+    raw["lights"].append({"type": "area", "radiance": 2.0,
+                          "transform": [{"scale": 0.2}, {"translate": [0.0, 0.0, 1.0]}]})
+    scene = parse_scene(raw)
+    loaded, _ = mitsuba_scene(scene, integrator="direct", variant=None)
+    mesh = next(shape for shape in loaded.shapes() if shape.id() == "shape_0000")
+    positions = np.asarray(mesh.vertex_positions_buffer()).reshape(-1, 3)
+    world = build_world(dataclasses.replace(scene, lights=()), RenderSettings())
+    assert positions.shape == world.p_world.shape
+    np.testing.assert_array_equal(positions, world.p_world.astype(np.float32))

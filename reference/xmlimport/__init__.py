@@ -26,7 +26,7 @@ from reference.xmlimport.materials import material_entry
 from reference.xmlimport.meshfiles import MeshBuffers
 from reference.xmlimport.sensor import camera_table
 from reference.xmlimport.shapes import area_light_entry, shape_entry
-from reference.xmlimport.writer import mesh_folder, record_path, write_scene
+from reference.xmlimport.writer import mesh_folder, read_record, record_path, write_scene
 
 __all__ = ["IMPORT_VERSION", "ImportedScene", "XMLImportError", "import_xml", "read_record",
            "record_path"]
@@ -105,15 +105,3 @@ def import_xml(xml_path: str | Path, toml_path: str | Path, params: dict[str, An
               + "\n".join(entry.line() for entry in mapping.entries))
     scene = write_scene(toml_path, table, meshes, sidecar, header)
     return ImportedScene(scene, mapping, toml_path, xml_path, rfilter)
-
-
-def read_record(toml_path: str | Path) -> dict[str, Any] | None:
-    """The import record of a TOML written by :func:`import_xml`, or None for other scenes."""
-    import json
-
-    path = record_path(Path(toml_path).resolve())
-    if not path.is_file():
-        return None
-    data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
-    data["mapping"] = Mapping.from_json(data["mapping"])
-    return data

@@ -27,15 +27,17 @@ from typing import Any
 
 import numpy as np
 
+from localillum.scene import Scene
 from reference.mapping import Mapping
 from reference.plugins import register_plugins
-from reference.render import SEED_STRIDE, batch_plan
+from reference.render import SEED_STRIDE, batch_plan, render_reference
 from reference.result import Reference
 from reference.translate import INTEGRATORS
 from reference.variant import select_variant
 from reference.xmlimport.loader import load_xml
+from reference.xmlimport.writer import read_record
 
-__all__ = ["render_original"]
+__all__ = ["render_imported_reference", "render_original"]
 
 
 def render_original(xml_path: str | Path, integrator: str = "gi", spp: int = 256, seed: int = 0, *,
@@ -79,3 +81,27 @@ def render_original(xml_path: str | Path, integrator: str = "gi", spp: int = 256
         scene_hash=scene_hash, key="original-xml-" + hashlib.sha256(key_text.encode()).hexdigest(),
         seconds=time.perf_counter() - start, mapping=mapping or Mapping(()),
         settings={"source": "original XML"})
+
+
+def render_imported_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed: int = 0, *,
+                              source: str = "original", variant: str | None = None,
+                              cache_dir: Any = None) -> Reference:
+    """The reference of an imported scene: ``source = "original"`` renders the XML it came from
+    (:func:`render_original`, with the parameters and mapping of its import record),
+    ``"translated"`` the imported TOML through ``reference.translate`` as any scene
+    (``reference.render.render_reference``). Their difference on one rung is the gap chain's
+    "import / material mapping" cause. Raises ValueError for a scene without an import record.
+    """
+    record = read_record(scene.source)
+    if record is None:
+        raise ValueError(f"render_imported_reference: {scene.source} has no import record "
+                         "(<stem>.import.json): not written by localillum import")
+    if source == "translated":
+        return render_reference(scene, integrator, spp, seed, variant=variant, cache_dir=cache_dir,
+                                progress=False)
+    if source != "original":
+        raise ValueError(f"render_imported_reference: source must be 'original' or 'translated', "
+                         f"got {source!r}")
+    return render_original(record["source"], integrator, spp, seed, params=record["params"],
+                           mapping=record["mapping"], scene_hash=scene.content_hash(),
+                           variant=variant)

@@ -17,10 +17,11 @@ from typing import Any
 
 from localillum.scene import Scene
 from localillum.scenefile import load_scene
+from reference.mapping import Mapping
 from reference.xmlimport.meshfiles import MeshBuffers, write_ply
 from reference.xmlimport.tomltext import toml_text
 
-__all__ = ["mesh_folder", "record_path", "write_scene"]
+__all__ = ["mesh_folder", "read_record", "record_path", "write_scene"]
 
 
 def mesh_folder(toml_path: Path) -> Path:
@@ -61,3 +62,14 @@ def write_scene(toml_path: Path, table: dict[str, Any], meshes: dict[str, MeshBu
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return load_scene(toml_path)
+
+
+def read_record(toml_path: str | Path) -> dict[str, Any] | None:
+    """The import record of a TOML written by the import (``mapping`` as a :class:`Mapping`), or
+    None for other scenes."""
+    path = record_path(Path(toml_path).resolve())
+    if not path.is_file():
+        return None
+    data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    data["mapping"] = Mapping.from_json(data["mapping"])
+    return data
