@@ -38,7 +38,7 @@ from localillum.scene import Scene
 from reference.render import render_aovs
 from reference.xmlimport import XMLImportError, import_xml, read_record
 from reference.xmlimport.loader import load_xml
-from reference.xmlimport.original import render_original
+from reference.xmlimport.original import render_imported_reference, render_original
 
 
 def _external() -> Path | None:
@@ -305,3 +305,23 @@ def test_cli_import_and_render_take_xml(tmp_path: Path, capsys: pytest.CaptureFi
     bad = _xml(tmp_path / "bad.xml", '<shape type="sphere"><bsdf type="dielectric"/></shape>')
     assert main(["import", str(bad), "-o", str(tmp_path / "b.toml")]) == 2
     assert "SmoothDielectric" in capsys.readouterr().err
+
+
+@needs_external
+def test_import_cause_is_nil_where_the_mapping_is_exact_and_measured_where_not(tmp_path: Path) -> None:
+    """The gap chain's "import / material mapping" cause: the original XML vs the imported scene
+    translated back (``render_imported_reference``), noisy vs noisy on the same rung. Exact
+    mapping (cbox-rgb, unshadowed rung: the dropped luminaire BSDF lights nothing there): the
+    z-test accepts. A checkerboard replaced by its mean (the docs' spot scene): it rejects."""
+    cases = [(CBOX / "cbox-rgb.xml", {"res": 32}, True, 256),
+             (DOCS / "emitter_spot_no_texture.xml", {}, False, 16)]  # 683 x 512: few samples
+    for xml, params, exact, spp in cases:
+        scene = import_xml(xml, tmp_path / f"{xml.stem}.toml", params=params).scene
+        original = render_imported_reference(scene, "unshadowed", spp=spp, source="original")
+        translated = render_imported_reference(scene, "unshadowed", spp=spp, seed=1, source="translated")
+        assert original.mapping == read_record(tmp_path / f"{xml.stem}.toml")["mapping"]
+        result = z_test(translated.radiance, original.radiance, original.variance_of_mean,
+                        image_variance_of_mean=translated.variance_of_mean,
+                        min_variance_of_mean=mitsuba_variance_floor(spp))
+        print(f"\n{xml.name}: original XML vs translated import (unshadowed): {result.summary()}")
+        assert result.passed == exact, result.summary()
