@@ -43,6 +43,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from localillum.hashing import stable_hash
+from reference.xmlimport.writer import read_record
 
 from .config import ReportConfig, default_config, quick_config
 from .results import code_digest, read_json, write_json, write_text
@@ -304,6 +305,10 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         original = load_scene(job.path)
         scene = resized_scene(original, config.size)
         result.update(description=original.description, name_in_file=original.name)
+        imported = read_record(job.path)  # a scene written by `localillum import`: its XML mapping
+        if imported is not None:
+            result.update(import_source=imported["source"],
+                          import_mapping=imported["mapping"].to_json()["entries"])
         reference_info = references.info()
         inputs = _inputs(job, scene, config, env, reference_info)
         inputs_hash = _hash(inputs)

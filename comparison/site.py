@@ -301,6 +301,18 @@ def _mapping_table(result: dict) -> str:
                     html.escape(note), ", ".join(names)] for (item, status, note), names in ordered], left=4)
 
 
+def _import_table(result: dict) -> str:
+    """The import record of a scene imported from a Mitsuba XML (``reference.xmlimport``), if any."""
+    entries = result.get("import_mapping")
+    if not entries:
+        return ""
+    return (f"<h3>Imported from {html.escape(str(result.get('import_source')))}: what the local scene "
+            "represents exactly, approximates or drops (reference.xmlimport)</h3>"
+            + _table(["item", "status", "how / measured size"],
+                     [[html.escape(item), f"<b>{html.escape(status)}</b>" if status != "exact" else status,
+                       html.escape(note)] for item, status, note in entries], left=3))
+
+
 def _settings_section(result: dict) -> str:
     notes = list(result.get("notes", []))
     note_html = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
@@ -309,6 +321,7 @@ def _settings_section(result: dict) -> str:
     return ("<h2>Notes</h2>" + (f"<ul>{note_html}</ul>" if note_html else "<p>none</p>")
             + "<h3>What the physical side represents exactly, approximates or leaves out "
             "(reference.translate)</h3>" + _mapping_table(result)
+            + _import_table(result)
             + "<h2>Settings, versions, timings</h2>"
             + f"<p>Image size {fmt(result.get('size', [None])[0])} &times; {fmt((result.get('size') or [None, None])[1])} px; "
             f"triangles {html.escape(json.dumps(result.get('triangles', {})))}; scene hash "
