@@ -325,3 +325,35 @@ def test_import_cause_is_nil_where_the_mapping_is_exact_and_measured_where_not(t
                         min_variance_of_mean=mitsuba_variance_floor(spp))
         print(f"\n{xml.name}: original XML vs translated import (unshadowed): {result.summary()}")
         assert result.passed == exact, result.summary()
+
+
+def test_analytic_shapes_rectangle_emitter_directional_and_envmap(tmp_path: Path) -> None:
+    from localillum.imageio import write_exr
+
+    pixels = np.zeros((8, 16, 3), np.float32)
+    pixels[:4] = [2.0, 1.0, 0.5]  # upper half bright, lower half dark: mean (1, 0.5, 0.25)
+    write_exr(tmp_path / "env.exr", {"RGB": pixels})
+    body = ('<shape type="disk"><transform name="to_world"><translate x="1"/></transform></shape>'
+            '<shape type="cylinder"><float name="radius" value="0.3"/></shape>'
+            '<shape type="rectangle"><transform name="to_world"><scale x="0.5" y="0.25"/>'
+            '<translate z="2"/></transform><emitter type="area"><rgb name="radiance" value="3"/>'
+            '</emitter></shape>'
+            '<emitter type="directional"><vector name="direction" x="0" y="0" z="-1"/>'
+            '<rgb name="irradiance" value="2"/></emitter>'
+            f'<emitter type="envmap"><string name="filename" value="{tmp_path / "env.exr"}"/></emitter>')
+    imported = import_xml(_xml(tmp_path / "a.xml", body), tmp_path / "a.toml")
+    scene, mapping = imported.scene, imported.mapping
+    assert [s.kind for s in scene.shapes] == ["disk", "cylinder"]
+    np.testing.assert_allclose(scene.shapes[0].world_from_object[:3, 3], [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(scene.shapes[1].world_from_object[:3, 0]), 0.3, rtol=1e-6)
+    kinds = {light.kind: light for light in scene.lights}
+    area = kinds["area"]
+    np.testing.assert_allclose(area.intensity, 3.0)
+    np.testing.assert_allclose(area.world_from_object[:3, :2], [[0.5, 0], [0, 0.25], [0, 0]], atol=1e-7)
+    np.testing.assert_allclose(area.normal, [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(kinds["directional"].intensity, 2.0 / np.pi)
+    np.testing.assert_allclose(kinds["directional"].direction, [0.0, 0.0, -1.0], atol=1e-7)
+    np.testing.assert_allclose(kinds["ambient"].intensity, [1.0, 0.5, 0.25], rtol=1e-6)
+    np.testing.assert_allclose(scene.background, [1.0, 0.5, 0.25], rtol=1e-6)
+    envmap = next(e for e in mapping.entries if "EnvironmentMapEmitter" in e.item)
+    assert envmap.status == "approximated" and "relative standard deviation" in envmap.note

@@ -47,10 +47,10 @@ class ImportedScene:
     rfilter: str
 
 
-def _material_name(bsdf: Any, index: int, used: dict[str, str]) -> str:
+def _material_name(bsdf: Any, index: int) -> str:
+    """The BSDF's XML id (shared BSDFs share a material), or one per shape for unnamed ones."""
     base = bsdf.id() or f"bsdf_shape{index}"
-    name = "".join(c if c.isalnum() or c in "_-" else "_" for c in base)
-    return name
+    return "".join(c if c.isalnum() or c in "_-" else "_" for c in base)
 
 
 def import_xml(xml_path: str | Path, toml_path: str | Path, params: dict[str, Any] | None = None,
@@ -79,7 +79,7 @@ def import_xml(xml_path: str | Path, toml_path: str | Path, params: dict[str, An
                 lights.append(light)
                 continue  # the local area light draws the emitting shape itself
         bsdf = shape.bsdf()
-        name = _material_name(bsdf, index, {})
+        name = _material_name(bsdf, index)
         if name not in materials:
             materials[name] = material_entry(mi, bsdf, name, source, element, record)
         entry, mesh = shape_entry(mi, shape, index, name, f"{folder}/shape_{index:04d}.ply", source, record)
