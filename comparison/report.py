@@ -51,6 +51,7 @@ from typing import Any, Callable, Iterable, Sequence
 from localillum import scenes as builtin_scenes
 from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
+from reference.xmlimport.writer import read_record
 
 from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
@@ -323,6 +324,10 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         original = load_scene(job.path)
         scene = resized_scene(original, config.size)
         result = replace(result, description=original.description, name_in_file=original.name)
+        imported = read_record(job.path)  # a scene written by `localillum import`: its XML mapping
+        if imported is not None:
+            result = replace(result, import_source=str(imported["source"]),
+                             import_mapping=tuple(tuple(e) for e in imported["mapping"].to_json()["entries"]))
         reference_info = references.info()
         inputs = _inputs(scene, config, env, reference_info)
         inputs_hash = _hash(inputs)

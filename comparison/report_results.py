@@ -238,6 +238,8 @@ class SceneResult:
     seconds: float = 0.0
     skipped: bool = False
     restored_from_cache: bool = False
+    import_source: str | None = None
+    import_mapping: tuple[tuple[str, str, str], ...] | None = None
 
     @property
     def ok(self) -> bool:
@@ -251,9 +253,11 @@ class SceneResult:
                 data[key] = getattr(self, key)
         if self.findings is not None:
             data.update(self.findings.to_json())
-        for key in ("inputs", "inputs_hash", "reference", "error", "traceback"):
+        for key in ("inputs", "inputs_hash", "reference", "error", "traceback", "import_source"):
             if getattr(self, key) is not None:
                 data[key] = getattr(self, key)
+        if self.import_mapping is not None:
+            data["import_mapping"] = [list(entry) for entry in self.import_mapping]
         data.update(versions=self.versions, config=self.config, timings=dict(self.timings), seconds=self.seconds)
         for key in ("skipped", "restored_from_cache"):
             if getattr(self, key):
@@ -270,7 +274,10 @@ class SceneResult:
                    versions=data.get("versions", {}), config=data.get("config", {}), error=data.get("error"),
                    traceback=data.get("traceback"), timings=dict(data.get("timings", {})),
                    seconds=data.get("seconds", 0.0), skipped=bool(data.get("skipped")),
-                   restored_from_cache=bool(data.get("restored_from_cache")))
+                   restored_from_cache=bool(data.get("restored_from_cache")),
+                   import_source=data.get("import_source"),
+                   import_mapping=None if data.get("import_mapping") is None else
+                   tuple((str(a), str(b), str(c)) for a, b, c in data["import_mapping"]))
 
 
 @dataclass(frozen=True)

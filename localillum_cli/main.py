@@ -1,4 +1,4 @@
-"""Command line: ``localillum render | reference | report``.
+"""Command line: ``localillum render | reference | report | import``.
 
 ``render`` is the empirical pipeline (NumPy only). ``reference`` (package ``reference``, Mitsuba)
 and ``report`` (package ``comparison``) are imported lazily, so ``localillum render`` never loads
@@ -26,6 +26,7 @@ from localillum.settings import (
     RenderSettings,
 )
 from localillum_cli.compare_command import add_compare_parser, run_compare
+from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
 __all__ = ["main", "build_parser", "render_settings", "report_config"]
 
@@ -43,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     r = commands.add_parser("render", help="render a scene with the empirical rasterizer")
-    r.add_argument("scene", type=Path, help="scene TOML file, or the name of a built-in scene")
+    r.add_argument("scene", type=Path, help="scene TOML file, a Mitsuba XML (imported) or the name of a built-in scene")
     r.add_argument("-o", "--output", type=Path, required=True, help="output EXR path (a .png preview is written beside it)")
     r.add_argument("--shading", choices=SHADING_MODES, default=DEFAULTS.shading)
     r.add_argument("--tessellation", type=int, default=DEFAULTS.tessellation)
@@ -99,6 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)")
 
     add_compare_parser(commands)
+    add_import_parser(commands)
     return parser
 
 
@@ -134,9 +136,14 @@ def _scene_file(entry: Path) -> Path:
 
 
 def _load(path: Path, width: int | None, height: int | None) -> Scene:
-    scene = load_scene(_scene_file(path))
+    scene = load_scene(_scene_path(path))
     changes = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
     return scene.with_camera(**changes) if changes else scene
+
+
+def _scene_path(path: Path) -> Path:
+    """A scene TOML path; a Mitsuba XML is imported first (``localillum_cli.xml_scenes``)."""
+    return imported_toml(path) if is_xml(path) else _scene_file(path)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -154,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command == "import":
+            return run_import(args)
+        if args.command == "report" and args.scenes:
+            args.scenes = [str(_scene_path(Path(s))) if is_xml(s) else s for s in args.scenes]
         if args.command == "render":
             return _render(args)
         if args.command == "compare":
