@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.ndimage
@@ -31,7 +31,8 @@ from localillum.radiometry import REC709_LUMINANCE
 from .study import study_of
 from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, summarise, time_and_measure, with_secondary_metrics
 
-__all__ = ["analyse_scene", "SceneAnalysis", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
+__all__ = ["analyse_scene", "SceneAnalysis", "SweepItem", "sweep_items", "measure_sweep_item",
+           "sweep_cache_points", "finish_sweep", "sweep_inputs", "timing_machines_note", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
 
 #: Metrics of the table "each chain image against the GI reference".
 CHAIN_METRICS = ("relmse", "mse", "psnr", "ssim", "delta_e2000", "flip_hdr", "flip_ldr")
@@ -98,35 +99,88 @@ def emitter_mask(image: Any, scene: Any) -> np.ndarray | None:
     return scipy.ndimage.binary_dilation(mask, iterations=1)
 
 
-def _sweep_points(scene: Any, config: ReportConfig, references: Any, gi: np.ndarray, sweep_cache: Path | None,
-                  exclude: np.ndarray | None = None) -> list[SweepPoint]:
-    if sweep_cache is not None:
-        cached = read_json(sweep_cache)
-        if cached and cached.get("points"):
-            return [SweepPoint.from_dict(p) for p in cached["points"]]
-    points, images = [], []
-    for label, params in rasterizer_grid(config, scene):
-        settings = config.fine.replace(**params)
-        point, image = time_and_measure("rasterizer", label, params,
-                                        lambda settings=settings: render(scene, settings).radiance, gi, config,
-                                        exclude)
-        points.append(point)
-        images.append(image)
+@dataclass(frozen=True)
+class SweepItem:
+    """One configuration of a scene's timed sweep: ``renderer`` "rasterizer" (``params``: fields of
+    ``RenderSettings`` over ``config.fine``) or "reference" (``params``: integrator, spp, seed,
+    batches of an uncached render)."""
+
+    renderer: str
+    label: str
+    params: dict[str, Any]
+
+
+def sweep_items(scene: Any, config: ReportConfig) -> list[SweepItem]:
+    """Every configuration of the scene's sweep, in the order of its points (the rasterizer grid,
+    then the direct and GI reference ladders; ladder rung i uses seed + 1 + i, + 100 for GI)."""
+    items = [SweepItem("rasterizer", label, params) for label, params in rasterizer_grid(config, scene)]
     for j, integrator in enumerate(("direct", "gi")):
         for i, spp in enumerate(config.ladder_spp):
             seed = config.seed + 1 + i + 100 * j
             params = {"integrator": integrator, "spp": int(spp), "seed": seed, "batches": 2}
-            point, image = time_and_measure(
-                "reference", f"{integrator} {spp} spp", params,
-                lambda integrator=integrator, spp=spp, seed=seed:
-                    references.uncached(scene, integrator, spp, seed).radiance,
-                gi, config, exclude)
-            points.append(point)
-            images.append(image)
-    points = with_secondary_metrics(points, images, gi, config.metrics, config.budget_for(scene), exclude)
+            items.append(SweepItem("reference", f"{integrator} {spp} spp", params))
+    return items
+
+
+def measure_sweep_item(scene: Any, config: ReportConfig, references: Any, item: SweepItem, gi: np.ndarray,
+                       exclude: np.ndarray | None) -> tuple[SweepPoint, np.ndarray]:
+    """Time one sweep configuration and measure its relMSE against ``gi`` ((H, W, 3) float64, the
+    converged GI reference; ``exclude``: (H, W) bool pixels left out). Returns the point (no
+    secondary metrics yet) and its last (H, W, 3) image."""
+    if item.renderer == "rasterizer":
+        settings = config.fine.replace(**item.params)
+        run: Callable[[], np.ndarray] = lambda: render(scene, settings).radiance  # noqa: E731
+    else:
+        p = item.params
+        run = lambda: references.uncached(scene, p["integrator"], p["spp"], p["seed"]).radiance  # noqa: E731
+    return time_and_measure(item.renderer, item.label, dict(item.params), run, gi, config, exclude)
+
+
+def sweep_cache_points(sweep_cache: Path | None) -> list[SweepPoint] | None:
+    """The points of a finished sweep cache entry, or None."""
+    cached = read_json(sweep_cache) if sweep_cache is not None else None
+    if cached and cached.get("points"):
+        return [SweepPoint.from_dict(p) for p in cached["points"]]
+    return None
+
+
+def finish_sweep(scene: Any, config: ReportConfig, measured: Sequence[tuple[SweepPoint, np.ndarray]],
+                 gi: np.ndarray, sweep_cache: Path | None, exclude: np.ndarray | None) -> list[SweepPoint]:
+    """Add the secondary metrics to the measured points (in :func:`sweep_items` order) and keep
+    them in ``sweep_cache`` (so a re-run does not re-time)."""
+    points = with_secondary_metrics([m[0] for m in measured], [m[1] for m in measured], gi, config.metrics,
+                                    config.budget_for(scene), exclude)
     if sweep_cache is not None:
         write_json(sweep_cache, {"points": [p.to_dict() for p in points]})
     return points
+
+
+def sweep_inputs(scene: Any, config: ReportConfig, references: Any) -> tuple[np.ndarray, np.ndarray | None]:
+    """What each sweep point is measured against, as :func:`analyse_scene` computes it: the
+    converged GI reference ((H, W, 3) float64, from the reference cache) and the emitter mask of
+    the fine image ((H, W) bool, or None; :func:`emitter_mask`)."""
+    gi = np.asarray(references.converged(scene, "gi", config.gi_spp, config.seed).radiance, dtype=np.float64)
+    return gi, emitter_mask(render(scene, config.fine), scene)
+
+
+def timing_machines_note(points: Sequence[SweepPoint]) -> str | None:
+    """A note for the page when the sweep's times come from more than one machine (a distributed
+    run, :mod:`comparison.distributed`): its chart then compares times of different machines."""
+    hosts = sorted({p.timing.host for p in points if p.timing is not None and p.timing.host})
+    if len(hosts) < 2:
+        return None
+    return (f"The sweep's times were measured on {len(hosts)} machines ({', '.join(hosts)}; each point's "
+            "machine is in results.json): the speed chart mixes them, compare times of one machine only.")
+
+
+def _sweep_points(scene: Any, config: ReportConfig, references: Any, gi: np.ndarray, sweep_cache: Path | None,
+                  exclude: np.ndarray | None = None) -> list[SweepPoint]:
+    cached = sweep_cache_points(sweep_cache)
+    if cached is not None:
+        return cached
+    measured = [measure_sweep_item(scene, config, references, item, gi, exclude)
+                for item in sweep_items(scene, config)]
+    return finish_sweep(scene, config, measured, gi, sweep_cache, exclude)
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,6 +319,9 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     # -- sweep ----------------------------------------------------------------------------
     stage("sweep")
     points = _sweep_points(scene, config, references, gi, sweep_cache, exclude)
+    machines = timing_machines_note(points)
+    if machines is not None:
+        notes.append(machines)
     noise_map = np.asarray(refs["gi"].variance_of_mean, np.float64) / (gi * gi + 1e-2)
     noise_floor = float(np.mean(noise_map if exclude is None else noise_map[~exclude]))
     sweep = summarise(points, config.budget_for(scene), noise_floor)

@@ -45,7 +45,7 @@ import time
 import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from localillum import scenes as builtin_scenes
 from localillum.hashing import stable_hash
@@ -64,7 +64,7 @@ from .site import write_index, write_scene_page
 from .stability_report import report_stability
 
 __all__ = ["run_report", "resolve_scenes", "SceneJob", "environment", "report_scene", "References",
-           "ReportError", "RESULTS_FORMAT"]
+           "ReportError", "RESULTS_FORMAT", "scene_inputs_hash", "sweep_cache_file", "write_scene_result"]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -233,9 +233,14 @@ def _progress(iterable: Iterable[Any] | None = None, **kwargs: Any) -> Any:
 
 
 def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | None, out: str | os.PathLike[str],
-               cache: str | os.PathLike[str] | None = None) -> int:
+               cache: str | os.PathLike[str] | None = None,
+               computed: Mapping[str, SceneResult] | None = None) -> int:
     """Run the report of ``scenes`` (names or files; None: every built-in scene) into ``out``,
     with references and finished folders cached under ``cache`` (None: :func:`default_cache`).
+
+    computed: results of scenes (by job name) computed elsewhere (:mod:`comparison.distributed`):
+    a failed one is written as it is, a finished one is restored from ``cache`` (where its worker
+    kept its folder) keeping the worker's reuse flags.
 
     Returns 0 when every scene and the Stability page succeeded, 1 when any failed (the report is
     written either way; a failed stability *check* is a result, not a failure). Raises
@@ -257,7 +262,14 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
     bar = _progress(jobs, desc="scenes", unit="scene", leave=True)
     for job in bar:
         bar.set_postfix_str(job.name)
-        results.append(report_scene(job, config, out, references, env))
+        done = (computed or {}).get(job.name)
+        if done is not None and not done.ok:
+            results.append(write_scene_result(out / job.name, done))
+            continue
+        result = report_scene(job, config, out, references, env)
+        if done is not None and result.skipped:
+            result = replace(result, skipped=done.skipped, restored_from_cache=done.restored_from_cache)
+        results.append(result)
     stability = report_stability(config, out, references.cache_dir, env, references.info(), progress=_progress)
     write_index(out, results, config, env, seconds=time.perf_counter() - started, stability=stability)
     failed = [r.scene for r in results if not r.ok]
@@ -283,11 +295,31 @@ def _hash(inputs: dict[str, Any]) -> str:
     return stable_hash(inputs)
 
 
+def scene_inputs_hash(scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> str:
+    """The inputs hash of one (resized) scene's results: what resume and the caches are keyed by."""
+    return _hash(_inputs(scene, config, env, reference_info))
+
+
+def sweep_cache_file(cache_dir: str | os.PathLike[str] | None, inputs_hash: str) -> Path | None:
+    """The timed sweep's cache entry of one scene on this machine (times are per machine)."""
+    if cache_dir is None:
+        return None
+    return Path(cache_dir) / "comparison" / f"sweep-{inputs_hash}-{platform.node()}.json"
+
+
 def _reused(data: dict[str, Any] | None, inputs_hash: str, from_cache: bool) -> SceneResult | None:
     """The stored results when they are finished and of the same inputs, marked as reused."""
     if not data or data.get("status") != "ok" or data.get("inputs_hash") != inputs_hash:
         return None
     return replace(SceneResult.from_json(data), skipped=True, restored_from_cache=from_cache)
+
+
+def write_scene_result(scene_dir: Path, result: SceneResult) -> SceneResult:
+    """Write a scene's page and ``results.json`` (last) from its typed results; returns them."""
+    scene_dir.mkdir(parents=True, exist_ok=True)
+    write_scene_page(scene_dir, result)
+    write_json(scene_dir / "results.json", result.to_json())
+    return result
 
 
 def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: References,
@@ -335,10 +367,7 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
             bar.close()
             return reused
         lap("load")
-        sweep_cache = None
-        if references.cache_dir is not None:
-            sweep_key = f"{inputs_hash}-{platform.node()}"
-            sweep_cache = Path(references.cache_dir) / "comparison" / f"sweep-{sweep_key}.json"
+        sweep_cache = sweep_cache_file(references.cache_dir, inputs_hash)
         analysis = analyse_scene(scene, config, references, stage, lap, sweep_cache=sweep_cache,
                                  original=original)
         stage("artefacts")

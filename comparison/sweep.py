@@ -72,7 +72,8 @@ class SweepPoint:
         timing = data.get("timing")
         return SweepPoint(data["renderer"], data["label"], data["params"], data["seconds"],
                           data["relmse"], data.get("metrics", {}),
-                          Timing(timing["seconds"], tuple(timing["samples"]), timing["warmup"])
+                          Timing(timing["seconds"], tuple(timing["samples"]), timing["warmup"],
+                                 timing.get("host"))
                           if timing else None)
 
 

@@ -7,6 +7,7 @@ Both renderers are timed by :func:`time_call` in the same process and run, from 
 
 from __future__ import annotations
 
+import platform
 import statistics
 import time
 from dataclasses import dataclass
@@ -16,14 +17,18 @@ __all__ = ["Timing", "time_call"]
 
 @dataclass(frozen=True)
 class Timing:
-    """seconds: median of ``samples`` (wall clock, s). samples: every timed repeat, in order."""
+    """seconds: median of ``samples`` (wall clock, s). samples: every timed repeat, in order.
+    host: the machine that measured them (``platform.node()``; None in results written before it
+    was recorded): times of different machines are not comparable."""
 
     seconds: float
     samples: tuple[float, ...]
     warmup: int
+    host: str | None = None
 
     def to_dict(self) -> dict:
-        return {"seconds": self.seconds, "samples": list(self.samples), "warmup": self.warmup}
+        return {"seconds": self.seconds, "samples": list(self.samples), "warmup": self.warmup,
+                "host": self.host}
 
 
 def time_call(function, *, repeats: int, warmup: int = 1, max_seconds: float | None = None):
@@ -50,4 +55,4 @@ def time_call(function, *, repeats: int, warmup: int = 1, max_seconds: float | N
         start = time.perf_counter()
         result = function()
         samples.append(time.perf_counter() - start)
-    return result, Timing(statistics.median(samples), tuple(samples), warmup)
+    return result, Timing(statistics.median(samples), tuple(samples), warmup, platform.node())

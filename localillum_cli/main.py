@@ -93,9 +93,17 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--scenes", nargs="*", default=None, help="scene names or files (default: all of scenes/)")
     rep.add_argument("--out", type=Path, default=Path("reports/latest"), help="report directory")
     rep.add_argument("--quick", action="store_true", help="small sizes for a fast look")
-    rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
+    rep.add_argument("--cache", type=Path, default=None,
+                     help="reference cache directory (with --workers/--scheduler: a path every worker sees)")
     rep.add_argument("--size", type=int, default=None,
                      help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)")
+    cluster = rep.add_mutually_exclusive_group()
+    cluster.add_argument("--workers", type=int, default=None, metavar="N",
+                         help="run the scenes' stages on a local Dask cluster of N worker processes "
+                              "(needs the `distributed` extra; default: in this process, without Dask)")
+    cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                         help="run them on the dask.distributed scheduler at ADDRESS (its workers started "
+                              "with --nthreads 1 --resources timing=1)")
     return parser
 
 
@@ -147,6 +155,18 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _distributed_report(args: argparse.Namespace, config: object) -> int:
+    """``report --workers N`` / ``--scheduler ADDRESS``; 130 after Ctrl-C (the cluster stopped)."""
+    # lazy: Dask is optional (the `distributed` extra) and the default report never loads it
+    from comparison.distributed import run_distributed_report
+
+    try:
+        return run_distributed_report(config, args.scenes, args.out, args.cache,  # type: ignore[arg-type]
+                                      workers=args.workers, scheduler=args.scheduler)
+    except KeyboardInterrupt:
+        return 130
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -167,7 +187,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"localillum report: error: {error}", file=sys.stderr)
             return 2
         try:
-            return run_report(config, args.scenes, args.out, args.cache)
+            if args.workers is None and args.scheduler is None:
+                return run_report(config, args.scenes, args.out, args.cache)
+            return _distributed_report(args, config)
         except ReportError as error:
             print(f"localillum report: error: {error}", file=sys.stderr)
             return 2

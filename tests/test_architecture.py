@@ -30,7 +30,11 @@ FORBIDDEN_AFTER_IMPORT: dict[str, tuple[str, ...]] = {
     "peers": ("reference", "comparison", "localillum_cli", *HEAVY),
     # reference imports Mitsuba lazily (variant probing), so even it leaves mitsuba unloaded on import.
     "reference": ("comparison", "peers", "localillum_cli", "mitsuba", "drjit", "matplotlib"),
-    "comparison": ("peers", "localillum_cli", "mitsuba", "drjit"),
+    "comparison": ("peers", "localillum_cli", "mitsuba", "drjit", "dask", "distributed"),
+    # the default (in-process) report and the command line never load Dask (issue 15)
+    "comparison.report": ("dask", "distributed"),
+    "comparison.report_tasks": ("dask", "distributed"),
+    "localillum_cli.main": ("dask", "distributed"),
 }
 
 _PROBE = (

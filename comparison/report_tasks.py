@@ -1,0 +1,161 @@
+"""The tasks of a distributed report (:mod:`comparison.distributed`), without Dask.
+
+Each task is a module-level function of picklable arguments that can run alone on any worker
+process of any machine that sees the same cache directory: the unit of work is one stage of one
+scene that does not need the others' memory.
+
+=============  ========================================================  =====================
+task           what it does                                              sends back
+=============  ========================================================  =====================
+reference      one converged reference (integrator at its spp) into the  its cache key
+               reference cache (an EXR, written atomically)
+inputs         the GI reference (read from the cache) and the emitter    (H, W, 3) float64,
+               mask the sweep points are measured against                (H, W) bool or None
+sweep          one chunk of timed sweep configurations (rasterizer       (SweepPoint, (H, W, 3)
+               settings or reference rungs), one timed task per worker   image) per item
+               at a time (the ``timing`` worker resource)
+finish         secondary metrics of the sweep into the sweep cache,      the typed SceneResult
+               then :func:`comparison.report.report_scene` (every
+               reference and the sweep are cache hits) into a scratch
+               folder; the finished folder is kept in the cache
+stability      the Stability page, into a scratch folder and the cache   StabilityResult
+=============  ========================================================  =====================
+
+Images travel through the cache, not through the scheduler: the client restores each finished
+folder from ``<cache>/comparison/scenes/<inputs hash>/`` (:func:`comparison.report.run_report`
+with ``computed``), so only the cache has to be shared by the machines, not the output folder.
+
+A task never raises an ordinary exception: :func:`run_task` returns it in the outcome, and a task
+whose inputs failed skips its work. The finish task then still runs ``report_scene``, which redoes
+the failing part (a scene file that does not load, a reference that raises) and records the scene
+as failed with its traceback, the way the in-process run does: one place decides what "failed"
+means, and a failing scene never stops the batch.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from localillum.scene import Scene
+from localillum.scenefile import load_scene
+
+from .analysis import (
+    SweepItem,
+    finish_sweep,
+    measure_sweep_item,
+    sweep_cache_points,
+    sweep_inputs,
+)
+from .config import ReportConfig
+from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
+from .report_results import SceneResult, StabilityResult
+from .scene_variants import resized_scene
+from .stability_report import report_stability
+
+__all__ = ["TaskOutcome", "run_task", "reference_task", "inputs_task", "sweep_task", "finish_task",
+           "stability_task"]
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    """What a task sends back: its value (None when it raised), the traceback when it raised, the
+    wall seconds it ran and where (host name, process id)."""
+
+    value: Any
+    error: str | None
+    seconds: float
+    host: str
+    pid: int
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def run_task(function: Callable[..., Any], *args: Any) -> TaskOutcome:
+    """Run ``function(*args)`` on a worker, timed; an exception is returned, not raised."""
+    # A worker's progress bars would be drawn into the client's terminal (a local cluster's
+    # workers share its stderr): the client draws one bar over the cluster's tasks instead.
+    os.environ["TQDM_DISABLE"] = "1"
+    start = time.perf_counter()
+    try:
+        value, error = function(*args), None
+    except Exception:  # recorded by the finish task (module docstring)
+        value, error = None, traceback.format_exc()
+    return TaskOutcome(value, error, time.perf_counter() - start, platform.node(), os.getpid())
+
+
+def _scene(job: SceneJob, config: ReportConfig) -> Scene:
+    if job.path is None:
+        raise FileNotFoundError(job.problem)
+    return resized_scene(load_scene(job.path), config.size)
+
+
+def reference_task(job: SceneJob, config: ReportConfig, cache_dir: Path, integrator: str, spp: int) -> str:
+    """Render (or find) one converged reference of the scene into the cache; its key."""
+    references = References(cache_dir, progress=False)
+    return str(references.converged(_scene(job, config), integrator, spp, config.seed).key)
+
+
+def inputs_task(job: SceneJob, config: ReportConfig, cache_dir: Path,
+                gi: TaskOutcome) -> tuple[np.ndarray, np.ndarray | None]:
+    """The GI reference and the emitter mask (:func:`comparison.analysis.sweep_inputs`)."""
+    if not gi.ok:
+        raise RuntimeError("the GI reference failed")
+    return sweep_inputs(_scene(job, config), config, References(cache_dir, progress=False))
+
+
+def sweep_task(job: SceneJob, config: ReportConfig, cache_dir: Path, items: tuple[SweepItem, ...],
+               inputs: TaskOutcome) -> list[tuple[Any, np.ndarray]]:
+    """Time and measure a chunk of sweep configurations (points without secondary metrics)."""
+    if not inputs.ok:
+        raise RuntimeError("the sweep's inputs failed")
+    scene = _scene(job, config)
+    gi, exclude = inputs.value
+    references = References(cache_dir, progress=False)
+    return [measure_sweep_item(scene, config, references, item, gi, exclude) for item in items]
+
+
+def finish_task(job: SceneJob, config: ReportConfig, cache_dir: Path, inputs: TaskOutcome | None,
+                chunks: tuple[TaskOutcome, ...], references_done: tuple[TaskOutcome, ...]) -> SceneResult:
+    """Keep the sweep (``chunks``, measured against ``inputs``; None: the sweep cache has it
+    already) in the sweep cache, then run the scene's analysis and pages (every reference of
+    ``references_done`` and the sweep are cache hits) into a scratch folder; the finished folder
+    goes into the cache. Returns the typed results (status "failed" with the traceback when it
+    failed)."""
+    del references_done  # waited for only: report_scene reads those references from the cache
+    env = environment()
+    references = References(cache_dir, progress=False)
+    if inputs is not None and inputs.ok and all(chunk.ok for chunk in chunks):
+        scene = _scene(job, config)
+        inputs_hash = scene_inputs_hash(scene, config, env, references.info())
+        sweep_cache = sweep_cache_file(cache_dir, inputs_hash)
+        if sweep_cache_points(sweep_cache) is None:
+            gi, exclude = inputs.value
+            measured = [m for chunk in chunks for m in chunk.value]
+            finish_sweep(scene, config, measured, gi, sweep_cache, exclude)
+    scratch = Path(tempfile.mkdtemp(prefix="localillum-task-"))
+    try:
+        return report_scene(job, config, scratch, references, env)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def stability_task(config: ReportConfig, cache_dir: Path) -> StabilityResult:
+    """The Stability page into a scratch folder; kept in the cache when it succeeded."""
+    references = References(cache_dir, progress=False)
+    scratch = Path(tempfile.mkdtemp(prefix="localillum-task-"))
+    try:
+        return report_stability(config, scratch, cache_dir, environment(), references.info())
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
