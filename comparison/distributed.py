@@ -38,9 +38,10 @@ import math
 import sys
 import time
 import uuid
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 # This module is the Dask part of the report: it imports Dask at the top, and is itself imported
 # lazily (localillum_cli.main, only for --workers/--scheduler), so the default run never loads it.
@@ -78,8 +79,16 @@ from .scene_cache import cache_entry
 from .scene_variants import resized_scene
 from .stability_report import stability_inputs
 
-__all__ = ["run_distributed_report", "start_cluster", "TaskSpec", "GraphSummary", "critical_path",
-           "report_graph", "TIMING_RESOURCE", "RASTER_CHUNK"]
+__all__ = [
+    "RASTER_CHUNK",
+    "TIMING_RESOURCE",
+    "GraphSummary",
+    "TaskSpec",
+    "critical_path",
+    "report_graph",
+    "run_distributed_report",
+    "start_cluster",
+]
 
 #: The worker resource a timed task asks for (one unit; every worker has one).
 TIMING_RESOURCE = "timing"
@@ -110,36 +119,62 @@ class Dep:
 
 def _chunks(items: Sequence[SweepItem]) -> list[tuple[SweepItem, ...]]:
     raster = [i for i in items if i.renderer == "rasterizer"]
-    chunks = [tuple(raster[k:k + RASTER_CHUNK]) for k in range(0, len(raster), RASTER_CHUNK)]
+    chunks = [tuple(raster[k : k + RASTER_CHUNK]) for k in range(0, len(raster), RASTER_CHUNK)]
     return chunks + [(i,) for i in items if i.renderer != "rasterizer"]
 
 
-def _scene_tasks(job: SceneJob, scene: Any, config: ReportConfig, cache_dir: Path, sweep_done: bool,
-                 run_id: str) -> list[TaskSpec]:
+def _scene_tasks(
+    job: SceneJob, scene: Any, config: ReportConfig, cache_dir: Path, sweep_done: bool, run_id: str
+) -> list[TaskSpec]:
     """The tasks of one scene (module docstring); without the sweep when its cache entry exists."""
+
     def key(stage: str) -> str:
         return f"{stage}-{job.name}-{run_id}"
 
-    refs = [TaskSpec(key(f"reference {integrator}"), reference_task,
-                     (job, config, cache_dir, integrator, spp), (), job.name)
-            for integrator, spp in (("gi", config.gi_spp), ("direct", config.direct_spp),
-                                    ("unshadowed", config.unshadowed_spp))]
+    refs = [
+        TaskSpec(
+            key(f"reference {integrator}"),
+            reference_task,
+            (job, config, cache_dir, integrator, spp),
+            (),
+            job.name,
+        )
+        for integrator, spp in (
+            ("gi", config.gi_spp),
+            ("direct", config.direct_spp),
+            ("unshadowed", config.unshadowed_spp),
+        )
+    ]
     tasks = list(refs)
     inputs: Dep | None = None
     chunks: list[Dep] = []
     if not sweep_done:
-        inputs_spec = TaskSpec(key("inputs"), inputs_task, (job, config, cache_dir, Dep(refs[0].key)),
-                               (refs[0].key,), job.name)
+        inputs_spec = TaskSpec(
+            key("inputs"), inputs_task, (job, config, cache_dir, Dep(refs[0].key)), (refs[0].key,), job.name
+        )
         tasks.append(inputs_spec)
         inputs = Dep(inputs_spec.key)
         for n, chunk in enumerate(_chunks(sweep_items(scene, config))):
-            spec = TaskSpec(key(f"sweep {n}"), sweep_task, (job, config, cache_dir, chunk, inputs),
-                            (inputs.key,), job.name, timed=True)
+            spec = TaskSpec(
+                key(f"sweep {n}"),
+                sweep_task,
+                (job, config, cache_dir, chunk, inputs),
+                (inputs.key,),
+                job.name,
+                timed=True,
+            )
             tasks.append(spec)
             chunks.append(Dep(spec.key))
     waits = tuple(Dep(t.key) for t in refs)
-    tasks.append(TaskSpec(key("finish"), finish_task, (job, config, cache_dir, inputs, tuple(chunks), waits),
-                          tuple(d.key for d in (*chunks, *waits)) + ((inputs.key,) if inputs else ()), job.name))
+    tasks.append(
+        TaskSpec(
+            key("finish"),
+            finish_task,
+            (job, config, cache_dir, inputs, tuple(chunks), waits),
+            tuple(d.key for d in (*chunks, *waits)) + ((inputs.key,) if inputs else ()),
+            job.name,
+        )
+    )
     return tasks
 
 
@@ -152,15 +187,18 @@ def _finished(job: SceneJob, inputs_hash: str, out: Path, cache_dir: Path) -> bo
     return False
 
 
-def report_graph(config: ReportConfig, jobs: Sequence[SceneJob], out: Path, cache_dir: Path,
-                 run_id: str) -> list[TaskSpec]:
+def report_graph(
+    config: ReportConfig, jobs: Sequence[SceneJob], out: Path, cache_dir: Path, run_id: str
+) -> list[TaskSpec]:
     """Every task a report still needs (finished scenes and unloadable scenes have none: the
     client's :func:`run_report` pass reuses the first and records the second)."""
     env = environment()
     info = References(cache_dir, progress=False).info()
     tasks = []
     stability = STABILITY_DIR
-    if not _finished(SceneJob(stability, None), stable_hash(stability_inputs(config, env, info)), out, cache_dir):
+    if not _finished(
+        SceneJob(stability, None), stable_hash(stability_inputs(config, env, info)), out, cache_dir
+    ):
         tasks.append(TaskSpec(f"stability-{run_id}", stability_task, (config, cache_dir), (), None))
     for job in jobs:
         if job.path is None:
@@ -194,7 +232,9 @@ class GraphSummary:
         return self.total_seconds / self.critical_seconds if self.critical_seconds > 0 else math.inf
 
 
-def critical_path(seconds: Mapping[str, float], deps: Mapping[str, Sequence[str]]) -> tuple[float, tuple[str, ...]]:
+def critical_path(
+    seconds: Mapping[str, float], deps: Mapping[str, Sequence[str]]
+) -> tuple[float, tuple[str, ...]]:
     """Longest path through a DAG: (its summed ``seconds``, its keys from first to last).
 
     seconds: task key -> duration (s, >= 0); deps: task key -> the keys it waits for (every key
@@ -214,8 +254,9 @@ def critical_path(seconds: Mapping[str, float], deps: Mapping[str, Sequence[str]
         visit(key)
     if not finish:
         return 0.0, ()
-    last: str | None = max(finish, key=lambda k: finish[k])
-    end = finish[last]
+    top = max(finish, key=lambda k: finish[k])
+    end = finish[top]
+    last: str | None = top
     path = []
     while last is not None:
         path.append(last)
@@ -227,16 +268,24 @@ def start_cluster(workers: int, dashboard_address: str | None = ":8787") -> Loca
     """A local cluster of ``workers`` single-threaded worker processes, each with one ``timing``."""
     if workers < 1:
         raise ReportError(f"--workers: expected >= 1 worker processes, got {workers}")
-    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        resources={TIMING_RESOURCE: 1}, dashboard_address=dashboard_address)
+    return LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        resources={TIMING_RESOURCE: 1},
+        dashboard_address=dashboard_address,
+    )
 
 
 def _check_resources(client: Client) -> None:
     workers = client.scheduler_info(n_workers=-1)["workers"]
     if not any(w.get("resources", {}).get(TIMING_RESOURCE, 0) >= 1 for w in workers.values()):
-        raise ReportError(f"scheduler {client.scheduler.address}: no worker has the {TIMING_RESOURCE!r} "
-                          f"resource, so the timed sweep tasks could never run; start the workers with "
-                          f"`dask worker {client.scheduler.address} --nthreads 1 --resources {TIMING_RESOURCE}=1`")
+        address = client.scheduler.address if client.scheduler is not None else "?"
+        raise ReportError(
+            f"scheduler {address}: no worker has the {TIMING_RESOURCE!r} "
+            f"resource, so the timed sweep tasks could never run; start the workers with "
+            f"`dask worker {address} --nthreads 1 --resources {TIMING_RESOURCE}=1`"
+        )
 
 
 def _submit(client: Client, tasks: Sequence[TaskSpec]) -> dict[str, Future]:
@@ -250,8 +299,14 @@ def _submit(client: Client, tasks: Sequence[TaskSpec]) -> dict[str, Future]:
         return value
 
     for spec in tasks:  # in dependency order: _scene_tasks lists a task after its inputs
-        futures[spec.key] = client.submit(run_task, spec.function, *resolve(spec.args), key=spec.key,
-                                          pure=False, resources={TIMING_RESOURCE: 1} if spec.timed else None)
+        futures[spec.key] = client.submit(
+            run_task,
+            spec.function,
+            *resolve(spec.args),
+            key=spec.key,
+            pure=False,
+            resources={TIMING_RESOURCE: 1} if spec.timed else None,
+        )
     return futures
 
 
@@ -281,21 +336,32 @@ def _collect(futures: Mapping[str, Future], specs: Mapping[str, TaskSpec]) -> di
     return outcomes
 
 
-def _scene_results(jobs: Sequence[SceneJob], specs: Mapping[str, TaskSpec], outcomes: Mapping[str, TaskOutcome],
-                   config: ReportConfig) -> dict[str, SceneResult]:
+def _scene_results(
+    jobs: Sequence[SceneJob],
+    specs: Mapping[str, TaskSpec],
+    outcomes: Mapping[str, TaskOutcome],
+    config: ReportConfig,
+) -> dict[str, SceneResult]:
     results: dict[str, SceneResult] = {}
     for job in jobs:
-        finish = next((k for k, s in specs.items() if s.scene == job.name and s.function is finish_task), None)
+        finish = next(
+            (k for k, s in specs.items() if s.scene == job.name and s.function is finish_task), None
+        )
         if finish is None:
             continue
         outcome = outcomes[finish]
         if outcome.ok and isinstance(outcome.value, SceneResult):
             results[job.name] = outcome.value
         else:
-            results[job.name] = SceneResult(scene=job.name, source=str(job.path) if job.path else None,
-                                            status="failed", versions=environment(), config=config.to_dict(),
-                                            error=f"the cluster could not run the scene: {outcome.error}",
-                                            traceback=outcome.error)
+            results[job.name] = SceneResult(
+                scene=job.name,
+                source=str(job.path) if job.path else None,
+                status="failed",
+                versions=environment(),
+                config=config.to_dict(),
+                error=f"the cluster could not run the scene: {outcome.error}",
+                traceback=outcome.error,
+            )
     return results
 
 
@@ -308,10 +374,17 @@ def summarise_graph(specs: Mapping[str, TaskSpec], outcomes: Mapping[str, TaskOu
     return GraphSummary(len(specs), total, critical, keys, hosts)
 
 
-def run_distributed_report(config: ReportConfig, scenes: Sequence[str] | None, out: str | Path,
-                           cache: str | Path | None = None, *, workers: int | None = None,
-                           scheduler: str | None = None, client: Client | None = None,
-                           dashboard_address: str | None = ":8787") -> int:
+def run_distributed_report(
+    config: ReportConfig,
+    scenes: Sequence[str] | None,
+    out: str | Path,
+    cache: str | Path | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client: Client | None = None,
+    dashboard_address: str | None = ":8787",
+) -> int:
     """:func:`comparison.report.run_report` with the scenes' stages as tasks on a Dask cluster:
     ``workers`` local worker processes, or the scheduler at ``scheduler``, or an existing
     ``client``. Same output and return value as the in-process run (module docstring)."""
@@ -326,20 +399,30 @@ def run_distributed_report(config: ReportConfig, scenes: Sequence[str] | None, o
     futures: dict[str, Future] = {}
     try:
         _check_resources(client)
-        print(f"localillum report: Dask dashboard {client.dashboard_link} ({len(client.nthreads())} workers, "
-              f"{time.perf_counter() - started:.1f} s to connect)", file=sys.stderr)
-        jobs = [replace(j, name=f"{j.name}_scene") if j.name == STABILITY_DIR else j for j in resolve_scenes(scenes)]
+        print(
+            f"localillum report: Dask dashboard {client.dashboard_link} ({len(client.nthreads())} workers, "
+            f"{time.perf_counter() - started:.1f} s to connect)",
+            file=sys.stderr,
+        )
+        jobs = [
+            replace(j, name=f"{j.name}_scene") if j.name == STABILITY_DIR else j
+            for j in resolve_scenes(scenes)
+        ]
         tasks = report_graph(config, jobs, out, cache_dir, uuid.uuid4().hex[:8])
-        print(f"localillum report: {len(tasks)} tasks planned ({time.perf_counter() - started:.1f} s)",
-              file=sys.stderr)
+        print(
+            f"localillum report: {len(tasks)} tasks planned ({time.perf_counter() - started:.1f} s)",
+            file=sys.stderr,
+        )
         specs = {t.key: t for t in tasks}
         futures = _submit(client, tasks)
         outcomes = _collect(futures, specs)
         summary = summarise_graph(specs, outcomes)
     except KeyboardInterrupt:
         client.cancel(list(futures.values()))
-        print("localillum report: interrupted; the cluster is stopped, a re-run resumes from the cache",
-              file=sys.stderr)
+        print(
+            "localillum report: interrupted; the cluster is stopped, a re-run resumes from the cache",
+            file=sys.stderr,
+        )
         raise
     finally:
         if own_client is not None:
@@ -347,11 +430,18 @@ def run_distributed_report(config: ReportConfig, scenes: Sequence[str] | None, o
         if own_cluster is not None:
             own_cluster.close()
     computed = time.perf_counter() - started
-    print(f"localillum report: task graph: {summary.tasks} tasks, total work {summary.total_seconds:.1f} s, "
-          f"critical path {summary.critical_seconds:.1f} s ({len(summary.critical_keys)} tasks: "
-          f"{' -> '.join(k.rsplit('-', 1)[0] for k in summary.critical_keys)}), achievable speed-up "
-          f"{summary.achievable_speedup:.2f}x; cluster wall {computed:.1f} s on {', '.join(summary.hosts) or '-'}",
-          file=sys.stderr)
-    status = run_report(config, scenes, out, cache_dir, computed=_scene_results(jobs, specs, outcomes, config))
-    print(f"localillum report: {time.perf_counter() - started:.1f} s in all with the cluster", file=sys.stderr)
+    print(
+        f"localillum report: task graph: {summary.tasks} tasks, total work {summary.total_seconds:.1f} s, "
+        f"critical path {summary.critical_seconds:.1f} s ({len(summary.critical_keys)} tasks: "
+        f"{' -> '.join(k.rsplit('-', 1)[0] for k in summary.critical_keys)}), achievable speed-up "
+        f"{summary.achievable_speedup:.2f}x; cluster wall {computed:.1f} s on "
+        f"{', '.join(summary.hosts) or '-'}",
+        file=sys.stderr,
+    )
+    status = run_report(
+        config, scenes, out, cache_dir, computed=_scene_results(jobs, specs, outcomes, config)
+    )
+    print(
+        f"localillum report: {time.perf_counter() - started:.1f} s in all with the cluster", file=sys.stderr
+    )
     return status

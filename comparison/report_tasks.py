@@ -40,9 +40,10 @@ import shutil
 import tempfile
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -62,8 +63,15 @@ from .report_results import SceneResult, StabilityResult
 from .scene_variants import resized_scene
 from .stability_report import report_stability
 
-__all__ = ["TaskOutcome", "run_task", "reference_task", "inputs_task", "sweep_task", "finish_task",
-           "stability_task"]
+__all__ = [
+    "TaskOutcome",
+    "finish_task",
+    "inputs_task",
+    "reference_task",
+    "run_task",
+    "stability_task",
+    "sweep_task",
+]
 
 
 @dataclass(frozen=True)
@@ -107,16 +115,18 @@ def reference_task(job: SceneJob, config: ReportConfig, cache_dir: Path, integra
     return str(references.converged(_scene(job, config), integrator, spp, config.seed).key)
 
 
-def inputs_task(job: SceneJob, config: ReportConfig, cache_dir: Path,
-                gi: TaskOutcome) -> tuple[np.ndarray, np.ndarray | None]:
+def inputs_task(
+    job: SceneJob, config: ReportConfig, cache_dir: Path, gi: TaskOutcome
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The GI reference and the emitter mask (:func:`comparison.analysis.sweep_inputs`)."""
     if not gi.ok:
         raise RuntimeError("the GI reference failed")
     return sweep_inputs(_scene(job, config), config, References(cache_dir, progress=False))
 
 
-def sweep_task(job: SceneJob, config: ReportConfig, cache_dir: Path, items: tuple[SweepItem, ...],
-               inputs: TaskOutcome) -> list[tuple[Any, np.ndarray]]:
+def sweep_task(
+    job: SceneJob, config: ReportConfig, cache_dir: Path, items: tuple[SweepItem, ...], inputs: TaskOutcome
+) -> list[tuple[Any, np.ndarray]]:
     """Time and measure a chunk of sweep configurations (points without secondary metrics)."""
     if not inputs.ok:
         raise RuntimeError("the sweep's inputs failed")
@@ -126,8 +136,14 @@ def sweep_task(job: SceneJob, config: ReportConfig, cache_dir: Path, items: tupl
     return [measure_sweep_item(scene, config, references, item, gi, exclude) for item in items]
 
 
-def finish_task(job: SceneJob, config: ReportConfig, cache_dir: Path, inputs: TaskOutcome | None,
-                chunks: tuple[TaskOutcome, ...], references_done: tuple[TaskOutcome, ...]) -> SceneResult:
+def finish_task(
+    job: SceneJob,
+    config: ReportConfig,
+    cache_dir: Path,
+    inputs: TaskOutcome | None,
+    chunks: tuple[TaskOutcome, ...],
+    references_done: tuple[TaskOutcome, ...],
+) -> SceneResult:
     """Keep the sweep (``chunks``, measured against ``inputs``; None: the sweep cache has it
     already) in the sweep cache, then run the scene's analysis and pages (every reference of
     ``references_done`` and the sweep are cache hits) into a scratch folder; the finished folder

@@ -31,7 +31,9 @@ distributed = pytest.importorskip("distributed")
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = "lambert_sphere"
-BROKEN = '[camera]\norigin = [0, 0, 4]\ntarget = [0, 0, 0]\nfov = 40\n[materials.m]\nk_d = 0.8\nshinyness = 3\n'
+BROKEN = (
+    "[camera]\norigin = [0, 0, 4]\ntarget = [0, 0, 0]\nfov = 40\n[materials.m]\nk_d = 0.8\nshinyness = 3\n"
+)
 #: Keys whose values are times (or depend on where and when they were measured).
 TIMING_KEYS = {"seconds", "timing", "timings", "samples", "cache_hit", "host"}
 
@@ -51,8 +53,21 @@ def _strip(value: Any) -> Any:
 def _numbers(results: Path) -> dict[str, Any]:
     """The results of one scene that do not depend on timings."""
     data = json.loads(results.read_text())
-    kept = {k: _strip(data[k]) for k in ("status", "metrics", "gap", "ambient", "ambient_shadowed",
-                                         "artefacts", "exposure", "triangles", "excluded_pixels", "images")}
+    kept = {
+        k: _strip(data[k])
+        for k in (
+            "status",
+            "metrics",
+            "gap",
+            "ambient",
+            "ambient_shadowed",
+            "artefacts",
+            "exposure",
+            "triangles",
+            "excluded_pixels",
+            "images",
+        )
+    }
     points = data["sweep"]["points"]
     kept["sweep_relmse"] = {p["label"]: p["relmse"] for p in points}
     kept["sweep_params"] = [p["params"] for p in points]
@@ -64,7 +79,9 @@ def _numbers(results: Path) -> dict[str, Any]:
 
 def _secondary(results: Path) -> dict[str, dict[str, Any]]:
     """Secondary metrics by sweep label (only the points the timings picked have them)."""
-    return {p["label"]: p["metrics"] for p in json.loads(results.read_text())["sweep"]["points"] if p["metrics"]}
+    return {
+        p["label"]: p["metrics"] for p in json.loads(results.read_text())["sweep"]["points"] if p["metrics"]
+    }
 
 
 @pytest.fixture(scope="module")
@@ -78,13 +95,31 @@ def scenes(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
 def baseline(tmp_path_factory: pytest.TempPathFactory, scenes: list[str]) -> Path:
     """The in-process run, through the command line, in an interpreter that must not load Dask."""
     root = tmp_path_factory.mktemp("inprocess")
-    argv = ["report", "--quick", "--size", "32", "--out", str(root / "out"), "--cache", str(root / "cache"),
-            "--scenes", *scenes]
-    probe = ("import json, sys; from localillum_cli.main import main; rc = main(sys.argv[1:]); "
-             "print(json.dumps({'rc': rc, 'dask': sorted(m for m in sys.modules "
-             "if m.split('.')[0] in ('dask', 'distributed'))}))")
-    done = subprocess.run([sys.executable, "-c", probe, *argv], capture_output=True, text=True, env=_env(),
-                          cwd=root, timeout=300)
+    argv = [
+        "report",
+        "--quick",
+        "--size",
+        "32",
+        "--out",
+        str(root / "out"),
+        "--cache",
+        str(root / "cache"),
+        "--scenes",
+        *scenes,
+    ]
+    probe = (
+        "import json, sys; from localillum_cli.main import main; rc = main(sys.argv[1:]); "
+        "print(json.dumps({'rc': rc, 'dask': sorted(m for m in sys.modules "
+        "if m.split('.')[0] in ('dask', 'distributed'))}))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe, *argv],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        cwd=root,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     status = json.loads(done.stdout.strip().splitlines()[-1])
     assert status == {"rc": 1, "dask": []}  # rc 1: the broken scene failed, as it should
@@ -115,22 +150,33 @@ def _assert_same_report(out: Path, baseline: Path) -> None:
 
 
 @pytest.mark.slow
-def test_two_workers_give_the_in_process_numbers(client: Any, baseline: Path, scenes: list[str],
-                                                 tmp_path: Path) -> None:
-    rc = run_distributed_report(quick_config(size=32), scenes, tmp_path / "out", tmp_path / "cache", client=client)
+def test_two_workers_give_the_in_process_numbers(
+    client: Any, baseline: Path, scenes: list[str], tmp_path: Path
+) -> None:
+    rc = run_distributed_report(
+        quick_config(size=32), scenes, tmp_path / "out", tmp_path / "cache", client=client
+    )
     assert rc == 1  # the broken scene is recorded as failed, the batch went on
     _assert_same_report(tmp_path / "out", baseline)
-    timings = [p["timing"] for p in json.loads((tmp_path / "out" / SCENE / "results.json").read_text())
-               ["sweep"]["points"]]
+    timings = [
+        p["timing"]
+        for p in json.loads((tmp_path / "out" / SCENE / "results.json").read_text())["sweep"]["points"]
+    ]
     assert {t["host"] for t in timings} == {os.uname().nodename}
 
 
 @pytest.mark.slow
-def test_a_worker_killed_mid_task_is_replaced_and_the_numbers_hold(client: Any, baseline: Path,
-                                                                  scenes: list[str], tmp_path: Path) -> None:
+def test_a_worker_killed_mid_task_is_replaced_and_the_numbers_hold(
+    client: Any, baseline: Path, scenes: list[str], tmp_path: Path
+) -> None:
     result: dict[str, int] = {}
-    run = threading.Thread(target=lambda: result.update(rc=run_distributed_report(
-        quick_config(size=32), scenes, tmp_path / "out", tmp_path / "cache", client=client)))
+    run = threading.Thread(
+        target=lambda: result.update(
+            rc=run_distributed_report(
+                quick_config(size=32), scenes, tmp_path / "out", tmp_path / "cache", client=client
+            )
+        )
+    )
     run.start()
     victim = None
     deadline = time.monotonic() + 240
@@ -156,10 +202,32 @@ def test_a_worker_killed_mid_task_is_replaced_and_the_numbers_hold(client: Any, 
 @pytest.mark.slow
 def test_ctrl_c_stops_the_cluster_and_a_rerun_resumes(client: Any, baseline: Path, tmp_path: Path) -> None:
     cache, out = tmp_path / "cache", tmp_path / "out"
-    argv = [sys.executable, "-m", "localillum_cli", "report", "--quick", "--size", "32", "--workers", "2",
-            "--scenes", SCENE, "--out", str(out), "--cache", str(cache)]
-    process = subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=_env(),
-                               cwd=tmp_path, start_new_session=True)
+    argv = [
+        sys.executable,
+        "-m",
+        "localillum_cli",
+        "report",
+        "--quick",
+        "--size",
+        "32",
+        "--workers",
+        "2",
+        "--scenes",
+        SCENE,
+        "--out",
+        str(out),
+        "--cache",
+        str(cache),
+    ]
+    process = subprocess.Popen(
+        argv,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=_env(),
+        cwd=tmp_path,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 240
     while not list(cache.glob("*/*.exr")) and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.1)
@@ -170,13 +238,37 @@ def test_ctrl_c_stops_the_cluster_and_a_rerun_resumes(client: Any, baseline: Pat
     assert process.returncode == 130, stderr[-3000:]
     assert "Dask dashboard http" in stderr and "tasks (cluster)" in stderr
     assert "the cluster is stopped" in stderr
-    time.sleep(1.0)
-    with pytest.raises(ProcessLookupError):  # no worker of the stopped cluster is left
-        os.killpg(process.pid, 0)
+    assert _group_gone(process.pid, seconds=20.0), _group_members(process.pid)  # no worker left behind
     assert not (out / SCENE / "results.json").exists()
     assert run_distributed_report(quick_config(size=32), [SCENE], out, cache, client=client) == 0
     assert all(p.stat().st_mtime_ns == m for p, m in written.items())  # references reused, not redone
     assert _numbers(out / SCENE / "results.json") == _numbers(baseline / SCENE / "results.json")
+
+
+def _group_members(group: int) -> list[str]:
+    import psutil  # lazy: installed with distributed, needed by this test only
+
+    members = []
+    for proc in psutil.process_iter(["pid", "cmdline"]):
+        try:
+            if os.getpgid(proc.info["pid"]) == group:
+                members.append(" ".join(proc.info["cmdline"] or [])[:200])
+        except (ProcessLookupError, PermissionError):
+            continue
+    return members
+
+
+def _group_gone(group: int, seconds: float) -> bool:
+    """Whether every process of the group has exited within ``seconds`` (workers get the nanny's
+    4 s to close before it kills them)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.2)
+    return False
 
 
 def _write_many(scene_name: str, cache: str, barrier: Any, rounds: int) -> None:
@@ -188,7 +280,9 @@ def _write_many(scene_name: str, cache: str, barrier: Any, rounds: int) -> None:
     scene = load_scene(builtin.path(scene_name)).with_camera(width=16, height=16)
     barrier.wait()
     for _ in range(rounds):  # compute the same key again and again, and write it
-        store_reference(cache, render_reference(scene, "direct", spp=4, seed=3, cache_dir=None, progress=False))
+        store_reference(
+            cache, render_reference(scene, "direct", spp=4, seed=3, cache_dir=None, progress=False)
+        )
 
 
 @pytest.mark.slow
@@ -202,7 +296,9 @@ def test_concurrent_writers_of_one_cache_key(tmp_path: Path) -> None:
     expected = render_reference(scene, "direct", spp=4, seed=3, cache_dir=None, progress=False)
     context = multiprocessing.get_context("spawn")
     barrier = context.Barrier(3)
-    writers = [context.Process(target=_write_many, args=(SCENE, str(tmp_path), barrier, 40)) for _ in range(2)]
+    writers = [
+        context.Process(target=_write_many, args=(SCENE, str(tmp_path), barrier, 40)) for _ in range(2)
+    ]
     for writer in writers:
         writer.start()
     barrier.wait(timeout=120)
@@ -237,4 +333,4 @@ def test_times_of_several_machines_are_flagged() -> None:
 
     assert timing_machines_note([point("a"), point("a"), point(None)]) is None
     note = timing_machines_note([point("b"), point("a")])
-    assert note is not None and "2 machines (a, b)" in note
+    assert note is not None and "2 machines (a, b;" in note
