@@ -32,22 +32,28 @@ NaN and +-Inf inputs raise ``ValueError`` (a non-finite pixel is a bug upstream,
 paint over).
 
 All writes are atomic: a temporary file in the destination directory, then ``os.replace``; on any
-failure the temporary file is removed and the destination is left as it was.
+failure (or an interrupt) the temporary file is removed and the destination is left as it was. A
+symlink is written through (its target is replaced, the link kept); a special file (device,
+FIFO, socket) is refused with :class:`~localillum.errors.OutputError`.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 
+from .errors import OutputError
+
 __all__ = [
     "ImageFileError",
     "atomic_write",
+    "writable_target",
     "TONEMAPS",
     "read_exr",
     "to_display_linear",
@@ -87,19 +93,45 @@ _RGB = ("R", "G", "B")
 # atomic writes
 
 
+def writable_target(path: str | os.PathLike) -> Path:
+    """The file an atomic write of ``path`` replaces: ``path`` itself, or, for a symlink, the file
+    it points to (a write goes *through* a symlink and keeps the link). Raises
+    :class:`~localillum.errors.OutputError` for an empty path or a special file (device, FIFO,
+    socket), which an atomic rename would silently replace. A directory is left to the rename,
+    which fails with ``IsADirectoryError`` (``localillum.output.output_paths`` refuses it first)."""
+    if not os.fspath(path):
+        raise OutputError("output path: expected a file name, got an empty path")
+    target = Path(os.path.realpath(path))
+    try:
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        return target
+    except OSError as error:
+        raise OutputError(f"{str(path)!r}: cannot inspect the output path: {error.strerror}") from None
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise OutputError(f"{str(path)!r}: is a special file (device, FIFO or socket); refusing to replace it")
+    return target
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file next to ``path``, then move it into place."""
+    """Call ``write(tmp_path)`` on a temporary file next to ``path``'s target, then move it into place.
+
+    Symlinks are written through (:func:`writable_target`); special files and directories are
+    refused (a directory makes the final rename fail). The temporary file is removed on any exception, KeyboardInterrupt included (the
+    command line turns SIGTERM into one, so a terminated write leaves nothing behind).
+    """
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
+    target = writable_target(path)
+    directory = target.parent
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {str(path)!r}: directory {str(directory)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
     try:
+        os.close(fd)
         write(tmp)
         # mkstemp creates files 0600; a written image should be as readable as any other output.
         os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)

@@ -20,6 +20,10 @@ from .frozen import lock_arrays
 __all__ = ["MeshError", "TriangleMesh", "read_mesh", "read_obj", "read_ply", "check_mesh"]
 
 
+#: Largest object-space coordinate of a mesh vertex (see ``localillum.transforms.MAX_SCALE``).
+MAX_COORDINATE = 1e15
+
+
 class MeshError(ValueError):
     """A mesh file is missing, malformed, empty or not a manifold triangle mesh."""
 
@@ -44,11 +48,9 @@ class TriangleMesh:
 def read_mesh(path: str | os.PathLike) -> TriangleMesh:
     """Read and check an OBJ or PLY mesh (cached per path and modification time)."""
     path = Path(path)
-    try:
-        stamp = path.stat().st_mtime_ns
-    except FileNotFoundError:
-        raise MeshError(f"{path}: mesh file not found") from None
-    return _read_cached(str(path), stamp)
+    if not path.exists():
+        raise MeshError(f"{path}: mesh file not found")
+    return _read_any(str(path))
 
 
 @functools.lru_cache(maxsize=32)
@@ -64,6 +66,22 @@ def _read_cached(path: str, stamp: int) -> TriangleMesh:
     return mesh
 
 
+def _read_any(path: str) -> TriangleMesh:
+    """:func:`_read_cached` with every parsing failure turned into a :class:`MeshError`."""
+    try:
+        return _read_cached(path, Path(path).stat().st_mtime_ns)
+    except MeshError:
+        raise
+    except IsADirectoryError:
+        raise MeshError(f"{path}: is a directory; expected a mesh file") from None
+    except OSError as error:
+        raise MeshError(f"{path}: cannot read: {error.strerror or error}") from None
+    except (ValueError, IndexError, KeyError, OverflowError, struct.error, UnicodeError) as error:
+        raise MeshError(f"{path}: malformed mesh file: {type(error).__name__}: {error}") from None
+    except MemoryError:
+        raise MeshError(f"{path}: malformed mesh file: its header asks for more memory than there is") from None
+
+
 def check_mesh(mesh: TriangleMesh, source: str = "<mesh>") -> None:
     """Raise :class:`MeshError` for empty, non-finite, out-of-range or non-manifold meshes.
 
@@ -77,6 +95,10 @@ def check_mesh(mesh: TriangleMesh, source: str = "<mesh>") -> None:
     if not np.all(np.isfinite(mesh.positions)):
         bad = int(np.argwhere(~np.isfinite(mesh.positions))[0, 0])
         raise MeshError(f"{source}: vertex {bad} has a non-finite coordinate")
+    if np.abs(mesh.positions).max() > MAX_COORDINATE:
+        bad = int(np.argwhere(np.abs(mesh.positions) > MAX_COORDINATE)[0, 0])
+        raise MeshError(f"{source}: vertex {bad}: expected coordinates within {MAX_COORDINATE:g} "
+                        "(float32 world coordinates after the transform)")
     if mesh.faces.min() < 0 or mesh.faces.max() >= mesh.positions.shape[0]:
         bad = int(np.argwhere((mesh.faces < 0) | (mesh.faces >= mesh.positions.shape[0]))[0, 0])
         raise MeshError(f"{source}: face {bad} refers to a vertex outside 0..{mesh.positions.shape[0] - 1}")
@@ -177,7 +199,10 @@ def read_ply(path: str | os.PathLike) -> TriangleMesh:
         if parts[0] == "format":
             fmt = parts[1]
         elif parts[0] == "element":
-            elements.append((parts[1], int(parts[2]), []))
+            count = int(parts[2])
+            if not 0 <= count <= len(data):  # every element takes at least one byte of the body
+                raise MeshError(f"{path}: element {parts[1]!r}: count {count} does not fit the file")
+            elements.append((parts[1], count, []))
         elif parts[0] == "property":
             if not elements:
                 raise MeshError(f"{path}: property before any element in the header")

@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .errors import InputError
 from .frozen import read_only
 from .hashing import stable_hash
 
@@ -49,7 +50,7 @@ __all__ = [
 ]
 
 
-class SceneError(ValueError):
+class SceneError(InputError):
     """A scene file (or dictionary) is invalid.
 
     The message names the file, the key path (``shapes[2].radius``) and what was expected.

@@ -12,6 +12,7 @@ is kept, checked only to be a table, as :attr:`Scene.study_table` and validated 
 from __future__ import annotations
 
 import difflib
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from .tables import TableReader
 from .transforms import transform_from_ops
 
 __all__ = ["load_scene", "parse_scene", "scene_table", "SHAPE_KINDS", "LIGHT_KINDS", "FOV_AXES", "SPECULAR_MODELS",
-           "NORMALIZATIONS", "SPOT_FALLOFFS"]
+           "NORMALIZATIONS", "SPOT_FALLOFFS", "MAX_IMAGE_SIZE"]
 
 SHAPE_KINDS = ("sphere", "rectangle", "box", "disk", "cylinder", "mesh")
 LIGHT_KINDS = ("ambient", "directional", "point", "spot", "area")
@@ -32,21 +33,47 @@ FOV_AXES = ("x", "y", "smaller", "larger")
 SPECULAR_MODELS = ("phong", "blinn")
 NORMALIZATIONS = ("classic", "physical")
 SPOT_FALLOFFS = ("warn", "linear")
+#: Largest image side, in pixels (also the limit of the command line's --width/--height).
+MAX_IMAGE_SIZE = 16384
+#: Smallest near clip distance, relative to the far one: Mitsuba builds its projection in float32,
+#: and below ~1e-7 far the near plane rounds into the far one (or to a denormal) and is refused.
+MIN_NEAR_OVER_FAR = 1e-7
+#: Largest light intensity or radiance: the physical side multiplies it by pi (and sums lights) in
+#: float32, so values near the float32 maximum (3.4e38) would come back infinite.
+MAX_INTENSITY = 1e30
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Load and validate a scene TOML file. Raises :class:`SceneError` (or ``FileNotFoundError``)."""
+    """Load and validate a scene TOML file (UTF-8, an optional byte-order mark is skipped).
+
+    Every problem with the file is a :class:`SceneError` naming it: missing, a directory,
+    unreadable, not UTF-8, not TOML, nested too deeply, or any invalid key.
+    """
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except FileNotFoundError:
         raise SceneError(source, "<file>", "scene file not found") from None
+    except IsADirectoryError:
+        raise SceneError(source, "<file>", "is a directory; expected a scene .toml file") from None
+    except OSError as error:
+        raise SceneError(source, "<file>", f"cannot read the scene file: {error.strerror or error}") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise SceneError(source, "<file>", f"expected UTF-8 text, got the byte {data[error.start]:#04x} "
+                         f"at offset {error.start}") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise SceneError(source, "<toml>", f"not valid TOML: {error}") from None
-    return parse_scene(raw, source=source, base_dir=path.parent)
+    except RecursionError:
+        raise SceneError(source, "<toml>", "nested too deeply to be a scene file") from None
+    try:
+        return parse_scene(raw, source=source, base_dir=path.parent)
+    except RecursionError:
+        raise SceneError(source, "<toml>", "nested too deeply to be a scene file") from None
 
 
 def parse_scene(raw: dict[str, Any], source: str = "<dict>", base_dir: str | Path = ".") -> Scene:
@@ -86,13 +113,16 @@ def _parse_camera(source: str, table: Any) -> Camera:
     up = r.vector("up", [0.0, 1.0, 0.0], nonzero=True)
     fov = r.number("fov", required=True, minimum=0.0, maximum=179.0, exclusive_minimum=True)
     fov_axis = r.string("fov_axis", "x", FOV_AXES)
-    width = r.integer("width", 256, minimum=1, maximum=16384)
-    height = r.integer("height", 256, minimum=1, maximum=16384)
+    width = r.integer("width", 256, minimum=1, maximum=MAX_IMAGE_SIZE)
+    height = r.integer("height", 256, minimum=1, maximum=MAX_IMAGE_SIZE)
     near = r.number("near", 0.01, minimum=0.0, exclusive_minimum=True)
     far = r.number("far", 1000.0, minimum=0.0, exclusive_minimum=True)
     r.finish()
     if far <= near:
         raise r.error("far", f"expected far > near ({near}), got {far}")
+    if near < MIN_NEAR_OVER_FAR * far:
+        raise r.error("near", f"expected near >= {MIN_NEAR_OVER_FAR:g} * far ({MIN_NEAR_OVER_FAR * far:g}: "
+                      f"a float32 projection cannot separate the planes), got {near}")
     forward = target - origin
     if np.linalg.norm(forward) == 0:
         raise r.error("target", "expected a target different from the origin")
@@ -177,15 +207,21 @@ def _parse_light(source: str, path: str, table: Any) -> Light:
     kind = r.string("type", required=True, choices=LIGHT_KINDS)
     fields: dict[str, Any] = {"kind": kind}
     if kind == "area":
-        fields["intensity"] = r.vector("radiance", required=True, allow_scalar=True, minimum=0.0)
+        fields["intensity"] = r.vector("radiance", required=True, allow_scalar=True, minimum=0.0,
+                                       maximum=MAX_INTENSITY)
         fields["world_from_object"] = transform_from_ops(r.get("transform", [], False), source,
                                                          f"{path}.transform")
         matrix = fields["world_from_object"]
         fields["position"] = matrix[:3, 3].copy()
         normal = np.cross(matrix[:3, 0], matrix[:3, 1])
-        fields["normal"] = normal / np.linalg.norm(normal)
+        length = float(np.linalg.norm(normal))
+        if not (math.isfinite(length) and length > 0.0):
+            raise r.error("transform", "expected a transform that keeps the light's rectangle a finite, "
+                          "non-degenerate rectangle")
+        fields["normal"] = normal / length
     else:
-        fields["intensity"] = r.vector("intensity", required=True, allow_scalar=True, minimum=0.0)
+        fields["intensity"] = r.vector("intensity", required=True, allow_scalar=True, minimum=0.0,
+                                       maximum=MAX_INTENSITY)
     if kind == "directional":
         direction = r.vector("direction", required=True, nonzero=True)
         fields["direction"] = _unit(direction)

@@ -14,7 +14,11 @@ import numpy as np
 
 from .scene import SceneError
 
-__all__ = ["TableReader", "typename", "describe"]
+__all__ = ["TableReader", "typename", "describe", "FLOAT32_MAX"]
+
+#: Largest magnitude of any number in a scene file: the physical side (Mitsuba) stores every
+#: parameter as float32, so a larger finite float64 would become infinite there.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 class TableReader:
@@ -114,9 +118,15 @@ def _check_number(reader: TableReader, name: str, value: Any, minimum: float | N
                   maximum: float | None, exclusive_minimum: bool) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise reader.error(name, f"expected a number, got {typename(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond float64
+        raise reader.error(name, f"expected a number within the float32 range, got {value:.3e}") from None
     if not math.isfinite(value):
         raise reader.error(name, f"expected a finite number, got {value}")
+    if abs(value) > FLOAT32_MAX:
+        raise reader.error(name, f"expected a number within the float32 range (|x| <= {FLOAT32_MAX:.4g}), "
+                           f"got {value:g}")
     if minimum is not None:
         if exclusive_minimum and value <= minimum:
             raise reader.error(name, f"expected a number > {minimum}, got {value}")

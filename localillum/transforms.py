@@ -15,7 +15,13 @@ import numpy as np
 from .scene import SceneError
 from .tables import TableReader, typename
 
-__all__ = ["rotation", "look_at_matrix", "transform_from_ops"]
+__all__ = ["rotation", "look_at_matrix", "transform_from_ops", "MAX_SCALE", "MAX_TRANSLATION"]
+
+#: Bounds of a composed transform (singular values of its linear part in [1/MAX_SCALE, MAX_SCALE],
+#: translation at most MAX_TRANSLATION): with object coordinates bounded alike, world coordinates
+#: stay far inside float32 (Mitsuba, the z-buffer) and the inverse (normals) exists.
+MAX_SCALE = 1e12
+MAX_TRANSLATION = 1e15
 
 
 def rotation(axis: np.ndarray, angle_deg: float) -> np.ndarray:
@@ -104,4 +110,20 @@ def transform_from_ops(ops: Any, source: str = "<dict>", path: str = "transform"
             raise SceneError(source, f"{key}.{name}", f"unknown transform operation{hint}")
         reader.finish()
         matrix = step @ matrix
+    _check_bounded(matrix, source, path)
     return matrix
+
+
+def _check_bounded(matrix: np.ndarray, source: str, path: str) -> None:
+    """Refuse a composed transform that is singular or beyond the bounds (:data:`MAX_SCALE`)."""
+    with np.errstate(all="ignore"):
+        finite = bool(np.all(np.isfinite(matrix)))
+        singular = np.linalg.svd(matrix[:3, :3], compute_uv=False) if finite else np.array([np.inf])
+    if not finite or not np.all(np.isfinite(singular)) or singular.max() > MAX_SCALE:
+        raise SceneError(source, path, f"expected the composed transform to scale by at most {MAX_SCALE:g} "
+                         "(its product overflows)")
+    if singular.min() < 1.0 / MAX_SCALE:
+        raise SceneError(source, path, f"expected an invertible transform (every scale >= {1.0 / MAX_SCALE:g}); "
+                         f"the composed one is singular or nearly so (smallest scale {singular.min():.3g})")
+    if np.abs(matrix[:3, 3]).max() > MAX_TRANSLATION:
+        raise SceneError(source, path, f"expected the composed translation within {MAX_TRANSLATION:g}")

@@ -4,19 +4,36 @@
 and ``report`` (package ``comparison``) are imported lazily, so ``localillum render`` never loads
 Mitsuba. The defaults of ``render``'s options are those of :class:`localillum.settings.RenderSettings`
 (read from it, not repeated here).
+
+Errors (``localillum.errors``): bad input (a scene file, an option, an output path) exits 2, a run
+that fails on valid input (out of memory, disk full, a reference over its time budget) exits 1,
+SIGINT or SIGTERM exits 130 with every temporary file removed; each with one line on stderr naming
+the file, key or option and what was expected. ``--debug`` (before or after the subcommand) shows
+the traceback instead. A new subcommand registers its parser in :func:`build_parser` and its
+runner in ``COMMANDS``; its errors are mapped by :func:`main` like those of the others.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
+import math
+import re
+import signal
 import sys
+import traceback
+import warnings
+from collections.abc import Callable
 from pathlib import Path
+from types import FrameType
+from typing import Any, NoReturn
 
 from localillum import scenes as builtin_scenes
-from localillum.output import save_image
+from localillum.errors import EXIT_FAILURE, EXIT_INPUT, EXIT_INTERRUPTED, InputError, RunFailure
+from localillum.output import blank_result, output_paths, save_image, scene_inputs
 from localillum.render import render
-from localillum.scene import Scene, SceneError
-from localillum.scenefile import load_scene
+from localillum.scene import Scene
+from localillum.scenefile import MAX_IMAGE_SIZE, load_scene
 from localillum.settings import (
     FLAT_AT,
     INTERPOLATIONS,
@@ -32,18 +49,61 @@ __all__ = ["main", "build_parser", "render_settings", "report_config"]
 DEFAULTS = RenderSettings()
 
 
+def image_size(text: str) -> int:
+    """argparse type of ``--width``/``--height``: the scene format's range, 1..MAX_IMAGE_SIZE."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not 1 <= value <= MAX_IMAGE_SIZE:
+        raise argparse.ArgumentTypeError(f"expected an integer in [1, {MAX_IMAGE_SIZE}], got {value}")
+    return value
+
+
+def finite_float(text: str) -> float:
+    """argparse type of a float option that must be finite (``nan``/``inf`` refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def output_file(text: str) -> Path:
+    """argparse type of ``-o``: a non-empty path (the rest is checked by ``localillum.output``)."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a file name ending in .exr, got an empty path")
+    return Path(text)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line usage error (``prog: error: message (see prog --help)``), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def add_debug(parser: argparse.ArgumentParser) -> None:
+    """``--debug`` on a (sub)parser: show tracebacks (the top-level flag works for every command)."""
+    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the Python traceback of an error")
+
+
 def _add_size(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--width", type=int, help="override the scene's image width (pixels)")
-    parser.add_argument("--height", type=int, help="override the scene's image height (pixels)")
+    parser.add_argument("--width", type=image_size, help="override the scene's image width (pixels)")
+    parser.add_argument("--height", type=image_size, help="override the scene's image height (pixels)")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="localillum", description=__doc__.splitlines()[0])
+    parser = Parser(prog="localillum", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show the Python traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
 
     r = commands.add_parser("render", help="render a scene with the empirical rasterizer")
     r.add_argument("scene", type=Path, help="scene TOML file, or the name of a built-in scene")
-    r.add_argument("-o", "--output", type=Path, required=True, help="output EXR path (a .png preview is written beside it)")
+    r.add_argument("-o", "--output", type=output_file, required=True, help="output EXR path (a .png preview is written beside it)")
     r.add_argument("--shading", choices=SHADING_MODES, default=DEFAULTS.shading)
     r.add_argument("--tessellation", type=int, default=DEFAULTS.tessellation)
     r.add_argument("--normals", choices=NORMAL_MODES, default=DEFAULTS.normals)
@@ -70,24 +130,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="raster shadows: none, vertex (ray cast per vertex), map (shadow maps)")
     r.add_argument("--shadow-map-resolution", type=int, default=DEFAULTS.shadow_map_resolution,
                    help="texels per side of a shadow map")
-    r.add_argument("--shadow-bias-constant", type=float, default=DEFAULTS.shadow_bias_constant,
+    r.add_argument("--shadow-bias-constant", type=finite_float, default=DEFAULTS.shadow_bias_constant,
                    help="depth bias in texels")
-    r.add_argument("--shadow-bias-slope", type=float, default=DEFAULTS.shadow_bias_slope,
+    r.add_argument("--shadow-bias-slope", type=finite_float, default=DEFAULTS.shadow_bias_slope,
                    help="slope-scaled bias (texels per tan)")
     r.add_argument("--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf,
                    help="percentage-closer filter size k (odd)")
-    r.add_argument("--exposure", type=float, default=0.0, help="preview exposure in stops")
+    r.add_argument("--exposure", type=finite_float, default=0.0, help="preview exposure in stops")
     _add_size(r)
+    add_debug(r)
 
     ref = commands.add_parser("reference", help="render a Mitsuba 3 reference of a scene")
     ref.add_argument("scene", type=Path)
-    ref.add_argument("-o", "--output", type=Path, required=True)
+    ref.add_argument("-o", "--output", type=output_file, required=True)
     ref.add_argument("--integrator", choices=("gi", "direct", "unshadowed"), default="gi")
     ref.add_argument("--spp", type=int, default=256)
     ref.add_argument("--seed", type=int, default=0)
     ref.add_argument("--variant", default=None, help="Mitsuba variant (default: probed)")
     ref.add_argument("--cache", type=Path, default=None, help="reference cache directory")
     _add_size(ref)
+    add_debug(ref)
 
     rep = commands.add_parser("report", help="batch comparison report on the built-in scenes")
     rep.add_argument("--scenes", nargs="*", default=None, help="scene names or files (default: all of scenes/)")
@@ -96,11 +158,25 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
     rep.add_argument("--size", type=int, default=None,
                      help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)")
+    add_debug(rep)
     return parser
 
 
 def render_settings(args: argparse.Namespace) -> RenderSettings:
-    """The RenderSettings of ``localillum render``'s options (the others keep their defaults)."""
+    """The RenderSettings of ``localillum render``'s options (the others keep their defaults).
+
+    Raises :class:`InputError` naming the option (``--tessellation``) for a value the settings refuse.
+    """
+    try:
+        return _settings(args)
+    except ValueError as error:
+        match = re.match(r"RenderSettings\.(\w+): (.*)", str(error))
+        if match is None:
+            raise InputError(f"render options: {error}") from None
+        raise InputError(f"--{match.group(1).replace('_', '-')}: {match.group(2)}") from None
+
+
+def _settings(args: argparse.Namespace) -> RenderSettings:
     return DEFAULTS.replace(shading=args.shading, tessellation=args.tessellation, normals=args.normals,
                             interpolation=args.interpolation, culling=args.culling,
                             local_viewer=args.local_viewer, flat_at=args.flat_at,
@@ -111,13 +187,16 @@ def render_settings(args: argparse.Namespace) -> RenderSettings:
                             shadow_bias_slope=args.shadow_bias_slope, shadow_pcf=args.shadow_pcf)
 
 
-def report_config(args: argparse.Namespace):  # -> comparison.config.ReportConfig (lazy import)
+def report_config(args: argparse.Namespace) -> Any:  # comparison.config.ReportConfig (lazy import)
     """The ReportConfig of ``localillum report``'s options: the preset, with ``--size``."""
     # lazy: the comparison package (and its scientific dependencies) loads only for `report`
     from comparison.config import default_config, quick_config
 
     config = quick_config() if args.quick else default_config()
-    return config if args.size is None else config.replace(size=args.size)
+    try:
+        return config if args.size is None else config.replace(size=args.size)
+    except ValueError as error:  # e.g. --size below the minimum
+        raise InputError(f"--size: {error}") from None
 
 
 def _scene_file(entry: Path) -> Path:
@@ -127,7 +206,7 @@ def _scene_file(entry: Path) -> Path:
     try:
         return builtin_scenes.path(str(entry))
     except FileNotFoundError as error:
-        raise SystemExit(f"localillum: {entry}: no such file, and {error}") from None
+        raise InputError(f"{entry}: no such scene file, and {error}") from None
 
 
 def _load(path: Path, width: int | None, height: int | None) -> Scene:
@@ -137,43 +216,100 @@ def _load(path: Path, width: int | None, height: int | None) -> Scene:
 
 
 def _render(args: argparse.Namespace) -> int:
-    scene = _load(args.scene, args.width, args.height)
     settings = render_settings(args)
+    scene = _load(args.scene, args.width, args.height)
+    exr, _ = output_paths(args.output, scene_inputs(scene))
     image = render(scene, settings)
-    save_image(image, args.output, exposure=args.exposure)
+    blank = blank_result(image.radiance, image.shape_id)
+    save_image(image, exr, exposure=args.exposure)
     total = sum(image.timings.values())
-    print(f"{args.output}: {scene.camera.width}x{scene.camera.height}, {image.triangle_count} "
+    print(f"{exr}: {scene.camera.width}x{scene.camera.height}, {image.triangle_count} "
           f"triangles, {settings.shading} shading, {total * 1e3:.1f} ms")
+    if blank is not None:
+        print(f"localillum render: warning: {scene.source}: {blank}", file=sys.stderr)
     return 0
 
 
+def _reference(args: argparse.Namespace) -> int:
+    # lazy: Mitsuba loads only for `reference` and `report`
+    from localillum_cli.reference_command import run_reference
+
+    return run_reference(args, _load(args.scene, args.width, args.height))
+
+
+def _report(args: argparse.Namespace) -> int:
+    # lazy: as above
+    from comparison.report import ReportError, run_report
+
+    config = report_config(args)
+    try:
+        return run_report(config, args.scenes, args.out, args.cache)
+    except ReportError as error:
+        raise InputError(str(error)) from None
+
+
+#: Subcommand name -> its runner (parsed arguments -> exit code).
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "render": _render,
+    "reference": _reference,
+    "report": _report,
+}
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like SIGINT so that every ``finally`` and temporary-file cleanup runs."""
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise _Terminated()
+
+
+def _message(error: BaseException) -> tuple[int, str]:
+    """(exit code, one-line message) of an error that ended a command."""
+    if isinstance(error, InputError):
+        return EXIT_INPUT, f"error: {error}"
+    if isinstance(error, RunFailure):
+        return EXIT_FAILURE, f"error: {error}"
+    if isinstance(error, MemoryError):
+        return EXIT_FAILURE, ("error: out of memory (reduce --width/--height, --tessellation, "
+                              "--area-light-samples or --samples-per-pixel)")
+    if isinstance(error, OSError):
+        name = f" {error.filename!r}:" if error.filename else ""
+        reason = error.strerror or str(error)
+        if error.errno == errno.ENOSPC:
+            reason = "no space left on the device (nothing was half written)"
+        return EXIT_FAILURE, f"error:{name} {reason}"
+    if isinstance(error, RecursionError):
+        return EXIT_INPUT, "error: input nested too deeply"
+    return EXIT_FAILURE, f"internal error: {type(error).__name__}: {error} (run with --debug for the traceback)"
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns its exit code (0 ok, 1 runtime failure, 2 bad input, 130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    debug = bool(getattr(args, "debug", False))
+    prog = f"localillum {args.command}"
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        if args.command == "render":
-            return _render(args)
-        if args.command == "reference":
-            # lazy: Mitsuba loads only for `reference` and `report`
-            from localillum_cli.reference_command import run_reference
-
-            return run_reference(args, _load(args.scene, args.width, args.height))
-        # lazy: as above
-        from comparison.report import ReportError, run_report
-
-        try:
-            config = report_config(args)
-        except ValueError as error:  # e.g. --size below the minimum
-            print(f"localillum report: error: {error}", file=sys.stderr)
-            return 2
-        try:
-            return run_report(config, args.scenes, args.out, args.cache)
-        except ReportError as error:
-            print(f"localillum report: error: {error}", file=sys.stderr)
-            return 2
-    except SceneError as error:
-        print(f"localillum: error: {error}", file=sys.stderr)
-        return 2
+        with warnings.catch_warnings():
+            if not debug:
+                # NumPy's overflow warnings are replaced by the one-line report of a blank result.
+                warnings.simplefilter("ignore", RuntimeWarning)
+            return COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        if debug:
+            traceback.print_exc()
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as error:
+        if debug:
+            traceback.print_exc()
+        code, message = _message(error)
+        print(f"{prog}: {message}", file=sys.stderr)
+        return code
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -19,33 +19,37 @@ import argparse
 import sys
 import time
 
+from localillum.errors import InputError, RunFailure
+from localillum.imageio import ImageFileError, write_png_preview
+from localillum.output import blank_result, output_paths, scene_inputs
 from localillum.scene import Scene
+from reference.cache import default_cache_dir, write_reference_exr
+from reference.render import relative_noise, render_reference
+from reference.variant import VariantError
 
 __all__ = ["run_reference"]
 
 
 def run_reference(args: argparse.Namespace, scene: Scene) -> int:
     """Run the ``reference`` subcommand for an already loaded ``scene``; returns the exit code."""
-    from localillum.imageio import ImageFileError, write_png_preview
-    from reference.cache import default_cache_dir, write_reference_exr
-    from reference.render import relative_noise, render_reference
-    from reference.variant import VariantError
-
     cache_dir = args.cache if args.cache is not None else default_cache_dir()
+    output, preview_path = output_paths(args.output, scene_inputs(scene), protected=[cache_dir])
     start = time.perf_counter()
     try:
         reference = render_reference(scene, args.integrator, args.spp, args.seed,
                                      variant=args.variant, cache_dir=cache_dir, progress=True)
-    except (ValueError, VariantError) as error:
-        print(f"localillum reference: error: {error}", file=sys.stderr)
-        return 2
-    output = args.output
+    except VariantError as error:
+        raise RunFailure(f"Mitsuba: {error}") from None
+    except ValueError as error:
+        if isinstance(error, InputError):
+            raise
+        raise InputError(str(error)) from None
+    blank = blank_result(reference.radiance)
     try:
         write_reference_exr(output, reference)
-        preview = write_png_preview(output.with_suffix(".png"), reference.radiance)
-    except (OSError, ImageFileError, ValueError) as error:
-        print(f"localillum reference: error: cannot write {str(output)!r}: {error}", file=sys.stderr)
-        return 1
+        preview = write_png_preview(preview_path, reference.radiance)
+    except ImageFileError as error:
+        raise RunFailure(f"cannot write {str(output)!r}: {error}") from None
     elapsed = time.perf_counter() - start
     camera = scene.camera
     source = ("cache hit" if reference.cache_hit else "rendered")
@@ -59,4 +63,6 @@ def run_reference(args: argparse.Namespace, scene: Scene) -> int:
     print(f"  mapping: {'exact' if not notes else f'{len(notes)} item(s) not exact'}")
     for line in notes:
         print(f"    - {line}")
+    if blank is not None:
+        print(f"localillum reference: warning: {scene.source}: {blank}", file=sys.stderr)
     return 0

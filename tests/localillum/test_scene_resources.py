@@ -27,7 +27,7 @@ def test_unknown_name_is_refused_naming_it_and_the_known_ones() -> None:
         scenes.path("no_such_scene")
 
 
-def test_render_command_takes_a_builtin_scene_by_name_outside_the_checkout(tmp_path, monkeypatch) -> None:
+def test_render_command_takes_a_builtin_scene_by_name_outside_the_checkout(tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
     assert (
         main(
@@ -49,8 +49,9 @@ def test_render_command_takes_a_builtin_scene_by_name_outside_the_checkout(tmp_p
     channels, _ = read_exr(tmp_path / "x.exr")
     assert channels["RGB"].shape == (16, 24, 3)
     assert np.isfinite(channels["RGB"]).all() and channels["RGB"].max() > 0
-    with pytest.raises(SystemExit, match="no_such_scene"):
-        main(["render", "no_such_scene", "-o", "y.exr"])
+    # An unknown name is a bad input (exit 2, localillum.errors) naming it, not a SystemExit.
+    assert main(["render", "no_such_scene", "-o", "y.exr"]) == 2
+    assert "no_such_scene" in capsys.readouterr().err
     assert not (tmp_path / "y.exr").exists()
 
 
