@@ -121,7 +121,8 @@ def _check_number(reader: TableReader, name: str, value: Any, minimum: float | N
     try:
         value = float(value)
     except OverflowError:  # an integer beyond float64
-        raise reader.error(name, f"expected a number within the float32 range, got {value:.3e}") from None
+        raise reader.error(name, f"expected a number within the float32 range, got a {len(str(value))}-digit "
+                           "integer") from None
     if not math.isfinite(value):
         raise reader.error(name, f"expected a finite number, got {value}")
     if abs(value) > FLOAT32_MAX:
