@@ -23,7 +23,14 @@ Batch behaviour:
   interrupted run therefore resumes at the first unfinished scene. Each finished scene's folder is
   also kept in the cache directory (``<cache>/comparison/scenes/<inputs hash>/``) and its timed
   sweep in ``<cache>/comparison/sweep-*.json``, so a report into a new ``--out`` with a warm cache
-  copies unchanged scenes instead of recomputing them;
+  copies unchanged scenes instead of recomputing them. Inside a scene, the finished analysis
+  (references, empirical chain, gap, sweep) and artefact measures are checkpointed in
+  ``<cache>/comparison/checkpoints/`` (:class:`~comparison.scene_cache.StageCheckpoints`), so a
+  batch killed every few seconds still advances; every finished folder carries
+  ``checksums.json`` and is reused (in ``--out`` or from the cache) only when it verifies;
+- names: a scene's folder and links are a sanitised unique slug of its file name
+  (:func:`comparison.report_layout.scene_slug`: no dot, so never ``..``), and the slug is part of
+  the inputs hash (a copy of a scene under another name is not the original's cache entry);
 - a scene that fails (bad file, render error...) is recorded with its traceback, gets a page and
   a row in the index, and the batch goes on; ``run_report`` returns 1 when any scene failed;
 - ``--quick``: :func:`comparison.config.quick_config` (64 px, low spp, coarse sweep).
@@ -37,6 +44,7 @@ an exit code.
 
 from __future__ import annotations
 
+import html
 import importlib.metadata as metadata
 import os
 import platform
@@ -54,10 +62,10 @@ from localillum.scenefile import load_scene
 from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
 from .config import ReportConfig
-from .report_layout import STABILITY_DIR
+from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
-from .scene_cache import restore_folder, store_folder
+from .scene_cache import StageCheckpoints, restore_folder, store_folder, verify_checksums, write_checksums
 from .scene_figures import write_scene_figures
 from .scene_variants import resized_scene
 from .site import write_index, write_scene_page
@@ -94,14 +102,20 @@ def _scene_dirs() -> list[Path]:
 
 def resolve_scenes(names: Sequence[str | os.PathLike[str]] | None) -> list[SceneJob]:
     """``--scenes`` entries (names or files) -> jobs. Default: every ``scenes/*.toml`` (the first of
-    ./scenes and the repository's scenes/ that exists), sorted by name."""
+    ./scenes and the repository's scenes/ that exists), sorted by name. A job's ``name`` is its
+    folder under ``--out`` and its link: a sanitised, unique slug
+    (:func:`comparison.report_layout.scene_slug`), whatever the file is called."""
     if not names:
         for directory in _scene_dirs():
             files = sorted(directory.glob("*.toml"))
             if files:
-                return [SceneJob(f.stem, f.resolve()) for f in files]
+                taken: list[str] = []
+                for f in files:
+                    taken.append(scene_slug(f.stem, taken))
+                return [SceneJob(slug, f.resolve()) for slug, f in zip(taken, files, strict=True)]
         return []
-    jobs, seen = [], set()
+    jobs: list[SceneJob] = []
+    seen: list[str] = []
     for item in names:
         entry = os.fspath(item)
         candidate = Path(entry)
@@ -115,11 +129,8 @@ def resolve_scenes(names: Sequence[str | os.PathLike[str]] | None) -> list[Scene
                 if (directory / f"{entry}.toml").is_file():
                     path = directory / f"{entry}.toml"
                     break
-        unique = name
-        counter = 2
-        while unique in seen:
-            unique, counter = f"{name}_{counter}", counter + 1
-        seen.add(unique)
+        unique = scene_slug(name, seen)
+        seen.append(unique)
         problem = None if path is not None else (
             f"scene {entry!r} not found (looked for the file {entry!r} and for {entry}.toml in "
             + ", ".join(str(d) for d in _scene_dirs()) + ")")
@@ -251,8 +262,7 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
     env = environment()
     references = References(cache_dir, progress=True)
     started = time.perf_counter()
-    # The Stability page has its own folder: a scene of that name gets another one.
-    jobs = [replace(job, name=f"{job.name}_scene") if job.name == STABILITY_DIR else job for job in jobs]
+    # The Stability page has its own folder: scene_slug never gives a scene that name.
     results = []
     bar = _progress(jobs, desc="scenes", unit="scene", leave=True)
     for job in bar:
@@ -274,8 +284,11 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
     return 1 if failed or stability.status != "ok" else 0
 
 
-def _inputs(scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:
-    return {"format": RESULTS_FORMAT, "scene_hash": scene.content_hash(), "config": config.digest(),
+def _inputs(name: str, scene: Any, config: ReportConfig, env: dict[str, Any],
+            reference_info: dict[str, Any]) -> dict[str, Any]:
+    # The slug is part of the inputs: a copy of a scene under another file name is its own entry
+    # (its pages link to its own folder), not the original's cached folder.
+    return {"format": RESULTS_FORMAT, "name": name, "scene_hash": scene.content_hash(), "config": config.digest(),
             "code": code_digest(), "mitsuba": env.get("mitsuba"), "variant": reference_info.get("variant")}
 
 
@@ -323,10 +336,10 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         scene = resized_scene(original, config.size)
         result = replace(result, description=original.description, name_in_file=original.name)
         reference_info = references.info()
-        inputs = _inputs(scene, config, env, reference_info)
+        inputs = _inputs(job.name, scene, config, env, reference_info)
         inputs_hash = _hash(inputs)
         reused = _reused(read_json(results_path), inputs_hash, from_cache=False)
-        if reused is not None and (scene_dir / "index.html").is_file():
+        if reused is not None and verify_checksums(scene_dir):
             bar.close()
             return reused
         reused = _reused(restore_folder(references.cache_dir, inputs_hash, scene_dir), inputs_hash,
@@ -339,12 +352,23 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         if references.cache_dir is not None:
             sweep_key = f"{inputs_hash}-{platform.node()}"
             sweep_cache = Path(references.cache_dir) / "comparison" / f"sweep-{sweep_key}.json"
-        analysis = analyse_scene(scene, config, references, stage, lap, sweep_cache=sweep_cache,
-                                 original=original)
+        checkpoints = StageCheckpoints(references.cache_dir, inputs_hash)
+        analysis = checkpoints.load("analysis")
+        if analysis is None:
+            analysis = analyse_scene(scene, config, references, stage, lap, sweep_cache=sweep_cache,
+                                     original=original)
+            # The scene itself holds read-only mappings (not picklable); it is reloaded on resume.
+            checkpoints.save("analysis", replace(analysis, scene=None, original=None))
+        analysis = replace(analysis, scene=scene, original=original)
         stage("artefacts")
         # The artefact measures draw their own charts into scene_dir (comparison.artefact_measures).
-        artefacts = scene_artefacts(ArtefactContext(scene, config, analysis.refs, analysis.chosen, scene_dir,
-                                                    original, analysis.exclude))
+        # Its checkpoint is per folder: the charts it names live in this scene_dir.
+        artefacts_stage = f"artefacts-{stable_hash(str(scene_dir.resolve()))[:16]}"
+        artefacts = checkpoints.load(artefacts_stage)
+        if artefacts is None:
+            artefacts = scene_artefacts(ArtefactContext(scene, config, analysis.refs, analysis.chosen, scene_dir,
+                                                        original, analysis.exclude))
+            checkpoints.save(artefacts_stage, artefacts)
         lap("artefacts")
         stage("figures")
         figures = write_scene_figures(analysis, config, scene_dir)
@@ -369,9 +393,11 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
     except Exception as error:
         result = replace(result, status="failed", error=f"page: {type(error).__name__}: {error}",
                          traceback=traceback.format_exc())
-        write_text(scene_dir / "index.html", f"<pre>{traceback.format_exc()}</pre>")
+        write_text(scene_dir / "index.html", f"<pre>{html.escape(traceback.format_exc())}</pre>")
+    write_checksums(scene_dir)
     write_json(results_path, result.to_json())
     if result.ok:
         store_folder(references.cache_dir, result.inputs_hash, scene_dir)
+        StageCheckpoints(references.cache_dir, result.inputs_hash).clear()
     bar.close()
     return result

@@ -7,10 +7,30 @@ do not import the drivers.
 
 from __future__ import annotations
 
-__all__ = ["STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor"]
+import re
+from collections.abc import Iterable
+
+__all__ = ["STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor", "scene_slug", "RESERVED_NAMES"]
 
 #: Folder of the Stability page under the report's ``--out``.
 STABILITY_DIR = "stability"
+#: Names a scene folder may not take (case-insensitively): the site's own folders and files.
+RESERVED_NAMES = frozenset({STABILITY_DIR, "index", "style", "con", "nul", "prn", "aux"})
+_SLUG_MAX = 64
+
+
+def scene_slug(name: str, taken: Iterable[str] = ()) -> str:
+    """The folder (and link) name of a scene called ``name``: ASCII letters, digits, ``_`` and ``-``
+    only (no dot, so ``.`` / ``..`` and hidden names are impossible), at most 64 characters, not a
+    reserved name, and unique among ``taken`` case-insensitively (``_2``, ``_3``... appended)."""
+    slug = re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_-")[:_SLUG_MAX] or "scene"
+    if slug.casefold() in RESERVED_NAMES:
+        slug = f"{slug}_scene"
+    used = {t.casefold() for t in taken}
+    unique, counter = slug, 2
+    while unique.casefold() in used:
+        unique, counter = f"{slug}_{counter}", counter + 1
+    return unique
 
 #: A scene's ``[study] measures`` entry -> the Stability page's sweeps it corresponds to.
 SCENE_MEASURE_SWEEPS: dict[str, tuple[str, ...]] = {

@@ -71,6 +71,14 @@ def finite_float(text: str) -> float:
     return value
 
 
+def positive_seconds(text: str) -> float:
+    """argparse type of a duration: a finite number of seconds > 0."""
+    value = finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text!r}")
+    return value
+
+
 def output_file(text: str) -> Path:
     """argparse type of ``-o``: a non-empty path (the rest is checked by ``localillum.output``)."""
     if not text:
@@ -148,6 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     ref.add_argument("--seed", type=int, default=0)
     ref.add_argument("--variant", default=None, help="Mitsuba variant (default: probed)")
     ref.add_argument("--cache", type=Path, default=None, help="reference cache directory")
+    ref.add_argument("--time-budget", type=positive_seconds, default=None,
+                     help="seconds the render may take (default: reference.render.DEFAULT_TIME_BUDGET)")
     _add_size(ref)
     add_debug(ref)
 

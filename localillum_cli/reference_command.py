@@ -3,7 +3,7 @@
 ::
 
     localillum reference scenes/<name>.toml --integrator gi|direct|unshadowed --spp N --seed S \
-        [--variant V] [--cache DIR] [--width W --height H] -o ref.exr
+        [--variant V] [--cache DIR] [--time-budget SECONDS] [--width W --height H] -o ref.exr
 
 Writes ``ref.exr`` (layers RGB = radiance, var = variance of the mean, A = coverage; the settings,
 versions, timing and the translation mapping as JSON in the header attribute
@@ -37,7 +37,8 @@ def run_reference(args: argparse.Namespace, scene: Scene) -> int:
     start = time.perf_counter()
     try:
         reference = render_reference(scene, args.integrator, args.spp, args.seed,
-                                     variant=args.variant, cache_dir=cache_dir, progress=True)
+                                     variant=args.variant, cache_dir=cache_dir, progress=True,
+                                     time_budget=args.time_budget)
     except VariantError as error:
         raise RunFailure(f"Mitsuba: {error}") from None
     except ValueError as error:

@@ -26,6 +26,14 @@ Background: every integrator runs with ``hide_emitters`` and each batch is compo
 L + (1 - alpha) * background (alpha = the fraction of the batch's samples in the pixel that hit a
 surface), so misses show the scene background and it lights nothing (``reference.translate``).
 
+Time budget: every reference render runs under ``time_budget`` seconds (default
+:data:`DEFAULT_TIME_BUDGET`; ``localillum reference --time-budget``). Between batches, a render whose
+next batch would end past the budget stops with :class:`ReferenceTimeout` (a
+``localillum.errors.RunFailure``: exit 1, one line naming the scene, the integrator and the setting).
+A single Mitsuba call cannot be interrupted from Python, so a batch still running at twice the
+budget is ended by a watchdog thread, which prints the same line and exits the process with
+status 1 rather than let it hang.
+
 Geometry (:func:`render_aovs`): one camera ray per pixel **centre** from Mitsuba's own sensor
 (``sensor.sample_ray`` at film position ((i + 0.5)/W, (j + 0.5)/H)) intersected by Mitsuba's ray
 tracer with the exact shapes. The ``aov`` integrator would average jittered samples over the pixel
@@ -37,7 +45,9 @@ differs (the tessellated silhouette), and no sampling band is needed beyond that
 from __future__ import annotations
 
 import math
+import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 
@@ -45,6 +55,7 @@ import numpy as np
 from tqdm import tqdm
 
 from localillum.database import build_world
+from localillum.errors import EXIT_FAILURE, RunFailure
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 from reference import cache as reference_cache
@@ -63,7 +74,37 @@ __all__ = [
     "converge",
     "relative_noise",
     "batch_plan",
+    "DEFAULT_TIME_BUDGET",
+    "ReferenceTimeout",
 ]
+
+#: Seconds one reference render may take by default (generous: the report's largest take ~1 min).
+DEFAULT_TIME_BUDGET = 1800.0
+
+
+class ReferenceTimeout(RunFailure):
+    """A reference render that would exceed its time budget (module docstring)."""
+
+
+class _Watchdog:
+    """Ends the process (exit 1, one line on stderr) if a render is still inside one Mitsuba call
+    at ``2 * budget``: a C++ loop cannot be interrupted, and a hang is worse than an exit."""
+
+    def __init__(self, budget: float, message: str) -> None:
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._watch, args=(2.0 * budget, message), daemon=True)
+
+    def _watch(self, limit: float, message: str) -> None:
+        if not self._done.wait(limit):
+            print(f"localillum reference: error: {message}", file=sys.stderr, flush=True)
+            os._exit(EXIT_FAILURE)
+
+    def __enter__(self) -> _Watchdog:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._done.set()
 
 #: Batches a reference is split into for its variance estimate (at most; never more than spp).
 DEFAULT_BATCHES = 16
@@ -112,7 +153,7 @@ def _progress(total: int, description: str, enabled: bool) -> tqdm:
 def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed: int = 0, *,
                      variant: str | None = None, cache_dir=None, progress: bool = True,
                      settings: RenderSettings | None = None,
-                     batches: int | None = None) -> Reference:
+                     batches: int | None = None, time_budget: float | None = None) -> Reference:
     """Render (or fetch from the cache) a Mitsuba reference of ``scene``.
 
     integrator: "gi", "direct" or "unshadowed" (module docstring). spp: samples per pixel >= 2.
@@ -121,9 +162,13 @@ def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed:
     works). cache_dir: directory of the reference cache (``reference.cache``); None or False: no
     cache (``reference.cache.default_cache_dir()`` is the default one). progress: tqdm bar over the
     samples (shown only on a terminal). settings: render settings that affect the translation
-    (``normals`` of meshes). batches: K (default :data:`DEFAULT_BATCHES`).
+    (``normals`` of meshes). batches: K (default :data:`DEFAULT_BATCHES`). time_budget: seconds
+    (default :data:`DEFAULT_TIME_BUDGET`); exceeded: :class:`ReferenceTimeout` (module docstring).
     """
     _check_args(scene, integrator, seed)
+    budget = DEFAULT_TIME_BUDGET if time_budget is None else float(time_budget)
+    if not (math.isfinite(budget) and budget > 0):
+        raise ValueError(f"render_reference: time_budget must be a finite number of seconds > 0, got {time_budget!r}")
     plan = batch_plan(spp, batches)
     chosen = select_variant(variant)
     mi = _mitsuba(chosen)
@@ -134,15 +179,17 @@ def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed:
         cached = reference_cache.load_reference(cache_dir, key, scene)
         if cached is not None:
             return cached
-    reference = _render(mi, scene, integrator, plan, int(seed), chosen, settings, key, progress)
+    reference = _render(mi, scene, integrator, plan, int(seed), chosen, settings, key, progress, budget)
     if use_cache:
         reference_cache.store_reference(cache_dir, reference)
     return reference
 
 
 def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, variant: str,
-            settings: RenderSettings | None, key: str, progress: bool) -> Reference:
+            settings: RenderSettings | None, key: str, progress: bool, budget: float) -> Reference:
     start = time.perf_counter()
+    over = (f"{scene.source}: the {integrator} reference exceeds its time budget of {budget:g} s "
+            f"(--time-budget; or lower --spp or the image size)")
     mi_scene, mapping = mitsuba_scene(scene, integrator=integrator, settings=settings, variant=variant)
     emitters = emission_scene(scene, settings=settings, variant=variant)
     background = np.asarray(scene.background, dtype=np.float64)
@@ -154,8 +201,11 @@ def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, varia
     sum_d = np.zeros((height, width, 3))
     sum_d2 = np.zeros((height, width, 3))
     coverage = np.zeros((height, width))
-    with _progress(total, f"{scene.name} {integrator}", progress) as bar:
+    with _progress(total, f"{scene.name} {integrator}", progress) as bar, _Watchdog(budget, over):
         for k, samples in enumerate(plan):
+            elapsed = time.perf_counter() - start
+            if k and elapsed + elapsed / k > budget:  # the next batch would end past the budget
+                raise ReferenceTimeout(f"{over}: {k} of {len(plan)} batches took {elapsed:.1f} s")
             image = np.asarray(mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples),
                                dtype=np.float64)
             alpha = image[..., 3]

@@ -11,6 +11,7 @@ from ..report_layout import STABILITY_DIR
 from ..config import ReportConfig
 from ..report_results import IndexRow, ReportIndex, SceneResult, StabilityIndex, StabilityResult
 from ..results import write_csv, write_json, write_text
+from . import markup
 from .markup import (
     fmt,
     fmt_seconds,
@@ -79,10 +80,10 @@ def _stability_index_section(entry: StabilityIndex | None, stability: StabilityR
     status = ("<span class=\"ok\">ok</span>" if entry.status == "ok" else
               f"<span class=\"failed\">FAILED</span> ({html.escape(str(entry.error))})")
     reused = " (unchanged, reused)" if entry.skipped else ""
-    return (f"<h2><a href=\"{entry.page}\">Stability where methods fail</a></h2>"
+    return (f"<h2>{markup.link(entry.page, 'Stability where methods fail')}</h2>"
             f"<p>{status}{reused}; computing took {fmt_seconds(entry.seconds)}. "
-            f"Machine-readable: <a href=\"{entry.results}\">results.json</a>, "
-            f"<a href=\"{entry.csv}\">stability.csv</a>.</p>"
+            f"Machine-readable: {markup.link(entry.results, 'results.json')}, "
+            f"{markup.link(entry.csv, 'stability.csv')}.</p>"
             + stability_summary(stability_rows(stability), entry.page))
 
 
@@ -104,12 +105,12 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
         write_csv(out / "stability.csv", stability_rows(stability), STABILITY_COLUMNS)
     table_rows, classes = [], []
     for result, row in zip(results, rows):
-        name = html.escape(row["scene"])
-        link = f"<a href=\"{row['page']}\">{name}</a>"
+        name = row["scene"]
+        link = markup.link(row["page"], name)
         if row["status"] == "ok":
             status = "<span class=\"ok\">ok</span>" + (" (reused)" if row["skipped"] else "")
-            thumbs = (f"<img class=\"thumb\" src=\"{name}/img_empirical.png\" alt=\"empirical\"> "
-                      f"<img class=\"thumb\" src=\"{name}/img_gi.png\" alt=\"GI\">")
+            thumbs = (markup.image(f"{name}/img_empirical.png", "empirical", "thumb") + " "
+                      + markup.image(f"{name}/img_gi.png", "GI", "thumb"))
         else:
             status = (f"<span class=\"failed\">FAILED</span><details><summary>"
                       f"{html.escape(str(row['error']))[:200]}</summary><pre>"

@@ -2,7 +2,8 @@
 page skeleton and the shared stylesheet (``style.css``, package data of :mod:`comparison.site`).
 
 Every helper returns a string of HTML; text that comes from results is escaped here or by the
-caller with :func:`html.escape`.
+caller with :func:`text`; every link and image address goes through :func:`url` (percent-encoded,
+then attribute-escaped), so a file or scene name cannot close an attribute.
 """
 
 from __future__ import annotations
@@ -10,12 +11,37 @@ from __future__ import annotations
 import html
 import json
 import math
+import urllib.parse
 from importlib import resources
 from typing import Any
 
 from ..results import to_jsonable
 
-__all__ = ["fmt", "fmt_seconds", "pct", "page", "html_table", "figure", "json_block", "stylesheet"]
+__all__ = ["fmt", "fmt_seconds", "pct", "page", "html_table", "figure", "json_block", "stylesheet", "text",
+           "url", "link", "image"]
+
+
+def text(value: Any) -> str:
+    """Any value as HTML text (``&``, ``<``, ``>``, both quotes escaped): safe in text and attributes."""
+    return html.escape(str(value), quote=True)
+
+
+def url(path: Any) -> str:
+    """A relative link or image address for an ``href``/``src`` attribute: percent-encoded (``/``,
+    ``#`` and ``.`` kept), then attribute-escaped; a ``javascript:``-style scheme is impossible as
+    ``:`` is encoded."""
+    return html.escape(urllib.parse.quote(str(path), safe="/#.-_~"), quote=True)
+
+
+def link(path: Any, label: Any) -> str:
+    """``<a href=path>label</a>`` with both escaped."""
+    return f"<a href=\"{url(path)}\">{text(label)}</a>"
+
+
+def image(path: Any, alt: Any, css: str = "") -> str:
+    """``<img src=path alt=alt>`` with both escaped (``css``: a class name of this module's choosing)."""
+    klass = f" class=\"{text(css)}\"" if css else ""
+    return f"<img{klass} src=\"{url(path)}\" alt=\"{text(alt)}\">"
 
 
 def stylesheet() -> str:
@@ -62,7 +88,7 @@ def pct(value: Any) -> str:
 def page(title: str, body: str, css: str) -> str:
     """A whole HTML5 page with one stylesheet link (relative ``css``)."""
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>{html.escape(title)}</title><link rel=\"stylesheet\" href=\"{css}\"></head>\n"
+            f"<title>{text(title)}</title><link rel=\"stylesheet\" href=\"{url(css)}\"></head>\n"
             f"<body>\n{body}\n</body></html>\n")
 
 
@@ -83,8 +109,8 @@ def figure(files: dict[str, str] | None, alt: str) -> str:
     """A chart (PNG shown, SVG and PNG linked) from its ``{"png", "svg"}`` file names."""
     if not files:
         return ""
-    return (f"<p><img class=\"chart\" src=\"{files['png']}\" alt=\"{html.escape(alt)}\"><br>"
-            f"<a href=\"{files['svg']}\">SVG</a> &middot; <a href=\"{files['png']}\">PNG</a></p>")
+    return (f"<p>{image(files['png'], alt, 'chart')}<br>"
+            f"{link(files['svg'], 'SVG')} &middot; {link(files['png'], 'PNG')}</p>")
 
 
 def json_block(value: Any) -> str:

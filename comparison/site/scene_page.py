@@ -10,7 +10,7 @@ from pathlib import Path
 from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
-from .markup import figure, fmt, fmt_seconds, html_table, json_block, page, pct
+from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 
 __all__ = ["write_scene_page", "in_chain_order", "CHAIN_ORDER"]
 
@@ -32,7 +32,7 @@ def _images_section(result: dict) -> str:
                            f"{' (cache)' if record.get('cache_hit') else ''}")
         elif record.get("seconds") is not None:
             caption.append(f"{fmt(record['seconds'] * 1e3, 3)} ms")
-        items.append(f"<figure><img class=\"px\" src=\"{record['png']}\" alt=\"{html.escape(name)}\">"
+        items.append(f"<figure>{image(record['png'], name, 'px')}"
                      f"<figcaption>{'<br>'.join(caption)}</figcaption></figure>")
     ambient = result.get("ambient") or {}
     items.append(f"<figure><img class=\"px\" src=\"img_best_ambient.png\" alt=\"best ambient\">"
@@ -155,7 +155,7 @@ def _artefacts_section(result: dict) -> str:
         parts.append(f"<h3>{html.escape(measure.get('title', measure.get('name', '')))}</h3>")
         sweeps = SCENE_MEASURE_SWEEPS.get(measure.get("name"), ())
         if sweeps:
-            links = ", ".join(f"<a href=\"../{STABILITY_DIR}/index.html#{anchor(n)}\">{html.escape(n)}</a>"
+            links = ", ".join(link(f"../{STABILITY_DIR}/index.html#{anchor(n)}", n)
                               for n in sweeps)
             parts.append(f"<p class=\"note\">The controlled sweep with its checks and bounds: {links} "
                          "on the Stability page.</p>")

@@ -94,11 +94,14 @@ def test_problem1_special_file_is_refused(scene: Path, tmp_path: Path, capsys) -
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.exr", "s.toml"]
 
 
-def test_problem1_device_through_a_symlink_is_refused(scene: Path, tmp_path: Path) -> None:
+def test_problem1_special_file_through_a_symlink_is_refused(scene: Path, tmp_path: Path) -> None:
+    # (A FIFO of our own stands for /dev/null: a test must never risk replacing the real device.)
+    fifo = tmp_path / "device"
+    os.mkfifo(fifo)
     link = tmp_path / "null.exr"
-    link.symlink_to("/dev/null")
+    link.symlink_to(fifo)
     assert _render(scene, str(link)) == 2
-    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and link.is_symlink()
 
 
 def test_problem1_width_override_keeps_the_16384_limit(scene: Path, tmp_path: Path, capsys) -> None:

@@ -164,6 +164,13 @@ def _careless(out: Callable[[Path], str], extra: tuple[str, ...] = ()) -> Callab
     return setup
 
 
+def _fifo(folder: Path) -> str:
+    path = folder / "device.exr"
+    if not path.exists():
+        os.mkfifo(path)
+    return str(path)
+
+
 def careless_outputs() -> list[Probe]:
     """``-o`` values that destroyed a file on main (exit 0): afterwards every pre-existing file
     must be unchanged (the probe's check), whatever the exit code."""
@@ -172,7 +179,9 @@ def careless_outputs() -> list[Probe]:
         Probe("o_scene_file", _careless(lambda f: str(f / "s.toml")), expect=(2,)),
         Probe("o_mesh_file", _careless(lambda f: str(f / "tri.obj")), expect=(2,)),
         Probe("o_symlink_to_scene", _careless(lambda f: str(f / "link.exr")), expect=(2,)),
-        Probe("o_dev_null", _careless(lambda f: "/dev/null"), expect=(2,)),
+        # A FIFO in the probe's folder stands for /dev/null: on a version with the bug the atomic
+        # rename replaces the special file, and a probe must never be able to replace the real one.
+        Probe("o_special_file", _careless(_fifo), expect=(2,)),
         Probe("o_jpg", _careless(lambda f: str(f / "x.jpg")), expect=(2,)),
         Probe("o_plain", _careless(lambda f: str(f / "plain")), expect=(2,)),
         Probe("width_20000", _careless(lambda f: str(f / "w.exr"), ("--width", "20000")), expect=(2,)),
@@ -186,6 +195,8 @@ def snapshot(folder: Path) -> dict[str, bytes | str]:
         key = str(path.relative_to(folder))
         if path.is_symlink():
             result[key] = "link:" + os.readlink(path)
+        elif path.is_fifo():
+            result[key] = "fifo"
         elif path.is_file():
             result[key] = path.read_bytes()
     return result
