@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
-__all__ = ["STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor", "scene_slug", "RESERVED_NAMES"]
+__all__ = ["RESERVED_NAMES", "SCENE_MEASURE_SWEEPS", "STABILITY_DIR", "anchor", "scene_slug"]
 
 #: Folder of the Stability page under the report's ``--out``.
 STABILITY_DIR = "stability"
@@ -31,6 +31,7 @@ def scene_slug(name: str, taken: Iterable[str] = ()) -> str:
     while unique.casefold() in used:
         unique, counter = f"{slug}_{counter}", counter + 1
     return unique
+
 
 #: A scene's ``[study] measures`` entry -> the Stability page's sweeps it corresponds to.
 SCENE_MEASURE_SWEEPS: dict[str, tuple[str, ...]] = {

@@ -25,8 +25,15 @@ from typing import Any
 
 from .results import read_json, write_text
 
-__all__ = ["cache_entry", "store_folder", "restore_folder", "write_checksums", "verify_checksums",
-           "CHECKSUMS", "StageCheckpoints"]
+__all__ = [
+    "CHECKSUMS",
+    "StageCheckpoints",
+    "cache_entry",
+    "restore_folder",
+    "store_folder",
+    "verify_checksums",
+    "write_checksums",
+]
 
 #: The checksum manifest of a finished folder: {file name: SHA-256 hex}, results.json excluded
 #: (it is written after the manifest and says the folder is finished).
@@ -43,8 +50,11 @@ def _sha256(path: Path) -> str:
 
 def write_checksums(folder: Path) -> None:
     """Write ``folder/checksums.json`` for every file in it but results.json and itself."""
-    sums = {item.name: _sha256(item) for item in sorted(folder.iterdir())
-            if item.is_file() and item.name not in (CHECKSUMS, "results.json") and not item.name.startswith(".")}
+    sums = {
+        item.name: _sha256(item)
+        for item in sorted(folder.iterdir())
+        if item.is_file() and item.name not in (CHECKSUMS, "results.json") and not item.name.startswith(".")
+    }
     write_text(folder / CHECKSUMS, json.dumps(sums, indent=1, sort_keys=True))
 
 
@@ -85,8 +95,9 @@ def store_folder(cache_dir: str | os.PathLike | None, inputs_hash: str | None, f
         shutil.rmtree(staging, ignore_errors=True)
 
 
-def restore_folder(cache_dir: str | os.PathLike | None, inputs_hash: str,
-                   folder: Path) -> dict[str, Any] | None:
+def restore_folder(
+    cache_dir: str | os.PathLike | None, inputs_hash: str, folder: Path
+) -> dict[str, Any] | None:
     """Copy a cached finished folder into ``folder`` (results.json last); its parsed results.json,
     or None when the cache has no finished entry for ``inputs_hash``."""
     entry = cache_entry(cache_dir, inputs_hash)
@@ -95,7 +106,9 @@ def restore_folder(cache_dir: str | os.PathLike | None, inputs_hash: str,
     if not entry.is_dir():
         return None
     stored = read_json(entry / "results.json")
-    valid = isinstance(stored, dict) and stored.get("status") == "ok" and stored.get("inputs_hash") == inputs_hash
+    valid = (
+        isinstance(stored, dict) and stored.get("status") == "ok" and stored.get("inputs_hash") == inputs_hash
+    )
     if not valid or not verify_checksums(entry):
         # Corrupt (only finished, verified folders are stored): drop it, so that the recomputed
         # scene is stored again (store_folder keeps an existing entry).
@@ -121,8 +134,11 @@ class StageCheckpoints:
     """
 
     def __init__(self, cache_dir: str | os.PathLike | None, inputs_hash: str | None) -> None:
-        self.folder = (None if cache_dir is None or not inputs_hash
-                       else Path(cache_dir) / "comparison" / "checkpoints" / inputs_hash)
+        self.folder = (
+            None
+            if cache_dir is None or not inputs_hash
+            else Path(cache_dir) / "comparison" / "checkpoints" / inputs_hash
+        )
 
     def load(self, stage: str) -> Any:
         """The saved value of ``stage``, or None when there is none (or it does not verify)."""

@@ -13,7 +13,15 @@ catches the input errors it caught before.
 
 from __future__ import annotations
 
-__all__ = ["InputError", "OutputError", "RunFailure", "EXIT_INPUT", "EXIT_FAILURE", "EXIT_INTERRUPTED"]
+__all__ = [
+    "EXIT_FAILURE",
+    "EXIT_INPUT",
+    "EXIT_INTERRUPTED",
+    "InputError",
+    "OutputError",
+    "RadianceOverflowWarning",
+    "RunFailure",
+]
 
 #: Exit status of a bad input (the same as argparse's usage errors).
 EXIT_INPUT = 2
@@ -34,3 +42,8 @@ class OutputError(InputError):
 
 class RunFailure(RuntimeError):
     """A run that failed on valid input (exit 1): out of memory, disk full, time budget."""
+
+
+class RadianceOverflowWarning(RuntimeWarning):
+    """Pixels whose radiance is beyond float32 (set to 0 by the framebuffer). The command line
+    turns it into a bad-input error (exit 2): the lights are too strong for the scene's distances."""

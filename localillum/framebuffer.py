@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .database import WorldGeometry
+from .errors import RadianceOverflowWarning
 from .illumination import depth_cue
 from .parallel import CHUNK, rows
 from .rasterizer import Fragments
@@ -92,7 +93,7 @@ class FrameBuffer:
             # Only non-finite scene input that slipped past validation can get here (or a radiance
             # beyond float32): say so; the pixels were set to 0, never NaN/Inf.
             warnings.warn(f"render: {int(self.bad.sum())} pixels had non-finite radiance and were "
-                          "set to 0", RuntimeWarning, stacklevel=3)
+                          "set to 0", RadianceOverflowWarning, stacklevel=3)
         h, w = self.height, self.width
         return {"radiance": self.radiance.reshape(h, w, 3), "depth": self.depth.reshape(h, w),
                 "normal": self.normal.reshape(h, w, 3), "face": self.face.reshape(h, w),

@@ -93,7 +93,7 @@ _RGB = ("R", "G", "B")
 # atomic writes
 
 
-def writable_target(path: str | os.PathLike) -> Path:
+def writable_target(path: str | os.PathLike[str]) -> Path:
     """The file an atomic write of ``path`` replaces: ``path`` itself, or, for a symlink, the file
     it points to (a write goes *through* a symlink and keeps the link). Raises
     :class:`~localillum.errors.OutputError` for an empty path or a special file (device, FIFO,

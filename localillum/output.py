@@ -21,7 +21,7 @@ from .imageio import writable_target, write_exr, write_png_preview
 from .render import Image
 from .scene import Scene
 
-__all__ = ["save_image", "image_channels", "output_paths", "scene_inputs", "blank_result"]
+__all__ = ["blank_result", "image_channels", "output_paths", "save_image", "scene_inputs"]
 
 
 def scene_inputs(scene: Scene) -> list[Path]:
@@ -59,8 +59,9 @@ def _inside(path: Path, directory: Path) -> bool:
     return True
 
 
-def output_paths(output: str | Path, inputs: Iterable[str | Path] = (),
-                 protected: Iterable[str | Path] = ()) -> tuple[Path, Path]:
+def output_paths(
+    output: str | Path, inputs: Iterable[str | Path] = (), protected: Iterable[str | Path] = ()
+) -> tuple[Path, Path]:
     """(EXR path, PNG preview path) of an ``-o`` argument, checked and with its directory created.
 
     Raises :class:`OutputError` (naming the path and what was expected) for an extension other than
@@ -73,9 +74,11 @@ def output_paths(output: str | Path, inputs: Iterable[str | Path] = (),
         raise OutputError("-o/--output: expected a file name ending in .exr, got an empty path")
     exr = Path(output)
     if exr.suffix.lower() != ".exr":
-        raise OutputError(f"-o/--output {text!r}: expected a file name ending in .exr (the EXR holds the "
-                          f"float radiance; a .png preview is written beside it), got "
-                          f"{exr.suffix or 'no extension'!r}")
+        raise OutputError(
+            f"-o/--output {text!r}: expected a file name ending in .exr (the EXR holds the "
+            f"float radiance; a .png preview is written beside it), got "
+            f"{exr.suffix or 'no extension'!r}"
+        )
     png = exr.with_suffix(".png")
     resolved_inputs = {Path(os.path.realpath(p)): Path(p) for p in inputs}
     guarded = [Path(os.path.realpath(d)) for d in protected]
@@ -84,20 +87,25 @@ def output_paths(output: str | Path, inputs: Iterable[str | Path] = (),
         if target.is_dir():
             raise OutputError(f"-o/--output {text!r}: {str(path)!r} is a directory; expected a file name")
         if target in resolved_inputs:
-            raise OutputError(f"-o/--output {text!r}: {str(path)!r} is an input of this run "
-                              f"({str(resolved_inputs[target])!r}); refusing to overwrite it")
+            raise OutputError(
+                f"-o/--output {text!r}: {str(path)!r} is an input of this run "
+                f"({str(resolved_inputs[target])!r}); refusing to overwrite it"
+            )
         for directory in guarded:
             if _inside(target, directory):
-                raise OutputError(f"-o/--output {text!r}: {str(path)!r} lies inside the cache {str(directory)!r}; "
-                                  "refusing to write there")
+                raise OutputError(
+                    f"-o/--output {text!r}: {str(path)!r} lies inside the cache {str(directory)!r}; "
+                    "refusing to write there"
+                )
     directory = writable_target(exr).parent
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
         raise OutputError(f"-o/--output {text!r}: {str(directory)!r} is not a directory") from None
     except PermissionError:
-        raise OutputError(f"-o/--output {text!r}: cannot create the directory {str(directory)!r} "
-                          "(permission denied)") from None
+        raise OutputError(
+            f"-o/--output {text!r}: cannot create the directory {str(directory)!r} (permission denied)"
+        ) from None
     return exr, png
 
 
@@ -113,16 +121,24 @@ def image_channels(image: Image) -> dict[str, np.ndarray]:
     }
 
 
-def save_image(image: Image, path: str | Path, *, preview: bool = True, exposure: float = 0.0,
-               extra_header: dict | None = None) -> Path:
+def save_image(
+    image: Image,
+    path: str | Path,
+    *,
+    preview: bool = True,
+    exposure: float = 0.0,
+    extra_header: dict | None = None,
+) -> Path:
     """Write ``path`` (EXR, atomically) with the scene hash and render settings in its header,
     and ``path`` with suffix .png as an sRGB preview (clip tone map at ``exposure`` stops)."""
     path = Path(path)
     writable_target(path).parent.mkdir(parents=True, exist_ok=True)
-    header = {"localillum_scene_hash": image.scene_hash,
-              "localillum_settings": image.settings.to_dict(),
-              "localillum_renderer": "localillum rasterizer",
-              "localillum_triangles": image.triangle_count}
+    header = {
+        "localillum_scene_hash": image.scene_hash,
+        "localillum_settings": image.settings.to_dict(),
+        "localillum_renderer": "localillum rasterizer",
+        "localillum_triangles": image.triangle_count,
+    }
     header.update(extra_header or {})
     if preview and path.with_suffix(".png") == path:
         raise OutputError(f"{str(path)!r}: the preview would overwrite the image; expected an .exr path")

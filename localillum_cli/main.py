@@ -29,7 +29,14 @@ from types import FrameType
 from typing import Any, NoReturn
 
 from localillum import scenes as builtin_scenes
-from localillum.errors import EXIT_FAILURE, EXIT_INPUT, EXIT_INTERRUPTED, InputError, RunFailure
+from localillum.errors import (
+    EXIT_FAILURE,
+    EXIT_INPUT,
+    EXIT_INTERRUPTED,
+    InputError,
+    RadianceOverflowWarning,
+    RunFailure,
+)
 from localillum.output import blank_result, output_paths, save_image, scene_inputs
 from localillum.render import render
 from localillum.scene import Scene
@@ -280,6 +287,11 @@ def _message(error: BaseException) -> tuple[int, str]:
         return EXIT_INPUT, f"error: {error}"
     if isinstance(error, RunFailure):
         return EXIT_FAILURE, f"error: {error}"
+    if isinstance(error, RadianceOverflowWarning):
+        return EXIT_INPUT, (f"error: {error} (radiance beyond float32, 3.4e38): lower the light intensities "
+                            "or raise the attenuation")
+    if isinstance(error, FloatingPointError):
+        return EXIT_INPUT, f"error: {error} (radiance beyond float32; lower the light intensities)"
     if isinstance(error, MemoryError):
         return EXIT_FAILURE, ("error: out of memory (reduce --width/--height, --tessellation, "
                               "--area-light-samples or --samples-per-pixel)")
@@ -291,7 +303,8 @@ def _message(error: BaseException) -> tuple[int, str]:
         return EXIT_FAILURE, f"error:{name} {reason}"
     if isinstance(error, RecursionError):
         return EXIT_INPUT, "error: input nested too deeply"
-    return EXIT_FAILURE, f"internal error: {type(error).__name__}: {error} (run with --debug for the traceback)"
+    return EXIT_FAILURE, (f"internal error: {type(error).__name__}: {error} "
+                          "(run with --debug for the traceback)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -306,6 +319,8 @@ def main(argv: list[str] | None = None) -> int:
             if not debug:
                 # NumPy's overflow warnings are replaced by the one-line report of a blank result.
                 warnings.simplefilter("ignore", RuntimeWarning)
+            # A pixel beyond float32 is an input out of range: an error, before anything is written.
+            warnings.simplefilter("error", RadianceOverflowWarning)
             return COMMANDS[args.command](args)
     except KeyboardInterrupt:
         if debug:

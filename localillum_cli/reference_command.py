@@ -36,9 +36,16 @@ def run_reference(args: argparse.Namespace, scene: Scene) -> int:
     output, preview_path = output_paths(args.output, scene_inputs(scene), protected=[cache_dir])
     start = time.perf_counter()
     try:
-        reference = render_reference(scene, args.integrator, args.spp, args.seed,
-                                     variant=args.variant, cache_dir=cache_dir, progress=True,
-                                     time_budget=args.time_budget)
+        reference = render_reference(
+            scene,
+            args.integrator,
+            args.spp,
+            args.seed,
+            variant=args.variant,
+            cache_dir=cache_dir,
+            progress=True,
+            time_budget=args.time_budget,
+        )
     except VariantError as error:
         raise RunFailure(f"Mitsuba: {error}") from None
     except ValueError as error:
@@ -53,13 +60,17 @@ def run_reference(args: argparse.Namespace, scene: Scene) -> int:
         raise RunFailure(f"cannot write {str(output)!r}: {error}") from None
     elapsed = time.perf_counter() - start
     camera = scene.camera
-    source = ("cache hit" if reference.cache_hit else "rendered")
-    print(f"{output}: {camera.width}x{camera.height}, {reference.integrator}, {reference.spp} spp "
-          f"({reference.batches} batches), seed {reference.seed}, {reference.variant} "
-          f"(Mitsuba {reference.mitsuba_version})")
-    print(f"  render {reference.seconds:.2f} s ({source}; {reference.seconds / reference.spp * 1e3:.2f} "
-          f"ms/spp), total {elapsed:.2f} s; RMS relative standard error "
-          f"{relative_noise(reference):.3g}; preview {preview}")
+    source = "cache hit" if reference.cache_hit else "rendered"
+    print(
+        f"{output}: {camera.width}x{camera.height}, {reference.integrator}, {reference.spp} spp "
+        f"({reference.batches} batches), seed {reference.seed}, {reference.variant} "
+        f"(Mitsuba {reference.mitsuba_version})"
+    )
+    print(
+        f"  render {reference.seconds:.2f} s ({source}; {reference.seconds / reference.spp * 1e3:.2f} "
+        f"ms/spp), total {elapsed:.2f} s; RMS relative standard error "
+        f"{relative_noise(reference):.3g}; preview {preview}"
+    )
     notes = reference.mapping.notes()
     print(f"  mapping: {'exact' if not notes else f'{len(notes)} item(s) not exact'}")
     for line in notes:

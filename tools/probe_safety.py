@@ -30,8 +30,14 @@ from tests.support.probes import careless_outputs, malformed_inputs, random_scen
 def _command(argv: list[str], timeout: float) -> tuple[int | None, str]:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     try:
-        result = subprocess.run([sys.executable, "-m", "localillum_cli", *argv], capture_output=True, text=True,
-                                cwd=ROOT, env=env, timeout=timeout)
+        result = subprocess.run(
+            [sys.executable, "-m", "localillum_cli", *argv],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            env=env,
+            timeout=timeout,
+        )
     except subprocess.TimeoutExpired:
         return None, ""
     return result.returncode, result.stderr
@@ -84,9 +90,21 @@ def references(count: int, timeout: float, seed: int) -> dict[str, int]:
         with tempfile.TemporaryDirectory() as folder:
             scene = Path(folder) / f"random_{index}.toml"
             scene.write_text(text)
-            code, err = _command(["reference", str(scene), "--integrator", integrator, "--spp", "4",
-                                  "--cache", str(Path(folder) / "cache"), "-o", str(Path(folder) / "r.exr")],
-                                 timeout)
+            code, err = _command(
+                [
+                    "reference",
+                    str(scene),
+                    "--integrator",
+                    integrator,
+                    "--spp",
+                    "4",
+                    "--cache",
+                    str(Path(folder) / "cache"),
+                    "-o",
+                    str(Path(folder) / "r.exr"),
+                ],
+                timeout,
+            )
         counts["renders"] += 1
         if code is None:
             counts["hangs"] += 1
@@ -104,7 +122,9 @@ def references(count: int, timeout: float, seed: int) -> dict[str, int]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--random", type=int, default=30, help="random scenes through `reference` (0: skip)")
-    parser.add_argument("--timeout", type=float, default=120.0, help="seconds before a probe counts as a hang")
+    parser.add_argument(
+        "--timeout", type=float, default=120.0, help="seconds before a probe counts as a hang"
+    )
     parser.add_argument("--seed", type=int, default=16)
     args = parser.parse_args()
     print("malformed inputs:", malformed(args.timeout))

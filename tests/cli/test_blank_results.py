@@ -7,7 +7,7 @@ from pathlib import Path
 
 from localillum_cli.main import main
 
-CAMERA = '[camera]\norigin = [0, 0, 4]\ntarget = [0, 0, 0]\nfov = 40\nwidth = 12\nheight = 10\n'
+CAMERA = "[camera]\norigin = [0, 0, 4]\ntarget = [0, 0, 0]\nfov = 40\nwidth = 12\nheight = 10\n"
 BODY = '[materials.m]\nk_d = 0.7\n[[shapes]]\ntype = "sphere"\nmaterial = "m"\n'
 LIGHT = '[[lights]]\ntype = "point"\nposition = [1, 2, 4]\nintensity = 10\n'
 
@@ -20,7 +20,9 @@ def _run(tmp_path: Path, text: str, capsys) -> tuple[int, str]:
 
 
 def test_problem6_nothing_visible_is_reported(tmp_path: Path, capsys) -> None:
-    code, err = _run(tmp_path, CAMERA.replace("target = [0, 0, 0]", "target = [0, 0, 8]") + BODY + LIGHT, capsys)
+    code, err = _run(
+        tmp_path, CAMERA.replace("target = [0, 0, 0]", "target = [0, 0, 8]") + BODY + LIGHT, capsys
+    )
     assert code == 0 and (tmp_path / "o.exr").is_file()
     assert err.count("\n") == 1 and "warning" in err and "nothing is visible" in err
 
@@ -37,9 +39,9 @@ def test_problem6_lit_image_has_no_warning(tmp_path: Path, capsys) -> None:
 
 
 def test_problem6_radiance_beyond_float32_is_a_clear_error(tmp_path: Path, capsys) -> None:
-    # The largest allowed intensity a hair from the surface: radiance ~1e42, beyond float32.
-    # Before: black pixels and NumPy RuntimeWarnings, exit 0.
-    light = '[[lights]]\ntype = "point"\nposition = [0, 0, 1.0000001]\nintensity = 1e30\n'
+    # The largest allowed intensity with a tiny constant attenuation: radiance ~1e59, beyond
+    # float32. Before: black pixels and NumPy RuntimeWarnings, exit 0.
+    light = LIGHT.replace("intensity = 10", "intensity = 1e30\nattenuation = [1e-30, 0, 0]")
     code, err = _run(tmp_path, CAMERA + BODY + light, capsys)
     assert code == 2, err
     assert err.count("\n") == 1 and "float32" in err and "Warning" not in err

@@ -61,11 +61,29 @@ def test_problem4_out_of_memory_is_a_runtime_failure(tmp_path: Path) -> None:
     # Under an address-space limit, a tessellation the machine cannot hold must end in exit 1 and
     # one line (before: a MemoryError traceback).
     scene = ROOT / "scenes" / "lambert_sphere.toml"
-    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30)); "
-            "from localillum_cli.main import main; sys.exit(main(sys.argv[1:]))")
-    result = subprocess.run([sys.executable, "-c", code, "render", str(scene), "-o", str(tmp_path / "o.exr"),
-                             "--tessellation", "20000", "--threads", "1"],
-                            capture_output=True, text=True, cwd=ROOT, timeout=300)
+    code = (
+        "import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30)); "
+        "from localillum_cli.main import main; sys.exit(main(sys.argv[1:]))"
+    )
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            code,
+            "render",
+            str(scene),
+            "-o",
+            str(tmp_path / "o.exr"),
+            "--tessellation",
+            "20000",
+            "--threads",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
     assert result.returncode == 1, result.stderr[-2000:]
     assert "out of memory" in result.stderr and "Traceback" not in result.stderr
     assert list(tmp_path.iterdir()) == []
@@ -74,10 +92,27 @@ def test_problem4_out_of_memory_is_a_runtime_failure(tmp_path: Path) -> None:
 def _interrupt(tmp_path: Path, sig: signal.Signals) -> subprocess.CompletedProcess:
     # A render that runs long enough to be interrupted while working (large image, fine mesh).
     scene = ROOT / "scenes" / "lambert_sphere.toml"
-    process = subprocess.Popen([sys.executable, "-m", "localillum_cli", "render", str(scene), "-o",
-                                str(tmp_path / "o.exr"), "--width", "2000", "--height", "2000",
-                                "--tessellation", "200"],
-                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "localillum_cli",
+            "render",
+            str(scene),
+            "-o",
+            str(tmp_path / "o.exr"),
+            "--width",
+            "2000",
+            "--height",
+            "2000",
+            "--tessellation",
+            "200",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(2.5)
     process.send_signal(sig)
     out, err = process.communicate(timeout=120)
@@ -111,6 +146,8 @@ def test_problem4_sigterm_during_a_write_leaves_no_temporary_file(tmp_path: Path
         "except KeyboardInterrupt:\n"
         "    sys.exit(130)\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 130, result.stderr
     assert list(tmp_path.iterdir()) == []

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["--width", "16", "--height", "12", "--tessellation", "6"]
 
 
-@pytest.fixture()
+@pytest.fixture
 def scene(tmp_path: Path) -> Path:
     path = tmp_path / "s.toml"
     shutil.copy(ROOT / "scenes" / "lambert_sphere.toml", path)
@@ -63,9 +63,11 @@ def test_problem1_output_onto_the_mesh_is_refused(tmp_path: Path, capsys) -> Non
     mesh_as_exr = tmp_path / "tri.exr"
     mesh_as_exr.symlink_to(mesh)
     scene = tmp_path / "m.toml"
-    scene.write_text('[camera]\norigin = [0, 0, 3]\ntarget = [0, 0, 0]\nfov = 40\nwidth = 8\nheight = 8\n'
-                     '[materials.m]\n[[shapes]]\ntype = "mesh"\nfile = "tri.exr.obj"\nmaterial = "m"\n'
-                     '[[lights]]\ntype = "point"\nposition = [0, 0, 3]\nintensity = 1\n')
+    scene.write_text(
+        "[camera]\norigin = [0, 0, 3]\ntarget = [0, 0, 0]\nfov = 40\nwidth = 8\nheight = 8\n"
+        '[materials.m]\n[[shapes]]\ntype = "mesh"\nfile = "tri.exr.obj"\nmaterial = "m"\n'
+        '[[lights]]\ntype = "point"\nposition = [0, 0, 3]\nintensity = 1\n'
+    )
     before = mesh.read_bytes()
     assert main(["render", str(scene), "-o", str(mesh_as_exr)]) == 2
     assert "input of this run" in capsys.readouterr().err

@@ -27,8 +27,21 @@ from comparison.scene_cache import CHECKSUMS, StageCheckpoints, cache_entry, ver
 from comparison.site import write_index, write_scene_page
 
 ROOT = Path(__file__).resolve().parents[2]
-PAYLOADS = ['"><img src=x onerror=alert(4)>', "..", ".", "...", "", "../../etc", "a/b", "<script>alert(1)</script>",
-            "javascript:alert(1)", "' onmouseover='x", "stability", "INDEX", "x" * 300]
+PAYLOADS = [
+    '"><img src=x onerror=alert(4)>',
+    "..",
+    ".",
+    "...",
+    "",
+    "../../etc",
+    "a/b",
+    "<script>alert(1)</script>",
+    "javascript:alert(1)",
+    "' onmouseover='x",
+    "stability",
+    "INDEX",
+    "x" * 300,
+]
 
 SPHERE = """
 name = "tiny_sphere"
@@ -84,8 +97,16 @@ def _attributes(text: str) -> list[tuple[str, str, str | None]]:
 def test_problem2_payload_in_a_result_is_escaped_on_both_pages(payload: str, tmp_path: Path) -> None:
     # The payload as a scene name (folder and link), source, description and error: the pages must
     # contain no attribute the payload opened and no tag it injected.
-    result = SceneResult(scene=payload, source=payload, status="failed", error=payload, traceback=payload,
-                         description=payload, versions={}, config={})
+    result = SceneResult(
+        scene=payload,
+        source=payload,
+        status="failed",
+        error=payload,
+        traceback=payload,
+        description=payload,
+        versions={},
+        config={},
+    )
     scene_dir = tmp_path / "scene"
     scene_dir.mkdir()
     write_scene_page(scene_dir, result)
@@ -161,7 +182,9 @@ def test_problem5_corrupt_cache_entry_is_not_reused(finished, kind: str, tmp_pat
         victim.write_bytes(victim.read_bytes()[: len(victim.read_bytes()) // 2])  # truncated
         from comparison.scene_cache import restore_folder
 
-        assert restore_folder(finished["cache"], finished["result"].inputs_hash, tmp_path / "restored") is None
+        assert (
+            restore_folder(finished["cache"], finished["result"].inputs_hash, tmp_path / "restored") is None
+        )
         assert not entry.exists()  # the corrupt entry is dropped, to be stored again when recomputed
     finally:
         if not entry.exists():
@@ -187,14 +210,18 @@ def test_problem6_killed_scene_resumes_after_its_finished_stages(finished, tmp_p
     scene = root / "other.toml"
     scene.write_text(SPHERE.replace("intensity = 3", "intensity = 2"))
     cache, out = finished["cache"], tmp_path / "out"
-    code = ("import sys; from pathlib import Path\n"
-            "from comparison.config import quick_config\n"
-            "from comparison.report import References, environment, report_scene, resolve_scenes\n"
-            f"(job,) = resolve_scenes([{str(scene)!r}])\n"
-            f"report_scene(job, quick_config(size=16), Path({str(out)!r}), References(Path({str(cache)!r}), False), "
-            "environment())\n")
-    process = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
+    code = (
+        "import sys; from pathlib import Path\n"
+        "from comparison.config import quick_config\n"
+        "from comparison.report import References, environment, report_scene, resolve_scenes\n"
+        f"(job,) = resolve_scenes([{str(scene)!r}])\n"
+        f"report_scene(job, quick_config(size=16), Path({str(out)!r}), "
+        f"References(Path({str(cache)!r}), False), "
+        "environment())\n"
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     deadline = time.monotonic() + 600
     checkpoints = cache / "comparison" / "checkpoints"
     while time.monotonic() < deadline and process.poll() is None:

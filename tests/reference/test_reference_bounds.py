@@ -13,19 +13,27 @@ import numpy as np
 import pytest
 
 from localillum.errors import RunFailure
-from localillum.scenefile import MAX_INTENSITY, MIN_NEAR_OVER_FAR, load_scene, parse_scene
 from localillum.scene import SceneError
+from localillum.scenefile import MAX_INTENSITY, MIN_NEAR_OVER_FAR, load_scene, parse_scene
 from reference.render import ReferenceTimeout, render_reference
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def _scene(camera: dict | None = None, light: dict | None = None, size: int = 8):
-    raw = {"camera": {"origin": [0, 0, 4], "target": [0, 0, 0], "fov": 40, "width": size, "height": size,
-                      **(camera or {})},
-           "materials": {"m": {"k_d": 0.7}},
-           "shapes": [{"type": "sphere", "material": "m"}],
-           "lights": [light or {"type": "point", "position": [1, 2, 4], "intensity": 10}]}
+    raw = {
+        "camera": {
+            "origin": [0, 0, 4],
+            "target": [0, 0, 0],
+            "fov": 40,
+            "width": size,
+            "height": size,
+            **(camera or {}),
+        },
+        "materials": {"m": {"k_d": 0.7}},
+        "shapes": [{"type": "sphere", "material": "m"}],
+        "lights": [light or {"type": "point", "position": [1, 2, 4], "intensity": 10}],
+    }
     return parse_scene(raw, source="bounds.toml")
 
 
@@ -48,11 +56,18 @@ def test_problem3_radiance_beyond_float32_is_refused() -> None:
         _scene(light={"type": "point", "position": [1, 2, 4], "intensity": 1e39})
 
 
-@pytest.mark.parametrize("light", [{"type": "point", "position": [1, 2, 4], "intensity": MAX_INTENSITY},
-                                   {"type": "area", "radiance": MAX_INTENSITY,
-                                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 180}},
-                                                  {"translate": [0, 0, 3]}]}],
-                         ids=["point", "area"])
+@pytest.mark.parametrize(
+    "light",
+    [
+        {"type": "point", "position": [1, 2, 4], "intensity": MAX_INTENSITY},
+        {
+            "type": "area",
+            "radiance": MAX_INTENSITY,
+            "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 180}}, {"translate": [0, 0, 3]}],
+        },
+    ],
+    ids=["point", "area"],
+)
 def test_problem3_largest_allowed_intensity_renders_finite(light: dict) -> None:
     reference = render_reference(_scene(light=light), "direct", 4, 0, cache_dir=None, progress=False)
     assert np.isfinite(reference.radiance).all() and reference.radiance.max() > 1e25
@@ -66,10 +81,33 @@ def test_problem3_time_budget_gives_a_clear_runtime_failure() -> None:
 
 
 def test_problem3_time_budget_on_the_command_line_exits_1(tmp_path: Path) -> None:
-    result = subprocess.run([sys.executable, "-m", "localillum_cli", "reference", str(ROOT / "scenes" / "lambert_sphere.toml"),
-                             "--integrator", "gi", "--spp", "64", "--width", "32", "--height", "32",
-                             "--time-budget", "0.001", "--cache", str(tmp_path / "cache"), "-o", str(tmp_path / "r.exr")],
-                            capture_output=True, text=True, cwd=ROOT, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "localillum_cli",
+            "reference",
+            str(ROOT / "scenes" / "lambert_sphere.toml"),
+            "--integrator",
+            "gi",
+            "--spp",
+            "64",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--time-budget",
+            "0.001",
+            "--cache",
+            str(tmp_path / "cache"),
+            "-o",
+            str(tmp_path / "r.exr"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
     assert result.returncode == 1, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "time budget" in lines[0] and "--time-budget" in lines[0]
@@ -79,10 +117,14 @@ def test_problem3_time_budget_on_the_command_line_exits_1(tmp_path: Path) -> Non
 def test_problem3_watchdog_ends_a_batch_that_overruns_the_budget(tmp_path: Path) -> None:
     # One Mitsuba call cannot be interrupted; a batch still running at twice the budget ends the
     # process with exit 1 and the one-line message instead of hanging.
-    code = ("import sys; from localillum.scenefile import load_scene; from reference.render import render_reference\n"
-            f"s = load_scene({str(ROOT / 'scenes' / 'cornell_box.toml')!r}).with_camera(width=128, height=128)\n"
-            "render_reference(s, 'gi', 2048, 0, cache_dir=None, progress=False, batches=2, time_budget=0.05)\n")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    code = (
+        "from localillum.scenefile import load_scene\nfrom reference.render import render_reference\n"
+        f"s = load_scene({str(ROOT / 'scenes' / 'cornell_box.toml')!r}).with_camera(width=128, height=128)\n"
+        "render_reference(s, 'gi', 2048, 0, cache_dir=None, progress=False, batches=2, time_budget=0.05)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600
+    )
     assert result.returncode == 1, result.stderr[-2000:]
     assert "time budget" in result.stderr and "Traceback" not in result.stderr
 

@@ -18,8 +18,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
-CAMERA = '[camera]\norigin = [0, 0, 4]\ntarget = [0, 0, 0]\nfov = 40\nwidth = 12\nheight = 10\n'
-MATERIAL = '[materials.m]\nk_d = 0.7\n'
+CAMERA = "[camera]\norigin = [0, 0, 4]\ntarget = [0, 0, 0]\nfov = 40\nwidth = 12\nheight = 10\n"
+MATERIAL = "[materials.m]\nk_d = 0.7\n"
 LIGHT = '[[lights]]\ntype = "point"\nposition = [1, 2, 4]\nintensity = 10\n'
 SPHERE = '[[shapes]]\ntype = "sphere"\nmaterial = "m"\n'
 
@@ -38,8 +38,9 @@ class Probe:
     expect: tuple[int, ...] = (1, 2)
 
 
-def _write(name: str, content: str | bytes, *, out: str = "out.exr",
-           extra: tuple[str, ...] = ()) -> Callable[[Path], list[str]]:
+def _write(
+    name: str, content: str | bytes, *, out: str = "out.exr", extra: tuple[str, ...] = ()
+) -> Callable[[Path], list[str]]:
     def setup(folder: Path) -> list[str]:
         path = folder / name
         if isinstance(content, bytes):
@@ -69,8 +70,13 @@ def _plain(*extra: str, out: str = "out.exr") -> Callable[[Path], list[str]]:
     def setup(folder: Path) -> list[str]:
         path = folder / "ok.toml"
         path.write_text(_scene())
-        return ["render", str(path), "-o", out if out.startswith("/") or out == "" else str(folder / out),
-                *extra]
+        return [
+            "render",
+            str(path),
+            "-o",
+            out if out.startswith("/") or out == "" else str(folder / out),
+            *extra,
+        ]
 
     return setup
 
@@ -111,16 +117,36 @@ def malformed_inputs() -> list[Probe]:
         Probe("directory_as_scene", _directory_as_scene),
         Probe("not_toml", _write("bad.toml", "[camera\n")),
         Probe("empty_file", _write("empty.toml", "")),
-        Probe("singular_transform", _write("sing.toml", _scene(SPHERE + "transform = [{scale = 1e-200}, "
-                                                               "{scale = 1e-200}]\n"))),
-        Probe("overflowing_transform", _write("huge.toml", _scene(SPHERE + "transform = [{scale = 1e200}, "
-                                                                  "{scale = 1e200}]\n"))),
-        Probe("singular_matrix", _write("mat.toml", _scene(
-            SPHERE + "transform = [{matrix = [[1e-7, 0, 0, 0], [0, 1e-7, 0, 0], [0, 0, 1e-7, 0], [0, 0, 0, 1]]}]\n"))),
-        Probe("area_light_degenerate", _write("area.toml", _scene(light='[[lights]]\ntype = "area"\n'
-                                                                  'radiance = 1\ntransform = '
-                                                                  '[{scale = [1, 1e-200, 1]}, '
-                                                                  '{scale = [1, 1e-200, 1]}]\n'))),
+        Probe(
+            "singular_transform",
+            _write("sing.toml", _scene(SPHERE + "transform = [{scale = 1e-200}, {scale = 1e-200}]\n")),
+        ),
+        Probe(
+            "overflowing_transform",
+            _write("huge.toml", _scene(SPHERE + "transform = [{scale = 1e200}, {scale = 1e200}]\n")),
+        ),
+        Probe(
+            "singular_matrix",
+            _write(
+                "mat.toml",
+                _scene(
+                    SPHERE + "transform = [{matrix = [[1e-7, 0, 0, 0], [0, 1e-7, 0, 0], [0, 0, 1e-7, 0], "
+                    "[0, 0, 0, 1]]}]\n"
+                ),
+            ),
+        ),
+        Probe(
+            "area_light_degenerate",
+            _write(
+                "area.toml",
+                _scene(
+                    light='[[lights]]\ntype = "area"\n'
+                    "radiance = 1\ntransform = "
+                    "[{scale = [1, 1e-200, 1]}, "
+                    "{scale = [1, 1e-200, 1]}]\n"
+                ),
+            ),
+        ),
         Probe("near_clip_1e-44", _write("near.toml", _scene(camera=CAMERA + "near = 1e-44\n"))),
         Probe("radiance_beyond_float32", _write("rad.toml", _scene(light=LIGHT.replace("10", "1e39")))),
         Probe("intensity_near_float32_max", _write("rad2.toml", _scene(light=LIGHT.replace("10", "3e38")))),
@@ -130,10 +156,16 @@ def malformed_inputs() -> list[Probe]:
         Probe("obj_garbage", _mesh("g.obj", b"\xff\xfe\x00garbage\n")),
         Probe("ply_element_without_count", _mesh("a.ply", PLY_HEAD + "element vertex\nend_header\n")),
         Probe("ply_count_not_integer", _mesh("b.ply", PLY_HEAD + "element vertex x\nend_header\n")),
-        Probe("ply_huge_count", _mesh("c.ply", PLY_HEAD + "element vertex 99999999999\nproperty float x\n"
-                                              "end_header\n")),
-        Probe("ply_property_without_type", _mesh("d.ply", PLY_HEAD + "element vertex 1\nproperty\nend_header\n")),
-        Probe("ply_list_short", _mesh("e.ply", PLY_HEAD + "element face 1\nproperty list uchar\nend_header\n")),
+        Probe(
+            "ply_huge_count",
+            _mesh("c.ply", PLY_HEAD + "element vertex 99999999999\nproperty float x\nend_header\n"),
+        ),
+        Probe(
+            "ply_property_without_type", _mesh("d.ply", PLY_HEAD + "element vertex 1\nproperty\nend_header\n")
+        ),
+        Probe(
+            "ply_list_short", _mesh("e.ply", PLY_HEAD + "element face 1\nproperty list uchar\nend_header\n")
+        ),
         Probe("ply_no_newline_after_header", _mesh("f.ply", b"ply\nformat ascii 1.0\nend_header")),
         Probe("tessellation_2", _plain("--tessellation", "2")),
         Probe("width_0", _plain("--width", "0")),
@@ -158,8 +190,17 @@ def _careless(out: Callable[[Path], str], extra: tuple[str, ...] = ()) -> Callab
         link = folder / "link.exr"
         if not link.exists():
             link.symlink_to(folder / "s.toml")
-        return ["render", str(folder / "s.toml"), "-o", out(folder), "--width", "16", "--height", "12",
-                *extra]
+        return [
+            "render",
+            str(folder / "s.toml"),
+            "-o",
+            out(folder),
+            "--width",
+            "16",
+            "--height",
+            "12",
+            *extra,
+        ]
 
     return setup
 
@@ -214,20 +255,30 @@ def random_scene(rng: random.Random, size: int = 12) -> str:
     def scale() -> str:
         return f"{10.0 ** rng.uniform(-3, 7):.4g}"
 
-    lines = [f"[camera]\norigin = [0, 0.5, 5]\ntarget = {vec(-0.5, 0.5)}\nfov = {rng.uniform(10, 120):.2f}\n"
-             f"width = {size}\nheight = {size}\nnear = {10 ** rng.uniform(-4, -1):.3g}\n"]
-    lines.append(f"[materials.m]\nk_d = {rng.uniform(0, 0.9):.3f}\nk_s = {rng.uniform(0, 0.1):.3f}\n"
-                 f"shininess = {rng.uniform(1, 200):.1f}\n")
+    lines = [
+        (
+            f"[camera]\norigin = [0, 0.5, 5]\ntarget = {vec(-0.5, 0.5)}\nfov = {rng.uniform(10, 120):.2f}\n"
+            f"width = {size}\nheight = {size}\nnear = {10 ** rng.uniform(-4, -1):.3g}\n"
+        )
+    ]
+    lines.append(
+        f"[materials.m]\nk_d = {rng.uniform(0, 0.9):.3f}\nk_s = {rng.uniform(0, 0.1):.3f}\n"
+        f"shininess = {rng.uniform(1, 200):.1f}\n"
+    )
     for _ in range(rng.randint(1, 3)):
         kind = rng.choice(["sphere", "rectangle", "box", "disk", "cylinder"])
-        lines.append(f'[[shapes]]\ntype = "{kind}"\nmaterial = "m"\n'
-                     f"transform = [{{scale = {scale()}}}, {{translate = {vec()}}}]\n")
+        lines.append(
+            f'[[shapes]]\ntype = "{kind}"\nmaterial = "m"\n'
+            f"transform = [{{scale = {scale()}}}, {{translate = {vec()}}}]\n"
+        )
     for _ in range(rng.randint(1, 3)):
         kind = rng.choice(["point", "directional", "spot", "area", "ambient"])
         if kind == "area":
             half = scale()
-            lines.append(f'[[lights]]\ntype = "area"\nradiance = {rng.uniform(0.1, 10):.3f}\n'
-                         f"transform = [{{scale = [{half}, {half}, 1.0]}}, {{translate = {vec()}}}]\n")
+            lines.append(
+                f'[[lights]]\ntype = "area"\nradiance = {rng.uniform(0.1, 10):.3f}\n'
+                f"transform = [{{scale = [{half}, {half}, 1.0]}}, {{translate = {vec()}}}]\n"
+            )
         elif kind == "directional":
             lines.append(f'[[lights]]\ntype = "directional"\ndirection = {vec()}\nintensity = 1.0\n')
         elif kind == "ambient":
