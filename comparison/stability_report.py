@@ -41,7 +41,7 @@ from .report_results import (
     StabilityResult,
 )
 from .results import code_digest, read_json, write_json, write_text
-from .scene_cache import restore_folder, store_folder
+from .scene_cache import restore_folder, store_folder, verify_checksums, write_checksums
 from .site import write_stability_page
 from .stability import (
     EMPIRICAL_SWEEPS,
@@ -131,7 +131,7 @@ def report_stability(config: ReportConfig, out: Path, cache_dir: Path | None, en
         inputs_hash = _hash(inputs)
         result = replace(result, inputs=inputs, inputs_hash=inputs_hash)
         reused = _reused(read_json(results_path), inputs_hash, from_cache=False)
-        if reused is not None and (directory / "index.html").is_file():
+        if reused is not None and verify_checksums(directory):
             return reused
         reused = _reused(restore_folder(cache_dir, inputs_hash, directory), inputs_hash, from_cache=True)
         if reused is not None:
@@ -165,6 +165,7 @@ def report_stability(config: ReportConfig, out: Path, cache_dir: Path | None, en
         result = replace(result, status="failed", error=f"page: {type(error).__name__}: {error}",
                          traceback=traceback.format_exc())
         write_text(directory / "index.html", f"<pre>{html.escape(traceback.format_exc())}</pre>")
+    write_checksums(directory)
     write_json(results_path, result.to_json())
     if result.status == "ok":
         store_folder(cache_dir, result.inputs_hash, directory)
