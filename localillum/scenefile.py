@@ -38,9 +38,9 @@ MAX_IMAGE_SIZE = 16384
 #: Smallest near clip distance, relative to the far one: Mitsuba builds its projection in float32,
 #: and below ~1e-7 far the near plane rounds into the far one (or to a denormal) and is refused.
 MIN_NEAR_OVER_FAR = 1e-7
-#: Largest light intensity or radiance: the physical side multiplies it by pi (and sums lights) in
-#: float32, so values near the float32 maximum (3.4e38) would come back infinite.
-MAX_INTENSITY = 1e30
+#: Largest light intensity or radiance: the physical side works in float32 and its variance image
+#: holds the *square* of the radiance, so above ~1.8e19 the variance overflows float32 (3.4e38).
+MAX_INTENSITY = 1e18
 
 
 def load_scene(path: str | Path) -> Scene:

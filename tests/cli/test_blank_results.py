@@ -39,9 +39,9 @@ def test_problem6_lit_image_has_no_warning(tmp_path: Path, capsys) -> None:
 
 
 def test_problem6_radiance_beyond_float32_is_a_clear_error(tmp_path: Path, capsys) -> None:
-    # The largest allowed intensity with a tiny constant attenuation: radiance ~1e59, beyond
+    # The largest allowed intensity with a tiny constant attenuation: radiance ~1e47, beyond
     # float32. Before: black pixels and NumPy RuntimeWarnings, exit 0.
-    light = LIGHT.replace("intensity = 10", "intensity = 1e30\nattenuation = [1e-30, 0, 0]")
+    light = LIGHT.replace("intensity = 10", "intensity = 1e18\nattenuation = [1e-30, 0, 0]")
     code, err = _run(tmp_path, CAMERA + BODY + light, capsys)
     assert code == 2, err
     assert err.count("\n") == 1 and "float32" in err and "Warning" not in err

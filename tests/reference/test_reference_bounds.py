@@ -70,7 +70,9 @@ def test_problem3_radiance_beyond_float32_is_refused() -> None:
 )
 def test_problem3_largest_allowed_intensity_renders_finite(light: dict) -> None:
     reference = render_reference(_scene(light=light), "direct", 4, 0, cache_dir=None, progress=False)
-    assert np.isfinite(reference.radiance).all() and reference.radiance.max() > 1e25
+    assert np.isfinite(reference.radiance).all() and reference.radiance.max() > 1e14
+    # the variance holds the radiance squared: it must stay within float32 too
+    assert np.isfinite(reference.variance_of_mean).all()
 
 
 def test_problem3_time_budget_gives_a_clear_runtime_failure() -> None:
