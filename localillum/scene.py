@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .errors import InputError
 from .frozen import read_only
 from .hashing import HASH_OMIT_DEFAULT, stable_hash
 
@@ -59,7 +60,7 @@ LIGHTING_MODES = ("full", "unlit", "baked", "ambient")
 _NEW_FIELD = {HASH_OMIT_DEFAULT: True}
 
 
-class SceneError(ValueError):
+class SceneError(InputError):
     """A scene file (or dictionary) is invalid.
 
     The message names the file, the key path (``shapes[2].radius``) and what was expected.

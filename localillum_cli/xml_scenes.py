@@ -33,7 +33,7 @@ def imported_toml(xml_path: str | Path) -> Path:
     return import_xml(resolved, target).toml
 
 
-def add_import_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_import_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentParser:  # type: ignore[type-arg]
     """The ``import`` subcommand's arguments."""
     p = commands.add_parser("import", help="import a Mitsuba 3 XML scene into a scene TOML")
     p.add_argument("xml", type=Path, help="Mitsuba 3 XML scene file")
@@ -41,6 +41,7 @@ def add_import_parser(commands: argparse._SubParsersAction) -> None:  # type: ig
                    help="scene TOML to write (its meshes go to <stem>_meshes/ beside it)")
     p.add_argument("-D", "--param", action="append", default=[], metavar="NAME=VALUE",
                    help="a value for the XML's $NAME parameter (repeatable)")
+    return p
 
 
 def run_import(args: argparse.Namespace) -> int:
