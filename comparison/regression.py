@@ -137,8 +137,8 @@ def _check_shape(img, golden, golden_path, out_dir, stem, header) -> None:
 
 
 def compare_to_golden(
-    image: np.ndarray,
     golden_path: str | os.PathLike,
+    image_test: np.ndarray,
     *,
     atol: float,
     rtol: float = 0.0,
@@ -147,9 +147,11 @@ def compare_to_golden(
 ) -> None:
     """Check a deterministic image against a golden EXR with a tight tolerance.
 
-    image : (H, W, 3) linear RGB (what the rasterizer produced now). Passes when every pixel-channel
-    satisfies ``|image - golden| <= atol + rtol * |golden|``; otherwise writes image/golden/diff EXRs
-    and PNGs named ``<name or golden stem>.*`` into ``out_dir`` and raises ``AssertionError``.
+    Argument order ``(true, test)`` as every comparison function: the golden first.
+    image_test : (H, W, 3) linear RGB (what the rasterizer produced now). Passes when every
+    pixel-channel satisfies ``|image_test - golden| <= atol + rtol * |golden|``; otherwise writes
+    image/golden/diff EXRs and PNGs named ``<name or golden stem>.*`` into ``out_dir`` and raises
+    ``AssertionError``.
     """
     if not (atol >= 0 and rtol >= 0 and math.isfinite(atol) and math.isfinite(rtol)):
         raise ValueError(f"atol {atol!r} and rtol {rtol!r} must be finite and >= 0")
@@ -157,7 +159,7 @@ def compare_to_golden(
     golden, _, golden_header = read_golden(golden_path)
     stem = _stem(golden_path, name)
     out_dir = Path(out_dir)
-    img = np.asarray(image, dtype=np.float64)
+    img = np.asarray(image_test, dtype=np.float64)
     header = {"golden": str(golden_path), "golden_provenance": golden_header.get("golden_provenance", "")}
     _check_shape(img, golden, golden_path, out_dir, stem, header)
     gold = golden.astype(np.float64)
@@ -183,12 +185,12 @@ def compare_to_golden(
 
 
 def compare_to_golden_ztest(
-    image: np.ndarray,
     golden_path: str | os.PathLike,
+    image_test: np.ndarray,
     golden_var_path: str | os.PathLike | None = None,
     *,
     out_dir: str | os.PathLike,
-    image_variance_of_mean: np.ndarray | None = None,
+    variance_test: np.ndarray | None = None,
     min_variance_of_mean: float | None = None,
     alpha: float = 0.01,
     required_fraction: float = 0.9975,
@@ -197,9 +199,10 @@ def compare_to_golden_ztest(
 ) -> None:
     """Check an image against a Monte Carlo golden with the variance-aware z-test.
 
-    image : (H, W, 3) linear RGB. The golden's variance of the mean is the "var" layer of
+    Argument order ``(true, test)`` as every comparison function: the golden first.
+    image_test : (H, W, 3) linear RGB. The golden's variance of the mean is the "var" layer of
     ``golden_var_path`` if given (its "RGB" layer is also accepted), else of the golden file itself.
-    image_variance_of_mean : the image's own variance of the mean when it is noisy too (added).
+    variance_test : the test image's own variance of the mean when it is noisy too (added).
     min_variance_of_mean : variance floor; default Mitsuba's 1e-4 / spp with spp from the golden's
     header (an error if the header has none). exclude : (H, W) bool pixels not tested.
     Failure writes image/golden/diff/var/pvalue EXRs + PNGs and raises ``AssertionError``.
@@ -225,7 +228,7 @@ def compare_to_golden_ztest(
         min_variance_of_mean = mitsuba_variance_floor(spp)
     stem = _stem(golden_path, name)
     out_dir = Path(out_dir)
-    img = np.asarray(image, dtype=np.float64)
+    img = np.asarray(image_test, dtype=np.float64)
     header = {"golden": str(golden_path), "golden_provenance": golden_header.get("golden_provenance", "")}
     _check_shape(img, golden, golden_path, out_dir, stem, header)
     n_nonfinite = int((~np.isfinite(img)).sum())
@@ -234,9 +237,8 @@ def compare_to_golden_ztest(
         result = None
     else:
         result = z_test(
-            img, golden, golden_var,
+            image_true=golden, image_test=img, variance_true=golden_var, variance_test=variance_test,
             min_variance_of_mean=min_variance_of_mean,
-            image_variance_of_mean=image_variance_of_mean,
             alpha=alpha, required_fraction=required_fraction, exclude=exclude,
         )
         if result.passed:

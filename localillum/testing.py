@@ -245,9 +245,9 @@ def compare_images(
     z_result = None
     if variance_of_mean is not None and finite:
         assert min_variance_of_mean is not None
-        z_result = z_test(t, r, variance_of_mean, min_variance_of_mean=min_variance_of_mean,
-                          image_variance_of_mean=image_variance_of_mean, alpha=alpha,
-                          required_fraction=required_fraction, exclude=exclude)
+        z_result = z_test(image_true=r, image_test=t, variance_true=variance_of_mean,
+                          variance_test=image_variance_of_mean, min_variance_of_mean=min_variance_of_mean,
+                          alpha=alpha, required_fraction=required_fraction, exclude=exclude)
         criteria["z_fraction"] = required_fraction
         if not z_result.passed:
             failures.append(f"z-test: {z_result.accepted_fraction:.4%} of {z_result.n_tests} pixel-channels "

@@ -104,22 +104,28 @@ def tested_mask(exclude: ArrayLike | None, shape_hw: tuple[int, int]) -> BoolArr
 
 
 def z_test(
-    image: ArrayLike,
-    reference: ArrayLike,
-    variance_of_mean: ArrayLike,
+    image_true: ArrayLike,
+    image_test: ArrayLike,
+    variance_true: ArrayLike,
+    variance_test: ArrayLike | None = None,
     *,
     min_variance_of_mean: float,
-    image_variance_of_mean: ArrayLike | None = None,
     alpha: float = 0.01,
     required_fraction: float = 0.9975,
     sidak: bool = True,
     exclude: ArrayLike | None = None,
 ) -> ZTestResult:
-    """Per-pixel-channel two-sided z-test of ``image`` against a Monte Carlo ``reference``.
+    """Per-pixel-channel two-sided z-test of ``image_test`` against a Monte Carlo ``image_true``.
 
-    z = |image - reference| / sqrt(max(V, min_variance_of_mean)),
-    V = variance_of_mean (the reference's) + image_variance_of_mean (0 for a deterministic image,
-    e.g. the rasterizer; the image's own variance of the mean for noisy-vs-noisy).
+    Argument order ``(image_true, image_test)`` as every comparison function of the project (and
+    scikit-image): the reference first. Call it with keywords where the order is not obvious.
+
+    z = |image_test - image_true| / sqrt(max(V, min_variance_of_mean)),
+    V = variance_true (the reference's variance of the mean) + variance_test (the test image's own
+    variance of the mean for noisy-vs-noisy; None = 0, a deterministic image such as the
+    rasterizer's). The statistic is symmetric in the two images and in the two variances; what is
+    not is the contract: ``variance_true`` is required, ``variance_test`` optional, and every error
+    names the argument it is about.
     p = erfc(z / sqrt 2). A pixel-channel accepts when p > alpha_per_test, with the Sidak correction
     alpha_per_test = 1 - (1 - alpha)^(1/n), n = number of tested pixel-channels (``sidak=False``
     uses alpha itself). The test passes when the accepted fraction >= ``required_fraction``.
@@ -129,23 +135,24 @@ def z_test(
     required keyword: pixels whose estimated variance is zero (every sample equal) would otherwise
     reject any difference, even float rounding.
 
-    Arrays: image, reference, variance_of_mean, image_variance_of_mean: (H, W, C) float, finite,
-    variances >= 0. exclude: (H, W) bool, True = pixel not tested.
+    Arrays: image_true, image_test, variance_true, variance_test: (H, W, C) float, finite,
+    variances >= 0, linear radiance (variances in radiance squared). exclude: (H, W) bool,
+    True = pixel not tested.
     """
-    img = np.asarray(image, dtype=np.float64)
-    ref = np.asarray(reference, dtype=np.float64)
-    var = np.asarray(variance_of_mean, dtype=np.float64)
-    if img.ndim != 3 or img.shape[0] == 0 or img.shape[1] == 0:
-        raise ValueError(f"z_test: image has shape {img.shape}; expected (H, W, C)")
-    arrays = {"image": img, "reference": ref, "variance_of_mean": var}
-    if image_variance_of_mean is not None:
-        arrays["image_variance_of_mean"] = np.asarray(image_variance_of_mean, dtype=np.float64)
+    truth = np.asarray(image_true, dtype=np.float64)
+    test = np.asarray(image_test, dtype=np.float64)
+    var = np.asarray(variance_true, dtype=np.float64)
+    if truth.ndim != 3 or truth.shape[0] == 0 or truth.shape[1] == 0:
+        raise ValueError(f"z_test: image_true has shape {truth.shape}; expected (H, W, C)")
+    arrays = {"image_true": truth, "image_test": test, "variance_true": var}
+    if variance_test is not None:
+        arrays["variance_test"] = np.asarray(variance_test, dtype=np.float64)
     for what, a in arrays.items():
-        if a.shape != img.shape:
-            raise ValueError(f"z_test: {what} has shape {a.shape}; expected {img.shape} like image")
+        if a.shape != truth.shape:
+            raise ValueError(f"z_test: {what} has shape {a.shape}; expected {truth.shape} like image_true")
         if not np.isfinite(a).all():
             raise ValueError(f"z_test: {what} has {int((~np.isfinite(a)).sum())} non-finite values")
-    for what in ("variance_of_mean", "image_variance_of_mean"):
+    for what in ("variance_true", "variance_test"):
         if what in arrays and (arrays[what] < 0).any():
             raise ValueError(f"z_test: {what} has negative values; expected variances >= 0")
     if not (min_variance_of_mean > 0 and math.isfinite(min_variance_of_mean)):
@@ -155,11 +162,11 @@ def z_test(
     if not 0 < required_fraction <= 1:
         raise ValueError(f"z_test: required_fraction {required_fraction!r} must lie in (0, 1]")
 
-    tested = tested_mask(exclude, (img.shape[0], img.shape[1]))
-    total_var = var + arrays["image_variance_of_mean"] if "image_variance_of_mean" in arrays else var
-    z = np.abs(img - ref) / np.sqrt(np.maximum(total_var, min_variance_of_mean))
+    tested = tested_mask(exclude, (truth.shape[0], truth.shape[1]))
+    total_var = var + arrays["variance_test"] if "variance_test" in arrays else var
+    z = np.abs(test - truth) / np.sqrt(np.maximum(total_var, min_variance_of_mean))
     p_value = _erfc(z / math.sqrt(2.0))
-    n_tests = int(np.count_nonzero(tested)) * img.shape[2]
+    n_tests = int(np.count_nonzero(tested)) * truth.shape[2]
     # log1p/expm1 keep 1 - (1 - alpha)^(1/n) accurate for large n.
     alpha_per_test = -math.expm1(math.log1p(-alpha) / n_tests) if sidak else alpha
     accepted = p_value > alpha_per_test

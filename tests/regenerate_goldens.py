@@ -64,7 +64,7 @@ def regenerate_reference_goldens() -> list[str]:
         ref = render_reference(scene, integrator, spp=REFERENCE_GOLDEN_SPP, seed=2024,
                                cache_dir=None, progress=False)
         exact = lambert_sphere_closed_form(scene)
-        result = z_test(exact, ref.radiance, ref.variance_of_mean,
+        result = z_test(image_true=ref.radiance, image_test=exact, variance_true=ref.variance_of_mean,
                         min_variance_of_mean=mitsuba_variance_floor(ref.spp))
         line = (f"{name}: Mitsuba {integrator} {ref.spp} spp ({ref.variant}) vs the 8 x 8 box-filtered "
                 f"closed form k_d I_p cos/d^2: z-test accepts {100 * result.accepted_fraction:.2f} % "

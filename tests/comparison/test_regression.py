@@ -53,9 +53,10 @@ def test_compare_passes_within_tolerance(tmp_path):
     golden = tmp_path / "g.exr"
     write_golden(golden, _pattern(), PROVENANCE)
     out = tmp_path / "out"
-    compare_to_golden(_pattern(), golden, atol=0.0, out_dir=out)
-    compare_to_golden(_pattern() + 4e-7, golden, atol=1e-6, out_dir=out)
-    compare_to_golden(_pattern() * (1 + 1e-5), golden, atol=0.0, rtol=2e-5, out_dir=out)
+    compare_to_golden(golden_path=golden, image_test=_pattern(), atol=0.0, out_dir=out)
+    compare_to_golden(golden_path=golden, image_test=_pattern() + 4e-7, atol=1e-6, out_dir=out)
+    compare_to_golden(golden_path=golden, image_test=_pattern() * (1 + 1e-5), atol=0.0, rtol=2e-5,
+                      out_dir=out)
     assert not out.exists()  # nothing written on success
 
 
@@ -67,7 +68,7 @@ def test_failing_comparison_writes_diagnostics_and_raises(tmp_path):
     image[7, 2, 0] += 1e-3
     out = tmp_path / "failures"
     with pytest.raises(AssertionError) as info:
-        compare_to_golden(image, golden, atol=1e-4, out_dir=out)
+        compare_to_golden(golden_path=golden, image_test=image, atol=1e-4, out_dir=out)
     message = str(info.value)
     assert "max abs diff 0.125 at (row, col, channel) (3, 5, 1)" in message
     assert "failing pixel-channels 2 of 576" in message
@@ -88,7 +89,7 @@ def test_nan_pixel_fails_and_is_reported(tmp_path):
     image = _pattern().copy()
     image[0, 0, 0] = np.nan
     with pytest.raises(AssertionError, match="non-finite image values: 1"):
-        compare_to_golden(image, golden, atol=1.0, out_dir=tmp_path / "out")
+        compare_to_golden(golden_path=golden, image_test=image, atol=1.0, out_dir=tmp_path / "out")
     assert (tmp_path / "out" / "g.image.png").exists()
 
 
@@ -96,9 +97,11 @@ def test_shape_mismatch_and_missing_golden(tmp_path):
     golden = tmp_path / "g.exr"
     write_golden(golden, _pattern(), PROVENANCE)
     with pytest.raises(AssertionError, match=re.escape("image shape (12, 15, 3) differs")):
-        compare_to_golden(_pattern()[:, :15], golden, atol=1.0, out_dir=tmp_path / "out")
+        compare_to_golden(golden_path=golden, image_test=_pattern()[:, :15], atol=1.0,
+                          out_dir=tmp_path / "out")
     with pytest.raises(ImageFileError, match="missing.exr.*does not exist.*write_golden"):
-        compare_to_golden(_pattern(), tmp_path / "missing.exr", atol=1.0, out_dir=tmp_path / "out")
+        compare_to_golden(golden_path=tmp_path / "missing.exr", image_test=_pattern(), atol=1.0,
+                          out_dir=tmp_path / "out")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -120,14 +123,15 @@ def _monte_carlo_golden(tmp_path, spp=256, seed=0):
 
 def test_ztest_golden_accepts_a_deterministic_image_equal_to_the_truth(tmp_path):
     path, exact, _, _ = _monte_carlo_golden(tmp_path)
-    compare_to_golden_ztest(exact, path, out_dir=tmp_path / "out")
+    compare_to_golden_ztest(golden_path=path, image_test=exact, out_dir=tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
 
 def test_ztest_golden_accepts_a_fresh_noisy_render_with_its_variance(tmp_path):
     path, exact, variance_of_mean, rng = _monte_carlo_golden(tmp_path)
     fresh = exact + rng.standard_normal(exact.shape) * np.sqrt(variance_of_mean)
-    compare_to_golden_ztest(fresh, path, image_variance_of_mean=variance_of_mean, out_dir=tmp_path / "out")
+    compare_to_golden_ztest(golden_path=path, image_test=fresh, variance_test=variance_of_mean,
+                           out_dir=tmp_path / "out")
 
 
 def test_ztest_golden_failure_writes_pvalue_and_raises(tmp_path):
@@ -135,7 +139,7 @@ def test_ztest_golden_failure_writes_pvalue_and_raises(tmp_path):
     biased = exact * 1.2
     out = tmp_path / "out"
     with pytest.raises(AssertionError) as info:
-        compare_to_golden_ztest(biased, path, out_dir=out)
+        compare_to_golden_ztest(golden_path=path, image_test=biased, out_dir=out)
     message = str(info.value)
     assert "z-test FAILED" in message and "failing pixel-channels" in message
     assert "variance floor (of the mean) 3.91e-07" in message  # 1e-4 / 256 from the header's spp
@@ -160,10 +164,13 @@ def test_ztest_golden_with_separate_variance_file_and_exclude(tmp_path):
     exclude = np.zeros(exact.shape[:2], bool)
     exclude[5:9, 5:9] = True
     with pytest.raises(ImageFileError, match="no 'var' layer"):
-        compare_to_golden_ztest(image, plain, out_dir=tmp_path / "out", min_variance_of_mean=1e-9)
+        compare_to_golden_ztest(golden_path=plain, image_test=image, out_dir=tmp_path / "out",
+                                min_variance_of_mean=1e-9)
     with pytest.raises(AssertionError):
-        compare_to_golden_ztest(image, plain, var_path, out_dir=tmp_path / "o1", min_variance_of_mean=1e-9)
-    compare_to_golden_ztest(image, plain, var_path, out_dir=tmp_path / "o2",
-                            min_variance_of_mean=1e-9, exclude=exclude)
+        compare_to_golden_ztest(golden_path=plain, image_test=image, golden_var_path=var_path,
+                                out_dir=tmp_path / "o1", min_variance_of_mean=1e-9)
+    compare_to_golden_ztest(golden_path=plain, image_test=image, golden_var_path=var_path,
+                            out_dir=tmp_path / "o2", min_variance_of_mean=1e-9, exclude=exclude)
     with pytest.raises(ValueError, match="no 'spp'"):
-        compare_to_golden_ztest(image, plain, var_path, out_dir=tmp_path / "o3")
+        compare_to_golden_ztest(golden_path=plain, image_test=image, golden_var_path=var_path,
+                                out_dir=tmp_path / "o3")

@@ -26,7 +26,8 @@ def test_rasterizer_matches_golden(name):
     image = render(case_scene(scene_name), settings)
     # Tight: the rasterizer is deterministic; the slack only absorbs last-bit differences of
     # NumPy builds (transcendental functions, summation order of einsum).
-    compare_to_golden(image.radiance, path, atol=1e-6, rtol=1e-5, out_dir=ARTIFACTS, name=name)
+    compare_to_golden(golden_path=path, image_test=image.radiance, atol=1e-6, rtol=1e-5,
+                      out_dir=ARTIFACTS, name=name)
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCE_CASES))
@@ -43,5 +44,5 @@ def test_reference_matches_golden_under_the_z_test(name):
     reference = render_reference(reference_case_scene(scene_name), integrator,
                                  spp=REFERENCE_TEST_SPP, seed=11, cache_dir=None, progress=False)
     # Noisy against noisy: the z-test sums both variances of the mean.
-    compare_to_golden_ztest(reference.radiance, path, out_dir=ARTIFACTS, name=name,
-                            image_variance_of_mean=reference.variance_of_mean)
+    compare_to_golden_ztest(golden_path=path, image_test=reference.radiance, out_dir=ARTIFACTS, name=name,
+                            variance_test=reference.variance_of_mean)

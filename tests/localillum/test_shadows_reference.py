@@ -64,9 +64,11 @@ def test_shadow_mapped_raster_agrees_with_mitsuba_direct_light(name):
     darker = (image.radiance < plain_image.radiance * (1 - 1e-6)).any(axis=2)
     silhouette, edge = bands(image, darker, height, width)
     exclude = silhouette | edge
-    result = z_test(shadowed, reference.radiance, reference.variance_of_mean,
+    result = z_test(image_true=reference.radiance, image_test=shadowed,
+                    variance_true=reference.variance_of_mean,
                     min_variance_of_mean=floor, exclude=exclude)
-    control = z_test(plain, reference.radiance, reference.variance_of_mean,
+    control = z_test(image_true=reference.radiance, image_test=plain,
+                     variance_true=reference.variance_of_mean,
                      min_variance_of_mean=floor, exclude=exclude)
     in_shadow = darker.reshape(height, SUPERSAMPLE, width, SUPERSAMPLE).all(axis=(1, 3)) & ~exclude
     print(f"\n{name}: shadow map 2048^2 + 3x3 PCF vs Mitsuba direct: {result.summary()}; "

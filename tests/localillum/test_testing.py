@@ -44,14 +44,16 @@ def test_comparison_metrics_uses_the_one_z_test() -> None:
 def test_numpy_p_values_match_scipy_erfc_into_the_far_tail() -> None:
     z = np.concatenate([np.linspace(0.0, 8.0, 401), [10.0, 20.0, 30.0, 37.0]])
     image = z.reshape(1, -1, 1)
-    result = ztest.z_test(image, np.zeros_like(image), np.ones_like(image), min_variance_of_mean=1e-12)
+    result = ztest.z_test(image_true=np.zeros_like(image), image_test=image,
+                          variance_true=np.ones_like(image), min_variance_of_mean=1e-12)
     expected = scipy.special.erfc(z / math.sqrt(2.0))
     np.testing.assert_allclose(result.p_value.ravel(), expected, rtol=1e-13, atol=0.0)
 
 
 def test_z_critical_is_where_p_equals_the_per_test_alpha() -> None:
     _, reference, image, variance = _noisy_pair()
-    result = ztest.z_test(image, reference, 2 * variance, min_variance_of_mean=1e-12)
+    result = ztest.z_test(image_true=reference, image_test=image, variance_true=2 * variance,
+                          min_variance_of_mean=1e-12)
     assert scipy.special.erfc(result.z_critical / math.sqrt(2.0)) == pytest.approx(result.alpha_per_test,
                                                                                     rel=1e-9)
     # Every rejected pixel-channel lies above the critical z, every accepted one below it.

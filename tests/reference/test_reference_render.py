@@ -178,7 +178,8 @@ def test_reference_ladder_inside_a_closed_diffuse_sphere():
                          "lights": [{"type": "point", "position": [0, 0, 0], "intensity": 1.0}]})
     for integrator, expected in (("unshadowed", 0.5), ("direct", 0.5), ("gi", 1.0)):
         ref = render_reference(scene, integrator, spp=256, seed=0, progress=False)
-        result = z_test(np.full(ref.radiance.shape, expected), ref.radiance, ref.variance_of_mean,
+        result = z_test(image_true=ref.radiance, image_test=np.full(ref.radiance.shape, expected),
+                        variance_true=ref.variance_of_mean,
                         min_variance_of_mean=mitsuba_variance_floor(ref.spp))
         mean_error = abs(float(ref.radiance.mean()) - expected)
         standard_error = math.sqrt(ref.variance_of_mean[..., 0].mean() / ref.variance_of_mean[..., 0].size)

@@ -69,7 +69,8 @@ def plane_scene(lights, k_d=0.6, camera=CAMERA, **extra) -> dict:
 def assert_matches_closed_form(reference, expected, label, rel_floor=1e-3):
     """Mitsuba-style z-test of the reference against a closed form, plus a relative bound."""
     expected3 = np.repeat(expected[..., None], 3, axis=-1)
-    result = z_test(expected3, reference.radiance, reference.variance_of_mean,
+    result = z_test(image_true=reference.radiance, image_test=expected3,
+                    variance_true=reference.variance_of_mean,
                     min_variance_of_mean=mitsuba_variance_floor(reference.spp))
     scale = float(expected.max())
     worst = float(np.abs(reference.radiance - expected3).max())

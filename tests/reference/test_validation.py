@@ -121,7 +121,8 @@ def check_agreement(label, raw, *, min_fraction=0.9975):
     reference = render_reference(scene, "unshadowed", spp=SPP, seed=0, progress=False)
     floor = mitsuba_variance_floor(reference.spp)
     raster, band = rasterize(scene)
-    result = z_test(raster, reference.radiance, reference.variance_of_mean,
+    result = z_test(image_true=reference.radiance, image_test=raster,
+                    variance_true=reference.variance_of_mean,
                     min_variance_of_mean=floor, exclude=band)
     keep = ~band
     residual = np.abs(raster - reference.radiance)[keep]
@@ -133,7 +134,8 @@ def check_agreement(label, raw, *, min_fraction=0.9975):
     # The 1-sample rasterizer: each rejection must be explained by the footprint difference
     # |L(centre) - mean over the pixel| (measured with the 4 x 4 image) plus noise.
     centre, _ = rasterize(scene, supersample=1)
-    single = z_test(centre, reference.radiance, reference.variance_of_mean,
+    single = z_test(image_true=reference.radiance, image_test=centre,
+                    variance_true=reference.variance_of_mean,
                     min_variance_of_mean=floor, exclude=band)
     footprint = np.abs(centre - raster)
     sigma = np.sqrt(np.maximum(reference.variance_of_mean, floor))
@@ -191,10 +193,12 @@ def test_negative_controls_show_the_z_test_has_power():
     reference = render_reference(scene, "unshadowed", spp=SPP, seed=0, progress=False)
     floor = mitsuba_variance_floor(reference.spp)
     raster, band = rasterize(scene)
-    brighter = z_test(raster * 1.01, reference.radiance, reference.variance_of_mean,
+    brighter = z_test(image_true=reference.radiance, image_test=raster * 1.01,
+                      variance_true=reference.variance_of_mean,
                       min_variance_of_mean=floor, exclude=band)
     coarse, _ = rasterize(scene, tessellation=12)
-    faceted = z_test(coarse, reference.radiance, reference.variance_of_mean,
+    faceted = z_test(image_true=reference.radiance, image_test=coarse,
+                     variance_true=reference.variance_of_mean,
                      min_variance_of_mean=floor, exclude=band)
     print(f"\n1 % brighter: {brighter.summary()}\ntessellation 12: {faceted.summary()}")
     assert not brighter.passed and not faceted.passed
