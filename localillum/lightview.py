@@ -54,7 +54,7 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LightView:
     """The world seen from one viewpoint: a (height, width) depth and face-id buffer.
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frozen import lock_arrays
 from .parallel import for_chunks, thread_count
 from .projection import SUBPIXEL_BITS, ScreenTriangles
 
@@ -41,7 +42,7 @@ _EMPTY = np.uint64(np.iinfo(np.uint64).max)
 _LOW32 = np.uint64(0xFFFFFFFF)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Fragments:
     """The visible surface at every covered pixel centre of a (height, width) image.
 
@@ -67,6 +68,9 @@ class Fragments:
     depth: np.ndarray
     bary: np.ndarray
 
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
+
     def _dense(self, values: np.ndarray, fill, dtype) -> np.ndarray:
         out = np.full((self.width * self.height, *values.shape[1:]), fill, dtype=dtype)
         out[self.pixel] = values
@@ -89,7 +93,7 @@ class Fragments:
         return self._dense(self.bary, 0.0, np.float64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EdgeSetup:
     """Integer edge equations E_k(P) = A_k X + B_k Y + C_k of T triangles (k = edge opposite
     vertex k), oriented so that the interior is E > 0, plus the fill-rule bias (0 on top/left
@@ -105,6 +109,9 @@ class EdgeSetup:
     bias: np.ndarray
     area2: np.ndarray
     keep: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def setup_edges(xy_fixed: np.ndarray) -> EdgeSetup:
@@ -221,7 +228,7 @@ def rasterize(screen: ScreenTriangles, width: int, height: int, *, perspective: 
     return Fragments(width, height, pixel, screen.source_face[tri], tri, depth, weights)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Planes:
     """Per-triangle affine functions of the raster position (x, y) in pixels.
 
@@ -238,6 +245,9 @@ class _Planes:
     q: np.ndarray
     z: np.ndarray
     clipped: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def _attribute_planes(screen: ScreenTriangles) -> _Planes:

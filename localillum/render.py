@@ -14,6 +14,7 @@ from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
 from .display import RadianceDisplay
 from .framebuffer import FrameBuffer, box_downsample
+from .frozen import lock_arrays
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
@@ -28,7 +29,7 @@ from .shadows import build_shadowing
 __all__ = ["Image", "render"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Image(RadianceDisplay):
     """A rendered frame and its geometry buffers (H x W pixels, row 0 at the top).
 
@@ -40,6 +41,9 @@ class Image(RadianceDisplay):
     shape_id: (H, W) int32 surface id: index into ``scene.shapes``, or ``len(scene.shapes) + k``
         for the k-th area light's emitter; -1 where empty.
     timings: seconds per pipeline stage (not part of the image; excluded from equality).
+
+    Arrays are read-only. Equality (``==``) is bitwise equality of the five arrays (shape, dtype
+    and bytes) and equality of the settings, scene hash and triangle count; ``timings`` is ignored.
     """
 
     radiance: np.ndarray
@@ -51,6 +55,19 @@ class Image(RadianceDisplay):
     scene_hash: str
     triangle_count: int
     timings: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Image):
+            return NotImplemented
+        arrays = ("radiance", "depth", "normal", "face", "shape_id")
+        same_arrays = all(
+            mine.shape == theirs.shape and mine.dtype == theirs.dtype and mine.tobytes() == theirs.tobytes()
+            for mine, theirs in ((getattr(self, a), getattr(other, a)) for a in arrays))
+        return (same_arrays and self.settings == other.settings and self.scene_hash == other.scene_hash
+                and self.triangle_count == other.triangle_count)
 
     @property
     def coverage(self) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 
 from .database import WorldGeometry, face_normals
 from .framebuffer import FrameBuffer
+from .frozen import lock_arrays
 from .illumination import illuminate
 from .parallel import for_chunks, take_rows
 from .rasterizer import Fragments
@@ -39,7 +40,7 @@ from .shadows import Shadowing
 __all__ = ["ShadingContext", "SHADING", "shade"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ShadingContext:
     """What every shader needs besides the fragments.
 
@@ -65,6 +66,9 @@ class ShadingContext:
     world_from_raster: np.ndarray
     width: int
     shadowing: Shadowing | None = None
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def _normalize(vectors: np.ndarray) -> np.ndarray:

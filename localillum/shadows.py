@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .database import WorldGeometry, face_normals
+from .frozen import lock_arrays
 from .lightview import LightView, cube_views, directional_view, spot_view
 from .scene import Light
 from .settings import RenderSettings
@@ -42,7 +43,7 @@ _TAN_CAP = 10.0
 _RAY_EPS = 1e-7
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ShadowMap:
     """The shadow map of one light.
 
@@ -58,6 +59,9 @@ class ShadowMap:
     views: tuple[LightView | None, ...]
     position: np.ndarray | None
     cube_from_world: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def caster_faces(world: WorldGeometry) -> np.ndarray:
@@ -225,7 +229,7 @@ def ray_visibility(world: WorldGeometry, light: Light, p_world: np.ndarray, *,
     return visible
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Shadowing:
     """Per-light visibility for the shading stage (L lights, the expanded lights in order).
 
@@ -242,6 +246,9 @@ class Shadowing:
     bias_constant: float
     bias_slope: float
     kernel: int
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
     def visibility(self, p_world: np.ndarray, face: np.ndarray) -> np.ndarray:
         """(N, L) float64 visibility in [0, 1] of each light at points p_world (N, 3) lying on

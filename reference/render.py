@@ -45,6 +45,7 @@ import numpy as np
 from tqdm import tqdm
 
 from localillum.database import build_world
+from localillum.frozen import lock_arrays
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 from reference import cache as reference_cache
@@ -238,7 +239,7 @@ def converge(scene: Scene, integrator: str, target: float, *, start_spp: int = 1
 # ---------------------------------------------------------------------------------------- AOVs
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Aovs:
     """Mitsuba's geometry at the pixel centres (H x W, row 0 at the top).
 
@@ -263,6 +264,9 @@ class Aovs:
     prim_index: np.ndarray
     face: np.ndarray
     variant: str
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def _centre_hits_jit(mi, mi_scene, width: int, height: int, shape_count: int):

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from localillum.display import RadianceDisplay
+from localillum.frozen import lock_arrays
 from reference.mapping import Mapping
 
 __all__ = ["Reference"]
@@ -51,6 +52,9 @@ class Reference(RadianceDisplay):
     mapping: Mapping
     settings: dict = field(default_factory=dict)
     cache_hit: bool = field(default=False, compare=False)
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Reference):

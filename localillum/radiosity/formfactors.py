@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..database import WorldGeometry
+from ..frozen import lock_arrays
 from ..lightview import look_at, render_view
 from .patches import Patches, patch_world
 
@@ -42,7 +43,7 @@ __all__ = ["HemicubeCells", "HemicubeRows", "delta_form_factors", "hemicube_fram
 _NEAR_FRACTION = 1e-6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HemicubeCells:
     """Delta form factors and directions of the cells of one hemicube face layout.
 
@@ -60,6 +61,9 @@ class HemicubeCells:
     raw_error: float
     top_dir: np.ndarray
     side_dir: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def delta_form_factors(resolution: int) -> HemicubeCells:

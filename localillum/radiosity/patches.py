@@ -23,11 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..database import WorldGeometry, face_normals
+from ..frozen import lock_arrays
 
 __all__ = ["Patches", "build_patches", "patch_world", "subdivision_levels"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Patches:
     """P triangular patches in the world frame (arrays read-only).
 
@@ -60,6 +61,9 @@ class Patches:
     bary: np.ndarray
     face_material: np.ndarray
     face_shape: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
     @property
     def count(self) -> int:

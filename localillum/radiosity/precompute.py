@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..database import WorldGeometry, build_world
+from ..frozen import lock_arrays
 from ..hashing import stable_hash
 from ..imageio import atomic_write
 from ..scene import Scene
@@ -41,7 +42,7 @@ SOLUTION_SETTINGS = ("tessellation", "normals", "shadow_map_resolution", "shadow
 _FORMAT = 1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Baked:
     """A scene's radiosity, ready for display.
 
@@ -59,6 +60,9 @@ class Baked:
     lightmap: LightMaps
     key: str
     stats: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def _scene_geometry_hash(scene: Scene) -> str:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..frozen import lock_arrays
 from .patches import Patches
 
 __all__ = ["MAX_MATRIX_PATCHES", "SOLVERS", "Solution", "solve"]
@@ -58,7 +59,7 @@ def _back(rows: RowSource, i: int) -> float:
     return float(method(i)) if method is not None else 0.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Solution:
     """A converged (or capped) radiosity solution on P patches.
 
@@ -84,6 +85,9 @@ class Solution:
     unshot_power: np.ndarray
     solver: str
     seconds: float
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
     @property
     def energy_error(self) -> float:

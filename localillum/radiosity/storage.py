@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..frozen import lock_arrays
 from .patches import Patches
 
 __all__ = [
@@ -36,7 +37,7 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VertexRadiance:
     """values: (V, 3) float64 reflected radiance [W m^-2 sr^-1] at the patch-mesh vertices
     (``patches.p_world``); faces: (P, 3) int64 the patch mesh's faces (a copy of ``patches.faces``)."""
@@ -44,14 +45,20 @@ class VertexRadiance:
     values: np.ndarray
     faces: np.ndarray
 
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class LightMaps:
     """texels: (F, R, R, 3) float32 reflected radiance [W m^-2 sr^-1] of world triangle f at texel
     (a, b) = (index along s = b1, index along t = b2); R = resolution."""
 
     texels: np.ndarray
     resolution: int
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def vertex_radiance(patches: Patches, reflected: np.ndarray) -> VertexRadiance:
