@@ -55,22 +55,25 @@ depth cueing, empirical attenuation and its clamp
 
 from __future__ import annotations
 
-import dataclasses
 import json
-import math
 
 import numpy as np
 
-from localillum.database import build_world
-from localillum.meshio import TriangleMesh
 from localillum.radiometry import classic_to_physical_factor, irradiance, physical_k_s, radiant_intensity
-from localillum.scene import Light, Material, Scene, Shape
+from localillum.scene import Light, Material, Scene
 from localillum.settings import RenderSettings
-from localillum.tessellation import box as tessellate_box
-from localillum.tessellation import tessellate
 from reference.emitters import WARN_SPOT
 from reference.mapping import Mapping, MappingRecorder
 from reference.plugins import register_plugins
+from reference.shapes import (
+    FALLBACK_TESSELLATION,
+    area_light_key,
+    float_list,
+    mitsuba_transform,
+    shape_entry,
+    shape_index_from_key,
+    shape_key,
+)
 from reference.variant import import_mitsuba
 
 __all__ = [
@@ -85,9 +88,6 @@ __all__ = [
     "translation_settings",
 ]
 
-#: Tessellation level of the mesh that replaces a sphere/cylinder Mitsuba cannot represent exactly.
-FALLBACK_TESSELLATION = 512
-
 #: Integrator dictionaries by reference rung. ``hide_emitters`` everywhere: misses are composited
 #: with the scene background (see the module docstring); directly seen area emitters are added by
 #: a separate emission pass (:func:`emission_scene`).
@@ -97,19 +97,12 @@ INTEGRATORS = {
     "unshadowed": {"type": "unshadowed", "hide_emitters": True},
 }
 
-# Similarity test tolerance on M^T M = s^2 I (relative).
-_SIMILARITY_TOL = 1e-9
-
 
 # ------------------------------------------------------------------------------ small helpers
 
 
 def _rgb(value) -> dict:
     return {"type": "rgb", "value": [float(c) for c in np.asarray(value, dtype=np.float64)]}
-
-
-def _vec(value) -> list[float]:
-    return [float(c) for c in np.asarray(value, dtype=np.float64)]
 
 
 def _fmt(value) -> str:
@@ -119,49 +112,10 @@ def _fmt(value) -> str:
     return "(" + ", ".join(f"{float(c):.6g}" for c in array) + ")"
 
 
-def _similarity_scale(matrix: np.ndarray) -> float | None:
-    """s if the linear part of ``matrix`` is s times a rotation (or reflection), else None."""
-    linear = matrix[:3, :3]
-    gram = linear.T @ linear
-    s2 = float(np.trace(gram)) / 3.0
-    if s2 <= 0 or np.max(np.abs(gram - s2 * np.eye(3))) > _SIMILARITY_TOL * s2:
-        return None
-    return math.sqrt(s2)
-
-
 def _orthonormal_up(axis: np.ndarray) -> list[float]:
     """Some unit vector not parallel to ``axis`` (the up of a spot's look_at frame)."""
     helper = np.array([0.0, 1.0, 0.0]) if abs(axis[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    return _vec(helper)
-
-
-def shape_key(index: int) -> str:
-    """Dictionary key (and Mitsuba id) of scene shape ``index``."""
-    return f"{_SHAPE_PREFIX}{index:04d}"
-
-
-_SHAPE_PREFIX = "shape_"
-_AREA_PREFIX = "arealight_"
-
-
-def area_light_key(k: int) -> str:
-    """Dictionary key (and Mitsuba id) of the rectangle of area light ``k`` (0-based among the
-    scene's area lights, in scene order)."""
-    return f"{_AREA_PREFIX}{k:04d}"
-
-
-def shape_index_from_key(key: str, shape_count: int) -> int:
-    """Surface id of a Mitsuba shape id, as the rasterizer numbers surfaces (docs/CONVENTIONS.md).
-
-    ``shape_NNNN`` (:func:`shape_key`) -> the scene shape index NNNN; ``arealight_KKKK``
-    (:func:`area_light_key`) -> ``shape_count + KKKK`` (shape_count = ``len(scene.shapes)``), the id
-    ``localillum.database.build_world`` gives area light K's rectangle; anything else -> -1.
-    """
-    for prefix, base in ((_SHAPE_PREFIX, 0), (_AREA_PREFIX, shape_count)):
-        if key.startswith(prefix):
-            digits = key[len(prefix):]
-            return base + int(digits) if digits.isdigit() else -1
-    return -1
+    return float_list(helper)
 
 
 def translation_settings(scene: Scene, settings: RenderSettings | None) -> dict:
@@ -212,7 +166,7 @@ def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
             notes.append("n = 0: the rasterizer's 0^0 = 1 lights the whole lit side, the BSDF "
                          "only where the lobe's cosine is > 0")
         bsdf = {"type": "localillum_phong" if phong else "localillum_blinn",
-                "k_d": _vec(k_d), "k_s": _vec(k_s_phys), "exponent": n}
+                "k_d": float_list(k_d), "k_s": float_list(k_s_phys), "exponent": n}
         if not phong:
             bsdf["normalization"] = "approximate"
     if material.two_sided:
@@ -222,94 +176,6 @@ def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
         note += "; " + "; ".join(notes)
     record.add(item, status, note)
     return bsdf
-
-
-# ------------------------------------------------------------------------------------- shapes
-
-
-def _transform(mi, matrix: np.ndarray):
-    return mi.ScalarTransform4f(np.asarray(matrix, dtype=np.float64).tolist())
-
-
-def _mesh_object(mi, key: str, mesh: TriangleMesh, bsdf) -> object:
-    """A Mitsuba mesh holding exactly these world-frame arrays (cast to float32/uint32)."""
-    positions = np.ascontiguousarray(mesh.positions, dtype=np.float32)
-    faces = np.ascontiguousarray(mesh.faces, dtype=np.uint32)
-    normals = mesh.normals
-    has_normals = normals is not None and bool(np.all(np.linalg.norm(normals, axis=1) > 0.5))
-    props = mi.Properties()
-    props["bsdf"] = bsdf
-    shape = mi.Mesh(key, positions.shape[0], faces.shape[0], props=props,
-                    has_vertex_normals=has_normals)
-    params = mi.traverse(shape)
-    params["vertex_positions"] = mi.Float(positions.ravel())
-    params["faces"] = mi.UInt32(faces.ravel())
-    if has_normals:
-        params["vertex_normals"] = mi.Float(np.ascontiguousarray(normals, dtype=np.float32).ravel())
-    params.update()
-    return shape
-
-
-def _world_mesh(scene: Scene, shape: Shape, settings: RenderSettings) -> TriangleMesh:
-    """The rasterizer's world arrays of one shape (``build_world`` of a scene holding only it)."""
-    world = build_world(dataclasses.replace(scene, shapes=(shape,)), settings)
-    return TriangleMesh(world.p_world, world.faces, world.n_world)
-
-
-def _fallback_mesh(scene: Scene, shape: Shape, mesh: TriangleMesh) -> TriangleMesh:
-    """World arrays of an object-frame mesh placed like ``shape`` (build_world's transform rules)."""
-    matrix = shape.world_from_object
-    p = mesh.positions @ matrix[:3, :3].T + matrix[:3, 3]
-    n = mesh.normals @ np.linalg.inv(matrix[:3, :3])
-    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    faces = mesh.faces
-    if (np.linalg.det(matrix[:3, :3]) < 0) != shape.flip_normals:
-        faces = faces[:, ::-1]
-    if shape.flip_normals:
-        n = -n
-    return TriangleMesh(p, np.ascontiguousarray(faces), n)
-
-
-def _shape_entry(mi, scene: Scene, index: int, shape: Shape, bsdf, settings: RenderSettings,
-                 record: MappingRecorder):
-    key = shape_key(index)
-    item = f"shapes[{index}] ({shape.kind} {shape.name!r})"
-    matrix = np.asarray(shape.world_from_object, dtype=np.float64)
-    common = {"bsdf": bsdf, "flip_normals": bool(shape.flip_normals), "id": key}
-    if shape.kind == "mesh":
-        mesh = _world_mesh(scene, shape, settings)
-        obj = _mesh_object(mi, key, mesh, bsdf)
-        normals = ("file normals" if settings.normals == "analytic" else f"{settings.normals} normals")
-        record.add(item, "exact", f"mesh from the rasterizer's arrays ({mesh.faces.shape[0]} "
-                   f"triangles, {normals}, world frame)")
-        return obj
-    scale = _similarity_scale(matrix)
-    if shape.kind in ("sphere", "cylinder") and scale is None:
-        mesh = _fallback_mesh(scene, shape, tessellate(shape, FALLBACK_TESSELLATION))
-        record.add(item, "approximated", f"non-uniform scale or shear: Mitsuba's {shape.kind} cannot "
-                   f"carry it; tessellated at level {FALLBACK_TESSELLATION} "
-                   f"({mesh.faces.shape[0]} triangles, analytic normals)")
-        return _mesh_object(mi, key, mesh, bsdf)
-    if shape.kind == "box" and np.linalg.det(matrix[:3, :3]) < 0:
-        mesh = _fallback_mesh(scene, shape, tessellate_box(4))
-        record.add(item, "exact", "box under a mirroring transform: the exact 12-triangle mesh "
-                   "with face normals")
-        return _mesh_object(mi, key, mesh, bsdf)
-    entry = dict(common, to_world=_transform(mi, matrix))
-    if shape.kind == "sphere":
-        entry.update(type="sphere", center=_vec(shape.center), radius=float(shape.radius))
-    elif shape.kind == "cylinder":
-        entry.update(type="cylinder", p0=_vec(shape.p0), p1=_vec(shape.p1), radius=float(shape.radius))
-    elif shape.kind == "box":
-        entry.update(type="cube")
-    elif shape.kind in ("rectangle", "disk"):
-        entry.update(type=shape.kind)
-    else:  # pragma: no cover - the scene parser allows no other kinds
-        raise ValueError(f"scene_dict: {item}: unknown shape kind {shape.kind!r}")
-    mitsuba_name = {"box": "cube"}.get(shape.kind, shape.kind)
-    record.add(item, "exact", f"Mitsuba {mitsuba_name} with the same world_from_object"
-               + ("; flip_normals" if shape.flip_normals else ""))
-    return entry
 
 
 # ------------------------------------------------------------------------------------- lights
@@ -339,7 +205,7 @@ def _spot_to_world(mi, light: Light):
     position = np.asarray(light.position, dtype=np.float64)
     axis = np.asarray(light.direction, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
-    return mi.ScalarTransform4f().look_at(origin=_vec(position), target=_vec(position + axis),
+    return mi.ScalarTransform4f().look_at(origin=float_list(position), target=float_list(position + axis),
                                           up=_orthonormal_up(axis))
 
 
@@ -351,12 +217,12 @@ def _light_entries(mi, index: int, area_index: int, light: Light, record: Mappin
     if light.kind == "point":
         intensity, status, note = _point_intensity(light)
         record.add(item, status, note)
-        return {key: {"type": "point", "position": _vec(light.position), "intensity": _rgb(intensity)}}
+        return {key: {"type": "point", "position": float_list(light.position), "intensity": _rgb(intensity)}}
     if light.kind == "directional":
         e = irradiance(light.intensity)
         record.add(item, "exact", f"directional: E = pi I_p = {_fmt(e)} W/m^2, direction "
                    f"{_fmt(light.direction)} (the way light travels)")
-        return {key: {"type": "directional", "direction": _vec(light.direction),
+        return {key: {"type": "directional", "direction": float_list(light.direction),
                       "irradiance": _rgb(e)}}
     if light.kind == "spot":
         intensity, status, note = _point_intensity(light)
@@ -367,7 +233,7 @@ def _light_entries(mi, index: int, area_index: int, light: Light, record: Mappin
             falloff = (f"Mitsuba spot, linear falloff, cutoff_angle {light.cutoff:g} deg, "
                        f"beam_width {light.beam_width:g} deg (half-angles)")
         else:
-            entry = {"type": WARN_SPOT, "to_world": to_world, "intensity": _vec(intensity),
+            entry = {"type": WARN_SPOT, "to_world": to_world, "intensity": float_list(intensity),
                      "cutoff_angle": float(light.cutoff), "exponent": float(light.exponent)}
             falloff = (f"Warn spot cos^{light.exponent:g}(theta) inside {light.cutoff:g} deg: "
                        f"Python emitter {WARN_SPOT}")
@@ -384,7 +250,7 @@ def _light_entries(mi, index: int, area_index: int, light: Light, record: Mappin
                    "rasterizer lights the scene with N x N point samples of it, the reference "
                    "integrates it")
         return {area_light_key(area_index): {
-            "type": "rectangle", "to_world": _transform(mi, matrix), "flip_normals": flip,
+            "type": "rectangle", "to_world": mitsuba_transform(mi, matrix), "flip_normals": flip,
             "bsdf": {"type": "diffuse", "reflectance": _rgb([0.0, 0.0, 0.0])},
             "emitter": {"type": "area", "radiance": _rgb(light.intensity)},
             "id": area_light_key(area_index)}}
@@ -460,8 +326,9 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
             "fov_axis": camera.fov_axis,
             "near_clip": float(camera.near),
             "far_clip": float(camera.far),
-            "to_world": mi.ScalarTransform4f().look_at(origin=_vec(camera.origin),
-                                                       target=_vec(camera.target), up=_vec(camera.up)),
+            "to_world": mi.ScalarTransform4f().look_at(origin=float_list(camera.origin),
+                                                       target=float_list(camera.target),
+                                                       up=float_list(camera.up)),
             "sampler": {"type": "independent", "sample_count": 1},
             "film": {"type": "hdrfilm", "width": int(camera.width), "height": int(camera.height),
                      "rfilter": {"type": "box"}, "pixel_format": "rgba",
@@ -477,7 +344,7 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
         bsdf = _material_bsdf(scene.materials[material_name], record)
         bsdfs[material_name] = mi.load_dict(bsdf)
     for index, shape in enumerate(scene.shapes):
-        result[shape_key(index)] = _shape_entry(mi, scene, index, shape, bsdfs[shape.material],
+        result[shape_key(index)] = shape_entry(mi, scene, index, shape, bsdfs[shape.material],
                                                 settings, record)
     area_lights = 0
     for index, light in enumerate(scene.lights):
