@@ -30,7 +30,8 @@ Batch behaviour:
 
 Every option is a field of the :class:`~comparison.config.ReportConfig` given to
 :func:`run_report` (the image size too: ``ReportConfig.size``); results are the typed
-:class:`~comparison.report_results.SceneResult` / ``StabilityResult`` / ``ReportIndex``.
+:class:`~comparison.report_results.SceneResult`, ``stability_results.StabilityResult`` and
+``index_results.ReportIndex``.
 Library code raises :class:`ReportError` (never ``SystemExit``); the command line turns it into
 an exit code.
 """

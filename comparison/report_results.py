@@ -1,6 +1,6 @@
-"""Typed results of the report: one scene (:class:`SceneResult`), the Stability page
-(:class:`StabilityResult`) and the index (:class:`ReportIndex`), each with ``to_json`` /
-``from_json``.
+"""Typed results of the report for one scene (:class:`SceneResult`), with ``to_json`` / ``from_json``;
+the Stability page's are in :mod:`comparison.stability_results`, the index's in
+:mod:`comparison.index_results` (same conventions, described here).
 
 ``to_json()`` gives exactly the JSON of results format 1 (``results.json`` of a scene, of the
 Stability page, and ``index.json``; reports/README.md describes the keys), and
@@ -21,20 +21,17 @@ from typing import Any, Mapping
 
 from .results import to_jsonable
 
-__all__ = ["RESULTS_FORMAT", "STABILITY_FORMAT", "JsonMap", "FigureFiles", "ChainImageRecord", "ChainMetrics",
-           "Headline", "SceneFindings", "SceneResult", "StabilityEntry", "StabilityResult", "IndexRow",
-           "StabilityIndex", "ReportIndex"]
+__all__ = ["RESULTS_FORMAT", "JsonMap", "FigureFiles", "ChainImageRecord", "ChainMetrics", "Headline",
+           "SceneFindings", "SceneResult", "number_from_json"]
 
 #: Version of a scene's results.json (bump it, and say what changed in reports/README.md, when a
 #: key changes meaning).
 RESULTS_FORMAT = 1
-#: Version of the Stability page's results.json.
-STABILITY_FORMAT = 1
 
 JsonMap = Mapping[str, Any]
 
 
-def _number(value: Any) -> Any:
+def number_from_json(value: Any) -> Any:
     """A JSON number back to a float: ``"inf"`` / ``"-inf"`` (how files store infinity) too."""
     if value == "inf":
         return math.inf
@@ -112,7 +109,7 @@ class ChainMetrics:
 
     @classmethod
     def from_json(cls, image: str, data: JsonMap) -> "ChainMetrics":
-        values = {k: _number(v) for k, v in data.items() if k != "undefined"}
+        values = {k: number_from_json(v) for k, v in data.items() if k != "undefined"}
         return cls(image=image, values=values, undefined=dict(data.get("undefined", {})))
 
 
@@ -141,14 +138,15 @@ class Headline:
 
     @classmethod
     def from_json(cls, data: JsonMap) -> "Headline":
-        return cls(total_relmse=_number(data.get("total_relmse")),
-                   fractions={k: _number(v) for k, v in (data.get("fractions") or {}).items()},
-                   ambient_recovered=_number(data.get("ambient_recovered")),
-                   best_ambient=_number(data.get("best_ambient")), budget=_number(data.get("budget")),
+        return cls(total_relmse=number_from_json(data.get("total_relmse")),
+                   fractions={k: number_from_json(v) for k, v in (data.get("fractions") or {}).items()},
+                   ambient_recovered=number_from_json(data.get("ambient_recovered")),
+                   best_ambient=number_from_json(data.get("best_ambient")),
+                   budget=number_from_json(data.get("budget")),
                    pick=data.get("pick"), pick_renderer=data.get("pick_renderer"),
-                   pick_seconds=_number(data.get("pick_seconds")),
-                   crossover_relmse=_number(data.get("crossover_relmse")),
-                   rasterizer_floor_relmse=_number(data.get("rasterizer_floor_relmse")))
+                   pick_seconds=number_from_json(data.get("pick_seconds")),
+                   crossover_relmse=number_from_json(data.get("crossover_relmse")),
+                   rasterizer_floor_relmse=number_from_json(data.get("rasterizer_floor_relmse")))
 
 
 #: Keys of a scene's results.json that belong to :class:`SceneFindings`.
@@ -271,149 +269,3 @@ class SceneResult:
                    traceback=data.get("traceback"), timings=dict(data.get("timings", {})),
                    seconds=data.get("seconds", 0.0), skipped=bool(data.get("skipped")),
                    restored_from_cache=bool(data.get("restored_from_cache")))
-
-
-@dataclass(frozen=True)
-class StabilityEntry:
-    """One sweep of the Stability page: its name, side ("empirical" / "reference"), chart and
-    time, and either ``body`` (the sweep's own JSON: checks, headline, method, series; for a
-    reference case also case, integrator, trust, trustworthy_spp, max_spp) or ``error``."""
-
-    name: str
-    side: str
-    body: JsonMap = field(default_factory=dict)
-    figure: FigureFiles | None = None
-    seconds: float | None = None
-    error: str | None = None
-    traceback: str | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        data: dict[str, Any] = {**self.body, "name": self.name, "side": self.side}
-        if self.error is not None:
-            data.update(error=self.error, traceback=self.traceback)
-            return to_jsonable(data)
-        data.update(figure=None if self.figure is None else self.figure.to_json(), seconds=self.seconds)
-        return to_jsonable(data)
-
-    @classmethod
-    def from_json(cls, data: JsonMap) -> "StabilityEntry":
-        body = {k: v for k, v in data.items()
-                if k not in ("name", "side", "figure", "seconds", "error", "traceback")}
-        return cls(name=data["name"], side=data.get("side", ""), body=body,
-                   figure=FigureFiles.from_json(data.get("figure")), seconds=data.get("seconds"),
-                   error=data.get("error"), traceback=data.get("traceback"))
-
-
-@dataclass(frozen=True)
-class StabilityResult:
-    """The Stability page (its results.json): status, options, versions and one entry per sweep."""
-
-    status: str
-    config: JsonMap
-    cases: tuple[str, ...]
-    versions: JsonMap
-    reference: JsonMap
-    sweeps: tuple[StabilityEntry, ...] = ()
-    name: str = "stability"
-    format: int = STABILITY_FORMAT
-    inputs: JsonMap | None = None
-    inputs_hash: str | None = None
-    error: str | None = None
-    traceback: str | None = None
-    seconds: float | None = None
-    skipped: bool = False
-    restored_from_cache: bool = False
-
-    def to_json(self) -> dict[str, Any]:
-        data: dict[str, Any] = {"name": self.name, "status": self.status, "format": self.format,
-                                "config": self.config, "cases": list(self.cases), "versions": self.versions,
-                                "reference": self.reference, "sweeps": [s.to_json() for s in self.sweeps]}
-        for key in ("inputs", "inputs_hash", "error", "traceback"):
-            if getattr(self, key) is not None:
-                data[key] = getattr(self, key)
-        if self.seconds is not None:
-            data["seconds"] = self.seconds
-        for key in ("skipped", "restored_from_cache"):
-            if getattr(self, key):
-                data[key] = True
-        return to_jsonable(data)
-
-    @classmethod
-    def from_json(cls, data: JsonMap) -> "StabilityResult":
-        return cls(status=data.get("status", "failed"), config=data.get("config", {}),
-                   cases=tuple(data.get("cases", ())), versions=data.get("versions", {}),
-                   reference=data.get("reference", {}),
-                   sweeps=tuple(StabilityEntry.from_json(s) for s in data.get("sweeps", ())),
-                   name=data.get("name", "stability"), format=data.get("format", STABILITY_FORMAT),
-                   inputs=data.get("inputs"), inputs_hash=data.get("inputs_hash"), error=data.get("error"),
-                   traceback=data.get("traceback"), seconds=data.get("seconds"),
-                   skipped=bool(data.get("skipped")), restored_from_cache=bool(data.get("restored_from_cache")))
-
-
-@dataclass(frozen=True)
-class IndexRow:
-    """The index.json / index.csv row of one scene (``values``: column -> value, the columns of
-    :data:`comparison.site.INDEX_COLUMNS` plus ``page`` and ``results``)."""
-
-    values: JsonMap
-
-    def __getitem__(self, key: str) -> Any:
-        return self.values[key]
-
-    def to_json(self) -> dict[str, Any]:
-        return to_jsonable(dict(self.values))
-
-    @classmethod
-    def from_json(cls, data: JsonMap) -> "IndexRow":
-        return cls(values={k: _number(v) for k, v in data.items()})
-
-
-@dataclass(frozen=True)
-class StabilityIndex:
-    """The index.json entry of the Stability page: status, where its files are, one row per sweep
-    (the stability.csv columns plus checks, passed and headline)."""
-
-    status: str
-    skipped: bool
-    error: str | None
-    seconds: float | None
-    inputs_hash: str | None
-    page: str
-    results: str
-    csv: str
-    sweeps: tuple[JsonMap, ...]
-
-    def to_json(self) -> dict[str, Any]:
-        return to_jsonable({"status": self.status, "skipped": self.skipped, "error": self.error,
-                            "seconds": self.seconds, "inputs_hash": self.inputs_hash, "page": self.page,
-                            "results": self.results, "csv": self.csv, "sweeps": list(self.sweeps)})
-
-    @classmethod
-    def from_json(cls, data: JsonMap) -> "StabilityIndex":
-        return cls(status=data["status"], skipped=bool(data["skipped"]), error=data.get("error"),
-                   seconds=data.get("seconds"), inputs_hash=data.get("inputs_hash"), page=data["page"],
-                   results=data["results"], csv=data["csv"], sweeps=tuple(data.get("sweeps", ())))
-
-
-@dataclass(frozen=True)
-class ReportIndex:
-    """index.json: one row per scene, the Stability entry, the options, versions and run time."""
-
-    scenes: tuple[IndexRow, ...]
-    stability: StabilityIndex | None
-    config: JsonMap
-    versions: JsonMap
-    seconds: float
-
-    def to_json(self) -> dict[str, Any]:
-        return to_jsonable({"scenes": [r.to_json() for r in self.scenes],
-                            "stability": None if self.stability is None else self.stability.to_json(),
-                            "config": self.config, "versions": self.versions, "seconds": self.seconds})
-
-    @classmethod
-    def from_json(cls, data: JsonMap) -> "ReportIndex":
-        stability = data.get("stability")
-        return cls(scenes=tuple(IndexRow.from_json(r) for r in data.get("scenes", ())),
-                   stability=None if stability is None else StabilityIndex.from_json(stability),
-                   config=data.get("config", {}), versions=data.get("versions", {}),
-                   seconds=data.get("seconds", 0.0))

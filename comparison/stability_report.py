@@ -34,12 +34,7 @@ from localillum.hashing import stable_hash
 from . import charts
 from .config import ReportConfig
 from .report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
-from .report_results import (
-    STABILITY_FORMAT,
-    FigureFiles,
-    StabilityEntry,
-    StabilityResult,
-)
+from .report_results import FigureFiles
 from .results import code_digest, read_json, write_json, write_text
 from .scene_cache import restore_folder, store_folder
 from .site import write_stability_page
@@ -50,6 +45,7 @@ from .stability import (
     noise_scenes,
     trustworthy_spp,
 )
+from .stability_results import STABILITY_FORMAT, StabilityEntry, StabilityResult
 
 __all__ = ["report_stability", "stability_inputs", "STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor",
            "STABILITY_FORMAT"]

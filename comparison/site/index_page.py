@@ -9,7 +9,9 @@ from typing import Any, Mapping, Sequence
 
 from ..report_layout import STABILITY_DIR
 from ..config import ReportConfig
-from ..report_results import IndexRow, ReportIndex, SceneResult, StabilityIndex, StabilityResult
+from ..index_results import IndexRow, ReportIndex, StabilityIndex
+from ..report_results import SceneResult
+from ..stability_results import StabilityResult
 from ..results import write_csv, write_json, write_text
 from .markup import (
     fmt,

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..report_layout import SCENE_MEASURE_SWEEPS, anchor
-from ..report_results import StabilityResult
+from ..stability_results import StabilityResult
 from ..results import write_text
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page
 

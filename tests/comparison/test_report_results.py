@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from comparison.report_results import ReportIndex, SceneResult, StabilityResult
+from comparison.index_results import ReportIndex
+from comparison.report_results import SceneResult
+from comparison.stability_results import StabilityResult
 
 FIXTURES = Path(__file__).parent / "fixtures" / "report_format1"
 
