@@ -24,7 +24,7 @@ from localillum.render import Image, render
 from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 from localillum.shading import ShadingContext
-from localillum.shadows import ShadowMap, Shadowing
+from localillum.shadows import Shadowing, ShadowMap
 
 CLASSES = [Image, ShadingContext, Fragments, EdgeSetup, _Planes, LightView, ShadowMap, Shadowing,
            HemicubeCells, Patches, Baked, Solution, VertexRadiance, LightMaps]
@@ -68,6 +68,8 @@ def test_equality_does_not_raise_and_arrays_are_read_only(cls: type) -> None:
     for name in arrays:
         with pytest.raises(ValueError, match="read-only"):
             getattr(a, name)[0, 0] = 5.0
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(a, name, np.zeros(3))
 
 
 def test_images_are_equal_when_their_pixels_and_settings_are() -> None:
