@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from ..report_layout import SCENE_MEASURE_SWEEPS, anchor
-from ..stability_results import StabilityResult
 from ..results import write_text
+from ..stability_results import StabilityResult
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page
 
 __all__ = ["write_stability_page", "stability_rows", "stability_summary", "STABILITY_COLUMNS"]
