@@ -59,7 +59,8 @@ from .analysis import (
 )
 from .config import ReportConfig
 from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
-from .report_results import SceneResult, StabilityResult
+from .report_results import SceneResult
+from .stability_results import StabilityResult
 from .scene_variants import resized_scene
 from .stability_report import report_stability
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from .database import WorldGeometry, face_normals
 from .framebuffer import FrameBuffer
+from .frozen import lock_arrays
 from .illumination import illuminate
 from .parallel import for_chunks, take_rows
 from .rasterizer import Fragments
@@ -47,7 +48,7 @@ from .static_lighting import StaticLighting
 __all__ = ["ShadingContext", "SHADING", "shade"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ShadingContext:
     """What every shader needs besides the fragments.
 
@@ -77,6 +78,9 @@ class ShadingContext:
     shadowing: Shadowing | None = None
     static: StaticLighting | None = None
     bake: StaticLighting | None = None
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
 
 
 def _normalize(vectors: np.ndarray) -> np.ndarray:

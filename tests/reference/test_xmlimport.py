@@ -183,14 +183,14 @@ def test_cbox_raster_passes_the_z_test_against_mitsuba_rendering_the_xml(tmp_pat
     reference = render_original(xml, rung, spp=1024, seed=0, params=params)
     raster, band = _raster(scene)
     exclude = band if rung == "unshadowed" else band | _occluded(scene, xml, params)
-    result = z_test(raster, reference.radiance, reference.variance_of_mean,
-                    min_variance_of_mean=mitsuba_variance_floor(reference.spp), exclude=exclude)
+    result = z_test(image_true=reference.radiance, image_test=raster,
+                    variance_true=reference.variance_of_mean, min_variance_of_mean=mitsuba_variance_floor(reference.spp), exclude=exclude)
     print(f"\ncbox-rgb.xml {rung}, 64x64, 1024 spp: {result.summary()}; tested "
           f"{(~exclude).mean():.1%} of pixels (band {band.mean():.1%})")
     assert result.accepted_fraction >= 0.9975, result.summary()
     # Power: a 1 % brighter raster is rejected on the same pixels.
-    brighter = z_test(raster * 1.01, reference.radiance, reference.variance_of_mean,
-                      min_variance_of_mean=mitsuba_variance_floor(reference.spp), exclude=exclude)
+    brighter = z_test(image_true=reference.radiance, image_test=raster * 1.01,
+                      variance_true=reference.variance_of_mean, min_variance_of_mean=mitsuba_variance_floor(reference.spp), exclude=exclude)
     assert not brighter.passed, brighter.summary()
 
 
@@ -319,8 +319,8 @@ def test_import_cause_is_nil_where_the_mapping_is_exact_and_measured_where_not(t
         original = render_imported_reference(scene, "unshadowed", spp=spp, source="original")
         translated = render_imported_reference(scene, "unshadowed", spp=spp, seed=1, source="translated")
         assert original.mapping == read_record(tmp_path / f"{xml.stem}.toml")["mapping"]
-        result = z_test(translated.radiance, original.radiance, original.variance_of_mean,
-                        image_variance_of_mean=translated.variance_of_mean,
+        result = z_test(image_true=original.radiance, image_test=translated.radiance,
+                        variance_true=original.variance_of_mean, variance_test=translated.variance_of_mean,
                         min_variance_of_mean=mitsuba_variance_floor(spp))
         print(f"\n{xml.name}: original XML vs translated import (unshadowed): {result.summary()}")
         assert result.passed == exact, result.summary()
