@@ -11,26 +11,28 @@ Stage progress is reported through the ``stage``/``lap`` callbacks.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.ndimage
 
+from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
 from .gap import (SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose,
                   fit_ambient, raster_shadowed_image)
+from .radiosity_gap import RadiosityComparison, compare_radiosity
 from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
 from .results import read_json, to_jsonable, write_json
 from .scene_variants import physical_scene, with_ambient
 from localillum.radiometry import REC709_LUMINANCE
 
 from .study import study_of
-from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, shadowed_grid, summarise, time_and_measure, with_secondary_metrics
+from .sweep import SweepPoint, SweepResult, metric_result, radiosity_grid, rasterizer_grid, shadowed_grid, summarise, time_and_measure, with_secondary_metrics
 
 __all__ = ["analyse_scene", "SceneAnalysis", "SweepItem", "sweep_items", "measure_sweep_item",
            "sweep_cache_points", "finish_sweep", "sweep_inputs", "timing_machines_note", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
@@ -113,8 +115,9 @@ class SweepItem:
 
 def sweep_items(scene: Any, config: ReportConfig) -> list[SweepItem]:
     """Every configuration of the scene's sweep, in the order of its points (the rasterizer grid,
-    then the direct and GI reference ladders; ladder rung i uses seed + 1 + i, + 100 for GI)."""
-    grid = rasterizer_grid(config, scene) + shadowed_grid(config, scene)
+    its shadowed and radiosity configurations, then the direct and GI reference ladders; ladder rung
+    i uses seed + 1 + i, + 100 for GI)."""
+    grid = rasterizer_grid(config, scene) + shadowed_grid(config, scene) + radiosity_grid(config, scene)
     items = [SweepItem("rasterizer", label, params) for label, params in grid]
     for j, integrator in enumerate(("direct", "gi")):
         for i, spp in enumerate(config.ladder_spp):
@@ -128,7 +131,17 @@ def measure_sweep_item(scene: Any, config: ReportConfig, references: Any, item: 
                        exclude: np.ndarray | None) -> tuple[SweepPoint, np.ndarray]:
     """Time one sweep configuration and measure its relMSE against ``gi`` ((H, W, 3) float64, the
     converged GI reference; ``exclude``: (H, W) bool pixels left out). Returns the point (no
-    secondary metrics yet) and its last (H, W, 3) image."""
+    secondary metrics yet) and its last (H, W, 3) image. A radiosity configuration (``indirect`` not
+    "none") is precomputed first, outside the timing, through ``load_or_precompute`` in the
+    reference cache (``references.cache_dir``); its point's ``precompute_seconds`` is the
+    precomputation's own time (as measured when it was computed, also on a cache hit)."""
+    if item.params.get("indirect", "none") != "none":
+        settings = config.fine.replace(**item.params)
+        baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
+        point, image = time_and_measure(item.renderer, item.label, dict(item.params),
+                                        lambda: render(scene, settings, radiosity=baked).radiance, gi, config,
+                                        exclude)
+        return replace(point, precompute_seconds=float(baked.stats["seconds"]["total"])), image
     if item.renderer == "rasterizer":
         settings = config.fine.replace(**item.params)
         run: Callable[[], np.ndarray] = lambda: render(scene, settings).radiance  # noqa: E731
@@ -194,7 +207,8 @@ class SceneAnalysis:
         without ambient plus the best ambient term; exclude: (H, W) bool pixels left out of every
         measure, or None; error_maps: chain image -> metric -> (H, W) float64 error map against GI;
         refs: integrator -> ``reference.render`` result (the artefact measures read them);
-        chosen: the judged empirical settings (I0).
+        chosen: the judged empirical settings (I0); radiosity: the radiosity image against GI beside
+        the chain (:mod:`comparison.radiosity_gap`), for scenes whose study asks for it, else None.
     """
 
     scene: Any
@@ -215,6 +229,7 @@ class SceneAnalysis:
     sweep: SweepResult
     notes: tuple[str, ...]
     settings: Mapping[str, Any]
+    radiosity: RadiosityComparison | None = None
 
     def headline(self) -> Headline:
         """The index row's numbers of this scene."""
@@ -234,15 +249,36 @@ class SceneAnalysis:
         """The typed results of this scene, with the artefact measures' JSON and the chart files."""
         scene = self.scene
         shadowed = None if self.ambient_shadowed is None else to_jsonable(self.ambient_shadowed.to_dict())
+        gap = self.gap.to_dict()
+        if self.radiosity is not None:
+            gap["radiosity"] = self.radiosity.to_dict()
         return SceneFindings(
             scene_name=scene.name, size=(scene.camera.width, scene.camera.height),
             scene_hash=scene.content_hash(), triangles=dict(self.triangles),
             excluded_pixels=0 if self.exclude is None else int(self.exclude.sum()),
             exposure=self.exposure, tonemap=config.tonemap, images=self.images, metrics=self.metrics,
-            gap=to_jsonable(self.gap.to_dict()), ambient=to_jsonable(self.ambient.to_dict()),
+            gap=to_jsonable(gap), ambient=to_jsonable(self.ambient.to_dict()),
             ambient_shadowed=shadowed, sweep=to_jsonable(self.sweep.to_dict()), headline=self.headline(),
             artefacts=None if artefacts is None else to_jsonable(artefacts), figures=dict(figures),
             notes=self.notes, settings=to_jsonable(self.settings))
+
+
+def _radiosity_comparison(scene: Any, config: ReportConfig, references: Any, gap: GapDecomposition,
+                          arrays: Mapping[str, np.ndarray], exclude: np.ndarray | None) -> RadiosityComparison | None:
+    """The judged configuration with radiosity (``config.radiosity_for``) against GI beside the
+    chain, for scenes whose study asks for it; its precomputation comes from the reference cache."""
+    if not study_of(scene).radiosity:
+        return None
+    settings = config.radiosity_for(scene)
+    baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
+    image = render(scene, settings, radiosity=baked)
+    fields = ("indirect", "radiosity_patches", "hemicube_resolution", "radiosity_solver", "radiosity_tolerance")
+    label = (f"I0 + radiosity ({settings.indirect}, {baked.patches.count} patches, hemicube "
+             f"{settings.hemicube_resolution})")
+    return compare_radiosity(gap, arrays["empirical"], arrays["gi"], image.radiance, label=label,
+                             settings={k: getattr(settings, k) for k in fields},
+                             precompute_seconds=float(baked.stats["seconds"]["total"]),
+                             frame_seconds=sum(image.timings.values()), exclude=exclude)
 
 
 #: The error maps of the heat-map figure: (metric, title, colour scale).
@@ -320,6 +356,7 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
         ambient_shadowed = fit_ambient(image_true=gi, base=arrays["direct"], basis=basis, scene_ambient=scene.ambient,
                                        base_name="I4 (direct reference, with shadows), no ambient",
                                        exclude=exclude)
+    radiosity = _radiosity_comparison(scene, config, references, gap, arrays, exclude)
     metrics, error_maps = [], {}
     for name, _ in CHAIN_NAMES:
         row, error_maps[name] = _metrics_row(name, gi, arrays[name], exclude)
@@ -347,4 +384,4 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
         best_ambient=base + ambient.best_ambient * basis, exclude=exclude, exposure=display_exposure(gi),
         images=images, triangles=triangles, metrics=tuple(metrics), error_maps=error_maps, gap=gap,
         ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes),
-        settings={"chosen": chosen.to_dict(), "fine": config.fine.to_dict(), "study": asdict(study_of(scene))})
+        radiosity=radiosity, settings={"chosen": chosen.to_dict(), "fine": config.fine.to_dict(), "study": asdict(study_of(scene))})

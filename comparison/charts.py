@@ -129,6 +129,7 @@ RENDERER_STYLE = {
     ("reference", "direct"): ("D", "#8172b2"),
     ("reference", "gi"): ("P", "#222222"),
     ("reference", "unshadowed"): ("x", "#937860"),
+    ("rasterizer", "radiosity"): ("v", "#dd8452"),
 }
 
 
@@ -145,6 +146,8 @@ def sweep_chart(sweep: dict, title: str):
     groups: dict = {}
     for i, p in enumerate(points):
         kind = p["params"].get("shading") if p["renderer"] == "rasterizer" else p["params"].get("integrator")
+        if p["params"].get("indirect", "none") != "none":
+            kind = "radiosity"  # annotated below with its precomputation (not part of the time axis)
         groups.setdefault((p["renderer"], kind), []).append(i)
     for (renderer, kind), indices in groups.items():
         marker, colour = RENDERER_STYLE.get((renderer, kind), ("o", "grey"))
@@ -158,6 +161,11 @@ def sweep_chart(sweep: dict, title: str):
                 ax.annotate(f"{points[i]['params'].get('spp')}", (points[i]["seconds"],
                             max(points[i]["relmse"], floor)), textcoords="offset points",
                             xytext=(3, 3), fontsize=6, color=colour)
+        if kind == "radiosity":
+            for i in indices:
+                ax.annotate(f"+{points[i].get('precompute_seconds') or 0:.3g} s pre.",
+                            (points[i]["seconds"], max(points[i]["relmse"], floor)),
+                            textcoords="offset points", xytext=(3, -7), fontsize=5, color=colour)
         ax.scatter(t, e, marker=marker, s=22, facecolors="none" if marker not in "xP" else colour,
                    edgecolors=colour, linewidths=0.9, label=label)
     front = sweep["front"]

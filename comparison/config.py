@@ -87,6 +87,10 @@ class ReportConfig:
         its ray cast grows with vertices x triangles).
     gap_shadows: (resolution, PCF size) of the shadow maps of I2s, which splits the gap chain's
         shadow step into what the raster's shadows recover and the residual (``comparison.gap``).
+    sweep_radiosity_patches, sweep_hemicube_resolutions: the radiosity configurations of the sweep
+        for scenes whose study asks for them (``study.radiosity``): the judged configuration with
+        ``indirect`` = vertex and lightmap at each target patch count x hemicube resolution
+        (``comparison.sweep.radiosity_grid``).
     stability_references: the reference-side noise cases it runs. None of these is part of
     :meth:`digest` (the scenes' inputs): the Stability page has its own inputs hash.
     """
@@ -118,6 +122,8 @@ class ReportConfig:
     sweep_vertex_shadows: bool = True
     max_vertex_level: int = 64
     gap_shadows: tuple[int, int] = (2048, 3)
+    sweep_radiosity_patches: tuple[int, ...] = (128, 256, 512, 1024)
+    sweep_hemicube_resolutions: tuple[int, ...] = (32, 64)
 
     def __post_init__(self) -> None:
         if self.size < 8:
@@ -127,6 +133,9 @@ class ReportConfig:
                 raise ValueError(f"ReportConfig.{name}: expected >= {low}, got {getattr(self, name)}")
         if not self.ladder_spp or min(self.ladder_spp) < 2:
             raise ValueError(f"ReportConfig.ladder_spp: expected spp values >= 2 (the reference measures its variance from >= 2 batches), got {self.ladder_spp}")
+        if not self.sweep_radiosity_patches or not self.sweep_hemicube_resolutions:
+            raise ValueError("ReportConfig.sweep_radiosity_patches / sweep_hemicube_resolutions: expected "
+                             "non-empty tuples")
         if self.max_sweep_levels < 1:
             raise ValueError(f"ReportConfig.max_sweep_levels: expected >= 1, got {self.max_sweep_levels}")
         spp = self.sweep_samples_per_pixel
@@ -143,6 +152,13 @@ class ReportConfig:
         study = study_of(scene)
         return self.fine.replace(shading=study.shading, tessellation=study.tessellation,
                                  normals=study.normals)
+
+    def radiosity_for(self, scene) -> RenderSettings:
+        """The gap chain's radiosity image: the judged configuration with vertex radiosity at the
+        sweep's largest patch count and hemicube resolution (its precomputation is the sweep's)."""
+        return self.chosen_for(scene).replace(indirect="vertex",
+                                              radiosity_patches=int(max(self.sweep_radiosity_patches)),
+                                              hemicube_resolution=int(max(self.sweep_hemicube_resolutions)))
 
     def sweep_levels(self, scene) -> tuple[int, ...]:
         """The tessellation levels of the scene's sweep (see the class docstring)."""
@@ -203,4 +219,6 @@ def quick_config(size: int = 64) -> ReportConfig:
         sweep_shadow_maps=((256, 1), (512, 3)),
         max_vertex_level=32,
         gap_shadows=(512, 3),
+        sweep_radiosity_patches=(128, 256),
+        sweep_hemicube_resolutions=(32,),
     )

@@ -33,6 +33,9 @@ class Study:
     without repeats. error_budget: relMSE against the converged GI reference that the cheapest
     configuration must meet. scan_row: image row for profile measures (Mach bands), -1 = the
     middle row. measures: names of artefact measures (:data:`MEASURES`) the scene's page shows.
+    radiosity: the sweep also draws the judged configuration with precomputed radiosity
+    (``comparison.sweep.radiosity_grid``) and the gap chain compares it against GI; for diffuse
+    enclosures, where the indirect light is most of the image.
     """
 
     shading: str = "gouraud"
@@ -42,6 +45,7 @@ class Study:
     error_budget: float = 0.02
     scan_row: int = -1
     measures: tuple[str, ...] = ()
+    radiosity: bool = False
 
 
 def study_of(scene: Scene) -> Study:
@@ -70,6 +74,7 @@ def parse_study(source: str, table: object) -> Study:
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise r.error(f"measures[{index}]", f"unknown measure {name!r}; expected one of "
                           f"{', '.join(MEASURES)}{hint}")
+    radiosity = r.boolean("radiosity", False)
     r.finish()
     return Study(shading, tessellation, normals, tuple(sorted(set(levels_raw))), budget, scan_row,
-                 tuple(measures_raw))
+                 tuple(measures_raw), radiosity)

@@ -10,7 +10,9 @@ Definitions
 - Pareto front: the points not dominated by another point, where p dominates q when
   time_p <= time_q and error_p <= error_q with at least one strict (both minimised).
 - Budget pick (:func:`cheapest_within_budget`): the fastest configuration with error <= budget
-  ("model no more than the scene needs"); None when no configuration meets the budget.
+  ("model no more than the scene needs"); None when no configuration meets the budget. Time is per
+  frame: a precomputation (radiosity, :func:`radiosity_grid`) is not amortised into it; it is the
+  point's ``precompute_seconds``, shown beside it (the rule: precompute once, then draw many frames).
 - Crossover (:func:`crossover`): for renderer r let t_r(e) = min time over r's configurations
   with error <= e (inf if none). The rasterizer is the faster way to an error level e when
   t_rast(e) < t_ref(e). The crossover level e* is the largest measured error level at which the
@@ -25,13 +27,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from comparison.metrics import evaluate_metrics, flip_hdr, relmse
 from localillum.radiometry import REC709_LUMINANCE
 
+from .study import study_of
 from .timing import Timing, time_call
 
 __all__ = [
@@ -43,6 +46,7 @@ __all__ = [
     "crossover",
     "rasterizer_grid",
     "shadowed_grid",
+    "radiosity_grid",
     "measure",
     "summarise",
     "time_and_measure",
@@ -53,7 +57,9 @@ __all__ = [
 @dataclass(frozen=True)
 class SweepPoint:
     """One timed configuration. seconds: median wall time (s). relmse: against the converged GI
-    reference. metrics: secondary metric values (None where a metric is undefined)."""
+    reference. metrics: secondary metric values (None where a metric is undefined).
+    precompute_seconds: the one-off precomputation of the configuration (radiosity: patches, form
+    factors, solve), not part of ``seconds`` (the per-frame time); None where there is none."""
 
     renderer: str  # "rasterizer" or "reference"
     label: str
@@ -62,11 +68,13 @@ class SweepPoint:
     relmse: float
     metrics: dict = field(default_factory=dict)
     timing: Timing | None = None
+    precompute_seconds: float | None = None
 
     def to_dict(self) -> dict:
         return {"renderer": self.renderer, "label": self.label, "params": self.params,
                 "seconds": self.seconds, "relmse": self.relmse, "metrics": self.metrics,
-                "timing": self.timing.to_dict() if self.timing else None}
+                "timing": self.timing.to_dict() if self.timing else None,
+                "precompute_seconds": self.precompute_seconds}
 
     @staticmethod
     def from_dict(data: dict) -> "SweepPoint":
@@ -75,7 +83,7 @@ class SweepPoint:
                           data["relmse"], data.get("metrics", {}),
                           Timing(timing["seconds"], tuple(timing["samples"]), timing["warmup"],
                                  timing.get("host"))
-                          if timing else None)
+                          if timing else None, data.get("precompute_seconds"))
 
 
 def _check_points(times: Sequence[float], errors: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -257,6 +265,27 @@ def shadowed_grid(config, scene) -> list[tuple[str, dict]]:
     return grid
 
 
+def radiosity_grid(config, scene) -> list[tuple[str, dict]]:
+    """(label, RenderSettings fields) of the sweep's radiosity configurations, for scenes whose
+    study asks for them (``study.radiosity``; else none): the judged configuration (shading,
+    tessellation, normals of the study) drawn with precomputed radiosity, ``indirect`` vertex and
+    lightmap, at each ``config.sweep_radiosity_patches`` x ``config.sweep_hemicube_resolutions``.
+    The two displays of one (patches, hemicube) share one precomputation."""
+    study = study_of(scene)
+    if not study.radiosity:
+        return []
+    grid = []
+    for hemicube in config.sweep_hemicube_resolutions:
+        for patches in config.sweep_radiosity_patches:
+            for storage in ("vertex", "lightmap"):
+                params = {"shading": study.shading, "tessellation": int(study.tessellation),
+                          "normals": study.normals, "indirect": storage, "radiosity_patches": int(patches),
+                          "hemicube_resolution": int(hemicube)}
+                label = f"{study.shading} t{study.tessellation} radiosity {storage} p{patches} hc{hemicube}"
+                grid.append((label, params))
+    return grid
+
+
 #: x_max of FLIP's ACES tone mapper: flip-evaluator's automatic bracket is
 #: start = log2(x_max / Y_max), stop = log2(x_max / Y_median) of the reference's luminance Y;
 #: x_max = Y_max * 2^start read off flip-evaluator 1.7 on two scenes (2.117, 2.119).
@@ -339,7 +368,7 @@ def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.nda
         _, metrics = measure(image_true=image_true, image_test=images[i], metric_names=metric_names,
                              exclude=exclude)
         p = points[i]
-        result[i] = SweepPoint(p.renderer, p.label, p.params, p.seconds, p.relmse, metrics, p.timing)
+        result[i] = replace(p, metrics=metrics)
     return result
 
 

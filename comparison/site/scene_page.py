@@ -45,6 +45,20 @@ def _images_section(result: dict) -> str:
             f"<div class=\"strip\">{''.join(items)}</div>")
 
 
+def _radiosity_paragraph(comparison: dict | None) -> str:
+    """The radiosity image against GI beside the chain (``comparison.radiosity_gap``), if any."""
+    if not comparison:
+        return ""
+    return ("<h3>Beside the chain: the judged configuration with radiosity</h3>"
+            f"<p>{fmt(comparison['label'])}: relMSE {fmt(comparison['relmse'])} against GI "
+            f"(I0: {fmt(comparison['total_relmse'])}), {pct(comparison['gap_recovered'])} of the gap closed; "
+            f"it recovers {pct(comparison['indirect_recovered'])} of the indirect cause (its error along "
+            f"e_ind = I4 &minus; I5: {fmt(comparison['indirect_residual'])} against the chain's share "
+            f"{fmt(comparison['indirect_share'])}). Precomputation {fmt_seconds(comparison['precompute_seconds'])} "
+            f"once, then {fmt_seconds(comparison['frame_seconds'])} per frame. Not a link of the chain: the "
+            "steps above and their telescoping are unchanged.</p>")
+
+
 def _gap_section(result: dict) -> str:
     gap = result["gap"]
     rows = []
@@ -82,7 +96,7 @@ def _gap_section(result: dict) -> str:
                       "relMSE scene I_a", "relMSE best I_a", "relMSE best RGB", "recovered",
                       "recovered (RGB)"], ambient_rows)
     return ("<h2>The gap, split into its causes</h2>" + figure(result["figures"].get("gap"), "gap chart")
-            + explain + table + f"<p class=\"note\">{closure}</p>"
+            + explain + table + f"<p class=\"note\">{closure}</p>" + _radiosity_paragraph(gap.get("radiosity"))
             + "<h3>The ambient term</h3><p class=\"note\">Best grey ambient I_a &ge; 0 for I_a k_a added "
             "to the base image, least squares in the relMSE weights against the GI reference, and the "
             "error that remains with it.</p>" + ambient)
@@ -100,11 +114,13 @@ def _sweep_section(result: dict) -> str:
             p = points[i]
             timing = p.get("timing") or {}
             rows.append([html.escape(p["label"]), p["renderer"], fmt(p["seconds"] * 1e3, 4),
-                         str(len(timing.get("samples", []))), fmt(p["relmse"]),
+                         str(len(timing.get("samples", []))), fmt_seconds(p.get("precompute_seconds")),
+                         fmt(p["relmse"]),
                          *[fmt(p["metrics"].get(m)) for m in metric_names],
                          "yes" if p["relmse"] <= sweep["budget"] else "", "yes" if i in front else ""])
             classes.append("pick" if i == sweep["pick"] else ("front" if i in front else ""))
-        return html_table(["configuration", "renderer", "median ms", "repeats", "relMSE", *metric_names,
+        return html_table(["configuration", "renderer", "median ms", "repeats", "precompute", "relMSE",
+                           *metric_names,
                        "in budget", "Pareto"], rows, classes, left=2)
 
     shown = [i for i in order if i in front or i == sweep["pick"]]
@@ -124,7 +140,9 @@ def _sweep_section(result: dict) -> str:
             + f"<p>{html.escape(cross.get('statement', ''))}{extra}</p>"
             + f"<p class=\"note\">Times: median of the timed repeats after one warm-up call, in the same run, "
             f"from scene to image (rasterizer: tessellation included; reference: Mitsuba scene construction "
-            f"included, rendered in 2 batches). Errors against the converged GI reference, whose own noise is "
+            f"included, rendered in 2 batches), per frame: a radiosity configuration's one-off precomputation "
+            f"(patches, form factors, solve) is its own column, not amortised into the time or the budget "
+            f"pick. Errors against the converged GI reference, whose own noise is "
             f"relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics (HDR-FLIP, CIEDE2000) are "
             "computed for the Pareto front, the budget pick and each renderer's most accurate point.</p>"
             + "<h3>Pareto front and budget pick</h3>" + table(shown)

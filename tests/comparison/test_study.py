@@ -42,6 +42,7 @@ def test_the_renderer_keeps_the_table_unvalidated():
     ({"measures": "spot"}, "study.measures", "list of measure names"),
     ({"measures": ["spot", "mach_band"]}, "study.measures[1]", "did you mean 'mach_bands'"),
     ({"tesselation": 16}, "study.tesselation", "did you mean 'tessellation'"),
+    ({"radiosity": "yes"}, "study.radiosity", "expected true or false"),
 ])
 def test_bad_study_names_file_and_key(study, key, expected):
     with pytest.raises(SceneError) as info:
