@@ -49,10 +49,19 @@ class RadiosityComparison:
         return dict(self.__dict__)
 
 
-def compare_radiosity(gap: GapDecomposition, empirical: np.ndarray, gi: np.ndarray, radiosity: np.ndarray, *,
-                      label: str, settings: dict[str, Any], precompute_seconds: float, frame_seconds: float,
-                      exclude: np.ndarray | None = None,
-                      epsilon: float = RELMSE_EPSILON) -> RadiosityComparison:
+def compare_radiosity(
+    gap: GapDecomposition,
+    empirical: np.ndarray,
+    gi: np.ndarray,
+    radiosity: np.ndarray,
+    *,
+    label: str,
+    settings: dict[str, Any],
+    precompute_seconds: float,
+    frame_seconds: float,
+    exclude: np.ndarray | None = None,
+    epsilon: float = RELMSE_EPSILON,
+) -> RadiosityComparison:
     """Compare ``radiosity`` (R) against ``gi`` (I5) beside ``gap`` (the chain's split, which
     holds the indirect step's signed error). empirical: I0. All (H, W, 3) linear radiance;
     exclude: (H, W) bool pixels left out, as in the chain's decomposition."""
@@ -74,7 +83,14 @@ def compare_radiosity(gap: GapDecomposition, empirical: np.ndarray, gi: np.ndarr
     total, value = mean(w * e0 * e0), mean(w * er * er)
     share, residual = mean(w * e_ind * e0), mean(w * e_ind * er)
     return RadiosityComparison(
-        label=label, settings=dict(settings), relmse=value, total_relmse=total,
-        gap_recovered=1.0 - value / total if total > 0 else 0.0, indirect_share=share,
-        indirect_residual=residual, indirect_recovered=1.0 - residual / share if share != 0 else 0.0,
-        precompute_seconds=float(precompute_seconds), frame_seconds=float(frame_seconds))
+        label=label,
+        settings=dict(settings),
+        relmse=value,
+        total_relmse=total,
+        gap_recovered=1.0 - value / total if total > 0 else 0.0,
+        indirect_share=share,
+        indirect_residual=residual,
+        indirect_recovered=1.0 - residual / share if share != 0 else 0.0,
+        precompute_seconds=float(precompute_seconds),
+        frame_seconds=float(frame_seconds),
+    )

@@ -63,6 +63,7 @@ from .scene_cache import restore_folder, store_folder
 from .scene_figures import write_scene_figures
 from .scene_variants import resized_scene
 from .site import write_index, write_scene_page
+from .site.global_models_page import report_global_models
 from .stability_report import report_stability
 
 __all__ = ["run_report", "resolve_scenes", "SceneJob", "environment", "report_scene", "References",
@@ -273,6 +274,7 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
             result = replace(result, skipped=done.skipped, restored_from_cache=done.restored_from_cache)
         results.append(result)
     stability = report_stability(config, out, references.cache_dir, env, references.info(), progress=_progress)
+    report_global_models(jobs, config, out, references)
     write_index(out, results, config, env, seconds=time.perf_counter() - started, stability=stability)
     failed = [r.scene for r in results if not r.ok]
     skipped = sum(1 for r in results if r.skipped)

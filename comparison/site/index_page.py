@@ -145,6 +145,8 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             + _stability_index_section(stability_entry, stability)
             + ("<p><a href=\"optimisations.html\">Lighting optimisations</a></p>"
                if (out / "optimisations.html").exists() else "")
+            + ("<p><a href=\"global_models.html\">Global models: radiosity vs path tracing</a></p>"
+               if (out / "global_models.html").exists() else "")
             + "<h2>Versions</h2>" + json_block(dict(env)))
     write_text(out / "index.html", page("localillum report", body, "style.css"))
     return index

@@ -54,9 +54,10 @@ def _radiosity_paragraph(comparison: dict | None) -> str:
             f"(I0: {fmt(comparison['total_relmse'])}), {pct(comparison['gap_recovered'])} of the gap closed; "
             f"it recovers {pct(comparison['indirect_recovered'])} of the indirect cause (its error along "
             f"e_ind = I4 &minus; I5: {fmt(comparison['indirect_residual'])} against the chain's share "
-            f"{fmt(comparison['indirect_share'])}). Precomputation {fmt_seconds(comparison['precompute_seconds'])} "
-            f"once, then {fmt_seconds(comparison['frame_seconds'])} per frame. Not a link of the chain: the "
-            "steps above and their telescoping are unchanged.</p>")
+            f"{fmt(comparison['indirect_share'])}). Precomputation "
+            f"{fmt_seconds(comparison['precompute_seconds'])} once, then "
+            f"{fmt_seconds(comparison['frame_seconds'])} per frame. Not a link of the chain: the steps "
+            "above and their telescoping are unchanged.</p>")
 
 
 def _gap_section(result: dict) -> str:

@@ -48,7 +48,8 @@ class Baked:
     patches: the patch mesh. world: the world triangles it was cut from (the light maps' mesh).
     reflected: (P, 3) float64 reflected radiance per patch [W m^-2 sr^-1]. vertex: vertex values
     on the patch mesh. lightmap: light maps on ``world``. key: the cache key.
-    stats: iterations, converged, energy error, input/absorbed/escaped/unshot power, seconds per
+    stats: iterations, converged, energy error, input/absorbed/escaped/unshot power, history (the
+    convergence measure after each shot or sweep, ``Solution.history``), seconds per
     job (patches, direct, solve, storage; "hemicubes" inside "solve"), hemicube count.
     """
 
@@ -108,7 +109,7 @@ def _stats(solution: Solution, hemicubes: int, clock: dict[str, float]) -> dict[
             "energy_error": solution.energy_error, "hemicubes": hemicubes,
             "input_power": solution.input_power.tolist(), "absorbed_power": solution.absorbed_power.tolist(),
             "escaped_power": solution.escaped_power.tolist(), "unshot_power": solution.unshot_power.tolist(),
-            "seconds": dict(clock)}
+            "history": solution.history.tolist(), "seconds": dict(clock)}
 
 
 def load_or_precompute(scene: Scene, settings: RenderSettings, cache_dir: str | Path | None,

@@ -64,9 +64,14 @@ radiosity = RADIOSITY
 
 
 def _config() -> ReportConfig:
-    return quick_config(size=24).replace(sweep_radiosity_patches=(48, 96), sweep_hemicube_resolutions=(16,),
-                                         sweep_shadow_maps=((128, 1),), sweep_vertex_shadows=False,
-                                         ladder_spp=(2, 4), gap_shadows=(128, 1))
+    return quick_config(size=24).replace(
+        sweep_radiosity_patches=(48, 96),
+        sweep_hemicube_resolutions=(16,),
+        sweep_shadow_maps=((128, 1),),
+        sweep_vertex_shadows=False,
+        ladder_spp=(2, 4),
+        gap_shadows=(128, 1),
+    )
 
 
 def _scene(radiosity: bool, tmp_path: Path):
@@ -86,9 +91,18 @@ def test_sweep_gains_radiosity_points_only_when_the_study_asks(tmp_path):
     assert not [i for i in plain if "indirect" in i.params]
     # 2 patch counts x 1 hemicube resolution x (vertex, lightmap), all of the judged configuration
     assert sorted((i.params["radiosity_patches"], i.params["indirect"]) for i in extra) == [
-        (48, "lightmap"), (48, "vertex"), (96, "lightmap"), (96, "vertex")]
-    assert all(i.renderer == "rasterizer" and i.params["shading"] == "gouraud"
-               and i.params["tessellation"] == 4 and i.params["hemicube_resolution"] == 16 for i in extra)
+        (48, "lightmap"),
+        (48, "vertex"),
+        (96, "lightmap"),
+        (96, "vertex"),
+    ]
+    assert all(
+        i.renderer == "rasterizer"
+        and i.params["shading"] == "gouraud"
+        and i.params["tessellation"] == 4
+        and i.params["hemicube_resolution"] == 16
+        for i in extra
+    )
     assert len({i.label for i in items}) == len(items)
 
 
@@ -148,4 +162,99 @@ def test_the_chain_with_the_radiosity_comparison_still_telescopes():
     e_ind = i4 - i5
     keep = ~exclude
     assert partial.indirect_residual == pytest.approx(
-        float(np.mean((w * e_ind * (0.5 * (i0 - i5)))[keep])), rel=1e-12)
+        float(np.mean((w * e_ind * (0.5 * (i0 - i5)))[keep])), rel=1e-12
+    )
+
+
+ROOM = "tiny_room"
+
+
+@pytest.fixture(scope="module")
+def room_report(tmp_path_factory):
+    from comparison.report import run_report
+
+    root = tmp_path_factory.mktemp("radreport")
+    path = root / f"{ROOM}.toml"
+    path.write_text(ENCLOSURE.replace("RADIOSITY", "true"))
+    config = _config().replace(stability_sweeps=(), stability_references=())
+    rc = run_report(config, [path], root / "site", root / "cache")
+    return {"rc": rc, "out": root / "site", "cache": root / "cache", "config": config}
+
+
+def _results(report):
+    return json.loads((report["out"] / ROOM / "results.json").read_text(encoding="utf-8"))
+
+
+def test_report_sweep_has_radiosity_points_with_their_precomputation(room_report):
+    assert room_report["rc"] == 0
+    points = _results(room_report)["sweep"]["points"]
+    radiosity = [p for p in points if p["params"].get("indirect", "none") != "none"]
+    assert len(radiosity) == 4
+    assert all(p["renderer"] == "rasterizer" and p["precompute_seconds"] > 0 for p in radiosity)
+    assert all(p["precompute_seconds"] is None for p in points if p not in radiosity)
+    # the two displays of one solution share its precomputation (one cached solve per patch count)
+    by_patches = {}
+    for p in radiosity:
+        by_patches.setdefault(p["params"]["radiosity_patches"], set()).add(p["precompute_seconds"])
+    assert all(len(v) == 1 for v in by_patches.values())
+    # the precomputations (sweep, gap comparison, course page's shot ladder) live in the cache
+    assert len(list((room_report["cache"] / "radiosity").glob("*.npz"))) >= 2
+    page = (room_report["out"] / ROOM / "index.html").read_text(encoding="utf-8")
+    assert "precompute" in page and "not amortised" in page
+
+
+def test_report_chain_still_telescopes_beside_the_radiosity_image(room_report):
+    gap = _results(room_report)["gap"]
+    assert gap["adds_up"]
+    assert sum(s["relmse_share"] for s in gap["steps"]) == pytest.approx(gap["total_relmse"], rel=1e-9)
+    radiosity = gap["radiosity"]
+    assert radiosity["total_relmse"] == pytest.approx(gap["total_relmse"], rel=1e-12)
+    indirect = next(s for s in gap["steps"] if s["key"] == "indirect")
+    assert radiosity["indirect_share"] == pytest.approx(indirect["relmse_share"], rel=1e-12)
+    assert radiosity["indirect_recovered"] == pytest.approx(
+        1 - radiosity["indirect_residual"] / radiosity["indirect_share"], rel=1e-12
+    )
+    # an open-fronted diffuse box: radiosity must beat the local model against GI
+    assert radiosity["relmse"] < radiosity["total_relmse"]
+    page = (room_report["out"] / ROOM / "index.html").read_text(encoding="utf-8")
+    from comparison.site.markup import fmt, pct
+
+    assert f"relMSE {fmt(radiosity['relmse'])} against GI" in page
+    assert f"recovers {pct(radiosity['indirect_recovered'])} of the indirect cause" in page
+
+
+def test_global_models_page_shows_the_numbers_of_its_result(room_report):
+    from comparison.site.markup import fmt, fmt_seconds
+
+    out = room_report["out"]
+    data = json.loads((out / "global_models.json").read_text(encoding="utf-8"))
+    page = (out / "global_models.html").read_text(encoding="utf-8")
+    assert data["scene"] == ROOM and len(data["levels"]) == 2 and len(data["shots"]) >= 3
+    for level in data["levels"]:
+        assert fmt(level["relmse_vertex"]) in page and fmt(level["relmse_lightmap"]) in page
+        assert fmt_seconds(level["precompute"]["total"]) in page
+        parts = sum(level["precompute"][k] for k in ("patches", "direct", "form_factors", "solve", "storage"))
+        assert parts <= level["precompute"]["total"] * (1 + 1e-9)
+    for shot in data["shots"]:
+        row = (
+            f">{fmt(shot['shots'])}</td><td>{fmt(shot['unshot_fraction'])}</td><td>{fmt(shot['relmse'])}</td>"
+        )
+        assert row in page
+    # more shots leave less unshot power; the converged solution's history is recorded
+    fractions = [s["unshot_fraction"] for s in data["shots"]]
+    assert fractions == sorted(fractions, reverse=True) and data["history"]
+    assert data["history"][-1] == pytest.approx(fractions[-1])
+    assert fmt(data["local_relmse"]) in page and "per-frame time alone" in page
+    for name in ("radiosity.png", "gi.png", "error_map.png", "relmse_patches.svg", "relmse_shots.png"):
+        assert (out / "global_models" / name).is_file()
+    assert 'href="global_models.html"' in (out / "index.html").read_text(encoding="utf-8")
+
+
+def test_no_global_models_page_without_a_radiosity_study(tmp_path):
+    from comparison.report import resolve_scenes
+    from comparison.site.global_models_page import report_global_models
+
+    path = tmp_path / f"{ROOM}.toml"
+    path.write_text(ENCLOSURE.replace("RADIOSITY", "false"))
+    assert report_global_models(resolve_scenes([path]), _config(), tmp_path / "site", None) is None
+    assert not (tmp_path / "site" / "global_models.html").exists()
