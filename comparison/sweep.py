@@ -270,7 +270,9 @@ def radiosity_grid(config, scene) -> list[tuple[str, dict]]:
     study asks for them (``study.radiosity``; else none): the judged configuration (shading,
     tessellation, normals of the study) drawn with precomputed radiosity, ``indirect`` vertex and
     lightmap, at each ``config.sweep_radiosity_patches`` x ``config.sweep_hemicube_resolutions``.
-    The two displays of one (patches, hemicube) share one precomputation."""
+    The two displays of one (patches, hemicube) share one precomputation. A target below the
+    world's triangle count at the study's tessellation gives one patch per triangle (the Cornell
+    box at t16: 482), so such targets give the same mesh (each is still solved: the key differs)."""
     study = study_of(scene)
     if not study.radiosity:
         return []
