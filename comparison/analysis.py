@@ -29,7 +29,7 @@ from .scene_variants import physical_scene, with_ambient
 from localillum.radiometry import REC709_LUMINANCE
 
 from .study import study_of
-from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, summarise, time_and_measure, with_secondary_metrics
+from .sweep import SweepPoint, SweepResult, metric_result, summarise, sweep_settings, time_and_measure, with_secondary_metrics
 
 __all__ = ["analyse_scene", "SceneAnalysis", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
 
@@ -105,8 +105,7 @@ def _sweep_points(scene: Any, config: ReportConfig, references: Any, gi: np.ndar
         if cached and cached.get("points"):
             return [SweepPoint.from_dict(p) for p in cached["points"]]
     points, images = [], []
-    for label, params in rasterizer_grid(config, scene):
-        settings = config.fine.replace(**params)
+    for label, params, settings in sweep_settings(config, scene):
         point, image = time_and_measure("rasterizer", label, params,
                                         lambda settings=settings: render(scene, settings).radiance, gi, config,
                                         exclude)

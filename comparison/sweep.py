@@ -26,10 +26,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from comparison.metrics import evaluate_metrics, flip_hdr, relmse
+from localillum.settings import RenderSettings
 from localillum.radiometry import REC709_LUMINANCE
 
 from .timing import Timing, time_call
@@ -42,6 +44,7 @@ __all__ = [
     "cheapest_within_budget",
     "crossover",
     "rasterizer_grid",
+    "sweep_settings",
     "measure",
     "summarise",
     "time_and_measure",
@@ -220,6 +223,18 @@ def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
                         label += f" area{samples}x{samples}"
                     grid.append((label, params))
     return grid
+
+
+def sweep_settings(config: Any, scene: Any) -> list[tuple[str, dict[str, Any], RenderSettings]]:
+    """(label, varied fields, full RenderSettings) of every rasterizer configuration of the sweep.
+
+    Every field the grid does not vary comes from the judged configuration
+    (``config.chosen_for(scene)``: the scene's ``[study]`` shading, tessellation and normals over
+    ``config.fine``), so a scene that studies e.g. averaged normals is swept with them (issue 12:
+    the sweep used ``config.fine`` and dropped ``normals``).
+    """
+    chosen = config.chosen_for(scene)
+    return [(label, params, chosen.replace(**params)) for label, params in rasterizer_grid(config, scene)]
 
 
 #: x_max of FLIP's ACES tone mapper: flip-evaluator's automatic bracket is
