@@ -169,7 +169,9 @@ class SceneAnalysis:
                         budget=sweep.budget, pick=None if pick is None else pick.label,
                         pick_renderer=None if pick is None else pick.renderer,
                         pick_seconds=None if pick is None else pick.seconds,
-                        crossover_relmse=sweep.crossover.error,
+                        # only a crossing of the speed curves is a crossover (issue 12, item 5)
+                        crossover_relmse=sweep.crossover.error if sweep.crossover.kind in ("speed", "always")
+                        else None,
                         rasterizer_floor_relmse=sweep.crossover.rasterizer_floor)
 
     def findings(self, config: ReportConfig, artefacts: Mapping[str, Any] | None,

@@ -9,8 +9,9 @@ Definitions
 -----------
 - Pareto front: the points not dominated by another point, where p dominates q when
   time_p <= time_q and error_p <= error_q with at least one strict (both minimised).
-- Budget pick (:func:`cheapest_within_budget`): the fastest configuration with error <= budget
-  ("model no more than the scene needs"); None when no configuration meets the budget.
+- Budget pick (:func:`comparison.budget.pick_within_budget`): of the configurations with error <=
+  budget ("model no more than the scene needs"), the simplest whose timed repeats overlap those of
+  the fastest (:func:`cheapest_within_budget`); None when no configuration meets the budget.
 - Crossover (:func:`crossover`): for renderer r let t_r(e) = min time over r's configurations
   with error <= e (inf if none). The rasterizer is the faster way to an error level e when
   t_rast(e) < t_ref(e). The crossover level e* is the largest measured error level at which the
@@ -34,6 +35,7 @@ from comparison.metrics import evaluate_metrics, flip_hdr, relmse
 from localillum.settings import RenderSettings
 from localillum.radiometry import REC709_LUMINANCE
 
+from .budget import BudgetPick, pick_within_budget
 from .timing import Timing, time_call
 
 __all__ = [
@@ -123,7 +125,11 @@ class Crossover:
     t_rast(e*) and t_ref(e*) (inf where the renderer cannot reach e*). statement: one sentence.
     reference_seconds_for_floor: time the reference needs for the rasterizer's best error,
     interpolated log-log between GI rungs (the fastest rung's time when it already reaches it; None
-    when no rung does).
+    when no rung does). kind: "speed" (both renderers reach e* and the reference is at least as
+    fast there: a real crossover of the two speed curves), "floor" (the reference is faster only at
+    levels the rasterizer cannot reach at all: e* is then just the reference's cheapest rung below the
+    rasterizer's floor, not a crossover), "always" (the reference is never slower) or "never" (the
+    rasterizer is faster at every measured level; e* is None).
     """
 
     error: float | None
@@ -132,6 +138,7 @@ class Crossover:
     reference_seconds_at: float | None
     reference_seconds_for_floor: float | None
     statement: str
+    kind: str = "speed"
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -181,21 +188,26 @@ def crossover(points: Sequence[SweepPoint], *, gi_only_fit: bool = True) -> Cros
     if star is None:
         statement = (f"The rasterizer is the faster way to every measured error level (its best "
                      f"relMSE {floor:.3g} is below what the reference ladder reached).")
-        return Crossover(None, floor, None, None, ref_for_floor, statement)
+        return Crossover(None, floor, None, None, ref_for_floor, statement, "never")
     tr, tm = _staircase(t_r, e_r, star), _staircase(t_m, e_m, star)
     if star >= float(levels[0]):
         statement = (f"The reference is at least as fast as the rasterizer at every measured error "
                      f"level (at relMSE {star:.3g}: reference {tm * 1e3:.3g} ms vs rasterizer "
                      f"{_ms(tr)}).")
+        kind = "always"
     elif math.isinf(tr):
         statement = (f"The rasterizer stops being the faster way at relMSE {star:.3g}: its best "
                      f"configuration reaches only {floor:.3g}, so below that only the reference "
-                     f"gets there (reference {tm * 1e3:.3g} ms at {star:.3g}).")
+                     f"gets there (reference {tm * 1e3:.3g} ms at {star:.3g}). That level is the "
+                     f"reference's cheapest rung below the rasterizer's floor, not a crossing of the "
+                     f"two speed curves: at every level the rasterizer reaches, it is faster.")
+        kind = "floor"
     else:
         statement = (f"The rasterizer stops being the faster way at relMSE {star:.3g}: there the "
                      f"reference takes {tm * 1e3:.3g} ms and the rasterizer {tr * 1e3:.3g} ms; "
                      f"at looser error levels the rasterizer is faster.")
-    return Crossover(star, floor, tr if math.isfinite(tr) else None, tm, ref_for_floor, statement)
+        kind = "speed"
+    return Crossover(star, floor, tr if math.isfinite(tr) else None, tm, ref_for_floor, statement, kind)
 
 
 def _ms(seconds: float) -> str:
@@ -308,9 +320,9 @@ def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.nda
     times = [p.seconds for p in points]
     errors = [p.relmse for p in points]
     chosen = set(pareto_front(times, errors))
-    pick = cheapest_within_budget(times, errors, budget)
-    if pick is not None:
-        chosen.add(pick)
+    for pick in (cheapest_within_budget(times, errors, budget), pick_within_budget(points, budget).index):
+        if pick is not None:
+            chosen.add(pick)
     for renderer in {p.renderer for p in points}:
         own = [i for i, p in enumerate(points) if p.renderer == renderer]
         chosen.add(min(own, key=lambda i: errors[i]))
@@ -337,12 +349,14 @@ class SweepResult:
     pick: int | None
     crossover: Crossover
     noise_floor_relmse: float
+    pick_detail: BudgetPick | None = None
 
     def to_dict(self) -> dict:
         return {"points": [p.to_dict() for p in self.points], "front": list(self.front),
                 "budget": self.budget, "pick": self.pick,
                 "pick_label": None if self.pick is None else self.points[self.pick].label,
-                "crossover": self.crossover.to_dict(), "noise_floor_relmse": self.noise_floor_relmse}
+                "crossover": self.crossover.to_dict(), "noise_floor_relmse": self.noise_floor_relmse,
+                "pick_detail": None if self.pick_detail is None else self.pick_detail.to_dict()}
 
 
 def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 0.0) -> SweepResult:
@@ -354,5 +368,7 @@ def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 
         raise ValueError(f"summarise: noise_floor {noise_floor!r} must be a finite relMSE >= 0")
     times = [p.seconds for p in points]
     errors = [p.relmse for p in points]
+    _check_points(times, errors)
+    detail = pick_within_budget(points, budget, [p.label for p in points])
     return SweepResult(tuple(points), tuple(pareto_front(times, errors)), budget,
-                       cheapest_within_budget(times, errors, budget), crossover(points), noise_floor)
+                       detail.index, crossover(points), noise_floor, detail)

@@ -28,7 +28,7 @@ INDEX_COLUMNS = [
     "scene", "status", "skipped", "width", "height", "total_relmse", "fraction_interpolation",
     "fraction_brdf", "fraction_mapping", "fraction_shadows", "fraction_indirect", "best_ambient",
     "ambient_recovered", "budget", "pick", "pick_renderer", "pick_seconds", "crossover_relmse",
-    "rasterizer_floor_relmse", "seconds", "error",
+    "crossover_kind", "rasterizer_floor_relmse", "seconds", "error",
 ]
 
 
@@ -44,11 +44,27 @@ def index_row(result: SceneResult) -> IndexRow:
     for key in ("total_relmse", "best_ambient", "ambient_recovered", "budget", "pick", "pick_renderer",
                 "pick_seconds", "crossover_relmse", "rasterizer_floor_relmse"):
         row[key] = None if headline is None else getattr(headline, key)
+    crossing = {} if findings is None else dict(findings.sweep.get("crossover") or {})
+    row["crossover_kind"] = crossing.get("kind")
     row.update(seconds=result.seconds, error=result.error, page=f"{result.scene}/index.html",
                results=f"{result.scene}/results.json")
     for key in ("interpolation", "brdf", "mapping", "shadows", "indirect"):
         row[f"fraction_{key}"] = fractions.get(key)
     return IndexRow(row)
+
+
+def crossover_cell(row: IndexRow) -> str:
+    """The index's crossover cell: the level where the speed curves cross, or why there is none."""
+    kind = row.values.get("crossover_kind")
+    floor = row.values.get("rasterizer_floor_relmse")
+    if kind == "floor":
+        return (f"none: the rasterizer is faster at every level it reaches (floor {fmt(floor)}); "
+                "below it only Mitsuba gets there")
+    if kind == "never":
+        return "none: the rasterizer is faster at every measured level"
+    if kind == "always":
+        return f"{fmt(row.values.get('crossover_relmse'))} (Mitsuba never slower)"
+    return fmt(row.values.get("crossover_relmse"))
 
 
 def _stability_index(stability: StabilityResult | None) -> StabilityIndex | None:
@@ -118,7 +134,7 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
         table_rows.append([link, status, f"<span class=\"thumbs\">{thumbs}</span>", fmt(row["total_relmse"]), pct(row["fraction_interpolation"]),
                            pct(row["fraction_brdf"]), pct(row["fraction_mapping"]), pct(row["fraction_shadows"]),
                            pct(row["fraction_indirect"]), pct(row["ambient_recovered"]), fmt(row["budget"]),
-                           fmt(row["pick"]), fmt(row["crossover_relmse"]), fmt(row["seconds"], 3)])
+                           fmt(row["pick"]), crossover_cell(row), fmt(row["seconds"], 3)])
         classes.append("")
     table = html_table(["scene", "status", "empirical | GI", "relMSE total", "interp.", "BRDF", "mapping",
                     "shadows", "indirect", "ambient recovers", "budget", "cheapest within budget",
@@ -136,7 +152,9 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             "relMSE against the GI reference (they add up to 100%; negative where a cause cancels "
             "another). Ambient recovers: share of the local model's no-ambient error that the best "
             "ambient term removes. Crossover: the relMSE level at and below which the Mitsuba "
-            "reference is at least as fast as the rasterizer.</p>" + table
+            "reference is at least as fast as the rasterizer, where both reach it; &ldquo;none&rdquo; "
+            "says why there is no such level (the rasterizer always faster, or faster wherever it can "
+            "get at all).</p>" + table
             + _stability_index_section(stability_entry, stability)
             + "<h2>Versions</h2>" + json_block(dict(env)))
     write_text(out / "index.html", page("localillum report", body, "style.css"))

@@ -10,6 +10,7 @@ from pathlib import Path
 from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
+from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page, pct
 
 __all__ = ["write_scene_page", "in_chain_order", "CHAIN_ORDER"]
@@ -97,11 +98,11 @@ def _sweep_section(result: dict) -> str:
             p = points[i]
             timing = p.get("timing") or {}
             rows.append([html.escape(p["label"]), p["renderer"], fmt(p["seconds"] * 1e3, 4),
-                         str(len(timing.get("samples", []))), fmt(p["relmse"]),
+                         interval_cell(p), fmt(p["relmse"]),
                          *[fmt(p["metrics"].get(m)) for m in metric_names],
                          "yes" if p["relmse"] <= sweep["budget"] else "", "yes" if i in front else ""])
             classes.append("pick" if i == sweep["pick"] else ("front" if i in front else ""))
-        return html_table(["configuration", "renderer", "median ms", "repeats", "relMSE", *metric_names,
+        return html_table(["configuration", "renderer", "median ms", "repeats range ms", "relMSE", *metric_names,
                        "in budget", "Pareto"], rows, classes, left=2)
 
     shown = [i for i in order if i in front or i == sweep["pick"]]
@@ -124,6 +125,7 @@ def _sweep_section(result: dict) -> str:
             f"included, rendered in 2 batches). Errors against the converged GI reference, whose own noise is "
             f"relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics (HDR-FLIP, CIEDE2000) are "
             "computed for the Pareto front, the budget pick and each renderer's most accurate point.</p>"
+            + budget_notes(result) + refinement_notes(result) + timing_notes(result)
             + "<h3>Pareto front and budget pick</h3>" + table(shown)
             + f"<details><summary>All {len(points)} configurations</summary>" + table(order) + "</details>")
 

@@ -1,0 +1,113 @@
+"""Issue 12, items 2, 4 and 5: the judged configuration measures the page's topic, non-monotone
+refinement is explained, the budget pick is honest about noise and comparability, and the
+crossover column says what it is."""
+
+from __future__ import annotations
+
+import pytest
+
+from comparison.budget import pick_within_budget
+from comparison.config import default_config
+from comparison.metrics import relmse
+from comparison.report_results import IndexRow
+from comparison.scene_variants import resized_scene
+from comparison.site.index_page import crossover_cell
+from comparison.site.sweep_notes import budget_notes, refinement_notes, timing_notes
+from comparison.sweep import SweepPoint, crossover, summarise
+from comparison.timing import Timing
+from localillum import scenes
+from localillum.render import render
+from localillum.scenefile import load_scene
+
+
+@pytest.mark.parametrize("name", ["attenuation", "attenuation_clamped", "attenuation_empirical"])
+def test_attenuation_pages_judge_the_attenuation_law(name: str) -> None:
+    """Gouraud t16 put a vertex under the light: the judged image differed from fine Phong by relMSE
+    4.7, an interpolation error shown as the page's headline. The judged image must be within 1 %
+    of the fine per-pixel image, so that its error against the reference is the attenuation's."""
+    config = default_config()
+    scene = resized_scene(load_scene(scenes.path(name)), 64)
+    judged = render(scene, config.chosen_for(scene)).radiance
+    fine = render(scene, config.fine).radiance
+    assert relmse(fine, judged).value < 0.01
+
+
+def _timed(label: str, renderer: str, params: dict, samples: tuple[float, ...], error: float) -> SweepPoint:
+    ordered = sorted(samples)
+    return SweepPoint(renderer, label, params, ordered[len(ordered) // 2], error, {},
+                      Timing(ordered[len(ordered) // 2], samples, 1))
+
+
+def test_pick_prefers_the_simpler_model_within_timing_noise() -> None:
+    local = _timed("phong t8 local", "rasterizer", {"shading": "phong", "tessellation": 8, "local_viewer": True},
+                   (0.0100, 0.0102, 0.0107), 0.01)
+    nonlocal_ = _timed("phong t8 non-local", "rasterizer",
+                       {"shading": "phong", "tessellation": 8, "local_viewer": False}, (0.0101, 0.0103, 0.0109),
+                       0.01)
+    slow = _timed("phong t64 local", "rasterizer", {"shading": "phong", "tessellation": 64, "local_viewer": True},
+                  (0.05, 0.051, 0.052), 0.001)
+    pick = pick_within_budget([local, nonlocal_, slow], 0.02, ["a", "b", "c"])
+    assert pick.fastest == 0 and pick.index == 1 and set(pick.tied) == {0, 1}
+    assert "within its timing noise" in pick.reason
+    # apart by more than the noise: the fastest stays the pick
+    far = _timed("phong t8 non-local", "rasterizer", {"shading": "phong", "tessellation": 8, "local_viewer": False},
+                 (0.0200, 0.0201, 0.0202), 0.01)
+    assert pick_within_budget([local, far], 0.02).index == 0
+
+
+def _result(points: list[SweepPoint], budget: float, mapping: list[list[str]] | None = None,
+            shading: str = "gouraud") -> dict:
+    sweep = summarise(points, budget).to_dict()
+    return {"sweep": sweep, "settings": {"chosen": {"shading": shading}},
+            "images": {"gi": {"label": "GI", "png": "img_gi.png", "mapping": mapping or []}}}
+
+
+def test_page_says_when_the_rasterizer_cannot_meet_the_budget() -> None:
+    points = [_timed("gouraud t4 local", "rasterizer", {"shading": "gouraud", "tessellation": 4}, (0.01, 0.011), 0.5),
+              _timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.3, 0.31), 0.001)]
+    text = budget_notes(_result(points, 0.02))
+    assert "No rasterizer configuration meets the budget" in text and "gouraud t4 local" in text
+
+
+def test_page_says_when_mitsuba_renders_another_model() -> None:
+    points = [_timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.3, 0.31), 0.001)]
+    mapping = [["point light attenuation", "not represented", "clamped: Mitsuba renders 1/d^2"]]
+    assert "Not comparable" in budget_notes(_result(points, 0.02, mapping))
+    assert "Not comparable" not in budget_notes(_result(points, 0.02, []))
+
+
+def test_timing_notes_flag_single_repeats_and_non_monotone_spp() -> None:
+    points = [_timed("gi 32 spp", "reference", {"integrator": "gi", "spp": 32}, (0.246,), 0.01),
+              _timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.172, 0.18), 0.005)]
+    text = timing_notes(_result(points, 0.02))
+    assert "timed once" in text and "not monotone in spp" in text
+
+
+def test_non_monotone_refinement_is_explained() -> None:
+    errors = {4: 0.18, 8: 287.0, 16: 4.72, 32: 0.5}
+    points = [_timed(f"gouraud t{t} local", "rasterizer", {"shading": "gouraud", "tessellation": t,
+                                                           "local_viewer": True}, (0.01, 0.011), e)
+              for t, e in errors.items()]
+    text = refinement_notes(_result(points, 0.02))
+    assert "Refining does not always help" in text and "t4 0.18" in text
+    monotone = [_timed(f"gouraud t{t} local", "rasterizer", {"shading": "gouraud", "tessellation": t},
+                       (0.01, 0.011), 1.0 / t) for t in (4, 8, 16)]
+    assert refinement_notes(_result(monotone, 0.02)) == ""
+
+
+def test_crossover_below_the_rasterizer_floor_is_not_a_crossover() -> None:
+    """Mitsuba's cheapest rung (0.00027) was shown as the crossover when the rasterizer was faster
+    at every level it reaches."""
+    rast = [SweepPoint("rasterizer", "r", {}, 0.01, 0.004)]
+    ref = [SweepPoint("reference", "m0", {"integrator": "gi", "spp": 2}, 0.2, 0.00027),
+           SweepPoint("reference", "m1", {"integrator": "gi", "spp": 4}, 0.4, 0.0001)]
+    c = crossover(rast + ref)
+    assert c.kind == "floor" and c.error == pytest.approx(0.00027)
+    cell = crossover_cell(IndexRow({"crossover_kind": c.kind, "crossover_relmse": None,
+                                    "rasterizer_floor_relmse": c.rasterizer_floor}))
+    assert cell.startswith("none") and "0.004" in cell
+    never = crossover([SweepPoint("rasterizer", "r", {}, 0.01, 0.00001), ref[0]])
+    assert never.kind == "never"
+    assert "faster at every measured level" in crossover_cell(IndexRow({"crossover_kind": "never"}))
+    speed = crossover([SweepPoint("rasterizer", "r", {}, 0.5, 0.02), *ref])
+    assert speed.kind in ("speed", "always")
