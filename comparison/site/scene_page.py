@@ -10,6 +10,7 @@ from pathlib import Path
 from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
+from .cause_notes import cause_notes, share_cell
 from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page, pct
 
@@ -51,7 +52,7 @@ def _gap_section(result: dict) -> str:
     rows = []
     for s in gap["steps"]:
         rows.append([html.escape(s["label"]), f"{s['source']} &rarr; {s['target']}", fmt(s["mean_signed"]),
-                     fmt(s["relmse_share"]), pct(s["fraction"]), fmt(s["standalone_relmse"]),
+                     fmt(s["relmse_share"]), share_cell(s), fmt(s["standalone_relmse"]),
                      fmt(s["noise_relmse"])])
     rows.append(["<b>total</b> (empirical vs GI)", "I0 &rarr; I5", fmt(gap["total_mean_signed"]),
                  fmt(gap["total_relmse"]), "100%", fmt(gap["total_relmse"]), fmt(gap["noise_bias_relmse"])])
@@ -80,7 +81,7 @@ def _gap_section(result: dict) -> str:
                       "relMSE scene I_a", "relMSE best I_a", "relMSE best RGB", "recovered",
                       "recovered (RGB)"], ambient_rows)
     return ("<h2>The gap, split into its causes</h2>" + figure(result["figures"].get("gap"), "gap chart")
-            + explain + table + f"<p class=\"note\">{closure}</p>"
+            + explain + table + f"<p class=\"note\">{closure}</p>" + cause_notes(gap)
             + "<h3>The ambient term</h3><p class=\"note\">Best grey ambient I_a &ge; 0 for I_a k_a added "
             "to the base image, least squares in the relMSE weights against the GI reference, and the "
             "error that remains with it.</p>" + ambient)

@@ -4,6 +4,10 @@ crossover column says what it is."""
 
 from __future__ import annotations
 
+import itertools
+import math
+
+import numpy as np
 import pytest
 
 from comparison.budget import pick_within_budget
@@ -11,6 +15,7 @@ from comparison.config import default_config
 from comparison.metrics import relmse
 from comparison.report_results import IndexRow
 from comparison.scene_variants import resized_scene
+from comparison.site.cause_notes import alone_shares, cause_notes, share_cell
 from comparison.site.index_page import crossover_cell
 from comparison.site.sweep_notes import budget_notes, refinement_notes, timing_notes
 from comparison.sweep import SweepPoint, crossover, summarise
@@ -111,3 +116,40 @@ def test_crossover_below_the_rasterizer_floor_is_not_a_crossover() -> None:
     assert "faster at every measured level" in crossover_cell(IndexRow({"crossover_kind": "never"}))
     speed = crossover([SweepPoint("rasterizer", "r", {}, 0.5, 0.02), *ref])
     assert speed.kind in ("speed", "always")
+
+
+def _step(label: str, fraction: float, standalone: float, noise: float) -> dict:
+    return {"label": label, "fraction": fraction, "standalone_relmse": standalone, "noise_relmse": noise}
+
+
+def test_shares_outside_0_100_are_explained_with_an_order_independent_view() -> None:
+    """ambient_only: shadows 131 %, indirect -33 % were shown without a word."""
+    gap = {"steps": [_step("interpolation", 0.02, 0.001, 0.0), _step("shadows", 1.31, 0.08, 1e-4),
+                     _step("indirect", -0.33, 0.02, 1e-4)]}
+    text = cause_notes(gap)
+    assert "Shares outside 0&ndash;100 %" in text and "131.0%" in text and "Each cause alone" in text
+    shares = alone_shares([0.001, 0.08, 0.02])
+    assert sum(shares) == pytest.approx(1.0) and all(0 <= s <= 1 for s in shares)
+    assert "Shares outside" not in cause_notes({"steps": [_step("a", 0.4, 1.0, 0.0), _step("b", 0.6, 1.0, 0.0)]})
+    # a step within 2x its Monte Carlo noise is shown as noise, not as a cause
+    assert "noise" in share_cell(_step("shadows", 0.3, 0.0015, 0.0014))
+    assert "noise" not in share_cell(_step("shadows", 0.3, 0.015, 0.0014))
+
+
+def test_chain_share_is_the_shapley_value_of_its_differences() -> None:
+    """What the page claims of c_k: brute-force Shapley over every order of the e_k equals c_k."""
+    rng = np.random.default_rng(3)
+    e = rng.normal(size=(3, 50))
+    w = rng.uniform(0.5, 2.0, 50)
+    total = e.sum(axis=0)
+
+    def value(subset: tuple[int, ...]) -> float:
+        return float(np.mean(w * e[list(subset)].sum(axis=0) ** 2)) if subset else 0.0
+
+    for k in range(3):
+        phi = 0.0
+        for order in itertools.permutations(range(3)):
+            before = tuple(order[:order.index(k)])
+            phi += value(before + (k,)) - value(before)
+        phi /= math.factorial(3)
+        assert phi == pytest.approx(float(np.mean(w * e[k] * total)), rel=1e-12)
