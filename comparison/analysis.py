@@ -22,6 +22,8 @@ from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
+from .convergence import ReferenceNoise, noise_level, reference_noise, smallest_error
+from comparison.metrics import relmse
 from .gap import CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose, fit_ambient
 from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
 from .results import read_json, to_jsonable, write_json
@@ -158,6 +160,7 @@ class SceneAnalysis:
     sweep: SweepResult
     notes: tuple[str, ...]
     settings: Mapping[str, Any]
+    noise: ReferenceNoise | None = None
 
     def headline(self) -> Headline:
         """The index row's numbers of this scene."""
@@ -187,7 +190,8 @@ class SceneAnalysis:
             gap=to_jsonable(self.gap.to_dict()), ambient=to_jsonable(self.ambient.to_dict()),
             ambient_shadowed=shadowed, sweep=to_jsonable(self.sweep.to_dict()), headline=self.headline(),
             artefacts=None if artefacts is None else to_jsonable(artefacts), figures=dict(figures),
-            notes=self.notes, settings=to_jsonable(self.settings))
+            notes=self.notes, settings=to_jsonable(self.settings),
+            reference_noise=None if self.noise is None else to_jsonable(self.noise.to_dict()))
 
 
 #: The error maps of the heat-map figure: (metric, title, colour scale).
@@ -235,6 +239,21 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     basis = render(with_ambient(physical, 1.0), config.fine).radiance.astype(np.float64) - base
     lap("empirical")
 
+    # -- the GI reference's noise target (issue 12, item 6; its time counts as "references") ---
+    candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in ("empirical", "fine_phong",
+                                                                               "physical")]
+    history = [(config.gi_spp, noise_level(gi, refs["gi"].variance_of_mean, exclude))]
+    spp = config.gi_spp
+    while history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0) \
+            and spp * 4 <= config.max_gi_spp:
+        spp *= 4
+        refs["gi"] = references.converged(scene, "gi", spp, config.seed)
+        gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
+        candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in ("empirical", "fine_phong",
+                                                                                   "physical")]
+        history.append((spp, noise_level(gi, refs["gi"].variance_of_mean, exclude)))
+    lap("references")
+
     # -- gap ------------------------------------------------------------------------------
     stage("gap")
     arrays = {**empirical, "unshadowed": refs["unshadowed"].radiance, "direct": refs["direct"].radiance,
@@ -270,6 +289,12 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     noise_floor = float(np.mean(noise_map if exclude is None else noise_map[~exclude]))
     sweep = summarise(points, config.budget_for(scene), noise_floor)
     lap("sweep")
+    raster = [p.relmse for p in points if p.renderer == "rasterizer"]
+    noise = reference_noise(spp, history[-1][1], smallest_error([*candidates, *raster]),
+                            config.noise_target_fraction, history)
+    if not noise.converged:
+        notes.append("Reference not converged: " + noise.statement() + " Errors near the noise level and the "
+                     "shares marked noise are not resolved.")
 
     empirical_metrics = metrics[0]
     for key, title, _ in HEATMAPS:
@@ -280,5 +305,5 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
         scene=scene, original=original, chosen=chosen, refs=refs, arrays=arrays,
         best_ambient=base + ambient.best_ambient * basis, exclude=exclude, exposure=display_exposure(gi),
         images=images, triangles=triangles, metrics=tuple(metrics), error_maps=error_maps, gap=gap,
-        ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes),
+        ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes), noise=noise,
         settings={"chosen": chosen.to_dict(), "fine": config.fine.to_dict(), "study": asdict(study_of(scene))})

@@ -89,8 +89,10 @@ def gap_chart(gap: dict, ambient: dict | None, title: str):
                                      (axes[1], "mean_signed", "total_mean_signed",
                                       "mean signed error e_k (radiance)")):
         start = 0.0
+        levels = [0.0, gap[total_key]]
         for i, step in enumerate(steps):
             value = step[key]
+            levels += [start, start + value]
             ax.bar(i, value, bottom=start, color=STEP_COLOURS[i % len(STEP_COLOURS)],
                    edgecolor="black", linewidth=0.4)
             if i:
@@ -101,7 +103,11 @@ def gap_chart(gap: dict, ambient: dict | None, title: str):
             start += value
         ax.bar(len(steps), gap[total_key], color="#555555", edgecolor="black", linewidth=0.4)
         ax.axhline(0.0, color="black", linewidth=0.6)
-        ax.margins(y=0.08)
+        # Explicit limits with room for the percentage labels: autoscaling ignores text, and a
+        # waterfall whose running sum overshoots the total (shares > 100 %) lost its tallest label.
+        low, high = min(levels), max(levels)
+        room = 0.18 * ((high - low) or 1.0)
+        ax.set_ylim(low - (room if low < 0 else 0.02 * room), high + room)
         ax.set_xticks(range(len(steps) + 1), labels + ["total"], rotation=35, ha="right")
         ax.set_ylabel(name)
     axes[0].set_title("share of relMSE(GI, empirical)")

@@ -77,7 +77,10 @@ class ReportConfig:
     gap_tolerance: relative tolerance the norm-based gap split is checked to add up within.
     stability: options of the Stability page's sweeps (:mod:`comparison.stability`);
     stability_sweeps: the empirical sweeps it runs (names of ``EMPIRICAL_SWEEPS``, default all);
-    stability_references: the reference-side noise cases it runs. None of these is part of
+    stability_references: the reference-side noise cases it runs.
+    noise_target_fraction, max_gi_spp: the GI reference's noise target (:mod:`comparison.convergence`):
+        its noise level at most this fraction of the smallest error the page reports; gi_spp is
+        raised 4x at a time up to max_gi_spp to meet it. None of these last stability ones is part of
     :meth:`digest` (the scenes' inputs): the Stability page has its own inputs hash.
     """
 
@@ -103,6 +106,8 @@ class ReportConfig:
     stability: StabilityConfig = DEFAULT_STABILITY
     stability_sweeps: tuple[str, ...] = tuple(EMPIRICAL_SWEEPS)
     stability_references: tuple[str, ...] = STABILITY_REFERENCES
+    noise_target_fraction: float = 0.1
+    max_gi_spp: int = 4096
 
     def __post_init__(self) -> None:
         if self.size < 8:
@@ -180,4 +185,5 @@ def quick_config(size: int = 64) -> ReportConfig:
         warmup=1,
         quick=True,
         stability=QUICK_STABILITY,
+        max_gi_spp=64,
     )

@@ -53,6 +53,7 @@ from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
 
 from .analysis import analyse_scene
+from .baseline import compare_with_baseline
 from .artefact_measures import ArtefactContext, scene_artefacts
 from .config import ReportConfig
 from .report_layout import STABILITY_DIR
@@ -234,12 +235,15 @@ def _progress(iterable: Iterable[Any] | None = None, **kwargs: Any) -> Any:
 
 
 def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | None, out: str | os.PathLike[str],
-               cache: str | os.PathLike[str] | None = None) -> int:
+               cache: str | os.PathLike[str] | None = None,
+               baseline: str | os.PathLike[str] | None = None) -> int:
     """Run the report of ``scenes`` (names or files; None: every built-in scene) into ``out``,
     with references and finished folders cached under ``cache`` (None: :func:`default_cache`).
 
     Returns 0 when every scene and the Stability page succeeded, 1 when any failed (the report is
-    written either way; a failed stability *check* is a result, not a failure). Raises
+    written either way; a failed stability *check* is a result, not a failure). ``baseline``: a
+    previous report directory; each scene is compared with it (:mod:`comparison.baseline`), the
+    index lists the failures first, and any failure returns 1. Raises
     :class:`ReportError` when ``out`` cannot be a directory.
     """
     out = Path(out)
@@ -247,6 +251,8 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as error:
         raise ReportError(f"report output {out}: not a directory ({error})") from None
+    if baseline is not None and not (Path(baseline) / "index.json").is_file():
+        raise ReportError(f"--baseline {baseline}: not a report directory (no index.json)")
     cache_dir = Path(cache) if cache is not None else default_cache()
     jobs = resolve_scenes(scenes)
     env = environment()
@@ -260,7 +266,15 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
         bar.set_postfix_str(job.name)
         results.append(report_scene(job, config, out, references, env))
     stability = report_stability(config, out, references.cache_dir, env, references.info(), progress=_progress)
-    write_index(out, results, config, env, seconds=time.perf_counter() - started, stability=stability)
+    check = None
+    if baseline is not None:
+        try:
+            check = compare_with_baseline(out, Path(baseline), [r.scene for r in results])
+        except FileNotFoundError as error:
+            raise ReportError(str(error)) from None
+        write_json(out / "baseline.json", check.to_json())
+    write_index(out, results, config, env, seconds=time.perf_counter() - started, stability=stability,
+                baseline=check)
     failed = [r.scene for r in results if not r.ok]
     skipped = sum(1 for r in results if r.skipped)
     print(f"localillum report: {len(results) - len(failed)} of {len(results)} scenes ok "
@@ -272,7 +286,10 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
     if stability.status != "ok":
         print(f"localillum report: stability: {stability.error} (see {out / STABILITY_DIR / 'index.html'})",
               file=sys.stderr)
-    return 1 if failed or stability.status != "ok" else 0
+    if check is not None and not check.passed:
+        print("localillum report: regression against " + str(baseline) + ": failed: "
+              + ", ".join(s.scene for s in check.scenes if not s.passed), file=sys.stderr)
+    return 1 if failed or stability.status != "ok" or (check is not None and not check.passed) else 0
 
 
 def _inputs(scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:

@@ -154,7 +154,7 @@ class Headline:
 #: Keys of a scene's results.json that belong to :class:`SceneFindings`.
 _FINDING_KEYS = ("scene_name", "size", "scene_hash", "triangles", "excluded_pixels", "exposure", "tonemap",
                  "images", "metrics", "gap", "ambient", "ambient_shadowed", "sweep", "headline", "artefacts",
-                 "figures", "notes", "settings")
+                 "figures", "notes", "settings", "reference_noise")
 
 
 @dataclass(frozen=True)
@@ -184,9 +184,11 @@ class SceneFindings:
     figures: Mapping[str, FigureFiles]
     notes: tuple[str, ...]
     settings: JsonMap
+    reference_noise: JsonMap | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return to_jsonable({
+        extra = {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        return to_jsonable({**extra,
             "scene_name": self.scene_name, "size": list(self.size), "scene_hash": self.scene_hash,
             "triangles": dict(self.triangles), "excluded_pixels": self.excluded_pixels,
             "exposure": self.exposure, "tonemap": self.tonemap,
@@ -209,7 +211,8 @@ class SceneFindings:
                    gap=data["gap"], ambient=data["ambient"], ambient_shadowed=data.get("ambient_shadowed"),
                    sweep=data["sweep"], headline=Headline.from_json(data["headline"]),
                    artefacts=data.get("artefacts"), figures={k: f for k, f in figures.items() if f},
-                   notes=tuple(data.get("notes", ())), settings=data["settings"])
+                   notes=tuple(data.get("notes", ())), settings=data["settings"],
+                   reference_noise=data.get("reference_noise"))
 
 
 @dataclass(frozen=True)

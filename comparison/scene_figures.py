@@ -19,6 +19,7 @@ from .analysis import HEATMAPS, SceneAnalysis
 from .config import ReportConfig
 from .report_results import FigureFiles
 from .results import to_jsonable
+from .viewer_files import write_viewer_files
 
 __all__ = ["write_scene_figures"]
 
@@ -37,6 +38,12 @@ def write_scene_figures(analysis: SceneAnalysis, config: ReportConfig, scene_dir
                           tonemap=config.tonemap)
     write_png_preview(scene_dir / "img_best_ambient.png", analysis.best_ambient, exposure=exposure,
                       tonemap=config.tonemap)
+    # the viewer's EXRs and values (issue 12): the chain images and the best-ambient image
+    viewer_images = [(r.name, r.label, r.png, analysis.arrays[r.name]) for r in analysis.images]
+    viewer_images.append(("best_ambient", "I2 without ambient + best I_a", "img_best_ambient.png",
+                          analysis.best_ambient))
+    variances = {name: ref.variance_of_mean for name, ref in analysis.refs.items()}
+    write_viewer_files(scene_dir, viewer_images, analysis.arrays["gi"], variances)
     title = analysis.scene.name
     exclude = analysis.exclude
     figures = {}

@@ -93,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep = commands.add_parser("report", help="batch comparison report on the built-in scenes")
     rep.add_argument("--scenes", nargs="*", default=None, help="scene names or files (default: all of scenes/)")
     rep.add_argument("--out", type=Path, default=Path("reports/latest"), help="report directory")
+    rep.add_argument("--baseline", type=Path, default=None,
+                     help="a previous report directory: z-test every image against it, exit 1 on a failure")
     rep.add_argument("--quick", action="store_true", help="small sizes for a fast look")
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
     rep.add_argument("--size", type=int, default=None,
@@ -172,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"localillum report: error: {error}", file=sys.stderr)
             return 2
         try:
-            return run_report(config, args.scenes, args.out, args.cache)
+            return run_report(config, args.scenes, args.out, args.cache, baseline=args.baseline)
         except ReportError as error:
             print(f"localillum report: error: {error}", file=sys.stderr)
             return 2

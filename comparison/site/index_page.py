@@ -20,6 +20,10 @@ from .markup import (
     pct,
     stylesheet,
 )
+from .viewer_block import viewer_script
+from .guide_page import GUIDE_PAGE, write_guide
+from .index_extras import ambient_cell, baseline_cell, baseline_summary, mark_changed, summary_section, topics_section
+from ..baseline import BaselineComparison
 from .stability_page import STABILITY_COLUMNS, stability_rows, stability_summary
 
 __all__ = ["write_index", "build_index", "index_row", "INDEX_COLUMNS"]
@@ -28,7 +32,7 @@ INDEX_COLUMNS = [
     "scene", "status", "skipped", "width", "height", "total_relmse", "fraction_interpolation",
     "fraction_brdf", "fraction_mapping", "fraction_shadows", "fraction_indirect", "best_ambient",
     "ambient_recovered", "budget", "pick", "pick_renderer", "pick_seconds", "crossover_relmse",
-    "crossover_kind", "rasterizer_floor_relmse", "seconds", "error",
+    "crossover_kind", "reference_converged", "rasterizer_floor_relmse", "seconds", "error",
 ]
 
 
@@ -46,6 +50,8 @@ def index_row(result: SceneResult) -> IndexRow:
         row[key] = None if headline is None else getattr(headline, key)
     crossing = {} if findings is None else dict(findings.sweep.get("crossover") or {})
     row["crossover_kind"] = crossing.get("kind")
+    noise = None if findings is None else findings.reference_noise
+    row["reference_converged"] = None if not noise else bool(noise.get("converged"))
     row.update(seconds=result.seconds, error=result.error, page=f"{result.scene}/index.html",
                results=f"{result.scene}/results.json")
     for key in ("interpolation", "brdf", "mapping", "shadows", "indirect"):
@@ -103,14 +109,18 @@ def _stability_index_section(entry: StabilityIndex | None, stability: StabilityR
 
 
 def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig, env: Mapping[str, Any],
-                seconds: float, stability: StabilityResult | None = None) -> ReportIndex:
+                seconds: float, stability: StabilityResult | None = None,
+                baseline: BaselineComparison | None = None) -> ReportIndex:
     """index.html, index.json, index.csv, stability.csv and style.css under ``out``; returns the index.
 
     stability: the Stability page's results (:func:`comparison.stability_report.report_stability`),
-    or None when it was not run.
+    or None when it was not run. baseline: the regression check against a previous report
+    (:mod:`comparison.baseline`): a column per scene, failures first, changed numbers highlighted.
     """
     out = Path(out)
     write_text(out / "style.css", stylesheet())
+    write_text(out / "viewer.js", viewer_script())
+    write_guide(out)
     index = build_index(results, config, env, seconds, stability)
     rows = index.scenes
     stability_entry = index.stability
@@ -118,12 +128,14 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
     write_csv(out / "index.csv", [dict(r.values) for r in rows], INDEX_COLUMNS)
     if stability is not None:
         write_csv(out / "stability.csv", stability_rows(stability), STABILITY_COLUMNS)
-    table_rows, classes = [], []
+    table_rows, classes, failing = [], [], []
     for result, row in zip(results, rows):
         name = html.escape(row["scene"])
         link = f"<a href=\"{row['page']}\">{name}</a>"
         if row["status"] == "ok":
             status = "<span class=\"ok\">ok</span>" + (" (reused)" if row["skipped"] else "")
+            if row.values.get("reference_converged") is False:
+                status += " <span class=\"failed\">reference not converged</span>"
             thumbs = (f"<img class=\"thumb\" src=\"{name}/img_empirical.png\" alt=\"empirical\"> "
                       f"<img class=\"thumb\" src=\"{name}/img_gi.png\" alt=\"GI\">")
         else:
@@ -133,12 +145,25 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             thumbs = ""
         table_rows.append([link, status, f"<span class=\"thumbs\">{thumbs}</span>", fmt(row["total_relmse"]), pct(row["fraction_interpolation"]),
                            pct(row["fraction_brdf"]), pct(row["fraction_mapping"]), pct(row["fraction_shadows"]),
-                           pct(row["fraction_indirect"]), pct(row["ambient_recovered"]), fmt(row["budget"]),
+                           pct(row["fraction_indirect"]), ambient_cell(result), fmt(row["budget"]),
                            fmt(row["pick"]), crossover_cell(row), fmt(row["seconds"], 3)])
-        classes.append("")
+        check = None if baseline is None else baseline.of(row["scene"])
+        if baseline is not None:
+            table_rows[-1] = mark_changed(table_rows[-1], check)
+            table_rows[-1].append(baseline_cell(check))
+        failing.append(row["status"] != "ok" or (check is not None and not check.passed))
+        classes.append("changed" if baseline is not None and failing[-1] else "")
+    if baseline is not None:  # failures first
+        order = sorted(range(len(table_rows)), key=lambda i: (not failing[i], i))
+        table_rows, classes = [table_rows[i] for i in order], [classes[i] for i in order]
     table = html_table(["scene", "status", "empirical | GI", "relMSE total", "interp.", "BRDF", "mapping",
                     "shadows", "indirect", "ambient recovers", "budget", "cheapest within budget",
-                    "crossover relMSE", "s"], table_rows, classes, left=3)
+                    "crossover relMSE", "s"] + (["baseline"] if baseline is not None else []),
+                       table_rows, classes, left=3).replace("<table>", "<table class=\"sortable\" id=\"scenes\">", 1)
+    table = ("<input class=\"filter\" data-table=\"scenes\" placeholder=\"filter scenes\"> "
+             "<span class=\"note\">click a column header to sort</span>" + table)
+    if baseline is not None:
+        table = baseline_summary(baseline) + table
     ok = sum(1 for r in rows if r["status"] == "ok")
     reused = sum(1 for r in rows if r["skipped"])
     computed = sum(r["seconds"] or 0.0 for r in rows)
@@ -147,7 +172,8 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             f"scenes reused); computing the scenes took {computed:.0f} s in all (column s). Images of "
             f"about {config.size}&times;{config.size} pixels (aspect kept). "
             "Machine-readable: <a href=\"index.json\">index.json</a>, <a href=\"index.csv\">index.csv</a>, "
-            "and each scene's results.json.</p>"
+            "and each scene's results.json. <a href=\"" + GUIDE_PAGE + "\">How to read this report</a>.</p>"
+            + topics_section(results) + summary_section(results, rows) + "<h2>All scenes</h2>"
             "<p class=\"note\">Columns interp. .. indirect: each cause's share of the empirical image's "
             "relMSE against the GI reference (they add up to 100%; negative where a cause cancels "
             "another). Ambient recovers: share of the local model's no-ambient error that the best "
@@ -155,7 +181,7 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
             "reference is at least as fast as the rasterizer, where both reach it; &ldquo;none&rdquo; "
             "says why there is no such level (the rasterizer always faster, or faster wherever it can "
             "get at all).</p>" + table
-            + _stability_index_section(stability_entry, stability)
+            + _stability_index_section(stability_entry, stability) + "<script src=\"viewer.js\"></script>"
             + "<h2>Versions</h2>" + json_block(dict(env)))
     write_text(out / "index.html", page("localillum report", body, "style.css"))
     return index

@@ -10,6 +10,8 @@ from pathlib import Path
 from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
+from .topic_box import topic_box
+from .viewer_block import read_manifest, viewer_section
 from .cause_notes import cause_notes, share_cell
 from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page, pct
@@ -84,7 +86,8 @@ def _gap_section(result: dict) -> str:
             + explain + table + f"<p class=\"note\">{closure}</p>" + cause_notes(gap)
             + "<h3>The ambient term</h3><p class=\"note\">Best grey ambient I_a &ge; 0 for I_a k_a added "
             "to the base image, least squares in the relMSE weights against the GI reference, and the "
-            "error that remains with it.</p>" + ambient)
+            "error that remains with it. The fit sees the reference itself: it is the best any constant "
+            "ambient term could do (an oracle), not a value a renderer could choose without one.</p>" + ambient)
 
 
 def _sweep_section(result: dict) -> str:
@@ -228,13 +231,20 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
     if result.get("description"):
         head.append(f"<p>{html.escape(result['description'])}</p>")
     head.append("<p>Machine-readable: <a href=\"results.json\">results.json</a></p>")
+    head.append(topic_box(result))
+    noise = result.get("reference_noise") or {}
+    if noise:
+        css = "note" if noise.get("converged") else "failed"
+        flag = "" if noise.get("converged") else "<b>Reference not converged.</b> "
+        head.append(f"<p class=\"{css}\" id=\"reference-noise\">{flag}{html.escape(str(noise.get('statement')))}</p>")
     if result.get("status") != "ok":
         body = "".join(head) + (f"<p class=\"failed\">FAILED: {html.escape(str(result.get('error')))}</p>"
                                 f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"
                                 + "<h2>Versions</h2>" + json_block(result.get("versions", {})))
     else:
-        body = "".join(head) + "".join(section(result) for section in (
-            _images_section, _maps_section, _gap_section, _sweep_section, _metrics_section,
+        viewer = viewer_section(read_manifest(scene_dir), float(result.get("exposure") or 0.0))
+        body = "".join(head) + _images_section(result) + viewer + "".join(section(result) for section in (
+            _maps_section, _gap_section, _sweep_section, _metrics_section,
             _artefacts_section, _settings_section))
     return write_text(Path(scene_dir) / "index.html", page(f"localillum report: {name}", body, "../style.css"))
 

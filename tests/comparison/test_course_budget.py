@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from comparison.budget import pick_within_budget
+from comparison.charts import gap_chart
 from comparison.config import default_config
+from comparison.convergence import noise_level, reference_noise, smallest_error
 from comparison.metrics import relmse
 from comparison.report_results import IndexRow
 from comparison.scene_variants import resized_scene
@@ -153,3 +155,27 @@ def test_chain_share_is_the_shapley_value_of_its_differences() -> None:
             phi += value(before + (k,)) - value(before)
         phi /= math.factorial(3)
         assert phi == pytest.approx(float(np.mean(w * e[k] * total)), rel=1e-12)
+
+
+def test_reference_noise_target() -> None:
+    """The GI reference's noise level against the smallest error the page reports."""
+    image = np.full((4, 4, 3), 0.9)
+    variance = np.full((4, 4, 3), 1e-4)
+    level = noise_level(image, variance)
+    assert level == pytest.approx(1e-4 / 0.82)
+    assert smallest_error([0.5, None, 0.0, math.inf, 0.0017]) == 0.0017
+    # interpolation_steep_plane: the raster's best 0.0017 at a reference noise of 0.0014
+    flagged = reference_noise(256, 0.0014, 0.0017, 0.1, [(256, 0.0014)])
+    assert not flagged.converged and "misses" in flagged.statement()
+    assert reference_noise(4096, 0.0001, 0.0017, 0.1, [(256, 0.0014), (4096, 0.0001)]).converged
+
+
+def test_gap_chart_keeps_the_tallest_bar_and_its_label() -> None:
+    """ambient_only: the running sum overshoots the total (shadows 131 %), the tallest bar's label
+    was clipped. The axis must leave room above the highest running sum."""
+    steps = [{"label": n, "relmse_share": v, "mean_signed": v / 10} for n, v in
+             (("interpolation", 0.0), ("brdf", 0.01), ("mapping", 0.0), ("shadows", 0.131), ("indirect", -0.041))]
+    figure = gap_chart({"steps": steps, "total_relmse": 0.1, "total_mean_signed": 0.01}, None, "t")
+    low, high = figure.axes[0].get_ylim()
+    peak = 0.141
+    assert high >= peak + 0.15 * (peak - 0.0) and low <= 0.0
