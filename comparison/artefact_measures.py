@@ -17,11 +17,13 @@ import math
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from comparison import artefacts as art
 from comparison.metrics import relmse
+from localillum.database import build_world
 from localillum.render import render
 from localillum.settings import RenderSettings
 
@@ -294,8 +296,8 @@ def refinement(ctx: ArtefactContext) -> dict:
     return {"name": "refinement", "title": "Refine the triangulation: where it stops paying",
             "method": ("relMSE of the rasterizer (physical materials, as the reference maps them) against the "
                        "unshadowed Mitsuba reference, so only interpolation, tessellation and pixel sampling "
-                       "remain; the knee is the first level whose next doubling removes less than 10 % of "
-                       "the error, or whose error is at the reference's noise "
+                       "remain; the knee is the first level from which no finer level removes 10 % of the "
+                       "error per doubling, or whose error is at the reference's noise "
                        f"({noise:.2g}) (comparison.artefacts.refinement_knee)."),
             "table": _rows(["shading", *[f"t{lv}" for lv in levels], "knee level", "why"], rows),
             "headline": "Refinement stops paying at " + ", ".join(
@@ -358,14 +360,38 @@ def _move_lights(scene, position_of):
     return edit
 
 
+def first_surface_point(scene: Any, origin: np.ndarray, target: np.ndarray, settings: RenderSettings) -> np.ndarray:
+    """The first point of the scene's (tessellated) surfaces on the segment origin -> target
+    (Moeller-Trumbore over every world triangle); ``target`` when the segment hits nothing.
+    origin, target: (3,) world positions, scene units."""
+    world = build_world(scene, settings)
+    tri = world.p_world[world.faces]  # (F, 3, 3)
+    direction = target - origin
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    p = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s_vec = origin - tri[:, 0]
+    u = np.einsum("ij,ij->i", s_vec, p) * inv
+    q = np.cross(s_vec, e1)
+    v = (q @ direction) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9) & (t <= 1.0)
+    return origin + float(t[hit].min()) * direction if hit.any() else target
+
+
 def stability_distance(ctx: ArtefactContext) -> dict:
     scene = ctx.scene
-    target = np.asarray(scene.camera.target, dtype=np.float64)
     point = [i for i, light in enumerate(scene.lights) if light.kind in ("point", "spot")]
     if not point:
         return {"name": "stability_distance", "title": "Stability: light distance",
                 "notes": ["no point or spot light in the scene"]}
     first = scene.lights[point[0]]
+    # Distances are measured from the first surface the light sees towards the camera target (the
+    # target itself may lie inside an object: lights_point's sphere; issue 12, item 7).
+    target = first_surface_point(scene, np.asarray(first.position, np.float64),
+                                 np.asarray(scene.camera.target, dtype=np.float64), ctx.config.fine)
     axis = first.position - target
     base = float(np.linalg.norm(axis))
     axis = axis / base if base > 0 else np.array([0.0, 1.0, 0.0])
@@ -377,7 +403,8 @@ def stability_distance(ctx: ArtefactContext) -> dict:
     return _stability_section(
         ctx, "stability_distance", "Stability: light distance 10^-3 to 10^3", "distance", xs, images,
         f"The first point/spot light moved along the line from the camera target through it, at the "
-        f"given distance from the target (scene units; it starts at {base:.3g}); mean and peak radiance. "
+        f"given distance from the first surface point on that line (scene units; it starts at {base:.3g}); "
+        "mean and peak radiance. "
         "With physical 1/d^2 attenuation the peak grows without bound as d -> 0 (finite is what is "
         "asserted); the empirical c1 + c2 d + c3 d^2 and the clamp bound it.", bound=1e12, logx=True)
 

@@ -649,6 +649,13 @@ class RefinementKnee:
     reason: str
 
 
+def _gain(error_coarse: float, error_fine: float, cost_ratio: float) -> float:
+    """Fraction of the error removed per doubling of x between two levels (0 errors: no gain)."""
+    if error_coarse <= 0:
+        return 0.0
+    return 1.0 - (error_fine / error_coarse) ** (1.0 / math.log2(cost_ratio))
+
+
 def refinement_knee(levels: Sequence[float], errors: Sequence[float], costs: Sequence[float] | None = None, *,
                     min_gain: float = 0.1, noise_floor: float | None = None) -> RefinementKnee:
     """The level at which refining the triangulation stops paying.
@@ -657,10 +664,13 @@ def refinement_knee(levels: Sequence[float], errors: Sequence[float], costs: Seq
     g_i = 1 - (e_{i+1}/e_i)^(1 / log2(x_{i+1}/x_i)), the fraction of the error removed per doubling
     of x, where x is the level, or the cost when ``costs`` are given (so a step that costs 4x must
     remove more error to pay). The knee is the first level i at which either its error is already at
-    or below ``noise_floor`` (e.g. the reference's noise: further gains cannot be shown), or the next
-    step gains less than ``min_gain`` (default 10 % per doubling; negative gains, i.e. the error grew,
-    count as not paying). If no step fails, the knee is not reached and the finest level is
-    returned with reached = False.
+    or below ``noise_floor`` (e.g. the reference's noise: further gains cannot be shown), or no
+    finer level j pays: the gain per doubling from i to j, 1 - (e_j/e_i)^(1 / log2(x_j/x_i)), is
+    below ``min_gain`` (default 10 % per doubling; negative gains, i.e. the error grew, count as not
+    paying) for every j > i. Looking past the next step matters where the error plateaus or rises
+    before it falls (shading_lowpoly: a flat t4 -> t8 step that gains nothing, then t64 10x better;
+    issue 12, item 7). If every level has a finer one that pays, the knee is not reached and the
+    finest level is returned with reached = False. ``gain_per_doubling`` stays the next-step gain.
 
     levels: (K,) > 0 distinct; errors: (K,) >= 0 finite; costs: (K,) > 0 increasing with level.
     """
@@ -690,7 +700,7 @@ def refinement_knee(levels: Sequence[float], errors: Sequence[float], costs: Seq
     for i in range(n.size):
         if noise_floor is not None and e[i] <= noise_floor:
             return RefinementKnee(float(n[i]), i, gain, True, "noise floor")
-        if i < gain.size and not gain[i] >= min_gain:
+        if i < gain.size and not any(_gain(e[i], e[j], x[j] / x[i]) >= min_gain for j in range(i + 1, n.size)):
             return RefinementKnee(float(n[i]), i, gain, True, "gain below threshold")
     return RefinementKnee(float(n[-1]), n.size - 1, gain, False, "not reached")
 

@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pytest
 
+from comparison.artefact_measures import first_surface_point
+from comparison.artefacts import refinement_knee
 from comparison.budget import pick_within_budget
 from comparison.charts import gap_chart
 from comparison.config import default_config
@@ -179,3 +181,29 @@ def test_gap_chart_keeps_the_tallest_bar_and_its_label() -> None:
     low, high = figure.axes[0].get_ylim()
     peak = 0.141
     assert high >= peak + 0.15 * (peak - 0.0) and low <= 0.0
+
+
+def test_refinement_knee_looks_past_a_plateau() -> None:
+    """shading_lowpoly: flat "stopped paying" at t4 (t4 -> t8 gains nothing) though t64-t128 are
+    10-36x better. The knee must be a level after which no finer level pays."""
+    levels = [4, 8, 16, 32, 64, 128]
+    errors = [0.36, 0.36, 0.2, 0.1, 0.036, 0.01]
+    knee = refinement_knee(levels, errors)
+    assert knee.reached is False and knee.level == 128.0
+    plateau = refinement_knee(levels, [0.4, 0.1, 0.099, 0.098, 0.0975, 0.097])
+    assert (plateau.level, plateau.reason) == (8.0, "gain below threshold")
+
+
+def test_light_distance_sweep_starts_outside_the_sphere() -> None:
+    """lights_point: the camera target (0, 0.3, 0) lies inside the sphere (centre (0, 0.75, 0),
+    radius 0.75); the distances are measured from the sphere's surface towards the light."""
+    scene = load_scene(scenes.path("lights_point"))
+    light = np.asarray(scene.lights[0].position, np.float64)
+    target = np.asarray(scene.camera.target, np.float64)
+    anchor = first_surface_point(scene, light, target, default_config().fine)
+    centre = np.array([0.0, 0.75, 0.0])
+    assert np.linalg.norm(target - centre) < 0.75  # the old anchor: inside
+    assert abs(np.linalg.norm(anchor - centre) - 0.75) < 1e-3  # on the (tessellated) surface
+    axis = (light - anchor) / np.linalg.norm(light - anchor)
+    for d in (1e-3, 1e-2, 1e-1, 1.0):
+        assert np.linalg.norm(anchor + d * axis - centre) > 0.75 - 1e-4
