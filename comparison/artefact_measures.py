@@ -27,6 +27,7 @@ from localillum.database import build_world
 from localillum.render import render
 from localillum.settings import RenderSettings
 
+from .lecture_measures import depth_cue_effect, pipeline_stages
 from .scene_variants import physical_scene, scene_variant
 from .study import study_of
 
@@ -504,9 +505,8 @@ MEASURES = {
     "ambient": _mapping_pointer("ambient", "Ambient term",
                                 "The ambient term is measured in the gap section: the best I_a k_a and the "
                                 "error that remains with it."),
-    "depth_cue": _mapping_pointer("depth_cue", "Depth cueing",
-                                  "Depth cueing has no physical counterpart (reference.translate renders "
-                                  "without it): its effect is the gap's mapping-residual step."),
+    "depth_cue": depth_cue_effect,
+    "pipeline": pipeline_stages,
     "spot": _mapping_pointer("spot", "Spot light falloff",
                              "Warn cos^n spots map exactly to a Python emitter and linear falloffs to "
                              "Mitsuba's spot (reference.translate): the mapping-residual step shows what "

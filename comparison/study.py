@@ -21,7 +21,7 @@ __all__ = ["Study", "MEASURES", "study_of", "parse_study"]
 #: each name to its function; a test checks that both name the same set).
 MEASURES = ("mach_bands", "highlight", "silhouette", "orientation", "perspective", "refinement",
             "stability_shininess", "stability_distance", "stability_grazing", "attenuation",
-            "depth_cue", "ambient", "spot", "area_light")
+            "depth_cue", "ambient", "spot", "area_light", "pipeline")
 
 
 @dataclass(frozen=True)

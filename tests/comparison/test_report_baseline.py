@@ -47,16 +47,19 @@ intensity = 1.0
 def reports(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("baseline")
     (root / "baseline_box.toml").write_text(SCENE)
-    assert run_report(quick_config(size=24), [root / "baseline_box.toml"], root / "first", root / "cache") == 0
+    (root / "baseline_dim.toml").write_text(SCENE.replace("baseline_box", "baseline_dim")
+                                            .replace("intensity = 1.0", "intensity = 0.5"))
+    scenes = [root / "baseline_dim.toml", root / "baseline_box.toml"]
+    assert run_report(quick_config(size=24), scenes, root / "first", root / "cache") == 0
     return root
 
 
 def test_unchanged_report_passes(reports: Path) -> None:
-    rc = run_report(quick_config(size=24), [reports / "baseline_box.toml"], reports / "second", reports / "cache",
-                    baseline=reports / "first")
+    rc = run_report(quick_config(size=24), [reports / "baseline_dim.toml", reports / "baseline_box.toml"],
+                    reports / "second", reports / "cache", baseline=reports / "first")
     assert rc == 0
     check = json.loads((reports / "second" / "baseline.json").read_text())
-    assert check["passed"] and check["scenes"][0]["images"]
+    assert check["passed"] and len(check["scenes"]) == 2 and check["scenes"][0]["images"]
     assert all(i["passed"] for i in check["scenes"][0]["images"])
     assert "every scene passes" in (reports / "second" / "index.html").read_text()
 
@@ -67,24 +70,20 @@ def test_changed_image_fails_first_on_the_index_and_exits_non_zero(reports: Path
     exr = tampered / "baseline_box" / "img_empirical.exr"
     rgb = read_exr(exr)[0]["RGB"]
     write_exr(exr, {"RGB": rgb * 1.05 + 0.01})
-    # a second scene that passes, so that "failures first" has something to reorder
-    shutil.copytree(tampered / "baseline_box", tampered / "baseline_box_2")
-    (reports / "baseline_box_2.toml").write_text(SCENE.replace("baseline_box", "baseline_box_2"))
-    (tampered / "baseline_box_2" / "img_empirical.exr").write_bytes(
-        (reports / "first" / "baseline_box" / "img_empirical.exr").read_bytes())
     out = reports / "third"
-    rc = main(["report", "--quick", "--size", "24", "--scenes", str(reports / "baseline_box_2.toml"),
+    rc = main(["report", "--quick", "--size", "24", "--scenes", str(reports / "baseline_dim.toml"),
                str(reports / "baseline_box.toml"), "--out", str(out), "--cache", str(reports / "cache"),
                "--baseline", str(tampered)])
     assert rc == 1
     check = json.loads((out / "baseline.json").read_text())
     by_scene = {s["scene"]: s for s in check["scenes"]}
-    assert not by_scene["baseline_box"]["passed"] and by_scene["baseline_box_2"]["passed"]
+    assert not by_scene["baseline_box"]["passed"] and by_scene["baseline_dim"]["passed"]
     failed = [i["image"] for i in by_scene["baseline_box"]["images"] if not i["passed"]]
     assert failed == ["empirical"]
     index = (out / "index.html").read_text()
     table = index[index.index("id=\"scenes\""):]
-    assert table.index("baseline_box/index.html") < table.index("baseline_box_2/index.html")  # failure first
+    # listed second on the command line, shown first: the failure
+    assert table.index("baseline_box/index.html") < table.index("baseline_dim/index.html")
     assert "FAIL" in table and "z-test failed: empirical" in table
 
 

@@ -1,0 +1,64 @@
+"""Issue 12, item 8: the pipeline stages and depth cueing as measured effects."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from comparison.artefact_measures import ArtefactContext
+from comparison.config import quick_config
+from comparison.lecture_measures import depth_cue_effect, depth_step, pipeline_stages, z_fighting_fraction
+from comparison.scene_variants import resized_scene
+from localillum import scenes
+from localillum.scenefile import load_scene
+
+
+def _z(d: float, near: float, far: float) -> np.float32:
+    return np.float32(far / (far - near) * (1.0 - near / d))
+
+
+@pytest.mark.parametrize(("d", "near", "far"), [(5.0, 0.01, 100.0), (50.0, 0.1, 1000.0), (1.0, 0.5, 10.0)])
+def test_depth_step_is_one_float32_step_of_ndc_depth(d: float, near: float, far: float) -> None:
+    """Brute force: the float32 NDC depth changes within about one predicted step, not within a tenth."""
+    step = depth_step(d, near, far)
+    base = _z(d, near, far)
+    assert _z(d + 0.1 * step, near, far) == base or _z(d - 0.1 * step, near, far) == base
+    assert _z(d + 1.5 * step, near, far) != base
+
+
+def _ctx(name: str, tmp_path: Path, size: int = 32) -> ArtefactContext:
+    config = quick_config(size)
+    original = load_scene(scenes.path(name))
+    scene = resized_scene(original, size)
+    return ArtefactContext(scene, config, {}, config.chosen_for(scene), tmp_path, original)
+
+
+def test_z_fighting_appears_below_the_depth_step_and_not_far_above(tmp_path: Path) -> None:
+    ctx = _ctx("lambert_sphere", tmp_path)
+    camera = ctx.scene.camera
+    depth = 0.9 * camera.far if camera.far < 1e3 else 50.0
+    step = depth_step(depth, camera.near, camera.far)
+    assert z_fighting_fraction(ctx.scene, ctx.chosen, depth, 16 * step) == 0.0
+    assert z_fighting_fraction(ctx.scene, ctx.chosen, depth, 0.25 * step) > 0.2
+
+
+def test_pipeline_stage_counts(tmp_path: Path) -> None:
+    result = pipeline_stages(_ctx("lambert_sphere", tmp_path))
+    rows = dict((r[0], r[1]) for r in result["table"]["rows"])
+    total = rows["world triangles"]
+    # a closed sphere seen from outside: about half its faces face away
+    assert 0.3 * total < rows["back-facing (culled when one-sided)"] < 0.7 * total
+    assert rows["after clipping: triangles"] >= 0 and "z-fight on" in result["headline"]
+
+
+def test_depth_cue_effect(tmp_path: Path) -> None:
+    ctx = _ctx("depth_cueing", tmp_path)
+    result = depth_cue_effect(ctx)
+    cue = ctx.scene.depth_cue
+    s0 = {float(d): v for d, v in result["table"]["rows"]}
+    values = list(s0.values())
+    assert values[0] == pytest.approx(cue.s_front) and values[-1] == pytest.approx(cue.s_back)
+    assert "changes the covered pixels by" in result["headline"] and result["figure"]
+    assert (tmp_path / result["figure"]["png"]).is_file()
