@@ -216,6 +216,26 @@ def silhouette(ctx: ArtefactContext) -> dict:
                        "fit": _dataclass_dict(fit) if fit is not None else None}}
 
 
+def _turn_shapes(table: dict) -> None:
+    for shape in table["shapes"]:
+        shape["transform"] = [{"rotate": {"axis": [0.0, 0.0, 1.0], "angle": 90.0}}, *shape.get("transform", [])]
+
+
+def diagonal_splits(ctx: ArtefactContext) -> dict[str, float]:
+    """Mean |difference| (channel mean, over the pixels both cover) between the image and the image
+    with every shape turned 90 degrees about its object z axis (a square: the same geometry with
+    the other diagonal split), per shading mode (issue 12, item 7)."""
+    turned = scene_variant(ctx.scene, "other diagonal", _turn_shapes)
+    out = {}
+    for shading in ("gouraud", "phong"):
+        a = ctx.render(ctx.chosen.replace(shading=shading))
+        b = ctx.render(ctx.chosen.replace(shading=shading), turned)
+        both = a.coverage & b.coverage
+        diff = np.abs(a.radiance.astype(np.float64) - b.radiance).mean(axis=-1)
+        out[shading] = float(diff[both].mean()) if both.any() else 0.0
+    return out
+
+
 def orientation(ctx: ArtefactContext) -> dict:
     camera = ctx.scene.camera
     angles = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0]
@@ -229,6 +249,7 @@ def orientation(ctx: ArtefactContext) -> dict:
             return image.radiance, image.coverage
 
         results[shading] = art.orientation_dependence(render_at, angles[1:])
+    splits = diagonal_splits(ctx)
     rows = [[angle, float(results["gouraud"].mean_abs[i]), float(results["phong"].mean_abs[i])]
             for i, angle in enumerate(angles[1:])]
     figure = ctx.figure("orientation", angles[1:], {s: r.mean_abs for s, r in results.items()},
@@ -241,9 +262,18 @@ def orientation(ctx: ArtefactContext) -> dict:
                        f"{ctx.chosen.tessellation}. A triangle rasterizer is covariant under the rotation, so "
                        "both columns measure resampling only; the lecture's scan-line interpolation of a quad "
                        "is not (comparison.artefacts.split_quad_gap gives its closed-form gap)."),
-            "table": _rows(["angle deg", "Gouraud mean |diff|", "Phong mean |diff|"], rows),
-            "headline": (f"Largest mean difference: Gouraud {max(r[1] for r in rows):.3g}, "
-                         f"Phong {max(r[2] for r in rows):.3g}."),
+            "notes": [f"Both diagonal splits rendered (every shape turned 90 degrees about its own z axis: "
+                      f"the same square, the other diagonal): mean |difference| over the quad Gouraud "
+                      f"{splits['gouraud']:.3g}, Phong {splits['phong']:.3g}. This is the lecture's orientation "
+                      "artefact of the triangulated quad; the rotate-and-rotate-back table below measures "
+                      "resampling only (a triangle rasterizer is covariant under rotation)."],
+            "diagonal_splits": splits,
+            "table": _rows(["angle deg", "Gouraud mean |diff| (resampling)", "Phong mean |diff| (resampling)"],
+                           rows),
+            "headline": (f"The two diagonal splits differ by {splits['gouraud']:.3g} (Gouraud) and "
+                         f"{splits['phong']:.3g} (Phong); rotating the whole image changes it by at most "
+                         f"{max(r[1] for r in rows):.3g} (Gouraud), {max(r[2] for r in rows):.3g} (Phong): "
+                         "resampling."),
             "figure": figure,
             "values": {s: {"angles": angles[1:], "mean_abs": r.mean_abs, "max_abs": r.max_abs}
                        for s, r in results.items()}}

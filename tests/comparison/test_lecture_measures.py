@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.artefact_measures import ArtefactContext
+from comparison.artefact_measures import ArtefactContext, diagonal_splits
 from comparison.config import quick_config
 from comparison.lecture_measures import depth_cue_effect, depth_step, pipeline_stages, z_fighting_fraction
 from comparison.scene_variants import resized_scene
@@ -62,3 +62,12 @@ def test_depth_cue_effect(tmp_path: Path) -> None:
     assert values[0] == pytest.approx(cue.s_front) and values[-1] == pytest.approx(cue.s_back)
     assert "changes the covered pixels by" in result["headline"] and result["figure"]
     assert (tmp_path / result["figure"]["png"]).is_file()
+
+
+def test_rotated_quad_renders_both_diagonal_splits(tmp_path: Path) -> None:
+    """interpolation_rotated_quad charted 1e-5 resampling differences as orientation dependence;
+    the lecture's effect (the diagonal split of the quad) must be rendered and measured: Gouraud
+    changes by about |k|/6 = 0.110 (the scene's closed form), Phong by rounding only."""
+    splits = diagonal_splits(_ctx("interpolation_rotated_quad", tmp_path, size=64))
+    assert 0.06 < splits["gouraud"] < 0.16
+    assert splits["phong"] < 0.1 * splits["gouraud"]
