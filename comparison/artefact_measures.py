@@ -376,10 +376,61 @@ def stability_shininess(ctx: ArtefactContext) -> dict:
                 table["shininess"] = n
         variant = scene_variant(ctx.scene, f"shininess={n:g}", edit)
         images.append(ctx.render(ctx.chosen, variant).radiance)
-    return _stability_section(
+    section = _stability_section(
         ctx, "stability_shininess", "Stability: shininess 1 to 10^4", "shininess n", xs, images,
         f"Every material's n set to each value, {ctx.chosen.shading} shading at tessellation "
         f"{ctx.chosen.tessellation}; mean and peak radiance per value.", bound=1e6, logx=True)
+    widths = highlight_widths(ctx, xs)
+    frozen = frozen_from(xs, section["values"]["peak"])
+    notes = [("Highlight width (Phong shading, specular term alone, pixels at or above half its peak, as "
+              "the diameter of a disc of that area): " + ", ".join(f"n {n:g}: {w:.3g} px" for n, w in zip(xs, widths))
+              + ". " + (f"From n = {next(n for n, w in zip(xs, widths) if w <= ONE_PIXEL):g} the highlight "
+                        "covers at most one pixel: a pixel-centre sample hits or misses it, and the report "
+                        "does not upscale." if any(w <= ONE_PIXEL for w in widths)
+                        else "It stays wider than a pixel."))]
+    if frozen is not None and ctx.chosen.shading == "gouraud":
+        notes.append(f"The {ctx.chosen.shading} peak stops changing from n = {frozen:g}: Gouraud evaluates the "
+                     "lobe at the vertices only, and once it is narrower than a triangle no vertex sees more "
+                     "of it.")
+    section["notes"] = notes
+    section["values"]["highlight_width_px"] = widths
+    section["values"]["peak_frozen_from"] = frozen
+    return section
+
+
+#: The width highlight_widths gives a single pixel (a disc of area 1).
+ONE_PIXEL = 2.0 / math.sqrt(math.pi) + 1e-9
+
+
+def highlight_widths(ctx: ArtefactContext, shininess: list[float]) -> list[float]:
+    """Per shininess n, the width in pixels of the specular highlight (Phong shading, specular term
+    alone: k_d = k_a = 0): the diameter of a disc with the area of the pixels at or above half the
+    peak luminance; 0 where nothing is lit."""
+    widths = []
+    for n in shininess:
+        def edit(raw: dict, n: float = n) -> None:
+            for table in raw.get("materials", {}).values():
+                table["shininess"] = n
+                table["k_d"] = 0.0
+                table["k_a"] = 0.0
+        image = ctx.render(ctx.chosen.replace(shading="phong"), scene_variant(ctx.scene, f"specular n={n:g}", edit))
+        lum = art.luminance(np.asarray(image.radiance, np.float64))
+        # the brightest shape only: the sweep gives every material the same n
+        lum = np.where(image.shape_id == image.shape_id.flat[int(np.argmax(lum))], lum, 0.0)
+        peak = float(lum.max())
+        area = float(np.count_nonzero(lum >= 0.5 * peak)) if peak > 0 else 0.0
+        widths.append(2.0 * math.sqrt(area / math.pi))
+    return widths
+
+
+def frozen_from(xs: list[float], peaks: list[float], tolerance: float = 0.01) -> float | None:
+    """The first x from which every later peak is within ``tolerance`` (relative) of it; None if
+    the last two already differ."""
+    for i in range(len(xs) - 1):
+        ref = peaks[i]
+        if ref > 0 and all(abs(p - ref) <= tolerance * ref for p in peaks[i + 1:]):
+            return float(xs[i])
+    return None
 
 
 def _move_lights(scene, position_of):

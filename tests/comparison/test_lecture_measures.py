@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.artefact_measures import ArtefactContext, diagonal_splits
+from comparison.artefact_measures import ArtefactContext, diagonal_splits, frozen_from, highlight_widths
 from comparison.config import quick_config
 from comparison.lecture_measures import depth_cue_effect, depth_step, pipeline_stages, z_fighting_fraction
 from comparison.scene_variants import resized_scene
@@ -71,3 +71,17 @@ def test_rotated_quad_renders_both_diagonal_splits(tmp_path: Path) -> None:
     splits = diagonal_splits(_ctx("interpolation_rotated_quad", tmp_path, size=64))
     assert 0.06 < splits["gouraud"] < 0.16
     assert splits["phong"] < 0.1 * splits["gouraud"]
+
+
+def test_shininess_sweep_states_the_highlight_width_and_the_gouraud_freeze(tmp_path: Path) -> None:
+    """phong_highlights promised an upscaling the report never did; the Gouraud peak froze for
+    n >= 1000 without a word. The sweep now measures the highlight's width in pixels and says from
+    which n it is below a pixel and from which n the Gouraud peak stops changing."""
+    ctx = _ctx("phong_highlights", tmp_path, size=96)
+    xs = [1.0, 10.0, 100.0, 1000.0, 10000.0]
+    widths = highlight_widths(ctx, xs)
+    assert all(a >= b for a, b in zip(widths, widths[1:]))  # narrower with n
+    assert widths[0] > 3.0 and widths[-1] < 1.5
+    assert frozen_from([1.0, 10.0, 100.0, 1000.0], [1.0, 0.8, 0.5, 0.5]) == 100.0
+    assert frozen_from([1.0, 10.0], [1.0, 0.5]) is None
+    assert "the report scales the resolution up" not in load_scene(scenes.path("phong_highlights")).description
