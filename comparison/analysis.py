@@ -31,7 +31,8 @@ from .scene_variants import physical_scene, with_ambient
 from localillum.radiometry import REC709_LUMINANCE
 
 from .study import study_of
-from .sweep import SweepPoint, SweepResult, metric_result, summarise, sweep_settings, time_and_measure, with_secondary_metrics
+from .sweep import (SweepPoint, SweepResult, metric_result, summarise, sweep_settings, time_and_measure,
+                    with_secondary_metrics)
 
 __all__ = ["analyse_scene", "SceneAnalysis", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
 
@@ -240,8 +241,8 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     lap("empirical")
 
     # -- the GI reference's noise target (issue 12, item 6; its time counts as "references") ---
-    candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in ("empirical", "fine_phong",
-                                                                               "physical")]
+    rasters = ("empirical", "fine_phong", "physical")
+    candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
     history = [(config.gi_spp, noise_level(gi, refs["gi"].variance_of_mean, exclude))]
     spp = config.gi_spp
     while history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0) \
@@ -249,8 +250,7 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
         spp *= 4
         refs["gi"] = references.converged(scene, "gi", spp, config.seed)
         gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
-        candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in ("empirical", "fine_phong",
-                                                                                   "physical")]
+        candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
         history.append((spp, noise_level(gi, refs["gi"].variance_of_mean, exclude)))
     lap("references")
 

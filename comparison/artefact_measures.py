@@ -218,7 +218,8 @@ def silhouette(ctx: ArtefactContext) -> dict:
 
 def _turn_shapes(table: dict) -> None:
     for shape in table["shapes"]:
-        shape["transform"] = [{"rotate": {"axis": [0.0, 0.0, 1.0], "angle": 90.0}}, *shape.get("transform", [])]
+        turn = {"rotate": {"axis": [0.0, 0.0, 1.0], "angle": 90.0}}
+        shape["transform"] = [turn, *shape.get("transform", [])]
 
 
 def diagonal_splits(ctx: ArtefactContext) -> dict[str, float]:
@@ -264,11 +265,13 @@ def orientation(ctx: ArtefactContext) -> dict:
                        "is not (comparison.artefacts.split_quad_gap gives its closed-form gap)."),
             "notes": [f"Both diagonal splits rendered (every shape turned 90 degrees about its own z axis: "
                       f"the same square, the other diagonal): mean |difference| over the quad Gouraud "
-                      f"{splits['gouraud']:.3g}, Phong {splits['phong']:.3g}. This is the lecture's orientation "
+                      f"{splits['gouraud']:.3g}, Phong {splits['phong']:.3g}. This is the lecture's "
+                      "orientation "
                       "artefact of the triangulated quad; the rotate-and-rotate-back table below measures "
                       "resampling only (a triangle rasterizer is covariant under rotation)."],
             "diagonal_splits": splits,
-            "table": _rows(["angle deg", "Gouraud mean |diff| (resampling)", "Phong mean |diff| (resampling)"],
+            "table": _rows(["angle deg", "Gouraud mean |diff| (resampling)",
+                            "Phong mean |diff| (resampling)"],
                            rows),
             "headline": (f"The two diagonal splits differ by {splits['gouraud']:.3g} (Gouraud) and "
                          f"{splits['phong']:.3g} (Phong); rotating the whole image changes it by at most "
@@ -383,13 +386,15 @@ def stability_shininess(ctx: ArtefactContext) -> dict:
     widths = highlight_widths(ctx, xs)
     frozen = frozen_from(xs, section["values"]["peak"])
     notes = [("Highlight width (Phong shading, specular term alone, pixels at or above half its peak, as "
-              "the diameter of a disc of that area): " + ", ".join(f"n {n:g}: {w:.3g} px" for n, w in zip(xs, widths))
+              "the diameter of a disc of that area): "
+              + ", ".join(f"n {n:g}: {w:.3g} px" for n, w in zip(xs, widths))
               + ". " + (f"From n = {next(n for n, w in zip(xs, widths) if w <= ONE_PIXEL):g} the highlight "
                         "covers at most one pixel: a pixel-centre sample hits or misses it, and the report "
                         "does not upscale." if any(w <= ONE_PIXEL for w in widths)
                         else "It stays wider than a pixel."))]
     if frozen is not None and ctx.chosen.shading == "gouraud":
-        notes.append(f"The {ctx.chosen.shading} peak stops changing from n = {frozen:g}: Gouraud evaluates the "
+        notes.append(f"The {ctx.chosen.shading} peak stops changing from n = {frozen:g}: Gouraud evaluates "
+                     "the "
                      "lobe at the vertices only, and once it is narrower than a triangle no vertex sees more "
                      "of it.")
     section["notes"] = notes
@@ -413,7 +418,8 @@ def highlight_widths(ctx: ArtefactContext, shininess: list[float]) -> list[float
                 table["shininess"] = n
                 table["k_d"] = 0.0
                 table["k_a"] = 0.0
-        image = ctx.render(ctx.chosen.replace(shading="phong"), scene_variant(ctx.scene, f"specular n={n:g}", edit))
+        variant = scene_variant(ctx.scene, f"specular n={n:g}", edit)
+        image = ctx.render(ctx.chosen.replace(shading="phong"), variant)
         lum = art.luminance(np.asarray(image.radiance, np.float64))
         # the brightest shape only: the sweep gives every material the same n
         lum = np.where(image.shape_id == image.shape_id.flat[int(np.argmax(lum))], lum, 0.0)
@@ -442,7 +448,8 @@ def _move_lights(scene, position_of):
     return edit
 
 
-def first_surface_point(scene: Any, origin: np.ndarray, target: np.ndarray, settings: RenderSettings) -> np.ndarray:
+def first_surface_point(scene: Any, origin: np.ndarray, target: np.ndarray,
+                        settings: RenderSettings) -> np.ndarray:
     """The first point of the scene's (tessellated) surfaces on the segment origin -> target
     (Moeller-Trumbore over every world triangle); ``target`` when the segment hits nothing.
     origin, target: (3,) world positions, scene units."""

@@ -700,7 +700,8 @@ def refinement_knee(levels: Sequence[float], errors: Sequence[float], costs: Seq
     for i in range(n.size):
         if noise_floor is not None and e[i] <= noise_floor:
             return RefinementKnee(float(n[i]), i, gain, True, "noise floor")
-        if i < gain.size and not any(_gain(e[i], e[j], x[j] / x[i]) >= min_gain for j in range(i + 1, n.size)):
+        pays_later = any(_gain(e[i], e[j], x[j] / x[i]) >= min_gain for j in range(i + 1, n.size))
+        if i < gain.size and not pays_later:
             return RefinementKnee(float(n[i]), i, gain, True, "gain below threshold")
     return RefinementKnee(float(n[-1]), n.size - 1, gain, False, "not reached")
 

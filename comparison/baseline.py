@@ -14,9 +14,10 @@ on one side; changed numbers alone do not fail it (they follow from the images).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -25,16 +26,31 @@ from localillum.ztest import z_test
 
 from .results import read_json
 
-__all__ = ["VARIANCE_FLOOR", "COMPARED_NUMBERS", "ImageCheck", "SceneCheck", "BaselineComparison",
-           "compare_scene", "compare_with_baseline", "changed_numbers"]
+__all__ = [
+    "COMPARED_NUMBERS",
+    "VARIANCE_FLOOR",
+    "BaselineComparison",
+    "ImageCheck",
+    "SceneCheck",
+    "changed_numbers",
+    "compare_scene",
+    "compare_with_baseline",
+]
 
 #: Floor of the summed variance of the mean per pixel-channel: (float32 epsilon x 10)^2 for
 #: values of order 1.
 VARIANCE_FLOOR = (10 * float(np.finfo(np.float32).eps)) ** 2
 
 #: The headline numbers (results.json ``headline`` keys) compared with the baseline.
-COMPARED_NUMBERS = ("total_relmse", "best_ambient", "ambient_recovered", "pick", "pick_seconds",
-                    "crossover_relmse", "rasterizer_floor_relmse")
+COMPARED_NUMBERS = (
+    "total_relmse",
+    "best_ambient",
+    "ambient_recovered",
+    "pick",
+    "pick_seconds",
+    "crossover_relmse",
+    "rasterizer_floor_relmse",
+)
 
 #: Relative difference above which a number counts as changed (timings: 10 %).
 RELATIVE_CHANGE = 1e-6
@@ -71,8 +87,13 @@ class SceneCheck:
         return self.problem is None and all(i.passed for i in self.images)
 
     def to_json(self) -> dict[str, Any]:
-        return {"scene": self.scene, "passed": self.passed, "problem": self.problem,
-                "images": [i.to_json() for i in self.images], "changed": [list(c) for c in self.changed]}
+        return {
+            "scene": self.scene,
+            "passed": self.passed,
+            "problem": self.problem,
+            "images": [i.to_json() for i in self.images],
+            "changed": [list(c) for c in self.changed],
+        }
 
 
 @dataclass(frozen=True)
@@ -90,7 +111,11 @@ class BaselineComparison:
         return next((s for s in self.scenes if s.scene == scene), None)
 
     def to_json(self) -> dict[str, Any]:
-        return {"baseline": self.baseline, "passed": self.passed, "scenes": [s.to_json() for s in self.scenes]}
+        return {
+            "baseline": self.baseline,
+            "passed": self.passed,
+            "scenes": [s.to_json() for s in self.scenes],
+        }
 
 
 def _variance(directory: Path, name: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -105,12 +130,24 @@ def _check_image(current: Path, baseline: Path, name: str) -> ImageCheck:
     image = read_exr(mine)[0]["RGB"].astype(np.float64)
     other = read_exr(theirs)[0]["RGB"].astype(np.float64)
     if image.shape != other.shape:
-        return ImageCheck(name, False, None, None, None,
-                          f"size {image.shape[1]}x{image.shape[0]} vs baseline {other.shape[1]}x{other.shape[0]}")
-    result = z_test(image, other, _variance(baseline, name, other.shape), min_variance_of_mean=VARIANCE_FLOOR,
-                    image_variance_of_mean=_variance(current, name, image.shape))
-    return ImageCheck(name, bool(result.passed), result.accepted_fraction, result.n_rejected,
-                      float(result.z.max()))
+        return ImageCheck(
+            name,
+            False,
+            None,
+            None,
+            None,
+            f"size {image.shape[1]}x{image.shape[0]} vs baseline {other.shape[1]}x{other.shape[0]}",
+        )
+    result = z_test(
+        image,
+        other,
+        _variance(baseline, name, other.shape),
+        min_variance_of_mean=VARIANCE_FLOOR,
+        image_variance_of_mean=_variance(current, name, image.shape),
+    )
+    return ImageCheck(
+        name, bool(result.passed), result.accepted_fraction, result.n_rejected, float(result.z.max())
+    )
 
 
 def _differs(key: str, old: Any, new: Any) -> bool:
@@ -126,8 +163,11 @@ def changed_numbers(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[tupl
     """(key, baseline, this) of the headline numbers (and cause fractions) that changed."""
     out = [(k, old.get(k), new.get(k)) for k in COMPARED_NUMBERS if _differs(k, old.get(k), new.get(k))]
     old_f, new_f = old.get("fractions") or {}, new.get("fractions") or {}
-    out += [(f"fraction_{k}", old_f.get(k), new_f.get(k)) for k in sorted(set(old_f) | set(new_f))
-            if _differs(k, old_f.get(k), new_f.get(k))]
+    out += [
+        (f"fraction_{k}", old_f.get(k), new_f.get(k))
+        for k in sorted(set(old_f) | set(new_f))
+        if _differs(k, old_f.get(k), new_f.get(k))
+    ]
     return out
 
 
@@ -143,7 +183,9 @@ def compare_scene(current: Path, baseline: Path, scene: str) -> SceneCheck:
     if not names:
         return SceneCheck(scene, (), (), f"no images to compare ({current / 'viewer.json'} missing)")
     checks = tuple(_check_image(current, baseline, name) for name in names)
-    return SceneCheck(scene, checks, tuple(changed_numbers(theirs.get("headline") or {}, mine.get("headline") or {})))
+    return SceneCheck(
+        scene, checks, tuple(changed_numbers(theirs.get("headline") or {}, mine.get("headline") or {}))
+    )
 
 
 def compare_with_baseline(out: Path, baseline: Path, scenes: Sequence[str]) -> BaselineComparison:
@@ -151,4 +193,6 @@ def compare_with_baseline(out: Path, baseline: Path, scenes: Sequence[str]) -> B
     baseline = Path(baseline)
     if not (baseline / "index.json").is_file():
         raise FileNotFoundError(f"--baseline {baseline}: not a report directory (no index.json)")
-    return BaselineComparison(str(baseline), tuple(compare_scene(Path(out) / s, baseline / s, s) for s in scenes))
+    return BaselineComparison(
+        str(baseline), tuple(compare_scene(Path(out) / s, baseline / s, s) for s in scenes)
+    )

@@ -14,10 +14,11 @@ rasterizer's best (lowest error).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol, Sequence
+from typing import Any, Protocol
 
-__all__ = ["TimedPoint", "BudgetPick", "timing_interval", "complexity", "pick_within_budget"]
+__all__ = ["BudgetPick", "TimedPoint", "complexity", "pick_within_budget", "timing_interval"]
 
 _SHADING_RANK = {"flat": 0, "gouraud": 1, "phong": 2}
 _INTEGRATOR_RANK = {"unshadowed": 0, "direct": 1, "gi": 2}
@@ -44,13 +45,15 @@ def timing_interval(point: TimedPoint) -> tuple[float, float]:
 def complexity(point: TimedPoint) -> tuple[float, ...]:
     """Sort key, simpler model first (module docstring)."""
     p = point.params
-    return (0.0 if point.renderer == "rasterizer" else 1.0,
-            float(_SHADING_RANK.get(str(p.get("shading")), 3)),
-            1.0 if p.get("local_viewer") else 0.0,
-            float(p.get("area_light_samples") or 0),
-            float(p.get("tessellation") or 0),
-            float(_INTEGRATOR_RANK.get(str(p.get("integrator")), 3)),
-            float(p.get("spp") or 0))
+    return (
+        0.0 if point.renderer == "rasterizer" else 1.0,
+        float(_SHADING_RANK.get(str(p.get("shading")), 3)),
+        1.0 if p.get("local_viewer") else 0.0,
+        float(p.get("area_light_samples") or 0),
+        float(p.get("tessellation") or 0),
+        float(_INTEGRATOR_RANK.get(str(p.get("integrator")), 3)),
+        float(p.get("spp") or 0),
+    )
 
 
 @dataclass(frozen=True)
@@ -73,33 +76,46 @@ class BudgetPick:
     reason: str
 
     def to_dict(self) -> dict[str, Any]:
-        return {"index": self.index, "fastest": self.fastest, "tied": list(self.tied),
-                "rasterizer_meets": self.rasterizer_meets, "rasterizer_best": self.rasterizer_best,
-                "single_repeat": list(self.single_repeat), "reason": self.reason}
+        return {
+            "index": self.index,
+            "fastest": self.fastest,
+            "tied": list(self.tied),
+            "rasterizer_meets": self.rasterizer_meets,
+            "rasterizer_best": self.rasterizer_best,
+            "single_repeat": list(self.single_repeat),
+            "reason": self.reason,
+        }
 
 
-def pick_within_budget(points: Sequence[TimedPoint], budget: float, labels: Sequence[str] | None = None
-                       ) -> BudgetPick:
+def pick_within_budget(
+    points: Sequence[TimedPoint], budget: float, labels: Sequence[str] | None = None
+) -> BudgetPick:
     """The simplest configuration within ``budget`` whose time is within noise of the fastest's."""
     names = list(labels) if labels is not None else [f"#{i}" for i in range(len(points))]
     ok = [i for i, p in enumerate(points) if p.relmse <= budget]
     rast = [i for i, p in enumerate(points) if p.renderer == "rasterizer"]
     rast_best = min(rast, key=lambda i: (points[i].relmse, i)) if rast else None
     rast_meets = any(points[i].renderer == "rasterizer" for i in ok)
-    single = tuple(i for i, p in enumerate(points) if len(getattr(p.timing, "samples", ()) or ()) < 2
-                   and p.timing is not None)
+    single = tuple(
+        i
+        for i, p in enumerate(points)
+        if len(getattr(p.timing, "samples", ()) or ()) < 2 and p.timing is not None
+    )
     if not ok:
         return BudgetPick(None, None, (), False, rast_best, single, "no configuration meets the budget")
     fastest = min(ok, key=lambda i: (points[i].seconds, points[i].relmse, i))
     f_low, f_high = timing_interval(points[fastest])
-    tied = tuple(i for i in ok if timing_interval(points[i])[0] <= f_high
-                 and timing_interval(points[i])[1] >= f_low)
+    tied = tuple(
+        i for i in ok if timing_interval(points[i])[0] <= f_high and timing_interval(points[i])[1] >= f_low
+    )
     pick = min(tied, key=lambda i: (complexity(points[i]), points[i].seconds, i))
     if pick == fastest:
         reason = f"{names[pick]} is the fastest configuration within the budget"
         if len(tied) > 1:
             reason += " and the simplest of those within timing noise of it"
     else:
-        reason = (f"{names[fastest]} has the lowest median time, but {names[pick]} is within its timing "
-                  "noise (the ranges of their timed repeats overlap) and is the simpler model")
+        reason = (
+            f"{names[fastest]} has the lowest median time, but {names[pick]} is within its timing "
+            "noise (the ranges of their timed repeats overlap) and is the simpler model"
+        )
     return BudgetPick(pick, fastest, tied, rast_meets, rast_best, single, reason + ".")

@@ -11,12 +11,13 @@ misses the target is flagged "reference not converged".
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-__all__ = ["ReferenceNoise", "noise_level", "smallest_error", "reference_noise"]
+__all__ = ["ReferenceNoise", "noise_level", "reference_noise", "smallest_error"]
 
 
 def noise_level(image: np.ndarray, variance_of_mean: np.ndarray, exclude: np.ndarray | None = None) -> float:
@@ -51,20 +52,37 @@ class ReferenceNoise:
     def statement(self) -> str:
         """One sentence for the page."""
         if self.smallest is None:
-            return f"GI reference at {self.spp} spp, noise level relMSE {self.level:.3g} (nothing to compare)."
+            return (
+                f"GI reference at {self.spp} spp, noise level relMSE {self.level:.3g} (nothing to compare)."
+            )
         verdict = "meets" if self.converged else "misses"
-        return (f"GI reference at {self.spp} spp: its noise adds relMSE {self.level:.3g}, which {verdict} the "
-                f"target of {self.fraction:g} x the smallest error this page reports ({self.smallest:.3g}).")
+        return (
+            f"GI reference at {self.spp} spp: its noise adds relMSE {self.level:.3g}, which {verdict} the "
+            f"target of {self.fraction:g} x the smallest error this page reports ({self.smallest:.3g})."
+        )
 
     def to_dict(self) -> dict[str, Any]:
-        return {"spp": self.spp, "level": self.level, "smallest": self.smallest, "fraction": self.fraction,
-                "converged": self.converged, "history": [list(h) for h in self.history],
-                "statement": self.statement()}
+        return {
+            "spp": self.spp,
+            "level": self.level,
+            "smallest": self.smallest,
+            "fraction": self.fraction,
+            "converged": self.converged,
+            "history": [list(h) for h in self.history],
+            "statement": self.statement(),
+        }
 
 
-def reference_noise(spp: int, level: float, smallest: float | None, fraction: float,
-                    history: Sequence[tuple[int, float]]) -> ReferenceNoise:
+def reference_noise(
+    spp: int, level: float, smallest: float | None, fraction: float, history: Sequence[tuple[int, float]]
+) -> ReferenceNoise:
     """The record of a reference at ``spp`` with noise ``level`` against the ``smallest`` error."""
     converged = smallest is None or level <= fraction * smallest
-    return ReferenceNoise(int(spp), float(level), smallest, float(fraction), bool(converged),
-                          tuple((int(s), float(v)) for s, v in history))
+    return ReferenceNoise(
+        int(spp),
+        float(level),
+        smallest,
+        float(fraction),
+        bool(converged),
+        tuple((int(s), float(v)) for s, v in history),
+    )

@@ -9,7 +9,8 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from localillum.projection import to_clip
 from localillum.render import render
 from localillum.scenefile import parse_scene, scene_table
 
-__all__ = ["depth_step", "z_fighting_fraction", "pipeline_stages", "depth_cue_effect"]
+__all__ = ["depth_cue_effect", "depth_step", "pipeline_stages", "z_fighting_fraction"]
 
 
 def _median_seconds(function: Callable[[], Any], repeats: int = 3) -> float:
@@ -44,9 +45,16 @@ def depth_step(depth: float, near: float, far: float) -> float:
 
 
 def _plane(name: str, material: str, centre: np.ndarray, eye: np.ndarray, size: float) -> dict[str, Any]:
-    return {"name": name, "type": "rectangle", "material": material,
-            "transform": [{"scale": [size, size, 1.0]}, {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": 60.0}},
-                          {"look_at": {"origin": [float(v) for v in centre], "target": [float(v) for v in eye]}}]}
+    return {
+        "name": name,
+        "type": "rectangle",
+        "material": material,
+        "transform": [
+            {"scale": [size, size, 1.0]},
+            {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": 60.0}},
+            {"look_at": {"origin": [float(v) for v in centre], "target": [float(v) for v in eye]}},
+        ],
+    }
 
 
 def z_fighting_fraction(scene: Any, settings: Any, depth: float, gap: float) -> float:
@@ -59,10 +67,16 @@ def z_fighting_fraction(scene: Any, settings: Any, depth: float, gap: float) -> 
     camera = scene.camera
     eye = np.asarray(camera_position(camera), np.float64)
     forward = np.asarray(camera.forward, np.float64)
-    table.update(name="z_fighting", description="two parallel squares", lights=[], shapes=[
-        _plane("back", "back", eye + (depth + gap) * forward, eye, 0.3 * depth),
-        _plane("front", "front", eye + depth * forward, eye, 0.3 * depth)],
-        materials={"front": {"k_d": 0.5}, "back": {"k_d": 0.5}})
+    table.update(
+        name="z_fighting",
+        description="two parallel squares",
+        lights=[],
+        shapes=[
+            _plane("back", "back", eye + (depth + gap) * forward, eye, 0.3 * depth),
+            _plane("front", "front", eye + depth * forward, eye, 0.3 * depth),
+        ],
+        materials={"front": {"k_d": 0.5}, "back": {"k_d": 0.5}},
+    )
     table.pop("study", None)
     table.pop("depth_cue", None)
     image = render(parse_scene(table, "z_fighting"), dataclasses.replace(settings, shading="flat"))
@@ -87,37 +101,53 @@ def pipeline_stages(ctx: Any) -> dict[str, Any]:
     off = _median_seconds(lambda: render(scene, settings.replace(culling=False)))
     image = render(scene, settings)
     depths = image.depth[np.isfinite(image.depth)]
-    rows = [["world triangles", int(world.faces.shape[0])],
-            ["back-facing (culled when one-sided)", int(world.faces.shape[0] - kept.sum())],
-            ["culling: frame time saved [ms]", round((off - on) * 1e3, 3)],
-            ["after clipping: triangles", int(clipped.p_clip.shape[0])],
-            ["faces dropped by clipping (outside)", int(kept.sum() - sources.size)],
-            ["faces cut by a clip plane", int(sources.size - untouched)],
-            ["triangles created by cutting", int(counts.sum() - sources.size)]]
+    rows = [
+        ["world triangles", int(world.faces.shape[0])],
+        ["back-facing (culled when one-sided)", int(world.faces.shape[0] - kept.sum())],
+        ["culling: frame time saved [ms]", round((off - on) * 1e3, 3)],
+        ["after clipping: triangles", int(clipped.p_clip.shape[0])],
+        ["faces dropped by clipping (outside)", int(kept.sum() - sources.size)],
+        ["faces cut by a clip plane", int(sources.size - untouched)],
+        ["triangles created by cutting", int(counts.sum() - sources.size)],
+    ]
     near, far = float(camera.near), float(camera.far)
-    headline = (f"{rows[1][1]} of {rows[0][1]} triangles face away; culling saves {rows[2][1]} ms per frame; "
-                f"clipping cuts {rows[5][1]} faces into {rows[6][1]} extra triangles.")
+    headline = (
+        f"{rows[1][1]} of {rows[0][1]} triangles face away; culling saves {rows[2][1]} ms per frame; "
+        f"clipping cuts {rows[5][1]} faces into {rows[6][1]} extra triangles."
+    )
     if depths.size:
         d_near, d_far = float(depths.min()), float(depths.max())
         for label, d in (("nearest", d_near), ("farthest", d_far)):
-            rows.append([f"z-buffer depth step at the {label} visible depth {d:.3g} [scene units]",
-                         depth_step(d, near, far)])
+            rows.append(
+                [
+                    f"z-buffer depth step at the {label} visible depth {d:.3g} [scene units]",
+                    depth_step(d, near, far),
+                ]
+            )
         step = depth_step(d_far, near, far)
         factors = [0.25, 0.5, 1.0, 2.0, 4.0, 16.0]
         fighting = [z_fighting_fraction(scene, settings, d_far, f * step) for f in factors]
         for f, frac in zip(factors, fighting):
             rows.append([f"z-fighting: squares {f:g} depth steps apart at {d_far:.3g}: wrong pixels", frac])
-        headline += (f" The float32 z-buffer resolves {depth_step(d_near, near, far):.2g} at depth {d_near:.3g} "
-                     f"and {step:.2g} at {d_far:.3g} (near {near:g}, far {far:g}); two squares 0.25 steps "
-                     f"apart z-fight on {100 * fighting[0]:.0f}% of their pixels, 16 steps apart on "
-                     f"{100 * fighting[-1]:.0f}%.")
-    return {"name": "pipeline", "title": "The pipeline stages: culling, clipping, z-buffer",
-            "method": ("Counts from the stages themselves (localillum.database, culling, clipping) at the judged "
-                       "settings; culling's saving: median of 3 timed frames with culling on and off (after a "
-                       "warm-up); depth step: one float32 ulp of NDC z mapped back to view depth; z-fighting: "
-                       "two parallel squares at the farthest visible depth, the given number of depth steps "
-                       "apart, rendered by the rasterizer: the fraction of their pixels where the farther wins."),
-            "table": {"columns": ["quantity", "value"], "rows": rows}, "headline": headline}
+        headline += (
+            f" The float32 z-buffer resolves {depth_step(d_near, near, far):.2g} at depth {d_near:.3g} "
+            f"and {step:.2g} at {d_far:.3g} (near {near:g}, far {far:g}); two squares 0.25 steps "
+            f"apart z-fight on {100 * fighting[0]:.0f}% of their pixels, 16 steps apart on "
+            f"{100 * fighting[-1]:.0f}%."
+        )
+    return {
+        "name": "pipeline",
+        "title": "The pipeline stages: culling, clipping, z-buffer",
+        "method": (
+            "Counts from the stages themselves (localillum.database, culling, clipping) at the judged "
+            "settings; culling's saving: median of 3 timed frames with culling on and off (after a "
+            "warm-up); depth step: one float32 ulp of NDC z mapped back to view depth; z-fighting: "
+            "two parallel squares at the farthest visible depth, the given number of depth steps "
+            "apart, rendered by the rasterizer: the fraction of their pixels where the farther wins."
+        ),
+        "table": {"columns": ["quantity", "value"], "rows": rows},
+        "headline": headline,
+    }
 
 
 def depth_cue_effect(ctx: Any) -> dict[str, Any]:
@@ -135,17 +165,31 @@ def depth_cue_effect(ctx: Any) -> dict[str, Any]:
     depth = np.linspace(0.5 * cue.front, cue.back + 0.5 * (cue.back - cue.front), 9)
     s0 = depth_cue(np.ones((depth.size, 3)), depth, dataclasses.replace(cue, colour=np.zeros(3)))[:, 0]
     difference = np.abs(cued.radiance.astype(np.float64) - uncued.radiance)[covered]
-    figure = ctx.figure("depth_cue_s0", [float(d) for d in depth], {"s0": [float(v) for v in s0]},
-                        xlabel="view depth [scene units]", ylabel="s0", title="depth cueing weight s0")
+    figure = ctx.figure(
+        "depth_cue_s0",
+        [float(d) for d in depth],
+        {"s0": [float(v) for v in s0]},
+        xlabel="view depth [scene units]",
+        ylabel="s0",
+        title="depth cueing weight s0",
+    )
     rows = [[f"{d:.3g}", float(v)] for d, v in zip(depth, s0)]
     mean_cued = float(cued.radiance[covered].mean()) if covered.any() else 0.0
     mean_uncued = float(uncued.radiance[covered].mean()) if covered.any() else 0.0
-    return {"name": "depth_cue", "title": "Depth cueing: s0 against depth, cued vs uncued",
-            "method": ("I' = s0 I + (1 - s0) I_b with s0 linear in view depth between front and back "
-                       "(localillum.illumination.depth_cue); the judged image rendered with and without the "
-                       "scene's [depth_cue]. Mitsuba has no depth cueing: against the reference the effect is "
-                       "the gap's mapping-residual step."),
-            "figure": figure, "table": {"columns": ["view depth", "s0"], "rows": rows},
-            "headline": (f"Depth cueing changes the covered pixels by {float(difference.mean()):.3g} on average "
-                         f"(max {float(difference.max()) if difference.size else 0.0:.3g}); mean radiance "
-                         f"{mean_uncued:.3g} uncued, {mean_cued:.3g} cued.")}
+    return {
+        "name": "depth_cue",
+        "title": "Depth cueing: s0 against depth, cued vs uncued",
+        "method": (
+            "I' = s0 I + (1 - s0) I_b with s0 linear in view depth between front and back "
+            "(localillum.illumination.depth_cue); the judged image rendered with and without the "
+            "scene's [depth_cue]. Mitsuba has no depth cueing: against the reference the effect is "
+            "the gap's mapping-residual step."
+        ),
+        "figure": figure,
+        "table": {"columns": ["view depth", "s0"], "rows": rows},
+        "headline": (
+            f"Depth cueing changes the covered pixels by {float(difference.mean()):.3g} on average "
+            f"(max {float(difference.max()) if difference.size else 0.0:.3g}); mean radiance "
+            f"{mean_uncued:.3g} uncued, {mean_cued:.3g} cued."
+        ),
+    }

@@ -10,10 +10,11 @@ small ("the model suffices") or to be the main error ("the artefact is there").
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
-__all__ = ["Topic", "TOPICS", "topic_of", "verdict"]
+__all__ = ["TOPICS", "Topic", "topic_of", "verdict"]
 
 
 @dataclass(frozen=True)
@@ -35,57 +36,125 @@ class Topic:
 
 
 TOPICS: tuple[Topic, ...] = (
-    Topic("models", "Illumination models: local vs global",
-          "Local Illumination Models (first order) ... Empiric Models (feasible) ... Physical Models (possible, "
-          "but expensive) ... Globale Illumination Models (second order)",
-          "The gap of the local model to full global illumination, split into its causes.",
-          ("cornell_box",), (), "indirect", "main"),
-    Topic("reflection", "Reflection properties and the BRDF",
-          "Perfect Specular ... Imperfect Specular ... Diffuse",
-          "The classic specular lobe against Mitsuba's physical BRDF (the BRDF cause).",
-          ("physical_highlights",), (), "brdf", "small"),
-    Topic("ambient", "Ambient light",
-          "Trivial Illumination Model: [I = I_a k_a] ... Multiple reflections on surfaces in the scene",
-          "How much of the missing interreflection a constant ambient term recovers.",
-          ("ambient_only",), (), "indirect", "main"),
-    Topic("lambert", "Lambertian illumination model",
-          "Directional lightsource(s) added ... Diffuse reflection: independent from the camera position",
-          "The Lambert model against the physical diffuse BRDF: only interpolation and light transport differ.",
-          ("lambert_sphere", "lights_directional"), (), "brdf", "small"),
-    Topic("attenuation", "Intensity attenuation",
-          "Intensity contribution ... [f_att = 1/d_L^2] ... Alternative representation ... "
-          "[f_att = min(1/(c1 + c2 d_L + c3 d_L^2), 1)]",
-          "Physical and empirical attenuation against Mitsuba's 1/d^2 (the mapping cause holds the difference).",
-          (), ("attenuation",), "mapping", "small"),
-    Topic("depth_cue", "Depth cueing",
-          "Distant objects appear darker ... Linear interpolation ... [I' = s0 I_f + (1 - s0) I_b]",
-          "Depth cueing has no physical counterpart: its effect is the mapping cause.",
-          ("depth_cueing",), (), "mapping", "main"),
-    Topic("shading", "Shading models: flat, Gouraud, Phong",
-          "Flat-Shading ... drawbacks: Mach-bands, causing nonrealistic appearance ... "
-          "Better ones: Gouraud-, Phong-Shading",
-          "The judged shading mode's interpolation error and its refinement curve.",
-          ("shading_lowpoly",), (), "interpolation", "main"),
-    Topic("phong", "Phong illumination model",
-          "Adding specular reflection (depends on camera position) ... [k_s (R . V)^n]",
-          "Highlights of the Phong model under Gouraud and Phong shading.",
-          ("phong_highlights",), (), "interpolation", "main"),
-    Topic("interpolation", "Interpolation problems",
-          "Polygon-Silhouette ... Interpolations artefacts from the given scanline - direction ... "
-          "Orientation dependent ... Perspective dependent ... Not representative vertex no. ... "
-          "Hint: refine the triangulation (more complex model)",
-          "Silhouettes, orientation, perspective and bad normals; the interpolation cause and refinement.",
-          (), ("interpolation_",), "interpolation", "main"),
-    Topic("pipeline", "Rendering a polygonal scene",
-          "Extract polygons from the database ... Transform to WC and VRC ... Backface culling and "
-          "visibility ... Clip against the visible volume ... Projection of clipped polygons ... Rasterize ... "
-          "Depth and visibility, (z-buffer) ... Shading (constant, Gouraud, Phong...)",
-          "A heavy scene through every stage (stage timings on its page).",
-          ("heavy",), (), "interpolation", "small"),
-    Topic("lights", "Definition of light sources",
-          "4 abstract lightsources - ambient, directional, point, flood ... flood: powers of cosine (Phong)",
-          "Point, spot (Warn), area and coloured lights against their Mitsuba counterparts.",
-          (), ("lights_",), "mapping", "small"),
+    Topic(
+        "models",
+        "Illumination models: local vs global",
+        "Local Illumination Models (first order) ... Empiric Models (feasible) ... "
+        "Physical Models (possible, "
+        "but expensive) ... Globale Illumination Models (second order)",
+        "The gap of the local model to full global illumination, split into its causes.",
+        ("cornell_box",),
+        (),
+        "indirect",
+        "main",
+    ),
+    Topic(
+        "reflection",
+        "Reflection properties and the BRDF",
+        "Perfect Specular ... Imperfect Specular ... Diffuse",
+        "The classic specular lobe against Mitsuba's physical BRDF (the BRDF cause).",
+        ("physical_highlights",),
+        (),
+        "brdf",
+        "small",
+    ),
+    Topic(
+        "ambient",
+        "Ambient light",
+        "Trivial Illumination Model: [I = I_a k_a] ... Multiple reflections on surfaces in the scene",
+        "How much of the missing interreflection a constant ambient term recovers.",
+        ("ambient_only",),
+        (),
+        "indirect",
+        "main",
+    ),
+    Topic(
+        "lambert",
+        "Lambertian illumination model",
+        "Directional lightsource(s) added ... Diffuse reflection: independent from the camera position",
+        "The Lambert model against the physical diffuse BRDF: only interpolation and light transport differ.",
+        ("lambert_sphere", "lights_directional"),
+        (),
+        "brdf",
+        "small",
+    ),
+    Topic(
+        "attenuation",
+        "Intensity attenuation",
+        "Intensity contribution ... [f_att = 1/d_L^2] ... Alternative representation ... "
+        "[f_att = min(1/(c1 + c2 d_L + c3 d_L^2), 1)]",
+        "Physical and empirical attenuation against Mitsuba's 1/d^2 "
+        "(the mapping cause holds the difference).",
+        (),
+        ("attenuation",),
+        "mapping",
+        "small",
+    ),
+    Topic(
+        "depth_cue",
+        "Depth cueing",
+        "Distant objects appear darker ... Linear interpolation ... [I' = s0 I_f + (1 - s0) I_b]",
+        "Depth cueing has no physical counterpart: its effect is the mapping cause.",
+        ("depth_cueing",),
+        (),
+        "mapping",
+        "main",
+    ),
+    Topic(
+        "shading",
+        "Shading models: flat, Gouraud, Phong",
+        "Flat-Shading ... drawbacks: Mach-bands, causing nonrealistic appearance ... "
+        "Better ones: Gouraud-, Phong-Shading",
+        "The judged shading mode's interpolation error and its refinement curve.",
+        ("shading_lowpoly",),
+        (),
+        "interpolation",
+        "main",
+    ),
+    Topic(
+        "phong",
+        "Phong illumination model",
+        "Adding specular reflection (depends on camera position) ... [k_s (R . V)^n]",
+        "Highlights of the Phong model under Gouraud and Phong shading.",
+        ("phong_highlights",),
+        (),
+        "interpolation",
+        "main",
+    ),
+    Topic(
+        "interpolation",
+        "Interpolation problems",
+        "Polygon-Silhouette ... Interpolations artefacts from the given scanline - direction ... "
+        "Orientation dependent ... Perspective dependent ... Not representative vertex no. ... "
+        "Hint: refine the triangulation (more complex model)",
+        "Silhouettes, orientation, perspective and bad normals; the interpolation cause and refinement.",
+        (),
+        ("interpolation_",),
+        "interpolation",
+        "main",
+    ),
+    Topic(
+        "pipeline",
+        "Rendering a polygonal scene",
+        "Extract polygons from the database ... Transform to WC and VRC ... Backface culling and "
+        "visibility ... Clip against the visible volume ... Projection of clipped polygons ... Rasterize ... "
+        "Depth and visibility, (z-buffer) ... Shading (constant, Gouraud, Phong...)",
+        "A heavy scene through every stage (stage timings on its page).",
+        ("heavy",),
+        (),
+        "interpolation",
+        "small",
+    ),
+    Topic(
+        "lights",
+        "Definition of light sources",
+        "4 abstract lightsources - ambient, directional, point, flood ... flood: powers of cosine (Phong)",
+        "Point, spot (Warn), area and coloured lights against their Mitsuba counterparts.",
+        (),
+        ("lights_",),
+        "mapping",
+        "small",
+    ),
 )
 
 
@@ -108,9 +177,13 @@ def verdict(topic: Topic, headline: Mapping[str, Any]) -> tuple[bool | None, str
     if topic.expect == "small":
         part = share * total
         ok = part <= budget
-        return ok, (f"the {topic.cause} cause adds relMSE {part:.3g} "
-                    f"({100 * share:.1f}% of {total:.3g}), {'within' if ok else 'above'} the budget {budget:g}")
+        return ok, (
+            f"the {topic.cause} cause adds relMSE {part:.3g} "
+            f"({100 * share:.1f}% of {total:.3g}), {'within' if ok else 'above'} the budget {budget:g}"
+        )
     largest = max(fractions, key=lambda k: fractions[k])
     ok = largest == topic.cause
-    return ok, (f"the {topic.cause} cause is {100 * share:.1f}% of the error"
-                + ("" if ok else f"; the largest is {largest} ({100 * fractions[largest]:.1f}%)"))
+    return ok, (
+        f"the {topic.cause} cause is {100 * share:.1f}% of the error"
+        + ("" if ok else f"; the largest is {largest} ({100 * fractions[largest]:.1f}%)")
+    )

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import base64
 import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from localillum.imageio import write_exr
 
 from .results import write_json, write_text
 
-__all__ = ["ViewerImage", "write_viewer_files", "values_script", "VIEWER_MANIFEST"]
+__all__ = ["VIEWER_MANIFEST", "ViewerImage", "values_script", "write_viewer_files"]
 
 #: The manifest of a scene's viewer images (in the scene's folder).
 VIEWER_MANIFEST = "viewer.json"
@@ -51,11 +51,15 @@ def values_script(name: str, rgb: np.ndarray) -> str:
     data = np.ascontiguousarray(np.asarray(rgb, dtype="<f4"))
     height, width = data.shape[:2]
     encoded = base64.b64encode(data.tobytes()).decode("ascii")
-    return f"LocalillumViewer.register({json.dumps(name)}, {width}, {height}, \"{encoded}\");\n"
+    return f'LocalillumViewer.register({json.dumps(name)}, {width}, {height}, "{encoded}");\n'
 
 
-def write_viewer_files(scene_dir: Path, images: Sequence[tuple[str, str, str, np.ndarray]],
-                       truth: np.ndarray, variances: Mapping[str, np.ndarray | None]) -> list[ViewerImage]:
+def write_viewer_files(
+    scene_dir: Path,
+    images: Sequence[tuple[str, str, str, np.ndarray]],
+    truth: np.ndarray,
+    variances: Mapping[str, np.ndarray | None],
+) -> list[ViewerImage]:
     """Write each image's EXR, error EXR (image minus ``truth``), variance EXR and values script.
 
     images: (name, label, png file, (H, W, 3) linear radiance); truth: (H, W, 3) the GI reference;
@@ -75,8 +79,11 @@ def write_viewer_files(scene_dir: Path, images: Sequence[tuple[str, str, str, np
         variance = None
         if variances.get(name) is not None:
             variance = f"var_{name}.exr"
-            write_exr(scene_dir / variance, {"RGB": np.asarray(variances[name], np.float32)},
-                      {"image": name, "quantity": "variance of the mean"})
+            write_exr(
+                scene_dir / variance,
+                {"RGB": np.asarray(variances[name], np.float32)},
+                {"image": name, "quantity": "variance of the mean"},
+            )
         values = f"img_{name}.values.js"
         write_text(scene_dir / values, values_script(name, rgb32))
         entries.append(ViewerImage(name, label, png, exr, values, error, variance))

@@ -13,11 +13,12 @@ mean(w e_k^2), as a share of their sum (always in [0, 100 %]).
 from __future__ import annotations
 
 import html
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from .markup import fmt, html_table, pct
 
-__all__ = ["NOISE_FACTOR", "alone_shares", "is_noise", "share_cell", "cause_notes"]
+__all__ = ["NOISE_FACTOR", "alone_shares", "cause_notes", "is_noise", "share_cell"]
 
 #: A cause whose stand-alone relMSE is at most this multiple of its expected Monte Carlo part is
 #: indistinguishable from the references' noise: its share is shown as "noise".
@@ -43,7 +44,9 @@ def is_noise(step: JsonMap) -> bool:
 def share_cell(step: JsonMap) -> str:
     """The fraction column of a cause: the percentage, or "noise (x %)" where it is noise."""
     if is_noise(step):
-        return f"<span class=\"noise\" title=\"below the references' noise\">noise ({pct(step['fraction'])})</span>"
+        return (
+            f'<span class="noise" title="below the references\' noise">noise ({pct(step["fraction"])})</span>'
+        )
     return pct(step.get("fraction"))
 
 
@@ -55,24 +58,32 @@ def cause_notes(gap: JsonMap) -> str:
     if outside:
         names = ", ".join(f"{html.escape(s['label'])} {pct(s['fraction'])}" for s in outside)
         parts.append(
-            f"<p class=\"note caveat\"><b>Shares outside 0&ndash;100 %</b> ({names}): c_k = mean(w e_k e) "
+            f'<p class="note caveat"><b>Shares outside 0&ndash;100 %</b> ({names}): c_k = mean(w e_k e) '
             "is the part of the total error along e_k. A cause whose difference points against the total "
             "error (it cancels part of another cause's error, e.g. shadows darkening what missing "
             "indirect light already left too dark) gets a negative share, and the others then add up to "
             "more than 100 %. The split also depends on the order of the chain, since each cause is "
-            "measured with the causes before it removed; the table below does not.</p>")
+            "measured with the causes before it removed; the table below does not.</p>"
+        )
     noise = [s for s in steps if is_noise(s)]
     if noise:
-        parts.append("<p class=\"note caveat\"><b>Noise, not causes:</b> " + ", ".join(
-            html.escape(s["label"]) for s in noise) + f": stand-alone relMSE within {NOISE_FACTOR:g}&times; of "
-            "the references' expected Monte Carlo part; these shares are not resolved at this sample count.</p>")
+        parts.append(
+            '<p class="note caveat"><b>Noise, not causes:</b> '
+            + ", ".join(html.escape(s["label"]) for s in noise)
+            + f": stand-alone relMSE within {NOISE_FACTOR:g}&times; of "
+            "the references' expected Monte Carlo part; these shares are not resolved at this "
+            "sample count.</p>"
+        )
     alone = alone_shares([s.get("standalone_relmse") or 0.0 for s in steps])
-    rows = [[html.escape(s["label"]), fmt(s.get("standalone_relmse")), pct(a),
-             "noise" if is_noise(s) else ""] for s, a in zip(steps, alone)]
-    parts.append("<h3>Each cause alone (order-independent)</h3><p class=\"note\">Stand-alone relMSE "
-                 "mean(w e_k&sup2;) of each step, and its share of their sum (in 0&ndash;100 %, no cross "
-                 "terms). The chain's c_k is the Shapley value of its own differences e_k; a Shapley "
-                 "average over chain orders would need images of every subset of causes, which are not "
-                 "rendered.</p>"
-                 + html_table(["cause", "stand-alone relMSE", "share alone", ""], rows))
+    rows = [
+        [html.escape(s["label"]), fmt(s.get("standalone_relmse")), pct(a), "noise" if is_noise(s) else ""]
+        for s, a in zip(steps, alone)
+    ]
+    parts.append(
+        '<h3>Each cause alone (order-independent)</h3><p class="note">Stand-alone relMSE '
+        "mean(w e_k&sup2;) of each step, and its share of their sum (in 0&ndash;100 %, no cross "
+        "terms). The chain's c_k is the Shapley value of its own differences e_k; a Shapley "
+        "average over chain orders would need images of every subset of causes, which are not "
+        "rendered.</p>" + html_table(["cause", "stand-alone relMSE", "share alone", ""], rows)
+    )
     return "".join(parts)

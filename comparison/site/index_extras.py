@@ -4,7 +4,7 @@ claim and whether it holds), the cross-scene summary chart, and the regression c
 from __future__ import annotations
 
 import html
-from typing import Sequence
+from collections.abc import Sequence
 
 from ..baseline import BaselineComparison, SceneCheck
 from ..report_results import IndexRow, SceneResult
@@ -12,13 +12,28 @@ from ..topics import TOPICS, topic_of, verdict
 from .markup import fmt, pct
 from .summary_chart import summary_chart
 
-__all__ = ["ambient_cell", "topics_section", "summary_section", "baseline_cell", "baseline_summary", "mark_changed",
-           "INDEX_CELL_OF"]
+__all__ = [
+    "INDEX_CELL_OF",
+    "ambient_cell",
+    "baseline_cell",
+    "baseline_summary",
+    "mark_changed",
+    "summary_section",
+    "topics_section",
+]
 
 #: Column of the index table that shows each compared headline number (comparison.baseline).
-INDEX_CELL_OF = {"total_relmse": 3, "fraction_interpolation": 4, "fraction_brdf": 5, "fraction_mapping": 6,
-                 "fraction_shadows": 7, "fraction_indirect": 8, "ambient_recovered": 9, "pick": 11,
-                 "crossover_relmse": 12}
+INDEX_CELL_OF = {
+    "total_relmse": 3,
+    "fraction_interpolation": 4,
+    "fraction_brdf": 5,
+    "fraction_mapping": 6,
+    "fraction_shadows": 7,
+    "fraction_indirect": 8,
+    "ambient_recovered": 9,
+    "pick": 11,
+    "crossover_relmse": 12,
+}
 
 
 def _holds(result: SceneResult) -> str:
@@ -26,8 +41,11 @@ def _holds(result: SceneResult) -> str:
     if topic is None or result.findings is None:
         return ""
     ok, why = verdict(topic, result.findings.headline.to_json())
-    word = {True: "<span class=\"ok\">holds</span>", False: "<span class=\"failed\">does not hold</span>",
-            None: "not measured"}[ok]
+    word = {
+        True: '<span class="ok">holds</span>',
+        False: '<span class="failed">does not hold</span>',
+        None: "not measured",
+    }[ok]
     return f"{word}: {html.escape(why)}"
 
 
@@ -40,16 +58,26 @@ def topics_section(results: Sequence[SceneResult]) -> str:
         if not members:
             continue
         placed.update(r.scene for r in members)
-        failed = "<span class=\"failed\">FAILED</span>"
-        items = "".join(f"<li><a href=\"{html.escape(r.scene)}/index.html\">{html.escape(r.scene)}</a> "
-                        f"&mdash; {_holds(r) if r.ok else failed}</li>" for r in members)
-        parts.append(f"<h3 id=\"topic-{topic.key}\">{html.escape(topic.title)}</h3>"
-                     f"<p class=\"note\">&ldquo;{html.escape(topic.claim)}&rdquo;</p><ul>{items}</ul>")
+        failed = '<span class="failed">FAILED</span>'
+        items = "".join(
+            f'<li><a href="{html.escape(r.scene)}/index.html">{html.escape(r.scene)}</a> '
+            f"&mdash; {_holds(r) if r.ok else failed}</li>"
+            for r in members
+        )
+        parts.append(
+            f'<h3 id="topic-{topic.key}">{html.escape(topic.title)}</h3>'
+            f'<p class="note">&ldquo;{html.escape(topic.claim)}&rdquo;</p><ul>{items}</ul>'
+        )
     rest = [r for r in results if r.scene not in placed]
     if rest:
-        parts.append("<h3>Other scenes</h3><ul>" + "".join(
-            f"<li><a href=\"{html.escape(r.scene)}/index.html\">{html.escape(r.scene)}</a></li>" for r in rest)
-            + "</ul>")
+        parts.append(
+            "<h3>Other scenes</h3><ul>"
+            + "".join(
+                f'<li><a href="{html.escape(r.scene)}/index.html">{html.escape(r.scene)}</a></li>'
+                for r in rest
+            )
+            + "</ul>"
+        )
     return "".join(parts)
 
 
@@ -62,9 +90,11 @@ def summary_section(results: Sequence[SceneResult], rows: Sequence[IndexRow]) ->
     chart = summary_chart([dict(row.values) for row in rows], seconds)
     if not chart:
         return ""
-    return ("<h2>Across scenes</h2><p class=\"note\">Left: the rasterizer's best relMSE (green: within the "
-            "budget, red: not) against the budget. Right: the budget pick's time against the time the GI "
-            "reference needs to reach the rasterizer's best error.</p>" + chart)
+    return (
+        '<h2>Across scenes</h2><p class="note">Left: the rasterizer\'s best relMSE (green: within the '
+        "budget, red: not) against the budget. Right: the budget pick's time against the time the GI "
+        "reference needs to reach the rasterizer's best error.</p>" + chart
+    )
 
 
 def baseline_cell(check: SceneCheck | None) -> str:
@@ -72,10 +102,10 @@ def baseline_cell(check: SceneCheck | None) -> str:
     if check is None:
         return "&ndash;"
     if check.passed:
-        return f"<span class=\"ok\">pass</span> ({len(check.images)} images)"
+        return f'<span class="ok">pass</span> ({len(check.images)} images)'
     failed = [i.image for i in check.images if not i.passed]
     why = check.problem or "z-test failed: " + ", ".join(failed)
-    return f"<span class=\"failed\">FAIL</span> {html.escape(why)}"
+    return f'<span class="failed">FAIL</span> {html.escape(why)}'
 
 
 def mark_changed(cells: list[str], check: SceneCheck | None) -> list[str]:
@@ -86,20 +116,25 @@ def mark_changed(cells: list[str], check: SceneCheck | None) -> list[str]:
     for key, old, _ in check.changed:
         column = INDEX_CELL_OF.get(key)
         if column is not None:
-            out[column] = f"<span class=\"changed\" title=\"baseline: {html.escape(fmt(old))}\">{out[column]}</span>"
+            out[column] = (
+                f'<span class="changed" title="baseline: {html.escape(fmt(old))}">{out[column]}</span>'
+            )
     return out
 
 
 def baseline_summary(baseline: BaselineComparison) -> str:
     """The regression verdict above the table."""
     failed = [s.scene for s in baseline.scenes if not s.passed]
-    verdict_html = ("<span class=\"ok\">every scene passes</span>" if not failed else
-                    f"<span class=\"failed\">{len(failed)} scene(s) fail</span>: " + html.escape(", ".join(failed)))
-    return (f"<h2>Regression against <code>{html.escape(baseline.baseline)}</code></h2><p>{verdict_html} "
-            "(z-test of every image against the baseline's, both variances; failures first, changed "
-            "numbers highlighted; <a href=\"baseline.json\">baseline.json</a>).</p>")
-
-
+    verdict_html = (
+        '<span class="ok">every scene passes</span>'
+        if not failed
+        else f'<span class="failed">{len(failed)} scene(s) fail</span>: ' + html.escape(", ".join(failed))
+    )
+    return (
+        f"<h2>Regression against <code>{html.escape(baseline.baseline)}</code></h2><p>{verdict_html} "
+        "(z-test of every image against the baseline's, both variances; failures first, changed "
+        'numbers highlighted; <a href="baseline.json">baseline.json</a>).</p>'
+    )
 
 
 def ambient_cell(result: SceneResult) -> str:

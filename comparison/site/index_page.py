@@ -22,7 +22,8 @@ from .markup import (
 )
 from .viewer_block import viewer_script
 from .guide_page import GUIDE_PAGE, write_guide
-from .index_extras import ambient_cell, baseline_cell, baseline_summary, mark_changed, summary_section, topics_section
+from .index_extras import (ambient_cell, baseline_cell, baseline_summary, mark_changed, summary_section,
+                           topics_section)
 from ..baseline import BaselineComparison
 from .stability_page import STABILITY_COLUMNS, stability_rows, stability_summary
 
@@ -159,7 +160,8 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
     table = html_table(["scene", "status", "empirical | GI", "relMSE total", "interp.", "BRDF", "mapping",
                     "shadows", "indirect", "ambient recovers", "budget", "cheapest within budget",
                     "crossover relMSE", "s"] + (["baseline"] if baseline is not None else []),
-                       table_rows, classes, left=3).replace("<table>", "<table class=\"sortable\" id=\"scenes\">", 1)
+                       table_rows, classes, left=3)
+    table = table.replace("<table>", "<table class=\"sortable\" id=\"scenes\">", 1)
     table = ("<input class=\"filter\" data-table=\"scenes\" placeholder=\"filter scenes\"> "
              "<span class=\"note\">click a column header to sort</span>" + table)
     if baseline is not None:

@@ -87,7 +87,8 @@ def _gap_section(result: dict) -> str:
             + "<h3>The ambient term</h3><p class=\"note\">Best grey ambient I_a &ge; 0 for I_a k_a added "
             "to the base image, least squares in the relMSE weights against the GI reference, and the "
             "error that remains with it. The fit sees the reference itself: it is the best any constant "
-            "ambient term could do (an oracle), not a value a renderer could choose without one.</p>" + ambient)
+            "ambient term could do (an oracle), not a value a renderer could choose without one.</p>"
+            + ambient)
 
 
 def _sweep_section(result: dict) -> str:
@@ -106,7 +107,8 @@ def _sweep_section(result: dict) -> str:
                          *[fmt(p["metrics"].get(m)) for m in metric_names],
                          "yes" if p["relmse"] <= sweep["budget"] else "", "yes" if i in front else ""])
             classes.append("pick" if i == sweep["pick"] else ("front" if i in front else ""))
-        return html_table(["configuration", "renderer", "median ms", "repeats range ms", "relMSE", *metric_names,
+        return html_table(["configuration", "renderer", "median ms", "repeats range ms", "relMSE",
+                           *metric_names,
                        "in budget", "Pareto"], rows, classes, left=2)
 
     shown = [i for i in order if i in front or i == sweep["pick"]]
@@ -236,7 +238,8 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
     if noise:
         css = "note" if noise.get("converged") else "failed"
         flag = "" if noise.get("converged") else "<b>Reference not converged.</b> "
-        head.append(f"<p class=\"{css}\" id=\"reference-noise\">{flag}{html.escape(str(noise.get('statement')))}</p>")
+        statement = html.escape(str(noise.get("statement")))
+        head.append(f"<p class=\"{css}\" id=\"reference-noise\">{flag}{statement}</p>")
     if result.get("status") != "ok":
         body = "".join(head) + (f"<p class=\"failed\">FAILED: {html.escape(str(result.get('error')))}</p>"
                                 f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"

@@ -8,12 +8,19 @@ Each function reads a scene's results as stored in its ``results.json`` and retu
 from __future__ import annotations
 
 import html
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from .markup import fmt, fmt_seconds
 
-__all__ = ["different_model_items", "budget_notes", "timing_notes", "refinement_notes", "interval_cell",
-           "non_monotone_levels"]
+__all__ = [
+    "budget_notes",
+    "different_model_items",
+    "interval_cell",
+    "non_monotone_levels",
+    "refinement_notes",
+    "timing_notes",
+]
 
 JsonMap = Mapping[str, Any]
 
@@ -44,16 +51,21 @@ def budget_notes(result: JsonMap) -> str:
         parts.append(html.escape(detail["reason"]))
     best = detail.get("rasterizer_best")
     if detail and not detail.get("rasterizer_meets") and best is not None:
-        parts.append(f"<b>No rasterizer configuration meets the budget</b>: its best, "
-                     f"{html.escape(points[best]['label'])}, reaches relMSE {fmt(points[best]['relmse'])} "
-                     f"against the budget {fmt(sweep['budget'])}.")
+        parts.append(
+            f"<b>No rasterizer configuration meets the budget</b>: its best, "
+            f"{html.escape(points[best]['label'])}, reaches relMSE {fmt(points[best]['relmse'])} "
+            f"against the budget {fmt(sweep['budget'])}."
+        )
     missing = different_model_items(result)
     if missing:
-        parts.append("<b>Not comparable:</b> Mitsuba renders a different model here (not represented: "
-                     + html.escape(", ".join(missing)) + "), and its errors are measured against its own "
-                     "converged image; a reference rung &ldquo;within budget&rdquo; reproduces the physical "
-                     "model, not this page's empirical one.")
-    return "".join(f"<p class=\"note caveat\">{p}</p>" for p in parts)
+        parts.append(
+            "<b>Not comparable:</b> Mitsuba renders a different model here (not represented: "
+            + html.escape(", ".join(missing))
+            + "), and its errors are measured against its own "
+            "converged image; a reference rung &ldquo;within budget&rdquo; reproduces the physical "
+            "model, not this page's empirical one."
+        )
+    return "".join(f'<p class="note caveat">{p}</p>' for p in parts)
 
 
 def timing_notes(result: JsonMap) -> str:
@@ -62,24 +74,33 @@ def timing_notes(result: JsonMap) -> str:
     single = [p["label"] for p in points if len((p.get("timing") or {}).get("samples") or []) == 1]
     parts = []
     if single:
-        parts.append(f"{len(single)} configuration(s) were timed once (slower than the per-point timing "
-                     "budget allows repeats): their time has no noise estimate (" +
-                     html.escape(", ".join(single[:6])) + ("&hellip;" if len(single) > 6 else "") + ").")
+        parts.append(
+            f"{len(single)} configuration(s) were timed once (slower than the per-point timing "
+            "budget allows repeats): their time has no noise estimate ("
+            + html.escape(", ".join(single[:6]))
+            + ("&hellip;" if len(single) > 6 else "")
+            + ")."
+        )
     for integrator in ("direct", "gi"):
-        rungs = sorted((p for p in points if p.get("params", {}).get("integrator") == integrator),
-                       key=lambda p: p["params"].get("spp", 0))
+        rungs = sorted(
+            (p for p in points if p.get("params", {}).get("integrator") == integrator),
+            key=lambda p: p["params"].get("spp", 0),
+        )
         for low, high in zip(rungs, rungs[1:]):
             if high["seconds"] < low["seconds"]:
-                parts.append(f"Timing not monotone in spp: {html.escape(high['label'])} "
-                             f"({fmt_seconds(high['seconds'])}) is faster than {html.escape(low['label'])} "
-                             f"({fmt_seconds(low['seconds'])}): at these sizes Mitsuba's fixed cost "
-                             "(scene construction, kernel compilation) and the machine's load dominate; "
-                             "compare the ranges of the repeats, not the medians.")
-    return "".join(f"<p class=\"note caveat\">{p}</p>" for p in parts)
+                parts.append(
+                    f"Timing not monotone in spp: {html.escape(high['label'])} "
+                    f"({fmt_seconds(high['seconds'])}) is faster than {html.escape(low['label'])} "
+                    f"({fmt_seconds(low['seconds'])}): at these sizes Mitsuba's fixed cost "
+                    "(scene construction, kernel compilation) and the machine's load dominate; "
+                    "compare the ranges of the repeats, not the medians."
+                )
+    return "".join(f'<p class="note caveat">{p}</p>' for p in parts)
 
 
-def non_monotone_levels(levels: Sequence[float], errors: Sequence[float], tolerance: float = 0.05
-                        ) -> list[tuple[float, float, float, float]]:
+def non_monotone_levels(
+    levels: Sequence[float], errors: Sequence[float], tolerance: float = 0.05
+) -> list[tuple[float, float, float, float]]:
     """(coarser level, its error, finer level, its error) wherever refining raises the error by more
     than ``tolerance`` (relative)."""
     pairs = sorted(zip(levels, errors))
@@ -97,14 +118,17 @@ def refinement_notes(result: JsonMap) -> str:
             groups.setdefault(repr(sorted(rest.items())), []).append(p)
     bad: list[tuple[float, float, float, float]] = []
     for group in groups.values():
-        bad = bad or non_monotone_levels([p["params"]["tessellation"] for p in group],
-                                         [p["relmse"] for p in group])
+        bad = bad or non_monotone_levels(
+            [p["params"]["tessellation"] for p in group], [p["relmse"] for p in group]
+        )
     if not bad:
         return ""
     steps = "; ".join(f"t{a:g} {fmt(ea)} &rarr; t{b:g} {fmt(eb)}" for a, ea, b, eb in bad)
-    return (f"<p class=\"note caveat\"><b>Refining does not always help here</b> ({html.escape(str(shading))} "
-            f"shading: {steps}). With vertex-sampled lighting the error depends on where the vertices land, "
-            "not only on how many there are: a vertex that happens to sit under a highlight or close to a "
-            "point light samples its peak and the interpolation spreads that peak over the neighbouring "
-            "triangles, so a finer mesh can be worse until the triangles are small against the feature. "
-            "Read the refinement curve, not one level.</p>")
+    return (
+        f'<p class="note caveat"><b>Refining does not always help here</b> ({html.escape(str(shading))} '
+        f"shading: {steps}). With vertex-sampled lighting the error depends on where the vertices land, "
+        "not only on how many there are: a vertex that happens to sit under a highlight or close to a "
+        "point light samples its peak and the interpolation spreads that peak over the neighbouring "
+        "triangles, so a finer mesh can be worse until the triangles are small against the feature. "
+        "Read the refinement curve, not one level.</p>"
+    )

@@ -60,7 +60,10 @@
     selA.addEventListener("change", function () { self.a = self.names.indexOf(selA.value); self.draw(); });
     selB.addEventListener("change", function () { self.b = self.names.indexOf(selB.value); self.draw(); });
     var split = this.q("input.split");
-    split.addEventListener("input", function () { self.split = parseFloat(split.value) / 1000; self.draw(); });
+    split.addEventListener("input", function () {
+      self.split = parseFloat(split.value) / 1000;
+      self.draw();
+    });
     var exposure = this.q("input.exposure");
     exposure.value = String(this.exposure);
     exposure.addEventListener("input", function () { self.setExposure(parseFloat(exposure.value)); });
@@ -167,7 +170,8 @@
       ctx.fillRect(x, 0, 1, c.height);
     }
     this.tiles.forEach(function (tile, k) { self.paint(tile, k); });
-    var shown = this.flickering ? this.names[this.phase ? this.b : this.a] : this.names[this.a] + "|" + this.names[this.b];
+    var shown = this.flickering ? this.names[this.phase ? this.b : this.a]
+                                : this.names[this.a] + "|" + this.names[this.b];
     this.root.setAttribute("data-zoom", String(this.zoom));
     this.root.setAttribute("data-pan", this.panX.toFixed(3) + "," + this.panY.toFixed(3));
     this.root.setAttribute("data-shown", shown);

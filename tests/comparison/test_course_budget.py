@@ -43,37 +43,71 @@ def test_attenuation_pages_judge_the_attenuation_law(name: str) -> None:
 
 def _timed(label: str, renderer: str, params: dict, samples: tuple[float, ...], error: float) -> SweepPoint:
     ordered = sorted(samples)
-    return SweepPoint(renderer, label, params, ordered[len(ordered) // 2], error, {},
-                      Timing(ordered[len(ordered) // 2], samples, 1))
+    return SweepPoint(
+        renderer,
+        label,
+        params,
+        ordered[len(ordered) // 2],
+        error,
+        {},
+        Timing(ordered[len(ordered) // 2], samples, 1),
+    )
 
 
 def test_pick_prefers_the_simpler_model_within_timing_noise() -> None:
-    local = _timed("phong t8 local", "rasterizer", {"shading": "phong", "tessellation": 8, "local_viewer": True},
-                   (0.0100, 0.0102, 0.0107), 0.01)
-    nonlocal_ = _timed("phong t8 non-local", "rasterizer",
-                       {"shading": "phong", "tessellation": 8, "local_viewer": False}, (0.0101, 0.0103, 0.0109),
-                       0.01)
-    slow = _timed("phong t64 local", "rasterizer", {"shading": "phong", "tessellation": 64, "local_viewer": True},
-                  (0.05, 0.051, 0.052), 0.001)
+    local = _timed(
+        "phong t8 local",
+        "rasterizer",
+        {"shading": "phong", "tessellation": 8, "local_viewer": True},
+        (0.0100, 0.0102, 0.0107),
+        0.01,
+    )
+    nonlocal_ = _timed(
+        "phong t8 non-local",
+        "rasterizer",
+        {"shading": "phong", "tessellation": 8, "local_viewer": False},
+        (0.0101, 0.0103, 0.0109),
+        0.01,
+    )
+    slow = _timed(
+        "phong t64 local",
+        "rasterizer",
+        {"shading": "phong", "tessellation": 64, "local_viewer": True},
+        (0.05, 0.051, 0.052),
+        0.001,
+    )
     pick = pick_within_budget([local, nonlocal_, slow], 0.02, ["a", "b", "c"])
     assert pick.fastest == 0 and pick.index == 1 and set(pick.tied) == {0, 1}
     assert "within its timing noise" in pick.reason
     # apart by more than the noise: the fastest stays the pick
-    far = _timed("phong t8 non-local", "rasterizer", {"shading": "phong", "tessellation": 8, "local_viewer": False},
-                 (0.0200, 0.0201, 0.0202), 0.01)
+    far = _timed(
+        "phong t8 non-local",
+        "rasterizer",
+        {"shading": "phong", "tessellation": 8, "local_viewer": False},
+        (0.0200, 0.0201, 0.0202),
+        0.01,
+    )
     assert pick_within_budget([local, far], 0.02).index == 0
 
 
-def _result(points: list[SweepPoint], budget: float, mapping: list[list[str]] | None = None,
-            shading: str = "gouraud") -> dict:
+def _result(
+    points: list[SweepPoint], budget: float, mapping: list[list[str]] | None = None, shading: str = "gouraud"
+) -> dict:
     sweep = summarise(points, budget).to_dict()
-    return {"sweep": sweep, "settings": {"chosen": {"shading": shading}},
-            "images": {"gi": {"label": "GI", "png": "img_gi.png", "mapping": mapping or []}}}
+    return {
+        "sweep": sweep,
+        "settings": {"chosen": {"shading": shading}},
+        "images": {"gi": {"label": "GI", "png": "img_gi.png", "mapping": mapping or []}},
+    }
 
 
 def test_page_says_when_the_rasterizer_cannot_meet_the_budget() -> None:
-    points = [_timed("gouraud t4 local", "rasterizer", {"shading": "gouraud", "tessellation": 4}, (0.01, 0.011), 0.5),
-              _timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.3, 0.31), 0.001)]
+    points = [
+        _timed(
+            "gouraud t4 local", "rasterizer", {"shading": "gouraud", "tessellation": 4}, (0.01, 0.011), 0.5
+        ),
+        _timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.3, 0.31), 0.001),
+    ]
     text = budget_notes(_result(points, 0.02))
     assert "No rasterizer configuration meets the budget" in text and "gouraud t4 local" in text
 
@@ -86,21 +120,38 @@ def test_page_says_when_mitsuba_renders_another_model() -> None:
 
 
 def test_timing_notes_flag_single_repeats_and_non_monotone_spp() -> None:
-    points = [_timed("gi 32 spp", "reference", {"integrator": "gi", "spp": 32}, (0.246,), 0.01),
-              _timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.172, 0.18), 0.005)]
+    points = [
+        _timed("gi 32 spp", "reference", {"integrator": "gi", "spp": 32}, (0.246,), 0.01),
+        _timed("gi 64 spp", "reference", {"integrator": "gi", "spp": 64}, (0.172, 0.18), 0.005),
+    ]
     text = timing_notes(_result(points, 0.02))
     assert "timed once" in text and "not monotone in spp" in text
 
 
 def test_non_monotone_refinement_is_explained() -> None:
     errors = {4: 0.18, 8: 287.0, 16: 4.72, 32: 0.5}
-    points = [_timed(f"gouraud t{t} local", "rasterizer", {"shading": "gouraud", "tessellation": t,
-                                                           "local_viewer": True}, (0.01, 0.011), e)
-              for t, e in errors.items()]
+    points = [
+        _timed(
+            f"gouraud t{t} local",
+            "rasterizer",
+            {"shading": "gouraud", "tessellation": t, "local_viewer": True},
+            (0.01, 0.011),
+            e,
+        )
+        for t, e in errors.items()
+    ]
     text = refinement_notes(_result(points, 0.02))
     assert "Refining does not always help" in text and "t4 0.18" in text
-    monotone = [_timed(f"gouraud t{t} local", "rasterizer", {"shading": "gouraud", "tessellation": t},
-                       (0.01, 0.011), 1.0 / t) for t in (4, 8, 16)]
+    monotone = [
+        _timed(
+            f"gouraud t{t} local",
+            "rasterizer",
+            {"shading": "gouraud", "tessellation": t},
+            (0.01, 0.011),
+            1.0 / t,
+        )
+        for t in (4, 8, 16)
+    ]
     assert refinement_notes(_result(monotone, 0.02)) == ""
 
 
@@ -108,12 +159,21 @@ def test_crossover_below_the_rasterizer_floor_is_not_a_crossover() -> None:
     """Mitsuba's cheapest rung (0.00027) was shown as the crossover when the rasterizer was faster
     at every level it reaches."""
     rast = [SweepPoint("rasterizer", "r", {}, 0.01, 0.004)]
-    ref = [SweepPoint("reference", "m0", {"integrator": "gi", "spp": 2}, 0.2, 0.00027),
-           SweepPoint("reference", "m1", {"integrator": "gi", "spp": 4}, 0.4, 0.0001)]
+    ref = [
+        SweepPoint("reference", "m0", {"integrator": "gi", "spp": 2}, 0.2, 0.00027),
+        SweepPoint("reference", "m1", {"integrator": "gi", "spp": 4}, 0.4, 0.0001),
+    ]
     c = crossover(rast + ref)
     assert c.kind == "floor" and c.error == pytest.approx(0.00027)
-    cell = crossover_cell(IndexRow({"crossover_kind": c.kind, "crossover_relmse": None,
-                                    "rasterizer_floor_relmse": c.rasterizer_floor}))
+    cell = crossover_cell(
+        IndexRow(
+            {
+                "crossover_kind": c.kind,
+                "crossover_relmse": None,
+                "rasterizer_floor_relmse": c.rasterizer_floor,
+            }
+        )
+    )
     assert cell.startswith("none") and "0.004" in cell
     never = crossover([SweepPoint("rasterizer", "r", {}, 0.01, 0.00001), ref[0]])
     assert never.kind == "never"
@@ -128,13 +188,20 @@ def _step(label: str, fraction: float, standalone: float, noise: float) -> dict:
 
 def test_shares_outside_0_100_are_explained_with_an_order_independent_view() -> None:
     """ambient_only: shadows 131 %, indirect -33 % were shown without a word."""
-    gap = {"steps": [_step("interpolation", 0.02, 0.001, 0.0), _step("shadows", 1.31, 0.08, 1e-4),
-                     _step("indirect", -0.33, 0.02, 1e-4)]}
+    gap = {
+        "steps": [
+            _step("interpolation", 0.02, 0.001, 0.0),
+            _step("shadows", 1.31, 0.08, 1e-4),
+            _step("indirect", -0.33, 0.02, 1e-4),
+        ]
+    }
     text = cause_notes(gap)
     assert "Shares outside 0&ndash;100 %" in text and "131.0%" in text and "Each cause alone" in text
     shares = alone_shares([0.001, 0.08, 0.02])
     assert sum(shares) == pytest.approx(1.0) and all(0 <= s <= 1 for s in shares)
-    assert "Shares outside" not in cause_notes({"steps": [_step("a", 0.4, 1.0, 0.0), _step("b", 0.6, 1.0, 0.0)]})
+    assert "Shares outside" not in cause_notes(
+        {"steps": [_step("a", 0.4, 1.0, 0.0), _step("b", 0.6, 1.0, 0.0)]}
+    )
     # a step within 2x its Monte Carlo noise is shown as noise, not as a cause
     assert "noise" in share_cell(_step("shadows", 0.3, 0.0015, 0.0014))
     assert "noise" not in share_cell(_step("shadows", 0.3, 0.015, 0.0014))
@@ -153,7 +220,7 @@ def test_chain_share_is_the_shapley_value_of_its_differences() -> None:
     for k in range(3):
         phi = 0.0
         for order in itertools.permutations(range(3)):
-            before = tuple(order[:order.index(k)])
+            before = tuple(order[: order.index(k)])
             phi += value(before + (k,)) - value(before)
         phi /= math.factorial(3)
         assert phi == pytest.approx(float(np.mean(w * e[k] * total)), rel=1e-12)
@@ -175,8 +242,16 @@ def test_reference_noise_target() -> None:
 def test_gap_chart_keeps_the_tallest_bar_and_its_label() -> None:
     """ambient_only: the running sum overshoots the total (shadows 131 %), the tallest bar's label
     was clipped. The axis must leave room above the highest running sum."""
-    steps = [{"label": n, "relmse_share": v, "mean_signed": v / 10} for n, v in
-             (("interpolation", 0.0), ("brdf", 0.01), ("mapping", 0.0), ("shadows", 0.131), ("indirect", -0.041))]
+    steps = [
+        {"label": n, "relmse_share": v, "mean_signed": v / 10}
+        for n, v in (
+            ("interpolation", 0.0),
+            ("brdf", 0.01),
+            ("mapping", 0.0),
+            ("shadows", 0.131),
+            ("indirect", -0.041),
+        )
+    ]
     figure = gap_chart({"steps": steps, "total_relmse": 0.1, "total_mean_signed": 0.01}, None, "t")
     low, high = figure.axes[0].get_ylim()
     peak = 0.141

@@ -19,9 +19,19 @@ def test_every_builtin_scene_has_a_topic_and_topics_follow_the_lecture() -> None
     assert all(topic_of(name) is not None for name in scenes.names())
     if LECTURE.is_file():
         text = " ".join(LECTURE.read_text(encoding="utf-8").split())
-        headings = ["Illumination Models", "Reflexion Properties", "Ambient Light", "Lambertian",
-                    "Intensity attenuation", "Depth-cueing", "Shaders, shading models", "Phong Illumination",
-                    "Interpolation Problems", "Rendering Polygonal Scene", "Definition of Light Sources"]
+        headings = [
+            "Illumination Models",
+            "Reflexion Properties",
+            "Ambient Light",
+            "Lambertian",
+            "Intensity attenuation",
+            "Depth-cueing",
+            "Shaders, shading models",
+            "Phong Illumination",
+            "Interpolation Problems",
+            "Rendering Polygonal Scene",
+            "Definition of Light Sources",
+        ]
         positions = [text.index(h) for h in headings]
         assert positions == sorted(positions) and len(headings) == len(TOPICS)
 
@@ -41,24 +51,40 @@ def test_claims_are_quoted_from_the_lecture() -> None:
 
 def test_verdicts() -> None:
     interpolation = next(t for t in TOPICS if t.key == "interpolation")
-    ok, why = verdict(interpolation, {"total_relmse": 0.2, "budget": 0.02,
-                                      "fractions": {"interpolation": 0.7, "indirect": 0.3}})
+    ok, why = verdict(
+        interpolation,
+        {"total_relmse": 0.2, "budget": 0.02, "fractions": {"interpolation": 0.7, "indirect": 0.3}},
+    )
     assert ok is True and "70.0%" in why
-    ok, why = verdict(interpolation, {"total_relmse": 0.2, "budget": 0.02,
-                                      "fractions": {"interpolation": 0.1, "indirect": 0.9}})
+    ok, why = verdict(
+        interpolation,
+        {"total_relmse": 0.2, "budget": 0.02, "fractions": {"interpolation": 0.1, "indirect": 0.9}},
+    )
     assert ok is False and "largest is indirect" in why
     attenuation = next(t for t in TOPICS if t.key == "attenuation")
     ok, _ = verdict(attenuation, {"total_relmse": 0.5, "budget": 0.02, "fractions": {"mapping": 0.01}})
     assert ok is True
-    box = topic_box({"scene": "attenuation_clamped", "headline": {"total_relmse": 0.5, "budget": 0.02,
-                                                                   "fractions": {"mapping": 0.9}},
-                     "settings": {"chosen": {"shading": "phong", "tessellation": 16, "normals": "analytic"}}})
+    box = topic_box(
+        {
+            "scene": "attenuation_clamped",
+            "headline": {"total_relmse": 0.5, "budget": 0.02, "fractions": {"mapping": 0.9}},
+            "settings": {"chosen": {"shading": "phong", "tessellation": 16, "normals": "analytic"}},
+        }
+    )
     assert "Claim" in box and "What was measured" in box and "Holds here?" in box and ">no<" in box
 
 
 def test_summary_chart_and_guide(tmp_path: Path) -> None:
-    rows = [{"scene": "a", "status": "ok", "rasterizer_floor_relmse": 0.004, "budget": 0.02, "pick_seconds": 0.01},
-            {"scene": "b", "status": "ok", "rasterizer_floor_relmse": 0.3, "budget": 0.02, "pick_seconds": 0.2}]
+    rows = [
+        {
+            "scene": "a",
+            "status": "ok",
+            "rasterizer_floor_relmse": 0.004,
+            "budget": 0.02,
+            "pick_seconds": 0.01,
+        },
+        {"scene": "b", "status": "ok", "rasterizer_floor_relmse": 0.3, "budget": 0.02, "pick_seconds": 0.2},
+    ]
     svg = summary_chart(rows, {"a": 2.0, "b": None})
     assert svg.startswith("<svg") and svg.count("<circle") == 2
     assert "#1b7f3b" in svg and "#b00020" in svg  # a within budget, b not

@@ -84,4 +84,6 @@ def test_shininess_sweep_states_the_highlight_width_and_the_gouraud_freeze(tmp_p
     assert widths[0] > 3.0 and widths[-1] < 1.5
     assert frozen_from([1.0, 10.0, 100.0, 1000.0], [1.0, 0.8, 0.5, 0.5]) == 100.0
     assert frozen_from([1.0, 10.0], [1.0, 0.5]) is None
-    assert "the report scales the resolution up" not in load_scene(scenes.path("phong_highlights")).description
+    assert (
+        "the report scales the resolution up" not in load_scene(scenes.path("phong_highlights")).description
+    )

@@ -47,16 +47,22 @@ intensity = 1.0
 def reports(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("baseline")
     (root / "baseline_box.toml").write_text(SCENE)
-    (root / "baseline_dim.toml").write_text(SCENE.replace("baseline_box", "baseline_dim")
-                                            .replace("intensity = 1.0", "intensity = 0.5"))
+    (root / "baseline_dim.toml").write_text(
+        SCENE.replace("baseline_box", "baseline_dim").replace("intensity = 1.0", "intensity = 0.5")
+    )
     scenes = [root / "baseline_dim.toml", root / "baseline_box.toml"]
     assert run_report(quick_config(size=24), scenes, root / "first", root / "cache") == 0
     return root
 
 
 def test_unchanged_report_passes(reports: Path) -> None:
-    rc = run_report(quick_config(size=24), [reports / "baseline_dim.toml", reports / "baseline_box.toml"],
-                    reports / "second", reports / "cache", baseline=reports / "first")
+    rc = run_report(
+        quick_config(size=24),
+        [reports / "baseline_dim.toml", reports / "baseline_box.toml"],
+        reports / "second",
+        reports / "cache",
+        baseline=reports / "first",
+    )
     assert rc == 0
     check = json.loads((reports / "second" / "baseline.json").read_text())
     assert check["passed"] and len(check["scenes"]) == 2 and check["scenes"][0]["images"]
@@ -71,9 +77,23 @@ def test_changed_image_fails_first_on_the_index_and_exits_non_zero(reports: Path
     rgb = read_exr(exr)[0]["RGB"]
     write_exr(exr, {"RGB": rgb * 1.05 + 0.01})
     out = reports / "third"
-    rc = main(["report", "--quick", "--size", "24", "--scenes", str(reports / "baseline_dim.toml"),
-               str(reports / "baseline_box.toml"), "--out", str(out), "--cache", str(reports / "cache"),
-               "--baseline", str(tampered)])
+    rc = main(
+        [
+            "report",
+            "--quick",
+            "--size",
+            "24",
+            "--scenes",
+            str(reports / "baseline_dim.toml"),
+            str(reports / "baseline_box.toml"),
+            "--out",
+            str(out),
+            "--cache",
+            str(reports / "cache"),
+            "--baseline",
+            str(tampered),
+        ]
+    )
     assert rc == 1
     check = json.loads((out / "baseline.json").read_text())
     by_scene = {s["scene"]: s for s in check["scenes"]}
@@ -81,7 +101,7 @@ def test_changed_image_fails_first_on_the_index_and_exits_non_zero(reports: Path
     failed = [i["image"] for i in by_scene["baseline_box"]["images"] if not i["passed"]]
     assert failed == ["empirical"]
     index = (out / "index.html").read_text()
-    table = index[index.index("id=\"scenes\""):]
+    table = index[index.index('id="scenes"') :]
     # listed second on the command line, shown first: the failure
     assert table.index("baseline_box/index.html") < table.index("baseline_dim/index.html")
     assert "FAIL" in table and "z-test failed: empirical" in table
@@ -111,4 +131,6 @@ def test_changed_numbers_and_a_missing_baseline(tmp_path: Path) -> None:
     keys = [k for k, _, _ in changed_numbers(old, new)]
     assert keys == ["pick", "fraction_brdf"]  # 5 % timing change is within the timing tolerance
     with pytest.raises(ReportError, match="not a report directory"):
-        run_report(quick_config(size=24), [], tmp_path / "out", tmp_path / "cache", baseline=tmp_path / "none")
+        run_report(
+            quick_config(size=24), [], tmp_path / "out", tmp_path / "cache", baseline=tmp_path / "none"
+        )

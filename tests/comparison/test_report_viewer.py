@@ -67,7 +67,8 @@ PX, PY = 11, 19
 DRIVE = """<script>
 window.addEventListener('load', function () { setTimeout(drive, 50); });
 function pick(canvas, fx, fy) {
-  var d = canvas.getContext('2d').getImageData(Math.floor(fx * canvas.width), Math.floor(fy * canvas.height), 1, 1).data;
+  var x = Math.floor(fx * canvas.width), y = Math.floor(fy * canvas.height);
+  var d = canvas.getContext('2d').getImageData(x, y, 1, 1).data;
   return [d[0], d[1], d[2]];
 }
 function change(el, value, type) { el.value = value; el.dispatchEvent(new Event(type)); }
@@ -87,7 +88,8 @@ function drive() {
   out.zoom = v.getAttribute('data-zoom');
   out.pan = v.getAttribute('data-pan');
   var s = c.width / 32 * 4;
-  out.zoomed_block = [pick(c, 0.5 * s / c.width, 0.5 * s / c.height), pick(c, 3.5 * s / c.width / 4, 3.5 * s / c.height / 4)];
+  out.zoomed_block = [pick(c, 0.5 * s / c.width, 0.5 * s / c.height),
+                      pick(c, 3.5 * s / c.width / 4, 3.5 * s / c.height / 4)];
   out.tile_zoom = pick(v.querySelectorAll('canvas.tile')[0], 0.5 / 8, 0.5 / 8);
   v.querySelector('button.zoom-reset').click();
   // flicker: after the click B is shown alone; 500 ms later A
@@ -99,7 +101,7 @@ function drive() {
     // the cursor over image pixel (PX, PY)
     var r = c.getBoundingClientRect();
     c.dispatchEvent(new MouseEvent('mousemove', {clientX: r.left + (PX + 0.5) * c.width / 32,
-                                                 clientY: r.top + (PY + 0.5) * c.height / 32, bubbles: true}));
+      clientY: r.top + (PY + 0.5) * c.height / 32, bubbles: true}));
     out.cursor = v.getAttribute('data-cursor');
     out.values = {};
     Array.prototype.forEach.call(v.querySelectorAll('tr.value'), function (row) {
@@ -112,9 +114,20 @@ function drive() {
 
 
 def _chromium(user_data: Path, *arguments: str) -> subprocess.CompletedProcess:
-    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-               "--disable-background-networking", "--disable-component-update", "--disable-sync",
-               "--hide-scrollbars", "--allow-file-access-from-files", f"--user-data-dir={user_data}", *arguments]
+    command = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+        "--allow-file-access-from-files",
+        f"--user-data-dir={user_data}",
+        *arguments,
+    ]
     return subprocess.run(command, capture_output=True, text=True, timeout=120)
 
 
@@ -125,22 +138,31 @@ def driven(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     assert run_report(quick_config(size=32), [root / "viewer_box.toml"], root / "site", root / "cache") == 0
     page = root / "site" / "viewer_box" / "index.html"
     checked = page.with_name("index.drive.html")
-    checked.write_text(page.read_text(encoding="utf-8").replace("</body>", DRIVE + "</body>"), encoding="utf-8")
+    checked.write_text(
+        page.read_text(encoding="utf-8").replace("</body>", DRIVE + "</body>"), encoding="utf-8"
+    )
     result = _chromium(root / "profile", "--virtual-time-budget=5000", "--dump-dom", checked.as_uri())
     assert result.returncode == 0, result.stderr[-2000:]
     found = re.search(r'data-drive="([^"]*)"', result.stdout)
     assert found, f"the drive script did not finish: {result.stdout[-1500:]}"
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     shot = ARTIFACTS / "scene_page.png"
-    shot_run = _chromium(root / "profile-shot", "--window-size=1200,1800", "--virtual-time-budget=5000",
-                         f"--screenshot={shot.resolve()}", checked.as_uri())
+    shot_run = _chromium(
+        root / "profile-shot",
+        "--window-size=1200,1800",
+        "--virtual-time-budget=5000",
+        f"--screenshot={shot.resolve()}",
+        checked.as_uri(),
+    )
     assert shot_run.returncode == 0 and shot.is_file(), shot_run.stderr[-2000:]
     return root / "site" / "viewer_box", json.loads(html.unescape(found.group(1)))
 
 
 def _display(scene_dir: Path, name: str, exposure: float, x: int, y: int) -> np.ndarray:
     rgb = read_exr(scene_dir / f"img_{name}.exr")[0]["RGB"]
-    return np.round(255 * to_display_srgb(rgb[y:y + 1, x:x + 1], exposure=exposure, tonemap="reinhard"))[0, 0]
+    return np.round(255 * to_display_srgb(rgb[y : y + 1, x : x + 1], exposure=exposure, tonemap="reinhard"))[
+        0, 0
+    ]
 
 
 def test_value_under_the_cursor_matches_the_exr(driven: tuple[Path, dict]) -> None:
@@ -175,5 +197,7 @@ def test_flicker_alternates_a_and_b(driven: tuple[Path, dict]) -> None:
     scene_dir, out = driven
     assert out["flicker1"]["shown"] == "gi" and out["flicker2"]["shown"] == "empirical"
     np.testing.assert_allclose(out["flicker1"]["left"], _display(scene_dir, "gi", 1.5, 8, 16), atol=1)
-    np.testing.assert_allclose(out["flicker2"]["right"], _display(scene_dir, "empirical", 1.5, 24, 16), atol=1)
+    np.testing.assert_allclose(
+        out["flicker2"]["right"], _display(scene_dir, "empirical", 1.5, 24, 16), atol=1
+    )
     assert (ARTIFACTS / "scene_page.png").stat().st_size > 10_000
