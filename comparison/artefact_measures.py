@@ -24,9 +24,11 @@ import numpy as np
 from comparison import artefacts as art
 from comparison.metrics import relmse
 from localillum.database import build_world
+from localillum.imageio import write_png_preview
 from localillum.render import render
 from localillum.settings import RenderSettings
 
+from .analysis import display_exposure
 from .lecture_measures import depth_cue_effect, pipeline_stages
 from .scene_variants import physical_scene, scene_variant
 from .study import study_of
@@ -305,7 +307,25 @@ def perspective(ctx: ArtefactContext) -> dict:
                             "Phong relative"], rows),
             "headline": (f"At tessellation {levels[0]}: Gouraud {rows[0][2]:.1%}, Phong {rows[0][4]:.1%} of the "
                          f"mean radiance; at {levels[-1]}: {rows[-1][2]:.1%} and {rows[-1][4]:.1%}."),
-            "figure": figure, "values": {"levels": levels, "relative": series}}
+            "figure": figure, "values": {"levels": levels, "relative": series},
+            "images": measure_images(ctx, "perspective", [
+                ("perspective-correct", ctx.chosen.replace(shading="gouraud", tessellation=levels[0])),
+                ("screen-linear", ctx.chosen.replace(shading="gouraud", tessellation=levels[0],
+                                                     interpolation="screen"))])}
+
+
+def measure_images(ctx: ArtefactContext, stem: str, items: list[tuple[str, RenderSettings]]) -> list[dict]:
+    """Render each (label, settings), write ``<stem>_<k>.png`` into the scene folder with the GI
+    reference's display exposure (the page's tone mapping) and return [{"label", "png"}]."""
+    gi = ctx.references.get("gi")
+    exposure = display_exposure(np.asarray(gi.radiance)) if gi is not None else 0.0
+    out = []
+    for k, (label, settings) in enumerate(items):
+        png = f"{stem}_{k}.png"
+        write_png_preview(Path(ctx.scene_dir) / png, ctx.render(settings).radiance, exposure=exposure,
+                          tonemap=getattr(ctx.config, "tonemap", "reinhard"))
+        out.append({"label": f"{label} ({settings.shading} t{settings.tessellation})", "png": png})
+    return out
 
 
 def refinement(ctx: ArtefactContext) -> dict:

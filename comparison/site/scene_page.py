@@ -177,6 +177,11 @@ def _artefacts_section(result: dict) -> str:
             parts.append(f"<p class=\"note\">{html.escape(measure['method'])}</p>")
         if measure.get("figure"):
             parts.append(figure(measure["figure"], measure.get("name", "artefact")))
+        if measure.get("images"):
+            shots = [(html.escape(i["png"]), html.escape(i["label"])) for i in measure["images"]]
+            parts.append("<div class=\"strip\">" + "".join(
+                f"<figure><img class=\"px\" src=\"{png}\" alt=\"{label}\"><figcaption>{label}</figcaption>"
+                "</figure>" for png, label in shots) + "</div>")
         if measure.get("table"):
             table = measure["table"]
             parts.append(html_table([html.escape(str(h)) for h in table["columns"]],

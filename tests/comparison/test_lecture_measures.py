@@ -6,8 +6,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
-from comparison.artefact_measures import ArtefactContext, diagonal_splits, frozen_from, highlight_widths
+from comparison.artefact_measures import (
+    ArtefactContext,
+    diagonal_splits,
+    frozen_from,
+    highlight_widths,
+    perspective,
+)
 from comparison.config import quick_config
 from comparison.lecture_measures import depth_cue_effect, depth_step, pipeline_stages, z_fighting_fraction
 from comparison.scene_variants import resized_scene
@@ -87,3 +94,12 @@ def test_shininess_sweep_states_the_highlight_width_and_the_gouraud_freeze(tmp_p
     assert (
         "the report scales the resolution up" not in load_scene(scenes.path("phong_highlights")).description
     )
+
+
+def test_perspective_measure_shows_both_images(tmp_path: Path) -> None:
+    """The screen-linear and perspective-correct images themselves, not only their difference."""
+    result = perspective(_ctx("interpolation_steep_plane", tmp_path))
+    images = result["images"]
+    assert [i["label"].split(" (")[0] for i in images] == ["perspective-correct", "screen-linear"]
+    a, b = (np.asarray(Image.open(tmp_path / i["png"]), np.float64) for i in images)
+    assert a.shape == b.shape and np.abs(a - b).max() > 10  # the steep plane's gradient differs visibly
