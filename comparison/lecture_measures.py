@@ -40,7 +40,7 @@ def depth_step(depth: float, near: float, far: float) -> float:
     """The smallest view-depth difference [scene units] the float32 NDC z-buffer resolves at view
     depth ``depth``: one float32 ulp of z = f/(f - n) (1 - n/d) over dz/dd = f n / ((f - n) d^2)."""
     z = far / (far - near) * (1.0 - near / depth)
-    ulp = float(np.spacing(np.float32(max(z, np.finfo(np.float32).tiny))))
+    ulp = float(np.spacing(np.float32(max(z, float(np.finfo(np.float32).tiny)))))
     return ulp * depth * depth * (far - near) / (far * near)
 
 

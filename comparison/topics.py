@@ -23,7 +23,10 @@ class Topic:
     lecture typesets is transliterated in [brackets]); measured: what the pages measure;
     scenes: the built-in scenes of the topic (a scene name starting with one of ``prefixes``
     belongs to it too); cause / expect: the gap cause the claim is about and whether the claim
-    expects it to be "small" (below the budget) or "main" (the largest share)."""
+    expects it to be "small" (it adds less relMSE than the budget), "main" (the largest share) or
+    "present" (at least 10 % of the error); "recovers": the best ambient term recovers at least half
+    of the no-ambient error; "measure": the claim is judged by the page's artefact measure, not by
+    the gap (the verdict then says so)."""
 
     key: str
     title: str
@@ -56,7 +59,7 @@ TOPICS: tuple[Topic, ...] = (
         ("physical_highlights",),
         (),
         "brdf",
-        "small",
+        "measure",
     ),
     Topic(
         "ambient",
@@ -66,7 +69,7 @@ TOPICS: tuple[Topic, ...] = (
         ("ambient_only",),
         (),
         "indirect",
-        "main",
+        "recovers",
     ),
     Topic(
         "lambert",
@@ -98,7 +101,7 @@ TOPICS: tuple[Topic, ...] = (
         ("depth_cueing",),
         (),
         "mapping",
-        "main",
+        "present",
     ),
     Topic(
         "shading",
@@ -143,7 +146,7 @@ TOPICS: tuple[Topic, ...] = (
         ("heavy",),
         (),
         "interpolation",
-        "small",
+        "measure",
     ),
     Topic(
         "lights",
@@ -168,6 +171,14 @@ def topic_of(scene: str) -> Topic | None:
 
 def verdict(topic: Topic, headline: Mapping[str, Any]) -> tuple[bool | None, str]:
     """Whether the topic's claim holds on a scene, from its headline (``results.json``), and why."""
+    if topic.expect == "measure":
+        return None, "judged by the measures on the page, not by the gap"
+    if topic.expect == "recovers":
+        recovered = headline.get("ambient_recovered")
+        if recovered is None:
+            return None, "not measured"
+        return recovered >= 0.5, (f"the best constant ambient term recovers {100 * recovered:.1f}% of the "
+                                  "error without ambient")
     fractions = {k: v for k, v in (headline.get("fractions") or {}).items() if v is not None}
     total = headline.get("total_relmse")
     share = fractions.get(topic.cause)
@@ -181,6 +192,8 @@ def verdict(topic: Topic, headline: Mapping[str, Any]) -> tuple[bool | None, str
             f"the {topic.cause} cause adds relMSE {part:.3g} "
             f"({100 * share:.1f}% of {total:.3g}), {'within' if ok else 'above'} the budget {budget:g}"
         )
+    if topic.expect == "present":
+        return share >= 0.1, f"the {topic.cause} cause is {100 * share:.1f}% of the error"
     largest = max(fractions, key=lambda k: fractions[k])
     ok = largest == topic.cause
     return ok, (

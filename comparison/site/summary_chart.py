@@ -22,7 +22,7 @@ def _log_position(value: float, low: float, high: float) -> float:
     return PANEL * (math.log10(value) - math.log10(low)) / (math.log10(high) - math.log10(low))
 
 
-def _range(values: Sequence[float]) -> tuple[float, float]:
+def _range(values: Sequence[float | None]) -> tuple[float, float]:
     finite = [v for v in values if v is not None and math.isfinite(v) and v > 0]
     if not finite:
         return 1e-3, 1.0
@@ -58,7 +58,7 @@ def summary_chart(rows: Sequence[Mapping[str, Any]], reference_seconds: Mapping[
     height = ROW * len(rows) + 50
     x2 = LEFT + PANEL + GAP
     parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" class="summary" width="{x2 + PANEL + 20}" '
+        f'<svg xmlns="http://www.w3.org/2000/svg" class="summary" width="{x2 + PANEL + 120}" '
         f'height="{height}" role="img" aria-label="cross-scene summary">'
     ]
     for i, r in enumerate(rows):

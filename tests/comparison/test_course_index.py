@@ -91,3 +91,13 @@ def test_summary_chart_and_guide(tmp_path: Path) -> None:
     text = write_guide(tmp_path).read_text()
     for needed in ("relMSE", "exceed 100 %", "z-test", "Each cause alone".lower()):
         assert needed.lower() in text.lower()
+
+
+def test_ambient_and_measure_verdicts() -> None:
+    ambient = next(t for t in TOPICS if t.key == "ambient")
+    ok, why = verdict(ambient, {"ambient_recovered": 0.62, "fractions": {"indirect": -0.3}, "total_relmse": 0.2})
+    assert ok is True and "62.0%" in why
+    pipeline = next(t for t in TOPICS if t.key == "pipeline")
+    assert verdict(pipeline, {"fractions": {"interpolation": 0.0}, "total_relmse": 0.9})[0] is None
+    depth = next(t for t in TOPICS if t.key == "depth_cue")
+    assert verdict(depth, {"fractions": {"mapping": 0.136, "shadows": 0.8}, "total_relmse": 0.3})[0] is True
