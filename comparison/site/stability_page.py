@@ -80,6 +80,7 @@ def stability_rows(result: StabilityResult | dict[str, Any] | None) -> list[dict
         checks = entry.get("checks", [])
         failed = [c["name"] for c in checks if not c["passed"]]
         status = "error" if "error" in entry else ("pass" if not failed else "fail")
+
         rows.append({"sweep": entry["name"], "side": entry.get("side"), "title": entry.get("title"),
                      "status": status, "checks": len(checks), "failed_checks": "; ".join(failed),
                      "trustworthy_spp": entry.get("trustworthy_spp"), "max_spp": entry.get("max_spp"),
@@ -91,7 +92,13 @@ def stability_summary(rows: list[dict], prefix: str) -> str:
     cells = []
     for row in rows:
         status = {"pass": "<span class=\"ok\">pass</span>", "fail": "<span class=\"failed\">FAIL</span>",
+
                   "error": "<span class=\"failed\">ERROR</span>"}[row["status"]]
+        if row["status"] == "pass" and row["side"] == "reference" and row["trustworthy_spp"] is None \
+                and row.get("max_spp") is not None:
+            # its checks (finite, variance ~ 1/spp) pass, but the reference never became trustworthy:
+            # not a plain "pass" (issue 12, item 6)
+            status = "checks pass, <span class=\"failed\">reference not trustworthy</span>"
         trust = ("&ndash;" if row["side"] != "reference" else
                  (fmt(row["trustworthy_spp"]) if row["trustworthy_spp"] is not None
                   else f"not reached (&le; {fmt(row['max_spp'])})"))

@@ -49,7 +49,7 @@
     this.flickering = null;
     this.phase = 0;
     this.a = 0;
-    this.b = this.names.length - 1;
+    this.b = this.names.indexOf("gi") >= 0 ? this.names.indexOf("gi") : this.names.length - 1;
     this.offscreen = this.names.map(function () { return document.createElement("canvas"); });
     this.compare = root.querySelector("canvas.compare");
     this.tiles = Array.prototype.slice.call(root.querySelectorAll("canvas.tile"));

@@ -201,7 +201,10 @@ def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None =
         "variance slope": slope,
         "slope tolerance": tolerance,
         "median variance slope": median_slope,
-        "trustworthy spp in the ladder (vs the converged reference)": trusted if trusted else "not reached",
+        # this ladder's rungs only (up to its top rung); the trust ladder (trustworthy_spp, to max_spp)
+        # is a separate, longer search: the page names both (issue 12, item 6)
+        f"trustworthy within this noise ladder (rungs up to {ladder[-1]} spp)":
+            trusted if trusted else f"not within {ladder[-1]} spp (see the trust ladder)",
         "firefly share at the lowest rung": rungs[0].firefly_fraction,
         "max L / L_conv at the lowest rung": rungs[0].max_ratio,
         "quantile RSE at the top rung": rungs[-1].quantile_rse,

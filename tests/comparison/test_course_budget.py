@@ -21,6 +21,7 @@ from comparison.report_results import IndexRow
 from comparison.scene_variants import resized_scene
 from comparison.site.cause_notes import alone_shares, cause_notes, share_cell
 from comparison.site.index_page import crossover_cell
+from comparison.site.stability_page import stability_rows, stability_summary
 from comparison.site.sweep_notes import budget_notes, refinement_notes, timing_notes
 from comparison.sweep import SweepPoint, crossover, summarise
 from comparison.timing import Timing
@@ -282,3 +283,14 @@ def test_light_distance_sweep_starts_outside_the_sphere() -> None:
     axis = (light - anchor) / np.linalg.norm(light - anchor)
     for d in (1e-3, 1e-2, 1e-1, 1.0):
         assert np.linalg.norm(anchor + d * axis - centre) > 0.75 - 1e-4
+
+
+def test_untrusted_reference_is_not_a_pass() -> None:
+    """The Stability page marked a small-area GI reference "pass" while saying it was not
+    trustworthy at 65536 spp."""
+    entry = {"name": "noise_small_area_gi", "side": "reference", "title": "t", "checks": [
+        {"name": "variance ~ 1/spp", "passed": True}], "trustworthy_spp": None, "max_spp": 65536}
+    trusted = dict(entry, name="trusted", trustworthy_spp=16384)
+    text = stability_summary(stability_rows({"sweeps": [entry, trusted]}), "stability/index.html")
+    first, second = text.split("trusted</a>")[0], text.split("trusted</a>")[1]
+    assert "reference not trustworthy" in first and "reference not trustworthy" not in second
