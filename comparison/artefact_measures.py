@@ -252,10 +252,27 @@ def orientation(ctx: ArtefactContext) -> dict:
             return image.radiance, image.coverage
 
         results[shading] = art.orientation_dependence(render_at, angles[1:])
+    # the lecture's incremental shader: the quad kept whole, edge-then-span (localillum.scanline)
+    scan_settings = ctx.chosen.replace(shading="gouraud", interpolation="scanline")
+
+    def render_scan(angle: float) -> tuple[np.ndarray, np.ndarray]:
+        up = art.roll_up_vector(camera.origin, camera.target, camera.up, angle)
+        image = render(ctx.scene.with_camera(up=up), scan_settings)
+        return image.radiance, image.coverage
+
+    scan = art.orientation_dependence(render_scan, angles[1:])
     splits = diagonal_splits(ctx)
-    rows = [[angle, float(results["gouraud"].mean_abs[i]), float(results["phong"].mean_abs[i])]
-            for i, angle in enumerate(angles[1:])]
-    figure = ctx.figure("orientation", angles[1:], {s: r.mean_abs for s, r in results.items()},
+    rows = [[angle, float(results["gouraud"].mean_abs[i]), float(results["phong"].mean_abs[i]),
+             float(scan.mean_abs[i])] for i, angle in enumerate(angles[1:])]
+    against = ""
+    if ctx.references.get("unshadowed") is not None:
+        truth = ctx.unshadowed()
+        tri = ctx.relmse(truth, ctx.render(scan_settings.replace(interpolation="screen")).radiance)
+        whole = ctx.relmse(truth, ctx.render(scan_settings).radiance)
+        against = (f" Against the unshadowed reference: triangulated Gouraud relMSE {tri:.3g}, the quad "
+                   f"kept whole (scan-line) {whole:.3g}.")
+    figure = ctx.figure("orientation", angles[1:],
+                        {**{s: r.mean_abs for s, r in results.items()}, "gouraud scan-line quad": scan.mean_abs},
                         xlabel="rotation about the view axis [deg]", ylabel="mean |rotated back - unrotated|",
                         title="orientation dependence")
     return {"name": "orientation", "title": "Orientation dependence (rotate, render, rotate back)",
@@ -272,13 +289,14 @@ def orientation(ctx: ArtefactContext) -> dict:
                       "artefact of the triangulated quad; the rotate-and-rotate-back table below measures "
                       "resampling only (a triangle rasterizer is covariant under rotation)."],
             "diagonal_splits": splits,
-            "table": _rows(["angle deg", "Gouraud mean |diff| (resampling)",
-                            "Phong mean |diff| (resampling)"],
-                           rows),
+"table": _rows(["angle deg", "Gouraud mean |diff| (resampling)",
+                            "Phong mean |diff| (resampling)", "Gouraud scan-line quad mean |diff|"], rows),
             "headline": (f"The two diagonal splits differ by {splits['gouraud']:.3g} (Gouraud) and "
                          f"{splits['phong']:.3g} (Phong); rotating the whole image changes it by at most "
                          f"{max(r[1] for r in rows):.3g} (Gouraud), {max(r[2] for r in rows):.3g} (Phong): "
-                         "resampling."),
+                         f"resampling. The quad kept whole and interpolated along scan-lines (the lecture's "
+                         f"shader) changes by up to {max(r[3] for r in rows):.3g} when the image turns: the "
+                         f"lecture's orientation dependence.{against}"),
             "figure": figure,
             "values": {s: {"angles": angles[1:], "mean_abs": r.mean_abs, "max_abs": r.max_abs}
                        for s, r in results.items()}}

@@ -17,6 +17,7 @@ from .framebuffer import FrameBuffer, box_downsample
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
+from .scanline import scanline_weights
 from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import rasterize
@@ -134,6 +135,10 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
                           perspective=settings.interpolation == "perspective",
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
+    # 6.2b the lecture's scan-line interpolation of quads kept whole (edge-then-span)
+    quads = scanline_weights(fragments, world, camera) if settings.interpolation == "scanline" else None
+    if quads is not None:
+        clock.lap("scanline")
     ambient = scene.ambient
     indirect = None
     if radiosity is not None:
@@ -157,7 +162,7 @@ def _render_frame(scene: Scene, camera: Camera, settings: RenderSettings, world:
     # 6.3 shading (flat, Gouraud, Phong) with the illumination model, fused with emission,
     # 6.4 depth cueing and the scatter into the frame buffer
     context = ShadingContext(world, lights, ambient, eye, -camera.forward, front, settings,
-                             world_from_raster(camera), camera.width, shadowing)
+                             world_from_raster(camera), camera.width, shadowing, quads)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

@@ -10,7 +10,7 @@ __all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", 
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 NORMAL_MODES = ("analytic", "face", "average", "area", "angle")
-INTERPOLATIONS = ("perspective", "screen")
+INTERPOLATIONS = ("perspective", "screen", "scanline")
 FLAT_AT = ("centroid", "first", "last")
 SHADOW_MODES = ("none", "vertex", "map")
 INDIRECT_MODES = ("none", "vertex", "lightmap")
@@ -27,8 +27,10 @@ class RenderSettings:
     normals: vertex normals: "analytic" (exact for analytic shapes; file normals or "angle" for
         meshes), "face" (each corner gets its face normal), "average", "area" or "angle" weighted
         averages of the adjacent face normals (vertices welded by position first).
-    interpolation: "perspective" (correct) or "screen" (linear in raster space: the lecture's
-        perspective-dependent artefact).
+    interpolation: "perspective" (correct), "screen" (linear in raster space: the lecture's
+        perspective-dependent artefact) or "scanline" (screen-linear, and quads kept whole and
+        interpolated edge-then-span over their four corners: the lecture's orientation-dependent
+        artefact; ``localillum.scanline``).
     culling: drop back faces (of one-sided materials only; two-sided materials are never culled).
     local_viewer: v = normalize(eye - p) per point; False uses the constant direction to the
         camera (the lecture's non-local viewer: with directional lights h is then one vector per

@@ -32,6 +32,7 @@ from .framebuffer import FrameBuffer
 from .illumination import illuminate
 from .parallel import for_chunks, take_rows
 from .rasterizer import Fragments
+from .scanline import QuadWeights
 from .scene import Light
 from .settings import RenderSettings
 from .shadows import Shadowing
@@ -53,6 +54,8 @@ class ShadingContext:
         interpolation, cheaper than interpolating positions).
     width: image width in pixels (to turn flat pixel indices into raster positions).
     shadowing: per-light visibility (``settings.shadows``), or None: no shadows.
+    quads: scan-line weights of the fragments inside quads (``interpolation = "scanline"``,
+        :mod:`localillum.scanline`), or None: every fragment uses its triangle's weights.
     """
 
     world: WorldGeometry
@@ -65,6 +68,7 @@ class ShadingContext:
     world_from_raster: np.ndarray
     width: int
     shadowing: Shadowing | None = None
+    quads: QuadWeights | None = None
 
 
 def _normalize(vectors: np.ndarray) -> np.ndarray:
@@ -197,6 +201,7 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
                                      flipped_faces, context,
                                      np.ones(flipped_corners.size, dtype=bool)).reshape(-1, 3, 3)
     aovs = context.settings.aovs
+    quad_row, quad_colour = _quad_colours(fragments, context, flip[inverse])
 
     def work(part: slice) -> None:
         b, rows = bary[part], inverse[part]
@@ -205,15 +210,51 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
         if aovs:
             n = _signed(_pixel_normals(take_rows(world.faces, face[part]), b, face[part], context),
                         flip[rows])
+        if quad_row is not None:
+            q = quad_row[part]
+            inside = q >= 0
+            if np.any(inside):
+                L[inside] = quad_colour[q[inside]]
         target.write(part, L, n)
 
     for_chunks(face.size, work, context.settings.threads)
+
+
+def _quad_rows(fragments: Fragments, context: ShadingContext,
+               flipped: np.ndarray) -> tuple[np.ndarray | None, QuadWeights | None]:
+    """(fragment -> row of ``context.quads`` or -1 (P,) int64, the quads) for the scan-line mode;
+    fragments of flipped (back side of two-sided) faces keep their triangle weights."""
+    quads = context.quads
+    if quads is None or quads.rows.size == 0:
+        return None, None
+    keep = ~flipped[quads.rows]
+    quad_row = np.full(fragments.face.size, -1, dtype=np.int64)
+    quad_row[quads.rows[keep]] = np.flatnonzero(keep)
+    return quad_row, quads
+
+
+def _quad_colours(fragments: Fragments, context: ShadingContext, flipped: np.ndarray
+                  ) -> tuple[np.ndarray | None, np.ndarray]:
+    """Gouraud in the scan-line mode: each quad corner lit once (as a vertex of the quad's face),
+    the colours combined with the edge-then-span weights. Returns (fragment -> row or -1, (M, 3)
+    radiance per quad row)."""
+    quad_row, quads = _quad_rows(fragments, context, flipped)
+    if quad_row is None or quads is None:
+        return None, np.zeros((0, 3))
+    world = context.world
+    vertices, inverse = _unique(quads.corners.reshape(-1), world.p_world.shape[0])
+    owner = np.zeros(vertices.shape[0], dtype=np.int64)
+    owner[inverse] = np.repeat(fragments.face[quads.rows], 4)
+    colour = _light(world.p_world[vertices], world.n_world[vertices], owner, context,
+                    np.zeros(vertices.shape[0], dtype=bool))
+    return quad_row, np.einsum("mk,mkc->mc", quads.weights, colour[inverse.reshape(-1, 4)])
 
 
 def shade_phong(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
     face, bary = fragments.face, fragments.bary
     world = context.world
     perspective = context.settings.interpolation == "perspective"
+    quad_row, quads = _quad_rows(fragments, context, _flip(face, context))
 
     def work(part: slice) -> None:
         f, b = face[part], bary[part]
@@ -223,6 +264,17 @@ def shade_phong(fragments: Fragments, context: ShadingContext, target: FrameBuff
         else:  # the scan-line artefact interpolates positions screen-linearly too
             p = _interpolate(world.p_world, corners, b)
         n = _pixel_normals(corners, b, f, context)
+        if quad_row is not None and quads is not None:
+            q = quad_row[part]
+            inside = q >= 0
+            if np.any(inside):
+                # quads kept whole: normals and positions edge-then-span over the four corners
+                rows = np.flatnonzero(inside)
+                c, w = quads.corners[q[inside]], quads.weights[q[inside]]
+                p[rows] = _interpolate(world.p_world, c, w)
+                n_quad = _normalize(_interpolate(world.n_world, c, w))
+                good = np.any(n_quad, axis=1)  # where the corner normals cancel: the triangle's
+                n[rows[good]] = n_quad[good]
         flip = _flip(f, context)
         L = _light(p, n, f, context, flip)
         target.write(part, L, _signed(n, flip))

@@ -13,6 +13,7 @@ from comparison.artefact_measures import (
     diagonal_splits,
     frozen_from,
     highlight_widths,
+    orientation,
     perspective,
 )
 from comparison.config import quick_config
@@ -103,3 +104,13 @@ def test_perspective_measure_shows_both_images(tmp_path: Path) -> None:
     assert [i["label"].split(" (")[0] for i in images] == ["perspective-correct", "screen-linear"]
     a, b = (np.asarray(Image.open(tmp_path / i["png"]), np.float64) for i in images)
     assert a.shape == b.shape and np.abs(a - b).max() > 10  # the steep plane's gradient differs visibly
+
+
+def test_orientation_measure_shows_the_scanline_quad_dependence(tmp_path: Path) -> None:
+    """The lecture's orientation artefact, measured: the quad kept whole (scan-line mode) changes
+    when the image turns by 45 degrees (about |k|/12 = 0.055 from bilinear to a diagonal split),
+    not at 90 degrees; the triangle rasterizer changes by resampling only."""
+    result = orientation(_ctx("interpolation_rotated_quad", tmp_path, size=64))
+    rows = {r[0]: r for r in result["table"]["rows"]}
+    assert 0.04 < rows[45.0][3] < 0.09 and rows[90.0][3] < 1e-6
+    assert rows[45.0][1] < 1e-3  # triangles: resampling
