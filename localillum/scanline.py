@@ -61,7 +61,8 @@ def find_quads(world: WorldGeometry) -> tuple[np.ndarray, np.ndarray]:
     a, b = faces[rows, longest], faces[rows, (longest + 1) % 3]
     opposite = faces[rows, (longest + 2) % 3]
     low, high = np.minimum(a, b), np.maximum(a, b)
-    key = np.stack([low, high, world.face_shape.astype(np.int64), world.face_material.astype(np.int64)], axis=1)
+    shape, material = world.face_shape.astype(np.int64), world.face_material.astype(np.int64)
+    key = np.stack([low, high, shape, material], axis=1)
     _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     paired = counts[inverse] == 2
