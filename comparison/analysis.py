@@ -23,6 +23,9 @@ from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
+from comparison.metrics import relmse
+
+from .convergence import ReferenceNoise, noise_level, reference_noise, smallest_error
 from .gap import (SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose,
                   fit_ambient, raster_shadowed_image)
 from .radiosity_gap import RadiosityComparison, compare_radiosity
@@ -32,7 +35,8 @@ from .scene_variants import physical_scene, with_ambient
 from localillum.radiometry import REC709_LUMINANCE
 
 from .study import study_of
-from .sweep import SweepPoint, SweepResult, metric_result, radiosity_grid, rasterizer_grid, shadowed_grid, summarise, time_and_measure, with_secondary_metrics
+from .sweep import (SweepPoint, SweepResult, metric_result, radiosity_grid, rasterizer_grid, shadowed_grid,
+                    summarise, sweep_settings, time_and_measure, with_secondary_metrics)
 
 __all__ = ["analyse_scene", "SceneAnalysis", "SweepItem", "sweep_items", "measure_sweep_item",
            "sweep_cache_points", "finish_sweep", "sweep_inputs", "timing_machines_note", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
@@ -136,14 +140,14 @@ def measure_sweep_item(scene: Any, config: ReportConfig, references: Any, item: 
     reference cache (``references.cache_dir``); its point's ``precompute_seconds`` is the
     precomputation's own time (as measured when it was computed, also on a cache hit)."""
     if item.params.get("indirect", "none") != "none":
-        settings = config.fine.replace(**item.params)
+        settings = config.chosen_for(scene).replace(**item.params)
         baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
         point, image = time_and_measure(item.renderer, item.label, dict(item.params),
                                         lambda: render(scene, settings, radiosity=baked).radiance, gi, config,
                                         exclude)
         return replace(point, precompute_seconds=float(baked.stats["seconds"]["total"])), image
     if item.renderer == "rasterizer":
-        settings = config.fine.replace(**item.params)
+        settings = config.chosen_for(scene).replace(**item.params)
         run: Callable[[], np.ndarray] = lambda: render(scene, settings).radiance  # noqa: E731
     else:
         p = item.params
@@ -230,6 +234,7 @@ class SceneAnalysis:
     notes: tuple[str, ...]
     settings: Mapping[str, Any]
     radiosity: RadiosityComparison | None = None
+    noise: ReferenceNoise | None = None
 
     def headline(self) -> Headline:
         """The index row's numbers of this scene."""
@@ -241,7 +246,9 @@ class SceneAnalysis:
                         budget=sweep.budget, pick=None if pick is None else pick.label,
                         pick_renderer=None if pick is None else pick.renderer,
                         pick_seconds=None if pick is None else pick.seconds,
-                        crossover_relmse=sweep.crossover.error,
+                        # only a crossing of the speed curves is a crossover (issue 12, item 5)
+                        crossover_relmse=sweep.crossover.error if sweep.crossover.kind in ("speed", "always")
+                        else None,
                         rasterizer_floor_relmse=sweep.crossover.rasterizer_floor)
 
     def findings(self, config: ReportConfig, artefacts: Mapping[str, Any] | None,
@@ -260,7 +267,8 @@ class SceneAnalysis:
             gap=to_jsonable(gap), ambient=to_jsonable(self.ambient.to_dict()),
             ambient_shadowed=shadowed, sweep=to_jsonable(self.sweep.to_dict()), headline=self.headline(),
             artefacts=None if artefacts is None else to_jsonable(artefacts), figures=dict(figures),
-            notes=self.notes, settings=to_jsonable(self.settings))
+            notes=self.notes, settings=to_jsonable(self.settings),
+            reference_noise=None if self.noise is None else to_jsonable(self.noise.to_dict()))
 
 
 def _radiosity_comparison(scene: Any, config: ReportConfig, references: Any, gap: GapDecomposition,
@@ -331,6 +339,20 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     basis = render(with_ambient(physical, 1.0), config.fine).radiance.astype(np.float64) - base
     lap("empirical")
 
+    # -- the GI reference's noise target (issue 12, item 6; its time counts as "references") ---
+    rasters = ("empirical", "fine_phong", "physical")
+    candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
+    history = [(config.gi_spp, noise_level(gi, refs["gi"].variance_of_mean, exclude))]
+    spp = config.gi_spp
+    while history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0) \
+            and spp * 4 <= config.max_gi_spp:
+        spp *= 4
+        refs["gi"] = references.converged(scene, "gi", spp, config.seed)
+        gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
+        candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
+        history.append((spp, noise_level(gi, refs["gi"].variance_of_mean, exclude)))
+    lap("references")
+
     # -- gap ------------------------------------------------------------------------------
     stage("gap")
     arrays = {**empirical, "unshadowed": refs["unshadowed"].radiance, "direct": refs["direct"].radiance,
@@ -373,6 +395,12 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     noise_floor = float(np.mean(noise_map if exclude is None else noise_map[~exclude]))
     sweep = summarise(points, config.budget_for(scene), noise_floor)
     lap("sweep")
+    raster = [p.relmse for p in points if p.renderer == "rasterizer"]
+    noise = reference_noise(spp, history[-1][1], smallest_error([*candidates, *raster]),
+                            config.noise_target_fraction, history)
+    if not noise.converged:
+        notes.append("Reference not converged: " + noise.statement() + " Errors near the noise level and the "
+                     "shares marked noise are not resolved.")
 
     empirical_metrics = metrics[0]
     for key, title, _ in HEATMAPS:
@@ -383,5 +411,5 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
         scene=scene, original=original, chosen=chosen, refs=refs, arrays=arrays,
         best_ambient=base + ambient.best_ambient * basis, exclude=exclude, exposure=display_exposure(gi),
         images=images, triangles=triangles, metrics=tuple(metrics), error_maps=error_maps, gap=gap,
-        ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes),
+        ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes), noise=noise,
         radiosity=radiosity, settings={"chosen": chosen.to_dict(), "fine": config.fine.to_dict(), "study": asdict(study_of(scene))})

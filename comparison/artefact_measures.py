@@ -17,14 +17,19 @@ import math
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from comparison import artefacts as art
 from comparison.metrics import relmse
+from localillum.database import build_world
+from localillum.imageio import write_png_preview
 from localillum.render import render
 from localillum.settings import RenderSettings
 
+from .analysis import display_exposure
+from .lecture_measures import depth_cue_effect, pipeline_stages
 from .scene_variants import physical_scene, scene_variant
 from .study import study_of
 
@@ -213,6 +218,27 @@ def silhouette(ctx: ArtefactContext) -> dict:
                        "fit": _dataclass_dict(fit) if fit is not None else None}}
 
 
+def _turn_shapes(table: dict) -> None:
+    for shape in table["shapes"]:
+        turn = {"rotate": {"axis": [0.0, 0.0, 1.0], "angle": 90.0}}
+        shape["transform"] = [turn, *shape.get("transform", [])]
+
+
+def diagonal_splits(ctx: ArtefactContext) -> dict[str, float]:
+    """Mean |difference| (channel mean, over the pixels both cover) between the image and the image
+    with every shape turned 90 degrees about its object z axis (a square: the same geometry with
+    the other diagonal split), per shading mode (issue 12, item 7)."""
+    turned = scene_variant(ctx.scene, "other diagonal", _turn_shapes)
+    out = {}
+    for shading in ("gouraud", "phong"):
+        a = ctx.render(ctx.chosen.replace(shading=shading))
+        b = ctx.render(ctx.chosen.replace(shading=shading), turned)
+        both = a.coverage & b.coverage
+        diff = np.abs(a.radiance.astype(np.float64) - b.radiance).mean(axis=-1)
+        out[shading] = float(diff[both].mean()) if both.any() else 0.0
+    return out
+
+
 def orientation(ctx: ArtefactContext) -> dict:
     camera = ctx.scene.camera
     angles = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0]
@@ -226,9 +252,27 @@ def orientation(ctx: ArtefactContext) -> dict:
             return image.radiance, image.coverage
 
         results[shading] = art.orientation_dependence(render_at, angles[1:])
-    rows = [[angle, float(results["gouraud"].mean_abs[i]), float(results["phong"].mean_abs[i])]
-            for i, angle in enumerate(angles[1:])]
-    figure = ctx.figure("orientation", angles[1:], {s: r.mean_abs for s, r in results.items()},
+    # the lecture's incremental shader: the quad kept whole, edge-then-span (localillum.scanline)
+    scan_settings = ctx.chosen.replace(shading="gouraud", interpolation="scanline")
+
+    def render_scan(angle: float) -> tuple[np.ndarray, np.ndarray]:
+        up = art.roll_up_vector(camera.origin, camera.target, camera.up, angle)
+        image = render(ctx.scene.with_camera(up=up), scan_settings)
+        return image.radiance, image.coverage
+
+    scan = art.orientation_dependence(render_scan, angles[1:])
+    splits = diagonal_splits(ctx)
+    rows = [[angle, float(results["gouraud"].mean_abs[i]), float(results["phong"].mean_abs[i]),
+             float(scan.mean_abs[i])] for i, angle in enumerate(angles[1:])]
+    against = ""
+    if ctx.references.get("unshadowed") is not None:
+        truth = ctx.unshadowed()
+        tri = ctx.relmse(truth, ctx.render(scan_settings.replace(interpolation="screen")).radiance)
+        whole = ctx.relmse(truth, ctx.render(scan_settings).radiance)
+        against = (f" Against the unshadowed reference: triangulated Gouraud relMSE {tri:.3g}, the quad "
+                   f"kept whole (scan-line) {whole:.3g}.")
+    figure = ctx.figure("orientation", angles[1:],
+                        {**{s: r.mean_abs for s, r in results.items()}, "gouraud scan-line quad": scan.mean_abs},
                         xlabel="rotation about the view axis [deg]", ylabel="mean |rotated back - unrotated|",
                         title="orientation dependence")
     return {"name": "orientation", "title": "Orientation dependence (rotate, render, rotate back)",
@@ -238,9 +282,21 @@ def orientation(ctx: ArtefactContext) -> dict:
                        f"{ctx.chosen.tessellation}. A triangle rasterizer is covariant under the rotation, so "
                        "both columns measure resampling only; the lecture's scan-line interpolation of a quad "
                        "is not (comparison.artefacts.split_quad_gap gives its closed-form gap)."),
-            "table": _rows(["angle deg", "Gouraud mean |diff|", "Phong mean |diff|"], rows),
-            "headline": (f"Largest mean difference: Gouraud {max(r[1] for r in rows):.3g}, "
-                         f"Phong {max(r[2] for r in rows):.3g}."),
+            "notes": [f"Both diagonal splits rendered (every shape turned 90 degrees about its own z axis: "
+                      f"the same square, the other diagonal): mean |difference| over the quad Gouraud "
+                      f"{splits['gouraud']:.3g}, Phong {splits['phong']:.3g}. This is the lecture's "
+                      "orientation "
+                      "artefact of the triangulated quad; the rotate-and-rotate-back table below measures "
+                      "resampling only (a triangle rasterizer is covariant under rotation)."],
+            "diagonal_splits": splits,
+"table": _rows(["angle deg", "Gouraud mean |diff| (resampling)",
+                            "Phong mean |diff| (resampling)", "Gouraud scan-line quad mean |diff|"], rows),
+            "headline": (f"The two diagonal splits differ by {splits['gouraud']:.3g} (Gouraud) and "
+                         f"{splits['phong']:.3g} (Phong); rotating the whole image changes it by at most "
+                         f"{max(r[1] for r in rows):.3g} (Gouraud), {max(r[2] for r in rows):.3g} (Phong): "
+                         f"resampling. The quad kept whole and interpolated along scan-lines (the lecture's "
+                         f"shader) changes by up to {max(r[3] for r in rows):.3g} when the image turns: the "
+                         f"lecture's orientation dependence.{against}"),
             "figure": figure,
             "values": {s: {"angles": angles[1:], "mean_abs": r.mean_abs, "max_abs": r.max_abs}
                        for s, r in results.items()}}
@@ -269,7 +325,25 @@ def perspective(ctx: ArtefactContext) -> dict:
                             "Phong relative"], rows),
             "headline": (f"At tessellation {levels[0]}: Gouraud {rows[0][2]:.1%}, Phong {rows[0][4]:.1%} of the "
                          f"mean radiance; at {levels[-1]}: {rows[-1][2]:.1%} and {rows[-1][4]:.1%}."),
-            "figure": figure, "values": {"levels": levels, "relative": series}}
+            "figure": figure, "values": {"levels": levels, "relative": series},
+            "images": measure_images(ctx, "perspective", [
+                ("perspective-correct", ctx.chosen.replace(shading="gouraud", tessellation=levels[0])),
+                ("screen-linear", ctx.chosen.replace(shading="gouraud", tessellation=levels[0],
+                                                     interpolation="screen"))])}
+
+
+def measure_images(ctx: ArtefactContext, stem: str, items: list[tuple[str, RenderSettings]]) -> list[dict]:
+    """Render each (label, settings), write ``<stem>_<k>.png`` into the scene folder with the GI
+    reference's display exposure (the page's tone mapping) and return [{"label", "png"}]."""
+    gi = ctx.references.get("gi")
+    exposure = display_exposure(np.asarray(gi.radiance)) if gi is not None else 0.0
+    out = []
+    for k, (label, settings) in enumerate(items):
+        png = f"{stem}_{k}.png"
+        write_png_preview(Path(ctx.scene_dir) / png, ctx.render(settings).radiance, exposure=exposure,
+                          tonemap=getattr(ctx.config, "tonemap", "reinhard"))
+        out.append({"label": f"{label} ({settings.shading} t{settings.tessellation})", "png": png})
+    return out
 
 
 def refinement(ctx: ArtefactContext) -> dict:
@@ -294,8 +368,8 @@ def refinement(ctx: ArtefactContext) -> dict:
     return {"name": "refinement", "title": "Refine the triangulation: where it stops paying",
             "method": ("relMSE of the rasterizer (physical materials, as the reference maps them) against the "
                        "unshadowed Mitsuba reference, so only interpolation, tessellation and pixel sampling "
-                       "remain; the knee is the first level whose next doubling removes less than 10 % of "
-                       "the error, or whose error is at the reference's noise "
+                       "remain; the knee is the first level from which no finer level removes 10 % of the "
+                       "error per doubling, or whose error is at the reference's noise "
                        f"({noise:.2g}) (comparison.artefacts.refinement_knee)."),
             "table": _rows(["shading", *[f"t{lv}" for lv in levels], "knee level", "why"], rows),
             "headline": "Refinement stops paying at " + ", ".join(
@@ -343,10 +417,64 @@ def stability_shininess(ctx: ArtefactContext) -> dict:
                 table["shininess"] = n
         variant = scene_variant(ctx.scene, f"shininess={n:g}", edit)
         images.append(ctx.render(ctx.chosen, variant).radiance)
-    return _stability_section(
+    section = _stability_section(
         ctx, "stability_shininess", "Stability: shininess 1 to 10^4", "shininess n", xs, images,
         f"Every material's n set to each value, {ctx.chosen.shading} shading at tessellation "
         f"{ctx.chosen.tessellation}; mean and peak radiance per value.", bound=1e6, logx=True)
+    widths = highlight_widths(ctx, xs)
+    frozen = frozen_from(xs, section["values"]["peak"])
+    notes = [("Highlight width (Phong shading, specular term alone, pixels at or above half its peak, as "
+              "the diameter of a disc of that area): "
+              + ", ".join(f"n {n:g}: {w:.3g} px" for n, w in zip(xs, widths))
+              + ". " + (f"From n = {next(n for n, w in zip(xs, widths) if w <= ONE_PIXEL):g} the highlight "
+                        "covers at most one pixel: a pixel-centre sample hits or misses it, and the report "
+                        "does not upscale." if any(w <= ONE_PIXEL for w in widths)
+                        else "It stays wider than a pixel."))]
+    if frozen is not None and ctx.chosen.shading == "gouraud":
+        notes.append(f"The {ctx.chosen.shading} peak stops changing from n = {frozen:g}: Gouraud evaluates "
+                     "the "
+                     "lobe at the vertices only, and once it is narrower than a triangle no vertex sees more "
+                     "of it.")
+    section["notes"] = notes
+    section["values"]["highlight_width_px"] = widths
+    section["values"]["peak_frozen_from"] = frozen
+    return section
+
+
+#: The width highlight_widths gives a single pixel (a disc of area 1).
+ONE_PIXEL = 2.0 / math.sqrt(math.pi) + 1e-9
+
+
+def highlight_widths(ctx: ArtefactContext, shininess: list[float]) -> list[float]:
+    """Per shininess n, the width in pixels of the specular highlight (Phong shading, specular term
+    alone: k_d = k_a = 0): the diameter of a disc with the area of the pixels at or above half the
+    peak luminance; 0 where nothing is lit."""
+    widths = []
+    for n in shininess:
+        def edit(raw: dict, n: float = n) -> None:
+            for table in raw.get("materials", {}).values():
+                table["shininess"] = n
+                table["k_d"] = 0.0
+                table["k_a"] = 0.0
+        variant = scene_variant(ctx.scene, f"specular n={n:g}", edit)
+        image = ctx.render(ctx.chosen.replace(shading="phong"), variant)
+        lum = art.luminance(np.asarray(image.radiance, np.float64))
+        # the brightest shape only: the sweep gives every material the same n
+        lum = np.where(image.shape_id == image.shape_id.flat[int(np.argmax(lum))], lum, 0.0)
+        peak = float(lum.max())
+        area = float(np.count_nonzero(lum >= 0.5 * peak)) if peak > 0 else 0.0
+        widths.append(2.0 * math.sqrt(area / math.pi))
+    return widths
+
+
+def frozen_from(xs: list[float], peaks: list[float], tolerance: float = 0.01) -> float | None:
+    """The first x from which every later peak is within ``tolerance`` (relative) of it; None if
+    the last two already differ."""
+    for i in range(len(xs) - 1):
+        ref = peaks[i]
+        if ref > 0 and all(abs(p - ref) <= tolerance * ref for p in peaks[i + 1:]):
+            return float(xs[i])
+    return None
 
 
 def _move_lights(scene, position_of):
@@ -358,14 +486,39 @@ def _move_lights(scene, position_of):
     return edit
 
 
+def first_surface_point(scene: Any, origin: np.ndarray, target: np.ndarray,
+                        settings: RenderSettings) -> np.ndarray:
+    """The first point of the scene's (tessellated) surfaces on the segment origin -> target
+    (Moeller-Trumbore over every world triangle); ``target`` when the segment hits nothing.
+    origin, target: (3,) world positions, scene units."""
+    world = build_world(scene, settings)
+    tri = world.p_world[world.faces]  # (F, 3, 3)
+    direction = target - origin
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    p = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s_vec = origin - tri[:, 0]
+    u = np.einsum("ij,ij->i", s_vec, p) * inv
+    q = np.cross(s_vec, e1)
+    v = (q @ direction) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9) & (t <= 1.0)
+    return origin + float(t[hit].min()) * direction if hit.any() else target
+
+
 def stability_distance(ctx: ArtefactContext) -> dict:
     scene = ctx.scene
-    target = np.asarray(scene.camera.target, dtype=np.float64)
     point = [i for i, light in enumerate(scene.lights) if light.kind in ("point", "spot")]
     if not point:
         return {"name": "stability_distance", "title": "Stability: light distance",
                 "notes": ["no point or spot light in the scene"]}
     first = scene.lights[point[0]]
+    # Distances are measured from the first surface the light sees towards the camera target (the
+    # target itself may lie inside an object: lights_point's sphere; issue 12, item 7).
+    target = first_surface_point(scene, np.asarray(first.position, np.float64),
+                                 np.asarray(scene.camera.target, dtype=np.float64), ctx.config.fine)
     axis = first.position - target
     base = float(np.linalg.norm(axis))
     axis = axis / base if base > 0 else np.array([0.0, 1.0, 0.0])
@@ -377,7 +530,8 @@ def stability_distance(ctx: ArtefactContext) -> dict:
     return _stability_section(
         ctx, "stability_distance", "Stability: light distance 10^-3 to 10^3", "distance", xs, images,
         f"The first point/spot light moved along the line from the camera target through it, at the "
-        f"given distance from the target (scene units; it starts at {base:.3g}); mean and peak radiance. "
+        f"given distance from the first surface point on that line (scene units; it starts at {base:.3g}); "
+        "mean and peak radiance. "
         "With physical 1/d^2 attenuation the peak grows without bound as d -> 0 (finite is what is "
         "asserted); the empirical c1 + c2 d + c3 d^2 and the clamp bound it.", bound=1e12, logx=True)
 
@@ -477,9 +631,8 @@ MEASURES = {
     "ambient": _mapping_pointer("ambient", "Ambient term",
                                 "The ambient term is measured in the gap section: the best I_a k_a and the "
                                 "error that remains with it."),
-    "depth_cue": _mapping_pointer("depth_cue", "Depth cueing",
-                                  "Depth cueing has no physical counterpart (reference.translate renders "
-                                  "without it): its effect is the gap's mapping-residual step."),
+    "depth_cue": depth_cue_effect,
+    "pipeline": pipeline_stages,
     "spot": _mapping_pointer("spot", "Spot light falloff",
                              "Warn cos^n spots map exactly to a Python emitter and linear falloffs to "
                              "Mitsuba's spot (reference.translate): the mapping-residual step shows what "

@@ -91,7 +91,11 @@ class ReportConfig:
         for scenes whose study asks for them (``study.radiosity``): the judged configuration with
         ``indirect`` = vertex and lightmap at each target patch count x hemicube resolution
         (``comparison.sweep.radiosity_grid``).
-    stability_references: the reference-side noise cases it runs. None of these is part of
+
+    stability_references: the reference-side noise cases it runs.
+    noise_target_fraction, max_gi_spp: the GI reference's noise target (:mod:`comparison.convergence`):
+        its noise level at most this fraction of the smallest error the page reports; gi_spp is
+        raised 4x at a time up to max_gi_spp to meet it. None of these last stability ones is part of
     :meth:`digest` (the scenes' inputs): the Stability page has its own inputs hash.
     """
 
@@ -124,6 +128,8 @@ class ReportConfig:
     gap_shadows: tuple[int, int] = (2048, 3)
     sweep_radiosity_patches: tuple[int, ...] = (128, 256, 512, 1024)
     sweep_hemicube_resolutions: tuple[int, ...] = (32, 64)
+    noise_target_fraction: float = 0.1
+    max_gi_spp: int = 4096
 
     def __post_init__(self) -> None:
         if self.size < 8:
@@ -221,4 +227,5 @@ def quick_config(size: int = 64) -> ReportConfig:
         gap_shadows=(512, 3),
         sweep_radiosity_patches=(128, 256),
         sweep_hemicube_resolutions=(32,),
+        max_gi_spp=64,
     )

@@ -18,6 +18,7 @@ from .frozen import lock_arrays
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
+from .scanline import scanline_weights
 from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import Fragments, rasterize
@@ -262,7 +263,12 @@ def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world
                           perspective=settings.interpolation == "perspective",
                           max_fragments=settings.max_fragments, threads=settings.threads)
     clock.lap("rasterization")
-    ambient, indirect = scene.ambient, None
+    # 6.2b the lecture's scan-line interpolation of quads kept whole (edge-then-span)
+    quads = scanline_weights(fragments, world, camera) if settings.interpolation == "scanline" else None
+    if quads is not None:
+        clock.lap("scanline")
+    ambient = scene.ambient
+    indirect = None
     if radiosity is not None:
         world, indirect = _radiosity_terms(world, fragments, front, settings, radiosity)
         ambient = np.zeros(3)
@@ -292,7 +298,8 @@ def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world
     if offset != (0.0, 0.0):  # the shaders' pixel centre (x + 1/2, y + 1/2) is the sample's
         to_world = to_world @ np.array([[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]])
     context = ShadingContext(world, lights, ambient, camera_position(camera), -camera.forward,
-                             front, settings, to_world, camera.width, shadowing, static, bake)
+                             front, settings, to_world, camera.width, shadowing, static=static, bake=bake,
+                             quads=quads)
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

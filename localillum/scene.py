@@ -279,9 +279,9 @@ class Shape(_Value):
     file: str | None = None
     flip_normals: bool = False
     name: str = ""
-    vertices: np.ndarray | None = None
-    faces: np.ndarray | None = None
-    normals: np.ndarray | None = None
+    vertices: np.ndarray | None = field(default=None, metadata=_NEW_FIELD)
+    faces: np.ndarray | None = field(default=None, metadata=_NEW_FIELD)
+    normals: np.ndarray | None = field(default=None, metadata=_NEW_FIELD)
 
     _hash_fields = ("kind", "material", "name")
 
@@ -360,7 +360,10 @@ class Scene(_Value):
         depend on where the checkout is). Name, description and source are labels, left out."""
         shapes = []
         for shape in self.shapes:
-            entry = {f.name: getattr(shape, f.name) for f in dataclasses.fields(shape)}
+            # Fields added later are left out at their default (localillum.hashing.HASH_OMIT_DEFAULT),
+            # so the hashes of scenes that do not use them, and the caches keyed by them, stay valid.
+            entry = {f.name: getattr(shape, f.name) for f in dataclasses.fields(shape)
+                     if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(shape, f.name) is None)}
             if shape.file is not None:
                 entry["file"] = {"suffix": Path(shape.file).suffix.lower(),
                                  "bytes": Path(shape.file).read_bytes()}

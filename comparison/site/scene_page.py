@@ -10,6 +10,10 @@ from pathlib import Path
 from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
+from .topic_box import topic_box
+from .viewer_block import read_manifest, viewer_section
+from .cause_notes import cause_notes, share_cell
+from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 
 __all__ = ["write_scene_page", "in_chain_order", "CHAIN_ORDER"]
@@ -65,7 +69,7 @@ def _gap_section(result: dict) -> str:
     rows = []
     for s in gap["steps"]:
         rows.append([html.escape(s["label"]), f"{s['source']} &rarr; {s['target']}", fmt(s["mean_signed"]),
-                     fmt(s["relmse_share"]), pct(s["fraction"]), fmt(s["standalone_relmse"]),
+                     fmt(s["relmse_share"]), share_cell(s), fmt(s["standalone_relmse"]),
                      fmt(s["noise_relmse"])])
     rows.append(["<b>total</b> (empirical vs GI)", "I0 &rarr; I5", fmt(gap["total_mean_signed"]),
                  fmt(gap["total_relmse"]), "100%", fmt(gap["total_relmse"]), fmt(gap["noise_bias_relmse"])])
@@ -97,10 +101,12 @@ def _gap_section(result: dict) -> str:
                       "relMSE scene I_a", "relMSE best I_a", "relMSE best RGB", "recovered",
                       "recovered (RGB)"], ambient_rows)
     return ("<h2>The gap, split into its causes</h2>" + figure(result["figures"].get("gap"), "gap chart")
-            + explain + table + f"<p class=\"note\">{closure}</p>" + _radiosity_paragraph(gap.get("radiosity"))
+            + explain + table + f"<p class=\"note\">{closure}</p>" + cause_notes(gap) + _radiosity_paragraph(gap.get("radiosity"))
             + "<h3>The ambient term</h3><p class=\"note\">Best grey ambient I_a &ge; 0 for I_a k_a added "
             "to the base image, least squares in the relMSE weights against the GI reference, and the "
-            "error that remains with it.</p>" + ambient)
+            "error that remains with it. The fit sees the reference itself: it is the best any constant "
+            "ambient term could do (an oracle), not a value a renderer could choose without one.</p>"
+            + ambient)
 
 
 def _sweep_section(result: dict) -> str:
@@ -115,12 +121,11 @@ def _sweep_section(result: dict) -> str:
             p = points[i]
             timing = p.get("timing") or {}
             rows.append([html.escape(p["label"]), p["renderer"], fmt(p["seconds"] * 1e3, 4),
-                         str(len(timing.get("samples", []))), fmt_seconds(p.get("precompute_seconds")),
-                         fmt(p["relmse"]),
+                         interval_cell(p), fmt_seconds(p.get("precompute_seconds")), fmt(p["relmse"]),
                          *[fmt(p["metrics"].get(m)) for m in metric_names],
                          "yes" if p["relmse"] <= sweep["budget"] else "", "yes" if i in front else ""])
             classes.append("pick" if i == sweep["pick"] else ("front" if i in front else ""))
-        return html_table(["configuration", "renderer", "median ms", "repeats", "precompute", "relMSE",
+        return html_table(["configuration", "renderer", "median ms", "repeats range ms", "precompute", "relMSE",
                            *metric_names,
                        "in budget", "Pareto"], rows, classes, left=2)
 
@@ -146,6 +151,7 @@ def _sweep_section(result: dict) -> str:
             f"pick. Errors against the converged GI reference, whose own noise is "
             f"relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics (HDR-FLIP, CIEDE2000) are "
             "computed for the Pareto front, the budget pick and each renderer's most accurate point.</p>"
+            + budget_notes(result) + refinement_notes(result) + timing_notes(result)
             + "<h3>Pareto front and budget pick</h3>" + table(shown)
             + f"<details><summary>All {len(points)} configurations</summary>" + table(order) + "</details>")
 
@@ -191,6 +197,11 @@ def _artefacts_section(result: dict) -> str:
             parts.append(f"<p class=\"note\">{html.escape(measure['method'])}</p>")
         if measure.get("figure"):
             parts.append(figure(measure["figure"], measure.get("name", "artefact")))
+        if measure.get("images"):
+            shots = [(html.escape(i["png"]), html.escape(i["label"])) for i in measure["images"]]
+            parts.append("<div class=\"strip\">" + "".join(
+                f"<figure><img class=\"px\" src=\"{png}\" alt=\"{label}\"><figcaption>{label}</figcaption>"
+                "</figure>" for png, label in shots) + "</div>")
         if measure.get("table"):
             table = measure["table"]
             parts.append(html_table([html.escape(str(h)) for h in table["columns"]],
@@ -259,13 +270,21 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
     if result.get("description"):
         head.append(f"<p>{html.escape(result['description'])}</p>")
     head.append("<p>Machine-readable: <a href=\"results.json\">results.json</a></p>")
+    head.append(topic_box(result))
+    noise = result.get("reference_noise") or {}
+    if noise:
+        css = "note" if noise.get("converged") else "failed"
+        flag = "" if noise.get("converged") else "<b>Reference not converged.</b> "
+        statement = html.escape(str(noise.get("statement")))
+        head.append(f"<p class=\"{css}\" id=\"reference-noise\">{flag}{statement}</p>")
     if result.get("status") != "ok":
         body = "".join(head) + (f"<p class=\"failed\">FAILED: {html.escape(str(result.get('error')))}</p>"
                                 f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"
                                 + "<h2>Versions</h2>" + json_block(result.get("versions", {})))
     else:
-        body = "".join(head) + "".join(section(result) for section in (
-            _images_section, _maps_section, _gap_section, _sweep_section, _metrics_section,
+        viewer = viewer_section(read_manifest(scene_dir), float(result.get("exposure") or 0.0))
+        body = "".join(head) + _images_section(result) + viewer + "".join(section(result) for section in (
+            _maps_section, _gap_section, _sweep_section, _metrics_section,
             _artefacts_section, _settings_section))
     return write_text(Path(scene_dir) / "index.html", page(f"localillum report: {name}", body, "../style.css"))
 
