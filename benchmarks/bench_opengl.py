@@ -28,10 +28,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from localillum.database import build_world  # noqa: E402
-from localillum.scenefile import parse_scene  # noqa: E402
-from localillum.settings import RenderSettings  # noqa: E402
-from peers import opengl  # noqa: E402
+from localillum.database import build_world
+from localillum.scenefile import parse_scene
+from localillum.settings import RenderSettings
+from peers import opengl
 
 try:
     from localillum import render

@@ -22,8 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from localillum import RenderSettings, parse_scene, render  # noqa: E402
-from localillum.database import build_world  # noqa: E402
+from localillum import RenderSettings, parse_scene, render
+from localillum.database import build_world
 
 try:
     from peers import opengl

@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from comparison import stability as st  # noqa: E402
+from comparison import stability as st
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,4 +28,4 @@ Importing this package imports neither Mitsuba nor matplotlib.
 
 from comparison.image_comparison import Comparison, Tolerances, compare
 
-__all__ = ["Comparison", "Tolerances", "compare", "config", "gap", "sweep", "report"]
+__all__ = ["Comparison", "Tolerances", "compare", "config", "gap", "report", "sweep"]

@@ -11,29 +11,50 @@ Stage progress is reported through the ``stage``/``lap`` callbacks.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.ndimage
 
+from localillum.radiometry import REC709_LUMINANCE
 from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
-from .gap import (SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose,
-                  fit_ambient, raster_shadowed_image)
+from .gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
+from .gap import AmbientFit, ChainImage, GapDecomposition, decompose, fit_ambient, raster_shadowed_image
 from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
 from .results import read_json, to_jsonable, write_json
 from .scene_variants import physical_scene, with_ambient
-from localillum.radiometry import REC709_LUMINANCE
-
 from .study import study_of
-from .sweep import SweepPoint, SweepResult, metric_result, rasterizer_grid, shadowed_grid, summarise, time_and_measure, with_secondary_metrics
+from .sweep import (
+    SweepPoint,
+    SweepResult,
+    metric_result,
+    rasterizer_grid,
+    shadowed_grid,
+    summarise,
+    time_and_measure,
+    with_secondary_metrics,
+)
 
-__all__ = ["analyse_scene", "SceneAnalysis", "SweepItem", "sweep_items", "measure_sweep_item",
-           "sweep_cache_points", "finish_sweep", "sweep_inputs", "timing_machines_note", "display_exposure", "emitter_mask", "CHAIN_METRICS"]
+__all__ = [
+    "CHAIN_METRICS",
+    "SceneAnalysis",
+    "SweepItem",
+    "analyse_scene",
+    "display_exposure",
+    "emitter_mask",
+    "finish_sweep",
+    "measure_sweep_item",
+    "sweep_cache_points",
+    "sweep_inputs",
+    "sweep_items",
+    "timing_machines_note",
+]
 
 #: Metrics of the table "each chain image against the GI reference".
 CHAIN_METRICS = ("relmse", "mse", "psnr", "ssim", "delta_e2000", "flip_hdr", "flip_ldr")

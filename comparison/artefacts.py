@@ -11,8 +11,8 @@ value per pixel, colour images are reduced to the Rec. 709 luminance of linear R
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 import scipy.ndimage
@@ -21,31 +21,31 @@ import scipy.special
 from localillum.radiometry import REC709_LUMINANCE
 
 __all__ = [
-    "luminance",
-    "MachBands",
-    "dog_kernel",
-    "mach_band_overshoot",
-    "HighlightPeak",
-    "HighlightError",
-    "highlight_peak",
-    "missed_highlight_error",
-    "SilhouetteError",
-    "silhouette_band_error",
     "ConvergenceFit",
+    "DifferenceStats",
+    "HighlightError",
+    "HighlightPeak",
+    "MachBands",
+    "OrientationDependence",
+    "RefinementKnee",
+    "SilhouetteError",
+    "dog_kernel",
     "fit_convergence_order",
+    "highlight_peak",
+    "is_finite_bounded",
+    "luminance",
+    "mach_band_overshoot",
+    "max_relative_jump",
+    "missed_highlight_error",
+    "orientation_dependence",
+    "perspective_error",
+    "refinement_knee",
+    "roll_up_vector",
     "rotate_image",
     "rotate_image_back",
-    "roll_up_vector",
-    "OrientationDependence",
-    "orientation_dependence",
-    "split_quad_gap",
-    "DifferenceStats",
-    "perspective_error",
     "screen_linear_max_error",
-    "RefinementKnee",
-    "refinement_knee",
-    "max_relative_jump",
-    "is_finite_bounded",
+    "silhouette_band_error",
+    "split_quad_gap",
 ]
 
 REC709 = np.asarray(REC709_LUMINANCE)
@@ -260,7 +260,7 @@ def highlight_peak(image: np.ndarray, mask: np.ndarray | None = None, *, fit: st
     if fit != "none":
         for axis, (dr, dc) in enumerate(((1, 0), (0, 1))):
             r0, c0, r1, c1 = row - dr, col - dc, row + dr, col + dc
-            if 0 <= r0 and 0 <= c0 and r1 < a.shape[0] and c1 < a.shape[1] and usable[r0, c0] and usable[r1, c1]:
+            if r0 >= 0 and c0 >= 0 and r1 < a.shape[0] and c1 < a.shape[1] and usable[r0, c0] and usable[r1, c1]:
                 offsets[axis] = _three_point_offset(a[r0, c0], value, a[r1, c1], fit)
     return HighlightPeak(value, row, col, row + offsets[0], col + offsets[1])
 

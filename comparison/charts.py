@@ -18,8 +18,17 @@ from localillum.radiometry import REC709_LUMINANCE
 
 from .results import write_text
 
-__all__ = ["save_figure", "gap_chart", "sweep_chart", "heatmap_figure", "step_maps_figure", "series_chart",
-           "stability_chart", "noise_chart", "RC"]
+__all__ = [
+    "RC",
+    "gap_chart",
+    "heatmap_figure",
+    "noise_chart",
+    "save_figure",
+    "series_chart",
+    "stability_chart",
+    "step_maps_figure",
+    "sweep_chart",
+]
 
 #: matplotlib settings of every figure (applied with rc_context, never globally).
 RC = {

@@ -35,8 +35,15 @@ from localillum.settings import RenderSettings
 from .stability import EMPIRICAL_SWEEPS, StabilityConfig
 from .study import study_of
 
-__all__ = ["ReportConfig", "default_config", "quick_config", "DEFAULT_SCENE_BUDGETS",
-           "DEFAULT_STABILITY", "QUICK_STABILITY", "STABILITY_REFERENCES"]
+__all__ = [
+    "DEFAULT_SCENE_BUDGETS",
+    "DEFAULT_STABILITY",
+    "QUICK_STABILITY",
+    "STABILITY_REFERENCES",
+    "ReportConfig",
+    "default_config",
+    "quick_config",
+]
 
 #: Stability options of the default report: the module's defaults, with the trust ladder run to
 #: 65536 spp (the n = 1000 Phong sphere becomes trustworthy at 16384 spp at 32 x 32 px; measured
@@ -152,7 +159,7 @@ class ReportConfig:
         picks = np.unique(np.round(np.linspace(0, len(levels) - 1, self.max_sweep_levels)).astype(int))
         return tuple(levels[i] for i in picks)
 
-    def replace(self, **changes) -> "ReportConfig":
+    def replace(self, **changes) -> ReportConfig:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:

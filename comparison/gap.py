@@ -73,17 +73,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
-    "STEPS",
-    "SHADOW_SPLIT_STEPS",
     "SHADOW_SPLIT_CHAIN_NAMES",
+    "SHADOW_SPLIT_STEPS",
     "SHADOW_STEP_KEYS",
-    "raster_shadowed_image",
-    "ChainImage",
-    "GapStep",
-    "GapDecomposition",
+    "STEPS",
     "AmbientFit",
+    "ChainImage",
+    "GapDecomposition",
+    "GapStep",
     "decompose",
     "fit_ambient",
+    "raster_shadowed_image",
     "relmse_weights",
 ]
 

@@ -22,17 +22,24 @@ from typing import Any
 
 import numpy as np
 
-from localillum.radiometry import REC709_LUMINANCE
 from localillum import RenderSettings, Scene, render
 from localillum.database import build_world
+from localillum.radiometry import REC709_LUMINANCE
 from localillum.render import Image
 from localillum.scenefile import parse_scene, scene_table
 from localillum.static_lighting import precompute_static_lighting
 
 from . import metrics
 
-__all__ = ["OPTIMISATIONS", "Optimisation", "OptimisationRow", "OptimisationStudy", "highlight_shift",
-           "measure_optimisations", "JND_DELTA_E2000"]
+__all__ = [
+    "JND_DELTA_E2000",
+    "OPTIMISATIONS",
+    "Optimisation",
+    "OptimisationRow",
+    "OptimisationStudy",
+    "highlight_shift",
+    "measure_optimisations",
+]
 
 #: Mean CIEDE2000 below which a difference is taken as not noticeable (Sharma et al. 2005).
 JND_DELTA_E2000 = 1.0

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from localillum.imageio import ImageFileError, read_exr, write_exr, write_png_preview
 from comparison.metrics import mitsuba_variance_floor, z_test
+from localillum.imageio import ImageFileError, read_exr, write_exr, write_png_preview
 
 __all__ = ["GOLDEN_FORMAT", "compare_to_golden", "compare_to_golden_ztest", "read_golden", "write_golden"]
 

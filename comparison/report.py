@@ -44,9 +44,10 @@ import platform
 import sys
 import time
 import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 from localillum import scenes as builtin_scenes
 from localillum.hashing import stable_hash
@@ -65,8 +66,19 @@ from .scene_variants import resized_scene
 from .site import write_index, write_scene_page
 from .stability_report import report_stability
 
-__all__ = ["run_report", "resolve_scenes", "SceneJob", "environment", "report_scene", "References",
-           "ReportError", "RESULTS_FORMAT", "scene_inputs_hash", "sweep_cache_file", "write_scene_result"]
+__all__ = [
+    "RESULTS_FORMAT",
+    "References",
+    "ReportError",
+    "SceneJob",
+    "environment",
+    "report_scene",
+    "resolve_scenes",
+    "run_report",
+    "scene_inputs_hash",
+    "sweep_cache_file",
+    "write_scene_result",
+]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,7 +7,7 @@ do not import the drivers.
 
 from __future__ import annotations
 
-__all__ = ["STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor"]
+__all__ = ["SCENE_MEASURE_SWEEPS", "STABILITY_DIR", "anchor"]
 
 #: Folder of the Stability page under the report's ``--out``.
 STABILITY_DIR = "stability"

@@ -16,14 +16,28 @@ numbers are floats here and become ``"inf"`` / ``null`` in the files (:func:`com
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from .results import to_jsonable
 
-__all__ = ["RESULTS_FORMAT", "STABILITY_FORMAT", "JsonMap", "FigureFiles", "ChainImageRecord", "ChainMetrics",
-           "Headline", "SceneFindings", "SceneResult", "StabilityEntry", "StabilityResult", "IndexRow",
-           "StabilityIndex", "ReportIndex"]
+__all__ = [
+    "RESULTS_FORMAT",
+    "STABILITY_FORMAT",
+    "ChainImageRecord",
+    "ChainMetrics",
+    "FigureFiles",
+    "Headline",
+    "IndexRow",
+    "JsonMap",
+    "ReportIndex",
+    "SceneFindings",
+    "SceneResult",
+    "StabilityEntry",
+    "StabilityIndex",
+    "StabilityResult",
+]
 
 #: Version of a scene's results.json (bump it, and say what changed in reports/README.md, when a
 #: key changes meaning).
@@ -54,7 +68,7 @@ class FigureFiles:
         return {"png": self.png, "svg": self.svg}
 
     @classmethod
-    def from_json(cls, data: JsonMap | None) -> "FigureFiles | None":
+    def from_json(cls, data: JsonMap | None) -> FigureFiles | None:
         return None if not data else cls(png=data["png"], svg=data["svg"])
 
 
@@ -87,7 +101,7 @@ class ChainImageRecord:
         return data
 
     @classmethod
-    def from_json(cls, name: str, data: JsonMap) -> "ChainImageRecord":
+    def from_json(cls, name: str, data: JsonMap) -> ChainImageRecord:
         return cls(name=name, label=data["label"], png=data["png"], seconds=data.get("seconds"),
                    integrator=data.get("integrator"), spp=data.get("spp"), seed=data.get("seed"),
                    variant=data.get("variant"), mitsuba_version=data.get("mitsuba_version"),
@@ -111,7 +125,7 @@ class ChainMetrics:
         return data
 
     @classmethod
-    def from_json(cls, image: str, data: JsonMap) -> "ChainMetrics":
+    def from_json(cls, image: str, data: JsonMap) -> ChainMetrics:
         values = {k: _number(v) for k, v in data.items() if k != "undefined"}
         return cls(image=image, values=values, undefined=dict(data.get("undefined", {})))
 
@@ -140,7 +154,7 @@ class Headline:
                 "rasterizer_floor_relmse": self.rasterizer_floor_relmse}
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "Headline":
+    def from_json(cls, data: JsonMap) -> Headline:
         return cls(total_relmse=_number(data.get("total_relmse")),
                    fractions={k: _number(v) for k, v in (data.get("fractions") or {}).items()},
                    ambient_recovered=_number(data.get("ambient_recovered")),
@@ -198,7 +212,7 @@ class SceneFindings:
             "settings": self.settings})
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "SceneFindings":
+    def from_json(cls, data: JsonMap) -> SceneFindings:
         figures = {k: FigureFiles.from_json(v) for k, v in data["figures"].items()}
         width, height = data["size"]
         return cls(scene_name=data["scene_name"], size=(width, height), scene_hash=data["scene_hash"],
@@ -265,7 +279,7 @@ class SceneResult:
         return to_jsonable(data)
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "SceneResult":
+    def from_json(cls, data: JsonMap) -> SceneResult:
         findings = SceneFindings.from_json(data) if all(k in data for k in ("images", "headline")) else None
         return cls(scene=data["scene"], source=data.get("source"), status=data.get("status", "failed"),
                    format=data.get("format", RESULTS_FORMAT), description=data.get("description"),
@@ -303,7 +317,7 @@ class StabilityEntry:
         return to_jsonable(data)
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "StabilityEntry":
+    def from_json(cls, data: JsonMap) -> StabilityEntry:
         body = {k: v for k, v in data.items()
                 if k not in ("name", "side", "figure", "seconds", "error", "traceback")}
         return cls(name=data["name"], side=data.get("side", ""), body=body,
@@ -346,7 +360,7 @@ class StabilityResult:
         return to_jsonable(data)
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "StabilityResult":
+    def from_json(cls, data: JsonMap) -> StabilityResult:
         return cls(status=data.get("status", "failed"), config=data.get("config", {}),
                    cases=tuple(data.get("cases", ())), versions=data.get("versions", {}),
                    reference=data.get("reference", {}),
@@ -371,7 +385,7 @@ class IndexRow:
         return to_jsonable(dict(self.values))
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "IndexRow":
+    def from_json(cls, data: JsonMap) -> IndexRow:
         return cls(values={k: _number(v) for k, v in data.items()})
 
 
@@ -396,7 +410,7 @@ class StabilityIndex:
                             "results": self.results, "csv": self.csv, "sweeps": list(self.sweeps)})
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "StabilityIndex":
+    def from_json(cls, data: JsonMap) -> StabilityIndex:
         return cls(status=data["status"], skipped=bool(data["skipped"]), error=data.get("error"),
                    seconds=data.get("seconds"), inputs_hash=data.get("inputs_hash"), page=data["page"],
                    results=data["results"], csv=data["csv"], sweeps=tuple(data.get("sweeps", ())))
@@ -418,7 +432,7 @@ class ReportIndex:
                             "config": self.config, "versions": self.versions, "seconds": self.seconds})
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "ReportIndex":
+    def from_json(cls, data: JsonMap) -> ReportIndex:
         stability = data.get("stability")
         return cls(scenes=tuple(IndexRow.from_json(r) for r in data.get("scenes", ())),
                    stability=None if stability is None else StabilityIndex.from_json(stability),

@@ -20,7 +20,7 @@ import numpy as np
 
 from localillum.imageio import atomic_write
 
-__all__ = ["to_jsonable", "write_json", "read_json", "write_text", "write_csv", "code_digest"]
+__all__ = ["code_digest", "read_json", "to_jsonable", "write_csv", "write_json", "write_text"]
 
 
 def to_jsonable(value):

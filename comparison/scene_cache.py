@@ -17,7 +17,7 @@ from typing import Any
 
 from .results import read_json, write_text
 
-__all__ = ["cache_entry", "store_folder", "restore_folder"]
+__all__ = ["cache_entry", "restore_folder", "store_folder"]
 
 
 def cache_entry(cache_dir: str | os.PathLike | None, inputs_hash: str | None) -> Path | None:

@@ -17,7 +17,7 @@ from localillum.radiometry import physical_k_s
 from localillum.scene import Scene
 from localillum.scenefile import parse_scene, scene_table
 
-__all__ = ["scene_variant", "physical_scene", "with_ambient", "resized_scene", "has_area_light"]
+__all__ = ["has_area_light", "physical_scene", "resized_scene", "scene_variant", "with_ambient"]
 
 
 def scene_variant(scene: Scene, label: str, edit: Callable[[dict[str, Any]], None]) -> Scene:

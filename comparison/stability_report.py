@@ -25,9 +25,10 @@ from __future__ import annotations
 import html
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from localillum.hashing import stable_hash
 
@@ -51,8 +52,14 @@ from .stability import (
     trustworthy_spp,
 )
 
-__all__ = ["report_stability", "stability_inputs", "STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor",
-           "STABILITY_FORMAT"]
+__all__ = [
+    "SCENE_MEASURE_SWEEPS",
+    "STABILITY_DIR",
+    "STABILITY_FORMAT",
+    "anchor",
+    "report_stability",
+    "stability_inputs",
+]
 
 
 def stability_inputs(config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:

@@ -15,7 +15,7 @@ from localillum.scene import Scene, thaw_table
 from localillum.settings import NORMAL_MODES, SHADING_MODES
 from localillum.tables import TableReader
 
-__all__ = ["Study", "MEASURES", "study_of", "parse_study"]
+__all__ = ["MEASURES", "Study", "parse_study", "study_of"]
 
 #: The artefact measures a scene's page can show (``comparison.artefact_measures.MEASURES`` maps
 #: each name to its function; a test checks that both name the same set).

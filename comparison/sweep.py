@@ -35,15 +35,15 @@ from localillum.radiometry import REC709_LUMINANCE
 from .timing import Timing, time_call
 
 __all__ = [
-    "SweepPoint",
     "Crossover",
+    "SweepPoint",
     "SweepResult",
-    "pareto_front",
     "cheapest_within_budget",
     "crossover",
+    "measure",
+    "pareto_front",
     "rasterizer_grid",
     "shadowed_grid",
-    "measure",
     "summarise",
     "time_and_measure",
     "with_secondary_metrics",
@@ -69,7 +69,7 @@ class SweepPoint:
                 "timing": self.timing.to_dict() if self.timing else None}
 
     @staticmethod
-    def from_dict(data: dict) -> "SweepPoint":
+    def from_dict(data: dict) -> SweepPoint:
         timing = data.get("timing")
         return SweepPoint(data["renderer"], data["label"], data["params"], data["seconds"],
                           data["relmse"], data.get("metrics", {}),

@@ -18,11 +18,11 @@ import numpy as np
 from .scene import Camera
 
 __all__ = [
-    "view_from_world",
-    "clip_from_view",
-    "raster_from_ndc",
-    "project_points",
     "camera_position",
+    "clip_from_view",
+    "project_points",
+    "raster_from_ndc",
+    "view_from_world",
     "world_from_raster",
 ]
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from .frozen import lock_arrays
 
-__all__ = ["ClippedTriangles", "clip_triangles", "GUARD_BAND", "CLIP_PLANES"]
+__all__ = ["CLIP_PLANES", "GUARD_BAND", "ClippedTriangles", "clip_triangles"]
 
 GUARD_BAND = 16.0
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["facing", "cull_mask"]
+__all__ = ["cull_mask", "facing"]
 
 
 def facing(p_world: np.ndarray, faces: np.ndarray, eye_world: np.ndarray) -> np.ndarray:

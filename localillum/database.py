@@ -19,8 +19,16 @@ from .scene import LIGHTING_MODES, Scene, Shape
 from .settings import RenderSettings
 from .tessellation import tessellate
 
-__all__ = ["MaterialTable", "WorldGeometry", "build_world", "material_table", "object_mesh", "shape_mesh",
-           "vertex_normals", "face_normals"]
+__all__ = [
+    "MaterialTable",
+    "WorldGeometry",
+    "build_world",
+    "face_normals",
+    "material_table",
+    "object_mesh",
+    "shape_mesh",
+    "vertex_normals",
+]
 
 
 @dataclass(frozen=True, eq=False)

@@ -57,7 +57,7 @@ class FrameBuffer:
     @classmethod
     def allocate(cls, fragments: Fragments, world: WorldGeometry, front_facing: np.ndarray,
                  background: np.ndarray, cue: DepthCue | None,
-                 indirect: np.ndarray | None = None) -> "FrameBuffer":
+                 indirect: np.ndarray | None = None) -> FrameBuffer:
         count = fragments.width * fragments.height
         radiance = np.empty((count, 3), dtype=np.float32)
         radiance[:] = np.asarray(background, dtype=np.float32)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["read_only", "lock_arrays"]
+__all__ = ["lock_arrays", "read_only"]
 
 
 def read_only(value: Any, dtype: Any = np.float64) -> np.ndarray:

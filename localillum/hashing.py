@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["stable_hash", "canonical", "HASH_OMIT_DEFAULT"]
+__all__ = ["HASH_OMIT_DEFAULT", "canonical", "stable_hash"]
 
 #: Field metadata key: omit the field from the hash while it equals its default.
 HASH_OMIT_DEFAULT = "hash_omit_default"

@@ -55,8 +55,8 @@ result does not depend on the chunking or on the other points.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -64,7 +64,7 @@ from .database import MaterialTable
 from .radiometry import lobe_peak_factor
 from .scene import DepthCue, Light
 
-__all__ = ["illuminate", "depth_cue", "SPOT_FALLOFFS", "attenuation", "SPECULAR_NORMALIZATION"]
+__all__ = ["SPECULAR_NORMALIZATION", "SPOT_FALLOFFS", "attenuation", "depth_cue", "illuminate"]
 
 # Floor of the attenuation denominator c1 + c2 d + c3 d^2 (keeps f_att <= 1e30, finite).
 _ATTENUATION_FLOOR = 1e-30
@@ -372,7 +372,7 @@ class _Plan:
 
     table: dict[str, np.ndarray]
     uniform: int | None
-    lights: tuple["_PreparedLight", ...]
+    lights: tuple[_PreparedLight, ...]
     grey: bool
     specular: bool
     blinn: bool
@@ -574,7 +574,7 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         out[:, channel] = column
 
 
-def _spot_in_cone(prepared: "_PreparedLight", n_c: tuple, to_light: tuple, d: np.ndarray,
+def _spot_in_cone(prepared: _PreparedLight, n_c: tuple, to_light: tuple, d: np.ndarray,
                   d2: np.ndarray, inv_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(n.l, f_att * spot) of a spot light, both 0 outside its cone: the lecture's in-cone test
     first, then attenuation, n.l and falloff only at the points inside (optimisation 2)."""

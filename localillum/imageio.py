@@ -46,9 +46,9 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "TONEMAPS",
     "ImageFileError",
     "atomic_write",
-    "TONEMAPS",
     "read_exr",
     "to_display_linear",
     "to_display_srgb",

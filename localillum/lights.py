@@ -17,7 +17,7 @@ from .radiometry import empirical_intensity
 from .scene import Light, Scene
 from .settings import RenderSettings
 
-__all__ = ["expand_lights", "area_light_samples"]
+__all__ = ["area_light_samples", "expand_lights"]
 
 
 def area_light_samples(light: Light, n: int) -> tuple[Light, ...]:

@@ -31,8 +31,19 @@ from .database import WorldGeometry
 from .projection import SUBPIXEL_BITS, ScreenTriangles
 from .rasterizer import rasterize
 
-__all__ = ["LightView", "PROJECTIONS", "CUBE_FACES", "look_at", "render_view", "perspective_view",
-           "orthographic_view", "spot_view", "cube_views", "directional_view", "depth_range"]
+__all__ = [
+    "CUBE_FACES",
+    "PROJECTIONS",
+    "LightView",
+    "cube_views",
+    "depth_range",
+    "directional_view",
+    "look_at",
+    "orthographic_view",
+    "perspective_view",
+    "render_view",
+    "spot_view",
+]
 
 PROJECTIONS = ("perspective", "orthographic")
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .frozen import lock_arrays
 
-__all__ = ["MeshError", "TriangleMesh", "read_mesh", "read_obj", "read_ply", "check_mesh"]
+__all__ = ["MeshError", "TriangleMesh", "check_mesh", "read_mesh", "read_obj", "read_ply"]
 
 
 class MeshError(ValueError):

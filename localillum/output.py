@@ -9,7 +9,7 @@ import numpy as np
 from .imageio import write_exr, write_png_preview
 from .render import Image
 
-__all__ = ["save_image", "image_channels"]
+__all__ = ["image_channels", "save_image"]
 
 
 def image_channels(image: Image) -> dict[str, np.ndarray]:

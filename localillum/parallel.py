@@ -9,13 +9,13 @@ Chunks of ~64k elements also keep the temporaries of long NumPy expressions in c
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
-from typing import Callable
 
 import numpy as np
 
-__all__ = ["for_chunks", "thread_count", "rows", "take_rows"]
+__all__ = ["for_chunks", "rows", "take_rows", "thread_count"]
 
 CHUNK = 1 << 16
 

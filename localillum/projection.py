@@ -19,7 +19,7 @@ from .camera import clip_from_view, raster_from_ndc, view_from_world
 from .frozen import lock_arrays
 from .scene import Camera
 
-__all__ = ["ClipVertices", "ScreenTriangles", "to_clip", "to_raster", "SUBPIXEL_BITS"]
+__all__ = ["SUBPIXEL_BITS", "ClipVertices", "ScreenTriangles", "to_clip", "to_raster"]
 
 #: Raster positions are snapped to 1/2^8 pixel (as GPUs do) so that edge functions are exact
 #: integers: two triangles that share an edge then agree bit for bit on which side a pixel is.

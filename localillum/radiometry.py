@@ -32,13 +32,13 @@ import numpy as np
 
 __all__ = [
     "REC709_LUMINANCE",
-    "radiant_intensity",
+    "classic_to_physical_factor",
     "empirical_intensity",
     "irradiance",
     "lobe_normalization",
     "lobe_peak_factor",
-    "classic_to_physical_factor",
     "physical_k_s",
+    "radiant_intensity",
 ]
 
 #: Rec. 709 / sRGB weights of linear R, G, B in the luminance Y (dimensionless; sum 1).

@@ -33,7 +33,7 @@ import numpy as np
 from .parallel import for_chunks, thread_count
 from .projection import SUBPIXEL_BITS, ScreenTriangles
 
-__all__ = ["Fragments", "EdgeSetup", "setup_edges", "rasterize"]
+__all__ = ["EdgeSetup", "Fragments", "rasterize", "setup_edges"]
 
 _ONE = 1 << SUBPIXEL_BITS
 _HALF = _ONE // 2

@@ -37,16 +37,16 @@ from .frozen import read_only
 from .hashing import HASH_OMIT_DEFAULT, stable_hash
 
 __all__ = [
-    "SceneError",
+    "LIGHTING_MODES",
     "Camera",
-    "Material",
-    "Light",
-    "Shape",
     "DepthCue",
+    "Light",
+    "Material",
     "Scene",
+    "SceneError",
+    "Shape",
     "freeze_table",
     "thaw_table",
-    "LIGHTING_MODES",
 ]
 
 #: Per-material lighting (the lecture's optimisation 1, "is lighting needed?"): "full" (the local

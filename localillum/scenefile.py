@@ -20,13 +20,21 @@ import numpy as np
 
 from .meshio import MeshError, read_mesh
 from .polygons import PolygonError, triangulate_polygons
-from .scene import (LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, SceneError, Shape,
-                    thaw_table)
+from .scene import LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, SceneError, Shape, thaw_table
 from .tables import TableReader
 from .transforms import transform_from_ops
 
-__all__ = ["load_scene", "parse_scene", "scene_table", "SHAPE_KINDS", "LIGHT_KINDS", "FOV_AXES", "SPECULAR_MODELS",
-           "NORMALIZATIONS", "SPOT_FALLOFFS"]
+__all__ = [
+    "FOV_AXES",
+    "LIGHT_KINDS",
+    "NORMALIZATIONS",
+    "SHAPE_KINDS",
+    "SPECULAR_MODELS",
+    "SPOT_FALLOFFS",
+    "load_scene",
+    "parse_scene",
+    "scene_table",
+]
 
 SHAPE_KINDS = ("sphere", "rectangle", "box", "disk", "cylinder", "mesh")
 LIGHT_KINDS = ("ambient", "directional", "point", "spot", "area")

@@ -5,8 +5,16 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["RenderSettings", "SHADING_MODES", "NORMAL_MODES", "INTERPOLATIONS", "FLAT_AT", "SHADOW_MODES",
-           "INDIRECT_MODES", "RADIOSITY_SOLVERS"]
+__all__ = [
+    "FLAT_AT",
+    "INDIRECT_MODES",
+    "INTERPOLATIONS",
+    "NORMAL_MODES",
+    "RADIOSITY_SOLVERS",
+    "SHADING_MODES",
+    "SHADOW_MODES",
+    "RenderSettings",
+]
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 NORMAL_MODES = ("analytic", "face", "average", "area", "angle")
@@ -172,7 +180,7 @@ class RenderSettings:
         """n of the n x n sample grid."""
         return math.isqrt(self.samples_per_pixel)
 
-    def replace(self, **changes) -> "RenderSettings":
+    def replace(self, **changes) -> RenderSettings:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:

@@ -44,7 +44,7 @@ from .settings import RenderSettings
 from .shadows import Shadowing
 from .static_lighting import StaticLighting
 
-__all__ = ["ShadingContext", "SHADING", "shade"]
+__all__ = ["SHADING", "ShadingContext", "shade"]
 
 
 @dataclass(frozen=True)

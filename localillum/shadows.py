@@ -34,8 +34,15 @@ from .lightview import LightView, cube_views, directional_view, spot_view
 from .scene import Light
 from .settings import RenderSettings
 
-__all__ = ["ShadowMap", "Shadowing", "build_shadow_map", "map_visibility", "ray_visibility",
-           "caster_faces", "build_shadowing"]
+__all__ = [
+    "ShadowMap",
+    "Shadowing",
+    "build_shadow_map",
+    "build_shadowing",
+    "caster_faces",
+    "map_visibility",
+    "ray_visibility",
+]
 
 _TAN_CAP = 10.0
 # Fraction of a shadow ray's length ignored at its start: the ray leaves the vertex's own faces.

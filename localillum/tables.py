@@ -14,7 +14,7 @@ import numpy as np
 
 from .scene import SceneError
 
-__all__ = ["TableReader", "typename", "describe"]
+__all__ = ["TableReader", "describe", "typename"]
 
 
 class TableReader:

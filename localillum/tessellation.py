@@ -14,7 +14,7 @@ import numpy as np
 
 from .meshio import TriangleMesh
 
-__all__ = ["TESSELLATORS", "tessellate", "sphere", "rectangle", "box", "disk", "cylinder"]
+__all__ = ["TESSELLATORS", "box", "cylinder", "disk", "rectangle", "sphere", "tessellate"]
 
 
 def _grid_faces(rows: int, cols: int, offset: int = 0) -> np.ndarray:

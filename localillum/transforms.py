@@ -15,7 +15,7 @@ import numpy as np
 from .scene import SceneError
 from .tables import TableReader, typename
 
-__all__ = ["rotation", "look_at_matrix", "transform_from_ops"]
+__all__ = ["look_at_matrix", "rotation", "transform_from_ops"]
 
 
 def rotation(axis: np.ndarray, angle_deg: float) -> np.ndarray:

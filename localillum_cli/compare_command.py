@@ -72,8 +72,13 @@ def run_compare(args: argparse.Namespace) -> int:
     """Run the ``compare`` subcommand; returns the exit status (0 pass, 1 fail, 2 bad input)."""
     # lazy: comparison loads SciPy, scikit-image and colour-science; `localillum render` must not.
     from comparison.image_comparison import Tolerances, compare, write_diagnostics
-    from comparison.image_inputs import (InputError, check_same_size, read_image_input, read_mask,
-                                         read_variance)
+    from comparison.image_inputs import (
+        InputError,
+        check_same_size,
+        read_image_input,
+        read_mask,
+        read_variance,
+    )
 
     try:
         test = read_image_input(args.test, require_finite=False)

@@ -28,7 +28,7 @@ from localillum.settings import (
 from localillum_cli.compare_command import add_compare_parser, run_compare
 from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
-__all__ = ["main", "build_parser", "render_settings", "report_config"]
+__all__ = ["build_parser", "main", "render_settings", "report_config"]
 
 #: The defaults of the render options.
 DEFAULTS = RenderSettings()

@@ -114,7 +114,7 @@ def _specular_probability(k_d: tuple[float, ...], k_s: tuple[float, ...]) -> flo
     return 0.5 if w_d + w_s <= 0.0 else w_s / (w_d + w_s)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bsdf_classes(variant: str) -> dict[str, type]:
     """The plugin classes for ``variant``, keyed by registered name.
 

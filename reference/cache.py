@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from localillum.imageio import ImageFileError, read_exr, write_exr
 from localillum.hashing import stable_hash
+from localillum.imageio import ImageFileError, read_exr, write_exr
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 from reference.mapping import TRANSLATION_VERSION, Mapping
@@ -42,13 +42,13 @@ __all__ = [
     "CACHE_ENV",
     "HEADER_KEY",
     "CacheWarning",
-    "default_cache_dir",
-    "reference_key",
     "cache_path",
+    "default_cache_dir",
     "load_reference",
+    "read_reference_exr",
+    "reference_key",
     "store_reference",
     "write_reference_exr",
-    "read_reference_exr",
 ]
 
 CACHE_ENV = "LOCALILLUM_CACHE"

@@ -22,7 +22,7 @@ __all__ = ["WARN_SPOT", "emitter_classes", "register_emitters"]
 WARN_SPOT = "localillum_warn_spot"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def emitter_classes(variant: str) -> dict[str, type]:
     """The emitter plugin classes of ``variant`` by plugin name (built once per variant)."""
     import drjit as dr  # lazy: Mitsuba/Dr.Jit are optional and load only when a plugin is needed

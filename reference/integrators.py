@@ -45,7 +45,7 @@ from reference.variant import VariantNamespace, plugin_factory
 UNSHADOWED = "unshadowed"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def integrator_classes(variant: str) -> dict[str, type]:
     """The integrator classes for ``variant`` (which must be set), by name."""
     import drjit as dr  # lazy: Mitsuba/Dr.Jit are optional and load only when a plugin is needed

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["TRANSLATION_VERSION", "STATUSES", "MappingEntry", "Mapping", "MappingRecorder"]
+__all__ = ["STATUSES", "TRANSLATION_VERSION", "Mapping", "MappingEntry", "MappingRecorder"]
 
 #: Changes whenever the translation (and so every reference rendered through it) changes; part of
 #: every :class:`Mapping` and of the reference cache key.
@@ -84,7 +84,7 @@ class Mapping:
                 "entries": [[entry.item, entry.status, entry.note] for entry in self.entries]}
 
     @classmethod
-    def from_json(cls, data: dict) -> "Mapping":
+    def from_json(cls, data: dict) -> Mapping:
         try:
             entries = tuple(MappingEntry(str(i), str(s), str(n)) for i, s, n in data["entries"])
             return cls(entries, str(data["version"]))

@@ -50,19 +50,24 @@ from localillum.settings import RenderSettings
 from reference import cache as reference_cache
 from reference.plugins import register_plugins
 from reference.result import Reference
-from reference.translate import (INTEGRATORS, emission_scene, mitsuba_scene, shape_index_from_key,
-                                 translation_settings)
+from reference.translate import (
+    INTEGRATORS,
+    emission_scene,
+    mitsuba_scene,
+    shape_index_from_key,
+    translation_settings,
+)
 from reference.variant import import_mitsuba, select_variant
 
 __all__ = [
     "DEFAULT_BATCHES",
     "SEED_STRIDE",
     "Aovs",
-    "render_reference",
-    "render_aovs",
+    "batch_plan",
     "converge",
     "relative_noise",
-    "batch_plan",
+    "render_aovs",
+    "render_reference",
 ]
 
 #: Batches a reference is split into for its variance estimate (at most; never more than spp).

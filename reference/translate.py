@@ -76,12 +76,12 @@ from reference.variant import import_mitsuba
 __all__ = [
     "FALLBACK_TESSELLATION",
     "INTEGRATORS",
-    "scene_dict",
-    "mitsuba_scene",
-    "emission_scene",
-    "shape_key",
     "area_light_key",
+    "emission_scene",
+    "mitsuba_scene",
+    "scene_dict",
     "shape_index_from_key",
+    "shape_key",
     "translation_settings",
 ]
 

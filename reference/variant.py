@@ -156,7 +156,7 @@ def _dpkg_libllvm_files() -> list[str]:
     return files
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def find_libllvm() -> str | None:
     """Path of the newest libLLVM shared library with major version >= 16.
 
@@ -208,7 +208,7 @@ def _tail(text: str, lines: int = 4) -> str:
     return " | ".join((errors or kept)[-lines:])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _probe_cached(variant: str, libllvm: str | None) -> ProbeResult:
     if variant.startswith("scalar"):
         # The scalar backend compiles nothing at run time: it cannot abort.
@@ -295,7 +295,7 @@ def _check_in_process(result: ProbeResult) -> ProbeResult:
         result.libllvm)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _select_cached(requested: str | None, source: str, libllvm: str | None) -> str:
     available = _available_variants()
     if requested is not None:

@@ -17,11 +17,18 @@ least 99.75 % of the pixel-channels.
 import sys
 
 import numpy as np
+from support.golden_cases import (
+    CASES,
+    GOLDEN_DIR,
+    REFERENCE_CASES,
+    REFERENCE_GOLDEN_SPP,
+    case_scene,
+    lambert_sphere_closed_form,
+    reference_case_scene,
+)
 
-from support.golden_cases import (CASES, GOLDEN_DIR, REFERENCE_CASES, REFERENCE_GOLDEN_SPP, case_scene,
-                          lambert_sphere_closed_form, reference_case_scene)
-from localillum import render
 from comparison.regression import write_golden
+from localillum import render
 from peers.opengl import gl_info, render_opengl
 
 TOLERANCE = 1e-4

@@ -18,5 +18,14 @@ from .markup import fmt, fmt_seconds
 from .scene_page import write_scene_page
 from .stability_page import STABILITY_COLUMNS, stability_rows, write_stability_page
 
-__all__ = ["write_scene_page", "write_index", "write_stability_page", "stability_rows", "index_row",
-           "INDEX_COLUMNS", "STABILITY_COLUMNS", "fmt", "fmt_seconds"]
+__all__ = [
+           "INDEX_COLUMNS",
+           "STABILITY_COLUMNS",
+           "fmt",
+           "fmt_seconds",
+           "index_row",
+           "stability_rows",
+           "write_index",
+           "write_scene_page",
+           "write_stability_page",
+]

@@ -4,12 +4,13 @@ stability.csv and the stylesheet."""
 from __future__ import annotations
 
 import html
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
-from ..report_layout import STABILITY_DIR
 from ..config import ReportConfig
 from ..gap import SHADOW_STEP_KEYS
+from ..report_layout import STABILITY_DIR
 from ..report_results import IndexRow, ReportIndex, SceneResult, StabilityIndex, StabilityResult
 from ..results import write_csv, write_json, write_text
 from .markup import (
@@ -23,7 +24,7 @@ from .markup import (
 )
 from .stability_page import STABILITY_COLUMNS, stability_rows, stability_summary
 
-__all__ = ["write_index", "build_index", "index_row", "INDEX_COLUMNS"]
+__all__ = ["INDEX_COLUMNS", "build_index", "index_row", "write_index"]
 
 INDEX_COLUMNS = [
     "scene", "status", "skipped", "width", "height", "total_relmse", "fraction_interpolation",

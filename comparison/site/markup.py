@@ -15,7 +15,7 @@ from typing import Any
 
 from ..results import to_jsonable
 
-__all__ = ["fmt", "fmt_seconds", "pct", "page", "html_table", "figure", "json_block", "stylesheet"]
+__all__ = ["figure", "fmt", "fmt_seconds", "html_table", "json_block", "page", "pct", "stylesheet"]
 
 
 def stylesheet() -> str:

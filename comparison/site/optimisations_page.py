@@ -13,7 +13,7 @@ from ..optimisations import JND_DELTA_E2000, OptimisationStudy
 from ..results import write_json, write_text
 from .markup import fmt, html_table, page, stylesheet
 
-__all__ = ["write_optimisations_page", "PAGE"]
+__all__ = ["PAGE", "write_optimisations_page"]
 
 #: The page's file name under the report folder (the index links it when present).
 PAGE = "optimisations.html"

@@ -12,7 +12,7 @@ from ..report_results import SceneResult
 from ..results import write_text
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page, pct
 
-__all__ = ["write_scene_page", "in_chain_order", "CHAIN_ORDER"]
+__all__ = ["CHAIN_ORDER", "in_chain_order", "write_scene_page"]
 
 CHAIN_ORDER = ("empirical", "fine_phong", "physical", "unshadowed", "raster_shadowed", "direct", "gi")
 
@@ -243,7 +243,7 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
     if result.get("status") != "ok":
         body = "".join(head) + (f"<p class=\"failed\">FAILED: {html.escape(str(result.get('error')))}</p>"
                                 f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"
-                                + "<h2>Versions</h2>" + json_block(result.get("versions", {})))
+                                 "<h2>Versions</h2>" + json_block(result.get("versions", {})))
     else:
         body = "".join(head) + "".join(section(result) for section in (
             _images_section, _maps_section, _gap_section, _sweep_section, _metrics_section,

@@ -12,7 +12,7 @@ from ..report_results import StabilityResult
 from ..results import write_text
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page
 
-__all__ = ["write_stability_page", "stability_rows", "stability_summary", "STABILITY_COLUMNS"]
+__all__ = ["STABILITY_COLUMNS", "stability_rows", "stability_summary", "write_stability_page"]
 
 #: Columns of stability.csv (one row per stability sweep; see :func:`stability_rows`).
 STABILITY_COLUMNS = ["sweep", "side", "title", "status", "checks", "failed_checks", "trustworthy_spp",

@@ -7,7 +7,7 @@ check builders turn a measured series and its bound into one :class:`Check`.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -6,7 +6,7 @@ Every covered pixel is compared with the local model's closed form at its exact 
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

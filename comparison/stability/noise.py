@@ -76,7 +76,7 @@ def _lit_mask(converged, lit_fraction: float) -> np.ndarray:
     if not covered.any():
         return np.zeros(L.shape, dtype=bool)
     floor = lit_fraction * float(np.percentile(L[covered], 90.0))
-    return covered[..., None] & (L >= max(floor, 1e-30))
+    return covered[..., None] & (L >= max(floor, 1e-30))  # noqa: SIM300 (L is the luminance array)
 
 
 def _per_sample_variance(converged) -> np.ndarray:

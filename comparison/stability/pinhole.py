@@ -35,7 +35,7 @@ class _Pinhole:
     far: float
 
     @classmethod
-    def of(cls, scene: Scene) -> "_Pinhole":
+    def of(cls, scene: Scene) -> _Pinhole:
         cam = scene.camera
         f = np.asarray(cam.target, float) - np.asarray(cam.origin, float)
         f /= np.linalg.norm(f)

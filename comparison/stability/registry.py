@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from .distance import distance_sweep
 from .far_vertex import far_vertex_sweep

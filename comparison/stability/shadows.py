@@ -17,7 +17,7 @@ left out); aliasing error = mean |visibility - exact| over all points.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -31,7 +31,7 @@ from .bounds import loglog_slope
 from .options import StabilityConfig
 from .results import Check, StabilitySweep
 
-__all__ = ["shadow_bias_sweep", "shadow_resolution_sweep", "shadow_grazing_sweep"]
+__all__ = ["shadow_bias_sweep", "shadow_grazing_sweep", "shadow_resolution_sweep"]
 
 _BOX_HALF = np.array([0.4, 0.3, 0.4])
 _BOX_ANGLE = math.radians(30.0)

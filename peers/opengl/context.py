@@ -18,7 +18,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")  # before PyOpenGL is first
 try:  # PyOpenGL raises ImportError, AttributeError or its own errors when libOSMesa is missing.
     from OpenGL import GL, osmesa, platform
     _IMPORT_ERROR: str | None = None
-except Exception as _error:  # noqa: BLE001 - any failure means "no OpenGL here"
+except Exception as _error:
     GL = osmesa = platform = None
     _IMPORT_ERROR = f"PyOpenGL with the OSMesa platform cannot be imported: {_error!r}"
 

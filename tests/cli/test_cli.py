@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from localillum import load_scene
-from localillum_cli.main import main
 from localillum.imageio import read_exr
+from localillum_cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 

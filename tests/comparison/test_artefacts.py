@@ -13,7 +13,6 @@ from comparison import artefacts as A
 from localillum.camera import project_points
 from localillum.scene import Camera
 
-
 # ------------------------------------------------------------------------------------------------
 # Mach bands
 # ------------------------------------------------------------------------------------------------

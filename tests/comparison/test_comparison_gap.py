@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from comparison.gap import ChainImage, decompose, fit_ambient, relmse_weights
-from comparison.scene_variants import physical_scene, with_ambient
 from comparison.metrics import mse, relmse
+from comparison.scene_variants import physical_scene, with_ambient
 from localillum.scenefile import parse_scene
 
 
@@ -177,10 +177,9 @@ def test_physical_variant_uses_the_reference_mapping():
 def test_real_tiny_scene_chain_adds_up():
     """A real chain: rasterizer images I0..I2 and Mitsuba references I3..I5 of a tiny box."""
     pytest.importorskip("mitsuba")
-    from reference.render import render_reference
-
     from localillum.render import render
     from localillum.settings import RenderSettings
+    from reference.render import render_reference
 
     scene = parse_scene(TINY)
     physical, _ = physical_scene(scene)

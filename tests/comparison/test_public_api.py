@@ -16,8 +16,8 @@ import comparison
 import reference
 from comparison.report import References
 from localillum import RenderSettings, load_scene, render
-from localillum.imageio import to_display_srgb
 from localillum.display import png_bytes
+from localillum.imageio import to_display_srgb
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,13 +12,13 @@ import re
 import numpy as np
 import pytest
 
-from localillum.imageio import ImageFileError, read_exr
 from comparison.regression import (
     compare_to_golden,
     compare_to_golden_ztest,
     read_golden,
     write_golden,
 )
+from localillum.imageio import ImageFileError, read_exr
 
 PROVENANCE = "synthetic closed-form gradient (test pattern, no renderer involved)"
 

@@ -5,10 +5,10 @@ reference tests check the same alignment against Mitsuba renders."""
 
 import numpy as np
 import pytest
+from support.pinhole import look_at_frame, tan_half_fov
 
 from localillum.camera import clip_from_view, project_points, view_from_world
 from localillum.scenefile import parse_scene
-from support.pinhole import look_at_frame, tan_half_fov
 
 
 def mitsuba_pinhole(origin, target, up, fov_deg, fov_axis, width, height, p):

@@ -8,11 +8,17 @@ test-artifacts/goldens/ and names them."""
 from pathlib import Path
 
 import pytest
+from support.golden_cases import (
+    CASES,
+    GOLDEN_DIR,
+    REFERENCE_CASES,
+    REFERENCE_TEST_SPP,
+    case_scene,
+    reference_case_scene,
+)
 
-from support.golden_cases import (CASES, GOLDEN_DIR, REFERENCE_CASES, REFERENCE_TEST_SPP, case_scene,
-                          reference_case_scene)
-from localillum import render
 from comparison.regression import compare_to_golden, compare_to_golden_ztest, read_golden
+from localillum import render
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts" / "goldens"
 

@@ -674,7 +674,7 @@ def _reference_radiance(p, n, v, mat, lights, ambient):
 
 
 unit_vectors = st.tuples(*[st.floats(-1, 1)] * 3).filter(
-    lambda x: 1e-3 < math.sqrt(sum(c * c for c in x))).map(unit)
+    lambda x: math.sqrt(sum(c * c for c in x)) > 1e-3).map(unit)
 positions = st.tuples(*[st.floats(-3, 3)] * 3).map(np.array)
 colours = st.tuples(*[st.floats(0, 2)] * 3).map(np.array)
 

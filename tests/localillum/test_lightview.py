@@ -8,8 +8,14 @@ import pytest
 
 from localillum import RenderSettings, parse_scene
 from localillum.database import build_world
-from localillum.lightview import (CUBE_FACES, cube_views, directional_view, perspective_view,
-                                  render_view, spot_view)
+from localillum.lightview import (
+    CUBE_FACES,
+    cube_views,
+    directional_view,
+    perspective_view,
+    render_view,
+    spot_view,
+)
 
 CAMERA = {"origin": [0.0, 0.0, 5.0], "target": [0.0, 0.0, 0.0], "fov": 40, "width": 16, "height": 16}
 

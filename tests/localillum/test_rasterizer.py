@@ -2,12 +2,12 @@
 oracle (tests/support/oracle.py) on random small triangle sets."""
 
 import numpy as np
-import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from support.oracle import rasterize_oracle
 
 from localillum.projection import ScreenTriangles
 from localillum.rasterizer import rasterize
-from support.oracle import rasterize_oracle
 
 
 def screen(tris_px, z=None, inv_w=None):

@@ -5,10 +5,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from support.pinhole import camera_directions, pixel_centres
 
 from localillum import RenderSettings, parse_scene, render
 from localillum.database import build_world
-from support.pinhole import camera_directions, pixel_centres
 
 
 def sphere_scene(width=48, height=48, light=None, material=None, **camera):

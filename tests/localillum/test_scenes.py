@@ -36,7 +36,7 @@ def _scene(name):
 
 def test_every_topic_has_a_scene():
     names = {path.stem for path in SCENE_FILES}
-    assert EXPECTED <= names, f"missing scenes: {sorted(EXPECTED - names)}"
+    assert names >= EXPECTED, f"missing scenes: {sorted(EXPECTED - names)}"
 
 
 @pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.stem)

@@ -22,6 +22,7 @@ import math
 import numpy as np
 import pytest
 from scipy import ndimage
+from support.pinhole import camera_directions, pixel_centres
 
 from localillum import render
 from localillum.camera import view_from_world
@@ -29,7 +30,6 @@ from localillum.database import build_world
 from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
 from peers import opengl
-from support.pinhole import camera_directions, pixel_centres
 
 REASON = opengl.unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenGL peer unavailable: {REASON}")

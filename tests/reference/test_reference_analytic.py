@@ -12,10 +12,8 @@ import math
 
 import numpy as np
 import pytest
-
 from support.closed_forms import blinn_norm_exact, grid_specular_albedo, phong_specular_albedo
 from support.pinhole import pixel_ray_directions
-
 
 # ------------------------------------------------------------------ checks of these
 

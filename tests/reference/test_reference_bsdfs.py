@@ -19,12 +19,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.closed_forms import (
+    blinn_eval,
+    blinn_norm_approximate,
+    blinn_norm_exact,
+    blinn_pdf,
+    grid_specular_albedo,
+    phong_eval,
+    phong_pdf,
+    phong_specular_albedo,
+    sidak_z,
+)
 
 from reference.bsdfs import BLINN, PHONG, bsdf_classes, register_bsdfs
 from reference.variant import import_mitsuba
-from support.closed_forms import (blinn_eval, blinn_norm_approximate, blinn_norm_exact,
-                                   blinn_pdf, grid_specular_albedo, phong_eval, phong_pdf,
-                                   phong_specular_albedo, sidak_z)
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 WRONG_PHONG_PDF = "test_wrong_phong_pdf"

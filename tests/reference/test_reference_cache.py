@@ -9,8 +9,15 @@ import pytest
 
 from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
-from reference.cache import (CACHE_ENV, CacheWarning, cache_path, default_cache_dir,
-                             read_reference_exr, reference_key, write_reference_exr)
+from reference.cache import (
+    CACHE_ENV,
+    CacheWarning,
+    cache_path,
+    default_cache_dir,
+    read_reference_exr,
+    reference_key,
+    write_reference_exr,
+)
 from reference.render import render_reference
 
 RAW = {"camera": {"origin": [0, 0.5, 4], "target": [0, 0, 0], "fov": 40, "width": 24, "height": 16},

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy import interpolate
+from support.closed_forms import blinn_eval, phong_eval, phong_specular_albedo, sidak_z
+from support.pinhole import pixel_ray_directions, pixel_subsamples
 
 from reference import register_plugins
 from reference.variant import import_mitsuba
-from support.closed_forms import blinn_eval, phong_eval, phong_specular_albedo, sidak_z
-from support.pinhole import pixel_ray_directions, pixel_subsamples
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RES = 32

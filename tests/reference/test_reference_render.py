@@ -8,12 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from localillum_cli.main import main
 from localillum.imageio import read_exr
 from localillum.scenefile import parse_scene
+from localillum_cli.main import main
 from reference.mapping import Mapping
-from reference.render import (DEFAULT_BATCHES, batch_plan, converge, relative_noise,
-                              render_reference)
+from reference.render import DEFAULT_BATCHES, batch_plan, converge, relative_noise, render_reference
 from reference.result import Reference
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -61,7 +60,7 @@ def test_reference_fields(scene):
     assert ref.scene_hash == scene.content_hash() and ref.seconds > 0
     assert isinstance(ref.mapping, Mapping)
     assert np.isfinite(ref.radiance).all() and (ref.variance_of_mean >= 0).all()
-    assert 0 <= ref.coverage.min() and ref.coverage.max() <= 1
+    assert ref.coverage.min() >= 0 and ref.coverage.max() <= 1
 
 
 def test_variance_of_mean_predicts_the_spread_between_independent_references(scene):

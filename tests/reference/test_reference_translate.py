@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.pinhole import film_directions, pixel_subsamples, tan_half_fov
 
+from comparison.metrics import mitsuba_variance_floor, z_test
 from localillum.camera import project_points
 from localillum.database import build_world
-from comparison.metrics import mitsuba_variance_floor, z_test
 from localillum.scenefile import parse_scene
 from localillum.settings import RenderSettings
-from reference.render import render_reference
-from support.pinhole import film_directions, pixel_subsamples, tan_half_fov
 from reference.mapping import Mapping, MappingEntry
+from reference.render import render_reference
 from reference.translate import FALLBACK_TESSELLATION, INTEGRATORS, mitsuba_scene, scene_dict
 
 

@@ -8,8 +8,6 @@ the rasterizer beyond the input format.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 ONE = 256
