@@ -187,8 +187,8 @@ def silhouette(ctx: ArtefactContext) -> dict:
         rows.append([level, result.mismatched, result.mean_abs, result.sum_abs, result.band_pixels])
         sums.append(result.sum_abs)
         mismatches.append(result.mismatched)
-    usable = [(lv, m) for lv, m in zip(levels, mismatches) if m > 0]
-    fit = art.fit_convergence_order(*zip(*usable)) if len(usable) >= 2 else None
+    usable = [(lv, m) for lv, m in zip(levels, mismatches, strict=True) if m > 0]
+    fit = art.fit_convergence_order(*zip(*usable, strict=True)) if len(usable) >= 2 else None
     title = "silhouette: pixels whose shape differs"
     if fit is not None:
         title += f" (order {fit.order:.2f})"
@@ -317,7 +317,7 @@ def _sweep_table(name: str, parameter: str, xs, images, *, bound: float) -> tupl
     values = {parameter: list(xs), "mean": means, "peak": peaks, "finite": finite,
               "bounded": bounded, "bound": bound, "max_relative_jump_of_mean": jump,
               "worst_step": [xs[where], xs[min(where + 1, len(xs) - 1)]]}
-    rows = [[x, m, p] for x, m, p in zip(xs, means, peaks)]
+    rows = [[x, m, p] for x, m, p in zip(xs, means, peaks, strict=True)]
     return values, rows
 
 
@@ -351,7 +351,8 @@ def stability_shininess(ctx: ArtefactContext) -> dict:
 
 def _move_lights(scene, position_of):
     def edit(raw):
-        for i, (light, table) in enumerate(zip(scene.lights, raw.get("lights", []))):
+        # strict=False: a scene file may list no `lights` table; then nothing is moved.
+        for i, (light, table) in enumerate(zip(scene.lights, raw.get("lights", []), strict=False)):
             new = position_of(i, light)
             if new is not None:
                 table["position"] = [float(v) for v in new]
@@ -437,7 +438,7 @@ def area_light(ctx: ArtefactContext) -> dict:
             "method": ("relMSE of the rasterizer (physical materials) against the unshadowed reference, which "
                        f"integrates the area light exactly up to its noise ({noise:.2g})."),
             "table": _rows(["N", "point lights", "relMSE", "render ms"],
-                           [[n, n * n, e, t * 1e3] for n, e, t in zip(xs, errors, times)]),
+                           [[n, n * n, e, t * 1e3] for n, e, t in zip(xs, errors, times, strict=True)]),
             "headline": f"relMSE {errors[0]:.3g} with 1 point light, {errors[-1]:.3g} with {xs[-1] ** 2}.",
             "figure": figure, "values": {"n": xs, "relmse": errors, "noise": noise}}
 

@@ -111,7 +111,7 @@ def gap_chart(gap: dict, ambient: dict | None, title: str):
         ax.bar(len(steps), gap[total_key], color="#555555", edgecolor="black", linewidth=0.4)
         ax.axhline(0.0, color="black", linewidth=0.6)
         ax.margins(y=0.08)
-        ax.set_xticks(range(len(steps) + 1), labels + ["total"], rotation=35, ha="right")
+        ax.set_xticks(range(len(steps) + 1), [*labels, "total"], rotation=35, ha="right")
         ax.set_ylabel(name)
     axes[0].set_title("share of relMSE(GI, empirical)")
     axes[1].set_title("signed error: empirical - GI")
@@ -209,7 +209,7 @@ def heatmap_figure(maps: list[tuple[str, np.ndarray, str]], title: str):
     count = len(maps)
     figure = _new_figure(3.1 * count, 2.9)
     axes = np.atleast_1d(figure.subplots(1, count))
-    for ax, (name, data, scale) in zip(axes, maps):
+    for ax, (name, data, scale) in zip(axes, maps, strict=True):
         data = np.asarray(data, dtype=np.float64)
         if scale == "log":
             positive = data[data > 0]
@@ -249,7 +249,7 @@ def step_maps_figure(steps: list[tuple[str, np.ndarray]], title: str):
     axes = np.atleast_1d(figure.subplots(1, count))
     norm = Normalize(-limit, limit)
     image = None
-    for ax, (name, _), data in zip(axes, steps, lum):
+    for ax, (name, _), data in zip(axes, steps, lum, strict=True):
         image = ax.imshow(data, cmap="RdBu_r", norm=norm, interpolation="nearest")
         ax.set_title(_wrap(name), fontsize=7.5)
         ax.set_xticks([])

@@ -172,7 +172,7 @@ def _flatten_channels(channels: Mapping[str, np.ndarray], path: Path) -> dict[st
                 f"{str(path)!r}: channel {layer!r} is {hw[0]}x{hw[1]} but earlier channels are "
                 f"{shape_hw[0]}x{shape_hw[1]}; expected all channels to have the same (H, W)"
             )
-        for name, plane in zip(names, planes):
+        for name, plane in zip(names, planes, strict=True):
             if name in flat:
                 raise ValueError(f"{str(path)!r}: EXR channel {name!r} is given twice")
             flat[name] = _as_storable(name, plane, path)

@@ -294,7 +294,7 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
     owner = np.zeros(vertices.shape[0], dtype=np.int64)
     owner[vertex_inverse] = np.repeat(unique_faces[~back_faces] if one_sided else unique_faces, 3)
     vertex_colour = _vertex_light(vertices, owner, context, False)
-    corner_colour = np.empty(corners.shape + (3,))
+    corner_colour = np.empty((*corners.shape, 3))
     corner_colour[~back_faces] = vertex_colour[vertex_inverse.reshape(-1, 3)]
     if back_faces.any():
         mats = world.face_material[unique_faces[back_faces]]

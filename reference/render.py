@@ -283,7 +283,7 @@ def _centre_hits_jit(mi, mi_scene, width: int, height: int, shape_count: int):
     valid = np.asarray(si.is_valid()).astype(bool)
     shapes = mi_scene.shapes()
     ids = np.asarray(dr.reinterpret_array(mi.UInt32, mi_scene.shapes_dr())).astype(np.int64)
-    lookup = {int(r): shape_index_from_key(s.id(), shape_count) for r, s in zip(ids, shapes)}
+    lookup = {int(r): shape_index_from_key(s.id(), shape_count) for r, s in zip(ids, shapes, strict=True)}
     # Only a handful of distinct registry ids: one vectorised comparison each.
     shape_index = np.full(registry.shape, -1, dtype=np.int64)
     for r, s in lookup.items():

@@ -62,7 +62,7 @@ def _stability_index(stability: StabilityResult | None) -> StabilityIndex | None
     if stability is None:
         return None
     sweeps = []
-    for entry, row in zip(stability.sweeps, stability_rows(stability)):
+    for entry, row in zip(stability.sweeps, stability_rows(stability), strict=True):
         body = entry.body
         sweeps.append({**row, "checks": body.get("checks", []), "passed": body.get("passed"),
                        "headline": body.get("headline", {})})
@@ -109,7 +109,7 @@ def write_index(out: Path, results: Sequence[SceneResult], config: ReportConfig,
     if stability is not None:
         write_csv(out / "stability.csv", stability_rows(stability), STABILITY_COLUMNS)
     table_rows, classes = [], []
-    for result, row in zip(results, rows):
+    for result, row in zip(results, rows, strict=True):
         name = html.escape(row["scene"])
         link = f"<a href=\"{row['page']}\">{name}</a>"
         if row["status"] == "ok":

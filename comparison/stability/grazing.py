@@ -276,7 +276,7 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
         )
     )
     series["covered pixels"] = tuple(counts_a)
-    by_elevation = dict(zip(elevations.tolist(), counts))
+    by_elevation = dict(zip(elevations.tolist(), counts, strict=True))
     headline["covered pixels at the first / 1 deg / last elevation"] = (
         f"{counts[0]} / {by_elevation.get(1.0, 'n/a')} / {counts[-1]}")
     headline["lambert radiance (closed form k_d I_p cos 30)"] = 0.8 * math.cos(theta_l)

@@ -107,10 +107,10 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
         ),
     )
     headline = {
-        f"rmse vs exact at n={int(n)}": float(e) for n, e in zip(levels, rmse_a) if n in (8, 32, 128, 512)
+        f"rmse vs exact at n={int(n)}": float(e) for n, e in zip(levels, rmse_a, strict=True) if n in (8, 32, 128, 512)
     }
     headline.update(
-        {f"mae interior at n={int(n)}": float(e) for n, e in zip(levels, mae_a) if n in (8, 32, 128, 512)}
+        {f"mae interior at n={int(n)}": float(e) for n, e in zip(levels, mae_a, strict=True) if n in (8, 32, 128, 512)}
     )
     headline["fitted order of the interior error"] = order_mae
     headline["fitted order of the rms error (gap >= 1 px)"] = order_rmse

@@ -116,7 +116,7 @@ class Framebuffer:
         self.renderbuffers = [int(b) for b in GL.glGenRenderbuffers(3)]
         formats = [(GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT0), (GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT1),
                    (GL.GL_DEPTH_COMPONENT32F, GL.GL_DEPTH_ATTACHMENT)]
-        for buffer, (internal, attachment) in zip(self.renderbuffers, formats):
+        for buffer, (internal, attachment) in zip(self.renderbuffers, formats, strict=True):
             GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, buffer)
             GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, internal, width, height)
             GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, attachment, GL.GL_RENDERBUFFER, buffer)

@@ -23,7 +23,7 @@ def _dog_step(x, s_c, s_s):
     return ndtr(x / s_c) - ndtr(x / s_s)
 
 
-@pytest.mark.parametrize("s_c, s_s", [(1.0, 3.0), (1.5, 4.0)])
+@pytest.mark.parametrize(("s_c", "s_s"), [(1.0, 3.0), (1.5, 4.0)])
 def test_mach_step_matches_closed_form(s_c, s_s):
     n, edge = 200, 100
     height = 0.7

@@ -17,7 +17,7 @@ from localillum.scenefile import parse_scene
 
 def _chain(images, variances=None):
     variances = variances or [None] * len(images)
-    return [ChainImage(f"I{k}", f"image {k}", im, var) for k, (im, var) in enumerate(zip(images, variances))]
+    return [ChainImage(f"I{k}", f"image {k}", im, var) for k, (im, var) in enumerate(zip(images, variances, strict=True))]
 
 
 def _random_chain(seed=0, shape=(9, 11, 3), n=6):
@@ -111,7 +111,7 @@ def test_bad_input_is_refused():
         broken[2][0, 0, 0] = np.nan
         decompose(_chain(broken))
     with pytest.raises(ValueError, match="shape"):
-        decompose(_chain(images[:-1] + [np.zeros((3, 4, 3))]))
+        decompose(_chain([*images[:-1], np.zeros((3, 4, 3))]))
     with pytest.raises(ValueError, match="at least 2"):
         decompose(_chain(images[:1]))
 

@@ -289,7 +289,7 @@ def test_stability_page_images_and_strict_json(batch):
     result = _strict_json(directory / "results.json")
     assert result["status"] == "ok", result.get("error")
     names = [entry["name"] for entry in result["sweeps"]]
-    expected = list(st.EMPIRICAL_SWEEPS) + ["noise_phong1000_point", "noise_small_area_gi"]
+    expected = [*st.EMPIRICAL_SWEEPS, "noise_phong1000_point", "noise_small_area_gi"]
     assert names == expected
     for entry in result["sweeps"]:
         # every sweep has its chart files, its section and its checks table on the page

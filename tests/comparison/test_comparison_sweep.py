@@ -42,7 +42,7 @@ def test_pareto_front_matches_the_definition(seed):
     rng = np.random.default_rng(seed)
     times = np.round(rng.uniform(0, 10, 30), 1)  # rounding makes ties likely
     errors = np.round(rng.uniform(0, 10, 30), 1)
-    points = list(zip(times, errors))
+    points = list(zip(times, errors, strict=True))
     front = set(pareto_front(times, errors))
     for i, p in enumerate(points):
         dominated = any(_dominates(q, p) for q in points)

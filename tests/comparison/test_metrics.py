@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -130,7 +131,7 @@ SHARMA_PAIRS = [
 ]
 
 
-@pytest.mark.parametrize("lab_1, lab_2, expected", SHARMA_PAIRS)
+@pytest.mark.parametrize(("lab_1", "lab_2", "expected"), SHARMA_PAIRS)
 def test_colour_delta_e_2000_reproduces_sharma_table(lab_1, lab_2, expected):
     import colour
 
@@ -177,7 +178,7 @@ def test_flip_is_zero_for_identical_and_grows_with_perturbation(metric):
         t = np.clip(r + amplitude * direction, 0, None)
         values.append(metric(r, t).value)
     assert values[0] == 0.0
-    assert all(b > a for a, b in zip(values, values[1:])), values
+    assert all(b > a for a, b in itertools.pairwise(values)), values
 
 
 def test_flip_mean_equals_flip_evaluators_own_mean():

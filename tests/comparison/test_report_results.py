@@ -18,7 +18,7 @@ def _load(name: str) -> dict:
     return json.loads((FIXTURES / name).read_text(encoding="utf-8"))
 
 
-@pytest.mark.parametrize("kind, name", [(SceneResult, "lambert_sphere_results.json"),
+@pytest.mark.parametrize(("kind", "name"), [(SceneResult, "lambert_sphere_results.json"),
                                         (StabilityResult, "stability_results.json"),
                                         (ReportIndex, "index.json")])
 def test_format1_files_round_trip_unchanged(kind, name):

@@ -41,7 +41,7 @@ def test_lattice_count_bounds_hold_for_random_convex_polygons():
         ii, jj = np.meshgrid(np.arange(-1, 15) + 0.5, np.arange(-1, 15) + 0.5)
         centres = np.stack([ii.ravel(), jj.ravel()], 1)
         inside = np.ones(len(centres), bool)
-        for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
             cross = (b[0] - a[0]) * (centres[:, 1] - a[1]) - (b[1] - a[1]) * (centres[:, 0] - a[0])
             inside &= cross >= 0  # ConvexHull vertices are counter-clockwise
         low, high = st.lattice_count_bounds(area, perimeter)
@@ -184,7 +184,7 @@ def test_robustness_cases_render_finite_and_match_ray_casts():
     names = " ".join(sweep.labels)
     for what in ("near plane", "behind the camera", "inside a sphere", "inside a box", "zero-area"):
         assert what in names
-    coverage = dict(zip(sweep.labels, sweep.series["covered fraction"]))
+    coverage = dict(zip(sweep.labels, sweep.series["covered fraction"], strict=True))
     assert coverage["camera inside a sphere"] == 1.0 and coverage["camera inside a box"] == 1.0
 
 

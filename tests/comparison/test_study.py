@@ -31,7 +31,7 @@ def test_the_renderer_keeps_the_table_unvalidated():
     with pytest.raises(SceneError, match="study: expected a table"):
         parse_scene({"camera": CAMERA, "study": 3}, source="s.toml")
 
-@pytest.mark.parametrize("study,key,expected", [
+@pytest.mark.parametrize(("study", "key", "expected"), [
     ({"tessellation": 1}, "study.tessellation", "expected an integer >= 3"),
     ({"shading": "gourand"}, "study.shading", "did you mean 'gouraud'"),
     ({"normals": 3}, "study.normals", "expected a string"),

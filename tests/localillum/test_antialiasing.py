@@ -106,8 +106,8 @@ def test_box_averaged_lambert_plane_matches_the_pixel_area_average():
     nodes, weights = np.polynomial.legendre.leggauss(12)
     nodes, weights = 0.5 * (nodes + 1.0), 0.5 * weights
     average = np.zeros((SIZE, SIZE))
-    for u, wu in zip(nodes, weights):
-        for v, wv in zip(nodes, weights):
+    for u, wu in zip(nodes, weights, strict=True):
+        for v, wv in zip(nodes, weights, strict=True):
             average += wu * wv * _lambert_radiance(i + u, j + v, light, 0.8, 1.0)
 
     one = render(scene, RenderSettings(tessellation=4)).radiance[..., 0].astype(np.float64)

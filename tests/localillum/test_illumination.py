@@ -91,7 +91,7 @@ def test_ambient_only_is_k_a_times_I_a_per_material():
     np.testing.assert_array_equal(L, [[0.1, 0.4, 1.2], [0.5, 0.5, 0.0], [0.1, 0.4, 1.2]])
 
 
-@pytest.mark.parametrize("x, h", [(0.0, 1.0), (1.0, 1.0), (3.0, 2.0), (0.5, 4.0)])
+@pytest.mark.parametrize(("x", "h"), [(0.0, 1.0), (1.0, 1.0), (3.0, 2.0), (0.5, 4.0)])
 def test_lambert_point_light_cos_over_d_squared(x, h):
     # Plane z = 0, normal +z, light at height h above the origin, point at (x, 0, 0).
     d = math.hypot(x, h)
@@ -146,7 +146,7 @@ def test_attenuation_with_and_without_clamp(c, clamp):
     n = np.tile([1.0, 0.0, 0.0], (5, 1)) * -1.0  # facing the light at the origin: n.l = 1
     light = point([0, 0, 0], 1.5, attenuation=c, clamp=clamp)
     L = run(p, n, UP, mats, [light])
-    for row, d in zip(L, distances):
+    for row, d in zip(L, distances, strict=True):
         f_att = 1.0 / (c[0] + c[1] * d + c[2] * d * d)
         if clamp:
             f_att = min(f_att, 1.0)
@@ -188,7 +188,7 @@ def test_spot_warn_exponent_inside_and_zero_outside(exponent):
     p, n = _spot_points(angles)
     light = spot([0, 0, 2], [0, 0, -1], 4.0, cutoff=cutoff, exponent=exponent, falloff="warn")
     L = run(p, n, UP, table({"k_d": 1.0}), [light])
-    for row, a in zip(L, angles):
+    for row, a in zip(L, angles, strict=True):
         expected = 4.0 / 4.0 * (math.cos(math.radians(a)) ** exponent if a <= cutoff else 0.0)
         np.testing.assert_allclose(row, expected, rtol=1e-12, atol=0.0)
 
@@ -259,7 +259,7 @@ def test_blinn_with_constant_viewer_uses_one_half_vector_with_same_values():
     L = illuminate(p, normals, None, np.zeros(4, int), mats, (directional(-l, 1.5),),
                    np.zeros(3), v_constant=v)
     h = unit(l + v)
-    for row, n in zip(L, normals):
+    for row, n in zip(L, normals, strict=True):
         nl = float(n @ l)
         expected = 1.5 * (0.1 * max(nl, 0.0) + (0.8 * max(float(n @ h), 0.0) ** 7 if nl > 0 else 0.0))
         np.testing.assert_allclose(row, expected, rtol=1e-12, atol=1e-300)
@@ -439,7 +439,7 @@ def test_expanded_area_light_matches_point_sample_sum():
     L = run(p, n, UP, mats, lights)
     # Closed form: each cell (area 0.25) at (+-0.25, +-0.25, 2) with I_p = L_e A_cell / pi.
     i_p = 2.0 * 0.25 / math.pi
-    for row, q in zip(L[:2], p[:2]):
+    for row, q in zip(L[:2], p[:2], strict=True):
         expected = 0.0
         for cx in (-0.25, 0.25):
             for cy in (-0.25, 0.25):

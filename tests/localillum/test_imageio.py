@@ -114,7 +114,7 @@ def test_float64_overflowing_float32_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "channels, message",
+    ("channels", "message"),
     [
         ({"RGB": np.zeros((4, 4, 2), np.float32)}, "expected \\(H, W, 3\\) or \\(H, W\\)"),
         ({"RGB": np.zeros((4, 4), np.float32)}, "'RGB' has shape"),
@@ -166,7 +166,7 @@ def test_foreign_attributes_are_returned_as_openexr_gives_them(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "header, message",
+    ("header", "message"),
     [
         ({"compression": 1}, "reserved"),
         ({"localillum_json_keys": "[]"}, "reserved"),

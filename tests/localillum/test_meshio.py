@@ -56,7 +56,7 @@ def test_out_of_range_index(tmp_path):
 
 
 @pytest.mark.skipif(not EXTERNAL.is_dir(), reason="../shared/external is not present (fresh clone)")
-@pytest.mark.parametrize("name,vertices,faces", [("bunny.ply", 35947, 69451), ("teapot.ply", 1177, 2256),
+@pytest.mark.parametrize(("name", "vertices", "faces"), [("bunny.ply", 35947, 69451), ("teapot.ply", 1177, 2256),
                                                  ("sphere.ply", 422, 840)])
 def test_external_meshes_load(name, vertices, faces):
     mesh = read_mesh(EXTERNAL / "meshes" / name)

@@ -44,7 +44,7 @@ def test_polygons_are_fan_triangulated_with_exact_face_normals() -> None:
     np.testing.assert_array_equal(world.n_world, np.tile([0.0, 0.0, 1.0], (world.n_world.shape[0], 1)))
 
 
-@pytest.mark.parametrize("shape, key, words", [
+@pytest.mark.parametrize(("shape", "key", "words"), [
     ({"vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0.01], [0, 1, 0]], "faces": [[0, 1, 2, 3]]},
      "shapes[0].faces[0]", "non-planar"),
     ({"vertices": QUAD, "faces": [[0, 1, 4]]}, "shapes[0].faces[0]", "out of range"),

@@ -62,7 +62,7 @@ def test_wrong_type_names_key_and_expectation(tmp_path):
     assert "camera.fov" in message and "expected a number" in message
 
 
-@pytest.mark.parametrize("old,new,key", [
+@pytest.mark.parametrize(("old", "new", "key"), [
     ("k_d = 0.5", "k_d = 1.5", "materials.white.k_d[0]"),
     ("fov = 40", "fov = 180", "camera.fov"),
     ("intensity = 2.0", "intensity = -1.0", "lights[0].intensity[0]"),

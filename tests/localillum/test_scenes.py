@@ -145,7 +145,7 @@ def test_cornell_box_walls_are_the_published_quads():
     assert (min(x_extent) + max(x_extent)) / 2 == pytest.approx(552.8)
 
 
-@pytest.mark.parametrize("name, top, height", [("short_block", CORNELL_SHORT_TOP, 165.0),
+@pytest.mark.parametrize(("name", "top", "height"), [("short_block", CORNELL_SHORT_TOP, 165.0),
                                                ("tall_block", CORNELL_TALL_TOP, 330.0)])
 def test_cornell_box_blocks_are_the_published_vertices(name, top, height):
     scene = _scene("cornell_box")
@@ -197,13 +197,13 @@ def test_twins_differ_only_where_stated():
     assert sorted(m.shininess for m in classic.materials.values()) == [1.0, 10.0, 100.0, 1000.0]
     assert {m.normalization for m in classic.materials.values()} == {"classic"}
     assert {m.normalization for m in physical.materials.values()} == {"physical"}
-    for a, b in zip(classic.shapes, physical.shapes):
+    for a, b in zip(classic.shapes, physical.shapes, strict=True):
         np.testing.assert_array_equal(a.center, b.center)
         assert classic.materials[a.material].shininess == physical.materials[b.material].shininess
     warn, linear = _scene("lights_spot"), _scene("lights_spot_linear")
     assert [l.exponent for l in warn.lights] == [1.0, 10.0, 100.0]
     assert {l.falloff for l in warn.lights} == {"warn"} and {l.falloff for l in linear.lights} == {"linear"}
-    for a, b in zip(warn.lights, linear.lights):
+    for a, b in zip(warn.lights, linear.lights, strict=True):
         np.testing.assert_array_equal(a.position, b.position)
     physical_att, empirical, clamped = (_scene(n) for n in ("attenuation", "attenuation_empirical",
                                                              "attenuation_clamped"))
@@ -215,7 +215,7 @@ def test_twins_differ_only_where_stated():
     assert c1 + c2 * 1.0 + c3 * 1.0 == pytest.approx(1.0)
     geometry = [s.world_from_object for s in _scene("lights_point").shapes]
     for name in ("lights_directional", "lights_spot", "lights_spot_linear", "lights_coloured", "lights_area"):
-        for shape, matrix in zip(_scene(name).shapes, geometry):
+        for shape, matrix in zip(_scene(name).shapes, geometry, strict=True):
             np.testing.assert_array_equal(shape.world_from_object, matrix)
 
 

@@ -215,7 +215,7 @@ def test_glsl_phong_matches_gl_equation_per_pixel(local_viewer):
     assert np.all(np.isinf(image.depth[~covered]))
 
 
-@pytest.mark.parametrize("flat_at, corner", [("first", 0), ("last", 2)])
+@pytest.mark.parametrize(("flat_at", "corner"), [("first", 0), ("last", 2)])
 def test_fixed_flat_lights_the_provoking_vertex(flat_at, corner):
     scene, settings = _plane_case(True)
     settings = settings.replace(shading="flat", flat_at=flat_at)
@@ -287,7 +287,7 @@ def test_hdr_ambient_and_fog_colour_are_not_clamped_by_fixed_function():
 @pytest.mark.parametrize("shading", ["flat", "gouraud"])
 def test_glsl_vertex_lighting_agrees_with_fixed_function(shading):
     # GL against GL: our GLSL program (specialised per light kind) and Mesa's fixed function.
-    lights = LIGHTS + [{"type": "area", "radiance": 2.0, "transform": [
+    lights = [*LIGHTS, {"type": "area", "radiance": 2.0, "transform": [
         {"scale": 0.3}, {"rotate": {"axis": [1, 0, 0], "angle": 180}}, {"translate": [0, 0, 1.5]}]}]
     scene = _scene([_quad(1.5), {"type": "sphere", "material": "m", "center": [0.4, 0.3, 0.5],
                                  "radius": 0.4}], lights, origin=(0.3, -1.5, 3.5),
@@ -424,9 +424,9 @@ CASES = {
     "spot_gouraud_nonlocal": (dict(lights=[AMBIENT, SPOT], materials=BLINN),
                               RenderSettings(shading="gouraud", tessellation=24,
                                              local_viewer=False), "fixed"),
-    "eight_coloured_gouraud": (dict(lights=[AMBIENT] + _coloured_points(7) + [SUN], materials=BLINN),
+    "eight_coloured_gouraud": (dict(lights=[AMBIENT, *_coloured_points(7), SUN], materials=BLINN),
                                RenderSettings(shading="gouraud", tessellation=16), "fixed"),
-    "twelve_lights_gouraud_glsl": (dict(lights=[AMBIENT] + _coloured_points(12), materials=BLINN),
+    "twelve_lights_gouraud_glsl": (dict(lights=[AMBIENT, *_coloured_points(12)], materials=BLINN),
                                    RenderSettings(shading="gouraud", tessellation=16), "glsl"),
     "fog_gouraud": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN,
                          depth_cue={"front": 3.5, "back": 7.0, "colour": [0.3, 0.35, 0.5]}),

@@ -269,7 +269,7 @@ def test_traverse_and_update_keep_sampling_consistent(jit):
     np.testing.assert_allclose(pdf, blinn_pdf(wi, wo, [0.5] * 3, [0.4] * 3, 30.0), rtol=1e-4)
 
 
-@pytest.mark.parametrize("params, message", [
+@pytest.mark.parametrize(("params", "message"), [
     ({"k_d": -0.1}, "'k_d' must be finite and >= 0"),
     ({"k_s": [0.1, 0.2]}, "k_s"),  # refused by Mitsuba's parser itself, naming the key
     ({"exponent": float("nan")}, "'exponent' must be a finite float >= 0"),
@@ -358,7 +358,7 @@ def chi2_test(mi, plugin, k_d, k_s, n, theta_deg, seed, **extra):
                                  res=101, ires=16, seed=seed)
 
 
-@pytest.mark.parametrize("plugin, k_d, k_s, n, theta", CHI2_CASES)
+@pytest.mark.parametrize(("plugin", "k_d", "k_s", "n", "theta"), CHI2_CASES)
 def test_chi2_sampling_matches_pdf(jit, plugin, k_d, k_s, n, theta):
     seed = CHI2_CASES.index((plugin, k_d, k_s, n, theta)) + 10
     test = chi2_test(jit, plugin, k_d, k_s, n, theta, seed)
@@ -367,7 +367,7 @@ def test_chi2_sampling_matches_pdf(jit, plugin, k_d, k_s, n, theta):
     assert passed, test.messages
 
 
-@pytest.mark.parametrize("plugin, n", [(WRONG_PHONG_PDF, 1.0), (WRONG_PHONG_PDF, 10.0),
+@pytest.mark.parametrize(("plugin", "n"), [(WRONG_PHONG_PDF, 1.0), (WRONG_PHONG_PDF, 10.0),
                                        (WRONG_BLINN_JACOBIAN, 10.0)])
 def test_chi2_rejects_a_wrong_pdf(jit, plugin, n):
     test = chi2_test(jit, plugin, 0.3, 0.7, n, 30.0, seed=int(n))
@@ -406,7 +406,7 @@ FURNACE_CASES = [(model, n, theta) for model in ("phong", "blinn_exact", "blinn"
 FURNACE_Z = sidak_z(len(FURNACE_CASES))
 
 
-@pytest.mark.parametrize("model, n, theta", FURNACE_CASES)
+@pytest.mark.parametrize(("model", "n", "theta"), FURNACE_CASES)
 def test_white_furnace_albedo(jit, model, n, theta):
     """k_d + k_s = 1: albedo = k_d + k_s * A_s(theta) (quadrature), and <= 1
     for the modified Phong and the exactly normalised Blinn-Phong."""

@@ -124,7 +124,7 @@ def test_closed_sphere_direct_light_is_one_half(mi, integrator):
     np.testing.assert_allclose(image, 0.5, atol=2e-6)
 
 
-@pytest.mark.parametrize("max_depth, expected", [(3, 0.75), (-1, 1.0)])
+@pytest.mark.parametrize(("max_depth", "expected"), [(3, 0.75), (-1, 1.0)])
 def test_closed_sphere_global_illumination(mi, max_depth, expected):
     """One bounce adds rho * 0.5; all bounces give 0.5 / (1 - rho) = 1."""
     spp = 64
@@ -310,7 +310,7 @@ PLANE_CASES = [("diffuse", "point"), ("diffuse", "directional"), ("diffuse", "sp
 
 @pytest.mark.parametrize("integrator", [{"type": "unshadowed"}, {"type": "direct"},
                                         {"type": "path", "max_depth": 2}])
-@pytest.mark.parametrize("bsdf, kind", PLANE_CASES)
+@pytest.mark.parametrize(("bsdf", "kind"), PLANE_CASES)
 def test_plane_under_a_delta_light_matches_the_closed_form(mi, integrator, bsdf, kind):
     """Diffuse: L = (rho / pi) I cos(theta) / d^2 (point), (rho / pi) E cos(theta)
     (directional), times Mitsuba's linear spot falloff; Phong / Blinn: f cos I / d^2.

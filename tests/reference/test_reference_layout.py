@@ -29,7 +29,7 @@ def _run(code: str) -> subprocess.CompletedProcess:
 
 
 def test_importing_every_reference_module_does_not_import_mitsuba():
-    names = sorted(_modules()) + ["localillum.radiometry"]
+    names = [*sorted(_modules()), "localillum.radiometry"]
     code = ("import importlib, sys\n"
             f"for name in {names!r}:\n"
             "    importlib.import_module(name)\n"
@@ -61,9 +61,9 @@ def test_reference_modules_import_each_other_without_cycles():
     def visit(name: str, path: list[str]) -> None:
         state[name] = 1
         for target in sorted(graph[name]):
-            assert state.get(target) != 1, f"import cycle: {' -> '.join(path + [name, target])}"
+            assert state.get(target) != 1, f"import cycle: {' -> '.join([*path, name, target])}"
             if target not in state:
-                visit(target, path + [name])
+                visit(target, [*path, name])
         state[name] = 2
 
     for name in sorted(graph):

@@ -158,9 +158,9 @@ def test_cli_reports_the_mapping_notes_and_bad_arguments(tmp_path, capsys):
     out = tmp_path / "ref.exr"
     base = ["reference", str(ROOT / "scenes" / "attenuation_empirical.toml"), "--width", "16",
             "--height", "16", "--cache", str(tmp_path / "cache"), "-o", str(out)]
-    assert main(base + ["--integrator", "direct", "--spp", "4"]) == 0
+    assert main([*base, "--integrator", "direct", "--spp", "4"]) == 0
     assert "not represented" in capsys.readouterr().out
-    assert main(base + ["--spp", "1"]) == 2
+    assert main([*base, "--spp", "1"]) == 2
     assert "spp must be an integer >= 2" in capsys.readouterr().err
 
 

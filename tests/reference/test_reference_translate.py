@@ -90,7 +90,7 @@ def _camera(fov_axis, width, height):
             "fov": 35.0, "fov_axis": fov_axis, "width": width, "height": height}
 
 
-@pytest.mark.parametrize("fov_axis, width, height", AXES)
+@pytest.mark.parametrize(("fov_axis", "width", "height"), AXES)
 def test_mitsuba_centre_rays_hit_what_the_rasterizer_projects_to_pixel_centres(fov_axis, width, height):
     from reference.render import render_aovs
 
@@ -107,7 +107,7 @@ def test_mitsuba_centre_rays_hit_what_the_rasterizer_projects_to_pixel_centres(f
     np.testing.assert_allclose(depth.reshape(height, width), aovs.depth, rtol=1e-5)
 
 
-@pytest.mark.parametrize("fov_axis, width, height", AXES)
+@pytest.mark.parametrize(("fov_axis", "width", "height"), AXES)
 def test_tiny_spheres_cover_the_pixels_the_pinhole_predicts(fov_axis, width, height):
     camera = _camera(fov_axis, width, height)
     centres = np.array([[0.0, 0.0, 0.0], [0.8, 0.6, -0.3], [-0.7, -0.5, 0.4]])
@@ -323,7 +323,7 @@ def test_physical_phong_and_blinn_map_exactly_to_the_plugins():
     assert "normalization=approximate" in load_dict_bsdfs[1]
 
 
-@pytest.mark.parametrize("specular, n, factor", [("phong", 20.0, 2.0 / 22.0), ("blinn", 40.0, 8.0 / 48.0)])
+@pytest.mark.parametrize(("specular", "n", "factor"), [("phong", 20.0, 2.0 / 22.0), ("blinn", 40.0, 8.0 / 48.0)])
 def test_classic_lobe_is_recorded_as_approximated_with_peak_matching_k_s(specular, n, factor):
     scene = _base({"c": {"k_d": 0.5, "k_s": 0.6, "shininess": n, "specular": specular}})
     d, mapping = scene_dict(scene, integrator="direct", variant=None)

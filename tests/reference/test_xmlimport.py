@@ -82,7 +82,7 @@ def test_cbox_camera_is_the_xml_camera(cbox: Scene) -> None:
 def test_cbox_geometry_is_the_obj_files(cbox: Scene) -> None:
     names = ["floor", "ceiling", "back", "greenwall", "redwall", "smallbox", "largebox"]
     assert len(cbox.shapes) == len(names)  # the luminaire became the area light
-    for shape, name in zip(cbox.shapes, names):
+    for shape, name in zip(cbox.shapes, names, strict=True):
         obj = read_obj(CBOX / "meshes" / f"cbox_{name}.obj")
         mesh = read_mesh(shape.file)
         assert shape.kind == "mesh" and Path(shape.file).suffix == ".ply"
@@ -104,7 +104,7 @@ def test_cbox_emitter_is_the_luminaire(cbox: Scene) -> None:
     (light,) = cbox.lights
     assert light.kind == "area"
     np.testing.assert_array_equal(light.intensity, np.array([18.387, 10.9873, 2.75357], F32))
-    luminaire = read_obj(CBOX / "meshes" / "cbox_luminaire.obj").positions + [0.0, -0.5, 0.0]
+    luminaire = read_obj(CBOX / "meshes" / "cbox_luminaire.obj").positions + np.array([0.0, -0.5, 0.0])
     square = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [1, 1, 0, 1], [-1, 1, 0, 1]], dtype=np.float64)
     corners = (square @ light.world_from_object.T)[:, :3]
     assert {tuple(np.round(c, 4)) for c in corners} == {tuple(np.round(c, 4)) for c in luminaire}
@@ -240,7 +240,7 @@ def _xml(path: Path, body: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("bsdf, plugin", [
+@pytest.mark.parametrize(("bsdf", "plugin"), [
     ('<bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.1"/></bsdf>', "SmoothPlastic"),
     ('<bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>', "RoughPlastic"),
     ('<bsdf type="roughconductor"><float name="alpha" value="0.3"/></bsdf>', "RoughConductor"),
@@ -262,7 +262,7 @@ def _nothing_written(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-@pytest.mark.parametrize("body, words", [
+@pytest.mark.parametrize(("body", "words"), [
     ('<shape type="sphere"><bsdf type="dielectric"/></shape>', "SmoothDielectric"),
     ('<shape type="obj"><string name="filename" value="missing.obj"/></shape>',
      ': line 1, col 283 <shape type="obj">: '),

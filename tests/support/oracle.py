@@ -55,18 +55,18 @@ def rasterize_oracle(xy_fixed, z_ndc, inv_w, width, height, perspective=True):
             for i in range(width):
                 px, py = i * ONE + HALF, j * ONE + HALF
                 w = [_edge(a[0], a[1], b[0], b[1], px, py) * s for a, b in edges]
-                if not all(wk > 0 or (wk == 0 and tl) for wk, tl in zip(w, top_left)):
+                if not all(wk > 0 or (wk == 0 and tl) for wk, tl in zip(w, top_left, strict=True)):
                     continue
                 lam = [wk / abs(area) for wk in w]
-                z = sum(l * float(zk) for l, zk in zip(lam, z_ndc[t]))
+                z = sum(l * float(zk) for l, zk in zip(lam, z_ndc[t], strict=True))
                 z32 = float(np.float32(min(max(z, 0.0), 1.0)))
                 if z32 < depth_key[j, i]:  # strict: the lower index wins ties
                     depth_key[j, i] = z32
                     ids[j, i] = t
-                    q = sum(l * float(iw) for l, iw in zip(lam, inv_w[t]))
+                    q = sum(l * float(iw) for l, iw in zip(lam, inv_w[t], strict=True))
                     zbuf[j, i] = 1.0 / q
                     if perspective:
-                        bary[j, i] = [l * float(iw) / q for l, iw in zip(lam, inv_w[t])]
+                        bary[j, i] = [l * float(iw) / q for l, iw in zip(lam, inv_w[t], strict=True)]
                     else:
                         bary[j, i] = lam
     return ids, zbuf, bary
