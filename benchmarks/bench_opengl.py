@@ -19,6 +19,7 @@ cannot be imported, only the GL figures are printed.
 from __future__ import annotations
 
 import argparse
+import functools
 import platform
 import statistics
 import sys
@@ -142,7 +143,7 @@ def main() -> None:
             n = 3 if width > 1000 else repeats
             gl_time, gl_upload, path = gl_ms(scene, settings, world, n, warmup)
             if render is not None:
-                ours = median_ms(lambda: render(scene, settings, world=world), n, warmup)
+                ours = median_ms(functools.partial(render, scene, settings, world=world), n, warmup)
                 ratio = f"{ours / gl_time:8.1f}"
                 ours_text = f"{ours:9.1f}"
                 stages_1080[f"{width}x{height} {shading}"] = ours_stages(scene, settings, world, 1)
@@ -169,7 +170,7 @@ def main() -> None:
     print(f"{'spp':>4} {'ours':>9} {'GL 1spp':>8} {'ours/GL':>8}")
     for spp in (1, 4, 16):
         settings = base.replace(samples_per_pixel=spp)
-        ours = median_ms(lambda: render(scene, settings, world=world), 1 if args.quick else 3, 1)
+        ours = median_ms(functools.partial(render, scene, settings, world=world), 1 if args.quick else 3, 1)
         print(f"{spp:>4} {ours:9.1f} {gl_time:8.1f} {ours / gl_time:8.1f}", flush=True)
 
     sweep_repeats = 1 if args.quick else 2
@@ -180,7 +181,7 @@ def main() -> None:
         scene = one_sphere(1920, 1080)
         settings = RenderSettings(shading="phong", tessellation=level)
         world = build_world(scene, settings)
-        ours = median_ms(lambda: render(scene, settings, world=world), sweep_repeats, 1)
+        ours = median_ms(functools.partial(render, scene, settings, world=world), sweep_repeats, 1)
         gl_time, _, _ = gl_ms(scene, settings, world, sweep_repeats, 1)
         print(f"{world.triangle_count:>9} {ours:9.1f} {gl_time:8.1f} {ours / gl_time:8.1f} "
               f"{peak_mb(scene, settings, world):8.0f}", flush=True)
@@ -193,7 +194,7 @@ def main() -> None:
         scene = one_sphere(width, height)
         settings = RenderSettings(shading="phong", tessellation=316)
         world = build_world(scene, settings)
-        ours = median_ms(lambda: render(scene, settings, world=world), sweep_repeats, 1)
+        ours = median_ms(functools.partial(render, scene, settings, world=world), sweep_repeats, 1)
         gl_time, _, _ = gl_ms(scene, settings, world, sweep_repeats, 1)
         print(f"{width:>5}x{height:<4} {width * height:>9} {ours:9.1f} {gl_time:8.1f} "
               f"{ours / gl_time:8.1f} {peak_mb(scene, settings, world):8.0f}", flush=True)

@@ -112,7 +112,7 @@ def dog_kernel(sigma: float, radius: int | None = None) -> np.ndarray:
     """
     if not (sigma > 0 and math.isfinite(sigma)):
         raise ValueError(f"dog_kernel: sigma must be a finite number > 0, got {sigma!r}")
-    radius = int(math.ceil(6.0 * sigma)) + 1 if radius is None else int(radius)
+    radius = math.ceil(6.0 * sigma) + 1 if radius is None else int(radius)
     m = np.arange(-radius, radius + 1, dtype=np.float64)
     w = scipy.special.ndtr((m + 0.5) / sigma) - scipy.special.ndtr((m - 0.5) / sigma)
     return w / w.sum()

@@ -179,7 +179,8 @@ def object_mesh(shape: Shape, tessellation: int) -> TriangleMesh:
     refined into max(1, tessellation // 4)^2 triangles each (``localillum.polygons.subdivide``)."""
     if shape.file is not None:
         return read_mesh(shape.file)
-    assert shape.vertices is not None and shape.faces is not None, "a mesh shape has file or arrays"
+    assert shape.vertices is not None, "a mesh shape has file or arrays"
+    assert shape.faces is not None, "a mesh shape has file or arrays"
     return subdivide(TriangleMesh(shape.vertices, shape.faces, shape.normals), max(1, tessellation // 4))
 
 

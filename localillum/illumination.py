@@ -399,8 +399,24 @@ def _unit(vector: np.ndarray) -> tuple[float, float, float]:
     return tuple(float(c) for c in vector / np.linalg.norm(vector))
 
 
+def _minus_unit(vector: np.ndarray | None) -> tuple[float, float, float] | None:
+    """-vector / |vector| as a tuple, or None for None."""
+    if vector is None:
+        return None
+    x, y, z = _unit(vector)
+    return (-x, -y, -z)
+
+
+def _picker(select: np.ndarray | None) -> Callable[[np.ndarray], np.ndarray]:
+    """The function that takes the selected points (indices ``select``) of a per-point array; the
+    identity where ``select`` is None (all points)."""
+    if select is None:
+        return lambda a: a
+    return lambda a: a[select]
+
+
 def _prepare_light(light: Light) -> _PreparedLight:
-    minus = (lambda a: None if a is None else tuple(-c for c in _unit(a)))
+    minus = _minus_unit
     return _PreparedLight(
         light=light,
         intensity=np.asarray(light.intensity, dtype=np.float64),
@@ -501,7 +517,7 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
             continue
         if select.size == count:
             select = None
-        pick = (lambda a: a) if select is None else (lambda a: a[select])
+        pick = _picker(select)
         nl = pick(n_dot_l)
         nv = pick(n_dot_v)
         if to_light is None:
@@ -530,10 +546,7 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
                 length = np.sqrt(np.maximum(2.0 + 2.0 * l_dot_v, 0.0))
                 n_h = np.zeros_like(nl)
                 np.divide(nl + nv, length, out=n_h, where=length >= _HALF_VECTOR_EPS)
-            if base is None:
-                base = n_h
-            else:
-                base = np.where(per_point("blinn", select), n_h, base)
+            base = n_h if base is None else np.where(per_point("blinn", select), n_h, base)
         np.maximum(base, 0.0, out=base)
         if uniform is not None:
             lobe_value = _power(base, table["shininess"][uniform])

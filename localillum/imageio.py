@@ -37,6 +37,7 @@ failure the temporary file is removed and the destination is left as it was.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -101,10 +102,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
     return path
 
@@ -302,10 +301,10 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
     prefixes = sorted({name.rsplit(".", 1)[0] for name in planes if "." in name})
     for prefix in prefixes:
         group = [f"{prefix}.{c}" for c in _RGB]
-        if all(g in planes for g in group) and prefix not in planes and prefix != "RGB":
-            if len({planes[g].dtype for g in group}) == 1:
-                channels[prefix] = np.stack([planes[g] for g in group], axis=-1)
-                used.update(group)
+        if (all(g in planes for g in group) and prefix not in planes and prefix != "RGB"
+                and len({planes[g].dtype for g in group}) == 1):
+            channels[prefix] = np.stack([planes[g] for g in group], axis=-1)
+            used.update(group)
     for name in sorted(planes):
         if name not in used:
             channels[name] = planes[name]

@@ -65,6 +65,10 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
+# The default up vector of orthographic_view (+y, world frame); read-only since it is shared.
+_Y_UP = _read_only(np.array([0.0, 1.0, 0.0]))
+
+
 @dataclass(frozen=True)
 class LightView:
     """The world seen from one viewpoint: a (height, width) depth and face-id buffer.
@@ -306,7 +310,7 @@ def perspective_view(world: WorldGeometry, eye: np.ndarray, forward: np.ndarray,
 
 def orthographic_view(world: WorldGeometry, direction: np.ndarray, resolution: int, *,
                       bounds_world: np.ndarray | None = None, faces: np.ndarray | None = None,
-                      up: np.ndarray = np.array([0.0, 1.0, 0.0]), threads: int = 1) -> LightView:
+                      up: np.ndarray = _Y_UP, threads: int = 1) -> LightView:
     """Square orthographic view looking along ``direction`` (3,), world frame.
 
     The lateral extent is fitted to the points ``bounds_world`` (N, 3) float64 (e.g. the visible

@@ -161,10 +161,7 @@ def bsdf_classes(variant: str) -> dict[str, type]:
         def _selection(self, ctx):
             has_d = ctx.is_enabled(flags.DiffuseReflection, 0)
             has_s = ctx.is_enabled(flags.GlossyReflection, 1)
-            if has_d and has_s:
-                p_s = self.p_specular
-            else:
-                p_s = ns.Float(1.0 if has_s else 0.0)
+            p_s = self.p_specular if has_d and has_s else ns.Float(1.0 if has_s else 0.0)
             return has_d, has_s, p_s
 
         def _eval_pdf(self, ctx, si, wo, active):

@@ -89,10 +89,7 @@ def integrator_classes(variant: str) -> dict[str, type]:
                     infinite.append(emitter)
                     continue
                 # Delta lights ignore the 2D sample; area lights use it.
-                if flags & int(emitter_flags.Delta):
-                    sample2 = ns.Point2f(0.5, 0.5)
-                else:
-                    sample2 = sampler.next_2d(hit)
+                sample2 = ns.Point2f(0.5, 0.5) if flags & int(emitter_flags.Delta) else sampler.next_2d(hit)
                 ds, weight = emitter.sample_direction(si, sample2, hit)
                 f = bsdf.eval(ctx, si, si.to_local(ds.d), hit)
                 contribution = f * weight

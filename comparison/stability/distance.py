@@ -144,7 +144,7 @@ def distance_sweep(config: StabilityConfig | None = None, *,
         else:
             headline[f"{short} peak at d_min"] = float(peak[0])
             headline[f"{short} fitted slope of the mean (far)"] = slope_mean
-        jump, at = max_relative_jump(peak)
+        jump, _ = max_relative_jump(peak)
         headline[f"{short} max relative jump of the peak"] = jump
     headline["allowed relative step 1 - exp(-2 dln d)"] = float(step_bound.max())
     method = (

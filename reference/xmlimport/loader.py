@@ -80,4 +80,4 @@ def vector_of(value: Any, size: int = 3) -> np.ndarray:
 def param(mi: Any, obj: Any, key: str) -> Any:
     """``mi.traverse(obj)[key]`` or None where the object has no such parameter."""
     params = mi.traverse(obj)
-    return params[key] if key in params else None
+    return params.get(key)  # SceneParameters is a collections.abc.Mapping

@@ -41,8 +41,8 @@ def test_mach_step_matches_closed_form(s_c, s_s):
     peak = height * _dog_step(x_star, s_c, s_s)
     assert result.overshoot <= peak + 1e-12
     assert result.overshoot > 0.98 * peak
-    assert result.overshoot_index == edge + int(round(x_star - 0.5))
-    assert result.undershoot_index == edge - 1 - int(round(x_star - 0.5))
+    assert result.overshoot_index == edge + round(x_star - 0.5)
+    assert result.undershoot_index == edge - 1 - round(x_star - 0.5)
 
 
 def test_mach_kink_matches_superposition_of_steps():
@@ -269,11 +269,11 @@ def test_silhouette_band_error_input_checks():
         A.silhouette_band_error(image_true=img, image_test=img, ids_test=np.zeros((4, 4), bool))
     with pytest.raises(ValueError, match="bool or integer"):
         A.silhouette_band_error(image_true=img, image_test=img, ids_test=np.zeros((8, 8), float))
+    bad = img.copy()
+    bad[0, 0] = np.nan
+    ids = np.zeros((8, 8), bool)
+    ids[2:6, 2:6] = True
     with pytest.raises(ValueError, match="NaN or Inf"):
-        bad = img.copy()
-        bad[0, 0] = np.nan
-        ids = np.zeros((8, 8), bool)
-        ids[2:6, 2:6] = True
         A.silhouette_band_error(image_true=img, image_test=bad, ids_test=ids)
 
 

@@ -105,10 +105,10 @@ def test_noise_terms_from_variances():
 
 def test_bad_input_is_refused():
     images = _random_chain(0, shape=(3, 3, 3))
+    broken = list(images)
+    broken[2] = broken[2].copy()
+    broken[2][0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
-        broken = list(images)
-        broken[2] = broken[2].copy()
-        broken[2][0, 0, 0] = np.nan
         decompose(_chain(broken))
     with pytest.raises(ValueError, match="shape"):
         decompose(_chain([*images[:-1], np.zeros((3, 4, 3))]))

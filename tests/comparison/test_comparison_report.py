@@ -136,7 +136,6 @@ def batch(tmp_path_factory):
     (scenes / "broken.toml").write_text(BROKEN)
     files = [scenes / "tiny_box.toml", scenes / "tiny_sphere.toml", scenes / "broken.toml"]
     out, cache = root / "site", root / "cache"
-    stability_mtime = []
     # the image size is a ReportConfig field (it was the LOCALILLUM_REPORT_SIZE variable)
     rc1, t1 = _run(out, files, cache)
     first = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/results.json")}

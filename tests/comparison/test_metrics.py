@@ -233,7 +233,7 @@ def test_exclude_removes_pixels_from_every_summary():
 def test_compute_metrics_selects_names_and_refuses_unknown():
     r = _smooth_image(8, 8)
     assert set(compute_metrics(r, r, names=["mse", "psnr"])) == {"mse", "psnr"}
-    with pytest.raises(ValueError, match="unknown metric.*'lpips'"):
+    with pytest.raises(ValueError, match=r"unknown metric.*'lpips'"):
         compute_metrics(r, r, names=["lpips"])
 
 

@@ -97,7 +97,7 @@ def test_shape_mismatch_and_missing_golden(tmp_path):
     write_golden(golden, _pattern(), PROVENANCE)
     with pytest.raises(AssertionError, match=re.escape("image shape (12, 15, 3) differs")):
         compare_to_golden(_pattern()[:, :15], golden, atol=1.0, out_dir=tmp_path / "out")
-    with pytest.raises(ImageFileError, match="missing.exr.*does not exist.*write_golden"):
+    with pytest.raises(ImageFileError, match=r"missing\.exr.*does not exist.*write_golden"):
         compare_to_golden(_pattern(), tmp_path / "missing.exr", atol=1.0, out_dir=tmp_path / "out")
 
 

@@ -39,13 +39,12 @@ def test_plane_crossing_near_plane_and_behind_camera_has_exact_depth():
     cam = scene.camera
     # Closed form: the ray through pixel centre (i, j) hits y = 0 at view depth
     # d = origin_y / (-y_view/d) with y_view/d = (1 - 2 (j + 0.5)/H) * tan_y.
-    tan_x, tan_y = cam.tan_half_fov
+    _, tan_y = cam.tan_half_fov
     rows = (np.arange(cam.height) + 0.5)
     slope = (1 - 2 * rows / cam.height) * tan_y  # y_view per unit depth
     forward_tilt = np.arctan2(1.0, 1.0)  # camera looks 45 degrees down
     # Rotate: view ray (x, slope, -1) in a camera pitched by -45 degrees; world y component:
     ray_y = slope * np.cos(forward_tilt) - np.sin(forward_tilt)
-    ray_f = np.hypot(1, 1)  # not needed: d is the view-axis component
     depth = np.where(ray_y < 0, 1.0 / -ray_y, np.inf)
     expected = np.repeat(depth[:, None], cam.width, axis=1)
     hit = np.isfinite(expected) & (expected < 1000.0)

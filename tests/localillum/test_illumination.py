@@ -552,10 +552,10 @@ def test_a_points_result_does_not_depend_on_the_other_points():
 
 def test_bad_materials_raise():
     mats = table({"k_d": 1.0, "n": -1.0})
-    with pytest.raises(ValueError, match="materials.shininess"):
+    with pytest.raises(ValueError, match=r"materials\.shininess"):
         run([[0, 0, 0]], UP, UP, mats, [point([0, 0, 1])])
     mats = table({"k_d": np.nan})
-    with pytest.raises(ValueError, match="materials.k_d"):
+    with pytest.raises(ValueError, match=r"materials\.k_d"):
         run([[0, 0, 0]], UP, UP, mats, [point([0, 0, 1])])
 
 

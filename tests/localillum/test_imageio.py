@@ -187,7 +187,7 @@ def test_bad_header_is_refused(tmp_path, header, message):
 
 def test_missing_file_names_the_file(tmp_path):
     path = tmp_path / "nope.exr"
-    with pytest.raises(ImageFileError, match="nope.exr.*does not exist"):
+    with pytest.raises(ImageFileError, match=r"nope\.exr.*does not exist"):
         read_exr(path)
 
 
@@ -199,7 +199,7 @@ def test_truncated_file_raises_image_file_error_naming_it(tmp_path, keep_fractio
     data = path.read_bytes()
     cut = tmp_path / "cut.exr"
     cut.write_bytes(data[: int(len(data) * keep_fraction)])
-    with pytest.raises(ImageFileError, match="cut.exr") as info:
+    with pytest.raises(ImageFileError, match=r"cut\.exr") as info:
         read_exr(cut)
     assert isinstance(info.value, ValueError)
 
@@ -207,7 +207,7 @@ def test_truncated_file_raises_image_file_error_naming_it(tmp_path, keep_fractio
 def test_non_exr_file_raises(tmp_path):
     path = tmp_path / "fake.exr"
     path.write_bytes(b"this is not an EXR file" * 10)
-    with pytest.raises(ImageFileError, match="fake.exr"):
+    with pytest.raises(ImageFileError, match=r"fake\.exr"):
         read_exr(path)
     with pytest.raises(ImageFileError, match="not a regular file"):
         read_exr(tmp_path)
@@ -267,12 +267,12 @@ def test_to_display_srgb_closed_form():
 def test_to_display_refuses_non_finite(bad):
     x = np.zeros((2, 2, 3))
     x[1, 0, 2] = bad
-    with pytest.raises(ValueError, match="non-finite.*\\(1, 0, 2\\)"):
+    with pytest.raises(ValueError, match=r"non-finite.*\(1, 0, 2\)"):
         to_display_srgb(x)
 
 
 def test_unknown_tonemap_is_refused():
-    with pytest.raises(ValueError, match="unknown tonemap 'aces'.*clip"):
+    with pytest.raises(ValueError, match=r"unknown tonemap 'aces'.*clip"):
         to_display_srgb(np.zeros((1, 1, 3)), tonemap="aces")
 
 

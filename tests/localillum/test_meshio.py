@@ -45,13 +45,13 @@ def test_binary_and_ascii_ply_agree(tmp_path):
 
 def test_truncated_ply_names_the_file(tmp_path):
     binary_ply(tmp_path / "t.ply", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)], truncate=4)
-    with pytest.raises(MeshError, match="t.ply.*truncated"):
+    with pytest.raises(MeshError, match=r"t\.ply.*truncated"):
         read_mesh(tmp_path / "t.ply")
 
 
 def test_out_of_range_index(tmp_path):
     (tmp_path / "o.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")
-    with pytest.raises(MeshError, match="o.obj: face 0 refers to a vertex outside"):
+    with pytest.raises(MeshError, match=r"o\.obj: face 0 refers to a vertex outside"):
         read_mesh(tmp_path / "o.obj")
 
 
@@ -69,8 +69,8 @@ def test_non_finite_file_normal_is_an_error(tmp_path):
         "property float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
         "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
         "0 0 0 0 0 nan\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n")
-    with pytest.raises(MeshError, match="n.ply: vertex normal 0 has a non-finite component"):
+    with pytest.raises(MeshError, match=r"n\.ply: vertex normal 0 has a non-finite component"):
         read_mesh(tmp_path / "n.ply")
     (tmp_path / "n.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn inf 0 0\nf 1//1 2//1 3//2\n")
-    with pytest.raises(MeshError, match="n.obj: vertex normal 1 has a non-finite component"):
+    with pytest.raises(MeshError, match=r"n\.obj: vertex normal 1 has a non-finite component"):
         read_mesh(tmp_path / "n.obj")

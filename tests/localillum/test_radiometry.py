@@ -76,7 +76,7 @@ def test_the_luminance_weights_are_written_only_in_radiometry():
     copies = []
     for package in ("localillum", "reference", "comparison", "peers", "localillum_cli"):
         for path in sorted((ROOT / package).rglob("*")):
-            if path.suffix in (".py", ".glsl", ".vert", ".frag") and path.name != "radiometry.py":
-                if "0.7152" in path.read_text(errors="replace"):
-                    copies.append(str(path.relative_to(ROOT)))
+            if (path.suffix in (".py", ".glsl", ".vert", ".frag") and path.name != "radiometry.py"
+                    and "0.7152" in path.read_text(errors="replace")):
+                copies.append(str(path.relative_to(ROOT)))
     assert not copies, copies

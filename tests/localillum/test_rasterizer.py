@@ -113,7 +113,7 @@ def test_bigger_than_chunk_and_many_groups_match_oracle():
     z = rng.uniform(0, 1, size=(40, 3))
     s = screen(tris, z=z)
     f = rasterize(s, 24, 20, max_fragments=1024)
-    ids, zb, _ = rasterize_oracle(s.xy_fixed, s.z_ndc, s.inv_w, 24, 20)
+    ids, _, _ = rasterize_oracle(s.xy_fixed, s.z_ndc, s.inv_w, 24, 20)
     np.testing.assert_array_equal(f.pix_to_face, ids)
 
 

@@ -115,7 +115,7 @@ def test_camera_consistency(tmp_path):
 
 def test_spot_needs_direction_or_target_and_beam_inside_cutoff():
     base = {"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40}}
-    with pytest.raises(SceneError, match="lights\\[0\\].direction"):
+    with pytest.raises(SceneError, match=r"lights\[0\]\.direction"):
         parse_scene({**base, "lights": [{"type": "spot", "position": [0, 0, 1], "intensity": 1}]})
     with pytest.raises(SceneError, match="beam_width"):
         parse_scene({**base, "lights": [{"type": "spot", "position": [0, 0, 1], "intensity": 1,

@@ -102,7 +102,7 @@ def test_directional_shadow_of_a_box_is_its_projection():
     texel = shadow_map.views[0].texel_size(np.zeros(1))[0]
     grid_in = inside.reshape(x.shape)
     step = g[1] - g[0]
-    band = band_of(grid_in, int(math.ceil(2 * texel / step)) + 1).ravel()
+    band = band_of(grid_in, math.ceil(2 * texel / step) + 1).ravel()
     assert (inside & ~band).sum() > 2000
     assert np.all(visible[inside & ~band] == 0.0)
     assert np.all(visible[~inside & ~band] == 1.0)

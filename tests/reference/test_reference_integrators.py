@@ -97,7 +97,9 @@ def interior_pixels(origin, target, fov, radius=1.0, margin=1e-3):
     _, closest = sphere_hits(origin, d.reshape(-1, 3))
     inside = (closest < radius * (1 - margin)).reshape(RES + 1, RES + 1)
     outside = (closest > radius * (1 + margin)).reshape(RES + 1, RES + 1)
-    all4 = lambda m: m[:-1, :-1] & m[1:, :-1] & m[:-1, 1:] & m[1:, 1:]
+    def all4(m):
+        return m[:-1, :-1] & m[1:, :-1] & m[:-1, 1:] & m[1:, 1:]
+
     return all4(inside), all4(outside)
 
 

@@ -148,7 +148,7 @@ def test_forced_variant_env_is_used(monkeypatch):
 
 def test_unknown_variant_is_a_clear_error(monkeypatch):
     monkeypatch.setenv(variant.ENV_VARIANT, "no_such_variant")
-    with pytest.raises(variant.VariantError, match="LOCALILLUM_MI_VARIANT.*expected one of"):
+    with pytest.raises(variant.VariantError, match=r"LOCALILLUM_MI_VARIANT.*expected one of"):
         variant.select_variant()
     with pytest.raises(variant.VariantError, match="argument 'preferred'"):
         variant.select_variant("also_not_a_variant")

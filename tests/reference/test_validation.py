@@ -160,7 +160,7 @@ def test_rasterizer_agrees_with_the_warn_spot_emitter():
 
 
 def test_ambient_term_equals_constant_environment_on_a_convex_diffuse_object():
-    scene, reference, raster, band = check_agreement("sphere diffuse / ambient + point",
+    _, reference, _, _ = check_agreement("sphere diffuse / ambient + point",
                                                      ambient_scene())
     assert reference.mapping["ambient"].status == "exact"
     # Without the point light the reference is rho * L_env with zero variance: the ambient term.
@@ -212,19 +212,19 @@ def _icosphere_obj(path: Path, subdivisions: int = 3) -> Path:
          [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
          [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
     vertices = [np.array(p, float) / np.linalg.norm(p) for p in v]
+
+    def middle(a, b, cache):
+        key = (min(a, b), max(a, b))
+        if key not in cache:
+            m = vertices[a] + vertices[b]
+            vertices.append(m / np.linalg.norm(m))
+            cache[key] = len(vertices) - 1
+        return cache[key]
+
     for _ in range(subdivisions):
         cache, faces = {}, []
-
-        def middle(a, b):
-            key = (min(a, b), max(a, b))
-            if key not in cache:
-                m = vertices[a] + vertices[b]
-                vertices.append(m / np.linalg.norm(m))
-                cache[key] = len(vertices) - 1
-            return cache[key]
-
         for a, b, c in f:
-            ab, bc, ca = middle(a, b), middle(b, c), middle(c, a)
+            ab, bc, ca = middle(a, b, cache), middle(b, c, cache), middle(c, a, cache)
             faces += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
         f = faces
     lines = [f"v {p[0]:.9f} {p[1]:.9f} {p[2]:.9f}" for p in vertices]
