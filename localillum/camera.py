@@ -91,4 +91,5 @@ def world_from_raster(camera: Camera) -> np.ndarray:
         [0.0, -2.0 * tan_y / camera.height, tan_y],
         [0.0, 0.0, -1.0],
     ])
-    return view_from_world(camera)[:3, :3].T @ view_from_raster
+    world_from_raster: np.ndarray = view_from_world(camera)[:3, :3].T @ view_from_raster
+    return world_from_raster

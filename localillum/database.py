@@ -239,6 +239,8 @@ def build_world(scene: Scene, settings: RenderSettings) -> WorldGeometry:
         patch = rectangle(4)
         emitting = []
         for k, light in enumerate(area_lights):
+            assert light.world_from_object is not None, "an area light is placed"
+            assert light.normal is not None, "an area light has a normal"
             matrix = light.world_from_object
             p = patch.positions @ matrix[:3, :3].T + matrix[:3, 3]
             f = patch.faces[:, ::-1] if np.linalg.det(matrix[:3, :3]) < 0 else patch.faces

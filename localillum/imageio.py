@@ -43,6 +43,7 @@ import os
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -88,7 +89,7 @@ _RGB = ("R", "G", "B")
 # atomic writes
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[str], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file next to ``path``, then move it into place."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
@@ -178,7 +179,7 @@ def _flatten_channels(channels: Mapping[str, np.ndarray], path: Path) -> dict[st
     return flat
 
 
-def _json_default(value):
+def _json_default(value: object) -> object:
     # numpy scalars and arrays are common in settings; store them as plain JSON numbers/lists.
     if isinstance(value, np.generic):
         return value.item()
@@ -187,10 +188,10 @@ def _json_default(value):
     raise TypeError(f"object of type {type(value).__name__} is not JSON serialisable")
 
 
-def _encode_header(header: Mapping | None, path: Path) -> dict:
+def _encode_header(header: Mapping[str, object] | None, path: Path) -> dict[str, object]:
     import OpenEXR
 
-    attributes: dict = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    attributes: dict[str, object] = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     if header is None:
         return attributes
     if not isinstance(header, Mapping):
@@ -214,9 +215,9 @@ def _encode_header(header: Mapping | None, path: Path) -> dict:
 
 
 def write_exr(
-    path: str | os.PathLike,
+    path: str | os.PathLike[str],
     channels: Mapping[str, np.ndarray],
-    header: Mapping | None = None,
+    header: Mapping[str, object] | None = None,
 ) -> Path:
     """Write an uncompressed-lossless (ZIP) scanline EXR atomically.
 
@@ -246,7 +247,7 @@ def write_exr(
     return atomic_write(path, write)
 
 
-def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
+def read_exr(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read an EXR file into ``(channels, header)`` (layout and decoding: module docstring).
 
     Returns arrays as writable float32 (or uint32) copies, rows top to bottom. Raises
@@ -309,7 +310,7 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
         if name not in used:
             channels[name] = planes[name]
 
-    json_keys: list = []
+    json_keys: list[str] = []
     if _JSON_KEYS_ATTRIBUTE in raw_header:
         try:
             json_keys = json.loads(raw_header[_JSON_KEYS_ATTRIBUTE])
@@ -319,7 +320,7 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
             raise ImageFileError(
                 f"{str(path)!r}: header attribute {_JSON_KEYS_ATTRIBUTE!r} is not a JSON list ({error})"
             ) from None
-    header: dict = {}
+    header: dict[str, Any] = {}
     for key, value in raw_header.items():
         if key in _STRUCTURAL_ATTRIBUTES or key == _JSON_KEYS_ATTRIBUTE:
             continue
@@ -340,7 +341,8 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def _tonemap_clip(x: np.ndarray) -> np.ndarray:
-    return np.minimum(x, 1.0)
+    clipped: np.ndarray = np.minimum(x, 1.0)
+    return clipped
 
 
 def _tonemap_reinhard(x: np.ndarray) -> np.ndarray:
@@ -388,7 +390,8 @@ def to_display_linear(
         raise ValueError(f"exposure {exposure!r} must be finite")
     x = _check_finite_image(rgb_linear, "to_display_linear input")
     x = np.maximum(x * 2.0**exposure, 0.0)
-    return np.clip(TONEMAPS[tonemap](x), 0.0, 1.0)
+    display: np.ndarray = np.clip(TONEMAPS[tonemap](x), 0.0, 1.0)
+    return display
 
 
 def _srgb_oetf(y: np.ndarray) -> np.ndarray:
@@ -410,7 +413,7 @@ def to_display_srgb(
 
 
 def write_png_preview(
-    path: str | os.PathLike,
+    path: str | os.PathLike[str],
     rgb_linear: np.ndarray,
     exposure: float = 0.0,
     tonemap: str = "clip",

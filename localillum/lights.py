@@ -23,6 +23,7 @@ __all__ = ["area_light_samples", "expand_lights"]
 def area_light_samples(light: Light, n: int) -> tuple[Light, ...]:
     """The N x N point lights approximating one area light (physical 1/d^2 attenuation)."""
     matrix = light.world_from_object
+    assert matrix is not None, "an area light has its world_from_object placement"
     centres = (np.arange(n) + 0.5) / n * 2.0 - 1.0
     v, u = np.meshgrid(centres, centres, indexing="ij")
     p_object = np.stack([u.ravel(), v.ravel(), np.zeros(u.size), np.ones(u.size)], axis=1)

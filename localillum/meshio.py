@@ -12,6 +12,7 @@ import os
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -41,7 +42,7 @@ class TriangleMesh:
         lock_arrays(self)
 
 
-def read_mesh(path: str | os.PathLike) -> TriangleMesh:
+def read_mesh(path: str | os.PathLike[str]) -> TriangleMesh:
     """Read and check an OBJ or PLY mesh (cached per path and modification time)."""
     path = Path(path)
     try:
@@ -93,7 +94,7 @@ def _fan(polygons: list[list[int]]) -> np.ndarray:
     return np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
 
 
-def read_obj(path: str | os.PathLike) -> TriangleMesh:
+def read_obj(path: str | os.PathLike[str]) -> TriangleMesh:
     """Read a Wavefront OBJ file (``v``, ``vn``, ``f``; negative indices allowed)."""
     positions: list[list[float]] = []
     normals: list[list[float]] = []
@@ -157,7 +158,7 @@ _PLY_TYPES = {
 }
 
 
-def read_ply(path: str | os.PathLike) -> TriangleMesh:
+def read_ply(path: str | os.PathLike[str]) -> TriangleMesh:
     """Read a PLY file (ascii, binary little or big endian): vertex x, y, z [, nx, ny, nz], faces."""
     try:
         data = Path(path).read_bytes()
@@ -169,7 +170,7 @@ def read_ply(path: str | os.PathLike) -> TriangleMesh:
     header = data[:end].decode("ascii", errors="replace").splitlines()
     body_start = data.index(b"\n", end) + 1
     fmt = None
-    elements: list[tuple[str, int, list[tuple]]] = []
+    elements: list[tuple[str, int, list[tuple[str | None, ...]]]] = []
     for line in header[1:]:
         parts = line.split()
         if not parts or parts[0] in ("comment", "obj_info"):
@@ -191,11 +192,12 @@ def read_ply(path: str | os.PathLike) -> TriangleMesh:
         for prop in props:
             if None in prop[2:]:
                 raise MeshError(f"{path}: element {name!r}: unknown property type in {prop}")
+    checked = cast(_PlyElements, elements)  # no None left: every property type is known
     try:
         if fmt == "ascii":
-            columns = _read_ply_ascii(data[body_start:], elements)
+            columns = _read_ply_ascii(data[body_start:], checked)
         else:
-            columns = _read_ply_binary(data[body_start:], elements, "<" if fmt.endswith("little_endian") else ">")
+            columns = _read_ply_binary(data[body_start:], checked, "<" if fmt.endswith("little_endian") else ">")
     except (ValueError, IndexError, struct.error) as error:
         raise MeshError(f"{path}: truncated or malformed PLY body: {error}") from None
     vertex = columns.get("vertex", {})
@@ -216,12 +218,19 @@ def read_ply(path: str | os.PathLike) -> TriangleMesh:
     return TriangleMesh(positions, faces, normals)
 
 
-def _read_ply_ascii(body: bytes, elements) -> dict:
+# PLY header: per element (name, count, properties); a property is ("scalar", name, type) or
+# ("list", name, count type, item type), types as NumPy dtype codes without byte order.
+_PlyElements = list[tuple[str, int, list[tuple[str, ...]]]]
+# Per element, per property: a 1-D array (scalar properties) or a list of index lists.
+_PlyColumns = dict[str, dict[str, Any]]
+
+
+def _read_ply_ascii(body: bytes, elements: _PlyElements) -> _PlyColumns:
     tokens = body.split()
     position = 0
-    columns: dict[str, dict] = {}
+    columns: _PlyColumns = {}
     for name, count, props in elements:
-        table: dict[str, list] = {prop[1]: [] for prop in props}
+        table: dict[str, list[Any]] = {prop[1]: [] for prop in props}
         for _ in range(count):
             for prop in props:
                 if prop[0] == "list":
@@ -238,8 +247,8 @@ def _read_ply_ascii(body: bytes, elements) -> dict:
     return columns
 
 
-def _read_ply_binary(body: bytes, elements, order: str) -> dict:
-    columns: dict[str, dict] = {}
+def _read_ply_binary(body: bytes, elements: _PlyElements, order: str) -> _PlyColumns:
+    columns: _PlyColumns = {}
     offset = 0
     for name, count, props in elements:
         if all(prop[0] == "scalar" for prop in props):
@@ -265,7 +274,7 @@ def _read_ply_binary(body: bytes, elements, order: str) -> dict:
                     columns[name] = {prop_name: items.astype(np.int64)}
                     offset += stride * count
                     continue
-        table: dict[str, list] = {prop[1]: [] for prop in props}
+        table: dict[str, list[Any]] = {prop[1]: [] for prop in props}
         for _ in range(count):
             for prop in props:
                 if prop[0] == "list":
@@ -282,7 +291,7 @@ def _read_ply_binary(body: bytes, elements, order: str) -> dict:
     return columns
 
 
-def _finite_normals(normals: np.ndarray, path) -> np.ndarray:
+def _finite_normals(normals: np.ndarray, path: str | os.PathLike[str]) -> np.ndarray:
     """Unit rows of a file's normals; MeshError naming the file for a non-finite one."""
     normals = np.asarray(normals, dtype=np.float64)
     if not np.all(np.isfinite(normals)):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ def image_channels(image: Image) -> dict[str, np.ndarray]:
 
 
 def save_image(image: Image, path: str | Path, *, preview: bool = True, exposure: float = 0.0,
-               extra_header: dict | None = None) -> Path:
+               extra_header: Mapping[str, object] | None = None) -> Path:
     """Write ``path`` (EXR, atomically) with the scene hash and render settings in its header,
     and ``path`` with suffix .png as an sRGB preview (clip tone map at ``exposure`` stops)."""
     path = Path(path)

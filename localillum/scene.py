@@ -154,7 +154,8 @@ class Camera(_Value):
     def forward(self) -> np.ndarray:
         """(3,) float64 unit vector, world frame: the viewing direction (origin toward target)."""
         forward = self.target - self.origin
-        return forward / np.linalg.norm(forward)
+        unit: np.ndarray = forward / np.linalg.norm(forward)
+        return unit
 
     @property
     def resolved_fov_axis(self) -> str:

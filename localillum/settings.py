@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
+from typing import Any
 
 __all__ = [
     "FLAT_AT",
@@ -180,8 +181,8 @@ class RenderSettings:
         """n of the n x n sample grid."""
         return math.isqrt(self.samples_per_pixel)
 
-    def replace(self, **changes) -> RenderSettings:
+    def replace(self, **changes: Any) -> RenderSettings:
         return replace(self, **changes)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -99,7 +99,8 @@ def _flip(faces: np.ndarray, context: ShadingContext) -> np.ndarray:
     if not context.world.materials.two_sided.any():
         return np.zeros(faces.shape, dtype=bool)
     mats = context.world.face_material[faces]
-    return context.world.materials.two_sided[mats] & ~context.front_facing[faces]
+    flip: np.ndarray = context.world.materials.two_sided[mats] & ~context.front_facing[faces]
+    return flip
 
 
 # Lighting mode codes (index into scene.LIGHTING_MODES).
@@ -174,7 +175,8 @@ def _illuminate_full(p: np.ndarray, n: np.ndarray, face: np.ndarray, mats: np.nd
 
 def _interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """Sum_k bary[:, k] * values[corners[:, k]] for (P, 3) corners and (P, 3) bary."""
-    return np.einsum("pk,pkc->pc", bary, take_rows(values, corners))
+    interpolated: np.ndarray = np.einsum("pk,pkc->pc", bary, take_rows(values, corners))
+    return interpolated
 
 
 def _unique(ids: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -114,17 +114,17 @@ def _check_number(reader: TableReader, name: str, value: Any, minimum: float | N
                   maximum: float | None, exclusive_minimum: bool) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise reader.error(name, f"expected a number, got {typename(value)}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise reader.error(name, f"expected a finite number, got {value}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise reader.error(name, f"expected a finite number, got {number}")
     if minimum is not None:
-        if exclusive_minimum and value <= minimum:
-            raise reader.error(name, f"expected a number > {minimum}, got {value}")
-        if not exclusive_minimum and value < minimum:
-            raise reader.error(name, f"expected a number >= {minimum}, got {value}")
-    if maximum is not None and value > maximum:
-        raise reader.error(name, f"expected a number <= {maximum}, got {value}")
-    return value
+        if exclusive_minimum and number <= minimum:
+            raise reader.error(name, f"expected a number > {minimum}, got {number}")
+        if not exclusive_minimum and number < minimum:
+            raise reader.error(name, f"expected a number >= {minimum}, got {number}")
+    if maximum is not None and number > maximum:
+        raise reader.error(name, f"expected a number <= {maximum}, got {number}")
+    return number
 
 
 def typename(value: Any) -> str:

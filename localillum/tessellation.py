@@ -10,9 +10,14 @@ Faces are counter-clockwise seen from the side the normal points to.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .meshio import TriangleMesh
+
+if TYPE_CHECKING:
+    from .scene import Shape
 
 __all__ = ["TESSELLATORS", "box", "cylinder", "disk", "rectangle", "sphere", "tessellate"]
 
@@ -142,6 +147,6 @@ TESSELLATORS = {
 }
 
 
-def tessellate(shape, n: int) -> TriangleMesh:
+def tessellate(shape: Shape, n: int) -> TriangleMesh:
     """Object-frame triangle mesh of an analytic :class:`~localillum.scene.Shape` at level n."""
     return TESSELLATORS[shape.kind](shape, n)

@@ -63,7 +63,7 @@ def transform_from_ops(ops: Any, source: str = "<dict>", path: str = "transform"
         reader = TableReader(source, key, op)
         name = next(iter(op))
         if name == "translate":
-            step = np.eye(4)
+            step: np.ndarray = np.eye(4)
             step[:3, 3] = reader.vector("translate")
         elif name == "scale":
             factors = reader.vector("scale", allow_scalar=True)
