@@ -57,6 +57,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, overload
 
 import numpy as np
 
@@ -71,6 +72,11 @@ _ATTENUATION_FLOOR = 1e-30
 # |l + v| below which the half vector is undefined (l = -v); n.h is then taken as 0.
 _HALF_VECTOR_EPS = 1e-12
 _TERMS = ("all", "ambient_diffuse", "specular")
+
+# A 3-vector as its components (NumPy is slow on a trailing axis of length 3): floats for one
+# constant vector, or three (C,) float64 arrays with one value per point.
+_Vec3 = tuple[float, float, float]
+_Columns3 = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def _warn_falloff(cos_theta: np.ndarray, light: Light) -> np.ndarray:
@@ -167,9 +173,10 @@ def _power(base: np.ndarray, exponent: float | np.ndarray) -> np.ndarray:
         exponent = float(exponent)
         if exponent == 0.0:
             return np.ones_like(base)
-        if exponent <= 2.0 ** 31 and exponent == int(exponent):
+        # k >= 1: a negative k never reaches 0 under >>= (-1 >> 1 == -1); np.power handles it.
+        if 1.0 <= exponent <= 2.0 ** 31 and exponent == int(exponent):
             k = int(exponent)
-            result = None
+            result: np.ndarray | None = None
             square = base  # consumed: the caller passes a temporary
             while True:
                 if k & 1:
@@ -181,22 +188,35 @@ def _power(base: np.ndarray, exponent: float | np.ndarray) -> np.ndarray:
                         result *= square
                 k >>= 1
                 if not k:
+                    assert result is not None  # k >= 1 has a highest set bit
                     return result
                 np.multiply(square, square, out=square)
     with np.errstate(under="ignore"):
-        return np.power(base, exponent)
+        powered: np.ndarray = np.power(base, exponent)
+        return powered
 
 
-def _dot3(x: tuple, y: tuple) -> np.ndarray:
+@overload
+def _dot3(x: _Vec3, y: _Vec3) -> float: ...
+@overload
+def _dot3(x: _Columns3, y: _Vec3 | _Columns3) -> np.ndarray: ...
+@overload
+def _dot3(x: _Vec3, y: _Columns3) -> np.ndarray: ...
+def _dot3(x: _Vec3 | _Columns3, y: _Vec3 | _Columns3) -> float | np.ndarray:
     """x . y for vectors given as 3 components (arrays (C,) or floats); fixed summation order.
 
     Returns a (C,) array, or a float when both are constant vectors. Column-wise products keep
     the result bit-for-bit independent of chunking and BLAS (a matvec may reorder the sum).
     """
-    result = x[0] * y[0]
+    result: float | np.ndarray = x[0] * y[0]
     result += x[1] * y[1]
     result += x[2] * y[2]
     return result
+
+
+def _map3(function: Callable[[Any], np.ndarray], x: _Vec3 | _Columns3 | np.ndarray) -> _Columns3:
+    """(function(x[0]), function(x[1]), function(x[2])): a 3-vector's components mapped."""
+    return (function(x[0]), function(x[1]), function(x[2]))
 
 
 def _material_arrays(materials: MaterialTable) -> dict[str, np.ndarray]:
@@ -347,7 +367,7 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
         specular=specular_present.size > 0 and len(lights) > 0 and terms != "ambient_diffuse",
         blinn=bool(table["blinn"][specular_present].any()),
         phong=bool((~table["blinn"][specular_present]).any()),
-        v_constant=None if v_const is None else tuple(float(c) for c in v_const),
+        v_constant=None if v_const is None else _vec3(v_const),
         min_distance=float(min_distance),
         exponents=tuple(float(e) for e in np.unique(table["shininess"][specular_present])),
         light_constants=light_constants,
@@ -394,9 +414,15 @@ class _PreparedLight:
     minus_normal: tuple[float, float, float] | None  # area sample: -normal
 
 
-def _unit(vector: np.ndarray) -> tuple[float, float, float]:
+def _vec3(vector: np.ndarray) -> _Vec3:
+    """A (3,) array as a tuple of 3 Python floats."""
+    x, y, z = (float(c) for c in np.asarray(vector, dtype=np.float64))
+    return (x, y, z)
+
+
+def _unit(vector: np.ndarray) -> _Vec3:
     vector = np.asarray(vector, dtype=np.float64)
-    return tuple(float(c) for c in vector / np.linalg.norm(vector))
+    return _vec3(vector / np.linalg.norm(vector))
 
 
 def _minus_unit(vector: np.ndarray | None) -> tuple[float, float, float] | None:
@@ -421,11 +447,10 @@ def _prepare_light(light: Light) -> _PreparedLight:
         light=light,
         intensity=np.asarray(light.intensity, dtype=np.float64),
         l_dir=minus(light.direction) if light.kind == "directional" else None,
-        position=(None if light.kind == "directional"
-                  else tuple(float(c) for c in np.asarray(light.position, dtype=np.float64))),
+        position=(None if light.kind == "directional" or light.position is None
+                  else _vec3(light.position)),
         minus_axis=minus(light.direction) if light.kind == "spot" else None,
-        minus_normal=None if light.normal is None else
-        tuple(-float(c) for c in np.asarray(light.normal, dtype=np.float64)),
+        minus_normal=None if light.normal is None else _vec3(-np.asarray(light.normal, dtype=np.float64)),
     )
 
 
@@ -436,20 +461,27 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
     table, uniform = plan.table, plan.uniform
     count = p.shape[0]
 
-    def per_point(key: str, select: np.ndarray | None = None, channel: int | None = None):
+    def per_point(key: str, select: np.ndarray | None = None, channel: int | None = None) -> Any:
+        """Material ``key`` per point (at ``select``), or one scalar for a uniform material."""
         values = table[key] if channel is None else table[key][:, channel]
         if uniform is not None:
             return values[uniform]
         return np.take(values, mid if select is None else mid[select])
 
     # Components as separate (C,) arrays: NumPy is slow on a trailing axis of length 3.
-    p_c = (p[:, 0], p[:, 1], p[:, 2])
-    n_c = (n[:, 0], n[:, 1], n[:, 2])
+    p_c: _Columns3 = (p[:, 0], p[:, 1], p[:, 2])
+    n_c: _Columns3 = (n[:, 0], n[:, 1], n[:, 2])
     if flip is not None:
         # Two-sided lighting: the back side is lit with -n.
         sign = np.where(flip, -1.0, 1.0)
-        n_c = tuple(component * sign for component in n_c)
-    v_c = plan.v_constant if v is None else (v[:, 0], v[:, 1], v[:, 2])
+        n_c = _map3(lambda component: component * sign, n_c)
+    # Exactly one of v and plan.v_constant is given (illuminate checks it).
+    v_c: _Vec3 | _Columns3
+    if v is None:
+        assert plan.v_constant is not None
+        v_c = plan.v_constant
+    else:
+        v_c = (v[:, 0], v[:, 1], v[:, 2])
     n_dot_v = _dot3(n_c, v_c) if plan.specular else None
     has_specular = None
     if plan.specular and uniform is None:
@@ -460,20 +492,25 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
     for index, prepared in enumerate(plan.lights):
         light = prepared.light
         scale = float(prepared.intensity[0]) if plan.grey else prepared.intensity
+        weight: np.ndarray | None
+        inv_d: np.ndarray | None
+        to_light: _Columns3 | None
         if prepared.l_dir is not None and plan.light_constants:
             n_dot_l = _dot3(n_c, prepared.l_dir)
             weight = inv_d = to_light = None
         elif prepared.l_dir is not None:
             # Without optimisation 2: the direction normalised again at every point.
             assert light.direction is not None
-            minus = tuple(np.full(count, -float(c)) for c in light.direction)
+            minus = _map3(lambda c: np.full(count, -float(c)), light.direction)
             length = np.sqrt(_dot3(minus, minus))
-            to_light = tuple(c / length for c in minus)
+            to_light = (minus[0] / length, minus[1] / length, minus[2] / length)
             inv_d = np.ones(count)
             n_dot_l = _dot3(n_c, to_light)
             weight = None
         else:
-            to_light = tuple(prepared.position[i] - p_c[i] for i in range(3))
+            assert prepared.position is not None
+            position = prepared.position
+            to_light = (position[0] - p_c[0], position[1] - p_c[1], position[2] - p_c[2])
             d2 = _dot3(to_light, to_light)
             d = np.sqrt(d2)
             # inv_d = 0 for a light closer than min_distance makes n.l = 0: no contribution.
@@ -512,24 +549,28 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         lit = n_dot_l > 1e-12
         if has_specular is not None:
             lit &= has_specular
-        select = np.flatnonzero(lit)
+        select: np.ndarray | None = np.flatnonzero(lit)
+        assert select is not None
         if select.size == 0:
             continue
         if select.size == count:
             select = None
         pick = _picker(select)
+        assert n_dot_v is not None  # plan.specular
         nl = pick(n_dot_l)
         nv = pick(n_dot_v)
         if to_light is None:
             assert prepared.l_dir is not None
             # A scalar for a directional light and a non-local viewer.
-            l_dot_v = (_dot3(prepared.l_dir, plan.v_constant) if v is None
-                       else _dot3(tuple(pick(c) for c in v_c), prepared.l_dir))
+            l_dot_v: float | np.ndarray = (
+                _dot3(prepared.l_dir, plan.v_constant) if plan.v_constant is not None
+                else _dot3(_map3(pick, v_c), prepared.l_dir))
         else:
-            l_dot_v = _dot3(tuple(pick(c) for c in to_light),
-                            plan.v_constant if v is None else tuple(pick(c) for c in v_c))
+            assert inv_d is not None
+            l_dot_v = _dot3(_map3(pick, to_light),
+                            plan.v_constant if plan.v_constant is not None else _map3(pick, v_c))
             l_dot_v *= pick(inv_d)
-        base = None
+        base: np.ndarray | None = None
         if plan.phong:
             # r.v with r = 2 (n.l) n - l, without forming r.
             base = nl * nv
@@ -538,15 +579,18 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         if plan.blinn:
             if to_light is None and v is None:
                 # The lecture's optimisation: one half vector per directional light and scene.
+                assert prepared.l_dir is not None
+                assert plan.v_constant is not None
                 h = np.add(prepared.l_dir, plan.v_constant)
                 length = float(np.linalg.norm(h))
                 n_h = (np.zeros_like(nl) if length < _HALF_VECTOR_EPS
-                       else _dot3(tuple(pick(c) for c in n_c), tuple(h / length)))
+                       else _dot3(_map3(pick, n_c), _vec3(h / length)))
             else:
                 length = np.sqrt(np.maximum(2.0 + 2.0 * l_dot_v, 0.0))
                 n_h = np.zeros_like(nl)
                 np.divide(nl + nv, length, out=n_h, where=length >= _HALF_VECTOR_EPS)
             base = n_h if base is None else np.where(per_point("blinn", select), n_h, base)
+        assert base is not None  # plan.specular: some material present is Phong or Blinn
         np.maximum(base, 0.0, out=base)
         if uniform is not None:
             lobe_value = _power(base, table["shininess"][uniform])
@@ -587,7 +631,7 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         out[:, channel] = column
 
 
-def _spot_in_cone(prepared: _PreparedLight, n_c: tuple, to_light: tuple, d: np.ndarray,
+def _spot_in_cone(prepared: _PreparedLight, n_c: _Columns3, to_light: _Columns3, d: np.ndarray,
                   d2: np.ndarray, inv_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(n.l, f_att * spot) of a spot light, both 0 outside its cone: the lecture's in-cone test
     first, then attenuation, n.l and falloff only at the points inside (optimisation 2)."""
@@ -602,7 +646,7 @@ def _spot_in_cone(prepared: _PreparedLight, n_c: tuple, to_light: tuple, d: np.n
     n_dot_l = np.zeros(d.shape[0])
     weight = np.zeros(d.shape[0])
     if inside.size:
-        nl = _dot3(tuple(c[inside] for c in n_c), tuple(c[inside] for c in to_light))
+        nl = _dot3(_map3(lambda c: c[inside], n_c), _map3(lambda c: c[inside], to_light))
         nl *= inv_d[inside]
         n_dot_l[inside] = nl
         w = attenuation(d[inside], light, d2[inside], inv_d[inside])
@@ -611,8 +655,8 @@ def _spot_in_cone(prepared: _PreparedLight, n_c: tuple, to_light: tuple, d: np.n
     return n_dot_l, weight
 
 
-def _accumulate(sums: dict, key: str, weight: np.ndarray, scale: float | np.ndarray, count: int,
-                grey: bool, select: np.ndarray | None = None) -> None:
+def _accumulate(sums: dict[str, np.ndarray | None], key: str, weight: np.ndarray,
+                scale: float | np.ndarray, count: int, grey: bool, select: np.ndarray | None = None) -> None:
     """sums[key] (+)= weight * scale at ``select`` (all points when None), in place.
 
     weight: (C,) or (len(select),) scalar weights (reused as scratch); scale: I_p, a float for
@@ -699,9 +743,11 @@ def depth_cue(L: np.ndarray, depth: np.ndarray, cue: DepthCue) -> np.ndarray:
         with np.errstate(over="ignore"):
             denominator = a * _power(np.maximum(depth, 0.0), exponent) + b
         s0 = np.minimum(1.0, 1.0 / np.maximum(denominator, _ATTENUATION_FLOOR))
-        return s0[..., None] * L + (1.0 - s0)[..., None] * colour
+        fogged: np.ndarray = s0[..., None] * L + (1.0 - s0)[..., None] * colour
+        return fogged
     if not cue.back > cue.front:
         raise ValueError(f"depth_cue: expected back > front, got front {cue.front}, back {cue.back}")
     t = np.clip((depth - cue.front) / (cue.back - cue.front), 0.0, 1.0)
     s0 = cue.s_front + (cue.s_back - cue.s_front) * t
-    return s0[..., None] * L + (1.0 - s0)[..., None] * colour
+    cued: np.ndarray = s0[..., None] * L + (1.0 - s0)[..., None] * colour
+    return cued

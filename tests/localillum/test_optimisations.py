@@ -2,6 +2,12 @@
 must (exactly or to a stated tolerance), differs where it must not hold (scaled models, open meshes),
 and really skips its work (counted calls, absent stages), never a timed assertion."""
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -225,6 +231,21 @@ def test_static_lighting_with_diffuse_materials_skips_the_light_loop(monkeypatch
 
 
 # -- the lecture's general falloff I / (a d^n + b) -------------------------------------------------------
+
+def test_power_attenuation_with_a_negative_integer_exponent_terminates():
+    # Scene files refuse n < 0, but Light is public: _power's binary exponentiation looped
+    # forever on a negative integer (-1 >> 1 == -1). Run in a child process so that a hang fails.
+    code = ("import json; import numpy as np; from localillum.illumination import attenuation; "
+            "from localillum.scene import Light; "
+            "light = Light(kind='point', intensity=np.ones(3), position=np.zeros(3), "
+            "attenuation_power=(1.0, -2.0, 0.0)); "
+            "print(json.dumps(attenuation(np.array([0.5, 2.0, 3.0]), light).tolist()))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30,
+                          env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
+    assert done.returncode == 0, done.stderr
+    # 1 / (1 * d^-2 + 0) = d^2
+    np.testing.assert_allclose(json.loads(done.stdout), [0.25, 4.0, 9.0], rtol=1e-15)
+
 
 def test_power_attenuation_closed_forms_and_inverse_square_equivalence():
     d = np.array([0.5, 1.0, 2.0, 7.0])
