@@ -14,9 +14,11 @@ so that they measure the rasterizer's own artefacts and not the missing global l
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +41,7 @@ class ArtefactContext:
 
     scene: object
     config: object
-    references: dict
+    references: Mapping[str, Any]
     chosen: RenderSettings
     scene_dir: Path
     original: object

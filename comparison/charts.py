@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,7 @@ __all__ = [
 ]
 
 #: matplotlib settings of every figure (applied with rc_context, never globally).
-RC = {
+RC: dict[str, Any] = {
     "svg.hashsalt": "localillum-report",
     "svg.fonttype": "none",
     "font.size": 8.0,
@@ -61,7 +62,7 @@ def save_figure(figure, stem: str | Path) -> tuple[Path, Path]:
 
     stem = Path(stem)
     written = []
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type]  # RC holds valid rcParams keys (typed as Literal)
         # Lay the figure out once, in the PNG's draw (constrained layout is the slow part of a
         # save), then freeze it for the SVG, so that both show the same layout.
         for suffix, metadata in ((".png", {"Software": None}), (".svg", {"Date": None})):
@@ -76,7 +77,7 @@ def _in_rc(function):
     def wrapped(*args, **kwargs):
         import matplotlib
 
-        with matplotlib.rc_context(RC):
+        with matplotlib.rc_context(RC):  # type: ignore[arg-type]  # RC holds valid rcParams keys (typed as Literal)
             return function(*args, **kwargs)
 
     wrapped.__doc__ = function.__doc__
@@ -215,7 +216,7 @@ def heatmap_figure(maps: list[tuple[str, np.ndarray, str]], title: str):
             positive = data[data > 0]
             high = float(positive.max()) if positive.size else 1.0
             low = max(float(np.percentile(positive, 1)) if positive.size else high * 1e-4, high * 1e-5)
-            norm = LogNorm(vmin=low, vmax=max(high, low * 10))
+            norm: Normalize = LogNorm(vmin=low, vmax=max(high, low * 10))
             shown = np.maximum(data, low)
             cmap = "inferno"
         elif scale == "unit":

@@ -192,7 +192,7 @@ def ssim(
     mean_ssim, s_map = structural_similarity(
         r_display, t_display, win_size=_SSIM_WIN_SIZE, data_range=1.0, channel_axis=-1, full=True
     )
-    error_map = np.mean(s_map, axis=-1, dtype=np.float64)
+    error_map = np.asarray(np.mean(s_map, axis=-1, dtype=np.float64))
     if exclude is None:
         value = float(mean_ssim)
     else:
@@ -272,6 +272,7 @@ def flip(
         if (start_exposure is None) != (stop_exposure is None):
             raise ValueError("flip HDR: give both start_exposure and stop_exposure, or neither")
         if start_exposure is not None:
+            assert stop_exposure is not None  # both or neither (checked above)
             start, stop = float(start_exposure), float(stop_exposure)
             if not (math.isfinite(start) and math.isfinite(stop) and start <= stop):
                 raise ValueError(f"flip HDR: exposures ({start}, {stop}) must be finite with start <= stop")

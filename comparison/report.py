@@ -99,7 +99,7 @@ class SceneJob:
 
 def _scene_dirs() -> list[Path]:
     dirs = [Path.cwd() / "scenes", builtin_scenes.directory()]
-    unique = []
+    unique: list[Path] = []
     for d in dirs:
         if d.resolve() not in [u.resolve() for u in unique]:
             unique.append(d)

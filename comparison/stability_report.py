@@ -102,14 +102,21 @@ def _reference(case: str, cfg: StabilityConfig, directory: Path) -> StabilityEnt
 Job = Callable[[str, StabilityConfig, Path], StabilityEntry]
 
 
+def _reference_job(case: str) -> Job:
+    """The job of the reference noise sweep ``case`` (the job's name argument is not needed)."""
+    def job(_: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
+        return _reference(case, cfg, directory)
+
+    return job
+
+
 def _jobs(config: ReportConfig) -> list[tuple[str, str, Job]]:
     unknown = [n for n in config.stability_sweeps if n not in EMPIRICAL_SWEEPS]
     if unknown:
         raise ValueError(f"ReportConfig.stability_sweeps: unknown sweep {unknown[0]!r}; expected one of "
                          f"{', '.join(EMPIRICAL_SWEEPS)}")
     jobs: list[tuple[str, str, Job]] = [("empirical", name, _empirical) for name in config.stability_sweeps]
-    jobs += [("reference", f"noise_{case}", lambda _, cfg, d, case=case: _reference(case, cfg, d))
-             for case in config.stability_references]
+    jobs += [("reference", f"noise_{case}", _reference_job(case)) for case in config.stability_references]
     return jobs
 
 

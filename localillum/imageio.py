@@ -89,7 +89,7 @@ _RGB = ("R", "G", "B")
 # atomic writes
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[str], None]) -> Path:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[str], object]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file next to ``path``, then move it into place."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")

@@ -83,6 +83,7 @@ def _parse_rgb(props, plugin: str, key: str, default: float) -> tuple[float, flo
     if key not in props:
         return (default, default, default)
     value = props[key]
+    rgb: tuple[float, ...]
     if isinstance(value, (int, float)):
         rgb = (float(value),) * 3
     else:
@@ -95,7 +96,7 @@ def _parse_rgb(props, plugin: str, key: str, default: float) -> tuple[float, flo
             raise ValueError(f"{plugin}: parameter '{key}' must have 3 components, got {len(rgb)}")
     if not all(math.isfinite(c) and c >= 0.0 for c in rgb):
         raise ValueError(f"{plugin}: parameter '{key}' must be finite and >= 0, got {rgb}")
-    return rgb
+    return (rgb[0], rgb[1], rgb[2])
 
 
 def _parse_exponent(props, plugin: str) -> float:

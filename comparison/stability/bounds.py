@@ -17,7 +17,7 @@ from .results import Check
 _REL = 1e-5
 
 
-def log_step_bound(values: Sequence[float], lipschitz: float) -> np.ndarray:
+def log_step_bound(values: Sequence[float] | np.ndarray, lipschitz: float) -> np.ndarray:
     """Largest relative jump allowed between neighbouring values for a log-Lipschitz quantity.
 
     If |d ln q / d ln x| <= K, then between x_i and x_{i+1} (step Delta = |ln(x_{i+1}/x_i)|)
@@ -39,14 +39,14 @@ def lattice_count_bounds(area: float, perimeter: float) -> tuple[float, float]:
     return max(0.0, area - perimeter * r), area + perimeter * r + math.pi * r * r
 
 
-def loglog_slope(x: Sequence[float], y: Sequence[float]) -> float:
+def loglog_slope(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float:
     """Least-squares slope of ln y against ln x (NaN when fewer than two positive points)."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    keep = (x > 0) & (y > 0) & np.isfinite(x) & np.isfinite(y)
+    xs = np.asarray(x, dtype=np.float64)
+    ys = np.asarray(y, dtype=np.float64)
+    keep = (xs > 0) & (ys > 0) & np.isfinite(xs) & np.isfinite(ys)
     if keep.sum() < 2:
         return float("nan")
-    return float(np.polyfit(np.log(x[keep]), np.log(y[keep]), 1)[0])
+    return float(np.polyfit(np.log(xs[keep]), np.log(ys[keep]), 1)[0])
 
 
 def _step_jumps(stack: np.ndarray, floor: float = 1e-12) -> np.ndarray:

@@ -30,7 +30,7 @@ def far_vertex_sweep(config: StabilityConfig | None = None, *,
     k_d, i_p = 0.8, 1.0
     l = np.array([0.2, 0.9, 0.4])
     l /= np.linalg.norm(l)
-    series = {
+    series: dict[str, list[float]] = {
         "facing covered fraction": [],
         "floor covered fraction": [],
         "facing peak": [],

@@ -201,7 +201,11 @@ def robustness_cases(config: StabilityConfig | None = None) -> StabilitySweep:
     degenerate triangles. Each case must render without an exception, with finite pixels, and
     match its closed form (coverage from a ray cast written here, radiance from the model)."""
     cfg = config or StabilityConfig()
-    labels, coverage, peaks, checks, notes = [], [], [], [], {}
+    labels: list[str] = []
+    coverage: list[float] = []
+    peaks: list[float] = []
+    checks: list[Check] = []
+    notes: dict[str, object] = {}
     with tempfile.TemporaryDirectory(prefix="localillum-stability-") as tmp:
         for case in _robustness_case_list(cfg, Path(tmp)):
             labels.append(case.name)

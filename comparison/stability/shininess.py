@@ -30,7 +30,7 @@ def shininess_sweep(config: StabilityConfig | None = None, *,
         raise ValueError("shininess_sweep: values must be increasing and >= 1")
     k_d, k_s, i_p = 0.3, 0.6, 1.0
     settings = cfg.settings()
-    images = {"classic": [], "physical": []}
+    images: dict[str, list[np.ndarray]] = {"classic": [], "physical": []}
     for normalization in images:
         for n in n_values:
             scene = _scene(f"shininess_{normalization}_{n:g}", {

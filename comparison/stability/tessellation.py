@@ -57,7 +57,7 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
         mismatch.append(int(np.sum(covered != hit)))
         seconds.append(elapsed)
         triangles.append(image.triangle_count)
-    stack = np.stack(stack)
+    stacked = np.stack(stack)
     rmse_a, rmse_f, mae_a = np.array(rmse), np.array(rmse_fine), np.array(mae)
     # One pixel entirely wrong (by up to k_d I_p) moves the RMS over N pixels by k_d I_p / sqrt(N).
     pixel_floor = k_d * i_p / math.sqrt(side * side)
@@ -74,11 +74,11 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
     order_mae = loglog_slope(levels[levels >= 8], mae_a[levels >= 8])
     order_rmse = loglog_slope(levels[resolved], rmse_a[resolved]) if resolved.sum() >= 2 else float("nan")
     checks = (
-        _finite_check(stack, "all levels"),
+        _finite_check(stacked, "all levels"),
         Check(
             "0 <= L <= k_d I_p",
-            bool(is_finite_bounded(stack, k_d * i_p * (1 + _REL), lower=0.0)),
-            float(np.nanmax(stack)),
+            bool(is_finite_bounded(stacked, k_d * i_p * (1 + _REL), lower=0.0)),
+            float(np.nanmax(stacked)),
             k_d * i_p,
             "unit interpolated normals: 0 <= max(n.l, 0) <= 1",
         ),

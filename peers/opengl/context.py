@@ -19,7 +19,7 @@ try:  # PyOpenGL raises ImportError, AttributeError or its own errors when libOS
     from OpenGL import GL, osmesa, platform
     _IMPORT_ERROR: str | None = None
 except Exception as _error:
-    GL = osmesa = platform = None
+    GL = osmesa = platform = None  # type: ignore[assignment]  # callers check _IMPORT_ERROR first
     _IMPORT_ERROR = f"PyOpenGL with the OSMesa platform cannot be imported: {_error!r}"
 
 __all__ = ["GL", "Context", "Framebuffer", "GLUnavailable", "GLUnsupported", "current_context", "gl_info",

@@ -313,7 +313,7 @@ def prepare_programs(context: Context, scene: Scene, settings: RenderSettings,
                                                   bool(materials.physical[m])))
         programs[m] = linked
         GL.glUseProgram(linked)
-        GL.glUniform4fv(uniform_location(linked, "u_lights"), table.shape[0], table)
+        GL.glUniform4fv(uniform_location(linked, "u_lights"), table.shape[0], table)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         GL.glUniform3f(uniform_location(linked, "u_ambient"), *(float(a) for a in scene.ambient))
         GL.glUniform1i(uniform_location(linked, "u_lit_at_attribute"), int(soup))
         GL.glUniform1i(uniform_location(linked, "u_cue"), int(cue is not None))

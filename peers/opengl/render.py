@@ -124,7 +124,7 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     GL.glFrontFace(GL.GL_CCW)
     GL.glCullFace(GL.GL_BACK)
     GL.glMatrixMode(GL.GL_PROJECTION)
-    GL.glLoadMatrixd(np.ascontiguousarray(clip.T))
+    GL.glLoadMatrixd(np.ascontiguousarray(clip.T))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
 
     soup = chosen == "glsl" and settings.shading == "flat"
     batches = material_batches(world)
@@ -151,7 +151,7 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
             glsl.set_material(programs[m], materials, m)
 
     GL.glMatrixMode(GL.GL_MODELVIEW)
-    GL.glLoadMatrixd(np.ascontiguousarray(view.T))
+    GL.glLoadMatrixd(np.ascontiguousarray(view.T))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
     background = tuple(float(b) for b in scene.background)
     timings["upload"] = time.perf_counter() - start
 
@@ -169,13 +169,13 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     for run in range(warmup + repeats):
         t0 = time.perf_counter()
         GL.glDrawBuffer(GL.GL_COLOR_ATTACHMENT0)
-        GL.glClearColor(*background, 1.0)
+        GL.glClearColor(background[0], background[1], background[2], 1.0)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
         draw_batches(lambda m, first: set_material(m))
         GL.glFinish()
         t1 = time.perf_counter()
         GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
-        GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, framebuffer.rgba)
+        GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, framebuffer.rgba)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         radiance = np.ascontiguousarray(framebuffer.rgba[::-1, :, :3])
         t2 = time.perf_counter()
         if run >= warmup:
@@ -196,7 +196,7 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     draw_batches(lambda m, first: GL.glUniform1i(first_location, first))
     GL.glFinish()
     GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT1)
-    GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, framebuffer.aux)
+    GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, framebuffer.aux)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
     aux = framebuffer.aux[::-1]
     drawn = np.rint(aux[..., 0]).astype(np.int64)
     covered = drawn >= 0
