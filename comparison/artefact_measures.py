@@ -14,8 +14,8 @@ so that they measure the rasterizer's own artefacts and not the missing global l
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,8 +25,10 @@ import numpy as np
 from comparison import artefacts as art
 from comparison.metrics import relmse
 from localillum.render import render
+from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
+from .config import ReportConfig
 from .scene_variants import physical_scene, scene_variant
 from .study import study_of
 
@@ -39,12 +41,12 @@ class ArtefactContext:
     integrator, the judged configuration, the scene's output folder and the original scene
     (for row numbers given at its native resolution)."""
 
-    scene: object
-    config: object
+    scene: Scene
+    config: ReportConfig
     references: Mapping[str, Any]
     chosen: RenderSettings
     scene_dir: Path
-    original: object
+    original: Scene
     exclude: np.ndarray | None = None
 
     def relmse(self, image_true: np.ndarray, image_test: np.ndarray) -> float:
@@ -137,7 +139,9 @@ def highlight(ctx: ArtefactContext) -> dict:
 
     glossy = [i for i, shape in enumerate(scene.shapes) if np.any(scene.materials[shape.material].k_s > 0)]
     levels = sorted(set(ctx.levels()) | {8, 32, 128})
-    rows, values = [], {}
+    # rows: [shape, level, Gouraud error, Gouraud offset, Phong error, Phong offset]
+    rows: list[list[Any]] = []
+    values: dict[str, dict[str, dict[str, Any]]] = {}
     series: dict = {}
     for index in glossy:
         mask = scipy.ndimage.binary_erosion(fine.shape_id == index, iterations=1)
@@ -249,10 +253,11 @@ def orientation(ctx: ArtefactContext) -> dict:
 
 
 def perspective(ctx: ArtefactContext) -> dict:
-    rows, series = [], {"gouraud": [], "phong": []}
+    rows: list[list[float]] = []
+    series: dict[str, list[float]] = {"gouraud": [], "phong": []}
     levels = ctx.levels()
     for level in levels:
-        row = [level]
+        row: list[float] = [level]
         for shading in ("gouraud", "phong"):
             settings = ctx.chosen.replace(shading=shading, tessellation=level)
             correct = ctx.render(settings)
@@ -369,6 +374,7 @@ def stability_distance(ctx: ArtefactContext) -> dict:
         return {"name": "stability_distance", "title": "Stability: light distance",
                 "notes": ["no point or spot light in the scene"]}
     first = scene.lights[point[0]]
+    assert first.position is not None  # a point or spot light
     axis = first.position - target
     base = float(np.linalg.norm(axis))
     axis = axis / base if base > 0 else np.array([0.0, 1.0, 0.0])
@@ -394,7 +400,12 @@ def stability_grazing(ctx: ArtefactContext) -> dict:
     if index is None:
         return {"name": "stability_grazing", "title": "Stability: grazing light", "notes": ["no light to move"]}
     light = scene.lights[index]
-    reference = -light.direction if light.kind == "directional" else light.position - target
+    if light.kind == "directional":
+        assert light.direction is not None
+        reference = -light.direction
+    else:
+        assert light.position is not None
+        reference = light.position - target
     horizontal = reference - up * (reference @ up)
     if np.linalg.norm(horizontal) < 1e-9:
         horizontal = np.cross(up, np.asarray(scene.camera.target) - np.asarray(scene.camera.origin))
@@ -490,10 +501,13 @@ MEASURES = {
 }
 
 
-def _dataclass_dict(value) -> dict:
+def _dataclass_dict(value: object) -> dict[str, Any]:
     from dataclasses import asdict, is_dataclass
 
-    return asdict(value) if is_dataclass(value) else dict(getattr(value, "__dict__", {}))
+    if is_dataclass(value):
+        assert not isinstance(value, type), "a dataclass instance, not the class"
+        return asdict(value)
+    return dict(getattr(value, "__dict__", {}))
 
 
 def scene_artefacts(ctx: ArtefactContext) -> dict | None:

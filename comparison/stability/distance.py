@@ -57,7 +57,7 @@ def distance_sweep(config: StabilityConfig | None = None, *,
     rho_max = half * math.sqrt(2.0)  # farthest plane point from the foot of the light
     step_bound = log_step_bound(d_values, 2.0)
     for label, (c1, c2, c3, clamp) in ATTENUATION_MODELS.items():
-        stack = []
+        frames: list[np.ndarray] = []
         for d in d_values:
             scene = _scene("distance", {
                 "camera": _camera([0.0, 2.6, 3.2], [0, 0, 0], cfg.resolution, fov=55.0),
@@ -67,8 +67,8 @@ def distance_sweep(config: StabilityConfig | None = None, *,
                             "attenuation": [c1, c2, c3], "clamp": clamp}],
             })
             radiance, image, _ = _render(scene, settings)
-            stack.append(radiance)
-        stack = np.stack(stack)
+            frames.append(radiance)
+        stack = np.stack(frames)
         covered = image.coverage
         peak = stack.max(axis=(1, 2, 3))
         mean = stack[:, covered].mean(axis=(1, 2))

@@ -6,9 +6,12 @@ Every covered pixel is compared with the local model's closed form at its exact 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
+
+from localillum.scene import Scene
 
 from .bounds import _closeness_check, _finite_check, _ratio_check, _step_changes, lattice_count_bounds
 from .builders import _camera, _plane, _render_plane, _scene
@@ -20,14 +23,14 @@ from .results import Check, StabilitySweep
 _TIE = 1e-12
 
 #: Materials of the grazing sweeps: name -> material table (k_a = 0: no ambient).
-GRAZING_MATERIALS = {
+GRAZING_MATERIALS: dict[str, dict[str, Any]] = {
     "lambert": {"k_d": 0.8, "k_a": 0.0},
     "classic phong": {"k_d": 0.5, "k_a": 0.0, "k_s": 0.4, "shininess": 10.0, "normalization": "classic"},
     "physical phong": {"k_d": 0.5, "k_a": 0.0, "k_s": 0.4, "shininess": 10.0, "normalization": "physical"},
 }
 
 
-def _plane_lighting(material: dict, l: np.ndarray, v: np.ndarray, i_p: float,
+def _plane_lighting(material: Mapping[str, Any], l: np.ndarray, v: np.ndarray, i_p: float,
                     n: np.ndarray | None = None, *, lit: bool | None = None) -> np.ndarray:
     """Closed form of the local model on a plane of normal n (default +y), directional light.
 
@@ -35,24 +38,31 @@ def _plane_lighting(material: dict, l: np.ndarray, v: np.ndarray, i_p: float,
     (grey material, grey light): I_p [k_d (n.l)^+ + specular], specular only where n.l > 0
     (``lit`` overrides that test, for the tie n.l = 0 up to rounding).
     """
-    n = np.array([0.0, 1.0, 0.0]) if n is None else np.asarray(n, dtype=np.float64)
-    n_dot_l = float(n[0] * l[0] + n[1] * l[1] + n[2] * l[2])
+    normal = np.array([0.0, 1.0, 0.0]) if n is None else np.asarray(n, dtype=np.float64)
+    n_dot_l = float(normal[0] * l[0] + normal[1] * l[1] + normal[2] * l[2])
     k_d = float(material.get("k_d", 0.5))
     k_s = float(material.get("k_s", 0.0))
     lit = n_dot_l > 0.0 if lit is None else lit
     L = np.full(v.shape[:-1], i_p * k_d * max(n_dot_l, 0.0))
     if k_s > 0.0 and lit:
-        r = 2.0 * n_dot_l * n - l
+        r = 2.0 * n_dot_l * normal - l
         r_dot_v = np.maximum(v @ r, 0.0)
-        n = float(material["shininess"])
-        lobe = r_dot_v ** n
+        shininess = float(material["shininess"])
+        lobe = r_dot_v ** shininess
         if material.get("normalization") == "physical":
-            lobe = lobe * (n + 2.0) / 2.0 * n_dot_l
+            lobe = lobe * (shininess + 2.0) / 2.0 * n_dot_l
         L = L + i_p * k_s * lobe
     return L
 
 
-def _lipschitz_theta(material: dict, i_p: float) -> float:
+def _toward_light(scene: Scene) -> np.ndarray:
+    """(3,) unit vector toward the scene's first light, a directional one (as the scene stores it)."""
+    direction = scene.lights[0].direction
+    assert direction is not None
+    return -direction
+
+
+def _lipschitz_theta(material: Mapping[str, Any], i_p: float) -> float:
     """Bound on |dL/d theta| [per radian] of a pixel as the light's angle theta changes.
 
     L = I_p [k_d cos(theta) + k_s g(theta)]; r is the mirror image of l, so it turns as fast as l
@@ -87,11 +97,17 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
         raise ValueError("grazing_light_sweep: values must be increasing (degrees)")
     i_p = 1.0
     settings = cfg.settings(tessellation=8)
-    series, bounds, checks, headline, extra = {}, {}, [], {}, {}
+    series: dict[str, tuple[float, ...]] = {}
+    bounds: dict[str, tuple[float, ...]] = {}
+    checks: list[Check] = []
+    headline: dict[str, object] = {}
+    extra: dict[str, object] = {}
     step = np.abs(np.diff(np.radians(angles)))
     ties: list[float] = []
     for label, material in GRAZING_MATERIALS.items():
-        stack, expected, split = [], [], []
+        frames: list[np.ndarray] = []
+        expected_frames: list[np.ndarray] = []
+        split: list[int] = []
         for theta in np.radians(angles):
             l = np.array([0.0, math.cos(theta), -math.sin(theta)])
             scene = _scene("grazing_light", {
@@ -102,7 +118,7 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
             })
             radiance, covered, n_plane, v = _render_plane(scene, settings)
             # The light direction as the scene stores it (normalised), as the model sees it.
-            l_used = -scene.lights[0].direction
+            l_used = _toward_light(scene)
             e = _plane_lighting(material, l_used, v, i_p, n_plane)
             if abs(float(n_plane @ l_used)) < _TIE:
                 # n.l = 0 up to rounding: per pixel, the cut of the classic lobe may fall either
@@ -114,9 +130,9 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
                 differs = covered & (np.abs(lit - unlit) > 1e-6)
                 split.append(int(min(np.sum(near_lit & differs), np.sum(~near_lit & differs))))
                 ties.append(float(math.degrees(theta)))
-            stack.append(np.where(covered[..., None], radiance, 0.0))
-            expected.append(np.where(covered, e, 0.0))
-        stack, expected = np.stack(stack), np.stack(expected)
+            frames.append(np.where(covered[..., None], radiance, 0.0))
+            expected_frames.append(np.where(covered, e, 0.0))
+        stack, expected = np.stack(frames), np.stack(expected_frames)
         peak = stack.max(axis=(1, 2, 3))
         mean = stack[:, covered].mean(axis=(1, 2))
         series[f"{label} peak"] = tuple(peak)
@@ -218,11 +234,16 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
     l = np.array([0.0, math.cos(theta_l), -math.sin(theta_l)])
     settings = cfg.settings(tessellation=8)
     corners = np.array([[-half, 0, -half], [half, 0, -half], [half, 0, half], [-half, 0, half]])
-    series, checks, headline = {}, [], {}
-    counts, lower, upper = [], [], []
+    series: dict[str, tuple[float, ...]] = {}
+    checks: list[Check] = []
+    headline: dict[str, object] = {}
+    counts: list[int] = []
+    lower: list[float] = []
+    upper: list[float] = []
     for label in ("lambert", "physical phong"):
         material = GRAZING_MATERIALS[label]
-        stack, expected, covered_px = [], [], []
+        frames, expected_frames = [], []
+        covered_px: list[int] = []
         for e in np.radians(elevations):
             origin = radius * np.array([0.0, math.sin(e), math.cos(e)])
             up = np.array([0.0, math.cos(e), -math.sin(e)])
@@ -233,16 +254,16 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
                 "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
             })
             radiance, covered, n_plane, v = _render_plane(scene, settings)
-            ex = _plane_lighting(material, -scene.lights[0].direction, v, i_p, n_plane)
-            stack.append(np.where(covered[..., None], radiance, 0.0))
-            expected.append(np.where(covered, ex, 0.0))
+            ex = _plane_lighting(material, _toward_light(scene), v, i_p, n_plane)
+            frames.append(np.where(covered[..., None], radiance, 0.0))
+            expected_frames.append(np.where(covered, ex, 0.0))
             covered_px.append(int(covered.sum()))
             if label == "lambert":
                 area, perimeter = _polygon_area_perimeter(_Pinhole.of(scene).project(corners))
                 lo, hi = lattice_count_bounds(area, perimeter)
                 lower.append(lo)
                 upper.append(hi)
-        stack, expected = np.stack(stack), np.stack(expected)
+        stack, expected = np.stack(frames), np.stack(expected_frames)
         checks.append(_finite_check(stack, label))
         checks.append(
             _closeness_check(
