@@ -19,13 +19,13 @@ from .scene_page import write_scene_page
 from .stability_page import STABILITY_COLUMNS, stability_rows, write_stability_page
 
 __all__ = [
-           "INDEX_COLUMNS",
-           "STABILITY_COLUMNS",
-           "fmt",
-           "fmt_seconds",
-           "index_row",
-           "stability_rows",
-           "write_index",
-           "write_scene_page",
-           "write_stability_page",
+    "INDEX_COLUMNS",
+    "STABILITY_COLUMNS",
+    "fmt",
+    "fmt_seconds",
+    "index_row",
+    "stability_rows",
+    "write_index",
+    "write_scene_page",
+    "write_stability_page",
 ]
