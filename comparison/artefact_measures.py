@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ from comparison.metrics import relmse
 from localillum.database import build_world
 from localillum.imageio import write_png_preview
 from localillum.render import render
+from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
 from .analysis import display_exposure
@@ -42,12 +44,12 @@ class ArtefactContext:
     integrator, the judged configuration, the scene's output folder and the original scene
     (for row numbers given at its native resolution)."""
 
-    scene: object
-    config: object
-    references: dict
+    scene: Scene
+    config: ReportConfig
+    references: Mapping[str, Any]
     chosen: RenderSettings
     scene_dir: Path
-    original: object
+    original: Scene
     exclude: np.ndarray | None = None
 
     def relmse(self, image_true: np.ndarray, image_test: np.ndarray) -> float:
@@ -140,7 +142,9 @@ def highlight(ctx: ArtefactContext) -> dict:
 
     glossy = [i for i, shape in enumerate(scene.shapes) if np.any(scene.materials[shape.material].k_s > 0)]
     levels = sorted(set(ctx.levels()) | {8, 32, 128})
-    rows, values = [], {}
+    # rows: [shape, level, Gouraud error, Gouraud offset, Phong error, Phong offset]
+    rows: list[list[Any]] = []
+    values: dict[str, dict[str, dict[str, Any]]] = {}
     series: dict = {}
     for index in glossy:
         mask = scipy.ndimage.binary_erosion(fine.shape_id == index, iterations=1)
@@ -192,8 +196,8 @@ def silhouette(ctx: ArtefactContext) -> dict:
         rows.append([level, result.mismatched, result.mean_abs, result.sum_abs, result.band_pixels])
         sums.append(result.sum_abs)
         mismatches.append(result.mismatched)
-    usable = [(lv, m) for lv, m in zip(levels, mismatches) if m > 0]
-    fit = art.fit_convergence_order(*zip(*usable)) if len(usable) >= 2 else None
+    usable = [(lv, m) for lv, m in zip(levels, mismatches, strict=True) if m > 0]
+    fit = art.fit_convergence_order(*zip(*usable, strict=True)) if len(usable) >= 2 else None
     title = "silhouette: pixels whose shape differs"
     if fit is not None:
         title += f" (order {fit.order:.2f})"
@@ -303,10 +307,11 @@ def orientation(ctx: ArtefactContext) -> dict:
 
 
 def perspective(ctx: ArtefactContext) -> dict:
-    rows, series = [], {"gouraud": [], "phong": []}
+    rows: list[list[float]] = []
+    series: dict[str, list[float]] = {"gouraud": [], "phong": []}
     levels = ctx.levels()
     for level in levels:
-        row = [level]
+        row: list[float] = [level]
         for shading in ("gouraud", "phong"):
             settings = ctx.chosen.replace(shading=shading, tessellation=level)
             correct = ctx.render(settings)
@@ -391,7 +396,7 @@ def _sweep_table(name: str, parameter: str, xs, images, *, bound: float) -> tupl
     values = {parameter: list(xs), "mean": means, "peak": peaks, "finite": finite,
               "bounded": bounded, "bound": bound, "max_relative_jump_of_mean": jump,
               "worst_step": [xs[where], xs[min(where + 1, len(xs) - 1)]]}
-    rows = [[x, m, p] for x, m, p in zip(xs, means, peaks)]
+    rows = [[x, m, p] for x, m, p in zip(xs, means, peaks, strict=True)]
     return values, rows
 
 
@@ -479,7 +484,8 @@ def frozen_from(xs: list[float], peaks: list[float], tolerance: float = 0.01) ->
 
 def _move_lights(scene, position_of):
     def edit(raw):
-        for i, (light, table) in enumerate(zip(scene.lights, raw.get("lights", []))):
+        # strict=False: a scene file may list no `lights` table; then nothing is moved.
+        for i, (light, table) in enumerate(zip(scene.lights, raw.get("lights", []), strict=False)):
             new = position_of(i, light)
             if new is not None:
                 table["position"] = [float(v) for v in new]
@@ -545,7 +551,12 @@ def stability_grazing(ctx: ArtefactContext) -> dict:
     if index is None:
         return {"name": "stability_grazing", "title": "Stability: grazing light", "notes": ["no light to move"]}
     light = scene.lights[index]
-    reference = -light.direction if light.kind == "directional" else light.position - target
+    if light.kind == "directional":
+        assert light.direction is not None
+        reference = -light.direction
+    else:
+        assert light.position is not None
+        reference = light.position - target
     horizontal = reference - up * (reference @ up)
     if np.linalg.norm(horizontal) < 1e-9:
         horizontal = np.cross(up, np.asarray(scene.camera.target) - np.asarray(scene.camera.origin))
@@ -591,7 +602,7 @@ def area_light(ctx: ArtefactContext) -> dict:
             "method": ("relMSE of the rasterizer (physical materials) against the unshadowed reference, which "
                        f"integrates the area light exactly up to its noise ({noise:.2g})."),
             "table": _rows(["N", "point lights", "relMSE", "render ms"],
-                           [[n, n * n, e, t * 1e3] for n, e, t in zip(xs, errors, times)]),
+                           [[n, n * n, e, t * 1e3] for n, e, t in zip(xs, errors, times, strict=True)]),
             "headline": f"relMSE {errors[0]:.3g} with 1 point light, {errors[-1]:.3g} with {xs[-1] ** 2}.",
             "figure": figure, "values": {"n": xs, "relmse": errors, "noise": noise}}
 
@@ -640,10 +651,13 @@ MEASURES = {
 }
 
 
-def _dataclass_dict(value) -> dict:
+def _dataclass_dict(value: object) -> dict[str, Any]:
     from dataclasses import asdict, is_dataclass
 
-    return asdict(value) if is_dataclass(value) else dict(getattr(value, "__dict__", {}))
+    if is_dataclass(value):
+        assert not isinstance(value, type), "a dataclass instance, not the class"
+        return asdict(value)
+    return dict(getattr(value, "__dict__", {}))
 
 
 def scene_artefacts(ctx: ArtefactContext) -> dict | None:

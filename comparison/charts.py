@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,11 +19,20 @@ from localillum.radiometry import REC709_LUMINANCE
 
 from .results import write_text
 
-__all__ = ["save_figure", "gap_chart", "sweep_chart", "heatmap_figure", "step_maps_figure", "series_chart",
-           "stability_chart", "noise_chart", "RC"]
+__all__ = [
+    "RC",
+    "gap_chart",
+    "heatmap_figure",
+    "noise_chart",
+    "save_figure",
+    "series_chart",
+    "stability_chart",
+    "step_maps_figure",
+    "sweep_chart",
+]
 
 #: matplotlib settings of every figure (applied with rc_context, never globally).
-RC = {
+RC: dict[str, Any] = {
     "svg.hashsalt": "localillum-report",
     "svg.fonttype": "none",
     "font.size": 8.0,
@@ -52,7 +62,7 @@ def save_figure(figure, stem: str | Path) -> tuple[Path, Path]:
 
     stem = Path(stem)
     written = []
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type]  # RC holds valid rcParams keys (typed as Literal)
         # Lay the figure out once, in the PNG's draw (constrained layout is the slow part of a
         # save), then freeze it for the SVG, so that both show the same layout.
         for suffix, metadata in ((".png", {"Software": None}), (".svg", {"Date": None})):
@@ -67,7 +77,7 @@ def _in_rc(function):
     def wrapped(*args, **kwargs):
         import matplotlib
 
-        with matplotlib.rc_context(RC):
+        with matplotlib.rc_context(RC):  # type: ignore[arg-type]  # RC holds valid rcParams keys (typed as Literal)
             return function(*args, **kwargs)
 
     wrapped.__doc__ = function.__doc__
@@ -214,13 +224,13 @@ def heatmap_figure(maps: list[tuple[str, np.ndarray, str]], title: str):
     count = len(maps)
     figure = _new_figure(3.1 * count, 2.9)
     axes = np.atleast_1d(figure.subplots(1, count))
-    for ax, (name, data, scale) in zip(axes, maps):
+    for ax, (name, data, scale) in zip(axes, maps, strict=True):
         data = np.asarray(data, dtype=np.float64)
         if scale == "log":
             positive = data[data > 0]
             high = float(positive.max()) if positive.size else 1.0
             low = max(float(np.percentile(positive, 1)) if positive.size else high * 1e-4, high * 1e-5)
-            norm = LogNorm(vmin=low, vmax=max(high, low * 10))
+            norm: Normalize = LogNorm(vmin=low, vmax=max(high, low * 10))
             shown = np.maximum(data, low)
             cmap = "inferno"
         elif scale == "unit":
@@ -254,7 +264,7 @@ def step_maps_figure(steps: list[tuple[str, np.ndarray]], title: str):
     axes = np.atleast_1d(figure.subplots(1, count))
     norm = Normalize(-limit, limit)
     image = None
-    for ax, (name, _), data in zip(axes, steps, lum):
+    for ax, (name, _), data in zip(axes, steps, lum, strict=True):
         image = ax.imshow(data, cmap="RdBu_r", norm=norm, interpolation="nearest")
         ax.set_title(_wrap(name), fontsize=7.5)
         ax.set_xticks([])

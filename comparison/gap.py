@@ -73,17 +73,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
-    "STEPS",
-    "SHADOW_SPLIT_STEPS",
     "SHADOW_SPLIT_CHAIN_NAMES",
+    "SHADOW_SPLIT_STEPS",
     "SHADOW_STEP_KEYS",
-    "raster_shadowed_image",
-    "ChainImage",
-    "GapStep",
-    "GapDecomposition",
+    "STEPS",
     "AmbientFit",
+    "ChainImage",
+    "GapDecomposition",
+    "GapStep",
     "decompose",
     "fit_ambient",
+    "raster_shadowed_image",
     "relmse_weights",
 ]
 
@@ -382,7 +382,7 @@ def fit_ambient(image_true: np.ndarray, base: np.ndarray, basis: np.ndarray, *, 
         base=base_name,
         scene_ambient=float(np.mean(scene_a)),
         best_ambient=a_grey,
-        best_ambient_rgb=tuple(float(a) for a in a_rgb),
+        best_ambient_rgb=(float(a_rgb[0]), float(a_rgb[1]), float(a_rgb[2])),
         relmse_without=without,
         relmse_scene=relmse_with(scene_a),
         relmse_best=best,

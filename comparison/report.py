@@ -53,9 +53,10 @@ import platform
 import sys
 import time
 import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 from localillum import scenes as builtin_scenes
 from localillum.hashing import stable_hash
@@ -76,8 +77,19 @@ from .site import write_index, write_scene_page
 from .site.global_models_page import report_global_models
 from .stability_report import report_stability
 
-__all__ = ["run_report", "resolve_scenes", "SceneJob", "environment", "report_scene", "References",
-           "ReportError", "RESULTS_FORMAT", "scene_inputs_hash", "sweep_cache_file", "write_scene_result"]
+__all__ = [
+    "RESULTS_FORMAT",
+    "References",
+    "ReportError",
+    "SceneJob",
+    "environment",
+    "report_scene",
+    "resolve_scenes",
+    "run_report",
+    "scene_inputs_hash",
+    "sweep_cache_file",
+    "write_scene_result",
+]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -98,7 +110,7 @@ class SceneJob:
 
 def _scene_dirs() -> list[Path]:
     dirs = [Path.cwd() / "scenes", builtin_scenes.directory()]
-    unique = []
+    unique: list[Path] = []
     for d in dirs:
         if d.resolve() not in [u.resolve() for u in unique]:
             unique.append(d)

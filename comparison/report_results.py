@@ -16,8 +16,9 @@ numbers are floats here and become ``"inf"`` / ``null`` in the files (:func:`com
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from .results import to_jsonable
 
@@ -51,7 +52,7 @@ class FigureFiles:
         return {"png": self.png, "svg": self.svg}
 
     @classmethod
-    def from_json(cls, data: JsonMap | None) -> "FigureFiles | None":
+    def from_json(cls, data: JsonMap | None) -> FigureFiles | None:
         return None if not data else cls(png=data["png"], svg=data["svg"])
 
 
@@ -84,7 +85,7 @@ class ChainImageRecord:
         return data
 
     @classmethod
-    def from_json(cls, name: str, data: JsonMap) -> "ChainImageRecord":
+    def from_json(cls, name: str, data: JsonMap) -> ChainImageRecord:
         return cls(name=name, label=data["label"], png=data["png"], seconds=data.get("seconds"),
                    integrator=data.get("integrator"), spp=data.get("spp"), seed=data.get("seed"),
                    variant=data.get("variant"), mitsuba_version=data.get("mitsuba_version"),
@@ -198,7 +199,7 @@ class SceneFindings:
             "settings": self.settings})
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "SceneFindings":
+    def from_json(cls, data: JsonMap) -> SceneFindings:
         figures = {k: FigureFiles.from_json(v) for k, v in data["figures"].items()}
         width, height = data["size"]
         return cls(scene_name=data["scene_name"], size=(width, height), scene_hash=data["scene_hash"],
@@ -266,7 +267,7 @@ class SceneResult:
         return to_jsonable(data)
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "SceneResult":
+    def from_json(cls, data: JsonMap) -> SceneResult:
         findings = SceneFindings.from_json(data) if all(k in data for k in ("images", "headline")) else None
         return cls(scene=data["scene"], source=data.get("source"), status=data.get("status", "failed"),
                    format=data.get("format", RESULTS_FORMAT), description=data.get("description"),

@@ -25,9 +25,10 @@ from __future__ import annotations
 import html
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from localillum.hashing import stable_hash
 
@@ -47,8 +48,14 @@ from .stability import (
 )
 from .stability_results import STABILITY_FORMAT, StabilityEntry, StabilityResult
 
-__all__ = ["report_stability", "stability_inputs", "STABILITY_DIR", "SCENE_MEASURE_SWEEPS", "anchor",
-           "STABILITY_FORMAT"]
+__all__ = [
+    "SCENE_MEASURE_SWEEPS",
+    "STABILITY_DIR",
+    "STABILITY_FORMAT",
+    "anchor",
+    "report_stability",
+    "stability_inputs",
+]
 
 
 def stability_inputs(config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:
@@ -91,14 +98,21 @@ def _reference(case: str, cfg: StabilityConfig, directory: Path) -> StabilityEnt
 Job = Callable[[str, StabilityConfig, Path], StabilityEntry]
 
 
+def _reference_job(case: str) -> Job:
+    """The job of the reference noise sweep ``case`` (the job's name argument is not needed)."""
+    def job(_: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
+        return _reference(case, cfg, directory)
+
+    return job
+
+
 def _jobs(config: ReportConfig) -> list[tuple[str, str, Job]]:
     unknown = [n for n in config.stability_sweeps if n not in EMPIRICAL_SWEEPS]
     if unknown:
         raise ValueError(f"ReportConfig.stability_sweeps: unknown sweep {unknown[0]!r}; expected one of "
                          f"{', '.join(EMPIRICAL_SWEEPS)}")
     jobs: list[tuple[str, str, Job]] = [("empirical", name, _empirical) for name in config.stability_sweeps]
-    jobs += [("reference", f"noise_{case}", lambda _, cfg, d, case=case: _reference(case, cfg, d))
-             for case in config.stability_references]
+    jobs += [("reference", f"noise_{case}", _reference_job(case)) for case in config.stability_references]
     return jobs
 
 

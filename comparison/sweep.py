@@ -42,12 +42,13 @@ from .study import study_of
 from .timing import Timing, time_call
 
 __all__ = [
-    "SweepPoint",
     "Crossover",
+    "SweepPoint",
     "SweepResult",
-    "pareto_front",
     "cheapest_within_budget",
     "crossover",
+    "measure",
+    "pareto_front",
     "rasterizer_grid",
     "shadowed_grid",
     "radiosity_grid",
@@ -82,7 +83,7 @@ class SweepPoint:
                 "precompute_seconds": self.precompute_seconds}
 
     @staticmethod
-    def from_dict(data: dict) -> "SweepPoint":
+    def from_dict(data: dict) -> SweepPoint:
         timing = data.get("timing")
         return SweepPoint(data["renderer"], data["label"], data["params"], data["seconds"],
                           data["relmse"], data.get("metrics", {}),

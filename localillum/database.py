@@ -19,8 +19,16 @@ from .scene import LIGHTING_MODES, Scene, Shape
 from .settings import RenderSettings
 from .tessellation import tessellate
 
-__all__ = ["MaterialTable", "WorldGeometry", "build_world", "material_table", "object_mesh", "shape_mesh",
-           "vertex_normals", "face_normals"]
+__all__ = [
+    "MaterialTable",
+    "WorldGeometry",
+    "build_world",
+    "face_normals",
+    "material_table",
+    "object_mesh",
+    "shape_mesh",
+    "vertex_normals",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +179,8 @@ def object_mesh(shape: Shape, tessellation: int) -> TriangleMesh:
     refined into max(1, tessellation // 4)^2 triangles each (``localillum.polygons.subdivide``)."""
     if shape.file is not None:
         return read_mesh(shape.file)
-    assert shape.vertices is not None and shape.faces is not None, "a mesh shape has file or arrays"
+    assert shape.vertices is not None, "a mesh shape has file or arrays"
+    assert shape.faces is not None, "a mesh shape has file or arrays"
     return subdivide(TriangleMesh(shape.vertices, shape.faces, shape.normals), max(1, tessellation // 4))
 
 
@@ -230,6 +239,8 @@ def build_world(scene: Scene, settings: RenderSettings) -> WorldGeometry:
         patch = rectangle(4)
         emitting = []
         for k, light in enumerate(area_lights):
+            assert light.world_from_object is not None, "an area light is placed"
+            assert light.normal is not None, "an area light has a normal"
             matrix = light.world_from_object
             p = patch.positions @ matrix[:3, :3].T + matrix[:3, 3]
             f = patch.faces[:, ::-1] if np.linalg.det(matrix[:3, :3]) < 0 else patch.faces

@@ -39,18 +39,21 @@ FIFO, socket) is refused with :class:`~localillum.errors.OutputError`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .errors import OutputError
 
 __all__ = [
+    "TONEMAPS",
     "ImageFileError",
     "atomic_write",
     "writable_target",
@@ -133,10 +136,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
         os.chmod(tmp, 0o644)
         os.replace(tmp, target)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
     return path
 
@@ -204,14 +205,14 @@ def _flatten_channels(channels: Mapping[str, np.ndarray], path: Path) -> dict[st
                 f"{str(path)!r}: channel {layer!r} is {hw[0]}x{hw[1]} but earlier channels are "
                 f"{shape_hw[0]}x{shape_hw[1]}; expected all channels to have the same (H, W)"
             )
-        for name, plane in zip(names, planes):
+        for name, plane in zip(names, planes, strict=True):
             if name in flat:
                 raise ValueError(f"{str(path)!r}: EXR channel {name!r} is given twice")
             flat[name] = _as_storable(name, plane, path)
     return flat
 
 
-def _json_default(value):
+def _json_default(value: object) -> object:
     # numpy scalars and arrays are common in settings; store them as plain JSON numbers/lists.
     if isinstance(value, np.generic):
         return value.item()
@@ -220,10 +221,10 @@ def _json_default(value):
     raise TypeError(f"object of type {type(value).__name__} is not JSON serialisable")
 
 
-def _encode_header(header: Mapping | None, path: Path) -> dict:
+def _encode_header(header: Mapping[str, object] | None, path: Path) -> dict[str, object]:
     import OpenEXR
 
-    attributes: dict = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    attributes: dict[str, object] = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     if header is None:
         return attributes
     if not isinstance(header, Mapping):
@@ -247,9 +248,9 @@ def _encode_header(header: Mapping | None, path: Path) -> dict:
 
 
 def write_exr(
-    path: str | os.PathLike,
+    path: str | os.PathLike[str],
     channels: Mapping[str, np.ndarray],
-    header: Mapping | None = None,
+    header: Mapping[str, object] | None = None,
 ) -> Path:
     """Write an uncompressed-lossless (ZIP) scanline EXR atomically.
 
@@ -279,7 +280,7 @@ def write_exr(
     return atomic_write(path, write)
 
 
-def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
+def read_exr(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read an EXR file into ``(channels, header)`` (layout and decoding: module docstring).
 
     Returns arrays as writable float32 (or uint32) copies, rows top to bottom. Raises
@@ -334,15 +335,15 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
     prefixes = sorted({name.rsplit(".", 1)[0] for name in planes if "." in name})
     for prefix in prefixes:
         group = [f"{prefix}.{c}" for c in _RGB]
-        if all(g in planes for g in group) and prefix not in planes and prefix != "RGB":
-            if len({planes[g].dtype for g in group}) == 1:
-                channels[prefix] = np.stack([planes[g] for g in group], axis=-1)
-                used.update(group)
+        if (all(g in planes for g in group) and prefix not in planes and prefix != "RGB"
+                and len({planes[g].dtype for g in group}) == 1):
+            channels[prefix] = np.stack([planes[g] for g in group], axis=-1)
+            used.update(group)
     for name in sorted(planes):
         if name not in used:
             channels[name] = planes[name]
 
-    json_keys: list = []
+    json_keys: list[str] = []
     if _JSON_KEYS_ATTRIBUTE in raw_header:
         try:
             json_keys = json.loads(raw_header[_JSON_KEYS_ATTRIBUTE])
@@ -352,7 +353,7 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
             raise ImageFileError(
                 f"{str(path)!r}: header attribute {_JSON_KEYS_ATTRIBUTE!r} is not a JSON list ({error})"
             ) from None
-    header: dict = {}
+    header: dict[str, Any] = {}
     for key, value in raw_header.items():
         if key in _STRUCTURAL_ATTRIBUTES or key == _JSON_KEYS_ATTRIBUTE:
             continue
@@ -373,7 +374,8 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def _tonemap_clip(x: np.ndarray) -> np.ndarray:
-    return np.minimum(x, 1.0)
+    clipped: np.ndarray = np.minimum(x, 1.0)
+    return clipped
 
 
 def _tonemap_reinhard(x: np.ndarray) -> np.ndarray:
@@ -421,7 +423,8 @@ def to_display_linear(
         raise ValueError(f"exposure {exposure!r} must be finite")
     x = _check_finite_image(rgb_linear, "to_display_linear input")
     x = np.maximum(x * 2.0**exposure, 0.0)
-    return np.clip(TONEMAPS[tonemap](x), 0.0, 1.0)
+    display: np.ndarray = np.clip(TONEMAPS[tonemap](x), 0.0, 1.0)
+    return display
 
 
 def _srgb_oetf(y: np.ndarray) -> np.ndarray:
@@ -443,7 +446,7 @@ def to_display_srgb(
 
 
 def write_png_preview(
-    path: str | os.PathLike,
+    path: str | os.PathLike[str],
     rgb_linear: np.ndarray,
     exposure: float = 0.0,
     tonemap: str = "clip",

@@ -31,8 +31,19 @@ from .database import WorldGeometry
 from .projection import SUBPIXEL_BITS, ScreenTriangles
 from .rasterizer import rasterize
 
-__all__ = ["LightView", "PROJECTIONS", "CUBE_FACES", "look_at", "render_view", "perspective_view",
-           "orthographic_view", "spot_view", "cube_views", "directional_view", "depth_range"]
+__all__ = [
+    "CUBE_FACES",
+    "PROJECTIONS",
+    "LightView",
+    "cube_views",
+    "depth_range",
+    "directional_view",
+    "look_at",
+    "orthographic_view",
+    "perspective_view",
+    "render_view",
+    "spot_view",
+]
 
 PROJECTIONS = ("perspective", "orthographic")
 
@@ -295,7 +306,7 @@ def perspective_view(world: WorldGeometry, eye: np.ndarray, forward: np.ndarray,
 
 def orthographic_view(world: WorldGeometry, direction: np.ndarray, resolution: int, *,
                       bounds_world: np.ndarray | None = None, faces: np.ndarray | None = None,
-                      up: np.ndarray = np.array([0.0, 1.0, 0.0]), threads: int = 1) -> LightView:
+                      up: np.ndarray = _Y_UP, threads: int = 1) -> LightView:
     """Square orthographic view looking along ``direction`` (3,), world frame.
 
     The lateral extent is fitted to the points ``bounds_world`` (N, 3) float64 (e.g. the visible

@@ -38,16 +38,16 @@ from .frozen import read_only
 from .hashing import HASH_OMIT_DEFAULT, stable_hash
 
 __all__ = [
-    "SceneError",
+    "LIGHTING_MODES",
     "Camera",
-    "Material",
-    "Light",
-    "Shape",
     "DepthCue",
+    "Light",
+    "Material",
     "Scene",
+    "SceneError",
+    "Shape",
     "freeze_table",
     "thaw_table",
-    "LIGHTING_MODES",
 ]
 
 #: Per-material lighting (the lecture's optimisation 1, "is lighting needed?"): "full" (the local
@@ -105,7 +105,7 @@ def _equal(a: Any, b: Any) -> bool:
     if isinstance(a, Mapping) and isinstance(b, Mapping):
         return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
-        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b, strict=True))
     return bool(a == b)
 
 
@@ -155,7 +155,8 @@ class Camera(_Value):
     def forward(self) -> np.ndarray:
         """(3,) float64 unit vector, world frame: the viewing direction (origin toward target)."""
         forward = self.target - self.origin
-        return forward / np.linalg.norm(forward)
+        unit: np.ndarray = forward / np.linalg.norm(forward)
+        return unit
 
     @property
     def resolved_fov_axis(self) -> str:

@@ -21,8 +21,7 @@ import numpy as np
 
 from .meshio import MeshError, read_mesh
 from .polygons import PolygonError, triangulate_polygons
-from .scene import (LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, SceneError, Shape,
-                    thaw_table)
+from .scene import LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, SceneError, Shape, thaw_table
 from .tables import TableReader
 from .transforms import transform_from_ops
 

@@ -46,7 +46,7 @@ from .settings import RenderSettings
 from .shadows import Shadowing
 from .static_lighting import StaticLighting
 
-__all__ = ["ShadingContext", "SHADING", "shade"]
+__all__ = ["SHADING", "ShadingContext", "shade"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,7 +107,8 @@ def _flip(faces: np.ndarray, context: ShadingContext) -> np.ndarray:
     if not context.world.materials.two_sided.any():
         return np.zeros(faces.shape, dtype=bool)
     mats = context.world.face_material[faces]
-    return context.world.materials.two_sided[mats] & ~context.front_facing[faces]
+    flip: np.ndarray = context.world.materials.two_sided[mats] & ~context.front_facing[faces]
+    return flip
 
 
 # Lighting mode codes (index into scene.LIGHTING_MODES).
@@ -182,7 +183,8 @@ def _illuminate_full(p: np.ndarray, n: np.ndarray, face: np.ndarray, mats: np.nd
 
 def _interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """Sum_k bary[:, k] * values[corners[:, k]] for (P, 3) corners and (P, 3) bary."""
-    return np.einsum("pk,pkc->pc", bary, take_rows(values, corners))
+    interpolated: np.ndarray = np.einsum("pk,pkc->pc", bary, take_rows(values, corners))
+    return interpolated
 
 
 def _unique(ids: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -302,7 +304,7 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
     owner = np.zeros(vertices.shape[0], dtype=np.int64)
     owner[vertex_inverse] = np.repeat(unique_faces[~back_faces] if one_sided else unique_faces, 3)
     vertex_colour = _vertex_light(vertices, owner, context, False)
-    corner_colour = np.empty(corners.shape + (3,))
+    corner_colour = np.empty((*corners.shape, 3))
     corner_colour[~back_faces] = vertex_colour[vertex_inverse.reshape(-1, 3)]
     if back_faces.any():
         mats = world.face_material[unique_faces[back_faces]]

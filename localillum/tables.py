@@ -129,13 +129,13 @@ def _check_number(reader: TableReader, name: str, value: Any, minimum: float | N
         raise reader.error(name, f"expected a number within the float32 range (|x| <= {FLOAT32_MAX:.4g}), "
                            f"got {value:g}")
     if minimum is not None:
-        if exclusive_minimum and value <= minimum:
-            raise reader.error(name, f"expected a number > {minimum}, got {value}")
-        if not exclusive_minimum and value < minimum:
-            raise reader.error(name, f"expected a number >= {minimum}, got {value}")
-    if maximum is not None and value > maximum:
-        raise reader.error(name, f"expected a number <= {maximum}, got {value}")
-    return value
+        if exclusive_minimum and number <= minimum:
+            raise reader.error(name, f"expected a number > {minimum}, got {number}")
+        if not exclusive_minimum and number < minimum:
+            raise reader.error(name, f"expected a number >= {minimum}, got {number}")
+    if maximum is not None and number > maximum:
+        raise reader.error(name, f"expected a number <= {maximum}, got {number}")
+    return number
 
 
 def typename(value: Any) -> str:

@@ -83,6 +83,7 @@ def _parse_rgb(props, plugin: str, key: str, default: float) -> tuple[float, flo
     if key not in props:
         return (default, default, default)
     value = props[key]
+    rgb: tuple[float, ...]
     if isinstance(value, (int, float)):
         rgb = (float(value),) * 3
     else:
@@ -95,7 +96,7 @@ def _parse_rgb(props, plugin: str, key: str, default: float) -> tuple[float, flo
             raise ValueError(f"{plugin}: parameter '{key}' must have 3 components, got {len(rgb)}")
     if not all(math.isfinite(c) and c >= 0.0 for c in rgb):
         raise ValueError(f"{plugin}: parameter '{key}' must be finite and >= 0, got {rgb}")
-    return rgb
+    return (rgb[0], rgb[1], rgb[2])
 
 
 def _parse_exponent(props, plugin: str) -> float:
@@ -114,7 +115,7 @@ def _specular_probability(k_d: tuple[float, ...], k_s: tuple[float, ...]) -> flo
     return 0.5 if w_d + w_s <= 0.0 else w_s / (w_d + w_s)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bsdf_classes(variant: str) -> dict[str, type]:
     """The plugin classes for ``variant``, keyed by registered name.
 
@@ -161,10 +162,7 @@ def bsdf_classes(variant: str) -> dict[str, type]:
         def _selection(self, ctx):
             has_d = ctx.is_enabled(flags.DiffuseReflection, 0)
             has_s = ctx.is_enabled(flags.GlossyReflection, 1)
-            if has_d and has_s:
-                p_s = self.p_specular
-            else:
-                p_s = ns.Float(1.0 if has_s else 0.0)
+            p_s = self.p_specular if has_d and has_s else ns.Float(1.0 if has_s else 0.0)
             return has_d, has_s, p_s
 
         def _eval_pdf(self, ctx, si, wo, active):

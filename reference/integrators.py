@@ -45,7 +45,7 @@ from reference.variant import VariantNamespace, plugin_factory
 UNSHADOWED = "unshadowed"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def integrator_classes(variant: str) -> dict[str, type]:
     """The integrator classes for ``variant`` (which must be set), by name."""
     import drjit as dr  # lazy: Mitsuba/Dr.Jit are optional and load only when a plugin is needed
@@ -89,10 +89,7 @@ def integrator_classes(variant: str) -> dict[str, type]:
                     infinite.append(emitter)
                     continue
                 # Delta lights ignore the 2D sample; area lights use it.
-                if flags & int(emitter_flags.Delta):
-                    sample2 = ns.Point2f(0.5, 0.5)
-                else:
-                    sample2 = sampler.next_2d(hit)
+                sample2 = ns.Point2f(0.5, 0.5) if flags & int(emitter_flags.Delta) else sampler.next_2d(hit)
                 ds, weight = emitter.sample_direction(si, sample2, hit)
                 f = bsdf.eval(ctx, si, si.to_local(ds.d), hit)
                 contribution = f * weight

@@ -4,10 +4,10 @@ stability.csv and the stylesheet."""
 from __future__ import annotations
 
 import html
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
-from ..report_layout import STABILITY_DIR
 from ..config import ReportConfig
 from ..gap import SHADOW_STEP_KEYS
 from ..index_results import IndexRow, ReportIndex, StabilityIndex
@@ -31,7 +31,7 @@ from .index_extras import (ambient_cell, baseline_cell, baseline_summary, mark_c
 from ..baseline import BaselineComparison
 from .stability_page import STABILITY_COLUMNS, stability_rows, stability_summary
 
-__all__ = ["write_index", "build_index", "index_row", "INDEX_COLUMNS"]
+__all__ = ["INDEX_COLUMNS", "build_index", "index_row", "write_index"]
 
 INDEX_COLUMNS = [
     "scene", "status", "skipped", "width", "height", "total_relmse", "fraction_interpolation",
@@ -87,7 +87,7 @@ def _stability_index(stability: StabilityResult | None) -> StabilityIndex | None
     if stability is None:
         return None
     sweeps = []
-    for entry, row in zip(stability.sweeps, stability_rows(stability)):
+    for entry, row in zip(stability.sweeps, stability_rows(stability), strict=True):
         body = entry.body
         sweeps.append({**row, "checks": body.get("checks", []), "passed": body.get("passed"),
                        "headline": body.get("headline", {})})

@@ -16,7 +16,7 @@ from .cause_notes import cause_notes, share_cell
 from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 
-__all__ = ["write_scene_page", "in_chain_order", "CHAIN_ORDER"]
+__all__ = ["CHAIN_ORDER", "in_chain_order", "write_scene_page"]
 
 CHAIN_ORDER = ("empirical", "fine_phong", "physical", "unshadowed", "raster_shadowed", "direct", "gi")
 
@@ -280,7 +280,7 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
     if result.get("status") != "ok":
         body = "".join(head) + (f"<p class=\"failed\">FAILED: {html.escape(str(result.get('error')))}</p>"
                                 f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"
-                                + "<h2>Versions</h2>" + json_block(result.get("versions", {})))
+                                 "<h2>Versions</h2>" + json_block(result.get("versions", {})))
     else:
         viewer = viewer_section(read_manifest(scene_dir), float(result.get("exposure") or 0.0))
         body = "".join(head) + _images_section(result) + viewer + "".join(section(result) for section in (

@@ -18,8 +18,8 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")  # before PyOpenGL is first
 try:  # PyOpenGL raises ImportError, AttributeError or its own errors when libOSMesa is missing.
     from OpenGL import GL, osmesa, platform
     _IMPORT_ERROR: str | None = None
-except Exception as _error:  # noqa: BLE001 - any failure means "no OpenGL here"
-    GL = osmesa = platform = None
+except Exception as _error:
+    GL = osmesa = platform = None  # type: ignore[assignment]  # callers check _IMPORT_ERROR first
     _IMPORT_ERROR = f"PyOpenGL with the OSMesa platform cannot be imported: {_error!r}"
 
 __all__ = ["GL", "Context", "Framebuffer", "GLUnavailable", "GLUnsupported", "current_context", "gl_info",
@@ -116,7 +116,7 @@ class Framebuffer:
         self.renderbuffers = [int(b) for b in GL.glGenRenderbuffers(3)]
         formats = [(GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT0), (GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT1),
                    (GL.GL_DEPTH_COMPONENT32F, GL.GL_DEPTH_ATTACHMENT)]
-        for buffer, (internal, attachment) in zip(self.renderbuffers, formats):
+        for buffer, (internal, attachment) in zip(self.renderbuffers, formats, strict=True):
             GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, buffer)
             GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, internal, width, height)
             GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, attachment, GL.GL_RENDERBUFFER, buffer)

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from comparison.gap import ChainImage, decompose, fit_ambient, relmse_weights
-from comparison.scene_variants import physical_scene, with_ambient
 from comparison.metrics import mse, relmse
+from comparison.scene_variants import physical_scene, with_ambient
 from localillum.scenefile import parse_scene
 
 
 def _chain(images, variances=None):
     variances = variances or [None] * len(images)
-    return [ChainImage(f"I{k}", f"image {k}", im, var) for k, (im, var) in enumerate(zip(images, variances))]
+    return [ChainImage(f"I{k}", f"image {k}", im, var) for k, (im, var) in enumerate(zip(images, variances, strict=True))]
 
 
 def _random_chain(seed=0, shape=(9, 11, 3), n=6):
@@ -105,13 +105,13 @@ def test_noise_terms_from_variances():
 
 def test_bad_input_is_refused():
     images = _random_chain(0, shape=(3, 3, 3))
+    broken = list(images)
+    broken[2] = broken[2].copy()
+    broken[2][0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
-        broken = list(images)
-        broken[2] = broken[2].copy()
-        broken[2][0, 0, 0] = np.nan
         decompose(_chain(broken))
     with pytest.raises(ValueError, match="shape"):
-        decompose(_chain(images[:-1] + [np.zeros((3, 4, 3))]))
+        decompose(_chain([*images[:-1], np.zeros((3, 4, 3))]))
     with pytest.raises(ValueError, match="at least 2"):
         decompose(_chain(images[:1]))
 
@@ -177,10 +177,9 @@ def test_physical_variant_uses_the_reference_mapping():
 def test_real_tiny_scene_chain_adds_up():
     """A real chain: rasterizer images I0..I2 and Mitsuba references I3..I5 of a tiny box."""
     pytest.importorskip("mitsuba")
-    from reference.render import render_reference
-
     from localillum.render import render
     from localillum.settings import RenderSettings
+    from reference.render import render_reference
 
     scene = parse_scene(TINY)
     physical, _ = physical_scene(scene)

@@ -136,7 +136,6 @@ def batch(tmp_path_factory):
     (scenes / "broken.toml").write_text(BROKEN)
     files = [scenes / "tiny_box.toml", scenes / "tiny_sphere.toml", scenes / "broken.toml"]
     out, cache = root / "site", root / "cache"
-    stability_mtime = []
     # the image size is a ReportConfig field (it was the LOCALILLUM_REPORT_SIZE variable)
     rc1, t1 = _run(out, files, cache)
     first = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/results.json")}
@@ -289,7 +288,7 @@ def test_stability_page_images_and_strict_json(batch):
     result = _strict_json(directory / "results.json")
     assert result["status"] == "ok", result.get("error")
     names = [entry["name"] for entry in result["sweeps"]]
-    expected = list(st.EMPIRICAL_SWEEPS) + ["noise_phong1000_point", "noise_small_area_gi"]
+    expected = [*st.EMPIRICAL_SWEEPS, "noise_phong1000_point", "noise_small_area_gi"]
     assert names == expected
     for entry in result["sweeps"]:
         # every sweep has its chart files, its section and its checks table on the page

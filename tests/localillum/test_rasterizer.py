@@ -2,12 +2,12 @@
 oracle (tests/support/oracle.py) on random small triangle sets."""
 
 import numpy as np
-import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from support.oracle import rasterize_oracle
 
 from localillum.projection import ScreenTriangles
 from localillum.rasterizer import rasterize
-from support.oracle import rasterize_oracle
 
 
 def screen(tris_px, z=None, inv_w=None):
@@ -113,7 +113,7 @@ def test_bigger_than_chunk_and_many_groups_match_oracle():
     z = rng.uniform(0, 1, size=(40, 3))
     s = screen(tris, z=z)
     f = rasterize(s, 24, 20, max_fragments=1024)
-    ids, zb, _ = rasterize_oracle(s.xy_fixed, s.z_ndc, s.inv_w, 24, 20)
+    ids, _, _ = rasterize_oracle(s.xy_fixed, s.z_ndc, s.inv_w, 24, 20)
     np.testing.assert_array_equal(f.pix_to_face, ids)
 
 

@@ -62,7 +62,7 @@ def test_wrong_type_names_key_and_expectation(tmp_path):
     assert "camera.fov" in message and "expected a number" in message
 
 
-@pytest.mark.parametrize("old,new,key", [
+@pytest.mark.parametrize(("old", "new", "key"), [
     ("k_d = 0.5", "k_d = 1.5", "materials.white.k_d[0]"),
     ("fov = 40", "fov = 180", "camera.fov"),
     ("intensity = 2.0", "intensity = -1.0", "lights[0].intensity[0]"),
@@ -115,7 +115,7 @@ def test_camera_consistency(tmp_path):
 
 def test_spot_needs_direction_or_target_and_beam_inside_cutoff():
     base = {"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40}}
-    with pytest.raises(SceneError, match="lights\\[0\\].direction"):
+    with pytest.raises(SceneError, match=r"lights\[0\]\.direction"):
         parse_scene({**base, "lights": [{"type": "spot", "position": [0, 0, 1], "intensity": 1}]})
     with pytest.raises(SceneError, match="beam_width"):
         parse_scene({**base, "lights": [{"type": "spot", "position": [0, 0, 1], "intensity": 1,

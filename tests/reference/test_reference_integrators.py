@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy import interpolate
+from support.closed_forms import blinn_eval, phong_eval, phong_specular_albedo, sidak_z
+from support.pinhole import pixel_ray_directions, pixel_subsamples
 
 from reference import register_plugins
 from reference.variant import import_mitsuba
-from support.closed_forms import blinn_eval, phong_eval, phong_specular_albedo, sidak_z
-from support.pinhole import pixel_ray_directions, pixel_subsamples
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RES = 32
@@ -97,7 +97,9 @@ def interior_pixels(origin, target, fov, radius=1.0, margin=1e-3):
     _, closest = sphere_hits(origin, d.reshape(-1, 3))
     inside = (closest < radius * (1 - margin)).reshape(RES + 1, RES + 1)
     outside = (closest > radius * (1 + margin)).reshape(RES + 1, RES + 1)
-    all4 = lambda m: m[:-1, :-1] & m[1:, :-1] & m[:-1, 1:] & m[1:, 1:]
+    def all4(m):
+        return m[:-1, :-1] & m[1:, :-1] & m[:-1, 1:] & m[1:, 1:]
+
     return all4(inside), all4(outside)
 
 
@@ -124,7 +126,7 @@ def test_closed_sphere_direct_light_is_one_half(mi, integrator):
     np.testing.assert_allclose(image, 0.5, atol=2e-6)
 
 
-@pytest.mark.parametrize("max_depth, expected", [(3, 0.75), (-1, 1.0)])
+@pytest.mark.parametrize(("max_depth", "expected"), [(3, 0.75), (-1, 1.0)])
 def test_closed_sphere_global_illumination(mi, max_depth, expected):
     """One bounce adds rho * 0.5; all bounces give 0.5 / (1 - rho) = 1."""
     spp = 64
@@ -310,7 +312,7 @@ PLANE_CASES = [("diffuse", "point"), ("diffuse", "directional"), ("diffuse", "sp
 
 @pytest.mark.parametrize("integrator", [{"type": "unshadowed"}, {"type": "direct"},
                                         {"type": "path", "max_depth": 2}])
-@pytest.mark.parametrize("bsdf, kind", PLANE_CASES)
+@pytest.mark.parametrize(("bsdf", "kind"), PLANE_CASES)
 def test_plane_under_a_delta_light_matches_the_closed_form(mi, integrator, bsdf, kind):
     """Diffuse: L = (rho / pi) I cos(theta) / d^2 (point), (rho / pi) E cos(theta)
     (directional), times Mitsuba's linear spot falloff; Phong / Blinn: f cos I / d^2.
