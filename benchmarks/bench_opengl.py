@@ -48,36 +48,64 @@ MATERIALS = {
 LIGHTS = [
     {"type": "ambient", "intensity": 0.15},
     {"type": "directional", "direction": [-0.4, -1.0, -0.6], "intensity": [0.8, 0.75, 0.7]},
-    {"type": "point", "position": [0.5, 1.5, 1.5], "intensity": [2.0, 1.6, 1.2],
-     "attenuation": [0.3, 0.2, 0.4]},
+    {
+        "type": "point",
+        "position": [0.5, 1.5, 1.5],
+        "intensity": [2.0, 1.6, 1.2],
+        "attenuation": [0.3, 0.2, 0.4],
+    },
 ]
 
 
 def two_spheres(width: int, height: int):
     """Two spheres on a floor; tessellation n gives about 4 n^2 / 2 + n^2 / 8 triangles."""
-    return parse_scene({
-        "camera": {"origin": [0.0, 1.2, 4.5], "target": [0.0, -0.2, 0.0], "fov": 45.0,
-                   "width": width, "height": height, "near": 0.1, "far": 100.0},
-        "materials": MATERIALS,
-        "shapes": [
-            {"type": "sphere", "material": "m", "center": [-0.9, 0.0, 0.0], "radius": 0.8},
-            {"type": "sphere", "material": "m", "center": [0.9, 0.2, -0.5], "radius": 0.8},
-            {"type": "rectangle", "material": "floor",
-             "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}, {"scale": 3.0},
-                           {"translate": [0, -0.8, 0]}]},
-        ],
-        "lights": LIGHTS,
-    })
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, 1.2, 4.5],
+                "target": [0.0, -0.2, 0.0],
+                "fov": 45.0,
+                "width": width,
+                "height": height,
+                "near": 0.1,
+                "far": 100.0,
+            },
+            "materials": MATERIALS,
+            "shapes": [
+                {"type": "sphere", "material": "m", "center": [-0.9, 0.0, 0.0], "radius": 0.8},
+                {"type": "sphere", "material": "m", "center": [0.9, 0.2, -0.5], "radius": 0.8},
+                {
+                    "type": "rectangle",
+                    "material": "floor",
+                    "transform": [
+                        {"rotate": {"axis": [1, 0, 0], "angle": -90}},
+                        {"scale": 3.0},
+                        {"translate": [0, -0.8, 0]},
+                    ],
+                },
+            ],
+            "lights": LIGHTS,
+        }
+    )
 
 
 def one_sphere(width: int, height: int):
-    return parse_scene({
-        "camera": {"origin": [0.0, 0.0, 3.2], "target": [0.0, 0.0, 0.0], "fov": 45.0,
-                   "width": width, "height": height, "near": 0.1, "far": 100.0},
-        "materials": MATERIALS,
-        "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
-        "lights": LIGHTS,
-    })
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, 0.0, 3.2],
+                "target": [0.0, 0.0, 0.0],
+                "fov": 45.0,
+                "width": width,
+                "height": height,
+                "near": 0.1,
+                "far": 100.0,
+            },
+            "materials": MATERIALS,
+            "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
+            "lights": LIGHTS,
+        }
+    )
 
 
 def median_ms(function, repeats: int, warmup: int) -> float:
@@ -95,8 +123,11 @@ def gl_ms(scene, settings, world, repeats: int, warmup: int) -> tuple[float, flo
     image = opengl.render_opengl(scene, settings, world=world, repeats=repeats, warmup=warmup)
     runs = image.timings["draw_runs"]
     draw = 1e3 * statistics.median(runs)
-    return draw + 1e3 * image.timings["readback"], 1e3 * (image.timings["upload"]
-                                                          + image.timings["compile"]), image.pipeline
+    return (
+        draw + 1e3 * image.timings["readback"],
+        1e3 * (image.timings["upload"] + image.timings["compile"]),
+        image.pipeline,
+    )
 
 
 def ours_stages(scene, settings, world, repeats: int) -> dict[str, float]:
@@ -122,14 +153,18 @@ def main() -> None:
 
     info = opengl.gl_info()
     print(f"# OpenGL peer benchmark: {info['renderer']}, GL {info['version']}")
-    print(f"# Python {platform.python_version()}, {platform.machine()}; median of {repeats} "
-          f"runs after {warmup} warm-up; times in ms")
+    print(
+        f"# Python {platform.python_version()}, {platform.machine()}; median of {repeats} "
+        f"runs after {warmup} warm-up; times in ms"
+    )
     if render is None:
         print(f"# localillum.render unavailable ({RENDER_ERROR}): GL figures only")
 
     print("\n## ours vs GL")
-    header = (f"{'size':>10} {'triangles':>9} {'shading':>8} {'ours':>9} {'GL':>8} {'GL path':>7} "
-              f"{'ours/GL':>8} {'GL upload':>9}")
+    header = (
+        f"{'size':>10} {'triangles':>9} {'shading':>8} {'ours':>9} {'GL':>8} {'GL path':>7} "
+        f"{'ours/GL':>8} {'GL upload':>9}"
+    )
     print(header)
     print("-" * len(header))
     cases = [(512, 512, 32), (1920, 1080, 224)]
@@ -149,14 +184,19 @@ def main() -> None:
                 stages_1080[f"{width}x{height} {shading}"] = ours_stages(scene, settings, world, 1)
             else:
                 ratio, ours_text = f"{'-':>8}", f"{'-':>9}"
-            print(f"{width:>5}x{height:<4} {world.triangle_count:>9} {shading:>8} {ours_text} "
-                  f"{gl_time:8.1f} {path:>7} {ratio} {gl_upload:9.1f}", flush=True)
+            print(
+                f"{width:>5}x{height:<4} {world.triangle_count:>9} {shading:>8} {ours_text} "
+                f"{gl_time:8.1f} {path:>7} {ratio} {gl_upload:9.1f}",
+                flush=True,
+            )
 
     if render is None:
         return
 
-    print("\n## where our time goes (ms per stage, one run; output = frame buffer allocation, the "
-          "scatter is fused into shading)")
+    print(
+        "\n## where our time goes (ms per stage, one run; output = frame buffer allocation, the "
+        "scatter is fused into shading)"
+    )
     stage_names = list(next(iter(stages_1080.values())))
     print(f"{'case':>22} " + " ".join(f"{s[:13]:>13}" for s in stage_names))
     for case, stages in stages_1080.items():
@@ -183,21 +223,30 @@ def main() -> None:
         world = build_world(scene, settings)
         ours = median_ms(functools.partial(render, scene, settings, world=world), sweep_repeats, 1)
         gl_time, _, _ = gl_ms(scene, settings, world, sweep_repeats, 1)
-        print(f"{world.triangle_count:>9} {ours:9.1f} {gl_time:8.1f} {ours / gl_time:8.1f} "
-              f"{peak_mb(scene, settings, world):8.0f}", flush=True)
+        print(
+            f"{world.triangle_count:>9} {ours:9.1f} {gl_time:8.1f} {ours / gl_time:8.1f} "
+            f"{peak_mb(scene, settings, world):8.0f}",
+            flush=True,
+        )
 
     print("\n## ours (Phong) vs pixel count, ~100k triangles")
     print(f"{'size':>10} {'pixels':>9} {'ours':>9} {'GL':>8} {'ours/GL':>8} {'peak MB':>8}")
-    sizes = [(256, 256), (512, 512), (1920, 1080)] if args.quick else \
-        [(256, 256), (512, 512), (1024, 1024), (1920, 1080), (3840, 2160)]
+    sizes = (
+        [(256, 256), (512, 512), (1920, 1080)]
+        if args.quick
+        else [(256, 256), (512, 512), (1024, 1024), (1920, 1080), (3840, 2160)]
+    )
     for width, height in sizes:
         scene = one_sphere(width, height)
         settings = RenderSettings(shading="phong", tessellation=316)
         world = build_world(scene, settings)
         ours = median_ms(functools.partial(render, scene, settings, world=world), sweep_repeats, 1)
         gl_time, _, _ = gl_ms(scene, settings, world, sweep_repeats, 1)
-        print(f"{width:>5}x{height:<4} {width * height:>9} {ours:9.1f} {gl_time:8.1f} "
-              f"{ours / gl_time:8.1f} {peak_mb(scene, settings, world):8.0f}", flush=True)
+        print(
+            f"{width:>5}x{height:<4} {width * height:>9} {ours:9.1f} {gl_time:8.1f} "
+            f"{ours / gl_time:8.1f} {peak_mb(scene, settings, world):8.0f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -29,16 +29,22 @@ from localillum.scenefile import load_scene
 
 
 def report(study: OptimisationStudy) -> None:
-    print(f"\n{study.scene} {study.width}x{study.height}, {study.triangles} triangles "
-          f"(optimisation 8 over {study.frames} frames)")
-    print(f"{'#':>2} {'optimisation':<22} {'without s':>9} {'with s':>8} {'speed-up':>8} {'stage':>9} "
-          f"{'stage x':>7} {'relMSE':>9} {'max|d|':>8} {'dE00':>6} {'FLIP':>6} {'GI relMSE w/o -> w':>20}  verdict")
+    print(
+        f"\n{study.scene} {study.width}x{study.height}, {study.triangles} triangles "
+        f"(optimisation 8 over {study.frames} frames)"
+    )
+    print(
+        f"{'#':>2} {'optimisation':<22} {'without s':>9} {'with s':>8} {'speed-up':>8} {'stage':>9} "
+        f"{'stage x':>7} {'relMSE':>9} {'max|d|':>8} {'dE00':>6} {'FLIP':>6} {'GI relMSE w/o -> w':>20}  verdict"
+    )
     for r in study.rows:
         stage_x = r.stage_without / r.stage_with if r.stage_with > 0 else float("inf")
-        gi = ("" if r.gi_relmse_without is None else f"{r.gi_relmse_without:.4f} -> {r.gi_relmse_with:.4f}")
-        print(f"{r.number:>2} {r.key:<22} {r.seconds_without:9.3f} {r.seconds_with:8.3f} {r.speedup:8.2f} "
-              f"{r.stage:>9} {stage_x:7.2f} {r.relmse:9.2e} {r.max_abs:8.1e} {r.delta_e2000:6.3f} "
-              f"{r.flip:6.4f} {gi:>20}  {r.verdict}")
+        gi = "" if r.gi_relmse_without is None else f"{r.gi_relmse_without:.4f} -> {r.gi_relmse_with:.4f}"
+        print(
+            f"{r.number:>2} {r.key:<22} {r.seconds_without:9.3f} {r.seconds_with:8.3f} {r.speedup:8.2f} "
+            f"{r.stage:>9} {stage_x:7.2f} {r.relmse:9.2e} {r.max_abs:8.1e} {r.delta_e2000:6.3f} "
+            f"{r.flip:6.4f} {gi:>20}  {r.verdict}"
+        )
     base = study.light_cost[0][1]
     costs = ", ".join(f"{n} lights {t:.3f} s" for n, t in study.light_cost)
     per = (study.light_cost[-1][1] - base) / (study.light_cost[-1][0] - study.light_cost[0][0])
@@ -62,8 +68,9 @@ def main() -> None:
     for size in args.sizes:
         w, h = (int(x) for x in size.split("x"))
         start = time.perf_counter()
-        study = measure_optimisations(scene.with_camera(width=w, height=h), settings, repeat=args.repeat,
-                                      frames=args.frames)
+        study = measure_optimisations(
+            scene.with_camera(width=w, height=h), settings, repeat=args.repeat, frames=args.frames
+        )
         report(study)
         print(f"({time.perf_counter() - start:.0f} s for this size)")
         studies.append(study)

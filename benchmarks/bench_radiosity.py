@@ -51,25 +51,36 @@ def main() -> None:
     parser.add_argument("--hemicube", type=int, default=32)
     parser.add_argument("--spp", type=int, default=4096)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--split", type=int, default=512,
-                        help="patch count of the error split (0: none)")
+    parser.add_argument("--split", type=int, default=512, help="patch count of the error split (0: none)")
     args = parser.parse_args()
     scene = load_scene(SCENE)
-    reference = render_reference(scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(),
-                                 progress=False)
+    reference = render_reference(
+        scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(), progress=False
+    )
     noise = float(np.mean(reference.variance_of_mean / (reference.radiance.astype(np.float64) ** 2 + 1e-2)))
-    base = RenderSettings(shading="gouraud", tessellation=4, hemicube_resolution=args.hemicube,
-                          radiosity_tolerance=1e-3, threads=1)
+    base = RenderSettings(
+        shading="gouraud",
+        tessellation=4,
+        hemicube_resolution=args.hemicube,
+        radiosity_tolerance=1e-3,
+        threads=1,
+    )
     local = render(scene, base)
     local_ms = frame_ms(scene, base, None, args.repeats)
     print(f"Cornell box {scene.camera.width}x{scene.camera.height}; {os.cpu_count()} cores (possibly shared)")
-    print(f"reference: Mitsuba GI {reference.spp} spp, {reference.seconds:.1f} s "
-          f"({'cache hit, stored time' if reference.cache_hit else 'rendered now'}); "
-          f"noise floor relMSE {noise:.1e}")
-    print(f"local model (no radiosity): relMSE {relmse(reference.radiance, local.radiance).value:.4f}, "
-          f"frame {local_ms:.1f} ms")
-    print(f"{'target':>6s} {'patches':>7s} {'hemicubes':>9s} {'shots':>6s} {'precompute s':>12s} "
-          f"{'relMSE vertex':>13s} {'relMSE lmap':>11s} {'vertex ms':>9s} {'lmap ms':>8s} {'x local':>7s}")
+    print(
+        f"reference: Mitsuba GI {reference.spp} spp, {reference.seconds:.1f} s "
+        f"({'cache hit, stored time' if reference.cache_hit else 'rendered now'}); "
+        f"noise floor relMSE {noise:.1e}"
+    )
+    print(
+        f"local model (no radiosity): relMSE {relmse(reference.radiance, local.radiance).value:.4f}, "
+        f"frame {local_ms:.1f} ms"
+    )
+    print(
+        f"{'target':>6s} {'patches':>7s} {'hemicubes':>9s} {'shots':>6s} {'precompute s':>12s} "
+        f"{'relMSE vertex':>13s} {'relMSE lmap':>11s} {'vertex ms':>9s} {'lmap ms':>8s} {'x local':>7s}"
+    )
     counts, errors = [], []
     for target in args.patches:
         settings = base.replace(radiosity_patches=target)
@@ -79,14 +90,19 @@ def main() -> None:
         row = {}
         for mode in ("vertex", "lightmap"):
             image = render(scene, settings.replace(indirect=mode), radiosity=baked)
-            row[mode] = (relmse(reference.radiance, image.radiance).value,
-                         frame_ms(scene, settings.replace(indirect=mode), baked, args.repeats))
+            row[mode] = (
+                relmse(reference.radiance, image.radiance).value,
+                frame_ms(scene, settings.replace(indirect=mode), baked, args.repeats),
+            )
         counts.append(baked.patches.count)
         errors.append(row["vertex"][0])
-        print(f"{target:6d} {baked.patches.count:7d} {baked.stats['hemicubes']:9d} "
-              f"{baked.stats['iterations']:6d} "
-              f"{seconds:12.1f} {row['vertex'][0]:13.4f} {row['lightmap'][0]:11.4f} {row['vertex'][1]:9.1f} "
-              f"{row['lightmap'][1]:8.1f} {row['vertex'][1] / local_ms:7.2f}", flush=True)
+        print(
+            f"{target:6d} {baked.patches.count:7d} {baked.stats['hemicubes']:9d} "
+            f"{baked.stats['iterations']:6d} "
+            f"{seconds:12.1f} {row['vertex'][0]:13.4f} {row['lightmap'][0]:11.4f} {row['vertex'][1]:9.1f} "
+            f"{row['lightmap'][1]:8.1f} {row['vertex'][1] / local_ms:7.2f}",
+            flush=True,
+        )
     if len(counts) >= 2:
         slope = np.polyfit(np.log(counts), np.log(errors), 1)[0]
         print(f"fitted rate (vertex): relMSE ~ P^{slope:.2f}")
@@ -99,6 +115,7 @@ def split(scene, truth: np.ndarray, settings: RenderSettings, hemicube: int) -> 
     interpolation (the patch constants drawn flat vs Gouraud vertex values vs light maps); what
     is left is meshing (falls with the patch count: the table above) and the local specular/
     emitter pixels."""
+
     def error(baked, mode: str) -> float:
         return relmse(truth, render(scene, settings.replace(indirect=mode), radiosity=baked).radiance).value
 
@@ -106,20 +123,29 @@ def split(scene, truth: np.ndarray, settings: RenderSettings, hemicube: int) -> 
     fine_settings = settings.replace(hemicube_resolution=2 * hemicube)
     fine = precompute(scene, fine_settings)
     count = coarse.patches.count
-    flat = replace(coarse, vertex=VertexRadiance(np.repeat(coarse.reflected, 3, axis=0),
-                                                 np.arange(3 * count, dtype=np.int64).reshape(count, 3)))
+    flat = replace(
+        coarse,
+        vertex=VertexRadiance(
+            np.repeat(coarse.reflected, 3, axis=0), np.arange(3 * count, dtype=np.int64).reshape(count, 3)
+        ),
+    )
     vertex, lightmap, constant = error(coarse, "vertex"), error(coarse, "lightmap"), error(flat, "vertex")
-    fine_vertex = relmse(truth, render(scene, fine_settings.replace(indirect="vertex"),
-                                       radiosity=fine).radiance).value
+    fine_vertex = relmse(
+        truth, render(scene, fine_settings.replace(indirect="vertex"), radiosity=fine).radiance
+    ).value
     image = render(scene, settings.replace(indirect="vertex"), radiosity=coarse)
     band = silhouette_band(image.shape_id, 1)
     inside = relmse(truth, image.radiance, exclude=band).value
-    print(f"pixel footprint: outside a 1-pixel band around shape edges ({band.mean():.0%} of pixels) "
-          f"relMSE {inside:.4f} (Mitsuba's pixels are area averages, the raster's centre samples)")
-    print(f"error split at {count} patches: vertex {vertex:.4f}; hemicube {2 * hemicube} instead of "
-          f"{hemicube}: {fine_vertex:.4f} (form-factor part {vertex - fine_vertex:+.4f}); patch constants "
-          f"drawn flat {constant:.4f} (interpolation gain {constant - vertex:+.4f}); light map "
-          f"{lightmap:.4f} ({lightmap - vertex:+.4f} vs vertex)")
+    print(
+        f"pixel footprint: outside a 1-pixel band around shape edges ({band.mean():.0%} of pixels) "
+        f"relMSE {inside:.4f} (Mitsuba's pixels are area averages, the raster's centre samples)"
+    )
+    print(
+        f"error split at {count} patches: vertex {vertex:.4f}; hemicube {2 * hemicube} instead of "
+        f"{hemicube}: {fine_vertex:.4f} (form-factor part {vertex - fine_vertex:+.4f}); patch constants "
+        f"drawn flat {constant:.4f} (interpolation gain {constant - vertex:+.4f}); light map "
+        f"{lightmap:.4f} ({lightmap - vertex:+.4f} vs vertex)"
+    )
 
 
 if __name__ == "__main__":

@@ -40,22 +40,33 @@ def scene_dict(mi, integrator: dict, res: int) -> dict:
         "type": "scene",
         "integrator": integrator,
         "sensor": {
-            "type": "perspective", "fov": 40.0,
-            "to_world": T().look_at(origin=[0.0, -4.0, 2.0], target=[0.0, 0.0, 0.5],
-                                    up=[0.0, 0.0, 1.0]),
-            "film": {"type": "hdrfilm", "width": res, "height": res, "pixel_format": "rgb",
-                     "rfilter": {"type": "box"}},
+            "type": "perspective",
+            "fov": 40.0,
+            "to_world": T().look_at(origin=[0.0, -4.0, 2.0], target=[0.0, 0.0, 0.5], up=[0.0, 0.0, 1.0]),
+            "film": {
+                "type": "hdrfilm",
+                "width": res,
+                "height": res,
+                "pixel_format": "rgb",
+                "rfilter": {"type": "box"},
+            },
             "sampler": {"type": "independent"},
         },
-        "sphere": {"type": "sphere", "center": [0.0, 0.0, 1.0], "radius": 1.0,
-                   "bsdf": {"type": "localillum_phong", "k_d": [0.5, 0.2, 0.1], "k_s": 0.3,
-                            "exponent": 40.0}},
-        "floor": {"type": "rectangle", "to_world": T().scale([4.0, 4.0, 1.0]),
-                  "bsdf": {"type": "twosided",
-                           "bsdf": {"type": "diffuse",
-                                    "reflectance": {"type": "rgb", "value": 0.6}}}},
-        "light": {"type": "point", "position": [2.0, -2.0, 4.0],
-                  "intensity": {"type": "rgb", "value": 30.0}},
+        "sphere": {
+            "type": "sphere",
+            "center": [0.0, 0.0, 1.0],
+            "radius": 1.0,
+            "bsdf": {"type": "localillum_phong", "k_d": [0.5, 0.2, 0.1], "k_s": 0.3, "exponent": 40.0},
+        },
+        "floor": {
+            "type": "rectangle",
+            "to_world": T().scale([4.0, 4.0, 1.0]),
+            "bsdf": {
+                "type": "twosided",
+                "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.6}},
+            },
+        },
+        "light": {"type": "point", "position": [2.0, -2.0, 4.0], "intensity": {"type": "rgb", "value": 30.0}},
         "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": 0.2}},
     }
 
@@ -83,19 +94,38 @@ def child(variant: str, res: int, spp_list: list[int], repeats: int) -> None:
                 image = mi.render(scene, spp=spp, seed=seed)
                 _ = image.numpy() if hasattr(image, "numpy") else None  # force evaluation
                 times.append(time.perf_counter() - start)
-            print(json.dumps({"kind": "render", "variant": variant, "integrator": name,
-                              "spp": spp, "first": first, "median": statistics.median(times)}),
-                  flush=True)
+            print(
+                json.dumps(
+                    {
+                        "kind": "render",
+                        "variant": variant,
+                        "integrator": name,
+                        "spp": spp,
+                        "first": first,
+                        "median": statistics.median(times),
+                    }
+                ),
+                flush=True,
+            )
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--variants", nargs="+", default=None,
-                        help="default: scalar_rgb plus the variant reference.variant selects")
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        default=None,
+        help="default: scalar_rgb plus the variant reference.variant selects",
+    )
     parser.add_argument("--res", type=int, default=64)
     parser.add_argument("--spp", type=int, nargs="+", default=[4, 16, 64])
-    parser.add_argument("--scalar-spp", type=int, nargs="+", default=[4, 16],
-                        help="spp for scalar variants (Python plugins are slow there)")
+    parser.add_argument(
+        "--scalar-spp",
+        type=int,
+        nargs="+",
+        default=[4, 16],
+        help="spp for scalar variants (Python plugins are slow there)",
+    )
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -115,14 +145,26 @@ def main(argv: list[str] | None = None) -> int:
         if best != "scalar_rgb":
             variants.append(best)
 
-    print(f"reference render timings, {args.res}x{args.res} px, median of {args.repeats} "
-          f"(first render incl. JIT compilation separately); {os.cpu_count()} CPU(s)")
-    print(f"{'variant':<13} {'integrator':<11} {'spp':>5} {'first s':>9} {'median s':>9} "
-          f"{'ms/spp':>8}")
+    print(
+        f"reference render timings, {args.res}x{args.res} px, median of {args.repeats} "
+        f"(first render incl. JIT compilation separately); {os.cpu_count()} CPU(s)"
+    )
+    print(f"{'variant':<13} {'integrator':<11} {'spp':>5} {'first s':>9} {'median s':>9} {'ms/spp':>8}")
     for variant in variants:
-        cmd = [sys.executable, __file__, "--child", variant, "--res", str(args.res),
-               "--repeats", str(args.repeats), "--spp", *map(str, args.spp),
-               "--scalar-spp", *map(str, args.scalar_spp)]
+        cmd = [
+            sys.executable,
+            __file__,
+            "--child",
+            variant,
+            "--res",
+            str(args.res),
+            "--repeats",
+            str(args.repeats),
+            "--spp",
+            *map(str, args.spp),
+            "--scalar-spp",
+            *map(str, args.scalar_spp),
+        ]
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for line in proc.stdout:
             # Mitsuba's warnings may share a line with our JSON (no newline).
@@ -133,8 +175,11 @@ def main(argv: list[str] | None = None) -> int:
             if row["kind"] == "import":
                 print(f"{variant:<13} {'(import)':<11} {'':>5} {row['seconds']:9.2f}")
                 continue
-            print(f"{variant:<13} {row['integrator']:<11} {row['spp']:5d} {row['first']:9.3f} "
-                  f"{row['median']:9.3f} {1000.0 * row['median'] / row['spp']:8.2f}", flush=True)
+            print(
+                f"{variant:<13} {row['integrator']:<11} {row['spp']:5d} {row['first']:9.3f} "
+                f"{row['median']:9.3f} {1000.0 * row['median'] / row['spp']:8.2f}",
+                flush=True,
+            )
         proc.wait()
         if proc.returncode != 0:
             tail = " | ".join(proc.stderr.read().strip().splitlines()[-3:])

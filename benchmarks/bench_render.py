@@ -32,14 +32,23 @@ except ImportError:  # GL (PyOpenGL + Mesa) is optional: ours alone is still mea
 
 
 def scene(width: int, height: int):
-    return parse_scene({
-        "camera": {"origin": [0.0, 0.0, 3.2], "target": [0.0, 0.0, 0.0], "fov": 40,
-                   "width": width, "height": height},
-        "materials": {"m": {"k_d": 0.5, "k_s": 0.3, "shininess": 20}},
-        "shapes": [{"type": "sphere", "material": "m"}],
-        "lights": [{"type": "point", "position": [3, 3, 3], "intensity": 20},
-                   {"type": "ambient", "intensity": 0.1}],
-    })
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, 0.0, 3.2],
+                "target": [0.0, 0.0, 0.0],
+                "fov": 40,
+                "width": width,
+                "height": height,
+            },
+            "materials": {"m": {"k_d": 0.5, "k_s": 0.3, "shininess": 20}},
+            "shapes": [{"type": "sphere", "material": "m"}],
+            "lights": [
+                {"type": "point", "position": [3, 3, 3], "intensity": 20},
+                {"type": "ambient", "intensity": 0.1},
+            ],
+        }
+    )
 
 
 CASES = [("512x512, ~2k triangles", 512, 512, 46), ("1920x1080, ~100k triangles", 1920, 1080, 316)]
@@ -49,15 +58,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    print(f"{'case':28s} {'shading':8s} {'spp':>3s} {'triangles':>9s} {'median ms':>10s} {'min ms':>8s} "
-          f"{'GL ms':>7s} {'ours/GL':>7s} {'peak MiB':>9s}  stages (ms, median run)")
+    print(
+        f"{'case':28s} {'shading':8s} {'spp':>3s} {'triangles':>9s} {'median ms':>10s} {'min ms':>8s} "
+        f"{'GL ms':>7s} {'ours/GL':>7s} {'peak MiB':>9s}  stages (ms, median run)"
+    )
     for label, width, height, level in CASES:
         sc = scene(width, height)
         variants = [("flat", 1), ("gouraud", 1), ("phong", 1)] + ([("phong", 4)] if width < 1000 else [])
         for shading, spp in variants:
             # flat_at = "last": GL's provoking vertex, so both draw the same flat frame.
-            settings = RenderSettings(shading=shading, tessellation=level, flat_at="last",
-                                      samples_per_pixel=spp)
+            settings = RenderSettings(
+                shading=shading, tessellation=level, flat_at="last", samples_per_pixel=spp
+            )
             world = build_world(sc, settings)  # the scene database is built once, as in a renderer
             render(sc, settings, world=world)  # warm-up
             runs = []
@@ -78,8 +90,11 @@ def main() -> None:
                 gl = opengl.render_opengl(sc, settings, world=world, repeats=args.repeats, warmup=1)
                 gl_ms = 1e3 * (statistics.median(gl.timings["draw_runs"]) + gl.timings["readback"])
                 gl_text, ratio = f"{gl_ms:7.1f}", f"{ours / gl_ms:7.1f}"
-            print(f"{label:28s} {shading:8s} {spp:3d} {world.triangle_count:9d} {ours:10.1f} "
-                  f"{times[0] * 1e3:8.1f} {gl_text} {ratio} {peak:9.0f}  {stages}", flush=True)
+            print(
+                f"{label:28s} {shading:8s} {spp:3d} {world.triangle_count:9d} {ours:10.1f} "
+                f"{times[0] * 1e3:8.1f} {gl_text} {ratio} {peak:9.0f}  {stages}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -17,16 +17,30 @@ from localillum import RenderSettings, parse_scene, render
 
 def scene(width: int, height: int):
     """lights_point's geometry (a sphere on a floor) with one point light, at any size."""
-    return parse_scene({
-        "camera": {"origin": [0.0, 3.0, 5.5], "target": [0.0, 0.3, 0.0], "fov": 50.0,
-                   "width": width, "height": height},
-        "materials": {"floor": {"k_d": 0.8, "normalization": "physical"},
-                      "sphere": {"k_d": 0.5, "k_s": 0.3, "shininess": 30.0, "normalization": "physical"}},
-        "shapes": [{"type": "rectangle", "material": "floor",
-                    "transform": [{"scale": [4.0, 4.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
-                   {"type": "sphere", "material": "sphere", "center": [0.0, 0.75, 0.0], "radius": 0.75}],
-        "lights": [{"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 6.0}],
-    })
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, 3.0, 5.5],
+                "target": [0.0, 0.3, 0.0],
+                "fov": 50.0,
+                "width": width,
+                "height": height,
+            },
+            "materials": {
+                "floor": {"k_d": 0.8, "normalization": "physical"},
+                "sphere": {"k_d": 0.5, "k_s": 0.3, "shininess": 30.0, "normalization": "physical"},
+            },
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "floor",
+                    "transform": [{"scale": [4.0, 4.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                },
+                {"type": "sphere", "material": "sphere", "center": [0.0, 0.75, 0.0], "radius": 0.75},
+            ],
+            "lights": [{"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 6.0}],
+        }
+    )
 
 
 def best_time(scene_, settings: RenderSettings, repeat: int) -> tuple[float, int, dict]:
@@ -55,17 +69,23 @@ def main() -> None:
     t0, triangles, _ = best_time(s, base, args.repeat)
     print(f"{args.width}x{args.height}, {triangles} triangles, one point light, Phong shading")
     print(f"  shadows none: {t0:.3f} s")
-    configs = [(f"map {r}^2 + {args.pcf}x{args.pcf} PCF",
-                base.replace(shadows="map", shadow_map_resolution=r, shadow_pcf=args.pcf))
-               for r in args.resolutions]
+    configs = [
+        (
+            f"map {r}^2 + {args.pcf}x{args.pcf} PCF",
+            base.replace(shadows="map", shadow_map_resolution=r, shadow_pcf=args.pcf),
+        )
+        for r in args.resolutions
+    ]
     if args.vertex:
         configs.append(("vertex visibility", base.replace(shadows="vertex")))
     for label, settings in configs:
         t, _, timings = best_time(s, settings, args.repeat)
         extra = timings.get("shadows", 0.0) + timings.get("shading", 0.0)
-        print(f"  shadows {label}: {t:.3f} s, {t / t0:.2f}x the unshadowed frame "
-              f"(shadow maps {timings.get('shadows', 0.0):.3f} s, shading incl. lookups "
-              f"{timings.get('shading', 0.0):.3f} s; sum {extra:.3f} s)")
+        print(
+            f"  shadows {label}: {t:.3f} s, {t / t0:.2f}x the unshadowed frame "
+            f"(shadow maps {timings.get('shadows', 0.0):.3f} s, shading incl. lookups "
+            f"{timings.get('shading', 0.0):.3f} s; sum {extra:.3f} s)"
+        )
 
 
 if __name__ == "__main__":

@@ -50,13 +50,21 @@ def main(argv: list[str] | None = None) -> int:
             start = time.perf_counter()
             trust = st.trustworthy_spp(scene, integrator, config=replace(config, max_spp=top), name=name)
             trust_seconds = time.perf_counter() - start
-            rungs = ", ".join(f"{r.spp}: RSE q{config.quantile:g} {r.quantile_rse:.4f} fireflies "
-                              f"{r.firefly_fraction:.4f}" for r in trust.rungs)
-            print(f"  trustworthy spp at target {config.target:g}: "
-                  f"{trust.spp if trust.reached else f'not reached by {top}'} ({trust_seconds:.1f} s)\n"
-                  f"  rungs: {rungs}\n")
-            results[f"noise_{name}"] = {"ladder": ladder.to_dict(), "trust": trust.to_dict(),
-                                        "ladder_seconds": ladder_seconds, "trust_seconds": trust_seconds}
+            rungs = ", ".join(
+                f"{r.spp}: RSE q{config.quantile:g} {r.quantile_rse:.4f} fireflies {r.firefly_fraction:.4f}"
+                for r in trust.rungs
+            )
+            print(
+                f"  trustworthy spp at target {config.target:g}: "
+                f"{trust.spp if trust.reached else f'not reached by {top}'} ({trust_seconds:.1f} s)\n"
+                f"  rungs: {rungs}\n"
+            )
+            results[f"noise_{name}"] = {
+                "ladder": ladder.to_dict(),
+                "trust": trust.to_dict(),
+                "ladder_seconds": ladder_seconds,
+                "trust_seconds": trust_seconds,
+            }
     if args.json:
         from comparison.results import write_json
 

@@ -51,8 +51,9 @@ def raster_ladder(scene: Scene, truth: np.ndarray) -> list[tuple[str, float, flo
     rows = []
     for tessellation in TESSELLATIONS:
         for spp in RASTER_SPP:
-            settings = RenderSettings(shading="phong", tessellation=tessellation, normals="analytic",
-                                      samples_per_pixel=spp)
+            settings = RenderSettings(
+                shading="phong", tessellation=tessellation, normals="analytic", samples_per_pixel=spp
+            )
             best = np.inf
             for _ in range(2):
                 start = time.perf_counter()
@@ -98,16 +99,19 @@ def main() -> None:
     print(f"{'scene':20s} {'target':>7s} {'Mitsuba':>24s} {'raster':>28s} {'Mitsuba/raster':>14s}")
     for name in SCENES:
         scene = load_scene(scene_path(name))
-        reference = render_reference(scene, INTEGRATOR, spp=args.reference_spp, seed=0, cache_dir=cache,
-                                     progress=False)
+        reference = render_reference(
+            scene, INTEGRATOR, spp=args.reference_spp, seed=0, cache_dir=cache, progress=False
+        )
         truth = reference.radiance
         floor = relative_noise(reference) ** 2
         raster = raster_ladder(scene, truth)
         mitsuba = mitsuba_ladder(scene, truth, args.max_spp)
         best_raster = min(error for _, _, error in raster)
-        print(f"# {name}: {scene.camera.width}x{scene.camera.height}, reference {reference.spp} spp "
-              f"(noise floor relMSE {floor:.1e}); lowest raster relMSE {best_raster:.1e}; Mitsuba "
-              + ", ".join(f"{label}: {error:.1e} in {seconds:.2f} s" for label, seconds, error in mitsuba))
+        print(
+            f"# {name}: {scene.camera.width}x{scene.camera.height}, reference {reference.spp} spp "
+            f"(noise floor relMSE {floor:.1e}); lowest raster relMSE {best_raster:.1e}; Mitsuba "
+            + ", ".join(f"{label}: {error:.1e} in {seconds:.2f} s" for label, seconds, error in mitsuba)
+        )
         for target in TARGETS:
             m = time_to(mitsuba, target, ordered=True)
             r = time_to(raster, target, ordered=False)

@@ -11,6 +11,7 @@ Stage progress is reported through the ``stage``/``lap`` callbacks.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -18,23 +19,39 @@ from typing import Any
 import numpy as np
 import scipy.ndimage
 
+from comparison.metrics import relmse
+from localillum.radiometry import REC709_LUMINANCE
 from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
-from comparison.metrics import relmse
-
 from .convergence import ReferenceNoise, noise_level, reference_noise, smallest_error
-from .gap import (SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES, AmbientFit, ChainImage, GapDecomposition, decompose,
-                  fit_ambient, raster_shadowed_image)
+from .gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
+from .gap import (
+    AmbientFit,
+    ChainImage,
+    GapDecomposition,
+    decompose,
+    fit_ambient,
+    raster_shadowed_image,
+)
 from .radiosity_gap import RadiosityComparison, compare_radiosity
 from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
 from .results import read_json, to_jsonable, write_json
 from .scene_variants import physical_scene, with_ambient
 from .study import study_of
-from .sweep import (SweepPoint, SweepResult, metric_result, radiosity_grid, rasterizer_grid, shadowed_grid,
-                    summarise, sweep_settings, time_and_measure, with_secondary_metrics)
+from .sweep import (
+    SweepPoint,
+    SweepResult,
+    metric_result,
+    radiosity_grid,
+    rasterizer_grid,
+    shadowed_grid,
+    summarise,
+    time_and_measure,
+    with_secondary_metrics,
+)
 
 __all__ = [
     "CHAIN_METRICS",
@@ -70,8 +87,9 @@ def display_exposure(radiance: np.ndarray, percentile: float = 99.0, target: flo
     return round(4.0 * math.log2(target / level)) / 4.0
 
 
-def _metrics_row(image_name: str, truth: np.ndarray, image: np.ndarray,
-                 exclude: np.ndarray | None = None) -> tuple[ChainMetrics, dict[str, np.ndarray]]:
+def _metrics_row(
+    image_name: str, truth: np.ndarray, image: np.ndarray, exclude: np.ndarray | None = None
+) -> tuple[ChainMetrics, dict[str, np.ndarray]]:
     """(metrics, {metric: (H, W) float64 error map}) of ``image`` against ``truth``."""
     values: dict[str, float | None] = {}
     undefined: dict[str, str] = {}
@@ -93,11 +111,25 @@ def _image_record(name: str, label: str, ref: Any | None, seconds: float | None)
     png = f"img_{name}.png"
     if ref is None:
         return ChainImageRecord(name, label, png, seconds)
-    mapping = () if ref.mapping is None else tuple(
-        (entry.item, entry.status, entry.note) for entry in ref.mapping.entries)
-    return ChainImageRecord(name, label, png, ref.seconds, integrator=ref.integrator, spp=ref.spp,
-                            seed=ref.seed, variant=ref.variant, mitsuba_version=ref.mitsuba_version,
-                            cache_hit=ref.cache_hit, scene_hash=ref.scene_hash, mapping=mapping)
+    mapping = (
+        ()
+        if ref.mapping is None
+        else tuple((entry.item, entry.status, entry.note) for entry in ref.mapping.entries)
+    )
+    return ChainImageRecord(
+        name,
+        label,
+        png,
+        ref.seconds,
+        integrator=ref.integrator,
+        spp=ref.spp,
+        seed=ref.seed,
+        variant=ref.variant,
+        mitsuba_version=ref.mitsuba_version,
+        cache_hit=ref.cache_hit,
+        scene_hash=ref.scene_hash,
+        mapping=mapping,
+    )
 
 
 def emitter_mask(image: Any, scene: Any) -> np.ndarray | None:
@@ -141,8 +173,14 @@ def sweep_items(scene: Any, config: ReportConfig) -> list[SweepItem]:
     return items
 
 
-def measure_sweep_item(scene: Any, config: ReportConfig, references: Any, item: SweepItem, gi: np.ndarray,
-                       exclude: np.ndarray | None) -> tuple[SweepPoint, np.ndarray]:
+def measure_sweep_item(
+    scene: Any,
+    config: ReportConfig,
+    references: Any,
+    item: SweepItem,
+    gi: np.ndarray,
+    exclude: np.ndarray | None,
+) -> tuple[SweepPoint, np.ndarray]:
     """Time one sweep configuration and measure its relMSE against ``gi`` ((H, W, 3) float64, the
     converged GI reference; ``exclude``: (H, W) bool pixels left out). Returns the point (no
     secondary metrics yet) and its last (H, W, 3) image. A radiosity configuration (``indirect`` not
@@ -152,9 +190,15 @@ def measure_sweep_item(scene: Any, config: ReportConfig, references: Any, item: 
     if item.params.get("indirect", "none") != "none":
         settings = config.chosen_for(scene).replace(**item.params)
         baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
-        point, image = time_and_measure(item.renderer, item.label, dict(item.params),
-                                        lambda: render(scene, settings, radiosity=baked).radiance, gi, config,
-                                        exclude)
+        point, image = time_and_measure(
+            item.renderer,
+            item.label,
+            dict(item.params),
+            lambda: render(scene, settings, radiosity=baked).radiance,
+            gi,
+            config,
+            exclude,
+        )
         return replace(point, precompute_seconds=float(baked.stats["seconds"]["total"])), image
     if item.renderer == "rasterizer":
         settings = config.chosen_for(scene).replace(**item.params)
@@ -173,12 +217,24 @@ def sweep_cache_points(sweep_cache: Path | None) -> list[SweepPoint] | None:
     return None
 
 
-def finish_sweep(scene: Any, config: ReportConfig, measured: Sequence[tuple[SweepPoint, np.ndarray]],
-                 gi: np.ndarray, sweep_cache: Path | None, exclude: np.ndarray | None) -> list[SweepPoint]:
+def finish_sweep(
+    scene: Any,
+    config: ReportConfig,
+    measured: Sequence[tuple[SweepPoint, np.ndarray]],
+    gi: np.ndarray,
+    sweep_cache: Path | None,
+    exclude: np.ndarray | None,
+) -> list[SweepPoint]:
     """Add the secondary metrics to the measured points (in :func:`sweep_items` order) and keep
     them in ``sweep_cache`` (so a re-run does not re-time)."""
-    points = with_secondary_metrics([m[0] for m in measured], [m[1] for m in measured], gi, config.metrics,
-                                    config.budget_for(scene), exclude)
+    points = with_secondary_metrics(
+        [m[0] for m in measured],
+        [m[1] for m in measured],
+        gi,
+        config.metrics,
+        config.budget_for(scene),
+        exclude,
+    )
     if sweep_cache is not None:
         write_json(sweep_cache, {"points": [p.to_dict() for p in points]})
     return points
@@ -198,17 +254,27 @@ def timing_machines_note(points: Sequence[SweepPoint]) -> str | None:
     hosts = sorted({p.timing.host for p in points if p.timing is not None and p.timing.host})
     if len(hosts) < 2:
         return None
-    return (f"The sweep's times were measured on {len(hosts)} machines ({', '.join(hosts)}; each point's "
-            "machine is in results.json): the speed chart mixes them, compare times of one machine only.")
+    return (
+        f"The sweep's times were measured on {len(hosts)} machines ({', '.join(hosts)}; each point's "
+        "machine is in results.json): the speed chart mixes them, compare times of one machine only."
+    )
 
 
-def _sweep_points(scene: Any, config: ReportConfig, references: Any, gi: np.ndarray, sweep_cache: Path | None,
-                  exclude: np.ndarray | None = None) -> list[SweepPoint]:
+def _sweep_points(
+    scene: Any,
+    config: ReportConfig,
+    references: Any,
+    gi: np.ndarray,
+    sweep_cache: Path | None,
+    exclude: np.ndarray | None = None,
+) -> list[SweepPoint]:
     cached = sweep_cache_points(sweep_cache)
     if cached is not None:
         return cached
-    measured = [measure_sweep_item(scene, config, references, item, gi, exclude)
-                for item in sweep_items(scene, config)]
+    measured = [
+        measure_sweep_item(scene, config, references, item, gi, exclude)
+        for item in sweep_items(scene, config)
+    ]
     return finish_sweep(scene, config, measured, gi, sweep_cache, exclude)
 
 
@@ -250,19 +316,23 @@ class SceneAnalysis:
         """The index row's numbers of this scene."""
         sweep = self.sweep
         pick = None if sweep.pick is None else sweep.points[sweep.pick]
-        return Headline(total_relmse=self.gap.total_relmse,
-                        fractions={s.key: s.fraction for s in self.gap.steps},
-                        ambient_recovered=self.ambient.recovered, best_ambient=self.ambient.best_ambient,
-                        budget=sweep.budget, pick=None if pick is None else pick.label,
-                        pick_renderer=None if pick is None else pick.renderer,
-                        pick_seconds=None if pick is None else pick.seconds,
-                        # only a crossing of the speed curves is a crossover (issue 12, item 5)
-                        crossover_relmse=sweep.crossover.error if sweep.crossover.kind in ("speed", "always")
-                        else None,
-                        rasterizer_floor_relmse=sweep.crossover.rasterizer_floor)
+        return Headline(
+            total_relmse=self.gap.total_relmse,
+            fractions={s.key: s.fraction for s in self.gap.steps},
+            ambient_recovered=self.ambient.recovered,
+            best_ambient=self.ambient.best_ambient,
+            budget=sweep.budget,
+            pick=None if pick is None else pick.label,
+            pick_renderer=None if pick is None else pick.renderer,
+            pick_seconds=None if pick is None else pick.seconds,
+            # only a crossing of the speed curves is a crossover (issue 12, item 5)
+            crossover_relmse=sweep.crossover.error if sweep.crossover.kind in ("speed", "always") else None,
+            rasterizer_floor_relmse=sweep.crossover.rasterizer_floor,
+        )
 
-    def findings(self, config: ReportConfig, artefacts: Mapping[str, Any] | None,
-                 figures: Mapping[str, FigureFiles]) -> SceneFindings:
+    def findings(
+        self, config: ReportConfig, artefacts: Mapping[str, Any] | None, figures: Mapping[str, FigureFiles]
+    ) -> SceneFindings:
         """The typed results of this scene, with the artefact measures' JSON and the chart files."""
         scene = self.scene
         shadowed = None if self.ambient_shadowed is None else to_jsonable(self.ambient_shadowed.to_dict())
@@ -270,19 +340,36 @@ class SceneAnalysis:
         if self.radiosity is not None:
             gap["radiosity"] = self.radiosity.to_dict()
         return SceneFindings(
-            scene_name=scene.name, size=(scene.camera.width, scene.camera.height),
-            scene_hash=scene.content_hash(), triangles=dict(self.triangles),
+            scene_name=scene.name,
+            size=(scene.camera.width, scene.camera.height),
+            scene_hash=scene.content_hash(),
+            triangles=dict(self.triangles),
             excluded_pixels=0 if self.exclude is None else int(self.exclude.sum()),
-            exposure=self.exposure, tonemap=config.tonemap, images=self.images, metrics=self.metrics,
-            gap=to_jsonable(gap), ambient=to_jsonable(self.ambient.to_dict()),
-            ambient_shadowed=shadowed, sweep=to_jsonable(self.sweep.to_dict()), headline=self.headline(),
-            artefacts=None if artefacts is None else to_jsonable(artefacts), figures=dict(figures),
-            notes=self.notes, settings=to_jsonable(self.settings),
-            reference_noise=None if self.noise is None else to_jsonable(self.noise.to_dict()))
+            exposure=self.exposure,
+            tonemap=config.tonemap,
+            images=self.images,
+            metrics=self.metrics,
+            gap=to_jsonable(gap),
+            ambient=to_jsonable(self.ambient.to_dict()),
+            ambient_shadowed=shadowed,
+            sweep=to_jsonable(self.sweep.to_dict()),
+            headline=self.headline(),
+            artefacts=None if artefacts is None else to_jsonable(artefacts),
+            figures=dict(figures),
+            notes=self.notes,
+            settings=to_jsonable(self.settings),
+            reference_noise=None if self.noise is None else to_jsonable(self.noise.to_dict()),
+        )
 
 
-def _radiosity_comparison(scene: Any, config: ReportConfig, references: Any, gap: GapDecomposition,
-                          arrays: Mapping[str, np.ndarray], exclude: np.ndarray | None) -> RadiosityComparison | None:
+def _radiosity_comparison(
+    scene: Any,
+    config: ReportConfig,
+    references: Any,
+    gap: GapDecomposition,
+    arrays: Mapping[str, np.ndarray],
+    exclude: np.ndarray | None,
+) -> RadiosityComparison | None:
     """The judged configuration with radiosity (``config.radiosity_for``) against GI beside the
     chain, for scenes whose study asks for it; its precomputation comes from the reference cache."""
     if not study_of(scene).radiosity:
@@ -290,24 +377,47 @@ def _radiosity_comparison(scene: Any, config: ReportConfig, references: Any, gap
     settings = config.radiosity_for(scene)
     baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
     image = render(scene, settings, radiosity=baked)
-    fields = ("indirect", "radiosity_patches", "hemicube_resolution", "radiosity_solver", "radiosity_tolerance")
-    label = (f"I0 + radiosity ({settings.indirect}, {baked.patches.count} patches, hemicube "
-             f"{settings.hemicube_resolution})")
-    return compare_radiosity(gap, arrays["empirical"], arrays["gi"], image.radiance, label=label,
-                             settings={k: getattr(settings, k) for k in fields},
-                             precompute_seconds=float(baked.stats["seconds"]["total"]),
-                             frame_seconds=sum(image.timings.values()), exclude=exclude)
+    fields = (
+        "indirect",
+        "radiosity_patches",
+        "hemicube_resolution",
+        "radiosity_solver",
+        "radiosity_tolerance",
+    )
+    label = (
+        f"I0 + radiosity ({settings.indirect}, {baked.patches.count} patches, hemicube "
+        f"{settings.hemicube_resolution})"
+    )
+    return compare_radiosity(
+        gap,
+        arrays["empirical"],
+        arrays["gi"],
+        image.radiance,
+        label=label,
+        settings={k: getattr(settings, k) for k in fields},
+        precompute_seconds=float(baked.stats["seconds"]["total"]),
+        frame_seconds=sum(image.timings.values()),
+        exclude=exclude,
+    )
 
 
 #: The error maps of the heat-map figure: (metric, title, colour scale).
-HEATMAPS = (("relmse", "relMSE map (empirical vs GI)", "log"),
-            ("flip_hdr", "HDR-FLIP (empirical vs GI)", "unit"),
-            ("delta_e2000", "CIEDE2000 (empirical vs GI)", "linear"))
+HEATMAPS = (
+    ("relmse", "relMSE map (empirical vs GI)", "log"),
+    ("flip_hdr", "HDR-FLIP (empirical vs GI)", "unit"),
+    ("delta_e2000", "CIEDE2000 (empirical vs GI)", "linear"),
+)
 
 
-def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Callable[[str], None],
-                  lap: Callable[[str], None], sweep_cache: Path | None = None,
-                  original: Any = None) -> SceneAnalysis:
+def analyse_scene(
+    scene: Any,
+    config: ReportConfig,
+    references: Any,
+    stage: Callable[[str], None],
+    lap: Callable[[str], None],
+    sweep_cache: Path | None = None,
+    original: Any = None,
+) -> SceneAnalysis:
     """Run the analyses of one scene (``scene``: resized; ``original``: as in its file, for row
     numbers at the native resolution); see the module docstring."""
     original = original if original is not None else scene
@@ -315,8 +425,11 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     # -- references (cached) ---------------------------------------------------------------
     stage("references")
     refs = {}
-    for integrator, spp in (("unshadowed", config.unshadowed_spp), ("direct", config.direct_spp),
-                            ("gi", config.gi_spp)):
+    for integrator, spp in (
+        ("unshadowed", config.unshadowed_spp),
+        ("direct", config.direct_spp),
+        ("gi", config.gi_spp),
+    ):
         refs[integrator] = references.converged(scene, integrator, spp, config.seed)
     gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
     lap("references")
@@ -333,17 +446,21 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
         if name == "fine_phong":
             exclude = emitter_mask(image, scene)
     if exclude is not None:
-        notes.append(f"{int(exclude.sum())} pixels showing an area light (and their 1 px border) are left "
-                     "out of every error measure: both sides draw the emitter, but its edge pixels (area average vs "
-                     "centre sample) at L_e would dominate relMSE.")
+        notes.append(
+            f"{int(exclude.sum())} pixels showing an area light (and their 1 px border) are left "
+            "out of every error measure: both sides draw the emitter, but its edge pixels (area average vs "
+            "centre sample) at L_e would dominate relMSE."
+        )
     physical, physical_notes = physical_scene(scene)
     notes += physical_notes
     image = render(physical, config.fine)
     empirical["physical"], seconds["physical"] = image.radiance, sum(image.timings.values())
     # I2s: I2 with the raster's shadow maps; it splits the chain's shadow step (comparison.gap).
     resolution, pcf = config.gap_shadows
-    image = render(physical, config.fine.replace(shadows="map", shadow_map_resolution=int(resolution),
-                                                 shadow_pcf=int(pcf)))
+    image = render(
+        physical,
+        config.fine.replace(shadows="map", shadow_map_resolution=int(resolution), shadow_pcf=int(pcf)),
+    )
     physical_shadowed, seconds["raster_shadowed"] = image.radiance, sum(image.timings.values())
     base = render(with_ambient(physical, None), config.fine).radiance.astype(np.float64)
     basis = render(with_ambient(physical, 1.0), config.fine).radiance.astype(np.float64) - base
@@ -354,8 +471,10 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
     history = [(config.gi_spp, noise_level(gi, refs["gi"].variance_of_mean, exclude))]
     spp = config.gi_spp
-    while history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0) \
-            and spp * 4 <= config.max_gi_spp:
+    while (
+        history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0)
+        and spp * 4 <= config.max_gi_spp
+    ):
         spp *= 4
         refs["gi"] = references.converged(scene, "gi", spp, config.seed)
         gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
@@ -365,29 +484,53 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
 
     # -- gap ------------------------------------------------------------------------------
     stage("gap")
-    arrays = {**empirical, "unshadowed": refs["unshadowed"].radiance, "direct": refs["direct"].radiance,
-              "gi": refs["gi"].radiance}
+    arrays = {
+        **empirical,
+        "unshadowed": refs["unshadowed"].radiance,
+        "direct": refs["direct"].radiance,
+        "gi": refs["gi"].radiance,
+    }
     arrays = {k: np.asarray(v, np.float64) for k, v in arrays.items()}
-    arrays["raster_shadowed"] = raster_shadowed_image(arrays["unshadowed"], arrays["physical"],
-                                                      physical_shadowed)
+    arrays["raster_shadowed"] = raster_shadowed_image(
+        arrays["unshadowed"], arrays["physical"], physical_shadowed
+    )
     variances = {k: refs[k].variance_of_mean for k in ("unshadowed", "direct", "gi")}
     variances["raster_shadowed"] = refs["unshadowed"].variance_of_mean  # I2, I2s are deterministic
-    chain = [ChainImage(name, label, arrays[name],
-                        None if variances.get(name) is None else np.asarray(variances[name], np.float64))
-             for name, label in CHAIN_NAMES]
+    chain = [
+        ChainImage(
+            name,
+            label,
+            arrays[name],
+            None if variances.get(name) is None else np.asarray(variances[name], np.float64),
+        )
+        for name, label in CHAIN_NAMES
+    ]
     gap = decompose(chain, tolerance=config.gap_tolerance, exclude=exclude)
     if not gap.adds_up:
-        notes.append(f"gap decomposition closure above tolerance {config.gap_tolerance}: "
-                     f"relMSE {gap.closure_relmse:.3g}, mean {gap.closure_mean_signed:.3g}")
-    ambient = fit_ambient(image_true=gi, base=base, basis=basis, scene_ambient=scene.ambient,
-                          base_name="I2 (local model, physical BRDF) without ambient", exclude=exclude)
+        notes.append(
+            f"gap decomposition closure above tolerance {config.gap_tolerance}: "
+            f"relMSE {gap.closure_relmse:.3g}, mean {gap.closure_mean_signed:.3g}"
+        )
+    ambient = fit_ambient(
+        image_true=gi,
+        base=base,
+        basis=basis,
+        scene_ambient=scene.ambient,
+        base_name="I2 (local model, physical BRDF) without ambient",
+        exclude=exclude,
+    )
     ambient_shadowed = None
     if not np.any(scene.ambient > 0):
         # With no ambient light in the scene the direct reference is "shadows, no ambient": the
         # best ambient on top of it is what a shadowing rasterizer + ambient could reach.
-        ambient_shadowed = fit_ambient(image_true=gi, base=arrays["direct"], basis=basis, scene_ambient=scene.ambient,
-                                       base_name="I4 (direct reference, with shadows), no ambient",
-                                       exclude=exclude)
+        ambient_shadowed = fit_ambient(
+            image_true=gi,
+            base=arrays["direct"],
+            basis=basis,
+            scene_ambient=scene.ambient,
+            base_name="I4 (direct reference, with shadows), no ambient",
+            exclude=exclude,
+        )
     radiosity = _radiosity_comparison(scene, config, references, gap, arrays, exclude)
     metrics, error_maps = [], {}
     for name, _ in CHAIN_NAMES:
@@ -406,20 +549,45 @@ def analyse_scene(scene: Any, config: ReportConfig, references: Any, stage: Call
     sweep = summarise(points, config.budget_for(scene), noise_floor)
     lap("sweep")
     raster = [p.relmse for p in points if p.renderer == "rasterizer"]
-    noise = reference_noise(spp, history[-1][1], smallest_error([*candidates, *raster]),
-                            config.noise_target_fraction, history)
+    noise = reference_noise(
+        spp, history[-1][1], smallest_error([*candidates, *raster]), config.noise_target_fraction, history
+    )
     if not noise.converged:
-        notes.append("Reference not converged: " + noise.statement() + " Errors near the noise level and the "
-                     "shares marked noise are not resolved.")
+        notes.append(
+            "Reference not converged: " + noise.statement() + " Errors near the noise level and the "
+            "shares marked noise are not resolved."
+        )
 
     empirical_metrics = metrics[0]
     for key, title, _ in HEATMAPS:
         if key not in error_maps["empirical"]:
             notes.append(f"{title} undefined: {empirical_metrics.undefined[key]}")
-    images = tuple(_image_record(name, label, refs.get(name), seconds.get(name)) for name, label in CHAIN_NAMES)
+    images = tuple(
+        _image_record(name, label, refs.get(name), seconds.get(name)) for name, label in CHAIN_NAMES
+    )
     return SceneAnalysis(
-        scene=scene, original=original, chosen=chosen, refs=refs, arrays=arrays,
-        best_ambient=base + ambient.best_ambient * basis, exclude=exclude, exposure=display_exposure(gi),
-        images=images, triangles=triangles, metrics=tuple(metrics), error_maps=error_maps, gap=gap,
-        ambient=ambient, ambient_shadowed=ambient_shadowed, sweep=sweep, notes=tuple(notes), noise=noise,
-        radiosity=radiosity, settings={"chosen": chosen.to_dict(), "fine": config.fine.to_dict(), "study": asdict(study_of(scene))})
+        scene=scene,
+        original=original,
+        chosen=chosen,
+        refs=refs,
+        arrays=arrays,
+        best_ambient=base + ambient.best_ambient * basis,
+        exclude=exclude,
+        exposure=display_exposure(gi),
+        images=images,
+        triangles=triangles,
+        metrics=tuple(metrics),
+        error_maps=error_maps,
+        gap=gap,
+        ambient=ambient,
+        ambient_shadowed=ambient_shadowed,
+        sweep=sweep,
+        notes=tuple(notes),
+        noise=noise,
+        radiosity=radiosity,
+        settings={
+            "chosen": chosen.to_dict(),
+            "fine": config.fine.to_dict(),
+            "study": asdict(study_of(scene)),
+        },
+    )

@@ -118,8 +118,14 @@ def dog_kernel(sigma: float, radius: int | None = None) -> np.ndarray:
     return w / w.sum()
 
 
-def mach_band_overshoot(profile: np.ndarray, *, sigma_center: float = 1.0, sigma_surround: float = 3.0,
-                        reference: np.ndarray | None = None, valid: np.ndarray | None = None) -> MachBands:
+def mach_band_overshoot(
+    profile: np.ndarray,
+    *,
+    sigma_center: float = 1.0,
+    sigma_surround: float = 3.0,
+    reference: np.ndarray | None = None,
+    valid: np.ndarray | None = None,
+) -> MachBands:
     """Mach-band strength: the lateral-inhibition response along a scan line.
 
     Model (difference of Gaussians, centre minus surround: the lateral-inhibition account of Mach bands):
@@ -152,7 +158,9 @@ def mach_band_overshoot(profile: np.ndarray, *, sigma_center: float = 1.0, sigma
     """
     I = np.asarray(profile, dtype=np.float64)
     if I.ndim == 0 or I.shape[-1] < 2:
-        raise ValueError(f"mach_band_overshoot: expected a profile of at least 2 samples, got shape {I.shape}")
+        raise ValueError(
+            f"mach_band_overshoot: expected a profile of at least 2 samples, got shape {I.shape}"
+        )
     if reference is not None:
         ref = np.asarray(reference, dtype=np.float64)
         if ref.shape != I.shape:
@@ -161,8 +169,10 @@ def mach_band_overshoot(profile: np.ndarray, *, sigma_center: float = 1.0, sigma
     if not np.all(np.isfinite(I)):
         raise ValueError("mach_band_overshoot: the profile has NaN or Inf values")
     if not (0 < sigma_center < sigma_surround):
-        raise ValueError("mach_band_overshoot: expected 0 < sigma_center < sigma_surround, got "
-                         f"{sigma_center!r}, {sigma_surround!r}")
+        raise ValueError(
+            "mach_band_overshoot: expected 0 < sigma_center < sigma_surround, got "
+            f"{sigma_center!r}, {sigma_surround!r}"
+        )
     g_c = dog_kernel(sigma_center)
     g_s = dog_kernel(sigma_surround)
     pad = g_s.size // 2
@@ -172,10 +182,16 @@ def mach_band_overshoot(profile: np.ndarray, *, sigma_center: float = 1.0, sigma
     padded = np.concatenate([left, I, right], axis=-1)
     centre_radius = g_c.size // 2
     kernel = np.zeros_like(g_s)
-    kernel[pad - centre_radius:pad + centre_radius + 1] += g_c
+    kernel[pad - centre_radius : pad + centre_radius + 1] += g_c
     kernel -= g_s
-    response = scipy.ndimage.correlate1d(padded, kernel, axis=-1, mode="nearest")[..., pad:pad + I.shape[-1]]
-    mask = np.ones(I.shape, dtype=bool) if valid is None else np.broadcast_to(np.asarray(valid, dtype=bool), I.shape)
+    response = scipy.ndimage.correlate1d(padded, kernel, axis=-1, mode="nearest")[
+        ..., pad : pad + I.shape[-1]
+    ]
+    mask = (
+        np.ones(I.shape, dtype=bool)
+        if valid is None
+        else np.broadcast_to(np.asarray(valid, dtype=bool), I.shape)
+    )
     if not mask.any():
         raise ValueError("mach_band_overshoot: no valid sample")
     masked_hi = np.where(mask, response, -np.inf)
@@ -230,7 +246,9 @@ def _three_point_offset(m: float, c: float, p: float, fit: str) -> float:
     return float(np.clip(0.5 * (m - p) / denominator, -0.5, 0.5))
 
 
-def highlight_peak(image: np.ndarray, mask: np.ndarray | None = None, *, fit: str = "gaussian") -> HighlightPeak:
+def highlight_peak(
+    image: np.ndarray, mask: np.ndarray | None = None, *, fit: str = "gaussian"
+) -> HighlightPeak:
     """The highlight's peak value and position.
 
     Method: the brightest pixel inside ``mask`` (ties: the first in row-major order); its sub-pixel
@@ -260,13 +278,26 @@ def highlight_peak(image: np.ndarray, mask: np.ndarray | None = None, *, fit: st
     if fit != "none":
         for axis, (dr, dc) in enumerate(((1, 0), (0, 1))):
             r0, c0, r1, c1 = row - dr, col - dc, row + dr, col + dc
-            if r0 >= 0 and c0 >= 0 and r1 < a.shape[0] and c1 < a.shape[1] and usable[r0, c0] and usable[r1, c1]:
+            if (
+                r0 >= 0
+                and c0 >= 0
+                and r1 < a.shape[0]
+                and c1 < a.shape[1]
+                and usable[r0, c0]
+                and usable[r1, c1]
+            ):
                 offsets[axis] = _three_point_offset(a[r0, c0], value, a[r1, c1], fit)
     return HighlightPeak(value, row, col, row + offsets[0], col + offsets[1])
 
 
-def missed_highlight_error(image_true: np.ndarray, image_test: np.ndarray, mask: np.ndarray | None = None,
-                           *, mask_true: np.ndarray | None = None, fit: str = "gaussian") -> HighlightError:
+def missed_highlight_error(
+    image_true: np.ndarray,
+    image_test: np.ndarray,
+    mask: np.ndarray | None = None,
+    *,
+    mask_true: np.ndarray | None = None,
+    fit: str = "gaussian",
+) -> HighlightError:
     """How far a highlight is missed: relative peak error and position offset.
 
     relative_peak_error = (peak_test - peak_ref) / peak_ref (negative: the highlight is too dim or
@@ -313,13 +344,20 @@ class SilhouetteError:
 def _ids(ids: np.ndarray, what: str) -> np.ndarray:
     a = np.asarray(ids)
     if a.ndim != 2 or a.dtype.kind not in "biu":
-        raise ValueError(f"silhouette_band_error: {what} must be an (H, W) bool or integer array, "
-                         f"got shape {a.shape} dtype {a.dtype}")
+        raise ValueError(
+            f"silhouette_band_error: {what} must be an (H, W) bool or integer array, "
+            f"got shape {a.shape} dtype {a.dtype}"
+        )
     return a.astype(np.int64)
 
 
-def silhouette_band_error(image_true: np.ndarray, image_test: np.ndarray, ids_test: np.ndarray,
-                          ids_true: np.ndarray | None = None, width: int = 2) -> SilhouetteError:
+def silhouette_band_error(
+    image_true: np.ndarray,
+    image_test: np.ndarray,
+    ids_test: np.ndarray,
+    ids_true: np.ndarray | None = None,
+    width: int = 2,
+) -> SilhouetteError:
     """Error in a band around the silhouettes (the lecture's "polygon silhouette").
 
     Method: the band is the union of :func:`comparison.metrics.silhouette_band` of both id maps
@@ -339,12 +377,16 @@ def silhouette_band_error(image_true: np.ndarray, image_test: np.ndarray, ids_te
     t = np.asarray(image_test, dtype=np.float64)
     r = np.asarray(image_true, dtype=np.float64)
     if t.shape != r.shape or t.ndim not in (2, 3):
-        raise ValueError(f"silhouette_band_error: image_test {t.shape} and image_true {r.shape} must be "
-                         "equal (H, W) or (H, W, C) images")
+        raise ValueError(
+            f"silhouette_band_error: image_test {t.shape} and image_true {r.shape} must be "
+            "equal (H, W) or (H, W, C) images"
+        )
     a = _ids(ids_test, "ids_test")
     b = a if ids_true is None else _ids(ids_true, "ids_true")
     if a.shape != t.shape[:2] or b.shape != t.shape[:2]:
-        raise ValueError(f"silhouette_band_error: id maps {a.shape}, {b.shape} must match the image {t.shape[:2]}")
+        raise ValueError(
+            f"silhouette_band_error: id maps {a.shape}, {b.shape} must match the image {t.shape[:2]}"
+        )
     band = silhouette_band(a, width) | silhouette_band(b, width) | (a != b)
     diff = np.abs(t - r)
     if diff.ndim == 3:
@@ -356,7 +398,7 @@ def silhouette_band_error(image_true: np.ndarray, image_test: np.ndarray, ids_te
     outside = diff[~band]
     return SilhouetteError(
         mean_abs=float(inside.mean()) if count else 0.0,
-        rms=float(np.sqrt(np.mean(inside ** 2))) if count else 0.0,
+        rms=float(np.sqrt(np.mean(inside**2))) if count else 0.0,
         sum_abs=float(inside.sum()),
         mismatched=int(np.sum((a != b) & band)),
         band_pixels=count,
@@ -389,7 +431,9 @@ def fit_convergence_order(levels: Sequence[float], errors: Sequence[float]) -> C
     n = np.asarray(levels, dtype=np.float64).reshape(-1)
     e = np.asarray(errors, dtype=np.float64).reshape(-1)
     if n.shape != e.shape or n.size < 2:
-        raise ValueError(f"fit_convergence_order: expected >= 2 levels and as many errors, got {n.size}, {e.size}")
+        raise ValueError(
+            f"fit_convergence_order: expected >= 2 levels and as many errors, got {n.size}, {e.size}"
+        )
     if not (np.all(np.isfinite(n)) and np.all(n > 0)):
         raise ValueError("fit_convergence_order: levels must be finite and > 0")
     if not (np.all(np.isfinite(e)) and np.all(e > 0)):
@@ -399,7 +443,7 @@ def fit_convergence_order(levels: Sequence[float], errors: Sequence[float]) -> C
         raise ValueError("fit_convergence_order: needs at least two distinct levels")
     slope, intercept = np.polyfit(x, y, 1)
     residual = y - (slope * x + intercept)
-    return ConvergenceFit(float(-slope), float(math.exp(intercept)), float(np.sqrt(np.mean(residual ** 2))))
+    return ConvergenceFit(float(-slope), float(math.exp(intercept)), float(np.sqrt(np.mean(residual**2))))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -409,11 +453,21 @@ def fit_convergence_order(levels: Sequence[float], errors: Sequence[float]) -> C
 
 def _center(shape: tuple[int, ...], center: tuple[float, float] | None) -> tuple[float, float]:
     # The optical axis passes through raster (W/2, H/2) = index ((H-1)/2, (W-1)/2).
-    return ((shape[0] - 1) / 2.0, (shape[1] - 1) / 2.0) if center is None else (float(center[0]), float(center[1]))
+    return (
+        ((shape[0] - 1) / 2.0, (shape[1] - 1) / 2.0)
+        if center is None
+        else (float(center[0]), float(center[1]))
+    )
 
 
-def rotate_image(image: np.ndarray, angle_deg: float, center: tuple[float, float] | None = None,
-                 *, order: int = 1, cval: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def rotate_image(
+    image: np.ndarray,
+    angle_deg: float,
+    center: tuple[float, float] | None = None,
+    *,
+    order: int = 1,
+    cval: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Rotate an image's content counter-clockwise on screen by ``angle_deg`` about ``center``.
 
     center: (row, col) in pixel-index coordinates (pixel centres at integers); default the image
@@ -428,25 +482,37 @@ def rotate_image(image: np.ndarray, angle_deg: float, center: tuple[float, float
     cy, cx = _center(a.shape, center)
     theta = math.radians(angle_deg)
     c, s = math.cos(theta), math.sin(theta)
-    rows, cols = np.meshgrid(np.arange(a.shape[0], dtype=np.float64), np.arange(a.shape[1], dtype=np.float64),
-                             indexing="ij")
+    rows, cols = np.meshgrid(
+        np.arange(a.shape[0], dtype=np.float64), np.arange(a.shape[1], dtype=np.float64), indexing="ij"
+    )
     # Screen axes: x right, y up (y = -(row - cy)). Output point q samples the source at R(-theta) q.
     x, y = cols - cx, cy - rows
     xs, ys = c * x + s * y, -s * x + c * y
     src_rows, src_cols = cy - ys, cx + xs
     eps = 1e-9
-    valid = (src_rows >= -eps) & (src_rows <= a.shape[0] - 1 + eps) & (src_cols >= -eps) & (src_cols <= a.shape[1] - 1 + eps)
+    valid = (
+        (src_rows >= -eps)
+        & (src_rows <= a.shape[0] - 1 + eps)
+        & (src_cols >= -eps)
+        & (src_cols <= a.shape[1] - 1 + eps)
+    )
     coords = np.stack([src_rows, src_cols])
     if a.ndim == 2:
         out = scipy.ndimage.map_coordinates(a, coords, order=order, mode="constant", cval=cval)
     else:
-        out = np.stack([scipy.ndimage.map_coordinates(a[..., k], coords, order=order, mode="constant", cval=cval)
-                        for k in range(a.shape[2])], axis=-1)
+        out = np.stack(
+            [
+                scipy.ndimage.map_coordinates(a[..., k], coords, order=order, mode="constant", cval=cval)
+                for k in range(a.shape[2])
+            ],
+            axis=-1,
+        )
     return out, valid
 
 
-def rotate_image_back(image: np.ndarray, angle_deg: float, center: tuple[float, float] | None = None,
-                      *, order: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def rotate_image_back(
+    image: np.ndarray, angle_deg: float, center: tuple[float, float] | None = None, *, order: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """Undo a counter-clockwise screen rotation by ``angle_deg``: :func:`rotate_image` by -angle.
 
     Use it on an image rendered with the scene rotated by +angle about the view axis (CCW as seen
@@ -470,7 +536,9 @@ def roll_up_vector(origin: np.ndarray, target: np.ndarray, up: np.ndarray, angle
     # Seen by the viewer (looking along f), CCW screen rotation is a rotation about -f.
     theta = math.radians(-angle_deg)
     axis = -f
-    rotated = u * math.cos(theta) + np.cross(axis, u) * math.sin(theta) + axis * (axis @ u) * (1 - math.cos(theta))
+    rotated = (
+        u * math.cos(theta) + np.cross(axis, u) * math.sin(theta) + axis * (axis @ u) * (1 - math.cos(theta))
+    )
     return rotated / np.linalg.norm(rotated)
 
 
@@ -489,9 +557,14 @@ class OrientationDependence:
     pixels: np.ndarray
 
 
-def orientation_dependence(render_fn: Callable[[float], object], angles_deg: Sequence[float], *,
-                           mask: np.ndarray | None = None, center: tuple[float, float] | None = None,
-                           erode_px: int = 1) -> OrientationDependence:
+def orientation_dependence(
+    render_fn: Callable[[float], object],
+    angles_deg: Sequence[float],
+    *,
+    mask: np.ndarray | None = None,
+    center: tuple[float, float] | None = None,
+    erode_px: int = 1,
+) -> OrientationDependence:
     """Render rotated about the view axis, rotate the image back, compare with the unrotated render.
 
     render_fn(angle_deg) returns the image of the scene rotated CCW by angle_deg on screen, either
@@ -504,6 +577,7 @@ def orientation_dependence(render_fn: Callable[[float], object], angles_deg: Seq
     (for a quad with corner twist k it moves from bilinear at 0 degrees to a diagonal split at
     45 degrees: mean gap |k|/12, :func:`split_quad_gap`).
     """
+
     def call(angle: float) -> tuple[np.ndarray, np.ndarray | None]:
         result = render_fn(angle)
         if isinstance(result, tuple):
@@ -522,8 +596,9 @@ def orientation_dependence(render_fn: Callable[[float], object], angles_deg: Seq
     for i, angle in enumerate(angles):
         image, coverage = call(float(angle))
         if image.shape != base.shape:
-            raise ValueError(f"orientation_dependence: image at {angle} deg has shape {image.shape}, "
-                             f"expected {base.shape}")
+            raise ValueError(
+                f"orientation_dependence: image at {angle} deg has shape {image.shape}, expected {base.shape}"
+            )
         back, valid = rotate_image_back(image, float(angle), center)
         compare = region & valid
         if coverage is not None:
@@ -537,7 +612,7 @@ def orientation_dependence(render_fn: Callable[[float], object], angles_deg: Seq
         values = diff[compare]
         if values.size == 0:
             raise ValueError(f"orientation_dependence: no pixel left to compare at {angle} deg")
-        stats[:, i] = values.mean(), values.max(), np.sqrt(np.mean(values ** 2)), values.size
+        stats[:, i] = values.mean(), values.max(), np.sqrt(np.mean(values**2)), values.size
     return OrientationDependence(angles, stats[0], stats[1], stats[2], stats[3].astype(np.int64))
 
 
@@ -577,8 +652,9 @@ class DifferenceStats:
     pixels: int
 
 
-def perspective_error(screen_linear: np.ndarray, perspective_correct: np.ndarray,
-                      mask: np.ndarray | None = None) -> DifferenceStats:
+def perspective_error(
+    screen_linear: np.ndarray, perspective_correct: np.ndarray, mask: np.ndarray | None = None
+) -> DifferenceStats:
     """Perspective dependence: screen-linear vs perspective-correct interpolation, masked.
 
     Method: per-pixel |screen_linear - perspective_correct| (mean over channels), summarised over
@@ -609,8 +685,13 @@ def perspective_error(screen_linear: np.ndarray, perspective_correct: np.ndarray
     if not np.all(np.isfinite(values)):
         raise ValueError("perspective_error: NaN or Inf inside the mask")
     mean_ref = float(ref[m].mean())
-    return DifferenceStats(float(values.mean()), float(values.max()), float(np.sqrt(np.mean(values ** 2))),
-                           float(values.mean() / mean_ref) if mean_ref > 0 else float("nan"), int(values.size))
+    return DifferenceStats(
+        float(values.mean()),
+        float(values.max()),
+        float(np.sqrt(np.mean(values**2))),
+        float(values.mean() / mean_ref) if mean_ref > 0 else float("nan"),
+        int(values.size),
+    )
 
 
 def screen_linear_max_error(depth_ratio: float) -> float:
@@ -656,8 +737,14 @@ def _gain(error_coarse: float, error_fine: float, cost_ratio: float) -> float:
     return 1.0 - (error_fine / error_coarse) ** (1.0 / math.log2(cost_ratio))
 
 
-def refinement_knee(levels: Sequence[float], errors: Sequence[float], costs: Sequence[float] | None = None, *,
-                    min_gain: float = 0.1, noise_floor: float | None = None) -> RefinementKnee:
+def refinement_knee(
+    levels: Sequence[float],
+    errors: Sequence[float],
+    costs: Sequence[float] | None = None,
+    *,
+    min_gain: float = 0.1,
+    noise_floor: float | None = None,
+) -> RefinementKnee:
     """The level at which refining the triangulation stops paying.
 
     Rule: sort by level. For each step i -> i+1 the gain per doubling is

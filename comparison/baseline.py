@@ -139,11 +139,11 @@ def _check_image(current: Path, baseline: Path, name: str) -> ImageCheck:
             f"size {image.shape[1]}x{image.shape[0]} vs baseline {other.shape[1]}x{other.shape[0]}",
         )
     result = z_test(
-        image,
-        other,
-        _variance(baseline, name, other.shape),
+        image_true=other,
+        image_test=image,
+        variance_true=_variance(baseline, name, other.shape),
+        variance_test=_variance(current, name, image.shape),
         min_variance_of_mean=VARIANCE_FLOOR,
-        image_variance_of_mean=_variance(current, name, image.shape),
     )
     return ImageCheck(
         name, bool(result.passed), result.accepted_fraction, result.n_rejected, float(result.z.max())

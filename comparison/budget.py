@@ -27,11 +27,17 @@ _INTEGRATOR_RANK = {"unshadowed": 0, "direct": 1, "gi": 2}
 class TimedPoint(Protocol):
     """What the pick reads of a sweep point (:class:`comparison.sweep.SweepPoint`)."""
 
-    renderer: str
-    params: Mapping[str, Any]
-    seconds: float
-    relmse: float
-    timing: Any
+    # Read-only members: the points are frozen dataclasses.
+    @property
+    def renderer(self) -> str: ...
+    @property
+    def params(self) -> Mapping[str, Any]: ...
+    @property
+    def seconds(self) -> float: ...
+    @property
+    def relmse(self) -> float: ...
+    @property
+    def timing(self) -> Any: ...
 
 
 def timing_interval(point: TimedPoint) -> tuple[float, float]:

@@ -95,21 +95,34 @@ def gap_chart(gap: dict, ambient: dict | None, title: str):
     axes = figure.subplots(1, 3, width_ratios=[1.3, 1.3, 1.0])
     steps = gap["steps"]
     labels = [s["label"].split(" (")[0] for s in steps]
-    for ax, key, total_key, name in ((axes[0], "relmse_share", "total_relmse", "relMSE share c_k"),
-                                     (axes[1], "mean_signed", "total_mean_signed",
-                                      "mean signed error e_k (radiance)")):
+    for ax, key, total_key, name in (
+        (axes[0], "relmse_share", "total_relmse", "relMSE share c_k"),
+        (axes[1], "mean_signed", "total_mean_signed", "mean signed error e_k (radiance)"),
+    ):
         start = 0.0
         levels = [0.0, gap[total_key]]
         for i, step in enumerate(steps):
             value = step[key]
             levels += [start, start + value]
-            ax.bar(i, value, bottom=start, color=STEP_COLOURS[i % len(STEP_COLOURS)],
-                   edgecolor="black", linewidth=0.4)
+            ax.bar(
+                i,
+                value,
+                bottom=start,
+                color=STEP_COLOURS[i % len(STEP_COLOURS)],
+                edgecolor="black",
+                linewidth=0.4,
+            )
             if i:
                 ax.plot([i - 1.4, i + 0.4], [start, start], color="grey", linewidth=0.5)
             if key == "relmse_share" and gap["total_relmse"] > 0:
-                ax.text(i, start + value, f"{100 * value / gap['total_relmse']:.0f}%",
-                        ha="center", va="bottom" if value >= 0 else "top", fontsize=6.5)
+                ax.text(
+                    i,
+                    start + value,
+                    f"{100 * value / gap['total_relmse']:.0f}%",
+                    ha="center",
+                    va="bottom" if value >= 0 else "top",
+                    fontsize=6.5,
+                )
             start += value
         ax.bar(len(steps), gap[total_key], color="#555555", edgecolor="black", linewidth=0.4)
         ax.axhline(0.0, color="black", linewidth=0.6)
@@ -118,17 +131,26 @@ def gap_chart(gap: dict, ambient: dict | None, title: str):
         low, high = min(levels), max(levels)
         room = 0.18 * ((high - low) or 1.0)
         ax.set_ylim(low - (room if low < 0 else 0.02 * room), high + room)
-        ax.set_xticks(range(len(steps) + 1), labels + ["total"], rotation=35, ha="right")
+        ax.set_xticks(range(len(steps) + 1), [*labels, "total"], rotation=35, ha="right")
         ax.set_ylabel(name)
     axes[0].set_title("share of relMSE(GI, empirical)")
     axes[1].set_title("signed error: empirical - GI")
     ax = axes[2]
     if ambient:
         names = ["no ambient", "scene's I_a", f"best I_a={ambient['best_ambient']:.3g}", "best RGB"]
-        values = [ambient["relmse_without"], ambient["relmse_scene"], ambient["relmse_best"],
-                  ambient["relmse_best_rgb"]]
-        ax.bar(range(4), values, color=["#999999", "#bbbbbb", "#55a868", "#8cc08c"],
-               edgecolor="black", linewidth=0.4)
+        values = [
+            ambient["relmse_without"],
+            ambient["relmse_scene"],
+            ambient["relmse_best"],
+            ambient["relmse_best_rgb"],
+        ]
+        ax.bar(
+            range(4),
+            values,
+            color=["#999999", "#bbbbbb", "#55a868", "#8cc08c"],
+            edgecolor="black",
+            linewidth=0.4,
+        )
         ax.set_xticks(range(4), names, rotation=35, ha="right")
         ax.set_ylabel("relMSE vs GI")
         ax.set_title(f"ambient term (recovers {100 * ambient['recovered']:.0f}%)")
@@ -174,34 +196,76 @@ def sweep_chart(sweep: dict, title: str):
             order = np.argsort(t)
             ax.plot(np.array(t)[order], np.array(e)[order], color=colour, linewidth=0.8, alpha=0.7)
             for i in indices:
-                ax.annotate(f"{points[i]['params'].get('spp')}", (points[i]["seconds"],
-                            max(points[i]["relmse"], floor)), textcoords="offset points",
-                            xytext=(3, 3), fontsize=6, color=colour)
+                ax.annotate(
+                    f"{points[i]['params'].get('spp')}",
+                    (points[i]["seconds"], max(points[i]["relmse"], floor)),
+                    textcoords="offset points",
+                    xytext=(3, 3),
+                    fontsize=6,
+                    color=colour,
+                )
         if kind == "radiosity":
             for i in indices:
-                ax.annotate(f"+{points[i].get('precompute_seconds') or 0:.3g} s pre.",
-                            (points[i]["seconds"], max(points[i]["relmse"], floor)),
-                            textcoords="offset points", xytext=(3, -7), fontsize=5, color=colour)
-        ax.scatter(t, e, marker=marker, s=22, facecolors="none" if marker not in "xP" else colour,
-                   edgecolors=colour, linewidths=0.9, label=label)
+                ax.annotate(
+                    f"+{points[i].get('precompute_seconds') or 0:.3g} s pre.",
+                    (points[i]["seconds"], max(points[i]["relmse"], floor)),
+                    textcoords="offset points",
+                    xytext=(3, -7),
+                    fontsize=5,
+                    color=colour,
+                )
+        ax.scatter(
+            t,
+            e,
+            marker=marker,
+            s=22,
+            facecolors="none" if marker not in "xP" else colour,
+            edgecolors=colour,
+            linewidths=0.9,
+            label=label,
+        )
     front = sweep["front"]
     if front:
         ft = [points[i]["seconds"] for i in front]
         fe = [max(points[i]["relmse"], floor) for i in front]
-        ax.step(ft, fe, where="post", color="#ff9f1c", linewidth=1.6, alpha=0.8, label="Pareto front", zorder=0)
-    ax.axhline(sweep["budget"], color="#2a9d8f", linestyle="--", linewidth=1.0,
-               label=f"budget relMSE {sweep['budget']:.3g}")
+        ax.step(
+            ft, fe, where="post", color="#ff9f1c", linewidth=1.6, alpha=0.8, label="Pareto front", zorder=0
+        )
+    ax.axhline(
+        sweep["budget"],
+        color="#2a9d8f",
+        linestyle="--",
+        linewidth=1.0,
+        label=f"budget relMSE {sweep['budget']:.3g}",
+    )
     if sweep.get("noise_floor_relmse", 0) > 0:
-        ax.axhline(sweep["noise_floor_relmse"], color="grey", linestyle=":", linewidth=0.9,
-                   label="noise of converged ref.")
+        ax.axhline(
+            sweep["noise_floor_relmse"],
+            color="grey",
+            linestyle=":",
+            linewidth=0.9,
+            label="noise of converged ref.",
+        )
     cross = sweep.get("crossover") or {}
     if cross.get("error") is not None:
-        ax.axhline(cross["error"], color="#e76f51", linestyle="-.", linewidth=0.9,
-                   label=f"crossover {cross['error']:.3g}")
+        ax.axhline(
+            cross["error"],
+            color="#e76f51",
+            linestyle="-.",
+            linewidth=0.9,
+            label=f"crossover {cross['error']:.3g}",
+        )
     if sweep.get("pick") is not None:
         p = points[sweep["pick"]]
-        ax.scatter([p["seconds"]], [max(p["relmse"], floor)], s=160, facecolors="none",
-                   edgecolors="#2a9d8f", linewidths=1.8, label=f"pick: {p['label']}")
+        ax.scatter(
+            [p["seconds"]],
+            [max(p["relmse"], floor)],
+            s=160,
+            facecolors="none",
+            edgecolors="#2a9d8f",
+            linewidths=1.8,
+            label=f"pick: {p['label']}",
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("median time per image [s] (after warm-up)")
@@ -236,7 +300,11 @@ def heatmap_figure(maps: list[tuple[str, np.ndarray, str]], title: str):
         elif scale == "unit":
             norm, shown, cmap = Normalize(0.0, 1.0), data, "magma"
         else:
-            norm, shown, cmap = Normalize(float(data.min()), float(max(data.max(), data.min() + 1e-12))), data, "viridis"
+            norm, shown, cmap = (
+                Normalize(float(data.min()), float(max(data.max(), data.min() + 1e-12))),
+                data,
+                "viridis",
+            )
         image = ax.imshow(shown, cmap=cmap, norm=norm, interpolation="nearest")
         figure.colorbar(image, ax=ax, shrink=0.85)
         ax.set_title(name)
@@ -276,8 +344,9 @@ def step_maps_figure(steps: list[tuple[str, np.ndarray]], title: str):
 
 
 @_in_rc
-def series_chart(x, series: dict, *, xlabel: str, ylabel: str, title: str, logx: bool = False,
-                 logy: bool = False):
+def series_chart(
+    x, series: dict, *, xlabel: str, ylabel: str, title: str, logx: bool = False, logy: bool = False
+):
     """Line chart of several series over the same x (artefact measures and stability sweeps).
 
     Non-positive values are left out of a log axis (matplotlib would drop them silently).
@@ -289,8 +358,9 @@ def series_chart(x, series: dict, *, xlabel: str, ylabel: str, title: str, logx:
     for i, (label, y) in enumerate(series.items()):
         y = np.asarray(y, dtype=np.float64)
         keep = np.isfinite(y) & ((y > 0) if logy else True) & ((x > 0) if logx else True)
-        ax.plot(x[keep], y[keep], marker=markers[i % len(markers)], markersize=3.5, linewidth=1.0,
-                label=label)
+        ax.plot(
+            x[keep], y[keep], marker=markers[i % len(markers)], markersize=3.5, linewidth=1.0, label=label
+        )
     if logx:
         ax.set_xscale("log")
     if logy:

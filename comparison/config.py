@@ -51,8 +51,14 @@ __all__ = [
 DEFAULT_STABILITY = StabilityConfig(max_spp=65536)
 
 #: Stability options of ``--quick``: smaller images and ladders (~10 s in all; a look, not a result).
-QUICK_STABILITY = StabilityConfig(resolution=25, tessellation=32, reference_resolution=16,
-                                  spp_ladder=(4, 16, 64), converged_factor=8, max_spp=256)
+QUICK_STABILITY = StabilityConfig(
+    resolution=25,
+    tessellation=32,
+    reference_resolution=16,
+    spp_ladder=(4, 16, 64),
+    converged_factor=8,
+    max_spp=256,
+)
 
 #: The reference-side noise cases of the report (:func:`comparison.stability.noise_scenes`): the
 #: high-exponent Phong sphere and the small (1 cm) area light.
@@ -145,16 +151,21 @@ class ReportConfig:
             if getattr(self, name) < low:
                 raise ValueError(f"ReportConfig.{name}: expected >= {low}, got {getattr(self, name)}")
         if not self.ladder_spp or min(self.ladder_spp) < 2:
-            raise ValueError(f"ReportConfig.ladder_spp: expected spp values >= 2 (the reference measures its variance from >= 2 batches), got {self.ladder_spp}")
+            raise ValueError(
+                f"ReportConfig.ladder_spp: expected spp values >= 2 (the reference measures its variance from >= 2 batches), got {self.ladder_spp}"
+            )
         if not self.sweep_radiosity_patches or not self.sweep_hemicube_resolutions:
-            raise ValueError("ReportConfig.sweep_radiosity_patches / sweep_hemicube_resolutions: expected "
-                             "non-empty tuples")
+            raise ValueError(
+                "ReportConfig.sweep_radiosity_patches / sweep_hemicube_resolutions: expected non-empty tuples"
+            )
         if self.max_sweep_levels < 1:
             raise ValueError(f"ReportConfig.max_sweep_levels: expected >= 1, got {self.max_sweep_levels}")
         spp = self.sweep_samples_per_pixel
         if not spp or any(not isinstance(n, int) or n < 1 or math.isqrt(n) ** 2 != n for n in spp):
-            raise ValueError("ReportConfig.sweep_samples_per_pixel: expected perfect squares >= 1 "
-                             f"(1, 4, 16, ...), got {spp!r}")
+            raise ValueError(
+                "ReportConfig.sweep_samples_per_pixel: expected perfect squares >= 1 "
+                f"(1, 4, 16, ...), got {spp!r}"
+            )
 
     def budget_for(self, scene) -> float:
         """The relMSE budget of one scene: the report override, else its ``study.error_budget``."""
@@ -163,15 +174,18 @@ class ReportConfig:
     def chosen_for(self, scene) -> RenderSettings:
         """The judged empirical configuration (I0): the scene's study, other options as ``fine``."""
         study = study_of(scene)
-        return self.fine.replace(shading=study.shading, tessellation=study.tessellation,
-                                 normals=study.normals)
+        return self.fine.replace(
+            shading=study.shading, tessellation=study.tessellation, normals=study.normals
+        )
 
     def radiosity_for(self, scene) -> RenderSettings:
         """The gap chain's radiosity image: the judged configuration with vertex radiosity at the
         sweep's largest patch count and hemicube resolution (its precomputation is the sweep's)."""
-        return self.chosen_for(scene).replace(indirect="vertex",
-                                              radiosity_patches=int(max(self.sweep_radiosity_patches)),
-                                              hemicube_resolution=int(max(self.sweep_hemicube_resolutions)))
+        return self.chosen_for(scene).replace(
+            indirect="vertex",
+            radiosity_patches=int(max(self.sweep_radiosity_patches)),
+            hemicube_resolution=int(max(self.sweep_hemicube_resolutions)),
+        )
 
     def sweep_levels(self, scene) -> tuple[int, ...]:
         """The tessellation levels of the scene's sweep (see the class docstring)."""
@@ -201,8 +215,11 @@ class ReportConfig:
 
     def stability_digest(self) -> str:
         """SHA-256 of the stability options (part of the Stability page's inputs hash)."""
-        data = {"stability": asdict(self.stability), "sweeps": list(self.stability_sweeps),
-                "references": list(self.stability_references)}
+        data = {
+            "stability": asdict(self.stability),
+            "sweeps": list(self.stability_sweeps),
+            "references": list(self.stability_references),
+        }
         return stable_hash(data)
 
 

@@ -207,7 +207,7 @@ def report_graph(
             scene = resized_scene(load_scene(job.path), config.size)
         except Exception:  # recorded by the in-process pass, which fails the same way
             continue
-        inputs_hash = scene_inputs_hash(scene, config, env, info)
+        inputs_hash = scene_inputs_hash(job.name, scene, config, env, info)
         if _finished(job, inputs_hash, out, cache_dir):
             continue
         sweep_done = sweep_cache_points(sweep_cache_file(cache_dir, inputs_hash)) is not None

@@ -166,9 +166,21 @@ class GapStep:
     error_signed: np.ndarray = field(repr=False, compare=False)
 
     def to_dict(self) -> dict:
-        return {k: getattr(self, k) for k in ("key", "label", "source", "target", "mean_signed",
-                                               "relmse_share", "mse_share", "fraction",
-                                               "standalone_relmse", "noise_relmse")}
+        return {
+            k: getattr(self, k)
+            for k in (
+                "key",
+                "label",
+                "source",
+                "target",
+                "mean_signed",
+                "relmse_share",
+                "mse_share",
+                "fraction",
+                "standalone_relmse",
+                "noise_relmse",
+            )
+        }
 
 
 @dataclass(frozen=True)
@@ -199,17 +211,29 @@ class GapDecomposition:
         raise KeyError(f"no gap step {key!r}; steps are {[s.key for s in self.steps]}")
 
     def to_dict(self) -> dict:
-        data = {k: getattr(self, k) for k in ("total_relmse", "total_mse", "total_mean_signed",
-                                               "closure_relmse", "closure_mse", "closure_mean_signed",
-                                               "closure_pixels", "noise_bias_relmse", "tolerance",
-                                               "adds_up")}
+        data = {
+            k: getattr(self, k)
+            for k in (
+                "total_relmse",
+                "total_mse",
+                "total_mean_signed",
+                "closure_relmse",
+                "closure_mse",
+                "closure_mean_signed",
+                "closure_pixels",
+                "noise_bias_relmse",
+                "tolerance",
+                "adds_up",
+            )
+        }
         data["images"] = list(self.images)
         data["steps"] = [step.to_dict() for step in self.steps]
         return data
 
 
-def raster_shadowed_image(unshadowed: np.ndarray, physical: np.ndarray,
-                          physical_shadowed: np.ndarray) -> np.ndarray:
+def raster_shadowed_image(
+    unshadowed: np.ndarray, physical: np.ndarray, physical_shadowed: np.ndarray
+) -> np.ndarray:
     """I3' = I3 - (I2 - I2s), (H, W, 3) float64: the unshadowed reference ``unshadowed`` (I3)
     darkened by what the raster's shadows take from ``physical`` (I2 -> ``physical_shadowed``,
     I2s). All (H, W, 3) linear radiance; it may dip below 0 where I3 < I2 (mapping noise)."""
@@ -233,7 +257,9 @@ def _check_images(chain: Sequence[ChainImage]) -> list[np.ndarray]:
     for item in chain:
         a = np.asarray(item.radiance, dtype=np.float64)
         if a.shape != shape or a.ndim != 3 or a.shape[2] != 3:
-            raise ValueError(f"decompose: image {item.name!r} has shape {a.shape}; expected {shape} (H, W, 3)")
+            raise ValueError(
+                f"decompose: image {item.name!r} has shape {a.shape}; expected {shape} (H, W, 3)"
+            )
         if not np.isfinite(a).all():
             raise ValueError(f"decompose: image {item.name!r} has non-finite values")
         arrays.append(a)
@@ -252,8 +278,14 @@ def _masked_mean_function(exclude, shape):
     return lambda a: float(np.mean(a[include]))
 
 
-def decompose(chain: Sequence[ChainImage], *, steps: Sequence[tuple[str, str]] | None = None,
-              epsilon: float = RELMSE_EPSILON, tolerance: float = 1e-6, exclude=None) -> GapDecomposition:
+def decompose(
+    chain: Sequence[ChainImage],
+    *,
+    steps: Sequence[tuple[str, str]] | None = None,
+    epsilon: float = RELMSE_EPSILON,
+    tolerance: float = 1e-6,
+    exclude=None,
+) -> GapDecomposition:
     """Split e = I0 - I_last into the steps of ``chain`` (module docstring).
 
     chain: ChainImage I0 .. I_n, same (H, W, 3) shape; the last one is the truth.
@@ -276,8 +308,9 @@ def decompose(chain: Sequence[ChainImage], *, steps: Sequence[tuple[str, str]] |
     total_relmse = mean(w * total * total)
     total_mse = mean(total * total)
     total_mean = mean(total)
-    variances = [None if c.variance_of_mean is None else np.asarray(c.variance_of_mean, np.float64)
-                 for c in chain]
+    variances = [
+        None if c.variance_of_mean is None else np.asarray(c.variance_of_mean, np.float64) for c in chain
+    ]
     built = []
     sum_signed_map = np.zeros_like(total)
     for k, (key, label) in enumerate(steps):
@@ -285,14 +318,21 @@ def decompose(chain: Sequence[ChainImage], *, steps: Sequence[tuple[str, str]] |
         sum_signed_map += e_k
         share = mean(w * e_k * total)
         noise = sum(mean(w * v) for v in (variances[k], variances[k + 1]) if v is not None)
-        built.append(GapStep(
-            key=key, label=label, source=chain[k].name, target=chain[k + 1].name,
-            mean_signed=mean(e_k), relmse_share=share,
-            mse_share=mean(e_k * total),
-            fraction=share / total_relmse if total_relmse > 0 else 0.0,
-            standalone_relmse=mean(w * e_k * e_k), noise_relmse=noise,
-            error_signed=e_k,
-        ))
+        built.append(
+            GapStep(
+                key=key,
+                label=label,
+                source=chain[k].name,
+                target=chain[k + 1].name,
+                mean_signed=mean(e_k),
+                relmse_share=share,
+                mse_share=mean(e_k * total),
+                fraction=share / total_relmse if total_relmse > 0 else 0.0,
+                standalone_relmse=mean(w * e_k * e_k),
+                noise_relmse=noise,
+                error_signed=e_k,
+            )
+        )
     closure_relmse = abs(sum(s.relmse_share for s in built) - total_relmse)
     closure_mse = abs(sum(s.mse_share for s in built) - total_mse)
     closure_mean = abs(sum(s.mean_signed for s in built) - total_mean)
@@ -304,14 +344,26 @@ def decompose(chain: Sequence[ChainImage], *, steps: Sequence[tuple[str, str]] |
     scale_mse = max(total_mse, sum(abs(s.mse_share) for s in built), tiny)
     scale_mean = max(sum(mean(np.abs(s.error_signed)) for s in built), tiny)
     scale_pixels = max(sum(float(np.max(np.abs(s.error_signed))) for s in built), tiny)
-    adds_up = (closure_relmse <= tolerance * scale_relmse and closure_mse <= tolerance * scale_mse
-               and closure_mean <= tolerance * scale_mean and closure_pixels <= tolerance * scale_pixels)
+    adds_up = (
+        closure_relmse <= tolerance * scale_relmse
+        and closure_mse <= tolerance * scale_mse
+        and closure_mean <= tolerance * scale_mean
+        and closure_pixels <= tolerance * scale_pixels
+    )
     noise_bias = mean(w * variances[-1]) if variances[-1] is not None else 0.0
     return GapDecomposition(
-        images=tuple(c.name for c in chain), steps=tuple(built), total_relmse=total_relmse,
-        total_mse=total_mse, total_mean_signed=total_mean, closure_relmse=closure_relmse,
-        closure_mse=closure_mse, closure_mean_signed=closure_mean, closure_pixels=closure_pixels,
-        noise_bias_relmse=noise_bias, tolerance=tolerance, adds_up=bool(adds_up),
+        images=tuple(c.name for c in chain),
+        steps=tuple(built),
+        total_relmse=total_relmse,
+        total_mse=total_mse,
+        total_mean_signed=total_mean,
+        closure_relmse=closure_relmse,
+        closure_mse=closure_mse,
+        closure_mean_signed=closure_mean,
+        closure_pixels=closure_pixels,
+        noise_bias_relmse=noise_bias,
+        tolerance=tolerance,
+        adds_up=bool(adds_up),
     )
 
 
@@ -348,9 +400,16 @@ def _fit_scalar(base: np.ndarray, basis: np.ndarray, target: np.ndarray, w: np.n
     return max(0.0, float(np.sum(w * basis * (target - base))) / denominator)
 
 
-def fit_ambient(image_true: np.ndarray, base: np.ndarray, basis: np.ndarray, *, scene_ambient: np.ndarray,
-                base_name: str = "local model without ambient",
-                epsilon: float = RELMSE_EPSILON, exclude=None) -> AmbientFit:
+def fit_ambient(
+    image_true: np.ndarray,
+    base: np.ndarray,
+    basis: np.ndarray,
+    *,
+    scene_ambient: np.ndarray,
+    base_name: str = "local model without ambient",
+    epsilon: float = RELMSE_EPSILON,
+    exclude=None,
+) -> AmbientFit:
     """Fit the grey ambient intensity a >= 0 minimising relMSE(image_true, base + a * basis).
 
     image_true: (H, W, 3) the GI reference (first, as in every comparison function).

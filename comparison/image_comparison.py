@@ -55,8 +55,12 @@ class Tolerances:
 
     def perceptual(self) -> dict[str, tuple[str, float]]:
         """Metric name -> ("min" or "max", bound) of the perceptual bounds that are set."""
-        bounds = {"psnr": ("min", self.min_psnr), "ssim": ("min", self.min_ssim),
-                  "flip_hdr": ("max", self.max_flip), "delta_e2000": ("max", self.max_delta_e)}
+        bounds = {
+            "psnr": ("min", self.min_psnr),
+            "ssim": ("min", self.min_ssim),
+            "flip_hdr": ("max", self.max_flip),
+            "delta_e2000": ("max", self.max_delta_e),
+        }
         return {name: (kind, float(bound)) for name, (kind, bound) in bounds.items() if bound is not None}
 
 
@@ -95,12 +99,20 @@ class Comparison:
             "pixels": {"compared": int(self.core.included.sum()), "total": int(self.core.included.size)},
             "tolerances": asdict(self.tolerances),
             "criteria": dict(self.core.criteria),
-            "z_test": None if z is None else {
-                "passed": z.passed, "accepted_fraction": z.accepted_fraction,
-                "required_fraction": z.required_fraction, "n_tests": z.n_tests,
-                "n_rejected": z.n_rejected, "alpha": z.alpha, "alpha_per_test": z.alpha_per_test,
-                "z_critical": z.z_critical, "max_z": float(z.z.max()),
-                "min_variance_of_mean": self.min_variance_of_mean},
+            "z_test": None
+            if z is None
+            else {
+                "passed": z.passed,
+                "accepted_fraction": z.accepted_fraction,
+                "required_fraction": z.required_fraction,
+                "n_tests": z.n_tests,
+                "n_rejected": z.n_rejected,
+                "alpha": z.alpha,
+                "alpha_per_test": z.alpha_per_test,
+                "z_critical": z.z_critical,
+                "max_z": float(z.z.max()),
+                "min_variance_of_mean": self.min_variance_of_mean,
+            },
             "worst": [asdict(p) for p in self.core.worst],
             "notes": list(self.notes),
         }
@@ -113,8 +125,11 @@ class Comparison:
         lines[0] = "PASS: images agree" if self.passed else f"FAIL: {len(self.failures)} criteria failed"
         core_failures = set(self.core.failures)
         lines[1:1] = [f"  FAILED: {f}" for f in self.failures if f not in core_failures]
-        shown = ", ".join(f"{name} {_fmt(value)}" for name, value in self.metrics.items()
-                          if name in ("psnr", "ssim", "flip_hdr", "delta_e2000"))
+        shown = ", ".join(
+            f"{name} {_fmt(value)}"
+            for name, value in self.metrics.items()
+            if name in ("psnr", "ssim", "flip_hdr", "delta_e2000")
+        )
         lines.insert(1 + len(self.failures), f"  {shown}")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
@@ -124,9 +139,13 @@ def _fmt(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.4g}"
 
 
-def _perceptual(r: NDArray[np.float64], t: NDArray[np.float64], exclude: NDArray[np.bool_] | None,
-                exposure: float, tonemap: str) -> tuple[dict[str, float | None], NDArray[np.float64] | None,
-                                                        list[str]]:
+def _perceptual(
+    r: NDArray[np.float64],
+    t: NDArray[np.float64],
+    exclude: NDArray[np.bool_] | None,
+    exposure: float,
+    tonemap: str,
+) -> tuple[dict[str, float | None], NDArray[np.float64] | None, list[str]]:
     values: dict[str, float | None] = {"psnr": None, "ssim": None, "flip_hdr": None, "delta_e2000": None}
     notes: list[str] = []
     flip_map = None
@@ -137,8 +156,9 @@ def _perceptual(r: NDArray[np.float64], t: NDArray[np.float64], exclude: NDArray
         values["ssim"] = metrics.ssim(r, t, exclude=exclude, exposure=exposure, tonemap=tonemap).value
     else:
         notes.append(f"ssim not computed: images smaller than {_SSIM_MIN_SIZE}x{_SSIM_MIN_SIZE}")
-    values["delta_e2000"] = metrics.delta_e2000(r, t, exclude=exclude, exposure=exposure,
-                                                tonemap=tonemap).value
+    values["delta_e2000"] = metrics.delta_e2000(
+        r, t, exclude=exclude, exposure=exposure, tonemap=tonemap
+    ).value
     if (r < 0).any() or (t < 0).any():
         notes.append("flip_hdr not computed: HDR-FLIP needs non-negative radiance")
     else:
@@ -190,16 +210,26 @@ def compare(
     floor = min_variance_of_mean
     if variance is not None and floor is None:
         if spp is None:
-            raise ValueError("a z-test needs the reference's spp (for Mitsuba's floor 1e-4 / spp) "
-                             "or min_variance_of_mean")
+            raise ValueError(
+                "a z-test needs the reference's spp (for Mitsuba's floor 1e-4 / spp) or min_variance_of_mean"
+            )
         floor = mitsuba_variance_floor(spp)
     exclude_mask = None if exclude is None else np.asarray(exclude)
-    core = compare_images(image_true, image_test, variance_of_mean=variance,
-                          image_variance_of_mean=image_variance, min_variance_of_mean=floor,
-                          alpha=tol.alpha, required_fraction=tol.z_fraction, max_relmse=tol.max_relmse,
-                          max_abs_error=tol.max_abs_error, percentile=tol.percentile,
-                          max_percentile_error=tol.max_percentile_error, exclude=exclude_mask,
-                          worst_count=worst_count)
+    core = compare_images(
+        image_true,
+        image_test,
+        variance_of_mean=variance,
+        image_variance_of_mean=image_variance,
+        min_variance_of_mean=floor,
+        alpha=tol.alpha,
+        required_fraction=tol.z_fraction,
+        max_relmse=tol.max_relmse,
+        max_abs_error=tol.max_abs_error,
+        percentile=tol.percentile,
+        max_percentile_error=tol.max_percentile_error,
+        exclude=exclude_mask,
+        worst_count=worst_count,
+    )
     values, flip_map, notes = _perceptual(core.image_true, core.image_test, exclude_mask, exposure, tonemap)
     failures = list(core.failures)
     for name, (kind, bound) in tol.perceptual().items():
@@ -208,12 +238,16 @@ def compare(
             failures.append(f"{name} has no value to check against its bound {bound:g}")
         elif (kind == "min" and not value >= bound) or (kind == "max" and not value <= bound):
             failures.append(f"{name} {value:.4g} {'<' if kind == 'min' else '>'} {bound:g} ({kind}_{name})")
-    all_values: dict[str, float | None] = {"relmse": core.relmse, **values,
-                                           "max_abs_error": core.max_abs_error,
-                                           "percentile_abs_error": core.percentile_abs_error}
+    all_values: dict[str, float | None] = {
+        "relmse": core.relmse,
+        **values,
+        "max_abs_error": core.max_abs_error,
+        "percentile_abs_error": core.percentile_abs_error,
+    }
     cleaned = {k: (None if v is not None and math.isnan(v) else v) for k, v in all_values.items()}
-    return Comparison(core, cleaned, flip_map, tuple(failures), tol,
-                      floor if variance is not None else None, tuple(notes))
+    return Comparison(
+        core, cleaned, flip_map, tuple(failures), tol, floor if variance is not None else None, tuple(notes)
+    )
 
 
 def write_diagnostics(comparison: Comparison, directory: str | os.PathLike[str]) -> list[Path]:

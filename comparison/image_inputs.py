@@ -61,8 +61,9 @@ def _spp(header: dict[str, object]) -> int | None:
     return int(value) if isinstance(value, (int, float)) and value >= 1 else None
 
 
-def _variance(path: Path, array: NDArray[np.float32], shape: tuple[int, ...],
-              what: str) -> NDArray[np.float64]:
+def _variance(
+    path: Path, array: NDArray[np.float32], shape: tuple[int, ...], what: str
+) -> NDArray[np.float64]:
     a = np.asarray(array, dtype=np.float64)
     if a.shape != shape:
         raise InputError(f"{str(path)!r}: {what} has shape {a.shape}; expected {shape}")
@@ -80,8 +81,9 @@ def read_image_input(path: str | os.PathLike[str], *, require_finite: bool) -> I
         raise InputError(f"{str(p)!r}: no RGB layer (channels {sorted(channels)}); expected R, G, B")
     rgb = np.asarray(channels["RGB"], dtype=np.float64)
     if require_finite and not np.isfinite(rgb).all():
-        raise InputError(f"{str(p)!r}: {int((~np.isfinite(rgb)).sum())} non-finite RGB values; "
-                         "expected a finite reference")
+        raise InputError(
+            f"{str(p)!r}: {int((~np.isfinite(rgb)).sum())} non-finite RGB values; expected a finite reference"
+        )
     variance = _variance(p, channels["var"], rgb.shape, "layer 'var'") if "var" in channels else None
     coverage = None
     if "A" in channels:
@@ -124,8 +126,10 @@ def read_mask(path: str | os.PathLike[str], shape_hw: tuple[int, int]) -> NDArra
         except (UnidentifiedImageError, OSError) as error:
             raise InputError(f"{str(p)!r}: not a readable mask image (PNG or EXR): {error}") from None
     if value.shape != tuple(shape_hw):
-        raise InputError(f"{str(p)!r}: mask is {value.shape[1]}x{value.shape[0]}, the images "
-                         f"{shape_hw[1]}x{shape_hw[0]}; expected the same size")
+        raise InputError(
+            f"{str(p)!r}: mask is {value.shape[1]}x{value.shape[0]}, the images "
+            f"{shape_hw[1]}x{shape_hw[0]}; expected the same size"
+        )
     include: NDArray[np.bool_] = value > 0.5
     if not include.any():
         raise InputError(f"{str(p)!r}: mask leaves out every pixel; nothing to compare")
@@ -136,5 +140,7 @@ def check_same_size(test: ImageInput, reference: ImageInput) -> None:
     """Refuse images of different sizes, naming both files."""
     if test.rgb.shape != reference.rgb.shape:
         (tw, th), (rw, rh) = test.size, reference.size
-        raise InputError(f"{str(test.path)!r} is {tw}x{th} but {str(reference.path)!r} is {rw}x{rh}; "
-                         "expected images of the same size")
+        raise InputError(
+            f"{str(test.path)!r} is {tw}x{th} but {str(reference.path)!r} is {rw}x{rh}; "
+            "expected images of the same size"
+        )

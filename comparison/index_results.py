@@ -48,15 +48,33 @@ class StabilityIndex:
     sweeps: tuple[JsonMap, ...]
 
     def to_json(self) -> dict[str, Any]:
-        return to_jsonable({"status": self.status, "skipped": self.skipped, "error": self.error,
-                            "seconds": self.seconds, "inputs_hash": self.inputs_hash, "page": self.page,
-                            "results": self.results, "csv": self.csv, "sweeps": list(self.sweeps)})
+        return to_jsonable(
+            {
+                "status": self.status,
+                "skipped": self.skipped,
+                "error": self.error,
+                "seconds": self.seconds,
+                "inputs_hash": self.inputs_hash,
+                "page": self.page,
+                "results": self.results,
+                "csv": self.csv,
+                "sweeps": list(self.sweeps),
+            }
+        )
 
     @classmethod
     def from_json(cls, data: JsonMap) -> StabilityIndex:
-        return cls(status=data["status"], skipped=bool(data["skipped"]), error=data.get("error"),
-                   seconds=data.get("seconds"), inputs_hash=data.get("inputs_hash"), page=data["page"],
-                   results=data["results"], csv=data["csv"], sweeps=tuple(data.get("sweeps", ())))
+        return cls(
+            status=data["status"],
+            skipped=bool(data["skipped"]),
+            error=data.get("error"),
+            seconds=data.get("seconds"),
+            inputs_hash=data.get("inputs_hash"),
+            page=data["page"],
+            results=data["results"],
+            csv=data["csv"],
+            sweeps=tuple(data.get("sweeps", ())),
+        )
 
 
 @dataclass(frozen=True)
@@ -70,14 +88,23 @@ class ReportIndex:
     seconds: float
 
     def to_json(self) -> dict[str, Any]:
-        return to_jsonable({"scenes": [r.to_json() for r in self.scenes],
-                            "stability": None if self.stability is None else self.stability.to_json(),
-                            "config": self.config, "versions": self.versions, "seconds": self.seconds})
+        return to_jsonable(
+            {
+                "scenes": [r.to_json() for r in self.scenes],
+                "stability": None if self.stability is None else self.stability.to_json(),
+                "config": self.config,
+                "versions": self.versions,
+                "seconds": self.seconds,
+            }
+        )
 
     @classmethod
     def from_json(cls, data: JsonMap) -> ReportIndex:
         stability = data.get("stability")
-        return cls(scenes=tuple(IndexRow.from_json(r) for r in data.get("scenes", ())),
-                   stability=None if stability is None else StabilityIndex.from_json(stability),
-                   config=data.get("config", {}), versions=data.get("versions", {}),
-                   seconds=data.get("seconds", 0.0))
+        return cls(
+            scenes=tuple(IndexRow.from_json(r) for r in data.get("scenes", ())),
+            stability=None if stability is None else StabilityIndex.from_json(stability),
+            config=data.get("config", {}),
+            versions=data.get("versions", {}),
+            seconds=data.get("seconds", 0.0),
+        )

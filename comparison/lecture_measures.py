@@ -127,7 +127,7 @@ def pipeline_stages(ctx: Any) -> dict[str, Any]:
         step = depth_step(d_far, near, far)
         factors = [0.25, 0.5, 1.0, 2.0, 4.0, 16.0]
         fighting = [z_fighting_fraction(scene, settings, d_far, f * step) for f in factors]
-        for f, frac in zip(factors, fighting):
+        for f, frac in zip(factors, fighting, strict=False):
             rows.append([f"z-fighting: squares {f:g} depth steps apart at {d_far:.3g}: wrong pixels", frac])
         headline += (
             f" The float32 z-buffer resolves {depth_step(d_near, near, far):.2g} at depth {d_near:.3g} "
@@ -173,7 +173,7 @@ def depth_cue_effect(ctx: Any) -> dict[str, Any]:
         ylabel="s0",
         title="depth cueing weight s0",
     )
-    rows = [[f"{d:.3g}", float(v)] for d, v in zip(depth, s0)]
+    rows = [[f"{d:.3g}", float(v)] for d, v in zip(depth, s0, strict=False)]
     mean_cued = float(cued.radiance[covered].mean()) if covered.any() else 0.0
     mean_uncued = float(uncued.radiance[covered].mean()) if covered.any() else 0.0
     return {

@@ -151,7 +151,9 @@ def relmse(image_true, image_test, *, exclude=None, epsilon: float = 1e-2) -> Me
     r, t = _check_pair(image_true, image_test)
     error_map = relmse_map(r, t, epsilon)
     return MetricResult(
-        "relmse", _masked_mean(error_map, _include_mask(exclude, r.shape[:2])), error_map,
+        "relmse",
+        _masked_mean(error_map, _include_mask(exclude, r.shape[:2])),
+        error_map,
         info={"epsilon": epsilon},
     )
 
@@ -205,7 +207,10 @@ def ssim(
             raise ValueError("exclude leaves no pixel at least 3 px from the border for ssim")
         value = _masked_mean(error_map, counted)
     return MetricResult(
-        "ssim", value, error_map, higher_is_better=True,
+        "ssim",
+        value,
+        error_map,
+        higher_is_better=True,
         info={"data_range": 1.0, "win_size": _SSIM_WIN_SIZE, "exposure": exposure, "tonemap": tonemap},
     )
 
@@ -226,7 +231,9 @@ def delta_e2000(
 
     error_map = np.asarray(colour.delta_E(lab(r), lab(t), method="CIE 2000"), dtype=np.float64)
     return MetricResult(
-        "delta_e2000", _masked_mean(error_map, include), error_map,
+        "delta_e2000",
+        _masked_mean(error_map, include),
+        error_map,
         info={"exposure": exposure, "tonemap": tonemap},
     )
 
@@ -292,9 +299,7 @@ def flip(
     else:
         reference = np.ascontiguousarray(to_display_srgb(r, exposure, tonemap), dtype=np.float32)
         test = np.ascontiguousarray(to_display_srgb(t, exposure, tonemap), dtype=np.float32)
-        error_map, _, used = flip_evaluator.evaluate(
-            reference, test, "LDR", inputsRGB=True, applyMagma=False
-        )
+        error_map, _, used = flip_evaluator.evaluate(reference, test, "LDR", inputsRGB=True, applyMagma=False)
     error_map = np.asarray(error_map, dtype=np.float64).reshape(r.shape[:2])
     info = {k: (v if not isinstance(v, np.generic) else v.item()) for k, v in dict(used).items()}
     if mode_key == "LDR":
@@ -303,13 +308,23 @@ def flip(
     return MetricResult(name, _masked_mean(error_map, include), error_map, info=info)
 
 
-def flip_hdr(image_true, image_test, *, exclude=None, start_exposure=None, stop_exposure=None) -> MetricResult:
+def flip_hdr(
+    image_true, image_test, *, exclude=None, start_exposure=None, stop_exposure=None
+) -> MetricResult:
     """HDR-FLIP of linear images: :func:`flip` with mode "HDR"."""
-    return flip(image_true, image_test, mode="HDR", exclude=exclude,
-                start_exposure=start_exposure, stop_exposure=stop_exposure)
+    return flip(
+        image_true,
+        image_test,
+        mode="HDR",
+        exclude=exclude,
+        start_exposure=start_exposure,
+        stop_exposure=stop_exposure,
+    )
 
 
-def flip_ldr(image_true, image_test, *, exclude=None, exposure: float = 0.0, tonemap: str = "clip") -> MetricResult:
+def flip_ldr(
+    image_true, image_test, *, exclude=None, exposure: float = 0.0, tonemap: str = "clip"
+) -> MetricResult:
     """LDR-FLIP of the sRGB display images: :func:`flip` with mode "LDR"."""
     return flip(image_true, image_test, mode="LDR", exclude=exclude, exposure=exposure, tonemap=tonemap)
 
@@ -377,7 +392,9 @@ def compute_metrics(
     tonemap: str = "clip",
 ) -> dict[str, float]:
     """``{name: value}`` of :func:`evaluate_metrics` (PSNR may be ``math.inf``)."""
-    results = evaluate_metrics(image_true, image_test, names, exclude=exclude, exposure=exposure, tonemap=tonemap)
+    results = evaluate_metrics(
+        image_true, image_test, names, exclude=exclude, exposure=exposure, tonemap=tonemap
+    )
     return {name: result.value for name, result in results.items()}
 
 

@@ -58,24 +58,60 @@ class Optimisation:
 
 
 OPTIMISATIONS = (
-    Optimisation("1", "baked_floor", "Is lighting needed? ... colors at the vertices ... Example: background "
-                 "polygon", "shading", False),
-    Optimisation("2", "light_constants", "Directional light source gives normalised vector; Spot light: in-cone "
-                 "test for vertices; Gray-scale light source is faster than a colored light source",
-                 "shading", True),
-    Optimisation("3", "non_local_viewer", "Non-local viewer trick (camera at infinity) ... the error (slight "
-                 "shift in the locations of the specular highlights) ... is not usually detectable",
-                 "shading", False),
-    Optimisation("4", "prenormalised_normals", "If the model will be not scaled during rendering all normals "
-                 "should be normalised as a preprocess", "database", True),
+    Optimisation(
+        "1",
+        "baked_floor",
+        "Is lighting needed? ... colors at the vertices ... Example: background polygon",
+        "shading",
+        False,
+    ),
+    Optimisation(
+        "2",
+        "light_constants",
+        "Directional light source gives normalised vector; Spot light: in-cone "
+        "test for vertices; Gray-scale light source is faster than a colored light source",
+        "shading",
+        True,
+    ),
+    Optimisation(
+        "3",
+        "non_local_viewer",
+        "Non-local viewer trick (camera at infinity) ... the error (slight "
+        "shift in the locations of the specular highlights) ... is not usually detectable",
+        "shading",
+        False,
+    ),
+    Optimisation(
+        "4",
+        "prenormalised_normals",
+        "If the model will be not scaled during rendering all normals should be normalised as a preprocess",
+        "database",
+        True,
+    ),
     Optimisation("5", "flat", "Flat shading is faster than the Gouraud one", "shading", False),
-    Optimisation("6", "one_sided", "If a non needed lighting is computed for both sides of a polygon then "
-                 "turn this feature off", "shading", True),
-    Optimisation("7", "zero_specular", "If possible, set the material specular component to (0,0,0) to "
-                 "supress the expensive higlight calculations", "shading", True),
-    Optimisation("8", "static_lighting", "If the light sources are static with respect to geometry ... the "
-                 "diffuse and ambient lighting can be precomputed and stored as colors at the vertices",
-                 "frame", True),
+    Optimisation(
+        "6",
+        "one_sided",
+        "If a non needed lighting is computed for both sides of a polygon then turn this feature off",
+        "shading",
+        True,
+    ),
+    Optimisation(
+        "7",
+        "zero_specular",
+        "If possible, set the material specular component to (0,0,0) to "
+        "supress the expensive higlight calculations",
+        "shading",
+        True,
+    ),
+    Optimisation(
+        "8",
+        "static_lighting",
+        "If the light sources are static with respect to geometry ... the "
+        "diffuse and ambient lighting can be precomputed and stored as colors at the vertices",
+        "frame",
+        True,
+    ),
 )
 
 
@@ -121,11 +157,16 @@ class OptimisationStudy:
     images: dict[str, tuple[np.ndarray, np.ndarray]] = dataclasses.field(compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        return {"scene": self.scene, "width": self.width, "height": self.height,
-                "triangles": self.triangles, "frames": self.frames,
-                "rows": [{**dataclasses.asdict(r), "speedup": r.speedup} for r in self.rows],
-                "light_cost": [list(x) for x in self.light_cost],
-                "jnd_delta_e2000": JND_DELTA_E2000}
+        return {
+            "scene": self.scene,
+            "width": self.width,
+            "height": self.height,
+            "triangles": self.triangles,
+            "frames": self.frames,
+            "rows": [{**dataclasses.asdict(r), "speedup": r.speedup} for r in self.rows],
+            "light_cost": [list(x) for x in self.light_cost],
+            "jnd_delta_e2000": JND_DELTA_E2000,
+        }
 
 
 def highlight_shift(image_true: np.ndarray, image_test: np.ndarray, mask: np.ndarray) -> float:
@@ -175,29 +216,45 @@ def _verdict(row: dict[str, Any], claim_same: bool, speedup: float) -> str:
     faster = "faster" if speedup > 1.05 else "no faster" if speedup > 0.95 else "slower"
     if claim_same:
         same = row["max_abs"] <= 1e-5
-        return f"holds: {faster}, same image" if same and faster == "faster" else \
-            f"{'same image' if same else 'image changed'}, {faster} here"
+        return (
+            f"holds: {faster}, same image"
+            if same and faster == "faster"
+            else f"{'same image' if same else 'image changed'}, {faster} here"
+        )
     if row.get("highlight_shift_px") is not None:
         noticed = row["delta_e2000"] > JND_DELTA_E2000
-        return (f"{faster}; highlight moved {row['highlight_shift_px']:.1f} px, mean dE00 "
-                f"{row['delta_e2000']:.2f} {'above' if noticed else 'below'} the JND {JND_DELTA_E2000:g}")
+        return (
+            f"{faster}; highlight moved {row['highlight_shift_px']:.1f} px, mean dE00 "
+            f"{row['delta_e2000']:.2f} {'above' if noticed else 'below'} the JND {JND_DELTA_E2000:g}"
+        )
     return f"{faster}; image changes (relMSE {row['relmse']:.2g})"
 
 
 def _errors(without: Image, with_: Image, gi: np.ndarray | None) -> dict[str, Any]:
     a, b = without.radiance.astype(np.float64), with_.radiance.astype(np.float64)
     out: dict[str, Any] = {
-        "relmse": metrics.relmse(a, b).value, "max_abs": float(np.abs(a - b).max()),
-        "delta_e2000": metrics.delta_e2000(a, b).value, "flip": metrics.flip(a, b).value,
-        "gi_relmse_without": None, "gi_relmse_with": None}
+        "relmse": metrics.relmse(a, b).value,
+        "max_abs": float(np.abs(a - b).max()),
+        "delta_e2000": metrics.delta_e2000(a, b).value,
+        "flip": metrics.flip(a, b).value,
+        "gi_relmse_without": None,
+        "gi_relmse_with": None,
+    }
     if gi is not None and gi.shape == a.shape:
         out["gi_relmse_without"] = metrics.relmse(gi, a).value
         out["gi_relmse_with"] = metrics.relmse(gi, b).value
     return out
 
 
-def measure_optimisations(scene: Scene, base: RenderSettings, *, repeat: int = 2, frames: int = 30,
-                          gi: np.ndarray | None = None, floor: str = "floor") -> OptimisationStudy:
+def measure_optimisations(
+    scene: Scene,
+    base: RenderSettings,
+    *,
+    repeat: int = 2,
+    frames: int = 30,
+    gi: np.ndarray | None = None,
+    floor: str = "floor",
+) -> OptimisationStudy:
     """Render every optimisation of :data:`OPTIMISATIONS` against its unoptimised twin on ``scene``.
 
     base: the unoptimised settings (Phong unless a pair says otherwise). gi: (H, W, 3) GI reference
@@ -207,8 +264,10 @@ def measure_optimisations(scene: Scene, base: RenderSettings, *, repeat: int = 2
     world = build_world(scene, base)
     pairs: dict[str, tuple[Any, Any]] = {
         "baked_floor": ((scene, base), (_with_material(scene, floor, lighting="baked"), base)),
-        "light_constants": ((scene, base.replace(local_viewer=False, light_constants=False)),
-                            (scene, base.replace(local_viewer=False))),
+        "light_constants": (
+            (scene, base.replace(local_viewer=False, light_constants=False)),
+            (scene, base.replace(local_viewer=False)),
+        ),
         "non_local_viewer": ((scene, base), (scene, base.replace(local_viewer=False))),
         "prenormalised_normals": ((scene, base), (scene, base.replace(prenormalised_normals=True))),
         "flat": ((scene, base.replace(shading="gouraud")), (scene, base.replace(shading="flat"))),
@@ -226,12 +285,24 @@ def measure_optimisations(scene: Scene, base: RenderSettings, *, repeat: int = 2
             t0, i0 = _timed(s0, c0, repeat, **({"world": world} if shared else {}))
             t1, i1 = _timed(s1, c1, repeat, **({"world": build_world(s1, c1)} if shared else {}))
             fields = _errors(i0, i1, gi)
-            fields["highlight_shift_px"] = (highlight_shift(i0.radiance, i1.radiance, i0.face >= 0)
-                                            if spec.key == "non_local_viewer" else None)
-            row = OptimisationRow(spec.number, spec.key, spec.claim, t0, t1, spec.stage,
-                                  float(i0.timings.get(spec.stage, t0)), float(i1.timings.get(spec.stage, t1)),
-                                  same_image_claimed=spec.same_image,
-                                  verdict=_verdict(fields, spec.same_image, t0 / t1), **fields)
+            fields["highlight_shift_px"] = (
+                highlight_shift(i0.radiance, i1.radiance, i0.face >= 0)
+                if spec.key == "non_local_viewer"
+                else None
+            )
+            row = OptimisationRow(
+                spec.number,
+                spec.key,
+                spec.claim,
+                t0,
+                t1,
+                spec.stage,
+                float(i0.timings.get(spec.stage, t0)),
+                float(i1.timings.get(spec.stage, t1)),
+                same_image_claimed=spec.same_image,
+                verdict=_verdict(fields, spec.same_image, t0 / t1),
+                **fields,
+            )
             pair = (i0.radiance, i1.radiance)
         rows.append(row)
         images[spec.key] = pair
@@ -240,15 +311,25 @@ def measure_optimisations(scene: Scene, base: RenderSettings, *, repeat: int = 2
         table = scene_table(scene)
         lit = [e for e in table["lights"] if e["type"] != "ambient"]
         table["lights"] = [e for e in table["lights"] if e["type"] == "ambient"] + [
-            lit[k % len(lit)] for k in range(count)]
+            lit[k % len(lit)] for k in range(count)
+        ]
         t, _ = _timed(parse_scene(table, scene.source), base, repeat, world=world)
         light_cost.append((count, t))
-    return OptimisationStudy(scene.name, scene.camera.width, scene.camera.height, world.triangle_count,
-                             frames, tuple(rows), tuple(light_cost), images)
+    return OptimisationStudy(
+        scene.name,
+        scene.camera.width,
+        scene.camera.height,
+        world.triangle_count,
+        frames,
+        tuple(rows),
+        tuple(light_cost),
+        images,
+    )
 
 
-def _static_row(spec: Optimisation, scene: Scene, settings: RenderSettings, frames: int,
-                gi: np.ndarray | None) -> tuple[OptimisationRow, tuple[np.ndarray, np.ndarray]]:
+def _static_row(
+    spec: Optimisation, scene: Scene, settings: RenderSettings, frames: int, gi: np.ndarray | None
+) -> tuple[OptimisationRow, tuple[np.ndarray, np.ndarray]]:
     """Optimisation 8: time per frame over a camera path, static lighting against full lighting."""
     path = _camera_path(scene, frames)
     world = build_world(scene, settings)
@@ -267,9 +348,23 @@ def _static_row(spec: Optimisation, scene: Scene, settings: RenderSettings, fram
     fields["highlight_shift_px"] = None
     if gi is not None:
         first = _errors(render(scene, settings, world=world), render(scene, settings, static=static), gi)
-        fields["gi_relmse_without"], fields["gi_relmse_with"] = first["gi_relmse_without"], first["gi_relmse_with"]
+        fields["gi_relmse_without"], fields["gi_relmse_with"] = (
+            first["gi_relmse_without"],
+            first["gi_relmse_with"],
+        )
     shade0 = float(np.mean([f.timings["shading"] for f in full]))
     shade1 = float(np.mean([f.timings["shading"] for f in fast]))
-    row = OptimisationRow(spec.number, spec.key, spec.claim, t_full, t_static, "shading", shade0, shade1,
-                          same_image_claimed=True, verdict=_verdict(fields, True, t_full / t_static), **fields)
+    row = OptimisationRow(
+        spec.number,
+        spec.key,
+        spec.claim,
+        t_full,
+        t_static,
+        "shading",
+        shade0,
+        shade1,
+        same_image_claimed=True,
+        verdict=_verdict(fields, True, t_full / t_static),
+        **fields,
+    )
     return row, (full[0].radiance, fast[0].radiance)

@@ -237,9 +237,14 @@ def compare_to_golden_ztest(
         result = None
     else:
         result = z_test(
-            image_true=golden, image_test=img, variance_true=golden_var, variance_test=variance_test,
+            image_true=golden,
+            image_test=img,
+            variance_true=golden_var,
+            variance_test=variance_test,
             min_variance_of_mean=min_variance_of_mean,
-            alpha=alpha, required_fraction=required_fraction, exclude=exclude,
+            alpha=alpha,
+            required_fraction=required_fraction,
+            exclude=exclude,
         )
         if result.passed:
             return

@@ -64,8 +64,8 @@ from localillum.scenefile import load_scene
 from reference.xmlimport.writer import read_record
 
 from .analysis import analyse_scene
-from .baseline import compare_with_baseline
 from .artefact_measures import ArtefactContext, scene_artefacts
+from .baseline import compare_with_baseline
 from .config import ReportConfig
 from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
@@ -148,19 +148,40 @@ def resolve_scenes(names: Sequence[str | os.PathLike[str]] | None) -> list[Scene
                     break
         unique = scene_slug(name, seen)
         seen.append(unique)
-        problem = None if path is not None else (
-            f"scene {entry!r} not found (looked for the file {entry!r} and for {entry}.toml in "
-            + ", ".join(str(d) for d in _scene_dirs()) + ")")
+        problem = (
+            None
+            if path is not None
+            else (
+                f"scene {entry!r} not found (looked for the file {entry!r} and for {entry}.toml in "
+                + ", ".join(str(d) for d in _scene_dirs())
+                + ")"
+            )
+        )
         jobs.append(SceneJob(unique, path.resolve() if path else None, problem))
     return jobs
 
 
 def environment() -> dict[str, Any]:
     """Versions of everything that shapes the numbers (no Mitsuba import: see ``reference_info``)."""
-    versions = {"python": sys.version.split()[0], "platform": platform.platform(),
-                "machine": platform.machine(), "cpu_count": os.cpu_count()}
-    for package in ("numpy", "scipy", "matplotlib", "colour-science", "flip-evaluator",
-                    "scikit-image", "OpenEXR", "mitsuba", "drjit", "tqdm", "localillum"):
+    versions = {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpu_count": os.cpu_count(),
+    }
+    for package in (
+        "numpy",
+        "scipy",
+        "matplotlib",
+        "colour-science",
+        "flip-evaluator",
+        "scikit-image",
+        "OpenEXR",
+        "mitsuba",
+        "drjit",
+        "tqdm",
+        "localillum",
+    ):
         try:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
@@ -211,8 +232,9 @@ class References:
 
     def converged(self, scene: Any, integrator: str, spp: int, seed: int) -> Any:
         """A cached reference (rendered once, then read from the cache)."""
-        return self.module.render_reference(scene, integrator, spp=spp, seed=seed,
-                                            cache_dir=self.cache_dir, progress=self.progress)
+        return self.module.render_reference(
+            scene, integrator, spp=spp, seed=seed, cache_dir=self.cache_dir, progress=self.progress
+        )
 
     def uncached(self, scene: Any, integrator: str, spp: int, seed: int) -> Any:
         """A reference rendered now, bypassing the cache (what the sweep times).
@@ -220,8 +242,9 @@ class References:
         Rendered in the fewest batches ``reference.render`` allows (2): the sweep times the image,
         not the per-pixel variance estimate that more batches buy.
         """
-        return self.module.render_reference(scene, integrator, spp=spp, seed=seed,
-                                            cache_dir=None, progress=False, batches=2)
+        return self.module.render_reference(
+            scene, integrator, spp=spp, seed=seed, cache_dir=None, progress=False, batches=2
+        )
 
     def info(self) -> dict[str, Any]:
         variant = None
@@ -260,10 +283,14 @@ def _progress(iterable: Iterable[Any] | None = None, **kwargs: Any) -> Any:
     return tqdm(iterable, **kwargs)
 
 
-def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | None, out: str | os.PathLike[str],
-               cache: str | os.PathLike[str] | None = None,
-               computed: Mapping[str, SceneResult] | None = None,
-               baseline: str | os.PathLike[str] | None = None) -> int:
+def run_report(
+    config: ReportConfig,
+    scenes: Sequence[str | os.PathLike[str]] | None,
+    out: str | os.PathLike[str],
+    cache: str | os.PathLike[str] | None = None,
+    computed: Mapping[str, SceneResult] | None = None,
+    baseline: str | os.PathLike[str] | None = None,
+) -> int:
     """Run the report of ``scenes`` (names or files; None: every built-in scene) into ``out``,
     with references and finished folders cached under ``cache`` (None: :func:`default_cache`).
 
@@ -302,7 +329,9 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
         if done is not None and result.skipped:
             result = replace(result, skipped=done.skipped, restored_from_cache=done.restored_from_cache)
         results.append(result)
-    stability = report_stability(config, out, references.cache_dir, env, references.info(), progress=_progress)
+    stability = report_stability(
+        config, out, references.cache_dir, env, references.info(), progress=_progress
+    )
     report_global_models(jobs, config, out, references)
     check = None
     if baseline is not None:
@@ -311,40 +340,62 @@ def run_report(config: ReportConfig, scenes: Sequence[str | os.PathLike[str]] | 
         except FileNotFoundError as error:
             raise ReportError(str(error)) from None
         write_json(out / "baseline.json", check.to_json())
-    write_index(out, results, config, env, seconds=time.perf_counter() - started, stability=stability,
-                baseline=check)
+    write_index(
+        out, results, config, env, seconds=time.perf_counter() - started, stability=stability, baseline=check
+    )
     failed = [r.scene for r in results if not r.ok]
     skipped = sum(1 for r in results if r.skipped)
-    print(f"localillum report: {len(results) - len(failed)} of {len(results)} scenes ok "
-          f"({skipped} unchanged, reused); stability sweeps {stability.status}"
-          f"{' (unchanged, reused)' if stability.skipped else ''}; "
-          f"{time.perf_counter() - started:.1f} s -> {out / 'index.html'}", file=sys.stderr)
+    print(
+        f"localillum report: {len(results) - len(failed)} of {len(results)} scenes ok "
+        f"({skipped} unchanged, reused); stability sweeps {stability.status}"
+        f"{' (unchanged, reused)' if stability.skipped else ''}; "
+        f"{time.perf_counter() - started:.1f} s -> {out / 'index.html'}",
+        file=sys.stderr,
+    )
     if failed:
         print(f"localillum report: failed: {', '.join(failed)} (tracebacks on their pages)", file=sys.stderr)
     if stability.status != "ok":
-        print(f"localillum report: stability: {stability.error} (see {out / STABILITY_DIR / 'index.html'})",
-              file=sys.stderr)
+        print(
+            f"localillum report: stability: {stability.error} (see {out / STABILITY_DIR / 'index.html'})",
+            file=sys.stderr,
+        )
     if check is not None and not check.passed:
-        print("localillum report: regression against " + str(baseline) + ": failed: "
-              + ", ".join(s.scene for s in check.scenes if not s.passed), file=sys.stderr)
+        print(
+            "localillum report: regression against "
+            + str(baseline)
+            + ": failed: "
+            + ", ".join(s.scene for s in check.scenes if not s.passed),
+            file=sys.stderr,
+        )
     return 1 if failed or stability.status != "ok" or (check is not None and not check.passed) else 0
 
 
-def _inputs(name: str, scene: Any, config: ReportConfig, env: dict[str, Any],
-            reference_info: dict[str, Any]) -> dict[str, Any]:
+def _inputs(
+    name: str, scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]
+) -> dict[str, Any]:
     # The slug is part of the inputs: a copy of a scene under another file name is its own entry
     # (its pages link to its own folder), not the original's cached folder.
-    return {"format": RESULTS_FORMAT, "name": name, "scene_hash": scene.content_hash(), "config": config.digest(),
-            "code": code_digest(), "mitsuba": env.get("mitsuba"), "variant": reference_info.get("variant")}
+    return {
+        "format": RESULTS_FORMAT,
+        "name": name,
+        "scene_hash": scene.content_hash(),
+        "config": config.digest(),
+        "code": code_digest(),
+        "mitsuba": env.get("mitsuba"),
+        "variant": reference_info.get("variant"),
+    }
 
 
 def _hash(inputs: dict[str, Any]) -> str:
     return stable_hash(inputs)
 
 
-def scene_inputs_hash(scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> str:
-    """The inputs hash of one (resized) scene's results: what resume and the caches are keyed by."""
-    return _hash(_inputs(scene, config, env, reference_info))
+def scene_inputs_hash(
+    name: str, scene: Any, config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]
+) -> str:
+    """The inputs hash of one (resized) scene's results under its job name (slug): what resume and
+    the caches are keyed by."""
+    return _hash(_inputs(name, scene, config, env, reference_info))
 
 
 def sweep_cache_file(cache_dir: str | os.PathLike[str] | None, inputs_hash: str) -> Path | None:
@@ -369,8 +420,9 @@ def write_scene_result(scene_dir: Path, result: SceneResult) -> SceneResult:
     return result
 
 
-def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: References,
-                 env: dict[str, Any]) -> SceneResult:
+def report_scene(
+    job: SceneJob, config: ReportConfig, out: Path, references: References, env: dict[str, Any]
+) -> SceneResult:
     """Process one scene; never raises except KeyboardInterrupt/SystemExit. Returns its results."""
     scene_dir = out / job.name
     results_path = scene_dir / "results.json"
@@ -391,8 +443,13 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         timings[name] = timings.get(name, 0.0) + now - clock[0]
         clock[0] = now
 
-    result = SceneResult(scene=job.name, source=str(job.path) if job.path else None, status="failed",
-                         versions=env, config=config.to_dict())
+    result = SceneResult(
+        scene=job.name,
+        source=str(job.path) if job.path else None,
+        status="failed",
+        versions=env,
+        config=config.to_dict(),
+    )
     try:
         scene_dir.mkdir(parents=True, exist_ok=True)
         stage("load")
@@ -403,8 +460,11 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         result = replace(result, description=original.description, name_in_file=original.name)
         imported = read_record(job.path)  # a scene written by `localillum import`: its XML mapping
         if imported is not None:
-            result = replace(result, import_source=str(imported["source"]),
-                             import_mapping=tuple(tuple(e) for e in imported["mapping"].to_json()["entries"]))
+            result = replace(
+                result,
+                import_source=str(imported["source"]),
+                import_mapping=tuple(tuple(e) for e in imported["mapping"].to_json()["entries"]),
+            )
         reference_info = references.info()
         inputs = _inputs(job.name, scene, config, env, reference_info)
         inputs_hash = _hash(inputs)
@@ -412,8 +472,9 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         if reused is not None and verify_checksums(scene_dir):
             bar.close()
             return reused
-        reused = _reused(restore_folder(references.cache_dir, inputs_hash, scene_dir), inputs_hash,
-                         from_cache=True)
+        reused = _reused(
+            restore_folder(references.cache_dir, inputs_hash, scene_dir), inputs_hash, from_cache=True
+        )
         if reused is not None:
             bar.close()
             return reused
@@ -422,8 +483,9 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         checkpoints = StageCheckpoints(references.cache_dir, inputs_hash)
         analysis = checkpoints.load("analysis")
         if analysis is None:
-            analysis = analyse_scene(scene, config, references, stage, lap, sweep_cache=sweep_cache,
-                                     original=original)
+            analysis = analyse_scene(
+                scene, config, references, stage, lap, sweep_cache=sweep_cache, original=original
+            )
             # The scene itself holds read-only mappings (not picklable); it is reloaded on resume.
             checkpoints.save("analysis", replace(analysis, scene=None, original=None))
         analysis = replace(analysis, scene=scene, original=original)
@@ -433,21 +495,34 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         artefacts_stage = f"artefacts-{stable_hash(str(scene_dir.resolve()))[:16]}"
         artefacts = checkpoints.load(artefacts_stage)
         if artefacts is None:
-            artefacts = scene_artefacts(ArtefactContext(scene, config, analysis.refs, analysis.chosen, scene_dir,
-                                                        original, analysis.exclude))
+            artefacts = scene_artefacts(
+                ArtefactContext(
+                    scene, config, analysis.refs, analysis.chosen, scene_dir, original, analysis.exclude
+                )
+            )
             checkpoints.save(artefacts_stage, artefacts)
         lap("artefacts")
         stage("figures")
         figures = write_scene_figures(analysis, config, scene_dir)
         lap("figures")
-        result = replace(result, status="ok", findings=analysis.findings(config, artefacts, figures),
-                         inputs=inputs, inputs_hash=inputs_hash, reference=reference_info)
+        result = replace(
+            result,
+            status="ok",
+            findings=analysis.findings(config, artefacts, figures),
+            inputs=inputs,
+            inputs_hash=inputs_hash,
+            reference=reference_info,
+        )
     except (KeyboardInterrupt, SystemExit):
         bar.close()
         raise
     except Exception as error:  # one failing scene must not kill the batch
-        result = replace(result, status="failed", error=f"{type(error).__name__}: {error}",
-                         traceback=traceback.format_exc())
+        result = replace(
+            result,
+            status="failed",
+            error=f"{type(error).__name__}: {error}",
+            traceback=traceback.format_exc(),
+        )
     result = replace(result, timings=dict(timings), seconds=sum(timings.values()))
     try:
         stage("page")
@@ -458,8 +533,12 @@ def report_scene(job: SceneJob, config: ReportConfig, out: Path, references: Ref
         bar.close()
         raise
     except Exception as error:
-        result = replace(result, status="failed", error=f"page: {type(error).__name__}: {error}",
-                         traceback=traceback.format_exc())
+        result = replace(
+            result,
+            status="failed",
+            error=f"page: {type(error).__name__}: {error}",
+            traceback=traceback.format_exc(),
+        )
         write_text(scene_dir / "index.html", f"<pre>{html.escape(traceback.format_exc())}</pre>")
     write_checksums(scene_dir)
     write_json(results_path, result.to_json())

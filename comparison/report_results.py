@@ -22,8 +22,17 @@ from typing import Any
 
 from .results import to_jsonable
 
-__all__ = ["RESULTS_FORMAT", "JsonMap", "FigureFiles", "ChainImageRecord", "ChainMetrics", "Headline",
-           "SceneFindings", "SceneResult", "number_from_json"]
+__all__ = [
+    "RESULTS_FORMAT",
+    "ChainImageRecord",
+    "ChainMetrics",
+    "FigureFiles",
+    "Headline",
+    "JsonMap",
+    "SceneFindings",
+    "SceneResult",
+    "number_from_json",
+]
 
 #: Version of a scene's results.json (bump it, and say what changed in reports/README.md, when a
 #: key changes meaning).
@@ -79,18 +88,35 @@ class ChainImageRecord:
         if self.integrator is None:
             data["seconds"] = self.seconds
             return data
-        data.update(integrator=self.integrator, spp=self.spp, seed=self.seed, variant=self.variant,
-                    mitsuba_version=self.mitsuba_version, seconds=self.seconds, cache_hit=self.cache_hit,
-                    scene_hash=self.scene_hash, mapping=[list(m) for m in self.mapping])
+        data.update(
+            integrator=self.integrator,
+            spp=self.spp,
+            seed=self.seed,
+            variant=self.variant,
+            mitsuba_version=self.mitsuba_version,
+            seconds=self.seconds,
+            cache_hit=self.cache_hit,
+            scene_hash=self.scene_hash,
+            mapping=[list(m) for m in self.mapping],
+        )
         return data
 
     @classmethod
     def from_json(cls, name: str, data: JsonMap) -> ChainImageRecord:
-        return cls(name=name, label=data["label"], png=data["png"], seconds=data.get("seconds"),
-                   integrator=data.get("integrator"), spp=data.get("spp"), seed=data.get("seed"),
-                   variant=data.get("variant"), mitsuba_version=data.get("mitsuba_version"),
-                   cache_hit=data.get("cache_hit"), scene_hash=data.get("scene_hash"),
-                   mapping=tuple((str(a), str(b), str(c)) for a, b, c in data.get("mapping", ())))
+        return cls(
+            name=name,
+            label=data["label"],
+            png=data["png"],
+            seconds=data.get("seconds"),
+            integrator=data.get("integrator"),
+            spp=data.get("spp"),
+            seed=data.get("seed"),
+            variant=data.get("variant"),
+            mitsuba_version=data.get("mitsuba_version"),
+            cache_hit=data.get("cache_hit"),
+            scene_hash=data.get("scene_hash"),
+            mapping=tuple((str(a), str(b), str(c)) for a, b, c in data.get("mapping", ())),
+        )
 
 
 @dataclass(frozen=True)
@@ -109,7 +135,7 @@ class ChainMetrics:
         return data
 
     @classmethod
-    def from_json(cls, image: str, data: JsonMap) -> "ChainMetrics":
+    def from_json(cls, image: str, data: JsonMap) -> ChainMetrics:
         values = {k: number_from_json(v) for k, v in data.items() if k != "undefined"}
         return cls(image=image, values=values, undefined=dict(data.get("undefined", {})))
 
@@ -131,29 +157,57 @@ class Headline:
     rasterizer_floor_relmse: float | None
 
     def to_json(self) -> dict[str, Any]:
-        return {"total_relmse": self.total_relmse, "fractions": dict(self.fractions),
-                "ambient_recovered": self.ambient_recovered, "best_ambient": self.best_ambient,
-                "budget": self.budget, "pick": self.pick, "pick_renderer": self.pick_renderer,
-                "pick_seconds": self.pick_seconds, "crossover_relmse": self.crossover_relmse,
-                "rasterizer_floor_relmse": self.rasterizer_floor_relmse}
+        return {
+            "total_relmse": self.total_relmse,
+            "fractions": dict(self.fractions),
+            "ambient_recovered": self.ambient_recovered,
+            "best_ambient": self.best_ambient,
+            "budget": self.budget,
+            "pick": self.pick,
+            "pick_renderer": self.pick_renderer,
+            "pick_seconds": self.pick_seconds,
+            "crossover_relmse": self.crossover_relmse,
+            "rasterizer_floor_relmse": self.rasterizer_floor_relmse,
+        }
 
     @classmethod
-    def from_json(cls, data: JsonMap) -> "Headline":
-        return cls(total_relmse=number_from_json(data.get("total_relmse")),
-                   fractions={k: number_from_json(v) for k, v in (data.get("fractions") or {}).items()},
-                   ambient_recovered=number_from_json(data.get("ambient_recovered")),
-                   best_ambient=number_from_json(data.get("best_ambient")),
-                   budget=number_from_json(data.get("budget")),
-                   pick=data.get("pick"), pick_renderer=data.get("pick_renderer"),
-                   pick_seconds=number_from_json(data.get("pick_seconds")),
-                   crossover_relmse=number_from_json(data.get("crossover_relmse")),
-                   rasterizer_floor_relmse=number_from_json(data.get("rasterizer_floor_relmse")))
+    def from_json(cls, data: JsonMap) -> Headline:
+        return cls(
+            total_relmse=number_from_json(data.get("total_relmse")),
+            fractions={k: number_from_json(v) for k, v in (data.get("fractions") or {}).items()},
+            ambient_recovered=number_from_json(data.get("ambient_recovered")),
+            best_ambient=number_from_json(data.get("best_ambient")),
+            budget=number_from_json(data.get("budget")),
+            pick=data.get("pick"),
+            pick_renderer=data.get("pick_renderer"),
+            pick_seconds=number_from_json(data.get("pick_seconds")),
+            crossover_relmse=number_from_json(data.get("crossover_relmse")),
+            rasterizer_floor_relmse=number_from_json(data.get("rasterizer_floor_relmse")),
+        )
 
 
 #: Keys of a scene's results.json that belong to :class:`SceneFindings`.
-_FINDING_KEYS = ("scene_name", "size", "scene_hash", "triangles", "excluded_pixels", "exposure", "tonemap",
-                 "images", "metrics", "gap", "ambient", "ambient_shadowed", "sweep", "headline", "artefacts",
-                 "figures", "notes", "settings", "reference_noise")
+_FINDING_KEYS = (
+    "scene_name",
+    "size",
+    "scene_hash",
+    "triangles",
+    "excluded_pixels",
+    "exposure",
+    "tonemap",
+    "images",
+    "metrics",
+    "gap",
+    "ambient",
+    "ambient_shadowed",
+    "sweep",
+    "headline",
+    "artefacts",
+    "figures",
+    "notes",
+    "settings",
+    "reference_noise",
+)
 
 
 @dataclass(frozen=True)
@@ -187,31 +241,55 @@ class SceneFindings:
 
     def to_json(self) -> dict[str, Any]:
         extra = {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
-        return to_jsonable({**extra,
-            "scene_name": self.scene_name, "size": list(self.size), "scene_hash": self.scene_hash,
-            "triangles": dict(self.triangles), "excluded_pixels": self.excluded_pixels,
-            "exposure": self.exposure, "tonemap": self.tonemap,
-            "images": {r.name: r.to_json() for r in self.images},
-            "metrics": {m.image: m.to_json() for m in self.metrics},
-            "gap": self.gap, "ambient": self.ambient, "ambient_shadowed": self.ambient_shadowed,
-            "sweep": self.sweep, "headline": self.headline.to_json(), "artefacts": self.artefacts,
-            "figures": {k: f.to_json() for k, f in self.figures.items()}, "notes": list(self.notes),
-            "settings": self.settings})
+        return to_jsonable(
+            {
+                **extra,
+                "scene_name": self.scene_name,
+                "size": list(self.size),
+                "scene_hash": self.scene_hash,
+                "triangles": dict(self.triangles),
+                "excluded_pixels": self.excluded_pixels,
+                "exposure": self.exposure,
+                "tonemap": self.tonemap,
+                "images": {r.name: r.to_json() for r in self.images},
+                "metrics": {m.image: m.to_json() for m in self.metrics},
+                "gap": self.gap,
+                "ambient": self.ambient,
+                "ambient_shadowed": self.ambient_shadowed,
+                "sweep": self.sweep,
+                "headline": self.headline.to_json(),
+                "artefacts": self.artefacts,
+                "figures": {k: f.to_json() for k, f in self.figures.items()},
+                "notes": list(self.notes),
+                "settings": self.settings,
+            }
+        )
 
     @classmethod
     def from_json(cls, data: JsonMap) -> SceneFindings:
         figures = {k: FigureFiles.from_json(v) for k, v in data["figures"].items()}
         width, height = data["size"]
-        return cls(scene_name=data["scene_name"], size=(width, height), scene_hash=data["scene_hash"],
-                   triangles=dict(data["triangles"]), excluded_pixels=data["excluded_pixels"],
-                   exposure=data["exposure"], tonemap=data["tonemap"],
-                   images=tuple(ChainImageRecord.from_json(k, v) for k, v in data["images"].items()),
-                   metrics=tuple(ChainMetrics.from_json(k, v) for k, v in data["metrics"].items()),
-                   gap=data["gap"], ambient=data["ambient"], ambient_shadowed=data.get("ambient_shadowed"),
-                   sweep=data["sweep"], headline=Headline.from_json(data["headline"]),
-                   artefacts=data.get("artefacts"), figures={k: f for k, f in figures.items() if f},
-                   notes=tuple(data.get("notes", ())), settings=data["settings"],
-                   reference_noise=data.get("reference_noise"))
+        return cls(
+            scene_name=data["scene_name"],
+            size=(width, height),
+            scene_hash=data["scene_hash"],
+            triangles=dict(data["triangles"]),
+            excluded_pixels=data["excluded_pixels"],
+            exposure=data["exposure"],
+            tonemap=data["tonemap"],
+            images=tuple(ChainImageRecord.from_json(k, v) for k, v in data["images"].items()),
+            metrics=tuple(ChainMetrics.from_json(k, v) for k, v in data["metrics"].items()),
+            gap=data["gap"],
+            ambient=data["ambient"],
+            ambient_shadowed=data.get("ambient_shadowed"),
+            sweep=data["sweep"],
+            headline=Headline.from_json(data["headline"]),
+            artefacts=data.get("artefacts"),
+            figures={k: f for k, f in figures.items() if f},
+            notes=tuple(data.get("notes", ())),
+            settings=data["settings"],
+            reference_noise=data.get("reference_noise"),
+        )
 
 
 @dataclass(frozen=True)
@@ -248,8 +326,12 @@ class SceneResult:
         return self.status == "ok"
 
     def to_json(self) -> dict[str, Any]:
-        data: dict[str, Any] = {"scene": self.scene, "source": self.source, "status": self.status,
-                                "format": self.format}
+        data: dict[str, Any] = {
+            "scene": self.scene,
+            "source": self.source,
+            "status": self.status,
+            "format": self.format,
+        }
         for key in ("description", "name_in_file"):
             if getattr(self, key) is not None:
                 data[key] = getattr(self, key)
@@ -260,7 +342,9 @@ class SceneResult:
                 data[key] = getattr(self, key)
         if self.import_mapping is not None:
             data["import_mapping"] = [list(entry) for entry in self.import_mapping]
-        data.update(versions=self.versions, config=self.config, timings=dict(self.timings), seconds=self.seconds)
+        data.update(
+            versions=self.versions, config=self.config, timings=dict(self.timings), seconds=self.seconds
+        )
         for key in ("skipped", "restored_from_cache"):
             if getattr(self, key):
                 data[key] = True
@@ -269,15 +353,27 @@ class SceneResult:
     @classmethod
     def from_json(cls, data: JsonMap) -> SceneResult:
         findings = SceneFindings.from_json(data) if all(k in data for k in ("images", "headline")) else None
-        return cls(scene=data["scene"], source=data.get("source"), status=data.get("status", "failed"),
-                   format=data.get("format", RESULTS_FORMAT), description=data.get("description"),
-                   name_in_file=data.get("name_in_file"), findings=findings, inputs=data.get("inputs"),
-                   inputs_hash=data.get("inputs_hash"), reference=data.get("reference"),
-                   versions=data.get("versions", {}), config=data.get("config", {}), error=data.get("error"),
-                   traceback=data.get("traceback"), timings=dict(data.get("timings", {})),
-                   seconds=data.get("seconds", 0.0), skipped=bool(data.get("skipped")),
-                   restored_from_cache=bool(data.get("restored_from_cache")),
-                   import_source=data.get("import_source"),
-                   import_mapping=None if data.get("import_mapping") is None else
-                   tuple((str(a), str(b), str(c)) for a, b, c in data["import_mapping"]))
-
+        return cls(
+            scene=data["scene"],
+            source=data.get("source"),
+            status=data.get("status", "failed"),
+            format=data.get("format", RESULTS_FORMAT),
+            description=data.get("description"),
+            name_in_file=data.get("name_in_file"),
+            findings=findings,
+            inputs=data.get("inputs"),
+            inputs_hash=data.get("inputs_hash"),
+            reference=data.get("reference"),
+            versions=data.get("versions", {}),
+            config=data.get("config", {}),
+            error=data.get("error"),
+            traceback=data.get("traceback"),
+            timings=dict(data.get("timings", {})),
+            seconds=data.get("seconds", 0.0),
+            skipped=bool(data.get("skipped")),
+            restored_from_cache=bool(data.get("restored_from_cache")),
+            import_source=data.get("import_source"),
+            import_mapping=None
+            if data.get("import_mapping") is None
+            else tuple((str(a), str(b), str(c)) for a, b, c in data["import_mapping"]),
+        )

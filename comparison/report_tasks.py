@@ -60,9 +60,9 @@ from .analysis import (
 from .config import ReportConfig
 from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
 from .report_results import SceneResult
-from .stability_results import StabilityResult
 from .scene_variants import resized_scene
 from .stability_report import report_stability
+from .stability_results import StabilityResult
 
 __all__ = [
     "TaskOutcome",
@@ -155,7 +155,7 @@ def finish_task(
     references = References(cache_dir, progress=False)
     if inputs is not None and inputs.ok and all(chunk.ok for chunk in chunks):
         scene = _scene(job, config)
-        inputs_hash = scene_inputs_hash(scene, config, env, references.info())
+        inputs_hash = scene_inputs_hash(job.name, scene, config, env, references.info())
         sweep_cache = sweep_cache_file(cache_dir, inputs_hash)
         if sweep_cache_points(sweep_cache) is None:
             gi, exclude = inputs.value

@@ -85,8 +85,11 @@ def code_digest(packages: tuple[str, ...] = ("localillum", "reference", "compari
     digest = hashlib.sha256()
     for package in packages:
         # every module and page file of the package, subpackages included (comparison.site, ...)
-        files = [p for p in (root / package).rglob("*") if p.suffix in (".py", ".css") and p.is_file()
-                 and "__pycache__" not in p.parts]
+        files = [
+            p
+            for p in (root / package).rglob("*")
+            if p.suffix in (".py", ".css") and p.is_file() and "__pycache__" not in p.parts
+        ]
         for path in sorted(files):
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(path.read_bytes())

@@ -29,26 +29,34 @@ def _save(figure: Any, stem: Path) -> FigureFiles:
     return FigureFiles(png=png.name, svg=svg.name)
 
 
-def write_scene_figures(analysis: SceneAnalysis, config: ReportConfig, scene_dir: Path) -> dict[str, FigureFiles]:
+def write_scene_figures(
+    analysis: SceneAnalysis, config: ReportConfig, scene_dir: Path
+) -> dict[str, FigureFiles]:
     """Write the chain images, ``img_best_ambient.png`` and the gap, sweep, heat-map and
     step-map charts into ``scene_dir``; returns chart name -> files."""
     exposure = analysis.exposure
     for record in analysis.images:
-        write_png_preview(scene_dir / record.png, analysis.arrays[record.name], exposure=exposure,
-                          tonemap=config.tonemap)
-    write_png_preview(scene_dir / "img_best_ambient.png", analysis.best_ambient, exposure=exposure,
-                      tonemap=config.tonemap)
+        write_png_preview(
+            scene_dir / record.png, analysis.arrays[record.name], exposure=exposure, tonemap=config.tonemap
+        )
+    write_png_preview(
+        scene_dir / "img_best_ambient.png", analysis.best_ambient, exposure=exposure, tonemap=config.tonemap
+    )
     # the viewer's EXRs and values (issue 12): the chain images and the best-ambient image
     viewer_images = [(r.name, r.label, r.png, analysis.arrays[r.name]) for r in analysis.images]
-    viewer_images.append(("best_ambient", "I2 without ambient + best I_a", "img_best_ambient.png",
-                          analysis.best_ambient))
+    viewer_images.append(
+        ("best_ambient", "I2 without ambient + best I_a", "img_best_ambient.png", analysis.best_ambient)
+    )
     variances = {name: ref.variance_of_mean for name, ref in analysis.refs.items()}
     write_viewer_files(scene_dir, viewer_images, analysis.arrays["gi"], variances)
     title = analysis.scene.name
     exclude = analysis.exclude
     figures = {}
-    figure = charts.gap_chart(to_jsonable(analysis.gap.to_dict()), to_jsonable(analysis.ambient.to_dict()),
-                              f"{title}: the gap split into its causes")
+    figure = charts.gap_chart(
+        to_jsonable(analysis.gap.to_dict()),
+        to_jsonable(analysis.ambient.to_dict()),
+        f"{title}: the gap split into its causes",
+    )
     figures["gap"] = _save(figure, scene_dir / "gap")
     figure = charts.sweep_chart(to_jsonable(analysis.sweep.to_dict()), f"{title}: speed vs accuracy")
     figures["sweep"] = _save(figure, scene_dir / "sweep")
@@ -62,7 +70,9 @@ def write_scene_figures(analysis: SceneAnalysis, config: ReportConfig, scene_dir
     figure = charts.heatmap_figure(maps, f"{title}: error of the empirical image")
     figures["heatmaps"] = _save(figure, scene_dir / "heatmaps")
     keep = 1.0 if exclude is None else (~exclude)[..., None]
-    figure = charts.step_maps_figure([(s.label, s.error_signed * keep) for s in analysis.gap.steps],
-                                     f"{title}: signed error of each cause, e_k = I_k - I_(k+1)")
+    figure = charts.step_maps_figure(
+        [(s.label, s.error_signed * keep) for s in analysis.gap.steps],
+        f"{title}: signed error of each cause, e_k = I_k - I_(k+1)",
+    )
     figures["steps"] = _save(figure, scene_dir / "steps")
     return figures

@@ -54,10 +54,12 @@ def physical_scene(scene: Scene) -> tuple[Scene, list[str]]:
             n = float(material.shininess)
             k_s, lowered = physical_k_s(material.k_s, material.k_d, material.specular, n)
             table["k_s"] = [float(v) for v in k_s]
-            notes.append(f"material {name!r}: classic k_s {material.k_s.tolist()} -> physical "
-                         f"k_s' = {[round(float(v), 6) for v in k_s]} "
-                         f"({'2/(n+2)' if material.specular == 'phong' else '8/(n+8)'} k_s, n = {n:g}"
-                         f"{', lowered to 1 - k_d' if lowered else ''})")
+            notes.append(
+                f"material {name!r}: classic k_s {material.k_s.tolist()} -> physical "
+                f"k_s' = {[round(float(v), 6) for v in k_s]} "
+                f"({'2/(n+2)' if material.specular == 'phong' else '8/(n+8)'} k_s, n = {n:g}"
+                f"{', lowered to 1 - k_d' if lowered else ''})"
+            )
 
     return scene_variant(scene, "physical", edit), notes
 

@@ -58,10 +58,17 @@ __all__ = [
 ]
 
 
-def stability_inputs(config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]) -> dict[str, Any]:
+def stability_inputs(
+    config: ReportConfig, env: dict[str, Any], reference_info: dict[str, Any]
+) -> dict[str, Any]:
     """What the Stability page's results depend on (hashed for resume)."""
-    return {"format": STABILITY_FORMAT, "stability": config.stability_digest(), "code": code_digest(),
-            "mitsuba": env.get("mitsuba"), "variant": reference_info.get("variant")}
+    return {
+        "format": STABILITY_FORMAT,
+        "stability": config.stability_digest(),
+        "code": code_digest(),
+        "mitsuba": env.get("mitsuba"),
+        "variant": reference_info.get("variant"),
+    }
 
 
 def _hash(inputs: dict[str, Any]) -> str:
@@ -73,15 +80,21 @@ def _empirical(name: str, cfg: StabilityConfig, directory: Path) -> StabilityEnt
     sweep = EMPIRICAL_SWEEPS[name](cfg)
     seconds = time.perf_counter() - start
     png, svg = charts.save_figure(charts.stability_chart(sweep), directory / name)
-    return StabilityEntry(name=name, side="empirical", body=sweep.to_dict(),
-                          figure=FigureFiles(png.name, svg.name), seconds=seconds)
+    return StabilityEntry(
+        name=name,
+        side="empirical",
+        body=sweep.to_dict(),
+        figure=FigureFiles(png.name, svg.name),
+        seconds=seconds,
+    )
 
 
 def _reference(case: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
     cases = noise_scenes(cfg)
     if case not in cases:
-        raise ValueError(f"ReportConfig.stability_references: unknown case {case!r}; expected one of "
-                         f"{', '.join(cases)}")
+        raise ValueError(
+            f"ReportConfig.stability_references: unknown case {case!r}; expected one of {', '.join(cases)}"
+        )
     scene, integrator = cases[case]
     start = time.perf_counter()
     ladder = noise_ladder(scene, integrator, cfg, name=case)
@@ -89,10 +102,17 @@ def _reference(case: str, cfg: StabilityConfig, directory: Path) -> StabilityEnt
     seconds = time.perf_counter() - start
     name = f"noise_{case}"
     png, svg = charts.save_figure(charts.noise_chart(ladder, trust), directory / name)
-    body = {**ladder.to_dict(), "case": case, "integrator": integrator, "trust": trust.to_dict(),
-            "trustworthy_spp": trust.spp, "max_spp": cfg.max_spp}
-    return StabilityEntry(name=name, side="reference", body=body, figure=FigureFiles(png.name, svg.name),
-                          seconds=seconds)
+    body = {
+        **ladder.to_dict(),
+        "case": case,
+        "integrator": integrator,
+        "trust": trust.to_dict(),
+        "trustworthy_spp": trust.spp,
+        "max_spp": cfg.max_spp,
+    }
+    return StabilityEntry(
+        name=name, side="reference", body=body, figure=FigureFiles(png.name, svg.name), seconds=seconds
+    )
 
 
 Job = Callable[[str, StabilityConfig, Path], StabilityEntry]
@@ -100,6 +120,7 @@ Job = Callable[[str, StabilityConfig, Path], StabilityEntry]
 
 def _reference_job(case: str) -> Job:
     """The job of the reference noise sweep ``case`` (the job's name argument is not needed)."""
+
     def job(_: str, cfg: StabilityConfig, directory: Path) -> StabilityEntry:
         return _reference(case, cfg, directory)
 
@@ -109,8 +130,10 @@ def _reference_job(case: str) -> Job:
 def _jobs(config: ReportConfig) -> list[tuple[str, str, Job]]:
     unknown = [n for n in config.stability_sweeps if n not in EMPIRICAL_SWEEPS]
     if unknown:
-        raise ValueError(f"ReportConfig.stability_sweeps: unknown sweep {unknown[0]!r}; expected one of "
-                         f"{', '.join(EMPIRICAL_SWEEPS)}")
+        raise ValueError(
+            f"ReportConfig.stability_sweeps: unknown sweep {unknown[0]!r}; expected one of "
+            f"{', '.join(EMPIRICAL_SWEEPS)}"
+        )
     jobs: list[tuple[str, str, Job]] = [("empirical", name, _empirical) for name in config.stability_sweeps]
     jobs += [("reference", f"noise_{case}", _reference_job(case)) for case in config.stability_references]
     return jobs
@@ -122,8 +145,14 @@ def _reused(data: dict[str, Any] | None, inputs_hash: str, from_cache: bool) -> 
     return replace(StabilityResult.from_json(data), skipped=True, restored_from_cache=from_cache)
 
 
-def report_stability(config: ReportConfig, out: Path, cache_dir: Path | None, env: dict[str, Any],
-                     reference_info: dict[str, Any], progress: Callable[..., Any] | None = None) -> StabilityResult:
+def report_stability(
+    config: ReportConfig,
+    out: Path,
+    cache_dir: Path | None,
+    env: dict[str, Any],
+    reference_info: dict[str, Any],
+    progress: Callable[..., Any] | None = None,
+) -> StabilityResult:
     """Compute (or reuse) the Stability page under ``out``/stability and write it.
 
     Never raises except KeyboardInterrupt/SystemExit. Returns its results (also written to
@@ -131,8 +160,13 @@ def report_stability(config: ReportConfig, out: Path, cache_dir: Path | None, en
     """
     directory = Path(out) / STABILITY_DIR
     results_path = directory / "results.json"
-    result = StabilityResult(status="failed", config=asdict(config.stability),
-                             cases=tuple(config.stability_references), versions=env, reference=reference_info)
+    result = StabilityResult(
+        status="failed",
+        config=asdict(config.stability),
+        cases=tuple(config.stability_references),
+        versions=env,
+        reference=reference_info,
+    )
     sweeps: list[StabilityEntry] = []
     start = time.perf_counter()
     try:
@@ -156,24 +190,43 @@ def report_stability(config: ReportConfig, out: Path, cache_dir: Path | None, en
             except (KeyboardInterrupt, SystemExit):
                 raise
             except Exception as error:  # one failing sweep must not hide the others
-                sweeps.append(StabilityEntry(name=name, side=side, error=f"{type(error).__name__}: {error}",
-                                             traceback=traceback.format_exc()))
+                sweeps.append(
+                    StabilityEntry(
+                        name=name,
+                        side=side,
+                        error=f"{type(error).__name__}: {error}",
+                        traceback=traceback.format_exc(),
+                    )
+                )
         errors = [s.name for s in sweeps if s.error is not None]
-        result = replace(result, sweeps=tuple(sweeps), status="failed" if errors else "ok",
-                         error=f"sweeps that raised: {', '.join(errors)}" if errors else None)
+        result = replace(
+            result,
+            sweeps=tuple(sweeps),
+            status="failed" if errors else "ok",
+            error=f"sweeps that raised: {', '.join(errors)}" if errors else None,
+        )
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as error:
-        result = replace(result, sweeps=tuple(sweeps), status="failed", error=f"{type(error).__name__}: {error}",
-                         traceback=traceback.format_exc())
+        result = replace(
+            result,
+            sweeps=tuple(sweeps),
+            status="failed",
+            error=f"{type(error).__name__}: {error}",
+            traceback=traceback.format_exc(),
+        )
     result = replace(result, seconds=time.perf_counter() - start)
     try:
         write_stability_page(directory, result)
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as error:
-        result = replace(result, status="failed", error=f"page: {type(error).__name__}: {error}",
-                         traceback=traceback.format_exc())
+        result = replace(
+            result,
+            status="failed",
+            error=f"page: {type(error).__name__}: {error}",
+            traceback=traceback.format_exc(),
+        )
         write_text(directory / "index.html", f"<pre>{html.escape(traceback.format_exc())}</pre>")
     write_checksums(directory)
     write_json(results_path, result.to_json())

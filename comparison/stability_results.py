@@ -41,11 +41,20 @@ class StabilityEntry:
 
     @classmethod
     def from_json(cls, data: JsonMap) -> StabilityEntry:
-        body = {k: v for k, v in data.items()
-                if k not in ("name", "side", "figure", "seconds", "error", "traceback")}
-        return cls(name=data["name"], side=data.get("side", ""), body=body,
-                   figure=FigureFiles.from_json(data.get("figure")), seconds=data.get("seconds"),
-                   error=data.get("error"), traceback=data.get("traceback"))
+        body = {
+            k: v
+            for k, v in data.items()
+            if k not in ("name", "side", "figure", "seconds", "error", "traceback")
+        }
+        return cls(
+            name=data["name"],
+            side=data.get("side", ""),
+            body=body,
+            figure=FigureFiles.from_json(data.get("figure")),
+            seconds=data.get("seconds"),
+            error=data.get("error"),
+            traceback=data.get("traceback"),
+        )
 
 
 @dataclass(frozen=True)
@@ -69,9 +78,16 @@ class StabilityResult:
     restored_from_cache: bool = False
 
     def to_json(self) -> dict[str, Any]:
-        data: dict[str, Any] = {"name": self.name, "status": self.status, "format": self.format,
-                                "config": self.config, "cases": list(self.cases), "versions": self.versions,
-                                "reference": self.reference, "sweeps": [s.to_json() for s in self.sweeps]}
+        data: dict[str, Any] = {
+            "name": self.name,
+            "status": self.status,
+            "format": self.format,
+            "config": self.config,
+            "cases": list(self.cases),
+            "versions": self.versions,
+            "reference": self.reference,
+            "sweeps": [s.to_json() for s in self.sweeps],
+        }
         for key in ("inputs", "inputs_hash", "error", "traceback"):
             if getattr(self, key) is not None:
                 data[key] = getattr(self, key)
@@ -84,12 +100,20 @@ class StabilityResult:
 
     @classmethod
     def from_json(cls, data: JsonMap) -> StabilityResult:
-        return cls(status=data.get("status", "failed"), config=data.get("config", {}),
-                   cases=tuple(data.get("cases", ())), versions=data.get("versions", {}),
-                   reference=data.get("reference", {}),
-                   sweeps=tuple(StabilityEntry.from_json(s) for s in data.get("sweeps", ())),
-                   name=data.get("name", "stability"), format=data.get("format", STABILITY_FORMAT),
-                   inputs=data.get("inputs"), inputs_hash=data.get("inputs_hash"), error=data.get("error"),
-                   traceback=data.get("traceback"), seconds=data.get("seconds"),
-                   skipped=bool(data.get("skipped")),
-                   restored_from_cache=bool(data.get("restored_from_cache")))
+        return cls(
+            status=data.get("status", "failed"),
+            config=data.get("config", {}),
+            cases=tuple(data.get("cases", ())),
+            versions=data.get("versions", {}),
+            reference=data.get("reference", {}),
+            sweeps=tuple(StabilityEntry.from_json(s) for s in data.get("sweeps", ())),
+            name=data.get("name", "stability"),
+            format=data.get("format", STABILITY_FORMAT),
+            inputs=data.get("inputs"),
+            inputs_hash=data.get("inputs_hash"),
+            error=data.get("error"),
+            traceback=data.get("traceback"),
+            seconds=data.get("seconds"),
+            skipped=bool(data.get("skipped")),
+            restored_from_cache=bool(data.get("restored_from_cache")),
+        )

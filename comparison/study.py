@@ -19,9 +19,23 @@ __all__ = ["MEASURES", "Study", "parse_study", "study_of"]
 
 #: The artefact measures a scene's page can show (``comparison.artefact_measures.MEASURES`` maps
 #: each name to its function; a test checks that both name the same set).
-MEASURES = ("mach_bands", "highlight", "silhouette", "orientation", "perspective", "refinement",
-            "stability_shininess", "stability_distance", "stability_grazing", "attenuation",
-            "depth_cue", "ambient", "spot", "area_light", "pipeline")
+MEASURES = (
+    "mach_bands",
+    "highlight",
+    "silhouette",
+    "orientation",
+    "perspective",
+    "refinement",
+    "stability_shininess",
+    "stability_distance",
+    "stability_grazing",
+    "attenuation",
+    "depth_cue",
+    "ambient",
+    "spot",
+    "area_light",
+    "pipeline",
+)
 
 
 @dataclass(frozen=True)
@@ -60,8 +74,11 @@ def parse_study(source: str, table: object) -> Study:
     tessellation = r.integer("tessellation", 16, minimum=3, maximum=4096)
     normals = r.string("normals", "analytic", NORMAL_MODES)
     levels_raw = r.get("tessellation_levels", [4, 8, 16, 32, 64, 128])
-    if (not isinstance(levels_raw, list) or not levels_raw
-            or not all(isinstance(v, int) and not isinstance(v, bool) and 3 <= v <= 4096 for v in levels_raw)):
+    if (
+        not isinstance(levels_raw, list)
+        or not levels_raw
+        or not all(isinstance(v, int) and not isinstance(v, bool) and 3 <= v <= 4096 for v in levels_raw)
+    ):
         raise r.error("tessellation_levels", "expected a non-empty list of integers in 3..4096")
     budget = r.number("error_budget", 0.02, minimum=0.0, exclusive_minimum=True)
     scan_row = r.integer("scan_row", -1, minimum=-1)
@@ -72,9 +89,18 @@ def parse_study(source: str, table: object) -> Study:
         if name not in MEASURES:
             close = difflib.get_close_matches(name, MEASURES, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise r.error(f"measures[{index}]", f"unknown measure {name!r}; expected one of "
-                          f"{', '.join(MEASURES)}{hint}")
+            raise r.error(
+                f"measures[{index}]", f"unknown measure {name!r}; expected one of {', '.join(MEASURES)}{hint}"
+            )
     radiosity = r.boolean("radiosity", False)
     r.finish()
-    return Study(shading, tessellation, normals, tuple(sorted(set(levels_raw))), budget, scan_row,
-                 tuple(measures_raw), radiosity)
+    return Study(
+        shading,
+        tessellation,
+        normals,
+        tuple(sorted(set(levels_raw))),
+        budget,
+        scan_row,
+        tuple(measures_raw),
+        radiosity,
+    )

@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 
 from comparison.metrics import evaluate_metrics, flip_hdr, relmse
-from localillum.settings import RenderSettings
 from localillum.radiometry import REC709_LUMINANCE
+from localillum.settings import RenderSettings
 
 from .budget import BudgetPick, pick_within_budget
 from .study import study_of
@@ -49,12 +49,11 @@ __all__ = [
     "crossover",
     "measure",
     "pareto_front",
+    "radiosity_grid",
     "rasterizer_grid",
     "shadowed_grid",
-    "radiosity_grid",
-    "sweep_settings",
-    "measure",
     "summarise",
+    "sweep_settings",
     "time_and_measure",
     "with_secondary_metrics",
 ]
@@ -77,19 +76,32 @@ class SweepPoint:
     precompute_seconds: float | None = None
 
     def to_dict(self) -> dict:
-        return {"renderer": self.renderer, "label": self.label, "params": self.params,
-                "seconds": self.seconds, "relmse": self.relmse, "metrics": self.metrics,
-                "timing": self.timing.to_dict() if self.timing else None,
-                "precompute_seconds": self.precompute_seconds}
+        return {
+            "renderer": self.renderer,
+            "label": self.label,
+            "params": self.params,
+            "seconds": self.seconds,
+            "relmse": self.relmse,
+            "metrics": self.metrics,
+            "timing": self.timing.to_dict() if self.timing else None,
+            "precompute_seconds": self.precompute_seconds,
+        }
 
     @staticmethod
     def from_dict(data: dict) -> SweepPoint:
         timing = data.get("timing")
-        return SweepPoint(data["renderer"], data["label"], data["params"], data["seconds"],
-                          data["relmse"], data.get("metrics", {}),
-                          Timing(timing["seconds"], tuple(timing["samples"]), timing["warmup"],
-                                 timing.get("host"))
-                          if timing else None, data.get("precompute_seconds"))
+        return SweepPoint(
+            data["renderer"],
+            data["label"],
+            data["params"],
+            data["seconds"],
+            data["relmse"],
+            data.get("metrics", {}),
+            Timing(timing["seconds"], tuple(timing["samples"]), timing["warmup"], timing.get("host"))
+            if timing
+            else None,
+            data.get("precompute_seconds"),
+        )
 
 
 def _check_points(times: Sequence[float], errors: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -197,26 +209,34 @@ def crossover(points: Sequence[SweepPoint], *, gi_only_fit: bool = True) -> Cros
             star = float(level)
             break
     if star is None:
-        statement = (f"The rasterizer is the faster way to every measured error level (its best "
-                     f"relMSE {floor:.3g} is below what the reference ladder reached).")
+        statement = (
+            f"The rasterizer is the faster way to every measured error level (its best "
+            f"relMSE {floor:.3g} is below what the reference ladder reached)."
+        )
         return Crossover(None, floor, None, None, ref_for_floor, statement, "never")
     tr, tm = _staircase(t_r, e_r, star), _staircase(t_m, e_m, star)
     if star >= float(levels[0]):
-        statement = (f"The reference is at least as fast as the rasterizer at every measured error "
-                     f"level (at relMSE {star:.3g}: reference {tm * 1e3:.3g} ms vs rasterizer "
-                     f"{_ms(tr)}).")
+        statement = (
+            f"The reference is at least as fast as the rasterizer at every measured error "
+            f"level (at relMSE {star:.3g}: reference {tm * 1e3:.3g} ms vs rasterizer "
+            f"{_ms(tr)})."
+        )
         kind = "always"
     elif math.isinf(tr):
-        statement = (f"The rasterizer stops being the faster way at relMSE {star:.3g}: its best "
-                     f"configuration reaches only {floor:.3g}, so below that only the reference "
-                     f"gets there (reference {tm * 1e3:.3g} ms at {star:.3g}). That level is the "
-                     f"reference's cheapest rung below the rasterizer's floor, not a crossing of the "
-                     f"two speed curves: at every level the rasterizer reaches, it is faster.")
+        statement = (
+            f"The rasterizer stops being the faster way at relMSE {star:.3g}: its best "
+            f"configuration reaches only {floor:.3g}, so below that only the reference "
+            f"gets there (reference {tm * 1e3:.3g} ms at {star:.3g}). That level is the "
+            f"reference's cheapest rung below the rasterizer's floor, not a crossing of the "
+            f"two speed curves: at every level the rasterizer reaches, it is faster."
+        )
         kind = "floor"
     else:
-        statement = (f"The rasterizer stops being the faster way at relMSE {star:.3g}: there the "
-                     f"reference takes {tm * 1e3:.3g} ms and the rasterizer {tr * 1e3:.3g} ms; "
-                     f"at looser error levels the rasterizer is faster.")
+        statement = (
+            f"The rasterizer stops being the faster way at relMSE {star:.3g}: there the "
+            f"reference takes {tm * 1e3:.3g} ms and the rasterizer {tr * 1e3:.3g} ms; "
+            f"at looser error levels the rasterizer is faster."
+        )
         kind = "speed"
     return Crossover(star, floor, tr if math.isfinite(tr) else None, tm, ref_for_floor, statement, kind)
 
@@ -240,7 +260,11 @@ def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
         for tessellation in config.sweep_levels(scene):
             for local in config.sweep_local_viewer:
                 for samples in area:
-                    params = {"shading": shading, "tessellation": int(tessellation), "local_viewer": bool(local)}
+                    params = {
+                        "shading": shading,
+                        "tessellation": int(tessellation),
+                        "local_viewer": bool(local),
+                    }
                     label = f"{shading} t{tessellation} {'local' if local else 'non-local'}"
                     if samples is not None:
                         params["area_light_samples"] = int(samples)
@@ -250,8 +274,11 @@ def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
     for spp in config.sweep_samples_per_pixel:
         if spp == 1:
             continue
-        grid += [(f"{label} spp{spp}", {**params, "samples_per_pixel": int(spp)}) for label, params in list(grid)
-                 if params["shading"] == "phong" and params["local_viewer"] and " spp" not in label]
+        grid += [
+            (f"{label} spp{spp}", {**params, "samples_per_pixel": int(spp)})
+            for label, params in list(grid)
+            if params["shading"] == "phong" and params["local_viewer"] and " spp" not in label
+        ]
     return grid
 
 
@@ -268,15 +295,26 @@ def shadowed_grid(config, scene) -> list[tuple[str, dict]]:
     grid = []
     for tessellation in levels[-2:]:
         for resolution, pcf in config.sweep_shadow_maps:
-            params = {"shading": "phong", "tessellation": int(tessellation), "local_viewer": True,
-                      "shadows": "map", "shadow_map_resolution": int(resolution), "shadow_pcf": int(pcf),
-                      **extra}
+            params = {
+                "shading": "phong",
+                "tessellation": int(tessellation),
+                "local_viewer": True,
+                "shadows": "map",
+                "shadow_map_resolution": int(resolution),
+                "shadow_pcf": int(pcf),
+                **extra,
+            }
             grid.append((f"phong t{tessellation} map{resolution} pcf{pcf}{suffix}", params))
     if config.sweep_vertex_shadows:
         for shading in ("gouraud", "phong"):
             for tessellation in (t for t in levels if t <= config.max_vertex_level):
-                params = {"shading": shading, "tessellation": int(tessellation), "local_viewer": True,
-                          "shadows": "vertex", **extra}
+                params = {
+                    "shading": shading,
+                    "tessellation": int(tessellation),
+                    "local_viewer": True,
+                    "shadows": "vertex",
+                    **extra,
+                }
                 grid.append((f"{shading} t{tessellation} vertex-shadows{suffix}", params))
     return grid
 
@@ -296,9 +334,14 @@ def radiosity_grid(config, scene) -> list[tuple[str, dict]]:
     for hemicube in config.sweep_hemicube_resolutions:
         for patches in config.sweep_radiosity_patches:
             for storage in ("vertex", "lightmap"):
-                params = {"shading": study.shading, "tessellation": int(study.tessellation),
-                          "normals": study.normals, "indirect": storage, "radiosity_patches": int(patches),
-                          "hemicube_resolution": int(hemicube)}
+                params = {
+                    "shading": study.shading,
+                    "tessellation": int(study.tessellation),
+                    "normals": study.normals,
+                    "indirect": storage,
+                    "radiosity_patches": int(patches),
+                    "hemicube_resolution": int(hemicube),
+                }
                 label = f"{study.shading} t{study.tessellation} radiosity {storage} p{patches} hc{hemicube}"
                 grid.append((label, params))
     return grid
@@ -347,13 +390,15 @@ def metric_result(image_true: np.ndarray, image_test: np.ndarray, name: str, exc
         bracket = flip_exposure_bracket(lit)
         if bracket is None:
             raise ValueError("HDR-FLIP: the reference is black")
-        return flip_hdr(image_true, image_test, start_exposure=bracket[0], stop_exposure=bracket[1],
-                        exclude=exclude)
+        return flip_hdr(
+            image_true, image_test, start_exposure=bracket[0], stop_exposure=bracket[1], exclude=exclude
+        )
     return evaluate_metrics(image_true, image_test, [name], tonemap="reinhard", exclude=exclude)[name]
 
 
-def measure(image_true: np.ndarray, image_test: np.ndarray, metric_names: Sequence[str],
-            exclude=None) -> tuple[float, dict]:
+def measure(
+    image_true: np.ndarray, image_test: np.ndarray, metric_names: Sequence[str], exclude=None
+) -> tuple[float, dict]:
     """relMSE and the secondary metrics of ``image_test`` against ``image_true`` ((H, W, 3) linear)."""
     value = relmse(image_true, image_test, exclude=exclude).value
     metrics: dict = {}
@@ -366,21 +411,34 @@ def measure(image_true: np.ndarray, image_test: np.ndarray, metric_names: Sequen
     return value, metrics
 
 
-def time_and_measure(renderer: str, label: str, params: dict, run: Callable[[], np.ndarray],
-                     image_true: np.ndarray, config, exclude=None) -> tuple[SweepPoint, np.ndarray]:
+def time_and_measure(
+    renderer: str,
+    label: str,
+    params: dict,
+    run: Callable[[], np.ndarray],
+    image_true: np.ndarray,
+    config,
+    exclude=None,
+) -> tuple[SweepPoint, np.ndarray]:
     """Time ``run()`` (returns the (H, W, 3) image) and measure the relMSE of its last image
     against ``image_true`` (``exclude``: pixels left out). Returns the point (no secondary metrics
     yet) and the image."""
-    image, timing = time_call(run, repeats=config.repeats, warmup=config.warmup,
-                              max_seconds=config.max_timing_seconds)
+    image, timing = time_call(
+        run, repeats=config.repeats, warmup=config.warmup, max_seconds=config.max_timing_seconds
+    )
     image = np.asarray(image)
     value = relmse(image_true, image, exclude=exclude).value
     return SweepPoint(renderer, label, params, timing.seconds, value, {}, timing), image
 
 
-def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.ndarray],
-                           image_true: np.ndarray,
-                           metric_names: Sequence[str], budget: float, exclude=None) -> list[SweepPoint]:
+def with_secondary_metrics(
+    points: Sequence[SweepPoint],
+    images: Sequence[np.ndarray],
+    image_true: np.ndarray,
+    metric_names: Sequence[str],
+    budget: float,
+    exclude=None,
+) -> list[SweepPoint]:
     """Add the secondary metrics to the points that the report discusses: the Pareto front, the
     budget pick and each renderer's most accurate point (HDR-FLIP costs ~0.25 s per 128^2 image,
     too much for every point of every sweep). Other points keep ``metrics = {}``."""
@@ -395,8 +453,9 @@ def with_secondary_metrics(points: Sequence[SweepPoint], images: Sequence[np.nda
         chosen.add(min(own, key=lambda i: errors[i]))
     result = list(points)
     for i in sorted(chosen):
-        _, metrics = measure(image_true=image_true, image_test=images[i], metric_names=metric_names,
-                             exclude=exclude)
+        _, metrics = measure(
+            image_true=image_true, image_test=images[i], metric_names=metric_names, exclude=exclude
+        )
         p = points[i]
         result[i] = replace(p, metrics=metrics)
     return result
@@ -419,11 +478,16 @@ class SweepResult:
     pick_detail: BudgetPick | None = None
 
     def to_dict(self) -> dict:
-        return {"points": [p.to_dict() for p in self.points], "front": list(self.front),
-                "budget": self.budget, "pick": self.pick,
-                "pick_label": None if self.pick is None else self.points[self.pick].label,
-                "crossover": self.crossover.to_dict(), "noise_floor_relmse": self.noise_floor_relmse,
-                "pick_detail": None if self.pick_detail is None else self.pick_detail.to_dict()}
+        return {
+            "points": [p.to_dict() for p in self.points],
+            "front": list(self.front),
+            "budget": self.budget,
+            "pick": self.pick,
+            "pick_label": None if self.pick is None else self.points[self.pick].label,
+            "crossover": self.crossover.to_dict(),
+            "noise_floor_relmse": self.noise_floor_relmse,
+            "pick_detail": None if self.pick_detail is None else self.pick_detail.to_dict(),
+        }
 
 
 def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 0.0) -> SweepResult:
@@ -437,5 +501,12 @@ def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 
     errors = [p.relmse for p in points]
     _check_points(times, errors)
     detail = pick_within_budget(points, budget, [p.label for p in points])
-    return SweepResult(tuple(points), tuple(pareto_front(times, errors)), budget,
-                       detail.index, crossover(points), noise_floor, detail)
+    return SweepResult(
+        tuple(points),
+        tuple(pareto_front(times, errors)),
+        budget,
+        detail.index,
+        crossover(points),
+        noise_floor,
+        detail,
+    )

@@ -27,8 +27,12 @@ class Timing:
     host: str | None = None
 
     def to_dict(self) -> dict:
-        return {"seconds": self.seconds, "samples": list(self.samples), "warmup": self.warmup,
-                "host": self.host}
+        return {
+            "seconds": self.seconds,
+            "samples": list(self.samples),
+            "warmup": self.warmup,
+            "host": self.host,
+        }
 
 
 def time_call(function, *, repeats: int, warmup: int = 1, max_seconds: float | None = None):

@@ -177,8 +177,9 @@ def verdict(topic: Topic, headline: Mapping[str, Any]) -> tuple[bool | None, str
         recovered = headline.get("ambient_recovered")
         if recovered is None:
             return None, "not measured"
-        return recovered >= 0.5, (f"the best constant ambient term recovers {100 * recovered:.1f}% of the "
-                                  "error without ambient")
+        return recovered >= 0.5, (
+            f"the best constant ambient term recovers {100 * recovered:.1f}% of the error without ambient"
+        )
     fractions = {k: v for k, v in (headline.get("fractions") or {}).items() if v is not None}
     total = headline.get("total_relmse")
     share = fractions.get(topic.cause)

@@ -86,10 +86,12 @@ def world_from_raster(camera: Camera) -> np.ndarray:
     position (x, y) [pixels], scaled to a unit component along the view axis (so a point at view
     depth d on that ray is eye + d * M @ (x, y, 1))."""
     tan_x, tan_y = camera.tan_half_fov
-    view_from_raster = np.array([
-        [2.0 * tan_x / camera.width, 0.0, -tan_x],
-        [0.0, -2.0 * tan_y / camera.height, tan_y],
-        [0.0, 0.0, -1.0],
-    ])
+    view_from_raster = np.array(
+        [
+            [2.0 * tan_x / camera.width, 0.0, -tan_x],
+            [0.0, -2.0 * tan_y / camera.height, tan_y],
+            [0.0, 0.0, -1.0],
+        ]
+    )
     world_from_raster: np.ndarray = view_from_world(camera)[:3, :3].T @ view_from_raster
     return world_from_raster

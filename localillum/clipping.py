@@ -26,14 +26,16 @@ __all__ = ["CLIP_PLANES", "GUARD_BAND", "ClippedTriangles", "clip_triangles"]
 GUARD_BAND = 16.0
 
 #: Plane coefficients c with "inside" meaning c . (x, y, z, w) >= 0.
-CLIP_PLANES = np.array([
-    [0.0, 0.0, 1.0, 0.0],           # near: z >= 0
-    [0.0, 0.0, -1.0, 1.0],          # far: z <= w
-    [-1.0, 0.0, 0.0, GUARD_BAND],   # x <= G w
-    [1.0, 0.0, 0.0, GUARD_BAND],    # x >= -G w
-    [0.0, -1.0, 0.0, GUARD_BAND],   # y <= G w
-    [0.0, 1.0, 0.0, GUARD_BAND],    # y >= -G w
-])
+CLIP_PLANES = np.array(
+    [
+        [0.0, 0.0, 1.0, 0.0],  # near: z >= 0
+        [0.0, 0.0, -1.0, 1.0],  # far: z <= w
+        [-1.0, 0.0, 0.0, GUARD_BAND],  # x <= G w
+        [1.0, 0.0, 0.0, GUARD_BAND],  # x >= -G w
+        [0.0, -1.0, 0.0, GUARD_BAND],  # y <= G w
+        [0.0, 1.0, 0.0, GUARD_BAND],  # y >= -G w
+    ]
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,19 +86,22 @@ def clip_triangles(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) 
         out_p.append(p)
         out_src.append(src)
         out_w.append(w)
-    return ClippedTriangles(np.concatenate(out_p), np.concatenate(out_src).astype(np.int64),
-                            np.concatenate(out_w))
+    return ClippedTriangles(
+        np.concatenate(out_p), np.concatenate(out_src).astype(np.int64), np.concatenate(out_w)
+    )
 
 
-def _intersect(pa: np.ndarray, wa: np.ndarray, da: np.ndarray, pb: np.ndarray, wb: np.ndarray,
-               db: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _intersect(
+    pa: np.ndarray, wa: np.ndarray, da: np.ndarray, pb: np.ndarray, wb: np.ndarray, db: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Point on segment a -> b where the plane distance is 0; a is the inside vertex."""
     t = (da / (da - db))[:, None]
     return pa + t * (pb - pa), wa + t * (wb - wa)
 
 
-def _clip_one_plane(p: np.ndarray, w: np.ndarray, src: np.ndarray,
-                    plane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _clip_one_plane(
+    p: np.ndarray, w: np.ndarray, src: np.ndarray, plane: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     d = p @ plane  # (T, 3)
     inside = d >= 0
     count = inside.sum(axis=1)

@@ -113,10 +113,13 @@ def _with_emitters(materials: MaterialTable, radiance: np.ndarray) -> MaterialTa
     """Append one black, one-sided, emitting material per row of ``radiance`` (K, 3)."""
     k = radiance.shape[0]
     zeros = np.zeros((k, 3))
-    old_emission = materials.emission if materials.emission is not None else np.zeros((len(materials.names), 3))
+    old_emission = (
+        materials.emission if materials.emission is not None else np.zeros((len(materials.names), 3))
+    )
     return MaterialTable(
         names=materials.names + tuple(f"<area light {i}>" for i in range(k)),
-        k_a=np.concatenate([materials.k_a, zeros]), k_d=np.concatenate([materials.k_d, zeros]),
+        k_a=np.concatenate([materials.k_a, zeros]),
+        k_d=np.concatenate([materials.k_d, zeros]),
         k_s=np.concatenate([materials.k_s, zeros]),
         shininess=np.concatenate([materials.shininess, np.ones(k)]),
         blinn=np.concatenate([materials.blinn, np.zeros(k, bool)]),
@@ -165,7 +168,7 @@ def vertex_normals(positions: np.ndarray, faces: np.ndarray, weighting: str) -> 
         raise ValueError(f"vertex_normals: unknown weighting {weighting!r}")
     accumulated = np.zeros((weld.shape[0], 3))
     for corner in range(3):
-        np.add.at(accumulated, welded_faces[:, corner], n_face * weights[:, corner:corner + 1])
+        np.add.at(accumulated, welded_faces[:, corner], n_face * weights[:, corner : corner + 1])
     return _normalize(accumulated)[inverse]
 
 
@@ -186,7 +189,11 @@ def object_mesh(shape: Shape, tessellation: int) -> TriangleMesh:
 
 def shape_mesh(shape: Shape, settings: RenderSettings) -> TriangleMesh:
     """Object-frame mesh of one shape with vertex normals chosen by ``settings.normals``."""
-    mesh = object_mesh(shape, settings.tessellation) if shape.kind == "mesh" else tessellate(shape, settings.tessellation)
+    mesh = (
+        object_mesh(shape, settings.tessellation)
+        if shape.kind == "mesh"
+        else tessellate(shape, settings.tessellation)
+    )
     mode = settings.normals
     if mode == "analytic":
         if mesh.normals is not None:
@@ -254,8 +261,14 @@ def build_world(scene: Scene, settings: RenderSettings) -> WorldGeometry:
         materials = _with_emitters(materials, np.array(emitting))
     if not positions:
         empty = np.zeros((0, 3))
-        return WorldGeometry(empty, empty, np.zeros((0, 3), np.int64), np.zeros(0, np.int32),
-                             np.zeros(0, np.int32), materials)
-    return WorldGeometry(np.concatenate(positions), np.concatenate(normals),
-                         np.concatenate(faces).astype(np.int64), np.concatenate(face_material),
-                         np.concatenate(face_shape), materials)
+        return WorldGeometry(
+            empty, empty, np.zeros((0, 3), np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32), materials
+        )
+    return WorldGeometry(
+        np.concatenate(positions),
+        np.concatenate(normals),
+        np.concatenate(faces).astype(np.int64),
+        np.concatenate(face_material),
+        np.concatenate(face_shape),
+        materials,
+    )

@@ -36,5 +36,6 @@ class RadianceDisplay:
 
     def _repr_png_(self) -> bytes:
         # Non-finite pixels (a broken render) are shown black rather than refusing to display.
-        return png_bytes(np.nan_to_num(np.asarray(self.radiance, dtype=np.float64), nan=0.0,
-                                       posinf=0.0, neginf=0.0))
+        return png_bytes(
+            np.nan_to_num(np.asarray(self.radiance, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+        )

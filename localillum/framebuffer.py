@@ -56,17 +56,33 @@ class FrameBuffer:
     indirect: np.ndarray | None = None
 
     @classmethod
-    def allocate(cls, fragments: Fragments, world: WorldGeometry, front_facing: np.ndarray,
-                 background: np.ndarray, cue: DepthCue | None,
-                 indirect: np.ndarray | None = None) -> FrameBuffer:
+    def allocate(
+        cls,
+        fragments: Fragments,
+        world: WorldGeometry,
+        front_facing: np.ndarray,
+        background: np.ndarray,
+        cue: DepthCue | None,
+        indirect: np.ndarray | None = None,
+    ) -> FrameBuffer:
         count = fragments.width * fragments.height
         radiance = np.empty((count, 3), dtype=np.float32)
         radiance[:] = np.asarray(background, dtype=np.float32)
-        return cls(fragments.width, fragments.height, radiance,
-                   np.zeros((count, 3), dtype=np.float32), np.full(count, np.inf, dtype=np.float32),
-                   np.full(count, -1, dtype=np.int32), np.full(count, -1, dtype=np.int32),
-                   np.zeros(1 + fragments.pixel.size // CHUNK, dtype=np.int64),
-                   fragments, world, front_facing, cue, indirect)
+        return cls(
+            fragments.width,
+            fragments.height,
+            radiance,
+            np.zeros((count, 3), dtype=np.float32),
+            np.full(count, np.inf, dtype=np.float32),
+            np.full(count, -1, dtype=np.int32),
+            np.full(count, -1, dtype=np.int32),
+            np.zeros(1 + fragments.pixel.size // CHUNK, dtype=np.int64),
+            fragments,
+            world,
+            front_facing,
+            cue,
+            indirect,
+        )
 
     def write(self, part: slice, L: np.ndarray, n_world: np.ndarray | None) -> None:
         """Store fragments ``part``: L (C, 3) float64 reflected radiance (modified in place),
@@ -105,12 +121,19 @@ class FrameBuffer:
         if self.bad.sum():
             # Only non-finite scene input that slipped past validation can get here (or a radiance
             # beyond float32): say so; the pixels were set to 0, never NaN/Inf.
-            warnings.warn(f"render: {int(self.bad.sum())} pixels had non-finite radiance and were "
-                          "set to 0", RadianceOverflowWarning, stacklevel=3)
+            warnings.warn(
+                f"render: {int(self.bad.sum())} pixels had non-finite radiance and were set to 0",
+                RadianceOverflowWarning,
+                stacklevel=3,
+            )
         h, w = self.height, self.width
-        return {"radiance": self.radiance.reshape(h, w, 3), "depth": self.depth.reshape(h, w),
-                "normal": self.normal.reshape(h, w, 3), "face": self.face.reshape(h, w),
-                "shape_id": self.shape_id.reshape(h, w)}
+        return {
+            "radiance": self.radiance.reshape(h, w, 3),
+            "depth": self.depth.reshape(h, w),
+            "normal": self.normal.reshape(h, w, 3),
+            "face": self.face.reshape(h, w),
+            "shape_id": self.shape_id.reshape(h, w),
+        }
 
 
 def box_downsample(arrays: dict[str, np.ndarray], n: int) -> dict[str, np.ndarray]:

@@ -48,8 +48,11 @@ def canonical(value: Any) -> Any:
     if isinstance(value, PurePath):
         return value.as_posix()
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: canonical(getattr(value, f.name)) for f in dataclasses.fields(value)
-                if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(value, f.name) == f.default)}
+        return {
+            f.name: canonical(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(value, f.name) == f.default)
+        }
     raise TypeError(f"stable_hash: cannot hash a value of type {type(value).__name__}")
 
 

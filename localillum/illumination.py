@@ -118,8 +118,9 @@ SPECULAR_NORMALIZATION: dict[tuple[str, str], tuple[Callable[[np.ndarray], np.nd
 }
 
 
-def attenuation(d: np.ndarray, light: Light, d_squared: np.ndarray | None = None,
-                inv_d: np.ndarray | None = None) -> np.ndarray:
+def attenuation(
+    d: np.ndarray, light: Light, d_squared: np.ndarray | None = None, inv_d: np.ndarray | None = None
+) -> np.ndarray:
     """f_att of a point or spot light at distances ``d`` (N,) float64, scene units.
 
     1 / (c1 + c2 d + c3 d^2), min(., 1) when ``light.clamp``; the denominator is floored at 1e-30
@@ -174,7 +175,7 @@ def _power(base: np.ndarray, exponent: float | np.ndarray) -> np.ndarray:
         if exponent == 0.0:
             return np.ones_like(base)
         # k >= 1: a negative k never reaches 0 under >>= (-1 >> 1 == -1); np.power handles it.
-        if 1.0 <= exponent <= 2.0 ** 31 and exponent == int(exponent):
+        if 1.0 <= exponent <= 2.0**31 and exponent == int(exponent):
             k = int(exponent)
             result: np.ndarray | None = None
             square = base  # consumed: the caller passes a temporary
@@ -226,11 +227,13 @@ def _material_arrays(materials: MaterialTable) -> dict[str, np.ndarray]:
     for key in ("k_a", "k_d", "k_s"):
         values = np.asarray(getattr(materials, key), dtype=np.float64)
         if values.shape != (count, 3) or not np.all(np.isfinite(values)) or np.any(values < 0):
-            raise ValueError(f"illuminate: materials.{key} must be ({count}, 3) finite values "
-                             f">= 0, got {values!r}")
+            raise ValueError(
+                f"illuminate: materials.{key} must be ({count}, 3) finite values >= 0, got {values!r}"
+            )
     if shininess.shape != (count,) or not np.all(np.isfinite(shininess)) or np.any(shininess < 0):
-        raise ValueError(f"illuminate: materials.shininess must be ({count},) finite values "
-                         f">= 0, got {shininess!r}")
+        raise ValueError(
+            f"illuminate: materials.shininess must be ({count},) finite values >= 0, got {shininess!r}"
+        )
     blinn = np.asarray(materials.blinn, dtype=bool)
     physical = np.asarray(materials.physical, dtype=bool)
     factor = np.ones_like(shininess)
@@ -248,13 +251,25 @@ def _material_arrays(materials: MaterialTable) -> dict[str, np.ndarray]:
     }
 
 
-def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | None,
-               material_id: np.ndarray, materials: MaterialTable, lights: tuple[Light, ...],
-               ambient: np.ndarray, *, two_sided_flip: np.ndarray | None = None,
-               v_constant: np.ndarray | None = None, min_distance: float = 1e-12,
-               chunk_size: int = 16384, check_finite: bool = True,
-               visibility: np.ndarray | None = None, light_constants: bool = True,
-               skip_zero_specular: bool = True, terms: str = "all") -> np.ndarray:
+def illuminate(
+    p_world: np.ndarray,
+    n_world: np.ndarray,
+    v_world: np.ndarray | None,
+    material_id: np.ndarray,
+    materials: MaterialTable,
+    lights: tuple[Light, ...],
+    ambient: np.ndarray,
+    *,
+    two_sided_flip: np.ndarray | None = None,
+    v_constant: np.ndarray | None = None,
+    min_distance: float = 1e-12,
+    chunk_size: int = 16384,
+    check_finite: bool = True,
+    visibility: np.ndarray | None = None,
+    light_constants: bool = True,
+    skip_zero_specular: bool = True,
+    terms: str = "all",
+) -> np.ndarray:
     """Reflected radiance of the local illumination model at N points.
 
     p_world: (N, 3) float64 world positions, scene units.
@@ -309,8 +324,10 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
             raise ValueError(f"illuminate: v_world must have shape {p.shape}, got {v.shape}")
     mid = np.asarray(material_id)
     if mid.shape != (count,) or (count and not np.issubdtype(mid.dtype, np.integer)):
-        raise ValueError(f"illuminate: material_id must be an integer array of shape ({count},), "
-                         f"got {mid.dtype} {mid.shape}")
+        raise ValueError(
+            f"illuminate: material_id must be an integer array of shape ({count},), "
+            f"got {mid.dtype} {mid.shape}"
+        )
     material_count = np.asarray(materials.k_d).shape[0]
     ambient = np.asarray(ambient, dtype=np.float64)
     if ambient.shape != (3,):
@@ -324,8 +341,7 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
     if two_sided_flip is not None:
         flip = np.asarray(two_sided_flip, dtype=bool)
         if flip.shape != (count,):
-            raise ValueError(f"illuminate: two_sided_flip must have shape ({count},), "
-                             f"got {flip.shape}")
+            raise ValueError(f"illuminate: two_sided_flip must have shape ({count},), got {flip.shape}")
         if not flip.any():
             flip = None
     for index, light in enumerate(lights):
@@ -336,8 +352,9 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
     if visibility is not None:
         vis = np.asarray(visibility, dtype=np.float64)
         if vis.shape != (count, len(lights)):
-            raise ValueError(f"illuminate: visibility must have shape ({count}, {len(lights)}), "
-                             f"got {vis.shape}")
+            raise ValueError(
+                f"illuminate: visibility must have shape ({count}, {len(lights)}), got {vis.shape}"
+            )
     if terms not in _TERMS:
         raise ValueError(f"illuminate: terms must be one of {', '.join(_TERMS)}, got {terms!r}")
     table = _material_arrays(materials)
@@ -347,8 +364,9 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
         return np.zeros((0, 3))
     lo, hi = int(mid.min()), int(mid.max())
     if lo < 0 or hi >= material_count:
-        raise ValueError(f"illuminate: material_id must be in [0, {material_count}), "
-                         f"got values in [{lo}, {hi}]")
+        raise ValueError(
+            f"illuminate: material_id must be in [0, {material_count}), got values in [{lo}, {hi}]"
+        )
 
     table["k_a I_a"] = np.asarray(materials.k_a, dtype=np.float64) * ambient
     table["k_d"] = np.asarray(materials.k_d, dtype=np.float64)
@@ -356,8 +374,9 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
     # One material for the whole batch (the common case per draw): scalar coefficients instead
     # of per-point gathers.
     uniform = lo if lo == hi else None
-    present = (np.array([lo]) if uniform is not None
-               else np.flatnonzero(np.bincount(mid, minlength=material_count)))
+    present = (
+        np.array([lo]) if uniform is not None else np.flatnonzero(np.bincount(mid, minlength=material_count))
+    )
     specular_present = present[table["has_specular"][present]]
     plan = _Plan(
         table=table,
@@ -379,10 +398,16 @@ def illuminate(p_world: np.ndarray, n_world: np.ndarray, v_world: np.ndarray | N
     radiance = np.empty((count, 3))
     for start in range(0, count, chunk_size):
         stop = min(start + chunk_size, count)
-        _illuminate_chunk(plan, radiance[start:stop], p[start:stop], n[start:stop],
-                          None if v is None else v[start:stop], mid[start:stop],
-                          None if flip is None else flip[start:stop],
-                          None if vis is None else vis[start:stop])
+        _illuminate_chunk(
+            plan,
+            radiance[start:stop],
+            p[start:stop],
+            n[start:stop],
+            None if v is None else v[start:stop],
+            mid[start:stop],
+            None if flip is None else flip[start:stop],
+            None if vis is None else vis[start:stop],
+        )
     return radiance
 
 
@@ -408,7 +433,7 @@ class _Plan:
 class _PreparedLight:
     light: Light
     intensity: np.ndarray
-    l_dir: tuple[float, float, float] | None      # directional: unit vector toward the light
+    l_dir: tuple[float, float, float] | None  # directional: unit vector toward the light
     position: tuple[float, float, float] | None
     minus_axis: tuple[float, float, float] | None  # spot: -s (unit)
     minus_normal: tuple[float, float, float] | None  # area sample: -normal
@@ -447,16 +472,22 @@ def _prepare_light(light: Light) -> _PreparedLight:
         light=light,
         intensity=np.asarray(light.intensity, dtype=np.float64),
         l_dir=minus(light.direction) if light.kind == "directional" else None,
-        position=(None if light.kind == "directional" or light.position is None
-                  else _vec3(light.position)),
+        position=(None if light.kind == "directional" or light.position is None else _vec3(light.position)),
         minus_axis=minus(light.direction) if light.kind == "spot" else None,
         minus_normal=None if light.normal is None else _vec3(-np.asarray(light.normal, dtype=np.float64)),
     )
 
 
-def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray,
-                      v: np.ndarray | None, mid: np.ndarray, flip: np.ndarray | None,
-                      vis: np.ndarray | None = None) -> None:
+def _illuminate_chunk(
+    plan: _Plan,
+    out: np.ndarray,
+    p: np.ndarray,
+    n: np.ndarray,
+    v: np.ndarray | None,
+    mid: np.ndarray,
+    flip: np.ndarray | None,
+    vis: np.ndarray | None = None,
+) -> None:
     """Write L for one chunk of C points into ``out`` (C, 3)."""
     table, uniform = plan.table, plan.uniform
     count = p.shape[0]
@@ -563,12 +594,15 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
             assert prepared.l_dir is not None
             # A scalar for a directional light and a non-local viewer.
             l_dot_v: float | np.ndarray = (
-                _dot3(prepared.l_dir, plan.v_constant) if plan.v_constant is not None
-                else _dot3(_map3(pick, v_c), prepared.l_dir))
+                _dot3(prepared.l_dir, plan.v_constant)
+                if plan.v_constant is not None
+                else _dot3(_map3(pick, v_c), prepared.l_dir)
+            )
         else:
             assert inv_d is not None
-            l_dot_v = _dot3(_map3(pick, to_light),
-                            plan.v_constant if plan.v_constant is not None else _map3(pick, v_c))
+            l_dot_v = _dot3(
+                _map3(pick, to_light), plan.v_constant if plan.v_constant is not None else _map3(pick, v_c)
+            )
             l_dot_v *= pick(inv_d)
         base: np.ndarray | None = None
         if plan.phong:
@@ -583,8 +617,11 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
                 assert plan.v_constant is not None
                 h = np.add(prepared.l_dir, plan.v_constant)
                 length = float(np.linalg.norm(h))
-                n_h = (np.zeros_like(nl) if length < _HALF_VECTOR_EPS
-                       else _dot3(_map3(pick, n_c), _vec3(h / length)))
+                n_h = (
+                    np.zeros_like(nl)
+                    if length < _HALF_VECTOR_EPS
+                    else _dot3(_map3(pick, n_c), _vec3(h / length))
+                )
             else:
                 length = np.sqrt(np.maximum(2.0 + 2.0 * l_dot_v, 0.0))
                 n_h = np.zeros_like(nl)
@@ -626,13 +663,18 @@ def _illuminate_chunk(plan: _Plan, out: np.ndarray, p: np.ndarray, n: np.ndarray
         for key, coefficient in (("diffuse", "k_d"), ("specular", "k_s")):
             total = sums[key]
             if total is not None:
-                column += per_point(coefficient, channel=channel) * (total if plan.grey
-                                                                     else total[channel])
+                column += per_point(coefficient, channel=channel) * (total if plan.grey else total[channel])
         out[:, channel] = column
 
 
-def _spot_in_cone(prepared: _PreparedLight, n_c: _Columns3, to_light: _Columns3, d: np.ndarray,
-                  d2: np.ndarray, inv_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _spot_in_cone(
+    prepared: _PreparedLight,
+    n_c: _Columns3,
+    to_light: _Columns3,
+    d: np.ndarray,
+    d2: np.ndarray,
+    inv_d: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """(n.l, f_att * spot) of a spot light, both 0 outside its cone: the lecture's in-cone test
     first, then attenuation, n.l and falloff only at the points inside (optimisation 2)."""
     light = prepared.light
@@ -655,8 +697,15 @@ def _spot_in_cone(prepared: _PreparedLight, n_c: _Columns3, to_light: _Columns3,
     return n_dot_l, weight
 
 
-def _accumulate(sums: dict[str, np.ndarray | None], key: str, weight: np.ndarray,
-                scale: float | np.ndarray, count: int, grey: bool, select: np.ndarray | None = None) -> None:
+def _accumulate(
+    sums: dict[str, np.ndarray | None],
+    key: str,
+    weight: np.ndarray,
+    scale: float | np.ndarray,
+    count: int,
+    grey: bool,
+    select: np.ndarray | None = None,
+) -> None:
     """sums[key] (+)= weight * scale at ``select`` (all points when None), in place.
 
     weight: (C,) or (len(select),) scalar weights (reused as scratch); scale: I_p, a float for
@@ -685,34 +734,47 @@ def _accumulate(sums: dict[str, np.ndarray | None], key: str, weight: np.ndarray
 def _check_light(index: int, light: Light) -> None:
     where = f"illuminate: lights[{index}] ({light.kind})"
     if light.kind not in ("directional", "point", "spot"):
-        hint = (" (ambient light goes in the 'ambient' argument)" if light.kind == "ambient"
-                else " (expand area lights first: localillum.lights.expand_lights)"
-                if light.kind == "area" else "")
+        hint = (
+            " (ambient light goes in the 'ambient' argument)"
+            if light.kind == "ambient"
+            else " (expand area lights first: localillum.lights.expand_lights)"
+            if light.kind == "area"
+            else ""
+        )
         raise ValueError(f"{where}: expected kind directional, point or spot{hint}")
     intensity = np.asarray(light.intensity, dtype=np.float64)
     if intensity.shape != (3,) or not np.all(np.isfinite(intensity)):
         raise ValueError(f"{where}: intensity must be 3 finite numbers, got {light.intensity!r}")
     if light.kind in ("directional", "spot"):
         direction = None if light.direction is None else np.asarray(light.direction, np.float64)
-        if direction is None or direction.shape != (3,) or not np.all(np.isfinite(direction)) \
-                or not np.any(direction):
-            raise ValueError(f"{where}: direction must be a finite non-zero 3-vector, "
-                             f"got {light.direction!r}")
+        if (
+            direction is None
+            or direction.shape != (3,)
+            or not np.all(np.isfinite(direction))
+            or not np.any(direction)
+        ):
+            raise ValueError(
+                f"{where}: direction must be a finite non-zero 3-vector, got {light.direction!r}"
+            )
     if light.kind in ("point", "spot"):
         position = None if light.position is None else np.asarray(light.position, np.float64)
         if position is None or position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ValueError(f"{where}: position must be 3 finite numbers, got {light.position!r}")
         c = np.asarray(light.attenuation, dtype=np.float64)
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c < 0) or not np.any(c):
-            raise ValueError(f"{where}: attenuation must be 3 finite numbers >= 0, not all 0, "
-                             f"got {light.attenuation!r}")
+            raise ValueError(
+                f"{where}: attenuation must be 3 finite numbers >= 0, not all 0, got {light.attenuation!r}"
+            )
     if light.kind == "spot":
         if light.falloff not in SPOT_FALLOFFS:
-            raise ValueError(f"{where}: falloff must be one of {', '.join(SPOT_FALLOFFS)}, "
-                             f"got {light.falloff!r}")
+            raise ValueError(
+                f"{where}: falloff must be one of {', '.join(SPOT_FALLOFFS)}, got {light.falloff!r}"
+            )
         if light.falloff == "linear" and not (0.0 <= light.beam_width <= light.cutoff):
-            raise ValueError(f"{where}: expected 0 <= beam_width <= cutoff, got beam_width "
-                             f"{light.beam_width}, cutoff {light.cutoff}")
+            raise ValueError(
+                f"{where}: expected 0 <= beam_width <= cutoff, got beam_width "
+                f"{light.beam_width}, cutoff {light.cutoff}"
+            )
     if light.normal is not None:
         normal = np.asarray(light.normal, dtype=np.float64)
         if normal.shape != (3,) or not np.all(np.isfinite(normal)):
@@ -732,8 +794,7 @@ def depth_cue(L: np.ndarray, depth: np.ndarray, cue: DepthCue) -> np.ndarray:
     L = np.asarray(L, dtype=np.float64)
     depth = np.asarray(depth, dtype=np.float64)
     if L.shape[-1:] != (3,) or depth.shape != L.shape[:-1]:
-        raise ValueError(f"depth_cue: expected L (..., 3) and depth (...), got {L.shape} and "
-                         f"{depth.shape}")
+        raise ValueError(f"depth_cue: expected L (..., 3) and depth (...), got {L.shape} and {depth.shape}")
     if np.isnan(depth).any():
         raise ValueError("depth_cue: depth contains NaN")
     colour = np.asarray(cue.colour, dtype=np.float64)

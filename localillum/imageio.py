@@ -56,11 +56,10 @@ __all__ = [
     "TONEMAPS",
     "ImageFileError",
     "atomic_write",
-    "writable_target",
-    "TONEMAPS",
     "read_exr",
     "to_display_linear",
     "to_display_srgb",
+    "writable_target",
     "write_exr",
     "write_png_preview",
 ]
@@ -112,11 +111,13 @@ def writable_target(path: str | os.PathLike[str]) -> Path:
     except OSError as error:
         raise OutputError(f"{str(path)!r}: cannot inspect the output path: {error.strerror}") from None
     if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
-        raise OutputError(f"{str(path)!r}: is a special file (device, FIFO or socket); refusing to replace it")
+        raise OutputError(
+            f"{str(path)!r}: is a special file (device, FIFO or socket); refusing to replace it"
+        )
     return target
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[str], object]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file next to ``path``'s target, then move it into place.
 
     Symlinks are written through (:func:`writable_target`); special files and directories are
@@ -182,7 +183,9 @@ def _flatten_channels(channels: Mapping[str, np.ndarray], path: Path) -> dict[st
     shape_hw: tuple[int, int] | None = None
     for layer, array in channels.items():
         if not isinstance(layer, str) or not layer or layer != layer.strip():
-            raise ValueError(f"{str(path)!r}: channel name {layer!r} must be a non-empty string without spaces at the ends")
+            raise ValueError(
+                f"{str(path)!r}: channel name {layer!r} must be a non-empty string without spaces at the ends"
+            )
         a = np.asarray(array)
         if a.ndim == 3 and a.shape[2] == 3:
             names = _RGB if layer == "RGB" else tuple(f"{layer}.{c}" for c in _RGB)
@@ -335,8 +338,12 @@ def read_exr(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[
     prefixes = sorted({name.rsplit(".", 1)[0] for name in planes if "." in name})
     for prefix in prefixes:
         group = [f"{prefix}.{c}" for c in _RGB]
-        if (all(g in planes for g in group) and prefix not in planes and prefix != "RGB"
-                and len({planes[g].dtype for g in group}) == 1):
+        if (
+            all(g in planes for g in group)
+            and prefix not in planes
+            and prefix != "RGB"
+            and len({planes[g].dtype for g in group}) == 1
+        ):
             channels[prefix] = np.stack([planes[g] for g in group], axis=-1)
             used.update(group)
     for name in sorted(planes):
@@ -405,9 +412,7 @@ def _check_finite_image(rgb: np.ndarray, what: str) -> np.ndarray:
     return a.astype(np.float64)
 
 
-def to_display_linear(
-    rgb_linear: np.ndarray, exposure: float = 0.0, tonemap: str = "clip"
-) -> np.ndarray:
+def to_display_linear(rgb_linear: np.ndarray, exposure: float = 0.0, tonemap: str = "clip") -> np.ndarray:
     """Tone-map linear radiance to display-referred *linear* values in [0, 1].
 
     ``y = T(max(x * 2**exposure, 0))`` per channel with ``T`` from :data:`TONEMAPS`
@@ -435,9 +440,7 @@ def _srgb_oetf(y: np.ndarray) -> np.ndarray:
     return np.clip(encoded, 0.0, 1.0)
 
 
-def to_display_srgb(
-    rgb_linear: np.ndarray, exposure: float = 0.0, tonemap: str = "clip"
-) -> np.ndarray:
+def to_display_srgb(rgb_linear: np.ndarray, exposure: float = 0.0, tonemap: str = "clip") -> np.ndarray:
     """The display image: :func:`to_display_linear` followed by the sRGB OETF.
 
     Returns float64 in [0, 1], same shape as ``rgb_linear`` ((H, W, 3) or (H, W)), sRGB-encoded.

@@ -32,8 +32,7 @@ def area_light_samples(light: Light, n: int) -> tuple[Light, ...]:
     # A cell of area A_cell emits I(theta) = L_e A_cell cos(theta) [W/sr]; the point light's I_p = I / pi.
     intensity = empirical_intensity(light.intensity * (area / (n * n)))
     return tuple(
-        Light(kind="point", intensity=intensity, position=p[:3].copy(), normal=light.normal)
-        for p in p_world
+        Light(kind="point", intensity=intensity, position=p[:3].copy(), normal=light.normal) for p in p_world
     )
 
 

@@ -49,9 +49,12 @@ PROJECTIONS = ("perspective", "orthographic")
 
 #: Cube-map faces as (forward, up) in the cube's own frame (+x, -x, +y, -y, +z, -z), OpenGL order.
 CUBE_FACES: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = (
-    ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0)), ((-1.0, 0.0, 0.0), (0.0, -1.0, 0.0)),
-    ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), ((0.0, -1.0, 0.0), (0.0, 0.0, -1.0)),
-    ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0)), ((0.0, 0.0, -1.0), (0.0, -1.0, 0.0)),
+    ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0)),
+    ((-1.0, 0.0, 0.0), (0.0, -1.0, 0.0)),
+    ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+    ((0.0, -1.0, 0.0), (0.0, 0.0, -1.0)),
+    ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0)),
+    ((0.0, 0.0, -1.0), (0.0, -1.0, 0.0)),
 )
 
 # Near plane of a perspective view as a fraction of its far distance: float32 NDC depth then
@@ -63,6 +66,10 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     array = np.ascontiguousarray(array)
     array.flags.writeable = False
     return array
+
+
+# The default up vector of orthographic_view (+y, world frame); read-only since it is shared.
+_Y_UP = _read_only(np.array([0.0, 1.0, 0.0]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,8 +105,14 @@ class LightView:
     def __post_init__(self) -> None:
         if self.projection not in PROJECTIONS:
             raise ValueError(f"LightView.projection: expected one of {PROJECTIONS}, got {self.projection!r}")
-        for name in ("depth", "face", "view_from_world", "clip_from_view", "clip_from_world",
-                     "raster_from_world"):
+        for name in (
+            "depth",
+            "face",
+            "view_from_world",
+            "clip_from_view",
+            "clip_from_world",
+            "raster_from_world",
+        ):
             object.__setattr__(self, name, _read_only(getattr(self, name)))
 
     @property
@@ -137,8 +150,9 @@ class LightView:
         o_view = np.stack([(ndc_x - ox) / sx, (ndc_y - oy) / sy, np.zeros_like(ndc_x)], axis=1)
         return o_view @ rotation + eye, np.broadcast_to(-rotation[2], o_view.shape)
 
-    def plane_depth_coefficients(self, p_world: np.ndarray, n_world: np.ndarray
-                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def plane_depth_coefficients(
+        self, p_world: np.ndarray, n_world: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Closed form of the view depth of a receiver's plane across texels (one matrix product
         per point instead of a ray per texel).
 
@@ -196,8 +210,9 @@ def look_at(eye: np.ndarray, forward: np.ndarray, up: np.ndarray) -> np.ndarray:
     return matrix
 
 
-def depth_range(world: WorldGeometry, view_from_world: np.ndarray,
-                faces: np.ndarray | None = None) -> tuple[float, float]:
+def depth_range(
+    world: WorldGeometry, view_from_world: np.ndarray, faces: np.ndarray | None = None
+) -> tuple[float, float]:
     """(min, max) view depth [scene units] of the vertices of ``faces`` (all faces when None)."""
     ids = np.arange(world.faces.shape[0]) if faces is None else np.asarray(faces)
     if ids.size == 0:
@@ -207,9 +222,18 @@ def depth_range(world: WorldGeometry, view_from_world: np.ndarray,
     return float(d.min()), float(d.max())
 
 
-def render_view(world: WorldGeometry, view_from_world: np.ndarray, clip_from_view: np.ndarray,
-                projection: str, width: int, height: int, near: float, far: float,
-                faces: np.ndarray | None = None, threads: int = 1) -> LightView:
+def render_view(
+    world: WorldGeometry,
+    view_from_world: np.ndarray,
+    clip_from_view: np.ndarray,
+    projection: str,
+    width: int,
+    height: int,
+    near: float,
+    far: float,
+    faces: np.ndarray | None = None,
+    threads: int = 1,
+) -> LightView:
     """Rasterize ``faces`` (default all; no culling: both sides occlude) into a :class:`LightView`.
 
     clip_from_view must map view depth near -> NDC z 0, far -> 1, with w_clip = d (perspective)
@@ -222,8 +246,13 @@ def render_view(world: WorldGeometry, view_from_world: np.ndarray, clip_from_vie
     p_clip = world.p_world @ clip_from_world[:, :3].T + clip_from_world[:, 3]
     face_ids = _inside_side_planes(p_clip, world.faces, face_ids)
     clipped = clip_triangles(p_clip, world.faces, face_ids)
-    fragments = rasterize(_screen(clipped.p_clip, clipped.source_face, clipped.weights, width, height),
-                          width, height, perspective=True, threads=threads)
+    fragments = rasterize(
+        _screen(clipped.p_clip, clipped.source_face, clipped.weights, width, height),
+        width,
+        height,
+        perspective=True,
+        threads=threads,
+    )
     depth = np.full(width * height, np.inf)
     if projection == "perspective":
         # w_clip = d: the rasterizer's perspective-correct 1 / sum(b_k / w_k) is the view depth.
@@ -235,12 +264,21 @@ def render_view(world: WorldGeometry, view_from_world: np.ndarray, clip_from_vie
         depth[fragments.pixel] = np.einsum("pk,pk->p", fragments.bary, d_vertex[world.faces[fragments.face]])
     face = np.full(width * height, -1, dtype=np.int64)
     face[fragments.pixel] = fragments.face
-    viewport = np.array([[width / 2.0, 0.0, width / 2.0], [0.0, -height / 2.0, height / 2.0],
-                         [0.0, 0.0, 1.0]])
+    viewport = np.array(
+        [[width / 2.0, 0.0, width / 2.0], [0.0, -height / 2.0, height / 2.0], [0.0, 0.0, 1.0]]
+    )
     raster_from_world = viewport @ clip_from_world[[0, 1, 3]]
-    return LightView(projection, depth.reshape(height, width), face.reshape(height, width),
-                     view_from_world, clip_from_view, clip_from_world, raster_from_world,
-                     float(near), float(far))
+    return LightView(
+        projection,
+        depth.reshape(height, width),
+        face.reshape(height, width),
+        view_from_world,
+        clip_from_view,
+        clip_from_world,
+        raster_from_world,
+        float(near),
+        float(far),
+    )
 
 
 def _inside_side_planes(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) -> np.ndarray:
@@ -259,8 +297,9 @@ def _inside_side_planes(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndar
     return kept
 
 
-def _screen(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray, width: int,
-            height: int) -> ScreenTriangles:
+def _screen(
+    p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray, width: int, height: int
+) -> ScreenTriangles:
     """Perspective divide and viewport of clipped triangles (as ``projection.to_raster``)."""
     inv_w = 1.0 / p_clip[..., 3]
     scale = float(1 << SUBPIXEL_BITS)
@@ -268,8 +307,7 @@ def _screen(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray, wi
     y = (p_clip[..., 1] * inv_w * (-height / 2.0) + height / 2.0) * scale
     xy_fixed = np.stack([np.rint(x), np.rint(y)], axis=-1).astype(np.int64)
     z_ndc = np.clip(p_clip[..., 2] * inv_w, 0.0, 1.0)
-    return ScreenTriangles(xy_fixed, np.stack([x, y], axis=-1) / scale, z_ndc, inv_w,
-                           source_face, weights)
+    return ScreenTriangles(xy_fixed, np.stack([x, y], axis=-1) / scale, z_ndc, inv_w, source_face, weights)
 
 
 def _perspective_clip(tan_half: float, near: float, far: float) -> np.ndarray:
@@ -281,10 +319,19 @@ def _perspective_clip(tan_half: float, near: float, far: float) -> np.ndarray:
     return matrix
 
 
-def perspective_view(world: WorldGeometry, eye: np.ndarray, forward: np.ndarray, up: np.ndarray,
-                     tan_half_fov: float, resolution: int, *, near: float | None = None,
-                     far: float | None = None, faces: np.ndarray | None = None,
-                     threads: int = 1) -> LightView:
+def perspective_view(
+    world: WorldGeometry,
+    eye: np.ndarray,
+    forward: np.ndarray,
+    up: np.ndarray,
+    tan_half_fov: float,
+    resolution: int,
+    *,
+    near: float | None = None,
+    far: float | None = None,
+    faces: np.ndarray | None = None,
+    threads: int = 1,
+) -> LightView:
     """Square pinhole view from ``eye`` (3,) along ``forward`` (3,), world frame.
 
     tan_half_fov: tan of the half field of view (both axes; 1.0 = a 90-degree cube/hemicube face).
@@ -300,13 +347,30 @@ def perspective_view(world: WorldGeometry, eye: np.ndarray, forward: np.ndarray,
         near = _NEAR_FRACTION * far
     if not 0 < near < far:
         raise ValueError(f"perspective_view: expected 0 < near < far, got {near}, {far}")
-    return render_view(world, view, _perspective_clip(tan_half_fov, near, far), "perspective",
-                       resolution, resolution, near, far, faces, threads)
+    return render_view(
+        world,
+        view,
+        _perspective_clip(tan_half_fov, near, far),
+        "perspective",
+        resolution,
+        resolution,
+        near,
+        far,
+        faces,
+        threads,
+    )
 
 
-def orthographic_view(world: WorldGeometry, direction: np.ndarray, resolution: int, *,
-                      bounds_world: np.ndarray | None = None, faces: np.ndarray | None = None,
-                      up: np.ndarray = _Y_UP, threads: int = 1) -> LightView:
+def orthographic_view(
+    world: WorldGeometry,
+    direction: np.ndarray,
+    resolution: int,
+    *,
+    bounds_world: np.ndarray | None = None,
+    faces: np.ndarray | None = None,
+    up: np.ndarray = _Y_UP,
+    threads: int = 1,
+) -> LightView:
     """Square orthographic view looking along ``direction`` (3,), world frame.
 
     The lateral extent is fitted to the points ``bounds_world`` (N, 3) float64 (e.g. the visible
@@ -337,27 +401,43 @@ def orthographic_view(world: WorldGeometry, direction: np.ndarray, resolution: i
     clip[2, 2] = -1.0 / (far - near)
     clip[2, 3] = -near / (far - near)
     clip[3, 3] = 1.0
-    return render_view(world, view, clip, "orthographic", resolution, resolution, near, far, ids,
-                       threads)
+    return render_view(world, view, clip, "orthographic", resolution, resolution, near, far, ids, threads)
 
 
-def spot_view(world: WorldGeometry, position: np.ndarray, axis: np.ndarray, cutoff_degrees: float,
-              resolution: int, *, margin_texels: int = 2, faces: np.ndarray | None = None,
-              threads: int = 1) -> LightView:
+def spot_view(
+    world: WorldGeometry,
+    position: np.ndarray,
+    axis: np.ndarray,
+    cutoff_degrees: float,
+    resolution: int,
+    *,
+    margin_texels: int = 2,
+    faces: np.ndarray | None = None,
+    threads: int = 1,
+) -> LightView:
     """A spot light's view: square frustum around its cutoff cone (half-angle < 90 degrees), with
     ``margin_texels`` texels beyond the cone on each side (room for a filter kernel)."""
     if not 0.0 < cutoff_degrees < 90.0:
-        raise ValueError(f"spot_view: expected 0 < cutoff < 90 degrees (wider: cube_views), "
-                         f"got {cutoff_degrees!r}")
+        raise ValueError(
+            f"spot_view: expected 0 < cutoff < 90 degrees (wider: cube_views), got {cutoff_degrees!r}"
+        )
     tan_half = math.tan(math.radians(cutoff_degrees)) / (1.0 - 2.0 * margin_texels / resolution)
-    return perspective_view(world, position, axis, _any_up(axis), tan_half, resolution, faces=faces,
-                            threads=threads)
+    return perspective_view(
+        world, position, axis, _any_up(axis), tan_half, resolution, faces=faces, threads=threads
+    )
 
 
-def cube_views(world: WorldGeometry, position: np.ndarray, resolution: int, *,
-               margin_texels: int = 2, rotation: np.ndarray | None = None,
-               skip: tuple[int, ...] = (), faces: np.ndarray | None = None,
-               threads: int = 1) -> tuple[LightView | None, ...]:
+def cube_views(
+    world: WorldGeometry,
+    position: np.ndarray,
+    resolution: int,
+    *,
+    margin_texels: int = 2,
+    rotation: np.ndarray | None = None,
+    skip: tuple[int, ...] = (),
+    faces: np.ndarray | None = None,
+    threads: int = 1,
+) -> tuple[LightView | None, ...]:
     """The six faces of a cube map at ``position`` (3,), in :data:`CUBE_FACES` order.
 
     Each face is a 90-degree view widened by ``margin_texels`` on each side, so that a filter
@@ -375,18 +455,42 @@ def cube_views(world: WorldGeometry, position: np.ndarray, resolution: int, *,
         if index in skip:
             views.append(None)
             continue
-        views.append(perspective_view(world, position, world_from_cube @ forward, world_from_cube @ up,
-                                      tan_half, resolution, near=_NEAR_FRACTION * far, far=far,
-                                      faces=ids, threads=threads))
+        views.append(
+            perspective_view(
+                world,
+                position,
+                world_from_cube @ forward,
+                world_from_cube @ up,
+                tan_half,
+                resolution,
+                near=_NEAR_FRACTION * far,
+                far=far,
+                faces=ids,
+                threads=threads,
+            )
+        )
     return tuple(views)
 
 
-def directional_view(world: WorldGeometry, direction: np.ndarray, resolution: int, *,
-                     bounds_world: np.ndarray | None = None, faces: np.ndarray | None = None,
-                     threads: int = 1) -> LightView:
+def directional_view(
+    world: WorldGeometry,
+    direction: np.ndarray,
+    resolution: int,
+    *,
+    bounds_world: np.ndarray | None = None,
+    faces: np.ndarray | None = None,
+    threads: int = 1,
+) -> LightView:
     """A directional light's orthographic view (``direction``: the way the light travels)."""
-    return orthographic_view(world, direction, resolution, bounds_world=bounds_world, faces=faces,
-                             up=_any_up(direction), threads=threads)
+    return orthographic_view(
+        world,
+        direction,
+        resolution,
+        bounds_world=bounds_world,
+        faces=faces,
+        up=_any_up(direction),
+        threads=threads,
+    )
 
 
 def _any_up(axis: np.ndarray) -> np.ndarray:

@@ -80,7 +80,9 @@ def _read_any(path: str) -> TriangleMesh:
     except (ValueError, IndexError, KeyError, OverflowError, struct.error, UnicodeError) as error:
         raise MeshError(f"{path}: malformed mesh file: {type(error).__name__}: {error}") from None
     except MemoryError:
-        raise MeshError(f"{path}: malformed mesh file: its header asks for more memory than there is") from None
+        raise MeshError(
+            f"{path}: malformed mesh file: its header asks for more memory than there is"
+        ) from None
 
 
 def check_mesh(mesh: TriangleMesh, source: str = "<mesh>") -> None:
@@ -91,15 +93,19 @@ def check_mesh(mesh: TriangleMesh, source: str = "<mesh>") -> None:
     the rasterizer drops them.
     """
     if mesh.positions.shape[0] == 0 or mesh.faces.shape[0] == 0:
-        raise MeshError(f"{source}: empty mesh ({mesh.positions.shape[0]} vertices, "
-                        f"{mesh.faces.shape[0]} faces); expected at least one triangle")
+        raise MeshError(
+            f"{source}: empty mesh ({mesh.positions.shape[0]} vertices, "
+            f"{mesh.faces.shape[0]} faces); expected at least one triangle"
+        )
     if not np.all(np.isfinite(mesh.positions)):
         bad = int(np.argwhere(~np.isfinite(mesh.positions))[0, 0])
         raise MeshError(f"{source}: vertex {bad} has a non-finite coordinate")
     if np.abs(mesh.positions).max() > MAX_COORDINATE:
         bad = int(np.argwhere(np.abs(mesh.positions) > MAX_COORDINATE)[0, 0])
-        raise MeshError(f"{source}: vertex {bad}: expected coordinates within {MAX_COORDINATE:g} "
-                        "(float32 world coordinates after the transform)")
+        raise MeshError(
+            f"{source}: vertex {bad}: expected coordinates within {MAX_COORDINATE:g} "
+            "(float32 world coordinates after the transform)"
+        )
     if mesh.faces.min() < 0 or mesh.faces.max() >= mesh.positions.shape[0]:
         bad = int(np.argwhere((mesh.faces < 0) | (mesh.faces >= mesh.positions.shape[0]))[0, 0])
         raise MeshError(f"{source}: face {bad} refers to a vertex outside 0..{mesh.positions.shape[0] - 1}")
@@ -107,8 +113,10 @@ def check_mesh(mesh: TriangleMesh, source: str = "<mesh>") -> None:
     nondegenerate = edges[:, 0] != edges[:, 1]
     _, counts = np.unique(edges[nondegenerate], axis=0, return_counts=True)
     if counts.size and counts.max() > 2:
-        raise MeshError(f"{source}: non-manifold mesh: {int(np.sum(counts > 2))} edges are shared "
-                        "by more than two faces; expected each edge in at most two faces")
+        raise MeshError(
+            f"{source}: non-manifold mesh: {int(np.sum(counts > 2))} edges are shared "
+            "by more than two faces; expected each edge in at most two faces"
+        )
 
 
 def _fan(polygons: list[list[int]]) -> np.ndarray:
@@ -174,9 +182,22 @@ def read_obj(path: str | os.PathLike[str]) -> TriangleMesh:
 
 
 _PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
 }
 
 
@@ -222,7 +243,9 @@ def read_ply(path: str | os.PathLike[str]) -> TriangleMesh:
         if fmt == "ascii":
             columns = _read_ply_ascii(data[body_start:], checked)
         else:
-            columns = _read_ply_binary(data[body_start:], checked, "<" if fmt.endswith("little_endian") else ">")
+            columns = _read_ply_binary(
+                data[body_start:], checked, "<" if fmt.endswith("little_endian") else ">"
+            )
     except (ValueError, IndexError, struct.error) as error:
         raise MeshError(f"{path}: truncated or malformed PLY body: {error}") from None
     vertex = columns.get("vertex", {})
@@ -260,15 +283,16 @@ def _read_ply_ascii(body: bytes, elements: _PlyElements) -> _PlyColumns:
             for prop in props:
                 if prop[0] == "list":
                     n = int(tokens[position])
-                    table[prop[1]].append([int(t) for t in tokens[position + 1: position + 1 + n]])
+                    table[prop[1]].append([int(t) for t in tokens[position + 1 : position + 1 + n]])
                     if len(table[prop[1]][-1]) != n:
                         raise ValueError(f"element {name!r} ends early")
                     position += 1 + n
                 else:
                     table[prop[1]].append(float(tokens[position]))
                     position += 1
-        columns[name] = {k: (np.asarray(v) if props and v and not isinstance(v[0], list) else v)
-                         for k, v in table.items()}
+        columns[name] = {
+            k: (np.asarray(v) if props and v and not isinstance(v[0], list) else v) for k, v in table.items()
+        }
     return columns
 
 
@@ -293,9 +317,9 @@ def _read_ply_binary(body: bytes, elements: _PlyElements, order: str) -> _PlyCol
             # Fast path: every polygon has the same size (all triangles).
             if count and offset + stride * count <= len(body):
                 block = np.frombuffer(body, np.uint8, stride * count, offset).reshape(count, stride)
-                sizes = block[:, :count_dtype.itemsize].copy().view(count_dtype).ravel()
+                sizes = block[:, : count_dtype.itemsize].copy().view(count_dtype).ravel()
                 if np.all(sizes == first):
-                    items = block[:, count_dtype.itemsize:].copy().view(item_dtype).reshape(count, first)
+                    items = block[:, count_dtype.itemsize :].copy().view(item_dtype).reshape(count, first)
                     columns[name] = {prop_name: items.astype(np.int64)}
                     offset += stride * count
                     continue

@@ -127,7 +127,7 @@ def save_image(
     *,
     preview: bool = True,
     exposure: float = 0.0,
-    extra_header: dict | None = None,
+    extra_header: dict[str, object] | None = None,
 ) -> Path:
     """Write ``path`` (EXR, atomically) with the scene hash and render settings in its header,
     and ``path`` with suffix .png as an sRGB preview (clip tone map at ``exposure`` stops)."""

@@ -52,21 +52,30 @@ def _check_polygon(index: int, face: Sequence[int], positions: np.ndarray) -> No
     length = float(np.linalg.norm(normal))
     diameter = float(np.max(np.linalg.norm(points[:, None] - points[None], axis=2)))
     if length <= 1e-12 * diameter * diameter:
-        raise PolygonError(key, f"degenerate face {list(face)}: zero area (collinear or coincident "
-                           "vertices); expected a polygon of non-zero area")
+        raise PolygonError(
+            key,
+            f"degenerate face {list(face)}: zero area (collinear or coincident "
+            "vertices); expected a polygon of non-zero area",
+        )
     unit = normal / length
     offsets = (points - points[0]) @ unit
     span = float(np.max(offsets) - np.min(offsets))
     if span > PLANARITY_TOLERANCE * diameter:
-        raise PolygonError(key, f"non-planar face {list(face)}: its vertices are {span:.6g} scene units "
-                           f"apart across its plane (tolerance {PLANARITY_TOLERANCE:g} x diameter); "
-                           "give it as triangles")
+        raise PolygonError(
+            key,
+            f"non-planar face {list(face)}: its vertices are {span:.6g} scene units "
+            f"apart across its plane (tolerance {PLANARITY_TOLERANCE:g} x diameter); "
+            "give it as triangles",
+        )
     if len(face) > 3:
         edges = np.roll(points, -1, axis=0) - points
         turns = np.cross(edges, np.roll(edges, -1, axis=0)) @ unit
         if np.any(turns <= 0.0):
-            raise PolygonError(key, f"non-convex face {list(face)} (or a straight corner): expected a "
-                               "convex polygon, counter-clockwise seen from its front; give it as triangles")
+            raise PolygonError(
+                key,
+                f"non-convex face {list(face)} (or a straight corner): expected a "
+                "convex polygon, counter-clockwise seen from its front; give it as triangles",
+            )
 
 
 def triangulate_polygons(vertices: object, faces: object, normals: object = None) -> TriangleMesh:
@@ -92,8 +101,11 @@ def triangulate_polygons(vertices: object, faces: object, normals: object = None
             if isinstance(item, bool) or not isinstance(item, (int, np.integer)):
                 raise PolygonError(key, f"expected integer vertex indices, got {item!r}")
             if not 0 <= int(item) < count:
-                raise PolygonError(key, f"vertex index {item} out of range: expected 0..{count - 1} "
-                                   f"(there are {count} vertices; indices are 0-based)")
+                raise PolygonError(
+                    key,
+                    f"vertex index {item} out of range: expected 0..{count - 1} "
+                    f"(there are {count} vertices; indices are 0-based)",
+                )
         polygon = [int(item) for item in face]
         _check_polygon(index, polygon, positions)
         triangles.extend((polygon[0], polygon[i], polygon[i + 1]) for i in range(1, len(polygon) - 1))
@@ -101,8 +113,9 @@ def triangulate_polygons(vertices: object, faces: object, normals: object = None
     if normals is not None:
         vertex_normals = _rows("normals", normals)
         if vertex_normals.shape[0] != count:
-            raise PolygonError("normals", f"expected one normal per vertex ({count}), got "
-                               f"{vertex_normals.shape[0]}")
+            raise PolygonError(
+                "normals", f"expected one normal per vertex ({count}), got {vertex_normals.shape[0]}"
+            )
         length = np.linalg.norm(vertex_normals, axis=1)
         if np.any(length == 0):
             raise PolygonError(f"normals[{int(np.argmax(length == 0))}]", "expected a non-zero normal")
@@ -114,8 +127,11 @@ def _rows(key: str, value: object) -> np.ndarray:
     if not isinstance(value, (list, tuple, np.ndarray)) or len(value) == 0:
         raise PolygonError(key, "expected a non-empty list of [x, y, z] rows")
     for index, row in enumerate(value):
-        if (not isinstance(row, (list, tuple, np.ndarray)) or len(row) != 3
-                or any(isinstance(c, bool) or not isinstance(c, (int, float, np.number)) for c in row)):
+        if (
+            not isinstance(row, (list, tuple, np.ndarray))
+            or len(row) != 3
+            or any(isinstance(c, bool) or not isinstance(c, (int, float, np.number)) for c in row)
+        ):
             raise PolygonError(f"{key}[{index}]", "expected a list of 3 numbers")
         if not all(np.isfinite(float(c)) for c in row):
             raise PolygonError(f"{key}[{index}]", "expected finite numbers")

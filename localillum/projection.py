@@ -79,8 +79,13 @@ def to_clip(p_world: np.ndarray, camera: Camera) -> ClipVertices:
     return ClipVertices(p_clip)
 
 
-def to_raster(p_clip: np.ndarray, source_face: np.ndarray, weights: np.ndarray,
-              camera: Camera, offset: tuple[float, float] = (0.0, 0.0)) -> ScreenTriangles:
+def to_raster(
+    p_clip: np.ndarray,
+    source_face: np.ndarray,
+    weights: np.ndarray,
+    camera: Camera,
+    offset: tuple[float, float] = (0.0, 0.0),
+) -> ScreenTriangles:
     """Perspective divide and viewport for clipped triangles.
 
     p_clip: (T, 3, 4) float64 clip coordinates, every vertex inside the (guard-band) clip volume

@@ -52,8 +52,9 @@ def _lobe_constant(specular: str) -> float:
     try:
         return _LOBE_CONSTANT[specular]
     except KeyError:
-        raise ValueError(f"radiometry: specular model must be one of {', '.join(_LOBE_CONSTANT)}, "
-                         f"got {specular!r}") from None
+        raise ValueError(
+            f"radiometry: specular model must be one of {', '.join(_LOBE_CONSTANT)}, got {specular!r}"
+        ) from None
 
 
 def radiant_intensity(i_p: np.ndarray | float) -> np.ndarray:

@@ -146,8 +146,15 @@ def _block_index(values: np.ndarray) -> np.ndarray:
     return np.searchsorted(_BLOCK_SIZES, values)
 
 
-def rasterize(screen: ScreenTriangles, width: int, height: int, *, perspective: bool = True,
-              max_fragments: int = 1 << 20, threads: int = 1) -> Fragments:
+def rasterize(
+    screen: ScreenTriangles,
+    width: int,
+    height: int,
+    *,
+    perspective: bool = True,
+    max_fragments: int = 1 << 20,
+    threads: int = 1,
+) -> Fragments:
     """Rasterize screen triangles into an (height, width) z-buffered :class:`Fragments`.
 
     perspective: interpolate barycentrics perspective-correctly (divide by w); False gives the
@@ -179,7 +186,7 @@ def rasterize(screen: ScreenTriangles, width: int, height: int, *, perspective: 
             gh = int(_BLOCK_SIZES[sorted_codes[start] % 64])
             per_chunk = max(1, min(max_fragments, _SCAN_CANDIDATES) // (gw * gh))
             for chunk_start in range(start, end, per_chunk):
-                blocks.append((sorted_ids[chunk_start:min(end, chunk_start + per_chunk)], gw, gh))
+                blocks.append((sorted_ids[chunk_start : min(end, chunk_start + per_chunk)], gw, gh))
 
     # Each worker min-merges its share of the blocks into its own key buffer; the minimum over
     # buffers is order independent, so the thread count cannot change the result.
@@ -274,9 +281,19 @@ def _attribute_planes(screen: ScreenTriangles) -> _Planes:
     return _Planes(lam, q, z, clipped)
 
 
-def _scan_block(ids: np.ndarray, gw: int, gh: int, edges: EdgeSetup, i_min: np.ndarray,
-                j_min: np.ndarray, box_w: np.ndarray, box_h: np.ndarray, z_plane: np.ndarray,
-                width: int, zkey: np.ndarray) -> None:
+def _scan_block(
+    ids: np.ndarray,
+    gw: int,
+    gh: int,
+    edges: EdgeSetup,
+    i_min: np.ndarray,
+    j_min: np.ndarray,
+    box_w: np.ndarray,
+    box_h: np.ndarray,
+    z_plane: np.ndarray,
+    width: int,
+    zkey: np.ndarray,
+) -> None:
     """Coverage and depth of the (len(ids), gh, gw) candidate block; min-merge into zkey.
 
     E_k at candidate (dx, dy) of a block is row_k(dy) + col_k(dx), with row_k = E_k(origin) +

@@ -18,10 +18,10 @@ from .frozen import lock_arrays
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
-from .scanline import scanline_weights
 from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import Fragments, rasterize
+from .scanline import scanline_weights
 from .scene import LIGHTING_MODES, Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
@@ -67,9 +67,14 @@ class Image(RadianceDisplay):
         arrays = ("radiance", "depth", "normal", "face", "shape_id")
         same_arrays = all(
             mine.shape == theirs.shape and mine.dtype == theirs.dtype and mine.tobytes() == theirs.tobytes()
-            for mine, theirs in ((getattr(self, a), getattr(other, a)) for a in arrays))
-        return (same_arrays and self.settings == other.settings and self.scene_hash == other.scene_hash
-                and self.triangle_count == other.triangle_count)
+            for mine, theirs in ((getattr(self, a), getattr(other, a)) for a in arrays)
+        )
+        return (
+            same_arrays
+            and self.settings == other.settings
+            and self.scene_hash == other.scene_hash
+            and self.triangle_count == other.triangle_count
+        )
 
     @property
     def coverage(self) -> np.ndarray:
@@ -102,9 +107,13 @@ class _Clipped:
     shadowing: Shadowing | None
 
 
-def render(scene: Scene, settings: RenderSettings | None = None,
-           world: WorldGeometry | None = None, static: StaticLighting | None = None,
-           radiosity: Baked | None = None) -> Image:
+def render(
+    scene: Scene,
+    settings: RenderSettings | None = None,
+    world: WorldGeometry | None = None,
+    static: StaticLighting | None = None,
+    radiosity: Baked | None = None,
+) -> Image:
     """Render ``scene`` with the empirical pipeline.
 
     world: pass a prebuilt :func:`~localillum.database.build_world` result to skip stage 1 (it
@@ -141,7 +150,9 @@ def render(scene: Scene, settings: RenderSettings | None = None,
     m = n // k
     prepared = _clip(scene, camera, settings, world, m * m, clock, static_shadows=static is not None)
     if n == 1:
-        arrays = _render_sample(scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity)
+        arrays = _render_sample(
+            scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity
+        )
     else:
         frame_camera = dataclasses.replace(camera, width=camera.width * k, height=camera.height * k)
         total = np.zeros((camera.height, camera.width, 3))
@@ -149,8 +160,9 @@ def render(scene: Scene, settings: RenderSettings | None = None,
         for b in range(m):
             for a in range(m):
                 offset = ((a + 0.5) / m - 0.5, (b + 0.5) / m - 0.5)  # in frame pixels; 0 if m = 1
-                sample = _render_sample(scene, frame_camera, settings, world, prepared, offset, clock, static,
-                                        radiosity)
+                sample = _render_sample(
+                    scene, frame_camera, settings, world, prepared, offset, clock, static, radiosity
+                )
                 reduced = box_downsample(sample, k)
                 total += reduced["radiance"]
                 if a == centre and b == centre:
@@ -159,13 +171,22 @@ def render(scene: Scene, settings: RenderSettings | None = None,
         if m > 1:
             total /= m * m
             arrays["radiance"] = total.astype(np.float32)
-    return Image(**arrays, settings=settings, scene_hash=scene.content_hash(),
-                 triangle_count=world.triangle_count, timings=clock.timings)
+    return Image(
+        **arrays,
+        settings=settings,
+        scene_hash=scene.content_hash(),
+        triangle_count=world.triangle_count,
+        timings=clock.timings,
+    )
 
 
-def _precomputed_world(scene: Scene, settings: RenderSettings, world: WorldGeometry | None,
-                       static: StaticLighting | None,
-                       radiosity: Baked | None) -> tuple[WorldGeometry | None, Baked | None]:
+def _precomputed_world(
+    scene: Scene,
+    settings: RenderSettings,
+    world: WorldGeometry | None,
+    static: StaticLighting | None,
+    radiosity: Baked | None,
+) -> tuple[WorldGeometry | None, Baked | None]:
     """The world of a precomputed lighting (static vertex colours or radiosity), checked against
     the scene and settings, and the radiosity solution to display (computed when not given)."""
     if static is not None:
@@ -176,21 +197,24 @@ def _precomputed_world(scene: Scene, settings: RenderSettings, world: WorldGeome
     if settings.indirect == "none":
         return world, None
     if static is not None:
-        raise ValueError("render: static lighting and radiosity both replace the diffuse term; "
-                         "pass one of them")
+        raise ValueError(
+            "render: static lighting and radiosity both replace the diffuse term; pass one of them"
+        )
     if radiosity is None:
         radiosity = precompute(scene, settings, world=world)
     elif radiosity.key != solution_key(scene, settings):
-        raise ValueError("render: the radiosity solution was computed for another scene or other "
-                         "solver settings (localillum.radiosity.precompute.SOLUTION_SETTINGS)")
+        raise ValueError(
+            "render: the radiosity solution was computed for another scene or other "
+            "solver settings (localillum.radiosity.precompute.SOLUTION_SETTINGS)"
+        )
     if settings.indirect == "lightmap":
         return radiosity.world, radiosity
     return patch_world(radiosity.patches, radiosity.world), radiosity
 
 
-def _radiosity_terms(world: WorldGeometry, fragments: Fragments, front: np.ndarray,
-                     settings: RenderSettings,
-                     radiosity: Baked) -> tuple[WorldGeometry, np.ndarray]:
+def _radiosity_terms(
+    world: WorldGeometry, fragments: Fragments, front: np.ndarray, settings: RenderSettings, radiosity: Baked
+) -> tuple[WorldGeometry, np.ndarray]:
     """The world with k_d = k_a = 0 and the (P, 3) stored radiosity of each fragment.
 
     Radiosity holds the diffuse light (direct, shadowed, and interreflected): the local model keeps
@@ -201,8 +225,9 @@ def _radiosity_terms(world: WorldGeometry, fragments: Fragments, front: np.ndarr
     else:
         lookup = lightmap_lookup(radiosity.lightmap, fragments.face, fragments.bary)
     indirect = lookup * front[fragments.face][:, None]  # one-sided patches: front only
-    materials = replace(world.materials, k_d=np.zeros_like(world.materials.k_d),
-                        k_a=np.zeros_like(world.materials.k_a))
+    materials = replace(
+        world.materials, k_d=np.zeros_like(world.materials.k_d), k_a=np.zeros_like(world.materials.k_a)
+    )
     return replace(world, materials=materials), indirect
 
 
@@ -217,8 +242,15 @@ def _samples_per_frame_side(n: int, pixels: int) -> int:
     return max(k for k in range(1, n + 1) if n % k == 0 and k * k * pixels <= limit) if n > 1 else 1
 
 
-def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry, frames: int,
-          clock: _Clock, static_shadows: bool = False) -> _Clipped:
+def _clip(
+    scene: Scene,
+    camera: Camera,
+    settings: RenderSettings,
+    world: WorldGeometry,
+    frames: int,
+    clock: _Clock,
+    static_shadows: bool = False,
+) -> _Clipped:
     """Stages 2-4, once per image; with several sample frames also the shadowing."""
     eye = camera_position(camera)
     # 2. transform to VRC (view) and clip coordinates
@@ -236,8 +268,9 @@ def _clip(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGe
     if frames > 1 and settings.shadows != "none" and not static_shadows:
         # One shadowing for all samples, fitted to every face that survived clipping (a superset
         # of the faces any sample sees), instead of n^2 shadow-map renders.
-        shadowing = build_shadowing(world, expand_lights(scene, settings), settings,
-                                    _used(clipped.source_face, world.faces.shape[0]))
+        shadowing = build_shadowing(
+            world, expand_lights(scene, settings), settings, _used(clipped.source_face, world.faces.shape[0])
+        )
         clock.lap("shadows")
     return _Clipped(clipped, front, shadowing)
 
@@ -249,19 +282,31 @@ def _used(ids: np.ndarray, size: int) -> np.ndarray:
     return np.flatnonzero(seen)
 
 
-def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world: WorldGeometry,
-                   prepared: _Clipped, offset: tuple[float, float], clock: _Clock,
-                   static: StaticLighting | None = None,
-                   radiosity: Baked | None = None) -> dict[str, np.ndarray]:
+def _render_sample(
+    scene: Scene,
+    camera: Camera,
+    settings: RenderSettings,
+    world: WorldGeometry,
+    prepared: _Clipped,
+    offset: tuple[float, float],
+    clock: _Clock,
+    static: StaticLighting | None = None,
+    radiosity: Baked | None = None,
+) -> dict[str, np.ndarray]:
     """Stages 5-6 for one sample position: the dense (H, W, ...) buffers."""
     clipped, front = prepared.clipped, prepared.front
     # 5. perspective projection and viewport
     screen = to_raster(clipped.p_clip, clipped.source_face, clipped.weights, camera, offset)
     clock.lap("projection")
     # 6.1-6.2 rasterize with a z-buffer
-    fragments = rasterize(screen, camera.width, camera.height,
-                          perspective=settings.interpolation == "perspective",
-                          max_fragments=settings.max_fragments, threads=settings.threads)
+    fragments = rasterize(
+        screen,
+        camera.width,
+        camera.height,
+        perspective=settings.interpolation == "perspective",
+        max_fragments=settings.max_fragments,
+        threads=settings.threads,
+    )
     clock.lap("rasterization")
     # 6.2b the lecture's scan-line interpolation of quads kept whole (edge-then-span)
     quads = scanline_weights(fragments, world, camera) if settings.interpolation == "scanline" else None
@@ -272,8 +317,9 @@ def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world
     if radiosity is not None:
         world, indirect = _radiosity_terms(world, fragments, front, settings, radiosity)
         ambient = np.zeros(3)
-    target = FrameBuffer.allocate(fragments, world, front, scene.background, scene.depth_cue,
-                                  indirect=indirect)
+    target = FrameBuffer.allocate(
+        fragments, world, front, scene.background, scene.depth_cue, indirect=indirect
+    )
     clock.lap("output")
     # 6.3a shadows: per-light visibility (shadow maps or vertex ray casts), when asked for;
     # static lighting stored its vertex visibility once
@@ -297,9 +343,21 @@ def _render_sample(scene: Scene, camera: Camera, settings: RenderSettings, world
     to_world = world_from_raster(camera)
     if offset != (0.0, 0.0):  # the shaders' pixel centre (x + 1/2, y + 1/2) is the sample's
         to_world = to_world @ np.array([[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]])
-    context = ShadingContext(world, lights, ambient, camera_position(camera), -camera.forward,
-                             front, settings, to_world, camera.width, shadowing, static=static, bake=bake,
-                             quads=quads)
+    context = ShadingContext(
+        world,
+        lights,
+        ambient,
+        camera_position(camera),
+        -camera.forward,
+        front,
+        settings,
+        to_world,
+        camera.width,
+        shadowing,
+        static=static,
+        bake=bake,
+        quads=quads,
+    )
     shade(fragments, context, target)
     clock.lap("shading")
     return target.arrays()

@@ -23,8 +23,8 @@ import numpy as np
 
 from .camera import project_points
 from .database import WorldGeometry
-from .rasterizer import Fragments
 from .frozen import lock_arrays
+from .rasterizer import Fragments
 from .scene import Camera
 
 __all__ = ["QuadWeights", "find_quads", "scanline_weights"]

@@ -100,8 +100,12 @@ def _freeze_arrays(obj: Any, *names: str) -> None:
 
 def _equal(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
-                and bool(np.array_equal(a, b)))
+        return (
+            isinstance(a, np.ndarray)
+            and isinstance(b, np.ndarray)
+            and a.shape == b.shape
+            and bool(np.array_equal(a, b))
+        )
     if isinstance(a, Mapping) and isinstance(b, Mapping):
         return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
@@ -119,8 +123,11 @@ class _Value:
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        return all(_equal(getattr(self, f.name), getattr(other, f.name))
-                   for f in dataclasses.fields(self) if f.compare)  # type: ignore[arg-type]
+        return all(
+            _equal(getattr(self, f.name), getattr(other, f.name))
+            for f in dataclasses.fields(self)  # type: ignore[arg-type]
+            if f.compare
+        )
 
     def __hash__(self) -> int:
         return hash((type(self).__name__, *(getattr(self, name) for name in self._hash_fields)))
@@ -363,15 +370,26 @@ class Scene(_Value):
         for shape in self.shapes:
             # Fields added later are left out at their default (localillum.hashing.HASH_OMIT_DEFAULT),
             # so the hashes of scenes that do not use them, and the caches keyed by them, stay valid.
-            entry = {f.name: getattr(shape, f.name) for f in dataclasses.fields(shape)
-                     if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(shape, f.name) is None)}
+            entry = {
+                f.name: getattr(shape, f.name)
+                for f in dataclasses.fields(shape)
+                if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(shape, f.name) is None)
+            }
             if shape.file is not None:
-                entry["file"] = {"suffix": Path(shape.file).suffix.lower(),
-                                 "bytes": Path(shape.file).read_bytes()}
+                entry["file"] = {
+                    "suffix": Path(shape.file).suffix.lower(),
+                    "bytes": Path(shape.file).read_bytes(),
+                }
             shapes.append(entry)
-        return {"camera": self.camera, "materials": dict(self.materials), "shapes": shapes,
-                "lights": list(self.lights), "depth_cue": self.depth_cue,
-                "background": self.background, "study": self.study_table}
+        return {
+            "camera": self.camera,
+            "materials": dict(self.materials),
+            "shapes": shapes,
+            "lights": list(self.lights),
+            "depth_cue": self.depth_cue,
+            "background": self.background,
+            "study": self.study_table,
+        }
 
     def content_hash(self) -> str:
         """:func:`~localillum.hashing.stable_hash` of :meth:`content` (64 hex characters)."""

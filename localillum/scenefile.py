@@ -25,8 +25,18 @@ from .scene import LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, Sce
 from .tables import TableReader
 from .transforms import transform_from_ops
 
-__all__ = ["load_scene", "parse_scene", "scene_table", "SHAPE_KINDS", "LIGHT_KINDS", "FOV_AXES", "SPECULAR_MODELS",
-           "NORMALIZATIONS", "SPOT_FALLOFFS", "MAX_IMAGE_SIZE"]
+__all__ = [
+    "FOV_AXES",
+    "LIGHT_KINDS",
+    "MAX_IMAGE_SIZE",
+    "NORMALIZATIONS",
+    "SHAPE_KINDS",
+    "SPECULAR_MODELS",
+    "SPOT_FALLOFFS",
+    "load_scene",
+    "parse_scene",
+    "scene_table",
+]
 
 SHAPE_KINDS = ("sphere", "rectangle", "box", "disk", "cylinder", "mesh")
 LIGHT_KINDS = ("ambient", "directional", "point", "spot", "area")
@@ -63,8 +73,11 @@ def load_scene(path: str | Path) -> Scene:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as error:
-        raise SceneError(source, "<file>", f"expected UTF-8 text, got the byte {data[error.start]:#04x} "
-                         f"at offset {error.start}") from None
+        raise SceneError(
+            source,
+            "<file>",
+            f"expected UTF-8 text, got the byte {data[error.start]:#04x} at offset {error.start}",
+        ) from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -91,8 +104,10 @@ def parse_scene(raw: dict[str, Any], source: str = "<dict>", base_dir: str | Pat
     shapes_raw = raw.get("shapes", [])
     if not isinstance(shapes_raw, list):
         raise SceneError(source, "shapes", "expected an array of tables [[shapes]]")
-    shapes = tuple(_parse_shape(source, f"shapes[{i}]", item, materials, Path(base_dir))
-                   for i, item in enumerate(shapes_raw))
+    shapes = tuple(
+        _parse_shape(source, f"shapes[{i}]", item, materials, Path(base_dir))
+        for i, item in enumerate(shapes_raw)
+    )
     lights_raw = raw.get("lights", [])
     if not isinstance(lights_raw, list):
         raise SceneError(source, "lights", "expected an array of tables [[lights]]")
@@ -102,9 +117,18 @@ def parse_scene(raw: dict[str, Any], source: str = "<dict>", base_dir: str | Pat
     if not isinstance(study_table, dict):
         raise SceneError(source, "study", "expected a table [study]")
     root.finish()
-    return Scene(name=name, description=description, camera=camera, materials=materials,
-                 shapes=shapes, lights=lights, depth_cue=depth_cue, background=background,
-                 study_table=study_table, source=source)
+    return Scene(
+        name=name,
+        description=description,
+        camera=camera,
+        materials=materials,
+        shapes=shapes,
+        lights=lights,
+        depth_cue=depth_cue,
+        background=background,
+        study_table=study_table,
+        source=source,
+    )
 
 
 def _parse_camera(source: str, table: Any) -> Camera:
@@ -122,8 +146,11 @@ def _parse_camera(source: str, table: Any) -> Camera:
     if far <= near:
         raise r.error("far", f"expected far > near ({near}), got {far}")
     if near < MIN_NEAR_OVER_FAR * far:
-        raise r.error("near", f"expected near >= {MIN_NEAR_OVER_FAR:g} * far ({MIN_NEAR_OVER_FAR * far:g}: "
-                      f"a float32 projection cannot separate the planes), got {near}")
+        raise r.error(
+            "near",
+            f"expected near >= {MIN_NEAR_OVER_FAR:g} * far ({MIN_NEAR_OVER_FAR * far:g}: "
+            f"a float32 projection cannot separate the planes), got {near}",
+        )
     forward = target - origin
     if np.linalg.norm(forward) == 0:
         raise r.error("target", "expected a target different from the origin")
@@ -148,15 +175,18 @@ def _parse_materials(source: str, table: Any) -> dict[str, Material]:
         lighting = r.string("lighting", "full", LIGHTING_MODES)
         r.finish()
         if normalization == "physical" and np.any(k_d + k_s > 1.0 + 1e-9):
-            raise r.error("k_s", "expected k_d + k_s <= 1 per channel for a physical (energy "
-                          f"conserving) material, got k_d + k_s = {(k_d + k_s).tolist()}")
-        materials[name] = Material(name, k_a, k_d, k_s, shininess, specular, normalization, two_sided,
-                                  lighting)
+            raise r.error(
+                "k_s",
+                "expected k_d + k_s <= 1 per channel for a physical (energy "
+                f"conserving) material, got k_d + k_s = {(k_d + k_s).tolist()}",
+            )
+        materials[name] = Material(
+            name, k_a, k_d, k_s, shininess, specular, normalization, two_sided, lighting
+        )
     return materials
 
 
-def _parse_shape(source: str, path: str, table: Any, materials: dict[str, Material],
-                 base_dir: Path) -> Shape:
+def _parse_shape(source: str, path: str, table: Any, materials: dict[str, Material], base_dir: Path) -> Shape:
     r = TableReader(source, path, table)
     kind = r.string("type", required=True, choices=SHAPE_KINDS)
     material = r.string("material", required=True)
@@ -165,7 +195,7 @@ def _parse_shape(source: str, path: str, table: Any, materials: dict[str, Materi
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         known = ", ".join(materials) or "none defined"
         raise r.error("material", f"unknown material {material!r}; defined: {known}{hint}")
-    name = r.string("name", f"{kind}{path[path.index('['):]}")
+    name = r.string("name", f"{kind}{path[path.index('[') :]}")
     flip = r.boolean("flip_normals", False)
     world_from_object = transform_from_ops(r.get("transform", [], False), source, f"{path}.transform")
     fields: dict[str, Any] = {}
@@ -189,8 +219,14 @@ def _parse_shape(source: str, path: str, table: Any, materials: dict[str, Materi
             raise r.error("file", f"expected an .obj or .ply file, got {file_path.name}")
         fields["file"] = str(file_path)
     r.finish()
-    shape = Shape(kind=kind, material=material, world_from_object=world_from_object,
-                  flip_normals=flip, name=name, **fields)
+    shape = Shape(
+        kind=kind,
+        material=material,
+        world_from_object=world_from_object,
+        flip_normals=flip,
+        name=name,
+        **fields,
+    )
     if kind == "mesh" and shape.file is not None:
         # Validate the mesh now so that a bad file is reported against the scene key.
         try:
@@ -223,21 +259,26 @@ def _parse_light(source: str, path: str, table: Any) -> Light:
     kind = r.string("type", required=True, choices=LIGHT_KINDS)
     fields: dict[str, Any] = {"kind": kind}
     if kind == "area":
-        fields["intensity"] = r.vector("radiance", required=True, allow_scalar=True, minimum=0.0,
-                                       maximum=MAX_INTENSITY)
-        fields["world_from_object"] = transform_from_ops(r.get("transform", [], False), source,
-                                                         f"{path}.transform")
+        fields["intensity"] = r.vector(
+            "radiance", required=True, allow_scalar=True, minimum=0.0, maximum=MAX_INTENSITY
+        )
+        fields["world_from_object"] = transform_from_ops(
+            r.get("transform", [], False), source, f"{path}.transform"
+        )
         matrix = fields["world_from_object"]
         fields["position"] = matrix[:3, 3].copy()
         normal = np.cross(matrix[:3, 0], matrix[:3, 1])
         length = float(np.linalg.norm(normal))
         if not (math.isfinite(length) and length > 0.0):
-            raise r.error("transform", "expected a transform that keeps the light's rectangle a finite, "
-                          "non-degenerate rectangle")
+            raise r.error(
+                "transform",
+                "expected a transform that keeps the light's rectangle a finite, non-degenerate rectangle",
+            )
         fields["normal"] = normal / length
     else:
-        fields["intensity"] = r.vector("intensity", required=True, allow_scalar=True, minimum=0.0,
-                                       maximum=MAX_INTENSITY)
+        fields["intensity"] = r.vector(
+            "intensity", required=True, allow_scalar=True, minimum=0.0, maximum=MAX_INTENSITY
+        )
     if kind == "directional":
         direction = r.vector("direction", required=True, nonzero=True)
         fields["direction"] = _unit(direction)
@@ -248,8 +289,9 @@ def _parse_light(source: str, path: str, table: Any) -> Light:
         fields["clamp"] = r.boolean("clamp", False)
         if r.has("attenuation_power"):
             if r.has("attenuation"):
-                raise r.error("attenuation_power", "expected either 'attenuation' or "
-                              "'attenuation_power', not both")
+                raise r.error(
+                    "attenuation_power", "expected either 'attenuation' or 'attenuation_power', not both"
+                )
             fields["attenuation_power"] = _power_law(r, "attenuation_power")
     if kind == "spot":
         if r.has("direction") == r.has("target"):
@@ -311,6 +353,7 @@ def scene_table(scene: Scene) -> dict[str, Any]:
     absolute path, inline meshes as their triangles, so the table does not depend on the working directory. Used to build validated
     variants of a scene (edit the table, parse it again).
     """
+
     def vec(array: np.ndarray) -> list[float]:
         return [float(v) for v in np.asarray(array).ravel()]
 
@@ -319,21 +362,44 @@ def scene_table(scene: Scene) -> dict[str, Any]:
 
     cam = scene.camera
     table: dict[str, Any] = {
-        "name": scene.name, "description": scene.description, "background": vec(scene.background),
-        "camera": {"origin": vec(cam.origin), "target": vec(cam.target), "up": vec(cam.up),
-                   "fov": cam.fov, "fov_axis": cam.fov_axis, "width": cam.width,
-                   "height": cam.height, "near": cam.near, "far": cam.far},
-        "materials": {name: {"k_a": vec(m.k_a), "k_d": vec(m.k_d), "k_s": vec(m.k_s),
-                             "shininess": m.shininess, "specular": m.specular,
-                             "normalization": m.normalization, "two_sided": m.two_sided,
-                             "lighting": m.lighting}
-                      for name, m in scene.materials.items()},
-        "shapes": [], "lights": [],
+        "name": scene.name,
+        "description": scene.description,
+        "background": vec(scene.background),
+        "camera": {
+            "origin": vec(cam.origin),
+            "target": vec(cam.target),
+            "up": vec(cam.up),
+            "fov": cam.fov,
+            "fov_axis": cam.fov_axis,
+            "width": cam.width,
+            "height": cam.height,
+            "near": cam.near,
+            "far": cam.far,
+        },
+        "materials": {
+            name: {
+                "k_a": vec(m.k_a),
+                "k_d": vec(m.k_d),
+                "k_s": vec(m.k_s),
+                "shininess": m.shininess,
+                "specular": m.specular,
+                "normalization": m.normalization,
+                "two_sided": m.two_sided,
+                "lighting": m.lighting,
+            }
+            for name, m in scene.materials.items()
+        },
+        "shapes": [],
+        "lights": [],
     }
     for shape in scene.shapes:
-        entry: dict[str, Any] = {"type": shape.kind, "material": shape.material, "name": shape.name,
-                                 "flip_normals": shape.flip_normals,
-                                 "transform": matrix(shape.world_from_object)}
+        entry: dict[str, Any] = {
+            "type": shape.kind,
+            "material": shape.material,
+            "name": shape.name,
+            "flip_normals": shape.flip_normals,
+            "transform": matrix(shape.world_from_object),
+        }
         if shape.kind in ("sphere", "cylinder"):
             entry["radius"] = shape.radius
         for key in ("center", "p0", "p1"):
@@ -372,10 +438,21 @@ def scene_table(scene: Scene) -> dict[str, Any]:
         table["lights"].append(entry)
     if scene.depth_cue is not None:
         cue = scene.depth_cue
-        table["depth_cue"] = ({"front": cue.front, "back": cue.back, "s_front": cue.s_front,
-                               "s_back": cue.s_back, "colour": vec(cue.colour)} if cue.power is None
-                              else {"mode": "power", "power": dict(zip("anb", cue.power, strict=True)),
-                                    "colour": vec(cue.colour)})
+        table["depth_cue"] = (
+            {
+                "front": cue.front,
+                "back": cue.back,
+                "s_front": cue.s_front,
+                "s_back": cue.s_back,
+                "colour": vec(cue.colour),
+            }
+            if cue.power is None
+            else {
+                "mode": "power",
+                "power": dict(zip("anb", cue.power, strict=True)),
+                "colour": vec(cue.colour),
+            }
+        )
     if scene.study_table:
         table["study"] = thaw_table(scene.study_table)
     return table

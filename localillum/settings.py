@@ -127,56 +127,82 @@ class RenderSettings:
     one_sided_lighting: bool = False
 
     def __post_init__(self) -> None:
-        checks = [("shading", SHADING_MODES), ("normals", NORMAL_MODES),
-                  ("interpolation", INTERPOLATIONS), ("flat_at", FLAT_AT), ("shadows", SHADOW_MODES),
-                  ("indirect", INDIRECT_MODES), ("radiosity_solver", RADIOSITY_SOLVERS)]
+        checks = [
+            ("shading", SHADING_MODES),
+            ("normals", NORMAL_MODES),
+            ("interpolation", INTERPOLATIONS),
+            ("flat_at", FLAT_AT),
+            ("shadows", SHADOW_MODES),
+            ("indirect", INDIRECT_MODES),
+            ("radiosity_solver", RADIOSITY_SOLVERS),
+        ]
         for name, choices in checks:
             if getattr(self, name) not in choices:
-                raise ValueError(f"RenderSettings.{name}: expected one of {', '.join(choices)}, "
-                                 f"got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"RenderSettings.{name}: expected one of {', '.join(choices)}, "
+                    f"got {getattr(self, name)!r}"
+                )
         if not isinstance(self.tessellation, int) or self.tessellation < 3:
-            raise ValueError(f"RenderSettings.tessellation: expected an integer >= 3, got {self.tessellation!r}")
+            raise ValueError(
+                f"RenderSettings.tessellation: expected an integer >= 3, got {self.tessellation!r}"
+            )
         if not isinstance(self.area_light_samples, int) or self.area_light_samples < 1:
-            raise ValueError("RenderSettings.area_light_samples: expected an integer >= 1, "
-                             f"got {self.area_light_samples!r}")
+            raise ValueError(
+                "RenderSettings.area_light_samples: expected an integer >= 1, "
+                f"got {self.area_light_samples!r}"
+            )
         if not isinstance(self.threads, int) or self.threads < 0:
             raise ValueError(f"RenderSettings.threads: expected an integer >= 0, got {self.threads!r}")
         spp = self.samples_per_pixel
         if not isinstance(spp, int) or isinstance(spp, bool) or spp < 1 or math.isqrt(spp) ** 2 != spp:
-            raise ValueError("RenderSettings.samples_per_pixel: expected a perfect square >= 1 "
-                             f"(1, 4, 9, 16, ...), got {spp!r}")
+            raise ValueError(
+                "RenderSettings.samples_per_pixel: expected a perfect square >= 1 "
+                f"(1, 4, 9, 16, ...), got {spp!r}"
+            )
         if not isinstance(self.shadow_map_resolution, int) or not 16 <= self.shadow_map_resolution <= 16384:
-            raise ValueError("RenderSettings.shadow_map_resolution: expected an integer in [16, 16384], "
-                             f"got {self.shadow_map_resolution!r}")
+            raise ValueError(
+                "RenderSettings.shadow_map_resolution: expected an integer in [16, 16384], "
+                f"got {self.shadow_map_resolution!r}"
+            )
         for name in ("shadow_bias_constant", "shadow_bias_slope"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
         if not isinstance(self.shadow_pcf, int) or self.shadow_pcf < 1 or self.shadow_pcf % 2 == 0:
-            raise ValueError(f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}")
-        for name in ("light_constants", "skip_zero_specular", "prenormalised_normals",
-                     "one_sided_lighting"):
+            raise ValueError(
+                f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}"
+            )
+        for name in ("light_constants", "skip_zero_specular", "prenormalised_normals", "one_sided_lighting"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"RenderSettings.{name}: expected true or false, "
-                                 f"got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"RenderSettings.{name}: expected true or false, got {getattr(self, name)!r}"
+                )
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
-        for name, low in (("radiosity_patches", 1), ("hemicube_resolution", 4),
-                          ("radiosity_max_iterations", 1), ("lightmap_resolution", 1)):
+        for name, low in (
+            ("radiosity_patches", 1),
+            ("hemicube_resolution", 4),
+            ("radiosity_max_iterations", 1),
+            ("lightmap_resolution", 1),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"RenderSettings.{name}: expected an integer >= {low}, got {value!r}")
         if self.hemicube_resolution % 2:
-            raise ValueError("RenderSettings.hemicube_resolution: expected an even integer (the side faces "
-                             f"are half a face), got {self.hemicube_resolution!r}")
+            raise ValueError(
+                "RenderSettings.hemicube_resolution: expected an even integer (the side faces "
+                f"are half a face), got {self.hemicube_resolution!r}"
+            )
         for name in ("radiosity_max_edge", "radiosity_tolerance"):
             value = getattr(self, name)
             finite = isinstance(value, (int, float)) and 0.0 <= value < float("inf")
             if isinstance(value, bool) or not finite:
                 raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
         if not 0.0 < self.radiosity_tolerance < 1.0:
-            raise ValueError("RenderSettings.radiosity_tolerance: expected a fraction in (0, 1), "
-                             f"got {self.radiosity_tolerance!r}")
+            raise ValueError(
+                "RenderSettings.radiosity_tolerance: expected a fraction in (0, 1), "
+                f"got {self.radiosity_tolerance!r}"
+            )
 
     @property
     def samples_per_side(self) -> int:

@@ -96,7 +96,9 @@ def _normalize(vectors: np.ndarray) -> np.ndarray:
     return vectors
 
 
-def _view_vectors(p_world: np.ndarray, context: ShadingContext) -> tuple[np.ndarray | None, np.ndarray | None]:
+def _view_vectors(
+    p_world: np.ndarray, context: ShadingContext
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """v for each point (local viewer) or the one constant v (non-local viewer)."""
     if context.settings.local_viewer:
         return _normalize(context.eye_world - p_world), None
@@ -115,8 +117,9 @@ def _flip(faces: np.ndarray, context: ShadingContext) -> np.ndarray:
 _FULL, _UNLIT, _BAKED, _AMBIENT = range(4)
 
 
-def _static_colour(source: StaticLighting | None, corners: np.ndarray, bary: np.ndarray,
-                   flip: np.ndarray) -> np.ndarray | None:
+def _static_colour(
+    source: StaticLighting | None, corners: np.ndarray, bary: np.ndarray, flip: np.ndarray
+) -> np.ndarray | None:
     """Stored ambient + diffuse interpolated at points with corner vertices (N, 3) and weights
     (N, 3); the back-side colours where ``flip``."""
     if source is None:
@@ -127,10 +130,17 @@ def _static_colour(source: StaticLighting | None, corners: np.ndarray, bary: np.
     return colour
 
 
-def _light(p: np.ndarray, n: np.ndarray, face: np.ndarray, context: ShadingContext,
-           flip: np.ndarray, stored: np.ndarray | None = None, baked: np.ndarray | None = None,
-           ambient_only: np.ndarray | None = None,
-           visibility: np.ndarray | None = None) -> np.ndarray:
+def _light(
+    p: np.ndarray,
+    n: np.ndarray,
+    face: np.ndarray,
+    context: ShadingContext,
+    flip: np.ndarray,
+    stored: np.ndarray | None = None,
+    baked: np.ndarray | None = None,
+    ambient_only: np.ndarray | None = None,
+    visibility: np.ndarray | None = None,
+) -> np.ndarray:
     """(N, 3) radiance at N points on world faces ``face``.
 
     stored: (N, 3) ambient + diffuse from ``context.static`` (then only specular is evaluated);
@@ -158,24 +168,49 @@ def _light(p: np.ndarray, n: np.ndarray, face: np.ndarray, context: ShadingConte
         out[is_baked] = baked[is_baked]
     if full.any():
         pick = np.flatnonzero(full)
-        out[pick] = _illuminate_full(p[pick], n[pick], face[pick], mats[pick], context, flip[pick],
-                                     None if stored is None else stored[pick],
-                                     None if visibility is None else visibility[pick])
+        out[pick] = _illuminate_full(
+            p[pick],
+            n[pick],
+            face[pick],
+            mats[pick],
+            context,
+            flip[pick],
+            None if stored is None else stored[pick],
+            None if visibility is None else visibility[pick],
+        )
     return out
 
 
-def _illuminate_full(p: np.ndarray, n: np.ndarray, face: np.ndarray, mats: np.ndarray,
-                     context: ShadingContext, flip: np.ndarray, stored: np.ndarray | None,
-                     visibility: np.ndarray | None) -> np.ndarray:
+def _illuminate_full(
+    p: np.ndarray,
+    n: np.ndarray,
+    face: np.ndarray,
+    mats: np.ndarray,
+    context: ShadingContext,
+    flip: np.ndarray,
+    stored: np.ndarray | None,
+    visibility: np.ndarray | None,
+) -> np.ndarray:
     settings = context.settings
     v, v_constant = _view_vectors(p, context)
     if visibility is None and context.shadowing is not None:
         visibility = context.shadowing.visibility(p, face)
-    L = illuminate(p, n, v, mats, context.world.materials, context.lights, context.ambient,
-                   two_sided_flip=flip, v_constant=v_constant, check_finite=False,
-                   visibility=visibility, light_constants=settings.light_constants,
-                   skip_zero_specular=settings.skip_zero_specular,
-                   terms="all" if stored is None else "specular")
+    L = illuminate(
+        p,
+        n,
+        v,
+        mats,
+        context.world.materials,
+        context.lights,
+        context.ambient,
+        two_sided_flip=flip,
+        v_constant=v_constant,
+        check_finite=False,
+        visibility=visibility,
+        light_constants=settings.light_constants,
+        skip_zero_specular=settings.skip_zero_specular,
+        terms="all" if stored is None else "specular",
+    )
     if stored is not None:
         L += stored
     return L
@@ -215,8 +250,9 @@ def _surface_points(pixel: np.ndarray, depth: np.ndarray, context: ShadingContex
     return p
 
 
-def _pixel_normals(corners: np.ndarray, bary: np.ndarray, face: np.ndarray,
-                   context: ShadingContext) -> np.ndarray:
+def _pixel_normals(
+    corners: np.ndarray, bary: np.ndarray, face: np.ndarray, context: ShadingContext
+) -> np.ndarray:
     """Interpolated, renormalised vertex normals; the face normal where they cancel."""
     world = context.world
     n = _normalize(_interpolate(world.n_world, corners, bary))
@@ -251,8 +287,17 @@ def shade_flat(fragments: Fragments, context: ShadingContext, target: FrameBuffe
     stored = _static_colour(context.static, corners, third, flip)
     baked = _static_colour(context.bake, corners, third, flip)
     ambient_only = ~context.front_facing[unique_faces] if context.settings.one_sided_lighting else None
-    colour = _light(p, n, unique_faces, context, flip, stored, baked, ambient_only,
-                    _stored_visibility(context, corners, third))
+    colour = _light(
+        p,
+        n,
+        unique_faces,
+        context,
+        flip,
+        stored,
+        baked,
+        ambient_only,
+        _stored_visibility(context, corners, third),
+    )
     n_face = np.where(flip[:, None], -n, n) if context.settings.aovs else None
 
     def work(part: slice) -> None:
@@ -262,8 +307,7 @@ def shade_flat(fragments: Fragments, context: ShadingContext, target: FrameBuffe
     for_chunks(face.size, work, context.settings.threads)
 
 
-def _stored_visibility(context: ShadingContext, corners: np.ndarray,
-                       bary: np.ndarray) -> np.ndarray | None:
+def _stored_visibility(context: ShadingContext, corners: np.ndarray, bary: np.ndarray) -> np.ndarray | None:
     """Vertex shadows stored with the static lighting, interpolated (N, L); None if there are none."""
     static = context.static
     if static is None or static.visibility is None:
@@ -272,8 +316,7 @@ def _stored_visibility(context: ShadingContext, corners: np.ndarray,
     return stored
 
 
-def _vertex_light(vertices: np.ndarray, faces: np.ndarray, context: ShadingContext,
-                  flip: bool) -> np.ndarray:
+def _vertex_light(vertices: np.ndarray, faces: np.ndarray, context: ShadingContext, flip: bool) -> np.ndarray:
     """(K, 3) radiance at world vertices (K,) owned by world faces (K,), flipped normals if ``flip``."""
     world = context.world
     flips = np.full(vertices.shape[0], flip)
@@ -286,8 +329,17 @@ def _vertex_light(vertices: np.ndarray, faces: np.ndarray, context: ShadingConte
     if context.bake is not None:
         bake = context.bake.back if flip and context.bake.back is not None else context.bake.front
         baked = bake[vertices]
-    return _light(world.p_world[vertices], world.n_world[vertices], faces, context, flips, stored,
-                  baked, None, visibility)
+    return _light(
+        world.p_world[vertices],
+        world.n_world[vertices],
+        faces,
+        context,
+        flips,
+        stored,
+        baked,
+        None,
+        visibility,
+    )
 
 
 def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBuffer) -> None:
@@ -313,8 +365,7 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
     if np.any(flip):
         flipped_corners = corners[flip].reshape(-1)
         flipped_faces = np.repeat(unique_faces[flip], 3)
-        corner_colour[flip] = _vertex_light(flipped_corners, flipped_faces, context,
-                                            True).reshape(-1, 3, 3)
+        corner_colour[flip] = _vertex_light(flipped_corners, flipped_faces, context, True).reshape(-1, 3, 3)
     aovs = context.settings.aovs
     quad_row, quad_colour = _quad_colours(fragments, context, flip[inverse])
 
@@ -323,8 +374,9 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
         L = np.einsum("pk,pkc->pc", b, take_rows(corner_colour, rows))
         n = None
         if aovs:
-            n = _signed(_pixel_normals(take_rows(world.faces, face[part]), b, face[part], context),
-                        flip[rows])
+            n = _signed(
+                _pixel_normals(take_rows(world.faces, face[part]), b, face[part], context), flip[rows]
+            )
         if quad_row is not None:
             q = quad_row[part]
             inside = q >= 0
@@ -335,8 +387,9 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
     for_chunks(face.size, work, context.settings.threads)
 
 
-def _quad_rows(fragments: Fragments, context: ShadingContext,
-               flipped: np.ndarray) -> tuple[np.ndarray | None, QuadWeights | None]:
+def _quad_rows(
+    fragments: Fragments, context: ShadingContext, flipped: np.ndarray
+) -> tuple[np.ndarray | None, QuadWeights | None]:
     """(fragment -> row of ``context.quads`` or -1 (P,) int64, the quads) for the scan-line mode;
     fragments of flipped (back side of two-sided) faces keep their triangle weights."""
     quads = context.quads
@@ -348,8 +401,9 @@ def _quad_rows(fragments: Fragments, context: ShadingContext,
     return quad_row, quads
 
 
-def _quad_colours(fragments: Fragments, context: ShadingContext, flipped: np.ndarray
-                  ) -> tuple[np.ndarray | None, np.ndarray]:
+def _quad_colours(
+    fragments: Fragments, context: ShadingContext, flipped: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray]:
     """Gouraud in the scan-line mode: each quad corner lit once (as a vertex of the quad's face),
     the colours combined with the edge-then-span weights. Returns (fragment -> row or -1, (M, 3)
     radiance per quad row)."""
@@ -360,8 +414,13 @@ def _quad_colours(fragments: Fragments, context: ShadingContext, flipped: np.nda
     vertices, inverse = _unique(quads.corners.reshape(-1), world.p_world.shape[0])
     owner = np.zeros(vertices.shape[0], dtype=np.int64)
     owner[inverse] = np.repeat(fragments.face[quads.rows], 4)
-    colour = _light(world.p_world[vertices], world.n_world[vertices], owner, context,
-                    np.zeros(vertices.shape[0], dtype=bool))
+    colour = _light(
+        world.p_world[vertices],
+        world.n_world[vertices],
+        owner,
+        context,
+        np.zeros(vertices.shape[0], dtype=bool),
+    )
     return quad_row, np.einsum("mk,mkc->mc", quads.weights, colour[inverse.reshape(-1, 4)])
 
 
@@ -392,9 +451,17 @@ def shade_phong(fragments: Fragments, context: ShadingContext, target: FrameBuff
                 n[rows[good]] = n_quad[good]
         flip = _flip(f, context)
         ambient_only = ~context.front_facing[f] if context.settings.one_sided_lighting else None
-        L = _light(p, n, f, context, flip, _static_colour(context.static, corners, b, flip),
-                   _static_colour(context.bake, corners, b, flip), ambient_only,
-                   _stored_visibility(context, corners, b))
+        L = _light(
+            p,
+            n,
+            f,
+            context,
+            flip,
+            _static_colour(context.static, corners, b, flip),
+            _static_colour(context.bake, corners, b, flip),
+            ambient_only,
+            _stored_visibility(context, corners, b),
+        )
         target.write(part, L, _signed(n, flip))
 
     for_chunks(face.size, work, context.settings.threads)

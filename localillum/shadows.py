@@ -88,9 +88,16 @@ def _frame_about(normal: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(z, x), z], axis=1)
 
 
-def build_shadow_map(world: WorldGeometry, light: Light, resolution: int, *,
-                     receivers_world: np.ndarray | None = None, receiver_faces: np.ndarray | None = None,
-                     margin_texels: int = 2, threads: int = 1) -> ShadowMap:
+def build_shadow_map(
+    world: WorldGeometry,
+    light: Light,
+    resolution: int,
+    *,
+    receivers_world: np.ndarray | None = None,
+    receiver_faces: np.ndarray | None = None,
+    margin_texels: int = 2,
+    threads: int = 1,
+) -> ShadowMap:
     """Render the shadow map of one (expanded: no ambient, no area) light.
 
     receivers_world: (N, 3) float64 points to be looked up (fits a directional light's extent;
@@ -100,29 +107,53 @@ def build_shadow_map(world: WorldGeometry, light: Light, resolution: int, *,
     """
     casters = caster_faces(world)
     if light.kind == "directional":
-        view = directional_view(world, np.asarray(light.direction), resolution,
-                                bounds_world=receivers_world, faces=casters, threads=threads)
+        view = directional_view(
+            world,
+            np.asarray(light.direction),
+            resolution,
+            bounds_world=receivers_world,
+            faces=casters,
+            threads=threads,
+        )
         return ShadowMap("orthographic", (view,), None, np.eye(3))
     position = np.asarray(light.position, dtype=np.float64)
     if light.kind == "spot" and light.cutoff < 89.0:
-        view = spot_view(world, position, np.asarray(light.direction), light.cutoff, resolution,
-                         margin_texels=margin_texels, faces=casters, threads=threads)
+        view = spot_view(
+            world,
+            position,
+            np.asarray(light.direction),
+            light.cutoff,
+            resolution,
+            margin_texels=margin_texels,
+            faces=casters,
+            threads=threads,
+        )
         return ShadowMap("perspective", (view,), position, np.eye(3))
     if light.kind not in ("point", "spot"):
         raise ValueError(f"build_shadow_map: expected a directional, point or spot light, got {light.kind!r}")
     world_from_cube = np.eye(3) if light.normal is None else _frame_about(light.normal)
     skip: tuple[int, ...] = () if light.normal is None else (5,)  # a one-sided emitter sees no -normal face
     if receiver_faces is not None:
-        unused = _unreached_cube_faces(world, np.asarray(receiver_faces, np.int64), position,
-                                       world_from_cube.T)
+        unused = _unreached_cube_faces(
+            world, np.asarray(receiver_faces, np.int64), position, world_from_cube.T
+        )
         skip = tuple(sorted(set(skip) | set(unused)))
-    views = cube_views(world, position, resolution, margin_texels=margin_texels,
-                       rotation=world_from_cube, skip=skip, faces=casters, threads=threads)
+    views = cube_views(
+        world,
+        position,
+        resolution,
+        margin_texels=margin_texels,
+        rotation=world_from_cube,
+        skip=skip,
+        faces=casters,
+        threads=threads,
+    )
     return ShadowMap("cube", views, position, world_from_cube.T)
 
 
-def _unreached_cube_faces(world: WorldGeometry, faces: np.ndarray, position: np.ndarray,
-                          cube_from_world: np.ndarray) -> tuple[int, ...]:
+def _unreached_cube_faces(
+    world: WorldGeometry, faces: np.ndarray, position: np.ndarray, cube_from_world: np.ndarray
+) -> tuple[int, ...]:
     """Cube faces (indices of ``lightview.CUBE_FACES``) into which no point of the triangles
     ``faces`` can look up: a point uses face (axis a, sign s) where s x_a >= |x_b| for both other
     axes b (cube frame, light at the origin), a cone bounded by four planes; a triangle cannot
@@ -146,8 +177,15 @@ def _unreached_cube_faces(world: WorldGeometry, faces: np.ndarray, position: np.
     return tuple(unreached)
 
 
-def _lookup(view: LightView, p: np.ndarray, n: np.ndarray, cos_theta: np.ndarray,
-            bias_constant: float, bias_slope: float, kernel: int) -> np.ndarray:
+def _lookup(
+    view: LightView,
+    p: np.ndarray,
+    n: np.ndarray,
+    cos_theta: np.ndarray,
+    bias_constant: float,
+    bias_slope: float,
+    kernel: int,
+) -> np.ndarray:
     """Filtered visibility (N,) float64 of points p (N, 3) with face normals n (N, 3) in one view.
 
     The k x k bilinear taps one texel apart read the same (k + 1) x (k + 1) texels (the taps
@@ -194,8 +232,15 @@ def _lookup(view: LightView, p: np.ndarray, n: np.ndarray, cos_theta: np.ndarray
     return out
 
 
-def map_visibility(shadow_map: ShadowMap, p_world: np.ndarray, n_face_world: np.ndarray, *,
-                   bias_constant: float = 1.0, bias_slope: float = 1.0, kernel: int = 3) -> np.ndarray:
+def map_visibility(
+    shadow_map: ShadowMap,
+    p_world: np.ndarray,
+    n_face_world: np.ndarray,
+    *,
+    bias_constant: float = 1.0,
+    bias_slope: float = 1.0,
+    kernel: int = 3,
+) -> np.ndarray:
     """(N,) float64 visibility in [0, 1] of the light at points p_world (N, 3) on faces with unit
     geometric normals n_face_world (N, 3), both world frame; kernel: PCF size k (odd, 1 = one
     bilinear tap). Points outside a spot's map are lit (the spot's own falloff darkens them)."""
@@ -215,8 +260,9 @@ def map_visibility(shadow_map: ShadowMap, p_world: np.ndarray, n_face_world: np.
         assert view is not None
         _, d = view.project(p)
         inside = np.flatnonzero(d > 0)
-        visibility[inside] = _lookup(view, p[inside], n[inside], cos_theta[inside], bias_constant,
-                                     bias_slope, kernel)
+        visibility[inside] = _lookup(
+            view, p[inside], n[inside], cos_theta[inside], bias_constant, bias_slope, kernel
+        )
         return visibility
     # Cube: each point is looked up in the face of its dominant axis (cube frame).
     local = -to_light @ shadow_map.cube_from_world.T
@@ -227,13 +273,20 @@ def map_visibility(shadow_map: ShadowMap, p_world: np.ndarray, n_face_world: np.
         select = np.flatnonzero(face == index)
         if view is None or select.size == 0:
             continue  # behind a one-sided emitter: its lobe is 0 there anyway
-        visibility[select] = _lookup(view, p[select], n[select], cos_theta[select], bias_constant,
-                                     bias_slope, kernel)
+        visibility[select] = _lookup(
+            view, p[select], n[select], cos_theta[select], bias_constant, bias_slope, kernel
+        )
     return visibility
 
 
-def ray_visibility(world: WorldGeometry, light: Light, p_world: np.ndarray, *,
-                   skip_vertex: np.ndarray | None = None, block: int = 1 << 22) -> np.ndarray:
+def ray_visibility(
+    world: WorldGeometry,
+    light: Light,
+    p_world: np.ndarray,
+    *,
+    skip_vertex: np.ndarray | None = None,
+    block: int = 1 << 22,
+) -> np.ndarray:
     """(N,) bool: True where the segment from p_world (N, 3) to the light (to infinity against a
     directional light's direction) hits no caster triangle (Moller-Trumbore, float64, exact up to
     rounding). skip_vertex: (N,) int vertex id of each point, whose own faces are ignored."""
@@ -303,8 +356,14 @@ class Shadowing:
         n_face, _ = face_normals(self.world.p_world, corners)
         out = np.empty((p_world.shape[0], len(self.maps)))
         for index, shadow_map in enumerate(self.maps):
-            out[:, index] = map_visibility(shadow_map, p_world, n_face, bias_constant=self.bias_constant,
-                                           bias_slope=self.bias_slope, kernel=self.kernel)
+            out[:, index] = map_visibility(
+                shadow_map,
+                p_world,
+                n_face,
+                bias_constant=self.bias_constant,
+                bias_slope=self.bias_slope,
+                kernel=self.kernel,
+            )
         return out
 
 
@@ -324,8 +383,9 @@ def _barycentrics(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
     return normalised
 
 
-def build_shadowing(world: WorldGeometry, lights: tuple[Light, ...], settings: RenderSettings,
-                    visible_faces: np.ndarray) -> Shadowing | None:
+def build_shadowing(
+    world: WorldGeometry, lights: tuple[Light, ...], settings: RenderSettings, visible_faces: np.ndarray
+) -> Shadowing | None:
     """The shadows of ``settings.shadows`` for the expanded lights, or None for "none".
 
     visible_faces: (K,) int ids of the world faces seen by the camera (fits directional maps and
@@ -338,13 +398,30 @@ def build_shadowing(world: WorldGeometry, lights: tuple[Light, ...], settings: R
     if settings.shadows == "vertex":
         table = np.ones((world.p_world.shape[0], len(lights)))
         for index, light in enumerate(lights):
-            table[vertices, index] = ray_visibility(world, light, world.p_world[vertices],
-                                                    skip_vertex=vertices)
+            table[vertices, index] = ray_visibility(
+                world, light, world.p_world[vertices], skip_vertex=vertices
+            )
         return Shadowing("vertex", world, (), table, 0.0, 0.0, 1)
     receivers = world.p_world[vertices] if vertices.size else None
     margin = settings.shadow_pcf // 2 + 2
-    maps = tuple(build_shadow_map(world, light, settings.shadow_map_resolution,
-                                  receivers_world=receivers, receiver_faces=faces, margin_texels=margin,
-                                  threads=settings.threads) for light in lights)
-    return Shadowing("map", world, maps, None, settings.shadow_bias_constant,
-                     settings.shadow_bias_slope, settings.shadow_pcf)
+    maps = tuple(
+        build_shadow_map(
+            world,
+            light,
+            settings.shadow_map_resolution,
+            receivers_world=receivers,
+            receiver_faces=faces,
+            margin_texels=margin,
+            threads=settings.threads,
+        )
+        for light in lights
+    )
+    return Shadowing(
+        "map",
+        world,
+        maps,
+        None,
+        settings.shadow_bias_constant,
+        settings.shadow_bias_slope,
+        settings.shadow_pcf,
+    )

@@ -32,8 +32,15 @@ from .shadows import ray_visibility
 __all__ = ["StaticLighting", "precompute_static_lighting", "static_key"]
 
 # Settings that change the vertices, their normals, the lights or the shadows (not the camera).
-_STATIC_SETTINGS = ("tessellation", "normals", "area_light_samples", "shadows", "prenormalised_normals",
-                    "light_constants", "skip_zero_specular")
+_STATIC_SETTINGS = (
+    "tessellation",
+    "normals",
+    "area_light_samples",
+    "shadows",
+    "prenormalised_normals",
+    "light_constants",
+    "skip_zero_specular",
+)
 
 
 def static_key(scene: Scene, settings: RenderSettings) -> str:
@@ -70,14 +77,19 @@ class StaticLighting:
     def check(self, scene: Scene, settings: RenderSettings) -> None:
         """Raise ValueError if ``scene`` / ``settings`` do not match what this was computed for."""
         if static_key(scene, settings) != self.key:
-            raise ValueError(f"render: static lighting was computed for other lights, geometry, materials "
-                             f"or settings ({', '.join(_STATIC_SETTINGS)}) than scene {scene.name!r}; "
-                             "precompute it again (only the camera may change)")
+            raise ValueError(
+                f"render: static lighting was computed for other lights, geometry, materials "
+                f"or settings ({', '.join(_STATIC_SETTINGS)}) than scene {scene.name!r}; "
+                "precompute it again (only the camera may change)"
+            )
 
 
-def precompute_static_lighting(scene: Scene, settings: RenderSettings,
-                               world: WorldGeometry | None = None,
-                               vertices: np.ndarray | None = None) -> StaticLighting:
+def precompute_static_lighting(
+    scene: Scene,
+    settings: RenderSettings,
+    world: WorldGeometry | None = None,
+    vertices: np.ndarray | None = None,
+) -> StaticLighting:
     """Ambient + diffuse (+ vertex visibility) at the vertices of ``scene`` under ``settings``.
 
     world: a prebuilt :func:`~localillum.database.build_world` result (else built here).
@@ -86,8 +98,10 @@ def precompute_static_lighting(scene: Scene, settings: RenderSettings,
     refused (use "vertex" or "none").
     """
     if settings.shadows == "map":
-        raise ValueError("precompute_static_lighting: settings.shadows = 'map' cannot be stored at the "
-                         "vertices; use 'vertex' (the lecture's vertex visibility) or 'none'")
+        raise ValueError(
+            "precompute_static_lighting: settings.shadows = 'map' cannot be stored at the "
+            "vertices; use 'vertex' (the lecture's vertex visibility) or 'none'"
+        )
     world = world if world is not None else build_world(scene, settings)
     lights = expand_lights(scene, settings)
     count = world.p_world.shape[0]
@@ -106,10 +120,21 @@ def precompute_static_lighting(scene: Scene, settings: RenderSettings,
 
     def lit(flip: bool) -> np.ndarray:
         out = np.zeros((count, 3))
-        out[ids] = illuminate(p, n, None, mats, world.materials, lights, scene.ambient,
-                              v_constant=np.array([0.0, 0.0, 1.0]), check_finite=False,
-                              two_sided_flip=np.full(ids.size, flip), visibility=vis,
-                              light_constants=settings.light_constants, terms="ambient_diffuse")
+        out[ids] = illuminate(
+            p,
+            n,
+            None,
+            mats,
+            world.materials,
+            lights,
+            scene.ambient,
+            v_constant=np.array([0.0, 0.0, 1.0]),
+            check_finite=False,
+            two_sided_flip=np.full(ids.size, flip),
+            visibility=vis,
+            light_constants=settings.light_constants,
+            terms="ambient_diffuse",
+        )
         return out
 
     back = lit(True) if world.materials.two_sided.any() else None

@@ -14,7 +14,7 @@ import numpy as np
 
 from .scene import SceneError
 
-__all__ = ["TableReader", "typename", "describe", "FLOAT32_MAX"]
+__all__ = ["FLOAT32_MAX", "TableReader", "describe", "typename"]
 
 #: Largest magnitude of any number in a scene file: the physical side (Mitsuba) stores every
 #: parameter as float32, so a larger finite float64 would become infinite there.
@@ -54,8 +54,13 @@ class TableReader:
             return default
         return self.table[name]
 
-    def string(self, name: str, default: str | None = None, choices: tuple[str, ...] | None = None,
-               required: bool = False) -> str:
+    def string(
+        self,
+        name: str,
+        default: str | None = None,
+        choices: tuple[str, ...] | None = None,
+        required: bool = False,
+    ) -> str:
         value = self.get(name, default, required)
         if not isinstance(value, str):
             raise self.error(name, f"expected a string, got {typename(value)}")
@@ -71,14 +76,28 @@ class TableReader:
             raise self.error(name, f"expected true or false, got {typename(value)}")
         return value
 
-    def number(self, name: str, default: float | None = None, *, required: bool = False,
-               minimum: float | None = None, maximum: float | None = None,
-               exclusive_minimum: bool = False) -> float:
+    def number(
+        self,
+        name: str,
+        default: float | None = None,
+        *,
+        required: bool = False,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        exclusive_minimum: bool = False,
+    ) -> float:
         value = self.get(name, default, required)
         return _check_number(self, name, value, minimum, maximum, exclusive_minimum)
 
-    def integer(self, name: str, default: int | None = None, *, required: bool = False,
-                minimum: int | None = None, maximum: int | None = None) -> int:
+    def integer(
+        self,
+        name: str,
+        default: int | None = None,
+        *,
+        required: bool = False,
+        minimum: int | None = None,
+        maximum: int | None = None,
+    ) -> int:
         value = self.get(name, default, required)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(name, f"expected an integer, got {typename(value)}")
@@ -88,9 +107,18 @@ class TableReader:
             raise self.error(name, f"expected an integer <= {maximum}, got {value}")
         return value
 
-    def vector(self, name: str, default: Any = None, *, required: bool = False, size: int = 3,
-               allow_scalar: bool = False, minimum: float | None = None,
-               maximum: float | None = None, nonzero: bool = False) -> np.ndarray:
+    def vector(
+        self,
+        name: str,
+        default: Any = None,
+        *,
+        required: bool = False,
+        size: int = 3,
+        allow_scalar: bool = False,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        nonzero: bool = False,
+    ) -> np.ndarray:
         value = self.get(name, default, required)
         if allow_scalar and isinstance(value, (int, float)) and not isinstance(value, bool):
             value = [value] * size
@@ -114,20 +142,29 @@ class TableReader:
             raise self.error(name, f"unknown key (valid keys here: {valid}){hint}")
 
 
-def _check_number(reader: TableReader, name: str, value: Any, minimum: float | None,
-                  maximum: float | None, exclusive_minimum: bool) -> float:
+def _check_number(
+    reader: TableReader,
+    name: str,
+    value: Any,
+    minimum: float | None,
+    maximum: float | None,
+    exclusive_minimum: bool,
+) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise reader.error(name, f"expected a number, got {typename(value)}")
     try:
         value = float(value)
     except OverflowError:  # an integer beyond float64
-        raise reader.error(name, f"expected a number within the float32 range, got a {len(str(value))}-digit "
-                           "integer") from None
+        raise reader.error(
+            name, f"expected a number within the float32 range, got a {len(str(value))}-digit integer"
+        ) from None
     if not math.isfinite(value):
         raise reader.error(name, f"expected a finite number, got {value}")
     if abs(value) > FLOAT32_MAX:
-        raise reader.error(name, f"expected a number within the float32 range (|x| <= {FLOAT32_MAX:.4g}), "
-                           f"got {value:g}")
+        raise reader.error(
+            name, f"expected a number within the float32 range (|x| <= {FLOAT32_MAX:.4g}), got {value:g}"
+        )
+    number = value
     if minimum is not None:
         if exclusive_minimum and number <= minimum:
             raise reader.error(name, f"expected a number > {minimum}, got {number}")
@@ -135,13 +172,19 @@ def _check_number(reader: TableReader, name: str, value: Any, minimum: float | N
             raise reader.error(name, f"expected a number >= {minimum}, got {number}")
     if maximum is not None and number > maximum:
         raise reader.error(name, f"expected a number <= {maximum}, got {number}")
-    return number
+    return float(number)
 
 
 def typename(value: Any) -> str:
     """'a table', 'a list', ... for an error message."""
-    return {dict: "a table", list: "a list", str: "a string", bool: "a boolean", int: "an integer",
-            float: "a number"}.get(type(value), type(value).__name__)
+    return {
+        dict: "a table",
+        list: "a list",
+        str: "a string",
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+    }.get(type(value), type(value).__name__)
 
 
 def describe(value: Any) -> str:

@@ -98,8 +98,9 @@ def disk(n: int) -> TriangleMesh:
     radii = np.arange(1, rings + 1) / rings
     phi = np.arange(n) * (2.0 * np.pi / n)
     r, p = np.meshgrid(radii, phi, indexing="ij")
-    positions = np.concatenate([[[0.0, 0.0, 0.0]],
-                                np.stack([r * np.cos(p), r * np.sin(p), np.zeros_like(r)], -1).reshape(-1, 3)])
+    positions = np.concatenate(
+        [[[0.0, 0.0, 0.0]], np.stack([r * np.cos(p), r * np.sin(p), np.zeros_like(r)], -1).reshape(-1, 3)]
+    )
     j = np.arange(n)
 
     def ring(k: int, jj: np.ndarray) -> np.ndarray:
@@ -113,8 +114,9 @@ def disk(n: int) -> TriangleMesh:
     return TriangleMesh(positions, np.concatenate(faces).astype(np.int64), normals)
 
 
-def cylinder(n: int, p0: np.ndarray | None = None, p1: np.ndarray | None = None,
-             radius: float = 1.0) -> TriangleMesh:
+def cylinder(
+    n: int, p0: np.ndarray | None = None, p1: np.ndarray | None = None, radius: float = 1.0
+) -> TriangleMesh:
     """Open cylinder from p0 to p1 (Mitsuba's: no caps), n segments, max(1, n // 8) along."""
     n = max(3, int(n))
     stacks = max(1, n // 8)

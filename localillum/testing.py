@@ -2,9 +2,12 @@
 
 ``from localillum.testing import assert_image_close`` in a pytest test::
 
-    assert_image_close(reference.radiance, image.radiance,
-                       variance_of_mean=reference.variance_of_mean,
-                       min_variance_of_mean=mitsuba_variance_floor(reference.spp))
+    assert_image_close(
+        reference.radiance,
+        image.radiance,
+        variance_of_mean=reference.variance_of_mean,
+        min_variance_of_mean=mitsuba_variance_floor(reference.spp),
+    )
 
 :func:`compare_images` returns the :class:`ImageComparison` without raising. Argument order is
 ``(image_true, image_test)`` as everywhere in the project: the reference first.
@@ -106,8 +109,10 @@ class PixelError:
     def describe(self) -> str:
         name = _CHANNEL_NAMES[self.channel] if self.channel < len(_CHANNEL_NAMES) else str(self.channel)
         z = "" if self.z is None else f", z {self.z:.3g}"
-        return (f"(row {self.row}, col {self.col}, {name}): true {self.true:.6g}, test {self.test:.6g}, "
-                f"|diff| {self.abs_error:.3g}{z}")
+        return (
+            f"(row {self.row}, col {self.col}, {name}): true {self.true:.6g}, test {self.test:.6g}, "
+            f"|diff| {self.abs_error:.3g}{z}"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,9 +149,11 @@ class ImageComparison:
         verdict = "images agree" if self.passed else f"images differ ({len(self.failures)} criteria failed)"
         lines = [verdict]
         lines += [f"  FAILED: {f}" for f in self.failures]
-        lines.append(f"  relMSE {self.relmse:.4g}, max |diff| {self.max_abs_error:.4g}, "
-                     f"p{self.percentile:g} |diff| {self.percentile_abs_error:.4g} over "
-                     f"{int(self.included.sum())} of {self.included.size} pixels")
+        lines.append(
+            f"  relMSE {self.relmse:.4g}, max |diff| {self.max_abs_error:.4g}, "
+            f"p{self.percentile:g} |diff| {self.percentile_abs_error:.4g} over "
+            f"{int(self.included.sum())} of {self.included.size} pixels"
+        )
         if self.z is not None:
             lines.append(f"  {self.z.summary()} (|z| > {self.z.z_critical:.3g} rejects)")
         if self.worst:
@@ -168,8 +175,14 @@ def _check_rgb(image: ArrayLike, what: str, *, finite: bool) -> FloatArray:
     return out
 
 
-def _worst(abs_error: FloatArray, image_true: FloatArray, image_test: FloatArray,
-           z: FloatArray | None, included: BoolArray, count: int) -> tuple[PixelError, ...]:
+def _worst(
+    abs_error: FloatArray,
+    image_true: FloatArray,
+    image_test: FloatArray,
+    z: FloatArray | None,
+    included: BoolArray,
+    count: int,
+) -> tuple[PixelError, ...]:
     key = z if z is not None else abs_error
     # Non-finite test values rank first: they are the worst kind of difference.
     score = np.where(np.isfinite(key), key, np.inf)
@@ -180,9 +193,17 @@ def _worst(abs_error: FloatArray, image_true: FloatArray, image_test: FloatArray
         row, col, channel = (int(i) for i in np.unravel_index(int(flat), score.shape))
         if score[row, col, channel] == -np.inf:
             break
-        found.append(PixelError(row, col, channel, float(image_true[row, col, channel]),
-                                float(image_test[row, col, channel]), float(abs_error[row, col, channel]),
-                                None if z is None else float(z[row, col, channel])))
+        found.append(
+            PixelError(
+                row,
+                col,
+                channel,
+                float(image_true[row, col, channel]),
+                float(image_test[row, col, channel]),
+                float(abs_error[row, col, channel]),
+                None if z is None else float(z[row, col, channel]),
+            )
+        )
     return tuple(found)
 
 
@@ -217,8 +238,11 @@ def compare_images(
         raise ValueError(f"percentile {percentile!r} must lie in [0, 100]")
     included = tested_mask(exclude, (r.shape[0], r.shape[1]))
     criteria: dict[str, float] = {}
-    for name, bound in (("max_relmse", max_relmse), ("max_abs_error", max_abs_error),
-                        ("max_percentile_error", max_percentile_error)):
+    for name, bound in (
+        ("max_relmse", max_relmse),
+        ("max_abs_error", max_abs_error),
+        ("max_percentile_error", max_percentile_error),
+    ):
         if bound is not None:
             if not (bound >= 0 and math.isfinite(bound)):
                 raise ValueError(f"{name} {bound!r} must be a finite number >= 0")
@@ -236,8 +260,9 @@ def compare_images(
     if not finite:
         bad = ~np.isfinite(t) & included[..., None]
         first = tuple(int(i) for i in np.argwhere(bad)[0])
-        failures.append(f"image_test has {int(bad.sum())} non-finite values, first at (row, col, channel) "
-                        f"{first}")
+        failures.append(
+            f"image_test has {int(bad.sum())} non-finite values, first at (row, col, channel) {first}"
+        )
     relmse = float(np.mean(relmse_map(r, t)[included])) if finite else math.nan
     errors = abs_error[included]
     max_abs = float(errors.max()) if finite else math.nan
@@ -245,21 +270,45 @@ def compare_images(
     z_result = None
     if variance_of_mean is not None and finite:
         assert min_variance_of_mean is not None
-        z_result = z_test(image_true=r, image_test=t, variance_true=variance_of_mean,
-                          variance_test=image_variance_of_mean, min_variance_of_mean=min_variance_of_mean,
-                          alpha=alpha, required_fraction=required_fraction, exclude=exclude)
+        z_result = z_test(
+            image_true=r,
+            image_test=t,
+            variance_true=variance_of_mean,
+            variance_test=image_variance_of_mean,
+            min_variance_of_mean=min_variance_of_mean,
+            alpha=alpha,
+            required_fraction=required_fraction,
+            exclude=exclude,
+        )
         criteria["z_fraction"] = required_fraction
         if not z_result.passed:
-            failures.append(f"z-test: {z_result.accepted_fraction:.4%} of {z_result.n_tests} pixel-channels "
-                            f"accept, need >= {required_fraction:.4%}")
+            failures.append(
+                f"z-test: {z_result.accepted_fraction:.4%} of {z_result.n_tests} pixel-channels "
+                f"accept, need >= {required_fraction:.4%}"
+            )
     if finite:
-        for name, value, label in (("max_relmse", relmse, "relMSE"), ("max_abs_error", max_abs, "max |diff|"),
-                                   ("max_percentile_error", pct, f"p{percentile:g} |diff|")):
+        for name, value, label in (
+            ("max_relmse", relmse, "relMSE"),
+            ("max_abs_error", max_abs, "max |diff|"),
+            ("max_percentile_error", pct, f"p{percentile:g} |diff|"),
+        ):
             if name in criteria and not value <= criteria[name]:
                 failures.append(f"{label} {value:.4g} > {criteria[name]:.4g} ({name})")
     worst = _worst(abs_error, r, t, None if z_result is None else z_result.z, included, worst_count)
-    return ImageComparison(r, t, abs_error, included, relmse, max_abs, float(percentile), pct, z_result,
-                           worst, tuple(failures), criteria)
+    return ImageComparison(
+        r,
+        t,
+        abs_error,
+        included,
+        relmse,
+        max_abs,
+        float(percentile),
+        pct,
+        z_result,
+        worst,
+        tuple(failures),
+        criteria,
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -310,12 +359,18 @@ def write_diagnostics(comparison: ImageComparison, directory: str | os.PathLike[
     top = float(np.max(diff_max, where=np.isfinite(diff_max), initial=0.0))
     written.append(write_png_preview(out / "diff.png", heat_map(diff_max, top)))
     rel = relmse_map(comparison.image_true, comparison.image_test)
-    written.append(write_png_preview(out / "relmse.png", heat_map(
-        rel, float(np.max(rel, where=np.isfinite(rel), initial=0.0)))))
+    written.append(
+        write_png_preview(
+            out / "relmse.png", heat_map(rel, float(np.max(rel, where=np.isfinite(rel), initial=0.0)))
+        )
+    )
     if comparison.z is not None:
         written.append(write_exr(out / "z.exr", {"RGB": comparison.z.z}, header))
-        written.append(write_png_preview(out / "zmap.png", heat_map(comparison.z.z.max(axis=-1),
-                                                                     comparison.z.z_critical)))
+        written.append(
+            write_png_preview(
+                out / "zmap.png", heat_map(comparison.z.z.max(axis=-1), comparison.z.z_critical)
+            )
+        )
     return written
 
 
@@ -352,15 +407,27 @@ def assert_image_close(
     ``test-artifacts/``, ``name`` to the running pytest test's name.
     """
     result = compare_images(
-        image_true, image_test, variance_of_mean=variance_of_mean,
-        image_variance_of_mean=image_variance_of_mean, min_variance_of_mean=min_variance_of_mean,
-        alpha=alpha, required_fraction=required_fraction, max_relmse=max_relmse,
-        max_abs_error=max_abs_error, percentile=percentile, max_percentile_error=max_percentile_error,
-        exclude=exclude, worst_count=worst_count)
+        image_true,
+        image_test,
+        variance_of_mean=variance_of_mean,
+        image_variance_of_mean=image_variance_of_mean,
+        min_variance_of_mean=min_variance_of_mean,
+        alpha=alpha,
+        required_fraction=required_fraction,
+        max_relmse=max_relmse,
+        max_abs_error=max_abs_error,
+        percentile=percentile,
+        max_percentile_error=max_percentile_error,
+        exclude=exclude,
+        worst_count=worst_count,
+    )
     if result.passed:
         return result
-    base = Path(artifacts_dir) if artifacts_dir is not None else Path(
-        os.environ.get(ARTIFACTS_ENV) or DEFAULT_ARTIFACTS_DIR)
+    base = (
+        Path(artifacts_dir)
+        if artifacts_dir is not None
+        else Path(os.environ.get(ARTIFACTS_ENV) or DEFAULT_ARTIFACTS_DIR)
+    )
     directory = base / (name or _default_name())
     files = write_diagnostics(result, directory)
     listing = "\n".join(f"    {f}" for f in files)

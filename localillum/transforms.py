@@ -15,7 +15,7 @@ import numpy as np
 from .scene import SceneError
 from .tables import TableReader, typename
 
-__all__ = ["rotation", "look_at_matrix", "transform_from_ops", "MAX_SCALE", "MAX_TRANSLATION"]
+__all__ = ["MAX_SCALE", "MAX_TRANSLATION", "look_at_matrix", "rotation", "transform_from_ops"]
 
 #: Bounds of a composed transform (singular values of its linear part in [1/MAX_SCALE, MAX_SCALE],
 #: translation at most MAX_TRANSLATION): with object coordinates bounded alike, world coordinates
@@ -64,8 +64,9 @@ def transform_from_ops(ops: Any, source: str = "<dict>", path: str = "transform"
     for index, op in enumerate(ops):
         key = f"{path}[{index}]"
         if not isinstance(op, dict) or len(op) != 1:
-            raise SceneError(source, key, "expected a table with exactly one of translate, scale, "
-                             "rotate, look_at, matrix")
+            raise SceneError(
+                source, key, "expected a table with exactly one of translate, scale, rotate, look_at, matrix"
+            )
         reader = TableReader(source, key, op)
         name = next(iter(op))
         if name == "translate":
@@ -79,8 +80,9 @@ def transform_from_ops(ops: Any, source: str = "<dict>", path: str = "transform"
         elif name == "rotate":
             rot = TableReader(source, f"{key}.rotate", op["rotate"])
             reader.used.add("rotate")
-            step = rotation(rot.vector("axis", required=True, nonzero=True),
-                             rot.number("angle", required=True))
+            step = rotation(
+                rot.vector("axis", required=True, nonzero=True), rot.number("angle", required=True)
+            )
             rot.finish()
         elif name == "look_at":
             la = TableReader(source, f"{key}.look_at", op["look_at"])
@@ -90,8 +92,10 @@ def transform_from_ops(ops: Any, source: str = "<dict>", path: str = "transform"
             up = la.vector("up", [0.0, 1.0, 0.0])
             la.finish()
             if np.linalg.norm(target - origin) == 0 or np.linalg.norm(np.cross(up, target - origin)) < 1e-12:
-                raise reader.error("look_at", "origin and target must differ and up must not be "
-                                   "parallel to the viewing direction")
+                raise reader.error(
+                    "look_at",
+                    "origin and target must differ and up must not be parallel to the viewing direction",
+                )
             step = look_at_matrix(origin, target, up)
         elif name == "matrix":
             reader.used.add("matrix")
@@ -105,7 +109,9 @@ def transform_from_ops(ops: Any, source: str = "<dict>", path: str = "transform"
             if abs(np.linalg.det(step)) < 1e-12:
                 raise reader.error("matrix", "expected an invertible matrix")
         else:
-            close = difflib.get_close_matches(name, ["translate", "scale", "rotate", "look_at", "matrix"], n=1)
+            close = difflib.get_close_matches(
+                name, ["translate", "scale", "rotate", "look_at", "matrix"], n=1
+            )
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise SceneError(source, f"{key}.{name}", f"unknown transform operation{hint}")
         reader.finish()
@@ -120,10 +126,17 @@ def _check_bounded(matrix: np.ndarray, source: str, path: str) -> None:
         finite = bool(np.all(np.isfinite(matrix)))
         singular = np.linalg.svd(matrix[:3, :3], compute_uv=False) if finite else np.array([np.inf])
     if not finite or not np.all(np.isfinite(singular)) or singular.max() > MAX_SCALE:
-        raise SceneError(source, path, f"expected the composed transform to scale by at most {MAX_SCALE:g} "
-                         "(its product overflows)")
+        raise SceneError(
+            source,
+            path,
+            f"expected the composed transform to scale by at most {MAX_SCALE:g} (its product overflows)",
+        )
     if singular.min() < 1.0 / MAX_SCALE:
-        raise SceneError(source, path, f"expected an invertible transform (every scale >= {1.0 / MAX_SCALE:g}); "
-                         f"the composed one is singular or nearly so (smallest scale {singular.min():.3g})")
+        raise SceneError(
+            source,
+            path,
+            f"expected an invertible transform (every scale >= {1.0 / MAX_SCALE:g}); "
+            f"the composed one is singular or nearly so (smallest scale {singular.min():.3g})",
+        )
     if np.abs(matrix[:3, 3]).max() > MAX_TRANSLATION:
         raise SceneError(source, path, f"expected the composed translation within {MAX_TRANSLATION:g}")

@@ -30,18 +30,32 @@ __all__ = ["add_compare_parser", "run_compare"]
 
 def add_compare_parser(commands: Any) -> argparse.ArgumentParser:
     """Add the ``compare`` subcommand to ``commands`` (an argparse subparsers object)."""
-    c = commands.add_parser("compare", help="compare a test EXR against a reference EXR (exit 0 pass, "
-                                             "1 fail, 2 bad input)")
+    c = commands.add_parser(
+        "compare", help="compare a test EXR against a reference EXR (exit 0 pass, 1 fail, 2 bad input)"
+    )
     c.add_argument("test", type=Path, help="the image under test (EXR, layer RGB)")
     c.add_argument("reference", type=Path, help="the reference (EXR; its 'var' layer enables the z-test)")
-    c.add_argument("--variance", type=Path, help="EXR of the reference's variance of the mean "
-                                                 "(layer 'var' or RGB); default: the reference's 'var'")
-    c.add_argument("--test-variance", type=Path, help="EXR of the test image's variance of the mean; "
-                                                      "default: the test's own 'var' layer if any")
-    c.add_argument("--ignore-test-variance", action="store_true",
-                   help="treat the test image as deterministic even if it has a 'var' layer")
-    c.add_argument("--spp", type=int, help="reference spp for the variance floor 1e-4/spp "
-                                           "(default: from the reference's header)")
+    c.add_argument(
+        "--variance",
+        type=Path,
+        help="EXR of the reference's variance of the mean "
+        "(layer 'var' or RGB); default: the reference's 'var'",
+    )
+    c.add_argument(
+        "--test-variance",
+        type=Path,
+        help="EXR of the test image's variance of the mean; default: the test's own 'var' layer if any",
+    )
+    c.add_argument(
+        "--ignore-test-variance",
+        action="store_true",
+        help="treat the test image as deterministic even if it has a 'var' layer",
+    )
+    c.add_argument(
+        "--spp",
+        type=int,
+        help="reference spp for the variance floor 1e-4/spp (default: from the reference's header)",
+    )
     c.add_argument("--min-variance", type=float, help="variance-of-the-mean floor (instead of 1e-4/spp)")
     c.add_argument("--max-relmse", type=float)
     c.add_argument("--max-abs-error", type=float)
@@ -51,12 +65,19 @@ def add_compare_parser(commands: Any) -> argparse.ArgumentParser:
     c.add_argument("--min-ssim", type=float)
     c.add_argument("--max-flip", type=float, help="bound on the mean HDR-FLIP")
     c.add_argument("--max-delta-e", type=float, help="bound on the mean CIEDE2000")
-    c.add_argument("--z-fraction", type=float, default=0.9975,
-                   help="fraction of pixel-channels the z-test must accept (0.9975)")
+    c.add_argument(
+        "--z-fraction",
+        type=float,
+        default=0.9975,
+        help="fraction of pixel-channels the z-test must accept (0.9975)",
+    )
     c.add_argument("--alpha", type=float, default=0.01, help="family-wise level of the z-test (0.01)")
     c.add_argument("--mask", type=Path, help="PNG/EXR mask: white = compare, black = leave out")
-    c.add_argument("--exclude-background", action="store_true",
-                   help="leave out pixels with zero coverage in the reference's 'A' layer")
+    c.add_argument(
+        "--exclude-background",
+        action="store_true",
+        help="leave out pixels with zero coverage in the reference's 'A' layer",
+    )
     c.add_argument("--exposure", type=float, default=0.0, help="display exposure of SSIM/CIEDE2000 (stops)")
     c.add_argument("--diagnostics", type=Path, help="directory for the diff / heat-map / z-map images")
     c.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -102,19 +123,35 @@ def run_compare(args: argparse.Namespace) -> int:
             raise InputError("the mask and --exclude-background leave no pixel to compare")
         spp = args.spp if args.spp is not None else reference.spp
         if variance is not None and spp is None and args.min_variance is None:
-            raise InputError(f"{str(args.reference)!r}: no spp in the header for the variance floor; "
-                             "give --spp or --min-variance")
+            raise InputError(
+                f"{str(args.reference)!r}: no spp in the header for the variance floor; "
+                "give --spp or --min-variance"
+            )
         if variance is None and image_variance is not None:
             image_variance = None  # a test variance alone tests nothing: there is no reference noise model
         tolerances = Tolerances(
-            max_relmse=args.max_relmse, max_abs_error=args.max_abs_error, percentile=args.percentile,
-            max_percentile_error=args.max_percentile_error, min_psnr=args.min_psnr,
-            min_ssim=args.min_ssim, max_flip=args.max_flip, max_delta_e=args.max_delta_e,
-            z_fraction=args.z_fraction, alpha=args.alpha)
-        result = compare(reference.rgb, test.rgb, variance=variance, image_variance=image_variance,
-                         spp=spp, min_variance_of_mean=args.min_variance,
-                         exclude=None if include.all() else ~include, tolerances=tolerances,
-                         exposure=args.exposure)
+            max_relmse=args.max_relmse,
+            max_abs_error=args.max_abs_error,
+            percentile=args.percentile,
+            max_percentile_error=args.max_percentile_error,
+            min_psnr=args.min_psnr,
+            min_ssim=args.min_ssim,
+            max_flip=args.max_flip,
+            max_delta_e=args.max_delta_e,
+            z_fraction=args.z_fraction,
+            alpha=args.alpha,
+        )
+        result = compare(
+            reference.rgb,
+            test.rgb,
+            variance=variance,
+            image_variance=image_variance,
+            spp=spp,
+            min_variance_of_mean=args.min_variance,
+            exclude=None if include.all() else ~include,
+            tolerances=tolerances,
+            exposure=args.exposure,
+        )
     except ValueError as error:  # InputError included: one line naming the file
         return _fail(str(error).splitlines()[0])
     files = []
@@ -125,8 +162,7 @@ def run_compare(args: argparse.Namespace) -> int:
             return _fail(f"cannot write diagnostics to {str(args.diagnostics)!r}: {error}")
     if args.json:
         record = result.to_json()
-        record.update(test=str(args.test), reference=str(args.reference),
-                      diagnostics=[str(f) for f in files])
+        record.update(test=str(args.test), reference=str(args.reference), diagnostics=[str(f) for f in files])
         print(json.dumps(record, indent=1, sort_keys=True, allow_nan=False))
     else:
         print(f"{args.test} vs {args.reference}: {result.summary()}")

@@ -104,8 +104,12 @@ class Parser(argparse.ArgumentParser):
 
 def add_debug(parser: argparse.ArgumentParser) -> None:
     """``--debug`` on a (sub)parser: show tracebacks (the top-level flag works for every command)."""
-    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                        help="show the Python traceback of an error")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the Python traceback of an error",
+    )
 
 
 def _add_size(parser: argparse.ArgumentParser) -> None:
@@ -119,41 +123,92 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     r = commands.add_parser("render", help="render a scene with the empirical rasterizer")
-    r.add_argument("scene", type=Path,
-                   help="scene TOML file, a Mitsuba XML (imported) or the name of a built-in scene")
-    r.add_argument("-o", "--output", type=output_file, required=True, help="output EXR path (a .png preview is written beside it)")
+    r.add_argument(
+        "scene", type=Path, help="scene TOML file, a Mitsuba XML (imported) or the name of a built-in scene"
+    )
+    r.add_argument(
+        "-o",
+        "--output",
+        type=output_file,
+        required=True,
+        help="output EXR path (a .png preview is written beside it)",
+    )
     r.add_argument("--shading", choices=SHADING_MODES, default=DEFAULTS.shading)
     r.add_argument("--tessellation", type=int, default=DEFAULTS.tessellation)
     r.add_argument("--normals", choices=NORMAL_MODES, default=DEFAULTS.normals)
     r.add_argument("--interpolation", choices=INTERPOLATIONS, default=DEFAULTS.interpolation)
     culling = r.add_mutually_exclusive_group()
-    culling.add_argument("--culling", dest="culling", action="store_true", default=DEFAULTS.culling,
-                         help="enable backface culling" + (" (default)" if DEFAULTS.culling else ""))
-    culling.add_argument("--no-culling", dest="culling", action="store_false",
-                         help="disable backface culling" + ("" if DEFAULTS.culling else " (default)"))
+    culling.add_argument(
+        "--culling",
+        dest="culling",
+        action="store_true",
+        default=DEFAULTS.culling,
+        help="enable backface culling" + (" (default)" if DEFAULTS.culling else ""),
+    )
+    culling.add_argument(
+        "--no-culling",
+        dest="culling",
+        action="store_false",
+        help="disable backface culling" + ("" if DEFAULTS.culling else " (default)"),
+    )
     viewer = r.add_mutually_exclusive_group()
-    viewer.add_argument("--local-viewer", dest="local_viewer", action="store_true", default=DEFAULTS.local_viewer,
-                        help="v per point" + (" (default)" if DEFAULTS.local_viewer else ""))
-    viewer.add_argument("--non-local-viewer", dest="local_viewer", action="store_false",
-                        help="viewer at infinity (constant v)" + ("" if DEFAULTS.local_viewer else " (default)"))
+    viewer.add_argument(
+        "--local-viewer",
+        dest="local_viewer",
+        action="store_true",
+        default=DEFAULTS.local_viewer,
+        help="v per point" + (" (default)" if DEFAULTS.local_viewer else ""),
+    )
+    viewer.add_argument(
+        "--non-local-viewer",
+        dest="local_viewer",
+        action="store_false",
+        help="viewer at infinity (constant v)" + ("" if DEFAULTS.local_viewer else " (default)"),
+    )
     r.add_argument("--flat-at", choices=FLAT_AT, default=DEFAULTS.flat_at)
     r.add_argument("--area-light-samples", type=int, default=DEFAULTS.area_light_samples)
-    r.add_argument("--samples-per-pixel", type=int, default=DEFAULTS.samples_per_pixel,
-                   help="stratified n x n samples per pixel, box-filtered (a perfect square: 1, 4, 9, 16, ...)")
-    r.add_argument("--max-fragments", type=int, default=DEFAULTS.max_fragments,
-                   help="fragment budget of one tile pass")
-    r.add_argument("--threads", type=int, default=DEFAULTS.threads,
-                   help="worker threads of the rasterizer (0: one per core; the image is the same for any count)")
-    r.add_argument("--shadows", choices=SHADOW_MODES, default=DEFAULTS.shadows,
-                   help="raster shadows: none, vertex (ray cast per vertex), map (shadow maps)")
-    r.add_argument("--shadow-map-resolution", type=int, default=DEFAULTS.shadow_map_resolution,
-                   help="texels per side of a shadow map")
-    r.add_argument("--shadow-bias-constant", type=finite_float, default=DEFAULTS.shadow_bias_constant,
-                   help="depth bias in texels")
-    r.add_argument("--shadow-bias-slope", type=finite_float, default=DEFAULTS.shadow_bias_slope,
-                   help="slope-scaled bias (texels per tan)")
-    r.add_argument("--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf,
-                   help="percentage-closer filter size k (odd)")
+    r.add_argument(
+        "--samples-per-pixel",
+        type=int,
+        default=DEFAULTS.samples_per_pixel,
+        help="stratified n x n samples per pixel, box-filtered (a perfect square: 1, 4, 9, 16, ...)",
+    )
+    r.add_argument(
+        "--max-fragments", type=int, default=DEFAULTS.max_fragments, help="fragment budget of one tile pass"
+    )
+    r.add_argument(
+        "--threads",
+        type=int,
+        default=DEFAULTS.threads,
+        help="worker threads of the rasterizer (0: one per core; the image is the same for any count)",
+    )
+    r.add_argument(
+        "--shadows",
+        choices=SHADOW_MODES,
+        default=DEFAULTS.shadows,
+        help="raster shadows: none, vertex (ray cast per vertex), map (shadow maps)",
+    )
+    r.add_argument(
+        "--shadow-map-resolution",
+        type=int,
+        default=DEFAULTS.shadow_map_resolution,
+        help="texels per side of a shadow map",
+    )
+    r.add_argument(
+        "--shadow-bias-constant",
+        type=finite_float,
+        default=DEFAULTS.shadow_bias_constant,
+        help="depth bias in texels",
+    )
+    r.add_argument(
+        "--shadow-bias-slope",
+        type=finite_float,
+        default=DEFAULTS.shadow_bias_slope,
+        help="slope-scaled bias (texels per tan)",
+    )
+    r.add_argument(
+        "--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf, help="percentage-closer filter size k (odd)"
+    )
     r.add_argument("--exposure", type=finite_float, default=0.0, help="preview exposure in stops")
     _add_size(r)
     add_debug(r)
@@ -166,27 +221,50 @@ def build_parser() -> argparse.ArgumentParser:
     ref.add_argument("--seed", type=int, default=0)
     ref.add_argument("--variant", default=None, help="Mitsuba variant (default: probed)")
     ref.add_argument("--cache", type=Path, default=None, help="reference cache directory")
-    ref.add_argument("--time-budget", type=positive_seconds, default=None,
-                     help="seconds the render may take (default: reference.render.DEFAULT_TIME_BUDGET)")
+    ref.add_argument(
+        "--time-budget",
+        type=positive_seconds,
+        default=None,
+        help="seconds the render may take (default: reference.render.DEFAULT_TIME_BUDGET)",
+    )
     _add_size(ref)
     add_debug(ref)
 
     rep = commands.add_parser("report", help="batch comparison report on the built-in scenes")
-    rep.add_argument("--scenes", nargs="*", default=None, help="scene names or files (default: all of scenes/)")
+    rep.add_argument(
+        "--scenes", nargs="*", default=None, help="scene names or files (default: all of scenes/)"
+    )
     rep.add_argument("--out", type=Path, default=Path("reports/latest"), help="report directory")
-    rep.add_argument("--baseline", type=Path, default=None,
-                     help="a previous report directory: z-test every image against it, exit 1 on a failure")
+    rep.add_argument(
+        "--baseline",
+        type=Path,
+        default=None,
+        help="a previous report directory: z-test every image against it, exit 1 on a failure",
+    )
     rep.add_argument("--quick", action="store_true", help="small sizes for a fast look")
     rep.add_argument("--cache", type=Path, default=None, help="reference cache directory")
-    rep.add_argument("--size", type=int, default=None,
-                     help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)")
+    rep.add_argument(
+        "--size",
+        type=int,
+        default=None,
+        help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)",
+    )
     cluster = rep.add_mutually_exclusive_group()
-    cluster.add_argument("--workers", type=int, default=None, metavar="N",
-                         help="run the scenes' stages on a local Dask cluster of N worker processes "
-                              "(needs the `distributed` extra; default: in this process, without Dask)")
-    cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                         help="run them on the dask.distributed scheduler at ADDRESS (its workers started "
-                              "with --nthreads 1 --resources timing=1)")
+    cluster.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the scenes' stages on a local Dask cluster of N worker processes "
+        "(needs the `distributed` extra; default: in this process, without Dask)",
+    )
+    cluster.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run them on the dask.distributed scheduler at ADDRESS (its workers started "
+        "with --nthreads 1 --resources timing=1)",
+    )
     add_debug(rep)
 
     add_debug(add_compare_parser(commands))
@@ -209,14 +287,24 @@ def render_settings(args: argparse.Namespace) -> RenderSettings:
 
 
 def _settings(args: argparse.Namespace) -> RenderSettings:
-    return DEFAULTS.replace(shading=args.shading, tessellation=args.tessellation, normals=args.normals,
-                            interpolation=args.interpolation, culling=args.culling,
-                            local_viewer=args.local_viewer, flat_at=args.flat_at,
-                            area_light_samples=args.area_light_samples, samples_per_pixel=args.samples_per_pixel,
-                            max_fragments=args.max_fragments, threads=args.threads,
-                            shadows=args.shadows, shadow_map_resolution=args.shadow_map_resolution,
-                            shadow_bias_constant=args.shadow_bias_constant,
-                            shadow_bias_slope=args.shadow_bias_slope, shadow_pcf=args.shadow_pcf)
+    return DEFAULTS.replace(
+        shading=args.shading,
+        tessellation=args.tessellation,
+        normals=args.normals,
+        interpolation=args.interpolation,
+        culling=args.culling,
+        local_viewer=args.local_viewer,
+        flat_at=args.flat_at,
+        area_light_samples=args.area_light_samples,
+        samples_per_pixel=args.samples_per_pixel,
+        max_fragments=args.max_fragments,
+        threads=args.threads,
+        shadows=args.shadows,
+        shadow_map_resolution=args.shadow_map_resolution,
+        shadow_bias_constant=args.shadow_bias_constant,
+        shadow_bias_slope=args.shadow_bias_slope,
+        shadow_pcf=args.shadow_pcf,
+    )
 
 
 def report_config(args: argparse.Namespace) -> Any:  # comparison.config.ReportConfig (lazy import)
@@ -260,8 +348,10 @@ def _render(args: argparse.Namespace) -> int:
     blank = blank_result(image.radiance, image.shape_id)
     save_image(image, exr, exposure=args.exposure)
     total = sum(image.timings.values())
-    print(f"{exr}: {scene.camera.width}x{scene.camera.height}, {image.triangle_count} "
-          f"triangles, {settings.shading} shading, {total * 1e3:.1f} ms")
+    print(
+        f"{exr}: {scene.camera.width}x{scene.camera.height}, {image.triangle_count} "
+        f"triangles, {settings.shading} shading, {total * 1e3:.1f} ms"
+    )
     if blank is not None:
         print(f"localillum render: warning: {scene.source}: {blank}", file=sys.stderr)
     return 0
@@ -289,13 +379,19 @@ def _report(args: argparse.Namespace) -> int:
         raise InputError(str(error)) from None
 
 
-def _distributed_report(args: argparse.Namespace, config: object) -> int:
+def _distributed_report(args: argparse.Namespace, config: Any) -> int:
     """``report --workers N`` / ``--scheduler ADDRESS`` (Ctrl-C stops the cluster, then exit 130)."""
     # lazy: Dask is optional (the `distributed` extra) and the default report never loads it
     from comparison.distributed import run_distributed_report
 
-    return run_distributed_report(config, args.scenes, args.out, args.cache,  # type: ignore[arg-type]
-                                  workers=args.workers, scheduler=args.scheduler)
+    return run_distributed_report(
+        config,
+        args.scenes,
+        args.out,
+        args.cache,  # type: ignore[arg-type]
+        workers=args.workers,
+        scheduler=args.scheduler,
+    )
 
 
 #: Subcommand name -> its runner (parsed arguments -> exit code).
@@ -323,13 +419,17 @@ def _message(error: BaseException) -> tuple[int, str]:
     if isinstance(error, RunFailure):
         return EXIT_FAILURE, f"error: {error}"
     if isinstance(error, RadianceOverflowWarning):
-        return EXIT_INPUT, (f"error: {error} (radiance beyond float32, 3.4e38): lower the light intensities "
-                            "or raise the attenuation")
+        return EXIT_INPUT, (
+            f"error: {error} (radiance beyond float32, 3.4e38): lower the light intensities "
+            "or raise the attenuation"
+        )
     if isinstance(error, FloatingPointError):
         return EXIT_INPUT, f"error: {error} (radiance beyond float32; lower the light intensities)"
     if isinstance(error, MemoryError):
-        return EXIT_FAILURE, ("error: out of memory (reduce --width/--height, --tessellation, "
-                              "--area-light-samples or --samples-per-pixel)")
+        return EXIT_FAILURE, (
+            "error: out of memory (reduce --width/--height, --tessellation, "
+            "--area-light-samples or --samples-per-pixel)"
+        )
     if isinstance(error, OSError):
         name = f" {error.filename!r}:" if error.filename else ""
         reason = error.strerror or str(error)
@@ -338,8 +438,9 @@ def _message(error: BaseException) -> tuple[int, str]:
         return EXIT_FAILURE, f"error:{name} {reason}"
     if isinstance(error, RecursionError):
         return EXIT_INPUT, "error: input nested too deeply"
-    return EXIT_FAILURE, (f"internal error: {type(error).__name__}: {error} "
-                          "(run with --debug for the traceback)")
+    return EXIT_FAILURE, (
+        f"internal error: {type(error).__name__}: {error} (run with --debug for the traceback)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

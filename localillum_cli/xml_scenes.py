@@ -37,10 +37,21 @@ def add_import_parser(commands: argparse._SubParsersAction) -> argparse.Argument
     """The ``import`` subcommand's arguments."""
     p = commands.add_parser("import", help="import a Mitsuba 3 XML scene into a scene TOML")
     p.add_argument("xml", type=Path, help="Mitsuba 3 XML scene file")
-    p.add_argument("-o", "--output", type=Path, required=True,
-                   help="scene TOML to write (its meshes go to <stem>_meshes/ beside it)")
-    p.add_argument("-D", "--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="a value for the XML's $NAME parameter (repeatable)")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        help="scene TOML to write (its meshes go to <stem>_meshes/ beside it)",
+    )
+    p.add_argument(
+        "-D",
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a value for the XML's $NAME parameter (repeatable)",
+    )
     return p
 
 
@@ -61,11 +72,15 @@ def run_import(args: argparse.Namespace) -> int:
         print(f"localillum: error: {error}", file=sys.stderr)
         return 2
     scene = imported.scene
-    print(f"{imported.toml}: {len(scene.shapes)} shapes, {len(scene.lights)} lights, "
-          f"{len(scene.materials)} materials, {scene.camera.width}x{scene.camera.height}")
+    print(
+        f"{imported.toml}: {len(scene.shapes)} shapes, {len(scene.lights)} lights, "
+        f"{len(scene.materials)} materials, {scene.camera.width}x{scene.camera.height}"
+    )
     for entry in imported.mapping.entries:
         print(f"  {entry.line()}")
-    counts = {status: len(imported.mapping.with_status(status))
-              for status in ("exact", "approximated", "not represented")}
+    counts = {
+        status: len(imported.mapping.with_status(status))
+        for status in ("exact", "approximated", "not represented")
+    }
     print("mapping: " + ", ".join(f"{n} {status}" for status, n in counts.items()))
     return 0

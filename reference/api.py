@@ -24,9 +24,17 @@ __all__ = ["RUNGS", "render"]
 RUNGS = ("unshadowed", "direct", "gi")
 
 
-def render(scene: Scene | str | os.PathLike[str], rung: str = "gi", *, spp: int = 256, seed: int = 0,
-           cache: bool | str | os.PathLike[str] = True, variant: str | None = None,
-           settings: RenderSettings | None = None, progress: bool = False) -> Reference:
+def render(
+    scene: Scene | str | os.PathLike[str],
+    rung: str = "gi",
+    *,
+    spp: int = 256,
+    seed: int = 0,
+    cache: bool | str | os.PathLike[str] = True,
+    variant: str | None = None,
+    settings: RenderSettings | None = None,
+    progress: bool = False,
+) -> Reference:
     """A Mitsuba reference of ``scene`` (a Scene or a scene file) on ``rung`` of the ladder.
 
     rung: "unshadowed" (what the local model computes), "direct" (with shadows) or "gi".
@@ -45,5 +53,6 @@ def render(scene: Scene | str | os.PathLike[str], rung: str = "gi", *, spp: int 
         cache_dir = None
     else:
         cache_dir = Path(cache)
-    return render_reference(loaded, rung, spp, seed, variant=variant, cache_dir=cache_dir,
-                            progress=progress, settings=settings)
+    return render_reference(
+        loaded, rung, spp, seed, variant=variant, cache_dir=cache_dir, progress=progress, settings=settings
+    )

@@ -90,8 +90,10 @@ def _parse_rgb(props, plugin: str, key: str, default: float) -> tuple[float, flo
         try:
             rgb = tuple(float(c) for c in value)
         except TypeError:
-            raise ValueError(f"{plugin}: parameter '{key}' must be an RGB colour (a float, a "
-                             f"3-sequence or an 'rgb' dict), got {type(value).__name__}") from None
+            raise ValueError(
+                f"{plugin}: parameter '{key}' must be an RGB colour (a float, a "
+                f"3-sequence or an 'rgb' dict), got {type(value).__name__}"
+            ) from None
         if len(rgb) != 3:
             raise ValueError(f"{plugin}: parameter '{key}' must have 3 components, got {len(rgb)}")
     if not all(math.isfinite(c) and c >= 0.0 for c in rgb):
@@ -104,8 +106,7 @@ def _parse_exponent(props, plugin: str) -> float:
         return _DEFAULT_EXPONENT
     value = props["exponent"]
     if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
-        raise ValueError(f"{plugin}: parameter 'exponent' must be a finite float >= 0, "
-                         f"got {value!r}")
+        raise ValueError(f"{plugin}: parameter 'exponent' must be a finite float >= 0, got {value!r}")
     return float(value)
 
 
@@ -202,8 +203,9 @@ def bsdf_classes(variant: str) -> dict[str, type]:
             bs.wo = dr.select(choose_s, wo_s, wo_d)
             bs.eta = 1.0
             bs.sampled_component = dr.select(choose_s, ns.UInt32(1), ns.UInt32(0))
-            bs.sampled_type = dr.select(choose_s, ns.UInt32(int(flags.GlossyReflection)),
-                                        ns.UInt32(int(flags.DiffuseReflection)))
+            bs.sampled_type = dr.select(
+                choose_s, ns.UInt32(int(flags.GlossyReflection)), ns.UInt32(int(flags.DiffuseReflection))
+            )
             value, pdf = self._eval_pdf(ctx, si, bs.wo, active)
             bs.pdf = pdf
             ok = active & (pdf > 0.0)
@@ -222,8 +224,7 @@ def bsdf_classes(variant: str) -> dict[str, type]:
             self.p_specular = dr.select(total > 0.0, w_s / dr.select(total > 0.0, total, 1.0), 0.5)
 
         def to_string(self):
-            return (f"{type(self).__name__}[k_d={self._rgb_k_d}, k_s={self._rgb_k_s}, "
-                    f"exponent={self._n}]")
+            return f"{type(self).__name__}[k_d={self._rgb_k_d}, k_s={self._rgb_k_s}, exponent={self._n}]"
 
     def _power_lobe_local(sample2, n):
         """Direction with density (n + 1) / (2 pi) cos^n(theta) about +z."""
@@ -257,8 +258,10 @@ def bsdf_classes(variant: str) -> dict[str, type]:
             TwoLobeBSDF.__init__(self, props)
             normalization = props.get("normalization", "approximate")
             if normalization not in BLINN_NORMALIZATIONS:
-                raise ValueError(f"{BLINN}: parameter 'normalization' must be one of "
-                                 f"{sorted(BLINN_NORMALIZATIONS)}, got {normalization!r}")
+                raise ValueError(
+                    f"{BLINN}: parameter 'normalization' must be one of "
+                    f"{sorted(BLINN_NORMALIZATIONS)}, got {normalization!r}"
+                )
             self.normalization = normalization
             self._norm = BLINN_NORMALIZATIONS[normalization]
 
@@ -288,9 +291,9 @@ def register_bsdfs(mi) -> None:
     variant of ``mi``. Idempotent (re-registering replaces the same factory)."""
     variant = mi.variant()
     if variant is None:
-        raise RuntimeError("register_bsdfs: no Mitsuba variant is set; use "
-                           "reference.variant.import_mitsuba() first")
+        raise RuntimeError(
+            "register_bsdfs: no Mitsuba variant is set; use reference.variant.import_mitsuba() first"
+        )
     ns = VariantNamespace(variant)
     for name, cls in bsdf_classes(variant).items():
         ns.register_bsdf(name, plugin_factory(cls))
-

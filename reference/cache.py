@@ -65,8 +65,16 @@ def default_cache_dir() -> Path:
     return Path(configured).expanduser() if configured else Path.home() / ".cache" / "localillum"
 
 
-def reference_key(scene: Scene, integrator: str, spp: int, seed: int, variant: str,
-                  mitsuba_version: str, settings: RenderSettings | None, batches: int) -> str:
+def reference_key(
+    scene: Scene,
+    integrator: str,
+    spp: int,
+    seed: int,
+    variant: str,
+    mitsuba_version: str,
+    settings: RenderSettings | None,
+    batches: int,
+) -> str:
     """Hex SHA-256 cache key of a reference (what goes in: module docstring)."""
     record = {
         "scene": scene.content_hash(),
@@ -88,8 +96,11 @@ def cache_path(cache_dir, key: str) -> Path:
 
 def write_reference_exr(path, reference: Reference) -> Path:
     """Write a :class:`~reference.result.Reference` as EXR (layout: module docstring), atomically."""
-    return write_exr(path, {"RGB": reference.radiance, "var": reference.variance_of_mean,
-                            "A": reference.coverage}, {HEADER_KEY: reference.metadata()})
+    return write_exr(
+        path,
+        {"RGB": reference.radiance, "var": reference.variance_of_mean, "A": reference.coverage},
+        {HEADER_KEY: reference.metadata()},
+    )
 
 
 def read_reference_exr(path, *, cache_hit: bool = True) -> Reference:
@@ -104,20 +115,31 @@ def read_reference_exr(path, *, cache_hit: bool = True) -> Reference:
     radiance, variance, coverage = channels["RGB"], channels["var"], channels["A"]
     shape = (int(meta["height"]), int(meta["width"]))
     if radiance.shape != (*shape, 3) or variance.shape != (*shape, 3) or coverage.shape != shape:
-        raise ValueError(f"{str(path)!r}: layer shapes {radiance.shape}, {variance.shape}, "
-                         f"{coverage.shape} do not match the header's {shape}")
+        raise ValueError(
+            f"{str(path)!r}: layer shapes {radiance.shape}, {variance.shape}, "
+            f"{coverage.shape} do not match the header's {shape}"
+        )
     if not (np.isfinite(radiance).all() and np.isfinite(variance).all() and np.isfinite(coverage).all()):
         raise ValueError(f"{str(path)!r}: non-finite pixel values")
     if (variance < 0).any():
         raise ValueError(f"{str(path)!r}: negative variances")
     return Reference(
-        radiance=radiance.astype(np.float32), variance_of_mean=variance.astype(np.float32),
-        coverage=coverage.astype(np.float32), spp=int(meta["spp"]), seed=int(meta["seed"]),
-        batches=int(meta["batches"]), integrator=str(meta["integrator"]),
-        variant=str(meta["variant"]), mitsuba_version=str(meta["mitsuba_version"]),
-        scene_hash=str(meta["scene_hash"]), key=str(meta["key"]), seconds=float(meta["seconds"]),
-        mapping=Mapping.from_json(meta["mapping"]), settings=dict(meta.get("settings", {})),
-        cache_hit=cache_hit)
+        radiance=radiance.astype(np.float32),
+        variance_of_mean=variance.astype(np.float32),
+        coverage=coverage.astype(np.float32),
+        spp=int(meta["spp"]),
+        seed=int(meta["seed"]),
+        batches=int(meta["batches"]),
+        integrator=str(meta["integrator"]),
+        variant=str(meta["variant"]),
+        mitsuba_version=str(meta["mitsuba_version"]),
+        scene_hash=str(meta["scene_hash"]),
+        key=str(meta["key"]),
+        seconds=float(meta["seconds"]),
+        mapping=Mapping.from_json(meta["mapping"]),
+        settings=dict(meta.get("settings", {})),
+        cache_hit=cache_hit,
+    )
 
 
 def load_reference(cache_dir, key: str, scene: Scene) -> Reference | None:
@@ -131,11 +153,15 @@ def load_reference(cache_dir, key: str, scene: Scene) -> Reference | None:
         if reference.key != key:
             raise ValueError(f"header key {reference.key[:12]}... is not the expected {key[:12]}...")
         if reference.radiance.shape != (camera.height, camera.width, 3):
-            raise ValueError(f"image is {reference.radiance.shape[:2]}, the camera "
-                             f"{(camera.height, camera.width)}")
+            raise ValueError(
+                f"image is {reference.radiance.shape[:2]}, the camera {(camera.height, camera.width)}"
+            )
     except (ImageFileError, ValueError, KeyError, TypeError) as error:
-        warnings.warn(f"reference cache file {str(path)!r} is unusable ({error}); rendering again",
-                      CacheWarning, stacklevel=3)
+        warnings.warn(
+            f"reference cache file {str(path)!r} is unusable ({error}); rendering again",
+            CacheWarning,
+            stacklevel=3,
+        )
         return None
     return reference
 

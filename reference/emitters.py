@@ -57,8 +57,10 @@ def emitter_classes(variant: str) -> dict[str, type]:
             self._cutoff = float(props.get("cutoff_angle", 20.0))
             self._exponent = float(props.get("exponent", 0.0))
             if not 0.0 < self._cutoff <= 90.0 or self._exponent < 0.0:
-                raise ValueError(f"{WARN_SPOT}: expected 0 < cutoff_angle <= 90 and exponent >= 0, "
-                                 f"got {self._cutoff}, {self._exponent}")
+                raise ValueError(
+                    f"{WARN_SPOT}: expected 0 < cutoff_angle <= 90 and exponent >= 0, "
+                    f"got {self._cutoff}, {self._exponent}"
+                )
             self.cos_cutoff = ns.Float(math.cos(math.radians(self._cutoff)))
             self.exponent = ns.Float(self._exponent)
 
@@ -113,8 +115,10 @@ def emitter_classes(variant: str) -> dict[str, type]:
             pass
 
         def to_string(self):
-            return (f"WarnSpot[position={self._position.tolist()}, axis={self._axis.tolist()}, "
-                    f"intensity={self._rgb}, cutoff_angle={self._cutoff}, exponent={self._exponent}]")
+            return (
+                f"WarnSpot[position={self._position.tolist()}, axis={self._axis.tolist()}, "
+                f"intensity={self._rgb}, cutoff_angle={self._cutoff}, exponent={self._exponent}]"
+            )
 
     return {WARN_SPOT: WarnSpot}
 

@@ -122,9 +122,9 @@ def register_integrators(mi) -> None:
     """Register ``unshadowed`` for the current variant of ``mi``. Idempotent."""
     variant = mi.variant()
     if variant is None:
-        raise RuntimeError("register_integrators: no Mitsuba variant is set; use "
-                           "reference.variant.import_mitsuba() first")
+        raise RuntimeError(
+            "register_integrators: no Mitsuba variant is set; use reference.variant.import_mitsuba() first"
+        )
     ns = VariantNamespace(variant)
     for name, cls in integrator_classes(variant).items():
         ns.register_integrator(name, plugin_factory(cls))
-

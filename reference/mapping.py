@@ -31,8 +31,9 @@ class MappingEntry:
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
-            raise ValueError(f"MappingEntry {self.item!r}: status must be one of {STATUSES}, "
-                             f"got {self.status!r}")
+            raise ValueError(
+                f"MappingEntry {self.item!r}: status must be one of {STATUSES}, got {self.status!r}"
+            )
 
     def line(self) -> str:
         """``"item: status: note"``."""
@@ -80,8 +81,10 @@ class Mapping:
 
     def to_json(self) -> dict:
         """``{"version": ..., "entries": [[item, status, note], ...]}`` (read by :meth:`from_json`)."""
-        return {"version": self.version,
-                "entries": [[entry.item, entry.status, entry.note] for entry in self.entries]}
+        return {
+            "version": self.version,
+            "entries": [[entry.item, entry.status, entry.note] for entry in self.entries],
+        }
 
     @classmethod
     def from_json(cls, data: dict) -> Mapping:

@@ -73,14 +73,13 @@ from reference.variant import import_mitsuba, select_variant
 
 __all__ = [
     "DEFAULT_BATCHES",
+    "DEFAULT_TIME_BUDGET",
     "SEED_STRIDE",
     "Aovs",
+    "ReferenceTimeout",
     "batch_plan",
     "converge",
     "relative_noise",
-    "batch_plan",
-    "DEFAULT_TIME_BUDGET",
-    "ReferenceTimeout",
 ]
 
 #: Seconds one reference render may take by default (generous: the report's largest take ~1 min).
@@ -111,6 +110,7 @@ class _Watchdog:
     def __exit__(self, *exc: object) -> None:
         self._done.set()
 
+
 #: Batches a reference is split into for its variance estimate (at most; never more than spp).
 DEFAULT_BATCHES = 16
 #: Mitsuba seed of batch k of a reference with seed s: s * SEED_STRIDE + k.
@@ -121,13 +121,19 @@ _MAX_SEED = (1 << 32) // SEED_STRIDE
 def batch_plan(spp: int, batches: int | None = None) -> list[int]:
     """Samples per batch: K = min(batches or DEFAULT_BATCHES, spp) sizes summing to spp."""
     if isinstance(spp, bool) or not isinstance(spp, (int, np.integer)) or spp < 2:
-        raise ValueError(f"render_reference: spp must be an integer >= 2 (the variance is measured "
-                         f"from at least two batches), got {spp!r}")
+        raise ValueError(
+            f"render_reference: spp must be an integer >= 2 (the variance is measured "
+            f"from at least two batches), got {spp!r}"
+        )
     wanted = DEFAULT_BATCHES if batches is None else batches
-    if (isinstance(wanted, bool) or not isinstance(wanted, (int, np.integer))
-            or not 2 <= wanted <= SEED_STRIDE):
-        raise ValueError(f"render_reference: batches must be an integer in [2, {SEED_STRIDE}], "
-                         f"got {batches!r}")
+    if (
+        isinstance(wanted, bool)
+        or not isinstance(wanted, (int, np.integer))
+        or not 2 <= wanted <= SEED_STRIDE
+    ):
+        raise ValueError(
+            f"render_reference: batches must be an integer in [2, {SEED_STRIDE}], got {batches!r}"
+        )
     count = min(int(wanted), int(spp))
     base, extra = divmod(int(spp), count)
     return [base + (1 if k < extra else 0) for k in range(count)]
@@ -135,11 +141,13 @@ def batch_plan(spp: int, batches: int | None = None) -> list[int]:
 
 def _check_args(scene: Scene, integrator: str, seed: int) -> None:
     if not isinstance(scene, Scene):
-        raise TypeError(f"render_reference: scene must be a localillum.scene.Scene, "
-                        f"got {type(scene).__name__}")
+        raise TypeError(
+            f"render_reference: scene must be a localillum.scene.Scene, got {type(scene).__name__}"
+        )
     if integrator not in INTEGRATORS:
-        raise ValueError(f"render_reference: integrator must be one of {', '.join(INTEGRATORS)}, "
-                         f"got {integrator!r}")
+        raise ValueError(
+            f"render_reference: integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}"
+        )
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < _MAX_SEED:
         raise ValueError(f"render_reference: seed must be an integer in [0, {_MAX_SEED}), got {seed!r}")
 
@@ -151,14 +159,24 @@ def _mitsuba(variant: str | None):
 
 
 def _progress(total: int, description: str, enabled: bool) -> tqdm:
-    return tqdm(total=total, unit="spp", desc=description, leave=False,
-                disable=not (enabled and sys.stderr.isatty()))
+    return tqdm(
+        total=total, unit="spp", desc=description, leave=False, disable=not (enabled and sys.stderr.isatty())
+    )
 
 
-def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed: int = 0, *,
-                     variant: str | None = None, cache_dir=None, progress: bool = True,
-                     settings: RenderSettings | None = None,
-                     batches: int | None = None, time_budget: float | None = None) -> Reference:
+def render_reference(
+    scene: Scene,
+    integrator: str = "gi",
+    spp: int = 256,
+    seed: int = 0,
+    *,
+    variant: str | None = None,
+    cache_dir=None,
+    progress: bool = True,
+    settings: RenderSettings | None = None,
+    batches: int | None = None,
+    time_budget: float | None = None,
+) -> Reference:
     """Render (or fetch from the cache) a Mitsuba reference of ``scene``.
 
     integrator: "gi", "direct" or "unshadowed" (module docstring). spp: samples per pixel >= 2.
@@ -173,12 +191,15 @@ def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed:
     _check_args(scene, integrator, seed)
     budget = DEFAULT_TIME_BUDGET if time_budget is None else float(time_budget)
     if not (math.isfinite(budget) and budget > 0):
-        raise ValueError(f"render_reference: time_budget must be a finite number of seconds > 0, got {time_budget!r}")
+        raise ValueError(
+            f"render_reference: time_budget must be a finite number of seconds > 0, got {time_budget!r}"
+        )
     plan = batch_plan(spp, batches)
     chosen = select_variant(variant)
     mi = _mitsuba(chosen)
-    key = reference_cache.reference_key(scene, integrator, int(spp), int(seed), chosen,
-                                        mi.__version__, settings, len(plan))
+    key = reference_cache.reference_key(
+        scene, integrator, int(spp), int(seed), chosen, mi.__version__, settings, len(plan)
+    )
     use_cache = cache_dir is not None and cache_dir is not False
     if use_cache:
         cached = reference_cache.load_reference(cache_dir, key, scene)
@@ -190,11 +211,23 @@ def render_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed:
     return reference
 
 
-def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, variant: str,
-            settings: RenderSettings | None, key: str, progress: bool, budget: float) -> Reference:
+def _render(
+    mi,
+    scene: Scene,
+    integrator: str,
+    plan: list[int],
+    seed: int,
+    variant: str,
+    settings: RenderSettings | None,
+    key: str,
+    progress: bool,
+    budget: float,
+) -> Reference:
     start = time.perf_counter()
-    over = (f"{scene.source}: the {integrator} reference exceeds its time budget of {budget:g} s "
-            f"(--time-budget; or lower --spp or the image size)")
+    over = (
+        f"{scene.source}: the {integrator} reference exceeds its time budget of {budget:g} s "
+        f"(--time-budget; or lower --spp or the image size)"
+    )
     mi_scene, mapping = mitsuba_scene(scene, integrator=integrator, settings=settings, variant=variant)
     emitters = emission_scene(scene, settings=settings, variant=variant)
     background = np.asarray(scene.background, dtype=np.float64)
@@ -211,13 +244,18 @@ def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, varia
             elapsed = time.perf_counter() - start
             if k and elapsed + elapsed / k > budget:  # the next batch would end past the budget
                 raise ReferenceTimeout(f"{over}: {k} of {len(plan)} batches took {elapsed:.1f} s")
-            image = np.asarray(mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples),
-                               dtype=np.float64)
+            image = np.asarray(
+                mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
+            )
             alpha = image[..., 3]
             batch = image[..., :3] + (1.0 - alpha)[..., None] * background
             if emitters is not None:
-                batch = batch + np.asarray(mi.render(emitters, seed=seed * SEED_STRIDE + k, spp=samples),
-                                           dtype=np.float64)[..., :3]
+                batch = (
+                    batch
+                    + np.asarray(
+                        mi.render(emitters, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
+                    )[..., :3]
+                )
             if shift is None:
                 shift = batch
             d = batch - shift
@@ -232,14 +270,27 @@ def _render(mi, scene: Scene, integrator: str, plan: list[int], seed: int, varia
     seconds = time.perf_counter() - start
     if not (np.isfinite(mean).all() and np.isfinite(variance_of_mean).all()):
         bad = int((~np.isfinite(mean)).sum() + (~np.isfinite(variance_of_mean)).sum())
-        raise FloatingPointError(f"render_reference: Mitsuba returned {bad} non-finite values for "
-                                 f"scene {scene.source!r} ({integrator}, {total} spp, seed {seed})")
+        raise FloatingPointError(
+            f"render_reference: Mitsuba returned {bad} non-finite values for "
+            f"scene {scene.source!r} ({integrator}, {total} spp, seed {seed})"
+        )
     return Reference(
-        radiance=mean.astype(np.float32), variance_of_mean=variance_of_mean.astype(np.float32),
-        coverage=(coverage / total).astype(np.float32), spp=total, seed=seed, batches=len(plan),
-        integrator=integrator, variant=variant, mitsuba_version=mi.__version__,
-        scene_hash=scene.content_hash(), key=key, seconds=seconds, mapping=mapping,
-        settings=translation_settings(scene, settings), cache_hit=False)
+        radiance=mean.astype(np.float32),
+        variance_of_mean=variance_of_mean.astype(np.float32),
+        coverage=(coverage / total).astype(np.float32),
+        spp=total,
+        seed=seed,
+        batches=len(plan),
+        integrator=integrator,
+        variant=variant,
+        mitsuba_version=mi.__version__,
+        scene_hash=scene.content_hash(),
+        key=key,
+        seconds=seconds,
+        mapping=mapping,
+        settings=translation_settings(scene, settings),
+        cache_hit=False,
+    )
 
 
 def relative_noise(reference: Reference, *, exclude=None, epsilon: float = 1e-2) -> float:
@@ -263,10 +314,21 @@ def relative_noise(reference: Reference, *, exclude=None, epsilon: float = 1e-2)
     return float(math.sqrt(ratio.mean()))
 
 
-def converge(scene: Scene, integrator: str, target: float, *, start_spp: int = 16,
-             max_spp: int = 1 << 16, seed: int = 0, variant: str | None = None, cache_dir=None,
-             progress: bool = True, settings: RenderSettings | None = None,
-             exclude=None, epsilon: float = 1e-2) -> tuple[Reference, int]:
+def converge(
+    scene: Scene,
+    integrator: str,
+    target: float,
+    *,
+    start_spp: int = 16,
+    max_spp: int = 1 << 16,
+    seed: int = 0,
+    variant: str | None = None,
+    cache_dir=None,
+    progress: bool = True,
+    settings: RenderSettings | None = None,
+    exclude=None,
+    epsilon: float = 1e-2,
+) -> tuple[Reference, int]:
     """Render with spp = start_spp * 2^k until :func:`relative_noise` <= ``target``, no further.
 
     target: the RMS relative standard error wanted (e.g. 0.1 x the sqrt(relMSE) of the difference
@@ -281,8 +343,16 @@ def converge(scene: Scene, integrator: str, target: float, *, start_spp: int = 1
         raise ValueError(f"converge: need 2 <= start_spp <= max_spp, got {start_spp}, {max_spp}")
     spp = int(start_spp)
     while True:
-        reference = render_reference(scene, integrator, spp, seed, variant=variant,
-                                     cache_dir=cache_dir, progress=progress, settings=settings)
+        reference = render_reference(
+            scene,
+            integrator,
+            spp,
+            seed,
+            variant=variant,
+            cache_dir=cache_dir,
+            progress=progress,
+            settings=settings,
+        )
         noise = relative_noise(reference, exclude=exclude, epsilon=epsilon)
         if noise <= target or spp >= max_spp:
             return reference, spp
@@ -342,8 +412,7 @@ def _centre_hits_jit(mi, mi_scene, width: int, height: int, shape_count: int):
     for r, s in lookup.items():
         shape_index[registry == r] = s
     p = np.stack([np.asarray(si.p.x), np.asarray(si.p.y), np.asarray(si.p.z)], -1)
-    n = np.stack([np.asarray(si.sh_frame.n.x), np.asarray(si.sh_frame.n.y),
-                  np.asarray(si.sh_frame.n.z)], -1)
+    n = np.stack([np.asarray(si.sh_frame.n.x), np.asarray(si.sh_frame.n.y), np.asarray(si.sh_frame.n.z)], -1)
     prim = np.asarray(si.prim_index).astype(np.int64)
     return valid, p.astype(np.float64), n.astype(np.float64), shape_index, prim
 
@@ -358,8 +427,9 @@ def _centre_hits_scalar(mi, mi_scene, width: int, height: int, shape_count: int)
     prim = np.full(count, -1, dtype=np.int64)
     for j in range(height):
         for i in range(width):
-            ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f((i + 0.5) / width, (j + 0.5) / height),
-                                       mi.Point2f(0.5, 0.5))
+            ray, _ = sensor.sample_ray(
+                0.0, 0.5, mi.Point2f((i + 0.5) / width, (j + 0.5) / height), mi.Point2f(0.5, 0.5)
+            )
             si = mi_scene.ray_intersect(ray)
             if not si.is_valid():
                 continue
@@ -372,8 +442,7 @@ def _centre_hits_scalar(mi, mi_scene, width: int, height: int, shape_count: int)
     return valid, p, n, shape_index, prim
 
 
-def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
-                variant: str | None = None) -> Aovs:
+def render_aovs(scene: Scene, settings: RenderSettings | None = None, *, variant: str | None = None) -> Aovs:
     """Mitsuba's depth, shading normal, shape and primitive ids at the pixel centres.
 
     settings: as for :func:`render_reference` (mesh normals) and to number mesh triangles as
@@ -383,8 +452,9 @@ def render_aovs(scene: Scene, settings: RenderSettings | None = None, *,
     settings = settings or RenderSettings()
     chosen = select_variant(variant)
     mi = _mitsuba(chosen)
-    mi_scene, _ = mitsuba_scene(scene, integrator=INTEGRATORS["unshadowed"], settings=settings,
-                             variant=chosen)
+    mi_scene, _ = mitsuba_scene(
+        scene, integrator=INTEGRATORS["unshadowed"], settings=settings, variant=chosen
+    )
     width, height = scene.camera.width, scene.camera.height
     hits = _centre_hits_scalar if chosen.startswith("scalar") else _centre_hits_jit
     valid, p, n, shape_index, prim = hits(mi, mi_scene, width, height, len(scene.shapes))

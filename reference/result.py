@@ -60,9 +60,14 @@ class Reference(RadianceDisplay):
         if not isinstance(other, Reference):
             return NotImplemented
         arrays = ("radiance", "variance_of_mean", "coverage")
-        return (all(getattr(self, a).shape == getattr(other, a).shape
-                    and getattr(self, a).tobytes() == getattr(other, a).tobytes() for a in arrays)
-                and self.metadata() == other.metadata())
+        return (
+            all(
+                getattr(self, a).shape == getattr(other, a).shape
+                and getattr(self, a).tobytes() == getattr(other, a).tobytes()
+                for a in arrays
+            )
+            and self.metadata() == other.metadata()
+        )
 
     @property
     def standard_error(self) -> np.ndarray:
@@ -71,9 +76,18 @@ class Reference(RadianceDisplay):
 
     def metadata(self) -> dict:
         """JSON-serialisable description (everything but the arrays)."""
-        return {"spp": self.spp, "seed": self.seed, "batches": self.batches,
-                "integrator": self.integrator, "variant": self.variant,
-                "mitsuba_version": self.mitsuba_version, "scene_hash": self.scene_hash,
-                "key": self.key, "seconds": self.seconds, "mapping": self.mapping.to_json(),
-                "settings": dict(self.settings),
-                "height": int(self.radiance.shape[0]), "width": int(self.radiance.shape[1])}
+        return {
+            "spp": self.spp,
+            "seed": self.seed,
+            "batches": self.batches,
+            "integrator": self.integrator,
+            "variant": self.variant,
+            "mitsuba_version": self.mitsuba_version,
+            "scene_hash": self.scene_hash,
+            "key": self.key,
+            "seconds": self.seconds,
+            "mapping": self.mapping.to_json(),
+            "settings": dict(self.settings),
+            "height": int(self.radiance.shape[0]),
+            "width": int(self.radiance.shape[1]),
+        }

@@ -88,7 +88,7 @@ def shape_index_from_key(key: str, shape_count: int) -> int:
     """
     for prefix, base in ((_SHAPE_PREFIX, 0), (_AREA_PREFIX, shape_count)):
         if key.startswith(prefix):
-            digits = key[len(prefix):]
+            digits = key[len(prefix) :]
             return base + int(digits) if digits.isdigit() else -1
     return -1
 
@@ -109,8 +109,7 @@ def _mesh_object(mi: Any, key: str, mesh: TriangleMesh, bsdf: Any) -> object:
     has_normals = normals is not None and bool(np.all(np.linalg.norm(normals, axis=1) > 0.5))
     props = mi.Properties()
     props["bsdf"] = bsdf
-    shape = mi.Mesh(key, positions.shape[0], faces.shape[0], props=props,
-                    has_vertex_normals=has_normals)
+    shape = mi.Mesh(key, positions.shape[0], faces.shape[0], props=props, has_vertex_normals=has_normals)
     params = mi.traverse(shape)
     params["vertex_positions"] = mi.Float(positions.ravel())
     params["faces"] = mi.UInt32(faces.ravel())
@@ -141,8 +140,15 @@ def _fallback_mesh(scene: Scene, shape: Shape, mesh: TriangleMesh) -> TriangleMe
     return TriangleMesh(p, np.ascontiguousarray(faces), n)
 
 
-def shape_entry(mi: Any, scene: Scene, index: int, shape: Shape, bsdf: Any, settings: RenderSettings,
-                record: MappingRecorder) -> Any:
+def shape_entry(
+    mi: Any,
+    scene: Scene,
+    index: int,
+    shape: Shape,
+    bsdf: Any,
+    settings: RenderSettings,
+    record: MappingRecorder,
+) -> Any:
     """Shape ``index`` as a Mitsuba dictionary entry or mesh object (``bsdf`` its material),
     recording how it is represented in ``record``."""
     key = shape_key(index)
@@ -152,28 +158,37 @@ def shape_entry(mi: Any, scene: Scene, index: int, shape: Shape, bsdf: Any, sett
     if shape.kind == "mesh":
         mesh = _world_mesh(scene, shape, settings)
         obj = _mesh_object(mi, key, mesh, bsdf)
-        normals = ("file normals" if settings.normals == "analytic" else f"{settings.normals} normals")
-        record.add(item, "exact", f"mesh from the rasterizer's arrays ({mesh.faces.shape[0]} "
-                   f"triangles, {normals}, world frame)")
+        normals = "file normals" if settings.normals == "analytic" else f"{settings.normals} normals"
+        record.add(
+            item,
+            "exact",
+            f"mesh from the rasterizer's arrays ({mesh.faces.shape[0]} triangles, {normals}, world frame)",
+        )
         return obj
     scale = _similarity_scale(matrix)
     if shape.kind in ("sphere", "cylinder") and scale is None:
         mesh = _fallback_mesh(scene, shape, tessellate(shape, FALLBACK_TESSELLATION))
-        record.add(item, "approximated", f"non-uniform scale or shear: Mitsuba's {shape.kind} cannot "
-                   f"carry it; tessellated at level {FALLBACK_TESSELLATION} "
-                   f"({mesh.faces.shape[0]} triangles, analytic normals)")
+        record.add(
+            item,
+            "approximated",
+            f"non-uniform scale or shear: Mitsuba's {shape.kind} cannot "
+            f"carry it; tessellated at level {FALLBACK_TESSELLATION} "
+            f"({mesh.faces.shape[0]} triangles, analytic normals)",
+        )
         return _mesh_object(mi, key, mesh, bsdf)
     if shape.kind == "box" and np.linalg.det(matrix[:3, :3]) < 0:
         mesh = _fallback_mesh(scene, shape, tessellate_box(4))
-        record.add(item, "exact", "box under a mirroring transform: the exact 12-triangle mesh "
-                   "with face normals")
+        record.add(
+            item, "exact", "box under a mirroring transform: the exact 12-triangle mesh with face normals"
+        )
         return _mesh_object(mi, key, mesh, bsdf)
     entry = dict(common, to_world=mitsuba_transform(mi, matrix))
     if shape.kind == "sphere":
         entry.update(type="sphere", center=float_list(shape.center), radius=float(shape.radius))
     elif shape.kind == "cylinder":
-        entry.update(type="cylinder", p0=float_list(shape.p0), p1=float_list(shape.p1),
-                     radius=float(shape.radius))
+        entry.update(
+            type="cylinder", p0=float_list(shape.p0), p1=float_list(shape.p1), radius=float(shape.radius)
+        )
     elif shape.kind == "box":
         entry.update(type="cube")
     elif shape.kind in ("rectangle", "disk"):
@@ -181,6 +196,10 @@ def shape_entry(mi: Any, scene: Scene, index: int, shape: Shape, bsdf: Any, sett
     else:  # pragma: no cover - the scene parser allows no other kinds
         raise ValueError(f"scene_dict: {item}: unknown shape kind {shape.kind!r}")
     mitsuba_name = {"box": "cube"}.get(shape.kind, shape.kind)
-    record.add(item, "exact", f"Mitsuba {mitsuba_name} with the same world_from_object"
-               + ("; flip_normals" if shape.flip_normals else ""))
+    record.add(
+        item,
+        "exact",
+        f"Mitsuba {mitsuba_name} with the same world_from_object"
+        + ("; flip_normals" if shape.flip_normals else ""),
+    )
     return entry

@@ -149,8 +149,11 @@ def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
         note = f"diffuse, rho = k_d = {_fmt(k_d)}"
     else:
         phong = material.specular == "phong"
-        model = ("modified Phong (localillum_phong), f_s = k_s (n+2)/(2 pi) cos^n(alpha)" if phong
-                 else "normalised Blinn-Phong (localillum_blinn), f_s = k_s (n+8)/(8 pi) cos^n(theta_h)")
+        model = (
+            "modified Phong (localillum_phong), f_s = k_s (n+2)/(2 pi) cos^n(alpha)"
+            if phong
+            else "normalised Blinn-Phong (localillum_blinn), f_s = k_s (n+8)/(8 pi) cos^n(theta_h)"
+        )
         if material.normalization == "physical":
             k_s_phys = k_s
             note = f"{model}, k_d = {_fmt(k_d)}, k_s = {_fmt(k_s)}, n = {n:g}"
@@ -159,18 +162,26 @@ def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
             k_s_phys, lowered = physical_k_s(k_s, k_d, material.specular, n)
             factor = "2/(n+2)" if phong else "8/(n+8)"
             scaled = k_s * classic_to_physical_factor(material.specular, n)
-            note = (f"classic k_s (.)^n (no cos(theta_i), no reciprocal BRDF) -> {model} with "
-                    f"k_s' = {factor} k_s = {_fmt(scaled)}: same lobe shape, same peak at normal "
-                    "incidence; away from it the classic lobe is 1/cos(theta_i) times brighter")
+            note = (
+                f"classic k_s (.)^n (no cos(theta_i), no reciprocal BRDF) -> {model} with "
+                f"k_s' = {factor} k_s = {_fmt(scaled)}: same lobe shape, same peak at normal "
+                "incidence; away from it the classic lobe is 1/cos(theta_i) times brighter"
+            )
             if lowered:
                 note += f"; k_s' lowered to {_fmt(k_s_phys)} so that k_d + k_s' <= 1"
             note += f"; k_d = {_fmt(k_d)}, n = {n:g}"
         if n == 0.0:
             status = "approximated"
-            notes.append("n = 0: the rasterizer's 0^0 = 1 lights the whole lit side, the BSDF "
-                         "only where the lobe's cosine is > 0")
-        bsdf = {"type": "localillum_phong" if phong else "localillum_blinn",
-                "k_d": float_list(k_d), "k_s": float_list(k_s_phys), "exponent": n}
+            notes.append(
+                "n = 0: the rasterizer's 0^0 = 1 lights the whole lit side, the BSDF "
+                "only where the lobe's cosine is > 0"
+            )
+        bsdf = {
+            "type": "localillum_phong" if phong else "localillum_blinn",
+            "k_d": float_list(k_d),
+            "k_s": float_list(k_s_phys),
+            "exponent": n,
+        }
         if not phong:
             bsdf["normalization"] = "approximate"
     if material.two_sided:
@@ -195,10 +206,15 @@ def _point_intensity(light: Light) -> tuple[np.ndarray, str, str]:
         a, n, b = light.attenuation_power
         exact = n == 2.0 and b == 0.0 and not light.clamp
         intensity = intensity / a if a > 0 else intensity
-        note = (f"1/(a d^n + b) with a = {a:g}, n = {n:g}, b = {b:g}"
-                + ("" if exact else (" and the clamp" if light.clamp else "")
-                   + ": approximated by physical 1/d^2")
-                + f" with I = pi I_p / a = {_fmt(intensity)} W/sr")
+        note = (
+            f"1/(a d^n + b) with a = {a:g}, n = {n:g}, b = {b:g}"
+            + (
+                ""
+                if exact
+                else (" and the clamp" if light.clamp else "") + ": approximated by physical 1/d^2"
+            )
+            + f" with I = pi I_p / a = {_fmt(intensity)} W/sr"
+        )
         return intensity, "exact" if exact else "approximated", note
     if c1 == 0.0 and c2 == 0.0 and not light.clamp:
         if c3 != 1.0:
@@ -210,8 +226,10 @@ def _point_intensity(light: Light) -> tuple[np.ndarray, str, str]:
         parts.append(f"empirical attenuation 1/({c1:g} + {c2:g} d + {c3:g} d^2)")
     if light.clamp:
         parts.append("the clamp min(f_att, 1)")
-    note = (f"{' and '.join(parts)} not represented: the reference uses physical 1/d^2 with "
-            f"I = pi I_p = {_fmt(intensity)} W/sr")
+    note = (
+        f"{' and '.join(parts)} not represented: the reference uses physical 1/d^2 with "
+        f"I = pi I_p = {_fmt(intensity)} W/sr"
+    )
     return intensity, "not represented", note
 
 
@@ -219,8 +237,9 @@ def _spot_to_world(mi, light: Light):
     position = np.asarray(light.position, dtype=np.float64)
     axis = np.asarray(light.direction, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
-    return mi.ScalarTransform4f().look_at(origin=float_list(position), target=float_list(position + axis),
-                                          up=_orthonormal_up(axis))
+    return mi.ScalarTransform4f().look_at(
+        origin=float_list(position), target=float_list(position + axis), up=_orthonormal_up(axis)
+    )
 
 
 def _light_entries(mi, index: int, area_index: int, light: Light, record: MappingRecorder) -> dict:
@@ -234,23 +253,40 @@ def _light_entries(mi, index: int, area_index: int, light: Light, record: Mappin
         return {key: {"type": "point", "position": float_list(light.position), "intensity": _rgb(intensity)}}
     if light.kind == "directional":
         e = irradiance(light.intensity)
-        record.add(item, "exact", f"directional: E = pi I_p = {_fmt(e)} W/m^2, direction "
-                   f"{_fmt(light.direction)} (the way light travels)")
-        return {key: {"type": "directional", "direction": float_list(light.direction),
-                      "irradiance": _rgb(e)}}
+        record.add(
+            item,
+            "exact",
+            f"directional: E = pi I_p = {_fmt(e)} W/m^2, direction "
+            f"{_fmt(light.direction)} (the way light travels)",
+        )
+        return {key: {"type": "directional", "direction": float_list(light.direction), "irradiance": _rgb(e)}}
     if light.kind == "spot":
         intensity, status, note = _point_intensity(light)
         to_world = _spot_to_world(mi, light)
         if light.falloff == "linear":
-            entry = {"type": "spot", "to_world": to_world, "intensity": _rgb(intensity),
-                     "cutoff_angle": float(light.cutoff), "beam_width": float(light.beam_width)}
-            falloff = (f"Mitsuba spot, linear falloff, cutoff_angle {light.cutoff:g} deg, "
-                       f"beam_width {light.beam_width:g} deg (half-angles)")
+            entry = {
+                "type": "spot",
+                "to_world": to_world,
+                "intensity": _rgb(intensity),
+                "cutoff_angle": float(light.cutoff),
+                "beam_width": float(light.beam_width),
+            }
+            falloff = (
+                f"Mitsuba spot, linear falloff, cutoff_angle {light.cutoff:g} deg, "
+                f"beam_width {light.beam_width:g} deg (half-angles)"
+            )
         else:
-            entry = {"type": WARN_SPOT, "to_world": to_world, "intensity": float_list(intensity),
-                     "cutoff_angle": float(light.cutoff), "exponent": float(light.exponent)}
-            falloff = (f"Warn spot cos^{light.exponent:g}(theta) inside {light.cutoff:g} deg: "
-                       f"Python emitter {WARN_SPOT}")
+            entry = {
+                "type": WARN_SPOT,
+                "to_world": to_world,
+                "intensity": float_list(intensity),
+                "cutoff_angle": float(light.cutoff),
+                "exponent": float(light.exponent),
+            }
+            falloff = (
+                f"Warn spot cos^{light.exponent:g}(theta) inside {light.cutoff:g} deg: "
+                f"Python emitter {WARN_SPOT}"
+            )
         record.add(item, status, f"{falloff}; {note}")
         return {key: entry}
     if light.kind == "area":
@@ -258,16 +294,25 @@ def _light_entries(mi, index: int, area_index: int, light: Light, record: Mappin
         # Mitsuba's rectangle normal is M^-T z = cross(M x, M y) / det(M): flip it back for a
         # mirroring transform so that the emitting side is ours (cross(M x, M y)).
         flip = bool(np.linalg.det(matrix[:3, :3]) < 0)
-        record.add(item, "exact", f"area emitter of radiance {_fmt(light.intensity)} on a black "
-                   "rectangle (front side only), seen directly by the camera as the rasterizer "
-                   "draws it (an emission pass: path max_depth 1 without the environment); the "
-                   "rasterizer lights the scene with N x N point samples of it, the reference "
-                   "integrates it")
-        return {area_light_key(area_index): {
-            "type": "rectangle", "to_world": mitsuba_transform(mi, matrix), "flip_normals": flip,
-            "bsdf": {"type": "diffuse", "reflectance": _rgb([0.0, 0.0, 0.0])},
-            "emitter": {"type": "area", "radiance": _rgb(light.intensity)},
-            "id": area_light_key(area_index)}}
+        record.add(
+            item,
+            "exact",
+            f"area emitter of radiance {_fmt(light.intensity)} on a black "
+            "rectangle (front side only), seen directly by the camera as the rasterizer "
+            "draws it (an emission pass: path max_depth 1 without the environment); the "
+            "rasterizer lights the scene with N x N point samples of it, the reference "
+            "integrates it",
+        )
+        return {
+            area_light_key(area_index): {
+                "type": "rectangle",
+                "to_world": mitsuba_transform(mi, matrix),
+                "flip_normals": flip,
+                "bsdf": {"type": "diffuse", "reflectance": _rgb([0.0, 0.0, 0.0])},
+                "emitter": {"type": "area", "radiance": _rgb(light.intensity)},
+                "id": area_light_key(area_index),
+            }
+        }
     raise ValueError(f"scene_dict: {item}: unknown light kind {light.kind!r}")  # pragma: no cover
 
 
@@ -280,15 +325,21 @@ def _ambient_entry(scene: Scene, integrator: str, record: MappingRecorder) -> di
     for name in sorted(used):
         material = scene.materials[name]
         if np.any(material.k_s > 0):
-            problems.append(f"{name}: k_s != 0, the environment is also reflected by the "
-                            "specular lobe (up to k_s I_a more)")
+            problems.append(
+                f"{name}: k_s != 0, the environment is also reflected by the "
+                "specular lobe (up to k_s I_a more)"
+            )
         if not np.array_equal(material.k_a, material.k_d):
-            problems.append(f"{name}: k_a = {_fmt(material.k_a)} != k_d = {_fmt(material.k_d)}: "
-                            "the reference reflects k_d I_a")
+            problems.append(
+                f"{name}: k_a = {_fmt(material.k_a)} != k_d = {_fmt(material.k_d)}: "
+                "the reference reflects k_d I_a"
+            )
     if integrator != "unshadowed":
-        problems.append(f"the {integrator!r} integrator occludes the environment"
-                        + (" and interreflects it" if integrator == "gi" else "")
-                        + " (exact only on convex unoccluded points)")
+        problems.append(
+            f"the {integrator!r} integrator occludes the environment"
+            + (" and interreflects it" if integrator == "gi" else "")
+            + " (exact only on convex unoccluded points)"
+        )
     note = f"constant environment of radiance I_a = {_fmt(ambient)} W/m^2/sr"
     if problems:
         record.add("ambient", "approximated", note + "; " + "; ".join(problems))
@@ -303,16 +354,19 @@ def _ambient_entry(scene: Scene, integrator: str, record: MappingRecorder) -> di
 def _integrator_dict(integrator) -> tuple[str, dict]:
     if isinstance(integrator, str):
         if integrator not in INTEGRATORS:
-            raise ValueError(f"scene_dict: integrator must be one of {', '.join(INTEGRATORS)} or a "
-                             f"Mitsuba integrator dict, got {integrator!r}")
+            raise ValueError(
+                f"scene_dict: integrator must be one of {', '.join(INTEGRATORS)} or a "
+                f"Mitsuba integrator dict, got {integrator!r}"
+            )
         return integrator, json.loads(json.dumps(INTEGRATORS[integrator]))
     if isinstance(integrator, dict) and "type" in integrator:
         return str(integrator["type"]), dict(integrator)
     raise ValueError(f"scene_dict: integrator must be a name or a dict with a 'type', got {integrator!r}")
 
 
-def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = None,
-               variant: str) -> tuple[dict, Mapping]:
+def scene_dict(
+    scene: Scene, *, integrator, settings: RenderSettings | None = None, variant: str
+) -> tuple[dict, Mapping]:
     """The Mitsuba scene dictionary of ``scene`` and the :class:`Mapping` of the translation.
 
     integrator: ``"gi"``, ``"direct"``, ``"unshadowed"`` (:data:`INTEGRATORS`) or a Mitsuba
@@ -340,26 +394,36 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
             "fov_axis": camera.fov_axis,
             "near_clip": float(camera.near),
             "far_clip": float(camera.far),
-            "to_world": mi.ScalarTransform4f().look_at(origin=float_list(camera.origin),
-                                                       target=float_list(camera.target),
-                                                       up=float_list(camera.up)),
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=float_list(camera.origin), target=float_list(camera.target), up=float_list(camera.up)
+            ),
             "sampler": {"type": "independent", "sample_count": 1},
-            "film": {"type": "hdrfilm", "width": int(camera.width), "height": int(camera.height),
-                     "rfilter": {"type": "box"}, "pixel_format": "rgba",
-                     "component_format": "float32"},
+            "film": {
+                "type": "hdrfilm",
+                "width": int(camera.width),
+                "height": int(camera.height),
+                "rfilter": {"type": "box"},
+                "pixel_format": "rgba",
+                "component_format": "float32",
+            },
         },
     }
-    record.add("camera", "exact", f"perspective, look_at, fov {camera.fov:g} deg along "
-               f"{camera.fov_axis}, {camera.width}x{camera.height}, near {camera.near:g}, far "
-               f"{camera.far:g}; box filter (a pixel is the area average of jittered samples, the "
-               "rasterizer's is its centre value)")
+    record.add(
+        "camera",
+        "exact",
+        f"perspective, look_at, fov {camera.fov:g} deg along "
+        f"{camera.fov_axis}, {camera.width}x{camera.height}, near {camera.near:g}, far "
+        f"{camera.far:g}; box filter (a pixel is the area average of jittered samples, the "
+        "rasterizer's is its centre value)",
+    )
     bsdfs = {}
     for material_name in dict.fromkeys(shape.material for shape in scene.shapes):
         bsdf = _material_bsdf(scene.materials[material_name], record)
         bsdfs[material_name] = mi.load_dict(bsdf)
     for index, shape in enumerate(scene.shapes):
-        result[shape_key(index)] = shape_entry(mi, scene, index, shape, bsdfs[shape.material],
-                                                settings, record)
+        result[shape_key(index)] = shape_entry(
+            mi, scene, index, shape, bsdfs[shape.material], settings, record
+        )
     area_lights = 0
     for index, light in enumerate(scene.lights):
         if light.kind != "ambient":
@@ -368,13 +432,21 @@ def scene_dict(scene: Scene, *, integrator, settings: RenderSettings | None = No
             result.update(_light_entries(mi, index, area_index, light, record))
     result.update(_ambient_entry(scene, name, record))
     background = np.asarray(scene.background, dtype=np.float64)
-    record.add("background", "exact", f"background {_fmt(background)} composited where camera "
-               "samples miss (L + (1 - alpha) background); it lights nothing")
+    record.add(
+        "background",
+        "exact",
+        f"background {_fmt(background)} composited where camera "
+        "samples miss (L + (1 - alpha) background); it lights nothing",
+    )
     if scene.depth_cue is not None:
         cue = scene.depth_cue
-        record.add("depth_cue", "not represented", f"depth cueing (front {cue.front:g}, back "
-                   f"{cue.back:g}, s {cue.s_front:g}..{cue.s_back:g}, colour {_fmt(cue.colour)}) has "
-                   "no physical counterpart (it would be a participating medium): rendered without")
+        record.add(
+            "depth_cue",
+            "not represented",
+            f"depth cueing (front {cue.front:g}, back "
+            f"{cue.back:g}, s {cue.s_front:g}..{cue.s_back:g}, colour {_fmt(cue.colour)}) has "
+            "no physical counterpart (it would be a participating medium): rendered without",
+        )
     return result, record.mapping()
 
 
@@ -384,14 +456,17 @@ def emission_scene(scene: Scene, *, settings: RenderSettings | None = None, vari
     pass adds what the camera sees of the lights, as the rasterizer draws them."""
     if not any(light.kind == "area" for light in scene.lights):
         return None
-    d, _ = scene_dict(scene, integrator={"type": "path", "max_depth": 1, "hide_emitters": False},
-                      settings=settings, variant=variant)
+    d, _ = scene_dict(
+        scene,
+        integrator={"type": "path", "max_depth": 1, "hide_emitters": False},
+        settings=settings,
+        variant=variant,
+    )
     d.pop("ambient", None)
     return import_mitsuba(variant).load_dict(d, optimize=False)
 
 
-def mitsuba_scene(scene: Scene, *, integrator, settings: RenderSettings | None = None,
-               variant: str):
+def mitsuba_scene(scene: Scene, *, integrator, settings: RenderSettings | None = None, variant: str):
     """``(mi.Scene, Mapping)``: :func:`scene_dict` loaded with ``optimize=False``."""
     d, mapping = scene_dict(scene, integrator=integrator, settings=settings, variant=variant)
     return import_mitsuba(variant).load_dict(d, optimize=False), mapping

@@ -141,15 +141,19 @@ def _dpkg_libllvm_files() -> list[str]:
     try:
         listed = subprocess.run(
             ["dpkg-query", "-W", "-f", "${Package}\n", "libllvm*"],
-            capture_output=True, text=True, timeout=20, check=False,
+            capture_output=True,
+            text=True,
+            timeout=20,
+            check=False,
         )
     except (OSError, subprocess.SubprocessError):
         return []
     files: list[str] = []
     for package in listed.stdout.split():
         try:
-            out = subprocess.run(["dpkg", "-L", package], capture_output=True,
-                                 text=True, timeout=20, check=False)
+            out = subprocess.run(
+                ["dpkg", "-L", package], capture_output=True, text=True, timeout=20, check=False
+            )
         except (OSError, subprocess.SubprocessError):
             continue
         files += [f for f in out.stdout.split() if "libLLVM" in os.path.basename(f)]
@@ -187,8 +191,7 @@ def libllvm_path() -> str | None:
 
 
 def _cuda_driver_present() -> bool:
-    return (ctypes.util.find_library("cuda") is not None
-            or os.path.exists("/proc/driver/nvidia/version"))
+    return ctypes.util.find_library("cuda") is not None or os.path.exists("/proc/driver/nvidia/version")
 
 
 def _describe_exit(returncode: int) -> str:
@@ -221,23 +224,27 @@ def _probe_cached(variant: str, libllvm: str | None) -> ProbeResult:
     try:
         proc = subprocess.run(
             [sys.executable, "-c", _PROBE_SCRIPT, variant],
-            capture_output=True, text=True, env=env, timeout=PROBE_TIMEOUT_S, check=False,
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=PROBE_TIMEOUT_S,
+            check=False,
         )
     except subprocess.TimeoutExpired:
-        return ProbeResult(variant, False, f"probe timed out after {PROBE_TIMEOUT_S:.0f} s",
-                           libllvm)
+        return ProbeResult(variant, False, f"probe timed out after {PROBE_TIMEOUT_S:.0f} s", libllvm)
     except OSError as exc:
         return ProbeResult(variant, False, f"could not start the probe: {exc}", libllvm)
     if proc.returncode != 0:
         return ProbeResult(
-            variant, False,
+            variant,
+            False,
             f"probe process failed ({_describe_exit(proc.returncode)}): {_tail(proc.stderr)}",
-            libllvm)
+            libllvm,
+        )
     try:
         report = json.loads(proc.stdout.strip().splitlines()[-1])
     except (IndexError, json.JSONDecodeError):
-        return ProbeResult(variant, False, f"probe printed no result: {_tail(proc.stdout)}",
-                           libllvm)
+        return ProbeResult(variant, False, f"probe printed no result: {_tail(proc.stdout)}", libllvm)
     if report.get("min") != [1.0, 2.0] or not (report.get("sum", 0.0) > 0.0):
         return ProbeResult(variant, False, f"probe computed wrong values: {report}", libllvm)
     llvm = tuple(report["llvm"]) if report.get("llvm") else None
@@ -288,11 +295,13 @@ def _check_in_process(result: ProbeResult) -> ProbeResult:
     if major >= MIN_LLVM_MAJOR:
         return result
     return ProbeResult(
-        result.variant, False,
+        result.variant,
+        False,
         f"this process loaded LLVM {major if major >= 0 else '(none)'} when drjit was first "
         f"imported, before {ENV_LIBLLVM} pointed at {result.libllvm!r}; import "
         "reference.variant (or set the variable) before drjit/mitsuba",
-        result.libllvm)
+        result.libllvm,
+    )
 
 
 @functools.cache
@@ -302,11 +311,13 @@ def _select_cached(requested: str | None, source: str, libllvm: str | None) -> s
         if requested not in available:
             raise VariantError(
                 f"Mitsuba variant {requested!r} ({source}) is not in this Mitsuba build; "
-                f"expected one of {', '.join(available)}")
+                f"expected one of {', '.join(available)}"
+            )
         result = _check_in_process(_probe_cached(requested, libllvm))
         if not result.ok:
-            raise VariantError(f"Mitsuba variant {requested!r} ({source}) does not work here: "
-                               f"{result.reason}")
+            raise VariantError(
+                f"Mitsuba variant {requested!r} ({source}) does not work here: {result.reason}"
+            )
         return requested
     failures: list[ProbeResult] = []
     for variant in AUTO_ORDER:
@@ -322,11 +333,14 @@ def _select_cached(requested: str | None, source: str, libllvm: str | None) -> s
                     f"variants failed ({reasons}). For the LLVM variant install libLLVM >= "
                     f"{MIN_LLVM_MAJOR} (Debian: 'apt-get install libllvm19') or point "
                     f"{ENV_LIBLLVM} at it (currently {libllvm!r}).",
-                    VariantFallbackWarning, stacklevel=4)
+                    VariantFallbackWarning,
+                    stacklevel=4,
+                )
             return variant
         failures.append(result)
-    raise VariantError("no Mitsuba variant works here: "
-                       + "; ".join(f"{f.variant}: {f.reason}" for f in failures))
+    raise VariantError(
+        "no Mitsuba variant works here: " + "; ".join(f"{f.variant}: {f.reason}" for f in failures)
+    )
 
 
 def select_variant(preferred: str | None = None) -> str:

@@ -44,16 +44,24 @@ def main() -> int:
         same = ours.face == gl.face
         diff = np.abs(ours.radiance - gl.radiance).max(axis=-1)
         worst = float(diff[same].max())
-        line = (f"{name}: max |ours - GL| = {worst:.2e} over the {int(same.sum())} px with the same "
-                f"triangle id; {int((~same).sum())} px assigned to another triangle")
+        line = (
+            f"{name}: max |ours - GL| = {worst:.2e} over the {int(same.sum())} px with the same "
+            f"triangle id; {int((~same).sum())} px assigned to another triangle"
+        )
         print(line)
         if worst > TOLERANCE or (~same).sum() > 0.01 * same.size:
             failed.append(name)
             continue
-        provenance = (f"localillum rasterizer output checked against OpenGL ({gl.pipeline} pipeline, "
-                      f"{gl_info().get('renderer', 'Mesa')}): {line}")
-        write_golden(GOLDEN_DIR / f"{name}.exr", ours.radiance, provenance,
-                     metadata={"scene": scene_name, "settings": settings.to_dict()})
+        provenance = (
+            f"localillum rasterizer output checked against OpenGL ({gl.pipeline} pipeline, "
+            f"{gl_info().get('renderer', 'Mesa')}): {line}"
+        )
+        write_golden(
+            GOLDEN_DIR / f"{name}.exr",
+            ours.radiance,
+            provenance,
+            metadata={"scene": scene_name, "settings": settings.to_dict()},
+        )
     failed += regenerate_reference_goldens()
     if failed:
         print(f"not written (check failed): {', '.join(failed)}", file=sys.stderr)
@@ -68,20 +76,33 @@ def regenerate_reference_goldens() -> list[str]:
     failed = []
     for name, (scene_name, integrator) in REFERENCE_CASES.items():
         scene = reference_case_scene(scene_name)
-        ref = render_reference(scene, integrator, spp=REFERENCE_GOLDEN_SPP, seed=2024,
-                               cache_dir=None, progress=False)
+        ref = render_reference(
+            scene, integrator, spp=REFERENCE_GOLDEN_SPP, seed=2024, cache_dir=None, progress=False
+        )
         exact = lambert_sphere_closed_form(scene)
-        result = z_test(image_true=ref.radiance, image_test=exact, variance_true=ref.variance_of_mean,
-                        min_variance_of_mean=mitsuba_variance_floor(ref.spp))
-        line = (f"{name}: Mitsuba {integrator} {ref.spp} spp ({ref.variant}) vs the 8 x 8 box-filtered "
-                f"closed form k_d I_p cos/d^2: z-test accepts {100 * result.accepted_fraction:.2f} % "
-                f"of pixel-channels, max |ref - exact| = {abs(ref.radiance - exact).max():.2e}")
+        result = z_test(
+            image_true=ref.radiance,
+            image_test=exact,
+            variance_true=ref.variance_of_mean,
+            min_variance_of_mean=mitsuba_variance_floor(ref.spp),
+        )
+        line = (
+            f"{name}: Mitsuba {integrator} {ref.spp} spp ({ref.variant}) vs the 8 x 8 box-filtered "
+            f"closed form k_d I_p cos/d^2: z-test accepts {100 * result.accepted_fraction:.2f} % "
+            f"of pixel-channels, max |ref - exact| = {abs(ref.radiance - exact).max():.2e}"
+        )
         print(line)
         if not result.passed:
             failed.append(name)
             continue
-        write_golden(GOLDEN_DIR / f"{name}.exr", ref.radiance, line, variance_of_mean=ref.variance_of_mean,
-                     spp=ref.spp, metadata={"scene": scene_name, "integrator": integrator})
+        write_golden(
+            GOLDEN_DIR / f"{name}.exr",
+            ref.radiance,
+            line,
+            variance_of_mean=ref.variance_of_mean,
+            spp=ref.spp,
+            metadata={"scene": scene_name, "integrator": integrator},
+        )
     return failed
 
 

@@ -26,18 +26,27 @@ from dataclasses import dataclass
 from pathlib import Path
 
 COMPARE_SWAPS: dict[type, list[type]] = {
-    ast.Lt: [ast.LtE, ast.Gt], ast.LtE: [ast.Lt, ast.GtE], ast.Gt: [ast.GtE, ast.Lt],
-    ast.GtE: [ast.Gt, ast.LtE], ast.Eq: [ast.NotEq], ast.NotEq: [ast.Eq],
+    ast.Lt: [ast.LtE, ast.Gt],
+    ast.LtE: [ast.Lt, ast.GtE],
+    ast.Gt: [ast.GtE, ast.Lt],
+    ast.GtE: [ast.Gt, ast.LtE],
+    ast.Eq: [ast.NotEq],
+    ast.NotEq: [ast.Eq],
 }
 BINOP_SWAPS: dict[type, list[type]] = {
-    ast.Add: [ast.Sub], ast.Sub: [ast.Add], ast.Mult: [ast.Div], ast.Div: [ast.Mult],
-    ast.FloorDiv: [ast.Mult], ast.Mod: [ast.FloorDiv], ast.Pow: [ast.Mult],
+    ast.Add: [ast.Sub],
+    ast.Sub: [ast.Add],
+    ast.Mult: [ast.Div],
+    ast.Div: [ast.Mult],
+    ast.FloorDiv: [ast.Mult],
+    ast.Mod: [ast.FloorDiv],
+    ast.Pow: [ast.Mult],
 }
 
 
 @dataclass(frozen=True)
 class Mutant:
-    index: int          # position of the node in ast.walk order
+    index: int  # position of the node in ast.walk order
     line: int
     description: str
 
@@ -49,8 +58,9 @@ def _docstring_nodes(tree: ast.AST) -> set[int]:
             body = node.body
             if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
                 skip.add(id(body[0].value))
-        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "__all__"
-                                                for t in node.targets):
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
             for sub in ast.walk(node.value):
                 skip.add(id(sub))
     return skip
@@ -68,8 +78,9 @@ def _variants(node: ast.AST) -> list[tuple[str, object]]:
             out.append((f"{type(node.op).__name__} -> {new.__name__}", ("binop", new)))
     elif isinstance(node, ast.Constant) and type(node.value) in (int, float):
         value = node.value
-        for new_value in sorted({value + 1, value - 1} | ({1} if value == 0 else set())
-                                | ({0} if value == 1 else set())):
+        for new_value in sorted(
+            {value + 1, value - 1} | ({1} if value == 0 else set()) | ({0} if value == 1 else set())
+        ):
             out.append((f"{value!r} -> {new_value!r}", ("const", new_value)))
     elif isinstance(node, ast.Constant) and isinstance(node.value, bool):
         out.append((f"{node.value} -> {not node.value}", ("const", not node.value)))
@@ -112,8 +123,7 @@ class _Apply(ast.NodeTransformer):
             target.value = spec[1]
         elif spec[0] == "drop_not":
             assert isinstance(target, ast.UnaryOp)
-            parent = next(n for n in ast.walk(tree) for f in ast.iter_fields(n)
-                          if _holds(f[1], target))
+            parent = next(n for n in ast.walk(tree) for f in ast.iter_fields(n) if _holds(f[1], target))
             _replace(parent, target, target.operand)
         return tree
 
@@ -146,10 +156,21 @@ def main(argv: list[str] | None = None) -> int:
     mutants = enumerate_mutants(original, lines)  # type: ignore[arg-type]
     total = len(mutants)
     if args.limit and args.limit < total:
-        mutants = sorted(random.Random(args.seed).sample(mutants, args.limit),
-                         key=lambda m: (m[0].line, m[0].index))
-    command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-               "-o", "addopts=", *args.tests]
+        mutants = sorted(
+            random.Random(args.seed).sample(mutants, args.limit), key=lambda m: (m[0].line, m[0].index)
+        )
+    command = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-x",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "-o",
+        "addopts=",
+        *args.tests,
+    ]
     baseline = subprocess.run(command, capture_output=True, timeout=args.timeout * 3)
     if baseline.returncode != 0:
         print("the test subset fails on the unmutated code:\n" + baseline.stdout.decode()[-2000:])
@@ -168,17 +189,17 @@ def main(argv: list[str] | None = None) -> int:
             killed += dead
             if not dead:
                 survivors.append(mutant)
-            print(f"{'killed ' if dead else 'SURVIVED'} line {mutant.line}: {mutant.description}",
-                  flush=True)
+            print(f"{'killed ' if dead else 'SURVIVED'} line {mutant.line}: {mutant.description}", flush=True)
     finally:
         args.file.write_text(original)
     assert args.file.read_text() == original
-    print(f"\n{args.file}: {killed}/{len(mutants)} killed ({total} mutants enumerated), "
-          f"{time.perf_counter() - started:.0f} s")
+    print(
+        f"\n{args.file}: {killed}/{len(mutants)} killed ({total} mutants enumerated), "
+        f"{time.perf_counter() - started:.0f} s"
+    )
     source_lines = original.splitlines()
     for mutant in survivors:
-        print(f"  survivor line {mutant.line}: {mutant.description}: "
-              f"{source_lines[mutant.line - 1].strip()}")
+        print(f"  survivor line {mutant.line}: {mutant.description}: {source_lines[mutant.line - 1].strip()}")
     return 0
 
 

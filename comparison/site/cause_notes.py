@@ -77,7 +77,7 @@ def cause_notes(gap: JsonMap) -> str:
     alone = alone_shares([s.get("standalone_relmse") or 0.0 for s in steps])
     rows = [
         [html.escape(s["label"]), fmt(s.get("standalone_relmse")), pct(a), "noise" if is_noise(s) else ""]
-        for s, a in zip(steps, alone)
+        for s, a in zip(steps, alone, strict=False)
     ]
     parts.append(
         '<h3>Each cause alone (order-independent)</h3><p class="note">Stand-alone relMSE '

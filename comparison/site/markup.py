@@ -17,8 +17,20 @@ from typing import Any
 
 from ..results import to_jsonable
 
-__all__ = ["fmt", "fmt_seconds", "pct", "page", "html_table", "figure", "json_block", "stylesheet", "text",
-           "url", "link", "image"]
+__all__ = [
+    "figure",
+    "fmt",
+    "fmt_seconds",
+    "html_table",
+    "image",
+    "json_block",
+    "link",
+    "page",
+    "pct",
+    "stylesheet",
+    "text",
+    "url",
+]
 
 
 def text(value: Any) -> str:
@@ -35,13 +47,13 @@ def url(path: Any) -> str:
 
 def link(path: Any, label: Any) -> str:
     """``<a href=path>label</a>`` with both escaped."""
-    return f"<a href=\"{url(path)}\">{text(label)}</a>"
+    return f'<a href="{url(path)}">{text(label)}</a>'
 
 
 def image(path: Any, alt: Any, css: str = "") -> str:
     """``<img src=path alt=alt>`` with both escaped (``css``: a class name of this module's choosing)."""
-    klass = f" class=\"{text(css)}\"" if css else ""
-    return f"<img{klass} src=\"{url(path)}\" alt=\"{text(alt)}\">"
+    klass = f' class="{text(css)}"' if css else ""
+    return f'<img{klass} src="{url(path)}" alt="{text(alt)}">'
 
 
 def stylesheet() -> str:
@@ -87,20 +99,28 @@ def pct(value: Any) -> str:
 
 def page(title: str, body: str, css: str) -> str:
     """A whole HTML5 page with one stylesheet link (relative ``css``)."""
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>{text(title)}</title><link rel=\"stylesheet\" href=\"{url(css)}\"></head>\n"
-            f"<body>\n{body}\n</body></html>\n")
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f'<title>{text(title)}</title><link rel="stylesheet" href="{url(css)}"></head>\n'
+        f"<body>\n{body}\n</body></html>\n"
+    )
 
 
-def html_table(headers: list[str], rows: list[list[str]], classes: list[str] | None = None,
-               left: int | tuple[int, ...] = 1) -> str:
+def html_table(
+    headers: list[str],
+    rows: list[list[str]],
+    classes: list[str] | None = None,
+    left: int | tuple[int, ...] = 1,
+) -> str:
     """An HTML table; text columns (the first ``left`` ones, or those indices) align left."""
     text = set(range(left)) if isinstance(left, int) else set(left)
-    head = "".join(f"<th class=\"l\">{h}</th>" if i in text else f"<th>{h}</th>" for i, h in enumerate(headers))
+    head = "".join(f'<th class="l">{h}</th>' if i in text else f"<th>{h}</th>" for i, h in enumerate(headers))
     body = []
     for r, row in enumerate(rows):
-        css = f" class=\"{classes[r]}\"" if classes and classes[r] else ""
-        cells = "".join(f"<td class=\"l\">{c}</td>" if i in text else f"<td>{c}</td>" for i, c in enumerate(row))
+        css = f' class="{classes[r]}"' if classes and classes[r] else ""
+        cells = "".join(
+            f'<td class="l">{c}</td>' if i in text else f"<td>{c}</td>" for i, c in enumerate(row)
+        )
         body.append(f"<tr{css}>{cells}</tr>")
     return f"<table><tr>{head}</tr>\n" + "\n".join(body) + "</table>"
 
@@ -109,11 +129,12 @@ def figure(files: dict[str, str] | None, alt: str) -> str:
     """A chart (PNG shown, SVG and PNG linked) from its ``{"png", "svg"}`` file names."""
     if not files:
         return ""
-    return (f"<p>{image(files['png'], alt, 'chart')}<br>"
-            f"{link(files['svg'], 'SVG')} &middot; {link(files['png'], 'PNG')}</p>")
+    return (
+        f"<p>{image(files['png'], alt, 'chart')}<br>"
+        f"{link(files['svg'], 'SVG')} &middot; {link(files['png'], 'PNG')}</p>"
+    )
 
 
 def json_block(value: Any) -> str:
     """``value`` as indented, escaped JSON in a <pre>."""
     return f"<pre>{html.escape(json.dumps(to_jsonable(value), indent=1, sort_keys=True))}</pre>"
-

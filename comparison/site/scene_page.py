@@ -10,11 +10,11 @@ from pathlib import Path
 from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
+from .cause_notes import cause_notes, share_cell
+from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
+from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .topic_box import topic_box
 from .viewer_block import read_manifest, viewer_section
-from .cause_notes import cause_notes, share_cell
-from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
-from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 
 __all__ = ["CHAIN_ORDER", "in_chain_order", "write_scene_page"]
 
@@ -32,81 +32,151 @@ def _images_section(result: dict) -> str:
     for name, record in in_chain_order(result.get("images", {})):
         caption = [html.escape(record["label"])]
         if "spp" in record:
-            caption.append(f"{record['spp']} spp, {fmt(record.get('seconds'), 3)} s"
-                           f"{' (cache)' if record.get('cache_hit') else ''}")
+            caption.append(
+                f"{record['spp']} spp, {fmt(record.get('seconds'), 3)} s"
+                f"{' (cache)' if record.get('cache_hit') else ''}"
+            )
         elif record.get("seconds") is not None:
             caption.append(f"{fmt(record['seconds'] * 1e3, 3)} ms")
-        items.append(f"<figure>{image(record['png'], name, 'px')}"
-                     f"<figcaption>{'<br>'.join(caption)}</figcaption></figure>")
+        items.append(
+            f"<figure>{image(record['png'], name, 'px')}"
+            f"<figcaption>{'<br>'.join(caption)}</figcaption></figure>"
+        )
     ambient = result.get("ambient") or {}
-    items.append(f"<figure><img class=\"px\" src=\"img_best_ambient.png\" alt=\"best ambient\">"
-                 f"<figcaption>I2 without ambient + best I_a = {fmt(ambient.get('best_ambient'), 3)}"
-                 f"</figcaption></figure>")
-    return ("<h2>Images</h2><p class=\"note\">Tone mapping: linear radiance &times; 2^exposure, "
-            f"exposure {fmt(result.get('exposure'))} stops (the GI reference's 99th luminance "
-            f"percentile to 0.9), then {html.escape(str(result.get('tonemap')))} per channel and the "
-            "sRGB curve; every image on this page uses the same mapping. Shown enlarged, pixelated.</p>"
-            f"<div class=\"strip\">{''.join(items)}</div>")
+    items.append(
+        f'<figure><img class="px" src="img_best_ambient.png" alt="best ambient">'
+        f"<figcaption>I2 without ambient + best I_a = {fmt(ambient.get('best_ambient'), 3)}"
+        f"</figcaption></figure>"
+    )
+    return (
+        '<h2>Images</h2><p class="note">Tone mapping: linear radiance &times; 2^exposure, '
+        f"exposure {fmt(result.get('exposure'))} stops (the GI reference's 99th luminance "
+        f"percentile to 0.9), then {html.escape(str(result.get('tonemap')))} per channel and the "
+        "sRGB curve; every image on this page uses the same mapping. Shown enlarged, pixelated.</p>"
+        f'<div class="strip">{"".join(items)}</div>'
+    )
 
 
 def _radiosity_paragraph(comparison: dict | None) -> str:
     """The radiosity image against GI beside the chain (``comparison.radiosity_gap``), if any."""
     if not comparison:
         return ""
-    return ("<h3>Beside the chain: the judged configuration with radiosity</h3>"
-            f"<p>{fmt(comparison['label'])}: relMSE {fmt(comparison['relmse'])} against GI "
-            f"(I0: {fmt(comparison['total_relmse'])}), {pct(comparison['gap_recovered'])} of the gap closed; "
-            f"it recovers {pct(comparison['indirect_recovered'])} of the indirect cause (its error along "
-            f"e_ind = I4 &minus; I5: {fmt(comparison['indirect_residual'])} against the chain's share "
-            f"{fmt(comparison['indirect_share'])}). Precomputation "
-            f"{fmt_seconds(comparison['precompute_seconds'])} once, then "
-            f"{fmt_seconds(comparison['frame_seconds'])} per frame. Not a link of the chain: the steps "
-            "above and their telescoping are unchanged.</p>")
+    return (
+        "<h3>Beside the chain: the judged configuration with radiosity</h3>"
+        f"<p>{fmt(comparison['label'])}: relMSE {fmt(comparison['relmse'])} against GI "
+        f"(I0: {fmt(comparison['total_relmse'])}), {pct(comparison['gap_recovered'])} of the gap closed; "
+        f"it recovers {pct(comparison['indirect_recovered'])} of the indirect cause (its error along "
+        f"e_ind = I4 &minus; I5: {fmt(comparison['indirect_residual'])} against the chain's share "
+        f"{fmt(comparison['indirect_share'])}). Precomputation "
+        f"{fmt_seconds(comparison['precompute_seconds'])} once, then "
+        f"{fmt_seconds(comparison['frame_seconds'])} per frame. Not a link of the chain: the steps "
+        "above and their telescoping are unchanged.</p>"
+    )
 
 
 def _gap_section(result: dict) -> str:
     gap = result["gap"]
     rows = []
     for s in gap["steps"]:
-        rows.append([html.escape(s["label"]), f"{s['source']} &rarr; {s['target']}", fmt(s["mean_signed"]),
-                     fmt(s["relmse_share"]), share_cell(s), fmt(s["standalone_relmse"]),
-                     fmt(s["noise_relmse"])])
-    rows.append(["<b>total</b> (empirical vs GI)", "I0 &rarr; I5", fmt(gap["total_mean_signed"]),
-                 fmt(gap["total_relmse"]), "100%", fmt(gap["total_relmse"]), fmt(gap["noise_bias_relmse"])])
-    table = html_table(["cause", "images", "mean signed e_k", "relMSE share c_k", "fraction",
-                    "stand-alone relMSE", "noise part"], rows, left=2)
-    closure = (f"Closure: |&Sigma;c_k &minus; total| = {fmt(gap['closure_relmse'])}, "
-               f"|&Sigma;mean e_k &minus; mean e| = {fmt(gap['closure_mean_signed'])}, "
-               f"max pixel |&Sigma;e_k &minus; e| = {fmt(gap['closure_pixels'])}; "
-               f"adds up within relative tolerance {fmt(gap['tolerance'])}: "
-               f"<b>{'yes' if gap['adds_up'] else 'NO'}</b>.")
-    explain = ("<p class=\"note\">Chain I0 (chosen empirical) &rarr; I1 (Phong shading, fine "
-               "tessellation) &rarr; I2 (physical BRDF) &rarr; I3 (unshadowed Mitsuba reference) "
-               "&rarr; I3' (I3 darkened by what the raster's shadow maps take from I2: I3 &minus; (I2 &minus; "
-               "I2s)) &rarr; I4 (direct with shadows) &rarr; I5 (GI); the two shadow steps split "
-               "the reference's shadows into what the raster's shadows recover and the residual "
-               "(aliasing, bias, penumbra). e_k = I_k &minus; I_(k+1) sums to "
-               "e = I0 &minus; I5 exactly; c_k = mean(w e_k e), w = 1/(I5&sup2; + 0.01), sums to "
-               "relMSE(I5, I0) exactly (negative: the cause cancels part of another's error). "
-               "Each cause is measured with the causes before it removed. Noise part: expected Monte "
-               "Carlo part of the stand-alone relMSE; the total's noise bias sits in the last share.</p>")
+        rows.append(
+            [
+                html.escape(s["label"]),
+                f"{s['source']} &rarr; {s['target']}",
+                fmt(s["mean_signed"]),
+                fmt(s["relmse_share"]),
+                share_cell(s),
+                fmt(s["standalone_relmse"]),
+                fmt(s["noise_relmse"]),
+            ]
+        )
+    rows.append(
+        [
+            "<b>total</b> (empirical vs GI)",
+            "I0 &rarr; I5",
+            fmt(gap["total_mean_signed"]),
+            fmt(gap["total_relmse"]),
+            "100%",
+            fmt(gap["total_relmse"]),
+            fmt(gap["noise_bias_relmse"]),
+        ]
+    )
+    table = html_table(
+        [
+            "cause",
+            "images",
+            "mean signed e_k",
+            "relMSE share c_k",
+            "fraction",
+            "stand-alone relMSE",
+            "noise part",
+        ],
+        rows,
+        left=2,
+    )
+    closure = (
+        f"Closure: |&Sigma;c_k &minus; total| = {fmt(gap['closure_relmse'])}, "
+        f"|&Sigma;mean e_k &minus; mean e| = {fmt(gap['closure_mean_signed'])}, "
+        f"max pixel |&Sigma;e_k &minus; e| = {fmt(gap['closure_pixels'])}; "
+        f"adds up within relative tolerance {fmt(gap['tolerance'])}: "
+        f"<b>{'yes' if gap['adds_up'] else 'NO'}</b>."
+    )
+    explain = (
+        '<p class="note">Chain I0 (chosen empirical) &rarr; I1 (Phong shading, fine '
+        "tessellation) &rarr; I2 (physical BRDF) &rarr; I3 (unshadowed Mitsuba reference) "
+        "&rarr; I3' (I3 darkened by what the raster's shadow maps take from I2: I3 &minus; (I2 &minus; "
+        "I2s)) &rarr; I4 (direct with shadows) &rarr; I5 (GI); the two shadow steps split "
+        "the reference's shadows into what the raster's shadows recover and the residual "
+        "(aliasing, bias, penumbra). e_k = I_k &minus; I_(k+1) sums to "
+        "e = I0 &minus; I5 exactly; c_k = mean(w e_k e), w = 1/(I5&sup2; + 0.01), sums to "
+        "relMSE(I5, I0) exactly (negative: the cause cancels part of another's error). "
+        "Each cause is measured with the causes before it removed. Noise part: expected Monte "
+        "Carlo part of the stand-alone relMSE; the total's noise bias sits in the last share.</p>"
+    )
     ambient_rows = []
     for fit in (result.get("ambient"), result.get("ambient_shadowed")):
         if fit:
-            ambient_rows.append([html.escape(fit["base"]), fmt(fit["scene_ambient"]), fmt(fit["best_ambient"]),
-                                 ", ".join(fmt(a, 3) for a in fit["best_ambient_rgb"]),
-                                 fmt(fit["relmse_without"]), fmt(fit["relmse_scene"]), fmt(fit["relmse_best"]),
-                                 fmt(fit["relmse_best_rgb"]), pct(fit["recovered"]), pct(fit["recovered_rgb"])])
-    ambient = html_table(["base image", "scene I_a", "best I_a", "best I_a (RGB)", "relMSE no ambient",
-                      "relMSE scene I_a", "relMSE best I_a", "relMSE best RGB", "recovered",
-                      "recovered (RGB)"], ambient_rows)
-    return ("<h2>The gap, split into its causes</h2>" + figure(result["figures"].get("gap"), "gap chart")
-            + explain + table + f"<p class=\"note\">{closure}</p>" + cause_notes(gap) + _radiosity_paragraph(gap.get("radiosity"))
-            + "<h3>The ambient term</h3><p class=\"note\">Best grey ambient I_a &ge; 0 for I_a k_a added "
-            "to the base image, least squares in the relMSE weights against the GI reference, and the "
-            "error that remains with it. The fit sees the reference itself: it is the best any constant "
-            "ambient term could do (an oracle), not a value a renderer could choose without one.</p>"
-            + ambient)
+            ambient_rows.append(
+                [
+                    html.escape(fit["base"]),
+                    fmt(fit["scene_ambient"]),
+                    fmt(fit["best_ambient"]),
+                    ", ".join(fmt(a, 3) for a in fit["best_ambient_rgb"]),
+                    fmt(fit["relmse_without"]),
+                    fmt(fit["relmse_scene"]),
+                    fmt(fit["relmse_best"]),
+                    fmt(fit["relmse_best_rgb"]),
+                    pct(fit["recovered"]),
+                    pct(fit["recovered_rgb"]),
+                ]
+            )
+    ambient = html_table(
+        [
+            "base image",
+            "scene I_a",
+            "best I_a",
+            "best I_a (RGB)",
+            "relMSE no ambient",
+            "relMSE scene I_a",
+            "relMSE best I_a",
+            "relMSE best RGB",
+            "recovered",
+            "recovered (RGB)",
+        ],
+        ambient_rows,
+    )
+    return (
+        "<h2>The gap, split into its causes</h2>"
+        + figure(result["figures"].get("gap"), "gap chart")
+        + explain
+        + table
+        + f'<p class="note">{closure}</p>'
+        + cause_notes(gap)
+        + _radiosity_paragraph(gap.get("radiosity"))
+        + '<h3>The ambient term</h3><p class="note">Best grey ambient I_a &ge; 0 for I_a k_a added '
+        "to the base image, least squares in the relMSE weights against the GI reference, and the "
+        "error that remains with it. The fit sees the reference itself: it is the best any constant "
+        "ambient term could do (an oracle), not a value a renderer could choose without one.</p>" + ambient
+    )
 
 
 def _sweep_section(result: dict) -> str:
@@ -115,19 +185,41 @@ def _sweep_section(result: dict) -> str:
     front = set(sweep["front"])
     order = sorted(range(len(points)), key=lambda i: points[i]["seconds"])
     metric_names = sorted({k for p in points for k in p.get("metrics", {})})
+
     def table(indices):
         rows, classes = [], []
         for i in indices:
             p = points[i]
-            timing = p.get("timing") or {}
-            rows.append([html.escape(p["label"]), p["renderer"], fmt(p["seconds"] * 1e3, 4),
-                         interval_cell(p), fmt_seconds(p.get("precompute_seconds")), fmt(p["relmse"]),
-                         *[fmt(p["metrics"].get(m)) for m in metric_names],
-                         "yes" if p["relmse"] <= sweep["budget"] else "", "yes" if i in front else ""])
+            rows.append(
+                [
+                    html.escape(p["label"]),
+                    p["renderer"],
+                    fmt(p["seconds"] * 1e3, 4),
+                    interval_cell(p),
+                    fmt_seconds(p.get("precompute_seconds")),
+                    fmt(p["relmse"]),
+                    *[fmt(p["metrics"].get(m)) for m in metric_names],
+                    "yes" if p["relmse"] <= sweep["budget"] else "",
+                    "yes" if i in front else "",
+                ]
+            )
             classes.append("pick" if i == sweep["pick"] else ("front" if i in front else ""))
-        return html_table(["configuration", "renderer", "median ms", "repeats range ms", "precompute", "relMSE",
-                           *metric_names,
-                       "in budget", "Pareto"], rows, classes, left=2)
+        return html_table(
+            [
+                "configuration",
+                "renderer",
+                "median ms",
+                "repeats range ms",
+                "precompute",
+                "relMSE",
+                *metric_names,
+                "in budget",
+                "Pareto",
+            ],
+            rows,
+            classes,
+            left=2,
+        )
 
     shown = [i for i in order if i in front or i == sweep["pick"]]
     cross = sweep.get("crossover") or {}
@@ -135,43 +227,68 @@ def _sweep_section(result: dict) -> str:
         pick = "none meets the budget"
     else:
         chosen = points[sweep["pick"]]
-        pick = (f"<b>{html.escape(chosen['label'])}</b> ({chosen['renderer']}, {fmt_seconds(chosen['seconds'])}, "
-                f"relMSE {fmt(chosen['relmse'])})")
+        pick = (
+            f"<b>{html.escape(chosen['label'])}</b> ({chosen['renderer']}, {fmt_seconds(chosen['seconds'])}, "
+            f"relMSE {fmt(chosen['relmse'])})"
+        )
     floor = cross.get("reference_seconds_for_floor")
-    extra = "" if floor is None else (f" The GI reference needs about {fmt_seconds(floor)} to reach the "
-                                      f"rasterizer's best relMSE ({fmt(cross.get('rasterizer_floor'))}).")
-    return ("<h2>Speed vs accuracy</h2>" + figure(result["figures"].get("sweep"), "speed vs accuracy")
-            + f"<p>Error budget relMSE &le; {fmt(sweep['budget'])}: the cheapest configuration that meets it "
-            f"(&ldquo;model no more than the scene needs&rdquo;) is {pick}.</p>"
-            + f"<p>{html.escape(cross.get('statement', ''))}{extra}</p>"
-            + f"<p class=\"note\">Times: median of the timed repeats after one warm-up call, in the same run, "
-            f"from scene to image (rasterizer: tessellation included; reference: Mitsuba scene construction "
-            f"included, rendered in 2 batches), per frame: a radiosity configuration's one-off precomputation "
-            f"(patches, form factors, solve) is its own column, not amortised into the time or the budget "
-            f"pick. Errors against the converged GI reference, whose own noise is "
-            f"relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics (HDR-FLIP, CIEDE2000) are "
-            "computed for the Pareto front, the budget pick and each renderer's most accurate point.</p>"
-            + budget_notes(result) + refinement_notes(result) + timing_notes(result)
-            + "<h3>Pareto front and budget pick</h3>" + table(shown)
-            + f"<details><summary>All {len(points)} configurations</summary>" + table(order) + "</details>")
+    extra = (
+        ""
+        if floor is None
+        else (
+            f" The GI reference needs about {fmt_seconds(floor)} to reach the "
+            f"rasterizer's best relMSE ({fmt(cross.get('rasterizer_floor'))})."
+        )
+    )
+    return (
+        "<h2>Speed vs accuracy</h2>"
+        + figure(result["figures"].get("sweep"), "speed vs accuracy")
+        + f"<p>Error budget relMSE &le; {fmt(sweep['budget'])}: the cheapest configuration that meets it "
+        f"(&ldquo;model no more than the scene needs&rdquo;) is {pick}.</p>"
+        + f"<p>{html.escape(cross.get('statement', ''))}{extra}</p>"
+        + f'<p class="note">Times: median of the timed repeats after one warm-up call, in the same run, '
+        f"from scene to image (rasterizer: tessellation included; reference: Mitsuba scene construction "
+        f"included, rendered in 2 batches), per frame: a radiosity configuration's one-off precomputation "
+        f"(patches, form factors, solve) is its own column, not amortised into the time or the budget "
+        f"pick. Errors against the converged GI reference, whose own noise is "
+        f"relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics (HDR-FLIP, CIEDE2000) are "
+        "computed for the Pareto front, the budget pick and each renderer's most accurate point.</p>"
+        + budget_notes(result)
+        + refinement_notes(result)
+        + timing_notes(result)
+        + "<h3>Pareto front and budget pick</h3>"
+        + table(shown)
+        + f"<details><summary>All {len(points)} configurations</summary>"
+        + table(order)
+        + "</details>"
+    )
 
 
 def _metrics_section(result: dict) -> str:
     metrics = result.get("metrics", {})
     names = ["relmse", "mse", "psnr", "ssim", "delta_e2000", "flip_hdr", "flip_ldr"]
-    rows = [[html.escape(result["images"].get(image, {}).get("label", image)), *[fmt(row.get(n)) for n in names]]
-            for image, row in in_chain_order(metrics)]
-    return ("<h2>Metrics against the GI reference</h2><p class=\"note\">relMSE = mean((t&minus;r)&sup2;/"
-            "(r&sup2;+0.01)); PSNR peak 1.0 on linear values (inf for identical images); SSIM, "
-            "CIEDE2000 and LDR-FLIP on the display images (Reinhard, exposure 0); HDR-FLIP on linear "
-            "values (comparison.metrics).</p>"
-            + html_table(["image", "relMSE", "MSE", "PSNR dB", "SSIM", "&Delta;E00", "HDR-FLIP", "LDR-FLIP"], rows))
+    rows = [
+        [html.escape(result["images"].get(image, {}).get("label", image)), *[fmt(row.get(n)) for n in names]]
+        for image, row in in_chain_order(metrics)
+    ]
+    return (
+        '<h2>Metrics against the GI reference</h2><p class="note">relMSE = mean((t&minus;r)&sup2;/'
+        "(r&sup2;+0.01)); PSNR peak 1.0 on linear values (inf for identical images); SSIM, "
+        "CIEDE2000 and LDR-FLIP on the display images (Reinhard, exposure 0); HDR-FLIP on linear "
+        "values (comparison.metrics).</p>"
+        + html_table(
+            ["image", "relMSE", "MSE", "PSNR dB", "SSIM", "&Delta;E00", "HDR-FLIP", "LDR-FLIP"], rows
+        )
+    )
 
 
 def _maps_section(result: dict) -> str:
     figures = result.get("figures", {})
-    return ("<h2>Error maps</h2>" + figure(figures.get("heatmaps"), "error heat maps")
-            + figure(figures.get("steps"), "signed error per cause"))
+    return (
+        "<h2>Error maps</h2>"
+        + figure(figures.get("heatmaps"), "error heat maps")
+        + figure(figures.get("steps"), "signed error per cause")
+    )
 
 
 def _artefacts_section(result: dict) -> str:
@@ -183,33 +300,46 @@ def _artefacts_section(result: dict) -> str:
         parts.append(f"<h3>{html.escape(measure.get('title', measure.get('name', '')))}</h3>")
         sweeps = SCENE_MEASURE_SWEEPS.get(measure.get("name"), ())
         if sweeps:
-            links = ", ".join(link(f"../{STABILITY_DIR}/index.html#{anchor(n)}", n)
-                              for n in sweeps)
-            parts.append(f"<p class=\"note\">The controlled sweep with its checks and bounds: {links} "
-                         "on the Stability page.</p>")
+            links = ", ".join(link(f"../{STABILITY_DIR}/index.html#{anchor(n)}", n) for n in sweeps)
+            parts.append(
+                f'<p class="note">The controlled sweep with its checks and bounds: {links} '
+                "on the Stability page.</p>"
+            )
         if measure.get("failed"):
-            parts.append(f"<p class=\"failed\">measure failed: {html.escape(measure['failed'])}</p>"
-                         f"<details><summary>traceback</summary><pre>{html.escape(measure.get('traceback', ''))}"
-                         "</pre></details>")
+            parts.append(
+                f'<p class="failed">measure failed: {html.escape(measure["failed"])}</p>'
+                f"<details><summary>traceback</summary><pre>{html.escape(measure.get('traceback', ''))}"
+                "</pre></details>"
+            )
         for note in measure.get("notes", []):
-            parts.append(f"<p class=\"note\">{html.escape(note)}</p>")
+            parts.append(f'<p class="note">{html.escape(note)}</p>')
         if measure.get("method"):
-            parts.append(f"<p class=\"note\">{html.escape(measure['method'])}</p>")
+            parts.append(f'<p class="note">{html.escape(measure["method"])}</p>')
         if measure.get("figure"):
             parts.append(figure(measure["figure"], measure.get("name", "artefact")))
         if measure.get("images"):
             shots = [(html.escape(i["png"]), html.escape(i["label"])) for i in measure["images"]]
-            parts.append("<div class=\"strip\">" + "".join(
-                f"<figure><img class=\"px\" src=\"{png}\" alt=\"{label}\"><figcaption>{label}</figcaption>"
-                "</figure>" for png, label in shots) + "</div>")
+            parts.append(
+                '<div class="strip">'
+                + "".join(
+                    f'<figure><img class="px" src="{png}" alt="{label}"><figcaption>{label}</figcaption>'
+                    "</figure>"
+                    for png, label in shots
+                )
+                + "</div>"
+            )
         if measure.get("table"):
             table = measure["table"]
-            parts.append(html_table([html.escape(str(h)) for h in table["columns"]],
-                                [[fmt(c) for c in row] for row in table["rows"]]))
+            parts.append(
+                html_table(
+                    [html.escape(str(h)) for h in table["columns"]],
+                    [[fmt(c) for c in row] for row in table["rows"]],
+                )
+            )
         if measure.get("headline"):
             parts.append(f"<p>{html.escape(measure['headline'])}</p>")
     for note in art.get("notes", []):
-        parts.append(f"<p class=\"note\">{html.escape(note)}</p>")
+        parts.append(f'<p class="note">{html.escape(note)}</p>')
     return "".join(parts)
 
 
@@ -222,9 +352,19 @@ def _mapping_table(result: dict) -> str:
     if not rows:
         return "<p>nothing reported</p>"
     ordered = sorted(rows.items(), key=lambda kv: (kv[0][1] == "exact", kv[0][0]))
-    return html_table(["item", "status", "how / why", "rungs"],
-                  [[html.escape(item), f"<b>{html.escape(status)}</b>" if status != "exact" else status,
-                    html.escape(note), ", ".join(names)] for (item, status, note), names in ordered], left=4)
+    return html_table(
+        ["item", "status", "how / why", "rungs"],
+        [
+            [
+                html.escape(item),
+                f"<b>{html.escape(status)}</b>" if status != "exact" else status,
+                html.escape(note),
+                ", ".join(names),
+            ]
+            for (item, status, note), names in ordered
+        ],
+        left=4,
+    )
 
 
 def _import_table(result: dict) -> str:
@@ -232,11 +372,22 @@ def _import_table(result: dict) -> str:
     entries = result.get("import_mapping")
     if not entries:
         return ""
-    return (f"<h3>Imported from {html.escape(str(result.get('import_source')))}: what the local scene "
-            "represents exactly, approximates or drops (reference.xmlimport)</h3>"
-            + html_table(["item", "status", "how / measured size"],
-                         [[html.escape(item), f"<b>{html.escape(status)}</b>" if status != "exact" else status,
-                           html.escape(note)] for item, status, note in entries], left=3))
+    return (
+        f"<h3>Imported from {html.escape(str(result.get('import_source')))}: what the local scene "
+        "represents exactly, approximates or drops (reference.xmlimport)</h3>"
+        + html_table(
+            ["item", "status", "how / measured size"],
+            [
+                [
+                    html.escape(item),
+                    f"<b>{html.escape(status)}</b>" if status != "exact" else status,
+                    html.escape(note),
+                ]
+                for item, status, note in entries
+            ],
+            left=3,
+        )
+    )
 
 
 def _settings_section(result: dict) -> str:
@@ -244,19 +395,29 @@ def _settings_section(result: dict) -> str:
     note_html = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
     timings = result.get("timings", {})
     timing_rows = [[html.escape(k), fmt(v, 3)] for k, v in timings.items()]
-    return ("<h2>Notes</h2>" + (f"<ul>{note_html}</ul>" if note_html else "<p>none</p>")
-            + "<h3>What the physical side represents exactly, approximates or leaves out "
-            "(reference.translate)</h3>" + _mapping_table(result) + _import_table(result)
-            + "<h2>Settings, versions, timings</h2>"
-            + f"<p>Image size {fmt(result.get('size', [None])[0])} &times; {fmt((result.get('size') or [None, None])[1])} px; "
-            f"triangles {html.escape(json.dumps(result.get('triangles', {})))}; scene hash "
-            f"<code>{html.escape(str(result.get('scene_hash')))}</code>; inputs hash "
-            f"<code>{html.escape(str(result.get('inputs_hash')))}</code>.</p>"
-            + "<h3>Stage timings (s, this run)</h3>" + html_table(["stage", "s"], timing_rows)
-            + "<h3>Rasterizer settings</h3>" + json_block(result.get("settings", {}))
-            + "<h3>Reference</h3>" + json_block(result.get("reference", {}))
-            + "<h3>Report options</h3>" + json_block(result.get("config", {}))
-            + "<h3>Versions</h3>" + json_block(result.get("versions", {})))
+    return (
+        "<h2>Notes</h2>"
+        + (f"<ul>{note_html}</ul>" if note_html else "<p>none</p>")
+        + "<h3>What the physical side represents exactly, approximates or leaves out "
+        "(reference.translate)</h3>"
+        + _mapping_table(result)
+        + _import_table(result)
+        + "<h2>Settings, versions, timings</h2>"
+        + f"<p>Image size {fmt(result.get('size', [None])[0])} &times; {fmt((result.get('size') or [None, None])[1])} px; "
+        f"triangles {html.escape(json.dumps(result.get('triangles', {})))}; scene hash "
+        f"<code>{html.escape(str(result.get('scene_hash')))}</code>; inputs hash "
+        f"<code>{html.escape(str(result.get('inputs_hash')))}</code>.</p>"
+        + "<h3>Stage timings (s, this run)</h3>"
+        + html_table(["stage", "s"], timing_rows)
+        + "<h3>Rasterizer settings</h3>"
+        + json_block(result.get("settings", {}))
+        + "<h3>Reference</h3>"
+        + json_block(result.get("reference", {}))
+        + "<h3>Report options</h3>"
+        + json_block(result.get("config", {}))
+        + "<h3>Versions</h3>"
+        + json_block(result.get("versions", {}))
+    )
 
 
 def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
@@ -264,27 +425,43 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
     # The sections read the results as stored in results.json (the page shows that file's values).
     result = scene_result.to_json()
     name = result["scene"]
-    head = [f"<p><a href=\"../index.html\">&larr; all scenes</a></p><h1>{html.escape(name)}</h1>"]
+    head = [f'<p><a href="../index.html">&larr; all scenes</a></p><h1>{html.escape(name)}</h1>']
     if result.get("source"):
-        head.append(f"<p class=\"note\">Scene file: <code>{html.escape(result['source'])}</code></p>")
+        head.append(f'<p class="note">Scene file: <code>{html.escape(result["source"])}</code></p>')
     if result.get("description"):
         head.append(f"<p>{html.escape(result['description'])}</p>")
-    head.append("<p>Machine-readable: <a href=\"results.json\">results.json</a></p>")
+    head.append('<p>Machine-readable: <a href="results.json">results.json</a></p>')
     head.append(topic_box(result))
     noise = result.get("reference_noise") or {}
     if noise:
         css = "note" if noise.get("converged") else "failed"
         flag = "" if noise.get("converged") else "<b>Reference not converged.</b> "
         statement = html.escape(str(noise.get("statement")))
-        head.append(f"<p class=\"{css}\" id=\"reference-noise\">{flag}{statement}</p>")
+        head.append(f'<p class="{css}" id="reference-noise">{flag}{statement}</p>')
     if result.get("status") != "ok":
-        body = "".join(head) + (f"<p class=\"failed\">FAILED: {html.escape(str(result.get('error')))}</p>"
-                                f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"
-                                 "<h2>Versions</h2>" + json_block(result.get("versions", {})))
+        body = "".join(head) + (
+            f'<p class="failed">FAILED: {html.escape(str(result.get("error")))}</p>'
+            f"<h2>Traceback</h2><pre>{html.escape(str(result.get('traceback', '')))}</pre>"
+            "<h2>Versions</h2>" + json_block(result.get("versions", {}))
+        )
     else:
         viewer = viewer_section(read_manifest(scene_dir), float(result.get("exposure") or 0.0))
-        body = "".join(head) + _images_section(result) + viewer + "".join(section(result) for section in (
-            _maps_section, _gap_section, _sweep_section, _metrics_section,
-            _artefacts_section, _settings_section))
-    return write_text(Path(scene_dir) / "index.html", page(f"localillum report: {name}", body, "../style.css"))
-
+        body = (
+            "".join(head)
+            + _images_section(result)
+            + viewer
+            + "".join(
+                section(result)
+                for section in (
+                    _maps_section,
+                    _gap_section,
+                    _sweep_section,
+                    _metrics_section,
+                    _artefacts_section,
+                    _settings_section,
+                )
+            )
+        )
+    return write_text(
+        Path(scene_dir) / "index.html", page(f"localillum report: {name}", body, "../style.css")
+    )

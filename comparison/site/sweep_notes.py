@@ -8,6 +8,7 @@ Each function reads a scene's results as stored in its ``results.json`` and retu
 from __future__ import annotations
 
 import html
+import itertools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -86,7 +87,7 @@ def timing_notes(result: JsonMap) -> str:
             (p for p in points if p.get("params", {}).get("integrator") == integrator),
             key=lambda p: p["params"].get("spp", 0),
         )
-        for low, high in zip(rungs, rungs[1:]):
+        for low, high in itertools.pairwise(rungs):
             if high["seconds"] < low["seconds"]:
                 parts.append(
                     f"Timing not monotone in spp: {html.escape(high['label'])} "
@@ -103,8 +104,8 @@ def non_monotone_levels(
 ) -> list[tuple[float, float, float, float]]:
     """(coarser level, its error, finer level, its error) wherever refining raises the error by more
     than ``tolerance`` (relative)."""
-    pairs = sorted(zip(levels, errors))
-    return [(a, ea, b, eb) for (a, ea), (b, eb) in zip(pairs, pairs[1:]) if eb > ea * (1 + tolerance)]
+    pairs = sorted(zip(levels, errors, strict=False))
+    return [(a, ea, b, eb) for (a, ea), (b, eb) in itertools.pairwise(pairs) if eb > ea * (1 + tolerance)]
 
 
 def refinement_notes(result: JsonMap) -> str:

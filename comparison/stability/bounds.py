@@ -66,8 +66,9 @@ def _step_changes(stack: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(change), change, np.inf).max(axis=1)
 
 
-def _ratio_check(name: str, measured: np.ndarray, bound: np.ndarray, rule: str, *,
-                 slack: float = 1e-6) -> Check:
+def _ratio_check(
+    name: str, measured: np.ndarray, bound: np.ndarray, rule: str, *, slack: float = 1e-6
+) -> Check:
     """Check measured <= bound elementwise; reports the worst measured/bound ratio against 1."""
     m = np.asarray(measured, dtype=np.float64)
     b = np.asarray(bound, dtype=np.float64)
@@ -81,8 +82,13 @@ def _ratio_check(name: str, measured: np.ndarray, bound: np.ndarray, rule: str, 
 def _finite_check(stack, what: str) -> Check:
     v = np.asarray(stack, dtype=np.float64)
     bad = int(np.count_nonzero(~np.isfinite(v)))
-    return Check(f"finite ({what})", bad == 0, float(bad), 0.0,
-                 "count of NaN/Inf values in every rendered image; must be 0")
+    return Check(
+        f"finite ({what})",
+        bad == 0,
+        float(bad),
+        0.0,
+        "count of NaN/Inf values in every rendered image; must be 0",
+    )
 
 
 def _closeness_check(name: str, measured, expected, rule: str, *, rtol: float, atol: float = 0.0) -> Check:

@@ -23,16 +23,28 @@ def _render(scene: Scene, settings: RenderSettings):
 
 
 def _camera(origin, target, size: int, *, fov: float = 40.0, up=(0.0, 1.0, 0.0), **extra) -> dict:
-    return {"origin": [float(v) for v in origin], "target": [float(v) for v in target],
-            "up": [float(v) for v in up], "fov": float(fov), "width": int(size), "height": int(size),
-            **extra}
+    return {
+        "origin": [float(v) for v in origin],
+        "target": [float(v) for v in target],
+        "up": [float(v) for v in up],
+        "fov": float(fov),
+        "width": int(size),
+        "height": int(size),
+        **extra,
+    }
 
 
 def _plane(material: str, half_size: float = 2.0) -> dict:
     """A rectangle in the y = 0 plane, normal +y, [-half_size, half_size]^2."""
-    return {"type": "rectangle", "material": material, "name": "plane",
-            "transform": [{"scale": [half_size, half_size, 1.0]},
-                          {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": -90.0}}]}
+    return {
+        "type": "rectangle",
+        "material": material,
+        "name": "plane",
+        "transform": [
+            {"scale": [half_size, half_size, 1.0]},
+            {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": -90.0}},
+        ],
+    }
 
 
 def _scene(name: str, raw: dict, base_dir: str | Path = ".") -> Scene:

@@ -36,8 +36,9 @@ def _f_att(d: np.ndarray, c1: float, c2: float, c3: float, clamp: bool) -> np.nd
     return np.minimum(f, 1.0) if clamp else f
 
 
-def distance_sweep(config: StabilityConfig | None = None, *,
-                   values: Sequence[float] | None = None, far_from: float = 100.0) -> StabilitySweep:
+def distance_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None, far_from: float = 100.0
+) -> StabilitySweep:
     """Peak and mean radiance of a Lambert plane under a point light at height d (1e-3 .. 1e3).
 
     Scene: the ``scenes/attenuation.toml`` set-up (a 4 x 4 plane y = 0, k_d = 0.8, camera at
@@ -59,13 +60,23 @@ def distance_sweep(config: StabilityConfig | None = None, *,
     for label, (c1, c2, c3, clamp) in ATTENUATION_MODELS.items():
         frames: list[np.ndarray] = []
         for d in d_values:
-            scene = _scene("distance", {
-                "camera": _camera([0.0, 2.6, 3.2], [0, 0, 0], cfg.resolution, fov=55.0),
-                "materials": {"diffuse": {"k_d": k_d, "k_a": 0.0}},
-                "shapes": [_plane("diffuse", half)],
-                "lights": [{"type": "point", "position": [0.0, float(d), 0.0], "intensity": i_p,
-                            "attenuation": [c1, c2, c3], "clamp": clamp}],
-            })
+            scene = _scene(
+                "distance",
+                {
+                    "camera": _camera([0.0, 2.6, 3.2], [0, 0, 0], cfg.resolution, fov=55.0),
+                    "materials": {"diffuse": {"k_d": k_d, "k_a": 0.0}},
+                    "shapes": [_plane("diffuse", half)],
+                    "lights": [
+                        {
+                            "type": "point",
+                            "position": [0.0, float(d), 0.0],
+                            "intensity": i_p,
+                            "attenuation": [c1, c2, c3],
+                            "clamp": clamp,
+                        }
+                    ],
+                },
+            )
             radiance, image, _ = _render(scene, settings)
             frames.append(radiance)
         stack = np.stack(frames)
@@ -97,9 +108,14 @@ def distance_sweep(config: StabilityConfig | None = None, *,
         if c1 > 0:
             top = k_d * i_p * (1.0 if clamp else 1.0 / c1)
             bounds[f"{short} bound k_d I_p {'(clamp)' if clamp else '/ c1'}"] = (top,) * d_values.size
-            checks.append(_ratio_check(f"{short} peak <= k_d I_p {'(clamp)' if clamp else '/ c1'}", peak,
-                                       np.full(d_values.size, top),
-                                       "min(f, 1) <= 1" if clamp else "c1 + c2 d + c3 d^2 >= c1 for d >= 0"))
+            checks.append(
+                _ratio_check(
+                    f"{short} peak <= k_d I_p {'(clamp)' if clamp else '/ c1'}",
+                    peak,
+                    np.full(d_values.size, top),
+                    "min(f, 1) <= 1" if clamp else "c1 + c2 d + c3 d^2 >= c1 for d >= 0",
+                )
+            )
         checks.append(
             _ratio_check(
                 f"{short} per-pixel relative step <= 1 - exp(-2 dln d)",
@@ -116,7 +132,7 @@ def distance_sweep(config: StabilityConfig | None = None, *,
         extra[f"{short} slopes"] = {"mean": slope_mean, "peak": slope_peak}
         if c2 == 0 and c1 == 0:
             d_a = float(d_values[far].min())
-            upper = -2.0 + 3.0 * rho_max ** 2 / (d_a ** 2 + rho_max ** 2)
+            upper = -2.0 + 3.0 * rho_max**2 / (d_a**2 + rho_max**2)
             checks.append(
                 Check(
                     f"{short} peak slope = -2 for d >= {far_from:g}",
@@ -136,8 +152,9 @@ def distance_sweep(config: StabilityConfig | None = None, *,
                     "a least-squares slope is a positive average of the local slopes",
                 )
             )
-            headline["1/d^2 peak growth peak(1e-3)/peak(1)"] = float(_interp_log(d_values, peak, 1e-3)
-                                                                    / _interp_log(d_values, peak, 1.0))
+            headline["1/d^2 peak growth peak(1e-3)/peak(1)"] = float(
+                _interp_log(d_values, peak, 1e-3) / _interp_log(d_values, peak, 1.0)
+            )
             headline["1/d^2 peak at d_min"] = float(peak[0])
             headline["1/d^2 fitted slope of the mean (far)"] = slope_mean
             headline["1/d^2 fitted slope of the peak (far)"] = slope_peak
@@ -155,10 +172,20 @@ def distance_sweep(config: StabilityConfig | None = None, *,
         "the empirical model is bounded by k_d I_p / c1 and the clamp by k_d I_p. Smoothness: "
         "|d ln L / d ln d| <= 2 for every pixel and model, so neighbouring values differ by at most "
         "1 - exp(-2 dln d) relatively. Far from the plane the 1/d^2 curve follows d^-2: the fitted "
-        "slope for d >= far_from lies in [-2, -2 + 3 rho_max^2 / (d^2 + rho_max^2)].")
+        "slope for d >= far_from lies in [-2, -2 + 3 rho_max^2 / (d^2 + rho_max^2)]."
+    )
     return StabilitySweep(
-        "distance", "Light distance 1e-3 .. 1e3 above a plane", "light height d [m]",
-        tuple(float(v) for v in d_values), series, bounds, tuple(checks), headline, method, extra=extra)
+        "distance",
+        "Light distance 1e-3 .. 1e3 above a plane",
+        "light height d [m]",
+        tuple(float(v) for v in d_values),
+        series,
+        bounds,
+        tuple(checks),
+        headline,
+        method,
+        extra=extra,
+    )
 
 
 def _interp_log(x: np.ndarray, y: np.ndarray, at: float) -> float:

@@ -15,8 +15,9 @@ from .pinhole import _expected_coverage, _Pinhole
 from .results import Check, StabilitySweep
 
 
-def far_vertex_sweep(config: StabilityConfig | None = None, *,
-                     values: Sequence[float] | None = None) -> StabilitySweep:
+def far_vertex_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """Triangles whose vertices lie at distance s from the view (s = 1 .. 1e8).
 
     Two scenes per s: (a) "facing": a triangle (-2s, -s), (2s, -s), (0, 2s) in the plane z = 0
@@ -52,12 +53,16 @@ def far_vertex_sweep(config: StabilityConfig | None = None, *,
                     camera = _camera([0.0, 0.0, 0.0], [0.0, -0.2, -1.0], cfg.resolution, fov=60.0)
                     light = l
                 obj = _write_obj(Path(tmp), f"{kind}{k}", tri, np.array([[0, 1, 2]]))
-                scene = _scene("far_vertex", {
-                    "camera": camera,
-                    "materials": {"m": {"k_d": k_d, "k_a": 0.0, "two_sided": True}},
-                    "shapes": [{"type": "mesh", "material": "m", "file": obj}],
-                    "lights": [{"type": "directional", "direction": (-light).tolist(), "intensity": i_p}],
-                }, tmp)
+                scene = _scene(
+                    "far_vertex",
+                    {
+                        "camera": camera,
+                        "materials": {"m": {"k_d": k_d, "k_a": 0.0, "two_sided": True}},
+                        "shapes": [{"type": "mesh", "material": "m", "file": obj}],
+                        "lights": [{"type": "directional", "direction": (-light).tolist(), "intensity": i_p}],
+                    },
+                    tmp,
+                )
                 try:
                     radiance, image, _ = _render(scene, cfg.settings())
                 except Exception as exc:  # a crash is a finding
@@ -89,20 +94,45 @@ def far_vertex_sweep(config: StabilityConfig | None = None, *,
         Check("finite", nonfinite == 0, float(nonfinite), 0.0, "NaN/Inf pixels over the sweep"),
     ]
     for kind in ("facing", "floor"):
-        checks.append(Check(f"{kind}: coverage = ray cast", wrong[kind] == 0, float(wrong[kind]), 0.0,
-                            "float64 ray cast within [near, far]; pixels within 1/256 px of an edge may go "
-                            "either way"))
-        checks.append(Check(f"{kind}: radiance = k_d I_p (n.l)", error[kind] <= _REL * k_d * i_p, error[kind],
-                            _REL * k_d * i_p, "Lambert under a directional light on a flat triangle"))
-    headline = {"largest vertex distance": float(s_values.max()),
-                "facing covered fraction at s_max": series["facing covered fraction"][-1],
-                "floor covered fraction at s_max": series["floor covered fraction"][-1]}
+        checks.append(
+            Check(
+                f"{kind}: coverage = ray cast",
+                wrong[kind] == 0,
+                float(wrong[kind]),
+                0.0,
+                "float64 ray cast within [near, far]; pixels within 1/256 px of an edge may go either way",
+            )
+        )
+        checks.append(
+            Check(
+                f"{kind}: radiance = k_d I_p (n.l)",
+                error[kind] <= _REL * k_d * i_p,
+                error[kind],
+                _REL * k_d * i_p,
+                "Lambert under a directional light on a flat triangle",
+            )
+        )
+    headline = {
+        "largest vertex distance": float(s_values.max()),
+        "facing covered fraction at s_max": series["facing covered fraction"][-1],
+        "floor covered fraction at s_max": series["floor covered fraction"][-1],
+    }
     method = (
         f"{cfg.resolution}^2 px, Phong shading. (a) a triangle in the view plane with vertices at distance "
         "~s, covering the view for s >= 2; (b) a floor triangle from behind the camera (through the near "
         "plane) to 2 s ahead (beyond the far plane). Coverage against a float64 ray cast, radiance against "
-        "k_d I_p (n.l). Clipping against near, far and the guard band keeps raster coordinates small.")
+        "k_d I_p (n.l). Clipping against near, far and the guard band keeps raster coordinates small."
+    )
     return StabilitySweep(
-        "far_vertex", "Vertices at distance 1 .. 1e8", "vertex distance s",
-        tuple(float(v) for v in s_values), {k: tuple(v) for k, v in series.items()}, {}, tuple(checks),
-        headline, method, log_x=True, log_y=False)
+        "far_vertex",
+        "Vertices at distance 1 .. 1e8",
+        "vertex distance s",
+        tuple(float(v) for v in s_values),
+        {k: tuple(v) for k, v in series.items()},
+        {},
+        tuple(checks),
+        headline,
+        method,
+        log_x=True,
+        log_y=False,
+    )

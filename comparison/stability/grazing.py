@@ -30,8 +30,15 @@ GRAZING_MATERIALS: dict[str, dict[str, Any]] = {
 }
 
 
-def _plane_lighting(material: Mapping[str, Any], l: np.ndarray, v: np.ndarray, i_p: float,
-                    n: np.ndarray | None = None, *, lit: bool | None = None) -> np.ndarray:
+def _plane_lighting(
+    material: Mapping[str, Any],
+    l: np.ndarray,
+    v: np.ndarray,
+    i_p: float,
+    n: np.ndarray | None = None,
+    *,
+    lit: bool | None = None,
+) -> np.ndarray:
     """Closed form of the local model on a plane of normal n (default +y), directional light.
 
     l: (3,) unit toward the light. v: (..., 3) unit toward the viewer. Returns (...) radiance
@@ -48,7 +55,7 @@ def _plane_lighting(material: Mapping[str, Any], l: np.ndarray, v: np.ndarray, i
         r = 2.0 * n_dot_l * normal - l
         r_dot_v = np.maximum(v @ r, 0.0)
         shininess = float(material["shininess"])
-        lobe = r_dot_v ** shininess
+        lobe = r_dot_v**shininess
         if material.get("normalization") == "physical":
             lobe = lobe * (shininess + 2.0) / 2.0 * n_dot_l
         L = L + i_p * k_s * lobe
@@ -80,8 +87,9 @@ def _lipschitz_theta(material: Mapping[str, Any], i_p: float) -> float:
     return math.inf
 
 
-def grazing_light_sweep(config: StabilityConfig | None = None, *,
-                        values: Sequence[float] | None = None) -> StabilitySweep:
+def grazing_light_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """Radiance of a plane as a directional light tilts from the normal (0 deg) past grazing (90).
 
     Scene: the plane of :func:`distance_sweep` seen from (0, 2.6, 3.2), a directional light of
@@ -90,9 +98,12 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
     point (the exact ray-plane hit). The angles go slightly past 90 degrees (light below the plane).
     """
     cfg = config or StabilityConfig()
-    angles = np.asarray(values if values is not None else
-                        [0, 10, 20, 30, 40, 50, 60, 70, 80, 85, 88, 89, 89.5, 89.9, 89.99, 90,
-                         90.01, 90.1, 91, 95], dtype=np.float64)
+    angles = np.asarray(
+        values
+        if values is not None
+        else [0, 10, 20, 30, 40, 50, 60, 70, 80, 85, 88, 89, 89.5, 89.9, 89.99, 90, 90.01, 90.1, 91, 95],
+        dtype=np.float64,
+    )
     if angles.size < 2 or np.any(np.diff(angles) <= 0):
         raise ValueError("grazing_light_sweep: values must be increasing (degrees)")
     i_p = 1.0
@@ -110,12 +121,15 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
         split: list[int] = []
         for theta in np.radians(angles):
             l = np.array([0.0, math.cos(theta), -math.sin(theta)])
-            scene = _scene("grazing_light", {
-                "camera": _camera([0.0, 2.6, 3.2], [0, 0, 0], cfg.resolution, fov=55.0),
-                "materials": {"m": material},
-                "shapes": [_plane("m")],
-                "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
-            })
+            scene = _scene(
+                "grazing_light",
+                {
+                    "camera": _camera([0.0, 2.6, 3.2], [0, 0, 0], cfg.resolution, fov=55.0),
+                    "materials": {"m": material},
+                    "shapes": [_plane("m")],
+                    "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
+                },
+            )
             radiance, covered, n_plane, v = _render_plane(scene, settings)
             # The light direction as the scene stores it (normalised), as the model sees it.
             l_used = _toward_light(scene)
@@ -138,23 +152,44 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
         series[f"{label} peak"] = tuple(peak)
         series[f"{label} mean"] = tuple(mean)
         checks.append(_finite_check(stack, label))
-        lobe_peak = ((float(material.get("shininess", 0)) + 2) / 2
-                     if material.get("normalization") == "physical" else 1.0)
+        lobe_peak = (
+            (float(material.get("shininess", 0)) + 2) / 2
+            if material.get("normalization") == "physical"
+            else 1.0
+        )
         scale = i_p * (float(material.get("k_d", 0)) + float(material.get("k_s", 0)) * lobe_peak)
-        checks.append(_closeness_check(f"{label} = closed form per pixel", stack[..., 0], expected,
-                                       "I_p [k_d (n.l)^+ + k_s lobe] at the exact ray-plane hit point",
-                                       rtol=1e-4, atol=1e-6 * scale))
+        checks.append(
+            _closeness_check(
+                f"{label} = closed form per pixel",
+                stack[..., 0],
+                expected,
+                "I_p [k_d (n.l)^+ + k_s lobe] at the exact ray-plane hit point",
+                rtol=1e-4,
+                atol=1e-6 * scale,
+            )
+        )
         lipschitz = _lipschitz_theta(material, i_p)
         changes = _step_changes(stack)
         if math.isfinite(lipschitz):
-            checks.append(_ratio_check(f"{label} per-pixel step <= {lipschitz:.4g} |d theta|", changes,
-                                       lipschitz * step,
-                                       "Lipschitz bound of L in theta (see _lipschitz_theta); continuous",
-                                       slack=1e-3))
+            checks.append(
+                _ratio_check(
+                    f"{label} per-pixel step <= {lipschitz:.4g} |d theta|",
+                    changes,
+                    lipschitz * step,
+                    "Lipschitz bound of L in theta (see _lipschitz_theta); continuous",
+                    slack=1e-3,
+                )
+            )
             at_90 = np.flatnonzero(angles >= 90.0)
-            checks.append(Check(f"{label} -> 0 at and past 90 deg", bool(np.all(peak[at_90] <= 1e-6 * scale)),
-                                float(peak[at_90].max()) if at_90.size else 0.0, 1e-6 * scale,
-                                "cos(theta) <= 6.2e-17 at 90 deg and the light is below the plane past it"))
+            checks.append(
+                Check(
+                    f"{label} -> 0 at and past 90 deg",
+                    bool(np.all(peak[at_90] <= 1e-6 * scale)),
+                    float(peak[at_90].max()) if at_90.size else 0.0,
+                    1e-6 * scale,
+                    "cos(theta) <= 6.2e-17 at 90 deg and the light is below the plane past it",
+                )
+            )
         else:
             # The classic lobe is cut where n.l changes sign: measure the jump against its closed form,
             # from the last clearly lit angle to the first clearly unlit one.
@@ -209,15 +244,27 @@ def grazing_light_sweep(config: StabilityConfig | None = None, *,
         "Continuity: Lambert |dL/d theta| <= k_d I_p; physical Phong |dL/d theta| <= I_p [k_d + k_s "
         "(n+2)/2 (n+1)] (r mirrors l, so it turns as fast as l); both reach 0 at 90 degrees. The "
         "classic lobe k_s (r.v)^n has no cos(theta_i) factor: at the horizon it drops from k_s I_p (r.v)^n "
-        "to 0, a discontinuity of the model itself, measured against its closed form.")
+        "to 0, a discontinuity of the model itself, measured against its closed form."
+    )
     return StabilitySweep(
-        "grazing_light", "Light tilted to grazing (plane)", "light angle from the normal [deg]",
-        tuple(float(a) for a in angles), series, bounds, tuple(checks), headline, method,
-        log_x=False, log_y=False, extra=extra)
+        "grazing_light",
+        "Light tilted to grazing (plane)",
+        "light angle from the normal [deg]",
+        tuple(float(a) for a in angles),
+        series,
+        bounds,
+        tuple(checks),
+        headline,
+        method,
+        log_x=False,
+        log_y=False,
+        extra=extra,
+    )
 
 
-def grazing_view_sweep(config: StabilityConfig | None = None, *,
-                       values: Sequence[float] | None = None) -> StabilitySweep:
+def grazing_view_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """Radiance and coverage of a plane as the camera tilts from overhead (90 deg) to the plane (0).
 
     Scene: the 4 x 4 plane y = 0, camera at distance 6 from its centre at elevation e (up vector
@@ -225,8 +272,10 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
     camera lies in the plane: the plane degenerates to a line through the centre row.
     """
     cfg = config or StabilityConfig()
-    elevations = np.asarray(values if values is not None else
-                            [90, 75, 60, 45, 30, 20, 10, 5, 2, 1, 0.5, 0.1, 0.01, 0.0], dtype=np.float64)
+    elevations = np.asarray(
+        values if values is not None else [90, 75, 60, 45, 30, 20, 10, 5, 2, 1, 0.5, 0.1, 0.01, 0.0],
+        dtype=np.float64,
+    )
     if elevations.size < 2 or np.any(np.diff(elevations) >= 0):
         raise ValueError("grazing_view_sweep: values must be decreasing (degrees)")
     i_p, radius, half = 1.0, 6.0, 2.0
@@ -247,12 +296,15 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
         for e in np.radians(elevations):
             origin = radius * np.array([0.0, math.sin(e), math.cos(e)])
             up = np.array([0.0, math.cos(e), -math.sin(e)])
-            scene = _scene("grazing_view", {
-                "camera": _camera(origin, [0, 0, 0], cfg.resolution, fov=55.0, up=up),
-                "materials": {"m": material},
-                "shapes": [_plane("m", half)],
-                "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
-            })
+            scene = _scene(
+                "grazing_view",
+                {
+                    "camera": _camera(origin, [0, 0, 0], cfg.resolution, fov=55.0, up=up),
+                    "materials": {"m": material},
+                    "shapes": [_plane("m", half)],
+                    "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
+                },
+            )
             radiance, covered, n_plane, v = _render_plane(scene, settings)
             ex = _plane_lighting(material, _toward_light(scene), v, i_p, n_plane)
             frames.append(np.where(covered[..., None], radiance, 0.0))
@@ -299,16 +351,26 @@ def grazing_view_sweep(config: StabilityConfig | None = None, *,
     series["covered pixels"] = tuple(counts_a)
     by_elevation = dict(zip(elevations.tolist(), counts, strict=True))
     headline["covered pixels at the first / 1 deg / last elevation"] = (
-        f"{counts[0]} / {by_elevation.get(1.0, 'n/a')} / {counts[-1]}")
+        f"{counts[0]} / {by_elevation.get(1.0, 'n/a')} / {counts[-1]}"
+    )
     headline["lambert radiance (closed form k_d I_p cos 30)"] = 0.8 * math.cos(theta_l)
     method = (
         f"Plane 4 x 4, camera at distance 6 from its centre at elevation e, {cfg.resolution}^2 px, Phong "
         "shading, directional light 30 degrees from the normal. The Lambert radiance is view "
         "independent: every covered pixel must equal k_d I_p cos 30 deg; the physical Phong pixels "
         "their closed form. The covered pixel count must lie within the lattice bounds of the "
-        "projected quad's area and perimeter; at e = 0 the quad has no area (a line).")
+        "projected quad's area and perimeter; at e = 0 the quad has no area (a line)."
+    )
     return StabilitySweep(
-        "grazing_view", "Camera tilted to grazing (plane)", "camera elevation [deg]",
-        tuple(float(e) for e in elevations), series, {"lattice upper bound": tuple(upper),
-                                                     "lattice lower bound": tuple(lower)},
-        tuple(checks), headline, method, log_x=False, log_y=True)
+        "grazing_view",
+        "Camera tilted to grazing (plane)",
+        "camera elevation [deg]",
+        tuple(float(e) for e in elevations),
+        series,
+        {"lattice upper bound": tuple(upper), "lattice lower bound": tuple(lower)},
+        tuple(checks),
+        headline,
+        method,
+        log_x=False,
+        log_y=True,
+    )

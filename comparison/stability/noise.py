@@ -32,37 +32,113 @@ def noise_scenes(config: StabilityConfig | None = None) -> dict[str, tuple[Scene
     """
     cfg = config or StabilityConfig()
     size = cfg.reference_resolution
-    sphere_camera = {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 40.0,
-                     "width": size, "height": size}
+    sphere_camera = {
+        "origin": [0.0, 0.0, 4.0],
+        "target": [0.0, 0.0, 0.0],
+        "fov": 40.0,
+        "width": size,
+        "height": size,
+    }
     point = {"type": "point", "position": [2.0, 2.0, 4.0], "intensity": 8.0}
     cases = {
-        "diffuse_point": (_scene("noise_diffuse_point", {
-            "camera": sphere_camera, "materials": {"m": {"k_d": 0.5, "k_a": 0.0}},
-            "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}], "lights": [point]}), "direct"),
-        "phong1000_point": (_scene("noise_phong1000_point", {
-            "camera": sphere_camera,
-            "materials": {"m": {"k_d": 0.2, "k_a": 0.0, "k_s": 0.6, "shininess": 1000.0,
-                                "normalization": "physical"}},
-            "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}], "lights": [point]}), "direct"),
-        "glossy_near_point": (_scene("noise_glossy_near_point", {
-            "camera": {"origin": [0.0, 1.2, 1.6], "target": [0.0, 0.0, 0.0], "fov": 40.0,
-                       "width": size, "height": size},
-            "materials": {"m": {"k_d": 0.3, "k_a": 0.0, "k_s": 0.5, "shininess": 100.0,
-                                "normalization": "physical"}},
-            "shapes": [_plane("m", 1.0)],
-            "lights": [{"type": "point", "position": [0.0, 0.01, 0.0], "intensity": 1e-3}]}), "direct"),
-        "small_area_gi": (_scene("noise_small_area_gi", {
-            "camera": {"origin": [0.0, 1.5, 3.5], "target": [0.0, 0.4, 0.0], "fov": 45.0,
-                       "width": size, "height": size},
-            "materials": {"floor": {"k_d": 0.5, "k_a": 0.0},
-                          "glossy": {"k_d": 0.1, "k_a": 0.0, "k_s": 0.8, "shininess": 1000.0,
-                                     "normalization": "physical"}},
-            "shapes": [_plane("floor", 2.0),
-                       {"type": "sphere", "material": "glossy", "center": [0.0, 0.5, 0.0], "radius": 0.5}],
-            "lights": [{"type": "area", "radiance": 2e4,
-                        "transform": [{"scale": [0.005, 0.005, 1.0]},
-                                      {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": 90.0}},
-                                      {"translate": [0.8, 1.6, 0.4]}]}]}), "gi"),
+        "diffuse_point": (
+            _scene(
+                "noise_diffuse_point",
+                {
+                    "camera": sphere_camera,
+                    "materials": {"m": {"k_d": 0.5, "k_a": 0.0}},
+                    "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
+                    "lights": [point],
+                },
+            ),
+            "direct",
+        ),
+        "phong1000_point": (
+            _scene(
+                "noise_phong1000_point",
+                {
+                    "camera": sphere_camera,
+                    "materials": {
+                        "m": {
+                            "k_d": 0.2,
+                            "k_a": 0.0,
+                            "k_s": 0.6,
+                            "shininess": 1000.0,
+                            "normalization": "physical",
+                        }
+                    },
+                    "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
+                    "lights": [point],
+                },
+            ),
+            "direct",
+        ),
+        "glossy_near_point": (
+            _scene(
+                "noise_glossy_near_point",
+                {
+                    "camera": {
+                        "origin": [0.0, 1.2, 1.6],
+                        "target": [0.0, 0.0, 0.0],
+                        "fov": 40.0,
+                        "width": size,
+                        "height": size,
+                    },
+                    "materials": {
+                        "m": {
+                            "k_d": 0.3,
+                            "k_a": 0.0,
+                            "k_s": 0.5,
+                            "shininess": 100.0,
+                            "normalization": "physical",
+                        }
+                    },
+                    "shapes": [_plane("m", 1.0)],
+                    "lights": [{"type": "point", "position": [0.0, 0.01, 0.0], "intensity": 1e-3}],
+                },
+            ),
+            "direct",
+        ),
+        "small_area_gi": (
+            _scene(
+                "noise_small_area_gi",
+                {
+                    "camera": {
+                        "origin": [0.0, 1.5, 3.5],
+                        "target": [0.0, 0.4, 0.0],
+                        "fov": 45.0,
+                        "width": size,
+                        "height": size,
+                    },
+                    "materials": {
+                        "floor": {"k_d": 0.5, "k_a": 0.0},
+                        "glossy": {
+                            "k_d": 0.1,
+                            "k_a": 0.0,
+                            "k_s": 0.8,
+                            "shininess": 1000.0,
+                            "normalization": "physical",
+                        },
+                    },
+                    "shapes": [
+                        _plane("floor", 2.0),
+                        {"type": "sphere", "material": "glossy", "center": [0.0, 0.5, 0.0], "radius": 0.5},
+                    ],
+                    "lights": [
+                        {
+                            "type": "area",
+                            "radiance": 2e4,
+                            "transform": [
+                                {"scale": [0.005, 0.005, 1.0]},
+                                {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": 90.0}},
+                                {"translate": [0.8, 1.6, 0.4]},
+                            ],
+                        }
+                    ],
+                },
+            ),
+            "gi",
+        ),
     }
     return cases
 
@@ -108,9 +184,20 @@ def _measure(reference, converged, cfg: StabilityConfig) -> NoiseRung:
     quantile = float(np.quantile(rse, cfg.quantile))
     effective = float(var.sum() ** 2 / max(np.sum(var * var), 1e-300))
     trust = bool(quantile <= cfg.target and fireflies <= cfg.max_firefly_fraction)
-    return NoiseRung(int(reference.spp), int(reference.seed), float(reference.seconds), float(var.mean()),
-                     float(np.median(var)), float(rse.mean()), quantile, fireflies, float(np.max(L / Lc)),
-                     int(var.size), effective, trust)
+    return NoiseRung(
+        int(reference.spp),
+        int(reference.seed),
+        float(reference.seconds),
+        float(var.mean()),
+        float(np.median(var)),
+        float(rse.mean()),
+        quantile,
+        fireflies,
+        float(np.max(L / Lc)),
+        int(var.size),
+        effective,
+        trust,
+    )
 
 
 def _reference(scene: Scene, integrator: str, spp: int, seed: int, cfg: StabilityConfig):
@@ -127,9 +214,16 @@ def _criteria(cfg: StabilityConfig) -> str:
     )
 
 
-def trustworthy_spp(scene: Scene, integrator: str, target: float | None = None, *,
-                    config: StabilityConfig | None = None, start_spp: int | None = None,
-                    max_spp: int | None = None, name: str | None = None) -> Trust:
+def trustworthy_spp(
+    scene: Scene,
+    integrator: str,
+    target: float | None = None,
+    *,
+    config: StabilityConfig | None = None,
+    start_spp: int | None = None,
+    max_spp: int | None = None,
+    name: str | None = None,
+) -> Trust:
     """The smallest spp of the ladder start_spp * 4^k at which the reference is trustworthy.
 
     Definition (also in ``Trust.criteria``): a reference of N spp is trustworthy when, against an
@@ -160,8 +254,14 @@ def trustworthy_spp(scene: Scene, integrator: str, target: float | None = None, 
     return Trust(name or scene.name, integrator, None, cfg.target, tuple(rungs), _criteria(cfg))
 
 
-def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None = None, *,
-                 name: str | None = None, slope_tolerance: float | None = None) -> StabilitySweep:
+def noise_ladder(
+    scene: Scene,
+    integrator: str,
+    config: StabilityConfig | None = None,
+    *,
+    name: str | None = None,
+    slope_tolerance: float | None = None,
+) -> StabilitySweep:
     """Variance and fireflies of references at ``config.spp_ladder`` against a converged one.
 
     Each rung has its own seed; the converged reference has ``converged_factor`` x the top rung
@@ -176,8 +276,10 @@ def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None =
     label = name or scene.name
     ladder = [int(s) for s in cfg.spp_ladder]
     converged = _reference(scene, integrator, ladder[-1] * cfg.converged_factor, cfg.seed * 64 + 63, cfg)
-    rungs = [_measure(_reference(scene, integrator, spp, cfg.seed * 64 + 32 + k, cfg), converged, cfg)
-             for k, spp in enumerate(ladder)]
+    rungs = [
+        _measure(_reference(scene, integrator, spp, cfg.seed * 64 + 32 + k, cfg), converged, cfg)
+        for k, spp in enumerate(ladder)
+    ]
     spp = np.array(ladder, dtype=np.float64)
     variance = np.array([r.mean_variance for r in rungs])
     median_variance = np.array([r.median_variance for r in rungs])
@@ -188,14 +290,19 @@ def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None =
     sigma = np.sqrt(2.0 / dof) / np.sqrt(np.array([max(r.effective_pixels, 1.0) for r in rungs]))
     x = np.log(spp)
     weights = (x - x.mean()) / np.sum((x - x.mean()) ** 2)
-    slope_se = float(np.sqrt(np.sum(weights ** 2 * sigma ** 2)))
+    slope_se = float(np.sqrt(np.sum(weights**2 * sigma**2)))
     tolerance = slope_tolerance if slope_tolerance is not None else 4.0 * slope_se + 0.05
     trusted = next((r.spp for r in rungs if r.trustworthy), None)
     checks = (
         Check("references finite", True, 0.0, 0.0, "render_reference raises on non-finite Mitsuba output"),
-        Check("variance ~ 1/spp (log-log slope)", abs(slope + 1.0) <= tolerance, slope, -1.0,
-              f"|slope + 1| <= {tolerance:.3f} (4 x the slope's standard error {slope_se:.3f} from the "
-              "variance estimates' chi-square noise, + 0.05)"),
+        Check(
+            "variance ~ 1/spp (log-log slope)",
+            abs(slope + 1.0) <= tolerance,
+            slope,
+            -1.0,
+            f"|slope + 1| <= {tolerance:.3f} (4 x the slope's standard error {slope_se:.3f} from the "
+            "variance estimates' chi-square noise, + 0.05)",
+        ),
     )
     headline = {
         "variance slope": slope,
@@ -203,8 +310,9 @@ def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None =
         "median variance slope": median_slope,
         # this ladder's rungs only (up to its top rung); the trust ladder (trustworthy_spp, to max_spp)
         # is a separate, longer search: the page names both (issue 12, item 6)
-        f"trustworthy within this noise ladder (rungs up to {ladder[-1]} spp)":
-            trusted if trusted else f"not within {ladder[-1]} spp (see the trust ladder)",
+        f"trustworthy within this noise ladder (rungs up to {ladder[-1]} spp)": trusted
+        if trusted
+        else f"not within {ladder[-1]} spp (see the trust ladder)",
         "firefly share at the lowest rung": rungs[0].firefly_fraction,
         "max L / L_conv at the lowest rung": rungs[0].max_ratio,
         "quantile RSE at the top rung": rungs[-1].quantile_rse,
@@ -218,15 +326,27 @@ def noise_ladder(scene: Scene, integrator: str, config: StabilityConfig | None =
     )
     ideal = variance[0] * spp[0] / spp
     return StabilitySweep(
-        f"noise_{label}", f"Reference noise against spp: {label} ({integrator})", "samples per pixel",
+        f"noise_{label}",
+        f"Reference noise against spp: {label} ({integrator})",
+        "samples per pixel",
         tuple(float(s) for s in spp),
-        {"mean variance": tuple(variance), "median variance": tuple(median_variance),
-         "mean RSE": tuple(r.mean_rse for r in rungs),
-         f"RSE q{cfg.quantile:g}": tuple(r.quantile_rse for r in rungs),
-         "firefly share": tuple(r.firefly_fraction for r in rungs),
-         "max L / L_conv": tuple(r.max_ratio for r in rungs)},
+        {
+            "mean variance": tuple(variance),
+            "median variance": tuple(median_variance),
+            "mean RSE": tuple(r.mean_rse for r in rungs),
+            f"RSE q{cfg.quantile:g}": tuple(r.quantile_rse for r in rungs),
+            "firefly share": tuple(r.firefly_fraction for r in rungs),
+            "max L / L_conv": tuple(r.max_ratio for r in rungs),
+        },
         {"1/spp from the first rung": tuple(ideal), "RSE target": (cfg.target,) * len(ladder)},
-        checks, headline, method,
-        extra={"rungs": [r.to_dict() for r in rungs], "converged_spp": int(converged.spp),
-               "converged_seconds": float(converged.seconds), "variant": converged.variant},
-        hidden=("median variance", "max L / L_conv"))
+        checks,
+        headline,
+        method,
+        extra={
+            "rungs": [r.to_dict() for r in rungs],
+            "converged_spp": int(converged.spp),
+            "converged_seconds": float(converged.seconds),
+            "variant": converged.variant,
+        },
+        hidden=("median variance", "max L / L_conv"),
+    )

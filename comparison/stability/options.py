@@ -50,10 +50,14 @@ class StabilityConfig:
                 f"StabilityConfig.tessellation: expected an integer >= 3, got {self.tessellation!r}"
             )
         ladder = tuple(self.spp_ladder)
-        if (len(ladder) < 2 or any((not isinstance(s, int)) or s < 2 for s in ladder)
-                or list(ladder) != sorted(set(ladder))):
-            raise ValueError("StabilityConfig.spp_ladder: expected >= 2 increasing integers >= 2, "
-                             f"got {self.spp_ladder!r}")
+        if (
+            len(ladder) < 2
+            or any((not isinstance(s, int)) or s < 2 for s in ladder)
+            or list(ladder) != sorted(set(ladder))
+        ):
+            raise ValueError(
+                f"StabilityConfig.spp_ladder: expected >= 2 increasing integers >= 2, got {self.spp_ladder!r}"
+            )
         if not 0 < self.target < 1:
             raise ValueError(
                 f"StabilityConfig.target: expected a relative error in (0, 1), got {self.target!r}"

@@ -43,8 +43,18 @@ class _Pinhole:
         left /= np.linalg.norm(left)
         up = np.cross(f, left)
         tan_x, tan_y = cam.tan_half_fov
-        return cls(np.asarray(cam.origin, float), -left, up, f, tan_x, tan_y, cam.width, cam.height,
-                   cam.near, cam.far)
+        return cls(
+            np.asarray(cam.origin, float),
+            -left,
+            up,
+            f,
+            tan_x,
+            tan_y,
+            cam.width,
+            cam.height,
+            cam.near,
+            cam.far,
+        )
 
     def rays(self, offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """(H, W, 3) world ray directions through the pixel centres (+ offset pixels), unit
@@ -53,7 +63,7 @@ class _Pinhole:
         j = np.arange(self.height) + 0.5 + offset[1]
         sx = (2.0 * i / self.width - 1.0) * self.tan_x
         sy = (1.0 - 2.0 * j / self.height) * self.tan_y
-        return (self.forward + sx[None, :, None] * self.right + sy[:, None, None] * self.up)
+        return self.forward + sx[None, :, None] * self.right + sy[:, None, None] * self.up
 
     def project(self, p_world: np.ndarray) -> np.ndarray:
         """(N, 2) raster positions (x right, y down, pixels) of world points in front of the camera."""
@@ -136,8 +146,14 @@ def _expected_coverage(pinhole: _Pinhole, triangles: np.ndarray) -> tuple[np.nda
     return centre, ambiguous
 
 
-def _coverage_check(name: str, covered: np.ndarray, expected: np.ndarray, ambiguous: np.ndarray,
-                    rule: str) -> Check:
+def _coverage_check(
+    name: str, covered: np.ndarray, expected: np.ndarray, ambiguous: np.ndarray, rule: str
+) -> Check:
     wrong = int(np.sum((covered != expected) & ~ambiguous))
-    return Check(name, wrong == 0, float(wrong), 0.0,
-                 rule + f"; pixels within 1/256 px of an edge ({int(ambiguous.sum())}) may go either way")
+    return Check(
+        name,
+        wrong == 0,
+        float(wrong),
+        0.0,
+        rule + f"; pixels within 1/256 px of an edge ({int(ambiguous.sum())}) may go either way",
+    )

@@ -30,8 +30,13 @@ class Check:
     rule: str
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "passed": bool(self.passed), "measured": float(self.measured),
-                "bound": float(self.bound), "rule": self.rule}
+        return {
+            "name": self.name,
+            "passed": bool(self.passed),
+            "measured": float(self.measured),
+            "bound": float(self.bound),
+            "rule": self.rule,
+        }
 
 
 @dataclass(frozen=True)
@@ -80,14 +85,22 @@ class StabilitySweep:
 
     def to_dict(self) -> dict:
         """Plain JSON types; non-finite floats as ``"inf"``/``"-inf"``/None (``comparison.results``)."""
-        return to_jsonable({
-            "name": self.name, "title": self.title, "parameter": self.parameter,
-            "values": list(self.values), "labels": list(self.labels),
-            "series": {k: list(v) for k, v in self.series.items()},
-            "bounds": {k: list(v) for k, v in self.bounds.items()},
-            "checks": [c.to_dict() for c in self.checks], "passed": self.passed,
-            "headline": self.headline, "method": self.method, "extra": self.extra,
-        })
+        return to_jsonable(
+            {
+                "name": self.name,
+                "title": self.title,
+                "parameter": self.parameter,
+                "values": list(self.values),
+                "labels": list(self.labels),
+                "series": {k: list(v) for k, v in self.series.items()},
+                "bounds": {k: list(v) for k, v in self.bounds.items()},
+                "checks": [c.to_dict() for c in self.checks],
+                "passed": self.passed,
+                "headline": self.headline,
+                "method": self.method,
+                "extra": self.extra,
+            }
+        )
 
     def summary(self) -> str:
         """Several text lines: title, headline numbers, each check."""
@@ -105,8 +118,7 @@ class StabilitySweep:
         A categorical sweep (``labels``) is drawn as grouped bars. Returns ``ax``.
         """
         x = np.asarray(self.values, dtype=np.float64)
-        colours = ["#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b2", "#937860", "#da8bc3",
-                   "#8c8c8c"]
+        colours = ["#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b2", "#937860", "#da8bc3", "#8c8c8c"]
         shown = {k: v for k, v in self.series.items() if k not in self.hidden}
         if self.labels:
             x = np.arange(len(self.labels), dtype=np.float64)
@@ -115,19 +127,37 @@ class StabilitySweep:
             for k, name in enumerate(names):
                 y = np.asarray(shown[name], dtype=np.float64)
                 y = np.where(np.isfinite(y), y, np.nan)
-                ax.bar(x + (k - (len(names) - 1) / 2) * width, y, width, label=name,
-                       color=colours[k % len(colours)])
+                ax.bar(
+                    x + (k - (len(names) - 1) / 2) * width,
+                    y,
+                    width,
+                    label=name,
+                    color=colours[k % len(colours)],
+                )
             ax.set_xticks(x)
             ax.set_xticklabels(self.labels, rotation=30, ha="right", fontsize=6)
         else:
             for k, (name, values) in enumerate(shown.items()):
                 y = np.asarray(values, dtype=np.float64)
-                ax.plot(x, np.where(np.isfinite(y), y, np.nan), marker=".", markersize=3,
-                        linewidth=1.0, label=name, color=colours[k % len(colours)])
+                ax.plot(
+                    x,
+                    np.where(np.isfinite(y), y, np.nan),
+                    marker=".",
+                    markersize=3,
+                    linewidth=1.0,
+                    label=name,
+                    color=colours[k % len(colours)],
+                )
             for k, (name, values) in enumerate(self.bounds.items()):
                 y = np.asarray(values, dtype=np.float64)
-                ax.plot(x, np.where(np.isfinite(y), y, np.nan), linestyle="--", linewidth=0.8,
-                        label=name, color=colours[(k + len(shown)) % len(colours)])
+                ax.plot(
+                    x,
+                    np.where(np.isfinite(y), y, np.nan),
+                    linestyle="--",
+                    linewidth=0.8,
+                    label=name,
+                    color=colours[(k + len(shown)) % len(colours)],
+                )
             if self.log_x:
                 ax.set_xscale("log")
         if self.log_y:
@@ -201,17 +231,30 @@ class Trust:
         return self.spp is not None
 
     def to_dict(self) -> dict:
-        return to_jsonable({"name": self.name, "integrator": self.integrator, "spp": self.spp,
-                            "reached": self.reached, "target": self.target,
-                            "rungs": [r.to_dict() for r in self.rungs], "criteria": self.criteria})
+        return to_jsonable(
+            {
+                "name": self.name,
+                "integrator": self.integrator,
+                "spp": self.spp,
+                "reached": self.reached,
+                "target": self.target,
+                "rungs": [r.to_dict() for r in self.rungs],
+                "criteria": self.criteria,
+            }
+        )
 
     def plot(self, ax):
         """RSE quantile and firefly share against spp, the target dashed, the trusted spp marked."""
         spp = [r.spp for r in self.rungs]
         ax.plot(spp, [r.quantile_rse for r in self.rungs], marker="o", markersize=3, label="RSE quantile")
         ax.plot(spp, [r.mean_rse for r in self.rungs], marker=".", markersize=3, label="mean RSE")
-        ax.plot(spp, [max(r.firefly_fraction, 1e-6) for r in self.rungs], marker="x", markersize=3,
-                label="firefly share (floor 1e-6)")
+        ax.plot(
+            spp,
+            [max(r.firefly_fraction, 1e-6) for r in self.rungs],
+            marker="x",
+            markersize=3,
+            label="firefly share (floor 1e-6)",
+        )
         ax.axhline(self.target, linestyle="--", linewidth=0.8, color="k", label=f"target {self.target:g}")
         if self.spp is not None:
             ax.axvline(self.spp, linestyle=":", color="#c44e52", label=f"trustworthy at {self.spp} spp")

@@ -80,20 +80,45 @@ class _Exact:
 
 
 def _scene(direction: np.ndarray):
-    return parse_scene({
-        "camera": {"origin": [0.0, 5.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 45,
-                   "width": 16, "height": 16},
-        "materials": {"m": {"k_d": 0.8}},
-        "shapes": [{"type": "rectangle", "material": "m",
-                    "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
-                   {"type": "box", "material": "m",
-                    "transform": [{"scale": _BOX_HALF.tolist()}, {"rotate": {"axis": [0, 1, 0], "angle": 30}},
-                                  {"translate": [0.0, float(_BOX_HALF[1]), 0.0]}]}],
-        "lights": [{"type": "directional", "direction": direction.tolist(), "intensity": 1.0}]})
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, 5.0, 4.0],
+                "target": [0.0, 0.0, 0.0],
+                "fov": 45,
+                "width": 16,
+                "height": 16,
+            },
+            "materials": {"m": {"k_d": 0.8}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                },
+                {
+                    "type": "box",
+                    "material": "m",
+                    "transform": [
+                        {"scale": _BOX_HALF.tolist()},
+                        {"rotate": {"axis": [0, 1, 0], "angle": 30}},
+                        {"translate": [0.0, float(_BOX_HALF[1]), 0.0]},
+                    ],
+                },
+            ],
+            "lights": [{"type": "directional", "direction": direction.tolist(), "intensity": 1.0}],
+        }
+    )
 
 
-def _measure(direction: np.ndarray, resolution: int, bias: tuple[float, float], kernel: int,
-             grid: int, band_texels: float) -> dict:
+def _measure(
+    direction: np.ndarray,
+    resolution: int,
+    bias: tuple[float, float],
+    kernel: int,
+    grid: int,
+    band_texels: float,
+) -> dict:
     """Visibility on the floor grid against the exact shadow (module docstring)."""
     scene = _scene(direction)
     settings = StabilityConfig().settings(tessellation=8)
@@ -103,8 +128,9 @@ def _measure(direction: np.ndarray, resolution: int, bias: tuple[float, float], 
     xz = np.stack([x.ravel(), z.ravel()], axis=1)
     p = np.stack([xz[:, 0], np.zeros(xz.shape[0]), xz[:, 1]], axis=1)
     receivers = np.concatenate([p, _box_corners()])
-    shadow_map = build_shadow_map(world, expand_lights(scene, settings)[0], resolution,
-                                  receivers_world=receivers)
+    shadow_map = build_shadow_map(
+        world, expand_lights(scene, settings)[0], resolution, receivers_world=receivers
+    )
     n = np.tile([0.0, 1.0, 0.0], (p.shape[0], 1))
     visible = map_visibility(shadow_map, p, n, bias_constant=bias[0], bias_slope=bias[1], kernel=kernel)
     exact = _Exact(direction)
@@ -120,10 +146,15 @@ def _measure(direction: np.ndarray, resolution: int, bias: tuple[float, float], 
     far = (exact.distance(xz) > band_texels * texel) & ~hidden
     lit_ok = ~inside & far
     umbra_ok = inside & far
-    return {"acne": _share(visible[lit_ok] < 1.0), "leak": _share(visible[umbra_ok] > 0.0),
-            "error": float(np.mean(np.abs(visible - (~inside).astype(float)))),
-            "finite": int(np.count_nonzero(~np.isfinite(visible))), "lit": int(lit_ok.sum()),
-            "umbra": int(umbra_ok.sum()), "texel": float(texel)}
+    return {
+        "acne": _share(visible[lit_ok] < 1.0),
+        "leak": _share(visible[umbra_ok] > 0.0),
+        "error": float(np.mean(np.abs(visible - (~inside).astype(float)))),
+        "finite": int(np.count_nonzero(~np.isfinite(visible))),
+        "lit": int(lit_ok.sum()),
+        "umbra": int(umbra_ok.sum()),
+        "texel": float(texel),
+    }
 
 
 def _share(flags: np.ndarray) -> float:
@@ -131,8 +162,9 @@ def _share(flags: np.ndarray) -> float:
     return float(flags.mean()) if flags.size else 0.0
 
 
-def shadow_bias_sweep(config: StabilityConfig | None = None, *,
-                      values: Sequence[float] | None = None) -> StabilitySweep:
+def shadow_bias_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """Acne and peter-panning against the bias b (constant = slope = b texels), light at 35 degrees."""
     _ = config or StabilityConfig()
     default_biases = [0.0, 0.01, 0.1, 0.5, 1.0, 2.0, 8.0, 32.0, 128.0]
@@ -143,36 +175,75 @@ def shadow_bias_sweep(config: StabilityConfig | None = None, *,
     leak = np.array([r["leak"] for r in rows])
     default = _measure(direction, 512, (1.0, 1.0), 3, 301, 3.0)
     checks = [
-        Check("finite", sum(r["finite"] for r in rows) == 0, float(sum(r["finite"] for r in rows)), 0.0,
-              "NaN/Inf visibilities over the sweep"),
-        Check("no acne and no leak at the default bias (1, 1)", default["acne"] == 0 and default["leak"] == 0,
-              default["acne"] + default["leak"], 0.0, "fractions of lit / umbra points misjudged, 3 texels "
-              "from the exact outline"),
-        Check("acne never grows with the bias", bool(np.all(np.diff(acne) <= 0)),
-              float(np.max(np.diff(acne), initial=0.0)), 0.0,
-              "a larger bias only turns depth comparisons to lit, so visibility is monotone in the bias"),
-        Check("leak never shrinks with the bias", bool(np.all(np.diff(leak) >= 0)),
-              float(-np.min(np.diff(leak), initial=0.0)), 0.0, "same monotonicity, umbra side"),
+        Check(
+            "finite",
+            sum(r["finite"] for r in rows) == 0,
+            float(sum(r["finite"] for r in rows)),
+            0.0,
+            "NaN/Inf visibilities over the sweep",
+        ),
+        Check(
+            "no acne and no leak at the default bias (1, 1)",
+            default["acne"] == 0 and default["leak"] == 0,
+            default["acne"] + default["leak"],
+            0.0,
+            "fractions of lit / umbra points misjudged, 3 texels from the exact outline",
+        ),
+        Check(
+            "acne never grows with the bias",
+            bool(np.all(np.diff(acne) <= 0)),
+            float(np.max(np.diff(acne), initial=0.0)),
+            0.0,
+            "a larger bias only turns depth comparisons to lit, so visibility is monotone in the bias",
+        ),
+        Check(
+            "leak never shrinks with the bias",
+            bool(np.all(np.diff(leak) >= 0)),
+            float(-np.min(np.diff(leak), initial=0.0)),
+            0.0,
+            "same monotonicity, umbra side",
+        ),
     ]
     if biases[0] == 0.0:
-        checks.append(Check("without bias the floor shadows itself (the sweep sees acne)", acne[0] > 0.01,
-                            float(acne[0]), 0.01, "float64 rounding of the stored and the receiver depth: "
-                            "about half the comparisons fail at zero bias"))
+        checks.append(
+            Check(
+                "without bias the floor shadows itself (the sweep sees acne)",
+                acne[0] > 0.01,
+                float(acne[0]),
+                0.01,
+                "float64 rounding of the stored and the receiver depth: "
+                "about half the comparisons fail at zero bias",
+            )
+        )
     no_leak = biases[leak == 0]
-    headline = {"acne at bias 0": float(acne[0]), "largest bias without peter-panning":
-                float(no_leak.max()) if no_leak.size else None,
-                "leak at the largest bias": float(leak[-1])}
-    method = ("Box standing on a floor, directional light at 35 degrees elevation, 512^2 map, 3x3 PCF; "
-              "bias constant = slope = b texels; acne / leak as in comparison.stability.shadows.")
-    return StabilitySweep("shadow_bias", "Shadow acne and peter-panning against the depth bias",
-                          "bias b [texels]", tuple(float(b) for b in biases),
-                          {"acne (lit points darkened)": tuple(acne), "leak (umbra points lit)": tuple(leak)},
-                          {}, tuple(checks), headline, method, log_x=False, log_y=False,
-                          labels=tuple(f"{b:g}" for b in biases))
+    headline = {
+        "acne at bias 0": float(acne[0]),
+        "largest bias without peter-panning": float(no_leak.max()) if no_leak.size else None,
+        "leak at the largest bias": float(leak[-1]),
+    }
+    method = (
+        "Box standing on a floor, directional light at 35 degrees elevation, 512^2 map, 3x3 PCF; "
+        "bias constant = slope = b texels; acne / leak as in comparison.stability.shadows."
+    )
+    return StabilitySweep(
+        "shadow_bias",
+        "Shadow acne and peter-panning against the depth bias",
+        "bias b [texels]",
+        tuple(float(b) for b in biases),
+        {"acne (lit points darkened)": tuple(acne), "leak (umbra points lit)": tuple(leak)},
+        {},
+        tuple(checks),
+        headline,
+        method,
+        log_x=False,
+        log_y=False,
+        labels=tuple(f"{b:g}" for b in biases),
+    )
 
 
-def shadow_resolution_sweep(config: StabilityConfig | None = None, *,
-                            values: Sequence[int] | None = None) -> StabilitySweep:
+def shadow_resolution_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[int] | None = None
+) -> StabilitySweep:
     """Aliasing against the map resolution (PCF 1): the misjudged area shrinks like one texel."""
     _ = config or StabilityConfig()
     resolutions = [int(r) for r in (values if values is not None else [64, 128, 256, 512, 1024])]
@@ -182,27 +253,53 @@ def shadow_resolution_sweep(config: StabilityConfig | None = None, *,
     misjudged = np.array([r["acne"] + r["leak"] for r in rows])
     slope = loglog_slope(resolutions, error)
     checks = [
-        Check("finite", sum(r["finite"] for r in rows) == 0, float(sum(r["finite"] for r in rows)), 0.0,
-              "NaN/Inf visibilities over the sweep"),
-        Check("every misjudged point lies within 2 projected texels of the exact outline",
-              bool(np.all(misjudged == 0)), float(misjudged.max()), 0.0,
-              "one bilinear tap reads the 2 x 2 texels around the point: beyond 1.5 texels from the "
-              "outline all four agree with the exact answer"),
-        Check("aliasing error falls like one texel (log-log slope <= -0.7)", slope <= -0.7, slope, -0.7,
-              "the misjudged band is O(1) texels wide along a fixed outline: error ~ 1 / resolution"),
+        Check(
+            "finite",
+            sum(r["finite"] for r in rows) == 0,
+            float(sum(r["finite"] for r in rows)),
+            0.0,
+            "NaN/Inf visibilities over the sweep",
+        ),
+        Check(
+            "every misjudged point lies within 2 projected texels of the exact outline",
+            bool(np.all(misjudged == 0)),
+            float(misjudged.max()),
+            0.0,
+            "one bilinear tap reads the 2 x 2 texels around the point: beyond 1.5 texels from the "
+            "outline all four agree with the exact answer",
+        ),
+        Check(
+            "aliasing error falls like one texel (log-log slope <= -0.7)",
+            slope <= -0.7,
+            slope,
+            -0.7,
+            "the misjudged band is O(1) texels wide along a fixed outline: error ~ 1 / resolution",
+        ),
     ]
     headline = {"mean |visibility - exact| at the finest map": float(error[-1]), "log-log slope": slope}
-    method = ("Box on a floor, directional light at 50 degrees, PCF 1, bias (1, 1); mean |V - exact| "
-              "over a 401^2 floor grid, and misjudged points farther than 2 projected texels from the "
-              "outline.")
-    return StabilitySweep("shadow_resolution", "Shadow-map aliasing against the map resolution",
-                          "map resolution [texels]", tuple(float(r) for r in resolutions),
-                          {"mean |V - exact|": tuple(error)}, {}, tuple(checks), headline, method,
-                          log_x=True, log_y=True)
+    method = (
+        "Box on a floor, directional light at 50 degrees, PCF 1, bias (1, 1); mean |V - exact| "
+        "over a 401^2 floor grid, and misjudged points farther than 2 projected texels from the "
+        "outline."
+    )
+    return StabilitySweep(
+        "shadow_resolution",
+        "Shadow-map aliasing against the map resolution",
+        "map resolution [texels]",
+        tuple(float(r) for r in resolutions),
+        {"mean |V - exact|": tuple(error)},
+        {},
+        tuple(checks),
+        headline,
+        method,
+        log_x=True,
+        log_y=True,
+    )
 
 
-def shadow_grazing_sweep(config: StabilityConfig | None = None, *,
-                         values: Sequence[float] | None = None) -> StabilitySweep:
+def shadow_grazing_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """The light sinks towards the floor (elevation 60 .. 3 degrees): acne and leaks at the default bias."""
     _ = config or StabilityConfig()
     elevations = np.asarray(values if values is not None else [60.0, 30.0, 15.0, 10.0, 6.0, 3.0])
@@ -211,19 +308,41 @@ def shadow_grazing_sweep(config: StabilityConfig | None = None, *,
     leak = np.array([r["leak"] for r in rows])
     moderate = elevations >= 10.0
     checks = [
-        Check("finite", sum(r["finite"] for r in rows) == 0, float(sum(r["finite"] for r in rows)), 0.0,
-              "NaN/Inf visibilities over the sweep"),
-        Check("no acne and no leak down to 10 degrees elevation (80 degrees incidence)",
-              bool(np.all(acne[moderate] == 0) and np.all(leak[moderate] == 0)),
-              float(np.max(acne[moderate] + leak[moderate], initial=0.0)), 0.0,
-              "the slope-scaled bias grows with tan(theta) up to its cap of 10 (84 degrees)"),
+        Check(
+            "finite",
+            sum(r["finite"] for r in rows) == 0,
+            float(sum(r["finite"] for r in rows)),
+            0.0,
+            "NaN/Inf visibilities over the sweep",
+        ),
+        Check(
+            "no acne and no leak down to 10 degrees elevation (80 degrees incidence)",
+            bool(np.all(acne[moderate] == 0) and np.all(leak[moderate] == 0)),
+            float(np.max(acne[moderate] + leak[moderate], initial=0.0)),
+            0.0,
+            "the slope-scaled bias grows with tan(theta) up to its cap of 10 (84 degrees)",
+        ),
     ]
-    headline = {f"acne at {elevations[-1]:g} degrees": float(acne[-1]),
-                f"leak at {elevations[-1]:g} degrees": float(leak[-1])}
-    method = ("Box on a floor, directional light sinking from 60 to 3 degrees elevation, 1024^2 map, "
-              "3x3 PCF, "
-              "default bias; acne / leak 3 projected texels from the exact outline (the shadow grows long).")
-    return StabilitySweep("shadow_grazing", "Shadow maps under grazing light", "light elevation [degrees]",
-                          tuple(float(e) for e in elevations),
-                          {"acne": tuple(acne), "leak": tuple(leak)}, {}, tuple(checks), headline, method,
-                          log_x=False, log_y=False, labels=tuple(f"{e:g}" for e in elevations))
+    headline = {
+        f"acne at {elevations[-1]:g} degrees": float(acne[-1]),
+        f"leak at {elevations[-1]:g} degrees": float(leak[-1]),
+    }
+    method = (
+        "Box on a floor, directional light sinking from 60 to 3 degrees elevation, 1024^2 map, "
+        "3x3 PCF, "
+        "default bias; acne / leak 3 projected texels from the exact outline (the shadow grows long)."
+    )
+    return StabilitySweep(
+        "shadow_grazing",
+        "Shadow maps under grazing light",
+        "light elevation [degrees]",
+        tuple(float(e) for e in elevations),
+        {"acne": tuple(acne), "leak": tuple(leak)},
+        {},
+        tuple(checks),
+        headline,
+        method,
+        log_x=False,
+        log_y=False,
+        labels=tuple(f"{e:g}" for e in elevations),
+    )

@@ -15,8 +15,9 @@ from .options import StabilityConfig
 from .results import StabilitySweep
 
 
-def shininess_sweep(config: StabilityConfig | None = None, *,
-                    values: Sequence[float] | None = None) -> StabilitySweep:
+def shininess_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """Peak and mean radiance of a Phong-shaded sphere for shininess n (default 30 values, 1..1e4).
 
     Scene: unit sphere at the origin, camera on +z at distance 4 (odd resolution: the centre
@@ -33,13 +34,23 @@ def shininess_sweep(config: StabilityConfig | None = None, *,
     images: dict[str, list[np.ndarray]] = {"classic": [], "physical": []}
     for normalization in images:
         for n in n_values:
-            scene = _scene(f"shininess_{normalization}_{n:g}", {
-                "camera": _camera([0, 0, 4], [0, 0, 0], cfg.resolution, fov=40.0),
-                "materials": {"m": {"k_d": k_d, "k_a": 0.0, "k_s": k_s, "shininess": float(n),
-                                    "normalization": normalization}},
-                "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
-                "lights": [{"type": "directional", "direction": [0.0, 0.0, -1.0], "intensity": i_p}],
-            })
+            scene = _scene(
+                f"shininess_{normalization}_{n:g}",
+                {
+                    "camera": _camera([0, 0, 4], [0, 0, 0], cfg.resolution, fov=40.0),
+                    "materials": {
+                        "m": {
+                            "k_d": k_d,
+                            "k_a": 0.0,
+                            "k_s": k_s,
+                            "shininess": float(n),
+                            "normalization": normalization,
+                        }
+                    },
+                    "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
+                    "lights": [{"type": "directional", "direction": [0.0, 0.0, -1.0], "intensity": i_p}],
+                },
+            )
             radiance, image, _ = _render(scene, settings)
             images[normalization].append(radiance)
         coverage = image.coverage
@@ -104,7 +115,7 @@ def shininess_sweep(config: StabilityConfig | None = None, *,
     # The highlight half-width in alpha is sqrt(2 ln 2 / n) rad (cos^n = 1/2); near the pole the
     # normal turns by 1/R_px rad per pixel and alpha = 2 x that angle.
     radius_px = (cfg.resolution / 2.0) / (math.tan(math.radians(20.0)) * math.sqrt(15.0))
-    n_unresolved = math.log(2.0) * radius_px ** 2 / 2.0
+    n_unresolved = math.log(2.0) * radius_px**2 / 2.0
     jump_classic_mean, at_c = max_relative_jump(mean["classic"])
     jump_physical_mean, at_p = max_relative_jump(mean["physical"])
     jump_classic_peak, _ = max_relative_jump(peak["classic"])
@@ -130,7 +141,8 @@ def shininess_sweep(config: StabilityConfig | None = None, *,
         "Smoothness: per pixel, the change between neighbouring n is at most the integral over the step "
         "of |dL/d ln n|: k_s I_p / e per unit ln n (classic), k_s I_p [n/2 + (n+2)/(2e)] (physical). "
         f"Above n ~ {n_unresolved:.0f} the highlight is narrower than a pixel: the mean is then a "
-        "point sample of the lobe, not its integral (aliasing, a property of centre sampling).")
+        "point sample of the lobe, not its integral (aliasing, a property of centre sampling)."
+    )
     return StabilitySweep(
         "shininess",
         "Shininess n = 1 .. 1e4 (Phong-shaded sphere)",

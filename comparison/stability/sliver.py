@@ -15,8 +15,9 @@ from .pinhole import _expected_coverage, _Pinhole
 from .results import Check, StabilitySweep
 
 
-def sliver_sweep(config: StabilityConfig | None = None, *,
-                 values: Sequence[float] | None = None) -> StabilitySweep:
+def sliver_sweep(
+    config: StabilityConfig | None = None, *, values: Sequence[float] | None = None
+) -> StabilitySweep:
     """A square split so that one triangle is a needle of height eps (aspect 2/eps), eps -> 0.
 
     Square [-1, 1]^2 + (0.013, 0.021) offset (so no pixel centre lies on its outline) facing the
@@ -45,12 +46,16 @@ def sliver_sweep(config: StabilityConfig | None = None, *,
             positions = np.concatenate([square, m[None]])
             faces = np.array([[0, 1, 4], [4, 1, 2], [4, 2, 3], [4, 3, 0]])
             obj = _write_obj(Path(tmp), f"sliver{k}", positions, faces)
-            scene = _scene("sliver", {
-                "camera": _camera([0, 0, 3], [0, 0, 0], cfg.resolution, fov=60.0),
-                "materials": {"m": {"k_d": k_d, "k_a": 0.0}},
-                "shapes": [{"type": "mesh", "material": "m", "file": obj}],
-                "lights": [{"type": "directional", "direction": [0.0, 0.0, -1.0], "intensity": i_p}],
-            }, tmp)
+            scene = _scene(
+                "sliver",
+                {
+                    "camera": _camera([0, 0, 3], [0, 0, 0], cfg.resolution, fov=60.0),
+                    "materials": {"m": {"k_d": k_d, "k_a": 0.0}},
+                    "shapes": [{"type": "mesh", "material": "m", "file": obj}],
+                    "lights": [{"type": "directional", "direction": [0.0, 0.0, -1.0], "intensity": i_p}],
+                },
+                tmp,
+            )
             radiance, image, _ = _render(scene, cfg.settings())
             pin = _Pinhole.of(scene)
             expected, ambiguous = _expected_coverage(pin, square[[[0, 1, 2], [0, 2, 3]]])
@@ -76,21 +81,42 @@ def sliver_sweep(config: StabilityConfig | None = None, *,
             "1/256 px of its outline may go either way",
         )
     )
-    checks.append(Check("every covered pixel = k_d I_p", radiance_error <= _REL * k_d * i_p, radiance_error,
-                        _REL * k_d * i_p, "Lambert facing the directional light; needle normals are exact"))
-    headline = {"aspect ratio 2/eps at the smallest eps > 0": float(2.0 / eps_values[eps_values > 0].min()),
-                "covered pixels (expected)": f"{covered_counts[0]} ({expected_counts[0]})",
-                "worst |L - k_d I_p| on covered pixels": radiance_error}
+    checks.append(
+        Check(
+            "every covered pixel = k_d I_p",
+            radiance_error <= _REL * k_d * i_p,
+            radiance_error,
+            _REL * k_d * i_p,
+            "Lambert facing the directional light; needle normals are exact",
+        )
+    )
+    headline = {
+        "aspect ratio 2/eps at the smallest eps > 0": float(2.0 / eps_values[eps_values > 0].min()),
+        "covered pixels (expected)": f"{covered_counts[0]} ({expected_counts[0]})",
+        "worst |L - k_d I_p| on covered pixels": radiance_error,
+    }
     method = (
         f"{cfg.resolution}^2 px, Phong shading, square facing the camera split into a needle of height eps "
         "and a fan; eps from 1 to 1e-7 and 0 (collinear). Coverage must equal the ray-cast coverage of the "
-        "unsplit square (watertight top-left fill rule), radiance the lit square's k_d I_p.")
+        "unsplit square (watertight top-left fill rule), radiance the lit square's k_d I_p."
+    )
     return StabilitySweep(
-        "sliver", "Needle triangles: aspect ratio up to 2e7 and zero area", "needle height eps",
+        "sliver",
+        "Needle triangles: aspect ratio up to 2e7 and zero area",
+        "needle height eps",
         tuple(float(e) for e in eps_values),
-        {"covered pixels": tuple(float(c) for c in covered_counts),
-         "expected pixels": tuple(float(c) for c in expected_counts),
-         "min covered radiance": tuple(lows)},
-        {}, tuple(checks), headline, method, log_x=False, log_y=False,
-        labels=tuple(f"{e:g}" for e in eps_values), hidden=("min covered radiance",),
-        extra={"ambiguous_pixels": ambiguous_counts, "peak": peaks})
+        {
+            "covered pixels": tuple(float(c) for c in covered_counts),
+            "expected pixels": tuple(float(c) for c in expected_counts),
+            "min covered radiance": tuple(lows),
+        },
+        {},
+        tuple(checks),
+        headline,
+        method,
+        log_x=False,
+        log_y=False,
+        labels=tuple(f"{e:g}" for e in eps_values),
+        hidden=("min covered radiance",),
+        extra={"ambiguous_pixels": ambiguous_counts, "peak": peaks},
+    )

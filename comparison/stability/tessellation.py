@@ -16,8 +16,13 @@ from .pinhole import _Pinhole, _ray_sphere
 from .results import Check, StabilitySweep
 
 
-def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequence[int] | None = None,
-                       fine: int = 1024, size: int | None = None) -> StabilitySweep:
+def tessellation_sweep(
+    config: StabilityConfig | None = None,
+    *,
+    values: Sequence[int] | None = None,
+    fine: int = 1024,
+    size: int | None = None,
+) -> StabilitySweep:
     """Error of a Phong-shaded Lambert sphere against the exact image and a ``fine`` render.
 
     Scene: unit sphere, camera on +z at distance 4, directional light from (1, 1, 1) (terminator in
@@ -27,19 +32,26 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
     render time. ``size``: image side (default 64).
     """
     cfg = config or StabilityConfig()
-    levels = np.asarray(values if values is not None else
-                        [3, 4, 5, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512], dtype=np.int64)
+    levels = np.asarray(
+        values
+        if values is not None
+        else [3, 4, 5, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512],
+        dtype=np.int64,
+    )
     if levels.size < 2 or np.any(levels < 3) or np.any(np.diff(levels) <= 0):
         raise ValueError("tessellation_sweep: values must be increasing integers >= 3")
     side = size or 64
     k_d, i_p = 0.8, 1.0
     l = np.array([1.0, 1.0, 1.0]) / math.sqrt(3.0)
-    scene = _scene("tessellation", {
-        "camera": _camera([0, 0, 4], [0, 0, 0], side, fov=40.0),
-        "materials": {"m": {"k_d": k_d, "k_a": 0.0}},
-        "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
-        "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
-    })
+    scene = _scene(
+        "tessellation",
+        {
+            "camera": _camera([0, 0, 4], [0, 0, 0], side, fov=40.0),
+            "materials": {"m": {"k_d": k_d, "k_a": 0.0}},
+            "shapes": [{"type": "sphere", "material": "m", "radius": 1.0}],
+            "lights": [{"type": "directional", "direction": (-l).tolist(), "intensity": i_p}],
+        },
+    )
     hit, normal = _ray_sphere(_Pinhole.of(scene), np.zeros(3), 1.0)
     exact = np.where(hit, k_d * i_p * np.maximum(normal @ l, 0.0), 0.0)
     reference, fine_image, fine_seconds = _render(scene, cfg.settings(tessellation=int(fine)))
@@ -107,10 +119,16 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
         ),
     )
     headline = {
-        f"rmse vs exact at n={int(n)}": float(e) for n, e in zip(levels, rmse_a, strict=True) if n in (8, 32, 128, 512)
+        f"rmse vs exact at n={int(n)}": float(e)
+        for n, e in zip(levels, rmse_a, strict=True)
+        if n in (8, 32, 128, 512)
     }
     headline.update(
-        {f"mae interior at n={int(n)}": float(e) for n, e in zip(levels, mae_a, strict=True) if n in (8, 32, 128, 512)}
+        {
+            f"mae interior at n={int(n)}": float(e)
+            for n, e in zip(levels, mae_a, strict=True)
+            if n in (8, 32, 128, 512)
+        }
     )
     headline["fitted order of the interior error"] = order_mae
     headline["fitted order of the rms error (gap >= 1 px)"] = order_rmse
@@ -122,13 +140,27 @@ def tessellation_sweep(config: StabilityConfig | None = None, *, values: Sequenc
         f"here). Fine: the same render at tessellation {fine}. RMS over all pixels (background 0, so the "
         "silhouette counts); interior MAE over pixels covered by both; coverage mismatch count. "
         "Monotone-ish: doubling the level may not raise the RMS error by more than one pixel's weight. "
-        "Time: wall time of one render (not a benchmark).")
+        "Time: wall time of one render (not a benchmark)."
+    )
     return StabilitySweep(
-        "tessellation", "Tessellation 3 .. 512 (sphere)", "tessellation level n",
+        "tessellation",
+        "Tessellation 3 .. 512 (sphere)",
+        "tessellation level n",
         tuple(float(n) for n in levels),
-        {"rmse vs exact": tuple(rmse_a), f"rmse vs n={fine}": tuple(rmse_f),
-         "mae interior vs exact": tuple(mae_a)},
+        {
+            "rmse vs exact": tuple(rmse_a),
+            f"rmse vs n={fine}": tuple(rmse_f),
+            "mae interior vs exact": tuple(mae_a),
+        },
         {"one-pixel RMS floor": (pixel_floor,) * levels.size},
-        checks, headline, method,
-        extra={"coverage_mismatch_pixels": mismatch, "seconds": seconds, "triangles": triangles,
-               "fine_seconds": fine_seconds, "gap_px": gap_px.tolist()})
+        checks,
+        headline,
+        method,
+        extra={
+            "coverage_mismatch_pixels": mismatch,
+            "seconds": seconds,
+            "triangles": triangles,
+            "fine_seconds": fine_seconds,
+            "gap_px": gap_px.tolist(),
+        },
+    )

@@ -25,19 +25,34 @@ from .patches import Patches, patch_world
 __all__ = ["SAMPLES", "direct_irradiance"]
 
 #: Sample points per patch (barycentric weights): centroid, and halfway from it to each corner.
-SAMPLES = np.array([[1 / 3, 1 / 3, 1 / 3], [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6],
-                    [1 / 6, 1 / 6, 2 / 3]])
+SAMPLES = np.array(
+    [[1 / 3, 1 / 3, 1 / 3], [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]]
+)
 
 
 def _unit_diffuse() -> MaterialTable:
     one = np.ones((1, 3))
     zero = np.zeros((1, 3))
-    return MaterialTable(("<irradiance / pi>",), zero, one, zero, np.ones(1), np.zeros(1, bool),
-                         np.zeros(1, bool), np.zeros(1, bool))
+    return MaterialTable(
+        ("<irradiance / pi>",),
+        zero,
+        one,
+        zero,
+        np.ones(1),
+        np.zeros(1, bool),
+        np.zeros(1, bool),
+        np.zeros(1, bool),
+    )
 
 
-def direct_irradiance(patches: Patches, world: WorldGeometry, lights: tuple[Light, ...],
-                      settings: RenderSettings, *, shadows: bool = True) -> np.ndarray:
+def direct_irradiance(
+    patches: Patches,
+    world: WorldGeometry,
+    lights: tuple[Light, ...],
+    settings: RenderSettings,
+    *,
+    shadows: bool = True,
+) -> np.ndarray:
     """(P, 3) float64 irradiance [W m^-2] of ``lights`` (point, spot, directional; others are
     skipped: area lights are patches, ambient light is not transported) on the front of each patch,
     averaged over the patch's sample points. shadows=False drops the visibility (the local model)."""
@@ -54,13 +69,19 @@ def direct_irradiance(patches: Patches, world: WorldGeometry, lights: tuple[Ligh
     mesh = patch_world(patches, world)
     for light in kinds:
         # v is irrelevant without a specular term; any unit vector will do.
-        e_over_pi = illuminate(p, n, None, material, table, (light,), np.zeros(3),
-                               v_constant=np.array([0.0, 0.0, 1.0]))
+        e_over_pi = illuminate(
+            p, n, None, material, table, (light,), np.zeros(3), v_constant=np.array([0.0, 0.0, 1.0])
+        )
         if shadows:
             shadow_map = build_shadow_map(mesh, light, settings.shadow_map_resolution, receivers_world=p)
-            visible = map_visibility(shadow_map, p, n, bias_constant=settings.shadow_bias_constant,
-                                     bias_slope=settings.shadow_bias_slope, kernel=settings.shadow_pcf)
+            visible = map_visibility(
+                shadow_map,
+                p,
+                n,
+                bias_constant=settings.shadow_bias_constant,
+                bias_slope=settings.shadow_bias_slope,
+                kernel=settings.shadow_pcf,
+            )
             e_over_pi = e_over_pi * visible[:, None]
         total += np.pi * e_over_pi.reshape(count, SAMPLES.shape[0], 3).mean(axis=1)
     return total
-

@@ -170,8 +170,18 @@ class HemicubeRows:
         back = 0.0
         for forward, up, clip, height_px, weights, directions in views:
             view = look_at(c, forward, up)
-            seen = render_view(self._mesh, view, clip, "perspective", r, height_px, self._near, self._far,
-                               faces, self.threads).face
+            seen = render_view(
+                self._mesh,
+                view,
+                clip,
+                "perspective",
+                r,
+                height_px,
+                self._near,
+                self._far,
+                faces,
+                self.threads,
+            ).face
             hit = seen >= 0
             ids = seen[hit]
             d_world = directions[hit] @ view[:3, :3]  # view-frame direction -> world

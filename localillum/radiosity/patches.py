@@ -142,9 +142,22 @@ def build_patches(world: WorldGeometry, *, max_edge: float = 0.0, patches: int =
         barys.append(np.broadcast_to(points[faces], (members.size, *faces.shape, 3)).reshape(-1, 3, 3))
     if not parents:
         empty3 = np.zeros((0, 3))
-        return _freeze(Patches(empty3, empty3, np.zeros((0, 3), np.int64), np.zeros(0), empty3, empty3,
-                               empty3, empty3, np.zeros(0, np.int64), np.zeros((0, 3, 3)),
-                               np.zeros(0, np.int32), np.zeros(0, np.int32)))
+        return _freeze(
+            Patches(
+                empty3,
+                empty3,
+                np.zeros((0, 3), np.int64),
+                np.zeros(0),
+                empty3,
+                empty3,
+                empty3,
+                empty3,
+                np.zeros(0, np.int64),
+                np.zeros((0, 3, 3)),
+                np.zeros(0, np.int32),
+                np.zeros(0, np.int32),
+            )
+        )
     parent = np.concatenate(parents)
     order = np.argsort(parent, kind="stable")  # patches of one parent together, parents in order
     parent = parent[order]
@@ -159,18 +172,32 @@ def build_patches(world: WorldGeometry, *, max_edge: float = 0.0, patches: int =
     p_world, faces, n_vertex = _weld(flat_corners, corner_n.reshape(-1, 3), shape, normal)
     materials = world.materials
     material = world.face_material[parent]
-    emission = (np.zeros((count, 3)) if materials.emission is None
-                else np.asarray(materials.emission, dtype=np.float64)[material])
-    return _freeze(Patches(
-        p_world=p_world, n_vertex_world=n_vertex, faces=faces, area=area,
-        centroid_world=corners.mean(axis=1), normal_world=normal,
-        rho=np.asarray(materials.k_d, dtype=np.float64)[material], emission=emission,
-        parent=parent.astype(np.int64), bary=bary, face_material=material.astype(np.int32),
-        face_shape=shape.astype(np.int32)))
+    emission = (
+        np.zeros((count, 3))
+        if materials.emission is None
+        else np.asarray(materials.emission, dtype=np.float64)[material]
+    )
+    return _freeze(
+        Patches(
+            p_world=p_world,
+            n_vertex_world=n_vertex,
+            faces=faces,
+            area=area,
+            centroid_world=corners.mean(axis=1),
+            normal_world=normal,
+            rho=np.asarray(materials.k_d, dtype=np.float64)[material],
+            emission=emission,
+            parent=parent.astype(np.int64),
+            bary=bary,
+            face_material=material.astype(np.int32),
+            face_shape=shape.astype(np.int32),
+        )
+    )
 
 
-def _weld(corners: np.ndarray, corner_normals: np.ndarray, shape: np.ndarray,
-          face_normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _weld(
+    corners: np.ndarray, corner_normals: np.ndarray, shape: np.ndarray, face_normal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Merge corners of one shape and plane at the same position (module docstring)."""
     scale = max(float(np.abs(corners).max()), 1e-300) if corners.size else 1.0
     q_p = np.round(corners / (scale * 1e-9)).astype(np.int64)
@@ -199,6 +226,11 @@ def _freeze(patches: Patches) -> Patches:
 def patch_world(patches: Patches, world: WorldGeometry) -> WorldGeometry:
     """The patch mesh as a :class:`WorldGeometry` (face i = patch i; materials of ``world``), for
     rendering it from any viewpoint (hemicubes) or from the camera (vertex radiosity)."""
-    return WorldGeometry(np.asarray(patches.p_world), np.asarray(patches.n_vertex_world),
-                         np.asarray(patches.faces), np.asarray(patches.face_material),
-                         np.asarray(patches.face_shape), world.materials)
+    return WorldGeometry(
+        np.asarray(patches.p_world),
+        np.asarray(patches.n_vertex_world),
+        np.asarray(patches.faces),
+        np.asarray(patches.face_material),
+        np.asarray(patches.face_shape),
+        world.materials,
+    )

@@ -34,10 +34,21 @@ from .storage import LightMaps, VertexRadiance, light_maps, vertex_radiance
 __all__ = ["SOLUTION_SETTINGS", "Baked", "load_or_precompute", "precompute", "solution_key"]
 
 #: The render settings a radiosity solution depends on (the rest only change the display).
-SOLUTION_SETTINGS = ("tessellation", "normals", "shadow_map_resolution", "shadow_bias_constant",
-                     "shadow_bias_slope", "shadow_pcf", "radiosity_patches", "radiosity_max_edge",
-                     "hemicube_resolution", "radiosity_solver", "radiosity_tolerance",
-                     "radiosity_max_iterations", "lightmap_resolution")
+SOLUTION_SETTINGS = (
+    "tessellation",
+    "normals",
+    "shadow_map_resolution",
+    "shadow_bias_constant",
+    "shadow_bias_slope",
+    "shadow_pcf",
+    "radiosity_patches",
+    "radiosity_max_edge",
+    "hemicube_resolution",
+    "radiosity_solver",
+    "radiosity_tolerance",
+    "radiosity_max_iterations",
+    "lightmap_resolution",
+)
 # Bump when the stored arrays or their meaning change: old cache entries are then ignored.
 _FORMAT = 1
 
@@ -94,8 +105,14 @@ def precompute(scene: Scene, settings: RenderSettings, *, world: WorldGeometry |
     clock["direct"] = time.perf_counter() - mark
     mark = time.perf_counter()
     rows = HemicubeRows(patches, world, settings.hemicube_resolution)
-    solution = solve(patches, rows, direct, solver=settings.radiosity_solver,
-                     tolerance=settings.radiosity_tolerance, max_iterations=settings.radiosity_max_iterations)
+    solution = solve(
+        patches,
+        rows,
+        direct,
+        solver=settings.radiosity_solver,
+        tolerance=settings.radiosity_tolerance,
+        max_iterations=settings.radiosity_max_iterations,
+    )
     clock["solve"] = time.perf_counter() - mark
     clock["hemicubes"] = rows.seconds
     mark = time.perf_counter()
@@ -103,21 +120,41 @@ def precompute(scene: Scene, settings: RenderSettings, *, world: WorldGeometry |
     maps = light_maps(patches, vertex, world.triangle_count, settings.lightmap_resolution)
     clock["storage"] = time.perf_counter() - mark
     clock["total"] = time.perf_counter() - start
-    return Baked(patches, world, solution.reflected, vertex, maps, solution_key(scene, settings),
-                 _stats(solution, rows.renders, clock))
+    return Baked(
+        patches,
+        world,
+        solution.reflected,
+        vertex,
+        maps,
+        solution_key(scene, settings),
+        _stats(solution, rows.renders, clock),
+    )
 
 
 def _stats(solution: Solution, hemicubes: int, clock: dict[str, float]) -> dict[str, Any]:
-    return {"solver": solution.solver, "iterations": solution.iterations, "converged": solution.converged,
-            "final_fraction": float(solution.history[-1]) if solution.iterations else 0.0,
-            "energy_error": solution.energy_error, "hemicubes": hemicubes,
-            "input_power": solution.input_power.tolist(), "absorbed_power": solution.absorbed_power.tolist(),
-            "escaped_power": solution.escaped_power.tolist(), "unshot_power": solution.unshot_power.tolist(),
-            "history": solution.history.tolist(), "seconds": dict(clock)}
+    return {
+        "solver": solution.solver,
+        "iterations": solution.iterations,
+        "converged": solution.converged,
+        "final_fraction": float(solution.history[-1]) if solution.iterations else 0.0,
+        "energy_error": solution.energy_error,
+        "hemicubes": hemicubes,
+        "input_power": solution.input_power.tolist(),
+        "absorbed_power": solution.absorbed_power.tolist(),
+        "escaped_power": solution.escaped_power.tolist(),
+        "unshot_power": solution.unshot_power.tolist(),
+        "history": solution.history.tolist(),
+        "seconds": dict(clock),
+    }
 
 
-def load_or_precompute(scene: Scene, settings: RenderSettings, cache_dir: str | Path | None,
-                       *, world: WorldGeometry | None = None) -> Baked:
+def load_or_precompute(
+    scene: Scene,
+    settings: RenderSettings,
+    cache_dir: str | Path | None,
+    *,
+    world: WorldGeometry | None = None,
+) -> Baked:
     """The cached radiosity for (scene, settings) under ``cache_dir`` (None: no cache), computed and
     stored on a miss. The patches are rebuilt from the scene on a hit (cheap and deterministic);
     only the solved radiance is stored, with its key and statistics."""
@@ -131,8 +168,9 @@ def load_or_precompute(scene: Scene, settings: RenderSettings, cache_dir: str | 
             reflected = np.array(stored["reflected"])
             stats = json.loads(str(stored["stats"]))
         world = world if world is not None else build_world(scene, settings)
-        patches = build_patches(world, max_edge=settings.radiosity_max_edge,
-                                patches=settings.radiosity_patches)
+        patches = build_patches(
+            world, max_edge=settings.radiosity_max_edge, patches=settings.radiosity_patches
+        )
         if reflected.shape == (patches.count, 3):
             vertex = vertex_radiance(patches, reflected)
             maps = light_maps(patches, vertex, world.triangle_count, settings.lightmap_resolution)

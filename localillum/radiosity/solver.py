@@ -109,8 +109,15 @@ def _input(patches: Patches, direct_irradiance: np.ndarray) -> tuple[np.ndarray,
     return l0, emitted + direct_power.sum(axis=0), ((1.0 - rho) * direct_power).sum(axis=0)
 
 
-def _progressive(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.ndarray,
-                 absorbed: np.ndarray, tolerance: float, max_iterations: int) -> _Outcome:
+def _progressive(
+    patches: Patches,
+    rows: RowSource,
+    l0: np.ndarray,
+    input_power: np.ndarray,
+    absorbed: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+) -> _Outcome:
     area = np.asarray(patches.area)
     rho = np.asarray(patches.rho)
     radiance = l0.copy()
@@ -150,12 +157,22 @@ def _progressive(patches: Patches, rows: RowSource, l0: np.ndarray, input_power:
     return radiance, received, history, converged, absorbed, escaped, unshot_power
 
 
-def _gather(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.ndarray,
-            absorbed: np.ndarray, tolerance: float, max_iterations: int, seidel: bool) -> _Outcome:
+def _gather(
+    patches: Patches,
+    rows: RowSource,
+    l0: np.ndarray,
+    input_power: np.ndarray,
+    absorbed: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    seidel: bool,
+) -> _Outcome:
     count = patches.count
     if count > MAX_MATRIX_PATCHES:
-        raise ValueError(f"radiosity: gathering needs the full {count} x {count} form-factor matrix; "
-                         f"at most {MAX_MATRIX_PATCHES} patches (use radiosity_solver = 'progressive')")
+        raise ValueError(
+            f"radiosity: gathering needs the full {count} x {count} form-factor matrix; "
+            f"at most {MAX_MATRIX_PATCHES} patches (use radiosity_solver = 'progressive')"
+        )
     area = np.asarray(patches.area)
     rho = np.asarray(patches.rho)
     matrix = np.stack([rows(i) for i in range(count)]) if count else np.zeros((0, 0))
@@ -191,8 +208,15 @@ def _gather(patches: Patches, rows: RowSource, l0: np.ndarray, input_power: np.n
 SOLVERS = ("progressive", "jacobi", "gauss_seidel")
 
 
-def solve(patches: Patches, rows: RowSource, direct_irradiance: np.ndarray | None = None, *,
-          solver: str = "progressive", tolerance: float = 1e-3, max_iterations: int = 100000) -> Solution:
+def solve(
+    patches: Patches,
+    rows: RowSource,
+    direct_irradiance: np.ndarray | None = None,
+    *,
+    solver: str = "progressive",
+    tolerance: float = 1e-3,
+    max_iterations: int = 100000,
+) -> Solution:
     """Solve the radiosity equation (module docstring).
 
     rows: the form-factor row source (``formfactors.HemicubeRows`` or any i -> (P,) F_ij).
@@ -202,22 +226,42 @@ def solve(patches: Patches, rows: RowSource, direct_irradiance: np.ndarray | Non
     if solver not in SOLVERS:
         raise ValueError(f"radiosity: solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
     start = time.perf_counter()
-    direct = np.zeros((patches.count, 3)) if direct_irradiance is None else np.asarray(direct_irradiance,
-                                                                                       dtype=np.float64)
+    direct = (
+        np.zeros((patches.count, 3))
+        if direct_irradiance is None
+        else np.asarray(direct_irradiance, dtype=np.float64)
+    )
     if direct.shape != (patches.count, 3) or not np.isfinite(direct).all() or (direct < 0).any():
         raise ValueError(f"radiosity: direct_irradiance must be ({patches.count}, 3) finite values >= 0")
     l0, input_power, absorbed = _input(patches, direct)
     if solver == "progressive":
         out = _progressive(patches, rows, l0, input_power, absorbed, tolerance, max_iterations)
     else:
-        out = _gather(patches, rows, l0, input_power, absorbed, tolerance, max_iterations,
-                      seidel=solver == "gauss_seidel")
+        out = _gather(
+            patches,
+            rows,
+            l0,
+            input_power,
+            absorbed,
+            tolerance,
+            max_iterations,
+            seidel=solver == "gauss_seidel",
+        )
     radiance, received, history, converged, absorbed, escaped, unshot_power = out
     area = np.asarray(patches.area)[:, None]
     incident = direct + received / np.where(area > 0, area, 1.0)
     reflected = radiance - np.asarray(patches.emission)
-    return Solution(radiance=radiance, reflected=reflected, incident=incident,
-                    history=np.asarray(history, dtype=np.float64), iterations=len(history),
-                    converged=converged, input_power=input_power, absorbed_power=absorbed,
-                    escaped_power=escaped, unshot_power=unshot_power, solver=solver,
-                    seconds=time.perf_counter() - start)
+    return Solution(
+        radiance=radiance,
+        reflected=reflected,
+        incident=incident,
+        history=np.asarray(history, dtype=np.float64),
+        iterations=len(history),
+        converged=converged,
+        input_power=input_power,
+        absorbed_power=absorbed,
+        escaped_power=escaped,
+        unshot_power=unshot_power,
+        solver=solver,
+        seconds=time.perf_counter() - start,
+    )

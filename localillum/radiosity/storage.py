@@ -142,6 +142,10 @@ def lightmap_lookup(maps: LightMaps, face: np.ndarray, bary: np.ndarray) -> np.n
     fa, fb = (x - a)[:, None], (y - b)[:, None]
     a1, b1 = np.minimum(a + 1, r - 1), np.minimum(b + 1, r - 1)
     t = maps.texels
-    out: np.ndarray = ((1 - fa) * (1 - fb) * t[face, a, b] + fa * (1 - fb) * t[face, a1, b]
-                       + (1 - fa) * fb * t[face, a, b1] + fa * fb * t[face, a1, b1]).astype(np.float64)
+    out: np.ndarray = (
+        (1 - fa) * (1 - fb) * t[face, a, b]
+        + fa * (1 - fb) * t[face, a1, b]
+        + (1 - fa) * fb * t[face, a, b1]
+        + fa * fb * t[face, a1, b1]
+    ).astype(np.float64)
     return out

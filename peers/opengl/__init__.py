@@ -43,5 +43,14 @@ from .context import GLUnavailable, GLUnsupported, gl_info, unavailable_reason
 from .fixed_function import GL_MAX_LIGHTS, fixed_function_limits
 from .render import PIPELINES, GLImage, render_opengl
 
-__all__ = ["GL_MAX_LIGHTS", "PIPELINES", "GLImage", "GLUnavailable", "GLUnsupported", "fixed_function_limits",
-           "gl_info", "render_opengl", "unavailable_reason"]
+__all__ = [
+    "GL_MAX_LIGHTS",
+    "PIPELINES",
+    "GLImage",
+    "GLUnavailable",
+    "GLUnsupported",
+    "fixed_function_limits",
+    "gl_info",
+    "render_opengl",
+    "unavailable_reason",
+]

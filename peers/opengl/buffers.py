@@ -42,8 +42,9 @@ def material_batches(world: WorldGeometry) -> Batches:
     return Batches(order, tuple(ranges))
 
 
-def vertex_data(world: WorldGeometry, settings: RenderSettings, batches: Batches,
-                soup: bool) -> tuple[np.ndarray, np.ndarray, int]:
+def vertex_data(
+    world: WorldGeometry, settings: RenderSettings, batches: Batches, soup: bool
+) -> tuple[np.ndarray, np.ndarray, int]:
     """(vertices, indices, stride): interleaved float32 world-frame vertices and uint32 indices.
 
     vertices: (V, stride) float32 position, normal[, lit point] [scene units, world frame].
@@ -55,8 +56,11 @@ def vertex_data(world: WorldGeometry, settings: RenderSettings, batches: Batches
     faces = world.faces[batches.order]
     if not soup:
         vertices = np.concatenate([world.p_world, world.n_world], axis=1)
-        return np.ascontiguousarray(vertices, dtype=np.float32), \
-            np.ascontiguousarray(faces.reshape(-1), dtype=np.uint32), 6
+        return (
+            np.ascontiguousarray(vertices, dtype=np.float32),
+            np.ascontiguousarray(faces.reshape(-1), dtype=np.uint32),
+            6,
+        )
     corners = world.p_world[faces]  # (F, 3, 3)
     if settings.flat_at == "centroid":
         lit_p = corners.mean(axis=1)
@@ -69,8 +73,11 @@ def vertex_data(world: WorldGeometry, settings: RenderSettings, batches: Batches
     vertices[:, :, 0:3] = corners
     vertices[:, :, 3:6] = lit_n[:, None, :]
     vertices[:, :, 6:9] = lit_p[:, None, :]
-    return np.ascontiguousarray(vertices.reshape(-1, 9), dtype=np.float32), \
-        np.arange(3 * count, dtype=np.uint32), 9
+    return (
+        np.ascontiguousarray(vertices.reshape(-1, 9), dtype=np.float32),
+        np.arange(3 * count, dtype=np.uint32),
+        9,
+    )
 
 
 def bind_arrays(vertices: np.ndarray, indices: np.ndarray, stride_floats: int) -> list[int]:
@@ -91,7 +98,6 @@ def bind_arrays(vertices: np.ndarray, indices: np.ndarray, stride_floats: int) -
     else:
         GL.glDisableVertexAttribArray(6)
     return buffers
-
 
 
 def unbind_arrays(buffers: list[int]) -> None:

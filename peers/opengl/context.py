@@ -17,13 +17,23 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")  # before PyOpenGL is first
 
 try:  # PyOpenGL raises ImportError, AttributeError or its own errors when libOSMesa is missing.
     from OpenGL import GL, osmesa, platform
+
     _IMPORT_ERROR: str | None = None
 except Exception as _error:
     GL = osmesa = platform = None  # type: ignore[assignment]  # callers check _IMPORT_ERROR first
     _IMPORT_ERROR = f"PyOpenGL with the OSMesa platform cannot be imported: {_error!r}"
 
-__all__ = ["GL", "Context", "Framebuffer", "GLUnavailable", "GLUnsupported", "current_context", "gl_info",
-           "has_context", "unavailable_reason"]
+__all__ = [
+    "GL",
+    "Context",
+    "Framebuffer",
+    "GLUnavailable",
+    "GLUnsupported",
+    "current_context",
+    "gl_info",
+    "has_context",
+    "unavailable_reason",
+]
 
 
 class GLUnavailable(ImportError):
@@ -39,12 +49,16 @@ def unavailable_reason() -> str | None:
     if _IMPORT_ERROR is not None:
         return _IMPORT_ERROR
     if os.environ.get("PYOPENGL_PLATFORM") != "osmesa":
-        return (f"PYOPENGL_PLATFORM is {os.environ.get('PYOPENGL_PLATFORM')!r}; the OpenGL peer "
-                "needs 'osmesa' (set before PyOpenGL is first imported)")
+        return (
+            f"PYOPENGL_PLATFORM is {os.environ.get('PYOPENGL_PLATFORM')!r}; the OpenGL peer "
+            "needs 'osmesa' (set before PyOpenGL is first imported)"
+        )
     # bool() of PyOpenGL's OSMesa wrappers is False even when they work: ask the library.
     if "osmesa" not in type(platform.PLATFORM).__name__.lower():
-        return (f"PyOpenGL was imported for another platform ({type(platform.PLATFORM).__name__}) "
-                "before peers.opengl set PYOPENGL_PLATFORM=osmesa")
+        return (
+            f"PyOpenGL was imported for another platform ({type(platform.PLATFORM).__name__}) "
+            "before peers.opengl set PYOPENGL_PLATFORM=osmesa"
+        )
     library = getattr(platform.PLATFORM, "GL", None)
     if library is None or not hasattr(library, "OSMesaCreateContextAttribs"):
         return "libOSMesa was not found (Debian: apt-get install libosmesa6)"
@@ -65,14 +79,22 @@ class Context:
         reason = unavailable_reason()
         if reason:
             raise GLUnavailable(reason)
-        attributes = [osmesa.OSMESA_FORMAT, osmesa.OSMESA_RGBA, osmesa.OSMESA_DEPTH_BITS, 0,
-                      osmesa.OSMESA_PROFILE, osmesa.OSMESA_COMPAT_PROFILE,
-                      osmesa.OSMESA_CONTEXT_MAJOR_VERSION, 3,
-                      osmesa.OSMESA_CONTEXT_MINOR_VERSION, 3, 0]
+        attributes = [
+            osmesa.OSMESA_FORMAT,
+            osmesa.OSMESA_RGBA,
+            osmesa.OSMESA_DEPTH_BITS,
+            0,
+            osmesa.OSMESA_PROFILE,
+            osmesa.OSMESA_COMPAT_PROFILE,
+            osmesa.OSMESA_CONTEXT_MAJOR_VERSION,
+            3,
+            osmesa.OSMESA_CONTEXT_MINOR_VERSION,
+            3,
+            0,
+        ]
         self.handle = osmesa.OSMesaCreateContextAttribs(attributes, None)
         if not self.handle:
-            raise GLUnavailable("OSMesaCreateContextAttribs failed (need a GL >= 3.3 "
-                                "compatibility profile)")
+            raise GLUnavailable("OSMesaCreateContextAttribs failed (need a GL >= 3.3 compatibility profile)")
         # The window-system buffer is never drawn to (we render into FBOs) but must exist.
         self._buffer = (GL.GLubyte * 16)()
         if not osmesa.OSMesaMakeCurrent(self.handle, self._buffer, GL.GL_UNSIGNED_BYTE, 2, 2):
@@ -85,8 +107,13 @@ class Context:
         self.glProvokingVertex = glProvokingVertex
         self.renderer = GL.glGetString(GL.GL_RENDERER).decode()
         self.version = GL.glGetString(GL.GL_VERSION).decode()
-        self.max_uniform_vec4 = min(int(GL.glGetIntegerv(GL.GL_MAX_VERTEX_UNIFORM_COMPONENTS)),
-                                    int(GL.glGetIntegerv(GL.GL_MAX_FRAGMENT_UNIFORM_COMPONENTS))) // 4
+        self.max_uniform_vec4 = (
+            min(
+                int(GL.glGetIntegerv(GL.GL_MAX_VERTEX_UNIFORM_COMPONENTS)),
+                int(GL.glGetIntegerv(GL.GL_MAX_FRAGMENT_UNIFORM_COMPONENTS)),
+            )
+            // 4
+        )
         self.framebuffers: dict[tuple[int, int], Framebuffer] = {}
         self.programs: dict[str, int] = {}
 
@@ -114,8 +141,11 @@ class Framebuffer:
         self.fbo = int(GL.glGenFramebuffers(1))
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self.fbo)
         self.renderbuffers = [int(b) for b in GL.glGenRenderbuffers(3)]
-        formats = [(GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT0), (GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT1),
-                   (GL.GL_DEPTH_COMPONENT32F, GL.GL_DEPTH_ATTACHMENT)]
+        formats = [
+            (GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT0),
+            (GL.GL_RGBA32F, GL.GL_COLOR_ATTACHMENT1),
+            (GL.GL_DEPTH_COMPONENT32F, GL.GL_DEPTH_ATTACHMENT),
+        ]
         for buffer, (internal, attachment) in zip(self.renderbuffers, formats, strict=True):
             GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, buffer)
             GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, internal, width, height)

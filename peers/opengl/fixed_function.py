@@ -22,8 +22,15 @@ from localillum.settings import RenderSettings
 
 from .context import GL, Context
 
-__all__ = ["GL_MAX_EXPONENT", "GL_MAX_LIGHTS", "fixed_function_limits", "set_fixed_state", "set_fog",
-           "set_lights", "set_material"]
+__all__ = [
+    "GL_MAX_EXPONENT",
+    "GL_MAX_LIGHTS",
+    "fixed_function_limits",
+    "set_fixed_state",
+    "set_fog",
+    "set_lights",
+    "set_material",
+]
 
 #: GL 1.x guarantees (and Mesa provides) exactly 8 fixed-function lights.
 GL_MAX_LIGHTS = 8
@@ -31,8 +38,9 @@ GL_MAX_LIGHTS = 8
 GL_MAX_EXPONENT = 128.0
 
 
-def fixed_function_limits(scene: Scene, settings: RenderSettings,
-                          lights: tuple[Light, ...] | None = None) -> tuple[str, ...]:
+def fixed_function_limits(
+    scene: Scene, settings: RenderSettings, lights: tuple[Light, ...] | None = None
+) -> tuple[str, ...]:
     """Reasons why GL fixed function cannot reproduce our model for this scene (empty if it can).
 
     Each reason names the scene key or setting and what fixed function lacks. Mesa's
@@ -44,14 +52,16 @@ def fixed_function_limits(scene: Scene, settings: RenderSettings,
     if settings.shading == "phong":
         reasons.append("settings.shading = 'phong': per-pixel lighting needs GLSL")
     if settings.shading == "flat" and settings.flat_at == "centroid":
-        reasons.append("settings.flat_at = 'centroid': GL flat shading lights the provoking "
-                       "vertex (use 'first' or 'last')")
+        reasons.append(
+            "settings.flat_at = 'centroid': GL flat shading lights the provoking "
+            "vertex (use 'first' or 'last')"
+        )
     if settings.shading == "gouraud" and settings.interpolation == "screen":
-        reasons.append("settings.interpolation = 'screen': GL interpolates colours "
-                       "perspective-correctly")
+        reasons.append("settings.interpolation = 'screen': GL interpolates colours perspective-correctly")
     if len(lights) > GL_MAX_LIGHTS:
-        reasons.append(f"{len(lights)} lights (after expanding area lights) > GL_MAX_LIGHTS = "
-                       f"{GL_MAX_LIGHTS}")
+        reasons.append(
+            f"{len(lights)} lights (after expanding area lights) > GL_MAX_LIGHTS = {GL_MAX_LIGHTS}"
+        )
     for index, light in enumerate(lights):
         where = f"light {index} ({light.kind})"
         if light.kind in ("point", "spot") and light.clamp:
@@ -71,20 +81,23 @@ def fixed_function_limits(scene: Scene, settings: RenderSettings,
         if material.normalization != "classic":
             reasons.append(f"{where}.normalization = 'physical': GL has the classic lobe only")
         if material.shininess > GL_MAX_EXPONENT:
-            reasons.append(f"{where}.shininess {material.shininess} > GL's maximum "
-                           f"{GL_MAX_EXPONENT:g}")
+            reasons.append(f"{where}.shininess {material.shininess} > GL's maximum {GL_MAX_EXPONENT:g}")
         if material.shininess == 0.0 and any(l.kind != "directional" for l in lights):
-            reasons.append(f"quirk: {where}.shininess = 0 with a point/spot light: Mesa gives "
-                           "(n.l)^(n.l) instead of 1")
+            reasons.append(
+                f"quirk: {where}.shininess = 0 with a point/spot light: Mesa gives (n.l)^(n.l) instead of 1"
+            )
     cue = scene.depth_cue
     if cue is not None and (cue.s_front != 1.0 or cue.s_back != 0.0):
-        reasons.append(f"depth_cue.s_front/s_back = {cue.s_front}/{cue.s_back}: GL linear fog "
-                       "is 1 at the front and 0 at the back")
+        reasons.append(
+            f"depth_cue.s_front/s_back = {cue.s_front}/{cue.s_back}: GL linear fog "
+            "is 1 at the front and 0 at the back"
+        )
     return tuple(reasons)
 
 
-def set_fixed_state(context: Context, scene: Scene, settings: RenderSettings,
-                    lights: tuple[Light, ...], view: np.ndarray) -> None:
+def set_fixed_state(
+    context: Context, scene: Scene, settings: RenderSettings, lights: tuple[Light, ...], view: np.ndarray
+) -> None:
     """Fixed-function lighting, shading and fog state for one frame (no program bound).
 
     view: (4, 4) float64 view_from_world; lights are specified in eye space with it.
@@ -99,8 +112,9 @@ def set_fixed_state(context: Context, scene: Scene, settings: RenderSettings,
     GL.glLightModeli(GL.GL_LIGHT_MODEL_COLOR_CONTROL, GL.GL_SINGLE_COLOR)
     GL.glDisable(GL.GL_COLOR_MATERIAL)
     GL.glShadeModel(GL.GL_FLAT if settings.shading == "flat" else GL.GL_SMOOTH)
-    context.glProvokingVertex(GL.GL_FIRST_VERTEX_CONVENTION if settings.flat_at == "first"
-                              else GL.GL_LAST_VERTEX_CONVENTION)
+    context.glProvokingVertex(
+        GL.GL_FIRST_VERTEX_CONVENTION if settings.flat_at == "first" else GL.GL_LAST_VERTEX_CONVENTION
+    )
     set_fog(scene)
 
 

@@ -26,15 +26,26 @@ from localillum.settings import RenderSettings
 
 from .context import GL, Context
 
-__all__ = ["AUX_FRAGMENT", "AUX_VERTEX", "VEC4_PER_LIGHT", "illuminate_source", "light_uniforms",
-           "prepare_programs", "program", "set_material", "shader_sources", "uniform_location"]
+__all__ = [
+    "AUX_FRAGMENT",
+    "AUX_VERTEX",
+    "VEC4_PER_LIGHT",
+    "illuminate_source",
+    "light_uniforms",
+    "prepare_programs",
+    "program",
+    "set_material",
+    "shader_sources",
+    "uniform_location",
+]
 
 #: vec4 uniforms per light in the GLSL program (see :func:`light_uniforms`).
 VEC4_PER_LIGHT = 6
 
 
-def illuminate_source(lights: tuple[Light, ...], local_viewer: bool, specular: str | None,
-                      physical: bool) -> str:
+def illuminate_source(
+    lights: tuple[Light, ...], local_viewer: bool, specular: str | None, physical: bool
+) -> str:
     """GLSL ``vec3 illuminate(vec3 p, vec3 n)``: our model, eye space, specialised at compile time.
 
     The light kinds, flags and the material's specular model are compiled in (llvmpipe runs
@@ -42,14 +53,16 @@ def illuminate_source(lights: tuple[Light, ...], local_viewer: bool, specular: s
     feature of every light); all values stay uniforms (``u_lights``, see :func:`light_uniforms`).
     specular: None (k_s = 0), "phong" (R.V) or "blinn" (N.H).
     """
-    lines = [f"uniform vec4 u_lights[{VEC4_PER_LIGHT * max(len(lights), 1)}];",
-             "uniform vec3 u_ambient, u_k_a, u_k_d, u_k_s;",
-             "uniform float u_shininess;",
-             "// L = k_a I_a + sum f_att spot lobe I_p [k_d (n.l)^+ + specular]",
-             "vec3 illuminate(vec3 p, vec3 n) {",
-             "    vec3 v = " + ("normalize(-p);" if local_viewer else "vec3(0.0, 0.0, 1.0);"),
-             "    vec3 L = u_k_a * u_ambient;",
-             "    vec3 l; float w; float nl;"]
+    lines = [
+        f"uniform vec4 u_lights[{VEC4_PER_LIGHT * max(len(lights), 1)}];",
+        "uniform vec3 u_ambient, u_k_a, u_k_d, u_k_s;",
+        "uniform float u_shininess;",
+        "// L = k_a I_a + sum f_att spot lobe I_p [k_d (n.l)^+ + specular]",
+        "vec3 illuminate(vec3 p, vec3 n) {",
+        "    vec3 v = " + ("normalize(-p);" if local_viewer else "vec3(0.0, 0.0, 1.0);"),
+        "    vec3 L = u_k_a * u_ambient;",
+        "    vec3 l; float w; float nl;",
+    ]
     # Lobe factors written again on purpose (not localillum.radiometry): GL is an independent check.
     if specular == "phong":
         lobe_base = "max(2.0 * nl * dot(n, v) - dot(l, v), 0.0)"
@@ -67,31 +80,39 @@ def illuminate_source(lights: tuple[Light, ...], local_viewer: bool, specular: s
         if light.kind == "directional":
             lines += [f"    l = u_lights[{k}].xyz;", "    w = 1.0;"]
         else:
-            lines += [f"    {{ vec3 to_light = u_lights[{k}].xyz - p;",
-                      "      float d = length(to_light);",
-                      "      l = d < 1e-12 ? vec3(0.0) : to_light / d;",
-                      f"      w = 1.0 / max(dot(u_lights[{k + 2}].xyz, vec3(1.0, d, d * d)), 1e-30);"]
+            lines += [
+                f"    {{ vec3 to_light = u_lights[{k}].xyz - p;",
+                "      float d = length(to_light);",
+                "      l = d < 1e-12 ? vec3(0.0) : to_light / d;",
+                f"      w = 1.0 / max(dot(u_lights[{k + 2}].xyz, vec3(1.0, d, d * d)), 1e-30);",
+            ]
             if light.clamp:
                 lines.append("      w = min(w, 1.0);")
             if light.kind == "spot" and light.cutoff < 180.0:
                 lines.append(f"      float cos_theta = dot(-l, u_lights[{k + 3}].xyz);")
                 if light.falloff == "warn":
-                    power = (f" * pow(max(cos_theta, 0.0), u_lights[{k + 3}].w)"
-                             if light.exponent != 0.0 else "")
+                    power = (
+                        f" * pow(max(cos_theta, 0.0), u_lights[{k + 3}].w)" if light.exponent != 0.0 else ""
+                    )
                     lines.append(f"      w = cos_theta < u_lights[{k + 4}].x ? 0.0 : w{power};")
                 else:
-                    lines += [f"      vec4 cone = u_lights[{k + 4}];",
-                              "      w *= cos_theta <= cone.x ? 0.0 : cos_theta >= cone.w ? 1.0 :",
-                              ("           clamp((cone.y - acos(clamp(cos_theta, -1.0, 1.0)))"
-                               " / (cone.y - cone.z), 0.0, 1.0);")]
+                    lines += [
+                        f"      vec4 cone = u_lights[{k + 4}];",
+                        "      w *= cos_theta <= cone.x ? 0.0 : cos_theta >= cone.w ? 1.0 :",
+                        (
+                            "           clamp((cone.y - acos(clamp(cos_theta, -1.0, 1.0)))"
+                            " / (cone.y - cone.z), 0.0, 1.0);"
+                        ),
+                    ]
             if light.normal is not None:
                 lines.append(f"      w *= max(dot(u_lights[{k + 5}].xyz, -l), 0.0);")
             lines.append("    }")
-        lines += ["    nl = dot(n, l);",
-                  f"    if (nl > 0.0) L += u_lights[{k + 1}].rgb * (w * ({reflected}));"]
+        lines += [
+            "    nl = dot(n, l);",
+            f"    if (nl > 0.0) L += u_lights[{k + 1}].rgb * (w * ({reflected}));",
+        ]
     lines += ["    return L;", "}", ""]
     return "\n".join(lines)
-
 
 
 _DEPTH_CUE = """
@@ -116,7 +137,10 @@ _SCREEN = """
 #define SCREEN_LINEAR @SCREEN@
 """
 
-_PHONG_VERTEX = _HEADER + _SCREEN + """
+_PHONG_VERTEX = (
+    _HEADER
+    + _SCREEN
+    + """
 out vec3 v_p;
 out vec3 v_n;
 out float v_w;
@@ -131,8 +155,14 @@ void main() {
     v_depth = -p_eye.z;
 }
 """
+)
 
-_PHONG_FRAGMENT = _HEADER + _SCREEN + "@ILLUMINATE@" + _DEPTH_CUE + """
+_PHONG_FRAGMENT = (
+    _HEADER
+    + _SCREEN
+    + "@ILLUMINATE@"
+    + _DEPTH_CUE
+    + """
 uniform bool u_two_sided;
 in vec3 v_p;
 in vec3 v_n;
@@ -150,10 +180,15 @@ void main() {
     gl_FragColor = vec4(depth_cue(illuminate(p, n), v_depth), 1.0);
 }
 """
+)
 
 # Gouraud: lit per vertex (both sides for two-sided materials), colours interpolated.
 # Flat: the same, with the lit point and normal of the face as per-corner attributes and 'flat'.
-_VERTEX_LIT_VERTEX = _HEADER + _SCREEN + "@ILLUMINATE@" + """
+_VERTEX_LIT_VERTEX = (
+    _HEADER
+    + _SCREEN
+    + "@ILLUMINATE@"
+    + """
 uniform bool u_two_sided;
 uniform bool u_lit_at_attribute;
 in vec3 a_lit_p;
@@ -173,8 +208,13 @@ void main() {
     v_depth = -p_eye.z;
 }
 """
+)
 
-_VERTEX_LIT_FRAGMENT = _HEADER + _SCREEN + _DEPTH_CUE + """
+_VERTEX_LIT_FRAGMENT = (
+    _HEADER
+    + _SCREEN
+    + _DEPTH_CUE
+    + """
 @INTERP@ in vec3 v_front;
 @INTERP@ in vec3 v_back;
 in float v_w;
@@ -187,32 +227,42 @@ void main() {
     gl_FragColor = vec4(depth_cue(L, v_depth), 1.0);
 }
 """
+)
 
 # Geometry buffers: triangle id (gl_PrimitiveID restarts at 0 per draw call) and eye depth.
-AUX_VERTEX = _HEADER + """
+AUX_VERTEX = (
+    _HEADER
+    + """
 out float v_depth;
 void main() {
     v_depth = -(gl_ModelViewMatrix * gl_Vertex).z;
     gl_Position = ftransform();
 }
 """
+)
 
-AUX_FRAGMENT = _HEADER + """
+AUX_FRAGMENT = (
+    _HEADER
+    + """
 uniform int u_first;
 in float v_depth;
 void main() {
     gl_FragColor = vec4(float(gl_PrimitiveID + u_first), v_depth, 0.0, 1.0);
 }
 """
+)
 
 
-def shader_sources(settings: RenderSettings, lights: tuple[Light, ...], specular: str | None,
-                   physical: bool) -> tuple[str, str]:
+def shader_sources(
+    settings: RenderSettings, lights: tuple[Light, ...], specular: str | None, physical: bool
+) -> tuple[str, str]:
     """(vertex, fragment) GLSL sources for one material model (see :func:`illuminate_source`)."""
     flat = settings.shading == "flat"
-    values = {"interp": "flat" if flat else "smooth",
-              "screen": int(settings.interpolation == "screen" and not flat),
-              "illuminate": illuminate_source(lights, settings.local_viewer, specular, physical)}
+    values = {
+        "interp": "flat" if flat else "smooth",
+        "screen": int(settings.interpolation == "screen" and not flat),
+        "illuminate": illuminate_source(lights, settings.local_viewer, specular, physical),
+    }
 
     def fill(template: str) -> str:
         for key, value in values.items():
@@ -229,7 +279,7 @@ def light_uniforms(lights: tuple[Light, ...], view: np.ndarray) -> np.ndarray:
     rotation = view[:3, :3]
     table = np.zeros((VEC4_PER_LIGHT * max(len(lights), 1), 4))
     for i, light in enumerate(lights):
-        row = table[VEC4_PER_LIGHT * i:VEC4_PER_LIGHT * (i + 1)]
+        row = table[VEC4_PER_LIGHT * i : VEC4_PER_LIGHT * (i + 1)]
         row[1, :3] = light.intensity
         if light.kind == "directional":
             direction = np.asarray(light.direction, dtype=np.float64)
@@ -244,8 +294,12 @@ def light_uniforms(lights: tuple[Light, ...], view: np.ndarray) -> np.ndarray:
             row[2, 3] = 1.0 if light.falloff == "warn" else 2.0
             row[3, :3] = rotation @ (axis / np.linalg.norm(axis))
             row[3, 3] = light.exponent
-            row[4] = (math.cos(math.radians(light.cutoff)), math.radians(light.cutoff),
-                      math.radians(light.beam_width), math.cos(math.radians(light.beam_width)))
+            row[4] = (
+                math.cos(math.radians(light.cutoff)),
+                math.radians(light.cutoff),
+                math.radians(light.beam_width),
+                math.cos(math.radians(light.beam_width)),
+            )
         if light.normal is not None:
             normal = np.asarray(light.normal, dtype=np.float64)
             row[5, :3] = rotation @ normal
@@ -295,9 +349,16 @@ def program(context: Context, vertex: str, fragment: str) -> int:
     return context.programs[key]
 
 
-def prepare_programs(context: Context, scene: Scene, settings: RenderSettings,
-                     lights: tuple[Light, ...], view: np.ndarray, materials: MaterialTable,
-                     drawn_materials: tuple[int, ...], soup: bool) -> dict[int, int]:
+def prepare_programs(
+    context: Context,
+    scene: Scene,
+    settings: RenderSettings,
+    lights: tuple[Light, ...],
+    view: np.ndarray,
+    materials: MaterialTable,
+    drawn_materials: tuple[int, ...],
+    soup: bool,
+) -> dict[int, int]:
     """Link one program per material model and set its per-frame uniforms; {material: program}.
 
     view: (4, 4) float64 view_from_world. drawn_materials: indices into ``materials`` that are
@@ -309,8 +370,7 @@ def prepare_programs(context: Context, scene: Scene, settings: RenderSettings,
     for m in drawn_materials:
         has_specular = bool(np.any(materials.k_s[m]))
         specular = ("blinn" if materials.blinn[m] else "phong") if has_specular else None
-        linked = program(context, *shader_sources(settings, lights, specular,
-                                                  bool(materials.physical[m])))
+        linked = program(context, *shader_sources(settings, lights, specular, bool(materials.physical[m])))
         programs[m] = linked
         GL.glUseProgram(linked)
         GL.glUniform4fv(uniform_location(linked, "u_lights"), table.shape[0], table)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
@@ -318,10 +378,10 @@ def prepare_programs(context: Context, scene: Scene, settings: RenderSettings,
         GL.glUniform1i(uniform_location(linked, "u_lit_at_attribute"), int(soup))
         GL.glUniform1i(uniform_location(linked, "u_cue"), int(cue is not None))
         if cue is not None:
-            GL.glUniform4f(uniform_location(linked, "u_cue_planes"), cue.front, cue.back,
-                           cue.s_front, cue.s_back)
-            GL.glUniform3f(uniform_location(linked, "u_cue_colour"),
-                           *(float(c) for c in cue.colour))
+            GL.glUniform4f(
+                uniform_location(linked, "u_cue_planes"), cue.front, cue.back, cue.s_front, cue.s_back
+            )
+            GL.glUniform3f(uniform_location(linked, "u_cue_colour"), *(float(c) for c in cue.colour))
     return programs
 
 

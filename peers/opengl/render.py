@@ -57,9 +57,15 @@ class GLImage:
     renderer: str = ""
 
 
-def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
-                  pipeline: str = "auto", repeats: int = 1, warmup: int = 0,
-                  world: WorldGeometry | None = None) -> GLImage:
+def render_opengl(
+    scene: Scene,
+    settings: RenderSettings | None = None,
+    *,
+    pipeline: str = "auto",
+    repeats: int = 1,
+    warmup: int = 0,
+    world: WorldGeometry | None = None,
+) -> GLImage:
     """Render ``scene`` with OpenGL (OSMesa) from the same arrays as ``localillum.render``.
 
     pipeline: "auto" (fixed function where ``fixed_function.fixed_function_limits`` allows, else
@@ -72,11 +78,9 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     """
     settings = settings or RenderSettings()
     if pipeline not in PIPELINES:
-        raise ValueError(f"render_opengl: pipeline must be one of {', '.join(PIPELINES)}, "
-                         f"got {pipeline!r}")
+        raise ValueError(f"render_opengl: pipeline must be one of {', '.join(PIPELINES)}, got {pipeline!r}")
     if repeats < 1 or warmup < 0:
-        raise ValueError(f"render_opengl: expected repeats >= 1 and warmup >= 0, got {repeats}, "
-                         f"{warmup}")
+        raise ValueError(f"render_opengl: expected repeats >= 1 and warmup >= 0, got {repeats}, {warmup}")
     timings: dict = {}
     start = time.perf_counter()
     fresh = not has_context()
@@ -92,16 +96,21 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     if pipeline == "fixed":
         blocking = [r for r in limits if not r.startswith("quirk:")]
         if blocking:
-            raise GLUnsupported("render_opengl: fixed function cannot reproduce this scene: "
-                                + "; ".join(blocking) + " (use pipeline='glsl' or 'auto')")
+            raise GLUnsupported(
+                "render_opengl: fixed function cannot reproduce this scene: "
+                + "; ".join(blocking)
+                + " (use pipeline='glsl' or 'auto')"
+            )
         chosen = "fixed"
     elif pipeline == "glsl":
         chosen = "glsl"
     else:
         chosen = "glsl" if limits else "fixed"
     if chosen == "glsl" and glsl.VEC4_PER_LIGHT * len(lights) > context.max_uniform_vec4 - 32:
-        raise GLUnsupported(f"render_opengl: {len(lights)} lights exceed the GLSL uniform budget "
-                            f"({context.max_uniform_vec4} vec4); lower area_light_samples")
+        raise GLUnsupported(
+            f"render_opengl: {len(lights)} lights exceed the GLSL uniform budget "
+            f"({context.max_uniform_vec4} vec4); lower area_light_samples"
+        )
 
     framebuffer = context.framebuffer(width, height)
     view = view_from_world(camera)
@@ -143,8 +152,9 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
         GL.glDisable(GL.GL_LIGHTING)
         GL.glDisable(GL.GL_FOG)
         compile_start = time.perf_counter()
-        programs = glsl.prepare_programs(context, scene, settings, lights, view, materials,
-                                         tuple(m for m, _, _ in batches.ranges), soup)
+        programs = glsl.prepare_programs(
+            context, scene, settings, lights, view, materials, tuple(m for m, _, _ in batches.ranges), soup
+        )
         timings["compile"] = time.perf_counter() - compile_start
 
         def set_material(m: int) -> None:
@@ -162,8 +172,7 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
                 GL.glEnable(GL.GL_CULL_FACE)
             else:
                 GL.glDisable(GL.GL_CULL_FACE)
-            GL.glDrawElements(GL.GL_TRIANGLES, 3 * count, GL.GL_UNSIGNED_INT,
-                              ctypes.c_void_p(12 * first))
+            GL.glDrawElements(GL.GL_TRIANGLES, 3 * count, GL.GL_UNSIGNED_INT, ctypes.c_void_p(12 * first))
 
     draws, reads = [], []
     for run in range(warmup + repeats):
@@ -209,5 +218,6 @@ def render_opengl(scene: Scene, settings: RenderSettings | None = None, *,
     if buffers:
         unbind_arrays(buffers)
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
-    return GLImage(radiance=radiance, depth=depth, face=face, pipeline=chosen,
-                   timings=timings, renderer=context.renderer)
+    return GLImage(
+        radiance=radiance, depth=depth, face=face, pipeline=chosen, timings=timings, renderer=context.renderer
+    )

@@ -28,8 +28,7 @@ from reference.xmlimport.sensor import camera_table
 from reference.xmlimport.shapes import area_light_entry, shape_entry
 from reference.xmlimport.writer import mesh_folder, read_record, record_path, write_scene
 
-__all__ = ["IMPORT_VERSION", "ImportedScene", "XMLImportError", "import_xml", "read_record",
-           "record_path"]
+__all__ = ["IMPORT_VERSION", "ImportedScene", "XMLImportError", "import_xml", "read_record", "record_path"]
 
 #: Changes whenever the import (and so every imported scene) changes.
 IMPORT_VERSION = "localillum-xmlimport-1"
@@ -53,8 +52,12 @@ def _material_name(bsdf: Any, index: int) -> str:
     return "".join(c if c.isalnum() or c in "_-" else "_" for c in base)
 
 
-def import_xml(xml_path: str | Path, toml_path: str | Path, params: dict[str, Any] | None = None,
-               variant: str | None = None) -> ImportedScene:
+def import_xml(
+    xml_path: str | Path,
+    toml_path: str | Path,
+    params: dict[str, Any] | None = None,
+    variant: str | None = None,
+) -> ImportedScene:
     """Import ``xml_path`` into ``toml_path`` (and ``<stem>_meshes/``, ``<stem>.import.json``).
 
     params: values for the XML's ``$name`` parameters (as ``mi.load_file`` takes them). Raises
@@ -94,14 +97,26 @@ def import_xml(xml_path: str | Path, toml_path: str | Path, params: dict[str, An
         lights.extend(entries)
         if seen is not None:
             background = background + seen
-    table = {"name": xml_path.stem, "description": f"Imported from {xml_path} by localillum import "
-             f"({IMPORT_VERSION}); film filter {rfilter}.",
-             "background": [float(c) for c in background], "camera": camera, "materials": materials,
-             "shapes": shapes, "lights": lights}
+    table = {
+        "name": xml_path.stem,
+        "description": f"Imported from {xml_path} by localillum import "
+        f"({IMPORT_VERSION}); film filter {rfilter}.",
+        "background": [float(c) for c in background],
+        "camera": camera,
+        "materials": materials,
+        "shapes": shapes,
+        "lights": lights,
+    }
     mapping = record.mapping()
-    sidecar = {"version": IMPORT_VERSION, "source": source, "params": dict(params or {}),
-               "rfilter": rfilter, "mapping": mapping.to_json()}
-    header = (f"Imported from {xml_path} ({IMPORT_VERSION}).\nMapping (item: status: note):\n"
-              + "\n".join(entry.line() for entry in mapping.entries))
+    sidecar = {
+        "version": IMPORT_VERSION,
+        "source": source,
+        "params": dict(params or {}),
+        "rfilter": rfilter,
+        "mapping": mapping.to_json(),
+    }
+    header = f"Imported from {xml_path} ({IMPORT_VERSION}).\nMapping (item: status: note):\n" + "\n".join(
+        entry.line() for entry in mapping.entries
+    )
     scene = write_scene(toml_path, table, meshes, sidecar, header)
     return ImportedScene(scene, mapping, toml_path, xml_path, rfilter)

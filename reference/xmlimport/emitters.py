@@ -33,48 +33,77 @@ def _scalar(value: Any) -> float:
     return float(np.array(value, dtype=np.float64).reshape(-1)[0])
 
 
-def light_entries(mi: Any, emitter: Any, index: int, source: str, record: MappingRecorder
-                  ) -> tuple[list[dict[str, Any]], np.ndarray | None]:
+def light_entries(
+    mi: Any, emitter: Any, index: int, source: str, record: MappingRecorder
+) -> tuple[list[dict[str, Any]], np.ndarray | None]:
     """``(light tables, background radiance or None)`` of one loaded non-area emitter."""
     plugin = class_name(emitter)
     item = f"emitters[{index}] ({plugin})"
     if plugin == "PointLight":
         intensity = vector_of(param(mi, emitter, "intensity.value"))
         position = param(mi, emitter, "position")
-        position = (vector_of(position) if position is not None
-                    else matrix_of(param(mi, emitter, "to_world"))[:3, 3])
+        position = (
+            vector_of(position) if position is not None else matrix_of(param(mi, emitter, "to_world"))[:3, 3]
+        )
         i_p = empirical_intensity(intensity)
-        record.add(item, "exact", f"point, I = {intensity.tolist()} W/sr -> I_p = I/pi, at {position.tolist()}")
+        record.add(
+            item, "exact", f"point, I = {intensity.tolist()} W/sr -> I_p = I/pi, at {position.tolist()}"
+        )
         return [{"type": "point", "intensity": i_p.tolist(), "position": position.tolist()}], None
     if plugin == "SpotLight":
         texture = param(mi, emitter, "texture.value")
         if texture is not None and np.any(np.array(texture, dtype=np.float64) != 1.0):
-            raise XMLImportError(source, f"<emitter type=\"spot\"> #{index}", "a textured spot has no "
-                                 "local counterpart")
+            raise XMLImportError(
+                source, f'<emitter type="spot"> #{index}', "a textured spot has no local counterpart"
+            )
         matrix = matrix_of(param(mi, emitter, "to_world"))
         axis = matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
         intensity = vector_of(param(mi, emitter, "intensity.value"))
         cutoff = _scalar(param(mi, emitter, "cutoff_angle"))
         beam = _scalar(param(mi, emitter, "beam_width"))
-        record.add(item, "exact", f"spot, linear falloff: cutoff {cutoff:g} deg, beam width {beam:g} "
-                   f"deg, I = {intensity.tolist()} W/sr -> I_p = I/pi, at {matrix[:3, 3].tolist()}, "
-                   f"axis {axis.tolist()}")
-        return [{"type": "spot", "intensity": empirical_intensity(intensity).tolist(),
-                 "position": matrix[:3, 3].tolist(), "direction": axis.tolist(), "cutoff": cutoff,
-                 "beam_width": beam, "falloff": "linear"}], None
+        record.add(
+            item,
+            "exact",
+            f"spot, linear falloff: cutoff {cutoff:g} deg, beam width {beam:g} "
+            f"deg, I = {intensity.tolist()} W/sr -> I_p = I/pi, at {matrix[:3, 3].tolist()}, "
+            f"axis {axis.tolist()}",
+        )
+        return [
+            {
+                "type": "spot",
+                "intensity": empirical_intensity(intensity).tolist(),
+                "position": matrix[:3, 3].tolist(),
+                "direction": axis.tolist(),
+                "cutoff": cutoff,
+                "beam_width": beam,
+                "falloff": "linear",
+            }
+        ], None
     if plugin == "DirectionalEmitter":
         irradiance = vector_of(param(mi, emitter, "irradiance.value"))
         matrix = matrix_of(param(mi, emitter, "to_world"))
         direction = matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
-        record.add(item, "exact", f"directional, E = {irradiance.tolist()} W/m^2 -> I_p = E/pi, "
-                   f"direction {direction.tolist()}")
-        return [{"type": "directional", "intensity": (irradiance / np.pi).tolist(),
-                 "direction": direction.tolist()}], None
+        record.add(
+            item,
+            "exact",
+            f"directional, E = {irradiance.tolist()} W/m^2 -> I_p = E/pi, direction {direction.tolist()}",
+        )
+        return [
+            {
+                "type": "directional",
+                "intensity": (irradiance / np.pi).tolist(),
+                "direction": direction.tolist(),
+            }
+        ], None
     if plugin == "ConstantBackgroundEmitter":
         radiance = vector_of(param(mi, emitter, "radiance.value"))
-        record.add(item, "approximated", f"constant environment of radiance {radiance.tolist()} -> "
-                   "ambient I_a and background: exact only for convex unoccluded points (k_a I_a "
-                   "with k_a = k_d under the unshadowed rung); occluded and interreflected otherwise")
+        record.add(
+            item,
+            "approximated",
+            f"constant environment of radiance {radiance.tolist()} -> "
+            "ambient I_a and background: exact only for convex unoccluded points (k_a I_a "
+            "with k_a = k_d under the unshadowed rung); occluded and interreflected otherwise",
+        )
         return [{"type": "ambient", "intensity": radiance.tolist()}], radiance
     if plugin == "EnvironmentMapEmitter":
         data = np.array(param(mi, emitter, "data"), dtype=np.float64)
@@ -82,9 +111,16 @@ def light_entries(mi: Any, emitter: Any, index: int, source: str, record: Mappin
         mean = pixels.mean(axis=0)
         luminance = pixels @ np.asarray(REC709_LUMINANCE)
         spread = float(np.std(luminance) / max(float(np.mean(luminance)), 1e-12))
-        record.add(item, "approximated", f"environment map -> its mean pixel radiance {mean.tolist()} "
-                   f"as ambient and background; measured size: pixel luminance relative standard "
-                   f"deviation {spread:.3g} (pixels not weighted by solid angle)")
+        record.add(
+            item,
+            "approximated",
+            f"environment map -> its mean pixel radiance {mean.tolist()} "
+            f"as ambient and background; measured size: pixel luminance relative standard "
+            f"deviation {spread:.3g} (pixels not weighted by solid angle)",
+        )
         return [{"type": "ambient", "intensity": mean.tolist()}], mean
-    raise XMLImportError(source, f"<emitter> #{index} ({plugin})", f"unsupported emitter plugin "
-                         f"{plugin!r}; supported: point, spot, directional, area, constant, envmap")
+    raise XMLImportError(
+        source,
+        f"<emitter> #{index} ({plugin})",
+        f"unsupported emitter plugin {plugin!r}; supported: point, spot, directional, area, constant, envmap",
+    )

@@ -53,7 +53,7 @@ def _element_of(message: str) -> str:
     place = re.search(r"line (\d+), col (\d+)", message)
     tag = re.search(r"(\w+) plugin of type \"(\w+)\"", message)
     where = f"line {place.group(1)}, col {place.group(2)}" if place else "<scene>"
-    return f"{where} <{tag.group(1)} type=\"{tag.group(2)}\">" if tag else where
+    return f'{where} <{tag.group(1)} type="{tag.group(2)}">' if tag else where
 
 
 def class_name(obj: Any) -> str:

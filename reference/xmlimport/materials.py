@@ -129,15 +129,20 @@ def _diffuse(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str
     if deviation <= 1e-6:
         record.add(f"materials.{name}", "exact", f"{plugin}: diffuse, rho = k_d = k_a = {_fmt(mean)}")
     else:
-        record.add(f"materials.{name}", "approximated", f"{plugin}: textured diffuse reflectance "
-                   f"replaced by its mean over a {_UV_GRID}x{_UV_GRID} uv grid, k_d = {_fmt(mean)}; "
-                   f"measured size: the texture deviates from it by up to {100 * deviation:.1f} % "
-                   "(of the mean)")
+        record.add(
+            f"materials.{name}",
+            "approximated",
+            f"{plugin}: textured diffuse reflectance "
+            f"replaced by its mean over a {_UV_GRID}x{_UV_GRID} uv grid, k_d = {_fmt(mean)}; "
+            f"measured size: the texture deviates from it by up to {100 * deviation:.1f} % "
+            "(of the mean)",
+        )
     return entry
 
 
-def _fitted(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str,
-            prefix: str) -> dict[str, Any]:
+def _fitted(
+    mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str, prefix: str
+) -> dict[str, Any]:
     smooth = plugin.split("(")[-1].startswith("Smooth")
     a = None if smooth else _roughness(mi, bsdf, prefix)
     if not smooth and a is None:
@@ -173,15 +178,28 @@ def _fitted(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str,
     albedo_local = k_d[None] + k_s[None] * lobe_albedo[:, None]
     size = float(np.max(np.abs(albedo_local - albedo_mi)) / max(float(np.max(albedo_mi)), 1e-12))
     k_a = np.clip(albedo_mi.mean(axis=0), 0.0, 1.0)
-    lobe_text = (f"a near-mirror lobe n = {n:g} for its delta lobe" if smooth
-                 else f"n = 2/alpha^2 - 2 = {n:.4g} (alpha {a:g})")
-    record.add(f"materials.{name}", "approximated", f"{plugin} -> physical normalised Blinn-Phong "
-               f"k_d = {_fmt(k_d)}, k_s = {_fmt(k_s)}, {lobe_text}, k_a = mean albedo {_fmt(k_a)} "
-               f"(fitted to Mitsuba's f cos over {count} direction pairs and its sampled albedo); "
-               f"measured size: directional albedo differs by up to {100 * size:.1f} % over "
-               f"{', '.join(f'{t:g}' for t in ALBEDO_ANGLES)} deg; lobe shape and Fresnel not matched")
-    return {"k_d": [float(c) for c in k_d], "k_a": [float(c) for c in k_a], "k_s": [float(c) for c in k_s],
-            "shininess": float(n), "specular": "blinn", "normalization": "physical"}
+    lobe_text = (
+        f"a near-mirror lobe n = {n:g} for its delta lobe"
+        if smooth
+        else f"n = 2/alpha^2 - 2 = {n:.4g} (alpha {a:g})"
+    )
+    record.add(
+        f"materials.{name}",
+        "approximated",
+        f"{plugin} -> physical normalised Blinn-Phong "
+        f"k_d = {_fmt(k_d)}, k_s = {_fmt(k_s)}, {lobe_text}, k_a = mean albedo {_fmt(k_a)} "
+        f"(fitted to Mitsuba's f cos over {count} direction pairs and its sampled albedo); "
+        f"measured size: directional albedo differs by up to {100 * size:.1f} % over "
+        f"{', '.join(f'{t:g}' for t in ALBEDO_ANGLES)} deg; lobe shape and Fresnel not matched",
+    )
+    return {
+        "k_d": [float(c) for c in k_d],
+        "k_a": [float(c) for c in k_a],
+        "k_s": [float(c) for c in k_s],
+        "shininess": float(n),
+        "specular": "blinn",
+        "normalization": "physical",
+    }
 
 
 def _roughness(mi: Any, bsdf: Any, prefix: str) -> float | None:
@@ -202,8 +220,9 @@ def _sample_hemisphere(rng: np.random.Generator, count: int) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
 
-def material_entry(mi: Any, bsdf: Any, name: str, source: str, element: str,
-                   record: MappingRecorder) -> dict[str, Any]:
+def material_entry(
+    mi: Any, bsdf: Any, name: str, source: str, element: str, record: MappingRecorder
+) -> dict[str, Any]:
     """The scene-table entry ``[materials.<name>]`` of a loaded BSDF; records its mapping."""
     plugin = class_name(bsdf)
     two_sided = plugin == "TwoSided"
@@ -214,10 +233,16 @@ def material_entry(mi: Any, bsdf: Any, name: str, source: str, element: str,
     elif inner in FITTED_PLUGINS:
         entry = _fitted(mi, bsdf, name, record, label, "brdf_0." if two_sided else "")
     else:
-        why = ("it transmits light (the local model reflects only)" if "Dielectric" in inner
-               else f"supported: diffuse, twosided, {', '.join(FITTED_PLUGINS)} (Mitsuba classes)")
-        raise XMLImportError(source, element, f"unsupported BSDF plugin {inner!r} "
-                             f"(Mitsuba class; bsdf id {bsdf.id()!r}): {why}")
+        why = (
+            "it transmits light (the local model reflects only)"
+            if "Dielectric" in inner
+            else f"supported: diffuse, twosided, {', '.join(FITTED_PLUGINS)} (Mitsuba classes)"
+        )
+        raise XMLImportError(
+            source,
+            element,
+            f"unsupported BSDF plugin {inner!r} (Mitsuba class; bsdf id {bsdf.id()!r}): {why}",
+        )
     entry["two_sided"] = two_sided
     return entry
 

@@ -35,21 +35,28 @@ def face_normal_mesh(mesh: MeshBuffers) -> MeshBuffers:
     length = np.linalg.norm(cross, axis=1, keepdims=True)
     unit = np.where(length > 0, cross / np.where(length > 0, length, 1.0), [0.0, 0.0, 1.0])
     count = mesh.faces.shape[0]
-    return MeshBuffers(corners.reshape(-1, 3).astype(np.float32),
-                       np.arange(3 * count, dtype=np.uint32).reshape(-1, 3),
-                       np.repeat(unit, 3, axis=0).astype(np.float32))
+    return MeshBuffers(
+        corners.reshape(-1, 3).astype(np.float32),
+        np.arange(3 * count, dtype=np.uint32).reshape(-1, 3),
+        np.repeat(unit, 3, axis=0).astype(np.float32),
+    )
 
 
 def write_ply(path: Path, mesh: MeshBuffers) -> None:
     """Binary little-endian PLY: float x, y, z [, nx, ny, nz]; uchar/uint vertex_indices."""
     has_normals = mesh.normals is not None
-    header = ["ply", "format binary_little_endian 1.0", "comment written by localillum import",
-              f"element vertex {mesh.positions.shape[0]}",
-              "property float x", "property float y", "property float z"]
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment written by localillum import",
+        f"element vertex {mesh.positions.shape[0]}",
+        "property float x",
+        "property float y",
+        "property float z",
+    ]
     if has_normals:
         header += ["property float nx", "property float ny", "property float nz"]
-    header += [f"element face {mesh.faces.shape[0]}", "property list uchar uint vertex_indices",
-               "end_header"]
+    header += [f"element face {mesh.faces.shape[0]}", "property list uchar uint vertex_indices", "end_header"]
     columns = [mesh.positions.astype("<f4")]
     if mesh.normals is not None:
         columns.append(mesh.normals.astype("<f4"))

@@ -40,10 +40,18 @@ from reference.xmlimport.writer import read_record
 __all__ = ["render_imported_reference", "render_original"]
 
 
-def render_original(xml_path: str | Path, integrator: str = "gi", spp: int = 256, seed: int = 0, *,
-                    params: dict[str, Any] | None = None, mapping: Mapping | None = None,
-                    scene_hash: str = "", batches: int | None = None,
-                    variant: str | None = None) -> Reference:
+def render_original(
+    xml_path: str | Path,
+    integrator: str = "gi",
+    spp: int = 256,
+    seed: int = 0,
+    *,
+    params: dict[str, Any] | None = None,
+    mapping: Mapping | None = None,
+    scene_hash: str = "",
+    batches: int | None = None,
+    variant: str | None = None,
+) -> Reference:
     """Mitsuba's render of the XML itself with its integrator replaced by rung ``integrator``.
 
     params: the XML's ``$name`` parameters (those the import used, from its record). mapping,
@@ -51,8 +59,9 @@ def render_original(xml_path: str | Path, integrator: str = "gi", spp: int = 256
     (H, W, 3) float32 with its variance of the mean (the film's size and filter from the XML).
     """
     if integrator not in INTEGRATORS:
-        raise ValueError(f"render_original: integrator must be one of {', '.join(INTEGRATORS)}, "
-                         f"got {integrator!r}")
+        raise ValueError(
+            f"render_original: integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}"
+        )
     chosen = select_variant(variant)
     start = time.perf_counter()
     mi, scene = load_xml(xml_path, params, chosen)
@@ -65,27 +74,54 @@ def render_original(xml_path: str | Path, integrator: str = "gi", spp: int = 256
     sum_x = np.zeros((height, width, 3))
     sum_x2 = np.zeros((height, width, 3))
     for k, samples in enumerate(plan):
-        image = np.asarray(mi.render(scene, integrator=mi_integrator, seed=seed * SEED_STRIDE + k,
-                                     spp=samples), dtype=np.float64)[..., :3]
+        image = np.asarray(
+            mi.render(scene, integrator=mi_integrator, seed=seed * SEED_STRIDE + k, spp=samples),
+            dtype=np.float64,
+        )[..., :3]
         sum_x += samples * image
         sum_x2 += samples * image * image
     mean = sum_x / total
     variance_of_mean = np.maximum(sum_x2 / total - mean * mean, 0.0) / (len(plan) - 1)
-    key_text = json.dumps({"xml": str(Path(xml_path).resolve()), "bytes": hashlib.sha256(
-        Path(xml_path).read_bytes()).hexdigest(), "params": params or {}, "rung": integrator,
-        "spp": total, "seed": seed, "variant": chosen}, sort_keys=True)
+    key_text = json.dumps(
+        {
+            "xml": str(Path(xml_path).resolve()),
+            "bytes": hashlib.sha256(Path(xml_path).read_bytes()).hexdigest(),
+            "params": params or {},
+            "rung": integrator,
+            "spp": total,
+            "seed": seed,
+            "variant": chosen,
+        },
+        sort_keys=True,
+    )
     return Reference(
-        radiance=mean.astype(np.float32), variance_of_mean=variance_of_mean.astype(np.float32),
-        coverage=np.ones(mean.shape[:2], np.float32), spp=total, seed=seed, batches=len(plan),
-        integrator=integrator, variant=chosen, mitsuba_version=mi.__version__,
-        scene_hash=scene_hash, key="original-xml-" + hashlib.sha256(key_text.encode()).hexdigest(),
-        seconds=time.perf_counter() - start, mapping=mapping or Mapping(()),
-        settings={"source": "original XML"})
+        radiance=mean.astype(np.float32),
+        variance_of_mean=variance_of_mean.astype(np.float32),
+        coverage=np.ones(mean.shape[:2], np.float32),
+        spp=total,
+        seed=seed,
+        batches=len(plan),
+        integrator=integrator,
+        variant=chosen,
+        mitsuba_version=mi.__version__,
+        scene_hash=scene_hash,
+        key="original-xml-" + hashlib.sha256(key_text.encode()).hexdigest(),
+        seconds=time.perf_counter() - start,
+        mapping=mapping or Mapping(()),
+        settings={"source": "original XML"},
+    )
 
 
-def render_imported_reference(scene: Scene, integrator: str = "gi", spp: int = 256, seed: int = 0, *,
-                              source: str = "original", variant: str | None = None,
-                              cache_dir: Any = None) -> Reference:
+def render_imported_reference(
+    scene: Scene,
+    integrator: str = "gi",
+    spp: int = 256,
+    seed: int = 0,
+    *,
+    source: str = "original",
+    variant: str | None = None,
+    cache_dir: Any = None,
+) -> Reference:
     """The reference of an imported scene: ``source = "original"`` renders the XML it came from
     (:func:`render_original`, with the parameters and mapping of its import record),
     ``"translated"`` the imported TOML through ``reference.translate`` as any scene
@@ -94,14 +130,25 @@ def render_imported_reference(scene: Scene, integrator: str = "gi", spp: int = 2
     """
     record = read_record(scene.source)
     if record is None:
-        raise ValueError(f"render_imported_reference: {scene.source} has no import record "
-                         "(<stem>.import.json): not written by localillum import")
+        raise ValueError(
+            f"render_imported_reference: {scene.source} has no import record "
+            "(<stem>.import.json): not written by localillum import"
+        )
     if source == "translated":
-        return render_reference(scene, integrator, spp, seed, variant=variant, cache_dir=cache_dir,
-                                progress=False)
+        return render_reference(
+            scene, integrator, spp, seed, variant=variant, cache_dir=cache_dir, progress=False
+        )
     if source != "original":
-        raise ValueError(f"render_imported_reference: source must be 'original' or 'translated', "
-                         f"got {source!r}")
-    return render_original(record["source"], integrator, spp, seed, params=record["params"],
-                           mapping=record["mapping"], scene_hash=scene.content_hash(),
-                           variant=variant)
+        raise ValueError(
+            f"render_imported_reference: source must be 'original' or 'translated', got {source!r}"
+        )
+    return render_original(
+        record["source"],
+        integrator,
+        spp,
+        seed,
+        params=record["params"],
+        mapping=record["mapping"],
+        scene_hash=scene.content_hash(),
+        variant=variant,
+    )

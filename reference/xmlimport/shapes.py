@@ -44,8 +44,9 @@ def mesh_buffers(shape: Any) -> MeshBuffers:
     return MeshBuffers(positions, faces, normals)
 
 
-def shape_entry(mi: Any, shape: Any, index: int, material: str, mesh_file: str, source: str,
-                record: MappingRecorder) -> tuple[dict[str, Any], MeshBuffers | None]:
+def shape_entry(
+    mi: Any, shape: Any, index: int, material: str, mesh_file: str, source: str, record: MappingRecorder
+) -> tuple[dict[str, Any], MeshBuffers | None]:
     """``(shape table, mesh to write or None)`` of loaded shape ``index``."""
     plugin = class_name(shape)
     name = shape.id() or f"{plugin.lower()}_{index}"
@@ -60,12 +61,20 @@ def shape_entry(mi: Any, shape: Any, index: int, material: str, mesh_file: str, 
             mesh = face_normal_mesh(mesh)
             normals = "no vertex normals: face normals (Mitsuba's shading), written per corner"
         entry.update(type="mesh", file=mesh_file)
-        record.add(item, "exact", f"mesh, {mesh.faces.shape[0]} triangles, Mitsuba's world-space "
-                   f"float32 buffers as loaded, {normals}; written to {mesh_file}")
+        record.add(
+            item,
+            "exact",
+            f"mesh, {mesh.faces.shape[0]} triangles, Mitsuba's world-space "
+            f"float32 buffers as loaded, {normals}; written to {mesh_file}",
+        )
         return entry, mesh
     if plugin not in ANALYTIC:
-        raise XMLImportError(source, f"<shape> {name!r}", f"unsupported shape plugin {plugin!r}; "
-                             f"expected a mesh or one of {', '.join(ANALYTIC)} (Mitsuba classes)")
+        raise XMLImportError(
+            source,
+            f"<shape> {name!r}",
+            f"unsupported shape plugin {plugin!r}; "
+            f"expected a mesh or one of {', '.join(ANALYTIC)} (Mitsuba classes)",
+        )
     to_world = matrix_of(param(mi, shape, "to_world"))
     entry.update(type=ANALYTIC[plugin], transform=_matrix_ops(to_world))
     if plugin == "Sphere":
@@ -94,9 +103,13 @@ def _parallelogram(mesh: MeshBuffers) -> np.ndarray | None:
             x, y = 0.5 * (second - first), 0.5 * (third - first)
             normal = np.cross(x, y)
             area = 4.0 * float(np.linalg.norm(normal))
-            tri = [0.5 * float(np.linalg.norm(np.cross(p[f[1]] - p[f[0]], p[f[2]] - p[f[0]])))
-                   for f in mesh.faces]
-            n2 = np.cross(p[mesh.faces[1][1]] - p[mesh.faces[1][0]], p[mesh.faces[1][2]] - p[mesh.faces[1][0]])
+            tri = [
+                0.5 * float(np.linalg.norm(np.cross(p[f[1]] - p[f[0]], p[f[2]] - p[f[0]])))
+                for f in mesh.faces
+            ]
+            n2 = np.cross(
+                p[mesh.faces[1][1]] - p[mesh.faces[1][0]], p[mesh.faces[1][2]] - p[mesh.faces[1][0]]
+            )
             if abs(sum(tri) - area) > 1e-5 * area or float(np.dot(n2, normal)) <= 0:
                 return None
             matrix = np.eye(4)
@@ -126,17 +139,31 @@ def area_light_entry(mi: Any, shape: Any, index: int, record: MappingRecorder) -
     elif shape.is_mesh():
         matrix = _parallelogram(mesh_buffers(shape))
     if matrix is None:
-        record.add(item, "not represented", f"area emitter on a {plugin} that is not a planar "
-                   "parallelogram: the local area light is a rectangle; the emitter is dropped")
+        record.add(
+            item,
+            "not represented",
+            f"area emitter on a {plugin} that is not a planar "
+            "parallelogram: the local area light is a rectangle; the emitter is dropped",
+        )
         return None
-    note = (f"area light of radiance {radiance.tolist()} on the shape's parallelogram (same "
-            "corners, same emitting side, front only); the shape is drawn as the local area light")
+    note = (
+        f"area light of radiance {radiance.tolist()} on the shape's parallelogram (same "
+        "corners, same emitting side, front only); the shape is drawn as the local area light"
+    )
     reflectance = param(mi, shape.bsdf(), "reflectance.value")
-    if class_name(shape.bsdf()) == "SmoothDiffuse" and reflectance is not None and not np.any(vector_of(reflectance)):
+    if (
+        class_name(shape.bsdf()) == "SmoothDiffuse"
+        and reflectance is not None
+        and not np.any(vector_of(reflectance))
+    ):
         record.add(item, "exact", note + " (black BSDF, as the local area light)")
     else:
-        record.add(item, "approximated", note + f"; its BSDF ({class_name(shape.bsdf())} "
-                   f"{shape.bsdf().id()!r}) is dropped: the local area light is black, so the light "
-                   "the luminaire itself reflects is missing (the gi rung only: nothing lights it "
-                   "directly)")
+        record.add(
+            item,
+            "approximated",
+            note + f"; its BSDF ({class_name(shape.bsdf())} "
+            f"{shape.bsdf().id()!r}) is dropped: the local area light is black, so the light "
+            "the luminaire itself reflects is missing (the gi rung only: nothing lights it "
+            "directly)",
+        )
     return {"type": "area", "radiance": [float(c) for c in radiance], "transform": _matrix_ops(matrix)}

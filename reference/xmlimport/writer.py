@@ -34,8 +34,13 @@ def record_path(toml_path: Path) -> Path:
     return toml_path.with_name(f"{toml_path.stem}.import.json")
 
 
-def write_scene(toml_path: Path, table: dict[str, Any], meshes: dict[str, MeshBuffers],
-                record: dict[str, Any], header: str) -> Scene:
+def write_scene(
+    toml_path: Path,
+    table: dict[str, Any],
+    meshes: dict[str, MeshBuffers],
+    record: dict[str, Any],
+    header: str,
+) -> Scene:
     """Write ``table`` (mesh files named relative to the TOML's folder) and ``meshes`` ({relative
     name: buffers}); return the scene loaded back from its final place."""
     toml_path = Path(toml_path).resolve()

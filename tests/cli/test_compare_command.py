@@ -33,13 +33,23 @@ SPP = 4096
 def references() -> tuple[Reference, Reference]:
     """Two independent 4096 spp direct-light references (seeds 0 and 1) of the 32x32 Lambert sphere."""
     scene = load_scene(ROOT / "scenes" / "lambert_sphere.toml").with_camera(width=32, height=32)
-    return tuple(render_reference(scene, "direct", SPP, seed, cache_dir=default_cache_dir(),  # type: ignore
-                                  progress=False) for seed in (0, 1))
+    return tuple(
+        render_reference(
+            scene,
+            "direct",
+            SPP,
+            seed,
+            cache_dir=default_cache_dir(),  # type: ignore
+            progress=False,
+        )
+        for seed in (0, 1)
+    )
 
 
 @pytest.fixture(scope="session")
-def files(references: tuple[Reference, Reference],
-          tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+def files(
+    references: tuple[Reference, Reference], tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Path]:
     """ref.exr (seed 0), independent.exr (seed 1), both with 'var'; scaled.exr = 1.01 x ref, no 'var';
     scaled_noisy.exr = 1.01 x independent with its variance scaled by 1.01^2."""
     directory = tmp_path_factory.mktemp("compare")
@@ -53,9 +63,14 @@ def files(references: tuple[Reference, Reference],
 
 
 def _cli(*argv: str | Path) -> tuple[int, str, str]:
-    out = subprocess.run([sys.executable, "-m", "localillum_cli", "compare", *map(str, argv)], cwd=ROOT,
-                         env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True,
-                         timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "localillum_cli", "compare", *map(str, argv)],
+        cwd=ROOT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     return out.returncode, out.stdout, out.stderr
 
 
@@ -71,9 +86,11 @@ def test_acceptance_scaled_image_fails_and_independent_render_passes(files: dict
     same = json.loads(out)
     for label, record in (("x1.01", scaled), ("x1.01 noisy", scaled_noisy), ("independent", same)):
         z = record["z_test"]
-        print(f"{label}: relMSE {record['metrics']['relmse']:.3g}, z accepted {z['accepted_fraction']:.4%} "
-              f"of {z['n_tests']} (rejected {z['n_rejected']}, |z| > {z['z_critical']:.3g}), "
-              f"max z {z['max_z']:.3g}")
+        print(
+            f"{label}: relMSE {record['metrics']['relmse']:.3g}, z accepted {z['accepted_fraction']:.4%} "
+            f"of {z['n_tests']} (rejected {z['n_rejected']}, |z| > {z['z_critical']:.3g}), "
+            f"max z {z['max_z']:.3g}"
+        )
     assert scaled["z_test"]["min_variance_of_mean"] == pytest.approx(1e-4 / SPP)
     assert not scaled["passed"] and scaled["failures"][0].startswith("z-test")
     assert same["passed"] and same["z_test"]["accepted_fraction"] >= 0.9975
@@ -108,15 +125,26 @@ def test_text_output_and_diagnostics(files: dict[str, Path], tmp_path: Path) -> 
 
 def test_python_compare_matches_the_command(references: tuple[Reference, Reference]) -> None:
     ref, other = references
-    result = compare(ref.radiance, other.radiance, variance=ref.variance_of_mean,
-                     image_variance=other.variance_of_mean, spp=ref.spp)
+    result = compare(
+        ref.radiance,
+        other.radiance,
+        variance=ref.variance_of_mean,
+        image_variance=other.variance_of_mean,
+        spp=ref.spp,
+    )
     assert result.passed, result.summary()
     record = result.to_json()
     assert set(record["metrics"]) >= {"relmse", "psnr", "ssim", "flip_hdr", "delta_e2000", "max_abs_error"}
     json.dumps(record, allow_nan=False)
     # A tolerance the independent render cannot meet makes the same pair fail.
-    strict = compare(ref.radiance, other.radiance, variance=ref.variance_of_mean, spp=ref.spp,
-                     image_variance=other.variance_of_mean, tolerances=Tolerances(min_psnr=200.0))
+    strict = compare(
+        ref.radiance,
+        other.radiance,
+        variance=ref.variance_of_mean,
+        spp=ref.spp,
+        image_variance=other.variance_of_mean,
+        tolerances=Tolerances(min_psnr=200.0),
+    )
     assert not strict.passed and strict.failures[0].startswith("psnr")
 
 

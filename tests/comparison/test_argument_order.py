@@ -43,8 +43,12 @@ def test_z_test_errors_name_the_positional_argument(position: int, name: str) ->
 
 def test_z_test_needs_the_reference_variance_not_the_test_one() -> None:
     with pytest.raises(TypeError, match="variance_true"):
-        z_test(image_true=_ones(), image_test=_ones(), variance_test=_ones(),  # type: ignore[call-arg]
-               min_variance_of_mean=1e-8)
+        z_test(
+            image_true=_ones(),
+            image_test=_ones(),
+            variance_test=_ones(),  # type: ignore[call-arg]
+            min_variance_of_mean=1e-8,
+        )
 
 
 def test_z_test_statistic_is_symmetric_in_the_images_and_in_the_variances() -> None:
@@ -71,12 +75,14 @@ def test_non_finite_test_image_fails_but_a_non_finite_reference_is_bad_input() -
     broken = _ones()
     broken[1, 2, 0] = math.nan
     variance = np.full(SHAPE, 1e-4)
-    result = compare_images(image_true=_ones(), image_test=broken, variance_of_mean=variance,
-                            min_variance_of_mean=1e-8)
+    result = compare_images(
+        image_true=_ones(), image_test=broken, variance_of_mean=variance, min_variance_of_mean=1e-8
+    )
     assert not result.passed and "image_test has 1 non-finite values" in result.failures[0]
     with pytest.raises(ValueError, match="image_true"):
-        compare_images(image_true=broken, image_test=_ones(), variance_of_mean=variance,
-                       min_variance_of_mean=1e-8)
+        compare_images(
+            image_true=broken, image_test=_ones(), variance_of_mean=variance, min_variance_of_mean=1e-8
+        )
 
 
 def test_golden_relative_tolerance_is_relative_to_the_golden(tmp_path: Path) -> None:

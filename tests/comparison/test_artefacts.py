@@ -37,7 +37,7 @@ def test_mach_step_matches_closed_form(s_c, s_s):
     assert result.undershoot == pytest.approx(expected.max(), abs=1e-9)  # antisymmetric
     # Continuous peak at x* = s_c s_s sqrt(2 ln(s_s/s_c) / (s_s^2 - s_c^2)); the sampled peak is at
     # the sample nearest x* and is at most the continuous one.
-    x_star = s_c * s_s * math.sqrt(2 * math.log(s_s / s_c) / (s_s ** 2 - s_c ** 2))
+    x_star = s_c * s_s * math.sqrt(2 * math.log(s_s / s_c) / (s_s**2 - s_c**2))
     peak = height * _dog_step(x_star, s_c, s_s)
     assert result.overshoot <= peak + 1e-12
     assert result.overshoot > 0.98 * peak
@@ -67,8 +67,8 @@ def test_mach_kink_matches_superposition_of_steps():
     assert result.undershoot_index == kink
     assert result.undershoot == pytest.approx(continuous, rel=0.03)
     # Far from the kink the ramp is linear: no response.
-    assert np.all(np.abs(result.response[kink + 25:]) < 1e-9)
-    assert np.all(np.abs(result.response[:kink - 25]) < 1e-9)
+    assert np.all(np.abs(result.response[kink + 25 :]) < 1e-9)
+    assert np.all(np.abs(result.response[: kink - 25]) < 1e-9)
 
 
 def test_mach_sinusoid_transfer_function():
@@ -80,7 +80,9 @@ def test_mach_sinusoid_transfer_function():
     valid = (k > 64) & (k < n - 64)  # the linear extension past the ends is not a sinusoid
     result = A.mach_band_overshoot(profile, sigma_center=s_c, sigma_surround=s_s, valid=valid)
     f = 1.0 / P
-    gain = np.sinc(f) * (math.exp(-2 * math.pi ** 2 * s_c ** 2 * f ** 2) - math.exp(-2 * math.pi ** 2 * s_s ** 2 * f ** 2))
+    gain = np.sinc(f) * (
+        math.exp(-2 * math.pi**2 * s_c**2 * f**2) - math.exp(-2 * math.pi**2 * s_s**2 * f**2)
+    )
     assert result.overshoot == pytest.approx(amp * gain, rel=1e-6)
     # Smooth is "zero-ish": far below the band of a step of the same range.
     step = A.mach_band_overshoot(np.where(k >= n // 2, 2 * amp, 0.0))
@@ -107,13 +109,16 @@ def test_mach_flat_gouraud_phong_ordering():
     centres = (np.floor(x * facets) + 0.5) / facets
     flat = np.cos((centres - 0.5) * np.pi * 0.9)
     inner = (np.arange(n) >= width) & (np.arange(n) < n - width)
-    bands = {name: A.mach_band_overshoot(p, reference=exact, valid=inner).magnitude
-             for name, p in (("flat", flat), ("gouraud", gouraud), ("phong", exact))}
+    bands = {
+        name: A.mach_band_overshoot(p, reference=exact, valid=inner).magnitude
+        for name, p in (("flat", flat), ("gouraud", gouraud), ("phong", exact))
+    }
     assert bands["phong"] == 0.0
     assert bands["flat"] > 3 * bands["gouraud"] > 0.0
     # Batch along rows gives the same extremes as the single row.
-    batch = A.mach_band_overshoot(np.stack([flat, flat]), reference=np.stack([exact, exact]),
-                                  valid=np.stack([inner, inner]))
+    batch = A.mach_band_overshoot(
+        np.stack([flat, flat]), reference=np.stack([exact, exact]), valid=np.stack([inner, inner])
+    )
     assert batch.magnitude == pytest.approx(bands["flat"])
 
 
@@ -142,15 +147,15 @@ def test_dog_kernel_unit_sum_symmetric_and_pixel_integrated():
 
 
 def _blob(shape, y0, x0, amp, sigma):
-    yy, xx = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
-    return amp * np.exp(-((yy - y0) ** 2 + (xx - x0) ** 2) / (2 * sigma ** 2))
+    yy, xx = np.mgrid[0 : shape[0], 0 : shape[1]].astype(np.float64)
+    return amp * np.exp(-((yy - y0) ** 2 + (xx - x0) ** 2) / (2 * sigma**2))
 
 
 def test_highlight_peak_gaussian_fit_is_exact_for_a_gaussian_lobe():
     image = _blob((48, 64), 20.3, 31.7, 2.0, 2.5)
     peak = A.highlight_peak(image)
     assert (peak.row, peak.col) == (20, 32)
-    assert peak.value == pytest.approx(2.0 * math.exp(-(0.3 ** 2 + 0.3 ** 2) / (2 * 2.5 ** 2)), rel=1e-12)
+    assert peak.value == pytest.approx(2.0 * math.exp(-(0.3**2 + 0.3**2) / (2 * 2.5**2)), rel=1e-12)
     assert peak.y == pytest.approx(20.3, abs=1e-9)
     assert peak.x == pytest.approx(31.7, abs=1e-9)
     rough = A.highlight_peak(image, fit="parabola")
@@ -203,7 +208,7 @@ def _disc_and_polygon(n_sides, size=320, centre=(160.3, 159.6), phase=0.1, super
 
     def shapes(y, x):
         y, x = y - centre[0], x - centre[1]
-        disc = x ** 2 + y ** 2 <= RADIUS ** 2
+        disc = x**2 + y**2 <= RADIUS**2
         polygon = np.ones_like(disc)
         apothem = RADIUS * math.cos(math.pi / n_sides)
         for i in range(n_sides):
@@ -219,27 +224,33 @@ def _disc_and_polygon(n_sides, size=320, centre=(160.3, 159.6), phase=0.1, super
             d, p = shapes(yy + dy, xx + dx)
             disc_cov += d
             polygon_cov += p
-    return disc_mask, polygon_mask, disc_cov / k ** 2, polygon_cov / k ** 2
+    return disc_mask, polygon_mask, disc_cov / k**2, polygon_cov / k**2
 
 
 def _deficit(n_sides):
     """Area of the disc minus its inscribed n-gon: r^2 (pi - (n/2) sin(2 pi/n))."""
-    return RADIUS ** 2 * (math.pi - n_sides / 2 * math.sin(2 * math.pi / n_sides))
+    return RADIUS**2 * (math.pi - n_sides / 2 * math.sin(2 * math.pi / n_sides))
 
 
 @pytest.mark.parametrize("n_sides", [8, 32])
 def test_silhouette_band_error_is_the_polygon_area_deficit(n_sides):
     disc, polygon, disc_cov, polygon_cov = _disc_and_polygon(n_sides)
     # Centre-sampled binary images: the error is the mismatched pixel count.
-    binary = A.silhouette_band_error(image_true=disc.astype(float), image_test=polygon.astype(float),
-                                     ids_test=polygon, ids_true=disc, width=2)
+    binary = A.silhouette_band_error(
+        image_true=disc.astype(float),
+        image_test=polygon.astype(float),
+        ids_test=polygon,
+        ids_true=disc,
+        width=2,
+    )
     assert binary.sum_abs == binary.mismatched
     # Pixel coverages (the area-averaged image an ideal renderer makes): the band's summed error
     # is the area deficit, up to the 4x4 supersampling of the coverage.
     test = polygon_cov.copy()
     test[150:170, 150:170] += 0.5  # an interior error far from the silhouette must not count
-    err = A.silhouette_band_error(image_true=disc_cov, image_test=test, ids_test=polygon, ids_true=disc,
-                                  width=2)
+    err = A.silhouette_band_error(
+        image_true=disc_cov, image_test=test, ids_test=polygon, ids_true=disc, width=2
+    )
     assert err.sum_abs == pytest.approx(_deficit(n_sides), rel=0.01)
     assert err.outside_mean_abs > 0
     assert err.band_pixels < 0.2 * disc.sum()
@@ -250,8 +261,11 @@ def test_silhouette_convergence_order_is_two():
     errors = []
     for n_sides in levels:
         disc, polygon, disc_cov, polygon_cov = _disc_and_polygon(n_sides)
-        errors.append(A.silhouette_band_error(image_true=disc_cov, image_test=polygon_cov, ids_test=polygon,
-                                              ids_true=disc).sum_abs)
+        errors.append(
+            A.silhouette_band_error(
+                image_true=disc_cov, image_test=polygon_cov, ids_test=polygon, ids_true=disc
+            ).sum_abs
+        )
     exact = [_deficit(n) for n in levels]
     np.testing.assert_allclose(errors, exact, rtol=0.02)
     fit = A.fit_convergence_order(levels, errors)
@@ -259,8 +273,8 @@ def test_silhouette_convergence_order_is_two():
     exact_fit = A.fit_convergence_order(levels, exact)
     assert fit.constant == pytest.approx(exact_fit.constant, rel=0.03)
     # The deficit's leading term is (2 pi^3 / 3) r^2 / n^2: the exact fit approaches it.
-    assert _deficit(1024) * 1024 ** 2 == pytest.approx(2 * math.pi ** 3 / 3 * RADIUS ** 2, rel=1e-5)
-    assert exact_fit.constant == pytest.approx(2 * math.pi ** 3 / 3 * RADIUS ** 2, rel=0.06)
+    assert _deficit(1024) * 1024**2 == pytest.approx(2 * math.pi**3 / 3 * RADIUS**2, rel=1e-5)
+    assert exact_fit.constant == pytest.approx(2 * math.pi**3 / 3 * RADIUS**2, rel=0.06)
 
 
 def test_silhouette_band_error_input_checks():
@@ -279,13 +293,13 @@ def test_silhouette_band_error_input_checks():
 
 def test_fit_convergence_order_exact_and_noisy():
     n = np.array([4, 8, 16, 32, 64, 128], dtype=float)
-    fit = A.fit_convergence_order(n, 3.0 * n ** -2)
+    fit = A.fit_convergence_order(n, 3.0 * n**-2)
     assert fit.order == pytest.approx(2.0, abs=1e-12)
     assert fit.constant == pytest.approx(3.0, rel=1e-12)
     assert fit.residual_rms < 1e-12
-    np.testing.assert_allclose(fit.predict(n), 3.0 * n ** -2, rtol=1e-12)
+    np.testing.assert_allclose(fit.predict(n), 3.0 * n**-2, rtol=1e-12)
     wobble = np.array([1.05, 0.95, 1.04, 0.96, 1.05, 0.95])
-    assert A.fit_convergence_order(n, 3.0 * n ** -2 * wobble).order == pytest.approx(2.0, abs=0.05)
+    assert A.fit_convergence_order(n, 3.0 * n**-2 * wobble).order == pytest.approx(2.0, abs=0.05)
     with pytest.raises(ValueError, match="finite and > 0"):
         A.fit_convergence_order([1, 2], [1.0, 0.0])
     with pytest.raises(ValueError, match=">= 2 levels"):
@@ -317,7 +331,9 @@ def test_roll_up_vector_rotates_projected_points_counter_clockwise():
     points = np.array([[0.5, 0.1, 0.3], [-0.7, 0.4, -0.2], [0.3, -0.8, 0.9]])
     xy, _ = project_points(base, points)
     angle = 30.0
-    rolled = Camera(origin, target, A.roll_up_vector(origin, target, up, angle), 50.0, "x", 65, 65, 0.01, 100.0)
+    rolled = Camera(
+        origin, target, A.roll_up_vector(origin, target, up, angle), 50.0, "x", 65, 65, 0.01, 100.0
+    )
     xy_rolled, _ = project_points(rolled, points)
     # Expected: rotate the raster offset CCW on screen (screen y up = -raster y).
     c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))
@@ -329,10 +345,10 @@ def test_roll_up_vector_rotates_projected_points_counter_clockwise():
 def test_orientation_dependence_zero_for_a_rotation_invariant_image():
     size, s = 81, 12.0
     yy, xx = np.mgrid[0:size, 0:size] - (size - 1) / 2
-    radial = np.exp(-(xx ** 2 + yy ** 2) / (2 * s ** 2))
+    radial = np.exp(-(xx**2 + yy**2) / (2 * s**2))
     result = A.orientation_dependence(lambda angle: radial, [0.0, 15.0, 30.0, 45.0, 90.0])
     # Bilinear resampling error bound: (h^2/8)(|f_xx| + |f_yy|) <= 1/(4 s^2) for this Gaussian.
-    assert np.all(result.max_abs <= 1.0 / (4 * s ** 2))
+    assert np.all(result.max_abs <= 1.0 / (4 * s**2))
     assert result.mean_abs[0] == 0.0
     assert np.all(result.pixels > 0.5 * size * size)
 
@@ -356,10 +372,15 @@ def _quad_render(angle, corners, mode, size=481, half=160.0):
     u, v = (xq + half) / (2 * half), (yq + half) / (2 * half)
     inside = (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
     bilinear = c00 * (1 - u) * (1 - v) + c10 * u * (1 - v) + c01 * (1 - u) * v + c11 * u * v
-    split_main = np.where(u >= v, c00 + (c10 - c00) * u + (c11 - c10) * v, c00 + (c11 - c01) * u + (c01 - c00) * v)
+    split_main = np.where(
+        u >= v, c00 + (c10 - c00) * u + (c11 - c10) * v, c00 + (c11 - c01) * u + (c01 - c00) * v
+    )
     # Diagonal (1,0)-(0,1): triangles (0,0),(1,0),(0,1) where u + v <= 1, else (1,0),(1,1),(0,1).
-    split_anti = np.where(u + v <= 1, c00 + (c10 - c00) * u + (c01 - c00) * v,
-                          c11 + (c11 - c01) * (u - 1) + (c11 - c10) * (v - 1))
+    split_anti = np.where(
+        u + v <= 1,
+        c00 + (c10 - c00) * u + (c01 - c00) * v,
+        c11 + (c11 - c01) * (u - 1) + (c11 - c10) * (v - 1),
+    )
     if mode == "mesh":
         image = split_main
     elif angle == 0.0:
@@ -393,9 +414,14 @@ def test_split_quad_gap_matches_numerical_integration():
     for _ in range(3):
         c00, c10, c01, c11 = rng.uniform(-1, 2, 4)
         bilinear = c00 * (1 - u) * (1 - v) + c10 * u * (1 - v) + c01 * (1 - u) * v + c11 * u * v
-        t1 = np.where(u >= v, c00 + (c10 - c00) * u + (c11 - c10) * v, c00 + (c11 - c01) * u + (c01 - c00) * v)
-        t2 = np.where(u + v <= 1, c00 + (c10 - c00) * u + (c01 - c00) * v,
-                      c11 + (c11 - c01) * (u - 1) + (c11 - c10) * (v - 1))
+        t1 = np.where(
+            u >= v, c00 + (c10 - c00) * u + (c11 - c10) * v, c00 + (c11 - c01) * u + (c01 - c00) * v
+        )
+        t2 = np.where(
+            u + v <= 1,
+            c00 + (c10 - c00) * u + (c01 - c00) * v,
+            c11 + (c11 - c01) * (u - 1) + (c11 - c10) * (v - 1),
+        )
         gap = A.split_quad_gap(c00, c10, c01, c11)
         assert gap["twist"] == pytest.approx(c00 - c10 - c01 + c11)
         assert np.mean(np.abs(bilinear - t1)) == pytest.approx(gap["bilinear_vs_split"], rel=1e-4)
@@ -485,16 +511,16 @@ def test_refinement_knee_gain_threshold_and_noise_floor():
 
 def test_refinement_knee_power_law_never_stops_and_costs_count():
     n = np.array([4, 8, 16, 32, 64], dtype=float)
-    e = n ** -2
+    e = n**-2
     free = A.refinement_knee(n, e)
     assert (free.level, free.reached, free.reason) == (64.0, False, "not reached")
     np.testing.assert_allclose(free.gain_per_doubling, 0.75)
     # Cost ~ n^4: one level doubling is four cost doublings; the gain per cost doubling is
     # 1 - (1/4)^(1/4) = 1 - 2^-1/2.
-    priced = A.refinement_knee(n, e, costs=n ** 4, min_gain=0.3)
-    np.testing.assert_allclose(priced.gain_per_doubling, 1 - 2 ** -0.5)
+    priced = A.refinement_knee(n, e, costs=n**4, min_gain=0.3)
+    np.testing.assert_allclose(priced.gain_per_doubling, 1 - 2**-0.5)
     assert (priced.level, priced.reason) == (4.0, "gain below threshold")
-    assert not A.refinement_knee(n, e, costs=n ** 4, min_gain=0.25).reached
+    assert not A.refinement_knee(n, e, costs=n**4, min_gain=0.25).reached
     # An error that grows does not pay.
     assert A.refinement_knee([1, 2, 4], [1.0, 0.5, 0.6]).level == 2.0
     with pytest.raises(ValueError, match="costs must increase"):

@@ -17,7 +17,10 @@ from localillum.scenefile import parse_scene
 
 def _chain(images, variances=None):
     variances = variances or [None] * len(images)
-    return [ChainImage(f"I{k}", f"image {k}", im, var) for k, (im, var) in enumerate(zip(images, variances, strict=True))]
+    return [
+        ChainImage(f"I{k}", f"image {k}", im, var)
+        for k, (im, var) in enumerate(zip(images, variances, strict=True))
+    ]
 
 
 def _random_chain(seed=0, shape=(9, 11, 3), n=6):
@@ -34,8 +37,9 @@ def test_shares_add_up_to_metrics_totals(seed):
     assert gap.total_relmse == pytest.approx(expected_relmse, rel=1e-12)
     assert sum(s.relmse_share for s in gap.steps) == pytest.approx(expected_relmse, rel=1e-10)
     assert sum(s.mse_share for s in gap.steps) == pytest.approx(expected_mse, rel=1e-10)
-    assert sum(s.mean_signed for s in gap.steps) == pytest.approx(float(np.mean(images[0] - images[-1])),
-                                                                  abs=1e-12)
+    assert sum(s.mean_signed for s in gap.steps) == pytest.approx(
+        float(np.mean(images[0] - images[-1])), abs=1e-12
+    )
     assert sum(s.fraction for s in gap.steps) == pytest.approx(1.0, rel=1e-10)
     per_pixel = sum(s.error_signed for s in gap.steps)
     np.testing.assert_allclose(per_pixel, images[0] - images[-1], rtol=0, atol=1e-13)
@@ -146,17 +150,29 @@ def test_fit_ambient_per_channel_and_clamped_at_zero():
 TINY = {
     "name": "tiny_box",
     "camera": {"origin": [0, 1, 3.2], "target": [0, 1, 0], "fov": 45, "width": 24, "height": 24},
-    "materials": {"white": {"k_d": 0.7}, "red": {"k_d": [0.6, 0.05, 0.05]},
-                  "shiny": {"k_d": 0.4, "k_s": 0.5, "shininess": 20}},
+    "materials": {
+        "white": {"k_d": 0.7},
+        "red": {"k_d": [0.6, 0.05, 0.05]},
+        "shiny": {"k_d": 0.4, "k_s": 0.5, "shininess": 20},
+    },
     "shapes": [
-        {"type": "rectangle", "material": "white", "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
+        {
+            "type": "rectangle",
+            "material": "white",
+            "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+        },
         {"type": "rectangle", "material": "white", "transform": [{"translate": [0, 1, -1]}]},
-        {"type": "rectangle", "material": "red",
-         "transform": [{"rotate": {"axis": [0, 1, 0], "angle": 90}}, {"translate": [-1, 1, 0]}]},
+        {
+            "type": "rectangle",
+            "material": "red",
+            "transform": [{"rotate": {"axis": [0, 1, 0], "angle": 90}}, {"translate": [-1, 1, 0]}],
+        },
         {"type": "sphere", "material": "shiny", "center": [0.2, 0.4, 0.0], "radius": 0.4},
     ],
-    "lights": [{"type": "point", "position": [0, 1.8, 0.6], "intensity": 1.0},
-               {"type": "ambient", "intensity": 0.05}],
+    "lights": [
+        {"type": "point", "position": [0, 1.8, 0.6], "intensity": 1.0},
+        {"type": "ambient", "intensity": 0.05},
+    ],
 }
 
 
@@ -186,13 +202,17 @@ def test_real_tiny_scene_chain_adds_up():
     i0 = render(scene, RenderSettings(shading="gouraud", tessellation=8)).radiance
     i1 = render(scene, RenderSettings(shading="phong", tessellation=64)).radiance
     i2 = render(physical, RenderSettings(shading="phong", tessellation=64)).radiance
-    refs = [render_reference(scene, integrator, spp=16, seed=0, cache_dir=False, progress=False)
-            for integrator in ("unshadowed", "direct", "gi")]
+    refs = [
+        render_reference(scene, integrator, spp=16, seed=0, cache_dir=False, progress=False)
+        for integrator in ("unshadowed", "direct", "gi")
+    ]
     chain = [ChainImage("empirical", "", i0), ChainImage("fine", "", i1), ChainImage("physical", "", i2)]
     chain += [ChainImage(r.integrator, "", r.radiance, r.variance_of_mean) for r in refs]
     gap = decompose(chain, tolerance=1e-6)
     assert gap.adds_up
-    assert sum(s.relmse_share for s in gap.steps) == pytest.approx(relmse(refs[-1].radiance, i0).value, rel=1e-6)
+    assert sum(s.relmse_share for s in gap.steps) == pytest.approx(
+        relmse(refs[-1].radiance, i0).value, rel=1e-6
+    )
     # GI adds light in a closed-ish diffuse box: the indirect step makes the empirical image darker.
     assert gap.step("indirect").mean_signed < 0
     # Shadows remove light: the unshadowed image is brighter than the shadowed one.

@@ -150,8 +150,15 @@ def batch(tmp_path_factory):
     # a new --out with the same (warm) cache: unchanged scenes are copied from the cache
     rc4, t4 = _run(root / "site2", files, cache)
     index4 = _strict_json(root / "site2" / "index.json")
-    return {"root": root, "out": out, "cache": cache, "rc": (rc1, rc2, rc3, rc4), "t": (t1, t2, t3, t4),
-            "index": (index1, index2, index3, index4), "mtimes": (first, second)}
+    return {
+        "root": root,
+        "out": out,
+        "cache": cache,
+        "rc": (rc1, rc2, rc3, rc4),
+        "t": (t1, t2, t3, t4),
+        "index": (index1, index2, index3, index4),
+        "mtimes": (first, second),
+    }
 
 
 def _rows(index):
@@ -164,9 +171,20 @@ def test_site_files_exist(batch):
         assert (out / name).is_file(), name
     for scene in ("tiny_box", "tiny_sphere"):
         directory = out / scene
-        for name in ("index.html", "results.json", "img_empirical.png", "img_gi.png", "img_unshadowed.png",
-                     "img_direct.png", "gap.png", "gap.svg", "sweep.png", "sweep.svg", "heatmaps.png",
-                     "steps.png"):
+        for name in (
+            "index.html",
+            "results.json",
+            "img_empirical.png",
+            "img_gi.png",
+            "img_unshadowed.png",
+            "img_direct.png",
+            "gap.png",
+            "gap.svg",
+            "sweep.png",
+            "sweep.svg",
+            "heatmaps.png",
+            "steps.png",
+        ):
             assert (directory / name).is_file(), f"{scene}/{name}"
 
 
@@ -260,8 +278,9 @@ def test_svg_is_reproducible(batch, tmp_path):
 
 
 def test_json_encoding_of_non_finite_values(tmp_path):
-    encoded = to_jsonable({"a": math.inf, "b": -math.inf, "c": math.nan, "d": np.float32(1.5),
-                           "e": np.arange(2), "f": (1, 2)})
+    encoded = to_jsonable(
+        {"a": math.inf, "b": -math.inf, "c": math.nan, "d": np.float32(1.5), "e": np.arange(2), "f": (1, 2)}
+    )
     assert encoded == {"a": "inf", "b": "-inf", "c": None, "d": 1.5, "e": [0, 1], "f": [1, 2]}
     write_json(tmp_path / "x.json", {"v": math.inf})
     assert _strict_json(tmp_path / "x.json") == {"v": "inf"}
@@ -271,8 +290,20 @@ def test_json_encoding_of_non_finite_values(tmp_path):
 
 def test_unknown_scene_name_fails_alone(batch, tmp_path):
     # the batch's cache: the Stability page is restored from it, not recomputed
-    rc = main(["report", "--quick", "--size", "16", "--out", str(tmp_path / "o"), "--cache", str(batch["cache"]),
-               "--scenes", "no_such_scene_anywhere"])
+    rc = main(
+        [
+            "report",
+            "--quick",
+            "--size",
+            "16",
+            "--out",
+            str(tmp_path / "o"),
+            "--cache",
+            str(batch["cache"]),
+            "--scenes",
+            "no_such_scene_anywhere",
+        ]
+    )
     assert rc == 1
     rows = _rows(_strict_json(tmp_path / "o" / "index.json"))
     assert rows["no_such_scene_anywhere"]["status"] == "failed"
@@ -303,7 +334,7 @@ def test_stability_page_images_and_strict_json(batch):
             assert isinstance(check["passed"], bool) and check["rule"]
         assert entry["passed"] == all(c["passed"] for c in entry["checks"])
         assert entry["headline"]
-    assert page.count("<th class=\"l\">check</th>") == len(expected)
+    assert page.count('<th class="l">check</th>') == len(expected)
     png = (directory / "shininess.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     # the reference side records the trust ladder and its verdict, within the --quick ladder
@@ -360,7 +391,9 @@ def test_a_failing_stability_sweep_is_reported_and_the_others_still_run(tmp_path
     from comparison.report import environment
 
     config = quick_config().replace(stability_sweeps=("robustness",), stability_references=("no_such_case",))
-    result = report_stability(config, tmp_path, tmp_path / "cache", environment(), {"variant": None}).to_json()
+    result = report_stability(
+        config, tmp_path, tmp_path / "cache", environment(), {"variant": None}
+    ).to_json()
     assert result["status"] == "failed" and "noise_no_such_case" in result["error"]
     ok, failed = result["sweeps"]
     assert ok["name"] == "robustness" and ok["checks"] and "error" not in ok

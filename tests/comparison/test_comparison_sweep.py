@@ -64,8 +64,10 @@ def test_cheapest_within_budget_prefers_lower_error_on_equal_time():
 
 def _points(rast, ref):
     pts = [SweepPoint("rasterizer", f"r{i}", {"shading": "phong"}, t, e) for i, (t, e) in enumerate(rast)]
-    pts += [SweepPoint("reference", f"m{i}", {"integrator": "gi", "spp": 4 ** i}, t, e)
-            for i, (t, e) in enumerate(ref)]
+    pts += [
+        SweepPoint("reference", f"m{i}", {"integrator": "gi", "spp": 4**i}, t, e)
+        for i, (t, e) in enumerate(ref)
+    ]
     return pts
 
 
@@ -126,9 +128,14 @@ def test_summarise_picks_and_serialises():
 
 def test_rasterizer_grid_size_and_area_samples():
     config = ReportConfig()
-    plain = parse_scene({"camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
-                         "materials": {"m": {}}, "shapes": [{"type": "sphere", "material": "m"}],
-                         "lights": [{"type": "point", "position": [0, 0, 3], "intensity": 1}]})
+    plain = parse_scene(
+        {
+            "camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
+            "materials": {"m": {}},
+            "shapes": [{"type": "sphere", "material": "m"}],
+            "lights": [{"type": "point", "position": [0, 0, 3], "intensity": 1}],
+        }
+    )
     grid = rasterizer_grid(config, plain)
     levels = config.sweep_levels(plain)
     # the study defaults of comparison.study.Study are 4..128 (6 levels): 5 are kept, ends included
@@ -140,15 +147,22 @@ def test_rasterizer_grid_size_and_area_samples():
     # samples_per_pixel rungs above 1: the Phong, local-viewer configuration at every level
     supersampled = [params for _, params in grid if "samples_per_pixel" in params]
     assert len(supersampled) == len(levels) * (len(config.sweep_samples_per_pixel) - 1)
-    assert all(p["shading"] == "phong" and p["local_viewer"] and p["samples_per_pixel"] > 1
-               for p in supersampled)
+    assert all(
+        p["shading"] == "phong" and p["local_viewer"] and p["samples_per_pixel"] > 1 for p in supersampled
+    )
     assert {p["tessellation"] for p in supersampled} == set(levels)
-    area = parse_scene({"camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
-                        "materials": {"m": {}}, "shapes": [{"type": "sphere", "material": "m"}],
-                        "lights": [{"type": "area", "radiance": 1, "transform": [{"translate": [0, 0, 2]}]}]})
+    area = parse_scene(
+        {
+            "camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
+            "materials": {"m": {}},
+            "shapes": [{"type": "sphere", "material": "m"}],
+            "lights": [{"type": "area", "radiance": 1, "transform": [{"translate": [0, 0, 2]}]}],
+        }
+    )
     grid_area = rasterizer_grid(config, area)
     assert len([g for g in grid_area if "samples_per_pixel" not in g[1]]) == len(base) * len(
-        config.sweep_area_samples)
+        config.sweep_area_samples
+    )
     assert all("area_light_samples" in params for _, params in grid_area)
     quick = rasterizer_grid(quick_config(), plain)
     assert len(quick) < len(grid)
@@ -165,8 +179,12 @@ def test_time_call_protocol():
 
 
 def _named(name, study=None):
-    raw = {"name": name, "camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
-           "materials": {"m": {}}, "shapes": [{"type": "sphere", "material": "m"}]}
+    raw = {
+        "name": name,
+        "camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40},
+        "materials": {"m": {}},
+        "shapes": [{"type": "sphere", "material": "m"}],
+    }
     if study:
         raw["study"] = study
     return parse_scene(raw)
@@ -178,8 +196,15 @@ def test_budget_and_study():
     assert config.budget_for(_named("b", {"error_budget": 0.1})) == 0.1  # else the scene's study
     assert config.budget_for(_named("c")) == 0.02  # the parser's default
     assert config.digest() != ReportConfig().digest()
-    scene = _named("d", {"shading": "flat", "tessellation": 6, "normals": "face",
-                         "tessellation_levels": [3, 4, 6, 8, 12, 16, 32, 64, 128, 256]})
+    scene = _named(
+        "d",
+        {
+            "shading": "flat",
+            "tessellation": 6,
+            "normals": "face",
+            "tessellation_levels": [3, 4, 6, 8, 12, 16, 32, 64, 128, 256],
+        },
+    )
     chosen = config.chosen_for(scene)
     assert (chosen.shading, chosen.tessellation, chosen.normals) == ("flat", 6, "face")
     levels = config.sweep_levels(scene)

@@ -16,8 +16,8 @@ from comparison.budget import pick_within_budget
 from comparison.charts import gap_chart
 from comparison.config import default_config
 from comparison.convergence import noise_level, reference_noise, smallest_error
-from comparison.metrics import relmse
 from comparison.index_results import IndexRow
+from comparison.metrics import relmse
 from comparison.scene_variants import resized_scene
 from comparison.site.cause_notes import alone_shares, cause_notes, share_cell
 from comparison.site.index_page import crossover_cell
@@ -222,7 +222,7 @@ def test_chain_share_is_the_shapley_value_of_its_differences() -> None:
         phi = 0.0
         for order in itertools.permutations(range(3)):
             before = tuple(order[: order.index(k)])
-            phi += value(before + (k,)) - value(before)
+            phi += value((*before, k)) - value(before)
         phi /= math.factorial(3)
         assert phi == pytest.approx(float(np.mean(w * e[k] * total)), rel=1e-12)
 
@@ -288,8 +288,14 @@ def test_light_distance_sweep_starts_outside_the_sphere() -> None:
 def test_untrusted_reference_is_not_a_pass() -> None:
     """The Stability page marked a small-area GI reference "pass" while saying it was not
     trustworthy at 65536 spp."""
-    entry = {"name": "noise_small_area_gi", "side": "reference", "title": "t", "checks": [
-        {"name": "variance ~ 1/spp", "passed": True}], "trustworthy_spp": None, "max_spp": 65536}
+    entry = {
+        "name": "noise_small_area_gi",
+        "side": "reference",
+        "title": "t",
+        "checks": [{"name": "variance ~ 1/spp", "passed": True}],
+        "trustworthy_spp": None,
+        "max_spp": 65536,
+    }
     trusted = dict(entry, name="trusted", trustworthy_spp=16384)
     text = stability_summary(stability_rows({"sweeps": [entry, trusted]}), "stability/index.html")
     first, second = text.split("trusted</a>")[0], text.split("trusted</a>")[1]

@@ -95,7 +95,9 @@ def test_summary_chart_and_guide(tmp_path: Path) -> None:
 
 def test_ambient_and_measure_verdicts() -> None:
     ambient = next(t for t in TOPICS if t.key == "ambient")
-    ok, why = verdict(ambient, {"ambient_recovered": 0.62, "fractions": {"indirect": -0.3}, "total_relmse": 0.2})
+    ok, why = verdict(
+        ambient, {"ambient_recovered": 0.62, "fractions": {"indirect": -0.3}, "total_relmse": 0.2}
+    )
     assert ok is True and "62.0%" in why
     pipeline = next(t for t in TOPICS if t.key == "pipeline")
     assert verdict(pipeline, {"fractions": {"interpolation": 0.0}, "total_relmse": 0.9})[0] is None

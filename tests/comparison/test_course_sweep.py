@@ -33,8 +33,8 @@ def test_bad_normals_sweep_sees_the_averaged_normals() -> None:
     config = quick_config(size=24)
     scene = resized_scene(load_scene(scenes.path("interpolation_bad_normals")), 24)
     grid = {label: settings for label, _, settings in sweep_settings(config, scene)}
-    coarse = [s for label, s in grid.items() if label.startswith("gouraud t4 ")][0]
-    fine = [s for label, s in grid.items() if label.startswith("gouraud t128 ")][0]
+    coarse = next(s for label, s in grid.items() if label.startswith("gouraud t4 "))
+    fine = next(s for label, s in grid.items() if label.startswith("gouraud t128 "))
     assert coarse.normals == fine.normals == "average"
     a, b = render(scene, coarse).radiance, render(scene, fine).radiance
     assert float(np.abs(a - b).max()) > 1e-2

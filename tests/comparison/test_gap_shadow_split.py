@@ -32,16 +32,21 @@ def test_split_telescopes_and_refines_the_unsplit_shadow_step(seed):
     i0, i1, i2, i2s, i3, i4, i5 = _images(seed)
     i3s = raster_shadowed_image(i3, i2, i2s)
     np.testing.assert_allclose(i3s, i3 - i2 + i2s, rtol=0, atol=1e-15)
-    split = decompose([ChainImage(n, label, a) for (n, label), a in
-                       zip(SHADOW_SPLIT_CHAIN_NAMES, (i0, i1, i2, i3, i3s, i4, i5), strict=True)])
+    split = decompose(
+        [
+            ChainImage(n, label, a)
+            for (n, label), a in zip(SHADOW_SPLIT_CHAIN_NAMES, (i0, i1, i2, i3, i3s, i4, i5), strict=True)
+        ]
+    )
     plain = decompose([ChainImage(f"I{k}", "", a) for k, a in enumerate((i0, i1, i2, i3, i4, i5))])
     assert [s.key for s in split.steps] == [k for k, _ in SHADOW_SPLIT_STEPS]
     assert split.adds_up
     assert sum(s.relmse_share for s in split.steps) == pytest.approx(relmse(i5, i0).value, rel=1e-10)
     # What the raster recovers is exactly its own darkening of I2; the residual the rest.
     np.testing.assert_allclose(split.step("shadows_raster").error_signed, i2 - i2s, atol=1e-14)
-    np.testing.assert_allclose(split.step("shadows_residual").error_signed, (i3 - i4) - (i2 - i2s),
-                               atol=1e-14)
+    np.testing.assert_allclose(
+        split.step("shadows_residual").error_signed, (i3 - i4) - (i2 - i2s), atol=1e-14
+    )
     both = split.step("shadows_raster").relmse_share + split.step("shadows_residual").relmse_share
     assert both == pytest.approx(plain.step("shadows").relmse_share, rel=1e-10, abs=1e-14)
     for key in ("interpolation", "brdf", "mapping", "indirect"):
@@ -52,9 +57,16 @@ def test_perfect_raster_shadows_leave_no_residual():
     # I2s darkens I2 by exactly what the reference's shadows take (I3 - I4): the residual is 0.
     i0, i1, i2, _, i3, i4, i5 = _images(4)
     i2s = i2 - (i3 - i4)
-    split = decompose([ChainImage(n, "", a) for (n, _), a in
-                       zip(SHADOW_SPLIT_CHAIN_NAMES,
-                           (i0, i1, i2, i3, raster_shadowed_image(i3, i2, i2s), i4, i5), strict=True)])
+    split = decompose(
+        [
+            ChainImage(n, "", a)
+            for (n, _), a in zip(
+                SHADOW_SPLIT_CHAIN_NAMES,
+                (i0, i1, i2, i3, raster_shadowed_image(i3, i2, i2s), i4, i5),
+                strict=True,
+            )
+        ]
+    )
     assert np.abs(split.step("shadows_residual").error_signed).max() < 1e-14
     assert split.step("shadows_residual").relmse_share == pytest.approx(0.0, abs=1e-14)
     assert split.step("shadows_raster").mean_signed == pytest.approx(float(np.mean(i3 - i4)))

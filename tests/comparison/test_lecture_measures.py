@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,7 @@ def test_z_fighting_appears_below_the_depth_step_and_not_far_above(tmp_path: Pat
 
 def test_pipeline_stage_counts(tmp_path: Path) -> None:
     result = pipeline_stages(_ctx("lambert_sphere", tmp_path))
-    rows = dict((r[0], r[1]) for r in result["table"]["rows"])
+    rows = {r[0]: r[1] for r in result["table"]["rows"]}
     total = rows["world triangles"]
     # a closed sphere seen from outside: about half its faces face away
     assert 0.3 * total < rows["back-facing (culled when one-sided)"] < 0.7 * total
@@ -88,7 +89,7 @@ def test_shininess_sweep_states_the_highlight_width_and_the_gouraud_freeze(tmp_p
     ctx = _ctx("phong_highlights", tmp_path, size=96)
     xs = [1.0, 10.0, 100.0, 1000.0, 10000.0]
     widths = highlight_widths(ctx, xs)
-    assert all(a >= b for a, b in zip(widths, widths[1:]))  # narrower with n
+    assert all(a >= b for a, b in itertools.pairwise(widths))  # narrower with n
     assert widths[0] > 3.0 and widths[-1] < 1.5
     assert frozen_from([1.0, 10.0, 100.0, 1000.0], [1.0, 0.8, 0.5, 0.5]) == 100.0
     assert frozen_from([1.0, 10.0], [1.0, 0.5]) is None

@@ -268,8 +268,9 @@ def _noisy_pair(h=64, w=64, seed=7, sigma=0.02):
 def test_z_test_accepts_image_drawn_from_the_reference_noise_model():
     rng, reference, variance = _noisy_pair()
     image = reference + rng.standard_normal(reference.shape) * np.sqrt(variance)
-    result = z_test(image_true=reference, image_test=image, variance_true=variance,
-                    min_variance_of_mean=1e-12)
+    result = z_test(
+        image_true=reference, image_test=image, variance_true=variance, min_variance_of_mean=1e-12
+    )
     assert result.passed
     # Sidak: under the null, P(any rejection) = alpha = 1 %, so this seeded draw has none.
     assert result.accepted_fraction == 1.0
@@ -278,8 +279,13 @@ def test_z_test_accepts_image_drawn_from_the_reference_noise_model():
     # p-values of a correct noise model are uniform on [0, 1]
     assert scipy.stats.kstest(result.p_value.ravel(), "uniform").pvalue > 1e-3
     # without the correction, the rejection rate is alpha (binomial bound: 5 sigma)
-    plain = z_test(image_true=reference, image_test=image, variance_true=variance,
-                   min_variance_of_mean=1e-12, sidak=False)
+    plain = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=variance,
+        min_variance_of_mean=1e-12,
+        sidak=False,
+    )
     n, rate = plain.n_tests, 1 - plain.accepted_fraction
     assert abs(rate - 0.01) < 5 * math.sqrt(0.01 * 0.99 / n)
 
@@ -287,8 +293,9 @@ def test_z_test_accepts_image_drawn_from_the_reference_noise_model():
 def test_z_test_rejects_a_biased_image():
     rng, reference, variance = _noisy_pair()
     image = reference + rng.standard_normal(reference.shape) * np.sqrt(variance) + 0.15
-    result = z_test(image_true=reference, image_test=image, variance_true=variance,
-                    min_variance_of_mean=1e-12)
+    result = z_test(
+        image_true=reference, image_test=image, variance_true=variance, min_variance_of_mean=1e-12
+    )
     assert not result.passed
     assert result.accepted_fraction < 0.5
     assert "FAILED" in result.summary()
@@ -298,10 +305,21 @@ def test_z_test_noisy_vs_noisy_adds_the_variances():
     rng, reference_mean, variance = _noisy_pair(100, 100, seed=8)
     reference = reference_mean + rng.standard_normal(variance.shape) * np.sqrt(variance)
     image = reference_mean + rng.standard_normal(variance.shape) * np.sqrt(variance)
-    both = z_test(image_true=reference, image_test=image, variance_true=variance, variance_test=variance,
-                  min_variance_of_mean=1e-12, sidak=False)
-    one = z_test(image_true=reference, image_test=image, variance_true=variance,
-                 min_variance_of_mean=1e-12, sidak=False)
+    both = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=variance,
+        variance_test=variance,
+        min_variance_of_mean=1e-12,
+        sidak=False,
+    )
+    one = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=variance,
+        min_variance_of_mean=1e-12,
+        sidak=False,
+    )
     n = both.n_tests
     assert abs((1 - both.accepted_fraction) - 0.01) < 5 * math.sqrt(0.01 * 0.99 / n)
     # ignoring the image's own noise understates the variance by 2: rate = P(|Z| > 2.576 / sqrt 2)
@@ -316,8 +334,12 @@ def test_z_test_matches_mitsubas_formula_and_floor():
     sample_variance = rng.random((16, 16, 3)) * 1e-3
     sample_variance[:4] = 0.0  # pixels whose samples were all equal
     image = reference + rng.standard_normal(reference.shape) * 0.003
-    result = z_test(image_true=reference, image_test=image, variance_true=sample_variance / spp,
-                    min_variance_of_mean=mitsuba_variance_floor(spp))
+    result = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=sample_variance / spp,
+        min_variance_of_mean=mitsuba_variance_floor(spp),
+    )
     # Mitsuba's form, per-sample variance with the 1e-4 floor
     z_mitsuba = np.abs(image - reference) * np.sqrt(spp / np.maximum(sample_variance, 1e-4))
     np.testing.assert_allclose(result.z, z_mitsuba, rtol=1e-12)
@@ -329,10 +351,12 @@ def test_z_test_floor_decides_zero_variance_pixels():
     reference = np.full((8, 8, 3), 0.5)
     image = reference + 1e-5  # e.g. float rounding between two renderers
     zero = np.zeros_like(reference)
-    assert z_test(image_true=reference, image_test=image, variance_true=zero,
-                  min_variance_of_mean=1e-8).passed
-    assert not z_test(image_true=reference, image_test=image, variance_true=zero,
-                      min_variance_of_mean=1e-14).passed
+    assert z_test(
+        image_true=reference, image_test=image, variance_true=zero, min_variance_of_mean=1e-8
+    ).passed
+    assert not z_test(
+        image_true=reference, image_test=image, variance_true=zero, min_variance_of_mean=1e-14
+    ).passed
 
 
 def test_z_test_exclude_removes_pixels():
@@ -341,10 +365,16 @@ def test_z_test_exclude_removes_pixels():
     image[10:20, 5:9] += 1.0  # a silhouette the two sides place differently
     exclude = np.zeros(reference.shape[:2], bool)
     exclude[10:20, 5:9] = True
-    assert not z_test(image_true=reference, image_test=image, variance_true=variance,
-                      min_variance_of_mean=1e-12).passed
-    result = z_test(image_true=reference, image_test=image, variance_true=variance,
-                    min_variance_of_mean=1e-12, exclude=exclude)
+    assert not z_test(
+        image_true=reference, image_test=image, variance_true=variance, min_variance_of_mean=1e-12
+    ).passed
+    result = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=variance,
+        min_variance_of_mean=1e-12,
+        exclude=exclude,
+    )
     assert result.passed
     assert result.n_tests == (32 * 32 - 40) * 3
     assert (result.p_value[exclude] == 1.0).all() and (result.z[exclude] == 0.0).all()

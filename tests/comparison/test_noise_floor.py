@@ -29,14 +29,18 @@ def test_knee_without_noise_floor_is_not_reached() -> None:
     np.testing.assert_allclose(knee.gain_per_doubling, [0.75, 0.75, 0.75])
 
 
-@pytest.mark.parametrize(("floor", "level", "index"), [
-    (0.025, 16.0, 2),     # e(16) = 0.025 <= floor (the floor is inclusive)
-    (0.0249, 32.0, 3),    # e(16) > floor, e(32) = 0.00625 <= floor
-    (0.5, 4.0, 0),        # already the coarsest level is below the floor
-    (0.1, 8.0, 1),
-])
-def test_knee_stops_at_the_first_level_at_or_below_the_noise_floor(floor: float, level: float,
-                                                                   index: int) -> None:
+@pytest.mark.parametrize(
+    ("floor", "level", "index"),
+    [
+        (0.025, 16.0, 2),  # e(16) = 0.025 <= floor (the floor is inclusive)
+        (0.0249, 32.0, 3),  # e(16) > floor, e(32) = 0.00625 <= floor
+        (0.5, 4.0, 0),  # already the coarsest level is below the floor
+        (0.1, 8.0, 1),
+    ],
+)
+def test_knee_stops_at_the_first_level_at_or_below_the_noise_floor(
+    floor: float, level: float, index: int
+) -> None:
     knee = refinement_knee(LEVELS, ERRORS, noise_floor=floor)
     assert (knee.level, knee.index, knee.reached, knee.reason) == (level, index, True, "noise floor")
 
@@ -56,9 +60,12 @@ def test_gain_rule_still_applies_above_the_floor() -> None:
 def sweep_points() -> list[SweepPoint]:
     # (seconds, relMSE): b dominates c; the Pareto front is a, b, d; the cheapest point within the
     # budget 0.25 is b (t = 2, e = 0.2).
-    return [SweepPoint("rasterizer", "a", {}, 1.0, 0.5), SweepPoint("rasterizer", "b", {}, 2.0, 0.2),
-            SweepPoint("rasterizer", "c", {}, 3.0, 0.3),
-            SweepPoint("reference", "d", {"spp": 4}, 4.0, 0.05)]
+    return [
+        SweepPoint("rasterizer", "a", {}, 1.0, 0.5),
+        SweepPoint("rasterizer", "b", {}, 2.0, 0.2),
+        SweepPoint("rasterizer", "c", {}, 3.0, 0.3),
+        SweepPoint("reference", "d", {"spp": 4}, 4.0, 0.05),
+    ]
 
 
 @pytest.mark.parametrize("floor", [0.0, 0.1, 0.3])
@@ -78,10 +85,21 @@ def test_sweep_refuses_a_noise_floor_that_is_not_a_relmse(floor: float) -> None:
 
 
 def reference_image(radiance: np.ndarray, variance: np.ndarray) -> Reference:
-    return Reference(radiance=radiance, variance_of_mean=variance,
-                     coverage=np.ones(radiance.shape[:2], np.float32), spp=16, seed=0, batches=4,
-                     integrator="unshadowed", variant="scalar_rgb", mitsuba_version="test",
-                     scene_hash="", key="", seconds=0.0, mapping=Mapping(entries=()))
+    return Reference(
+        radiance=radiance,
+        variance_of_mean=variance,
+        coverage=np.ones(radiance.shape[:2], np.float32),
+        spp=16,
+        seed=0,
+        batches=4,
+        integrator="unshadowed",
+        variant="scalar_rgb",
+        mitsuba_version="test",
+        scene_hash="",
+        key="",
+        seconds=0.0,
+        mapping=Mapping(entries=()),
+    )
 
 
 def test_artefact_noise_is_the_mean_relative_variance() -> None:
@@ -91,10 +109,22 @@ def test_artefact_noise_is_the_mean_relative_variance() -> None:
     radiance = np.array([[[0.0] * 3, [0.3] * 3]])
     variance = np.array([[[0.001] * 3, [0.02] * 3]])
     references = {"unshadowed": reference_image(radiance, variance)}
-    context = ArtefactContext(scene=None, config=None, references=references,
-                              chosen=RenderSettings(), scene_dir=Path("."), original=None)
+    context = ArtefactContext(
+        scene=None,
+        config=None,
+        references=references,
+        chosen=RenderSettings(),
+        scene_dir=Path("."),
+        original=None,
+    )
     assert context.noise() == pytest.approx(0.15, rel=1e-12)
-    excluded = ArtefactContext(scene=None, config=None, references=references,
-                               chosen=RenderSettings(), scene_dir=Path("."), original=None,
-                               exclude=np.array([[False, True]]))
+    excluded = ArtefactContext(
+        scene=None,
+        config=None,
+        references=references,
+        chosen=RenderSettings(),
+        scene_dir=Path("."),
+        original=None,
+        exclude=np.array([[False, True]]),
+    )
     assert excluded.noise() == pytest.approx(0.1, rel=1e-12)

@@ -28,10 +28,18 @@ def scene():  # type: ignore[no-untyped-def]
 
 
 def test_importing_the_packages_does_not_import_mitsuba() -> None:
-    code = ("import sys, reference, comparison\n"
-            "print(sorted(m for m in ('mitsuba', 'drjit', 'matplotlib') if m in sys.modules))\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                         env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=120)
+    code = (
+        "import sys, reference, comparison\n"
+        "print(sorted(m for m in ('mitsuba', 'drjit', 'matplotlib') if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
 
@@ -72,8 +80,10 @@ def test_comparison_compare_takes_objects_and_uses_the_reference_variance(scene)
     explicit = comparison.compare(ref.radiance, image.radiance, variance=ref.variance_of_mean, spp=ref.spp)
     assert result.to_json() == explicit.to_json()
     assert result.core.z is not None and result.min_variance_of_mean == pytest.approx(1e-4 / 64)
-    print(f"Lambert sphere 24x24, Phong 64 vs unshadowed 64 spp: relMSE {result.metrics['relmse']:.3g}, "
-          f"z accepts {result.core.z.accepted_fraction:.4%}")
+    print(
+        f"Lambert sphere 24x24, Phong 64 vs unshadowed 64 spp: relMSE {result.metrics['relmse']:.3g}, "
+        f"z accepts {result.core.z.accepted_fraction:.4%}"
+    )
 
 
 def test_repr_png_is_the_tone_mapped_radiance(scene) -> None:  # type: ignore

@@ -55,8 +55,9 @@ def test_compare_passes_within_tolerance(tmp_path):
     out = tmp_path / "out"
     compare_to_golden(golden_path=golden, image_test=_pattern(), atol=0.0, out_dir=out)
     compare_to_golden(golden_path=golden, image_test=_pattern() + 4e-7, atol=1e-6, out_dir=out)
-    compare_to_golden(golden_path=golden, image_test=_pattern() * (1 + 1e-5), atol=0.0, rtol=2e-5,
-                      out_dir=out)
+    compare_to_golden(
+        golden_path=golden, image_test=_pattern() * (1 + 1e-5), atol=0.0, rtol=2e-5, out_dir=out
+    )
     assert not out.exists()  # nothing written on success
 
 
@@ -97,11 +98,13 @@ def test_shape_mismatch_and_missing_golden(tmp_path):
     golden = tmp_path / "g.exr"
     write_golden(golden, _pattern(), PROVENANCE)
     with pytest.raises(AssertionError, match=re.escape("image shape (12, 15, 3) differs")):
-        compare_to_golden(golden_path=golden, image_test=_pattern()[:, :15], atol=1.0,
-                          out_dir=tmp_path / "out")
-    with pytest.raises(ImageFileError, match="missing.exr.*does not exist.*write_golden"):
-        compare_to_golden(golden_path=tmp_path / "missing.exr", image_test=_pattern(), atol=1.0,
-                          out_dir=tmp_path / "out")
+        compare_to_golden(
+            golden_path=golden, image_test=_pattern()[:, :15], atol=1.0, out_dir=tmp_path / "out"
+        )
+    with pytest.raises(ImageFileError, match=r"missing\.exr.*does not exist.*write_golden"):
+        compare_to_golden(
+            golden_path=tmp_path / "missing.exr", image_test=_pattern(), atol=1.0, out_dir=tmp_path / "out"
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -116,8 +119,13 @@ def _monte_carlo_golden(tmp_path, spp=256, seed=0):
     variance_of_mean = sample_variance / spp
     golden = exact + rng.standard_normal(exact.shape) * np.sqrt(variance_of_mean)
     path = tmp_path / "ref.exr"
-    write_golden(path, golden, "synthetic: exact pattern + simulated noise of known variance",
-                 variance_of_mean=variance_of_mean, spp=spp)
+    write_golden(
+        path,
+        golden,
+        "synthetic: exact pattern + simulated noise of known variance",
+        variance_of_mean=variance_of_mean,
+        spp=spp,
+    )
     return path, exact, variance_of_mean, rng
 
 
@@ -130,8 +138,9 @@ def test_ztest_golden_accepts_a_deterministic_image_equal_to_the_truth(tmp_path)
 def test_ztest_golden_accepts_a_fresh_noisy_render_with_its_variance(tmp_path):
     path, exact, variance_of_mean, rng = _monte_carlo_golden(tmp_path)
     fresh = exact + rng.standard_normal(exact.shape) * np.sqrt(variance_of_mean)
-    compare_to_golden_ztest(golden_path=path, image_test=fresh, variance_test=variance_of_mean,
-                           out_dir=tmp_path / "out")
+    compare_to_golden_ztest(
+        golden_path=path, image_test=fresh, variance_test=variance_of_mean, out_dir=tmp_path / "out"
+    )
 
 
 def test_ztest_golden_failure_writes_pvalue_and_raises(tmp_path):
@@ -164,13 +173,26 @@ def test_ztest_golden_with_separate_variance_file_and_exclude(tmp_path):
     exclude = np.zeros(exact.shape[:2], bool)
     exclude[5:9, 5:9] = True
     with pytest.raises(ImageFileError, match="no 'var' layer"):
-        compare_to_golden_ztest(golden_path=plain, image_test=image, out_dir=tmp_path / "out",
-                                min_variance_of_mean=1e-9)
+        compare_to_golden_ztest(
+            golden_path=plain, image_test=image, out_dir=tmp_path / "out", min_variance_of_mean=1e-9
+        )
     with pytest.raises(AssertionError):
-        compare_to_golden_ztest(golden_path=plain, image_test=image, golden_var_path=var_path,
-                                out_dir=tmp_path / "o1", min_variance_of_mean=1e-9)
-    compare_to_golden_ztest(golden_path=plain, image_test=image, golden_var_path=var_path,
-                            out_dir=tmp_path / "o2", min_variance_of_mean=1e-9, exclude=exclude)
+        compare_to_golden_ztest(
+            golden_path=plain,
+            image_test=image,
+            golden_var_path=var_path,
+            out_dir=tmp_path / "o1",
+            min_variance_of_mean=1e-9,
+        )
+    compare_to_golden_ztest(
+        golden_path=plain,
+        image_test=image,
+        golden_var_path=var_path,
+        out_dir=tmp_path / "o2",
+        min_variance_of_mean=1e-9,
+        exclude=exclude,
+    )
     with pytest.raises(ValueError, match="no 'spp'"):
-        compare_to_golden_ztest(golden_path=plain, image_test=image, golden_var_path=var_path,
-                                out_dir=tmp_path / "o3")
+        compare_to_golden_ztest(
+            golden_path=plain, image_test=image, golden_var_path=var_path, out_dir=tmp_path / "o3"
+        )

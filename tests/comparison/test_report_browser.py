@@ -67,9 +67,19 @@ window.addEventListener('load', function () {
 
 
 def _chromium(user_data: Path, *arguments: str) -> subprocess.CompletedProcess:
-    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-               "--disable-background-networking", "--disable-component-update", "--disable-sync",
-               "--hide-scrollbars", f"--user-data-dir={user_data}", *arguments]
+    command = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+        f"--user-data-dir={user_data}",
+        *arguments,
+    ]
     return subprocess.run(command, capture_output=True, text=True, timeout=120)
 
 
@@ -89,8 +99,9 @@ PAGES = ["index.html", "browser_box/index.html", "stability/index.html"]
 def test_all_images_load(site, page):
     original = site / "site" / page
     checked = original.with_name(original.stem + ".check.html")
-    checked.write_text(original.read_text(encoding="utf-8").replace("</body>", CHECK_SCRIPT + "</body>"),
-                       encoding="utf-8")
+    checked.write_text(
+        original.read_text(encoding="utf-8").replace("</body>", CHECK_SCRIPT + "</body>"), encoding="utf-8"
+    )
     result = _chromium(site / "profile-dom", "--virtual-time-budget=10000", "--dump-dom", checked.as_uri())
     assert result.returncode == 0, result.stderr[-2000:]
     count = re.search(r'data-image-count="(\d+)"', result.stdout)
@@ -106,8 +117,13 @@ def test_screenshot_is_not_blank(site, page):
     from PIL import Image
 
     shot = site / (page.replace("/", "_") + ".png")
-    result = _chromium(site / "profile-shot", "--window-size=1200,1600", "--virtual-time-budget=10000",
-                       f"--screenshot={shot}", (site / "site" / page).as_uri())
+    result = _chromium(
+        site / "profile-shot",
+        "--window-size=1200,1600",
+        "--virtual-time-budget=10000",
+        f"--screenshot={shot}",
+        (site / "site" / page).as_uri(),
+    )
     assert result.returncode == 0 and shot.is_file(), result.stderr[-2000:]
     pixels = np.asarray(Image.open(shot).convert("RGB"), dtype=np.float64)
     assert pixels.shape[:2] == (1600, 1200)

@@ -20,9 +20,14 @@ def _load(name: str) -> dict:
     return json.loads((FIXTURES / name).read_text(encoding="utf-8"))
 
 
-@pytest.mark.parametrize(("kind", "name"), [(SceneResult, "lambert_sphere_results.json"),
-                                        (StabilityResult, "stability_results.json"),
-                                        (ReportIndex, "index.json")])
+@pytest.mark.parametrize(
+    ("kind", "name"),
+    [
+        (SceneResult, "lambert_sphere_results.json"),
+        (StabilityResult, "stability_results.json"),
+        (ReportIndex, "index.json"),
+    ],
+)
 def test_format1_files_round_trip_unchanged(kind, name):
     data = _load(name)
     result = kind.from_json(data)
@@ -46,9 +51,18 @@ def test_scene_result_fields_are_typed():
 
 
 def test_failed_scene_round_trips():
-    data = {"scene": "broken", "source": "/x/broken.toml", "status": "failed", "format": 1,
-            "error": "SceneError: bad", "traceback": "Traceback ...", "versions": {"python": "3"},
-            "config": {"size": 32}, "timings": {"load": 0.1}, "seconds": 0.1}
+    data = {
+        "scene": "broken",
+        "source": "/x/broken.toml",
+        "status": "failed",
+        "format": 1,
+        "error": "SceneError: bad",
+        "traceback": "Traceback ...",
+        "versions": {"python": "3"},
+        "config": {"size": 32},
+        "timings": {"load": 0.1},
+        "seconds": 0.1,
+    }
     result = SceneResult.from_json(data)
     assert not result.ok and result.findings is None
     assert result.to_json() == data

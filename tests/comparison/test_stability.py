@@ -23,10 +23,10 @@ CONFIG = st.StabilityConfig()
 
 
 def test_log_step_bound_closed_form():
-    bound = st.log_step_bound([1.0, math.e, math.e ** 3], 2.0)
+    bound = st.log_step_bound([1.0, math.e, math.e**3], 2.0)
     assert bound == pytest.approx([1 - math.exp(-2.0), 1 - math.exp(-4.0)])
     # A quantity that follows x^K exactly attains the bound: q = x^2 between 1 and e.
-    assert 1 - 1 / math.e ** 2 == pytest.approx(bound[0])
+    assert 1 - 1 / math.e**2 == pytest.approx(bound[0])
 
 
 def test_lattice_count_bounds_hold_for_random_convex_polygons():
@@ -50,7 +50,7 @@ def test_lattice_count_bounds_hold_for_random_convex_polygons():
 
 def test_loglog_slope_of_a_power_law_and_degenerate_input():
     x = np.logspace(0, 3, 7)
-    assert st.loglog_slope(x, 5 * x ** -2.0) == pytest.approx(-2.0)
+    assert st.loglog_slope(x, 5 * x**-2.0) == pytest.approx(-2.0)
     assert math.isnan(st.loglog_slope([1.0], [1.0]))
 
 
@@ -121,7 +121,9 @@ def test_shininess_classic_mean_falls_toward_the_diffuse_part(shininess):
     step = 0.6 * np.abs(np.diff(np.log(shininess.values))) / math.e
     relative = np.abs(np.diff(mean)) / np.maximum(mean[:-1], mean[1:])
     assert np.all(relative <= step / np.maximum(mean[:-1], mean[1:]) * (1 + 1e-4))
-    assert shininess.headline["classic max relative jump of the mean"] == pytest.approx(relative.max(), rel=1e-9)
+    assert shininess.headline["classic max relative jump of the mean"] == pytest.approx(
+        relative.max(), rel=1e-9
+    )
 
 
 def test_distance_sweep_bounds_and_inverse_square_growth(distance):
@@ -232,8 +234,10 @@ def cases():
     if variant.startswith("scalar"):
         # Still a correct renderer, but the Python Phong BSDF is 20-45x slower in scalar mode:
         # these ladders (up to 16384 spp) would take many minutes.
-        pytest.skip(f"reference noise tests need a JIT Mitsuba variant (LLVM); got {variant}: install "
-                    "libllvm19 (README)")
+        pytest.skip(
+            f"reference noise tests need a JIT Mitsuba variant (LLVM); got {variant}: install "
+            "libllvm19 (README)"
+        )
     return st.noise_scenes(CONFIG)
 
 

@@ -33,12 +33,15 @@ def test_no_function_local_imports():
 
 def test_import_does_not_load_mitsuba_or_matplotlib():
     # A fresh interpreter: this test process may already have imported Mitsuba elsewhere.
-    code = ("import sys, comparison.stability\n"
-            "loaded = [m for m in ('mitsuba', 'drjit', 'matplotlib') if m in sys.modules]\n"
-            "assert not loaded, loaded\n")
+    code = (
+        "import sys, comparison.stability\n"
+        "loaded = [m for m in ('mitsuba', 'drjit', 'matplotlib') if m in sys.modules]\n"
+        "assert not loaded, loaded\n"
+    )
     env = {**os.environ, "PYTHONPATH": str(PACKAGE.parent.parent)}
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                            timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
     assert result.returncode == 0, result.stderr
 
 
@@ -46,5 +49,15 @@ def test_public_names_are_exported():
     for name in comparison.stability.__all__:
         assert hasattr(comparison.stability, name), name
     assert set(comparison.stability.EMPIRICAL_SWEEPS) == {
-        "shininess", "distance", "grazing_light", "grazing_view", "tessellation", "robustness", "sliver",
-        "far_vertex", "shadow_bias", "shadow_resolution", "shadow_grazing"}
+        "shininess",
+        "distance",
+        "grazing_light",
+        "grazing_view",
+        "tessellation",
+        "robustness",
+        "sliver",
+        "far_vertex",
+        "shadow_bias",
+        "shadow_resolution",
+        "shadow_grazing",
+    }

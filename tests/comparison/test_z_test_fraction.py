@@ -20,8 +20,13 @@ def test_identical_images_with_variance_pass_at_fraction_one() -> None:
     rng = np.random.default_rng(3)
     reference = rng.random(SHAPE)
     variance = rng.uniform(1e-4, 1e-2, SHAPE)
-    result = z_test(image_true=reference, image_test=reference.copy(), variance_true=variance,
-                    min_variance_of_mean=1e-8, required_fraction=1.0)
+    result = z_test(
+        image_true=reference,
+        image_test=reference.copy(),
+        variance_true=variance,
+        min_variance_of_mean=1e-8,
+        required_fraction=1.0,
+    )
     assert result.accepted_fraction == 1.0
     assert result.n_rejected == 0
     assert result.passed
@@ -36,8 +41,14 @@ def test_noisy_vs_noisy_with_all_accepted_passes_at_fraction_one() -> None:
     variance = np.full(SHAPE, 1e-4)
     noise = np.clip(rng.normal(0.0, 1.0, (2, *SHAPE)), -3.0, 3.0) * math.sqrt(1e-4)
     a, b = truth + noise[0], truth + noise[1]
-    result = z_test(image_true=b, image_test=a, variance_true=variance, variance_test=variance,
-                    min_variance_of_mean=1e-8, required_fraction=1.0)
+    result = z_test(
+        image_true=b,
+        image_test=a,
+        variance_true=variance,
+        variance_test=variance,
+        min_variance_of_mean=1e-8,
+        required_fraction=1.0,
+    )
     # |a - b| <= 6 sqrt(V) and the test divides by sqrt(2 V): z <= 6 / sqrt 2.
     assert float(result.z.max()) <= 6.0 / math.sqrt(2.0) + 1e-9
     assert result.passed and result.accepted_fraction == 1.0
@@ -49,11 +60,21 @@ def test_one_rejection_fails_fraction_one_only() -> None:
     image = reference.copy()
     image[10, 20, 1] += 10.0 * math.sqrt(1e-4)  # z = 10: p = erfc(10 / sqrt 2) ~ 1.5e-23
     n = SHAPE[0] * SHAPE[1] * SHAPE[2]
-    strict = z_test(image_true=reference, image_test=image, variance_true=variance,
-                    min_variance_of_mean=1e-8, required_fraction=1.0)
+    strict = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=variance,
+        min_variance_of_mean=1e-8,
+        required_fraction=1.0,
+    )
     assert strict.n_rejected == 1
     assert strict.accepted_fraction == (n - 1) / n
     assert not strict.passed
-    loose = z_test(image_true=reference, image_test=image, variance_true=variance,
-                   min_variance_of_mean=1e-8, required_fraction=0.9975)
+    loose = z_test(
+        image_true=reference,
+        image_test=image,
+        variance_true=variance,
+        min_variance_of_mean=1e-8,
+        required_fraction=0.9975,
+    )
     assert loose.passed

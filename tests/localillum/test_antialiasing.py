@@ -51,14 +51,24 @@ def test_coverage_of_a_half_plane_edge_equals_its_area(spp):
     # (on the view axis) and, the image plane being parallel, at the same angle in raster space
     # (x right, y down): cos(a) (x - c) - sin(a) (y - c) < 0 with c = SIZE / 2.
     alpha = 0.37
-    scene = parse_scene({
-        "camera": _camera(),
-        "materials": {"m": {"k_d": 0.0, "k_a": 1.0}},
-        "shapes": [{"type": "rectangle", "material": "m",
-                    "transform": [{"scale": 4.0}, {"translate": [-4.0, 0.0, 0.0]},
-                                  {"rotate": {"axis": [0, 0, 1], "angle": math.degrees(alpha)}}]}],
-        "lights": [{"type": "ambient", "intensity": 1.0}],
-    })
+    scene = parse_scene(
+        {
+            "camera": _camera(),
+            "materials": {"m": {"k_d": 0.0, "k_a": 1.0}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [
+                        {"scale": 4.0},
+                        {"translate": [-4.0, 0.0, 0.0]},
+                        {"rotate": {"axis": [0, 0, 1], "angle": math.degrees(alpha)}},
+                    ],
+                }
+            ],
+            "lights": [{"type": "ambient", "intensity": 1.0}],
+        }
+    )
     image = render(scene, RenderSettings(samples_per_pixel=spp, tessellation=4))
     single = render(scene, RenderSettings(tessellation=4))
     a, b = math.cos(alpha), -math.sin(alpha)
@@ -68,9 +78,11 @@ def test_coverage_of_a_half_plane_edge_equals_its_area(spp):
     edge = (area > 0) & (area < 1)
     n = math.isqrt(spp)
     error = np.abs(fraction - area)
-    print(f"\nspp {spp}: max |coverage - area| {error.max():.4f} (bound 1/(2n) = {0.5 / n:.4f}), "
-          f"mean over {int(edge.sum())} edge pixels {error[edge].mean():.4f} (1/spp = {1 / spp:.4f}); "
-          f"1 spp mean {np.abs(single.radiance[..., 0] - area)[edge].mean():.4f}")
+    print(
+        f"\nspp {spp}: max |coverage - area| {error.max():.4f} (bound 1/(2n) = {0.5 / n:.4f}), "
+        f"mean over {int(edge.sum())} edge pixels {error[edge].mean():.4f} (1/spp = {1 / spp:.4f}); "
+        f"1 spp mean {np.abs(single.radiance[..., 0] - area)[edge].mean():.4f}"
+    )
     # Each of the n sample rows counts its covered length to within half a sample (1/(2n) of
     # the row): the worst pixel is within 1/(2n) (not 1/spp: a nearly axis-aligned edge makes
     # every row err the same way); on average over the edge pixels the errors cancel to < 1/spp.
@@ -81,26 +93,30 @@ def test_coverage_of_a_half_plane_edge_equals_its_area(spp):
     assert image.face.shape == (SIZE, SIZE) and image.depth.dtype == np.float32
 
 
-def _lambert_radiance(x: np.ndarray, y: np.ndarray, light: np.ndarray, k_d: float,
-                      power: float) -> np.ndarray:
+def _lambert_radiance(
+    x: np.ndarray, y: np.ndarray, light: np.ndarray, k_d: float, power: float
+) -> np.ndarray:
     """Closed form of a Lambert plane z = 0 under a point light with 1/d^2 falloff, at raster
     positions (x, y): L = k_d I cos(theta) / d^2 = k_d I h / d^3."""
     half = DISTANCE * math.tan(math.radians(FOV) / 2.0)
     X = (x - SIZE / 2) / (SIZE / 2) * half
     Y = -(y - SIZE / 2) / (SIZE / 2) * half
     d2 = (X - light[0]) ** 2 + (Y - light[1]) ** 2 + light[2] ** 2
-    return k_d * power * light[2] / d2 ** 1.5
+    return k_d * power * light[2] / d2**1.5
 
 
 def test_box_averaged_lambert_plane_matches_the_pixel_area_average():
     light = np.array([0.3, 0.2, 0.45])
-    scene = parse_scene({
-        "camera": _camera(),
-        "materials": {"m": {"k_d": 0.8}},
-        "shapes": [{"type": "rectangle", "material": "m", "transform": [{"scale": 3.0}]}],
-        "lights": [{"type": "point", "position": light.tolist(), "intensity": 1.0,
-                    "attenuation": [0, 0, 1]}],
-    })
+    scene = parse_scene(
+        {
+            "camera": _camera(),
+            "materials": {"m": {"k_d": 0.8}},
+            "shapes": [{"type": "rectangle", "material": "m", "transform": [{"scale": 3.0}]}],
+            "lights": [
+                {"type": "point", "position": light.tolist(), "intensity": 1.0, "attenuation": [0, 0, 1]}
+            ],
+        }
+    )
     j, i = np.mgrid[0:SIZE, 0:SIZE].astype(np.float64)
     centre = _lambert_radiance(i + 0.5, j + 0.5, light, 0.8, 1.0)
     nodes, weights = np.polynomial.legendre.leggauss(12)
@@ -117,8 +133,10 @@ def test_box_averaged_lambert_plane_matches_the_pixel_area_average():
     np.testing.assert_allclose(one, centre, rtol=1e-5)
     error_one = np.abs(one - average).max()
     error_boxed = np.abs(boxed - average).max()
-    print(f"\nmax |image - pixel average|: 1 spp {error_one:.3e}, 16 spp {error_boxed:.3e} "
-          f"(ratio {error_one / error_boxed:.1f}; midpoint-rule theory 16)")
+    print(
+        f"\nmax |image - pixel average|: 1 spp {error_one:.3e}, 16 spp {error_boxed:.3e} "
+        f"(ratio {error_one / error_boxed:.1f}; midpoint-rule theory 16)"
+    )
     # The n x n midpoint rule cuts the footprint error n^2 = 16-fold; allow a factor 2 for the
     # higher-order terms near the light's peak.
     assert error_boxed * 8.0 < error_one
@@ -131,15 +149,16 @@ def test_samples_per_pixel_must_be_a_perfect_square():
 
 
 def test_supersampled_render_is_repeatable_for_any_thread_count():
-    scene = parse_scene({
-        "camera": _camera(),
-        "materials": {"m": {"k_d": 0.5, "k_s": 0.4, "shininess": 30}},
-        "shapes": [{"type": "sphere", "material": "m"}],
-        "lights": [{"type": "point", "position": [2, 2, 3], "intensity": 5.0}],
-    })
+    scene = parse_scene(
+        {
+            "camera": _camera(),
+            "materials": {"m": {"k_d": 0.5, "k_s": 0.4, "shininess": 30}},
+            "shapes": [{"type": "sphere", "material": "m"}],
+            "lights": [{"type": "point", "position": [2, 2, 3], "intensity": 5.0}],
+        }
+    )
     a = render(scene, RenderSettings(samples_per_pixel=9, tessellation=16, threads=1))
-    b = render(scene, RenderSettings(samples_per_pixel=9, tessellation=16, threads=2,
-                                     max_fragments=4096))
+    b = render(scene, RenderSettings(samples_per_pixel=9, tessellation=16, threads=2, max_fragments=4096))
     for name in ("radiance", "depth", "normal", "face", "shape_id"):
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
     # n = 3 is odd: the geometry buffers are the 1-spp frame's own (the centre sample).
@@ -149,12 +168,14 @@ def test_supersampled_render_is_repeatable_for_any_thread_count():
 
 def _sphere_scene(size: int):
     camera = dict(_camera(), width=size, height=size)
-    return parse_scene({
-        "camera": camera,
-        "materials": {"m": {"k_d": 0.5, "k_s": 0.4, "shininess": 30}},
-        "shapes": [{"type": "sphere", "material": "m"}],
-        "lights": [{"type": "point", "position": [2, 2, 3], "intensity": 5.0}],
-    })
+    return parse_scene(
+        {
+            "camera": camera,
+            "materials": {"m": {"k_d": 0.5, "k_s": 0.4, "shininess": 30}},
+            "shapes": [{"type": "sphere", "material": "m"}],
+            "lights": [{"type": "point", "position": [2, 2, 3], "intensity": 5.0}],
+        }
+    )
 
 
 def test_supersampling_splits_large_frames_and_bounds_peak_memory():

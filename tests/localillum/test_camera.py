@@ -23,9 +23,19 @@ def mitsuba_pinhole(origin, target, up, fov_deg, fov_axis, width, height, p):
 
 
 def camera(fov_axis, width=160, height=90):
-    return parse_scene({"camera": {"origin": [1.0, 2.0, 5.0], "target": [0.2, -0.1, 0.0],
-                                   "up": [0.1, 1.0, 0.0], "fov": 47.0, "fov_axis": fov_axis,
-                                   "width": width, "height": height}}).camera
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [1.0, 2.0, 5.0],
+                "target": [0.2, -0.1, 0.0],
+                "up": [0.1, 1.0, 0.0],
+                "fov": 47.0,
+                "fov_axis": fov_axis,
+                "width": width,
+                "height": height,
+            }
+        }
+    ).camera
 
 
 @pytest.mark.parametrize("fov_axis", ["x", "y", "smaller", "larger"])
@@ -51,8 +61,9 @@ def test_target_projects_to_image_centre_and_frames_are_right_handed():
 
 
 def test_clip_depth_range_is_zero_to_one():
-    cam = parse_scene({"camera": {"origin": [0, 0, 0], "target": [0, 0, -1], "fov": 60,
-                                  "near": 0.5, "far": 20.0}}).camera
+    cam = parse_scene(
+        {"camera": {"origin": [0, 0, 0], "target": [0, 0, -1], "fov": 60, "near": 0.5, "far": 20.0}}
+    ).camera
     clip = clip_from_view(cam)
     for d, expected in ((0.5, 0.0), (20.0, 1.0)):
         p = clip @ np.array([0.0, 0.0, -d, 1.0])

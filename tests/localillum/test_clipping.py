@@ -23,14 +23,28 @@ def test_output_vertices_are_inside_and_weights_reproduce_positions():
 def floor_scene(origin_y=1.0, near=0.1, width=48, height=32):
     # A huge floor y = 0 seen from above at a slant: its triangles cross the near plane, extend
     # behind the camera and far beyond the guard band.
-    return parse_scene({
-        "camera": {"origin": [0.0, origin_y, 0.0], "target": [0.0, 0.0, -1.0], "fov": 90,
-                   "width": width, "height": height, "near": near, "far": 1000.0},
-        "materials": {"m": {"k_d": 1.0, "two_sided": True}},
-        "shapes": [{"type": "rectangle", "material": "m",
-                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}, {"scale": 500}]}],
-        "lights": [{"type": "ambient", "intensity": 1.0}],
-    })
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, origin_y, 0.0],
+                "target": [0.0, 0.0, -1.0],
+                "fov": 90,
+                "width": width,
+                "height": height,
+                "near": near,
+                "far": 1000.0,
+            },
+            "materials": {"m": {"k_d": 1.0, "two_sided": True}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}, {"scale": 500}],
+                }
+            ],
+            "lights": [{"type": "ambient", "intensity": 1.0}],
+        }
+    )
 
 
 def test_plane_crossing_near_plane_and_behind_camera_has_exact_depth():
@@ -40,7 +54,7 @@ def test_plane_crossing_near_plane_and_behind_camera_has_exact_depth():
     # Closed form: the ray through pixel centre (i, j) hits y = 0 at view depth
     # d = origin_y / (-y_view/d) with y_view/d = (1 - 2 (j + 0.5)/H) * tan_y.
     _, tan_y = cam.tan_half_fov
-    rows = (np.arange(cam.height) + 0.5)
+    rows = np.arange(cam.height) + 0.5
     slope = (1 - 2 * rows / cam.height) * tan_y  # y_view per unit depth
     forward_tilt = np.arctan2(1.0, 1.0)  # camera looks 45 degrees down
     # Rotate: view ray (x, slope, -1) in a camera pitched by -45 degrees; world y component:
@@ -55,29 +69,54 @@ def test_plane_crossing_near_plane_and_behind_camera_has_exact_depth():
 
 
 def test_camera_inside_a_box_sees_all_walls_without_holes():
-    scene = parse_scene({
-        "camera": {"origin": [0.1, 0.2, 0.3], "target": [1.0, 0.5, -2.0], "fov": 100,
-                   "width": 40, "height": 40, "near": 0.01},
-        "materials": {"m": {"k_d": 0.5, "two_sided": True}},
-        "shapes": [{"type": "box", "material": "m"}],
-        "lights": [{"type": "point", "position": [0, 0, 0], "intensity": 1.0}],
-    })
+    scene = parse_scene(
+        {
+            "camera": {
+                "origin": [0.1, 0.2, 0.3],
+                "target": [1.0, 0.5, -2.0],
+                "fov": 100,
+                "width": 40,
+                "height": 40,
+                "near": 0.01,
+            },
+            "materials": {"m": {"k_d": 0.5, "two_sided": True}},
+            "shapes": [{"type": "box", "material": "m"}],
+            "lights": [{"type": "point", "position": [0, 0, 0], "intensity": 1.0}],
+        }
+    )
     image = render(scene, RenderSettings(tessellation=8))
     assert image.coverage.all(), "camera inside a closed box must see a wall at every pixel"
     assert np.all(np.isfinite(image.radiance)) and np.all(image.radiance > 0)
 
 
 def test_vertex_exactly_at_the_eye_and_far_plane_cut():
-    scene = parse_scene({
-        "camera": {"origin": [0, 0, 0], "target": [0, 0, -1], "fov": 60, "width": 16,
-                   "height": 16, "near": 0.1, "far": 3.0},
-        "materials": {"m": {"k_d": 0.5, "two_sided": True}},
-        "shapes": [{"type": "rectangle", "material": "m",
-                    "transform": [{"scale": 10}, {"translate": [0, 0, -5]}]},
-                   {"type": "rectangle", "material": "m",
-                    "transform": [{"scale": 1}, {"translate": [0, 0, -2]}]}],
-        "lights": [{"type": "ambient", "intensity": 1.0}],
-    })
+    scene = parse_scene(
+        {
+            "camera": {
+                "origin": [0, 0, 0],
+                "target": [0, 0, -1],
+                "fov": 60,
+                "width": 16,
+                "height": 16,
+                "near": 0.1,
+                "far": 3.0,
+            },
+            "materials": {"m": {"k_d": 0.5, "two_sided": True}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [{"scale": 10}, {"translate": [0, 0, -5]}],
+                },
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [{"scale": 1}, {"translate": [0, 0, -2]}],
+                },
+            ],
+            "lights": [{"type": "ambient", "intensity": 1.0}],
+        }
+    )
     image = render(scene, RenderSettings(tessellation=4))
     # The rectangle at depth 5 is beyond the far plane: only the one at depth 2 remains.
     assert np.all(image.depth[image.coverage] == np.float32(2.0))

@@ -45,8 +45,9 @@ def test_guard_band_cuts_a_far_reaching_triangle_exactly(side: str) -> None:
     distances = np.einsum("tvc,pc->tvp", clipped.p_clip, CLIP_PLANES)
     assert distances.min() >= -1e-12 * BAND
     # Every output vertex is the barycentric combination of the source vertices it claims.
-    np.testing.assert_allclose(np.einsum("tvk,kc->tvc", clipped.weights, p_clip), clipped.p_clip,
-                               rtol=0, atol=1e-12 * BAND)
+    np.testing.assert_allclose(
+        np.einsum("tvk,kc->tvc", clipped.weights, p_clip), clipped.p_clip, rtol=0, atol=1e-12 * BAND
+    )
     assert (clipped.source_face == 0).all()
 
 

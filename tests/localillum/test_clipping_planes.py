@@ -26,20 +26,34 @@ FOV = 90.0
 SETTINGS = RenderSettings(shading="flat", culling=False, threads=1)
 
 
-def write_obj(path: Path, vertices: list[tuple[float, float, float]],
-              faces: list[tuple[int, int, int]]) -> Path:
+def write_obj(
+    path: Path, vertices: list[tuple[float, float, float]], faces: list[tuple[int, int, int]]
+) -> Path:
     lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in vertices]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def mesh_scene(tmp_path: Path, vertices: list[tuple[float, float, float]],
-               faces: list[tuple[int, int, int]], near: float, far: float):
+def mesh_scene(
+    tmp_path: Path,
+    vertices: list[tuple[float, float, float]],
+    faces: list[tuple[int, int, int]],
+    near: float,
+    far: float,
+):
     write_obj(tmp_path / "mesh.obj", vertices, faces)
     raw = {
-        "camera": {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "up": [0.0, 1.0, 0.0],
-                   "fov": FOV, "width": SIZE, "height": SIZE, "near": near, "far": far},
+        "camera": {
+            "origin": [0.0, 0.0, 0.0],
+            "target": [0.0, 0.0, -1.0],
+            "up": [0.0, 1.0, 0.0],
+            "fov": FOV,
+            "width": SIZE,
+            "height": SIZE,
+            "near": near,
+            "far": far,
+        },
         "materials": {"grey": {"k_a": 1.0, "k_d": 0.0}},
         "shapes": [{"type": "mesh", "file": "mesh.obj", "material": "grey"}],
         "lights": [{"type": "ambient", "intensity": 1.0}],
@@ -60,8 +74,7 @@ def test_floor_between_half_near_and_near_is_clipped(tmp_path: Path) -> None:
     # near plane at z_clip >= -w would add (it keeps d >= f n / (2 f - n) = 10/19).
     h, near, far = 0.5, 1.0, 10.0
     depth_far_edge = 3.0
-    vertices = [(-4.0, -h, -0.25), (4.0, -h, -0.25), (4.0, -h, -depth_far_edge),
-                (-4.0, -h, -depth_far_edge)]
+    vertices = [(-4.0, -h, -0.25), (4.0, -h, -0.25), (4.0, -h, -depth_far_edge), (-4.0, -h, -depth_far_edge)]
     image = render(mesh_scene(tmp_path, vertices, [(0, 1, 2), (0, 2, 3)], near, far), SETTINGS)
 
     tan_half = math.tan(math.radians(FOV) / 2.0)

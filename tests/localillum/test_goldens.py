@@ -32,8 +32,9 @@ def test_rasterizer_matches_golden(name):
     image = render(case_scene(scene_name), settings)
     # Tight: the rasterizer is deterministic; the slack only absorbs last-bit differences of
     # NumPy builds (transcendental functions, summation order of einsum).
-    compare_to_golden(golden_path=path, image_test=image.radiance, atol=1e-6, rtol=1e-5,
-                      out_dir=ARTIFACTS, name=name)
+    compare_to_golden(
+        golden_path=path, image_test=image.radiance, atol=1e-6, rtol=1e-5, out_dir=ARTIFACTS, name=name
+    )
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCE_CASES))
@@ -47,8 +48,19 @@ def test_reference_matches_golden_under_the_z_test(name):
     path = GOLDEN_DIR / f"{name}.exr"
     _, variance, header = read_golden(path)
     assert "closed form" in header["golden_provenance"] and variance is not None
-    reference = render_reference(reference_case_scene(scene_name), integrator,
-                                 spp=REFERENCE_TEST_SPP, seed=11, cache_dir=None, progress=False)
+    reference = render_reference(
+        reference_case_scene(scene_name),
+        integrator,
+        spp=REFERENCE_TEST_SPP,
+        seed=11,
+        cache_dir=None,
+        progress=False,
+    )
     # Noisy against noisy: the z-test sums both variances of the mean.
-    compare_to_golden_ztest(golden_path=path, image_test=reference.radiance, out_dir=ARTIFACTS, name=name,
-                            variance_test=reference.variance_of_mean)
+    compare_to_golden_ztest(
+        golden_path=path,
+        image_test=reference.radiance,
+        out_dir=ARTIFACTS,
+        name=name,
+        variance_test=reference.variance_of_mean,
+    )

@@ -27,6 +27,7 @@ UP = np.array([0.0, 0.0, 1.0])
 
 def table(*materials: dict) -> MaterialTable:
     """A MaterialTable from dicts with keys k_a, k_d, k_s (scalars or RGB), n, blinn, physical."""
+
     def rgb(value):
         return np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
 
@@ -43,20 +44,32 @@ def table(*materials: dict) -> MaterialTable:
 
 
 def point(position, intensity=1.0, **kw) -> Light:
-    return Light("point", np.broadcast_to(np.asarray(intensity, float), (3,)).copy(),
-                 position=np.asarray(position, float), **kw)
+    return Light(
+        "point",
+        np.broadcast_to(np.asarray(intensity, float), (3,)).copy(),
+        position=np.asarray(position, float),
+        **kw,
+    )
 
 
 def directional(direction, intensity=1.0) -> Light:
     d = np.asarray(direction, float)
-    return Light("directional", np.broadcast_to(np.asarray(intensity, float), (3,)).copy(),
-                 direction=d / np.linalg.norm(d))
+    return Light(
+        "directional",
+        np.broadcast_to(np.asarray(intensity, float), (3,)).copy(),
+        direction=d / np.linalg.norm(d),
+    )
 
 
 def spot(position, axis, intensity=1.0, **kw) -> Light:
     a = np.asarray(axis, float)
-    return Light("spot", np.broadcast_to(np.asarray(intensity, float), (3,)).copy(),
-                 position=np.asarray(position, float), direction=a / np.linalg.norm(a), **kw)
+    return Light(
+        "spot",
+        np.broadcast_to(np.asarray(intensity, float), (3,)).copy(),
+        position=np.asarray(position, float),
+        direction=a / np.linalg.norm(a),
+        **kw,
+    )
 
 
 def run(p, n, v, mats, lights, ambient=(0.0, 0.0, 0.0), mid=None, **kw):
@@ -64,8 +77,9 @@ def run(p, n, v, mats, lights, ambient=(0.0, 0.0, 0.0), mid=None, **kw):
     n = np.broadcast_to(np.asarray(n, float), p.shape).copy()
     v = None if v is None else np.broadcast_to(np.asarray(v, float), p.shape).copy()
     mid = np.zeros(p.shape[0], np.int64) if mid is None else np.asarray(mid)
-    return illuminate(p, n, v, mid, mats, tuple(lights), np.broadcast_to(
-        np.asarray(ambient, float), (3,)).copy(), **kw)
+    return illuminate(
+        p, n, v, mid, mats, tuple(lights), np.broadcast_to(np.asarray(ambient, float), (3,)).copy(), **kw
+    )
 
 
 def unit(x):
@@ -86,8 +100,7 @@ def polar(theta_deg, phi_deg=0.0):
 
 def test_ambient_only_is_k_a_times_I_a_per_material():
     mats = table({"k_a": [0.2, 0.4, 0.6], "k_d": 0.9}, {"k_a": [1.0, 0.5, 0.0], "k_s": 0.5})
-    L = run([[0, 0, 0], [1, 2, 3], [5, 5, 5]], UP, UP, mats, [], ambient=[0.5, 1.0, 2.0],
-            mid=[0, 1, 0])
+    L = run([[0, 0, 0], [1, 2, 3], [5, 5, 5]], UP, UP, mats, [], ambient=[0.5, 1.0, 2.0], mid=[0, 1, 0])
     np.testing.assert_array_equal(L, [[0.1, 0.4, 1.2], [0.5, 0.5, 0.0], [0.1, 0.4, 1.2]])
 
 
@@ -136,8 +149,9 @@ def test_radiometric_mapping_identity_matches_mitsuba_lambert():
 # ----------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("c", [(1.0, 0.0, 0.0), (0.5, 0.25, 0.0), (0.1, 0.2, 0.3), (0.0, 0.0, 2.0),
-                               (0.0, 1.0, 0.0)])
+@pytest.mark.parametrize(
+    "c", [(1.0, 0.0, 0.0), (0.5, 0.25, 0.0), (0.1, 0.2, 0.3), (0.0, 0.0, 2.0), (0.0, 1.0, 0.0)]
+)
 @pytest.mark.parametrize("clamp", [False, True])
 def test_attenuation_with_and_without_clamp(c, clamp):
     distances = np.array([0.1, 0.5, 1.0, 2.0, 7.0])
@@ -175,8 +189,7 @@ def test_directional_light_is_not_attenuated():
 
 def _spot_points(angles_deg, distance=2.0):
     """Points at the given angles from the axis -z of a spot at (0, 0, 2), normals toward it."""
-    directions = np.array([[math.sin(math.radians(a)), 0.0, -math.cos(math.radians(a))]
-                           for a in angles_deg])
+    directions = np.array([[math.sin(math.radians(a)), 0.0, -math.cos(math.radians(a))] for a in angles_deg])
     p = np.array([0.0, 0.0, 2.0]) + distance * directions
     return p, -directions  # n = l: n.l = 1, so L = I_p * f_att * spot
 
@@ -234,8 +247,9 @@ def test_phong_peak_at_mirror_direction_is_k_s_I_p(shininess):
     for off in (1.0, 5.0, 20.0):
         v = polar(35.0 + off, 190.0)
         L_off = run([[0, 0, 0]], UP, v, mats, [directional(-l, 2.0)])
-        np.testing.assert_allclose(L_off[0], 1.2 * math.cos(math.radians(off)) ** shininess,
-                                   rtol=1e-11, atol=1e-300)
+        np.testing.assert_allclose(
+            L_off[0], 1.2 * math.cos(math.radians(off)) ** shininess, rtol=1e-11, atol=1e-300
+        )
         assert np.all(L_off[0] < L[0]) or shininess == 0.0
 
 
@@ -256,8 +270,9 @@ def test_blinn_with_constant_viewer_uses_one_half_vector_with_same_values():
     mats = table({"k_s": 0.8, "k_d": 0.1, "n": 7.0, "blinn": True})
     normals = np.array([unit([0.1, 0.2, 1.0]), unit([-0.5, 0.0, 1.0]), UP, unit([1, 1, -1])])
     p = np.zeros((4, 3))
-    L = illuminate(p, normals, None, np.zeros(4, int), mats, (directional(-l, 1.5),),
-                   np.zeros(3), v_constant=v)
+    L = illuminate(
+        p, normals, None, np.zeros(4, int), mats, (directional(-l, 1.5),), np.zeros(3), v_constant=v
+    )
     h = unit(l + v)
     for row, n in zip(L, normals, strict=True):
         nl = float(n @ l)
@@ -318,8 +333,7 @@ def test_no_specular_on_the_unlit_side(blinn, physical, shininess):
     # Light just below the horizon (n.l < 0); the viewer placed where r.v > 0 and n.h > 0.
     l = polar(95.0, 0.0)
     v = polar(60.0, 180.0)
-    mats = table({"k_a": 0.3, "k_d": 0.5, "k_s": 0.5, "n": shininess, "blinn": blinn,
-                  "physical": physical})
+    mats = table({"k_a": 0.3, "k_d": 0.5, "k_s": 0.5, "n": shininess, "blinn": blinn, "physical": physical})
     L = run([[0, 0, 0]], UP, v, mats, [directional(-l, 1.0)], ambient=1.0)
     r = 2 * float(UP @ l) * UP - l
     assert float(r @ v) > 0 and float(unit(l + v) @ UP) > 0  # the lobe would be non-zero
@@ -330,11 +344,21 @@ _OBLIQUE = polar(60.0, 0.0)
 _P0 = np.array([0.1, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("light", [
-    directional(-_OBLIQUE, 1.0),
-    point(_P0 + 2.0 * _OBLIQUE, 1.0, attenuation=(0.5, 0.3, 0.2)),
-    spot(_P0 + 2.0 * _OBLIQUE, unit(-_OBLIQUE + [0.0, 0.3, 0.0]), 1.0, cutoff=45.0, exponent=2.0,
-         attenuation=(0.5, 0.3, 0.2))])
+@pytest.mark.parametrize(
+    "light",
+    [
+        directional(-_OBLIQUE, 1.0),
+        point(_P0 + 2.0 * _OBLIQUE, 1.0, attenuation=(0.5, 0.3, 0.2)),
+        spot(
+            _P0 + 2.0 * _OBLIQUE,
+            unit(-_OBLIQUE + [0.0, 0.3, 0.0]),
+            1.0,
+            cutoff=45.0,
+            exponent=2.0,
+            attenuation=(0.5, 0.3, 0.2),
+        ),
+    ],
+)
 def test_shininess_zero_gives_k_s_even_where_the_base_clamps_to_zero(light):
     # n = 0: (.)^0 = 1 on the whole lit side, also where r.v < 0 (not Mesa's (n.l)^(n.l) with an
     # attenuated or spot light). v = l, so r.v = cos(120 deg) < 0.
@@ -355,8 +379,9 @@ def test_coloured_lights_act_per_channel():
     L = run([[0, 0, 0]], UP, v, mats, [directional(-l, [1.0, 0.5, 2.0])])
     r = 2 * l[2] * UP - l
     lobe = float(r @ v) ** 4
-    expected = np.array([1.0, 0.5, 2.0]) * (np.array([0.2, 0.4, 0.8]) * l[2]
-                                            + np.array([0.5, 0.25, 0.1]) * lobe)
+    expected = np.array([1.0, 0.5, 2.0]) * (
+        np.array([0.2, 0.4, 0.8]) * l[2] + np.array([0.5, 0.25, 0.1]) * lobe
+    )
     np.testing.assert_allclose(L[0], expected, rtol=1e-13)
 
 
@@ -364,8 +389,11 @@ def test_multiple_lights_add():
     mats = table({"k_a": 0.5, "k_d": 0.6, "k_s": 0.3, "n": 5.0})
     p = np.array([0.2, -0.1, 0.0])
     v = unit([0.1, 0.2, 1.0])
-    lights = [point([1.0, 0.0, 2.0], [1.0, 0.8, 0.6]), directional([0.3, 0.0, -1.0], 0.5),
-              spot([0.0, 0.0, 3.0], [0, 0, -1], 2.0, cutoff=30.0, exponent=1.0)]
+    lights = [
+        point([1.0, 0.0, 2.0], [1.0, 0.8, 0.6]),
+        directional([0.3, 0.0, -1.0], 0.5),
+        spot([0.0, 0.0, 3.0], [0, 0, -1], 2.0, cutoff=30.0, exponent=1.0),
+    ]
     L = run([p], UP, v, mats, lights, ambient=0.1)
     expected = np.full(3, 0.05)
     for light in lights:
@@ -388,8 +416,16 @@ def test_two_sided_flip_lights_the_back_side_with_minus_n():
     v = polar(40.0, 180.0)
     back = -UP  # the stored normal faces away from light and viewer
     p = np.zeros((2, 3))
-    L = illuminate(p, np.array([back, back]), np.array([v, v]), np.zeros(2, int), mats,
-                   (directional(-l, 1.0),), np.zeros(3), two_sided_flip=np.array([True, False]))
+    L = illuminate(
+        p,
+        np.array([back, back]),
+        np.array([v, v]),
+        np.zeros(2, int),
+        mats,
+        (directional(-l, 1.0),),
+        np.zeros(3),
+        two_sided_flip=np.array([True, False]),
+    )
     r = 2 * l[2] * UP - l
     np.testing.assert_allclose(L[0], 0.5 * l[2] + 0.5 * float(r @ v) ** 3, rtol=1e-13)
     np.testing.assert_array_equal(L[1], 0.0)
@@ -424,13 +460,24 @@ def test_area_light_sample_cosine_lobe_and_zero_behind_the_emitter():
 
 
 def test_expanded_area_light_matches_point_sample_sum():
-    scene = parse_scene({
-        "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
-        "materials": {"white": {"k_d": 0.8, "k_a": 0.0}},
-        "shapes": [{"type": "rectangle", "material": "white"}],
-        "lights": [{"type": "area", "radiance": 2.0, "transform": [
-            {"scale": 0.5}, {"rotate": {"axis": [1, 0, 0], "angle": 180}}, {"translate": [0, 0, 2]}]}],
-    })
+    scene = parse_scene(
+        {
+            "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
+            "materials": {"white": {"k_d": 0.8, "k_a": 0.0}},
+            "shapes": [{"type": "rectangle", "material": "white"}],
+            "lights": [
+                {
+                    "type": "area",
+                    "radiance": 2.0,
+                    "transform": [
+                        {"scale": 0.5},
+                        {"rotate": {"axis": [1, 0, 0], "angle": 180}},
+                        {"translate": [0, 0, 2]},
+                    ],
+                }
+            ],
+        }
+    )
     lights = expand_lights(scene, RenderSettings(area_light_samples=2))
     assert len(lights) == 4 and all(l.normal is not None for l in lights)
     mats = material_table(scene)
@@ -458,8 +505,10 @@ def test_expanded_area_light_matches_point_sample_sum():
 
 
 def test_degenerate_inputs_give_finite_documented_values():
-    mats = table({"k_a": 0.5, "k_d": 0.5, "k_s": 0.5, "n": 10.0},
-                 {"k_a": 0.5, "k_d": 0.5, "k_s": 0.5, "n": 0.0, "blinn": True})
+    mats = table(
+        {"k_a": 0.5, "k_d": 0.5, "k_s": 0.5, "n": 10.0},
+        {"k_a": 0.5, "k_d": 0.5, "k_s": 0.5, "n": 0.0, "blinn": True},
+    )
     light_at_origin = point([0.0, 0.0, 0.0], 1.0)
     above = [point([0, 0, 1.0]), directional([0, 0, -1])]
     cases = [  # (n, v, p, lights, material, expected L with I_a = 1)
@@ -483,24 +532,34 @@ def test_degenerate_inputs_give_finite_documented_values():
 
 def test_zero_normal_rows_are_ambient_only():
     mats = table({"k_a": 0.2, "k_d": 0.9, "k_s": 0.9, "n": 0.0})
-    L = run([[0, 0, 0], [1, 1, 0]], np.zeros(3), UP, mats,
-            [point([0, 0, 1.0]), directional([1, 0, -1]),
-             spot([0, 0, 1.0], [0, 0, -1], cutoff=90.0)], ambient=1.0)
+    L = run(
+        [[0, 0, 0], [1, 1, 0]],
+        np.zeros(3),
+        UP,
+        mats,
+        [point([0, 0, 1.0]), directional([1, 0, -1]), spot([0, 0, 1.0], [0, 0, -1], cutoff=90.0)],
+        ambient=1.0,
+    )
     np.testing.assert_array_equal(L, 0.2)
 
 
 def test_extreme_values_stay_finite():
-    mats = table({"k_a": 0.1, "k_d": 1.0, "k_s": 1.0, "n": 1e6},
-                 {"k_d": 1.0, "k_s": 1.0, "n": 1e6, "physical": True, "blinn": True})
+    mats = table(
+        {"k_a": 0.1, "k_d": 1.0, "k_s": 1.0, "n": 1e6},
+        {"k_d": 1.0, "k_s": 1.0, "n": 1e6, "physical": True, "blinn": True},
+    )
     rng = np.random.default_rng(1)
     n = rng.normal(size=(200, 3))
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     v = rng.normal(size=(200, 3))
     v /= np.linalg.norm(v, axis=1, keepdims=True)
     p = rng.normal(size=(200, 3)) * 1e-3
-    lights = [point([0, 0, 0], 1e6), point([0, 0, 1e-6], 1.0, attenuation=(0.0, 0.0, 1e-300)),
-              spot([1e3, 0, 0], [-1, 0, 0], 1.0, cutoff=1e-3, exponent=1e4),
-              directional([0, 0, -1], 1e10)]
+    lights = [
+        point([0, 0, 0], 1e6),
+        point([0, 0, 1e-6], 1.0, attenuation=(0.0, 0.0, 1e-300)),
+        spot([1e3, 0, 0], [-1, 0, 0], 1.0, cutoff=1e-3, exponent=1e4),
+        directional([0, 0, -1], 1e10),
+    ]
     L = run(p, n, v, mats, lights, mid=rng.integers(0, 2, 200))
     assert np.all(np.isfinite(L)) and np.all(L >= 0)
 
@@ -513,11 +572,15 @@ def test_chunking_does_not_change_a_single_bit():
     v = rng.normal(size=(count, 3))
     v /= np.linalg.norm(v, axis=1, keepdims=True)
     p = rng.normal(size=(count, 3))
-    mats = table({"k_a": 0.1, "k_d": 0.5, "k_s": 0.4, "n": 17.0},
-                 {"k_d": 0.3, "k_s": 0.6, "n": 2.5, "physical": True, "blinn": True},
-                 {"k_d": 0.7})
-    lights = [point([1, 2, 3], [1.0, 0.5, 0.2]), spot([0, 0, 3], [0, 0, -1], 2.0, cutoff=50.0,
-                                                       beam_width=20.0, falloff="linear")]
+    mats = table(
+        {"k_a": 0.1, "k_d": 0.5, "k_s": 0.4, "n": 17.0},
+        {"k_d": 0.3, "k_s": 0.6, "n": 2.5, "physical": True, "blinn": True},
+        {"k_d": 0.7},
+    )
+    lights = [
+        point([1, 2, 3], [1.0, 0.5, 0.2]),
+        spot([0, 0, 3], [0, 0, -1], 2.0, cutoff=50.0, beam_width=20.0, falloff="linear"),
+    ]
     mid = rng.integers(0, 3, count)
     flip = rng.random(count) < 0.3
     reference = run(p, n, v, mats, lights, 0.2, mid, two_sided_flip=flip)
@@ -536,9 +599,11 @@ def test_a_points_result_does_not_depend_on_the_other_points():
     v = rng.normal(size=(count, 3))
     v /= np.linalg.norm(v, axis=1, keepdims=True)
     p = rng.normal(size=(count, 3))
-    mats = table({"k_a": 0.1, "k_d": 0.5, "k_s": 0.4, "n": 17.0},
-                 {"k_d": 0.3, "k_s": 0.6, "n": 2.5, "physical": True, "blinn": True},
-                 {"k_d": 0.7, "k_s": 0.2, "n": 17.0, "blinn": True})
+    mats = table(
+        {"k_a": 0.1, "k_d": 0.5, "k_s": 0.4, "n": 17.0},
+        {"k_d": 0.3, "k_s": 0.6, "n": 2.5, "physical": True, "blinn": True},
+        {"k_d": 0.7, "k_s": 0.2, "n": 17.0, "blinn": True},
+    )
     lights = [point([1, 2, 3], 0.7), directional([0, -1, -1], 0.4)]
     mid = rng.integers(0, 3, count)
     mixed = run(p, n, v, mats, lights, 0.2, mid)
@@ -565,8 +630,15 @@ def test_non_finite_inputs_raise_naming_the_argument(bad, value):
     arrays = {"p": np.zeros((4, 3)), "n": np.tile(UP, (4, 1)), "v": np.tile(UP, (4, 1))}
     arrays[bad][2, 1] = value
     with pytest.raises(ValueError, match=f"{bad}_world.*row 2"):
-        illuminate(arrays["p"], arrays["n"], arrays["v"], np.zeros(4, int), table({"k_d": 1}),
-                   (point([0, 0, 1]),), np.zeros(3))
+        illuminate(
+            arrays["p"],
+            arrays["n"],
+            arrays["v"],
+            np.zeros(4, int),
+            table({"k_d": 1}),
+            (point([0, 0, 1]),),
+            np.zeros(3),
+        )
 
 
 def test_bad_arguments_raise_clear_errors():
@@ -584,8 +656,15 @@ def test_bad_arguments_raise_clear_errors():
         illuminate(p, n, n, np.zeros(2, int), mats, (Light("ambient", np.ones(3)),), np.zeros(3))
     with pytest.raises(ValueError, match="v_world is None"):
         illuminate(p, n, None, np.zeros(2, int), mats, (), np.zeros(3))
-    assert illuminate(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, int),
-                      mats, (point([0, 0, 1]),), np.zeros(3)).shape == (0, 3)
+    assert illuminate(
+        np.zeros((0, 3)),
+        np.zeros((0, 3)),
+        np.zeros((0, 3)),
+        np.zeros(0, int),
+        mats,
+        (point([0, 0, 1]),),
+        np.zeros(3),
+    ).shape == (0, 3)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -673,8 +752,9 @@ def _reference_radiance(p, n, v, mat, lights, ambient):
     return L
 
 
-unit_vectors = st.tuples(*[st.floats(-1, 1)] * 3).filter(
-    lambda x: math.sqrt(sum(c * c for c in x)) > 1e-3).map(unit)
+unit_vectors = (
+    st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda x: math.sqrt(sum(c * c for c in x)) > 1e-3).map(unit)
+)
 positions = st.tuples(*[st.floats(-3, 3)] * 3).map(np.array)
 colours = st.tuples(*[st.floats(0, 2)] * 3).map(np.array)
 
@@ -686,24 +766,37 @@ def lights_strategy(draw):
     if kind == "directional":
         return Light("directional", intensity, direction=draw(unit_vectors))
     attenuation_c = draw(st.sampled_from([(0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.3, 0.5, 0.2)]))
-    common = dict(position=draw(positions) + np.array([0, 0, 4.0]), attenuation=attenuation_c,
-                  clamp=draw(st.booleans()))
+    common = dict(
+        position=draw(positions) + np.array([0, 0, 4.0]), attenuation=attenuation_c, clamp=draw(st.booleans())
+    )
     if kind == "point":
         return Light("point", intensity, **common)
     if kind == "area-sample":
         return Light("point", intensity, normal=draw(unit_vectors), **common)
     cutoff = draw(st.floats(5.0, 90.0))
     falloff = draw(st.sampled_from(["warn", "linear"]))
-    return Light("spot", intensity, direction=draw(unit_vectors), cutoff=cutoff, falloff=falloff,
-                 exponent=draw(st.sampled_from([0.0, 1.0, 3.5])) if falloff == "warn" else 0.0,
-                 beam_width=cutoff * draw(st.floats(0.0, 1.0)), **common)
+    return Light(
+        "spot",
+        intensity,
+        direction=draw(unit_vectors),
+        cutoff=cutoff,
+        falloff=falloff,
+        exponent=draw(st.sampled_from([0.0, 1.0, 3.5])) if falloff == "warn" else 0.0,
+        beam_width=cutoff * draw(st.floats(0.0, 1.0)),
+        **common,
+    )
 
 
-materials_strategy = st.fixed_dictionaries({
-    "k_a": colours.map(lambda c: c / 2), "k_d": colours.map(lambda c: c / 2),
-    "k_s": st.one_of(st.just(np.zeros(3)), colours.map(lambda c: c / 2)),
-    "n": st.sampled_from([0.0, 1.0, 2.0, 7.3, 50.0]),
-    "blinn": st.booleans(), "physical": st.booleans()})
+materials_strategy = st.fixed_dictionaries(
+    {
+        "k_a": colours.map(lambda c: c / 2),
+        "k_d": colours.map(lambda c: c / 2),
+        "k_s": st.one_of(st.just(np.zeros(3)), colours.map(lambda c: c / 2)),
+        "n": st.sampled_from([0.0, 1.0, 2.0, 7.3, 50.0]),
+        "blinn": st.booleans(),
+        "physical": st.booleans(),
+    }
+)
 
 
 def _near_discontinuity(p, n, v, lights) -> bool:
@@ -726,11 +819,16 @@ def _near_discontinuity(p, n, v, lights) -> bool:
 
 
 @settings(max_examples=150, deadline=None, derandomize=True)
-@given(points=st.lists(st.tuples(positions, unit_vectors, unit_vectors, st.integers(0, 2),
-                                 st.booleans()), min_size=1, max_size=6),
-       mats=st.lists(materials_strategy, min_size=3, max_size=3),
-       lights=st.lists(lights_strategy(), min_size=0, max_size=3),
-       ambient=colours)
+@given(
+    points=st.lists(
+        st.tuples(positions, unit_vectors, unit_vectors, st.integers(0, 2), st.booleans()),
+        min_size=1,
+        max_size=6,
+    ),
+    mats=st.lists(materials_strategy, min_size=3, max_size=3),
+    lights=st.lists(lights_strategy(), min_size=0, max_size=3),
+    ambient=colours,
+)
 def test_matches_scalar_reference_and_is_finite_non_negative(points, mats, lights, ambient):
     p = np.array([q[0] for q in points])
     n = np.array([q[1] for q in points])
@@ -751,23 +849,35 @@ def _rotation(axis, angle):
     x, y, z = axis
     c, s = math.cos(angle), math.sin(angle)
     t = 1 - c
-    return np.array([[t * x * x + c, t * x * y - s * z, t * x * z + s * y],
-                     [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
-                     [t * x * z - s * y, t * y * z + s * x, t * z * z + c]])
+    return np.array(
+        [
+            [t * x * x + c, t * x * y - s * z, t * x * z + s * y],
+            [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
+            [t * x * z - s * y, t * y * z + s * x, t * z * z + c],
+        ]
+    )
 
 
 def _rotate_light(light: Light, R: np.ndarray) -> Light:
     from dataclasses import replace
 
-    return replace(light, position=None if light.position is None else R @ light.position,
-                   direction=None if light.direction is None else R @ light.direction,
-                   normal=None if light.normal is None else R @ light.normal)
+    return replace(
+        light,
+        position=None if light.position is None else R @ light.position,
+        direction=None if light.direction is None else R @ light.direction,
+        normal=None if light.normal is None else R @ light.normal,
+    )
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(points=st.lists(st.tuples(positions, unit_vectors, unit_vectors), min_size=1, max_size=5),
-       mat=materials_strategy, lights=st.lists(lights_strategy(), min_size=1, max_size=3),
-       axis=unit_vectors, angle=st.floats(0, 2 * math.pi), scale=st.floats(0.0, 10.0))
+@given(
+    points=st.lists(st.tuples(positions, unit_vectors, unit_vectors), min_size=1, max_size=5),
+    mat=materials_strategy,
+    lights=st.lists(lights_strategy(), min_size=1, max_size=3),
+    axis=unit_vectors,
+    angle=st.floats(0, 2 * math.pi),
+    scale=st.floats(0.0, 10.0),
+)
 def test_rotation_invariance_and_linearity_in_I_p(points, mat, lights, axis, angle, scale):
     p = np.array([q[0] for q in points])
     n = np.array([q[1] for q in points])
@@ -779,14 +889,20 @@ def test_rotation_invariance_and_linearity_in_I_p(points, mat, lights, axis, ang
     ambient = np.array([0.3, 0.2, 0.1])
     L = illuminate(p, n, v, mid, mats, tuple(lights), ambient)
     R = _rotation(axis, angle)
-    rotated = illuminate(p @ R.T, n @ R.T, v @ R.T, mid, mats,
-                         tuple(_rotate_light(light, R) for light in lights), ambient)
+    rotated = illuminate(
+        p @ R.T, n @ R.T, v @ R.T, mid, mats, tuple(_rotate_light(light, R) for light in lights), ambient
+    )
     np.testing.assert_allclose(rotated, L, rtol=1e-7, atol=1e-10)
     from dataclasses import replace
 
-    scaled = illuminate(p, n, v, mid, mats,
-                        tuple(replace(light, intensity=light.intensity * scale) for light in lights),
-                        ambient)
+    scaled = illuminate(
+        p,
+        n,
+        v,
+        mid,
+        mats,
+        tuple(replace(light, intensity=light.intensity * scale) for light in lights),
+        ambient,
+    )
     ambient_part = np.asarray(mat["k_a"]) * ambient
-    np.testing.assert_allclose(scaled - ambient_part, scale * (L - ambient_part),
-                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(scaled - ambient_part, scale * (L - ambient_part), rtol=1e-9, atol=1e-12)

@@ -21,13 +21,22 @@ CAMERA = {"origin": [0.0, 0.0, 5.0], "target": [0.0, 0.0, 0.0], "fov": 40, "widt
 
 
 def world_of(shapes, tessellation=32):
-    scene = parse_scene({"camera": CAMERA, "materials": {"m": {"k_d": 0.5}},
-                         "shapes": shapes, "lights": [{"type": "ambient", "intensity": 1.0}]})
+    scene = parse_scene(
+        {
+            "camera": CAMERA,
+            "materials": {"m": {"k_d": 0.5}},
+            "shapes": shapes,
+            "lights": [{"type": "ambient", "intensity": 1.0}],
+        }
+    )
     return build_world(scene, RenderSettings(tessellation=tessellation))
 
 
-FLOOR = {"type": "rectangle", "material": "m",
-         "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]}
+FLOOR = {
+    "type": "rectangle",
+    "material": "m",
+    "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+}
 
 
 def texel_centres(view):
@@ -62,9 +71,11 @@ def test_perspective_depth_of_a_plane_is_the_ray_plane_distance():
 
 def test_matrices_invariant_texel_rays_hit_the_stored_face_and_project_back():
     world = world_of([FLOOR, {"type": "sphere", "material": "m", "center": [0, 0.8, 0], "radius": 0.7}])
-    views = [perspective_view(world, [1.0, 3.0, 1.5], [-0.3, -1, -0.5], [0, 1, 0], 0.8, 48),
-             directional_view(world, [-0.5, -1.0, -0.6], 48),
-             spot_view(world, [0.0, 2.5, 0.0], [0, -1, 0], 20.0, 48)]
+    views = [
+        perspective_view(world, [1.0, 3.0, 1.5], [-0.3, -1, -0.5], [0, 1, 0], 0.8, 48),
+        directional_view(world, [-0.5, -1.0, -0.6], 48),
+        spot_view(world, [0.0, 2.5, 0.0], [0, -1, 0], 20.0, 48),
+    ]
     for view in views:
         xy = texel_centres(view)
         covered = view.face.ravel() >= 0

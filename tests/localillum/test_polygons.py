@@ -22,11 +22,18 @@ QUAD = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]]
 
 
 def _scene(shape: dict[str, Any]) -> dict[str, Any]:
-    return {"camera": {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 45.0,
-                       "width": 32, "height": 32},
-            "materials": {"m": {"k_d": 0.7}},
-            "shapes": [dict({"type": "mesh", "material": "m"}, **shape)],
-            "lights": [{"type": "point", "intensity": 5.0, "position": [0.5, 0.7, 3.0]}]}
+    return {
+        "camera": {
+            "origin": [0.0, 0.0, 4.0],
+            "target": [0.0, 0.0, 0.0],
+            "fov": 45.0,
+            "width": 32,
+            "height": 32,
+        },
+        "materials": {"m": {"k_d": 0.7}},
+        "shapes": [dict({"type": "mesh", "material": "m"}, **shape)],
+        "lights": [{"type": "point", "intensity": 5.0, "position": [0.5, 0.7, 3.0]}],
+    }
 
 
 def _error(shape: dict[str, Any]) -> str:
@@ -44,22 +51,40 @@ def test_polygons_are_fan_triangulated_with_exact_face_normals() -> None:
     np.testing.assert_array_equal(world.n_world, np.tile([0.0, 0.0, 1.0], (world.n_world.shape[0], 1)))
 
 
-@pytest.mark.parametrize(("shape", "key", "words"), [
-    ({"vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0.01], [0, 1, 0]], "faces": [[0, 1, 2, 3]]},
-     "shapes[0].faces[0]", "non-planar"),
-    ({"vertices": QUAD, "faces": [[0, 1, 4]]}, "shapes[0].faces[0]", "out of range"),
-    ({"vertices": QUAD, "faces": [[0, 1, 2], [0, 1, 1]]}, "shapes[0].faces[1]", "degenerate"),
-    ({"vertices": [[0, 0, 0], [1, 0, 0], [2, 0, 0]], "faces": [[0, 1, 2]]}, "shapes[0].faces[0]",
-     "zero area"),
-    ({"vertices": [[0, 0, 0], [2, 0, 0], [0.5, 0.5, 0], [0, 2, 0]], "faces": [[0, 1, 2, 3]]},
-     "shapes[0].faces[0]", "non-convex"),
-    ({"vertices": QUAD, "faces": [[0, 1]]}, "shapes[0].faces[0]", "at least 3"),
-    ({"vertices": QUAD, "faces": [[0, 1, 2]], "normals": [[0, 0, 1]]}, "shapes[0].normals",
-     "one normal per vertex"),
-    ({"vertices": [[0, 0], [1, 0, 0], [1, 1, 0]], "faces": [[0, 1, 2]]}, "shapes[0].vertices[0]",
-     "3 numbers"),
-    ({"vertices": QUAD}, "shapes[0].file", "either a 'file' or inline"),
-])
+@pytest.mark.parametrize(
+    ("shape", "key", "words"),
+    [
+        (
+            {"vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0.01], [0, 1, 0]], "faces": [[0, 1, 2, 3]]},
+            "shapes[0].faces[0]",
+            "non-planar",
+        ),
+        ({"vertices": QUAD, "faces": [[0, 1, 4]]}, "shapes[0].faces[0]", "out of range"),
+        ({"vertices": QUAD, "faces": [[0, 1, 2], [0, 1, 1]]}, "shapes[0].faces[1]", "degenerate"),
+        (
+            {"vertices": [[0, 0, 0], [1, 0, 0], [2, 0, 0]], "faces": [[0, 1, 2]]},
+            "shapes[0].faces[0]",
+            "zero area",
+        ),
+        (
+            {"vertices": [[0, 0, 0], [2, 0, 0], [0.5, 0.5, 0], [0, 2, 0]], "faces": [[0, 1, 2, 3]]},
+            "shapes[0].faces[0]",
+            "non-convex",
+        ),
+        ({"vertices": QUAD, "faces": [[0, 1]]}, "shapes[0].faces[0]", "at least 3"),
+        (
+            {"vertices": QUAD, "faces": [[0, 1, 2]], "normals": [[0, 0, 1]]},
+            "shapes[0].normals",
+            "one normal per vertex",
+        ),
+        (
+            {"vertices": [[0, 0], [1, 0, 0], [1, 1, 0]], "faces": [[0, 1, 2]]},
+            "shapes[0].vertices[0]",
+            "3 numbers",
+        ),
+        ({"vertices": QUAD}, "shapes[0].file", "either a 'file' or inline"),
+    ],
+)
 def test_bad_inline_meshes_name_file_key_and_problem(shape: dict[str, Any], key: str, words: str) -> None:
     message = _error(shape)
     assert message.startswith(f"box.toml: {key}: "), message
@@ -79,9 +104,11 @@ def test_inline_mesh_renders_exactly_like_the_same_mesh_from_a_file(tmp_path: Pa
     faces = [[0, 1, 2], [0, 2, 3]]
     normals = [[0.0, 0.0, 1.0], [0.1, 0.0, 1.0], [0.0, 0.2, 1.0], [0.0, 0.0, 1.0]]
     obj = tmp_path / "m.obj"
-    obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in vertices)
-                   + "".join(f"vn {x} {y} {z}\n" for x, y, z in normals)
-                   + "f 1//1 2//2 3//3\nf 1//1 3//3 4//4\n")
+    obj.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in vertices)
+        + "".join(f"vn {x} {y} {z}\n" for x, y, z in normals)
+        + "f 1//1 2//2 3//3\nf 1//1 3//3 4//4\n"
+    )
     inline = parse_scene(_scene({"vertices": vertices, "faces": faces, "normals": normals}))
     from_file = parse_scene(_scene({"file": str(obj)}))
     # Tessellation 4: one cell, the inline polygons are not refined (file meshes never are).
@@ -92,8 +119,7 @@ def test_inline_mesh_renders_exactly_like_the_same_mesh_from_a_file(tmp_path: Pa
 
 
 def test_scene_table_round_trip_keeps_inline_meshes() -> None:
-    scene = parse_scene(_scene({"vertices": QUAD, "faces": [[0, 1, 2, 3]],
-                                "normals": [[0, 0, 1]] * 4}))
+    scene = parse_scene(_scene({"vertices": QUAD, "faces": [[0, 1, 2, 3]], "normals": [[0, 0, 1]] * 4}))
     again = parse_scene(scene_table(scene))
     assert again == scene and again.content_hash() == scene.content_hash()
     moved = parse_scene(_scene({"vertices": QUAD[::-1], "faces": [[3, 2, 1, 0]]}))
@@ -104,8 +130,9 @@ def test_mitsuba_gets_the_inline_arrays_exactly() -> None:
     pytest.importorskip("mitsuba")
     from reference.translate import mitsuba_scene
 
-    scene = parse_scene(_scene({"vertices": QUAD, "faces": [[0, 1, 2, 3]],
-                                "transform": [{"translate": [0.0, 0.0, -0.5]}]}))
+    scene = parse_scene(
+        _scene({"vertices": QUAD, "faces": [[0, 1, 2, 3]], "transform": [{"translate": [0.0, 0.0, -0.5]}]})
+    )
     loaded, mapping = mitsuba_scene(scene, integrator="direct", variant=None)
     (mesh,) = loaded.shapes()
     positions = np.asarray(mesh.vertex_positions_buffer()).reshape(-1, 3)
@@ -126,11 +153,14 @@ def test_subdivision_refines_on_the_plane_and_keeps_the_corners() -> None:
     for corner in corners:
         assert np.any(np.all(mesh.positions == corner, axis=1))
     p = mesh.positions
-    areas = 0.5 * np.linalg.norm(np.cross(p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]],
-                                          p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]]), axis=1)
+    areas = 0.5 * np.linalg.norm(
+        np.cross(p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]], p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]]), axis=1
+    )
     np.testing.assert_allclose(areas, 0.5 * np.linalg.norm(normal) / 16, rtol=1e-12)
     # Same winding as the input triangle everywhere.
-    sub_normals = np.cross(p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]], p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]])
+    sub_normals = np.cross(
+        p[mesh.faces[:, 1]] - p[mesh.faces[:, 0]], p[mesh.faces[:, 2]] - p[mesh.faces[:, 0]]
+    )
     assert np.all(sub_normals @ normal > 0)
 
 
@@ -143,8 +173,9 @@ def test_translated_meshes_hold_only_their_own_triangles_beside_an_area_light() 
     from reference.translate import mitsuba_scene
 
     raw = _scene({"vertices": QUAD, "faces": [[0, 1, 2, 3]]})
-    raw["lights"].append({"type": "area", "radiance": 2.0,
-                          "transform": [{"scale": 0.2}, {"translate": [0.0, 0.0, 1.0]}]})
+    raw["lights"].append(
+        {"type": "area", "radiance": 2.0, "transform": [{"scale": 0.2}, {"translate": [0.0, 0.0, 1.0]}]}
+    )
     scene = parse_scene(raw)
     loaded, _ = mitsuba_scene(scene, integrator="direct", variant=None)
     mesh = next(shape for shape in loaded.shapes() if shape.id() == "shape_0000")

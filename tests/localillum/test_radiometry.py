@@ -32,7 +32,7 @@ def _hemisphere_integral(f, count: int = 4000) -> float:
 def test_phong_normalisation_conserves_energy_at_normal_incidence(n):
     # At normal incidence the reflected lobe is centred on the normal: alpha = theta_o.
     norm = radiometry.lobe_normalization("phong", n)
-    albedo = _hemisphere_integral(lambda c: norm * c ** n * c)
+    albedo = _hemisphere_integral(lambda c: norm * c**n * c)
     assert albedo == pytest.approx(1.0, rel=1e-5)
     assert norm == pytest.approx((n + 2) / (2 * math.pi), rel=1e-15)
 
@@ -43,9 +43,11 @@ def test_blinn_normalisation_and_the_peak_factors(n):
     for specular, c in (("phong", 2.0), ("blinn", 8.0)):
         # pi times the BRDF factor is the factor of the empirical ``physical`` shading formula.
         assert radiometry.lobe_peak_factor(specular, n) == pytest.approx(
-            math.pi * radiometry.lobe_normalization(specular, n), rel=1e-14)
+            math.pi * radiometry.lobe_normalization(specular, n), rel=1e-14
+        )
         assert radiometry.lobe_peak_factor(specular, n) * radiometry.classic_to_physical_factor(
-            specular, n) == pytest.approx(1.0, rel=1e-15)
+            specular, n
+        ) == pytest.approx(1.0, rel=1e-15)
         assert radiometry.classic_to_physical_factor(specular, n) == pytest.approx(c / (n + c), rel=1e-15)
     exponents = np.array([0.0, 2.0, 6.0])
     np.testing.assert_array_equal(radiometry.lobe_peak_factor("phong", exponents), [1.0, 2.0, 4.0])
@@ -76,7 +78,10 @@ def test_the_luminance_weights_are_written_only_in_radiometry():
     copies = []
     for package in ("localillum", "reference", "comparison", "peers", "localillum_cli"):
         for path in sorted((ROOT / package).rglob("*")):
-            if (path.suffix in (".py", ".glsl", ".vert", ".frag") and path.name != "radiometry.py"
-                    and "0.7152" in path.read_text(errors="replace")):
+            if (
+                path.suffix in (".py", ".glsl", ".vert", ".frag")
+                and path.name != "radiometry.py"
+                and "0.7152" in path.read_text(errors="replace")
+            ):
                 copies.append(str(path.relative_to(ROOT)))
     assert not copies, copies

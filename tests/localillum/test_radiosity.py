@@ -23,13 +23,31 @@ CAMERA = {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": 60.0, "w
 
 
 def box_scene(rho: float = 0.5, light: bool = False) -> dict:
-    raw = {"camera": dict(CAMERA), "materials": {"wall": {"k_d": rho, "normalization": "physical"}},
-           "shapes": [{"type": "box", "material": "wall", "flip_normals": True,
-                       "transform": [{"scale": [1.0, 0.7, 0.5]}]}], "lights": []}
+    raw = {
+        "camera": dict(CAMERA),
+        "materials": {"wall": {"k_d": rho, "normalization": "physical"}},
+        "shapes": [
+            {
+                "type": "box",
+                "material": "wall",
+                "flip_normals": True,
+                "transform": [{"scale": [1.0, 0.7, 0.5]}],
+            }
+        ],
+        "lights": [],
+    }
     if light:
-        raw["lights"] = [{"type": "area", "radiance": [3.0, 2.0, 1.0],
-                          "transform": [{"scale": 0.2}, {"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                                        {"translate": [0.0, 0.69, 0.0]}]}]
+        raw["lights"] = [
+            {
+                "type": "area",
+                "radiance": [3.0, 2.0, 1.0],
+                "transform": [
+                    {"scale": 0.2},
+                    {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                    {"translate": [0.0, 0.69, 0.0]},
+                ],
+            }
+        ]
     return raw
 
 
@@ -39,6 +57,7 @@ def _box_patches(raw: dict, count: int):
 
 
 # ---- meshing -----------------------------------------------------------------------------------
+
 
 def test_patches_tile_their_parent_triangles():
     world, patches = _box_patches(box_scene(), 300)
@@ -61,20 +80,22 @@ def test_max_edge_meshing_bounds_every_edge():
     edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
     assert edges.max() <= 0.3 + 1e-12
     levels = subdivision_levels(world, max_edge=0.3)
-    assert patches.count == int((levels ** 2).sum())
+    assert patches.count == int((levels**2).sum())
 
 
 def test_area_lights_are_emitting_patches():
     _, patches = _box_patches(box_scene(light=True), 400)
     emitting = np.asarray(patches.emission).any(axis=1)
     assert emitting.any()
-    np.testing.assert_array_equal(np.asarray(patches.emission)[emitting], np.broadcast_to([3.0, 2.0, 1.0],
-                                                                                         (emitting.sum(), 3)))
+    np.testing.assert_array_equal(
+        np.asarray(patches.emission)[emitting], np.broadcast_to([3.0, 2.0, 1.0], (emitting.sum(), 3))
+    )
     np.testing.assert_allclose(np.asarray(patches.area)[emitting].sum(), 0.4 * 0.4, rtol=1e-12)
     np.testing.assert_array_equal(np.asarray(patches.rho)[emitting], 0.0)
 
 
 # ---- the solver --------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel", "progressive"])
 def test_uniform_enclosure_converges_to_e_over_one_minus_rho(solver):
@@ -92,8 +113,17 @@ def test_uniform_enclosure_converges_to_e_over_one_minus_rho(solver):
         # error (tests/test_radiosity_formfactors.py; measured 9.2 % at this coarse mesh); the
         # area-weighted mean is still right.
         assert error.max() < 0.12
-        assert abs(float((solution.radiance * np.asarray(patches.area)[:, None]).sum(axis=0)[0]
-                         / np.asarray(patches.area).sum()) / expected[0] - 1.0) < 2e-3
+        assert (
+            abs(
+                float(
+                    (solution.radiance * np.asarray(patches.area)[:, None]).sum(axis=0)[0]
+                    / np.asarray(patches.area).sum()
+                )
+                / expected[0]
+                - 1.0
+            )
+            < 2e-3
+        )
     else:
         # Gathering: rows sum to 1 (up to a lost cell), so the uniform answer is its fixed point.
         assert error.max() < 2e-3
@@ -106,8 +136,10 @@ def test_energy_balance_at_convergence():
     emitted = math.pi * (np.asarray(patches.emission) * np.asarray(patches.area)[:, None]).sum(axis=0)
     np.testing.assert_allclose(solution.input_power, emitted, rtol=1e-12)
     balance = np.abs(solution.absorbed_power - emitted) / emitted
-    print(f"\nemitted {emitted}, absorbed {solution.absorbed_power}, escaped {solution.escaped_power}, "
-          f"unshot {solution.unshot_power}; |absorbed - emitted| / emitted = {balance}")
+    print(
+        f"\nemitted {emitted}, absorbed {solution.absorbed_power}, escaped {solution.escaped_power}, "
+        f"unshot {solution.unshot_power}; |absorbed - emitted| / emitted = {balance}"
+    )
     assert solution.converged and (balance < 1e-3).all()
     assert solution.energy_error < 1e-9  # the book-keeping itself closes exactly
     # The history is the unshot fraction: it ends below the tolerance and never grows.
@@ -122,14 +154,27 @@ def test_gathering_refuses_a_matrix_that_does_not_fit(monkeypatch):
 
 
 def test_point_light_first_shot_is_the_local_model_with_shadows():
-    raw = {"camera": dict(CAMERA, origin=[0.0, 3.0, 3.0], target=[0.0, 0.0, 0.0]),
-           "materials": {"floor": {"k_d": 0.5}},
-           "shapes": [{"type": "rectangle", "material": "floor",
-                       "transform": [{"scale": 2.0}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
-                      {"type": "rectangle", "material": "floor",  # a blocker above x < 0
-                       "transform": [{"scale": [0.5, 0.5, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                                     {"translate": [-1.0, 1.0, 0.0]}]}],
-           "lights": [{"type": "point", "position": [0.0, 2.0, 0.0], "intensity": 4.0}]}
+    raw = {
+        "camera": dict(CAMERA, origin=[0.0, 3.0, 3.0], target=[0.0, 0.0, 0.0]),
+        "materials": {"floor": {"k_d": 0.5}},
+        "shapes": [
+            {
+                "type": "rectangle",
+                "material": "floor",
+                "transform": [{"scale": 2.0}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+            },
+            {
+                "type": "rectangle",
+                "material": "floor",  # a blocker above x < 0
+                "transform": [
+                    {"scale": [0.5, 0.5, 1.0]},
+                    {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                    {"translate": [-1.0, 1.0, 0.0]},
+                ],
+            },
+        ],
+        "lights": [{"type": "point", "position": [0.0, 2.0, 0.0], "intensity": 4.0}],
+    }
     scene = parse_scene(raw)
     settings = RenderSettings(tessellation=4)
     world = build_world(scene, settings)
@@ -151,6 +196,7 @@ def test_point_light_first_shot_is_the_local_model_with_shadows():
 
 
 # ---- storage -----------------------------------------------------------------------------------
+
 
 def test_vertex_values_and_light_maps_reproduce_a_linear_field():
     world, patches = _box_patches(box_scene(), 200)
@@ -184,14 +230,16 @@ def test_vertex_values_and_light_maps_reproduce_a_linear_field():
             continue
         expected = w @ values[np.asarray(patches.faces)[patch]]
         np.testing.assert_allclose(maps.texels[tri, a, bb], expected, rtol=1e-5)
-        np.testing.assert_allclose(gouraud_lookup(stored, np.array([patch]), w[None])[0], expected,
-                                   rtol=1e-12)
+        np.testing.assert_allclose(
+            gouraud_lookup(stored, np.array([patch]), w[None])[0], expected, rtol=1e-12
+        )
 
 
 def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
     scene = parse_scene(box_scene(light=True))
-    settings = RenderSettings(tessellation=4, radiosity_patches=48, hemicube_resolution=16,
-                              radiosity_tolerance=1e-2)
+    settings = RenderSettings(
+        tessellation=4, radiosity_patches=48, hemicube_resolution=16, radiosity_tolerance=1e-2
+    )
     key = solution_key(scene, settings)
     assert solution_key(scene.with_camera(width=64, height=32), settings) == key
     assert solution_key(scene, settings.replace(shading="flat", indirect="vertex")) == key
@@ -207,8 +255,13 @@ def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
 
 def test_precomputation_and_frames_are_deterministic():
     scene = parse_scene(box_scene(light=True))
-    settings = RenderSettings(tessellation=4, radiosity_patches=64, hemicube_resolution=16,
-                              radiosity_tolerance=1e-3, indirect="vertex")
+    settings = RenderSettings(
+        tessellation=4,
+        radiosity_patches=64,
+        hemicube_resolution=16,
+        radiosity_tolerance=1e-3,
+        indirect="vertex",
+    )
     a, b = precompute(scene, settings), precompute(scene, settings)
     assert a.reflected.tobytes() == b.reflected.tobytes()
     for mode in ("vertex", "lightmap"):
@@ -219,21 +272,28 @@ def test_precomputation_and_frames_are_deterministic():
 
 
 def test_settings_refuse_bad_radiosity_options():
-    for change, message in (({"indirect": "texture"}, "indirect"),
-                            ({"radiosity_solver": "newton"}, "radiosity_solver"),
-                            ({"hemicube_resolution": 33}, "even"),
-                            ({"radiosity_patches": 0}, "radiosity_patches"),
-                            ({"radiosity_tolerance": 0.0}, "radiosity_tolerance"),
-                            ({"radiosity_max_edge": -1.0}, "radiosity_max_edge"),
-                            ({"lightmap_resolution": 0}, "lightmap_resolution")):
+    for change, message in (
+        ({"indirect": "texture"}, "indirect"),
+        ({"radiosity_solver": "newton"}, "radiosity_solver"),
+        ({"hemicube_resolution": 33}, "even"),
+        ({"radiosity_patches": 0}, "radiosity_patches"),
+        ({"radiosity_tolerance": 0.0}, "radiosity_tolerance"),
+        ({"radiosity_max_edge": -1.0}, "radiosity_max_edge"),
+        ({"lightmap_resolution": 0}, "lightmap_resolution"),
+    ):
         with pytest.raises(ValueError, match=message):
             RenderSettings(**change)
 
 
 def test_render_refuses_a_solution_of_other_settings():
     scene = parse_scene(box_scene(light=True))
-    settings = RenderSettings(tessellation=4, radiosity_patches=32, hemicube_resolution=8,
-                              radiosity_tolerance=1e-2, indirect="vertex")
+    settings = RenderSettings(
+        tessellation=4,
+        radiosity_patches=32,
+        hemicube_resolution=8,
+        radiosity_tolerance=1e-2,
+        indirect="vertex",
+    )
     baked = precompute(scene, settings)
     render(scene, settings.replace(shading="flat"), radiosity=baked)  # display settings: fine
     with pytest.raises(ValueError, match="another scene or other solver settings"):

@@ -24,8 +24,9 @@ from reference.cache import default_cache_dir
 from reference.render import render_reference
 
 SCENE = Path(__file__).resolve().parents[2] / "scenes" / "cornell_box.toml"
-SETTINGS = RenderSettings(shading="gouraud", tessellation=4, radiosity_patches=256, hemicube_resolution=32,
-                          radiosity_tolerance=1e-3)
+SETTINGS = RenderSettings(
+    shading="gouraud", tessellation=4, radiosity_patches=256, hemicube_resolution=32, radiosity_tolerance=1e-3
+)
 
 
 @pytest.fixture(scope="module")
@@ -39,13 +40,18 @@ def test_cornell_box_radiosity_approaches_the_path_traced_reference(cornell):
     scene, reference, baked = cornell
     noise = float(np.mean(reference.variance_of_mean / (reference.radiance.astype(np.float64) ** 2 + 1e-2)))
     local = relmse(reference.radiance, render(scene, SETTINGS).radiance).value
-    errors = {mode: relmse(reference.radiance, render(scene, SETTINGS.replace(indirect=mode),
-                                                      radiosity=baked).radiance).value
-              for mode in ("vertex", "lightmap")}
-    print(f"\nCornell box 128^2, {baked.patches.count} patches, hemicube 32, "
-          f"{baked.stats['iterations']} shots, {baked.stats['seconds']['total']:.1f} s: relMSE vertex "
-          f"{errors['vertex']:.4f}, light map {errors['lightmap']:.4f}, local model {local:.4f}, "
-          f"reference noise ~{noise:.1e}; energy error {baked.stats['energy_error']:.1e}")
+    errors = {
+        mode: relmse(
+            reference.radiance, render(scene, SETTINGS.replace(indirect=mode), radiosity=baked).radiance
+        ).value
+        for mode in ("vertex", "lightmap")
+    }
+    print(
+        f"\nCornell box 128^2, {baked.patches.count} patches, hemicube 32, "
+        f"{baked.stats['iterations']} shots, {baked.stats['seconds']['total']:.1f} s: relMSE vertex "
+        f"{errors['vertex']:.4f}, light map {errors['lightmap']:.4f}, local model {local:.4f}, "
+        f"reference noise ~{noise:.1e}; energy error {baked.stats['energy_error']:.1e}"
+    )
     assert baked.stats["converged"]
     assert errors["vertex"] <= 0.02
     assert errors["lightmap"] <= 0.025
@@ -55,8 +61,12 @@ def test_cornell_box_radiosity_approaches_the_path_traced_reference(cornell):
 def test_cornell_box_solution_conserves_energy(cornell):
     _, _, baked = cornell
     stats = baked.stats
-    balance = (np.array(stats["input_power"]) - np.array(stats["absorbed_power"])
-               - np.array(stats["escaped_power"]) - np.array(stats["unshot_power"]))
+    balance = (
+        np.array(stats["input_power"])
+        - np.array(stats["absorbed_power"])
+        - np.array(stats["escaped_power"])
+        - np.array(stats["unshot_power"])
+    )
     # The box is open towards the camera: part of the light escapes; the rest is absorbed.
     assert (np.array(stats["escaped_power"]) > 0).all()
     np.testing.assert_allclose(balance, 0.0, atol=1e-9 * max(stats["input_power"]))

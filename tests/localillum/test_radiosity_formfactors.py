@@ -24,6 +24,7 @@ from localillum.scenefile import parse_scene
 
 # ---- closed forms (the oracles) ----------------------------------------------------------------
 
+
 def parallel_rectangles(a: float, b: float, c: float) -> float:
     """Howell C-11: two directly opposed parallel a x b rectangles at distance c."""
     x, y = a / c, b / c
@@ -31,7 +32,9 @@ def parallel_rectangles(a: float, b: float, c: float) -> float:
         math.log(math.sqrt((1 + x * x) * (1 + y * y) / (1 + x * x + y * y)))
         + x * math.sqrt(1 + y * y) * math.atan(x / math.sqrt(1 + y * y))
         + y * math.sqrt(1 + x * x) * math.atan(y / math.sqrt(1 + x * x))
-        - x * math.atan(x) - y * math.atan(y))
+        - x * math.atan(x)
+        - y * math.atan(y)
+    )
 
 
 def perpendicular_rectangles(l: float, w: float, h: float) -> float:
@@ -42,9 +45,11 @@ def perpendicular_rectangles(l: float, w: float, h: float) -> float:
     log_term = 0.25 * math.log(
         ((1 + W * W) * (1 + H * H) / (1 + s))
         * (W * W * (1 + s) / ((1 + W * W) * s)) ** (W * W)
-        * (H * H * (1 + s) / ((1 + H * H) * s)) ** (H * H))
-    return (1.0 / (math.pi * W)) * (W * math.atan(1 / W) + H * math.atan(1 / H)
-                                    - math.sqrt(s) * math.atan(1 / math.sqrt(s)) + log_term)
+        * (H * H * (1 + s) / ((1 + H * H) * s)) ** (H * H)
+    )
+    return (1.0 / (math.pi * W)) * (
+        W * math.atan(1 / W) + H * math.atan(1 / H) - math.sqrt(s) * math.atan(1 / math.sqrt(s)) + log_term
+    )
 
 
 def point_to_disk(h: float, r: float) -> float:
@@ -60,6 +65,7 @@ def test_closed_forms_have_their_textbook_values():
 
 
 # ---- scenes ------------------------------------------------------------------------------------
+
 
 def _rows(raw: dict, patches: int, resolution: int):
     scene = parse_scene(raw)
@@ -82,10 +88,19 @@ def _area_factor(mesh, rows, source: int, target: int) -> float:
 
 def test_parallel_rectangles_match_the_closed_form():
     # Unit squares (2a = 1) facing each other at distance 1.
-    raw = {"camera": CAMERA, "materials": MATERIAL, "shapes": [
-        {"type": "rectangle", "material": "grey", "transform": [{"scale": 0.5}]},
-        {"type": "rectangle", "material": "grey", "flip_normals": True,
-         "transform": [{"scale": 0.5}, {"translate": [0.0, 0.0, 1.0]}]}]}
+    raw = {
+        "camera": CAMERA,
+        "materials": MATERIAL,
+        "shapes": [
+            {"type": "rectangle", "material": "grey", "transform": [{"scale": 0.5}]},
+            {
+                "type": "rectangle",
+                "material": "grey",
+                "flip_normals": True,
+                "transform": [{"scale": 0.5}, {"translate": [0.0, 0.0, 1.0]}],
+            },
+        ],
+    }
     mesh, rows = _rows(raw, 512, 128)
     measured = _area_factor(mesh, rows, 0, 1)
     expected = parallel_rectangles(1.0, 1.0, 1.0)
@@ -95,11 +110,22 @@ def test_parallel_rectangles_match_the_closed_form():
 
 def test_perpendicular_rectangles_match_the_closed_form():
     # A 1 x 1 floor (z = 0, normal +z) and a 1 x 2 wall (x = 0.5, normal -x) sharing the edge x = 0.5.
-    raw = {"camera": CAMERA, "materials": MATERIAL, "shapes": [
-        {"type": "rectangle", "material": "grey", "transform": [{"scale": 0.5}]},
-        {"type": "rectangle", "material": "grey",
-         "transform": [{"scale": [1.0, 0.5, 1.0]}, {"rotate": {"axis": [0, 1, 0], "angle": -90}},
-                       {"translate": [0.5, 0.0, 1.0]}]}]}
+    raw = {
+        "camera": CAMERA,
+        "materials": MATERIAL,
+        "shapes": [
+            {"type": "rectangle", "material": "grey", "transform": [{"scale": 0.5}]},
+            {
+                "type": "rectangle",
+                "material": "grey",
+                "transform": [
+                    {"scale": [1.0, 0.5, 1.0]},
+                    {"rotate": {"axis": [0, 1, 0], "angle": -90}},
+                    {"translate": [0.5, 0.0, 1.0]},
+                ],
+            },
+        ],
+    }
     mesh, rows = _rows(raw, 1024, 128)
     measured = _area_factor(mesh, rows, 0, 1)
     expected = perpendicular_rectangles(1.0, 1.0, 2.0)
@@ -110,10 +136,19 @@ def test_perpendicular_rectangles_match_the_closed_form():
 
 @pytest.mark.parametrize("height", [0.5, 1.0, 2.0])
 def test_differential_area_to_disk_matches_the_closed_form(height):
-    raw = {"camera": CAMERA, "materials": MATERIAL, "shapes": [
-        {"type": "rectangle", "material": "grey", "transform": [{"scale": 1e-3}]},
-        {"type": "disk", "material": "grey", "flip_normals": True,
-         "transform": [{"translate": [0.0, 0.0, height]}]}]}
+    raw = {
+        "camera": CAMERA,
+        "materials": MATERIAL,
+        "shapes": [
+            {"type": "rectangle", "material": "grey", "transform": [{"scale": 1e-3}]},
+            {
+                "type": "disk",
+                "material": "grey",
+                "flip_normals": True,
+                "transform": [{"translate": [0.0, 0.0, height]}],
+            },
+        ],
+    }
     scene = parse_scene(raw)
     world = build_world(scene, RenderSettings(tessellation=512))
     mesh = build_patches(world, patches=1)
@@ -138,11 +173,24 @@ def test_delta_form_factors_sum_to_one_and_their_raw_error_is_second_order():
 
 
 def closed_box(patches: int, resolution: int):
-    raw = {"camera": {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": 40.0,
-                      "width": 8, "height": 8},
-           "materials": MATERIAL,
-           "shapes": [{"type": "box", "material": "grey", "flip_normals": True,
-                       "transform": [{"scale": [1.0, 0.7, 0.5]}]}]}
+    raw = {
+        "camera": {
+            "origin": [0.0, 0.0, 0.0],
+            "target": [0.0, 0.0, -1.0],
+            "fov": 40.0,
+            "width": 8,
+            "height": 8,
+        },
+        "materials": MATERIAL,
+        "shapes": [
+            {
+                "type": "box",
+                "material": "grey",
+                "flip_normals": True,
+                "transform": [{"scale": [1.0, 0.7, 0.5]}],
+            }
+        ],
+    }
     return _rows(raw, patches, resolution)
 
 
@@ -150,8 +198,10 @@ def test_closed_box_rows_sum_to_one_and_are_reciprocal():
     mesh, rows = closed_box(96, 64)
     matrix = np.stack([rows(i) for i in range(mesh.count)])
     row_sums = matrix.sum(axis=1)
-    print(f"\nclosed box, {mesh.count} patches, hemicube 64: row sums in "
-          f"[{row_sums.min():.6f}, {row_sums.max():.6f}]")
+    print(
+        f"\nclosed box, {mesh.count} patches, hemicube 64: row sums in "
+        f"[{row_sums.min():.6f}, {row_sums.max():.6f}]"
+    )
     # The cells sum to exactly 1 and the rasterization is watertight: a row loses at most a
     # cell or two (measured: 1.4e-4 on 8 of 88 patches, cells grazing a box edge).
     np.testing.assert_allclose(row_sums, 1.0, atol=5e-4)
@@ -162,8 +212,10 @@ def test_closed_box_rows_sum_to_one_and_are_reciprocal():
     scale = np.maximum(flux, flux.T)
     big = scale > 1e-3 * scale.max()
     relative = asym[big] / scale[big]
-    print(f"reciprocity |A_i F_ij - A_j F_ji| / max: median {np.median(relative):.4f}, "
-          f"95th percentile {np.percentile(relative, 95):.4f}, max {relative.max():.4f}")
+    print(
+        f"reciprocity |A_i F_ij - A_j F_ji| / max: median {np.median(relative):.4f}, "
+        f"95th percentile {np.percentile(relative, 95):.4f}, max {relative.max():.4f}"
+    )
     # The hemicube's stated error: point-at-centroid and cell aliasing (formfactors docstring);
     # at this coarse mesh (88 patches, many pairs adjacent) measured median 8 %, 95th pct. 35 %.
     assert np.median(relative) < 0.12

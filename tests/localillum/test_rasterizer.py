@@ -140,9 +140,11 @@ def test_bit_for_bit_repeatable():
     rng = np.random.default_rng(5)
     s = screen(rng.uniform(-2, 34, size=(200, 3, 2)), z=rng.uniform(0, 1, (200, 3)))
     a = rasterize(s, 32, 32, threads=1)
-    for other in (rasterize(s, 32, 32, max_fragments=2048, threads=1),
-                  rasterize(s, 32, 32, max_fragments=2048, threads=2),
-                  rasterize(s, 32, 32, threads=3)):
+    for other in (
+        rasterize(s, 32, 32, max_fragments=2048, threads=1),
+        rasterize(s, 32, 32, max_fragments=2048, threads=2),
+        rasterize(s, 32, 32, threads=3),
+    ):
         for name in ("pix_to_face", "zbuf", "bary_image"):
             assert getattr(a, name).tobytes() == getattr(other, name).tobytes()
 

@@ -20,8 +20,14 @@ WIDTH, HEIGHT = 300, 390
 
 def _screen(tris_fixed: np.ndarray) -> ScreenTriangles:
     count = tris_fixed.shape[0]
-    return ScreenTriangles(tris_fixed, tris_fixed / 256.0, np.full((count, 3), 0.5), np.ones((count, 3)),
-                           np.arange(count), np.broadcast_to(np.eye(3), (count, 3, 3)))
+    return ScreenTriangles(
+        tris_fixed,
+        tris_fixed / 256.0,
+        np.full((count, 3), 0.5),
+        np.ones((count, 3)),
+        np.arange(count),
+        np.broadcast_to(np.eye(3), (count, 3, 3)),
+    )
 
 
 def _inside(tri_fixed: np.ndarray) -> np.ndarray:
@@ -41,10 +47,13 @@ def _inside(tri_fixed: np.ndarray) -> np.ndarray:
 def test_large_triangles_cover_exactly_the_centres_inside(threads: int) -> None:
     # Two triangles with boxes of about 300 x 390 and 200 x 250 pixels, vertices on the 1/256 grid
     # but off the pixel-centre lattice.
-    tris = np.array([[[64, 64], [300 * 256 - 32, 96], [80, 390 * 256 - 16]],
-                     [[299 * 256, 389 * 256], [100 * 256 + 3, 389 * 256 + 7],
-                      [299 * 256 + 5, 140 * 256 + 1]]],
-                    dtype=np.int64)
+    tris = np.array(
+        [
+            [[64, 64], [300 * 256 - 32, 96], [80, 390 * 256 - 16]],
+            [[299 * 256, 389 * 256], [100 * 256 + 3, 389 * 256 + 7], [299 * 256 + 5, 140 * 256 + 1]],
+        ],
+        dtype=np.int64,
+    )
     fragments = rasterize(_screen(tris), WIDTH, HEIGHT, threads=threads)
     first, second = _inside(tris[0]), _inside(tris[1])
     assert not np.any(first & second)

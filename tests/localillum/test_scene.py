@@ -62,13 +62,16 @@ def test_wrong_type_names_key_and_expectation(tmp_path):
     assert "camera.fov" in message and "expected a number" in message
 
 
-@pytest.mark.parametrize(("old", "new", "key"), [
-    ("k_d = 0.5", "k_d = 1.5", "materials.white.k_d[0]"),
-    ("fov = 40", "fov = 180", "camera.fov"),
-    ("intensity = 2.0", "intensity = -1.0", "lights[0].intensity[0]"),
-    ("intensity = 2.0", "intensity = [1, 2]", "lights[0].intensity"),
-    ('type = "point"', 'type = "spott"', "lights[0].type"),
-])
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("k_d = 0.5", "k_d = 1.5", "materials.white.k_d[0]"),
+        ("fov = 40", "fov = 180", "camera.fov"),
+        ("intensity = 2.0", "intensity = -1.0", "lights[0].intensity[0]"),
+        ("intensity = 2.0", "intensity = [1, 2]", "lights[0].intensity"),
+        ('type = "point"', 'type = "spott"', "lights[0].type"),
+    ],
+)
 def test_out_of_range_and_bad_values(tmp_path, old, new, key):
     assert key in error_of(tmp_path, BASE.replace(old, new))
 
@@ -91,8 +94,9 @@ def test_empty_and_non_manifold_meshes(tmp_path):
     message = error_of(tmp_path, BASE.replace('type = "sphere"', 'type = "mesh"\nfile = "empty.obj"'))
     assert "empty mesh" in message and "shapes[0].file" in message
     # Three triangles sharing the edge (0, 1): not a manifold.
-    (tmp_path / "fin.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\n"
-                                      "f 1 2 3\nf 2 1 4\nf 1 2 5\n")
+    (tmp_path / "fin.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n"
+    )
     message = error_of(tmp_path, BASE.replace('type = "sphere"', 'type = "mesh"\nfile = "fin.obj"'))
     assert "non-manifold" in message
 
@@ -118,30 +122,61 @@ def test_spot_needs_direction_or_target_and_beam_inside_cutoff():
     with pytest.raises(SceneError, match=r"lights\[0\]\.direction"):
         parse_scene({**base, "lights": [{"type": "spot", "position": [0, 0, 1], "intensity": 1}]})
     with pytest.raises(SceneError, match="beam_width"):
-        parse_scene({**base, "lights": [{"type": "spot", "position": [0, 0, 1], "intensity": 1,
-                                         "target": [0, 0, 0], "cutoff": 10, "beam_width": 20}]})
+        parse_scene(
+            {
+                **base,
+                "lights": [
+                    {
+                        "type": "spot",
+                        "position": [0, 0, 1],
+                        "intensity": 1,
+                        "target": [0, 0, 0],
+                        "cutoff": 10,
+                        "beam_width": 20,
+                    }
+                ],
+            }
+        )
 
 
 def test_physical_material_must_conserve_energy():
     with pytest.raises(SceneError, match="k_d \\+ k_s <= 1"):
-        parse_scene({"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
-                     "materials": {"m": {"k_d": 0.7, "k_s": 0.5, "normalization": "physical"}}})
+        parse_scene(
+            {
+                "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
+                "materials": {"m": {"k_d": 0.7, "k_s": 0.5, "normalization": "physical"}},
+            }
+        )
 
 
 def test_transform_operations_compose_in_order():
-    scene = parse_scene({
-        "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
-        "materials": {"m": {}},
-        "shapes": [{"type": "rectangle", "material": "m",
-                    "transform": [{"scale": 2}, {"rotate": {"axis": [0, 0, 1], "angle": 90}},
-                                  {"translate": [1, 0, 0]}]}],
-    })
+    scene = parse_scene(
+        {
+            "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
+            "materials": {"m": {}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [
+                        {"scale": 2},
+                        {"rotate": {"axis": [0, 0, 1], "angle": 90}},
+                        {"translate": [1, 0, 0]},
+                    ],
+                }
+            ],
+        }
+    )
     m = scene.shapes[0].world_from_object
     np.testing.assert_allclose(m @ [1, 0, 0, 1], [1, 2, 0, 1], atol=1e-12)
     with pytest.raises(SceneError, match=r"transform\[0\]"):
-        parse_scene({"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
-                     "materials": {"m": {}},
-                     "shapes": [{"type": "sphere", "material": "m", "transform": [{"scael": 2}]}]})
+        parse_scene(
+            {
+                "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40},
+                "materials": {"m": {}},
+                "shapes": [{"type": "sphere", "material": "m", "transform": [{"scael": 2}]}],
+            }
+        )
 
 
 def test_content_hash_depends_on_mesh_bytes(tmp_path):

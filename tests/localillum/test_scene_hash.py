@@ -23,34 +23,60 @@ def base_scene() -> dict[str, Any]:
     return {
         "name": "hash_probe",
         "background": [0.1, 0.2, 0.3],
-        "camera": {"origin": [0.0, 0.0, 5.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
-                   "fov": 40.0, "fov_axis": "x", "width": 32, "height": 24, "near": 0.1,
-                   "far": 100.0},
+        "camera": {
+            "origin": [0.0, 0.0, 5.0],
+            "target": [0.0, 0.0, 0.0],
+            "up": [0.0, 1.0, 0.0],
+            "fov": 40.0,
+            "fov_axis": "x",
+            "width": 32,
+            "height": 24,
+            "near": 0.1,
+            "far": 100.0,
+        },
         "materials": {
-            "shiny": {"k_a": [0.1, 0.1, 0.1], "k_d": [0.5, 0.4, 0.3], "k_s": [0.2, 0.2, 0.2],
-                      "shininess": 20.0, "specular": "phong", "normalization": "classic",
-                      "two_sided": False},
+            "shiny": {
+                "k_a": [0.1, 0.1, 0.1],
+                "k_d": [0.5, 0.4, 0.3],
+                "k_s": [0.2, 0.2, 0.2],
+                "shininess": 20.0,
+                "specular": "phong",
+                "normalization": "classic",
+                "two_sided": False,
+            },
             "matte": {"k_d": 0.7},
         },
         "shapes": [
-            {"type": "sphere", "material": "shiny", "center": [0.0, 0.0, 0.0], "radius": 1.0,
-             "name": "ball"},
-            {"type": "rectangle", "material": "matte",
-             "transform": [{"scale": 3.0}, {"translate": [0.0, -1.0, 0.0]}]},
+            {"type": "sphere", "material": "shiny", "center": [0.0, 0.0, 0.0], "radius": 1.0, "name": "ball"},
+            {
+                "type": "rectangle",
+                "material": "matte",
+                "transform": [{"scale": 3.0}, {"translate": [0.0, -1.0, 0.0]}],
+            },
         ],
         "lights": [
-            {"type": "point", "position": [2.0, 2.0, 3.0], "intensity": 5.0,
-             "attenuation": [0.0, 0.0, 1.0]},
-            {"type": "spot", "position": [0.0, 3.0, 0.0], "target": [0.0, 0.0, 0.0],
-             "intensity": 2.0, "cutoff": 30.0, "exponent": 2.0},
+            {"type": "point", "position": [2.0, 2.0, 3.0], "intensity": 5.0, "attenuation": [0.0, 0.0, 1.0]},
+            {
+                "type": "spot",
+                "position": [0.0, 3.0, 0.0],
+                "target": [0.0, 0.0, 0.0],
+                "intensity": 2.0,
+                "cutoff": 30.0,
+                "exponent": 2.0,
+            },
             {"type": "directional", "direction": [0.0, -1.0, 0.0], "intensity": 0.5},
             {"type": "ambient", "intensity": 0.05},
         ],
-        "depth_cue": {"front": 1.0, "back": 10.0, "s_front": 1.0, "s_back": 0.2,
-                      "colour": [0.5, 0.5, 0.5]},
-        "study": {"shading": "phong", "tessellation": 24, "normals": "analytic",
-                  "tessellation_levels": [4, 8, 16], "error_budget": 0.05, "scan_row": 3,
-                  "measures": ["refinement"]},
+        "depth_cue": {"front": 1.0, "back": 10.0, "s_front": 1.0, "s_back": 0.2, "colour": [0.5, 0.5, 0.5]},
+        "study": {
+            "shading": "phong",
+            "tessellation": 24,
+            "normals": "analytic",
+            "tessellation_levels": [4, 8, 16],
+            "error_budget": 0.05,
+            "scan_row": 3,
+            "measures": ["refinement"],
+        },
     }
 
 
@@ -103,8 +129,13 @@ CHANGES: list[tuple[tuple[Any, ...], Any]] = [
 ]
 
 # Whole tables added or removed.
-REMOVALS: list[tuple[Any, ...]] = [("depth_cue",), ("study",), ("lights", 3), ("shapes", 1),
-                                   ("materials", "matte")]
+REMOVALS: list[tuple[Any, ...]] = [
+    ("depth_cue",),
+    ("study",),
+    ("lights", 3),
+    ("shapes", 1),
+    ("materials", "matte"),
+]
 
 
 def _set(raw: dict, path: tuple[Any, ...], value: Any) -> None:

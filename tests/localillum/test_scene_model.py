@@ -20,8 +20,10 @@ RAW = {
     "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},
     "materials": {"white": {"k_d": 0.5, "k_s": 0.2, "shininess": 10}},
     "shapes": [{"type": "sphere", "material": "white"}],
-    "lights": [{"type": "point", "position": [1, 1, 1], "intensity": 2.0},
-               {"type": "ambient", "intensity": 0.1}],
+    "lights": [
+        {"type": "point", "position": [1, 1, 1], "intensity": 2.0},
+        {"type": "ambient", "intensity": 0.1},
+    ],
     "depth_cue": {"front": 1.0, "back": 10.0},
     "background": 0.0,
     "study": {"tessellation": 16},
@@ -29,8 +31,10 @@ RAW = {
 
 
 def _raw(**changes):
-    raw = {key: (dict(value) if isinstance(value, dict) else list(value) if isinstance(value, list)
-                 else value) for key, value in RAW.items()}
+    raw = {
+        key: (dict(value) if isinstance(value, dict) else list(value) if isinstance(value, list) else value)
+        for key, value in RAW.items()
+    }
     raw.update(changes)
     return raw
 
@@ -52,9 +56,16 @@ def test_arrays_are_read_only_and_copied():
     # Before: scene.camera.origin[0] = 5 succeeded and moved the camera under its cache key.
     with pytest.raises(ValueError):
         scene.camera.origin[0] = 5
-    for array in (scene.camera.target, scene.camera.up, scene.background, scene.lights[0].position,
-                  scene.materials["white"].k_d, scene.shapes[0].world_from_object,
-                  scene.shapes[0].center, scene.depth_cue.colour):
+    for array in (
+        scene.camera.target,
+        scene.camera.up,
+        scene.background,
+        scene.lights[0].position,
+        scene.materials["white"].k_d,
+        scene.shapes[0].world_from_object,
+        scene.shapes[0].center,
+        scene.depth_cue.colour,
+    ):
         assert not array.flags.writeable
     with pytest.raises(TypeError):
         scene.materials["new"] = scene.materials["white"]
@@ -89,8 +100,12 @@ TABLE_CHANGES = {
     "camera": {"camera": {**RAW["camera"], "fov": 41}},
     "materials": {"materials": {"white": {"k_d": 0.5, "k_s": 0.2, "shininess": 11}}},
     "shapes": {"shapes": [{"type": "sphere", "material": "white", "radius": 1.5}]},
-    "lights": {"lights": [{"type": "point", "position": [1, 1, 2], "intensity": 2.0},
-                          {"type": "ambient", "intensity": 0.1}]},
+    "lights": {
+        "lights": [
+            {"type": "point", "position": [1, 1, 2], "intensity": 2.0},
+            {"type": "ambient", "intensity": 0.1},
+        ]
+    },
     "depth_cue": {"depth_cue": {"front": 1.0, "back": 11.0}},
     "background": {"background": 0.25},
     "study": {"study": {"tessellation": 32}},

@@ -27,7 +27,9 @@ def test_unknown_name_is_refused_naming_it_and_the_known_ones() -> None:
         scenes.path("no_such_scene")
 
 
-def test_render_command_takes_a_builtin_scene_by_name_outside_the_checkout(tmp_path, monkeypatch, capsys) -> None:
+def test_render_command_takes_a_builtin_scene_by_name_outside_the_checkout(
+    tmp_path, monkeypatch, capsys
+) -> None:
     monkeypatch.chdir(tmp_path)
     assert (
         main(

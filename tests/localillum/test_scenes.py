@@ -22,11 +22,27 @@ SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
 
 # One scene per lecture topic (issue 5), plus documented twins.
 EXPECTED = {
-    "ambient_only", "lambert_sphere", "attenuation", "attenuation_empirical", "attenuation_clamped",
-    "depth_cueing", "phong_highlights", "physical_highlights", "shading_lowpoly",
-    "interpolation_silhouette", "interpolation_rotated_quad", "interpolation_steep_plane",
-    "interpolation_bad_normals", "lights_directional", "lights_point", "lights_spot",
-    "lights_spot_linear", "lights_coloured", "lights_area", "cornell_box", "heavy",
+    "ambient_only",
+    "lambert_sphere",
+    "attenuation",
+    "attenuation_empirical",
+    "attenuation_clamped",
+    "depth_cueing",
+    "phong_highlights",
+    "physical_highlights",
+    "shading_lowpoly",
+    "interpolation_silhouette",
+    "interpolation_rotated_quad",
+    "interpolation_steep_plane",
+    "interpolation_bad_normals",
+    "lights_directional",
+    "lights_point",
+    "lights_spot",
+    "lights_spot_linear",
+    "lights_coloured",
+    "lights_area",
+    "cornell_box",
+    "heavy",
 }
 
 
@@ -60,8 +76,13 @@ def test_scene_loads_builds_and_is_in_view(path):
     assert set(np.unique(world.face_shape)) == set(range(len(scene.shapes) + area_lights))
     # Every shape has geometry in front of the camera and inside the image.
     xy, depth = project_points(scene.camera, world.p_world)
-    inside = (depth > scene.camera.near) & (xy[:, 0] >= 0) & (xy[:, 0] < scene.camera.width) \
-        & (xy[:, 1] >= 0) & (xy[:, 1] < scene.camera.height)
+    inside = (
+        (depth > scene.camera.near)
+        & (xy[:, 0] >= 0)
+        & (xy[:, 0] < scene.camera.width)
+        & (xy[:, 1] >= 0)
+        & (xy[:, 1] < scene.camera.height)
+    )
     for index, shape in enumerate(scene.shapes):
         vertices = np.unique(world.faces[world.face_shape == index])
         assert inside[vertices].any(), f"{shape.name} is entirely outside the image"
@@ -95,8 +116,13 @@ CORNELL_WALLS = {
     "right_wall_green": [(0.0, 0.0, 559.2), (0.0, 0.0, 0.0), (0.0, 548.8, 0.0), (0.0, 548.8, 559.2)],
     "left_wall_red": [(552.8, 0.0, 0.0), (549.6, 0.0, 559.2), (556.0, 548.8, 559.2), (556.0, 548.8, 0.0)],
 }
-CORNELL_INWARD = {"floor": (0, 1, 0), "ceiling": (0, -1, 0), "back_wall": (0, 0, -1),
-                  "right_wall_green": (1, 0, 0), "left_wall_red": (-1, 0, 0)}
+CORNELL_INWARD = {
+    "floor": (0, 1, 0),
+    "ceiling": (0, -1, 0),
+    "back_wall": (0, 0, -1),
+    "right_wall_green": (1, 0, 0),
+    "left_wall_red": (-1, 0, 0),
+}
 CORNELL_SHORT_TOP = [(130.0, 65.0), (82.0, 225.0), (240.0, 272.0), (290.0, 114.0)]  # (x, z), y = 0 and 165
 CORNELL_TALL_TOP = [(423.0, 247.0), (265.0, 296.0), (314.0, 456.0), (472.0, 406.0)]  # (x, z), y = 0 and 330
 CORNELL_LIGHT = [(343.0, 548.8, 227.0), (343.0, 548.8, 332.0), (213.0, 548.8, 332.0), (213.0, 548.8, 227.0)]
@@ -145,8 +171,10 @@ def test_cornell_box_walls_are_the_published_quads():
     assert (min(x_extent) + max(x_extent)) / 2 == pytest.approx(552.8)
 
 
-@pytest.mark.parametrize(("name", "top", "height"), [("short_block", CORNELL_SHORT_TOP, 165.0),
-                                               ("tall_block", CORNELL_TALL_TOP, 330.0)])
+@pytest.mark.parametrize(
+    ("name", "top", "height"),
+    [("short_block", CORNELL_SHORT_TOP, 165.0), ("tall_block", CORNELL_TALL_TOP, 330.0)],
+)
 def test_cornell_box_blocks_are_the_published_vertices(name, top, height):
     scene = _scene("cornell_box")
     shape = next(s for s in scene.shapes if s.name == name)
@@ -205,8 +233,9 @@ def test_twins_differ_only_where_stated():
     assert {l.falloff for l in warn.lights} == {"warn"} and {l.falloff for l in linear.lights} == {"linear"}
     for a, b in zip(warn.lights, linear.lights, strict=True):
         np.testing.assert_array_equal(a.position, b.position)
-    physical_att, empirical, clamped = (_scene(n) for n in ("attenuation", "attenuation_empirical",
-                                                             "attenuation_clamped"))
+    physical_att, empirical, clamped = (
+        _scene(n) for n in ("attenuation", "attenuation_empirical", "attenuation_clamped")
+    )
     assert (physical_att.lights[0].attenuation, physical_att.lights[0].clamp) == ((0.0, 0.0, 1.0), False)
     assert (empirical.lights[0].attenuation, empirical.lights[0].clamp) == ((0.25, 0.5, 0.25), False)
     assert (clamped.lights[0].attenuation, clamped.lights[0].clamp) == ((0.25, 0.5, 0.25), True)
@@ -237,7 +266,7 @@ def test_rotated_quad_twist_stated_in_description():
         for v in (-1.0, 1.0):
             to_light = light.position - np.array([u, v, 0.0])
             d = np.linalg.norm(to_light)
-            corners[u, v] = k_d * light.intensity[0] * (to_light[2] / d) / d ** 2
+            corners[u, v] = k_d * light.intensity[0] * (to_light[2] / d) / d**2
     twist = corners[-1, -1] - corners[1, -1] - corners[-1, 1] + corners[1, 1]
     assert f"{twist:.3f}" in scene.description
     assert f"{abs(twist) / 6:.3f}" in scene.description
@@ -257,8 +286,9 @@ def test_scene_renders_finite_non_negative_non_empty(path):
     render = _render_function()
     scene = load_scene(path)
     scale = 32 / max(scene.camera.width, scene.camera.height)
-    small = scene.with_camera(width=max(1, round(scene.camera.width * scale)),
-                              height=max(1, round(scene.camera.height * scale)))
+    small = scene.with_camera(
+        width=max(1, round(scene.camera.width * scale)), height=max(1, round(scene.camera.height * scale))
+    )
     image = render(small, RenderSettings(tessellation=8))
     radiance = np.asarray(image.radiance)
     assert radiance.shape == (small.camera.height, small.camera.width, 3)

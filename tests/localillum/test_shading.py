@@ -29,8 +29,9 @@ I_P, I_A = 2.0, 0.2
 K_A, K_D, K_S, SHININESS = 0.1, 0.6, 0.3, 10.0
 
 
-def local_model(p: np.ndarray, n: np.ndarray, v: np.ndarray, light: np.ndarray = LIGHT,
-                blinn: bool = False) -> float:
+def local_model(
+    p: np.ndarray, n: np.ndarray, v: np.ndarray, light: np.ndarray = LIGHT, blinn: bool = False
+) -> float:
     to_light = light - p
     d2 = float(to_light @ to_light)
     l = to_light / math.sqrt(d2)
@@ -46,22 +47,45 @@ def local_model(p: np.ndarray, n: np.ndarray, v: np.ndarray, light: np.ndarray =
     return K_A * I_A + I_P / d2 * value
 
 
-def scene(tmp_path: Path, *, order: tuple[int, int, int] = (0, 1, 2), normal_sign: float = 1.0,
-          normals: np.ndarray = NORMALS, light: np.ndarray = LIGHT, two_sided: bool = False,
-          specular: str = "phong"):
+def scene(
+    tmp_path: Path,
+    *,
+    order: tuple[int, int, int] = (0, 1, 2),
+    normal_sign: float = 1.0,
+    normals: np.ndarray = NORMALS,
+    light: np.ndarray = LIGHT,
+    two_sided: bool = False,
+    specular: str = "phong",
+):
     lines = [f"v {float(x)!r} {float(y)!r} {float(z)!r}" for x, y, z in VERTICES]
     lines += [f"vn {float(x)!r} {float(y)!r} {float(z)!r}" for x, y, z in normal_sign * normals]
     a, b, c = (k + 1 for k in order)
     lines.append(f"f {a}//{a} {b}//{b} {c}//{c}")
     (tmp_path / "tri.obj").write_text("\n".join(lines) + "\n")
     raw = {
-        "camera": {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": FOV,
-                   "width": SIZE, "height": SIZE, "near": 0.1},
-        "materials": {"m": {"k_a": K_A, "k_d": K_D, "k_s": K_S, "shininess": SHININESS,
-                            "specular": specular, "two_sided": two_sided}},
+        "camera": {
+            "origin": [0.0, 0.0, 0.0],
+            "target": [0.0, 0.0, -1.0],
+            "fov": FOV,
+            "width": SIZE,
+            "height": SIZE,
+            "near": 0.1,
+        },
+        "materials": {
+            "m": {
+                "k_a": K_A,
+                "k_d": K_D,
+                "k_s": K_S,
+                "shininess": SHININESS,
+                "specular": specular,
+                "two_sided": two_sided,
+            }
+        },
         "shapes": [{"type": "mesh", "file": "tri.obj", "material": "m"}],
-        "lights": [{"type": "point", "position": light.tolist(), "intensity": I_P},
-                   {"type": "ambient", "intensity": I_A}],
+        "lights": [
+            {"type": "point", "position": light.tolist(), "intensity": I_P},
+            {"type": "ambient", "intensity": I_A},
+        ],
     }
     return parse_scene(raw, base_dir=tmp_path)
 

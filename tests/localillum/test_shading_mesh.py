@@ -28,8 +28,9 @@ SIZE = 16
 FOV = 90.0
 DEPTH = 2.0
 # File order (0-based): the centre vertex is the fourth, so no face id equals a vertex id by accident.
-VERTICES = np.array([[-3.0, -3.0, -DEPTH], [3.0, -3.0, -DEPTH], [3.0, 3.0, -DEPTH], [0.3, -0.2, -DEPTH],
-                     [-3.0, 3.0, -DEPTH]])
+VERTICES = np.array(
+    [[-3.0, -3.0, -DEPTH], [3.0, -3.0, -DEPTH], [3.0, 3.0, -DEPTH], [0.3, -0.2, -DEPTH], [-3.0, 3.0, -DEPTH]]
+)
 NORMALS = np.array([[-0.3, -0.2, 1.0], [0.3, -0.1, 1.0], [0.2, 0.3, 1.0], [0.0, 0.0, 1.0], [-0.2, 0.4, 1.0]])
 NORMALS = NORMALS / np.linalg.norm(NORMALS, axis=1, keepdims=True)
 CENTRE = 3
@@ -57,12 +58,20 @@ def fan_scene(tmp_path: Path) -> Scene:
     lines += ["f " + " ".join(f"{k + 1}//{k + 1}" for k in face) for face in FACES]
     (tmp_path / "fan.obj").write_text("\n".join(lines) + "\n")
     raw = {
-        "camera": {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": FOV,
-                   "width": SIZE, "height": SIZE, "near": 0.1},
+        "camera": {
+            "origin": [0.0, 0.0, 0.0],
+            "target": [0.0, 0.0, -1.0],
+            "fov": FOV,
+            "width": SIZE,
+            "height": SIZE,
+            "near": 0.1,
+        },
         "materials": {"m": {"k_a": K_A, "k_d": K_D, "k_s": K_S, "shininess": SHININESS}},
         "shapes": [{"type": "mesh", "file": "fan.obj", "material": "m"}],
-        "lights": [{"type": "point", "position": LIGHT.tolist(), "intensity": I_P},
-                   {"type": "ambient", "intensity": I_A}],
+        "lights": [
+            {"type": "point", "position": LIGHT.tolist(), "intensity": I_P},
+            {"type": "ambient", "intensity": I_A},
+        ],
     }
     return parse_scene(raw, base_dir=tmp_path)
 
@@ -132,20 +141,29 @@ def tilted_scene(tmp_path: Path) -> Scene:
     lines.append("f 1//1 2//2 3//3")
     (tmp_path / "tilted.obj").write_text("\n".join(lines) + "\n")
     raw = {
-        "camera": {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": FOV,
-                   "width": SIZE, "height": SIZE, "near": 0.1},
+        "camera": {
+            "origin": [0.0, 0.0, 0.0],
+            "target": [0.0, 0.0, -1.0],
+            "fov": FOV,
+            "width": SIZE,
+            "height": SIZE,
+            "near": 0.1,
+        },
         "materials": {"m": {"k_a": K_A, "k_d": K_D, "k_s": K_S, "shininess": SHININESS}},
         "shapes": [{"type": "mesh", "file": "tilted.obj", "material": "m"}],
-        "lights": [{"type": "point", "position": LIGHT.tolist(), "intensity": I_P},
-                   {"type": "ambient", "intensity": I_A}],
+        "lights": [
+            {"type": "point", "position": LIGHT.tolist(), "intensity": I_P},
+            {"type": "ambient", "intensity": I_A},
+        ],
     }
     return parse_scene(raw, base_dir=tmp_path)
 
 
 @pytest.mark.parametrize("interpolation", ["screen", "perspective"])
 def test_phong_surface_point_follows_the_interpolation_mode(tmp_path: Path, interpolation: str) -> None:
-    image = render(tilted_scene(tmp_path), RenderSettings(shading="phong", interpolation=interpolation,
-                                                          threads=1))
+    image = render(
+        tilted_scene(tmp_path), RenderSettings(shading="phong", interpolation=interpolation, threads=1)
+    )
     tan_half = math.tan(math.radians(FOV) / 2.0)
     ndc = TILTED[:, :2] / -TILTED[:, 2:3] / tan_half  # (3, 2) projected vertices
     normal = np.cross(TILTED[1] - TILTED[0], TILTED[2] - TILTED[0])
@@ -153,8 +171,9 @@ def test_phong_surface_point_follows_the_interpolation_mode(tmp_path: Path, inte
     for row in range(SIZE):
         for col in range(SIZE):
             x_ndc, y_ndc = 2.0 * (col + 0.5) / SIZE - 1.0, 1.0 - 2.0 * (row + 0.5) / SIZE
-            beta, gamma = np.linalg.solve(np.array([ndc[1] - ndc[0], ndc[2] - ndc[0]]).T,
-                                          np.array([x_ndc, y_ndc]) - ndc[0])
+            beta, gamma = np.linalg.solve(
+                np.array([ndc[1] - ndc[0], ndc[2] - ndc[0]]).T, np.array([x_ndc, y_ndc]) - ndc[0]
+            )
             screen = np.array([1.0 - beta - gamma, beta, gamma])
             if screen.min() < 0.02:
                 continue

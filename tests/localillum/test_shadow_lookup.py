@@ -15,16 +15,32 @@ TAN_CAP = 10.0
 
 
 def scene_with(light):
-    return parse_scene({
-        "camera": {"origin": [0.0, 3.0, 5.5], "target": [0.0, 0.3, 0.0], "fov": 50.0,
-                   "width": 32, "height": 24},
-        "materials": {"m": {"k_d": 0.8}},
-        "shapes": [{"type": "rectangle", "material": "m",
-                    "transform": [{"scale": [4.0, 4.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
-                   {"type": "sphere", "material": "m", "center": [0.0, 0.75, 0.0], "radius": 0.75},
-                   {"type": "box", "material": "m",
-                    "transform": [{"scale": 0.3}, {"translate": [-1.2, 0.5, 0.8]}]}],
-        "lights": [light]})
+    return parse_scene(
+        {
+            "camera": {
+                "origin": [0.0, 3.0, 5.5],
+                "target": [0.0, 0.3, 0.0],
+                "fov": 50.0,
+                "width": 32,
+                "height": 24,
+            },
+            "materials": {"m": {"k_d": 0.8}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [{"scale": [4.0, 4.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                },
+                {"type": "sphere", "material": "m", "center": [0.0, 0.75, 0.0], "radius": 0.75},
+                {
+                    "type": "box",
+                    "material": "m",
+                    "transform": [{"scale": 0.3}, {"translate": [-1.2, 0.5, 0.8]}],
+                },
+            ],
+            "lights": [light],
+        }
+    )
 
 
 def oracle_lookup(view, p, n, cos_theta, bias_constant, bias_slope, kernel):
@@ -84,8 +100,15 @@ def oracle_visibility(shadow_map, p, n, kernel, bias=(1.0, 1.0)):
 LIGHTS = [
     {"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 6.0},
     {"type": "directional", "direction": [-0.5, -1.0, -0.6], "intensity": 0.7},
-    {"type": "spot", "position": [0.5, 2.5, 0.5], "direction": [0.0, -1.0, 0.0], "cutoff": 40.0,
-     "falloff": "linear", "beam_width": 20.0, "intensity": 3.0},
+    {
+        "type": "spot",
+        "position": [0.5, 2.5, 0.5],
+        "direction": [0.0, -1.0, 0.0],
+        "cutoff": 40.0,
+        "falloff": "linear",
+        "beam_width": 20.0,
+        "intensity": 3.0,
+    },
 ]
 
 
@@ -101,8 +124,9 @@ def test_fast_lookup_matches_the_per_texel_ray_definition(light, kernel):
     p = np.einsum("pk,pkc->pc", bary, world.p_world[world.faces[faces]])
     n, _ = face_normals(world.p_world, world.faces[faces])
     # Receivers: the sampled faces (the cube faces they cannot reach are skipped).
-    shadow_map = build_shadow_map(world, expand_lights(scene, settings)[0], 256,
-                                  receivers_world=p, receiver_faces=np.unique(faces))
+    shadow_map = build_shadow_map(
+        world, expand_lights(scene, settings)[0], 256, receivers_world=p, receiver_faces=np.unique(faces)
+    )
     got = map_visibility(shadow_map, p, n, kernel=kernel)
     expected = oracle_visibility(shadow_map, p, n, kernel)
     shadowed = expected < 1.0

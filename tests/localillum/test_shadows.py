@@ -17,20 +17,35 @@ from localillum.shadows import build_shadow_map, build_shadowing, map_visibility
 
 LIGHT_H, DISK_H, DISK_R = 3.0, 1.0, 0.6
 UMBRA_R = DISK_R * LIGHT_H / (LIGHT_H - DISK_H)  # similar triangles: 0.9
-FLOOR = {"type": "rectangle", "material": "floor",
-         "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]}
-DISK = {"type": "disk", "material": "occluder",
-        "transform": [{"scale": DISK_R}, {"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                      {"translate": [0.0, DISK_H, 0.0]}]}
+FLOOR = {
+    "type": "rectangle",
+    "material": "floor",
+    "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+}
+DISK = {
+    "type": "disk",
+    "material": "occluder",
+    "transform": [
+        {"scale": DISK_R},
+        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+        {"translate": [0.0, DISK_H, 0.0]},
+    ],
+}
 
 
 def scene_of(shapes, lights, camera=None, floor=None):
-    return parse_scene({
-        "camera": camera or {"origin": [0.0, 5.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 45,
-                             "width": 160, "height": 120},
-        "materials": {"floor": floor or {"k_d": 0.8, "normalization": "physical"},
-                      "occluder": {"k_d": 0.5, "normalization": "physical"}},
-        "shapes": shapes, "lights": lights})
+    return parse_scene(
+        {
+            "camera": camera
+            or {"origin": [0.0, 5.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 45, "width": 160, "height": 120},
+            "materials": {
+                "floor": floor or {"k_d": 0.8, "normalization": "physical"},
+                "occluder": {"k_d": 0.5, "normalization": "physical"},
+            },
+            "shapes": shapes,
+            "lights": lights,
+        }
+    )
 
 
 def floor_points(image, scene):
@@ -43,8 +58,11 @@ def floor_points(image, scene):
     right = np.cross(f, cam.up)
     right /= np.linalg.norm(right)
     up = np.cross(right, f)
-    d = (f + ((2 * i / cam.width - 1) * tan_x)[..., None] * right
-         + ((1 - 2 * j / cam.height) * tan_y)[..., None] * up)
+    d = (
+        f
+        + ((2 * i / cam.width - 1) * tan_x)[..., None] * right
+        + ((1 - 2 * j / cam.height) * tan_y)[..., None] * up
+    )
     t = -cam.origin[1] / d[..., 1]
     return cam.origin + t[..., None] * d, image.shape_id == 0
 
@@ -80,10 +98,18 @@ def test_point_light_umbra_of_a_disk_is_the_projected_disk(mode):
 
 def test_directional_shadow_of_a_box_is_its_projection():
     direction = np.array([-0.5, -1.0, -0.3])
-    box = {"type": "box", "material": "occluder",
-           "transform": [{"scale": [0.4, 0.3, 0.5]}, {"rotate": {"axis": [0, 1, 0], "angle": 30}},
-                         {"translate": [0.3, 0.9, -0.2]}]}
-    scene = scene_of([FLOOR, box], [{"type": "directional", "direction": direction.tolist(), "intensity": 1.0}])
+    box = {
+        "type": "box",
+        "material": "occluder",
+        "transform": [
+            {"scale": [0.4, 0.3, 0.5]},
+            {"rotate": {"axis": [0, 1, 0], "angle": 30}},
+            {"translate": [0.3, 0.9, -0.2]},
+        ],
+    }
+    scene = scene_of(
+        [FLOOR, box], [{"type": "directional", "direction": direction.tolist(), "intensity": 1.0}]
+    )
     settings = RenderSettings(tessellation=16)
     world = build_world(scene, settings)
     light = expand_lights(scene, settings)[0]
@@ -119,8 +145,10 @@ def test_ray_cast(world, origin, target):
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.einsum("fc,fc->f", n, tri[:, 0] - o) / denominator
         hit_p = o + t[:, None] * d
-        sides = [np.einsum("fc,fc->f", np.cross(tri[:, (e + 1) % 3] - tri[:, e], hit_p - tri[:, e]), n)
-                 for e in range(3)]
+        sides = [
+            np.einsum("fc,fc->f", np.cross(tri[:, (e + 1) % 3] - tri[:, e], hit_p - tri[:, e]), n)
+            for e in range(3)
+        ]
         inside = (sides[0] >= 0) & (sides[1] >= 0) & (sides[2] >= 0)
         visible[k] = not np.any(inside & (t > 1e-6) & (t < 1 - 1e-6) & (np.abs(denominator) > 1e-12))
     return visible
@@ -148,14 +176,24 @@ def test_vertex_visibility_matches_a_ray_cast_written_here():
     np.testing.assert_array_equal(at[:, 0], shadowing.vertex_visible[world.faces[owner], 0])
 
 
-@pytest.mark.parametrize("light", [
-    {"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 6.0},
-    {"type": "point", "position": [3.0, 0.8, 0.0], "intensity": 6.0},  # ~70 degrees incidence
-    {"type": "directional", "direction": [-0.5, -1.0, -0.6], "intensity": 0.7},
-    {"type": "directional", "direction": [-1.0, -0.3, 0.0], "intensity": 0.7},
-    {"type": "spot", "position": [0.5, 2.5, 0.5], "direction": [0.0, -1.0, 0.0], "cutoff": 40.0,
-     "falloff": "linear", "beam_width": 20.0, "intensity": 3.0},
-])
+@pytest.mark.parametrize(
+    "light",
+    [
+        {"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 6.0},
+        {"type": "point", "position": [3.0, 0.8, 0.0], "intensity": 6.0},  # ~70 degrees incidence
+        {"type": "directional", "direction": [-0.5, -1.0, -0.6], "intensity": 0.7},
+        {"type": "directional", "direction": [-1.0, -0.3, 0.0], "intensity": 0.7},
+        {
+            "type": "spot",
+            "position": [0.5, 2.5, 0.5],
+            "direction": [0.0, -1.0, 0.0],
+            "cutoff": 40.0,
+            "falloff": "linear",
+            "beam_width": 20.0,
+            "intensity": 3.0,
+        },
+    ],
+)
 def test_no_shadow_acne_with_the_default_bias(light):
     """A lit plane and a lit sphere cast nothing on themselves: the shadow-mapped image equals the
     unshadowed one bit for bit on the plane and wherever the sphere faces the light."""
@@ -165,8 +203,16 @@ def test_no_shadow_acne_with_the_default_bias(light):
     shadowed = render(scene, RenderSettings(tessellation=32, shadows="map", shadow_map_resolution=512))
     np.testing.assert_array_equal(shadowed.radiance, plain.radiance)
     # The check has power: without any bias the plane shadows itself (acne).
-    unbiased = render(scene, RenderSettings(tessellation=32, shadows="map", shadow_map_resolution=512,
-                                            shadow_bias_constant=0.0, shadow_bias_slope=0.0))
+    unbiased = render(
+        scene,
+        RenderSettings(
+            tessellation=32,
+            shadows="map",
+            shadow_map_resolution=512,
+            shadow_bias_constant=0.0,
+            shadow_bias_slope=0.0,
+        ),
+    )
     assert (unbiased.radiance != plain.radiance).any(axis=2).mean() > 0.05
     # Sphere alone, camera on it: self-shadowing only where it faces away from the light.
     camera = {"origin": [5.0, 2.0, -2.0], "target": [5.0, 0.75, -5.0], "fov": 40, "width": 96, "height": 96}
@@ -183,8 +229,11 @@ def test_no_shadow_acne_with_the_default_bias(light):
 
 def test_shadowed_light_gives_no_highlight():
     """Shadowed lights contribute neither diffuse nor specular: visibility 0 leaves ambient only."""
-    scene = scene_of([FLOOR], [{"type": "point", "position": [0.0, 1.0, 0.0], "intensity": 5.0}],
-                     floor={"k_d": 0.5, "k_s": 0.5, "k_a": 0.2, "shininess": 10.0})
+    scene = scene_of(
+        [FLOOR],
+        [{"type": "point", "position": [0.0, 1.0, 0.0], "intensity": 5.0}],
+        floor={"k_d": 0.5, "k_s": 0.5, "k_a": 0.2, "shininess": 10.0},
+    )
     world = build_world(scene, RenderSettings())
     lights = expand_lights(scene, RenderSettings())
     p = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.1]])
@@ -203,16 +252,28 @@ def test_shadowed_light_gives_no_highlight():
 
 @pytest.mark.parametrize("mode", ["map", "vertex"])
 def test_shadows_are_deterministic_for_any_thread_count(mode):
-    scene = scene_of([FLOOR, DISK], [{"type": "point", "position": [0.5, LIGHT_H, 0.2], "intensity": 5.0},
-                                     {"type": "directional", "direction": [0.3, -1.0, 0.2], "intensity": 0.5}])
-    images = [render(scene, RenderSettings(shadows=mode, shadow_map_resolution=256, tessellation=32,
-                                           threads=t)) for t in (1, 2)]
+    scene = scene_of(
+        [FLOOR, DISK],
+        [
+            {"type": "point", "position": [0.5, LIGHT_H, 0.2], "intensity": 5.0},
+            {"type": "directional", "direction": [0.3, -1.0, 0.2], "intensity": 0.5},
+        ],
+    )
+    images = [
+        render(scene, RenderSettings(shadows=mode, shadow_map_resolution=256, tessellation=32, threads=t))
+        for t in (1, 2)
+    ]
     np.testing.assert_array_equal(images[0].radiance, images[1].radiance)
 
 
 def test_shadow_settings_are_validated():
-    for bad in ({"shadows": "soft"}, {"shadow_map_resolution": 8}, {"shadow_pcf": 2},
-                {"shadow_bias_constant": -1.0}, {"shadow_bias_slope": float("nan")}):
+    for bad in (
+        {"shadows": "soft"},
+        {"shadow_map_resolution": 8},
+        {"shadow_pcf": 2},
+        {"shadow_bias_constant": -1.0},
+        {"shadow_bias_slope": float("nan")},
+    ):
         with pytest.raises(ValueError, match=next(iter(bad))):
             RenderSettings(**bad)
 
@@ -223,10 +284,36 @@ def test_render_command_takes_the_shadow_options(tmp_path):
 
     out = tmp_path / "shadowed.exr"
     root = __import__("pathlib").Path(__file__).resolve().parents[2]
-    assert main(["render", str(root / "scenes" / "lights_point.toml"), "--tessellation", "16",
-                 "--width", "40", "--height", "30", "--shadows", "map", "--shadow-map-resolution", "128",
-                 "--shadow-pcf", "5", "--shadow-bias-slope", "2.5", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(root / "scenes" / "lights_point.toml"),
+                "--tessellation",
+                "16",
+                "--width",
+                "40",
+                "--height",
+                "30",
+                "--shadows",
+                "map",
+                "--shadow-map-resolution",
+                "128",
+                "--shadow-pcf",
+                "5",
+                "--shadow-bias-slope",
+                "2.5",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     _, header = read_exr(out)
     settings = header["localillum_settings"]
-    assert (settings["shadows"], settings["shadow_map_resolution"], settings["shadow_pcf"],
-            settings["shadow_bias_slope"]) == ("map", 128, 5, 2.5)
+    assert (
+        settings["shadows"],
+        settings["shadow_map_resolution"],
+        settings["shadow_pcf"],
+        settings["shadow_bias_slope"],
+    ) == ("map", 128, 5, 2.5)

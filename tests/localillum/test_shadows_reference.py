@@ -24,8 +24,14 @@ from reference.render import render_reference
 ROOT = Path(__file__).resolve().parents[2]
 SUPERSAMPLE = 4
 SPP = 256
-SHADOWED = {"shading": "phong", "tessellation": 256, "normals": "analytic", "shadows": "map",
-            "shadow_map_resolution": 2048, "shadow_pcf": 3}
+SHADOWED = {
+    "shading": "phong",
+    "tessellation": 256,
+    "normals": "analytic",
+    "shadows": "map",
+    "shadow_map_resolution": 2048,
+    "shadow_pcf": 3,
+}
 
 
 def raster(scene, settings: RenderSettings):
@@ -64,20 +70,31 @@ def test_shadow_mapped_raster_agrees_with_mitsuba_direct_light(name):
     darker = (image.radiance < plain_image.radiance * (1 - 1e-6)).any(axis=2)
     silhouette, edge = bands(image, darker, height, width)
     exclude = silhouette | edge
-    result = z_test(image_true=reference.radiance, image_test=shadowed,
-                    variance_true=reference.variance_of_mean,
-                    min_variance_of_mean=floor, exclude=exclude)
-    control = z_test(image_true=reference.radiance, image_test=plain,
-                     variance_true=reference.variance_of_mean,
-                     min_variance_of_mean=floor, exclude=exclude)
+    result = z_test(
+        image_true=reference.radiance,
+        image_test=shadowed,
+        variance_true=reference.variance_of_mean,
+        min_variance_of_mean=floor,
+        exclude=exclude,
+    )
+    control = z_test(
+        image_true=reference.radiance,
+        image_test=plain,
+        variance_true=reference.variance_of_mean,
+        min_variance_of_mean=floor,
+        exclude=exclude,
+    )
     in_shadow = darker.reshape(height, SUPERSAMPLE, width, SUPERSAMPLE).all(axis=(1, 3)) & ~exclude
-    print(f"\n{name}: shadow map 2048^2 + 3x3 PCF vs Mitsuba direct: {result.summary()}; "
-          f"edge band {edge.mean():.1%}, silhouette band {silhouette.mean():.1%} of pixels, "
-          f"{int(in_shadow.sum())} tested pixels in shadow; unshadowed raster: {control.summary()}")
+    print(
+        f"\n{name}: shadow map 2048^2 + 3x3 PCF vs Mitsuba direct: {result.summary()}; "
+        f"edge band {edge.mean():.1%}, silhouette band {silhouette.mean():.1%} of pixels, "
+        f"{int(in_shadow.sum())} tested pixels in shadow; unshadowed raster: {control.summary()}"
+    )
     shadow_accepted = float(result.accepted[in_shadow].mean())
     control_accepted = float(control.accepted[in_shadow].mean())
-    print(f"{name}: in shadow, {shadow_accepted:.2%} accepted with shadow maps, "
-          f"{control_accepted:.2%} without")
+    print(
+        f"{name}: in shadow, {shadow_accepted:.2%} accepted with shadow maps, {control_accepted:.2%} without"
+    )
     assert in_shadow.sum() > 100  # the test does look at shadowed pixels
     assert result.accepted_fraction >= 0.99, f"{name}: {result.summary()}"
     assert shadow_accepted >= 0.99

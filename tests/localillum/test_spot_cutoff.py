@@ -58,14 +58,21 @@ def render_spot(tmp_path: Path, **spot: object) -> float:
     x, y, z = P0
     (tmp_path / "tri.obj").write_text(
         f"v {x} {y} {z}\nv {x + 2} {y} {z}\nv {x} {y + 2} {z}\n"
-        f"vn {NORMAL[0]} {NORMAL[1]} {NORMAL[2]}\nf 1//1 2//1 3//1\n")
+        f"vn {NORMAL[0]} {NORMAL[1]} {NORMAL[2]}\nf 1//1 2//1 3//1\n"
+    )
     raw = {
-        "camera": {"origin": [-1.5, 2.5, 6.0], "target": [-1.5, 2.5, -1.0], "fov": 40.0,
-                   "width": 16, "height": 16},
+        "camera": {
+            "origin": [-1.5, 2.5, 6.0],
+            "target": [-1.5, 2.5, -1.0],
+            "fov": 40.0,
+            "width": 16,
+            "height": 16,
+        },
         "materials": {"white": {"k_d": 1.0}},
         "shapes": [{"type": "mesh", "file": "tri.obj", "material": "white"}],
-        "lights": [{"type": "spot", "position": list(LIGHT), "direction": [0.0, 0.0, -1.0],
-                    "intensity": 1.0, **spot}],
+        "lights": [
+            {"type": "spot", "position": list(LIGHT), "direction": [0.0, 0.0, -1.0], "intensity": 1.0, **spot}
+        ],
     }
     image = render(parse_scene(raw, base_dir=tmp_path), SETTINGS)
     covered = np.isfinite(image.depth)
@@ -88,7 +95,7 @@ def test_warn_spot_lights_a_point_exactly_at_the_cutoff(tmp_path: Path) -> None:
     exponent = 2.0
     value = render_spot(tmp_path, cutoff=exact_cutoff(), exponent=exponent)
     # L = k_d I_p (n.l) / d^2 * cos(theta)^exponent, with n.l = 1, d = 5.
-    expected = 1.0 / 25.0 * COS_THETA ** exponent
+    expected = 1.0 / 25.0 * COS_THETA**exponent
     assert value == pytest.approx(expected, rel=1e-6)
 
 

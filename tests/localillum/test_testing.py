@@ -44,30 +44,44 @@ def test_comparison_metrics_uses_the_one_z_test() -> None:
 def test_numpy_p_values_match_scipy_erfc_into_the_far_tail() -> None:
     z = np.concatenate([np.linspace(0.0, 8.0, 401), [10.0, 20.0, 30.0, 37.0]])
     image = z.reshape(1, -1, 1)
-    result = ztest.z_test(image_true=np.zeros_like(image), image_test=image,
-                          variance_true=np.ones_like(image), min_variance_of_mean=1e-12)
+    result = ztest.z_test(
+        image_true=np.zeros_like(image),
+        image_test=image,
+        variance_true=np.ones_like(image),
+        min_variance_of_mean=1e-12,
+    )
     expected = scipy.special.erfc(z / math.sqrt(2.0))
     np.testing.assert_allclose(result.p_value.ravel(), expected, rtol=1e-13, atol=0.0)
 
 
 def test_z_critical_is_where_p_equals_the_per_test_alpha() -> None:
     _, reference, image, variance = _noisy_pair()
-    result = ztest.z_test(image_true=reference, image_test=image, variance_true=2 * variance,
-                          min_variance_of_mean=1e-12)
-    assert scipy.special.erfc(result.z_critical / math.sqrt(2.0)) == pytest.approx(result.alpha_per_test,
-                                                                                    rel=1e-9)
+    result = ztest.z_test(
+        image_true=reference, image_test=image, variance_true=2 * variance, min_variance_of_mean=1e-12
+    )
+    assert scipy.special.erfc(result.z_critical / math.sqrt(2.0)) == pytest.approx(
+        result.alpha_per_test, rel=1e-9
+    )
     # Every rejected pixel-channel lies above the critical z, every accepted one below it.
     assert (result.z[~result.accepted] > result.z_critical).all()
     assert (result.z[result.accepted] <= result.z_critical + 1e-9).all()
 
 
 def test_localillum_testing_imports_neither_scipy_nor_comparison() -> None:
-    code = ("import sys, localillum.testing, localillum.ztest\n"
-            "bad = sorted(m for m in ('scipy', 'comparison', 'reference', 'mitsuba', 'matplotlib')"
-            " if m in sys.modules)\n"
-            "print(','.join(bad))\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                         env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=120)
+    code = (
+        "import sys, localillum.testing, localillum.ztest\n"
+        "bad = sorted(m for m in ('scipy', 'comparison', 'reference', 'mitsuba', 'matplotlib')"
+        " if m in sys.modules)\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == ""
 
@@ -82,8 +96,13 @@ def test_relmse_map_is_comparison_relmse() -> None:
 
 def test_noisy_pair_passes_and_a_one_percent_scale_fails_the_z_test() -> None:
     _, reference, image, variance = _noisy_pair()
-    same = compare_images(reference, image, variance_of_mean=variance, image_variance_of_mean=variance,
-                          min_variance_of_mean=1e-12)
+    same = compare_images(
+        reference,
+        image,
+        variance_of_mean=variance,
+        image_variance_of_mean=variance,
+        min_variance_of_mean=1e-12,
+    )
     assert same.passed, same.summary()
     assert same.z is not None and same.z.accepted_fraction >= 0.9975
     truth = _noisy_pair()[0]
@@ -139,12 +158,25 @@ def test_assert_image_close_names_the_worst_pixel_and_writes_diagnostics(tmp_pat
     bad[9, 1, 2] += 0.3
     bad[10, 1, 2] += 0.3
     bad[11, 1, 2] += 0.3
-    assert_image_close(reference, image, variance_of_mean=variance, image_variance_of_mean=variance,
-                       min_variance_of_mean=1e-12, artifacts_dir=tmp_path)
+    assert_image_close(
+        reference,
+        image,
+        variance_of_mean=variance,
+        image_variance_of_mean=variance,
+        min_variance_of_mean=1e-12,
+        artifacts_dir=tmp_path,
+    )
     assert not any(tmp_path.iterdir())  # nothing written on success
     with pytest.raises(AssertionError) as info:
-        assert_image_close(reference, bad, variance_of_mean=variance, image_variance_of_mean=variance,
-                           min_variance_of_mean=1e-12, artifacts_dir=tmp_path, name="broken")
+        assert_image_close(
+            reference,
+            bad,
+            variance_of_mean=variance,
+            image_variance_of_mean=variance,
+            min_variance_of_mean=1e-12,
+            artifacts_dir=tmp_path,
+            name="broken",
+        )
     message = str(info.value)
     lines = message.splitlines()
     worst_line = lines[lines.index("  worst pixel-channels:") + 1]
@@ -163,8 +195,9 @@ def test_assert_image_close_names_the_worst_pixel_and_writes_diagnostics(tmp_pat
     assert z_channels["RGB"][3, 5, 1] == pytest.approx(z_expected, rel=1e-6)
 
 
-def test_default_artifacts_directory_is_named_after_the_test(tmp_path: Path,
-                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+def test_default_artifacts_directory_is_named_after_the_test(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("LOCALILLUM_TEST_ARTIFACTS", raising=False)
     truth = np.full((4, 4, 3), 0.5)
@@ -176,5 +209,6 @@ def test_default_artifacts_directory_is_named_after_the_test(tmp_path: Path,
 
 def test_heat_map_ramp() -> None:
     rgb = heat_map(np.array([[0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0, 5.0, np.nan]]), 1.0)
-    np.testing.assert_allclose(rgb[0], [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 1, 1], [1, 1, 1]],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        rgb[0], [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 1, 1], [1, 1, 1]], atol=1e-12
+    )

@@ -26,8 +26,22 @@ from localillum.settings import RenderSettings
 from localillum.shading import ShadingContext
 from localillum.shadows import Shadowing, ShadowMap
 
-CLASSES = [Image, ShadingContext, Fragments, EdgeSetup, _Planes, LightView, ShadowMap, Shadowing,
-           HemicubeCells, Patches, Baked, Solution, VertexRadiance, LightMaps]
+CLASSES = [
+    Image,
+    ShadingContext,
+    Fragments,
+    EdgeSetup,
+    _Planes,
+    LightView,
+    ShadowMap,
+    Shadowing,
+    HemicubeCells,
+    Patches,
+    Baked,
+    Solution,
+    VertexRadiance,
+    LightMaps,
+]
 
 RAW = {
     "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 40, "width": 12, "height": 10},

@@ -40,14 +40,38 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenGL peer unavail
 # --------------------------------------------------------------------------------------------
 
 
-def _scene(shapes, lights, materials=None, *, width=64, height=48, origin=(0.0, 0.0, 5.0),
-           target=(0.0, 0.0, 0.0), fov=45.0, **extra):
+def _scene(
+    shapes,
+    lights,
+    materials=None,
+    *,
+    width=64,
+    height=48,
+    origin=(0.0, 0.0, 5.0),
+    target=(0.0, 0.0, 0.0),
+    fov=45.0,
+    **extra,
+):
     raw = {
-        "camera": {"origin": list(origin), "target": list(target), "fov": fov, "width": width,
-                   "height": height, "near": 0.1, "far": 100.0},
-        "materials": materials or {"m": {"k_d": [0.6, 0.5, 0.4], "k_a": [0.3, 0.3, 0.3],
-                                         "k_s": [0.4, 0.4, 0.4], "shininess": 20.0,
-                                         "specular": "blinn"}},
+        "camera": {
+            "origin": list(origin),
+            "target": list(target),
+            "fov": fov,
+            "width": width,
+            "height": height,
+            "near": 0.1,
+            "far": 100.0,
+        },
+        "materials": materials
+        or {
+            "m": {
+                "k_d": [0.6, 0.5, 0.4],
+                "k_a": [0.3, 0.3, 0.3],
+                "k_s": [0.4, 0.4, 0.4],
+                "shininess": 20.0,
+                "specular": "blinn",
+            }
+        },
         "shapes": shapes,
         "lights": lights,
     }
@@ -84,15 +108,15 @@ def _gl_equation(p, n, v, k_a, k_d, k_s, shininess, ambient, lights):
             if "spot" in light:
                 axis, exponent, cutoff = light["spot"]
                 cos_theta = (-l) @ (np.asarray(axis) / np.linalg.norm(axis))
-                att = att * np.where(cos_theta >= math.cos(math.radians(cutoff)),
-                                     np.maximum(cos_theta, 0.0) ** exponent, 0.0)
+                att = att * np.where(
+                    cos_theta >= math.cos(math.radians(cutoff)), np.maximum(cos_theta, 0.0) ** exponent, 0.0
+                )
         n_dot_l = np.einsum("ij,ij->i", n, l)
         h = l + v
         h = h / np.linalg.norm(h, axis=1)[:, None]
         n_dot_h = np.maximum(np.einsum("ij,ij->i", n, h), 0.0)
         lit = n_dot_l > 0
-        term = (np.maximum(n_dot_l, 0.0)[:, None] * k_d
-                + np.where(lit, n_dot_h ** shininess, 0.0)[:, None] * k_s)
+        term = np.maximum(n_dot_l, 0.0)[:, None] * k_d + np.where(lit, n_dot_h**shininess, 0.0)[:, None] * k_s
         colour += att[:, None] * term * np.asarray(light["intensity"])
     return colour
 
@@ -124,14 +148,24 @@ def _barycentric(q, a, b, c):
 # Self-checks of the peer (no localillum.render involved)
 # --------------------------------------------------------------------------------------------
 
-MATERIAL = {"k_a": np.array([0.3] * 3), "k_d": np.array([0.6, 0.5, 0.4]),
-            "k_s": np.array([0.4] * 3), "shininess": 20.0}
+MATERIAL = {
+    "k_a": np.array([0.3] * 3),
+    "k_d": np.array([0.6, 0.5, 0.4]),
+    "k_s": np.array([0.4] * 3),
+    "shininess": 20.0,
+}
 LIGHTS = [
     {"type": "ambient", "intensity": 0.2},
     {"type": "directional", "direction": [-0.3, -0.4, -1.0], "intensity": [0.9, 0.8, 0.7]},
     {"type": "point", "position": [0.7, 0.5, 1.2], "intensity": 2.5, "attenuation": [0.5, 0.3, 0.8]},
-    {"type": "spot", "position": [-0.8, 0.0, 2.0], "target": [-0.6, -0.2, 0.0], "intensity": 3.0,
-     "cutoff": 35.0, "exponent": 4.0},
+    {
+        "type": "spot",
+        "position": [-0.8, 0.0, 2.0],
+        "target": [-0.6, -0.2, 0.0],
+        "intensity": 3.0,
+        "cutoff": 35.0,
+        "exponent": 4.0,
+    },
 ]
 
 
@@ -139,11 +173,14 @@ def _closed_form_lights(scene):
     lights = []
     for light in scene.lights:
         if light.kind == "directional":
-            lights.append({"kind": "directional", "direction": light.direction,
-                           "intensity": light.intensity})
+            lights.append({"kind": "directional", "direction": light.direction, "intensity": light.intensity})
         elif light.kind in ("point", "spot"):
-            entry = {"kind": "point", "position": light.position, "intensity": light.intensity,
-                     "attenuation": light.attenuation}
+            entry = {
+                "kind": "point",
+                "position": light.position,
+                "intensity": light.intensity,
+                "attenuation": light.attenuation,
+            }
             if light.kind == "spot":
                 entry["spot"] = (light.direction, light.exponent, light.cutoff)
             lights.append(entry)
@@ -172,8 +209,14 @@ def test_fixed_gouraud_matches_gl_equation_with_exact_barycentrics(local_viewer)
     assert image.pipeline == "fixed"
     world = build_world(scene, settings)
     v_vertex = _view_vectors(scene, world.p_world, local_viewer)
-    vertex_colour = _gl_equation(world.p_world, world.n_world, v_vertex, **MATERIAL,
-                                 ambient=scene.ambient, lights=_closed_form_lights(scene))
+    vertex_colour = _gl_equation(
+        world.p_world,
+        world.n_world,
+        v_vertex,
+        **MATERIAL,
+        ambient=scene.ambient,
+        lights=_closed_form_lights(scene),
+    )
     q = _hit_plane(scene.camera, [0.0, 0.0, 0.0], np.array([0.0, 0.0, 1.0]))
     covered = image.face >= 0
     assert covered.sum() > 500
@@ -198,19 +241,28 @@ def test_glsl_phong_matches_gl_equation_per_pixel(local_viewer):
     q = _hit_plane(scene.camera, [0.0, 0.0, 0.0], np.array([0.0, 0.0, 1.0]))
     covered = image.face >= 0
     n = np.tile([0.0, 0.0, 1.0], (int(covered.sum()), 1))
-    expected = _gl_equation(q[covered], n, _view_vectors(scene, q[covered], local_viewer),
-                            **MATERIAL, ambient=scene.ambient, lights=_closed_form_lights(scene))
+    expected = _gl_equation(
+        q[covered],
+        n,
+        _view_vectors(scene, q[covered], local_viewer),
+        **MATERIAL,
+        ambient=scene.ambient,
+        lights=_closed_form_lights(scene),
+    )
     # The Warn spot's cutoff is a discontinuity: skip the pixels next to it.
     light = scene.lights[3]
     to_light = light.position - q[covered]
     cos_theta = -(to_light / np.linalg.norm(to_light, axis=1)[:, None]) @ light.direction
     away = np.abs(cos_theta - math.cos(math.radians(light.cutoff))) > 2e-3
     error = np.abs(image.radiance[covered] - expected)[away].max()
-    print(f"\nGLSL Phong vs closed form (local_viewer={local_viewer}): max |diff| {error:.2e}, "
-          f"{int((~away).sum())} cutoff-ring pixels skipped")
+    print(
+        f"\nGLSL Phong vs closed form (local_viewer={local_viewer}): max |diff| {error:.2e}, "
+        f"{int((~away).sum())} cutoff-ring pixels skipped"
+    )
     assert error < 1e-5
-    depth_expected = -(q[covered] @ view_from_world(scene.camera)[2, :3]
-                       + view_from_world(scene.camera)[2, 3])
+    depth_expected = -(
+        q[covered] @ view_from_world(scene.camera)[2, :3] + view_from_world(scene.camera)[2, 3]
+    )
     assert np.abs(image.depth[covered] - depth_expected).max() < 1e-5 * depth_expected.max()
     assert np.all(np.isinf(image.depth[~covered]))
 
@@ -223,8 +275,14 @@ def test_fixed_flat_lights_the_provoking_vertex(flat_at, corner):
     world = build_world(scene, settings)
     vertex = world.faces[:, corner]
     p = world.p_world[vertex]
-    expected = _gl_equation(p, world.n_world[vertex], _view_vectors(scene, p, True), **MATERIAL,
-                            ambient=scene.ambient, lights=_closed_form_lights(scene))
+    expected = _gl_equation(
+        p,
+        world.n_world[vertex],
+        _view_vectors(scene, p, True),
+        **MATERIAL,
+        ambient=scene.ambient,
+        lights=_closed_form_lights(scene),
+    )
     covered = image.face >= 0
     error = np.abs(image.radiance[covered] - expected[image.face[covered]]).max()
     assert error < 1e-5
@@ -237,11 +295,18 @@ def test_fixed_flat_lights_the_provoking_vertex(flat_at, corner):
 def test_linear_fog_is_depth_cue_with_view_depth():
     # A tilted plane lit by a directional light only: constant colour, so the fog factor is
     # read off directly: C = f C0 + (1 - f) C_fog with f = clamp((back - d) / (back - front)).
-    lights = [{"type": "ambient", "intensity": 0.1},
-              {"type": "directional", "direction": [0.0, 0.0, -1.0], "intensity": 1.0}]
+    lights = [
+        {"type": "ambient", "intensity": 0.1},
+        {"type": "directional", "direction": [0.0, 0.0, -1.0], "intensity": 1.0},
+    ]
     cue = {"front": 3.5, "back": 7.0, "colour": [0.2, 0.4, 0.9]}
-    scene = _scene([_quad(3.0, angle=-70.0)], lights, origin=(0.0, 0.5, 5.0), depth_cue=cue,
-                   materials={"m": {"k_d": 0.7, "k_a": 0.5}})
+    scene = _scene(
+        [_quad(3.0, angle=-70.0)],
+        lights,
+        origin=(0.0, 0.5, 5.0),
+        depth_cue=cue,
+        materials={"m": {"k_d": 0.7, "k_a": 0.5}},
+    )
     settings = RenderSettings(shading="flat", flat_at="last", tessellation=4)
     image = opengl.render_opengl(scene, settings, pipeline="fixed")
     covered = image.face >= 0
@@ -263,8 +328,9 @@ def test_hdr_output_is_not_clamped_and_background_is_kept():
     image = opengl.render_opengl(scene, RenderSettings(shading="gouraud", tessellation=16))
     covered = image.face >= 0
     assert image.radiance[covered].max() > 5.0  # k_d I_p / d^2 + specular near the light
-    np.testing.assert_allclose(image.radiance[~covered],
-                               np.broadcast_to(background, (int((~covered).sum()), 3)), atol=1e-7)
+    np.testing.assert_allclose(
+        image.radiance[~covered], np.broadcast_to(background, (int((~covered).sum()), 3)), atol=1e-7
+    )
     assert image.radiance.dtype == np.float32 and image.radiance.shape == (48, 64, 3)
     assert image.depth.dtype == np.float32 and image.face.dtype == np.int32
     assert np.all(np.isfinite(image.radiance))
@@ -273,8 +339,13 @@ def test_hdr_output_is_not_clamped_and_background_is_kept():
 def test_hdr_ambient_and_fog_colour_are_not_clamped_by_fixed_function():
     lights = [{"type": "ambient", "intensity": 3.0}]
     cue = {"front": 3.5, "back": 7.0, "colour": [2.0, 3.0, 0.5]}
-    scene = _scene([_quad(3.0, angle=-70.0)], lights, origin=(0.0, 0.5, 5.0), depth_cue=cue,
-                   materials={"m": {"k_d": 0.7, "k_a": 0.5}})
+    scene = _scene(
+        [_quad(3.0, angle=-70.0)],
+        lights,
+        origin=(0.0, 0.5, 5.0),
+        depth_cue=cue,
+        materials={"m": {"k_d": 0.7, "k_a": 0.5}},
+    )
     settings = RenderSettings(shading="gouraud", tessellation=4)
     fixed = opengl.render_opengl(scene, settings, pipeline="fixed")
     covered = fixed.face >= 0
@@ -287,13 +358,27 @@ def test_hdr_ambient_and_fog_colour_are_not_clamped_by_fixed_function():
 @pytest.mark.parametrize("shading", ["flat", "gouraud"])
 def test_glsl_vertex_lighting_agrees_with_fixed_function(shading):
     # GL against GL: our GLSL program (specialised per light kind) and Mesa's fixed function.
-    lights = [*LIGHTS, {"type": "area", "radiance": 2.0, "transform": [
-        {"scale": 0.3}, {"rotate": {"axis": [1, 0, 0], "angle": 180}}, {"translate": [0, 0, 1.5]}]}]
-    scene = _scene([_quad(1.5), {"type": "sphere", "material": "m", "center": [0.4, 0.3, 0.5],
-                                 "radius": 0.4}], lights, origin=(0.3, -1.5, 3.5),
-                   depth_cue={"front": 3.0, "back": 5.0, "colour": [0.2, 0.2, 0.3]})
-    settings = RenderSettings(shading=shading, flat_at="first", tessellation=16,
-                              area_light_samples=2, local_viewer=False)
+    lights = [
+        *LIGHTS,
+        {
+            "type": "area",
+            "radiance": 2.0,
+            "transform": [
+                {"scale": 0.3},
+                {"rotate": {"axis": [1, 0, 0], "angle": 180}},
+                {"translate": [0, 0, 1.5]},
+            ],
+        },
+    ]
+    scene = _scene(
+        [_quad(1.5), {"type": "sphere", "material": "m", "center": [0.4, 0.3, 0.5], "radius": 0.4}],
+        lights,
+        origin=(0.3, -1.5, 3.5),
+        depth_cue={"front": 3.0, "back": 5.0, "colour": [0.2, 0.2, 0.3]},
+    )
+    settings = RenderSettings(
+        shading=shading, flat_at="first", tessellation=16, area_light_samples=2, local_viewer=False
+    )
     fixed = opengl.render_opengl(scene, settings, pipeline="fixed")
     glsl = opengl.render_opengl(scene, settings, pipeline="glsl")
     assert (fixed.pipeline, glsl.pipeline) == ("fixed", "glsl")
@@ -313,10 +398,14 @@ def test_culling_and_two_sided_lighting():
     # The quad faces +z: seen from z = -5 it shows its back; the light shines on the back.
     materials = {"one": {"k_d": 0.5, "k_a": 0.0}, "two": {"k_d": 0.5, "k_a": 0.0, "two_sided": True}}
     for material, culling, expect_covered, expect_lit in [
-            ("one", True, False, False), ("one", False, True, False), ("two", True, True, True)]:
+        ("one", True, False, False),
+        ("one", False, True, False),
+        ("two", True, True, True),
+    ]:
         scene = _scene([_quad(1.0, material=material)], lights, materials, origin=(0.0, 0.0, -5.0))
-        image = opengl.render_opengl(scene, RenderSettings(shading="gouraud", tessellation=4,
-                                                           culling=culling))
+        image = opengl.render_opengl(
+            scene, RenderSettings(shading="gouraud", tessellation=4, culling=culling)
+        )
         covered = image.face >= 0
         assert covered.any() == expect_covered, (material, culling)
         if expect_covered:
@@ -325,12 +414,14 @@ def test_culling_and_two_sided_lighting():
 
 
 def test_fixed_pipeline_refuses_what_it_cannot_express():
-    lights = [{"type": "point", "position": [0, 0, 2], "intensity": 1.0, "clamp": True},
-              {"type": "spot", "position": [0, 0, 2], "target": [0, 0, 0], "intensity": 1.0,
-               "falloff": "linear"}]
+    lights = [
+        {"type": "point", "position": [0, 0, 2], "intensity": 1.0, "clamp": True},
+        {"type": "spot", "position": [0, 0, 2], "target": [0, 0, 0], "intensity": 1.0, "falloff": "linear"},
+    ]
     materials = {"m": {"k_d": 0.5, "k_s": 0.3, "shininess": 500.0, "specular": "phong"}}
-    scene = _scene([_quad()], lights, materials,
-                   depth_cue={"front": 1.0, "back": 9.0, "s_front": 0.8, "s_back": 0.1})
+    scene = _scene(
+        [_quad()], lights, materials, depth_cue={"front": 1.0, "back": 9.0, "s_front": 0.8, "s_back": 0.1}
+    )
     settings = RenderSettings(shading="gouraud", tessellation=4)
     reasons = opengl.fixed_function_limits(scene, settings)
     text = " | ".join(reasons)
@@ -339,8 +430,9 @@ def test_fixed_pipeline_refuses_what_it_cannot_express():
     with pytest.raises(opengl.GLUnsupported, match="clamp"):
         opengl.render_opengl(scene, settings, pipeline="fixed")
     assert opengl.render_opengl(scene, settings).pipeline == "glsl"
-    nine = _scene([_quad()], [{"type": "point", "position": [0, 0, 1 + k], "intensity": 1.0}
-                              for k in range(9)])
+    nine = _scene(
+        [_quad()], [{"type": "point", "position": [0, 0, 1 + k], "intensity": 1.0} for k in range(9)]
+    )
     assert any("GL_MAX_LIGHTS" in r for r in opengl.fixed_function_limits(nine, settings))
     with pytest.raises(ValueError, match="pipeline"):
         opengl.render_opengl(scene, settings, pipeline="vulkan")
@@ -350,8 +442,9 @@ def test_mesa_shininess_zero_quirk_is_real_and_avoided():
     """Mesa's fixed function computes (n.h)^0 as (n.l)^(n.l)-like values with positional lights
     (docs/FACTS.md); GL's own rule is pow(x, 0) = 1. "auto" routes shininess 0 to GLSL."""
     # Attenuation 1/0.5 = 2: Mesa takes its exact path when the attenuation is trivially 1.
-    lights = [{"type": "point", "position": [0.3, 0.2, 1.5], "intensity": 1.0,
-               "attenuation": [0.5, 0.0, 0.0]}]
+    lights = [
+        {"type": "point", "position": [0.3, 0.2, 1.5], "intensity": 1.0, "attenuation": [0.5, 0.0, 0.0]}
+    ]
     materials = {"m": {"k_d": 0.0, "k_a": 0.0, "k_s": 0.5, "shininess": 0.0, "specular": "blinn"}}
     scene = _scene([_quad(1.0)], lights, materials)
     settings = RenderSettings(shading="gouraud", tessellation=8)
@@ -370,8 +463,7 @@ def test_zero_size_and_empty_scene():
     scene = _scene([], [{"type": "ambient", "intensity": 1.0}], background=[0.1, 0.2, 0.3])
     image = opengl.render_opengl(scene, RenderSettings())
     assert np.all(image.face == -1) and np.all(np.isinf(image.depth))
-    np.testing.assert_allclose(image.radiance, np.broadcast_to([0.1, 0.2, 0.3], (48, 64, 3)),
-                               atol=1e-7)
+    np.testing.assert_allclose(image.radiance, np.broadcast_to([0.1, 0.2, 0.3], (48, 64, 3)), atol=1e-7)
 
 
 # --------------------------------------------------------------------------------------------
@@ -381,112 +473,260 @@ def test_zero_size_and_empty_scene():
 SPHERES = [
     {"type": "sphere", "material": "m", "center": [-0.9, 0.0, 0.0], "radius": 0.8},
     {"type": "sphere", "material": "m", "center": [0.9, 0.2, -0.5], "radius": 0.8},
-    {"type": "rectangle", "material": "floor",
-     "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}, {"scale": 3.0},
-                   {"translate": [0, -0.8, 0]}]},
+    {
+        "type": "rectangle",
+        "material": "floor",
+        "transform": [
+            {"rotate": {"axis": [1, 0, 0], "angle": -90}},
+            {"scale": 3.0},
+            {"translate": [0, -0.8, 0]},
+        ],
+    },
 ]
-BLINN = {"m": {"k_d": [0.6, 0.5, 0.4], "k_a": [0.3, 0.3, 0.3], "k_s": [0.4, 0.4, 0.4],
-               "shininess": 30.0, "specular": "blinn"},
-         "floor": {"k_d": [0.4, 0.5, 0.6], "k_a": 0.2, "k_s": 0.2, "shininess": 8.0,
-                   "specular": "blinn"}}
-MODELS = {"m": {"k_d": [0.5, 0.4, 0.3], "k_a": 0.3, "k_s": [0.3, 0.3, 0.3], "shininess": 40.0,
-                "specular": "phong", "normalization": "physical"},
-          "m2": {"k_d": [0.3, 0.4, 0.5], "k_a": 0.3, "k_s": [0.4, 0.4, 0.4], "shininess": 60.0,
-                 "specular": "blinn", "normalization": "physical"},
-          "floor": {"k_d": 0.4, "k_a": 0.2, "k_s": 0.3, "shininess": 300.0, "specular": "phong"}}
+BLINN = {
+    "m": {
+        "k_d": [0.6, 0.5, 0.4],
+        "k_a": [0.3, 0.3, 0.3],
+        "k_s": [0.4, 0.4, 0.4],
+        "shininess": 30.0,
+        "specular": "blinn",
+    },
+    "floor": {"k_d": [0.4, 0.5, 0.6], "k_a": 0.2, "k_s": 0.2, "shininess": 8.0, "specular": "blinn"},
+}
+MODELS = {
+    "m": {
+        "k_d": [0.5, 0.4, 0.3],
+        "k_a": 0.3,
+        "k_s": [0.3, 0.3, 0.3],
+        "shininess": 40.0,
+        "specular": "phong",
+        "normalization": "physical",
+    },
+    "m2": {
+        "k_d": [0.3, 0.4, 0.5],
+        "k_a": 0.3,
+        "k_s": [0.4, 0.4, 0.4],
+        "shininess": 60.0,
+        "specular": "blinn",
+        "normalization": "physical",
+    },
+    "floor": {"k_d": 0.4, "k_a": 0.2, "k_s": 0.3, "shininess": 300.0, "specular": "phong"},
+}
 MODEL_SHAPES = [SPHERES[0], dict(SPHERES[1], material="m2"), SPHERES[2]]
 AMBIENT = {"type": "ambient", "intensity": [0.15, 0.15, 0.2]}
 SUN = {"type": "directional", "direction": [-0.4, -1.0, -0.6], "intensity": [0.8, 0.75, 0.7]}
-LAMP = {"type": "point", "position": [0.5, 1.5, 1.5], "intensity": [2.0, 1.6, 1.2],
-        "attenuation": [0.3, 0.2, 0.4]}
-SPOT = {"type": "spot", "position": [-1.0, 2.0, 1.0], "target": [-0.5, -0.8, 0.0],
-        "intensity": 4.0, "cutoff": 30.0, "exponent": 8.0}
+LAMP = {
+    "type": "point",
+    "position": [0.5, 1.5, 1.5],
+    "intensity": [2.0, 1.6, 1.2],
+    "attenuation": [0.3, 0.2, 0.4],
+}
+SPOT = {
+    "type": "spot",
+    "position": [-1.0, 2.0, 1.0],
+    "target": [-0.5, -0.8, 0.0],
+    "intensity": 4.0,
+    "cutoff": 30.0,
+    "exponent": 8.0,
+}
 CAMERA = {"origin": (0.0, 1.2, 4.5), "target": (0.0, -0.2, 0.0)}
 
 
 def _coloured_points(count):
     colours = [[1.0, 0.3, 0.3], [0.3, 1.0, 0.3], [0.3, 0.3, 1.0], [1.0, 1.0, 0.4]]
-    return [{"type": "point", "position": [2.0 * math.cos(k), 1.0 + 0.2 * k, 2.0 * math.sin(k)],
-             "intensity": colours[k % 4], "attenuation": [1.0, 0.0, 0.3]} for k in range(count)]
+    return [
+        {
+            "type": "point",
+            "position": [2.0 * math.cos(k), 1.0 + 0.2 * k, 2.0 * math.sin(k)],
+            "intensity": colours[k % 4],
+            "attenuation": [1.0, 0.0, 0.3],
+        }
+        for k in range(count)
+    ]
 
 
 # name -> (scene kwargs, settings, pipeline, max interior |diff|)
 CASES = {
-    "sun_flat_last": (dict(lights=[AMBIENT, SUN], materials=BLINN),
-                      RenderSettings(shading="flat", flat_at="last", tessellation=16), "fixed"),
-    "lamp_flat_first_nonlocal": (dict(lights=[AMBIENT, LAMP], materials=BLINN),
-                                 RenderSettings(shading="flat", flat_at="first", tessellation=16,
-                                                local_viewer=False), "fixed"),
-    "flat_centroid_glsl": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN),
-                           RenderSettings(shading="flat", tessellation=16), "glsl"),
-    "sun_lamp_gouraud": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN),
-                         RenderSettings(shading="gouraud", tessellation=24), "fixed"),
-    "spot_gouraud_nonlocal": (dict(lights=[AMBIENT, SPOT], materials=BLINN),
-                              RenderSettings(shading="gouraud", tessellation=24,
-                                             local_viewer=False), "fixed"),
-    "eight_coloured_gouraud": (dict(lights=[AMBIENT, *_coloured_points(7), SUN], materials=BLINN),
-                               RenderSettings(shading="gouraud", tessellation=16), "fixed"),
-    "twelve_lights_gouraud_glsl": (dict(lights=[AMBIENT, *_coloured_points(12)], materials=BLINN),
-                                   RenderSettings(shading="gouraud", tessellation=16), "glsl"),
-    "fog_gouraud": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN,
-                         depth_cue={"front": 3.5, "back": 7.0, "colour": [0.3, 0.35, 0.5]}),
-                    RenderSettings(shading="gouraud", tessellation=16), "fixed"),
-    "phong_sun_lamp_spot": (dict(lights=[AMBIENT, SUN, LAMP, SPOT], materials=BLINN),
-                            RenderSettings(shading="phong", tessellation=24), "glsl"),
+    "sun_flat_last": (
+        dict(lights=[AMBIENT, SUN], materials=BLINN),
+        RenderSettings(shading="flat", flat_at="last", tessellation=16),
+        "fixed",
+    ),
+    "lamp_flat_first_nonlocal": (
+        dict(lights=[AMBIENT, LAMP], materials=BLINN),
+        RenderSettings(shading="flat", flat_at="first", tessellation=16, local_viewer=False),
+        "fixed",
+    ),
+    "flat_centroid_glsl": (
+        dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN),
+        RenderSettings(shading="flat", tessellation=16),
+        "glsl",
+    ),
+    "sun_lamp_gouraud": (
+        dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN),
+        RenderSettings(shading="gouraud", tessellation=24),
+        "fixed",
+    ),
+    "spot_gouraud_nonlocal": (
+        dict(lights=[AMBIENT, SPOT], materials=BLINN),
+        RenderSettings(shading="gouraud", tessellation=24, local_viewer=False),
+        "fixed",
+    ),
+    "eight_coloured_gouraud": (
+        dict(lights=[AMBIENT, *_coloured_points(7), SUN], materials=BLINN),
+        RenderSettings(shading="gouraud", tessellation=16),
+        "fixed",
+    ),
+    "twelve_lights_gouraud_glsl": (
+        dict(lights=[AMBIENT, *_coloured_points(12)], materials=BLINN),
+        RenderSettings(shading="gouraud", tessellation=16),
+        "glsl",
+    ),
+    "fog_gouraud": (
+        dict(
+            lights=[AMBIENT, SUN, LAMP],
+            materials=BLINN,
+            depth_cue={"front": 3.5, "back": 7.0, "colour": [0.3, 0.35, 0.5]},
+        ),
+        RenderSettings(shading="gouraud", tessellation=16),
+        "fixed",
+    ),
+    "phong_sun_lamp_spot": (
+        dict(lights=[AMBIENT, SUN, LAMP, SPOT], materials=BLINN),
+        RenderSettings(shading="phong", tessellation=24),
+        "glsl",
+    ),
     "phong_models_clamp_linear_cue": (
-        dict(lights=[AMBIENT, dict(LAMP, clamp=True, attenuation=[0.2, 0.1, 0.1]),
-                     dict(SPOT, falloff="linear", exponent=0.0, beam_width=15.0)],
-             materials=MODELS, shapes=MODEL_SHAPES,
-             depth_cue={"front": 3.0, "back": 8.0, "s_front": 0.9, "s_back": 0.2,
-                        "colour": [0.5, 0.5, 0.6]}),
-        RenderSettings(shading="phong", tessellation=24, local_viewer=False), "glsl"),
-    "area_light_fixed": (dict(lights=[AMBIENT, {"type": "area", "radiance": 3.0, "transform": [
-        {"scale": 0.4}, {"rotate": {"axis": [1, 0, 0], "angle": 90}}, {"translate": [0, 2.0, 0.5]}]}],
-        materials=BLINN), RenderSettings(shading="gouraud", tessellation=16, area_light_samples=2),
-        "fixed"),
-    "area_light_phong": (dict(lights=[AMBIENT, {"type": "area", "radiance": 3.0, "transform": [
-        {"scale": 0.4}, {"rotate": {"axis": [1, 0, 0], "angle": 90}}, {"translate": [0, 2.0, 0.5]}]}],
-        materials=MODELS, shapes=MODEL_SHAPES),
+        dict(
+            lights=[
+                AMBIENT,
+                dict(LAMP, clamp=True, attenuation=[0.2, 0.1, 0.1]),
+                dict(SPOT, falloff="linear", exponent=0.0, beam_width=15.0),
+            ],
+            materials=MODELS,
+            shapes=MODEL_SHAPES,
+            depth_cue={"front": 3.0, "back": 8.0, "s_front": 0.9, "s_back": 0.2, "colour": [0.5, 0.5, 0.6]},
+        ),
+        RenderSettings(shading="phong", tessellation=24, local_viewer=False),
+        "glsl",
+    ),
+    "area_light_fixed": (
+        dict(
+            lights=[
+                AMBIENT,
+                {
+                    "type": "area",
+                    "radiance": 3.0,
+                    "transform": [
+                        {"scale": 0.4},
+                        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                        {"translate": [0, 2.0, 0.5]},
+                    ],
+                },
+            ],
+            materials=BLINN,
+        ),
+        RenderSettings(shading="gouraud", tessellation=16, area_light_samples=2),
+        "fixed",
+    ),
+    "area_light_phong": (
+        dict(
+            lights=[
+                AMBIENT,
+                {
+                    "type": "area",
+                    "radiance": 3.0,
+                    "transform": [
+                        {"scale": 0.4},
+                        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                        {"translate": [0, 2.0, 0.5]},
+                    ],
+                },
+            ],
+            materials=MODELS,
+            shapes=MODEL_SHAPES,
+        ),
         RenderSettings(shading="phong", tessellation=16, area_light_samples=3),
-        "glsl"),
-    "gouraud_screen_linear": (dict(lights=[AMBIENT, LAMP], materials=BLINN),
-                              RenderSettings(shading="gouraud", tessellation=8,
-                                             interpolation="screen"), "glsl"),
+        "glsl",
+    ),
+    "gouraud_screen_linear": (
+        dict(lights=[AMBIENT, LAMP], materials=BLINN),
+        RenderSettings(shading="gouraud", tessellation=8, interpolation="screen"),
+        "glsl",
+    ),
 }
 
-BIG_FLOOR = [SPHERES[0], {"type": "rectangle", "material": "floor", "transform": [
-    {"rotate": {"axis": [1, 0, 0], "angle": -90}}, {"scale": 12.0}, {"translate": [0, -0.8, 0]}]}]
+BIG_FLOOR = [
+    SPHERES[0],
+    {
+        "type": "rectangle",
+        "material": "floor",
+        "transform": [
+            {"rotate": {"axis": [1, 0, 0], "angle": -90}},
+            {"scale": 12.0},
+            {"translate": [0, -0.8, 0]},
+        ],
+    },
+]
 LOW_CAMERA = {"origin": (0.3, -0.3, 3.0), "target": (-0.5, -0.5, 0.0)}
-CASES.update({
-    # The floor's triangles cross the near plane and the image borders: homogeneous clipping.
-    "near_plane_gouraud": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN, shapes=BIG_FLOOR,
-                                camera=LOW_CAMERA),
-                           RenderSettings(shading="gouraud", tessellation=8), "fixed"),
-    "near_plane_phong_screen": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN,
-                                     shapes=BIG_FLOOR, camera=LOW_CAMERA),
-                                RenderSettings(shading="phong", tessellation=8,
-                                               interpolation="screen"), "glsl"),
-    # Mesa's shininess-0 quirk: "auto" takes GLSL, which follows GL's pow(x, 0) = 1 (as ours).
-    "shininess_zero_auto_glsl": (dict(lights=[AMBIENT, LAMP, SUN], materials={
-        "m": dict(BLINN["m"], shininess=0.0, k_s=0.1), "floor": BLINN["floor"]}),
-        RenderSettings(shading="gouraud", tessellation=16), "glsl"),
-    "fog_flat_last": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN,
-                           depth_cue={"front": 3.0, "back": 6.5, "colour": [0.6, 0.5, 0.4]}),
-                      RenderSettings(shading="flat", flat_at="last", tessellation=16), "fixed"),
-})
+CASES.update(
+    {
+        # The floor's triangles cross the near plane and the image borders: homogeneous clipping.
+        "near_plane_gouraud": (
+            dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN, shapes=BIG_FLOOR, camera=LOW_CAMERA),
+            RenderSettings(shading="gouraud", tessellation=8),
+            "fixed",
+        ),
+        "near_plane_phong_screen": (
+            dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN, shapes=BIG_FLOOR, camera=LOW_CAMERA),
+            RenderSettings(shading="phong", tessellation=8, interpolation="screen"),
+            "glsl",
+        ),
+        # Mesa's shininess-0 quirk: "auto" takes GLSL, which follows GL's pow(x, 0) = 1 (as ours).
+        "shininess_zero_auto_glsl": (
+            dict(
+                lights=[AMBIENT, LAMP, SUN],
+                materials={"m": dict(BLINN["m"], shininess=0.0, k_s=0.1), "floor": BLINN["floor"]},
+            ),
+            RenderSettings(shading="gouraud", tessellation=16),
+            "glsl",
+        ),
+        "fog_flat_last": (
+            dict(
+                lights=[AMBIENT, SUN, LAMP],
+                materials=BLINN,
+                depth_cue={"front": 3.0, "back": 6.5, "colour": [0.6, 0.5, 0.4]},
+            ),
+            RenderSettings(shading="flat", flat_at="last", tessellation=16),
+            "fixed",
+        ),
+    }
+)
 
 TWO_SIDED = {"m": dict(BLINN["m"], two_sided=True), "floor": BLINN["floor"]}
-CYLINDER = [{"type": "cylinder", "material": "m", "p0": [0, -0.8, 0], "p1": [0, 0.6, 0],
-             "radius": 0.9}, SPHERES[2]]
-CASES.update({
-    "two_sided_gouraud": (dict(lights=[AMBIENT, SUN, LAMP], materials=TWO_SIDED, shapes=CYLINDER),
-                          RenderSettings(shading="gouraud", tessellation=24), "fixed"),
-    "two_sided_phong": (dict(lights=[AMBIENT, SUN, LAMP], materials=TWO_SIDED, shapes=CYLINDER),
-                        RenderSettings(shading="phong", tessellation=24), "glsl"),
-    "one_sided_no_culling": (dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN, shapes=CYLINDER),
-                             RenderSettings(shading="gouraud", tessellation=24, culling=False),
-                             "fixed"),
-})
+CYLINDER = [
+    {"type": "cylinder", "material": "m", "p0": [0, -0.8, 0], "p1": [0, 0.6, 0], "radius": 0.9},
+    SPHERES[2],
+]
+CASES.update(
+    {
+        "two_sided_gouraud": (
+            dict(lights=[AMBIENT, SUN, LAMP], materials=TWO_SIDED, shapes=CYLINDER),
+            RenderSettings(shading="gouraud", tessellation=24),
+            "fixed",
+        ),
+        "two_sided_phong": (
+            dict(lights=[AMBIENT, SUN, LAMP], materials=TWO_SIDED, shapes=CYLINDER),
+            RenderSettings(shading="phong", tessellation=24),
+            "glsl",
+        ),
+        "one_sided_no_culling": (
+            dict(lights=[AMBIENT, SUN, LAMP], materials=BLINN, shapes=CYLINDER),
+            RenderSettings(shading="gouraud", tessellation=24, culling=False),
+            "fixed",
+        ),
+    }
+)
 
 
 def interior(triangle_a, triangle_b):
@@ -538,8 +778,11 @@ def compare(scene, settings, pipeline):
         "near_clipped_differing": int((near_clipped & (difference > 1e-4)).sum()),
         "differing_elsewhere": int((~near_clipped & covered & (difference > 1e-4)).sum()),
         "id_mismatch": int((ours.face != gl.face).sum()),
-        "depth_interior": float(np.abs(ours.depth[checked] - gl.depth[checked]).max()
-                                / gl.depth[checked].max()) if checked.any() else 0.0,
+        "depth_interior": float(
+            np.abs(ours.depth[checked] - gl.depth[checked]).max() / gl.depth[checked].max()
+        )
+        if checked.any()
+        else 0.0,
         "peak": float(gl.radiance.max()),
     }
 
@@ -552,12 +795,18 @@ def test_render_agrees_with_opengl(name):
     camera = kwargs.pop("camera", CAMERA)
     scene = _scene(shapes, width=96, height=72, **camera, **kwargs)
     result = compare(scene, settings, "auto")
-    extra = (f", near-clipped screen-linear px {result['near_clipped']} (differing "
-             f"{result['near_clipped_differing']})" if result["near_clipped"] else "")
-    print(f"\n{name:30s} {result['pipeline']:5s} max interior |diff| {result['max_interior']:.1e} "
-          f"({result['interior']} px); edge px {result['edge']}, differing > 1e-4: "
-          f"{result['edge_differing']}; triangle-id mismatches {result['id_mismatch']}; "
-          f"depth rel {result['depth_interior']:.0e}; peak {result['peak']:.2f}{extra}")
+    extra = (
+        f", near-clipped screen-linear px {result['near_clipped']} (differing "
+        f"{result['near_clipped_differing']})"
+        if result["near_clipped"]
+        else ""
+    )
+    print(
+        f"\n{name:30s} {result['pipeline']:5s} max interior |diff| {result['max_interior']:.1e} "
+        f"({result['interior']} px); edge px {result['edge']}, differing > 1e-4: "
+        f"{result['edge_differing']}; triangle-id mismatches {result['id_mismatch']}; "
+        f"depth rel {result['depth_interior']:.0e}; peak {result['peak']:.2f}{extra}"
+    )
     assert result["pipeline"] == pipeline
     assert result["interior"] > 1000
     assert result["max_interior"] <= 1e-4

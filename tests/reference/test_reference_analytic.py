@@ -37,8 +37,7 @@ def test_grid_quadrature_matches_the_1d_phong_albedo(n, theta_deg):
 
 @pytest.mark.parametrize("n", [0.0, 1.0, 10.0, 100.0])
 def test_grid_quadrature_matches_the_blinn_closed_form_at_normal_incidence(n):
-    assert grid_specular_albedo("blinn", n, 0.0) * blinn_norm_exact(n) == pytest.approx(
-        1.0, abs=2e-6)
+    assert grid_specular_albedo("blinn", n, 0.0) * blinn_norm_exact(n) == pytest.approx(1.0, abs=2e-6)
 
 
 def test_camera_model_matches_mitsuba_sensor():
@@ -47,17 +46,21 @@ def test_camera_model_matches_mitsuba_sensor():
     mi = import_mitsuba()
     origin, target, up = [0.5, -1.0, 4.0], [0.2, 0.1, 0.0], [0.0, 1.0, 0.0]
     width, height, fov = 24, 16, 40.0
-    sensor = mi.load_dict({
-        "type": "perspective", "fov": fov,
-        "to_world": mi.ScalarTransform4f().look_at(origin=origin, target=target, up=up),
-        "film": {"type": "hdrfilm", "width": width, "height": height},
-    })
+    sensor = mi.load_dict(
+        {
+            "type": "perspective",
+            "fov": fov,
+            "to_world": mi.ScalarTransform4f().look_at(origin=origin, target=target, up=up),
+            "film": {"type": "hdrfilm", "width": width, "height": height},
+        }
+    )
     rng = np.random.default_rng(1)
     film_xy = rng.uniform([0, 0], [width, height], size=(200, 2))
     expected = pixel_ray_directions(origin, target, up, fov, width, height, film_xy)
     got = []
     for x, y in film_xy:
-        ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(float(x / width), float(y / height)),
-                                      mi.Point2f(0.5, 0.5))
+        ray, _ = sensor.sample_ray(
+            0.0, 0.5, mi.Point2f(float(x / width), float(y / height)), mi.Point2f(0.5, 0.5)
+        )
         got.append(np.array(ray.d).ravel())
     np.testing.assert_allclose(np.array(got), expected, atol=2e-6)

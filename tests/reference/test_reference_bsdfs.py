@@ -51,8 +51,9 @@ def mi():
 @pytest.fixture(scope="module")
 def jit(mi):
     if not mi.variant().startswith(("llvm", "cuda")):
-        pytest.skip(f"vectorised BSDF tests need a JIT variant; {mi.variant()} is in use "
-                    "(see reference.variant)")
+        pytest.skip(
+            f"vectorised BSDF tests need a JIT variant; {mi.variant()} is in use (see reference.variant)"
+        )
     return mi
 
 
@@ -79,8 +80,11 @@ def _register_wrong_bsdfs(mi):
             f, pdf = phong._lobe_value_pdf(self, wi, wo)
             return f * (self.exponent + 1.0) / (self.exponent + 2.0), pdf
 
-    for name, cls in ((WRONG_PHONG_PDF, WrongPhongPdf), (WRONG_BLINN_JACOBIAN, WrongBlinnJacobian),
-                      (WRONG_PHONG_NORMALISATION, WrongPhongNormalisation)):
+    for name, cls in (
+        (WRONG_PHONG_PDF, WrongPhongPdf),
+        (WRONG_BLINN_JACOBIAN, WrongBlinnJacobian),
+        (WRONG_PHONG_NORMALISATION, WrongPhongNormalisation),
+    ):
         mi.register_bsdf(name, lambda props, cls=cls: cls(props))
 
 
@@ -126,9 +130,12 @@ MODELS = {
     # name: (plugin, extra params, eval formula, pdf formula)
     "phong": (PHONG, {}, phong_eval, phong_pdf),
     "blinn": (BLINN, {}, blinn_eval, blinn_pdf),
-    "blinn_exact": (BLINN, {"normalization": "exact"},
-                    lambda wi, wo, kd, ks, n: blinn_eval(wi, wo, kd, ks, n, blinn_norm_exact),
-                    blinn_pdf),
+    "blinn_exact": (
+        BLINN,
+        {"normalization": "exact"},
+        lambda wi, wo, kd, ks, n: blinn_eval(wi, wo, kd, ks, n, blinn_norm_exact),
+        blinn_pdf,
+    ),
 }
 
 
@@ -203,10 +210,12 @@ def test_degenerate_inputs_give_zero_not_nan(jit):
     mi = jit
     for plugin in (PHONG, BLINN):
         bsdf = load(mi, plugin, k_d=0.5, k_s=0.5, exponent=1e4)
-        wi = np.array([[0.0, 0.0, 1.0], [np.nan, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0],
-                       [0.0, 0.0, 0.0]])
-        wo = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [np.nan, np.nan, np.nan],
-                       [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+        wi = np.array(
+            [[0.0, 0.0, 1.0], [np.nan, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
+        )
+        wo = np.array(
+            [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [np.nan, np.nan, np.nan], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        )
         value, pdf = evaluate(mi, bsdf, wi, wo)
         assert np.isfinite(value).all() and np.isfinite(pdf).all()
         # Row 1 (NaN in wi.x, wi.z = 1) only has to be finite; the others have
@@ -230,11 +239,9 @@ def test_component_selection_through_the_context(jit):
     full = phong_eval(wi, wo, [0.4] * 3, [0.6] * 3, 5.0)
     diffuse = phong_eval(wi, wo, [0.4] * 3, [0.0] * 3, 5.0)
     np.testing.assert_allclose(evaluate(mi, bsdf, wi, wo, diffuse_only)[0], diffuse, rtol=1e-5)
-    np.testing.assert_allclose(evaluate(mi, bsdf, wi, wo, glossy_only)[0], full - diffuse,
-                               rtol=1e-5)
+    np.testing.assert_allclose(evaluate(mi, bsdf, wi, wo, glossy_only)[0], full - diffuse, rtol=1e-5)
     # Only the enabled lobe is sampled, with its own pdf.
-    np.testing.assert_allclose(evaluate(mi, bsdf, wi, wo, diffuse_only)[1], wo[:, 2] / math.pi,
-                               rtol=1e-5)
+    np.testing.assert_allclose(evaluate(mi, bsdf, wi, wo, diffuse_only)[1], wo[:, 2] / math.pi, rtol=1e-5)
 
 
 def test_twosided_wrapper_mirrors_the_lower_side(jit):
@@ -247,8 +254,9 @@ def test_twosided_wrapper_mirrors_the_lower_side(jit):
     wi[:, 2], wo[:, 2] = np.abs(wi[:, 2]), np.abs(wo[:, 2])
     flip = np.array([1.0, 1.0, -1.0])
     wi, wo = f32(wi), f32(wo)
-    np.testing.assert_allclose(evaluate(mi, two, wi * flip, wo * flip)[0],
-                               evaluate(mi, one, wi, wo)[0], rtol=1e-6)
+    np.testing.assert_allclose(
+        evaluate(mi, two, wi * flip, wo * flip)[0], evaluate(mi, one, wi, wo)[0], rtol=1e-6
+    )
     assert (evaluate(mi, one, wi * flip, wo * flip)[0] == 0).all()
 
 
@@ -269,13 +277,16 @@ def test_traverse_and_update_keep_sampling_consistent(jit):
     np.testing.assert_allclose(pdf, blinn_pdf(wi, wo, [0.5] * 3, [0.4] * 3, 30.0), rtol=1e-4)
 
 
-@pytest.mark.parametrize(("params", "message"), [
-    ({"k_d": -0.1}, "'k_d' must be finite and >= 0"),
-    ({"k_s": [0.1, 0.2]}, "k_s"),  # refused by Mitsuba's parser itself, naming the key
-    ({"exponent": float("nan")}, "'exponent' must be a finite float >= 0"),
-    ({"exponent": -2.0}, "'exponent' must be a finite float >= 0"),
-    ({"k_d": {"type": "checkerboard"}}, "'k_d' must be an RGB colour"),
-])
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"k_d": -0.1}, "'k_d' must be finite and >= 0"),
+        ({"k_s": [0.1, 0.2]}, "k_s"),  # refused by Mitsuba's parser itself, naming the key
+        ({"exponent": float("nan")}, "'exponent' must be a finite float >= 0"),
+        ({"exponent": -2.0}, "'exponent' must be a finite float >= 0"),
+        ({"k_d": {"type": "checkerboard"}}, "'k_d' must be an RGB colour"),
+    ],
+)
 @pytest.mark.parametrize("plugin", [PHONG, BLINN])
 def test_bad_parameters_are_clear_errors(mi, plugin, params, message):
     with pytest.raises(Exception, match=message) as info:
@@ -309,37 +320,40 @@ def test_scalar_variant_matches_the_closed_form():
                          "eval_s": list(b.eval(ctx, si, bs.wo)), "pdf_s": b.pdf(ctx, si, bs.wo)}
         print("\\nRESULT", json.dumps(out))
     """)
-    env = dict(os.environ,
-               PYTHONPATH=str(REPO_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.pop("LOCALILLUM_MI_VARIANT", None)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                          timeout=300, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300, check=False
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     # Mitsuba may print a warning without a newline: take the marked line.
     out = json.loads(proc.stdout.rsplit("RESULT ", 1)[-1])
     wi, wo = np.array([[0.6, 0.0, 0.8]]), np.array([[-0.48, 0.36, 0.8]])
     k_d, k_s = [0.2, 0.3, 0.4], [0.5] * 3
-    for name, eval_formula, pdf_formula in ((PHONG, phong_eval, phong_pdf),
-                                            (BLINN, blinn_eval, blinn_pdf)):
+    for name, eval_formula, pdf_formula in ((PHONG, phong_eval, phong_pdf), (BLINN, blinn_eval, blinn_pdf)):
         got = out[name]
         np.testing.assert_allclose(got["eval"], eval_formula(wi, wo, k_d, k_s, 20.0)[0], rtol=1e-4)
         np.testing.assert_allclose(got["pdf"], pdf_formula(wi, wo, k_d, k_s, 20.0)[0], rtol=1e-4)
-        np.testing.assert_allclose(got["weight"], np.array(got["eval_s"]) / got["pdf_s"],
-                                   rtol=1e-5)
+        np.testing.assert_allclose(got["weight"], np.array(got["eval_s"]) / got["pdf_s"], rtol=1e-5)
         assert got["pdf_s"] > 0
 
 
 # -------------------------------------------------------------------- chi square
 
-CHI2_CASES = (
-    [(plugin, 0.3, 0.7, n, theta) for plugin in (PHONG, BLINN) for n in (1.0, 10.0, 100.0)
-     for theta in (0.0, 30.0, 60.0, 85.0)]
-    + [(PHONG, 0.0, 1.0, 10.0, 45.0), (BLINN, 0.0, 1.0, 10.0, 45.0),
-       (PHONG, [0.1, 0.4, 0.2], [0.6, 0.3, 0.5], 30.0, 70.0),
-       (BLINN, [0.1, 0.4, 0.2], [0.6, 0.3, 0.5], 30.0, 70.0),
-       (PHONG, 0.8, 0.0, 10.0, 20.0), (PHONG, 0.2, 0.8, 1000.0, 40.0),
-       (BLINN, 0.2, 0.8, 1000.0, 40.0)]
-)
+CHI2_CASES = [
+    (plugin, 0.3, 0.7, n, theta)
+    for plugin in (PHONG, BLINN)
+    for n in (1.0, 10.0, 100.0)
+    for theta in (0.0, 30.0, 60.0, 85.0)
+] + [
+    (PHONG, 0.0, 1.0, 10.0, 45.0),
+    (BLINN, 0.0, 1.0, 10.0, 45.0),
+    (PHONG, [0.1, 0.4, 0.2], [0.6, 0.3, 0.5], 30.0, 70.0),
+    (BLINN, [0.1, 0.4, 0.2], [0.6, 0.3, 0.5], 30.0, 70.0),
+    (PHONG, 0.8, 0.0, 10.0, 20.0),
+    (PHONG, 0.2, 0.8, 1000.0, 40.0),
+    (BLINN, 0.2, 0.8, 1000.0, 40.0),
+]
 
 
 def chi2_test(mi, plugin, k_d, k_s, n, theta_deg, seed, **extra):
@@ -353,9 +367,16 @@ def chi2_test(mi, plugin, k_d, k_s, n, theta_deg, seed, **extra):
     # ires=16: with the default 4 the trapezoid rule over-integrates the
     # n = 100 lobe by 2.5 % (pdf sum 1.026), which the test reports as a
     # mismatch of the tabulation itself; 16 brings that below 0.2 %.
-    return mi.chi2.ChiSquareTest(domain=mi.chi2.SphericalDomain(), sample_func=sample_func,
-                                 pdf_func=pdf_func, sample_dim=3, sample_count=1_000_000,
-                                 res=101, ires=16, seed=seed)
+    return mi.chi2.ChiSquareTest(
+        domain=mi.chi2.SphericalDomain(),
+        sample_func=sample_func,
+        pdf_func=pdf_func,
+        sample_dim=3,
+        sample_count=1_000_000,
+        res=101,
+        ires=16,
+        seed=seed,
+    )
 
 
 @pytest.mark.parametrize(("plugin", "k_d", "k_s", "n", "theta"), CHI2_CASES)
@@ -367,8 +388,9 @@ def test_chi2_sampling_matches_pdf(jit, plugin, k_d, k_s, n, theta):
     assert passed, test.messages
 
 
-@pytest.mark.parametrize(("plugin", "n"), [(WRONG_PHONG_PDF, 1.0), (WRONG_PHONG_PDF, 10.0),
-                                       (WRONG_BLINN_JACOBIAN, 10.0)])
+@pytest.mark.parametrize(
+    ("plugin", "n"), [(WRONG_PHONG_PDF, 1.0), (WRONG_PHONG_PDF, 10.0), (WRONG_BLINN_JACOBIAN, 10.0)]
+)
 def test_chi2_rejects_a_wrong_pdf(jit, plugin, n):
     test = chi2_test(jit, plugin, 0.3, 0.7, n, 30.0, seed=int(n))
     passed = test.run(significance_level=0.01, test_count=len(CHI2_CASES), quiet=True)
@@ -387,8 +409,7 @@ def mc_albedo(mi, bsdf, theta_deg, seed=0):
     theta = math.radians(theta_deg)
     wi = np.tile([[math.sin(theta), 0.0, math.cos(theta)]], (FURNACE_SAMPLES, 1))
     u = np.random.default_rng(seed).random((3, FURNACE_SAMPLES), dtype=np.float32)
-    _, weight = bsdf.sample(mi.BSDFContext(), interaction(mi, wi), mi.Float(u[0]),
-                            mi.Point2f(u[1], u[2]))
+    _, weight = bsdf.sample(mi.BSDFContext(), interaction(mi, wi), mi.Float(u[0]), mi.Point2f(u[1], u[2]))
     w = np.array(weight)[0].astype(np.float64)
     return float(w.mean()), float(w.std(ddof=1) / math.sqrt(FURNACE_SAMPLES))
 
@@ -401,8 +422,12 @@ def specular_albedo(model, n, theta_deg):
     return norm(n) * grid_specular_albedo("blinn", n, theta)
 
 
-FURNACE_CASES = [(model, n, theta) for model in ("phong", "blinn_exact", "blinn")
-                 for n in (1.0, 10.0, 100.0) for theta in (0.0, 30.0, 60.0, 85.0)]
+FURNACE_CASES = [
+    (model, n, theta)
+    for model in ("phong", "blinn_exact", "blinn")
+    for n in (1.0, 10.0, 100.0)
+    for theta in (0.0, 30.0, 60.0, 85.0)
+]
 FURNACE_Z = sidak_z(len(FURNACE_CASES))
 
 
@@ -416,8 +441,7 @@ def test_white_furnace_albedo(jit, model, n, theta):
     # Own seed per case, so that the cases are independent (Sidak).
     mean, se = mc_albedo(jit, bsdf, theta, seed=FURNACE_CASES.index((model, n, theta)) + 100)
     expected = k_d + k_s * specular_albedo(model, n, theta)
-    print(f"furnace {model} n={n} theta={theta}: MC {mean:.5f} +- {se:.1e}, "
-          f"quadrature {expected:.5f}")
+    print(f"furnace {model} n={n} theta={theta}: MC {mean:.5f} +- {se:.1e}, quadrature {expected:.5f}")
     assert abs(mean - expected) <= FURNACE_Z * se + 2e-6
     if model in ("phong", "blinn_exact"):
         assert mean <= 1.0 + FURNACE_Z * se
@@ -430,7 +454,7 @@ def test_approximate_blinn_normalisation_exceeds_one_at_normal_incidence(jit):
     albedo at normal incidence is 18 (10 + 2^-5) / 168 = 1.0748."""
     bsdf = load(jit, BLINN, k_d=0.0, k_s=1.0, exponent=10.0)
     mean, se = mc_albedo(jit, bsdf, 0.0, seed=4)
-    expected = 18.0 * (10.0 + 2.0 ** -5) / 168.0
+    expected = 18.0 * (10.0 + 2.0**-5) / 168.0
     print(f"furnace blinn approximate k_s=1 n=10 theta=0: MC {mean:.5f} +- {se:.1e}")
     assert abs(mean - expected) <= 5 * se
     assert mean > 1.0 + 5 * se

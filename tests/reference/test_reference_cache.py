@@ -20,12 +20,18 @@ from reference.cache import (
 )
 from reference.render import render_reference
 
-RAW = {"camera": {"origin": [0, 0.5, 4], "target": [0, 0, 0], "fov": 40, "width": 24, "height": 16},
-       "materials": {"d": {"k_d": [0.7, 0.4, 0.2]}, "p": {"k_d": 0.3, "k_s": 0.4, "shininess": 10}},
-       "shapes": [{"type": "sphere", "material": "d"}, {"type": "disk", "material": "p",
-                                                        "transform": [{"translate": [0, 0, -1]}]}],
-       "lights": [{"type": "point", "position": [1, 2, 3], "intensity": 3.0},
-                  {"type": "ambient", "intensity": 0.1}]}
+RAW = {
+    "camera": {"origin": [0, 0.5, 4], "target": [0, 0, 0], "fov": 40, "width": 24, "height": 16},
+    "materials": {"d": {"k_d": [0.7, 0.4, 0.2]}, "p": {"k_d": 0.3, "k_s": 0.4, "shininess": 10}},
+    "shapes": [
+        {"type": "sphere", "material": "d"},
+        {"type": "disk", "material": "p", "transform": [{"translate": [0, 0, -1]}]},
+    ],
+    "lights": [
+        {"type": "point", "position": [1, 2, 3], "intensity": 3.0},
+        {"type": "ambient", "intensity": 0.1},
+    ],
+}
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +70,9 @@ def test_truncated_cache_file_is_detected_and_rendered_again(scene, tmp_path):
 
 def test_garbage_and_foreign_cache_files_are_rendered_again(scene, tmp_path):
     a = render_reference(scene, "unshadowed", spp=4, seed=0, cache_dir=tmp_path, progress=False)
-    b_key_path = cache_path(tmp_path, render_reference(scene, "unshadowed", spp=4, seed=1,
-                                                       cache_dir=tmp_path, progress=False).key)
+    b_key_path = cache_path(
+        tmp_path, render_reference(scene, "unshadowed", spp=4, seed=1, cache_dir=tmp_path, progress=False).key
+    )
     # A valid EXR of another reference under this key: the header key does not match.
     b_key_path.write_bytes(cache_path(tmp_path, a.key).read_bytes())
     with pytest.warns(CacheWarning, match="header key"):
@@ -73,8 +80,9 @@ def test_garbage_and_foreign_cache_files_are_rendered_again(scene, tmp_path):
     assert not b.cache_hit and b.seed == 1
     cache_path(tmp_path, a.key).write_bytes(b"not an exr at all")
     with pytest.warns(CacheWarning):
-        assert not render_reference(scene, "unshadowed", spp=4, seed=0, cache_dir=tmp_path,
-                                    progress=False).cache_hit
+        assert not render_reference(
+            scene, "unshadowed", spp=4, seed=0, cache_dir=tmp_path, progress=False
+        ).cache_hit
 
 
 def test_reference_exr_round_trip(scene, tmp_path):
@@ -86,14 +94,29 @@ def test_reference_exr_round_trip(scene, tmp_path):
 
 
 def test_key_covers_what_changes_the_pixels(scene):
-    base = dict(integrator="gi", spp=64, seed=0, variant="llvm_ad_rgb", mitsuba_version="3.9.1",
-                settings=None, batches=16)
+    base = dict(
+        integrator="gi",
+        spp=64,
+        seed=0,
+        variant="llvm_ad_rgb",
+        mitsuba_version="3.9.1",
+        settings=None,
+        batches=16,
+    )
     key = reference_key(scene, **base)
     assert key == reference_key(parse_scene(RAW), **base)  # a reparsed equal scene
-    for change in ({"integrator": "direct"}, {"spp": 128}, {"seed": 1}, {"variant": "scalar_rgb"},
-                   {"mitsuba_version": "3.9.2"}, {"batches": 8}):
+    for change in (
+        {"integrator": "direct"},
+        {"spp": 128},
+        {"seed": 1},
+        {"variant": "scalar_rgb"},
+        {"mitsuba_version": "3.9.2"},
+        {"batches": 8},
+    ):
         assert reference_key(scene, **{**base, **change}) != key, change
-    moved = parse_scene({**RAW, "lights": [{**RAW["lights"][0], "position": [1, 2, 3.001]}, RAW["lights"][1]]})
+    moved = parse_scene(
+        {**RAW, "lights": [{**RAW["lights"][0], "position": [1, 2, 3.001]}, RAW["lights"][1]]}
+    )
     assert reference_key(moved, **base) != key
     assert reference_key(scene.with_camera(width=32), **base) != key
     # Analytic shapes do not depend on render settings.
@@ -103,10 +126,20 @@ def test_key_covers_what_changes_the_pixels(scene):
 def test_key_changes_when_a_mesh_file_changes(tmp_path):
     mesh = tmp_path / "tri.obj"
     mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    raw = {"camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},
-           "materials": {"d": {}}, "shapes": [{"type": "mesh", "material": "d", "file": str(mesh)}]}
-    base = dict(integrator="gi", spp=8, seed=0, variant="llvm_ad_rgb", mitsuba_version="3.9.1",
-                settings=None, batches=8)
+    raw = {
+        "camera": {"origin": [0, 0, 3], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},
+        "materials": {"d": {}},
+        "shapes": [{"type": "mesh", "material": "d", "file": str(mesh)}],
+    }
+    base = dict(
+        integrator="gi",
+        spp=8,
+        seed=0,
+        variant="llvm_ad_rgb",
+        mitsuba_version="3.9.1",
+        settings=None,
+        batches=8,
+    )
     before = reference_key(parse_scene(raw), **base)
     mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1.001 0\nf 1 2 3\n")
     after = reference_key(parse_scene(raw), **base)

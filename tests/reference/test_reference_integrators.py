@@ -40,8 +40,7 @@ def mi():
         # A Python integrator costs ~0.1 ms per sample in scalar_rgb: these
         # 32 x 32 x 64 spp renders would take minutes. The scalar path is
         # covered by test_unshadowed_runs_in_the_scalar_variant.
-        pytest.skip(f"render tests need a JIT variant; {mi.variant()} is in use "
-                    "(see reference.variant)")
+        pytest.skip(f"render tests need a JIT variant; {mi.variant()} is in use (see reference.variant)")
     register_plugins(mi)
     register_plugins(mi)  # idempotent
     return mi
@@ -53,11 +52,16 @@ def rgb(value):
 
 def sensor(mi, origin, target, up=(0.0, 1.0, 0.0), fov=40.0, width=RES, height=RES):
     return {
-        "type": "perspective", "fov": fov,
-        "to_world": mi.ScalarTransform4f().look_at(origin=list(origin), target=list(target),
-                                                   up=list(up)),
-        "film": {"type": "hdrfilm", "width": width, "height": height, "pixel_format": "rgb",
-                 "rfilter": {"type": "box"}},
+        "type": "perspective",
+        "fov": fov,
+        "to_world": mi.ScalarTransform4f().look_at(origin=list(origin), target=list(target), up=list(up)),
+        "film": {
+            "type": "hdrfilm",
+            "width": width,
+            "height": height,
+            "pixel_format": "rgb",
+            "rfilter": {"type": "box"},
+        },
         "sampler": {"type": "independent"},
     }
 
@@ -97,6 +101,7 @@ def interior_pixels(origin, target, fov, radius=1.0, margin=1e-3):
     _, closest = sphere_hits(origin, d.reshape(-1, 3))
     inside = (closest < radius * (1 - margin)).reshape(RES + 1, RES + 1)
     outside = (closest > radius * (1 + margin)).reshape(RES + 1, RES + 1)
+
     def all4(m):
         return m[:-1, :-1] & m[1:, :-1] & m[:-1, 1:] & m[1:, 1:]
 
@@ -108,16 +113,21 @@ def interior_pixels(origin, target, fov, radius=1.0, margin=1e-3):
 
 def closed_sphere(mi, integrator):
     return {
-        "type": "scene", "integrator": integrator,
+        "type": "scene",
+        "integrator": integrator,
         "sensor": sensor(mi, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), fov=60.0),
-        "sphere": {"type": "sphere", "flip_normals": True,
-                   "bsdf": {"type": "diffuse", "reflectance": rgb(0.5)}},
+        "sphere": {
+            "type": "sphere",
+            "flip_normals": True,
+            "bsdf": {"type": "diffuse", "reflectance": rgb(0.5)},
+        },
         "light": {"type": "point", "position": [0.0, 0.0, 0.0], "intensity": rgb(math.pi)},
     }
 
 
-@pytest.mark.parametrize("integrator", [{"type": "path", "max_depth": 2}, {"type": "direct"},
-                                        {"type": "unshadowed"}])
+@pytest.mark.parametrize(
+    "integrator", [{"type": "path", "max_depth": 2}, {"type": "direct"}, {"type": "unshadowed"}]
+)
 def test_closed_sphere_direct_light_is_one_half(mi, integrator):
     """E = I / R^2 = pi on the wall, L = rho E / pi = 0.5: no noise at all
     (the point light is sampled exactly, nothing else contributes)."""
@@ -130,8 +140,7 @@ def test_closed_sphere_direct_light_is_one_half(mi, integrator):
 def test_closed_sphere_global_illumination(mi, max_depth, expected):
     """One bounce adds rho * 0.5; all bounces give 0.5 / (1 - rho) = 1."""
     spp = 64
-    image, _ = render(mi, closed_sphere(mi, {"type": "path", "max_depth": max_depth}), spp=spp,
-                      seed=3)
+    image, _ = render(mi, closed_sphere(mi, {"type": "path", "max_depth": max_depth}), spp=spp, seed=3)
     # Every pixel has the same expectation: the pixel spread gives the noise.
     pixels = image.reshape(-1, 3)
     mean = pixels.mean(axis=0)
@@ -152,10 +161,10 @@ L_ENV = np.array([1.0, 2.0, 3.0])
 
 def env_sphere(mi, integrator, bsdf=None, radiance=L_ENV):
     return {
-        "type": "scene", "integrator": integrator,
+        "type": "scene",
+        "integrator": integrator,
         "sensor": sensor(mi, ENV_ORIGIN, ENV_TARGET, fov=ENV_FOV),
-        "sphere": {"type": "sphere",
-                   "bsdf": bsdf or {"type": "diffuse", "reflectance": rgb(RHO.tolist())}},
+        "sphere": {"type": "sphere", "bsdf": bsdf or {"type": "diffuse", "reflectance": rgb(RHO.tolist())}},
         "env": {"type": "constant", "radiance": rgb(np.asarray(radiance).tolist())},
     }
 
@@ -165,12 +174,10 @@ def test_unshadowed_ambient_is_exactly_rho_times_environment(mi):
     inside, outside = interior_pixels(ENV_ORIGIN, ENV_TARGET, ENV_FOV)
     assert inside.sum() > 200 and outside.sum() > 200
     # Diffuse BSDF sampling weight is rho: zero variance.
-    np.testing.assert_allclose(image[inside], np.broadcast_to(RHO * L_ENV, image[inside].shape),
-                               rtol=1e-6)
+    np.testing.assert_allclose(image[inside], np.broadcast_to(RHO * L_ENV, image[inside].shape), rtol=1e-6)
     assert (image[outside] == 0).all()  # misses are black, as the local model draws them
     shown, _ = render(mi, env_sphere(mi, {"type": "unshadowed", "hide_emitters": False}), spp=8)
-    np.testing.assert_allclose(shown[outside], np.broadcast_to(L_ENV, shown[outside].shape),
-                               rtol=1e-6)
+    np.testing.assert_allclose(shown[outside], np.broadcast_to(L_ENV, shown[outside].shape), rtol=1e-6)
     np.testing.assert_allclose(shown[inside], image[inside], rtol=1e-6)
 
 
@@ -198,8 +205,7 @@ def phong_albedo_table(n):
     return spline
 
 
-@pytest.mark.parametrize("integrator", [{"type": "unshadowed"},
-                                        {"type": "path", "max_depth": -1}])
+@pytest.mark.parametrize("integrator", [{"type": "unshadowed"}, {"type": "path", "max_depth": -1}])
 def test_phong_sphere_in_white_furnace_matches_the_albedo(mi, integrator):
     """A convex modified-Phong sphere (k_d + k_s = 1) in a unit environment:
     each pixel is the footprint average of k_d + k_s A_s(theta_view), <= 1.
@@ -207,8 +213,7 @@ def test_phong_sphere_in_white_furnace_matches_the_albedo(mi, integrator):
     pdf inconsistent with the sampling would bias it."""
     k_d, k_s, n, spp = 0.4, 0.6, 10.0, 256
     bsdf = {"type": "localillum_phong", "k_d": k_d, "k_s": k_s, "exponent": n}
-    scene = env_sphere(mi, {"type": "moment", "nested": integrator}, bsdf=bsdf,
-                       radiance=[1.0, 1.0, 1.0])
+    scene = env_sphere(mi, {"type": "moment", "nested": integrator}, bsdf=bsdf, radiance=[1.0, 1.0, 1.0])
     image, names = render(mi, scene, spp=spp, seed=7)
     mean, se = moments(image, names, spp)
     inside, _ = interior_pixels(ENV_ORIGIN, ENV_TARGET, ENV_FOV)
@@ -221,9 +226,11 @@ def test_phong_sphere_in_white_furnace_matches_the_albedo(mi, integrator):
     albedo = k_d + k_s * phong_albedo_table(n)(np.arccos(np.nan_to_num(cos_view, nan=1.0)))
     expected = albedo.reshape(RES, RES, -1).mean(axis=-1)
     z = (mean[inside] - expected[inside]) / se[inside]
-    print(f"furnace sphere {integrator['type']}: max|z| {np.abs(z).max():.2f} over "
-          f"{inside.sum()} px, mean residual {np.mean(mean[inside] - expected[inside]):.2e}, "
-          f"median se {np.median(se[inside]):.1e}, max pixel {mean[inside].max():.4f}")
+    print(
+        f"furnace sphere {integrator['type']}: max|z| {np.abs(z).max():.2f} over "
+        f"{inside.sum()} px, mean residual {np.mean(mean[inside] - expected[inside]):.2e}, "
+        f"median se {np.median(se[inside]):.1e}, max pixel {mean[inside].max():.4f}"
+    )
     assert (se[inside] > 0).all()
     assert np.abs(z).max() <= sidak_z(int(inside.sum()))
     assert mean[inside].max() <= 1.0 + sidak_z(int(inside.sum())) * se[inside].max()
@@ -244,35 +251,46 @@ def light_dict(mi, kind):
     if kind == "point":
         return {"type": "point", "position": LIGHT_P.tolist(), "intensity": rgb(LIGHT_I.tolist())}
     if kind == "spot":
-        return {"type": "spot", "intensity": rgb(LIGHT_I.tolist()),
-                "cutoff_angle": SPOT_CUTOFF, "beam_width": SPOT_BEAM,
-                "to_world": mi.ScalarTransform4f().look_at(origin=LIGHT_P.tolist(),
-                                                           target=SPOT_TARGET.tolist(),
-                                                           up=[0.0, 0.0, 1.0])}
+        return {
+            "type": "spot",
+            "intensity": rgb(LIGHT_I.tolist()),
+            "cutoff_angle": SPOT_CUTOFF,
+            "beam_width": SPOT_BEAM,
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=LIGHT_P.tolist(), target=SPOT_TARGET.tolist(), up=[0.0, 0.0, 1.0]
+            ),
+        }
     if kind == "directional":
-        return {"type": "directional", "direction": DIR_TRAVEL.tolist(),
-                "irradiance": rgb(DIR_E.tolist())}
+        return {"type": "directional", "direction": DIR_TRAVEL.tolist(), "irradiance": rgb(DIR_E.tolist())}
     raise ValueError(kind)
 
 
 BSDFS = {
-    "diffuse": ({"type": "diffuse", "reflectance": rgb(RHO.tolist())},
-                lambda wi, wo: phong_eval(wi, wo, RHO, [0.0] * 3, 1.0)),
-    "phong": ({"type": "localillum_phong", "k_d": [0.3, 0.2, 0.1], "k_s": 0.5,
-               "exponent": 20.0},
-              lambda wi, wo: phong_eval(wi, wo, [0.3, 0.2, 0.1], [0.5] * 3, 20.0)),
-    "blinn": ({"type": "localillum_blinn", "k_d": [0.3, 0.2, 0.1], "k_s": 0.5,
-               "exponent": 50.0},
-              lambda wi, wo: blinn_eval(wi, wo, [0.3, 0.2, 0.1], [0.5] * 3, 50.0)),
+    "diffuse": (
+        {"type": "diffuse", "reflectance": rgb(RHO.tolist())},
+        lambda wi, wo: phong_eval(wi, wo, RHO, [0.0] * 3, 1.0),
+    ),
+    "phong": (
+        {"type": "localillum_phong", "k_d": [0.3, 0.2, 0.1], "k_s": 0.5, "exponent": 20.0},
+        lambda wi, wo: phong_eval(wi, wo, [0.3, 0.2, 0.1], [0.5] * 3, 20.0),
+    ),
+    "blinn": (
+        {"type": "localillum_blinn", "k_d": [0.3, 0.2, 0.1], "k_s": 0.5, "exponent": 50.0},
+        lambda wi, wo: blinn_eval(wi, wo, [0.3, 0.2, 0.1], [0.5] * 3, 50.0),
+    ),
 }
 
 
 def plane_scene(mi, integrator, bsdf, lights):
     scene = {
-        "type": "scene", "integrator": integrator,
+        "type": "scene",
+        "integrator": integrator,
         "sensor": sensor(mi, PLANE_ORIGIN, PLANE_TARGET, fov=PLANE_FOV),
-        "plane": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale([3.0, 3.0, 1.0]),
-                  "bsdf": BSDFS[bsdf][0]},
+        "plane": {
+            "type": "rectangle",
+            "to_world": mi.ScalarTransform4f().scale([3.0, 3.0, 1.0]),
+            "bsdf": BSDFS[bsdf][0],
+        },
     }
     for kind in lights:
         scene[f"light_{kind}"] = light_dict(mi, kind)
@@ -296,7 +314,7 @@ def plane_radiance(bsdf, kind, sub):
         to_light = LIGHT_P - x
         dist = np.linalg.norm(to_light, axis=1)
         wo = to_light / dist[:, None]
-        weight = LIGHT_I[None, :] / (dist ** 2)[:, None]
+        weight = LIGHT_I[None, :] / (dist**2)[:, None]
         if kind == "spot":
             axis = (SPOT_TARGET - LIGHT_P) / np.linalg.norm(SPOT_TARGET - LIGHT_P)
             angle = np.degrees(np.arccos(np.clip(-wo @ axis, -1.0, 1.0)))
@@ -306,12 +324,19 @@ def plane_radiance(bsdf, kind, sub):
     return value.reshape(RES, RES, sub * sub, 3)
 
 
-PLANE_CASES = [("diffuse", "point"), ("diffuse", "directional"), ("diffuse", "spot"),
-               ("phong", "point"), ("phong", "spot"), ("blinn", "directional")]
+PLANE_CASES = [
+    ("diffuse", "point"),
+    ("diffuse", "directional"),
+    ("diffuse", "spot"),
+    ("phong", "point"),
+    ("phong", "spot"),
+    ("blinn", "directional"),
+]
 
 
-@pytest.mark.parametrize("integrator", [{"type": "unshadowed"}, {"type": "direct"},
-                                        {"type": "path", "max_depth": 2}])
+@pytest.mark.parametrize(
+    "integrator", [{"type": "unshadowed"}, {"type": "direct"}, {"type": "path", "max_depth": 2}]
+)
 @pytest.mark.parametrize(("bsdf", "kind"), PLANE_CASES)
 def test_plane_under_a_delta_light_matches_the_closed_form(mi, integrator, bsdf, kind):
     """Diffuse: L = (rho / pi) I cos(theta) / d^2 (point), (rho / pi) E cos(theta)
@@ -327,9 +352,11 @@ def test_plane_under_a_delta_light_matches_the_closed_form(mi, integrator, bsdf,
     float32_error = 1e-5 * np.abs(expected) + 1e-7
     allowed = sidak_z(image.size) * sigma + quadrature_error + float32_error
     excess = np.abs(image - expected) / allowed
-    print(f"plane {bsdf}/{kind}/{integrator['type']}: max |err| "
-          f"{np.abs(image - expected).max():.2e} (max pixel {expected.max():.3f}), "
-          f"max |err|/allowed {excess.max():.2f}")
+    print(
+        f"plane {bsdf}/{kind}/{integrator['type']}: max |err| "
+        f"{np.abs(image - expected).max():.2e} (max pixel {expected.max():.3f}), "
+        f"max |err|/allowed {excess.max():.2f}"
+    )
     assert excess.max() <= 1.0
 
 
@@ -337,33 +364,36 @@ def test_unshadowed_equals_mitsuba_direct_on_an_unoccluded_plane(mi):
     """Same seed, same camera samples: with one delta light and no occluder
     Mitsuba's direct integrator and ours evaluate the same quantity."""
     for kind in ("point", "spot", "directional"):
-        ours, _ = render(mi, plane_scene(mi, {"type": "unshadowed"}, "phong", [kind]), spp=4,
-                         seed=2)
-        theirs, _ = render(mi, plane_scene(mi, {"type": "direct"}, "phong", [kind]), spp=4,
-                           seed=2)
+        ours, _ = render(mi, plane_scene(mi, {"type": "unshadowed"}, "phong", [kind]), spp=4, seed=2)
+        theirs, _ = render(mi, plane_scene(mi, {"type": "direct"}, "phong", [kind]), spp=4, seed=2)
         np.testing.assert_allclose(ours, theirs, rtol=1e-5, atol=1e-7)
 
 
 def test_unshadowed_sums_all_lights_without_noise(mi):
     kinds = ("point", "spot", "directional")
     total, _ = render(mi, plane_scene(mi, {"type": "unshadowed"}, "phong", kinds), spp=4, seed=9)
-    parts = sum(render(mi, plane_scene(mi, {"type": "unshadowed"}, "phong", [k]), spp=4, seed=9)[0]
-                for k in kinds)
+    parts = sum(
+        render(mi, plane_scene(mi, {"type": "unshadowed"}, "phong", [k]), spp=4, seed=9)[0] for k in kinds
+    )
     np.testing.assert_allclose(total, parts, rtol=1e-5, atol=1e-7)
 
 
 def test_unshadowed_ignores_occluders_but_path_does_not(mi):
     """A blocker between the light and the plane: the local model (unshadowed)
     still lights the plane, the direct reference casts a shadow."""
+
     def scene(integrator):
         d = plane_scene(mi, integrator, "diffuse", ["point"])
-        d["blocker"] = {"type": "sphere", "center": (0.7 * LIGHT_P).tolist(), "radius": 0.2,
-                        "bsdf": {"type": "diffuse", "reflectance": rgb(0.0)}}
+        d["blocker"] = {
+            "type": "sphere",
+            "center": (0.7 * LIGHT_P).tolist(),
+            "radius": 0.2,
+            "bsdf": {"type": "diffuse", "reflectance": rgb(0.0)},
+        }
         return d
 
     ours, _ = render(mi, scene({"type": "unshadowed"}), spp=4, seed=1)
-    free, _ = render(mi, plane_scene(mi, {"type": "unshadowed"}, "diffuse", ["point"]), spp=4,
-                     seed=1)
+    free, _ = render(mi, plane_scene(mi, {"type": "unshadowed"}, "diffuse", ["point"]), spp=4, seed=1)
     shadowed, _ = render(mi, scene({"type": "path", "max_depth": 2}), spp=4, seed=1)
     assert (shadowed.sum(axis=-1) < 1e-6 * ours.sum(axis=-1).max()).sum() > 10  # a shadow exists
     # Outside the blocker's own pixels the unshadowed image is the free one.
@@ -381,19 +411,21 @@ def test_unshadowed_area_light_agrees_with_mitsuba_direct(mi):
     def scene(integrator):
         d = plane_scene(mi, {"type": "moment", "nested": integrator}, "diffuse", [])
         d["plane"]["bsdf"] = {"type": "diffuse", "reflectance": rgb(0.5)}
-        d["area"] = {"type": "rectangle", "flip_normals": True,
-                     "to_world": mi.ScalarTransform4f().translate([0.3, 0.0, 5.0])
-                     @ mi.ScalarTransform4f().scale([0.5, 0.5, 1.0]),
-                     "emitter": {"type": "area", "radiance": rgb(20.0)}}
+        d["area"] = {
+            "type": "rectangle",
+            "flip_normals": True,
+            "to_world": mi.ScalarTransform4f().translate([0.3, 0.0, 5.0])
+            @ mi.ScalarTransform4f().scale([0.5, 0.5, 1.0]),
+            "emitter": {"type": "area", "radiance": rgb(20.0)},
+        }
         return d
 
     ours, names = render(mi, scene({"type": "unshadowed"}), spp=spp, seed=21)
     theirs, _ = render(mi, scene({"type": "direct"}), spp=spp, seed=22)
     (m_a, se_a), (m_b, se_b) = moments(ours, names, spp), moments(theirs, names, spp)
-    se = np.sqrt(se_a ** 2 + se_b ** 2)
+    se = np.sqrt(se_a**2 + se_b**2)
     z = (m_a - m_b) / se
-    print(f"area light: mean {m_a.mean():.4f} vs direct {m_b.mean():.4f}, max|z| "
-          f"{np.abs(z).max():.2f}")
+    print(f"area light: mean {m_a.mean():.4f} vs direct {m_b.mean():.4f}, max|z| {np.abs(z).max():.2f}")
     assert m_a.min() > 0 and (se > 0).all()
     assert np.abs(z).max() <= sidak_z(z.size)
 
@@ -450,10 +482,10 @@ def test_unshadowed_runs_in_the_scalar_variant():
         print("\\nRESULT", json.dumps({{"variant": mi.variant(), "image": img.tolist(),
                                         "corners": corners}}))
     """)
-    env = dict(os.environ,
-               PYTHONPATH=str(REPO_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                          timeout=300, check=False)
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300, check=False
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     # Mitsuba may print a warning without a newline: take the marked line.
     out = json.loads(proc.stdout.rsplit("RESULT ", 1)[-1])
@@ -469,7 +501,7 @@ def test_unshadowed_runs_in_the_scalar_variant():
     to_light = np.array([0.0, 0.0, 3.0]) - x
     dist = np.linalg.norm(to_light, axis=1)
     cos = np.sum(x * to_light, axis=1) / dist  # |x| = 1: x is the normal
-    radiance = (0.25 * 2.0 + 0.25 / math.pi * cos / dist ** 2).reshape(res, res, -1)
+    radiance = (0.25 * 2.0 + 0.25 / math.pi * cos / dist**2).reshape(res, res, -1)
     expected, sigma = radiance.mean(axis=-1), radiance.std(axis=-1) / math.sqrt(spp)
     allowed = sidak_z(image.size) * sigma + 1e-5
     assert (np.abs(image - expected[..., None]) <= allowed[..., None]).all()

@@ -24,17 +24,20 @@ def _modules() -> dict[str, ast.Module]:
 
 def _run(code: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
 
 
 def test_importing_every_reference_module_does_not_import_mitsuba():
     names = [*sorted(_modules()), "localillum.radiometry"]
-    code = ("import importlib, sys\n"
-            f"for name in {names!r}:\n"
-            "    importlib.import_module(name)\n"
-            "loaded = sorted(m for m in ('mitsuba', 'drjit') if m in sys.modules)\n"
-            "assert not loaded, loaded\n")
+    code = (
+        "import importlib, sys\n"
+        f"for name in {names!r}:\n"
+        "    importlib.import_module(name)\n"
+        "loaded = sorted(m for m in ('mitsuba', 'drjit') if m in sys.modules)\n"
+        "assert not loaded, loaded\n"
+    )
     proc = _run(code)
     assert proc.returncode == 0, proc.stderr[-2000:]
 
@@ -77,8 +80,11 @@ def test_reference_modules_import_each_other_without_cycles():
 def test_function_local_imports_are_only_lazy_loads_of_optional_dependencies():
     offenders = []
     for name, tree in _modules().items():
-        lines = (PACKAGE / ("__init__.py" if name == "reference" else f"{name.split('.')[1]}.py")
-                 ).read_text().splitlines()
+        lines = (
+            (PACKAGE / ("__init__.py" if name == "reference" else f"{name.split('.')[1]}.py"))
+            .read_text()
+            .splitlines()
+        )
         for function in ast.walk(tree):
             if not isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 continue
@@ -88,24 +94,29 @@ def test_function_local_imports_are_only_lazy_loads_of_optional_dependencies():
                     if "# lazy:" not in line:
                         offenders.append(f"{name}:{node.lineno}: {line.strip()}")
                     else:
-                        imported = ([a.name for a in node.names] if isinstance(node, ast.Import)
-                                    else [node.module or ""])
+                        imported = (
+                            [a.name for a in node.names]
+                            if isinstance(node, ast.Import)
+                            else [node.module or ""]
+                        )
                         assert all(m.split(".")[0] in ("mitsuba", "drjit") for m in imported), line
     assert not offenders, "function-local imports without a '# lazy:' reason:\n" + "\n".join(offenders)
 
 
 def test_register_plugins_registers_the_warn_spot_emitter_in_a_fresh_variant():
     # A fresh interpreter: nothing registered the emitter before register_plugins.
-    code = ("import reference\n"
-            "from reference.variant import import_mitsuba\n"
-            "mi = import_mitsuba('scalar_rgb')\n"
-            "reference.register_plugins(mi)\n"
-            "emitter = mi.load_dict({'type': 'localillum_warn_spot', 'intensity': [1.0, 2.0, 3.0],\n"
-            "                        'cutoff_angle': 30.0, 'exponent': 4.0})\n"
-            "assert 'WarnSpot' in str(emitter), str(emitter)\n"
-            "for name in ('localillum_phong', 'localillum_blinn'):\n"
-            "    mi.load_dict({'type': name})\n"
-            "mi.load_dict({'type': 'unshadowed'})\n"
-            "print('ok')\n")
+    code = (
+        "import reference\n"
+        "from reference.variant import import_mitsuba\n"
+        "mi = import_mitsuba('scalar_rgb')\n"
+        "reference.register_plugins(mi)\n"
+        "emitter = mi.load_dict({'type': 'localillum_warn_spot', 'intensity': [1.0, 2.0, 3.0],\n"
+        "                        'cutoff_angle': 30.0, 'exponent': 4.0})\n"
+        "assert 'WarnSpot' in str(emitter), str(emitter)\n"
+        "for name in ('localillum_phong', 'localillum_blinn'):\n"
+        "    mi.load_dict({'type': name})\n"
+        "mi.load_dict({'type': 'unshadowed'})\n"
+        "print('ok')\n"
+    )
     proc = _run(code)
     assert proc.returncode == 0 and proc.stdout.strip().endswith("ok"), proc.stderr[-2000:]

@@ -21,16 +21,30 @@ ROOT = Path(__file__).resolve().parents[2]
 def noisy_scene(width=32, height=32) -> dict:
     """A sphere on a floor under a small area light and an ambient environment: Monte Carlo
     noise in every covered pixel for the direct and GI integrators."""
-    return {"camera": {"origin": [0, 1.0, 4.0], "target": [0, 0, 0], "fov": 45, "width": width,
-                       "height": height},
-            "materials": {"d": {"k_d": [0.7, 0.5, 0.3]}, "f": {"k_d": 0.5}},
-            "shapes": [{"type": "sphere", "material": "d", "radius": 0.7, "center": [0, 0.2, 0]},
-                       {"type": "rectangle", "material": "f",
-                        "transform": [{"scale": 3}, {"rotate": {"axis": [1, 0, 0], "angle": -90}},
-                                      {"translate": [0, -0.5, 0]}]}],
-            "lights": [{"type": "area", "radiance": 5.0,
-                        "transform": [{"scale": 0.4}, {"look_at": {"origin": [1, 2, 1], "target": [0, 0, 0]}}]},
-                       {"type": "ambient", "intensity": 0.2}]}
+    return {
+        "camera": {"origin": [0, 1.0, 4.0], "target": [0, 0, 0], "fov": 45, "width": width, "height": height},
+        "materials": {"d": {"k_d": [0.7, 0.5, 0.3]}, "f": {"k_d": 0.5}},
+        "shapes": [
+            {"type": "sphere", "material": "d", "radius": 0.7, "center": [0, 0.2, 0]},
+            {
+                "type": "rectangle",
+                "material": "f",
+                "transform": [
+                    {"scale": 3},
+                    {"rotate": {"axis": [1, 0, 0], "angle": -90}},
+                    {"translate": [0, -0.5, 0]},
+                ],
+            },
+        ],
+        "lights": [
+            {
+                "type": "area",
+                "radiance": 5.0,
+                "transform": [{"scale": 0.4}, {"look_at": {"origin": [1, 2, 1], "target": [0, 0, 0]}}],
+            },
+            {"type": "ambient", "intensity": 0.2},
+        ],
+    }
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +90,10 @@ def test_variance_of_mean_predicts_the_spread_between_independent_references(sce
         assert noisy.mean() > 0.5
         ratio = d2[noisy].sum() / v[noisy].sum()
         z2 = d2[noisy] / v[noisy]
-        print(f"{integrator}: sum (a - b)^2 / sum (v_a + v_b) = {ratio:.3f}, mean z^2 = {z2.mean():.3f}, "
-              f"P(|z| > 4) = {(z2 > 16).mean():.4f}")
+        print(
+            f"{integrator}: sum (a - b)^2 / sum (v_a + v_b) = {ratio:.3f}, mean z^2 = {z2.mean():.3f}, "
+            f"P(|z| > 4) = {(z2 > 16).mean():.4f}"
+        )
         assert 0.75 < ratio < 1.33
         assert 0.85 < z2.mean() < 1.4
         assert (z2 > 16).mean() < 0.01
@@ -91,7 +107,7 @@ def test_batch_plan():
     assert batch_plan(20) == [2] * 4 + [1] * 12 and sum(batch_plan(1000)) == 1000
     assert batch_plan(5) == [1] * 5
     assert batch_plan(64, batches=8) == [8] * 8
-    assert len(batch_plan(10 ** 6)) == DEFAULT_BATCHES
+    assert len(batch_plan(10**6)) == DEFAULT_BATCHES
     for bad in (1, 0, -4, 2.5, True):
         with pytest.raises(ValueError, match="spp"):
             batch_plan(bad)
@@ -113,8 +129,21 @@ def test_bad_arguments_are_refused(scene):
 def test_relative_noise_closed_form():
     radiance = np.full((2, 2, 3), 0.3, np.float32)
     variance = np.full((2, 2, 3), 1e-4, np.float32)
-    ref = Reference(radiance, variance, np.ones((2, 2), np.float32), 4, 0, 2, "gi", "scalar_rgb",
-                    "3", "h", "k", 1.0, Mapping(()))
+    ref = Reference(
+        radiance,
+        variance,
+        np.ones((2, 2), np.float32),
+        4,
+        0,
+        2,
+        "gi",
+        "scalar_rgb",
+        "3",
+        "h",
+        "k",
+        1.0,
+        Mapping(()),
+    )
     expected = math.sqrt(1e-4 / (0.09 + 1e-2))
     assert relative_noise(ref) == pytest.approx(expected, rel=1e-6)
     exclude = np.zeros((2, 2), bool)
@@ -129,8 +158,10 @@ def test_converge_stops_at_the_first_spp_that_meets_the_target(scene):
     reference, spp = converge(scene, "direct", target, start_spp=16, max_spp=4096, progress=False)
     noise = relative_noise(reference)
     half = render_reference(scene, "direct", spp=spp // 2, seed=0, progress=False)
-    print(f"converged at {spp} spp: noise {noise:.4f}; at {spp // 2} spp: {relative_noise(half):.4f} "
-          f"(target {target})")
+    print(
+        f"converged at {spp} spp: noise {noise:.4f}; at {spp // 2} spp: {relative_noise(half):.4f} "
+        f"(target {target})"
+    )
     assert reference.spp == spp and noise <= target
     assert relative_noise(half) > target  # "no further": half the samples would not have done
     with pytest.raises(ValueError):
@@ -139,9 +170,24 @@ def test_converge_stops_at_the_first_spp_that_meets_the_target(scene):
 
 def test_cli_writes_exr_with_variance_and_a_preview(tmp_path, capsys):
     out = tmp_path / "ref.exr"
-    argv = ["reference", str(ROOT / "scenes" / "lambert_sphere.toml"), "--integrator", "unshadowed",
-            "--spp", "8", "--seed", "2", "--width", "24", "--height", "16", "--cache",
-            str(tmp_path / "cache"), "-o", str(out)]
+    argv = [
+        "reference",
+        str(ROOT / "scenes" / "lambert_sphere.toml"),
+        "--integrator",
+        "unshadowed",
+        "--spp",
+        "8",
+        "--seed",
+        "2",
+        "--width",
+        "24",
+        "--height",
+        "16",
+        "--cache",
+        str(tmp_path / "cache"),
+        "-o",
+        str(out),
+    ]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "unshadowed, 8 spp" in printed and "mapping: exact" in printed
@@ -156,8 +202,18 @@ def test_cli_writes_exr_with_variance_and_a_preview(tmp_path, capsys):
 
 def test_cli_reports_the_mapping_notes_and_bad_arguments(tmp_path, capsys):
     out = tmp_path / "ref.exr"
-    base = ["reference", str(ROOT / "scenes" / "attenuation_empirical.toml"), "--width", "16",
-            "--height", "16", "--cache", str(tmp_path / "cache"), "-o", str(out)]
+    base = [
+        "reference",
+        str(ROOT / "scenes" / "attenuation_empirical.toml"),
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--cache",
+        str(tmp_path / "cache"),
+        "-o",
+        str(out),
+    ]
     assert main([*base, "--integrator", "direct", "--spp", "4"]) == 0
     assert "not represented" in capsys.readouterr().out
     assert main([*base, "--spp", "1"]) == 2
@@ -170,20 +226,35 @@ def test_reference_ladder_inside_a_closed_diffuse_sphere():
     # 0.5 / (1 - rho) = 1 (docs/FACTS.md, "Analytic checks").
     from comparison.metrics import mitsuba_variance_floor, z_test
 
-    scene = parse_scene({"camera": {"origin": [0, 0, 0.3], "target": [0, 0, -1], "fov": 60,
-                                    "width": 16, "height": 16, "near": 0.001},
-                         "materials": {"d": {"k_d": 0.5}},
-                         "shapes": [{"type": "sphere", "material": "d", "flip_normals": True}],
-                         "lights": [{"type": "point", "position": [0, 0, 0], "intensity": 1.0}]})
+    scene = parse_scene(
+        {
+            "camera": {
+                "origin": [0, 0, 0.3],
+                "target": [0, 0, -1],
+                "fov": 60,
+                "width": 16,
+                "height": 16,
+                "near": 0.001,
+            },
+            "materials": {"d": {"k_d": 0.5}},
+            "shapes": [{"type": "sphere", "material": "d", "flip_normals": True}],
+            "lights": [{"type": "point", "position": [0, 0, 0], "intensity": 1.0}],
+        }
+    )
     for integrator, expected in (("unshadowed", 0.5), ("direct", 0.5), ("gi", 1.0)):
         ref = render_reference(scene, integrator, spp=256, seed=0, progress=False)
-        result = z_test(image_true=ref.radiance, image_test=np.full(ref.radiance.shape, expected),
-                        variance_true=ref.variance_of_mean,
-                        min_variance_of_mean=mitsuba_variance_floor(ref.spp))
+        result = z_test(
+            image_true=ref.radiance,
+            image_test=np.full(ref.radiance.shape, expected),
+            variance_true=ref.variance_of_mean,
+            min_variance_of_mean=mitsuba_variance_floor(ref.spp),
+        )
         mean_error = abs(float(ref.radiance.mean()) - expected)
         standard_error = math.sqrt(ref.variance_of_mean[..., 0].mean() / ref.variance_of_mean[..., 0].size)
-        print(f"{integrator}: mean {ref.radiance.mean():.5f} (expected {expected}, standard error "
-              f"{standard_error:.2g}); {result.summary()}")
+        print(
+            f"{integrator}: mean {ref.radiance.mean():.5f} (expected {expected}, standard error "
+            f"{standard_error:.2g}); {result.summary()}"
+        )
         assert mean_error < 5 * standard_error + 1e-6, integrator
         if integrator == "gi":
             # Russian roulette makes a pixel's 256-sample mean skewed, not normal: most samples
@@ -199,14 +270,26 @@ def test_area_light_is_seen_by_the_camera_with_its_radiance_like_the_rasterizer(
     from localillum import RenderSettings, render
 
     def scene(camera_z):
-        return parse_scene({
-            "camera": {"origin": [0, 0, camera_z], "target": [0, 0, 0], "fov": 40,
-                       "width": 16, "height": 16},
-            "lights": [{"type": "area", "radiance": [3.0, 2.0, 1.0], "transform": [{"scale": 0.5}]}],
-        })
+        return parse_scene(
+            {
+                "camera": {
+                    "origin": [0, 0, camera_z],
+                    "target": [0, 0, 0],
+                    "fov": 40,
+                    "width": 16,
+                    "height": 16,
+                },
+                "lights": [{"type": "area", "radiance": [3.0, 2.0, 1.0], "transform": [{"scale": 0.5}]}],
+            }
+        )
+
     front = render_reference(scene(3.0), "gi", spp=16, seed=1, cache_dir=None, progress=False)
     raster = render(scene(3.0), RenderSettings())
-    inside = raster.coverage & (np.abs(np.arange(16) - 7.5)[:, None] < 3) & (np.abs(np.arange(16) - 7.5)[None, :] < 3)
+    inside = (
+        raster.coverage
+        & (np.abs(np.arange(16) - 7.5)[:, None] < 3)
+        & (np.abs(np.arange(16) - 7.5)[None, :] < 3)
+    )
     np.testing.assert_allclose(front.radiance[inside], raster.radiance[inside], rtol=1e-6)
     back = render_reference(scene(-3.0), "gi", spp=16, seed=1, cache_dir=None, progress=False)
     assert np.all(back.radiance == 0.0)  # one-sided emitter, black rectangle
@@ -220,19 +303,34 @@ def test_area_light_surface_ids_agree_with_the_rasterizer():
     from localillum import RenderSettings, render
     from reference.render import render_aovs
 
-    scene = parse_scene({
-        "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 50, "width": 48, "height": 32},
-        "materials": {"d": {"k_d": 0.5}},
-        "shapes": [{"type": "sphere", "material": "d", "radius": 0.6, "center": [0, 0, 0]},
-                   {"type": "rectangle", "material": "d",
-                    "transform": [{"scale": [4.0, 3.0, 1.0]}, {"translate": [0, 0, -1.5]}]}],
-        "lights": [{"type": "point", "intensity": 1.0, "position": [0, 3, 3]},
-                   {"type": "area", "radiance": 2.0,
-                    "transform": [{"scale": 0.4}, {"translate": [-1.4, 0.6, 0.5]}]},
-                   {"type": "ambient", "intensity": 0.1},
-                   {"type": "area", "radiance": 3.0,
-                    "transform": [{"scale": 0.4}, {"translate": [1.4, -0.6, 0.5]}]}],
-    })
+    scene = parse_scene(
+        {
+            "camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "fov": 50, "width": 48, "height": 32},
+            "materials": {"d": {"k_d": 0.5}},
+            "shapes": [
+                {"type": "sphere", "material": "d", "radius": 0.6, "center": [0, 0, 0]},
+                {
+                    "type": "rectangle",
+                    "material": "d",
+                    "transform": [{"scale": [4.0, 3.0, 1.0]}, {"translate": [0, 0, -1.5]}],
+                },
+            ],
+            "lights": [
+                {"type": "point", "intensity": 1.0, "position": [0, 3, 3]},
+                {
+                    "type": "area",
+                    "radiance": 2.0,
+                    "transform": [{"scale": 0.4}, {"translate": [-1.4, 0.6, 0.5]}],
+                },
+                {"type": "ambient", "intensity": 0.1},
+                {
+                    "type": "area",
+                    "radiance": 3.0,
+                    "transform": [{"scale": 0.4}, {"translate": [1.4, -0.6, 0.5]}],
+                },
+            ],
+        }
+    )
     settings = RenderSettings()
     image = render(scene, settings)
     aovs = render_aovs(scene, settings)

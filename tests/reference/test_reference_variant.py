@@ -19,9 +19,15 @@ import pytest
 from reference import variant
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-LLVM15 = [p for p in ("/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1",
-                      "/usr/lib/x86_64-linux-gnu/libLLVM-15.so",
-                      "/usr/lib/aarch64-linux-gnu/libLLVM-15.so.1") if os.path.exists(p)]
+LLVM15 = [
+    p
+    for p in (
+        "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1",
+        "/usr/lib/x86_64-linux-gnu/libLLVM-15.so",
+        "/usr/lib/aarch64-linux-gnu/libLLVM-15.so.1",
+    )
+    if os.path.exists(p)
+]
 
 
 def run_child(code: str, **env_changes: str | None) -> subprocess.CompletedProcess:
@@ -33,8 +39,14 @@ def run_child(code: str, **env_changes: str | None) -> subprocess.CompletedProce
             env.pop(key, None)
         else:
             env[key] = value
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                          text=True, env=env, timeout=300, check=False)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        check=False,
+    )
 
 
 CHILD_SELECT = """
@@ -65,16 +77,19 @@ def test_select_variant_gives_a_variant_that_renders():
     assert chosen in variant.AUTO_ORDER
     mi = variant.import_mitsuba()
     assert mi.variant() == chosen
-    scene = mi.load_dict({
-        "type": "scene",
-        "integrator": {"type": "path"},
-        "sensor": {"type": "perspective",
-                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0],
-                                                              up=[0, 1, 0]),
-                   "film": {"type": "hdrfilm", "width": 4, "height": 4}},
-        "sphere": {"type": "sphere"},
-        "env": {"type": "constant"},
-    })
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "path"},
+            "sensor": {
+                "type": "perspective",
+                "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]),
+                "film": {"type": "hdrfilm", "width": 4, "height": 4},
+            },
+            "sphere": {"type": "sphere"},
+            "env": {"type": "constant"},
+        }
+    )
     import numpy as np
 
     img = np.asarray(mi.render(scene, spp=4, seed=0))
@@ -104,8 +119,7 @@ def test_probe_is_cached_per_process():
 
 
 def test_bogus_libllvm_path_falls_back_to_scalar_with_a_warning():
-    proc = run_child(CHILD_SELECT, DRJIT_LIBLLVM_PATH="/nonexistent/libLLVM.so",
-                     LOCALILLUM_MI_VARIANT=None)
+    proc = run_child(CHILD_SELECT, DRJIT_LIBLLVM_PATH="/nonexistent/libLLVM.so", LOCALILLUM_MI_VARIANT=None)
     assert proc.returncode == 0, proc.stderr[-2000:]
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert report["chosen"] != "llvm_ad_rgb"
@@ -129,13 +143,17 @@ def test_aborting_llvm15_is_contained_in_the_probe():
 
 
 def test_forced_variant_that_fails_raises_instead_of_falling_back():
-    proc = run_child("""
+    proc = run_child(
+        """
         from reference import variant
         try:
             variant.select_variant()
         except variant.VariantError as exc:
             print("VariantError:", exc)
-    """, DRJIT_LIBLLVM_PATH="/nonexistent/libLLVM.so", LOCALILLUM_MI_VARIANT="llvm_ad_rgb")
+    """,
+        DRJIT_LIBLLVM_PATH="/nonexistent/libLLVM.so",
+        LOCALILLUM_MI_VARIANT="llvm_ad_rgb",
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "VariantError:" in proc.stdout
     assert "LOCALILLUM_MI_VARIANT" in proc.stdout and "llvm_ad_rgb" in proc.stdout

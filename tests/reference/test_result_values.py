@@ -18,10 +18,21 @@ from reference.result import Reference
 
 
 def _reference(radiance: np.ndarray) -> Reference:
-    return Reference(radiance=radiance, variance_of_mean=np.full((2, 3, 3), 1e-4, np.float32),
-                     coverage=np.ones((2, 3), np.float32), spp=4, seed=1, batches=2, integrator="direct",
-                     variant="scalar_rgb", mitsuba_version="3", scene_hash="h", key="k", seconds=0.5,
-                     mapping=Mapping((MappingEntry("camera", "exact", "pinhole"),)))
+    return Reference(
+        radiance=radiance,
+        variance_of_mean=np.full((2, 3, 3), 1e-4, np.float32),
+        coverage=np.ones((2, 3), np.float32),
+        spp=4,
+        seed=1,
+        batches=2,
+        integrator="direct",
+        variant="scalar_rgb",
+        mitsuba_version="3",
+        scene_hash="h",
+        key="k",
+        seconds=0.5,
+        mapping=Mapping((MappingEntry("camera", "exact", "pinhole"),)),
+    )
 
 
 def test_reference_equality_is_by_value_and_its_arrays_are_read_only() -> None:

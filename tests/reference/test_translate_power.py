@@ -7,8 +7,10 @@ from localillum.scene import Light
 from reference.translate import _point_intensity
 
 
-@pytest.mark.parametrize(("power", "status"), [((2.0, 2.0, 0.0), "exact"), ((1.0, 1.0, 0.0), "approximated"),
-                                               ((1.0, 2.0, 0.5), "approximated")])
+@pytest.mark.parametrize(
+    ("power", "status"),
+    [((2.0, 2.0, 0.0), "exact"), ((1.0, 1.0, 0.0), "approximated"), ((1.0, 2.0, 0.5), "approximated")],
+)
 def test_power_attenuation_maps_exactly_only_for_the_inverse_square(power, status):
     light = Light(kind="point", intensity=np.full(3, 2.0), position=np.zeros(3), attenuation_power=power)
     intensity, got, note = _point_intensity(light)

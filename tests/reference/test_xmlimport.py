@@ -42,8 +42,10 @@ from reference.xmlimport.original import render_imported_reference, render_origi
 
 
 def _external() -> Path | None:
-    candidates = [os.environ.get("LOCALILLUM_EXTERNAL"),
-                  str(Path(__file__).resolve().parents[2].parent / "shared" / "external")]
+    candidates = [
+        os.environ.get("LOCALILLUM_EXTERNAL"),
+        str(Path(__file__).resolve().parents[2].parent / "shared" / "external"),
+    ]
     for candidate in candidates:
         if candidate and (Path(candidate) / "mitsuba-cbox" / "cbox-rgb.xml").is_file():
             return Path(candidate)
@@ -51,8 +53,9 @@ def _external() -> Path | None:
 
 
 EXTERNAL = _external()
-needs_external = pytest.mark.skipif(EXTERNAL is None, reason="the external scenes are absent "
-                                    "($LOCALILLUM_EXTERNAL, ../shared/external)")
+needs_external = pytest.mark.skipif(
+    EXTERNAL is None, reason="the external scenes are absent ($LOCALILLUM_EXTERNAL, ../shared/external)"
+)
 CBOX = (EXTERNAL or Path("/absent")) / "mitsuba-cbox"
 DOCS = (EXTERNAL or Path("/absent")) / "mitsuba-data" / "docs" / "scenes"
 F32 = np.float32
@@ -90,8 +93,9 @@ def test_cbox_geometry_is_the_obj_files(cbox: Scene) -> None:
         # The same triangles: every imported corner is an OBJ vertex (float32), and the sets of
         # triangles agree (as sets of corner coordinates).
         ours = {tuple(sorted(map(tuple, mesh.positions[f]))) for f in mesh.faces}
-        theirs = {tuple(sorted(map(tuple, obj.positions.astype(F32).astype(np.float64)[f])))
-                  for f in obj.faces}
+        theirs = {
+            tuple(sorted(map(tuple, obj.positions.astype(F32).astype(np.float64)[f]))) for f in obj.faces
+        }
         assert ours == theirs, name
     materials = {shape.material for shape in cbox.shapes}
     assert materials == {"white", "green", "red", "box"}
@@ -156,8 +160,9 @@ def _occluded(scene: Scene, xml: Path, params: dict[str, int], s: int = 4) -> np
     hit = aovs.shape_id.reshape(-1) >= 0
     g = (np.arange(8) + 0.5) / 4.0 - 1.0
     u, v = np.meshgrid(g, g)
-    on_light = (np.stack([u.ravel(), v.ravel(), np.zeros(64), np.ones(64)], 1)
-                @ scene.lights[0].world_from_object.T)[:, :3]
+    on_light = (
+        np.stack([u.ravel(), v.ravel(), np.zeros(64), np.ones(64)], 1) @ scene.lights[0].world_from_object.T
+    )[:, :3]
     mi, xml_scene = load_xml(xml, params)
     origins = p[hit] + 1e-3 * n[hit]
     blocked = np.zeros(origins.shape[0], bool)
@@ -183,14 +188,26 @@ def test_cbox_raster_passes_the_z_test_against_mitsuba_rendering_the_xml(tmp_pat
     reference = render_original(xml, rung, spp=1024, seed=0, params=params)
     raster, band = _raster(scene)
     exclude = band if rung == "unshadowed" else band | _occluded(scene, xml, params)
-    result = z_test(image_true=reference.radiance, image_test=raster,
-                    variance_true=reference.variance_of_mean, min_variance_of_mean=mitsuba_variance_floor(reference.spp), exclude=exclude)
-    print(f"\ncbox-rgb.xml {rung}, 64x64, 1024 spp: {result.summary()}; tested "
-          f"{(~exclude).mean():.1%} of pixels (band {band.mean():.1%})")
+    result = z_test(
+        image_true=reference.radiance,
+        image_test=raster,
+        variance_true=reference.variance_of_mean,
+        min_variance_of_mean=mitsuba_variance_floor(reference.spp),
+        exclude=exclude,
+    )
+    print(
+        f"\ncbox-rgb.xml {rung}, 64x64, 1024 spp: {result.summary()}; tested "
+        f"{(~exclude).mean():.1%} of pixels (band {band.mean():.1%})"
+    )
     assert result.accepted_fraction >= 0.9975, result.summary()
     # Power: a 1 % brighter raster is rejected on the same pixels.
-    brighter = z_test(image_true=reference.radiance, image_test=raster * 1.01,
-                      variance_true=reference.variance_of_mean, min_variance_of_mean=mitsuba_variance_floor(reference.spp), exclude=exclude)
+    brighter = z_test(
+        image_true=reference.radiance,
+        image_test=raster * 1.01,
+        variance_true=reference.variance_of_mean,
+        min_variance_of_mean=mitsuba_variance_floor(reference.spp),
+        exclude=exclude,
+    )
     assert not brighter.passed, brighter.summary()
 
 
@@ -223,7 +240,9 @@ def test_docs_spot_scene_mapping(tmp_path: Path) -> None:
 def test_docs_twosided_cbox_mapping(tmp_path: Path) -> None:
     imported = import_xml(DOCS / "bsdf_twosided_cbox.xml", tmp_path / "ts.toml")
     scene, mapping = imported.scene, imported.mapping
-    assert mapping["film.rfilter"].status == "approximated" and "GaussianFilter" in mapping["film.rfilter"].note
+    assert (
+        mapping["film.rfilter"].status == "approximated" and "GaussianFilter" in mapping["film.rfilter"].note
+    )
     assert scene.materials["red"].two_sided and not scene.materials["white"].two_sided
     assert mapping["materials.red"].status == "exact" and "twosided" in mapping["materials.red"].note
     np.testing.assert_allclose(scene.ambient, 1.0)
@@ -233,19 +252,29 @@ def test_docs_twosided_cbox_mapping(tmp_path: Path) -> None:
 
 
 def _xml(path: Path, body: str) -> Path:
-    path.write_text('<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/>'
-                    '<transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/>'
-                    '</transform><film type="hdrfilm"><integer name="width" value="16"/>'
-                    '<integer name="height" value="16"/></film></sensor>' + body + "</scene>")
+    path.write_text(
+        '<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/>'
+        '<transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/>'
+        '</transform><film type="hdrfilm"><integer name="width" value="16"/>'
+        '<integer name="height" value="16"/></film></sensor>' + body + "</scene>"
+    )
     return path
 
 
-@pytest.mark.parametrize(("bsdf", "plugin"), [
-    ('<bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.1"/></bsdf>', "SmoothPlastic"),
-    ('<bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>', "RoughPlastic"),
-    ('<bsdf type="roughconductor"><float name="alpha" value="0.3"/></bsdf>', "RoughConductor"),
-])
-def test_glossy_bsdfs_are_fitted_with_the_measured_size_recorded(tmp_path: Path, bsdf: str, plugin: str) -> None:
+@pytest.mark.parametrize(
+    ("bsdf", "plugin"),
+    [
+        (
+            '<bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.1"/></bsdf>',
+            "SmoothPlastic",
+        ),
+        ('<bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>', "RoughPlastic"),
+        ('<bsdf type="roughconductor"><float name="alpha" value="0.3"/></bsdf>', "RoughConductor"),
+    ],
+)
+def test_glossy_bsdfs_are_fitted_with_the_measured_size_recorded(
+    tmp_path: Path, bsdf: str, plugin: str
+) -> None:
     xml = _xml(tmp_path / "b.xml", f'<shape type="sphere">{bsdf}</shape>')
     imported = import_xml(xml, tmp_path / "b.toml")
     (material,) = imported.scene.materials.values()
@@ -254,7 +283,7 @@ def test_glossy_bsdfs_are_fitted_with_the_measured_size_recorded(tmp_path: Path,
     assert material.specular == "blinn" and material.normalization == "physical"
     assert np.all(material.k_d + material.k_s <= 1.0 + 1e-12) and np.any(material.k_s > 0)
     if plugin == "RoughPlastic":
-        assert material.shininess == pytest.approx(2.0 / 0.2 ** 2 - 2.0)
+        assert material.shininess == pytest.approx(2.0 / 0.2**2 - 2.0)
 
 
 def _nothing_written(tmp_path: Path) -> None:
@@ -262,14 +291,19 @@ def _nothing_written(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-@pytest.mark.parametrize(("body", "words"), [
-    ('<shape type="sphere"><bsdf type="dielectric"/></shape>', "SmoothDielectric"),
-    ('<shape type="obj"><string name="filename" value="missing.obj"/></shape>',
-     ': line 1, col 283 <shape type="obj">: '),
-    ('<shape type="sphere"><bsdf type="diffuse"></shape>', ": line 1, col 326: "),
-    ('<shape type="sphere"><bsdf type="nosuchbsdf"/></shape>', '<bsdf type="nosuchbsdf">'),
-    ('<emitter type="projector"><float name="scale" value="1"/></emitter>', "'Projector'"),
-])
+@pytest.mark.parametrize(
+    ("body", "words"),
+    [
+        ('<shape type="sphere"><bsdf type="dielectric"/></shape>', "SmoothDielectric"),
+        (
+            '<shape type="obj"><string name="filename" value="missing.obj"/></shape>',
+            ': line 1, col 283 <shape type="obj">: ',
+        ),
+        ('<shape type="sphere"><bsdf type="diffuse"></shape>', ": line 1, col 326: "),
+        ('<shape type="sphere"><bsdf type="nosuchbsdf"/></shape>', '<bsdf type="nosuchbsdf">'),
+        ('<emitter type="projector"><float name="scale" value="1"/></emitter>', "'Projector'"),
+    ],
+)
 def test_bad_xml_names_file_and_element_and_writes_nothing(tmp_path: Path, body: str, words: str) -> None:
     xml = _xml(tmp_path / "bad.xml", body)
     with pytest.raises(XMLImportError) as info:
@@ -289,13 +323,17 @@ def test_a_failed_import_keeps_the_previous_output(tmp_path: Path) -> None:
     assert (tmp_path / "out.toml").read_bytes() == before
 
 
-def test_cli_import_and_render_take_xml(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_cli_import_and_render_take_xml(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     from localillum_cli.main import main
 
     monkeypatch.setenv("LOCALILLUM_CACHE", str(tmp_path / "cache"))
-    xml = _xml(tmp_path / "s.xml", '<shape type="sphere"/><emitter type="point">'
-               '<point name="position" x="1" y="2" z="3"/><rgb name="intensity" value="10"/></emitter>')
+    xml = _xml(
+        tmp_path / "s.xml",
+        '<shape type="sphere"/><emitter type="point">'
+        '<point name="position" x="1" y="2" z="3"/><rgb name="intensity" value="10"/></emitter>',
+    )
     assert main(["import", str(xml), "-o", str(tmp_path / "s.toml")]) == 0
     out = capsys.readouterr().out
     assert "emitters[0] (PointLight): exact" in out and "mapping: " in out
@@ -312,16 +350,22 @@ def test_import_cause_is_nil_where_the_mapping_is_exact_and_measured_where_not(t
     translated back (``render_imported_reference``), noisy vs noisy on the same rung. Exact
     mapping (cbox-rgb, unshadowed rung: the dropped luminaire BSDF lights nothing there): the
     z-test accepts. A checkerboard replaced by its mean (the docs' spot scene): it rejects."""
-    cases = [(CBOX / "cbox-rgb.xml", {"res": 32}, True, 256),
-             (DOCS / "emitter_spot_no_texture.xml", {}, False, 16)]  # 683 x 512: few samples
+    cases = [
+        (CBOX / "cbox-rgb.xml", {"res": 32}, True, 256),
+        (DOCS / "emitter_spot_no_texture.xml", {}, False, 16),
+    ]  # 683 x 512: few samples
     for xml, params, exact, spp in cases:
         scene = import_xml(xml, tmp_path / f"{xml.stem}.toml", params=params).scene
         original = render_imported_reference(scene, "unshadowed", spp=spp, source="original")
         translated = render_imported_reference(scene, "unshadowed", spp=spp, seed=1, source="translated")
         assert original.mapping == read_record(tmp_path / f"{xml.stem}.toml")["mapping"]
-        result = z_test(image_true=original.radiance, image_test=translated.radiance,
-                        variance_true=original.variance_of_mean, variance_test=translated.variance_of_mean,
-                        min_variance_of_mean=mitsuba_variance_floor(spp))
+        result = z_test(
+            image_true=original.radiance,
+            image_test=translated.radiance,
+            variance_true=original.variance_of_mean,
+            variance_test=translated.variance_of_mean,
+            min_variance_of_mean=mitsuba_variance_floor(spp),
+        )
         print(f"\n{xml.name}: original XML vs translated import (unshadowed): {result.summary()}")
         assert result.passed == exact, result.summary()
 
@@ -332,14 +376,16 @@ def test_analytic_shapes_rectangle_emitter_directional_and_envmap(tmp_path: Path
     pixels = np.zeros((8, 16, 3), np.float32)
     pixels[:4] = [2.0, 1.0, 0.5]  # upper half bright, lower half dark: mean (1, 0.5, 0.25)
     write_exr(tmp_path / "env.exr", {"RGB": pixels})
-    body = ('<shape type="disk"><transform name="to_world"><translate x="1"/></transform></shape>'
-            '<shape type="cylinder"><float name="radius" value="0.3"/></shape>'
-            '<shape type="rectangle"><transform name="to_world"><scale x="0.5" y="0.25"/>'
-            '<translate z="2"/></transform><emitter type="area"><rgb name="radiance" value="3"/>'
-            '</emitter></shape>'
-            '<emitter type="directional"><vector name="direction" x="0" y="0" z="-1"/>'
-            '<rgb name="irradiance" value="2"/></emitter>'
-            f'<emitter type="envmap"><string name="filename" value="{tmp_path / "env.exr"}"/></emitter>')
+    body = (
+        '<shape type="disk"><transform name="to_world"><translate x="1"/></transform></shape>'
+        '<shape type="cylinder"><float name="radius" value="0.3"/></shape>'
+        '<shape type="rectangle"><transform name="to_world"><scale x="0.5" y="0.25"/>'
+        '<translate z="2"/></transform><emitter type="area"><rgb name="radiance" value="3"/>'
+        "</emitter></shape>"
+        '<emitter type="directional"><vector name="direction" x="0" y="0" z="-1"/>'
+        '<rgb name="irradiance" value="2"/></emitter>'
+        f'<emitter type="envmap"><string name="filename" value="{tmp_path / "env.exr"}"/></emitter>'
+    )
     imported = import_xml(_xml(tmp_path / "a.xml", body), tmp_path / "a.toml")
     scene, mapping = imported.scene, imported.mapping
     assert [s.kind for s in scene.shapes] == ["disk", "cylinder"]

@@ -27,14 +27,17 @@ CASES = {
     "phong_highlights_phong": ("phong_highlights", RenderSettings(shading="phong", tessellation=16)),
     "depth_cueing_gouraud": ("depth_cueing", RenderSettings(shading="gouraud", tessellation=12)),
     "lights_spot_phong": ("lights_spot", RenderSettings(shading="phong", tessellation=16)),
-    "steep_plane_screen": ("interpolation_steep_plane",
-                           RenderSettings(shading="gouraud", tessellation=8, interpolation="screen")),
+    "steep_plane_screen": (
+        "interpolation_steep_plane",
+        RenderSettings(shading="gouraud", tessellation=8, interpolation="screen"),
+    ),
 }
 
 
 def case_scene(scene_name: str):
     scene = load_scene(ROOT / "scenes" / f"{scene_name}.toml")
     return scene.with_camera(width=SIZE, height=SIZE)
+
 
 REFERENCE_SIZE = 32
 REFERENCE_GOLDEN_SPP = 4096
@@ -47,7 +50,8 @@ REFERENCE_CASES = {
 
 def reference_case_scene(scene_name: str):
     return load_scene(ROOT / "scenes" / f"{scene_name}.toml").with_camera(
-        width=REFERENCE_SIZE, height=REFERENCE_SIZE)
+        width=REFERENCE_SIZE, height=REFERENCE_SIZE
+    )
 
 
 def lambert_sphere_closed_form(scene, subsamples: int = 8):
@@ -66,7 +70,7 @@ def lambert_sphere_closed_form(scene, subsamples: int = 8):
     d = camera_directions(cam, np.stack([xx, yy], axis=-1))
     o = cam.origin - sphere.center
     b = d @ o
-    disc = b * b - (o @ o - sphere.radius ** 2)
+    disc = b * b - (o @ o - sphere.radius**2)
     hit = disc > 0
     t = -b - np.sqrt(np.where(hit, disc, 0.0))
     p = o + t[..., None] * d
