@@ -10,7 +10,7 @@ from ..baseline import BaselineComparison, SceneCheck
 from ..index_results import IndexRow
 from ..report_results import SceneResult
 from ..topics import TOPICS, topic_of, verdict
-from .markup import fmt, pct
+from .markup import fmt, link, pct
 from .summary_chart import summary_chart
 
 __all__ = [
@@ -61,8 +61,7 @@ def topics_section(results: Sequence[SceneResult]) -> str:
         placed.update(r.scene for r in members)
         failed = '<span class="failed">FAILED</span>'
         items = "".join(
-            f'<li><a href="{html.escape(r.scene)}/index.html">{html.escape(r.scene)}</a> '
-            f"&mdash; {_holds(r) if r.ok else failed}</li>"
+            f"<li>{link(f'{r.scene}/index.html', r.scene)} &mdash; {_holds(r) if r.ok else failed}</li>"
             for r in members
         )
         parts.append(
@@ -73,10 +72,7 @@ def topics_section(results: Sequence[SceneResult]) -> str:
     if rest:
         parts.append(
             "<h3>Other scenes</h3><ul>"
-            + "".join(
-                f'<li><a href="{html.escape(r.scene)}/index.html">{html.escape(r.scene)}</a></li>'
-                for r in rest
-            )
+            + "".join(f"<li>{link(f'{r.scene}/index.html', r.scene)}</li>" for r in rest)
             + "</ul>"
         )
     return "".join(parts)

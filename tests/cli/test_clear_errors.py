@@ -102,11 +102,15 @@ def _interrupt(tmp_path: Path, sig: signal.Signals) -> subprocess.CompletedProce
             "-o",
             str(tmp_path / "o.exr"),
             "--width",
-            "2000",
+            "1000",
             "--height",
-            "2000",
+            "1000",
             "--tessellation",
             "200",
+            # 64 samples per pixel: 16 frames of 2^22 samples, many seconds on any machine, so the
+            # signal always arrives during the render
+            "--samples-per-pixel",
+            "64",
         ],
         cwd=ROOT,
         stdout=subprocess.PIPE,

@@ -82,9 +82,16 @@ class _Tags(html.parser.HTMLParser):
     def __init__(self) -> None:
         super().__init__()
         self.attributes: list[tuple[str, str, str | None]] = []
+        self.scripts: list[list[tuple[str, str | None]]] = []  # the attributes of every <script>
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         self.attributes += [(tag, k, v) for k, v in attrs]
+        if tag == "script":
+            self.scripts.append(attrs)
+
+
+#: The only scripts the pages may load: the report's own viewer, by a relative path.
+OWN_SCRIPTS = ("viewer.js", "../viewer.js")
 
 
 def _attributes(text: str) -> list[tuple[str, str, str | None]]:
@@ -114,7 +121,13 @@ def test_problem2_payload_in_a_result_is_escaped_on_both_pages(payload: str, tmp
     for page in (tmp_path / "index.html", scene_dir / "index.html"):
         attributes = _attributes(page.read_text(encoding="utf-8"))
         assert not [a for a in attributes if a[1].startswith("on")], page
-        assert not [a for a in attributes if a[0] == "script"]
+        parser = _Tags()
+        parser.feed(page.read_text(encoding="utf-8"))
+        # No script but the viewer's own file (no inline script, none the payload opened).
+        assert all(
+            len(attrs) == 1 and attrs[0][0] == "src" and attrs[0][1] in OWN_SCRIPTS
+            for attrs in parser.scripts
+        ), parser.scripts
         hrefs = [v for tag, k, v in attributes if k in ("href", "src")]
         assert all(v is not None and not v.lower().startswith("javascript:") for v in hrefs)
 
