@@ -135,12 +135,20 @@ class ReportConfig:
     stability: StabilityConfig = DEFAULT_STABILITY
     stability_sweeps: tuple[str, ...] = tuple(EMPIRICAL_SWEEPS)
     stability_references: tuple[str, ...] = STABILITY_REFERENCES
-    sweep_shadow_maps: tuple[tuple[int, int], ...] = ((512, 1), (1024, 3), (2048, 3))
+    sweep_shadow_maps: tuple[tuple[int, int], ...] = (
+        (512, 1),
+        (1024, 3),
+    )  # the 2048^2 map is the gap chain's (gap_shadows)
     sweep_vertex_shadows: bool = True
     max_vertex_level: int = 64
     gap_shadows: tuple[int, int] = (2048, 3)
-    sweep_radiosity_patches: tuple[int, ...] = (128, 256, 512, 1024)
-    sweep_hemicube_resolutions: tuple[int, ...] = (32, 64)
+    sweep_radiosity_patches: tuple[int, ...] = (
+        256,
+        1024,
+    )  # 482 and 968 patches on the Cornell box at t16: below the triangle count a target adds nothing
+    sweep_hemicube_resolutions: tuple[int, ...] = (
+        32,
+    )  # 64 moved relMSE by 3e-4 (bench_radiosity) at twice the cost
     noise_target_fraction: float = 0.1
     max_gi_spp: int = 4096
 
