@@ -31,6 +31,7 @@ _IMPORT_MARKERS: dict[str, tuple[str, ...]] = {
         "localillum_cli",
     ),
     "opengl": ("OpenGL", "peers"),
+    "browser": ("support.browser",),  # the report tests that drive Chromium
 }
 
 

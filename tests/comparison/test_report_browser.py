@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -20,40 +19,14 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
+from support.browser import CHROMIUM, box_scene
+
 from comparison.config import quick_config
 from comparison.report import run_report
 
-CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")
 
-SCENE = """
-name = "browser_box"
-[camera]
-origin = [0, 1, 3.2]
-target = [0, 1, 0]
-fov = 45
-[materials.white]
-k_d = 0.7
-[materials.red]
-k_d = [0.6, 0.05, 0.05]
-[[shapes]]
-type = "rectangle"
-material = "white"
-transform = [{rotate = {axis = [1, 0, 0], angle = -90}}]
-[[shapes]]
-type = "rectangle"
-material = "red"
-transform = [{rotate = {axis = [0, 1, 0], angle = 90}}, {translate = [-1, 1, 0]}]
-[[shapes]]
-type = "sphere"
-material = "white"
-center = [0.2, 0.4, 0.0]
-radius = 0.4
-[[lights]]
-type = "point"
-position = [0, 1.8, 0.6]
-intensity = 1.0
-"""
+SCENE = box_scene("browser_box")
 
 CHECK_SCRIPT = """<script>
 window.addEventListener('load', function () {

@@ -14,7 +14,6 @@ from __future__ import annotations
 import html
 import json
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -23,43 +22,17 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
+from support.browser import CHROMIUM, box_scene
+
 from comparison.config import quick_config
 from comparison.report import run_report
 from localillum.imageio import read_exr, to_display_srgb
 
-CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")
 
 ARTIFACTS = Path("test-artifacts") / "viewer"
 
-SCENE = """
-name = "viewer_box"
-[camera]
-origin = [0, 1, 3.2]
-target = [0, 1, 0]
-fov = 45
-[materials.white]
-k_d = 0.7
-[materials.red]
-k_d = [0.6, 0.05, 0.05]
-[[shapes]]
-type = "rectangle"
-material = "white"
-transform = [{rotate = {axis = [1, 0, 0], angle = -90}}]
-[[shapes]]
-type = "rectangle"
-material = "red"
-transform = [{rotate = {axis = [0, 1, 0], angle = 90}}, {translate = [-1, 1, 0]}]
-[[shapes]]
-type = "sphere"
-material = "white"
-center = [0.2, 0.4, 0.0]
-radius = 0.4
-[[lights]]
-type = "point"
-position = [0, 1.8, 0.6]
-intensity = 1.0
-"""
+SCENE = box_scene("viewer_box")
 
 # Pixel (PX, PY) of the 32 x 32 image is probed; the script reports canvas pixels at its centre.
 PX, PY = 11, 19
