@@ -32,6 +32,7 @@ import numpy as np
 from .database import WorldGeometry, face_normals
 from .frozen import lock_arrays
 from .lightview import LightView, cube_views, directional_view, spot_view
+from .raycast import caster_faces, ray_visibility
 from .scene import Light
 from .settings import RenderSettings
 
@@ -46,8 +47,6 @@ __all__ = [
 ]
 
 _TAN_CAP = 10.0
-# Fraction of a shadow ray's length ignored at its start: the ray leaves the vertex's own faces.
-_RAY_EPS = 1e-7
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,14 +68,6 @@ class ShadowMap:
 
     def __post_init__(self) -> None:
         lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
-
-
-def caster_faces(world: WorldGeometry) -> np.ndarray:
-    """(K,) int64 ids of the faces that cast shadows: all faces except emitters."""
-    emission = world.materials.emission
-    if emission is None:
-        return np.arange(world.faces.shape[0])
-    return np.flatnonzero(~np.any(emission[world.face_material] > 0, axis=1))
 
 
 def _frame_about(normal: np.ndarray) -> np.ndarray:
@@ -277,50 +268,6 @@ def map_visibility(
             view, p[select], n[select], cos_theta[select], bias_constant, bias_slope, kernel
         )
     return visibility
-
-
-def ray_visibility(
-    world: WorldGeometry,
-    light: Light,
-    p_world: np.ndarray,
-    *,
-    skip_vertex: np.ndarray | None = None,
-    block: int = 1 << 22,
-) -> np.ndarray:
-    """(N,) bool: True where the segment from p_world (N, 3) to the light (to infinity against a
-    directional light's direction) hits no caster triangle (Moller-Trumbore, float64, exact up to
-    rounding). skip_vertex: (N,) int vertex id of each point, whose own faces are ignored."""
-    p = np.asarray(p_world, dtype=np.float64)
-    casters = caster_faces(world)
-    tri = world.p_world[world.faces[casters]]  # (F, 3, 3)
-    a, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    if light.kind == "directional":
-        extent = float(np.ptp(world.p_world, axis=0).max()) if world.p_world.size else 1.0
-        span = 4.0 * extent + float(np.abs(p).max(initial=0.0))
-        direction = np.asarray(light.direction, dtype=np.float64)
-        d = np.broadcast_to(-direction / np.linalg.norm(direction) * span, p.shape)
-    else:
-        d = np.asarray(light.position, dtype=np.float64) - p
-    visible = np.ones(p.shape[0], dtype=bool)
-    step = max(1, block // max(1, casters.size))
-    for start in range(0, p.shape[0], step):
-        part = slice(start, min(start + step, p.shape[0]))
-        o, r = p[part, None, :], d[part, None, :]
-        h = np.cross(r, e2[None])
-        det = np.einsum("pfc,fc->pf", h, e1)
-        ok = np.abs(det) > 1e-300
-        inv = np.divide(1.0, det, out=np.zeros_like(det), where=ok)
-        s = o - a[None]
-        u = np.einsum("pfc,pfc->pf", s, h) * inv
-        q = np.cross(s, e1[None])
-        v = np.einsum("pfc,pfc->pf", q, r) * inv
-        t = np.einsum("pfc,fc->pf", q, e2) * inv
-        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > _RAY_EPS) & (t < 1.0 - _RAY_EPS)
-        if skip_vertex is not None:
-            own = np.any(world.faces[casters][None, :, :] == skip_vertex[part, None, None], axis=2)
-            hit &= ~own
-        visible[part] = ~hit.any(axis=1)
-    return visible
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,6 +14,7 @@ from localillum.database import build_world
 from localillum.illumination import illuminate
 from localillum.lights import expand_lights
 from localillum.shadows import build_shadow_map, build_shadowing, map_visibility
+from support.oracle import segment_visibility_oracle
 
 LIGHT_H, DISK_H, DISK_R = 3.0, 1.0, 0.6
 UMBRA_R = DISK_R * LIGHT_H / (LIGHT_H - DISK_H)  # similar triangles: 0.9
@@ -134,29 +135,6 @@ def test_directional_shadow_of_a_box_is_its_projection():
     assert np.all(visible[~inside & ~band] == 1.0)
 
 
-def test_ray_cast(world, origin, target):
-    """Independent segment test written here: plane hit, then three edge-side tests."""
-    tri = world.p_world[world.faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    visible = np.ones(origin.shape[0], dtype=bool)
-    for k in range(origin.shape[0]):
-        o, d = origin[k], target - origin[k]
-        denominator = n @ d
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.einsum("fc,fc->f", n, tri[:, 0] - o) / denominator
-        hit_p = o + t[:, None] * d
-        sides = [
-            np.einsum("fc,fc->f", np.cross(tri[:, (e + 1) % 3] - tri[:, e], hit_p - tri[:, e]), n)
-            for e in range(3)
-        ]
-        inside = (sides[0] >= 0) & (sides[1] >= 0) & (sides[2] >= 0)
-        visible[k] = not np.any(inside & (t > 1e-6) & (t < 1 - 1e-6) & (np.abs(denominator) > 1e-12))
-    return visible
-
-
-test_ray_cast.__test__ = False  # a helper, not a test
-
-
 def test_vertex_visibility_matches_a_ray_cast_written_here():
     light = [1.0, LIGHT_H, 0.5]
     scene = scene_of([FLOOR, DISK], [{"type": "point", "position": light, "intensity": 5.0}])
@@ -166,7 +144,7 @@ def test_vertex_visibility_matches_a_ray_cast_written_here():
     floor_faces = np.flatnonzero(world.face_shape == 0)
     shadowing = build_shadowing(world, lights, settings, floor_faces)
     vertices = np.unique(world.faces[floor_faces])
-    expected = test_ray_cast(world, world.p_world[vertices], np.array(light))
+    expected = segment_visibility_oracle(world, world.p_world[vertices], np.array(light))
     got = shadowing.vertex_visible[vertices, 0]
     assert 20 < (~expected).sum() < vertices.size - 20  # both lit and shadowed vertices
     np.testing.assert_array_equal(got, expected.astype(float))

@@ -70,3 +70,26 @@ def rasterize_oracle(xy_fixed, z_ndc, inv_w, width, height, perspective=True):
                     else:
                         bary[j, i] = lam
     return ids, zbuf, bary
+
+
+def segment_visibility_oracle(world, origin, target):
+    """(N,) bool: no world triangle crosses the segment origin[k] -> target (N, 3), target (3,) or (N, 3), in its
+    open interval (1e-6, 1 - 1e-6): a plane hit, then three edge-side tests, one point at a time
+    (independent of localillum.raycast's triple products)."""
+    tri = world.p_world[world.faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    visible = np.ones(origin.shape[0], dtype=bool)
+    for k in range(origin.shape[0]):
+        o = origin[k]
+        d = (target if np.ndim(target) == 1 else target[k]) - o
+        denominator = n @ d
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.einsum("fc,fc->f", n, tri[:, 0] - o) / denominator
+        hit_p = o + t[:, None] * d
+        sides = [
+            np.einsum("fc,fc->f", np.cross(tri[:, (e + 1) % 3] - tri[:, e], hit_p - tri[:, e]), n)
+            for e in range(3)
+        ]
+        inside = (sides[0] >= 0) & (sides[1] >= 0) & (sides[2] >= 0)
+        visible[k] = not np.any(inside & (t > 1e-6) & (t < 1 - 1e-6) & (np.abs(denominator) > 1e-12))
+    return visible
