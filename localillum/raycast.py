@@ -204,8 +204,8 @@ def _cube_cells(
     if not parts:
         empty = np.zeros(0, dtype=np.int64)
         return (empty, empty, empty, empty, empty, empty), point_cell, 6
-    f, face, i0, i1, j0, j1 = (np.concatenate([part[k] for part in parts]) for k in range(6))
-    return (f, face, i0, i1, j0, j1), point_cell, 6
+    joined = [np.concatenate([part[k] for part in parts]) for k in range(6)]
+    return (joined[0], joined[1], joined[2], joined[3], joined[4], joined[5]), point_cell, 6
 
 
 def _plane_cells(
