@@ -40,6 +40,8 @@ class MaterialTable:
     two_sided: (M,) bool. names: tuple of M material names. emission: (M, 3) float64 emitted
     radiance [W m^-2 sr^-1] of the front side (area-light rectangles), or None when nothing emits.
     lighting: (M,) int8 index into ``scene.LIGHTING_MODES`` (0 = "full"), or None: all "full".
+    k_m: (M, 3) float64 linear RGB mirror reflectance (0 for materials without ``k_m``), or None
+        when no material is a mirror.
     """
 
     names: tuple[str, ...]
@@ -52,9 +54,17 @@ class MaterialTable:
     two_sided: np.ndarray
     emission: np.ndarray | None = None
     lighting: np.ndarray | None = None
+    k_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         lock_arrays(self)
+
+    def mirror(self) -> np.ndarray:
+        """(M,) bool: materials with a non-zero mirror reflectance k_m."""
+        if self.k_m is None:
+            return np.zeros(len(self.names), dtype=bool)
+        mirror: np.ndarray = np.any(self.k_m > 0.0, axis=1)
+        return mirror
 
     def lighting_codes(self) -> np.ndarray:
         """(M,) int8 lighting mode per material (index into ``LIGHTING_MODES``)."""
@@ -106,6 +116,11 @@ def material_table(scene: Scene) -> MaterialTable:
         physical=np.array([m.normalization == "physical" for m in mats]),
         two_sided=np.array([m.two_sided for m in mats]),
         lighting=np.array([LIGHTING_MODES.index(m.lighting) for m in mats], dtype=np.int8),
+        k_m=(
+            np.array([m.k_m if m.k_m is not None else np.zeros(3) for m in mats])
+            if any(m.k_m is not None for m in mats)
+            else None
+        ),
     )
 
 
@@ -127,6 +142,7 @@ def _with_emitters(materials: MaterialTable, radiance: np.ndarray) -> MaterialTa
         two_sided=np.concatenate([materials.two_sided, np.zeros(k, bool)]),
         emission=np.concatenate([old_emission, radiance]),
         lighting=np.concatenate([materials.lighting_codes(), np.zeros(k, np.int8)]),
+        k_m=None if materials.k_m is None else np.concatenate([materials.k_m, zeros]),
     )
 
 

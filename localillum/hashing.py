@@ -51,9 +51,17 @@ def canonical(value: Any) -> Any:
         return {
             f.name: canonical(getattr(value, f.name))
             for f in dataclasses.fields(value)
-            if not (f.metadata.get(HASH_OMIT_DEFAULT) and getattr(value, f.name) == f.default)
+            if not (f.metadata.get(HASH_OMIT_DEFAULT) and _at_default(getattr(value, f.name), f.default))
         }
     raise TypeError(f"stable_hash: cannot hash a value of type {type(value).__name__}")
+
+
+def _at_default(value: Any, default: Any) -> bool:
+    """Whether a field holds its default: ``is`` for a None default (an array field set to an
+    array is then simply not at its default), ``==`` otherwise."""
+    if default is None or isinstance(value, np.ndarray):
+        return value is default
+    return bool(value == default)
 
 
 def stable_hash(value: Any) -> str:

@@ -13,7 +13,9 @@ from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
 from .display import RadianceDisplay
+from .environment import EnvironmentMap, environment_radiance, mirror_centre, mirror_shapes, render_environment
 from .framebuffer import FrameBuffer, box_downsample
+from .illumination import depth_cue
 from .frozen import lock_arrays
 from .lights import expand_lights
 from .projection import to_clip, to_raster
@@ -22,7 +24,7 @@ from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import Fragments, rasterize
 from .scanline import scanline_weights
-from .scene import LIGHTING_MODES, Camera, Scene
+from .scene import LIGHTING_MODES, Camera, DepthCue, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
 from .shadows import Shadowing, build_shadowing
@@ -149,9 +151,12 @@ def render(
     k = _samples_per_frame_side(n, camera.width * camera.height)
     m = n // k
     prepared = _clip(scene, camera, settings, world, m * m, clock, static_shadows=static is not None)
+    maps = _environment_maps(scene, settings, world)
+    if maps:
+        clock.lap("environment")
     if n == 1:
         arrays = _render_sample(
-            scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity
+            scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity, maps
         )
     else:
         frame_camera = dataclasses.replace(camera, width=camera.width * k, height=camera.height * k)
@@ -161,7 +166,7 @@ def render(
             for a in range(m):
                 offset = ((a + 0.5) / m - 0.5, (b + 0.5) / m - 0.5)  # in frame pixels; 0 if m = 1
                 sample = _render_sample(
-                    scene, frame_camera, settings, world, prepared, offset, clock, static, radiosity
+                    scene, frame_camera, settings, world, prepared, offset, clock, static, radiosity, maps
                 )
                 reduced = box_downsample(sample, k)
                 total += reduced["radiance"]
@@ -210,6 +215,48 @@ def _precomputed_world(
     if settings.indirect == "lightmap":
         return radiosity.world, radiosity
     return patch_world(radiosity.patches, radiosity.world), radiosity
+
+
+def _environment_maps(
+    scene: Scene, settings: RenderSettings, world: WorldGeometry
+) -> dict[int, EnvironmentMap]:
+    """One cube map per mirror shape (shape index -> map), each centred at the shape's centre and
+    rendered without any mirror shape; empty when environment mapping is off or nothing mirrors."""
+    if not settings.environment_maps:
+        return {}
+    mirrors = mirror_shapes(scene)
+    return {
+        index: render_environment(scene, settings, mirror_centre(scene, index, world), mirrors)
+        for index in mirrors
+    }
+
+
+def _add_environment(
+    target: FrameBuffer,
+    fragments: Fragments,
+    world: WorldGeometry,
+    front: np.ndarray,
+    maps: dict[int, EnvironmentMap],
+    camera: Camera,
+    settings: RenderSettings,
+    cue: DepthCue | None,
+) -> None:
+    """Stage 6.5: add k_m L_env(r) to the mirror pixels of the frame buffer (in place).
+
+    The term is added after shading, so the depth cue already applied to the shaded radiance
+    is applied to it too: depth cueing is affine, s0 (I + T) + (1 - s0) I_b = I' + s0 T."""
+    selected, term = environment_radiance(
+        fragments, world, front, maps, camera_position(camera), -camera.forward, settings.local_viewer
+    )
+    if selected.size == 0:
+        return
+    if cue is not None:
+        term = depth_cue(term, fragments.depth[selected], replace(cue, colour=np.zeros(3)))
+    pixels = fragments.pixel[selected]
+    total = target.radiance[pixels].astype(np.float64) + term
+    values = total.astype(np.float32)
+    values[~np.isfinite(values).all(axis=1)] = 0.0  # only a radiance beyond float32 gets here
+    target.radiance[pixels] = values
 
 
 def _radiosity_terms(
@@ -292,6 +339,7 @@ def _render_sample(
     clock: _Clock,
     static: StaticLighting | None = None,
     radiosity: Baked | None = None,
+    maps: dict[int, EnvironmentMap] | None = None,
 ) -> dict[str, np.ndarray]:
     """Stages 5-6 for one sample position: the dense (H, W, ...) buffers."""
     clipped, front = prepared.clipped, prepared.front
@@ -360,4 +408,8 @@ def _render_sample(
     )
     shade(fragments, context, target)
     clock.lap("shading")
+    # 6.5 environment mapping: mirrors add k_m L_env(r) from their cube maps (localillum.environment)
+    if maps:
+        _add_environment(target, fragments, world, front, maps, camera, settings, scene.depth_cue)
+        clock.lap("environment")
     return target.arrays()

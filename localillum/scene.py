@@ -200,6 +200,10 @@ class Material(_Value):
     (modified Phong of Lafortune & Willems: k_s (n+2)/2 (R.V)^n (N.L); Blinn-Phong: k_s (n+8)/8
     (N.H)^n (N.L)), which is what the Mitsuba side renders exactly.
     lighting: one of :data:`LIGHTING_MODES` (how the rasterizer lights it; the reference ignores it).
+    k_m: (3,) float64 linear RGB perfect-specular (mirror) reflectance in [0, 1], or None (no mirror).
+        The rasterizer adds k_m L_env(r) from a cube environment map (``localillum.environment``);
+        the reference renders a pure mirror (k_d = k_s = 0) as Mitsuba's ``conductor`` with
+        ``material = "none"`` and refuses k_m mixed with k_d or k_s (no additive BSDF there).
     """
 
     name: str
@@ -211,11 +215,12 @@ class Material(_Value):
     normalization: str = "classic"
     two_sided: bool = False
     lighting: str = field(default="full", metadata=_NEW_FIELD)
+    k_m: np.ndarray | None = field(default=None, metadata=_NEW_FIELD)
 
     _hash_fields = ("name", "shininess")
 
     def __post_init__(self) -> None:
-        _freeze_arrays(self, "k_a", "k_d", "k_s")
+        _freeze_arrays(self, "k_a", "k_d", "k_s", "k_m")
 
 
 @dataclass(frozen=True, eq=False)

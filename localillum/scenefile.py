@@ -173,6 +173,10 @@ def _parse_materials(source: str, table: Any) -> dict[str, Material]:
         normalization = r.string("normalization", "classic", NORMALIZATIONS)
         two_sided = r.boolean("two_sided", False)
         lighting = r.string("lighting", "full", LIGHTING_MODES)
+        # Perfect-specular (mirror) reflectance: absent = no mirror (None keeps older hashes).
+        k_m = (
+            r.vector("k_m", allow_scalar=True, minimum=0.0, maximum=1.0) if r.has("k_m") else None
+        )
         r.finish()
         if normalization == "physical" and np.any(k_d + k_s > 1.0 + 1e-9):
             raise r.error(
@@ -181,7 +185,7 @@ def _parse_materials(source: str, table: Any) -> dict[str, Material]:
                 f"conserving) material, got k_d + k_s = {(k_d + k_s).tolist()}",
             )
         materials[name] = Material(
-            name, k_a, k_d, k_s, shininess, specular, normalization, two_sided, lighting
+            name, k_a, k_d, k_s, shininess, specular, normalization, two_sided, lighting, k_m
         )
     return materials
 
@@ -386,6 +390,7 @@ def scene_table(scene: Scene) -> dict[str, Any]:
                 "normalization": m.normalization,
                 "two_sided": m.two_sided,
                 "lighting": m.lighting,
+                **({"k_m": vec(m.k_m)} if m.k_m is not None else {}),
             }
             for name, m in scene.materials.items()
         },

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
+
+from .hashing import HASH_OMIT_DEFAULT
 
 __all__ = [
     "FLAT_AT",
@@ -94,6 +96,15 @@ class RenderSettings:
         (right only for rigid transforms: a scaled model gets non-unit normals).
     one_sided_lighting: (6) back-facing points get the ambient term only (no light loop, no second
         Gouraud pass for flipped corners): wrong where the back of an open mesh is seen.
+
+    Mirrors (materials with ``k_m``; ``localillum.environment``):
+    environment_maps: add k_m L_env(r) from a cube environment map per mirror shape (stage 6.5 of
+        :func:`localillum.render`); off: the local model alone (k_a, k_d, k_s terms only). With
+        ``local_viewer`` off, r reflects the constant direction to the camera (the lecture's
+        non-local viewer applied to environment mapping).
+    environment_resolution: texels per side of each of the six cube-map faces.
+    Fields added after the settings were first hashed carry ``HASH_OMIT_DEFAULT``: :meth:`to_dict`
+    (and so every digest of a settings object) leaves them out while they hold their default.
     """
 
     shading: str = "phong"
@@ -125,6 +136,8 @@ class RenderSettings:
     skip_zero_specular: bool = True
     prenormalised_normals: bool = False
     one_sided_lighting: bool = False
+    environment_maps: bool = field(default=True, metadata={HASH_OMIT_DEFAULT: True})
+    environment_resolution: int = field(default=128, metadata={HASH_OMIT_DEFAULT: True})
 
     def __post_init__(self) -> None:
         checks = [
@@ -172,11 +185,22 @@ class RenderSettings:
             raise ValueError(
                 f"RenderSettings.shadow_pcf: expected an odd integer >= 1, got {self.shadow_pcf!r}"
             )
-        for name in ("light_constants", "skip_zero_specular", "prenormalised_normals", "one_sided_lighting"):
+        for name in (
+            "light_constants",
+            "skip_zero_specular",
+            "prenormalised_normals",
+            "one_sided_lighting",
+            "environment_maps",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(
                     f"RenderSettings.{name}: expected true or false, got {getattr(self, name)!r}"
                 )
+        resolution = self.environment_resolution
+        if isinstance(resolution, bool) or not isinstance(resolution, int) or not 1 <= resolution <= 8192:
+            raise ValueError(
+                f"RenderSettings.environment_resolution: expected an integer in [1, 8192], got {resolution!r}"
+            )
         if self.max_fragments < 1024:
             raise ValueError("RenderSettings.max_fragments: expected >= 1024")
         for name, low in (
@@ -213,4 +237,10 @@ class RenderSettings:
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """Every field, except the later ones (``HASH_OMIT_DEFAULT``) while at their default: the
+        report's digests of settings written before those fields existed stay valid."""
+        data = asdict(self)
+        for f in fields(self):
+            if f.metadata.get(HASH_OMIT_DEFAULT) and data[f.name] == f.default:
+                del data[f.name]
+        return data
