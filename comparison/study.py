@@ -35,6 +35,7 @@ MEASURES = (
     "spot",
     "area_light",
     "pipeline",
+    "mirror",
 )
 
 

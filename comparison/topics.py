@@ -55,8 +55,10 @@ TOPICS: tuple[Topic, ...] = (
         "reflection",
         "Reflection properties and the BRDF",
         "Perfect Specular ... Imperfect Specular ... Diffuse",
-        "The classic specular lobe against Mitsuba's physical BRDF (the BRDF cause).",
-        ("physical_highlights",),
+        "The classic specular lobe against Mitsuba's physical BRDF (the BRDF cause); the perfect "
+        "specular kind: a mirror sphere, the rasterizer's cube environment map against Mitsuba's "
+        "ideal conductor (the mirror measure).",
+        ("physical_highlights", "reflection_mirror"),
         (),
         "brdf",
         "measure",

@@ -32,7 +32,9 @@ materials
     peak at normal incidence matches: k_s' = 2 k_s / (n + 2) (Phong) or 8 k_s / (n + 8) (Blinn),
     lowered where needed so that k_d + k_s' <= 1 (recorded as approximated: the classic lobe is
     1/cos(theta_i) times brighter away from normal incidence). Two-sided materials are wrapped in
-    ``twosided``.
+    ``twosided``. A pure mirror (k_m set, k_d = k_s = 0): ``conductor`` with ``material = "none"``
+    (Mitsuba's 100 % reflecting ideal mirror) and ``specular_reflectance`` = k_m (exact); k_m with
+    a non-zero k_d or k_s is refused (SceneError naming the material): Mitsuba has no additive BSDF.
 lights
     point: I = pi I_p [W/sr] / c3 when the attenuation is (0, 0, c3) without clamp (exact);
     otherwise physical 1/d^2 with I = pi I_p and the empirical attenuation recorded as not
@@ -60,7 +62,7 @@ import json
 import numpy as np
 
 from localillum.radiometry import classic_to_physical_factor, irradiance, physical_k_s, radiant_intensity
-from localillum.scene import Light, Material, Scene
+from localillum.scene import Light, Material, Scene, SceneError
 from localillum.settings import RenderSettings
 from reference.emitters import WARN_SPOT
 from reference.mapping import Mapping, MappingRecorder
@@ -137,15 +139,34 @@ def translation_settings(scene: Scene, settings: RenderSettings | None) -> dict:
 # ---------------------------------------------------------------------------------- materials
 
 
-def _material_bsdf(material: Material, record: MappingRecorder) -> dict:
+def _material_bsdf(material: Material, record: MappingRecorder, source: str = "<scene>") -> dict:
     item = f"materials.{material.name}"
     k_d = np.asarray(material.k_d, dtype=np.float64)
     k_s = np.asarray(material.k_s, dtype=np.float64)
     n = float(material.shininess)
     notes: list[str] = []
     status = "exact"
-    if not np.any(k_s > 0):
-        bsdf: dict[str, object] = {"type": "diffuse", "reflectance": _rgb(k_d)}
+    k_m = None if material.k_m is None else np.asarray(material.k_m, dtype=np.float64)
+    if k_m is not None and np.any(k_m > 0):
+        if np.any(k_d > 0) or np.any(k_s > 0):
+            raise SceneError(
+                source,
+                f"{item}.k_m",
+                f"material {material.name!r} mixes a mirror k_m = {_fmt(k_m)} with k_d = {_fmt(k_d)}, "
+                f"k_s = {_fmt(k_s)}: the reference has no additive BSDF; expected k_d = k_s = 0 "
+                "for a mirror (or no k_m)",
+            )
+        bsdf: dict[str, object] = {
+            "type": "conductor",
+            "material": "none",
+            "specular_reflectance": _rgb(k_m),
+        }
+        note = (
+            f"perfect mirror: conductor with material 'none' (100 % reflecting), "
+            f"specular_reflectance = k_m = {_fmt(k_m)}"
+        )
+    elif not np.any(k_s > 0):
+        bsdf = {"type": "diffuse", "reflectance": _rgb(k_d)}
         note = f"diffuse, rho = k_d = {_fmt(k_d)}"
     else:
         phong = material.specular == "phong"
@@ -418,7 +439,7 @@ def scene_dict(
     )
     bsdfs = {}
     for material_name in dict.fromkeys(shape.material for shape in scene.shapes):
-        bsdf = _material_bsdf(scene.materials[material_name], record)
+        bsdf = _material_bsdf(scene.materials[material_name], record, scene.source)
         bsdfs[material_name] = mi.load_dict(bsdf)
     for index, shape in enumerate(scene.shapes):
         result[shape_key(index)] = shape_entry(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import traceback
 
 from ..lecture_measures import depth_cue_effect, pipeline_stages
+from ..mirror_measures import mirror_effect
 from ..study import study_of
 from .context import ArtefactContext
 from .interpolation import highlight, mach_bands, silhouette
@@ -34,6 +35,7 @@ MEASURES = {
     ),
     "depth_cue": depth_cue_effect,
     "pipeline": pipeline_stages,
+    "mirror": mirror_effect,
     "spot": mapping_pointer(
         "spot",
         "Spot light falloff",

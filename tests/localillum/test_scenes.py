@@ -43,6 +43,7 @@ EXPECTED = {
     "lights_area",
     "cornell_box",
     "heavy",
+    "reflection_mirror",
 }
 
 
