@@ -81,7 +81,9 @@ def scaled_environment(scene: Scene, k: float, settings: RenderSettings) -> Scen
     about[:3, :3] *= k
     about[:3, 3] = (1.0 - k) * centre
     shapes = tuple(
-        shape if i in mirrors else dataclasses.replace(shape, world_from_object=about @ shape.world_from_object)
+        shape
+        if i in mirrors
+        else dataclasses.replace(shape, world_from_object=about @ shape.world_from_object)
         for i, shape in enumerate(scene.shapes)
     )
     lights = []
@@ -139,7 +141,11 @@ def mirror_errors(
         far_truth = reference(far)
         far_gi = np.asarray(far_truth.radiance, np.float64)
         parallax.append(
-            (float(k), error(render(far, base), far_gi), noise_level(far_gi, far_truth.variance_of_mean, exclude))
+            (
+                float(k),
+                error(render(far, base), far_gi),
+                noise_level(far_gi, far_truth.variance_of_mean, exclude),
+            )
         )
     return MirrorErrors(
         mirror=index,
@@ -169,7 +175,8 @@ def mirror_effect(ctx: Any) -> dict[str, Any]:
     def reference(target: Scene) -> Any:
         if given is not None and target is scene:
             return given
-        return reference_render(target, "gi", spp=spp, seed=seed)
+        # Uncached: two small renders, and the report checkpoints the whole section anyway.
+        return reference_render(target, "gi", spp=spp, seed=seed, cache=False)
 
     result = mirror_errors(scene, ctx.chosen, reference)
     rows: list[list[Any]] = [["no environment map (local model)", result.no_map]]

@@ -83,10 +83,14 @@ class EnvironmentMap:
         return int(self.faces.shape[1])
 
 
-def face_camera(centre_world: np.ndarray, face: int, resolution: int, near: float = 1e-3, far: float = 1e3) -> Camera:
+def face_camera(
+    centre_world: np.ndarray, face: int, resolution: int, near: float = 1e-3, far: float = 1e3
+) -> Camera:
     """The camera of cube face ``face`` (0..5, :data:`FACE_FORWARD` order) at ``centre_world``."""
     centre = np.asarray(centre_world, dtype=np.float64)
-    return Camera(centre, centre + FACE_FORWARD[face], FACE_UP[face], 90.0, "x", resolution, resolution, near, far)
+    return Camera(
+        centre, centre + FACE_FORWARD[face], FACE_UP[face], 90.0, "x", resolution, resolution, near, far
+    )
 
 
 def _face_rotations() -> np.ndarray:
@@ -111,7 +115,8 @@ def mirror_centre(scene: Scene, index: int, world: WorldGeometry) -> np.ndarray:
         centre: np.ndarray = shape.world_from_object[:3, :3] @ shape.center + shape.world_from_object[:3, 3]
         return centre
     vertices = world.p_world[np.unique(world.faces[world.face_shape == index])]
-    return 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    box_centre: np.ndarray = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    return box_centre
 
 
 def render_environment(
@@ -182,7 +187,8 @@ def environment_lookup(env: EnvironmentMap, directions_world: np.ndarray) -> np.
     fy = (y - y0)[:, None]
 
     def texel(row: np.ndarray, column: np.ndarray) -> np.ndarray:
-        return env.faces[face, row, column].astype(np.float64)
+        values: np.ndarray = env.faces[face, row, column].astype(np.float64)
+        return values
 
     top = texel(y0, x0) * (1.0 - fx) + texel(y0, x1) * fx
     bottom = texel(y1, x0) * (1.0 - fx) + texel(y1, x1) * fx
@@ -193,7 +199,8 @@ def environment_lookup(env: EnvironmentMap, directions_world: np.ndarray) -> np.
 
 def reflect(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     """(P, 3) mirror direction r = 2 (n . v) n - v of unit vectors v (toward the eye) about unit n."""
-    return 2.0 * np.einsum("ij,ij->i", n, v)[:, None] * n - v
+    r: np.ndarray = 2.0 * np.einsum("ij,ij->i", n, v)[:, None] * n - v
+    return r
 
 
 def environment_radiance(

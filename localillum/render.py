@@ -13,10 +13,16 @@ from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
 from .display import RadianceDisplay
-from .environment import EnvironmentMap, environment_radiance, mirror_centre, mirror_shapes, render_environment
+from .environment import (
+    EnvironmentMap,
+    environment_radiance,
+    mirror_centre,
+    mirror_shapes,
+    render_environment,
+)
 from .framebuffer import FrameBuffer, box_downsample
-from .illumination import depth_cue
 from .frozen import lock_arrays
+from .illumination import depth_cue
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world

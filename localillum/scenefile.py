@@ -174,9 +174,7 @@ def _parse_materials(source: str, table: Any) -> dict[str, Material]:
         two_sided = r.boolean("two_sided", False)
         lighting = r.string("lighting", "full", LIGHTING_MODES)
         # Perfect-specular (mirror) reflectance: absent = no mirror (None keeps older hashes).
-        k_m = (
-            r.vector("k_m", allow_scalar=True, minimum=0.0, maximum=1.0) if r.has("k_m") else None
-        )
+        k_m = r.vector("k_m", allow_scalar=True, minimum=0.0, maximum=1.0) if r.has("k_m") else None
         r.finish()
         if normalization == "physical" and np.any(k_d + k_s > 1.0 + 1e-9):
             raise r.error(
