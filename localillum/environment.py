@@ -31,18 +31,21 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .camera import view_from_world
+from .camera import camera_position, view_from_world
 from .database import WorldGeometry, build_world
 from .frozen import lock_arrays
+from .illumination import depth_cue
 from .rasterizer import Fragments
-from .scene import Camera, Scene
+from .scene import Camera, DepthCue, Scene
 from .settings import RenderSettings
 
 __all__ = [
     "FACE_FORWARD",
     "FACE_UP",
     "EnvironmentMap",
+    "add_environment",
     "environment_lookup",
+    "environment_maps",
     "environment_radiance",
     "face_camera",
     "mirror_centre",
@@ -258,3 +261,46 @@ def environment_radiance(
             term[mine] = environment_lookup(env, r[mine])
     term *= world.materials.k_m[world.face_material[faces]]
     return selected, term
+
+
+def environment_maps(
+    scene: Scene, settings: RenderSettings, world: WorldGeometry
+) -> dict[int, EnvironmentMap]:
+    """One cube map per mirror shape (shape index -> map), each centred at the shape's centre and
+    rendered without any mirror shape; empty when environment mapping is off or nothing mirrors."""
+    if not settings.environment_maps:
+        return {}
+    mirrors = mirror_shapes(scene)
+    return {
+        index: render_environment(scene, settings, mirror_centre(scene, index, world), mirrors)
+        for index in mirrors
+    }
+
+
+def add_environment(
+    radiance: np.ndarray,
+    fragments: Fragments,
+    world: WorldGeometry,
+    front: np.ndarray,
+    maps: dict[int, EnvironmentMap],
+    camera: Camera,
+    settings: RenderSettings,
+    cue: DepthCue | None,
+) -> None:
+    """Stage 6.5: add k_m L_env(r) to the mirror pixels of ``radiance`` ((H W, 3) float32 flat
+    frame-buffer radiance, in place).
+
+    The term is added after shading, so the depth cue already applied to the shaded radiance
+    is applied to it too: depth cueing is affine, s0 (I + T) + (1 - s0) I_b = I' + s0 T."""
+    selected, term = environment_radiance(
+        fragments, world, front, maps, camera_position(camera), -camera.forward, settings.local_viewer
+    )
+    if selected.size == 0:
+        return
+    if cue is not None:
+        term = depth_cue(term, fragments.depth[selected], replace(cue, colour=np.zeros(3)))
+    pixels = fragments.pixel[selected]
+    total = radiance[pixels].astype(np.float64) + term
+    values = total.astype(np.float32)
+    values[~np.isfinite(values).all(axis=1)] = 0.0  # only a radiance beyond float32 gets here
+    radiance[pixels] = values

@@ -13,16 +13,9 @@ from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
 from .display import RadianceDisplay
-from .environment import (
-    EnvironmentMap,
-    environment_radiance,
-    mirror_centre,
-    mirror_shapes,
-    render_environment,
-)
+from .environment import EnvironmentMap, add_environment, environment_maps
 from .framebuffer import FrameBuffer, box_downsample
 from .frozen import lock_arrays
-from .illumination import depth_cue
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
@@ -30,7 +23,7 @@ from .radiosity.precompute import Baked, precompute, solution_key
 from .radiosity.storage import gouraud_lookup, lightmap_lookup
 from .rasterizer import Fragments, rasterize
 from .scanline import scanline_weights
-from .scene import LIGHTING_MODES, Camera, DepthCue, Scene
+from .scene import LIGHTING_MODES, Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
 from .shadows import Shadowing, build_shadowing
@@ -157,7 +150,7 @@ def render(
     k = _samples_per_frame_side(n, camera.width * camera.height)
     m = n // k
     prepared = _clip(scene, camera, settings, world, m * m, clock, static_shadows=static is not None)
-    maps = _environment_maps(scene, settings, world)
+    maps = environment_maps(scene, settings, world)
     if maps:
         clock.lap("environment")
     if n == 1:
@@ -221,48 +214,6 @@ def _precomputed_world(
     if settings.indirect == "lightmap":
         return radiosity.world, radiosity
     return patch_world(radiosity.patches, radiosity.world), radiosity
-
-
-def _environment_maps(
-    scene: Scene, settings: RenderSettings, world: WorldGeometry
-) -> dict[int, EnvironmentMap]:
-    """One cube map per mirror shape (shape index -> map), each centred at the shape's centre and
-    rendered without any mirror shape; empty when environment mapping is off or nothing mirrors."""
-    if not settings.environment_maps:
-        return {}
-    mirrors = mirror_shapes(scene)
-    return {
-        index: render_environment(scene, settings, mirror_centre(scene, index, world), mirrors)
-        for index in mirrors
-    }
-
-
-def _add_environment(
-    target: FrameBuffer,
-    fragments: Fragments,
-    world: WorldGeometry,
-    front: np.ndarray,
-    maps: dict[int, EnvironmentMap],
-    camera: Camera,
-    settings: RenderSettings,
-    cue: DepthCue | None,
-) -> None:
-    """Stage 6.5: add k_m L_env(r) to the mirror pixels of the frame buffer (in place).
-
-    The term is added after shading, so the depth cue already applied to the shaded radiance
-    is applied to it too: depth cueing is affine, s0 (I + T) + (1 - s0) I_b = I' + s0 T."""
-    selected, term = environment_radiance(
-        fragments, world, front, maps, camera_position(camera), -camera.forward, settings.local_viewer
-    )
-    if selected.size == 0:
-        return
-    if cue is not None:
-        term = depth_cue(term, fragments.depth[selected], replace(cue, colour=np.zeros(3)))
-    pixels = fragments.pixel[selected]
-    total = target.radiance[pixels].astype(np.float64) + term
-    values = total.astype(np.float32)
-    values[~np.isfinite(values).all(axis=1)] = 0.0  # only a radiance beyond float32 gets here
-    target.radiance[pixels] = values
 
 
 def _radiosity_terms(
@@ -416,6 +367,6 @@ def _render_sample(
     clock.lap("shading")
     # 6.5 environment mapping: mirrors add k_m L_env(r) from their cube maps (localillum.environment)
     if maps:
-        _add_environment(target, fragments, world, front, maps, camera, settings, scene.depth_cue)
+        add_environment(target.radiance, fragments, world, front, maps, camera, settings, scene.depth_cue)
         clock.lap("environment")
     return target.arrays()
