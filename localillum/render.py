@@ -13,6 +13,7 @@ from .clipping import ClippedTriangles, clip_triangles
 from .culling import cull_mask, facing
 from .database import WorldGeometry, build_world
 from .display import RadianceDisplay
+from .environment import EnvironmentMap, add_environment, environment_maps
 from .framebuffer import FrameBuffer, box_downsample
 from .frozen import lock_arrays
 from .lights import expand_lights
@@ -149,9 +150,12 @@ def render(
     k = _samples_per_frame_side(n, camera.width * camera.height)
     m = n // k
     prepared = _clip(scene, camera, settings, world, m * m, clock, static_shadows=static is not None)
+    maps = environment_maps(scene, settings, world)
+    if maps:
+        clock.lap("environment")
     if n == 1:
         arrays = _render_sample(
-            scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity
+            scene, camera, settings, world, prepared, (0.0, 0.0), clock, static, radiosity, maps
         )
     else:
         frame_camera = dataclasses.replace(camera, width=camera.width * k, height=camera.height * k)
@@ -161,7 +165,7 @@ def render(
             for a in range(m):
                 offset = ((a + 0.5) / m - 0.5, (b + 0.5) / m - 0.5)  # in frame pixels; 0 if m = 1
                 sample = _render_sample(
-                    scene, frame_camera, settings, world, prepared, offset, clock, static, radiosity
+                    scene, frame_camera, settings, world, prepared, offset, clock, static, radiosity, maps
                 )
                 reduced = box_downsample(sample, k)
                 total += reduced["radiance"]
@@ -292,6 +296,7 @@ def _render_sample(
     clock: _Clock,
     static: StaticLighting | None = None,
     radiosity: Baked | None = None,
+    maps: dict[int, EnvironmentMap] | None = None,
 ) -> dict[str, np.ndarray]:
     """Stages 5-6 for one sample position: the dense (H, W, ...) buffers."""
     clipped, front = prepared.clipped, prepared.front
@@ -360,4 +365,8 @@ def _render_sample(
     )
     shade(fragments, context, target)
     clock.lap("shading")
+    # 6.5 environment mapping: mirrors add k_m L_env(r) from their cube maps (localillum.environment)
+    if maps:
+        add_environment(target.radiance, fragments, world, front, maps, camera, settings, scene.depth_cue)
+        clock.lap("environment")
     return target.arrays()
