@@ -249,3 +249,17 @@ def test_problem6_killed_scene_resumes_after_its_finished_stages(finished, tmp_p
     assert result.ok, result.error
     assert not {"references", "empirical", "gap", "sweep"} & set(result.timings), result.timings
     assert not list(checkpoints.glob("*/analysis.sha256"))  # cleared once the scene is finished
+
+
+def test_a_copy_under_another_name_is_its_own_cache_entry():
+    """Issue 16's note: two scene files with equal content must not share a cached folder (the
+    restored pages would link to the other scene's folder under the wrong name)."""
+    from comparison.report import scene_inputs_hash
+    from localillum.scenefile import load_scene
+
+    scene = load_scene(Path(__file__).parents[2] / "scenes" / "lambert_sphere.toml")
+    config = quick_config()
+    env, info = {"mitsuba": "3"}, {"variant": "scalar_rgb"}
+    original = scene_inputs_hash("lambert_sphere", scene, config, env, info)
+    assert scene_inputs_hash("lambert_sphere", scene, config, env, info) == original
+    assert scene_inputs_hash("lambert_sphere_copy", scene, config, env, info) != original
