@@ -95,10 +95,13 @@ class ReportConfig:
     stability_sweeps: the empirical sweeps it runs (names of ``EMPIRICAL_SWEEPS``, default all);
     sweep_shadow_maps: (shadow-map resolution, PCF size) of the shadowed raster configurations
         of the sweep (Phong, local viewer, at the two finest sweep levels, each with
-        ``shadows = "map"``); sweep_vertex_shadows: also sweep the lecture's vertex visibility
+        ``shadows = "map"``); sweep_shadow_area_samples: the N of their N x N area-light samples
+        (each sample casts its own map, a hemicube of five faces, or its own vertex rays: at 4 x 4
+        one 1024^2 Cornell box frame took 18 s, at 2 x 2 about a quarter); sweep_vertex_shadows: also sweep the lecture's vertex visibility
         (``shadows = "vertex"``, Gouraud and Phong, the sweep levels up to ``max_vertex_level``:
         its ray cast grows with vertices x triangles).
-    gap_shadows: (resolution, PCF size) of the shadow maps of I2s, which splits the gap chain's
+    gap_shadows: (resolution, PCF size) of the shadow maps of I2s (1024: a 2048^2 map per area-light
+        sample cost the Cornell box 72 s of its 4 min report), which splits the gap chain's
         shadow step into what the raster's shadows recover and the residual (``comparison.gap``).
     sweep_radiosity_patches, sweep_hemicube_resolutions: the radiosity configurations of the sweep
         for scenes whose study asks for them (``study.radiosity``): the judged configuration with
@@ -138,10 +141,11 @@ class ReportConfig:
     sweep_shadow_maps: tuple[tuple[int, int], ...] = (
         (512, 1),
         (1024, 3),
-    )  # the 2048^2 map is the gap chain's (gap_shadows)
+    )
+    sweep_shadow_area_samples: int = 2
     sweep_vertex_shadows: bool = True
     max_vertex_level: int = 64
-    gap_shadows: tuple[int, int] = (2048, 3)
+    gap_shadows: tuple[int, int] = (1024, 3)
     sweep_radiosity_patches: tuple[int, ...] = (
         256,
         1024,

@@ -286,11 +286,12 @@ def shadowed_grid(config, scene) -> list[tuple[str, dict]]:
     """(label, RenderSettings fields) of the sweep's shadowed raster configurations: shadow maps
     (``config.sweep_shadow_maps``: resolution, PCF) with Phong at the two finest sweep levels, and
     the lecture's vertex visibility with Gouraud and Phong at the levels up to
-    ``config.max_vertex_level`` (both local viewer; area lights at the largest swept sample count)."""
+    ``config.max_vertex_level`` (both local viewer; area lights with
+    ``config.sweep_shadow_area_samples``^2 samples, each casting its own shadow)."""
     from .scene_variants import has_area_light
 
     levels = config.sweep_levels(scene)
-    extra = {"area_light_samples": int(max(config.sweep_area_samples))} if has_area_light(scene) else {}
+    extra = {"area_light_samples": int(config.sweep_shadow_area_samples)} if has_area_light(scene) else {}
     suffix = f" area{extra['area_light_samples']}x{extra['area_light_samples']}" if extra else ""
     grid = []
     for tessellation in levels[-2:]:

@@ -94,3 +94,16 @@ def test_sweep_has_valid_shadowed_raster_configurations(root_dir, config):
     for _, params in shadowed:
         settings = config.fine.replace(**params)  # validated by RenderSettings
         assert isinstance(settings, RenderSettings) and settings.shadows in ("map", "vertex")
+
+
+def test_shadowed_configurations_of_an_area_light_use_their_own_sample_count(root_dir):
+    """Each area-light sample casts its own shadow (a hemicube or rays): the shadowed sweep points
+    use ``sweep_shadow_area_samples`` (the unshadowed grid keeps ``sweep_area_samples``)."""
+    config = default_config()
+    scene = load_scene(root_dir / "scenes" / "cornell_box.toml")
+    shadowed = shadowed_grid(config, scene)
+    n = config.sweep_shadow_area_samples
+    assert shadowed and all(p["area_light_samples"] == n for _, p in shadowed)
+    assert all(label.endswith(f"area{n}x{n}") for label, _ in shadowed)
+    plain = {p.get("area_light_samples") for _, p in rasterizer_grid(config, scene)}
+    assert plain == set(config.sweep_area_samples)
