@@ -46,7 +46,9 @@ class MirrorErrors:
     reference's own relMSE noise there, mean(Var[mean] / (L^2 + 0.01)). no_map: environment maps
     off. ladder: (resolution, relMSE) with the local viewer. local_viewer / non_local_viewer: at
     ``resolution``. parallax: (k, relMSE at ``resolution``, local viewer, reference noise) for the
-    environment k times farther.
+    environment k times farther. supersampled: (samples per pixel, relMSE at ``resolution``): the
+    lookup has no mip-mapping, so at one sample per pixel a fine map aliases where a pixel's
+    reflected footprint spans many texels; more samples per pixel average that footprint.
     """
 
     mirror: int
@@ -58,6 +60,7 @@ class MirrorErrors:
     local_viewer: float
     non_local_viewer: float
     parallax: tuple[tuple[float, float, float], ...]
+    supersampled: tuple[int, float] = (16, float("nan"))
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -110,6 +113,7 @@ def mirror_errors(
     resolution: int = 128,
     resolutions: Sequence[int] = RESOLUTIONS,
     distances: Sequence[float] = DISTANCES,
+    samples_per_pixel: int = 16,
 ) -> MirrorErrors:
     """The rows of :class:`MirrorErrors` for the first mirror shape of ``scene``.
 
@@ -157,6 +161,10 @@ def mirror_errors(
         local_viewer=error(first),
         non_local_viewer=error(render(scene, base.replace(local_viewer=False))),
         parallax=tuple(parallax),
+        supersampled=(
+            samples_per_pixel,
+            error(render(scene, base.replace(samples_per_pixel=samples_per_pixel))),
+        ),
     )
 
 
@@ -186,8 +194,21 @@ def mirror_effect(ctx: Any) -> dict[str, Any]:
         [f"non-local viewer ({result.resolution})", result.non_local_viewer],
     ]
     rows += [[f"environment {k:g} x farther ({result.resolution})", value] for k, value, _ in result.parallax]
+    spp_raster, supersampled = result.supersampled
+    rows.append([f"cube map {result.resolution}, {spp_raster} samples per pixel", supersampled])
     rows.append(["reference noise on the mask", result.reference_noise])
     best = min(value for _, value in result.ladder)
+    values = [value for _, value in result.ladder]
+    finer_worse = values[-1] > min(values)
+    footprint = (
+        f" Finer maps are not better at one sample per pixel ({values[-1]:.3g} at "
+        f"{result.ladder[-1][0]} against {min(values):.3g}): the lookup has no mip-mapping, so a pixel "
+        "whose reflected footprint spans many texels samples one point of a fine map (texture "
+        "minification aliasing; Mitsuba averages the footprint). With "
+        f"{spp_raster} samples per pixel the {result.resolution} map gives {supersampled:.3g}."
+        if finer_worse
+        else ""
+    )
     falling = all(b[1] <= a[1] for a, b in zip(result.parallax, result.parallax[1:], strict=False))
     headline = (
         f"On the mirror's {result.pixels} pixels the local model (no map) has relMSE {result.no_map:.3g}; "
@@ -202,7 +223,7 @@ def mirror_effect(ctx: Any) -> dict[str, Any]:
         + "("
         + ", ".join(f"{value:.3g} at {k:g} x" for k, value, _ in result.parallax)
         + "): the map is exact only for an environment at infinity; what remains is the mirror's "
-        "own shadow and the interreflection the map's local image lacks."
+        "own shadow and the interreflection the map's local image lacks." + footprint
     )
     return {
         "name": "mirror",

@@ -42,6 +42,8 @@ def test_cube_map_beats_the_local_model_and_parallax_falls_with_distance() -> No
     errors = [value for _, value, _ in result.parallax]
     assert errors[2] < 0.7 * errors[0] and errors[1] < errors[0]
     assert result.reference_noise < 0.1 * min(errors)
+    # No mip-mapping: averaging the pixel footprint (16 samples per pixel) lowers the error.
+    assert result.supersampled[0] == 16 and result.supersampled[1] < 0.9 * result.local_viewer
 
 
 def test_scaled_environment_keeps_the_cube_map() -> None:
