@@ -3,265 +3,110 @@
 The in-process run (:func:`comparison.report.run_report`) stays the default and never imports
 Dask; the command line imports this module only for ``--workers`` or ``--scheduler``.
 
-The task graph (:mod:`comparison.report_tasks` says what each task does), per scene::
+The task graph (:mod:`comparison.task_graph`; :mod:`comparison.report_tasks` says what each task
+does): per scene its references, the sweep's inputs, its sweep chunks and its finish, plus one
+task per stability study and the Stability page's finish. Every sweep chunk is timed, so it asks
+for the worker resource ``timing`` (each worker has ``timing=1``): one timed task per worker at a
+time, never next to another task of the same worker. Each time records the machine that measured
+it (:class:`comparison.timing.Timing` ``host``); a scene page whose sweep times come from several
+machines says so (:func:`comparison.analysis.timing_machines_note`).
 
-    reference unshadowed ─┐
-    reference direct ─────┤
-    reference gi ── inputs ── sweep chunk 1..k ── finish   (finish waits for all of them)
-
-plus one stability task. A rasterizer sweep chunk holds :data:`RASTER_CHUNK` configurations, a
-reference rung is a chunk of its own; every chunk is timed, so it asks for the worker resource
-``timing`` (each worker has ``timing=1``): one timed task per worker at a time, never next to
-another task of the same worker. Each time records the machine that measured it
-(:class:`comparison.timing.Timing` ``host``); a scene page whose sweep times come from several
-machines says so (:func:`comparison.analysis.timing_machines_note`). Workers of one machine still
-share its cores: on a 2-core machine with 2 workers the times are those of a loaded machine.
+Threads: a worker runs one task at a time, and that task's rasterizer (``RenderSettings.threads``
+0: ``$LOCALILLUM_THREADS``, :func:`localillum.parallel.thread_count`) and Dr.Jit use
+``cores // workers on that machine`` threads (:class:`WorkerThreads`, applied to every worker,
+also one the nanny restarts), so that N workers on one machine do not each start a thread per
+core; BLAS/OpenMP get one thread from Dask's nanny. The same plugin imports Mitsuba and selects the
+variant on all workers at once, before the first task. Workers of one machine still share its
+cores: on a 2-core machine with 2 workers the times are those of a loaded machine.
 
 Faults: a worker that dies (killed, out of memory) has its running task rescheduled on another
 worker by the scheduler (Dask's ``distributed.scheduler.allowed-failures``, default 3 deaths per
 task); references are rendered with explicit seeds and the rasterizer is deterministic, so the
 numbers do not change. A scene that raises is recorded as failed, the others go on. Ctrl-C
-cancels the tasks and closes the cluster; a re-run resumes from the cache (finished scenes and
-every reference already written are reused).
+cancels the tasks and closes the cluster; a re-run resumes from the cache (finished scenes, every
+reference already written, every finished sweep chunk and stability study are reused).
 
-One cache for every worker: references, sweep entries and finished folders go to the cache
-directory given to :func:`run_distributed_report` (``--cache``, else ``$LOCALILLUM_CACHE``, else
-``~/.cache/localillum``), a path sent to each task as it is. On a cluster of several machines it
-must be a shared filesystem mounted at the same path on all of them (NFS, Lustre, ...); writes
+One cache for every worker: references, sweep entries, checkpoints and finished folders go to the
+cache directory given to :func:`run_distributed_report` (``--cache``, else ``$LOCALILLUM_CACHE``,
+else ``~/.cache/localillum``), a path sent to each task as it is. On a cluster of several machines
+it must be a shared filesystem mounted at the same path on all of them (NFS, Lustre, ...); writes
 are atomic renames, so two workers computing the same entry is harmless (the second rename wins
 with identical bytes). The output folder is written by the client only.
 """
 
 from __future__ import annotations
 
-import math
+import os
 import sys
 import time
 import uuid
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 # This module is the Dask part of the report: it imports Dask at the top, and is itself imported
 # lazily (localillum_cli.main, only for --workers/--scheduler), so the default run never loads it.
 from distributed import Client, Future, LocalCluster, as_completed
+from distributed.diagnostics.plugin import WorkerPlugin
 
-from localillum.hashing import stable_hash
-from localillum.scenefile import load_scene
-
-from .analysis import SweepItem, sweep_cache_points, sweep_items
 from .config import ReportConfig
-from .report import (
-    References,
-    ReportError,
-    SceneJob,
-    default_cache,
-    environment,
-    resolve_scenes,
-    run_report,
-    scene_inputs_hash,
-    sweep_cache_file,
-)
+from .report import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
 from .report_layout import STABILITY_DIR
 from .report_results import SceneResult
-from .report_tasks import (
-    TaskOutcome,
-    finish_task,
-    inputs_task,
-    reference_task,
-    run_task,
-    stability_task,
-    sweep_task,
+from .report_tasks import TaskOutcome, configure_worker, finish_task, run_task
+from .task_graph import (
+    RASTER_CHUNK,
+    TIMING_RESOURCE,
+    Dep,
+    GraphSummary,
+    TaskSpec,
+    critical_path,
+    report_graph,
+    simulated_makespan,
+    summarise_graph,
 )
-from .results import read_json
-from .scene_cache import cache_entry
-from .scene_variants import resized_scene
-from .stability_report import stability_inputs
 
 __all__ = [
     "RASTER_CHUNK",
     "TIMING_RESOURCE",
     "GraphSummary",
     "TaskSpec",
+    "WorkerThreads",
     "critical_path",
     "report_graph",
     "run_distributed_report",
+    "simulated_makespan",
     "start_cluster",
+    "summarise_graph",
 ]
 
-#: The worker resource a timed task asks for (one unit; every worker has one).
-TIMING_RESOURCE = "timing"
-#: Rasterizer sweep configurations per task (a reference rung is a task of its own).
-RASTER_CHUNK = 4
+
+class WorkerThreads(WorkerPlugin):
+    """Per worker: threads = max(1, its cores // the workers on its machine), for the rasterizer
+    and Dr.Jit (:func:`comparison.report_tasks.configure_worker`, which also warms Mitsuba up).
+
+    per_host: host (IP) -> workers there, as counted by the client when it registers the plugin;
+    a worker on a host it did not count takes all its cores."""
+
+    name = "localillum-threads"
+
+    def __init__(self, per_host: Mapping[str, int]):
+        self.per_host = dict(per_host)
+
+    def setup(self, worker: Any) -> None:
+        host = worker.address.split("://")[-1].rsplit(":", 1)[0]
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        configure_worker(max(1, cores // max(1, self.per_host.get(host, 1))))
 
 
-@dataclass(frozen=True)
-class TaskSpec:
-    """One task of the graph: ``function(*args)`` run by :func:`run_task`; an argument that is a
-    key of another task (``deps``) is replaced by that task's outcome (also inside tuples).
-    scene: the job name it belongs to (None: the stability task). timed: needs ``timing``."""
-
-    key: str
-    function: Callable[..., Any]
-    args: tuple[Any, ...]
-    deps: tuple[str, ...]
-    scene: str | None
-    timed: bool = False
-
-
-@dataclass(frozen=True)
-class Dep:
-    """A reference to another task's outcome inside a :class:`TaskSpec`'s arguments."""
-
-    key: str
-
-
-def _chunks(items: Sequence[SweepItem]) -> list[tuple[SweepItem, ...]]:
-    raster = [i for i in items if i.renderer == "rasterizer"]
-    chunks = [tuple(raster[k : k + RASTER_CHUNK]) for k in range(0, len(raster), RASTER_CHUNK)]
-    return chunks + [(i,) for i in items if i.renderer != "rasterizer"]
-
-
-def _scene_tasks(
-    job: SceneJob, scene: Any, config: ReportConfig, cache_dir: Path, sweep_done: bool, run_id: str
-) -> list[TaskSpec]:
-    """The tasks of one scene (module docstring); without the sweep when its cache entry exists."""
-
-    def key(stage: str) -> str:
-        return f"{stage}-{job.name}-{run_id}"
-
-    refs = [
-        TaskSpec(
-            key(f"reference {integrator}"),
-            reference_task,
-            (job, config, cache_dir, integrator, spp),
-            (),
-            job.name,
-        )
-        for integrator, spp in (
-            ("gi", config.gi_spp),
-            ("direct", config.direct_spp),
-            ("unshadowed", config.unshadowed_spp),
-        )
-    ]
-    tasks = list(refs)
-    inputs: Dep | None = None
-    chunks: list[Dep] = []
-    if not sweep_done:
-        inputs_spec = TaskSpec(
-            key("inputs"), inputs_task, (job, config, cache_dir, Dep(refs[0].key)), (refs[0].key,), job.name
-        )
-        tasks.append(inputs_spec)
-        inputs = Dep(inputs_spec.key)
-        for n, chunk in enumerate(_chunks(sweep_items(scene, config))):
-            spec = TaskSpec(
-                key(f"sweep {n}"),
-                sweep_task,
-                (job, config, cache_dir, chunk, inputs),
-                (inputs.key,),
-                job.name,
-                timed=True,
-            )
-            tasks.append(spec)
-            chunks.append(Dep(spec.key))
-    waits = tuple(Dep(t.key) for t in refs)
-    tasks.append(
-        TaskSpec(
-            key("finish"),
-            finish_task,
-            (job, config, cache_dir, inputs, tuple(chunks), waits),
-            tuple(d.key for d in (*chunks, *waits)) + ((inputs.key,) if inputs else ()),
-            job.name,
-        )
-    )
-    return tasks
-
-
-def _finished(job: SceneJob, inputs_hash: str, out: Path, cache_dir: Path) -> bool:
-    """Whether the scene is finished in ``out`` or the cache (run_report then reuses it)."""
-    for folder in (out / job.name, cache_entry(cache_dir, inputs_hash)):
-        data = read_json(folder / "results.json") if folder is not None else None
-        if data and data.get("status") == "ok" and data.get("inputs_hash") == inputs_hash:
-            return True
-    return False
-
-
-def report_graph(
-    config: ReportConfig, jobs: Sequence[SceneJob], out: Path, cache_dir: Path, run_id: str
-) -> list[TaskSpec]:
-    """Every task a report still needs (finished scenes and unloadable scenes have none: the
-    client's :func:`run_report` pass reuses the first and records the second)."""
-    env = environment()
-    info = References(cache_dir, progress=False).info()
-    tasks = []
-    stability = STABILITY_DIR
-    if not _finished(
-        SceneJob(stability, None), stable_hash(stability_inputs(config, env, info)), out, cache_dir
-    ):
-        tasks.append(TaskSpec(f"stability-{run_id}", stability_task, (config, cache_dir), (), None))
-    for job in jobs:
-        if job.path is None:
-            continue
-        try:
-            scene = resized_scene(load_scene(job.path), config.size)
-        except Exception:  # recorded by the in-process pass, which fails the same way
-            continue
-        inputs_hash = scene_inputs_hash(job.name, scene, config, env, info)
-        if _finished(job, inputs_hash, out, cache_dir):
-            continue
-        sweep_done = sweep_cache_points(sweep_cache_file(cache_dir, inputs_hash)) is not None
-        tasks += _scene_tasks(job, scene, config, cache_dir, sweep_done, run_id)
-    return tasks
-
-
-@dataclass(frozen=True)
-class GraphSummary:
-    """The run's task graph measured: total work (sum of task seconds), the critical path (the
-    longest chain of dependent tasks, its seconds and keys) and the speed-up no number of workers
-    can beat, total / critical."""
-
-    tasks: int
-    total_seconds: float
-    critical_seconds: float
-    critical_keys: tuple[str, ...]
-    hosts: tuple[str, ...] = field(default=())
-
-    @property
-    def achievable_speedup(self) -> float:
-        return self.total_seconds / self.critical_seconds if self.critical_seconds > 0 else math.inf
-
-
-def critical_path(
-    seconds: Mapping[str, float], deps: Mapping[str, Sequence[str]]
-) -> tuple[float, tuple[str, ...]]:
-    """Longest path through a DAG: (its summed ``seconds``, its keys from first to last).
-
-    seconds: task key -> duration (s, >= 0); deps: task key -> the keys it waits for (every key
-    of seconds appears; unknown dependencies raise KeyError).
-    """
-    finish: dict[str, float] = {}
-    before: dict[str, str | None] = {}
-
-    def visit(key: str) -> float:
-        if key not in finish:
-            prior = [(visit(d), d) for d in deps.get(key, ())]
-            best = max(prior) if prior else (0.0, None)
-            finish[key], before[key] = best[0] + seconds[key], best[1]
-        return finish[key]
-
-    for key in seconds:
-        visit(key)
-    if not finish:
-        return 0.0, ()
-    top = max(finish, key=lambda k: finish[k])
-    end = finish[top]
-    last: str | None = top
-    path = []
-    while last is not None:
-        path.append(last)
-        last = before[last]
-    return end, tuple(reversed(path))
+def _configure_workers(client: Client) -> None:
+    """Register :class:`WorkerThreads` (it runs on every worker at once and is awaited)."""
+    per_host: dict[str, int] = {}
+    for info in client.scheduler_info(n_workers=-1)["workers"].values():
+        per_host[info["host"]] = per_host.get(info["host"], 0) + 1
+    client.register_plugin(WorkerThreads(per_host))
 
 
 def start_cluster(workers: int, dashboard_address: str | None = ":8787") -> LocalCluster:
@@ -365,13 +210,17 @@ def _scene_results(
     return results
 
 
-def summarise_graph(specs: Mapping[str, TaskSpec], outcomes: Mapping[str, TaskOutcome]) -> GraphSummary:
-    """The :class:`GraphSummary` of a finished run."""
-    seconds = {k: outcomes[k].seconds for k in specs}
-    total = sum(seconds.values())
-    critical, keys = critical_path(seconds, {k: s.deps for k, s in specs.items()})
-    hosts = tuple(sorted({o.host for o in outcomes.values() if o.host != "?"}))
-    return GraphSummary(len(specs), total, critical, keys, hosts)
+def _summary_line(summary: GraphSummary, wall: float) -> str:
+    chain = " -> ".join(k.rsplit("-", 1)[0] for k in summary.critical_keys)
+    spans = "; ".join(
+        f"{n} workers {span:.1f} s ({summary.speedup_on(n):.2f}x)" for n, span in summary.makespans
+    )
+    return (
+        f"localillum report: task graph: {summary.tasks} tasks, total work {summary.total_seconds:.1f} s, "
+        f"critical path {summary.critical_seconds:.1f} s ({len(summary.critical_keys)} tasks: {chain}); "
+        f"achievable speed-up total/critical {summary.achievable_speedup:.2f}x; a greedy schedule of "
+        f"these task times: {spans or '-'}; cluster wall {wall:.1f} s on {', '.join(summary.hosts) or '-'}"
+    )
 
 
 def run_distributed_report(
@@ -392,23 +241,28 @@ def run_distributed_report(
         raise ReportError("give exactly one of --workers N and --scheduler ADDRESS")
     out, cache_dir = Path(out), Path(cache) if cache is not None else default_cache()
     started = time.perf_counter()
-    own_cluster = start_cluster(workers, dashboard_address) if workers is not None else None
-    own_client = None
-    if client is None:
-        own_client = client = Client(own_cluster if own_cluster is not None else scheduler)
+    jobs = [
+        replace(j, name=f"{j.name}_scene") if j.name == STABILITY_DIR else j for j in resolve_scenes(scenes)
+    ]
+    # The plan (loading every scene, hashing its inputs, probing the Mitsuba variant) is made on
+    # this process while the workers start and warm up in theirs.
+    planner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="localillum-plan")
+    plan = planner.submit(report_graph, config, jobs, out, cache_dir, uuid.uuid4().hex[:8])
+    planner.shutdown(wait=False)
+    own_cluster = own_client = None
     futures: dict[str, Future] = {}
     try:
+        own_cluster = start_cluster(workers, dashboard_address) if workers is not None else None
+        if client is None:
+            own_client = client = Client(own_cluster if own_cluster is not None else scheduler)
         _check_resources(client)
+        _configure_workers(client)
         print(
             f"localillum report: Dask dashboard {client.dashboard_link} ({len(client.nthreads())} workers, "
-            f"{time.perf_counter() - started:.1f} s to connect)",
+            f"{time.perf_counter() - started:.1f} s to connect and warm up)",
             file=sys.stderr,
         )
-        jobs = [
-            replace(j, name=f"{j.name}_scene") if j.name == STABILITY_DIR else j
-            for j in resolve_scenes(scenes)
-        ]
-        tasks = report_graph(config, jobs, out, cache_dir, uuid.uuid4().hex[:8])
+        tasks = plan.result()
         print(
             f"localillum report: {len(tasks)} tasks planned ({time.perf_counter() - started:.1f} s)",
             file=sys.stderr,
@@ -418,7 +272,8 @@ def run_distributed_report(
         outcomes = _collect(futures, specs)
         summary = summarise_graph(specs, outcomes)
     except KeyboardInterrupt:
-        client.cancel(list(futures.values()))
+        if client is not None:
+            client.cancel(list(futures.values()))
         print(
             "localillum report: interrupted; the cluster is stopped, a re-run resumes from the cache",
             file=sys.stderr,
@@ -430,14 +285,7 @@ def run_distributed_report(
         if own_cluster is not None:
             own_cluster.close()
     computed = time.perf_counter() - started
-    print(
-        f"localillum report: task graph: {summary.tasks} tasks, total work {summary.total_seconds:.1f} s, "
-        f"critical path {summary.critical_seconds:.1f} s ({len(summary.critical_keys)} tasks: "
-        f"{' -> '.join(k.rsplit('-', 1)[0] for k in summary.critical_keys)}), achievable speed-up "
-        f"{summary.achievable_speedup:.2f}x; cluster wall {computed:.1f} s on "
-        f"{', '.join(summary.hosts) or '-'}",
-        file=sys.stderr,
-    )
+    print(_summary_line(summary, computed), file=sys.stderr)
     status = run_report(
         config, scenes, out, cache_dir, computed=_scene_results(jobs, specs, outcomes, config)
     )

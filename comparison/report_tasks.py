@@ -13,12 +13,19 @@ inputs         the GI reference (read from the cache) and the emitter    (H, W, 
                mask the sweep points are measured against                (H, W) bool or None
 sweep          one chunk of timed sweep configurations (rasterizer       (SweepPoint, (H, W, 3)
                settings or reference rungs), one timed task per worker   image) per item
-               at a time (the ``timing`` worker resource)
+               at a time (the ``timing`` worker resource); the chunk is
+               checkpointed in the cache, so a re-run after Ctrl-C
+               resumes mid-scene
 finish         secondary metrics of the sweep into the sweep cache,      the typed SceneResult
                then :func:`comparison.report.report_scene` (every
                reference and the sweep are cache hits) into a scratch
                folder; the finished folder is kept in the cache
-stability      the Stability page, into a scratch folder and the cache   StabilityResult
+stability      one study of the Stability page (an empirical sweep or a  StabilityEntry
+study          reference noise case), checkpointed in the cache with
+               its chart
+stability      the Stability page from its studies (a study whose task   StabilityResult
+               failed is redone here), into a scratch folder and the
+               cache
 =============  ========================================================  =====================
 
 Images travel through the cache, not through the scheduler: the client restores each finished
@@ -36,6 +43,7 @@ from __future__ import annotations
 
 import os
 import platform
+import re
 import shutil
 import tempfile
 import time
@@ -47,6 +55,8 @@ from typing import Any
 
 import numpy as np
 
+from localillum.hashing import stable_hash
+from localillum.parallel import THREADS_ENV
 from localillum.scene import Scene
 from localillum.scenefile import load_scene
 
@@ -59,17 +69,21 @@ from .analysis import (
 )
 from .config import ReportConfig
 from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
+from .report_layout import STABILITY_DIR
 from .report_results import SceneResult
+from .scene_cache import StageCheckpoints
 from .scene_variants import resized_scene
-from .stability_report import report_stability
-from .stability_results import StabilityResult
+from .stability_report import report_stability, run_stability_study
+from .stability_results import StabilityEntry, StabilityResult
 
 __all__ = [
     "TaskOutcome",
+    "configure_worker",
     "finish_task",
     "inputs_task",
     "reference_task",
     "run_task",
+    "stability_study_task",
     "stability_task",
     "sweep_task",
 ]
@@ -104,6 +118,23 @@ def run_task(function: Callable[..., Any], *args: Any) -> TaskOutcome:
     return TaskOutcome(value, error, time.perf_counter() - start, platform.node(), os.getpid())
 
 
+def configure_worker(threads: int) -> None:
+    """Set up a worker process before its first task: ``threads`` (>= 1) rasterizer threads
+    (``$LOCALILLUM_THREADS``, what ``RenderSettings.threads`` 0 means) and Dr.Jit threads, and
+    Mitsuba imported with its variant selected (so that no task pays for it). The numbers do not
+    depend on the thread counts (the rasterizer's chunks and Mitsuba's seeded samples are fixed)."""
+    os.environ[THREADS_ENV] = str(threads)
+    try:
+        from reference.variant import import_mitsuba  # lazy: a worker may run no reference at all
+
+        import_mitsuba()
+        import drjit  # lazy: loaded by import_mitsuba above, after DRJIT_LIBLLVM_PATH is set
+
+        drjit.set_thread_count(threads)
+    except Exception:  # no usable Mitsuba: the reference tasks report it themselves
+        return
+
+
 def _scene(job: SceneJob, config: ReportConfig) -> Scene:
     if job.path is None:
         raise FileNotFoundError(job.problem)
@@ -125,16 +156,38 @@ def inputs_task(
     return sweep_inputs(_scene(job, config), config, References(cache_dir, progress=False))
 
 
+def _chunk_stage(items: tuple[SweepItem, ...]) -> str:
+    """The checkpoint name of a sweep chunk: its configurations and the machine that times them
+    (times are per machine, as the sweep cache's are)."""
+    return f"sweep-{stable_hash([[i.renderer, i.label, i.params] for i in items] + [platform.node()])[:24]}"
+
+
 def sweep_task(
-    job: SceneJob, config: ReportConfig, cache_dir: Path, items: tuple[SweepItem, ...], inputs: TaskOutcome
+    job: SceneJob,
+    config: ReportConfig,
+    cache_dir: Path,
+    inputs_hash: str,
+    items: tuple[SweepItem, ...],
+    inputs: TaskOutcome,
 ) -> list[tuple[Any, np.ndarray]]:
-    """Time and measure a chunk of sweep configurations (points without secondary metrics)."""
+    """Time and measure a chunk of sweep configurations (points without secondary metrics).
+
+    The measured chunk is kept among the scene's stage checkpoints (``inputs_hash``: the scene's,
+    :class:`comparison.scene_cache.StageCheckpoints`, atomic, cleared when the scene finishes), so
+    a run stopped mid-scene re-times only the chunks that had not finished."""
     if not inputs.ok:
         raise RuntimeError("the sweep's inputs failed")
+    checkpoints = StageCheckpoints(cache_dir, inputs_hash)
+    stage = _chunk_stage(items)
+    kept = checkpoints.load(stage)
+    if isinstance(kept, list) and len(kept) == len(items):
+        return kept
     scene = _scene(job, config)
     gi, exclude = inputs.value
     references = References(cache_dir, progress=False)
-    return [measure_sweep_item(scene, config, references, item, gi, exclude) for item in items]
+    measured = [measure_sweep_item(scene, config, references, item, gi, exclude) for item in items]
+    checkpoints.save(stage, measured)
+    return measured
 
 
 def finish_task(
@@ -168,11 +221,58 @@ def finish_task(
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def stability_task(config: ReportConfig, cache_dir: Path) -> StabilityResult:
-    """The Stability page into a scratch folder; kept in the cache when it succeeded."""
+def _study_stage(name: str) -> str:
+    return "study-" + re.sub(r"[^A-Za-z0-9_]", "_", name)
+
+
+def stability_study_task(
+    config: ReportConfig, cache_dir: Path, stability_hash: str, name: str
+) -> tuple[StabilityEntry, dict[str, bytes]]:
+    """One study of the Stability page (:func:`comparison.stability_report.run_stability_study`):
+    its entry and its chart files (name -> bytes). A finished study (no error) is checkpointed
+    under the page's inputs hash ``stability_hash``, so a re-run after Ctrl-C does not redo it."""
+    checkpoints = StageCheckpoints(cache_dir, f"stability-{stability_hash}")
+    stage = _study_stage(name)
+    kept = checkpoints.load(stage)
+    if isinstance(kept, tuple) and len(kept) == 2:
+        data, files = kept
+        return StabilityEntry.from_json(data), dict(files)
+    scratch = Path(tempfile.mkdtemp(prefix="localillum-task-"))
+    try:
+        entry = run_stability_study(config, name, scratch)
+        files = {f.name: f.read_bytes() for f in sorted(scratch.iterdir()) if f.is_file()}
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    data = entry.to_json()
+    if entry.error is None:
+        checkpoints.save(stage, (data, files))
+    # the entry as a resumed run reads it back, so that both runs write the same page
+    return StabilityEntry.from_json(data), files
+
+
+def stability_task(
+    config: ReportConfig, cache_dir: Path, stability_hash: str, studies: tuple[TaskOutcome, ...]
+) -> StabilityResult:
+    """The Stability page from its studies (a study whose task failed is run here again, so the
+    page records its error as the in-process run does) into a scratch folder; kept in the cache
+    when it succeeded, and the studies' checkpoints are then dropped."""
     references = References(cache_dir, progress=False)
     scratch = Path(tempfile.mkdtemp(prefix="localillum-task-"))
     try:
-        return report_stability(config, scratch, cache_dir, environment(), references.info())
+        directory = scratch / STABILITY_DIR
+        directory.mkdir(parents=True)
+        entries = {}
+        for study in studies:
+            if study.ok:
+                entry, files = study.value
+                for file_name, data in files.items():
+                    (directory / file_name).write_bytes(data)
+                entries[entry.name] = entry
+        result = report_stability(
+            config, scratch, cache_dir, environment(), references.info(), studies=entries
+        )
+        if result.status == "ok":
+            StageCheckpoints(cache_dir, f"stability-{stability_hash}").clear()
+        return result
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import html
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
@@ -54,7 +54,9 @@ __all__ = [
     "STABILITY_FORMAT",
     "anchor",
     "report_stability",
+    "run_stability_study",
     "stability_inputs",
+    "stability_study_names",
 ]
 
 
@@ -139,6 +141,31 @@ def _jobs(config: ReportConfig) -> list[tuple[str, str, Job]]:
     return jobs
 
 
+def stability_study_names(config: ReportConfig) -> list[str]:
+    """The studies of the Stability page in page order (each empirical sweep by name, then
+    ``noise_<case>`` per reference case); ValueError naming an unknown sweep."""
+    return [name for _, name, _ in _jobs(config)]
+
+
+def _run_job(side: str, name: str, run: Job, config: ReportConfig, directory: Path) -> StabilityEntry:
+    try:
+        return run(name, config.stability, directory)
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except Exception as error:  # one failing sweep must not hide the others
+        return StabilityEntry(
+            name=name, side=side, error=f"{type(error).__name__}: {error}", traceback=traceback.format_exc()
+        )
+
+
+def run_stability_study(config: ReportConfig, name: str, directory: Path) -> StabilityEntry:
+    """One study of :func:`stability_study_names`, its chart written into ``directory``; a study
+    that raises is an entry with the error (as on the page). KeyError for an unknown name."""
+    side, run = {n: (side, run) for side, n, run in _jobs(config)}[name]
+    directory.mkdir(parents=True, exist_ok=True)
+    return _run_job(side, name, run, config, directory)
+
+
 def _reused(data: dict[str, Any] | None, inputs_hash: str, from_cache: bool) -> StabilityResult | None:
     if not data or data.get("status") != "ok" or data.get("inputs_hash") != inputs_hash:
         return None
@@ -152,11 +179,14 @@ def report_stability(
     env: dict[str, Any],
     reference_info: dict[str, Any],
     progress: Callable[..., Any] | None = None,
+    studies: Mapping[str, StabilityEntry] | None = None,
 ) -> StabilityResult:
     """Compute (or reuse) the Stability page under ``out``/stability and write it.
 
     Never raises except KeyboardInterrupt/SystemExit. Returns its results (also written to
     ``results.json``). progress: optional tqdm-like factory ``progress(iterable, **kwargs)``.
+    studies: entries computed elsewhere (:func:`run_stability_study`, by name), their charts
+    already in ``out``/stability; the page runs the others itself.
     """
     directory = Path(out) / STABILITY_DIR
     results_path = directory / "results.json"
@@ -185,19 +215,8 @@ def report_stability(
         for side, name, run in iterator:
             if hasattr(iterator, "set_postfix_str"):
                 iterator.set_postfix_str(name)
-            try:
-                sweeps.append(run(name, config.stability, directory))
-            except (KeyboardInterrupt, SystemExit):
-                raise
-            except Exception as error:  # one failing sweep must not hide the others
-                sweeps.append(
-                    StabilityEntry(
-                        name=name,
-                        side=side,
-                        error=f"{type(error).__name__}: {error}",
-                        traceback=traceback.format_exc(),
-                    )
-                )
+            given = (studies or {}).get(name)
+            sweeps.append(given if given is not None else _run_job(side, name, run, config, directory))
         errors = [s.name for s in sweeps if s.error is not None]
         result = replace(
             result,

@@ -15,15 +15,22 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["for_chunks", "rows", "take_rows", "thread_count"]
+__all__ = ["THREADS_ENV", "for_chunks", "rows", "take_rows", "thread_count"]
 
 CHUNK = 1 << 16
+#: The environment variable that sets what ``threads=0`` means (a positive integer), like
+#: ``OMP_NUM_THREADS``: the distributed report sets it to cores // workers in each worker process.
+THREADS_ENV = "LOCALILLUM_THREADS"
 
 
 def thread_count(requested: int) -> int:
-    """``requested`` threads, or one per available core when 0."""
+    """``requested`` threads; when 0, ``$LOCALILLUM_THREADS`` if it is a positive integer, else one
+    per available core."""
     if requested > 0:
         return requested
+    value = os.environ.get(THREADS_ENV, "").strip()
+    if value.isdigit() and int(value) > 0:
+        return int(value)
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux

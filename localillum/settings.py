@@ -48,8 +48,8 @@ class RenderSettings:
         (OpenGL's provoking vertex is the last one).
     area_light_samples: an area light becomes N x N point lights (stratified cell centres).
     max_fragments: upper bound on candidate pixel tests the rasterizer holds in memory at once.
-    threads: worker threads for the rasterizer and the shaders (0: one per core). The output is
-        bit-for-bit the same for any thread count.
+    threads: worker threads for the rasterizer and the shaders (0: ``$LOCALILLUM_THREADS`` when
+        set, else one per core). The output is bit-for-bit the same for any thread count.
     aovs: also produce the world-normal buffer (``Image.normal``); off saves a little time.
     samples_per_pixel: n^2 stratified samples per pixel on the regular n x n grid of sub-pixel
         centres ((i + (a + 1/2) / n, j + (b + 1/2) / n), a, b < n), box-filtered: the mean over
