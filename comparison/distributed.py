@@ -55,7 +55,7 @@ from .config import ReportConfig
 from .report import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
 from .report_layout import STABILITY_DIR
 from .report_results import SceneResult
-from .report_tasks import TaskOutcome, configure_worker, finish_task, run_task
+from .report_tasks import TaskOutcome, configure_worker, finish_task, global_models_task, run_task
 from .task_graph import (
     RASTER_CHUNK,
     TIMING_RESOURCE,
@@ -286,8 +286,16 @@ def run_distributed_report(
             own_cluster.close()
     computed = time.perf_counter() - started
     print(_summary_line(summary, computed), file=sys.stderr)
+    analysed = next(
+        (o.value for k, o in outcomes.items() if specs[k].function is global_models_task and o.ok), None
+    )
     status = run_report(
-        config, scenes, out, cache_dir, computed=_scene_results(jobs, specs, outcomes, config)
+        config,
+        scenes,
+        out,
+        cache_dir,
+        computed=_scene_results(jobs, specs, outcomes, config),
+        global_models=analysed,
     )
     print(
         f"localillum report: {time.perf_counter() - started:.1f} s in all with the cluster", file=sys.stderr

@@ -290,13 +290,16 @@ def run_report(
     cache: str | os.PathLike[str] | None = None,
     computed: Mapping[str, SceneResult] | None = None,
     baseline: str | os.PathLike[str] | None = None,
+    global_models: Any = None,
 ) -> int:
     """Run the report of ``scenes`` (names or files; None: every built-in scene) into ``out``,
     with references and finished folders cached under ``cache`` (None: :func:`default_cache`).
 
     computed: results of scenes (by job name) computed elsewhere (:mod:`comparison.distributed`):
     a failed one is written as it is, a finished one is restored from ``cache`` (where its worker
-    kept its folder) keeping the worker's reuse flags.
+    kept its folder) keeping the worker's reuse flags. global_models: the
+    :class:`comparison.global_models.GlobalModels` of the global models page computed elsewhere
+    (None: computed here).
 
     Returns 0 when every scene and the Stability page succeeded, 1 when any failed (the report is
     written either way; a failed stability *check* is a result, not a failure). ``baseline``: a
@@ -332,7 +335,7 @@ def run_report(
     stability = report_stability(
         config, out, references.cache_dir, env, references.info(), progress=_progress
     )
-    report_global_models(jobs, config, out, references)
+    report_global_models(jobs, config, out, references, analysed=global_models)
     check = None
     if baseline is not None:
         try:

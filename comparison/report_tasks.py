@@ -26,6 +26,9 @@ study          reference noise case), checkpointed in the cache with
 stability      the Stability page from its studies (a study whose task   StabilityResult
                failed is redone here), into a scratch folder and the
                cache
+global models  the analysis of the global models page (after its         GlobalModels
+               scene's finish: its references and radiosity solutions
+               are cache hits); the client writes the page
 =============  ========================================================  =====================
 
 Images travel through the cache, not through the scheduler: the client restores each finished
@@ -68,6 +71,7 @@ from .analysis import (
     sweep_inputs,
 )
 from .config import ReportConfig
+from .global_models import GlobalModels, analyse_global_models
 from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
 from .report_layout import STABILITY_DIR
 from .report_results import SceneResult
@@ -80,6 +84,7 @@ __all__ = [
     "TaskOutcome",
     "configure_worker",
     "finish_task",
+    "global_models_task",
     "inputs_task",
     "reference_task",
     "run_task",
@@ -276,3 +281,12 @@ def stability_task(
         return result
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+
+
+def global_models_task(
+    job: SceneJob, config: ReportConfig, cache_dir: Path, scene_done: TaskOutcome | None
+) -> GlobalModels:
+    """The global models page's analysis of the job's scene (resized as the report draws it)
+    from the cache, after ``scene_done`` (its finish task; None: the scene was finished before)."""
+    del scene_done  # waited for only: its references and radiosity solutions are in the cache
+    return analyse_global_models(_scene(job, config), config, References(cache_dir, progress=False))

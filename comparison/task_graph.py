@@ -7,8 +7,9 @@ Per scene::
     reference direct ─────┤
     reference gi ── inputs ── sweep chunk 1..k ── finish   (finish waits for all of them)
 
-plus one task per stability study (each empirical sweep, each reference noise case) and the
-Stability page's finish, which waits for them. A rasterizer sweep chunk holds
+plus one task per stability study (each empirical sweep, each reference noise case), the
+Stability page's finish, which waits for them, and the global models page's analysis, which waits
+for its scene's finish. A rasterizer sweep chunk holds
 :data:`RASTER_CHUNK` configurations, a reference rung is a chunk of its own; every chunk is timed
 (``TaskSpec.timed``: it asks for the worker resource :data:`TIMING_RESOURCE`).
 
@@ -36,6 +37,7 @@ from .report_layout import STABILITY_DIR
 from .report_tasks import (
     TaskOutcome,
     finish_task,
+    global_models_task,
     inputs_task,
     reference_task,
     stability_study_task,
@@ -45,6 +47,7 @@ from .report_tasks import (
 from .results import read_json
 from .scene_cache import cache_entry
 from .scene_variants import resized_scene
+from .site.global_models_page import global_models_job
 from .stability_report import stability_inputs, stability_study_names
 
 __all__ = [
@@ -213,6 +216,18 @@ def report_graph(
             continue
         sweep_done = sweep_cache_points(sweep_cache_file(cache_dir, inputs_hash)) is not None
         tasks += _scene_tasks(job, scene, config, cache_dir, inputs_hash, sweep_done, run_id)
+    chosen = global_models_job(jobs)
+    if chosen is not None:
+        finish = next((t for t in tasks if t.scene == chosen[0].name and t.function is finish_task), None)
+        tasks.append(
+            TaskSpec(
+                f"global models-{run_id}",
+                global_models_task,
+                (chosen[0], config, cache_dir, Dep(finish.key) if finish else None),
+                (finish.key,) if finish else (),
+                None,
+            )
+        )
     stability_hash = stable_hash(stability_inputs(config, env, info))
     if not _finished(SceneJob(STABILITY_DIR, None), stability_hash, out, cache_dir):
         tasks += _stability_tasks(config, cache_dir, stability_hash, run_id)

@@ -32,6 +32,7 @@ __all__ = [
     "DEFAULT_SCENE",
     "PAGE",
     "build_global_models_page",
+    "global_models_job",
     "report_global_models",
     "write_global_models_page",
 ]
@@ -205,12 +206,10 @@ def build_global_models_page(scene: Any, config: ReportConfig, references: Any, 
     return write_global_models_page(analyse_global_models(scene, config, references), out, config.tonemap)
 
 
-def report_global_models(
-    jobs: Sequence[Any], config: ReportConfig, out: Path, references: Any
-) -> Path | None:
-    """The report's call: build the page for the Cornell box when it is among ``jobs`` (else the
-    first scene whose study asks for radiosity; None when there is none). A failure is printed and
-    leaves the page out; the scenes' pages are written either way."""
+def global_models_job(jobs: Sequence[Any]) -> tuple[Any, Any] | None:
+    """The job whose scene the page draws and its scene as loaded (not resized): the Cornell box
+    when it is among ``jobs``, else the first scene whose study asks for radiosity; None when
+    there is none."""
     candidates = []
     for job in jobs:
         try:
@@ -218,11 +217,31 @@ def report_global_models(
         except Exception:  # a broken scene is reported on its own page
             continue
         if study_of(scene).radiosity:
-            candidates.append((job.name != DEFAULT_SCENE, scene))
+            candidates.append((job.name != DEFAULT_SCENE, job, scene))
     if not candidates:
         return None
-    scene = min(candidates, key=lambda c: c[0])[1]
+    _, job, scene = min(candidates, key=lambda c: c[0])
+    return job, scene
+
+
+def report_global_models(
+    jobs: Sequence[Any],
+    config: ReportConfig,
+    out: Path,
+    references: Any,
+    analysed: GlobalModels | None = None,
+) -> Path | None:
+    """The report's call: build the page for the scene of :func:`global_models_job` (None when
+    there is none). ``analysed``: its analysis computed elsewhere (a distributed run's task),
+    used when it is of that scene. A failure is printed and leaves the page out; the scenes'
+    pages are written either way."""
+    chosen = global_models_job(jobs)
+    if chosen is None:
+        return None
+    scene = chosen[1]
     try:
+        if analysed is not None and analysed.scene == scene.name:
+            return write_global_models_page(analysed, Path(out), config.tonemap)
         return build_global_models_page(resized_scene(scene, config.size), config, references, Path(out))
     except Exception as error:  # the page is an extra: the report goes on without it
         print(f"localillum report: global models page for {scene.name} failed: {error!r}", file=sys.stderr)

@@ -1,7 +1,7 @@
 """The distributed report's task graph (issue 15): one task per stability study, the page's
 finish waiting for all of them, a finished study kept in the cache so that a re-run does not redo
-it, and the page assembled from the studies equal to the in-process page (timings aside); the
-greedy schedule of a small graph."""
+it, and the page assembled from the studies equal to the in-process page (timings aside); a
+finished sweep chunk kept for a re-run after Ctrl-C; the greedy schedule of a small graph."""
 
 from __future__ import annotations
 
@@ -10,9 +10,18 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from comparison.config import quick_config
-from comparison.report import References, environment
-from comparison.report_tasks import run_task, stability_study_task, stability_task
+from comparison.report import References, environment, resolve_scenes
+from comparison.report_tasks import (
+    inputs_task,
+    reference_task,
+    run_task,
+    stability_study_task,
+    stability_task,
+    sweep_task,
+)
 from comparison.stability_report import report_stability
 from comparison.task_graph import critical_path, report_graph, simulated_makespan
 
@@ -27,6 +36,14 @@ def _strip(value: Any) -> Any:
     return value
 
 
+@pytest.fixture
+def worker_env(monkeypatch: pytest.MonkeyPatch) -> None:
+    """run_task sets TQDM_DISABLE as a worker process would: undone after the test, so that the
+    command lines later tests start still draw their progress bars."""
+    monkeypatch.setenv("TQDM_DISABLE", "1")
+
+
+@pytest.mark.usefixtures("worker_env")
 def test_each_stability_study_is_a_task_kept_in_the_cache(tmp_path: Path) -> None:
     config = replace(quick_config(size=32), stability_sweeps=("shininess", "sliver"), stability_references=())
     cache = tmp_path / "cache"
@@ -65,6 +82,27 @@ def test_each_stability_study_is_a_task_kept_in_the_cache(tmp_path: Path) -> Non
     assert alone.status == "ok"
     assert _strip(ours["sweeps"]) == _strip(theirs["sweeps"])
     assert ours["inputs_hash"] == theirs["inputs_hash"]
+
+
+@pytest.mark.usefixtures("worker_env")
+def test_a_finished_sweep_chunk_is_kept_for_a_rerun(tmp_path: Path) -> None:
+    config, cache = quick_config(size=32), tmp_path / "cache"
+    tasks = report_graph(config, resolve_scenes(["lambert_sphere"]), tmp_path / "out", cache, "run1")
+    by_stage = {t.key.rsplit("-", 2)[0]: t for t in tasks if t.scene == "lambert_sphere"}
+    gi = run_task(reference_task, *by_stage["reference gi"].args)
+    inputs = run_task(inputs_task, *by_stage["inputs"].args[:3], gi)
+    assert gi.ok and inputs.ok, (gi.error, inputs.error)
+    job, _, _, inputs_hash, items, _ = by_stage["sweep 0"].args
+    assert len(items) > 1
+    first = run_task(sweep_task, job, config, cache, inputs_hash, items, inputs)
+    again = run_task(sweep_task, job, config, cache, inputs_hash, items, inputs)
+    assert first.ok and again.ok, (first.error, again.error)
+    # the same points, measured times included: read back, not timed again
+    assert [p for p, _ in again.value] == [p for p, _ in first.value]
+    for (_, a), (_, b) in zip(again.value, first.value, strict=True):
+        assert a.tobytes() == b.tobytes()
+    other = run_task(sweep_task, job, config, cache, inputs_hash, items[:1], inputs)
+    assert other.value[0][0].timing != first.value[0][0].timing  # another chunk: timed anew
 
 
 def test_greedy_schedule_of_a_small_graph() -> None:
