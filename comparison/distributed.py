@@ -51,6 +51,8 @@ from typing import Any
 from distributed import Client, Future, LocalCluster, as_completed
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from localillum.parallel import THREADS_ENV
+
 from .config import ReportConfig
 from .report import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
 from .report_layout import STABILITY_DIR
@@ -88,17 +90,19 @@ class WorkerThreads(WorkerPlugin):
     and Dr.Jit (:func:`comparison.report_tasks.configure_worker`, which also warms Mitsuba up).
 
     per_host: host (IP) -> workers there, as counted by the client when it registers the plugin;
-    a worker on a host it did not count takes all its cores."""
+    a worker on a host it did not count takes all its cores. threads: a count for every worker
+    instead (the client's ``$LOCALILLUM_THREADS``, when the user set it)."""
 
     name = "localillum-threads"
 
-    def __init__(self, per_host: Mapping[str, int]):
+    def __init__(self, per_host: Mapping[str, int], threads: int | None = None):
         self.per_host = dict(per_host)
+        self.threads = threads
 
     def setup(self, worker: Any) -> None:
-        host = worker.address.split("://")[-1].rsplit(":", 1)[0]
+        host = worker.address.split("://")[-1].rsplit(":", 1)[0].strip("[]")  # IPv6: [::1]:port
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-        configure_worker(max(1, cores // max(1, self.per_host.get(host, 1))))
+        configure_worker(self.threads or max(1, cores // max(1, self.per_host.get(host, 1))))
 
 
 def _configure_workers(client: Client) -> None:
@@ -106,7 +110,10 @@ def _configure_workers(client: Client) -> None:
     per_host: dict[str, int] = {}
     for info in client.scheduler_info(n_workers=-1)["workers"].values():
         per_host[info["host"]] = per_host.get(info["host"], 0) + 1
-    client.register_plugin(WorkerThreads(per_host))
+    forced = os.environ.get(THREADS_ENV, "").strip()
+    client.register_plugin(
+        WorkerThreads(per_host, int(forced) if forced.isdigit() and int(forced) > 0 else None)
+    )
 
 
 def start_cluster(workers: int, dashboard_address: str | None = ":8787") -> LocalCluster:
