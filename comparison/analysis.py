@@ -241,11 +241,61 @@ def finish_sweep(
 
 
 def sweep_inputs(scene: Any, config: ReportConfig, references: Any) -> tuple[np.ndarray, np.ndarray | None]:
-    """What each sweep point is measured against, as :func:`analyse_scene` computes it: the
-    converged GI reference ((H, W, 3) float64, from the reference cache) and the emitter mask of
-    the fine image ((H, W) bool, or None; :func:`emitter_mask`)."""
-    gi = np.asarray(references.converged(scene, "gi", config.gi_spp, config.seed).radiance, dtype=np.float64)
-    return gi, emitter_mask(render(scene, config.fine), scene)
+    """What each sweep point is measured against, as :func:`analyse_scene` computes it: the GI
+    reference at the spp of its noise target (:func:`converged_gi`, from the same three raster
+    images, so a distributed run scores its sweep chunks against the same reference; (H, W, 3)
+    float64, from the reference cache) and the emitter mask of the fine image ((H, W) bool, or
+    None; :func:`emitter_mask`)."""
+    fine = render(scene, config.fine)
+    exclude = emitter_mask(fine, scene)
+    physical, _ = physical_scene(scene)
+    images = [
+        render(scene, config.chosen_for(scene)).radiance,
+        fine.radiance,
+        render(physical, config.fine).radiance,
+    ]
+    gi, _, _ = converged_gi(scene, config, references, images, exclude)
+    return np.asarray(gi.radiance, dtype=np.float64), exclude
+
+
+def converged_gi(
+    scene: Any,
+    config: ReportConfig,
+    references: Any,
+    rasters: Sequence[np.ndarray],
+    exclude: np.ndarray | None,
+) -> tuple[Any, list[tuple[int, float]], list[float]]:
+    """The GI reference at its noise target: from ``config.gi_spp``, 4x the spp at a time (up to
+    ``config.max_gi_spp``) while its noise level is above ``config.noise_target_fraction`` times
+    the smallest relMSE of the candidate images against it. Candidates: ``rasters`` ((H, W, 3)
+    linear images: the chain's I0, I1, I2) and the sweep's finest configuration (Phong at the
+    largest sweep level with the most samples per pixel), which predicts the page's smallest
+    raster error. Returns the reference, the (spp, noise level) history and the candidates'
+    errors at the final spp."""
+    finest = config.fine.replace(
+        tessellation=int(max(config.sweep_levels(scene))),
+        samples_per_pixel=int(max(config.sweep_samples_per_pixel)),
+    )
+    images = [np.asarray(image, np.float64) for image in rasters]
+    images.append(np.asarray(render(scene, finest).radiance, np.float64))
+    spp = config.gi_spp
+    gi = references.converged(scene, "gi", spp, config.seed)
+
+    def errors(reference: Any) -> list[float]:
+        truth = np.asarray(reference.radiance, dtype=np.float64)
+        return [relmse(truth, image, exclude=exclude).value for image in images]
+
+    candidates = errors(gi)
+    history = [(spp, noise_level(np.asarray(gi.radiance, np.float64), gi.variance_of_mean, exclude))]
+    while (
+        history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0)
+        and spp * 4 <= config.max_gi_spp
+    ):
+        spp *= 4
+        gi = references.converged(scene, "gi", spp, config.seed)
+        candidates = errors(gi)
+        history.append((spp, noise_level(np.asarray(gi.radiance, np.float64), gi.variance_of_mean, exclude)))
+    return gi, history, candidates
 
 
 def timing_machines_note(points: Sequence[SweepPoint]) -> str | None:
@@ -468,18 +518,11 @@ def analyse_scene(
 
     # -- the GI reference's noise target (issue 12, item 6; its time counts as "references") ---
     rasters = ("empirical", "fine_phong", "physical")
-    candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
-    history = [(config.gi_spp, noise_level(gi, refs["gi"].variance_of_mean, exclude))]
-    spp = config.gi_spp
-    while (
-        history[-1][1] > config.noise_target_fraction * (smallest_error(candidates) or 0.0)
-        and spp * 4 <= config.max_gi_spp
-    ):
-        spp *= 4
-        refs["gi"] = references.converged(scene, "gi", spp, config.seed)
-        gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
-        candidates = [relmse(gi, empirical[name], exclude=exclude).value for name in rasters]
-        history.append((spp, noise_level(gi, refs["gi"].variance_of_mean, exclude)))
+    refs["gi"], history, candidates = converged_gi(
+        scene, config, references, [empirical[name] for name in rasters], exclude
+    )
+    gi = np.asarray(refs["gi"].radiance, dtype=np.float64)
+    spp = history[-1][0]
     lap("references")
 
     # -- gap ------------------------------------------------------------------------------
@@ -550,7 +593,11 @@ def analyse_scene(
     lap("sweep")
     raster = [p.relmse for p in points if p.renderer == "rasterizer"]
     noise = reference_noise(
-        spp, history[-1][1], smallest_error([*candidates, *raster]), config.noise_target_fraction, history
+        spp,
+        history[-1][1],
+        smallest_error([*candidates[: len(rasters)], *raster]),  # the errors the page reports
+        config.noise_target_fraction,
+        history,
     )
     if not noise.converged:
         notes.append(
