@@ -258,6 +258,27 @@ def sweep_inputs(scene: Any, config: ReportConfig, references: Any) -> tuple[np.
     return np.asarray(gi.radiance, dtype=np.float64), exclude
 
 
+def _likely_best(scene: Any, config: ReportConfig, references: Any) -> list[np.ndarray]:
+    """(H, W, 3) images of the sweep configurations that usually score best (measured on the
+    built-in scenes): the finest supersampled Phong, the finest shadow-mapped Phong (the best point
+    of the lights_* scenes) and the radiosity configuration of the gap chain (the Cornell box's
+    best; its precomputation is cached and shared with the sweep)."""
+    finest = config.fine.replace(
+        tessellation=int(max(config.sweep_levels(scene))),
+        samples_per_pixel=int(max(config.sweep_samples_per_pixel)),
+    )
+    images = [render(scene, finest).radiance]
+    maps = [params for _, params in shadowed_grid(config, scene) if params["shadows"] == "map"]
+    if maps:
+        best_map = max(maps, key=lambda p: (p["tessellation"], p["shadow_map_resolution"]))
+        images.append(render(scene, config.chosen_for(scene).replace(**best_map)).radiance)
+    if study_of(scene).radiosity:
+        settings = config.radiosity_for(scene)
+        baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
+        images.append(render(scene, settings, radiosity=baked).radiance)
+    return images
+
+
 def converged_gi(
     scene: Any,
     config: ReportConfig,
@@ -268,16 +289,11 @@ def converged_gi(
     """The GI reference at its noise target: from ``config.gi_spp``, 4x the spp at a time (up to
     ``config.max_gi_spp``) while its noise level is above ``config.noise_target_fraction`` times
     the smallest relMSE of the candidate images against it. Candidates: ``rasters`` ((H, W, 3)
-    linear images: the chain's I0, I1, I2) and the sweep's finest configuration (Phong at the
-    largest sweep level with the most samples per pixel), which predicts the page's smallest
-    raster error. Returns the reference, the (spp, noise level) history and the candidates'
-    errors at the final spp."""
-    finest = config.fine.replace(
-        tessellation=int(max(config.sweep_levels(scene))),
-        samples_per_pixel=int(max(config.sweep_samples_per_pixel)),
-    )
+    linear images: the chain's I0, I1, I2) and the sweep configurations that are usually its best
+    (:func:`_likely_best`), which predict the page's smallest raster error. Returns the reference,
+    the (spp, noise level) history and the candidates' errors at the final spp (``rasters`` first)."""
     images = [np.asarray(image, np.float64) for image in rasters]
-    images.append(np.asarray(render(scene, finest).radiance, np.float64))
+    images += [np.asarray(image, np.float64) for image in _likely_best(scene, config, references)]
     spp = config.gi_spp
     gi = references.converged(scene, "gi", spp, config.seed)
 
