@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy import ndimage
 from scipy.spatial import Delaunay
+from support.oracle import segment_visibility_oracle
 
 from localillum import RenderSettings, parse_scene, render
 from localillum.database import build_world
 from localillum.illumination import illuminate
 from localillum.lights import expand_lights
 from localillum.shadows import build_shadow_map, build_shadowing, map_visibility
-from support.oracle import segment_visibility_oracle
 
 LIGHT_H, DISK_H, DISK_R = 3.0, 1.0, 0.6
 UMBRA_R = DISK_R * LIGHT_H / (LIGHT_H - DISK_H)  # similar triangles: 0.9
