@@ -1,4 +1,4 @@
-"""The GI reference's noise target (issue 12, item 6; ``comparison.analysis.converged_gi``): the spp
+"""The GI reference's noise target (issue 12, item 6; ``comparison.noise_target.converged_gi``): the spp
 is raised 4x at a time while the noise is above the target, and the distributed run's sweep inputs
 score against the same raised reference as the in-process analysis."""
 
@@ -8,8 +8,9 @@ import itertools
 
 import numpy as np
 
-from comparison.analysis import converged_gi, sweep_inputs
+from comparison.analysis import sweep_inputs
 from comparison.config import quick_config
+from comparison.noise_target import converged_gi
 from comparison.report import References
 from comparison.scene_variants import physical_scene, resized_scene
 from localillum import scenes
