@@ -35,6 +35,7 @@ from .camera import camera_position, view_from_world
 from .database import WorldGeometry, build_world
 from .frozen import lock_arrays
 from .illumination import depth_cue
+from .lightview import CUBE_FACES
 from .rasterizer import Fragments
 from .scene import Camera, DepthCue, Scene
 from .settings import RenderSettings
@@ -54,14 +55,10 @@ __all__ = [
     "render_environment",
 ]
 
-#: (6, 3) viewing direction of each cube face, world frame: +x, -x, +y, -y, +z, -z.
-FACE_FORWARD = np.array(
-    [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]
-)
-#: (6, 3) up vector of each face's look-at (not parallel to its forward direction).
-FACE_UP = np.array(
-    [[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]
-)
+#: (6, 3) viewing direction and (6, 3) look-at up vector of each cube face, world frame: the
+#: shadow cube maps' table (``localillum.lightview.CUBE_FACES``, OpenGL's order +x, -x, +y, -y, +z, -z).
+FACE_FORWARD = np.array([forward for forward, _ in CUBE_FACES])
+FACE_UP = np.array([up for _, up in CUBE_FACES])
 
 
 @dataclass(frozen=True, eq=False)
