@@ -11,8 +11,8 @@ Stage progress is reported through the ``stage``/``lap`` callbacks.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from localillum.settings import RenderSettings
 
 from .config import ReportConfig
 from .convergence import ReferenceNoise, reference_noise, smallest_error
+from .cost import engine_for
 from .gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
 from .gap import (
     AmbientFit,
@@ -38,34 +39,19 @@ from .gap import (
 from .noise_target import converged_gi
 from .radiosity_gap import RadiosityComparison, compare_radiosity
 from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
-from .results import read_json, to_jsonable, write_json
+from .results import to_jsonable
 from .scene_variants import physical_scene, with_ambient
 from .study import study_of
-from .sweep import (
-    SweepPoint,
-    SweepResult,
-    metric_result,
-    radiosity_grid,
-    rasterizer_grid,
-    shadowed_grid,
-    summarise,
-    time_and_measure,
-    with_secondary_metrics,
-)
+from .sweep import SweepResult, metric_result, summarise
+from .sweep_measure import sweep_points, timing_machines_note
 
 __all__ = [
     "CHAIN_METRICS",
     "SceneAnalysis",
-    "SweepItem",
     "analyse_scene",
     "display_exposure",
     "emitter_mask",
-    "finish_sweep",
-    "measure_sweep_item",
-    "sweep_cache_points",
     "sweep_inputs",
-    "sweep_items",
-    "timing_machines_note",
 ]
 
 #: Metrics of the table "each chain image against the GI reference".
@@ -148,98 +134,6 @@ def emitter_mask(image: Any, scene: Any) -> np.ndarray | None:
     return scipy.ndimage.binary_dilation(mask, iterations=1)
 
 
-@dataclass(frozen=True)
-class SweepItem:
-    """One configuration of a scene's timed sweep: ``renderer`` "rasterizer" (``params``: fields of
-    ``RenderSettings`` over ``config.fine``) or "reference" (``params``: integrator, spp, seed,
-    batches of an uncached render)."""
-
-    renderer: str
-    label: str
-    params: dict[str, Any]
-
-
-def sweep_items(scene: Any, config: ReportConfig) -> list[SweepItem]:
-    """Every configuration of the scene's sweep, in the order of its points (the rasterizer grid,
-    its shadowed and radiosity configurations, then the direct and GI reference ladders; ladder rung
-    i uses seed + 1 + i, + 100 for GI)."""
-    grid = rasterizer_grid(config, scene) + shadowed_grid(config, scene) + radiosity_grid(config, scene)
-    items = [SweepItem("rasterizer", label, params) for label, params in grid]
-    for j, integrator in enumerate(("direct", "gi")):
-        for i, spp in enumerate(config.ladder_spp):
-            seed = config.seed + 1 + i + 100 * j
-            params = {"integrator": integrator, "spp": int(spp), "seed": seed, "batches": 2}
-            items.append(SweepItem("reference", f"{integrator} {spp} spp", params))
-    return items
-
-
-def measure_sweep_item(
-    scene: Any,
-    config: ReportConfig,
-    references: Any,
-    item: SweepItem,
-    gi: np.ndarray,
-    exclude: np.ndarray | None,
-) -> tuple[SweepPoint, np.ndarray]:
-    """Time one sweep configuration and measure its relMSE against ``gi`` ((H, W, 3) float64, the
-    converged GI reference; ``exclude``: (H, W) bool pixels left out). Returns the point (no
-    secondary metrics yet) and its last (H, W, 3) image. A radiosity configuration (``indirect`` not
-    "none") is precomputed first, outside the timing, through ``load_or_precompute`` in the
-    reference cache (``references.cache_dir``); its point's ``precompute_seconds`` is the
-    precomputation's own time (as measured when it was computed, also on a cache hit)."""
-    if item.params.get("indirect", "none") != "none":
-        settings = config.chosen_for(scene).replace(**item.params)
-        baked = load_or_precompute(scene, settings, getattr(references, "cache_dir", None))
-        point, image = time_and_measure(
-            item.renderer,
-            item.label,
-            dict(item.params),
-            lambda: render(scene, settings, radiosity=baked).radiance,
-            gi,
-            config,
-            exclude,
-        )
-        return replace(point, precompute_seconds=float(baked.stats["seconds"]["total"])), image
-    if item.renderer == "rasterizer":
-        settings = config.chosen_for(scene).replace(**item.params)
-        run: Callable[[], np.ndarray] = lambda: render(scene, settings).radiance  # noqa: E731
-    else:
-        p = item.params
-        run = lambda: references.uncached(scene, p["integrator"], p["spp"], p["seed"]).radiance  # noqa: E731
-    return time_and_measure(item.renderer, item.label, dict(item.params), run, gi, config, exclude)
-
-
-def sweep_cache_points(sweep_cache: Path | None) -> list[SweepPoint] | None:
-    """The points of a finished sweep cache entry, or None."""
-    cached = read_json(sweep_cache) if sweep_cache is not None else None
-    if cached and cached.get("points"):
-        return [SweepPoint.from_dict(p) for p in cached["points"]]
-    return None
-
-
-def finish_sweep(
-    scene: Any,
-    config: ReportConfig,
-    measured: Sequence[tuple[SweepPoint, np.ndarray]],
-    gi: np.ndarray,
-    sweep_cache: Path | None,
-    exclude: np.ndarray | None,
-) -> list[SweepPoint]:
-    """Add the secondary metrics to the measured points (in :func:`sweep_items` order) and keep
-    them in ``sweep_cache`` (so a re-run does not re-time)."""
-    points = with_secondary_metrics(
-        [m[0] for m in measured],
-        [m[1] for m in measured],
-        gi,
-        config.metrics,
-        config.budget_for(scene),
-        exclude,
-    )
-    if sweep_cache is not None:
-        write_json(sweep_cache, {"points": [p.to_dict() for p in points]})
-    return points
-
-
 def sweep_inputs(scene: Any, config: ReportConfig, references: Any) -> tuple[np.ndarray, np.ndarray | None]:
     """What each sweep point is measured against, as :func:`analyse_scene` computes it: the GI
     reference at the spp of its noise target (:func:`converged_gi`, from the same three raster
@@ -256,36 +150,6 @@ def sweep_inputs(scene: Any, config: ReportConfig, references: Any) -> tuple[np.
     ]
     gi, _, _ = converged_gi(scene, config, references, images, exclude)
     return np.asarray(gi.radiance, dtype=np.float64), exclude
-
-
-def timing_machines_note(points: Sequence[SweepPoint]) -> str | None:
-    """A note for the page when the sweep's times come from more than one machine (a distributed
-    run, :mod:`comparison.distributed`): its chart then compares times of different machines."""
-    hosts = sorted({p.timing.host for p in points if p.timing is not None and p.timing.host})
-    if len(hosts) < 2:
-        return None
-    return (
-        f"The sweep's times were measured on {len(hosts)} machines ({', '.join(hosts)}; each point's "
-        "machine is in results.json): the speed chart mixes them, compare times of one machine only."
-    )
-
-
-def _sweep_points(
-    scene: Any,
-    config: ReportConfig,
-    references: Any,
-    gi: np.ndarray,
-    sweep_cache: Path | None,
-    exclude: np.ndarray | None = None,
-) -> list[SweepPoint]:
-    cached = sweep_cache_points(sweep_cache)
-    if cached is not None:
-        return cached
-    measured = [
-        measure_sweep_item(scene, config, references, item, gi, exclude)
-        for item in sweep_items(scene, config)
-    ]
-    return finish_sweep(scene, config, measured, gi, sweep_cache, exclude)
 
 
 @dataclass(frozen=True, eq=False)
@@ -543,13 +407,18 @@ def analyse_scene(
 
     # -- sweep ----------------------------------------------------------------------------
     stage("sweep")
-    points = _sweep_points(scene, config, references, gi, sweep_cache, exclude)
+    points = sweep_points(scene, config, references, gi, sweep_cache, exclude)
     machines = timing_machines_note(points)
     if machines is not None:
         notes.append(machines)
     noise_map = np.asarray(refs["gi"].variance_of_mean, np.float64) / (gi * gi + 1e-2)
     noise_floor = float(np.mean(noise_map if exclude is None else noise_map[~exclude]))
-    sweep = summarise(points, config.budget_for(scene), noise_floor)
+    engines = {
+        "raster": engine_for(config.cost_engine).to_dict(),
+        "mitsuba": references.info() if hasattr(references, "info") else None,
+        "amortise_frames": config.amortise_frames,
+    }
+    sweep = summarise(points, config.budget_for(scene), noise_floor, engines)
     lap("sweep")
     raster = [p.relmse for p in points if p.renderer == "rasterizer"]
     noise = reference_noise(

@@ -247,7 +247,8 @@ def sweep_chart(sweep: dict, title: str):
             label="noise of converged ref.",
         )
     cross = sweep.get("crossover") or {}
-    if cross.get("error") is not None:
+    # only a crossing of the speed curves is a crossover (the index says the same; issue 12, item 5)
+    if cross.get("error") is not None and cross.get("kind", "speed") in ("speed", "always"):
         ax.axhline(
             cross["error"],
             color="#e76f51",
@@ -268,7 +269,9 @@ def sweep_chart(sweep: dict, title: str):
         )
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("median time per image [s] (after warm-up)")
+    raster = ((sweep.get("engines") or {}).get("raster") or {}).get("name")
+    engine = {"gl": "OpenGL", "numpy": "NumPy"}.get(str(raster), "NumPy")
+    ax.set_xlabel(f"cost per frame [s] (raster on {engine}, static lights amortised; Mitsuba warm frames)")
     ax.set_ylabel("relMSE vs converged GI reference")
     ax.grid(True, which="major", linewidth=0.3, alpha=0.6)
     ax.legend(loc="best", ncol=2, frameon=False)

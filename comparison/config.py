@@ -108,6 +108,14 @@ class ReportConfig:
         ``indirect`` = vertex and lightmap at each target patch count x hemicube resolution
         (``comparison.sweep.radiosity_grid``).
 
+    cost_engine: the engine whose frame times are the raster side's speed axis
+        (:mod:`comparison.cost`): "gl" (the OpenGL peer, where it runs and its image agrees with
+        the NumPy raster's; else NumPy, flagged) or "numpy". amortise_frames: frames over which a
+        static scene's light passes (shadow maps, vertex visibility) and precomputation
+        (radiosity) are amortised in a point's cost (1000: about 17 s at 60 Hz). gl_repeats: timed
+        GL frames per configuration (after the warm-up). hd_size: the second cost column renders
+        about hd_size^2 pixels (1440^2 = 1920 x 1080), aspect ratio kept, for the points the page
+        discusses (0: no such column).
     stability_references: the reference-side noise cases it runs.
     noise_target_fraction, max_gi_spp: the GI reference's noise target (:mod:`comparison.convergence`):
         its noise level at most this fraction of the smallest error the page reports; gi_spp is
@@ -155,6 +163,10 @@ class ReportConfig:
     )  # 64 moved relMSE by 3e-4 (bench_radiosity) at twice the cost
     noise_target_fraction: float = 0.1
     max_gi_spp: int = 4096
+    cost_engine: str = "gl"
+    amortise_frames: int = 1000
+    gl_repeats: int = 5
+    hd_size: int = 1440
 
     def __post_init__(self) -> None:
         if self.size < 8:
@@ -169,6 +181,13 @@ class ReportConfig:
         if not self.sweep_radiosity_patches or not self.sweep_hemicube_resolutions:
             raise ValueError(
                 "ReportConfig.sweep_radiosity_patches / sweep_hemicube_resolutions: expected non-empty tuples"
+            )
+        if self.cost_engine not in ("gl", "numpy"):
+            raise ValueError(f"ReportConfig.cost_engine: expected 'gl' or 'numpy', got {self.cost_engine!r}")
+        if self.amortise_frames < 1 or self.gl_repeats < 1 or self.hd_size < 0:
+            raise ValueError(
+                "ReportConfig: expected amortise_frames >= 1, gl_repeats >= 1 and hd_size >= 0, got "
+                f"{self.amortise_frames}, {self.gl_repeats}, {self.hd_size}"
             )
         if self.max_sweep_levels < 1:
             raise ValueError(f"ReportConfig.max_sweep_levels: expected >= 1, got {self.max_sweep_levels}")

@@ -9,7 +9,7 @@ task per stability study and the Stability page's finish. Every sweep chunk is t
 for the worker resource ``timing`` (each worker has ``timing=1``): one timed task per worker at a
 time, never next to another task of the same worker. Each time records the machine that measured
 it (:class:`comparison.timing.Timing` ``host``); a scene page whose sweep times come from several
-machines says so (:func:`comparison.analysis.timing_machines_note`).
+machines says so (:func:`comparison.sweep_measure.timing_machines_note`).
 
 Threads: a worker runs one task at a time, and that task's rasterizer (``RenderSettings.threads``
 0: ``$LOCALILLUM_THREADS``, :func:`localillum.parallel.thread_count`) and Dr.Jit use

@@ -67,6 +67,7 @@ from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
 from .baseline import compare_with_baseline
 from .config import ReportConfig
+from .cost import engine_for
 from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
@@ -219,6 +220,7 @@ class References:
         self.cache_dir = cache_dir
         self.progress = progress
         self._module: Any = None
+        self._prepared: dict[tuple[str, str, int, int], Any] = {}
 
     @property
     def module(self) -> Any:
@@ -246,16 +248,29 @@ class References:
             scene, integrator, spp=spp, seed=seed, cache_dir=None, progress=False, batches=2
         )
 
+    def prepared(self, scene: Any, integrator: str) -> Any:
+        """The scene loaded into Mitsuba for ``integrator`` (``reference.frames.PreparedReference``),
+        kept for the run: the sweep times warm frames of it."""
+        key = (scene.content_hash(), integrator, scene.camera.width, scene.camera.height)
+        if key not in self._prepared:
+            # lazy: Mitsuba loads only when a reference is needed
+            frames = importlib.import_module("reference.frames")
+            self._prepared.clear()  # one at a time: the ladder times one integrator's rungs in a row
+            self._prepared[key] = frames.prepare(scene, integrator)
+        return self._prepared[key]
+
     def info(self) -> dict[str, Any]:
-        variant = None
+        variant, threads = None, None
         try:
             # lazy: Mitsuba is probed here, not when comparison is imported
+            from reference.frames import thread_count
             from reference.variant import select_variant
 
             variant = select_variant()
+            threads = thread_count(variant)
         except Exception as error:  # the report still runs the rasterizer side; say why
             variant = f"unavailable: {error}"
-        return {"variant": variant}
+        return {"variant": variant, "threads": threads}
 
 
 def default_cache() -> Path:
@@ -386,6 +401,8 @@ def _inputs(
         "code": code_digest(),
         "mitsuba": env.get("mitsuba"),
         "variant": reference_info.get("variant"),
+        # the engine whose frame times the sweep holds (GL may be missing on one machine)
+        "raster_engine": engine_for(config.cost_engine).describe(),
     }
 
 

@@ -63,14 +63,9 @@ from localillum.parallel import THREADS_ENV
 from localillum.scene import Scene
 from localillum.scenefile import load_scene
 
-from .analysis import (
-    SweepItem,
-    finish_sweep,
-    measure_sweep_item,
-    sweep_cache_points,
-    sweep_inputs,
-)
+from .analysis import sweep_inputs
 from .config import ReportConfig
+from .cost import engine_for
 from .global_models import GlobalModels, analyse_global_models
 from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
 from .report_layout import STABILITY_DIR
@@ -79,6 +74,7 @@ from .scene_cache import StageCheckpoints
 from .scene_variants import resized_scene
 from .stability_report import report_stability, run_stability_study
 from .stability_results import StabilityEntry, StabilityResult
+from .sweep_measure import SweepItem, finish_sweep, measure_sweep_item, sweep_cache_points
 
 __all__ = [
     "TaskOutcome",
@@ -215,10 +211,10 @@ def finish_task(
         scene = _scene(job, config)
         inputs_hash = scene_inputs_hash(job.name, scene, config, env, references.info())
         sweep_cache = sweep_cache_file(cache_dir, inputs_hash)
-        if sweep_cache_points(sweep_cache) is None:
+        if sweep_cache_points(sweep_cache, engine_for(config.cost_engine).describe()) is None:
             gi, exclude = inputs.value
             measured = [m for chunk in chunks for m in chunk.value]
-            finish_sweep(scene, config, measured, gi, sweep_cache, exclude)
+            finish_sweep(scene, config, measured, gi, sweep_cache, exclude, cache_dir)
     scratch = Path(tempfile.mkdtemp(prefix="localillum-task-"))
     try:
         return report_scene(job, config, scratch, references, env)

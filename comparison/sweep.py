@@ -1,8 +1,10 @@
 """Speed against accuracy: rasterizer and reference sweeps, Pareto front, budget pick, crossover.
 
-Every configuration is timed by :func:`comparison.timing.time_call` (warm-up, then the median of
-repeats, in the same run) from scene to image, and its image is measured against the converged GI
-reference with relMSE (:func:`comparison.metrics.relmse`, the primary error) plus the metrics
+Every configuration is timed in the same run (warm-up, then the median of repeats): a raster
+configuration on the NumPy rasterizer and on the run's cost engine (OpenGL where it runs and its
+image agrees with NumPy's; :mod:`comparison.cost`), a reference rung as a warm Mitsuba frame
+(:mod:`reference.frames`). Its image (the NumPy raster's, or Mitsuba's) is measured against the
+converged GI reference with relMSE (:func:`comparison.metrics.relmse`, the primary error) plus the metrics
 named in ``ReportConfig.metrics`` (HDR-FLIP, CIEDE2000).
 
 Definitions
@@ -12,8 +14,10 @@ Definitions
 - Budget pick (:func:`comparison.budget.pick_within_budget`): of the configurations with error <=
   budget ("model no more than the scene needs"), the simplest whose timed repeats overlap those of
   the fastest (:func:`cheapest_within_budget`); None when no configuration meets the budget.
-  Time is per frame: a precomputation (radiosity, :func:`radiosity_grid`) is not amortised into
-  it; it is the point's ``precompute_seconds``, shown beside it (precompute once, draw many frames).
+  Time is per frame, static lights: light passes (shadow maps, vertex visibility) and one-off
+  precomputation (radiosity, :func:`radiosity_grid`) are amortised over
+  ``ReportConfig.amortise_frames`` frames (:mod:`comparison.cost`); the precomputation is also the
+  point's ``precompute_seconds``, shown beside it.
 - Crossover (:func:`crossover`): for renderer r let t_r(e) = min time over r's configurations
   with error <= e (inf if none). The rasterizer is the faster way to an error level e when
   t_rast(e) < t_ref(e). The crossover level e* is the largest measured error level at which the
@@ -47,6 +51,7 @@ __all__ = [
     "SweepResult",
     "cheapest_within_budget",
     "crossover",
+    "discussed_points",
     "measure",
     "pareto_front",
     "radiosity_grid",
@@ -61,10 +66,15 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """One timed configuration. seconds: median wall time (s). relmse: against the converged GI
+    """One timed configuration. seconds: its cost per frame [s] on the run's cost engine
+    (:mod:`comparison.cost`: a raster point's static-light frame on GL or NumPy plus its one-off
+    work amortised; a reference point's warm Mitsuba frame). relmse: against the converged GI
     reference. metrics: secondary metric values (None where a metric is undefined).
     precompute_seconds: the one-off precomputation of the configuration (radiosity: patches, form
-    factors, solve), not part of ``seconds`` (the per-frame time); None where there is none."""
+    factors, solve); None where there is none. costs: a raster point's cost record
+    (:func:`comparison.cost.point_cost`: NumPy and GL frames, the gate, the engine used, the
+    amortisation; ``costs["hd"]`` the same at about 1920 x 1080 pixels where measured); a
+    reference point's ``{"engine": "mitsuba", "variant", "threads", "load_seconds"}``."""
 
     renderer: str  # "rasterizer" or "reference"
     label: str
@@ -74,6 +84,7 @@ class SweepPoint:
     metrics: dict = field(default_factory=dict)
     timing: Timing | None = None
     precompute_seconds: float | None = None
+    costs: dict | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -85,6 +96,7 @@ class SweepPoint:
             "metrics": self.metrics,
             "timing": self.timing.to_dict() if self.timing else None,
             "precompute_seconds": self.precompute_seconds,
+            "costs": self.costs,
         }
 
     @staticmethod
@@ -101,6 +113,7 @@ class SweepPoint:
             if timing
             else None,
             data.get("precompute_seconds"),
+            data.get("costs"),
         )
 
 
@@ -432,17 +445,9 @@ def time_and_measure(
     return SweepPoint(renderer, label, params, timing.seconds, value, {}, timing), image
 
 
-def with_secondary_metrics(
-    points: Sequence[SweepPoint],
-    images: Sequence[np.ndarray],
-    image_true: np.ndarray,
-    metric_names: Sequence[str],
-    budget: float,
-    exclude=None,
-) -> list[SweepPoint]:
-    """Add the secondary metrics to the points that the report discusses: the Pareto front, the
-    budget pick and each renderer's most accurate point (HDR-FLIP costs ~0.25 s per 128^2 image,
-    too much for every point of every sweep). Other points keep ``metrics = {}``."""
+def discussed_points(points: Sequence[SweepPoint], budget: float) -> list[int]:
+    """Sorted indices of the points the report discusses: the Pareto front, the budget pick (and
+    the fastest point within budget) and each renderer's most accurate point."""
     times = [p.seconds for p in points]
     errors = [p.relmse for p in points]
     chosen = set(pareto_front(times, errors))
@@ -452,8 +457,22 @@ def with_secondary_metrics(
     for renderer in {p.renderer for p in points}:
         own = [i for i, p in enumerate(points) if p.renderer == renderer]
         chosen.add(min(own, key=lambda i: errors[i]))
+    return sorted(chosen)
+
+
+def with_secondary_metrics(
+    points: Sequence[SweepPoint],
+    images: Sequence[np.ndarray],
+    image_true: np.ndarray,
+    metric_names: Sequence[str],
+    budget: float,
+    exclude=None,
+) -> list[SweepPoint]:
+    """Add the secondary metrics to the points that the report discusses
+    (:func:`discussed_points`; HDR-FLIP costs ~0.25 s per 128^2 image, too much for every point of
+    every sweep). Other points keep ``metrics = {}``."""
     result = list(points)
-    for i in sorted(chosen):
+    for i in discussed_points(points, budget):
         _, metrics = measure(
             image_true=image_true, image_test=images[i], metric_names=metric_names, exclude=exclude
         )
@@ -467,7 +486,9 @@ class SweepResult:
     """A scene's sweep: points, Pareto front (indices into points), budget pick, crossover.
 
     noise_floor_relmse: mean(w Var[GI]) of the converged reference, the expected relMSE of a
-    perfect image against it (errors near it are not resolved).
+    perfect image against it (errors near it are not resolved). engines: what timed the points:
+    ``{"raster": comparison.cost.Engine.to_dict(), "mitsuba": {"variant", "threads"},
+    "amortise_frames": N}`` (None where not recorded).
     """
 
     points: tuple[SweepPoint, ...]
@@ -477,9 +498,11 @@ class SweepResult:
     crossover: Crossover
     noise_floor_relmse: float
     pick_detail: BudgetPick | None = None
+    engines: dict | None = None
 
     def to_dict(self) -> dict:
         return {
+            "engines": self.engines,
             "points": [p.to_dict() for p in self.points],
             "front": list(self.front),
             "budget": self.budget,
@@ -491,10 +514,13 @@ class SweepResult:
         }
 
 
-def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 0.0) -> SweepResult:
+def summarise(
+    points: Sequence[SweepPoint], budget: float, noise_floor: float = 0.0, engines: dict | None = None
+) -> SweepResult:
     """Pareto front, budget pick and crossover of a list of measured points.
 
     noise_floor: the reference's own relMSE (finite, >= 0); recorded, it does not move the choice.
+    engines: recorded (:class:`SweepResult`).
     """
     if not (math.isfinite(noise_floor) and noise_floor >= 0):
         raise ValueError(f"summarise: noise_floor {noise_floor!r} must be a finite relMSE >= 0")
@@ -510,4 +536,5 @@ def summarise(points: Sequence[SweepPoint], budget: float, noise_floor: float = 
         crossover(points),
         noise_floor,
         detail,
+        engines,
     )

@@ -30,8 +30,8 @@ from typing import Any
 from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
 
-from .analysis import SweepItem, sweep_cache_points, sweep_items
 from .config import ReportConfig
+from .cost import engine_for
 from .report import References, SceneJob, environment, scene_inputs_hash, sweep_cache_file
 from .report_layout import STABILITY_DIR
 from .report_tasks import (
@@ -49,6 +49,7 @@ from .scene_cache import cache_entry
 from .scene_variants import resized_scene
 from .site.global_models_page import global_models_job
 from .stability_report import stability_inputs, stability_study_names
+from .sweep_measure import SweepItem, sweep_cache_points, sweep_items
 
 __all__ = [
     "RASTER_CHUNK",
@@ -214,7 +215,12 @@ def report_graph(
         inputs_hash = scene_inputs_hash(job.name, scene, config, env, info)
         if _finished(job, inputs_hash, out, cache_dir):
             continue
-        sweep_done = sweep_cache_points(sweep_cache_file(cache_dir, inputs_hash)) is not None
+        sweep_done = (
+            sweep_cache_points(
+                sweep_cache_file(cache_dir, inputs_hash), engine_for(config.cost_engine).describe()
+            )
+            is not None
+        )
         tasks += _scene_tasks(job, scene, config, cache_dir, inputs_hash, sweep_done, run_id)
     chosen = global_models_job(jobs)
     if chosen is not None:

@@ -249,6 +249,21 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="images of about SIZE^2 pixels, aspect kept (default: the preset's, 128; --quick 64)",
     )
+    rep.add_argument(
+        "--cost-engine",
+        choices=("gl", "numpy"),
+        default=None,
+        help="engine that times the raster configurations (default gl: OpenGL where it runs and its "
+        "image agrees with the NumPy raster's, else NumPy with a note)",
+    )
+    rep.add_argument(
+        "--amortise-frames",
+        type=int,
+        default=None,
+        metavar="N",
+        help="frames over which shadow maps, vertex visibility and radiosity of a static scene are "
+        "amortised in the cost (default 1000)",
+    )
     cluster = rep.add_mutually_exclusive_group()
     cluster.add_argument(
         "--workers",
@@ -308,15 +323,25 @@ def _settings(args: argparse.Namespace) -> RenderSettings:
 
 
 def report_config(args: argparse.Namespace) -> Any:  # comparison.config.ReportConfig (lazy import)
-    """The ReportConfig of ``localillum report``'s options: the preset, with ``--size``."""
+    """The ReportConfig of ``localillum report``'s options: the preset, with ``--size``,
+    ``--cost-engine`` and ``--amortise-frames``."""
     # lazy: the comparison package (and its scientific dependencies) loads only for `report`
     from comparison.config import default_config, quick_config
 
     config = quick_config() if args.quick else default_config()
-    try:
-        return config if args.size is None else config.replace(size=args.size)
-    except ValueError as error:  # e.g. --size below the minimum
-        raise InputError(f"--size: {error}") from None
+    options = {
+        "size": ("--size", getattr(args, "size", None)),
+        "cost_engine": ("--cost-engine", getattr(args, "cost_engine", None)),
+        "amortise_frames": ("--amortise-frames", getattr(args, "amortise_frames", None)),
+    }
+    for field, (option, value) in options.items():
+        if value is None:
+            continue
+        try:
+            config = config.replace(**{field: value})
+        except ValueError as error:  # e.g. --size below the minimum
+            raise InputError(f"{option}: {error}") from None
+    return config
 
 
 def _scene_file(entry: Path) -> Path:

@@ -80,6 +80,7 @@ __all__ = [
     "batch_plan",
     "converge",
     "relative_noise",
+    "render_batch",
 ]
 
 #: Seconds one reference render may take by default (generous: the report's largest take ~1 min).
@@ -244,18 +245,7 @@ def _render(
             elapsed = time.perf_counter() - start
             if k and elapsed + elapsed / k > budget:  # the next batch would end past the budget
                 raise ReferenceTimeout(f"{over}: {k} of {len(plan)} batches took {elapsed:.1f} s")
-            image = np.asarray(
-                mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
-            )
-            alpha = image[..., 3]
-            batch = image[..., :3] + (1.0 - alpha)[..., None] * background
-            if emitters is not None:
-                batch = (
-                    batch
-                    + np.asarray(
-                        mi.render(emitters, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
-                    )[..., :3]
-                )
+            batch, alpha = render_batch(mi, mi_scene, emitters, background, seed * SEED_STRIDE + k, samples)
             if shift is None:
                 shift = batch
             d = batch - shift
@@ -291,6 +281,20 @@ def _render(
         settings=translation_settings(scene, settings),
         cache_hit=False,
     )
+
+
+def render_batch(
+    mi, mi_scene, emitters, background: np.ndarray, seed: int, spp: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """One Mitsuba render of ``spp`` samples with Mitsuba seed ``seed``, composited as a frame:
+    ``((H, W, 3) float64 radiance, (H, W) float64 alpha)``, L + (1 - alpha) * background plus the
+    directly visible emitters (``emitters``: :func:`~reference.translate.emission_scene` or None)."""
+    image = np.asarray(mi.render(mi_scene, seed=seed, spp=spp), dtype=np.float64)
+    alpha = image[..., 3]
+    batch = image[..., :3] + (1.0 - alpha)[..., None] * background
+    if emitters is not None:
+        batch = batch + np.asarray(mi.render(emitters, seed=seed, spp=spp), dtype=np.float64)[..., :3]
+    return batch, alpha
 
 
 def relative_noise(reference: Reference, *, exclude=None, epsilon: float = 1e-2) -> float:

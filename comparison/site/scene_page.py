@@ -11,8 +11,9 @@ from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
 from .cause_notes import cause_notes, share_cell
+from .cost_table import cost_table, engine_paragraph
 from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
-from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
+from .sweep_notes import budget_notes, refinement_notes, timing_notes
 from .topic_box import topic_box
 from .viewer_block import read_manifest, viewer_section
 
@@ -186,40 +187,8 @@ def _sweep_section(result: dict) -> str:
     order = sorted(range(len(points)), key=lambda i: points[i]["seconds"])
     metric_names = sorted({k for p in points for k in p.get("metrics", {})})
 
-    def table(indices):
-        rows, classes = [], []
-        for i in indices:
-            p = points[i]
-            rows.append(
-                [
-                    html.escape(p["label"]),
-                    p["renderer"],
-                    fmt(p["seconds"] * 1e3, 4),
-                    interval_cell(p),
-                    fmt_seconds(p.get("precompute_seconds")),
-                    fmt(p["relmse"]),
-                    *[fmt(p["metrics"].get(m)) for m in metric_names],
-                    "yes" if p["relmse"] <= sweep["budget"] else "",
-                    "yes" if i in front else "",
-                ]
-            )
-            classes.append("pick" if i == sweep["pick"] else ("front" if i in front else ""))
-        return html_table(
-            [
-                "configuration",
-                "renderer",
-                "median ms",
-                "repeats range ms",
-                "precompute",
-                "relMSE",
-                *metric_names,
-                "in budget",
-                "Pareto",
-            ],
-            rows,
-            classes,
-            left=2,
-        )
+    def table(indices, detail=False):
+        return cost_table(points, indices, sweep["budget"], front, sweep["pick"], metric_names, detail)
 
     shown = [i for i in order if i in front or i == sweep["pick"]]
     cross = sweep.get("crossover") or {}
@@ -227,9 +196,10 @@ def _sweep_section(result: dict) -> str:
         pick = "none meets the budget"
     else:
         chosen = points[sweep["pick"]]
+        engine = (chosen.get("costs") or {}).get("engine") or chosen["renderer"]
         pick = (
-            f"<b>{html.escape(chosen['label'])}</b> ({chosen['renderer']}, {fmt_seconds(chosen['seconds'])}, "
-            f"relMSE {fmt(chosen['relmse'])})"
+            f"<b>{html.escape(chosen['label'])}</b> ({chosen['renderer']}, {fmt_seconds(chosen['seconds'])} "
+            f"per frame on {html.escape(str(engine))}, relMSE {fmt(chosen['relmse'])})"
         )
     floor = cross.get("reference_seconds_for_floor")
     extra = (
@@ -246,21 +216,19 @@ def _sweep_section(result: dict) -> str:
         + f"<p>Error budget relMSE &le; {fmt(sweep['budget'])}: the cheapest configuration that meets it "
         f"(&ldquo;model no more than the scene needs&rdquo;) is {pick}.</p>"
         + f"<p>{html.escape(cross.get('statement', ''))}{extra}</p>"
-        + f'<p class="note">Times: median of the timed repeats after one warm-up call, in the same run, '
-        f"from scene to image (rasterizer: tessellation included; reference: Mitsuba scene construction "
-        f"included, rendered in 2 batches), per frame: a radiosity configuration's one-off precomputation "
-        f"(patches, form factors, solve) is its own column, not amortised into the time or the budget "
-        f"pick. Errors against the converged GI reference, whose own noise is "
-        f"relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics (HDR-FLIP, CIEDE2000) are "
-        "computed for the Pareto front, the budget pick and each renderer's most accurate point.</p>"
+        + engine_paragraph(sweep)
+        + f'<p class="note">Times: median of the timed repeats after a warm-up, in the same run. '
+        f"Errors (of the NumPy raster's image, or of Mitsuba's) against the converged GI reference, "
+        f"whose own noise is relMSE {fmt(sweep.get('noise_floor_relmse'))}. Secondary metrics "
+        "(HDR-FLIP, CIEDE2000) and the ~1080p costs are computed for the Pareto front, the budget "
+        "pick and each renderer's most accurate point.</p>"
         + budget_notes(result)
         + refinement_notes(result)
         + timing_notes(result)
         + "<h3>Pareto front and budget pick</h3>"
         + table(shown)
-        + f"<details><summary>All {len(points)} configurations</summary>"
-        + table(order)
-        + "</details>"
+        + f"<details><summary>All {len(points)} configurations (NumPy and GL frames, gate, "
+        "precomputation)</summary>" + table(order, detail=True) + "</details>"
     )
 
 

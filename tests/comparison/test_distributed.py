@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from comparison.analysis import timing_machines_note
 from comparison.config import quick_config
 from comparison.distributed import critical_path, run_distributed_report, start_cluster
 from comparison.sweep import SweepPoint
+from comparison.sweep_measure import timing_machines_note
 from comparison.timing import Timing
 
 distributed = pytest.importorskip("distributed")

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.analysis import measure_sweep_item, sweep_items
 from comparison.config import ReportConfig, quick_config
 from comparison.gap import ChainImage, decompose
 from comparison.metrics import relmse
 from comparison.radiosity_gap import compare_radiosity
 from comparison.study import study_of
 from comparison.sweep import SweepPoint
+from comparison.sweep_measure import measure_sweep_item, sweep_items
 from localillum.scenefile import parse_scene
 
 ENCLOSURE = """
@@ -199,8 +199,16 @@ def test_report_sweep_has_radiosity_points_with_their_precomputation(room_report
     assert all(len(v) == 1 for v in by_patches.values())
     # the precomputations (sweep, gap comparison, course page's shot ladder) live in the cache
     assert len(list((room_report["cache"] / "radiosity").glob("*.npz"))) >= 2
+    # a point's cost amortises its precomputation over the stated number of frames (issue 20)
+    frames = room_report["config"].amortise_frames
+    for p in radiosity:
+        engine = p["costs"][p["costs"]["engine"]]
+        frame = engine["cost"] if "cost" in engine else engine
+        once = frame["light_passes"] + p["precompute_seconds"]
+        assert p["costs"]["amortise_frames"] == frames
+        assert p["seconds"] == pytest.approx(frame["frame_static"] + once / frames, rel=1e-12)
     page = (room_report["out"] / ROOM / "index.html").read_text(encoding="utf-8")
-    assert "precompute" in page and "not amortised" in page
+    assert "precompute" in page and f"amortised over {frames} frames" in page
 
 
 def test_report_chain_still_telescopes_beside_the_radiosity_image(room_report):
