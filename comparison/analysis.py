@@ -418,7 +418,9 @@ def analyse_scene(
         "mitsuba": references.info() if hasattr(references, "info") else None,
         "amortise_frames": config.amortise_frames,
     }
-    sweep = summarise(points, config.budget_for(scene), noise_floor, engines)
+    study = study_of(scene)
+    topic = None if study.budget_measure is None else (study.budget_measure, float(study.budget_limit or 0))
+    sweep = summarise(points, config.budget_for(scene), noise_floor, engines, topic)
     lap("sweep")
     raster = [p.relmse for p in points if p.renderer == "rasterizer"]
     noise = reference_noise(

@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-__all__ = ["BudgetPick", "TimedPoint", "complexity", "pick_within_budget", "timing_interval"]
+__all__ = ["BudgetPick", "TimedPoint", "complexity", "pick_within_budget", "timing_interval", "within_budget"]
 
 _SHADING_RANK = {"flat": 0, "gouraud": 1, "phong": 2}
 _INTEGRATOR_RANK = {"unshadowed": 0, "direct": 1, "gi": 2}
@@ -38,6 +38,18 @@ class TimedPoint(Protocol):
     def relmse(self) -> float: ...
     @property
     def timing(self) -> Any: ...
+
+
+def within_budget(point: TimedPoint, budget: float, topic_limit: float | None = None) -> bool:
+    """The point meets the budget: relMSE <= ``budget`` and, where the scene's study sets a topic
+    budget (``topic_limit``: :mod:`comparison.topic_budget`), its ``topic_error`` <= the limit (a
+    point whose topic error could not be measured does not meet it)."""
+    if not point.relmse <= budget:
+        return False
+    if topic_limit is None:
+        return True
+    topic = getattr(point, "topic_error", None)
+    return topic is not None and topic <= topic_limit
 
 
 def timing_interval(point: TimedPoint) -> tuple[float, float]:
@@ -94,11 +106,15 @@ class BudgetPick:
 
 
 def pick_within_budget(
-    points: Sequence[TimedPoint], budget: float, labels: Sequence[str] | None = None
+    points: Sequence[TimedPoint],
+    budget: float,
+    labels: Sequence[str] | None = None,
+    topic_limit: float | None = None,
 ) -> BudgetPick:
-    """The simplest configuration within ``budget`` whose time is within noise of the fastest's."""
+    """The simplest configuration within budget (:func:`within_budget`) whose time is within
+    noise of the fastest's."""
     names = list(labels) if labels is not None else [f"#{i}" for i in range(len(points))]
-    ok = [i for i, p in enumerate(points) if p.relmse <= budget]
+    ok = [i for i, p in enumerate(points) if within_budget(p, budget, topic_limit)]
     rast = [i for i, p in enumerate(points) if p.renderer == "rasterizer"]
     rast_best = min(rast, key=lambda i: (points[i].relmse, i)) if rast else None
     rast_meets = any(points[i].renderer == "rasterizer" for i in ok)

@@ -15,7 +15,11 @@ from localillum.scene import Scene, thaw_table
 from localillum.settings import NORMAL_MODES, SHADING_MODES
 from localillum.tables import TableReader
 
-__all__ = ["MEASURES", "Study", "parse_study", "study_of"]
+__all__ = ["BUDGET_MEASURES", "MEASURES", "Study", "parse_study", "study_of"]
+
+#: Topic measures a study's budget can also judge (``comparison.topic_budget.TOPIC_MEASURES``
+#: maps each name to its function; a test checks that both name the same set).
+BUDGET_MEASURES = ("highlight_peak", "mach_bands")
 
 #: The artefact measures a scene's page can show (``comparison.artefact_measures.MEASURES`` maps
 #: each name to its function; a test checks that both name the same set).
@@ -51,6 +55,9 @@ class Study:
     radiosity: the sweep also draws the judged configuration with precomputed radiosity
     (``comparison.sweep.radiosity_grid``) and the gap chain compares it against GI; for diffuse
     enclosures, where the indirect light is most of the image.
+    budget_measure, budget_limit: a topic measure (:data:`BUDGET_MEASURES`, e.g. the highlight's
+    relative peak error) that a configuration must also keep within ``budget_limit`` to meet the
+    budget (``comparison.topic_budget``); None: relMSE alone.
     """
 
     shading: str = "gouraud"
@@ -61,6 +68,8 @@ class Study:
     scan_row: int = -1
     measures: tuple[str, ...] = ()
     radiosity: bool = False
+    budget_measure: str | None = None
+    budget_limit: float | None = None
 
 
 def study_of(scene: Scene) -> Study:
@@ -94,6 +103,14 @@ def parse_study(source: str, table: object) -> Study:
                 f"measures[{index}]", f"unknown measure {name!r}; expected one of {', '.join(MEASURES)}{hint}"
             )
     radiosity = r.boolean("radiosity", False)
+    budget_measure, budget_limit = None, None
+    if r.get("budget_measure") is not None:
+        budget_measure = r.string("budget_measure", choices=BUDGET_MEASURES)
+        budget_limit = r.number("budget_limit", required=True, minimum=0.0, exclusive_minimum=True)
+    elif r.get("budget_limit") is not None:
+        raise r.error(
+            "budget_limit", "given without budget_measure (one of " + ", ".join(BUDGET_MEASURES) + ")"
+        )
     r.finish()
     return Study(
         shading,
@@ -104,4 +121,6 @@ def parse_study(source: str, table: object) -> Study:
         scan_row,
         tuple(measures_raw),
         radiosity,
+        budget_measure,
+        budget_limit,
     )

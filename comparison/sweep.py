@@ -41,7 +41,7 @@ from comparison.metrics import evaluate_metrics, flip_hdr, relmse
 from localillum.radiometry import REC709_LUMINANCE
 from localillum.settings import RenderSettings
 
-from .budget import BudgetPick, pick_within_budget
+from .budget import BudgetPick, pick_within_budget, within_budget
 from .study import study_of
 from .timing import Timing, time_call
 
@@ -74,7 +74,8 @@ class SweepPoint:
     factors, solve); None where there is none. costs: a raster point's cost record
     (:func:`comparison.cost.point_cost`: NumPy and GL frames, the gate, the engine used, the
     amortisation; ``costs["hd"]`` the same at about 1920 x 1080 pixels where measured); a
-    reference point's ``{"engine": "mitsuba", "variant", "threads", "load_seconds"}``."""
+    reference point's ``{"engine": "mitsuba", "variant", "load_seconds", ...}``. topic_error: the
+    scene's topic budget measure of the image (:mod:`comparison.topic_budget`), None without one."""
 
     renderer: str  # "rasterizer" or "reference"
     label: str
@@ -85,6 +86,7 @@ class SweepPoint:
     timing: Timing | None = None
     precompute_seconds: float | None = None
     costs: dict | None = None
+    topic_error: float | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -97,6 +99,7 @@ class SweepPoint:
             "timing": self.timing.to_dict() if self.timing else None,
             "precompute_seconds": self.precompute_seconds,
             "costs": self.costs,
+            "topic_error": self.topic_error,
         }
 
     @staticmethod
@@ -114,6 +117,7 @@ class SweepPoint:
             else None,
             data.get("precompute_seconds"),
             data.get("costs"),
+            data.get("topic_error"),
         )
 
 
@@ -445,13 +449,16 @@ def time_and_measure(
     return SweepPoint(renderer, label, params, timing.seconds, value, {}, timing), image
 
 
-def discussed_points(points: Sequence[SweepPoint], budget: float) -> list[int]:
+def discussed_points(
+    points: Sequence[SweepPoint], budget: float, topic_limit: float | None = None
+) -> list[int]:
     """Sorted indices of the points the report discusses: the Pareto front, the budget pick (and
-    the fastest point within budget) and each renderer's most accurate point."""
+    the fastest point within the relMSE budget) and each renderer's most accurate point."""
     times = [p.seconds for p in points]
     errors = [p.relmse for p in points]
     chosen = set(pareto_front(times, errors))
-    for pick in (cheapest_within_budget(times, errors, budget), pick_within_budget(points, budget).index):
+    picked = pick_within_budget(points, budget, topic_limit=topic_limit).index
+    for pick in (cheapest_within_budget(times, errors, budget), picked):
         if pick is not None:
             chosen.add(pick)
     for renderer in {p.renderer for p in points}:
@@ -467,12 +474,13 @@ def with_secondary_metrics(
     metric_names: Sequence[str],
     budget: float,
     exclude=None,
+    topic_limit: float | None = None,
 ) -> list[SweepPoint]:
     """Add the secondary metrics to the points that the report discusses
     (:func:`discussed_points`; HDR-FLIP costs ~0.25 s per 128^2 image, too much for every point of
     every sweep). Other points keep ``metrics = {}``."""
     result = list(points)
-    for i in discussed_points(points, budget):
+    for i in discussed_points(points, budget, topic_limit):
         _, metrics = measure(
             image_true=image_true, image_test=images[i], metric_names=metric_names, exclude=exclude
         )
@@ -488,7 +496,8 @@ class SweepResult:
     noise_floor_relmse: mean(w Var[GI]) of the converged reference, the expected relMSE of a
     perfect image against it (errors near it are not resolved). engines: what timed the points:
     ``{"raster": comparison.cost.Engine.to_dict(), "mitsuba": {"variant", "threads"},
-    "amortise_frames": N}`` (None where not recorded).
+    "amortise_frames": N}`` (None where not recorded). topic: (measure, limit) of the scene's topic
+    budget, or None. in_budget: indices of the points that meet the budget (relMSE and topic).
     """
 
     points: tuple[SweepPoint, ...]
@@ -499,10 +508,16 @@ class SweepResult:
     noise_floor_relmse: float
     pick_detail: BudgetPick | None = None
     engines: dict | None = None
+    topic: tuple[str, float] | None = None
+    in_budget: tuple[int, ...] | None = None
 
     def to_dict(self) -> dict:
         return {
             "engines": self.engines,
+            "topic_budget": None
+            if self.topic is None
+            else {"measure": self.topic[0], "limit": self.topic[1]},
+            "in_budget": None if self.in_budget is None else list(self.in_budget),
             "points": [p.to_dict() for p in self.points],
             "front": list(self.front),
             "budget": self.budget,
@@ -515,19 +530,25 @@ class SweepResult:
 
 
 def summarise(
-    points: Sequence[SweepPoint], budget: float, noise_floor: float = 0.0, engines: dict | None = None
+    points: Sequence[SweepPoint],
+    budget: float,
+    noise_floor: float = 0.0,
+    engines: dict | None = None,
+    topic: tuple[str, float] | None = None,
 ) -> SweepResult:
     """Pareto front, budget pick and crossover of a list of measured points.
 
     noise_floor: the reference's own relMSE (finite, >= 0); recorded, it does not move the choice.
-    engines: recorded (:class:`SweepResult`).
+    engines: recorded (:class:`SweepResult`). topic: (measure, limit) of the scene's topic
+    budget (:mod:`comparison.topic_budget`): the pick also needs ``topic_error`` <= limit.
     """
     if not (math.isfinite(noise_floor) and noise_floor >= 0):
         raise ValueError(f"summarise: noise_floor {noise_floor!r} must be a finite relMSE >= 0")
     times = [p.seconds for p in points]
     errors = [p.relmse for p in points]
     _check_points(times, errors)
-    detail = pick_within_budget(points, budget, [p.label for p in points])
+    limit = None if topic is None else topic[1]
+    detail = pick_within_budget(points, budget, [p.label for p in points], limit)
     return SweepResult(
         tuple(points),
         tuple(pareto_front(times, errors)),
@@ -537,4 +558,6 @@ def summarise(
         noise_floor,
         detail,
         engines,
+        topic,
+        tuple(i for i, p in enumerate(points) if within_budget(p, budget, limit)),
     )

@@ -26,6 +26,7 @@ from .cost import engine_for, gl_frame_cost, numpy_frame_cost, point_cost
 from .metrics import relmse
 from .results import read_json, write_json
 from .scene_variants import resized_scene
+from .study import study_of
 from .sweep import (
     SweepPoint,
     discussed_points,
@@ -35,6 +36,7 @@ from .sweep import (
     time_and_measure,
     with_secondary_metrics,
 )
+from .topic_budget import topic_errors
 
 __all__ = [
     "SweepItem",
@@ -162,13 +164,19 @@ def finish_sweep(
     exclude: np.ndarray | None,
     cache_dir: Path | None = None,
 ) -> list[SweepPoint]:
-    """Add the secondary metrics and the ~1080p costs (:func:`with_hd_costs`) to the points the
-    page discusses (in :func:`sweep_items` order) and keep them in ``sweep_cache`` (so a re-run does
-    not re-time). cache_dir: the reference cache (radiosity solutions of the 1080p renders)."""
+    """Add the topic errors (every point, where the scene's study sets a topic budget:
+    :mod:`comparison.topic_budget`), the secondary metrics and the ~1080p costs
+    (:func:`with_hd_costs`) of the points the page discusses to the measured points (in
+    :func:`sweep_items` order) and keep them in ``sweep_cache`` (so a re-run does not re-time).
+    cache_dir: the reference cache (radiosity solutions of the 1080p renders)."""
     budget = config.budget_for(scene)
-    points = with_secondary_metrics(
-        [m[0] for m in measured], [m[1] for m in measured], gi, config.metrics, budget, exclude
-    )
+    images = [m[1] for m in measured]
+    points = [m[0] for m in measured]
+    topic = topic_errors(scene, config, images, gi)
+    if topic is not None:
+        points = [replace(p, topic_error=t) for p, t in zip(points, topic, strict=True)]
+    limit = study_of(scene).budget_limit
+    points = with_secondary_metrics(points, images, gi, config.metrics, budget, exclude, limit)
     points = with_hd_costs(scene, config, points, cache_dir)
     if sweep_cache is not None:
         engine = engine_for(config.cost_engine).describe()
@@ -193,7 +201,7 @@ def with_hd_costs(
     size = [hd_scene.camera.width, hd_scene.camera.height]
     engine = engine_for(config.cost_engine)
     result = list(points)
-    for i in discussed_points(points, config.budget_for(scene)):
+    for i in discussed_points(points, config.budget_for(scene), study_of(scene).budget_limit):
         p = points[i]
         hd: dict[str, Any] = {"size": size, "pixels": hd_pixels}
         if p.renderer == "reference":

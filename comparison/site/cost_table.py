@@ -13,7 +13,25 @@ from typing import Any
 from .markup import fmt, fmt_seconds, html_table
 from .sweep_notes import interval_cell
 
-__all__ = ["cost_table", "engine_paragraph", "engine_summary", "gl_gate_counts"]
+__all__ = ["cost_table", "engine_paragraph", "engine_summary", "gl_gate_counts", "topic_clause"]
+
+#: What each topic budget measure is, for the page (``comparison.topic_budget``).
+TOPIC_WORDS = {
+    "highlight_peak": "the highlight's relative peak error (largest over the glossy shapes)",
+    "mach_bands": "the Mach-band strength on the scan row, relative to its peak",
+}
+
+
+def topic_clause(topic: Mapping[str, Any] | None) -> str:
+    """' and <measure> <= limit' for a scene with a topic budget, '' without."""
+    if not topic:
+        return ""
+    words = TOPIC_WORDS.get(str(topic.get("measure")), html.escape(str(topic.get("measure"))))
+    return (
+        f" and {words} &le; {fmt(topic.get('limit'))} (whole-image relMSE alone cannot see the "
+        "artefact this page teaches)"
+    )
+
 
 JsonMap = Mapping[str, Any]
 
@@ -71,15 +89,22 @@ def cost_table(
     pick: int | None,
     metric_names: Sequence[str],
     detail: bool = False,
+    in_budget: set[int] | None = None,
+    topic: Mapping[str, Any] | None = None,
 ) -> str:
     """The sweep's points ``indices`` as a table: the cost the pick reads (per frame, static
     lights, one-off work amortised), its engine, the moving-light frame, the ~1080p column, the
-    errors; ``detail`` adds the NumPy and GL frames, the gate and the precomputation."""
+    errors (with the topic measure of a topic budget); ``detail`` adds the NumPy and GL frames,
+    the gate and the precomputation. in_budget: the points that meet the budget (None: relMSE <=
+    budget)."""
     headers = ["configuration", "renderer", "engine", "cost ms", "repeats range ms", "moving lights ms"]
     headers += ["~1080p"]
     if detail:
         headers += ["NumPy frame ms", "GL frame ms", "GL gate (worst)", "precompute"]
-    headers += ["relMSE", *metric_names, "in budget", "Pareto"]
+    headers += ["relMSE"]
+    if topic:
+        headers += [html.escape(str(topic.get("measure")).replace("_", " "))]
+    headers += [*metric_names, "in budget", "Pareto"]
     rows, classes = [], []
     for i in indices:
         p = points[i]
@@ -100,10 +125,13 @@ def cost_table(
                 _gate_cell(p),
                 fmt_seconds(p.get("precompute_seconds")),
             ]
+        meets = (i in in_budget) if in_budget is not None else p["relmse"] <= budget
+        row += [fmt(p["relmse"])]
+        if topic:
+            row += [fmt(p.get("topic_error"))]
         row += [
-            fmt(p["relmse"]),
             *[fmt((p.get("metrics") or {}).get(m)) for m in metric_names],
-            "yes" if p["relmse"] <= budget else "",
+            "yes" if meets else "",
             "yes" if i in front else "",
         ]
         rows.append(row)

@@ -11,7 +11,7 @@ from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
 from .cause_notes import cause_notes, share_cell
-from .cost_table import cost_table, engine_paragraph
+from .cost_table import cost_table, engine_paragraph, topic_clause
 from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 from .sweep_notes import budget_notes, refinement_notes, timing_notes
 from .topic_box import topic_box
@@ -187,8 +187,13 @@ def _sweep_section(result: dict) -> str:
     order = sorted(range(len(points)), key=lambda i: points[i]["seconds"])
     metric_names = sorted({k for p in points for k in p.get("metrics", {})})
 
+    topic = sweep.get("topic_budget")
+    in_budget = None if sweep.get("in_budget") is None else set(sweep["in_budget"])
+
     def table(indices, detail=False):
-        return cost_table(points, indices, sweep["budget"], front, sweep["pick"], metric_names, detail)
+        return cost_table(
+            points, indices, sweep["budget"], front, sweep["pick"], metric_names, detail, in_budget, topic
+        )
 
     shown = [i for i in order if i in front or i == sweep["pick"]]
     cross = sweep.get("crossover") or {}
@@ -213,7 +218,8 @@ def _sweep_section(result: dict) -> str:
     return (
         "<h2>Speed vs accuracy</h2>"
         + figure(result["figures"].get("sweep"), "speed vs accuracy")
-        + f"<p>Error budget relMSE &le; {fmt(sweep['budget'])}: the cheapest configuration that meets it "
+        + f"<p>Error budget relMSE &le; {fmt(sweep['budget'])}{topic_clause(topic)}: the cheapest "
+        "configuration that meets it "
         f"(&ldquo;model no more than the scene needs&rdquo;) is {pick}.</p>"
         + f"<p>{html.escape(cross.get('statement', ''))}{extra}</p>"
         + engine_paragraph(sweep)
