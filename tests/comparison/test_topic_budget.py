@@ -92,7 +92,9 @@ def test_highlight_peak_error_of_a_dimmed_lobe_is_its_dimming():
     masks = _glossy_mask()
     assert highlight_peak_error(truth, truth, masks) == 0.0
     # 3 x 3 averages of both, ratio of the peaks: (0.1 + 0.35 a) / (0.1 + a) with a the lobe's mean
-    a = float(np.exp(-((np.arange(3) - 1.0) ** 2)[:, None] / 4.0 - ((np.arange(3) - 1.0) ** 2)[None] / 4.0).mean())
+    a = float(
+        np.exp(-((np.arange(3) - 1.0) ** 2)[:, None] / 4.0 - ((np.arange(3) - 1.0) ** 2)[None] / 4.0).mean()
+    )
     expected = 1.0 - (0.1 + 0.35 * a) / (0.1 + a)
     assert highlight_peak_error(truth, dim, masks) == pytest.approx(expected, rel=1e-12)
 
