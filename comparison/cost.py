@@ -285,3 +285,24 @@ def _host() -> str:
     import platform
 
     return platform.node()
+
+
+def recost(point: Any, engine: str, amortise_frames: int) -> Any:
+    """A sweep point (``comparison.sweep.SweepPoint``) costed again from its recorded ``costs``
+    on ``engine`` ("gl" or "numpy") and ``amortise_frames``: what the same measurements give under
+    another cost engine (``benchmarks/bench_cost_engines.py``). Reference points are returned as
+    they are; a raster point without a usable GL time keeps its NumPy cost (flagged)."""
+    from dataclasses import replace
+
+    costs = point.costs or {}
+    if point.renderer != "rasterizer" or "numpy" not in costs:
+        return point
+    n = costs["numpy"]
+    numpy_cost = FrameCost(
+        n["frame"], n["frame_static"], n["light_passes"], tuple(n["samples"]), tuple(n["static_samples"])
+    )
+    chosen = Engine(engine, engine) if engine == "numpy" or costs.get("gl") else Engine(engine, "numpy")
+    seconds, timing, new = point_cost(
+        numpy_cost, costs.get("gl"), costs.get("precompute") or {}, chosen, amortise_frames
+    )
+    return replace(point, seconds=seconds, timing=timing, costs={**costs, **new})
