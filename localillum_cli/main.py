@@ -49,6 +49,7 @@ from localillum.settings import (
     SHADOW_MODES,
     RenderSettings,
 )
+from lab.command import add_lab_parser, run_lab
 from localillum_cli.compare_command import add_compare_parser, run_compare
 from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
@@ -269,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_debug(add_compare_parser(commands))
     add_debug(add_import_parser(commands))
+    add_debug(add_lab_parser(commands))
     return parser
 
 
@@ -394,6 +396,11 @@ def _distributed_report(args: argparse.Namespace, config: Any) -> int:
     )
 
 
+def _lab(args: argparse.Namespace) -> int:
+    args.scenes = [_scene_path(Path(s)) for s in args.scenes]  # names resolved, XML imported
+    return run_lab(args)
+
+
 #: Subcommand name -> its runner (parsed arguments -> exit code).
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "render": _render,
@@ -401,6 +408,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "report": _report,
     "compare": run_compare,
     "import": run_import,
+    "lab": _lab,
 }
 
 

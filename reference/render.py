@@ -73,12 +73,14 @@ from reference.variant import import_mitsuba, select_variant
 
 __all__ = [
     "DEFAULT_BATCHES",
+    "BatchSums",
     "DEFAULT_TIME_BUDGET",
     "SEED_STRIDE",
     "Aovs",
     "ReferenceTimeout",
     "batch_plan",
     "converge",
+    "render_batch",
     "relative_noise",
 ]
 
@@ -230,67 +232,129 @@ def _render(
     )
     mi_scene, mapping = mitsuba_scene(scene, integrator=integrator, settings=settings, variant=variant)
     emitters = emission_scene(scene, settings=settings, variant=variant)
-    background = np.asarray(scene.background, dtype=np.float64)
-    height, width = scene.camera.height, scene.camera.width
-    total = sum(plan)
-    # Shifted sums (shift = the first batch) keep memory at O(1) images and make pixels whose
-    # batches are all equal (background, zero-variance lighting) come out with variance exactly 0.
-    shift = None
-    sum_d = np.zeros((height, width, 3))
-    sum_d2 = np.zeros((height, width, 3))
-    coverage = np.zeros((height, width))
-    with _progress(total, f"{scene.name} {integrator}", progress) as bar, _Watchdog(budget, over):
+    sums = BatchSums(scene)
+    with _progress(sum(plan), f"{scene.name} {integrator}", progress) as bar, _Watchdog(budget, over):
         for k, samples in enumerate(plan):
             elapsed = time.perf_counter() - start
             if k and elapsed + elapsed / k > budget:  # the next batch would end past the budget
                 raise ReferenceTimeout(f"{over}: {k} of {len(plan)} batches took {elapsed:.1f} s")
-            image = np.asarray(
-                mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
-            )
-            alpha = image[..., 3]
-            batch = image[..., :3] + (1.0 - alpha)[..., None] * background
-            if emitters is not None:
-                batch = (
-                    batch
-                    + np.asarray(
-                        mi.render(emitters, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
-                    )[..., :3]
-                )
-            if shift is None:
-                shift = batch
-            d = batch - shift
-            sum_d += samples * d
-            sum_d2 += samples * d * d
-            coverage += samples * alpha
+            sums.add(*render_batch(mi, mi_scene, emitters, seed * SEED_STRIDE + k, samples), samples)
             bar.update(samples)
-    assert shift is not None  # batch_plan gives at least two batches
-    mean = shift + sum_d / total
-    spread = np.maximum(sum_d2 - sum_d * sum_d / total, 0.0)
-    variance_of_mean = spread / ((len(plan) - 1) * total)
-    seconds = time.perf_counter() - start
-    if not (np.isfinite(mean).all() and np.isfinite(variance_of_mean).all()):
-        bad = int((~np.isfinite(mean)).sum() + (~np.isfinite(variance_of_mean)).sum())
-        raise FloatingPointError(
-            f"render_reference: Mitsuba returned {bad} non-finite values for "
-            f"scene {scene.source!r} ({integrator}, {total} spp, seed {seed})"
-        )
-    return Reference(
-        radiance=mean.astype(np.float32),
-        variance_of_mean=variance_of_mean.astype(np.float32),
-        coverage=(coverage / total).astype(np.float32),
-        spp=total,
-        seed=seed,
-        batches=len(plan),
+    return sums.reference(
         integrator=integrator,
+        seed=seed,
         variant=variant,
         mitsuba_version=mi.__version__,
-        scene_hash=scene.content_hash(),
         key=key,
-        seconds=seconds,
+        seconds=time.perf_counter() - start,
         mapping=mapping,
         settings=translation_settings(scene, settings),
-        cache_hit=False,
     )
+
+
+def render_batch(mi, mi_scene, emitters, mitsuba_seed: int, samples: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """One batch of ``samples`` spp with the Mitsuba seed ``mitsuba_seed``: the (H, W, 4) float64
+    RGBA of the scene (surfaces only, ``reference.translate.mitsuba_scene``) and the (H, W, 3)
+    float64 RGB of the visible emitters (``emission_scene``; None when ``emitters`` is None).
+    :meth:`BatchSums.add` composites them."""
+    image = np.asarray(mi.render(mi_scene, seed=mitsuba_seed, spp=samples), dtype=np.float64)
+    if emitters is None:
+        return image, None
+    emitted = np.asarray(mi.render(emitters, seed=mitsuba_seed, spp=samples), dtype=np.float64)[..., :3]
+    return image, emitted
+
+
+class BatchSums:
+    """The running sums of a reference's batches, from which its mean and variance of the mean
+    follow (the formulas of the module docstring). Each batch is composited over the scene's
+    background (L + (1 - alpha) * background, alpha the batch's surface coverage). Shifted sums
+    (shift = the first batch) keep memory at O(1) images and make pixels whose batches are all
+    equal (background, zero-variance lighting) come out with variance exactly 0.
+
+    :func:`render_reference` adds its batches here; a progressive renderer (``localillum lab``)
+    adds them one at a time and reads :meth:`mean` or :meth:`reference` in between, so that after
+    K batches of its plan it holds exactly what ``render_reference`` returns for that plan.
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self._background = np.asarray(scene.background, dtype=np.float64)
+        height, width = scene.camera.height, scene.camera.width
+        self._shift: np.ndarray | None = None
+        self._sum_d = np.zeros((height, width, 3))
+        self._sum_d2 = np.zeros((height, width, 3))
+        self._coverage = np.zeros((height, width))
+        self.batches = 0
+        self.spp = 0
+
+    def add(self, image: np.ndarray, emitted: np.ndarray | None, samples: int) -> None:
+        """Add one batch of ``samples`` spp (``image``, ``emitted``: :func:`render_batch`)."""
+        alpha = image[..., 3]
+        batch = image[..., :3] + (1.0 - alpha)[..., None] * self._background
+        if emitted is not None:
+            batch = batch + emitted
+        if self._shift is None:
+            self._shift = batch
+        d = batch - self._shift
+        self._sum_d += samples * d
+        self._sum_d2 += samples * d * d
+        self._coverage += samples * alpha
+        self.batches += 1
+        self.spp += samples
+
+    def mean(self) -> np.ndarray:
+        """(H, W, 3) float64 mean radiance over the batches so far (at least one)."""
+        if self._shift is None:
+            raise ValueError("BatchSums.mean: no batch added yet")
+        mean: np.ndarray = self._shift + self._sum_d / self.spp
+        return mean
+
+    def variance_of_mean(self) -> np.ndarray:
+        """(H, W, 3) float64 variance of :meth:`mean` (at least two batches)."""
+        if self.batches < 2:
+            raise ValueError(f"BatchSums.variance_of_mean: needs two batches, has {self.batches}")
+        spread = np.maximum(self._sum_d2 - self._sum_d * self._sum_d / self.spp, 0.0)
+        variance: np.ndarray = spread / ((self.batches - 1) * self.spp)
+        return variance
+
+    def reference(
+        self,
+        *,
+        integrator: str,
+        seed: int,
+        variant: str,
+        mitsuba_version: str,
+        key: str,
+        seconds: float,
+        mapping,
+        settings: dict,
+    ) -> Reference:
+        """The :class:`Reference` of the batches so far (float32 arrays; at least two batches)."""
+        mean = self.mean()
+        variance_of_mean = self.variance_of_mean()
+        if not (np.isfinite(mean).all() and np.isfinite(variance_of_mean).all()):
+            bad = int((~np.isfinite(mean)).sum() + (~np.isfinite(variance_of_mean)).sum())
+            raise FloatingPointError(
+                f"render_reference: Mitsuba returned {bad} non-finite values for "
+                f"scene {self.scene.source!r} ({integrator}, {self.spp} spp, seed {seed})"
+            )
+        return Reference(
+            radiance=mean.astype(np.float32),
+            variance_of_mean=variance_of_mean.astype(np.float32),
+            coverage=(self._coverage / self.spp).astype(np.float32),
+            spp=self.spp,
+            seed=seed,
+            batches=self.batches,
+            integrator=integrator,
+            variant=variant,
+            mitsuba_version=mitsuba_version,
+            scene_hash=self.scene.content_hash(),
+            key=key,
+            seconds=seconds,
+            mapping=mapping,
+            settings=settings,
+            cache_hit=False,
+        )
 
 
 def relative_noise(reference: Reference, *, exclude=None, epsilon: float = 1e-2) -> float:

@@ -208,9 +208,26 @@
     this.root.setAttribute("data-cursor", x + "," + y);
   };
 
+  /* Live pages (`localillum lab`): image k's values replaced, the view redrawn. */
+  Viewer.prototype.refresh = function (k) {
+    this.images[k] = store[this.names[k]];
+    this.width = this.images[0].width;
+    this.height = this.images[0].height;
+    this.setExposure(this.exposure);
+  };
+
   window.LocalillumViewer = {
     register: function (name, width, height, b64) {
       store[name] = {width: width, height: height, data: decode(b64)};
+    },
+    /* Replace the values of image `name` (base64 float32 as for register) and redraw every viewer
+     * that shows it (added for `localillum lab`; the report's pages never call it). */
+    update: function (name, width, height, b64) {
+      store[name] = {width: width, height: height, data: decode(b64)};
+      window.LocalillumViewer.viewers.forEach(function (viewer) {
+        var k = viewer.names.indexOf(name);
+        if (k >= 0) { viewer.refresh(k); }
+      });
     },
     viewers: [],
     start: function () {
