@@ -176,6 +176,7 @@ class ClientSession:
         self._measure_dirty = False
         self._seq = 0
         self._times: list[float] = []
+        self._identity: tuple | None = None
 
     # ----------------------------------------------------------------------------- messages in
 
@@ -266,6 +267,7 @@ class ClientSession:
             )
             if self.reference is not None and self.reference.identity != spec.identity:
                 self.reference = None
+            self._identity = spec.identity
             self.engine.worker.request(id(self), spec)
         self._schedule(raster=True)
 
@@ -328,6 +330,8 @@ class ClientSession:
 
     def on_reference(self, update: ReferenceUpdate) -> None:
         """A refinement of this client's job (called from the Mitsuba worker thread)."""
+        if update.identity != self._identity:
+            return  # a late pass of the reference this client has left
         if update.error is not None:
             self.send({"type": "error", "kind": "reference", "message": f"Mitsuba: {update.error}"})
             return
