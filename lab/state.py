@@ -162,6 +162,13 @@ def _edit_material(table: dict, edits: Mapping[str, Any]) -> None:
         table["specular"] = edits["specular"]
 
 
+def _edit_position(entry: dict, edits: Mapping[str, Any]) -> None:
+    if "position" in entry:
+        entry["position"] = [
+            float(edits.get(f"position_{axis}", value)) for axis, value in zip("xyz", entry["position"], strict=True)
+        ]
+
+
 def _edit_light(entry: dict, edits: Mapping[str, Any], scene: Scene) -> None:
     kind = entry["type"]
     if kind in ("ambient", "area"):
@@ -171,6 +178,7 @@ def _edit_light(entry: dict, edits: Mapping[str, Any], scene: Scene) -> None:
         return
     target = np.asarray(scene.camera.target, dtype=np.float64)
     distance = float(np.linalg.norm(scene.camera.origin - scene.camera.target)) or 1.0
+    _edit_position(entry, edits)  # before a change of kind, which aims from the edited position
     new_kind = edits.get("light_kind", kind)
     if new_kind != kind:
         if "position" in entry and new_kind == "directional":
@@ -193,9 +201,7 @@ def _edit_light(entry: dict, edits: Mapping[str, Any], scene: Scene) -> None:
     if "intensity" in edits:
         entry["intensity"] = _scale_to([float(v) for v in entry["intensity"]], edits["intensity"])
     if kind in ("point", "spot"):
-        for axis, i in zip("xyz", range(3), strict=True):
-            if f"position_{axis}" in edits:
-                entry["position"][i] = edits[f"position_{axis}"]
+        _edit_position(entry, edits)
         law = edits.get("attenuation")
         if law is not None or any(c in edits for c in ("c1", "c2", "c3")):
             current = entry.pop("attenuation_power", None)

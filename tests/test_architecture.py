@@ -2,7 +2,7 @@
 
 Two independent checks. (a) import-linter reads every import statement of every module (including
 the lazy ones inside functions) and checks the contracts in pyproject.toml's ``[tool.importlinter]``:
-``localillum_cli > comparison > reference > localillum``, ``peers`` on ``localillum`` only, and
+``localillum_cli > lab > comparison > reference > localillum``, ``peers`` on ``localillum`` only, and
 ``localillum`` free of Mitsuba/drjit and the report stack. (b) Each package is imported in a fresh
 interpreter and ``sys.modules`` is inspected afterwards: what the import really loads, transitive
 third-party imports included, which a static check of our own files cannot see.
@@ -34,7 +34,10 @@ FORBIDDEN_AFTER_IMPORT: dict[str, tuple[str, ...]] = {
     # the default (in-process) report and the command line never load Dask (issue 15)
     "comparison.report": ("dask", "distributed"),
     "comparison.report_tasks": ("dask", "distributed"),
-    "localillum_cli.main": ("dask", "distributed"),
+    "localillum_cli.main": ("dask", "distributed", "tornado", "mitsuba", "drjit"),
+    # the lab's package and its subcommand load nothing until a lab starts (issue 22)
+    "lab": ("localillum_cli", "tornado", "mitsuba", "drjit", "comparison", "reference", "ipywidgets"),
+    "lab.command": ("localillum_cli", "tornado", "mitsuba", "drjit", "comparison", "reference"),
 }
 
 _PROBE = (

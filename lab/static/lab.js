@@ -114,6 +114,16 @@
     });
   }
 
+  function fitCanvases(width, height) {
+    // The viewer's canvases are square; the lab's images keep the scene's aspect.
+    var viewer = document.querySelector(".viewer");
+    if (!viewer || viewer.getAttribute("data-aspect") === width + "x" + height) { return; }
+    viewer.setAttribute("data-aspect", width + "x" + height);
+    Array.prototype.forEach.call(viewer.querySelectorAll("canvas"), function (c) {
+      c.height = Math.max(16, Math.round(c.width * height / width));
+    });
+  }
+
   function fillChoices(name, list, labels) {
     var field = inputs[name] && inputs[name].field;
     if (!field) { return; }
@@ -265,6 +275,7 @@
     } else if (msg.type === "state") {
       showState(msg);
     } else if (msg.type === "raster") {
+      fitCanvases(msg.width, msg.height);
       LocalillumViewer.update("raster", msg.width, msg.height, msg.data);
       var s = $("raster-status");
       s.textContent = "raster: " + msg.ms.toFixed(1) + " ms, " + msg.triangles + " triangles, " + msg.shading +
