@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import itertools
 import json
 import os
 import re
@@ -56,7 +57,9 @@ def _start(size: int, folder: Path) -> tuple[subprocess.Popen, str, float]:
 
 
 async def _measure(address: str, started: float, drags: int, idle: float) -> dict:
-    request = HTTPRequest(f"ws://{address}/ws?scene=phong_highlights", headers={"Origin": f"http://{address}"})
+    request = HTTPRequest(
+        f"ws://{address}/ws?scene=phong_highlights", headers={"Origin": f"http://{address}"}
+    )
     ws = await websocket_connect(request, max_message_size=1 << 28)
     first_reference = None
     stamps: list[tuple[float, dict]] = []
@@ -97,13 +100,13 @@ async def _measure(address: str, started: float, drags: int, idle: float) -> dic
     while time.perf_counter() - begin < idle:
         try:
             got, reference = await next_message("reference", timeout=idle)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             break
         refinements.append((got, reference["spp"], reference["done"]))
         if reference["done"]:
             break
     ws.close()
-    gaps = [b[0] - a[0] for a, b in zip(refinements, refinements[1:], strict=False)]
+    gaps = [b[0] - a[0] for a, b in itertools.pairwise(refinements)]
     return {
         "first_reference_after_start": first_reference,
         "raster_round": raster_round,

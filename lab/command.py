@@ -25,11 +25,15 @@ def add_lab_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentPar
         type=Path,
         help="scene TOML files offered beside the built-ins (the first one opens; default: phong_highlights)",
     )
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    p.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)"
+    )
     p.add_argument("--port", type=int, default=8765, help="TCP port (0: any free one; default 8765)")
     p.add_argument("--open", action="store_true", help="open the page in the default web browser")
     p.add_argument("--size", type=int, default=256, help="images of about SIZE^2 pixels (default 256)")
-    p.add_argument("--cache", type=Path, default=None, help="reference cache directory (default: $LOCALILLUM_CACHE)")
+    p.add_argument(
+        "--cache", type=Path, default=None, help="reference cache directory (default: $LOCALILLUM_CACHE)"
+    )
     p.add_argument(
         "--snapshots", type=Path, default=Path("lab-snapshots"), help="folder for 'save this state' pages"
     )
@@ -73,7 +77,9 @@ def run_lab(args: argparse.Namespace) -> int:
         try:
             server = LabServer(engine, args.host, args.port)
         except OSError as error:
-            raise InputError(f"--host/--port: cannot listen on {args.host}:{args.port} ({error.strerror})") from None
+            raise InputError(
+                f"--host/--port: cannot listen on {args.host}:{args.port} ({error.strerror})"
+            ) from None
         print(f"localillum lab: serving {server.url}  (Ctrl-C to stop)", flush=True)
         if args.open:
             webbrowser.open(server.url)
@@ -84,4 +90,3 @@ def run_lab(args: argparse.Namespace) -> int:
     finally:
         engine.close()
     return 0  # pragma: no cover (serve() only ends by an exception)
-

@@ -206,6 +206,7 @@ class ClientSession:
                     raise LabInputError(f"message: unexpected keys {sorted(extra)}")
                 values = message.get("values")
                 new = apply_changes(self.engine.library, self.state, values)
+                assert isinstance(values, dict)  # apply_changes accepts nothing else
                 dragged = next(iter(values)) if len(values) == 1 else None
                 self._set_state(new, dragged)
             elif kind == "preset":
@@ -402,7 +403,9 @@ class ClientSession:
 def control_values_safe(state: LabState) -> dict[str, Any]:
     """Every control value of ``state`` in a comparable form (its edits flattened)."""
     values: dict[str, Any] = {"scene": state.scene, "size": state.size, "material": state.material}
-    values.update(light=state.light, error_map=state.error_map, **dict(state.settings), **dict(state.reference))
+    values.update(
+        light=state.light, error_map=state.error_map, **dict(state.settings), **dict(state.reference)
+    )
     for name, edits in state.materials.items():
         for key, value in edits.items():
             values[key if name == state.material else f"{name}.{key}"] = value
@@ -417,7 +420,9 @@ def _ranges(scene: Scene) -> dict[str, list[float]]:
     intensities within a factor 100 of the scene's own."""
     target = np.asarray(scene.camera.target, np.float64)
     reach = 2.0 * float(np.linalg.norm(scene.camera.origin - scene.camera.target)) or 10.0
-    ranges = {f"position_{a}": [float(t - reach), float(t + reach)] for a, t in zip("xyz", target, strict=True)}
+    ranges = {
+        f"position_{a}": [float(t - reach), float(t + reach)] for a, t in zip("xyz", target, strict=True)
+    }
     peaks = [float(np.max(light.intensity)) for light in scene.lights if np.max(light.intensity) > 0]
     top = max(peaks) if peaks else 1.0
     ranges["intensity"] = [max(1e-3, top / 100.0), min(1e4, top * 100.0)]

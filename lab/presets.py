@@ -100,8 +100,12 @@ PRESETS: tuple[Preset, ...] = (
     _p(
         "perspective_interpolation",
         "Screen-linear interpolation is perspective dependent",
-        {"scene": "interpolation_steep_plane", "interpolation": "screen", "shading": "gouraud",
-         "rung": "unshadowed"},
+        {
+            "scene": "interpolation_steep_plane",
+            "interpolation": "screen",
+            "shading": "gouraud",
+            "rung": "unshadowed",
+        },
         "Colours interpolated linearly in screen space on a floor seen at a grazing angle: where do the "
         "light pools go?",
         "They slide toward the camera and stretch: screen-linear weights are not linear on the plane. "

@@ -125,7 +125,7 @@ class ReferenceWorker:
         self._paused = 0
         self._stopped = False
         self._turn = 0
-        self.variant: str | None = None
+        self.variant = ""  # the Mitsuba variant, once the worker has started
         self.ready = threading.Event()
         self.startup_error: str | None = None
         self._thread = threading.Thread(target=self._run, name="lab-mitsuba", daemon=True)
@@ -167,7 +167,7 @@ class ReferenceWorker:
         """``client`` left: unsubscribe it."""
         with self._lock:
             identity = self._client_job.pop(client, None)
-            if identity in self._jobs:
+            if identity is not None and identity in self._jobs:
                 self._jobs[identity].subscribers.discard(client)
 
     @contextlib.contextmanager
@@ -245,7 +245,10 @@ class ReferenceWorker:
                 job.scenes, job.mapping, job.sums = (scene, emitters), mapping, BatchSums(spec.scene)
             assert job.sums is not None
             k = job.sums.batches
-            image, emitted = render_batch(self._mi, *job.scenes, spec.seed * SEED_STRIDE + k, spec.pass_spp)
+            scene, emitters = job.scenes
+            image, emitted = render_batch(
+                self._mi, scene, emitters, spec.seed * SEED_STRIDE + k, spec.pass_spp
+            )
             job.sums.add(image, emitted, spec.pass_spp)
             job.seconds += time.perf_counter() - start
             done = job.sums.spp >= spec.spp
@@ -257,8 +260,11 @@ class ReferenceWorker:
             return
         with self._lock:
             job.done = done
-        if done or job.sums.batches <= 2 or job.last is None or (
-            time.monotonic() - job.published >= self._min_interval
+        if (
+            done
+            or job.sums.batches <= 2
+            or job.last is None
+            or (time.monotonic() - job.published >= self._min_interval)
         ):
             job.published = time.monotonic()
             self._send(job, update)
@@ -274,7 +280,7 @@ class ReferenceWorker:
             reference = sums.reference(
                 integrator=spec.rung,
                 seed=spec.seed,
-                variant=self.variant or "",
+                variant=self.variant,
                 mitsuba_version=self._mi.__version__,
                 key=self._key(job, sums.spp, sums.batches),
                 seconds=job.seconds,
@@ -289,8 +295,17 @@ class ReferenceWorker:
             radiance = sums.mean().astype(np.float32)
         notes = tuple(e.line() for e in job.mapping.entries if e.status != "exact") if job.mapping else ()
         return ReferenceUpdate(
-            spec.identity, radiance, variance, sums.spp, sums.batches, done, False, job.seconds, None,
-            reference, notes,
+            spec.identity,
+            radiance,
+            variance,
+            sums.spp,
+            sums.batches,
+            done,
+            False,
+            job.seconds,
+            None,
+            reference,
+            notes,
         )
 
     def _from_cache(self, job: _Job) -> bool:
@@ -298,13 +313,24 @@ class ReferenceWorker:
             return False
         spec = job.spec
         batches = spec.spp // spec.pass_spp
-        cached = reference_cache.load_reference(self._cache_dir, self._key(job, spec.spp, batches), spec.scene)
+        cached = reference_cache.load_reference(
+            self._cache_dir, self._key(job, spec.spp, batches), spec.scene
+        )
         if cached is None:
             return False
         notes = tuple(e.line() for e in cached.mapping.entries if e.status != "exact")
         update = ReferenceUpdate(
-            spec.identity, cached.radiance, cached.variance_of_mean, cached.spp, cached.batches, True,
-            True, cached.seconds, None, cached, notes,
+            spec.identity,
+            cached.radiance,
+            cached.variance_of_mean,
+            cached.spp,
+            cached.batches,
+            True,
+            True,
+            cached.seconds,
+            None,
+            cached,
+            notes,
         )
         with self._lock:
             job.done = True

@@ -17,6 +17,7 @@ browsers at once.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import socket
 from importlib import resources
@@ -90,10 +91,8 @@ class _Socket(tornado.websocket.WebSocketHandler):
     def _write(self, text: str) -> None:
         if self.ws_connection is None or self.ws_connection.is_closing():
             return
-        try:
+        with contextlib.suppress(tornado.websocket.WebSocketClosedError):  # closed meanwhile
             self.write_message(text)
-        except tornado.websocket.WebSocketClosedError:
-            pass
 
     def on_message(self, raw: str | bytes) -> None:
         if self.session is None:
@@ -134,14 +133,23 @@ def make_app(engine: LabEngine) -> tornado.web.Application:
         [
             (r"/", tornado.web.RedirectHandler, {"url": "/lab/"}),
             (r"/lab/", _Text, {"body": lab_page, "content_type": "text/html; charset=utf-8"}),
-            (r"/lab/lab\.js", _Text, {"body": _package_text("lab", "static/lab.js"),
-                                       "content_type": "application/javascript"}),
-            (r"/lab/lab\.css", _Text, {"body": _package_text("lab", "static/lab.css"),
-                                        "content_type": "text/css"}),
+            (
+                r"/lab/lab\.js",
+                _Text,
+                {"body": _package_text("lab", "static/lab.js"), "content_type": "application/javascript"},
+            ),
+            (
+                r"/lab/lab\.css",
+                _Text,
+                {"body": _package_text("lab", "static/lab.css"), "content_type": "text/css"},
+            ),
             (r"/lab/values/(raster|reference|error)\.js", _Placeholder),
             (r"/viewer\.js", _Text, {"body": viewer_script(), "content_type": "application/javascript"}),
-            (r"/style\.css", _Text, {"body": _package_text("comparison.site", "style.css"),
-                                      "content_type": "text/css"}),
+            (
+                r"/style\.css",
+                _Text,
+                {"body": _package_text("comparison.site", "style.css"), "content_type": "text/css"},
+            ),
             (r"/snapshots/(.*)", tornado.web.StaticFileHandler, {"path": str(snapshots)}),
             (r"/ws", _Socket, {"engine": engine, "clients": clients}),
         ],
@@ -175,4 +183,3 @@ class LabServer:
 
     def stop(self) -> None:
         self.server.stop()
-

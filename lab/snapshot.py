@@ -1,4 +1,4 @@
-""""Save this state": a static page of what a client sees, to share or put on a course site.
+""" "Save this state": a static page of what a client sees, to share or put on a course site.
 
 ``<snapshot_dir>/<scene>-<time>-<digest>/index.html`` holds the raster and Mitsuba images (PNG, and
 the report viewer's EXR and values files, ``comparison.viewer_files``), the error map, every number
@@ -56,7 +56,11 @@ def _measures_rows(measures: Measures | None) -> str:
         )
     if measures.mach:
         rows.append(
-            (f"Mach-band strength (row {measures.mach['row']})", measures.mach["relative"], measures.mach["noise"])
+            (
+                f"Mach-band strength (row {measures.mach['row']})",
+                measures.mach["relative"],
+                measures.mach["noise"],
+            )
         )
     return "".join(
         f"<tr><td class='l'>{name}</td><td>{_number(value)}</td><td>{_number(noise, 2)}</td></tr>"
@@ -90,7 +94,10 @@ def write_snapshot(snapshot_dir: Path, frame: Any, reference: Any, measures: Mea
         exposure = display_exposure(truth)
         write_png_preview(work / "raster.png", raster, exposure=exposure, tonemap="reinhard")
         write_png_preview(work / "reference.png", truth, exposure=exposure, tonemap="reinhard")
-        images = [("raster", "raster (NumPy)", "raster.png", raster), ("reference", "Mitsuba", "reference.png", truth)]
+        images = [
+            ("raster", "raster (NumPy)", "raster.png", raster),
+            ("reference", "Mitsuba", "reference.png", truth),
+        ]
         if measures is not None:
             scale = float(np.percentile(measures.error_map, 99.5)) or 1.0
             write_png_preview(work / "error.png", heat_map(measures.error_map, scale))

@@ -165,7 +165,8 @@ def _edit_material(table: dict, edits: Mapping[str, Any]) -> None:
 def _edit_position(entry: dict, edits: Mapping[str, Any]) -> None:
     if "position" in entry:
         entry["position"] = [
-            float(edits.get(f"position_{axis}", value)) for axis, value in zip("xyz", entry["position"], strict=True)
+            float(edits.get(f"position_{axis}", value))
+            for axis, value in zip("xyz", entry["position"], strict=True)
         ]
 
 
@@ -183,12 +184,13 @@ def _edit_light(entry: dict, edits: Mapping[str, Any], scene: Scene) -> None:
     if new_kind != kind:
         if "position" in entry and new_kind == "directional":
             axis = target - np.asarray(entry["position"], dtype=np.float64)
-            entry["direction"] = list(axis / (np.linalg.norm(axis) or 1.0))
+            entry["direction"] = [float(v) for v in axis / (np.linalg.norm(axis) or 1.0)]
         if "position" not in entry:
-            entry["position"] = list(target - np.asarray(entry["direction"], dtype=np.float64) * distance)
+            origin = target - np.asarray(entry["direction"], dtype=np.float64) * distance
+            entry["position"] = [float(v) for v in origin]
         if new_kind == "spot" and "direction" not in entry:
             axis = target - np.asarray(entry["position"], dtype=np.float64)
-            entry["direction"] = list(axis / (np.linalg.norm(axis) or 1.0))
+            entry["direction"] = [float(v) for v in axis / (np.linalg.norm(axis) or 1.0)]
         for key in ("position", "clamp", "attenuation", "attenuation_power"):
             if new_kind == "directional":
                 entry.pop(key, None)
@@ -211,10 +213,10 @@ def _edit_light(entry: dict, edits: Mapping[str, Any], scene: Scene) -> None:
             entry["attenuation"] = [0.0, 0.0, 1.0] if law == "physical" else coefficients
             entry["clamp"] = law == "clamped"
     if kind in ("directional", "spot"):
-        direction = list(entry["direction"])
-        for axis, i in zip("xyz", range(3), strict=True):
-            if f"direction_{axis}" in edits:
-                direction[i] = edits[f"direction_{axis}"]
+        direction: list[float] = [float(v) for v in entry["direction"]]
+        for i, letter in enumerate("xyz"):
+            if f"direction_{letter}" in edits:
+                direction[i] = edits[f"direction_{letter}"]
         if math.hypot(*direction) < 1e-6:
             raise LabInputError("direction: expected a non-zero vector, got (0, 0, 0)")
         entry["direction"] = direction

@@ -43,7 +43,7 @@ def _png(rgb: np.ndarray, exposure: float = 0.0, tonemap: str = "reinhard") -> b
 
 def _decode(message: dict[str, Any], key: str = "data") -> np.ndarray:
     data = np.frombuffer(base64.b64decode(message[key]), dtype="<f4")
-    return data.reshape(message.get("height", message.get("error_height")), -1)
+    return data.reshape(int(message["height"] if "height" in message else message["error_height"]), -1)
 
 
 class LabWidgets:
@@ -87,8 +87,10 @@ class LabWidgets:
         for i, title in enumerate(groups):
             panel.set_title(i, title)
         images = widgets.HBox(
-            [widgets.VBox([widgets.Label(t), w]) for t, w in (("raster", self.raster), ("Mitsuba", self.mitsuba),
-                                                              ("error", self.error))]
+            [
+                widgets.VBox([widgets.Label(t), w])
+                for t, w in (("raster", self.raster), ("Mitsuba", self.mitsuba), ("error", self.error))
+            ]
         )
         self.box = widgets.HBox([panel, widgets.VBox([self.status, images, self.numbers])])
         self.session: ClientSession = self.engine.session(self._receive, scene)
@@ -101,12 +103,17 @@ class LabWidgets:
         elif spec.kind == "bool":
             w = widgets.Checkbox(description=label, style=style)
         elif spec.kind == "int":
-            w = widgets.IntSlider(min=int(spec.minimum), max=int(spec.maximum), description=label, style=style)
+            w = widgets.IntSlider(
+                min=int(spec.minimum), max=int(spec.maximum), description=label, style=style
+            )
         elif spec.log:
-            w = widgets.FloatLogSlider(base=10, min=-2, max=np.log10(spec.maximum), description=label, style=style)
+            w = widgets.FloatLogSlider(
+                base=10, min=-2, max=np.log10(spec.maximum), description=label, style=style
+            )
         else:
-            w = widgets.FloatSlider(min=spec.minimum, max=spec.maximum, step=spec.step or 0.01, description=label,
-                                    style=style)
+            w = widgets.FloatSlider(
+                min=spec.minimum, max=spec.maximum, step=spec.step or 0.01, description=label, style=style
+            )
         w.tooltip = spec.label
 
         def moved(change: dict[str, Any], name: str = spec.name) -> None:
@@ -154,7 +161,9 @@ class LabWidgets:
             rows = [f"relMSE {message['relmse']:.4g} (reference noise {noise}, {message['spp']} spp)"]
             if message["highlight"]:
                 h = message["highlight"]
-                rows.append(f"peak highlight error {h['relative_peak_error']:+.3f} ({html.escape(h['shape'])})")
+                rows.append(
+                    f"peak highlight error {h['relative_peak_error']:+.3f} ({html.escape(h['shape'])})"
+                )
             if message["mach"]:
                 rows.append(f"Mach-band strength {message['mach']['relative']:.3g} / peak")
             self.numbers.value = "<br>".join(rows)
@@ -171,7 +180,9 @@ class LabWidgets:
 
         def settled() -> bool:
             ref, m, r = self.last.get("reference"), self.last.get("measures"), self.last.get("raster")
-            return bool(ref and m and r and ref["done"] and m["spp"] == ref["spp"] and m["raster_seq"] == r["seq"])
+            return bool(
+                ref and m and r and ref["done"] and m["spp"] == ref["spp"] and m["raster_seq"] == r["seq"]
+            )
 
         with self._changed:
             if not self._changed.wait_for(settled, timeout):

@@ -28,6 +28,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, NoReturn
 
+from lab.command import add_lab_parser, run_lab
 from localillum import scenes as builtin_scenes
 from localillum.errors import (
     EXIT_FAILURE,
@@ -49,7 +50,6 @@ from localillum.settings import (
     SHADOW_MODES,
     RenderSettings,
 )
-from lab.command import add_lab_parser, run_lab
 from localillum_cli.compare_command import add_compare_parser, run_compare
 from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 

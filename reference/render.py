@@ -73,15 +73,15 @@ from reference.variant import import_mitsuba, select_variant
 
 __all__ = [
     "DEFAULT_BATCHES",
-    "BatchSums",
     "DEFAULT_TIME_BUDGET",
     "SEED_STRIDE",
     "Aovs",
+    "BatchSums",
     "ReferenceTimeout",
     "batch_plan",
     "converge",
-    "render_batch",
     "relative_noise",
+    "render_batch",
 ]
 
 #: Seconds one reference render may take by default (generous: the report's largest take ~1 min).
@@ -252,7 +252,9 @@ def _render(
     )
 
 
-def render_batch(mi, mi_scene, emitters, mitsuba_seed: int, samples: int) -> tuple[np.ndarray, np.ndarray | None]:
+def render_batch(
+    mi, mi_scene, emitters, mitsuba_seed: int, samples: int
+) -> tuple[np.ndarray, np.ndarray | None]:
     """One batch of ``samples`` spp with the Mitsuba seed ``mitsuba_seed``: the (H, W, 4) float64
     RGBA of the scene (surfaces only, ``reference.translate.mitsuba_scene``) and the (H, W, 3)
     float64 RGB of the visible emitters (``emission_scene``; None when ``emitters`` is None).

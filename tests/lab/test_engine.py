@@ -79,7 +79,9 @@ def test_two_clients_measured_as_the_api_measures(engine) -> None:
     done = a.wait(lambda m: m["type"] == "reference" and m["done"])
     engine.queue.submit(lambda: None).result(30)  # every frame asked for so far is rendered
     last = a.of("raster")[-1]
-    final = a.wait(lambda m: m["type"] == "measures" and m["spp"] == done["spp"] and m["raster_seq"] == last["seq"])
+    final = a.wait(
+        lambda m: m["type"] == "measures" and m["spp"] == done["spp"] and m["raster_seq"] == last["seq"]
+    )
     raster = _array(last)
     reference = _array(done)
     assert final["relmse"] == comparison.compare(reference, raster).metrics["relmse"]

@@ -18,7 +18,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
@@ -107,24 +106,33 @@ def lab_url(tmp_path_factory: pytest.TempPathFactory):
     }
     command = [sys.executable, "-m", "localillum_cli", "lab", "--port", "0", "--size", "256"]
     command += ["--cache", str(root / "cache"), "--snapshots", str(root / "snapshots")]
-    server = subprocess.Popen(command, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    server = subprocess.Popen(
+        command, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     line = server.stdout.readline() if server.stdout else ""
     found = re.search(r"(http://127\.0\.0\.1:\d+/lab/)", line)
     if not found:
         server.kill()
-        pytest.fail(f"the lab did not print its URL: {line!r} {server.stderr.read() if server.stderr else ''}")
+        pytest.fail(
+            f"the lab did not print its URL: {line!r} {server.stderr.read() if server.stderr else ''}"
+        )
     yield found.group(1), root, server
     server.terminate()
     server.wait(20)
 
 
 def _ready(browser: Chromium) -> None:
-    browser.evaluate("new Promise(function (r) { (function p() { if (window.LocalillumViewer && "
-                     "LocalillumViewer.viewers.length && document.querySelector('label.control')) r(true); "
-                     "else setTimeout(p, 20); })(); })")
+    browser.evaluate(
+        "new Promise(function (r) { (function p() { if (window.LocalillumViewer && "
+        "LocalillumViewer.viewers.length && document.querySelector('label.control')) r(true); "
+        "else setTimeout(p, 20); })(); })"
+    )
     browser.evaluate(HELPERS)
-    browser.evaluate("T.waitFor(function () { return +T.attr('raster-status', 'data-seq') >= 1 && "
-                     "+T.attr('reference-status', 'data-passes') >= 2; }, 40000)", timeout=60)
+    browser.evaluate(
+        "T.waitFor(function () { return +T.attr('raster-status', 'data-seq') >= 1 && "
+        "+T.attr('reference-status', 'data-passes') >= 2; }, 40000)",
+        timeout=60,
+    )
 
 
 def _array(browser: Chromium, k: int) -> np.ndarray:
@@ -134,30 +142,40 @@ def _array(browser: Chromium, k: int) -> np.ndarray:
 
 
 def test_two_browsers_drag_measure_and_refuse(lab_url, tmp_path: Path) -> None:
-    url, root, server = lab_url
-    a = Chromium(url, tmp_path / "a")
-    b = Chromium(url, tmp_path / "b")
+    url, _, server = lab_url
+    opened: list[Chromium] = []
     try:
+        a = Chromium(url, tmp_path / "a")
+        opened.append(a)
+        b = Chromium(url, tmp_path / "b")
+        opened.append(b)
         _ready(a)
         _ready(b)
         # A: the reference at 256 spp (64 passes of 4), then drag k_s and n of material n1.
-        a.evaluate("(function () { var s = document.querySelector('label.control[data-name=\"spp\"] select');"
-                   " var seq = +T.attr('raster-status', 'data-seq'); s.value = '256'; s.dispatchEvent(new Event('change'));"
-                   " return T.waitFor(function () { return +T.attr('raster-status', 'data-seq') > seq; }, 5000); })()")
+        a.evaluate(
+            "(function () { var s = document.querySelector('label.control[data-name=\"spp\"] select');"
+            " var seq = +T.attr('raster-status', 'data-seq'); s.value = '256'; s.dispatchEvent(new Event('change'));"
+            " return T.waitFor(function () { return +T.attr('raster-status', 'data-seq') > seq; }, 5000); })()"
+        )
         drags = a.evaluate("T.drag('k_s', [150, 450, 800])", timeout=60)
         a.evaluate("T.watchReference(); true")
         drags += a.evaluate("T.drag('n', [300, 500, 700])", timeout=60)
         for step in drags:
             assert step["changed"], drags
             assert step["ms"] < 500, drags  # the raster image changed within 0.5 s (256^2)
-        a.evaluate("T.waitFor(function () { return T.attr('reference-status', 'data-done') === 'true' && "
-                   "T.attr('measures', 'data-spp') === '256'; }, 60000)", timeout=90)
+        a.evaluate(
+            "T.waitFor(function () { return T.attr('reference-status', 'data-done') === 'true' && "
+            "T.attr('measures', 'data-spp') === '256'; }, 60000)",
+            timeout=90,
+        )
         seen = a.evaluate("T.seen()")
         assert len(seen) >= 3 and seen[-1] == "256", seen  # restarted by n, refined at least twice
         k_s, n = float(a.evaluate("T.number('k_s').value")), float(a.evaluate("T.number('n').value"))
         assert k_s == pytest.approx(0.8, abs=0.01) and n > 10, (k_s, n)
         shown = float(a.evaluate("T.attr('measures', 'data-relmse')"))
-        assert a.evaluate("T.attr('measures', 'data-raster-seq')") == a.evaluate("T.attr('raster-status', 'data-seq')")
+        assert a.evaluate("T.attr('measures', 'data-raster-seq')") == a.evaluate(
+            "T.attr('raster-status', 'data-seq')"
+        )
         raster, ref = _array(a, 0), _array(a, 1)
 
         # The same two images through the API, the scene edited through its table.
@@ -207,5 +225,5 @@ def test_two_browsers_drag_measure_and_refuse(lab_url, tmp_path: Path) -> None:
         a.screenshot(ARTIFACTS / "lab.png")
         print(json.dumps({"drags": drags, "seen_spp": seen, "relmse": shown}))
     finally:
-        a.close()
-        b.close()
+        for browser in opened:
+            browser.close()

@@ -38,7 +38,9 @@ def test_relmse_and_its_noise_are_the_reports(case) -> None:
     # Noise as large as the error: not real.
     noisy = measure(scene, test.radiance, test.shape_id, truth, variance * 1e4, material=state.material)
     assert noisy.real is False
-    ciede = measure(scene, test.radiance, test.shape_id, truth, variance, material=state.material, error_kind="ciede2000")
+    ciede = measure(
+        scene, test.radiance, test.shape_id, truth, variance, material=state.material, error_kind="ciede2000"
+    )
     assert ciede.delta_e is not None and ciede.delta_e > 0 and ciede.error_map.shape == truth.shape[:2]
 
 

@@ -13,7 +13,14 @@ import pytest
 pytest.importorskip("mitsuba")
 
 from lab.progressive import ReferenceSpec, ReferenceUpdate, ReferenceWorker
-from lab.state import SceneLibrary, apply_changes, initial_state, lab_scene, reference_identity, render_settings
+from lab.state import (
+    SceneLibrary,
+    apply_changes,
+    initial_state,
+    lab_scene,
+    reference_identity,
+    render_settings,
+)
 from reference.render import render_reference
 
 
@@ -45,21 +52,33 @@ def _same(got, expected) -> None:
     """Bitwise the same arrays, the same cache key and counts (the render times differ)."""
     for name in ("radiance", "variance_of_mean", "coverage"):
         assert getattr(got, name).tobytes() == getattr(expected, name).tobytes(), name
-    assert (got.key, got.spp, got.batches, got.seed) == (expected.key, expected.spp, expected.batches, expected.seed)
+    assert (got.key, got.spp, got.batches, got.seed) == (
+        expected.key,
+        expected.spp,
+        expected.batches,
+        expected.seed,
+    )
 
 
 def _spec(library: SceneLibrary, state) -> ReferenceSpec:
     scene = lab_scene(library, state)
     ref = state.reference
     return ReferenceSpec(
-        reference_identity(scene, state), scene, ref["rung"], ref["seed"], ref["pass_spp"], ref["spp"],
+        reference_identity(scene, state),
+        scene,
+        ref["rung"],
+        ref["seed"],
+        ref["pass_spp"],
+        ref["spp"],
         render_settings(state),
     )
 
 
 def test_passes_are_render_reference_and_the_result_is_cached(library, tmp_path: Path) -> None:
     state = apply_changes(
-        library, initial_state(library, "phong_highlights", 32), {"spp": 64, "pass_spp": 8, "seed": 3, "k_s": 0.6}
+        library,
+        initial_state(library, "phong_highlights", 32),
+        {"spp": 64, "pass_spp": 8, "seed": 3, "k_s": 0.6},
     )
     spec = _spec(library, state)
     inbox = Inbox()
@@ -108,7 +127,9 @@ def test_raster_only_changes_keep_the_passes_physical_ones_restart(library) -> N
         physical = apply_changes(library, raster_only, {"k_d": 0.3})
         seen = len(inbox.updates["a"])
         worker.request("a", _spec(library, physical))
-        restarted = inbox.wait("a", lambda u: u.identity == _spec(library, physical).identity and u.passes == 1)
+        restarted = inbox.wait(
+            "a", lambda u: u.identity == _spec(library, physical).identity and u.passes == 1
+        )
         assert restarted.spp == 2 and later.identity != restarted.identity
         assert all(u.identity == restarted.identity for u in inbox.updates["a"][seen + 1 :])
     finally:

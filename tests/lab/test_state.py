@@ -58,7 +58,9 @@ def test_light_controls_kind_position_attenuation_and_spot(library) -> None:
     assert light.kind == "point" and light.position[1] == 5.0 and light.clamp
     assert light.attenuation == (0.5, 0.25, 1.0)
     assert float(np.max(light.intensity)) == pytest.approx(2.0)
-    spot_state = apply_changes(library, state, {"light_kind": "spot", "spot_exponent": 20.0, "spot_cutoff": 30.0})
+    spot_state = apply_changes(
+        library, state, {"light_kind": "spot", "spot_exponent": 20.0, "spot_cutoff": 30.0}
+    )
     spot = lab_scene(library, spot_state).lights[state.light]
     assert spot.kind == "spot" and spot.exponent == 20.0 and spot.cutoff == 30.0
     # Pointing at the camera's target from where the point light was.
@@ -67,7 +69,9 @@ def test_light_controls_kind_position_attenuation_and_spot(library) -> None:
     np.testing.assert_allclose(spot.direction, expected, atol=1e-12)
     directional = lab_scene(library, apply_changes(library, state, {"light_kind": "directional"}))
     assert directional.lights[state.light].kind == "directional"
-    physical = lab_scene(library, apply_changes(library, state, {"attenuation": "physical"})).lights[state.light]
+    physical = lab_scene(library, apply_changes(library, state, {"attenuation": "physical"})).lights[
+        state.light
+    ]
     assert physical.attenuation == (0.0, 0.0, 1.0) and not physical.clamp
 
 
@@ -120,14 +124,24 @@ def test_only_physical_changes_change_the_reference_identity(library) -> None:
         new = apply_changes(library, state, raster_only)
         assert reference_identity(lab_scene(library, new), new) == base, raster_only
         assert render_settings(new) != render_settings(state) or raster_only.keys() <= {"error_map", "spp"}
-    for physical in ({"k_s": 0.5}, {"n": 20.0}, {"specular": "blinn"}, {"intensity": 3.0}, {"rung": "direct"},
-                     {"seed": 1}, {"pass_spp": 8}, {"size": 80}):
+    for physical in (
+        {"k_s": 0.5},
+        {"n": 20.0},
+        {"specular": "blinn"},
+        {"intensity": 3.0},
+        {"rung": "direct"},
+        {"seed": 1},
+        {"pass_spp": 8},
+        {"size": 80},
+    ):
         new = apply_changes(library, state, physical)
         assert reference_identity(lab_scene(library, new), new) != base, physical
     # The Cornell box's walls are inline meshes refined with the tessellation: there it is physical.
     box = initial_state(library, "cornell_box", 32)
     finer = apply_changes(library, box, {"tessellation": 32})
-    assert reference_identity(lab_scene(library, finer), finer) != reference_identity(lab_scene(library, box), box)
+    assert reference_identity(lab_scene(library, finer), finer) != reference_identity(
+        lab_scene(library, box), box
+    )
 
 
 @pytest.mark.parametrize("chosen", PRESETS, ids=lambda p: p.name)

@@ -30,6 +30,7 @@ class Chromium:
         if CHROMIUM is None:
             raise RuntimeError("Chromium is not installed")
         profile.mkdir(parents=True, exist_ok=True)
+        (profile / "DevToolsActivePort").unlink(missing_ok=True)  # a previous run's port
         self.process = subprocess.Popen(
             [
                 CHROMIUM,
@@ -53,25 +54,49 @@ class Chromium:
         )
         self.loop = asyncio.new_event_loop()
         self._id = 0
+        try:
+            self._connect(profile)
+        except BaseException:
+            self.close()  # never leave a browser running behind a failed start
+            raise
+
+    def _connect(self, profile: Path) -> None:
         port_file = profile / "DevToolsActivePort"
         deadline = time.monotonic() + 30
         while not (port_file.is_file() and port_file.read_text().strip()):
             if time.monotonic() > deadline or self.process.poll() is not None:
-                self.close()
                 raise RuntimeError("Chromium did not open its DevTools port")
             time.sleep(0.05)
         port = int(port_file.read_text().split()[0])
         page = None
         while page is None:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as answer:
-                targets = json.loads(answer.read())
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as answer:
+                    targets = json.loads(answer.read())
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                targets = []
             page = next((t for t in targets if t.get("type") == "page"), None)
             if page is None:
                 time.sleep(0.05)
+
         async def connect() -> Any:
             return await websocket_connect(page["webSocketDebuggerUrl"], max_message_size=1 << 28)
 
         self.socket = self.loop.run_until_complete(connect())
+        self._wait_loaded(deadline=time.monotonic() + 30)
+
+    def _wait_loaded(self, deadline: float) -> None:
+        """Until the page's document has loaded (a navigation in flight destroys the context)."""
+        while True:
+            try:
+                if self.evaluate("document.readyState", timeout=10) == "complete":
+                    return
+            except RuntimeError:
+                if time.monotonic() > deadline:
+                    raise
+            time.sleep(0.05)
 
     def _call(self, method: str, params: dict[str, Any], timeout: float) -> dict[str, Any]:
         self._id += 1
