@@ -172,6 +172,7 @@ class LabServer:
         self.host = host
         self.app = make_app(engine)
         sockets = tornado.netutil.bind_sockets(port, address=host)
+        self.sockets = sockets
         self.port = int(sockets[0].getsockname()[1])
         self.server = tornado.httpserver.HTTPServer(self.app)
         self.server.add_sockets(sockets)

@@ -129,9 +129,12 @@ def test_a_failed_frame_is_one_line_and_the_session_goes_on(engine, monkeypatch)
 
 def test_snapshot_writes_images_numbers_and_settings(engine, tmp_path: Path) -> None:
     client = Client()
+    blocker = threading.Event()
+    engine.queue.submit(blocker.wait)  # no frame yet
     session = engine.session(client, "phong_highlights")
     session.handle({"type": "snapshot"})  # before the first images: refused
     assert "wait for the first raster" in client.wait(lambda m: m["type"] == "error")["message"]
+    blocker.set()
     session.handle({"type": "set", "values": {"spp": 64, "k_s": 0.7}})
     client.wait(lambda m: m["type"] == "measures" and m["spp"] == 64)
     session.handle({"type": "snapshot"})
