@@ -33,7 +33,7 @@ def test_every_control_has_a_name_symbol_and_a_valid_default_range() -> None:
         ("n", math.inf, "expected a finite number"),
         ("n", math.nan, "expected a finite number"),
         ("tessellation", 16.0, "expected an integer"),
-        ("tessellation", True, "expected an integer"),
+        ("seed", True, "expected an integer"),
         ("tessellation", 2, "expected an integer in [3, 256]"),
         ("local_viewer", 1, "expected true or false"),
         ("shading", "toon", "expected one of flat, gouraud, phong"),

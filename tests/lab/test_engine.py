@@ -150,3 +150,15 @@ def test_snapshot_writes_images_numbers_and_settings(engine, tmp_path: Path) -> 
     assert record["values"]["k_s"] == pytest.approx(0.7) and record["materials"]["n1"]["k_s"] == 0.7
     assert f"{record['measures']['relmse']:.4g}" in page
     assert not [p for p in (tmp_path / "snaps").iterdir() if p.name.startswith(".snapshot-")]
+
+
+def test_a_late_pass_of_a_left_reference_is_ignored(engine) -> None:
+    from lab.progressive import ReferenceUpdate
+
+    client = Client()
+    session = engine.session(client, "lambert_sphere")
+    client.wait(lambda m: m["type"] == "raster")
+    before = (session.reference, len(client.of("reference")))
+    stale = np.zeros((4, 4, 3), np.float32)
+    session.on_reference(ReferenceUpdate(("a state left behind",), stale, None, 4, 1, False, False, 0.1))
+    assert (session.reference, len(client.of("reference"))) == before

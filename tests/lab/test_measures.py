@@ -35,9 +35,10 @@ def test_relmse_and_its_noise_are_the_reports(case) -> None:
     assert m.real == (m.relmse >= REAL_FACTOR * m.noise)
     lone = measure(scene, test.radiance, test.shape_id, truth, None, material=state.material)
     assert lone.noise is None and lone.real is None and lone.relmse == m.relmse
-    # Noise as large as the error: not real.
-    noisy = measure(scene, test.radiance, test.shape_id, truth, variance * 1e4, material=state.material)
-    assert noisy.real is False
+    # Noise a third of the error: not yet real (it must be a tenth or less).
+    scale = m.relmse / 3 / m.noise
+    noisy = measure(scene, test.radiance, test.shape_id, truth, variance * scale, material=state.material)
+    assert noisy.noise == pytest.approx(m.relmse / 3) and noisy.real is False
     ciede = measure(
         scene, test.radiance, test.shape_id, truth, variance, material=state.material, error_kind="ciede2000"
     )
