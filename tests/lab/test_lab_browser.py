@@ -38,7 +38,8 @@ from reference.render import render_reference
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")
 
 ROOT = Path(__file__).resolve().parents[2]
-ARTIFACTS = Path("test-artifacts") / "lab"
+#: The screenshot goes to $LOCALILLUM_TEST_ARTIFACTS/lab when that is set (CI keeps it), else tmp_path.
+ARTIFACTS_ENV = "LOCALILLUM_TEST_ARTIFACTS"
 
 HELPERS = r"""
 window.T = (function () {
@@ -221,8 +222,9 @@ def test_two_browsers_drag_measure_and_refuse(lab_url, tmp_path: Path) -> None:
             assert page.status == 200
         assert server.poll() is None
 
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        a.screenshot(ARTIFACTS / "lab.png")
+        artifacts = Path(os.environ.get(ARTIFACTS_ENV, tmp_path)) / "lab"
+        artifacts.mkdir(parents=True, exist_ok=True)
+        assert a.screenshot(artifacts / "lab.png").stat().st_size > 20_000
         print(json.dumps({"drags": drags, "seen_spp": seen, "relmse": shown}))
     finally:
         for browser in opened:
