@@ -28,6 +28,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, NoReturn
 
+from lab.command import add_lab_parser, run_lab
 from localillum import scenes as builtin_scenes
 from localillum.errors import (
     EXIT_FAILURE,
@@ -284,6 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_debug(add_compare_parser(commands))
     add_debug(add_import_parser(commands))
+    add_debug(add_lab_parser(commands))
     return parser
 
 
@@ -419,6 +421,11 @@ def _distributed_report(args: argparse.Namespace, config: Any) -> int:
     )
 
 
+def _lab(args: argparse.Namespace) -> int:
+    args.scenes = [_scene_path(Path(s)) for s in args.scenes]  # names resolved, XML imported
+    return run_lab(args)
+
+
 #: Subcommand name -> its runner (parsed arguments -> exit code).
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "render": _render,
@@ -426,6 +433,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "report": _report,
     "compare": run_compare,
     "import": run_import,
+    "lab": _lab,
 }
 
 

@@ -10,7 +10,8 @@ and read-back). Scene translation and loading are not inside a frame; they are
 :attr:`PreparedReference.load_seconds`.
 
 The image of a frame is a one-batch reference: :func:`reference.render.render_batch` with the
-Mitsuba seed ``seed * SEED_STRIDE`` (the first batch of ``render_reference`` with the same seed).
+Mitsuba seed ``seed * SEED_STRIDE`` (the first batch of ``render_reference`` with the same seed),
+composited by :func:`reference.render.composite`.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 from reference.plugins import register_plugins
-from reference.render import SEED_STRIDE, render_batch
+from reference.render import SEED_STRIDE, composite, render_batch
 from reference.translate import emission_scene, mitsuba_scene
 from reference.variant import import_mitsuba, select_variant
 
@@ -58,10 +59,10 @@ class PreparedReference:
         """One frame: (H, W, 3) float64 linear radiance of ``spp`` samples per pixel, seed ``seed``."""
         if spp < 1 or seed < 0:
             raise ValueError(f"PreparedReference.render: expected spp >= 1 and seed >= 0, got {spp}, {seed}")
-        radiance, _ = render_batch(
-            self._mi, self._scene, self._emitters, self._background, int(seed) * SEED_STRIDE, int(spp)
+        image, emitted = render_batch(
+            self._mi, self._scene, self._emitters, int(seed) * SEED_STRIDE, int(spp)
         )
-        return radiance
+        return composite(image, emitted, self._background)
 
 
 def prepare(
