@@ -42,6 +42,7 @@ from __future__ import annotations
 from .context import GLUnavailable, GLUnsupported, gl_info, unavailable_reason
 from .fixed_function import GL_MAX_LIGHTS, fixed_function_limits
 from .render import PIPELINES, GLImage, render_opengl
+from .support import unsupported_reason
 
 __all__ = [
     "GL_MAX_LIGHTS",
@@ -52,5 +53,6 @@ __all__ = [
     "fixed_function_limits",
     "gl_info",
     "render_opengl",
+    "unsupported_reason",
     "unavailable_reason",
 ]

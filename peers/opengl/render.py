@@ -1,31 +1,35 @@
-"""The peer's one entry point, :func:`render_opengl`: a scene drawn by Mesa from the rasterizer's arrays.
+"""The peer's one entry point, :func:`render_opengl`: a scene drawn by GL from the rasterizer's arrays.
 
-Output: an RGBA32F framebuffer object (the default OSMesa buffer clamps to [0, 1]) with colour
-clamping off, read back as float32 and flipped to our row order (GL rows come bottom-up). A second
-pass over the same geometry (``ftransform()``, invariant with fixed function) writes
-``gl_PrimitiveID`` and the eye depth -z_eye into a second float attachment, giving the triangle id
-and view depth buffers. Depth testing uses a reversed-Z float depth buffer (``glClipControl``
-zero-to-one, depth 1 at near, GL_GREATER), which keeps float32 depth precision far from the camera.
+A frame is a sequence of GL passes over float framebuffers (the default OSMesa buffer clamps to
+[0, 1]; colour clamping is off): the light-view depth passes of the shadow maps, the camera
+passes of each mirror's six environment-map faces (with their own shadow passes), then the camera
+pass of every sub-pixel sample frame and, with supersampling, the box filter that adds each frame
+into the image. A separate *AOV* pass (not timed) draws the same frames again with programs that
+also write the drawn triangle, the view depth and the validation band (``validation``).
 """
 
 from __future__ import annotations
 
-import ctypes
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from localillum.camera import clip_from_view, view_from_world
-from localillum.database import WorldGeometry, build_world
-from localillum.lights import expand_lights
+from localillum.camera import view_from_world
+from localillum.database import WorldGeometry
+from localillum.radiosity.precompute import Baked
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
+from localillum.static_lighting import StaticLighting
 
 from . import fixed_function, glsl
-from .buffers import bind_arrays, material_batches, unbind_arrays, vertex_data
+from .buffers import unbind_arrays
 from .context import GL, GLUnsupported, current_context, has_context
+from .environment_pass import environment_views
+from .gl_view import GLView
+from .resources import UNITS, Resources, Target
+from .support import unsupported_reason
+from .view_setup import ViewSetup, prepare_view, resolve_world
 
 __all__ = ["PIPELINES", "GLImage", "render_opengl"]
 
@@ -38,14 +42,29 @@ class GLImage:
 
     radiance: (H, W, 3) float32 linear RGB radiance; background where empty.
     depth: (H, W) float32 view depth d = -z_eye [scene units] (interpolated eye z), +inf where
-        empty.
-    face: (H, W) int32 index into ``build_world(scene, settings).faces`` from
-        ``gl_PrimitiveID``, -1 where empty.
+        empty (with supersampling: of the sample ``localillum.render`` keeps, n // 2, n // 2).
+    face: (H, W) int32 index into the drawn world's faces (``build_world``, the radiosity patch
+        mesh for ``indirect = "vertex"``), -1 where empty.
+    band: (H, W) bool pixels the validation gate leaves out besides id changes: within one texel
+        of a shadow edge in a shadow map (``shadow_glsl``), mirror pixels that read an
+        environment texel next to an id change or shadow edge of the map's own render, and
+        triangles cut by the near plane under screen-linear interpolation (two conventions).
     pipeline: "fixed" or "glsl", the pipeline that produced ``radiance``.
-    timings: seconds: "context" (creation, 0 when cached), "compile" (GLSL, 0 when cached),
-        "upload" (world build, VBOs, state), "draw" (clear + draw calls + glFinish, median over
-        the timed repeats), "readback" (glReadPixels + row flip, median), "aux" (id/depth pass
-        and its readback), "draw_runs" (tuple of every timed draw).
+    timings: seconds (CPU clock, ``glFinish`` before each clock stops):
+        "frame": median over the timed runs of one whole frame for dynamic lights: every shadow
+        depth pass, every environment-map face (its shadow passes and camera pass), every camera
+        pass of the sample frames and their box filter. Not inside: context creation, shader
+        compilation, upload, readback, the AOV pass, the NumPy precomputation.
+        "frame_static": median of the same frame without the passes static lights over static
+        geometry need only once (shadow maps, environment maps): the camera passes and box filter.
+        "light_passes": median of those once-only passes alone (shadow and environment passes).
+        "frame_runs", "frame_static_runs", "light_passes_runs": the runs behind each median;
+        "draw", "draw_runs": "frame", "frame_runs" (earlier name).
+        "readback": median glReadPixels of the radiance + row flip; "readback_runs".
+        "context" (creation, 0 when cached), "compile" (GLSL, 0 when cached), "upload" (world
+        arrays, tables, textures, state), "precompute" (the NumPy-side inputs: world, visible
+        faces, light-view matrices, vertex visibility; ``inputs``), "aux" (the AOV pass and its
+        readback).
     renderer: GL_RENDERER string (e.g. "llvmpipe (LLVM 15.0.6, 256 bits)").
     """
 
@@ -55,6 +74,19 @@ class GLImage:
     pipeline: str
     timings: dict = field(default_factory=dict, compare=False, repr=False)
     renderer: str = ""
+    band: np.ndarray | None = field(default=None, compare=False, repr=False)
+
+
+def _needs_glsl(setup: ViewSetup, env: list[ViewSetup]) -> str | None:
+    if env:
+        return "mirrors (environment maps)"
+    if setup.shadow.frames is not None or setup.shadow.vertex_visible is not None:
+        return f"shadows = {setup.settings.shadows!r}"
+    if setup.static is not None:
+        return "precomputed static lighting"
+    if setup.indirect != "none":
+        return f"indirect = {setup.indirect!r}"
+    return None
 
 
 def render_opengl(
@@ -65,22 +97,30 @@ def render_opengl(
     repeats: int = 1,
     warmup: int = 0,
     world: WorldGeometry | None = None,
+    static: StaticLighting | None = None,
+    radiosity: Baked | None = None,
 ) -> GLImage:
-    """Render ``scene`` with OpenGL (OSMesa) from the same arrays as ``localillum.render``.
+    """Render ``scene`` with OpenGL from the same arrays as ``localillum.render`` (same arguments).
 
-    pipeline: "auto" (fixed function where ``fixed_function.fixed_function_limits`` allows, else
-        GLSL), "fixed" (raise :class:`GLUnsupported` if fixed function cannot match; Mesa quirks are
-        rendered as Mesa renders them) or "glsl".
-    repeats, warmup: the draw is run ``warmup`` untimed then ``repeats`` timed times on the
-        uploaded geometry (benchmarks); the image is that of the last draw.
-    world: a prebuilt ``build_world(scene, settings)`` (it must match ``settings``).
-    Raises :class:`GLUnavailable` when OSMesa cannot be loaded.
+    pipeline: "auto" (fixed function where ``fixed_function.fixed_function_limits`` allows and no
+        shadow, mirror, static or radiosity input is drawn, else GLSL), "fixed" (raise
+        :class:`GLUnsupported` if fixed function cannot match; Mesa quirks are rendered as Mesa
+        renders them) or "glsl".
+    repeats, warmup: the whole frame is run ``warmup`` untimed then ``repeats`` timed times on
+        the uploaded data (benchmarks); the image is that of the last run.
+    world, static, radiosity: as ``localillum.render`` (static: precomputed static lighting, its
+        world is drawn; radiosity: the solution for ``settings.indirect``, computed when None).
+    Raises :class:`GLUnsupported` (reason: :func:`~peers.opengl.unsupported_reason`) and
+    :class:`GLUnavailable` when no GL context can be made.
     """
     settings = settings or RenderSettings()
     if pipeline not in PIPELINES:
         raise ValueError(f"render_opengl: pipeline must be one of {', '.join(PIPELINES)}, got {pipeline!r}")
     if repeats < 1 or warmup < 0:
         raise ValueError(f"render_opengl: expected repeats >= 1 and warmup >= 0, got {repeats}, {warmup}")
+    reason = unsupported_reason(scene, settings)
+    if reason is not None:
+        raise GLUnsupported(f"render_opengl: {reason}")
     timings: dict = {}
     start = time.perf_counter()
     fresh = not has_context()
@@ -88,13 +128,15 @@ def render_opengl(
     timings["context"] = time.perf_counter() - start if fresh else 0.0
 
     start = time.perf_counter()
-    camera = scene.camera
-    width, height = camera.width, camera.height
-    lights = expand_lights(scene, settings)
-    world = build_world(scene, settings) if world is None else world
-    limits = fixed_function.fixed_function_limits(scene, settings, lights)
+    drawn_world, baked = resolve_world(scene, settings, world, static, radiosity)
+    env, env_layers = environment_views(scene, settings, drawn_world)
+    main = prepare_view(scene, settings, scene.camera, drawn_world, static, baked, env_layers)
+    timings["precompute"] = time.perf_counter() - start
+
+    needs = _needs_glsl(main, env)
+    limits = fixed_function.fixed_function_limits(scene, settings, main.lights)
     if pipeline == "fixed":
-        blocking = [r for r in limits if not r.startswith("quirk:")]
+        blocking = [r for r in limits if not r.startswith("quirk:")] + ([needs] if needs else [])
         if blocking:
             raise GLUnsupported(
                 "render_opengl: fixed function cannot reproduce this scene: "
@@ -105,119 +147,204 @@ def render_opengl(
     elif pipeline == "glsl":
         chosen = "glsl"
     else:
-        chosen = "glsl" if limits else "fixed"
-    if chosen == "glsl" and glsl.VEC4_PER_LIGHT * len(lights) > context.max_uniform_vec4 - 32:
-        raise GLUnsupported(
-            f"render_opengl: {len(lights)} lights exceed the GLSL uniform budget "
-            f"({context.max_uniform_vec4} vec4); lower area_light_samples"
-        )
+        chosen = "glsl" if (limits or needs) else "fixed"
 
-    framebuffer = context.framebuffer(width, height)
-    view = view_from_world(camera)
-    # Reversed Z: depth 1 at near, 0 at far (z' = w - z of our [0, 1] convention), compared
-    # with GL_GREATER; clip volume unchanged (0 <= z' <= w).
-    clip = clip_from_view(camera)
-    clip[2] = clip[3] - clip[2]
-    context.glClipControl(GL.GL_LOWER_LEFT, GL.GL_ZERO_TO_ONE)
-    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, framebuffer.fbo)
-    GL.glViewport(0, 0, width, height)
-    for target in (GL.GL_CLAMP_VERTEX_COLOR, GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_CLAMP_READ_COLOR):
-        GL.glClampColor(target, GL.GL_FALSE)
-    GL.glEnable(GL.GL_DEPTH_TEST)
-    GL.glDepthFunc(GL.GL_GREATER)
-    GL.glDepthRange(0.0, 1.0)
-    GL.glClearDepth(0.0)
-    GL.glDisable(GL.GL_BLEND)
-    GL.glDisable(GL.GL_DITHER)
-    GL.glDisable(GL.GL_MULTISAMPLE)
-    GL.glFrontFace(GL.GL_CCW)
-    GL.glCullFace(GL.GL_BACK)
-    GL.glMatrixMode(GL.GL_PROJECTION)
-    GL.glLoadMatrixd(np.ascontiguousarray(clip.T))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+    camera = scene.camera
+    width, height = camera.width, camera.height
+    layout = main.frames
+    resources = Resources()
+    try:
+        start = time.perf_counter()
+        for target in (GL.GL_CLAMP_VERTEX_COLOR, GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_CLAMP_READ_COLOR):
+            GL.glClampColor(target, GL.GL_FALSE)
+        for flag in (GL.GL_BLEND, GL.GL_DITHER, GL.GL_MULTISAMPLE):
+            GL.glDisable(flag)
+        GL.glDepthRange(0.0, 1.0)
+        GL.glFrontFace(GL.GL_CCW)
+        GL.glCullFace(GL.GL_BACK)
+        context.glClipControl(GL.GL_LOWER_LEFT, GL.GL_ZERO_TO_ONE)
+        n_env = settings.environment_resolution
+        textures: dict[str, int] = {}
+        env_views: list[GLView] = []
+        env_targets: list[Target] = []
+        if env:
+            env_texture = resources.array_texture(n_env, n_env, len(env), GL.GL_RGBA32F)
+            textures["u_env"] = env_texture
+            aux_texture = resources.array_texture(n_env, n_env, len(env), GL.GL_RGBA32F)
+            for layer, setup in enumerate(env):
+                env_views.append(GLView(context, setup, resources, "glsl", {}))
+                env_targets.append(Target(n_env, n_env, [(env_texture, layer), (aux_texture, layer)], resources))
+        view = GLView(context, main, resources, chosen, textures)
+        image_colour = resources.texture_2d(width, height)
+        image_aux = resources.texture_2d(width, height)
+        image = Target(width, height, [(image_colour, -1), (image_aux, -1)], resources)
+        frame_target = None
+        if layout.n > 1:
+            kw, kh = width * layout.k, height * layout.k
+            frame_colour = resources.texture_2d(kw, kh)
+            frame_target = Target(kw, kh, [(frame_colour, -1), (resources.texture_2d(kw, kh), -1)], resources)
+        timings["upload"] = time.perf_counter() - start
+        env_programs = [v.programs(aov=False) for v in env_views]
+        programs = view.programs(aov=False) if chosen == "glsl" else None
+        for v, p in zip(env_views, env_programs, strict=True):
+            v.set_uniforms(p, view_from_world(v.setup.camera))
+        if programs is not None:
+            view.set_uniforms(programs, view_from_world(camera))
+        resolve = glsl.program(context, glsl.RESOLVE_VERTEX, glsl.RESOLVE_FRAGMENT)
+        timings["compile"] = view.compile_seconds + sum(v.compile_seconds for v in env_views)
 
-    soup = chosen == "glsl" and settings.shading == "flat"
-    batches = material_batches(world)
-    vertices, indices, stride = vertex_data(world, settings, batches, soup)
-    buffers = bind_arrays(vertices, indices, stride) if indices.size else []
+        def light_passes() -> None:
+            for v, target, p in zip(env_views, env_targets, env_programs, strict=True):
+                v.shadow_passes()
+                v.camera_pass(target, (0.0, 0.0), 0, p)
+            view.shadow_passes()
 
-    timings["compile"] = 0.0
-    materials = world.materials
-    set_material: Callable[[int], None]
-    if chosen == "fixed":
-        fixed_function.set_fixed_state(context, scene, settings, lights, view)
+        def camera_passes() -> None:
+            if frame_target is None:
+                view.camera_pass(image, (0.0, 0.0), 0, programs)
+                return
+            for index, offset in enumerate(layout.offsets):
+                view.camera_pass(frame_target, offset, index, programs)
+                _resolve(resolve, image, frame_colour, layout.k, 1.0 / (layout.n * layout.n), clear=index == 0)
 
-        def set_material(m: int) -> None:
-            fixed_function.set_material(materials, m)
-    else:
-        GL.glDisable(GL.GL_LIGHTING)
-        GL.glDisable(GL.GL_FOG)
-        compile_start = time.perf_counter()
-        programs = glsl.prepare_programs(
-            context, scene, settings, lights, view, materials, tuple(m for m, _, _ in batches.ranges), soup
-        )
-        timings["compile"] = time.perf_counter() - compile_start
+        runs: dict[str, list[float]] = {"frame": [], "frame_static": [], "light_passes": [], "readback": []}
+        radiance = np.zeros((height, width, 3), np.float32)
+        rgba = np.empty((height, width, 4), dtype=np.float32)
+        for run in range(warmup + repeats):
+            t0 = time.perf_counter()
+            light_passes()
+            GL.glFinish()
+            t1 = time.perf_counter()
+            camera_passes()
+            GL.glFinish()
+            t2 = time.perf_counter()
+            image.bind()
+            GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
+            GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, rgba)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+            radiance = np.ascontiguousarray(rgba[::-1, :, :3])
+            t3 = time.perf_counter()
+            if run >= warmup:
+                runs["frame"].append(t2 - t0)
+                runs["frame_static"].append(t2 - t1)
+                runs["light_passes"].append(t1 - t0)
+                runs["readback"].append(t3 - t2)
+        for key, values in runs.items():
+            timings[key] = float(np.median(values))
+            timings[f"{key}_runs"] = tuple(values)
+        timings["draw"], timings["draw_runs"] = timings["frame"], timings["frame_runs"]
 
-        def set_material(m: int) -> None:
-            glsl.set_material(programs[m], materials, m)
-
-    GL.glMatrixMode(GL.GL_MODELVIEW)
-    GL.glLoadMatrixd(np.ascontiguousarray(view.T))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
-    background = tuple(float(b) for b in scene.background)
-    timings["upload"] = time.perf_counter() - start
-
-    def draw_batches(before_draw: Callable[[int, int], None]) -> None:
-        for m, first, count in batches.ranges:
-            before_draw(m, first)
-            if settings.culling and not materials.two_sided[m]:
-                GL.glEnable(GL.GL_CULL_FACE)
-            else:
-                GL.glDisable(GL.GL_CULL_FACE)
-            GL.glDrawElements(GL.GL_TRIANGLES, 3 * count, GL.GL_UNSIGNED_INT, ctypes.c_void_p(12 * first))
-
-    draws, reads = [], []
-    for run in range(warmup + repeats):
-        t0 = time.perf_counter()
-        GL.glDrawBuffer(GL.GL_COLOR_ATTACHMENT0)
-        GL.glClearColor(background[0], background[1], background[2], 1.0)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-        draw_batches(lambda m, first: set_material(m))
-        GL.glFinish()
-        t1 = time.perf_counter()
-        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
-        GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, framebuffer.rgba)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
-        radiance = np.ascontiguousarray(framebuffer.rgba[::-1, :, :3])
-        t2 = time.perf_counter()
-        if run >= warmup:
-            draws.append(t1 - t0)
-            reads.append(t2 - t1)
-    timings["draw"] = float(np.median(draws))
-    timings["readback"] = float(np.median(reads))
-    timings["draw_runs"] = tuple(draws)
-
-    # Geometry pass: triangle ids and eye depth, same vertices and transform (ftransform).
-    t0 = time.perf_counter()
-    aux_program = glsl.program(context, glsl.AUX_VERTEX, glsl.AUX_FRAGMENT)
-    GL.glUseProgram(aux_program)
-    first_location = glsl.uniform_location(aux_program, "u_first")
-    GL.glDrawBuffer(GL.GL_COLOR_ATTACHMENT1)
-    GL.glClearColor(-1.0, 0.0, 0.0, 0.0)
-    GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-    draw_batches(lambda m, first: GL.glUniform1i(first_location, first))
-    GL.glFinish()
-    GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT1)
-    GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT, framebuffer.aux)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
-    aux = framebuffer.aux[::-1]
-    drawn = np.rint(aux[..., 0]).astype(np.int64)
-    covered = drawn >= 0
-    face = np.full((height, width), -1, dtype=np.int32)
-    face[covered] = batches.order[drawn[covered]]
-    depth = np.where(covered, aux[..., 1], np.inf).astype(np.float32)
-    GL.glUseProgram(0)
-    timings["aux"] = time.perf_counter() - t0
-
-    if buffers:
-        unbind_arrays(buffers)
-    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+        start = time.perf_counter()
+        if env_views:
+            _environment_band(env_views, env_targets, resources, textures, n_env)
+            view.textures.update(textures)
+        face, depth, band = _aov(view, chosen, layout, width, height, frame_target, image)
+        if settings.interpolation == "screen":
+            band |= _near_clipped(main, face)
+        timings["aux"] = time.perf_counter() - start
+    finally:
+        unbind_arrays([])
+        resources.release()
     return GLImage(
-        radiance=radiance, depth=depth, face=face, pipeline=chosen, timings=timings, renderer=context.renderer
+        radiance=radiance,
+        depth=depth,
+        face=face,
+        pipeline=chosen,
+        timings=timings,
+        renderer=context.renderer,
+        band=band,
     )
+
+
+def _resolve(program: int, image: Target, source: int, k: int, scale: float, clear: bool) -> None:
+    """Add the box-filtered k-times frame in texture ``source`` (times ``scale``) into ``image``."""
+    image.bind()
+    if clear:
+        GL.glClearColor(0.0, 0.0, 0.0, 0.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+    GL.glDisable(GL.GL_DEPTH_TEST)
+    GL.glDisable(GL.GL_CULL_FACE)
+    GL.glEnable(GL.GL_BLEND)
+    GL.glBlendFunc(GL.GL_ONE, GL.GL_ONE)
+    GL.glUseProgram(program)
+    GL.glActiveTexture(GL.GL_TEXTURE0 + UNITS["u_source"])
+    GL.glBindTexture(GL.GL_TEXTURE_2D, source)
+    GL.glUniform1i(glsl.uniform_location(program, "u_source"), UNITS["u_source"])
+    GL.glUniform1i(glsl.uniform_location(program, "u_k"), k)
+    GL.glUniform1f(glsl.uniform_location(program, "u_scale"), scale)
+    GL.glDrawArrays(GL.GL_TRIANGLES, 0, 3)
+    GL.glDisable(GL.GL_BLEND)
+    GL.glUseProgram(0)
+    GL.glActiveTexture(GL.GL_TEXTURE0)
+
+
+def _read_aux(target: Target) -> np.ndarray:
+    """(H, W, 4) float32 attachment 1 of ``target``, row 0 at the top."""
+    target.bind(2)
+    aux = np.empty((target.height, target.width, 4), dtype=np.float32)
+    GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT1)
+    GL.glReadPixels(0, 0, target.width, target.height, GL.GL_RGBA, GL.GL_FLOAT, aux)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+    return aux[::-1]
+
+
+def _aov(
+    view: GLView, chosen: str, layout, width: int, height: int, frame_target: Target | None, image: Target
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(face (H, W) int32 world face or -1, depth (H, W) float32, band (H, W) bool) of the
+    frame's sample ``localillum.render`` keeps; band: any sample of the pixel in the band."""
+    programs = view.programs(aov=True) if chosen == "glsl" else None
+    if programs is not None:
+        view.set_uniforms(programs, view_from_world(view.setup.camera))
+    target = frame_target if frame_target is not None else image
+    k = layout.k
+    band = np.zeros((height, width), dtype=bool)
+    face = np.full((height, width), -1, dtype=np.int32)
+    depth = np.full((height, width), np.inf, dtype=np.float32)
+    for index, offset in enumerate(layout.offsets):
+        if programs is None:
+            view.aux_pass(target, offset)
+        else:
+            view.camera_pass(target, offset, index, programs, attachments=2)
+        aux = _read_aux(target)
+        if programs is not None:
+            band |= (aux[..., 2] > 0).reshape(height, k, width, k).any(axis=(1, 3))
+        if index == layout.centre:
+            c = k // 2
+            drawn = np.rint(aux[c::k, c::k, 0]).astype(np.int64)
+            covered = drawn >= 0
+            face[covered] = view.batches.order[drawn[covered]]
+            depth = np.where(covered, aux[c::k, c::k, 1], np.inf).astype(np.float32)
+    return face, depth, band
+
+
+def _environment_band(
+    views: list[GLView], targets: list[Target], resources: Resources, textures: dict[str, int], n: int
+) -> None:
+    """Render each environment face's AOV and upload the per-texel band flags (``u_env_band``):
+    a texel next to a face-id change (3 x 3) or inside its render's shadow-edge band."""
+    flags = np.zeros((len(views), n, n), dtype=np.float32)
+    for layer, (v, target) in enumerate(zip(views, targets, strict=True)):
+        programs = v.programs(aov=True)
+        v.set_uniforms(programs, view_from_world(v.setup.camera))
+        v.shadow_passes()
+        v.camera_pass(target, (0.0, 0.0), 0, programs, attachments=2)
+        aux = _read_aux(target)
+        ids = np.rint(aux[..., 0]).astype(np.int64)
+        padded = np.pad(ids, 1, mode="edge")
+        change = np.zeros((n, n), dtype=bool)
+        for dy in (0, 1, 2):
+            for dx in (0, 1, 2):
+                change |= padded[dy : dy + n, dx : dx + n] != ids
+        flags[layer] = (change | (aux[..., 2] > 0)).astype(np.float32)
+        programs = v.programs(aov=False)  # restore the timed programs' colour (same image)
+        v.set_uniforms(programs, view_from_world(v.setup.camera))
+        v.camera_pass(target, (0.0, 0.0), 0, programs)
+    textures["u_env_band"] = resources.array_texture(n, n, len(views), GL.GL_R32F, flags[:, ::-1, :])
+
+
+def _near_clipped(setup: ViewSetup, face: np.ndarray) -> np.ndarray:
+    """(H, W) bool pixels of faces with a vertex nearer than the near plane."""
+    world = setup.world
+    view = view_from_world(setup.camera)
+    d = -(world.p_world @ view[2, :3] + view[2, 3])
+    crossing = (d[world.faces] < setup.camera.near).any(axis=1)
+    return (face >= 0) & crossing[np.maximum(face, 0)]

@@ -1,0 +1,381 @@
+"""The camera pass's GLSL programs: flat, Gouraud and Phong shading with every raster feature.
+
+One program per :class:`ProgramSpec` (what is compiled in; values are uniforms). Geometry comes
+as world-frame vertices (``gl_Vertex``, ``gl_Normal``) with the view matrix as modelview and the
+reversed-Z clip matrix as projection (``render``). Data the NumPy side precomputed per vertex or
+per face is read with ``texelFetch`` from buffer textures (``tables``):
+
+* ``u_vertex_table`` per world vertex (index ``gl_VertexID``, or attribute ``a_vertex`` in a
+  triangle soup): vertex visibility per light, static ambient + diffuse (front, back), stored
+  radiosity, the normal of Gouraud's owner face;
+* ``u_face_table`` per drawn face (index ``u_first + gl_PrimitiveID``): unit world face normal
+  and environment-map layer, the three corner vertex ids;
+* ``u_lightmap``: the light-map texels of each drawn face.
+
+Shading follows ``localillum.shading``: Phong interpolates normals, positions and vertex data
+and lights per fragment; Gouraud lights the vertices (with their visibility) and interpolates the
+colours, vertex data that the frame buffer adds per fragment (radiosity) interpolated beside
+them; flat lights each face once at ``flat_at`` (a soup whose corners carry the lit point).
+Then, as ``framebuffer.FrameBuffer.write``: stored radiosity and emission on front faces, depth
+cueing, and the mirror term k_m L_env(r) scaled by the cue's s0 (``environment_glsl``).
+Screen-linear interpolation multiplies every smooth varying by w and divides per fragment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .environment_glsl import environment_source
+from .illumination_glsl import illuminate_source
+from .shadow_glsl import shadow_source
+
+__all__ = ["ProgramSpec", "program_sources"]
+
+
+@dataclass(frozen=True)
+class ProgramSpec:
+    """Everything compiled into one camera-pass program.
+
+    lights: the expanded lights (their kinds and flags are compiled in; ``light_key``).
+    shading: "flat" / "gouraud" / "phong"; screen: screen-linear interpolation; soup: the
+    vertices are a triangle soup with corner attributes (flat shading, light maps).
+    specular: None / "phong" / "blinn"; physical: physical normalisation; lighting: "full",
+    "unlit" or "ambient"; terms: "all" or "specular" (static lighting).
+    visibility: "none", "map" (shadow-map lookups), "vertex" (``u_vertex_table``);
+    flat_visibility: "mean" or "first"/"last" (the vertex a flat face's visibility is read at).
+    shadow_kinds: per light its map kind (map mode); views: number of light views; kernel: PCF k.
+    static: stored ambient + diffuse; static_back: a back-side table exists.
+    indirect: "none" / "vertex" / "lightmap"; lightmap_resolution: R.
+    mirror: the material adds k_m L_env(r); cue: "none" / "linear" / "power".
+    two_sided: material lit on its back; vertex_stride, offsets: ``tables`` layout; aov: also
+    write (drawn face, view depth, band flags) to output 1.
+    """
+
+    lights: tuple
+    local_viewer: bool
+    shading: str
+    screen: bool
+    soup: bool
+    specular: str | None
+    physical: bool
+    lighting: str
+    terms: str
+    visibility: str
+    flat_visibility: str
+    shadow_kinds: tuple[str, ...]
+    views: int
+    kernel: int
+    static: bool
+    static_back: bool
+    indirect: str
+    lightmap_resolution: int
+    mirror: bool
+    cue: str
+    two_sided: bool
+    vertex_stride: int
+    offsets: tuple[tuple[str, int], ...]
+    aov: bool
+
+
+_HEADER = "#version 330 compatibility\n"
+
+_CUE = {
+    "none": "vec3 depth_cue(vec3 L, float depth) { return L; }\nfloat cue_s0(float depth) { return 1.0; }\n",
+    "linear": """
+uniform vec4 u_cue_planes;   // front, back, s_front, s_back
+uniform vec3 u_cue_colour;
+float cue_s0(float depth) {
+    float t = clamp((depth - u_cue_planes.x) / (u_cue_planes.y - u_cue_planes.x), 0.0, 1.0);
+    return u_cue_planes.z + (u_cue_planes.w - u_cue_planes.z) * t;
+}
+vec3 depth_cue(vec3 L, float depth) { float s0 = cue_s0(depth); return s0 * L + (1.0 - s0) * u_cue_colour; }
+""",
+    "power": """
+uniform vec4 u_cue_planes;   // a, n, b of s0 = min(1, 1 / (a d^n + b))
+uniform vec3 u_cue_colour;
+float cue_s0(float depth) {
+    float d = max(depth, 0.0);
+    float dn = d > 0.0 ? pow(d, u_cue_planes.y) : (u_cue_planes.y == 0.0 ? 1.0 : 0.0);
+    return min(1.0, 1.0 / max(u_cue_planes.x * dn + u_cue_planes.z, 1e-30));
+}
+vec3 depth_cue(vec3 L, float depth) { float s0 = cue_s0(depth); return s0 * L + (1.0 - s0) * u_cue_colour; }
+""",
+}
+
+
+def _offset(spec: ProgramSpec, name: str) -> int:
+    return dict(spec.offsets)[name]
+
+
+def _light_count(spec: ProgramSpec) -> int:
+    return max(len(spec.lights), 1)
+
+
+def _vertex_fetch(spec: ProgramSpec, vid: str, name: str) -> str:
+    return f"texelFetch(u_vertex_table, {vid} * {spec.vertex_stride} + {_offset(spec, name)})"
+
+
+def _visibility_from_table(spec: ProgramSpec, vid: str, target: str) -> list[str]:
+    lines = []
+    for i in range(len(spec.lights)):
+        lines.append(
+            f"    {target}[{i}] = texelFetch(u_vertex_table, {vid} * {spec.vertex_stride}"
+            f" + {_offset(spec, 'vis') + i // 4})[{i % 4}];"
+        )
+    return lines
+
+
+def _common_uniforms(spec: ProgramSpec) -> str:
+    lines = [
+        "uniform samplerBuffer u_vertex_table;",
+        "uniform samplerBuffer u_face_table;",
+        "uniform samplerBuffer u_lightmap;",
+        "uniform int u_first;",
+        "uniform bool u_two_sided;",
+        "uniform vec3 u_emission;",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _vertex_shader(spec: ProgramSpec) -> str:
+    n_lights = _light_count(spec)
+    vertex_lit = spec.shading != "phong"
+    interp = "flat" if spec.shading == "flat" else "smooth"
+    parts = [_HEADER, _common_uniforms(spec)]
+    if vertex_lit:
+        parts.append(illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms))
+        if spec.visibility == "map":
+            parts.append(shadow_source(spec.shadow_kinds, spec.views, spec.kernel, spec.aov))
+    parts.append(
+        "in vec3 a_lit_p;\nin vec3 a_lit_n;\nin vec3 a_bary;\nin float a_vertex;\n"
+        "out float v_w;\nout float v_depth;\n"
+    )
+    if vertex_lit:
+        parts.append(f"{interp} out vec3 v_front;\n{interp} out vec3 v_back;\nout float v_band;\n")
+    else:
+        parts.append("out vec3 v_p;\nout vec3 v_n;\n")
+        if spec.visibility == "vertex":
+            parts.append(f"out vec4 v_vis[{(n_lights + 3) // 4}];\n")
+        if spec.static:
+            parts.append("out vec3 v_static_front;\nout vec3 v_static_back;\n")
+    if spec.visibility == "map" or spec.mirror:
+        parts.append("out vec3 v_pw;\n")
+    if spec.mirror:
+        parts.append("out vec3 v_nw;\n")
+    if spec.indirect == "vertex":
+        parts.append("out vec3 v_indirect;\n")
+    if spec.indirect == "lightmap":
+        parts.append("out vec3 v_bary;\n")
+    vid = "int(a_vertex)" if spec.soup else "gl_VertexID"
+    body = [
+        "void main() {",
+        "    vec4 p_eye = gl_ModelViewMatrix * gl_Vertex;",
+        "    gl_Position = ftransform();",
+        f"    float k = {'gl_Position.w' if spec.screen else '1.0'};",
+        "    v_w = k;",
+        "    v_depth = -p_eye.z;",
+        f"    int vid = {vid};",
+    ]
+    if spec.visibility == "map" or spec.mirror:
+        body.append("    v_pw = k * gl_Vertex.xyz;")
+    if spec.mirror:
+        body.append("    v_nw = k * gl_Normal;")
+    if spec.indirect == "vertex":
+        body.append(f"    v_indirect = k * {_vertex_fetch(spec, 'vid', 'radiosity')}.rgb;")
+    if spec.indirect == "lightmap":
+        body.append("    v_bary = k * a_bary;")
+    if vertex_lit:
+        body += _vertex_lighting(spec)
+    else:
+        body += ["    v_p = k * p_eye.xyz;", "    v_n = k * (gl_NormalMatrix * gl_Normal);"]
+        if spec.visibility == "vertex":
+            body.append(f"    float vis[{n_lights}];")
+            body += _visibility_from_table(spec, "vid", "vis")
+            for j in range((n_lights + 3) // 4):
+                comps = [f"vis[{min(4 * j + c, n_lights - 1)}]" for c in range(4)]
+                body.append(f"    v_vis[{j}] = k * vec4({', '.join(comps)});")
+        if spec.static:
+            body.append(f"    v_static_front = k * {_vertex_fetch(spec, 'vid', 'static_front')}.rgb;")
+            back = "static_back" if spec.static_back else "static_front"
+            body.append(f"    v_static_back = k * {_vertex_fetch(spec, 'vid', back)}.rgb;")
+    body.append("}")
+    return "".join(parts) + "\n".join(body) + "\n"
+
+
+def _vertex_lighting(spec: ProgramSpec) -> list[str]:
+    """Gouraud (each vertex) or flat (each soup corner, the face's lit point) lighting."""
+    n_lights = _light_count(spec)
+    flat = spec.shading == "flat"
+    lines = [f"    float vis[{n_lights}];", "    float band = 0.0;"]
+    for i in range(n_lights):
+        lines.append(f"    vis[{i}] = 1.0;")
+    if flat:
+        lines += [
+            "    vec3 p_world = a_lit_p;",
+            "    vec3 p_lit = (gl_ModelViewMatrix * vec4(a_lit_p, 1.0)).xyz;",
+            "    vec3 n = gl_NormalMatrix * a_lit_n;",
+            "    int drawn = gl_VertexID / 3;",
+            "    vec4 corners = texelFetch(u_face_table, drawn * 2 + 1);",
+        ]
+    else:
+        lines += ["    vec3 p_world = gl_Vertex.xyz;", "    vec3 p_lit = p_eye.xyz;", "    vec3 n = gl_NormalMatrix * gl_Normal;"]
+    if spec.visibility == "map":
+        normal = (
+            "texelFetch(u_face_table, drawn * 2).xyz"
+            if flat
+            else f"{_vertex_fetch(spec, 'vid', 'owner')}.xyz"
+        )
+        lines.append(f"    shadow_visibility(p_world, {normal}, vis, band);")
+    elif spec.visibility == "vertex":
+        if flat and spec.flat_visibility == "mean":
+            for i in range(len(spec.lights)):
+                texel = _offset(spec, "vis") + i // 4
+                fetch = [f"texelFetch(u_vertex_table, int(corners.{c}) * {spec.vertex_stride} + {texel})[{i % 4}]" for c in "xyz"]
+                lines.append(f"    vis[{i}] = ({fetch[0]} + {fetch[1]} + {fetch[2]}) / 3.0;")
+        else:
+            corner = {"first": "x", "last": "z"}.get(spec.flat_visibility, "x")
+            source = f"int(corners.{corner})" if flat else "vid"
+            lines += _visibility_from_table(spec, source, "vis")
+    stored_front = stored_back = "vec3(0.0)"
+    if spec.static:
+        back = "static_back" if spec.static_back else "static_front"
+        if flat:
+            def mean(name: str) -> str:
+                fetch = [f"texelFetch(u_vertex_table, int(corners.{c}) * {spec.vertex_stride} + {_offset(spec, name)}).rgb" for c in "xyz"]
+                return f"(({fetch[0]} + {fetch[1]} + {fetch[2]}) / 3.0)"
+
+            stored_front, stored_back = mean("static_front"), mean(back)
+        else:
+            stored_front = f"{_vertex_fetch(spec, 'vid', 'static_front')}.rgb"
+            stored_back = f"{_vertex_fetch(spec, 'vid', back)}.rgb"
+    if spec.lighting == "unlit":
+        front = back = "u_k_d"
+    elif spec.lighting == "ambient":
+        front = back = "u_k_a * u_ambient"
+    else:
+        front = f"illuminate(p_lit, n, vis) + {stored_front}"
+        back = f"(u_two_sided ? illuminate(p_lit, -n, vis) + {stored_back} : vec3(0.0))"
+    lines += [f"    v_front = k * ({front});", f"    v_back = k * ({back});", "    v_band = band;"]
+    return lines
+
+
+def _fragment_shader(spec: ProgramSpec) -> str:
+    n_lights = _light_count(spec)
+    vertex_lit = spec.shading != "phong"
+    interp = "flat" if spec.shading == "flat" else "smooth"
+    parts = [_HEADER, _common_uniforms(spec), _CUE[spec.cue]]
+    if not vertex_lit:
+        parts.append(illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms))
+        if spec.visibility == "map":
+            parts.append(shadow_source(spec.shadow_kinds, spec.views, spec.kernel, spec.aov))
+    if spec.mirror:
+        parts.append(environment_source(spec.local_viewer, spec.aov))
+    parts.append("in float v_w;\nin float v_depth;\n")
+    if vertex_lit:
+        parts.append(f"{interp} in vec3 v_front;\n{interp} in vec3 v_back;\nin float v_band;\n")
+    else:
+        parts.append("in vec3 v_p;\nin vec3 v_n;\n")
+        if spec.visibility == "vertex":
+            parts.append(f"in vec4 v_vis[{(n_lights + 3) // 4}];\n")
+        if spec.static:
+            parts.append("in vec3 v_static_front;\nin vec3 v_static_back;\n")
+    if spec.visibility == "map" or spec.mirror:
+        parts.append("in vec3 v_pw;\n")
+    if spec.mirror:
+        parts.append("in vec3 v_nw;\n")
+    if spec.indirect == "vertex":
+        parts.append("in vec3 v_indirect;\n")
+    if spec.indirect == "lightmap":
+        parts.append("in vec3 v_bary;\n")
+    parts.append("layout(location = 0) out vec4 o_colour;\n")
+    if spec.aov:
+        parts.append("layout(location = 1) out vec4 o_aux;\n")
+    body = [
+        "void main() {",
+        "    float band = 0.0;",
+        "    int drawn = u_first + gl_PrimitiveID;",
+        "    bool front_side = gl_FrontFacing;",
+    ]
+    if vertex_lit:
+        body += ["    vec3 L = (front_side || !u_two_sided) ? v_front : v_back;"]
+        if spec.screen:
+            body.append("    L /= v_w;")
+        body.append("    band = max(band, v_band > 0.0 ? 1.0 : 0.0);")
+    else:
+        body += _phong_body(spec)
+    if spec.indirect == "vertex":
+        body.append(f"    if (front_side) L += v_indirect{' / v_w' if spec.screen else ''};")
+    elif spec.indirect == "lightmap":
+        body += _lightmap_lookup(spec)
+    body += [
+        "    if (front_side) L += u_emission;",
+        "    L = depth_cue(L, v_depth);",
+    ]
+    if spec.mirror:
+        scale = " / v_w" if spec.screen else ""
+        body += [
+            f"    vec3 env_term = mirror_term(v_nw{scale}, v_pw{scale}, !front_side && u_two_sided,"
+            " texelFetch(u_face_table, drawn * 2).w, band);",
+            "    L += cue_s0(v_depth) * env_term;",
+        ]
+    body.append("    o_colour = vec4(L, 1.0);")
+    if spec.aov:
+        body.append("    o_aux = vec4(float(drawn), v_depth, band, 0.0);")
+    body.append("}")
+    return "".join(parts) + "\n".join(body) + "\n"
+
+
+def _phong_body(spec: ProgramSpec) -> list[str]:
+    n_lights = _light_count(spec)
+    scale = " / v_w" if spec.screen else ""
+    lines = [
+        f"    vec3 p = v_p{scale};",
+        f"    vec3 n = v_n{scale};",
+        "    float length_n = length(n);",
+        "    n = length_n > 0.0 ? n / length_n : vec3(0.0);",
+        "    bool flip = u_two_sided && !front_side;",
+        "    if (flip) n = -n;",
+        f"    float vis[{n_lights}];",
+    ]
+    for i in range(n_lights):
+        lines.append(f"    vis[{i}] = 1.0;")
+    if spec.visibility == "map":
+        lines.append(f"    shadow_visibility(v_pw{scale}, texelFetch(u_face_table, drawn * 2).xyz, vis, band);")
+    elif spec.visibility == "vertex":
+        for i in range(len(spec.lights)):
+            lines.append(f"    vis[{i}] = v_vis[{i // 4}][{i % 4}]{scale};")
+    if spec.lighting == "unlit":
+        lines.append("    vec3 L = u_k_d;")
+    elif spec.lighting == "ambient":
+        lines.append("    vec3 L = u_k_a * u_ambient;")
+    else:
+        lines.append("    vec3 L = illuminate(p, n, vis);")
+        if spec.static:
+            lines.append(f"    L += (flip ? v_static_back : v_static_front){scale};")
+    return lines
+
+
+def _lightmap_lookup(spec: ProgramSpec) -> list[str]:
+    r = spec.lightmap_resolution
+    scale = " / v_w" if spec.screen else ""
+    return [
+        f"    vec3 b = v_bary{scale};",
+        f"    float x = clamp(b.y * {r:.1f} - 0.5, 0.0, {r - 1:.1f});",
+        f"    float y = clamp(b.z * {r:.1f} - 0.5, 0.0, {r - 1:.1f});",
+        f"    int ia = min(int(floor(x)), {max(r - 2, 0)});",
+        f"    int ib = min(int(floor(y)), {max(r - 2, 0)});",
+        "    float fa = x - float(ia), fb = y - float(ib);",
+        f"    int ia1 = min(ia + 1, {r - 1}), ib1 = min(ib + 1, {r - 1});",
+        f"    int tex = drawn * {r * r};",
+        f"    vec3 t00 = texelFetch(u_lightmap, tex + ia * {r} + ib).rgb;",
+        f"    vec3 t10 = texelFetch(u_lightmap, tex + ia1 * {r} + ib).rgb;",
+        f"    vec3 t01 = texelFetch(u_lightmap, tex + ia * {r} + ib1).rgb;",
+        f"    vec3 t11 = texelFetch(u_lightmap, tex + ia1 * {r} + ib1).rgb;",
+        "    vec3 lm = (1.0 - fa) * (1.0 - fb) * t00 + fa * (1.0 - fb) * t10 + (1.0 - fa) * fb * t01 + fa * fb * t11;",
+        "    if (front_side) L += lm;",
+    ]
+
+
+def program_sources(spec: ProgramSpec) -> tuple[str, str]:
+    """(vertex, fragment) GLSL sources of ``spec``."""
+    return _vertex_shader(spec), _fragment_shader(spec)
