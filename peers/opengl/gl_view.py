@@ -182,15 +182,21 @@ class GLView:
         return linked
 
     def set_uniforms(self, programs: dict[int, int], camera_view: np.ndarray) -> None:
-        """Per-frame uniforms of every program (lights, shadows, cue, mirrors, samplers)."""
+        """Per-view uniforms of every program (lights, shadows, cue, mirrors, samplers); called
+        before each of this view's camera passes, since views share programs of equal source."""
         setup = self.setup
-        table = light_uniforms(setup.lights, camera_view)
-        if VEC4_PER_LIGHT * len(setup.lights) > self.context.max_uniform_vec4 - 64:
-            raise GLUnsupported(f"render_opengl: {len(setup.lights)} lights exceed the GLSL uniform budget")
-        views, shadow = shadow_uniforms(self.frames) if self.frames else (None, None)
+        key = camera_view.tobytes()
+        if getattr(self, "_uniform_key", None) != key:
+            if VEC4_PER_LIGHT * len(setup.lights) > self.context.max_uniform_vec4 - 64:
+                raise GLUnsupported(f"render_opengl: {len(setup.lights)} lights exceed the GLSL uniform budget")
+            self._uniform_key = key
+            self._light_table = light_uniforms(setup.lights, camera_view)
+            self._shadow_tables = shadow_uniforms(self.frames) if self.frames else None
+            self._env_tables = environment_uniforms(setup.settings.environment_resolution)
+        table, shadow_tables = self._light_table, self._shadow_tables
+        rotations, tans = self._env_tables
         cue = setup.scene.depth_cue
         camera = setup.camera
-        rotations, tans = environment_uniforms(setup.settings.environment_resolution)
         for linked in set(programs.values()):
             GL.glUseProgram(linked)
             loc = lambda name, p=linked: glsl.uniform_location(p, name)  # noqa: E731
@@ -198,13 +204,14 @@ class GLView:
             GL.glUniform3f(loc("u_ambient"), *(float(a) for a in setup.ambient))
             for name, unit in UNITS.items():
                 GL.glUniform1i(loc(name), unit)
-            if views is not None and shadow is not None:
+            if shadow_tables is not None:
+                views, shadow = shadow_tables
                 GL.glUniform4fv(loc("u_views"), views.shape[0], views)
                 GL.glUniform4fv(loc("u_shadow"), shadow.shape[0], shadow)
                 GL.glUniform2f(loc("u_bias"), setup.settings.shadow_bias_constant, setup.settings.shadow_bias_slope)
                 GL.glUniform1i(loc("u_shadow_count"), len(self.frames))
             if cue is not None:
-                planes = cue.power if cue.power is not None else None
+                planes = cue.power
                 values = (planes[0], planes[1], planes[2], 0.0) if planes is not None else (cue.front, cue.back, cue.s_front, cue.s_back)
                 GL.glUniform4f(loc("u_cue_planes"), *(float(v) for v in values))
                 GL.glUniform3f(loc("u_cue_colour"), *(float(c) for c in cue.colour))
@@ -274,6 +281,7 @@ class GLView:
         else:
             GL.glDisable(GL.GL_LIGHTING)
             GL.glDisable(GL.GL_FOG)
+            self.set_uniforms(programs, view)
             self.resources.bind_textures({**self.textures, "u_vertex_table": self.vertex_tables[min(frame, len(self.vertex_tables) - 1)]})
 
             def set_material(m: int, first: int) -> None:

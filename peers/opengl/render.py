@@ -186,10 +186,6 @@ def render_opengl(
         timings["upload"] = time.perf_counter() - start
         env_programs = [v.programs(aov=False) for v in env_views]
         programs = view.programs(aov=False) if chosen == "glsl" else None
-        for v, p in zip(env_views, env_programs, strict=True):
-            v.set_uniforms(p, view_from_world(v.setup.camera))
-        if programs is not None:
-            view.set_uniforms(programs, view_from_world(camera))
         resolve = glsl.program(context, glsl.RESOLVE_VERTEX, glsl.RESOLVE_FRAGMENT)
         timings["compile"] = view.compile_seconds + sum(v.compile_seconds for v in env_views)
 
@@ -292,8 +288,6 @@ def _aov(
     """(face (H, W) int32 world face or -1, depth (H, W) float32, band (H, W) bool) of the
     frame's sample ``localillum.render`` keeps; band: any sample of the pixel in the band."""
     programs = view.programs(aov=True) if chosen == "glsl" else None
-    if programs is not None:
-        view.set_uniforms(programs, view_from_world(view.setup.camera))
     target = frame_target if frame_target is not None else image
     k = layout.k
     band = np.zeros((height, width), dtype=bool)
@@ -324,7 +318,6 @@ def _environment_band(
     flags = np.zeros((len(views), n, n), dtype=np.float32)
     for layer, (v, target) in enumerate(zip(views, targets, strict=True)):
         programs = v.programs(aov=True)
-        v.set_uniforms(programs, view_from_world(v.setup.camera))
         v.shadow_passes()
         v.camera_pass(target, (0.0, 0.0), 0, programs, attachments=2)
         aux = _read_aux(target)
@@ -336,7 +329,6 @@ def _environment_band(
                 change |= padded[dy : dy + n, dx : dx + n] != ids
         flags[layer] = (change | (aux[..., 2] > 0)).astype(np.float32)
         programs = v.programs(aov=False)  # restore the timed programs' colour (same image)
-        v.set_uniforms(programs, view_from_world(v.setup.camera))
         v.camera_pass(target, (0.0, 0.0), 0, programs)
     textures["u_env_band"] = resources.array_texture(n, n, len(views), GL.GL_R32F, flags[:, ::-1, :])
 
