@@ -1,30 +1,42 @@
-"""The process's OSMesa context and its float framebuffers; whether OpenGL can run here at all.
+"""The process's GL context (EGL on an NVIDIA GPU, else OSMesa); whether OpenGL can run here at all.
 
 PyOpenGL is optional (the ``opengl`` extra): it is imported when this module is, i.e. on
-``import peers.opengl``, never by ``import peers`` or ``localillum``. ``PYOPENGL_PLATFORM`` must be
-``osmesa`` before PyOpenGL's first import (PyOpenGL picks its platform once per process), so it is
-set here, ahead of the import, unless the user set it. Every other module of the package takes
-``GL`` from here, so this ordering holds whichever module is imported first.
+``import peers.opengl``, never by ``import peers`` or ``localillum``. PyOpenGL picks its platform
+once per process at its first import, so ``PYOPENGL_PLATFORM`` is set here, ahead of the import,
+unless the user set it: ``platform_choice.choose_platform`` of the real probes ("egl" where an
+NVIDIA driver and an NVIDIA EGL device exist, else "osmesa"). Every other module of the package
+takes ``GL`` from here, so this ordering holds whichever module is imported first.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 
 import numpy as np
 
-os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")  # before PyOpenGL is first imported
+from .egl_context import EGLContext
+from .platform_choice import choose_platform, probe
 
-try:  # PyOpenGL raises ImportError, AttributeError or its own errors when libOSMesa is missing.
-    from OpenGL import GL, osmesa, platform
+_PROBES = probe()
+os.environ.setdefault("PYOPENGL_PLATFORM", choose_platform(_PROBES))  # before PyOpenGL is imported
+PLATFORM = os.environ["PYOPENGL_PLATFORM"]
 
+try:  # PyOpenGL raises ImportError, AttributeError or its own errors when the library is missing.
+    from OpenGL import GL, platform
+
+    if PLATFORM == "egl":
+        osmesa = None
+    else:
+        from OpenGL import osmesa
     _IMPORT_ERROR: str | None = None
 except Exception as _error:
     GL = osmesa = platform = None  # type: ignore[assignment]  # callers check _IMPORT_ERROR first
-    _IMPORT_ERROR = f"PyOpenGL with the OSMesa platform cannot be imported: {_error!r}"
+    _IMPORT_ERROR = f"PyOpenGL with the {PLATFORM} platform cannot be imported: {_error!r}"
 
 __all__ = [
     "GL",
+    "PLATFORM",
     "Context",
     "Framebuffer",
     "GLUnavailable",
@@ -48,17 +60,21 @@ def unavailable_reason() -> str | None:
     """Why OpenGL cannot run here (None when PyOpenGL and libOSMesa load)."""
     if _IMPORT_ERROR is not None:
         return _IMPORT_ERROR
-    if os.environ.get("PYOPENGL_PLATFORM") != "osmesa":
+    if PLATFORM not in ("osmesa", "egl"):
         return (
-            f"PYOPENGL_PLATFORM is {os.environ.get('PYOPENGL_PLATFORM')!r}; the OpenGL peer "
-            "needs 'osmesa' (set before PyOpenGL is first imported)"
+            f"PYOPENGL_PLATFORM is {PLATFORM!r}; the OpenGL peer needs 'osmesa' or 'egl' "
+            "(set before PyOpenGL is first imported)"
         )
     # bool() of PyOpenGL's OSMesa wrappers is False even when they work: ask the library.
-    if "osmesa" not in type(platform.PLATFORM).__name__.lower():
+    # (PyOpenGL >= 3.1.7 serves "egl" by its LinuxPlatform, which finds EGL contexts at run time.)
+    expected = ("osmesa",) if PLATFORM == "osmesa" else ("egl", "linux")
+    if not any(name in type(platform.PLATFORM).__name__.lower() for name in expected):
         return (
             f"PyOpenGL was imported for another platform ({type(platform.PLATFORM).__name__}) "
-            "before peers.opengl set PYOPENGL_PLATFORM=osmesa"
+            f"before peers.opengl set PYOPENGL_PLATFORM={PLATFORM}"
         )
+    if PLATFORM == "egl":
+        return None
     library = getattr(platform.PLATFORM, "GL", None)
     if library is None or not hasattr(library, "OSMesaCreateContextAttribs"):
         return "libOSMesa was not found (Debian: apt-get install libosmesa6)"
@@ -70,7 +86,8 @@ def unavailable_reason() -> str | None:
 
 
 class Context:
-    """The OSMesa context (GL >= 3.3 compatibility profile), current on this thread.
+    """The GL context (GL >= 3.3 compatibility profile), current on this thread: OSMesa, or EGL on
+    the first NVIDIA EGL device (surfaceless).
 
     programs: linked GLSL programs keyed by their sources (filled by ``glsl.program``).
     """
@@ -79,6 +96,40 @@ class Context:
         reason = unavailable_reason()
         if reason:
             raise GLUnavailable(reason)
+        self.platform = PLATFORM
+        if PLATFORM == "egl":
+            self._create_egl()
+        else:
+            self._create_osmesa()
+        # lazy: extension entry points resolve only once a context is current.
+        from OpenGL.GL.ARB.clip_control import glClipControl
+        from OpenGL.GL.ARB.provoking_vertex import glProvokingVertex
+
+        self.glClipControl = glClipControl
+        self.glProvokingVertex = glProvokingVertex
+        self.renderer = GL.glGetString(GL.GL_RENDERER).decode()
+        self.version = GL.glGetString(GL.GL_VERSION).decode()
+        self.vendor = GL.glGetString(GL.GL_VENDOR).decode()
+        self.max_uniform_vec4 = (
+            min(
+                int(GL.glGetIntegerv(GL.GL_MAX_VERTEX_UNIFORM_COMPONENTS)),
+                int(GL.glGetIntegerv(GL.GL_MAX_FRAGMENT_UNIFORM_COMPONENTS)),
+            )
+            // 4
+        )
+        self.framebuffers: dict[tuple[int, int], Framebuffer] = {}
+        self.programs: dict[str, int] = {}
+
+    def _create_egl(self) -> None:
+        """A surfaceless desktop-GL context on the NVIDIA EGL device (``egl_context``)."""
+        try:
+            self._egl = EGLContext()
+        except (OSError, RuntimeError) as error:
+            raise GLUnavailable(str(error)) from error
+        if not self._egl.make_current():
+            raise GLUnavailable("EGL: eglMakeCurrent failed")
+
+    def _create_osmesa(self) -> None:
         attributes = [
             osmesa.OSMESA_FORMAT,
             osmesa.OSMESA_RGBA,
@@ -99,25 +150,11 @@ class Context:
         self._buffer = (GL.GLubyte * 16)()
         if not osmesa.OSMesaMakeCurrent(self.handle, self._buffer, GL.GL_UNSIGNED_BYTE, 2, 2):
             raise GLUnavailable("OSMesaMakeCurrent failed")
-        # lazy: extension entry points resolve only once a context is current.
-        from OpenGL.GL.ARB.clip_control import glClipControl
-        from OpenGL.GL.ARB.provoking_vertex import glProvokingVertex
-
-        self.glClipControl = glClipControl
-        self.glProvokingVertex = glProvokingVertex
-        self.renderer = GL.glGetString(GL.GL_RENDERER).decode()
-        self.version = GL.glGetString(GL.GL_VERSION).decode()
-        self.max_uniform_vec4 = (
-            min(
-                int(GL.glGetIntegerv(GL.GL_MAX_VERTEX_UNIFORM_COMPONENTS)),
-                int(GL.glGetIntegerv(GL.GL_MAX_FRAGMENT_UNIFORM_COMPONENTS)),
-            )
-            // 4
-        )
-        self.framebuffers: dict[tuple[int, int], Framebuffer] = {}
-        self.programs: dict[str, int] = {}
 
     def make_current(self) -> None:
+        if self.platform == "egl":
+            self._egl.make_current()
+            return
         osmesa.OSMesaMakeCurrent(self.handle, self._buffer, GL.GL_UNSIGNED_BYTE, 2, 2)
 
     def framebuffer(self, width: int, height: int) -> Framebuffer:
@@ -182,6 +219,12 @@ def current_context() -> Context:
 
 
 def gl_info() -> dict[str, str]:
-    """Renderer and version strings of the OSMesa context (creates it on first use)."""
+    """GL_RENDERER, GL_VERSION and GL_VENDOR of the process's context (created on first use) and
+    the platform it runs on ("osmesa" or "egl")."""
     context = current_context()
-    return {"renderer": context.renderer, "version": context.version}
+    return {
+        "renderer": context.renderer,
+        "version": context.version,
+        "vendor": context.vendor,
+        "platform": context.platform,
+    }

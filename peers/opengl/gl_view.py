@@ -28,7 +28,7 @@ from .environment_glsl import environment_uniforms
 from .illumination_glsl import VEC4_PER_LIGHT, light_uniforms
 from .resources import UNITS, Resources, Target
 from .shading_glsl import ProgramSpec, program_sources
-from .shadow_glsl import shadow_uniforms, view_list
+from .shadow_glsl import VEC4_PER_VIEW, shadow_uniforms, view_list
 from .tables import face_table, lightmap_table
 from .view_setup import ViewSetup
 
@@ -174,6 +174,13 @@ class GLView:
         """{material: linked program} (compiled once per context; time in ``compile_seconds``)."""
         import time
 
+        views = len(self.views)
+        budget = VEC4_PER_LIGHT * len(self.setup.lights) + VEC4_PER_VIEW * views + 4 * len(self.frames)
+        if budget > self.context.max_uniform_vec4 - 64:
+            raise GLUnsupported(
+                f"render_opengl: {len(self.setup.lights)} lights ({views} light views) exceed the GLSL "
+                f"uniform budget ({self.context.max_uniform_vec4} vec4); lower area_light_samples"
+            )
         start = time.perf_counter()
         linked = {}
         for m, _, _ in self.batches.ranges:
@@ -187,8 +194,6 @@ class GLView:
         setup = self.setup
         key = camera_view.tobytes()
         if getattr(self, "_uniform_key", None) != key:
-            if VEC4_PER_LIGHT * len(setup.lights) > self.context.max_uniform_vec4 - 64:
-                raise GLUnsupported(f"render_opengl: {len(setup.lights)} lights exceed the GLSL uniform budget")
             self._uniform_key = key
             self._light_table = light_uniforms(setup.lights, camera_view)
             self._shadow_tables = shadow_uniforms(self.frames) if self.frames else None

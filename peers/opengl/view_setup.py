@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from localillum.database import WorldGeometry, build_world
+from localillum.database import WorldGeometry, build_world, face_normals
 from localillum.lights import expand_lights
 from localillum.radiosity.patches import patch_world
 from localillum.radiosity.precompute import Baked, precompute, solution_key
@@ -105,7 +105,10 @@ def prepare_view(
         ambient = np.zeros(3)
     layout_frames = frame_layout(settings, camera.width, camera.height)
     stored = static is not None and static.visibility is not None
-    shadow = shadow_inputs(camera, settings, world, lights, layout_frames, static is not None)
+    # Under radiosity the lights add only their specular term: with k_s = 0 on every material no
+    # shadow can change a pixel, so no shadow pass is drawn (the NumPy image is the same).
+    idle = radiosity is not None and not np.any(world.materials.k_s)
+    shadow = shadow_inputs(camera, settings, world, lights, layout_frames, static is not None or idle)
     vertex_vis = shadow.vertex_visible if shadow.vertex_visible is not None else None
     if stored and static is not None:
         vertex_vis = static.visibility
@@ -130,8 +133,6 @@ def prepare_view(
     if owners is None:
         tables.append(vertex_table(count, table_layout, entries))
     else:
-        from localillum.database import face_normals  # the owner faces' receiver planes
-
         n_face, _ = face_normals(world.p_world, world.faces)
         for owner in owners:
             normals = np.where((owner >= 0)[:, None], n_face[np.maximum(owner, 0)], 0.0)
