@@ -107,13 +107,12 @@ def illuminate_source(
                     )
                     lines.append(f"      w = cos_theta < u_lights[{k + 4}].x ? 0.0 : w{power};")
                 else:
+                    # The angle as atan(|a x b|, a . b): float32 acos loses digits near the axis.
                     lines += [
                         f"      vec4 cone = u_lights[{k + 4}];",
+                        f"      float theta = atan(length(cross(-l, u_lights[{k + 3}].xyz)), cos_theta);",
                         "      w *= cos_theta <= cone.x ? 0.0 : cos_theta >= cone.w ? 1.0 :",
-                        (
-                            "           clamp((cone.y - acos(clamp(cos_theta, -1.0, 1.0)))"
-                            " / (cone.y - cone.z), 0.0, 1.0);"
-                        ),
+                        "           clamp((cone.y - theta) / (cone.y - cone.z), 0.0, 1.0);",
                     ]
             if light.normal is not None:
                 lines.append(f"      w *= max(dot(u_lights[{k + 5}].xyz, -l), 0.0);")
