@@ -86,6 +86,12 @@ def fixed_function_limits(
             reasons.append(
                 f"quirk: {where}.shininess = 0 with a point/spot light: Mesa gives (n.l)^(n.l) instead of 1"
             )
+    two_sided = [name for name, m in scene.materials.items() if m.two_sided]
+    if any(light.kind == "area" for light in scene.lights) and (not settings.culling or two_sided):
+        reasons.append(
+            "area-light emitters with culling off or two-sided materials: GL_EMISSION lights back "
+            "faces too, the emitter emits from its front only"
+        )
     cue = scene.depth_cue
     if cue is not None and (cue.s_front != 1.0 or cue.s_back != 0.0):
         reasons.append(
@@ -183,7 +189,8 @@ def set_material(materials: MaterialTable, m: int) -> None:
     GL.glMaterialfv(face, GL.GL_AMBIENT, (*materials.k_a[m].astype(float), 1.0))
     GL.glMaterialfv(face, GL.GL_DIFFUSE, (*materials.k_d[m].astype(float), 1.0))
     GL.glMaterialfv(face, GL.GL_SPECULAR, (*materials.k_s[m].astype(float), 1.0))
-    GL.glMaterialfv(face, GL.GL_EMISSION, (0.0, 0.0, 0.0, 1.0))
+    emission = materials.emission[m] if materials.emission is not None else np.zeros(3)
+    GL.glMaterialfv(face, GL.GL_EMISSION, (*np.asarray(emission, dtype=float), 1.0))
     shininess = float(materials.shininess[m]) if np.any(materials.k_s[m]) else 0.0
     GL.glMaterialf(face, GL.GL_SHININESS, min(shininess, GL_MAX_EXPONENT))
     GL.glLightModeli(GL.GL_LIGHT_MODEL_TWO_SIDE, int(bool(materials.two_sided[m])))

@@ -314,7 +314,8 @@ def _environment_band(
     views: list[GLView], targets: list[Target], resources: Resources, textures: dict[str, int], n: int
 ) -> None:
     """Render each environment face's AOV and upload the per-texel band flags (``u_env_band``):
-    a texel next to a face-id change (3 x 3) or inside its render's shadow-edge band."""
+    a texel next to a face-id change (3 x 3), inside its render's shadow-edge band, or (screen-linear
+    interpolation) on a triangle the face camera's near plane cuts."""
     flags = np.zeros((len(views), n, n), dtype=np.float32)
     for layer, (v, target) in enumerate(zip(views, targets, strict=True)):
         programs = v.programs(aov=True)
@@ -327,7 +328,11 @@ def _environment_band(
         for dy in (0, 1, 2):
             for dx in (0, 1, 2):
                 change |= padded[dy : dy + n, dx : dx + n] != ids
-        flags[layer] = (change | (aux[..., 2] > 0)).astype(np.float32)
+        flagged = change | (aux[..., 2] > 0)
+        if v.setup.settings.interpolation == "screen":
+            world_face = np.where(ids >= 0, v.batches.order[np.maximum(ids, 0)], -1)
+            flagged |= _near_clipped(v.setup, world_face)
+        flags[layer] = flagged.astype(np.float32)
         programs = v.programs(aov=False)  # restore the timed programs' colour (same image)
         v.camera_pass(target, (0.0, 0.0), 0, programs)
     textures["u_env_band"] = resources.array_texture(n, n, len(views), GL.GL_R32F, flags[:, ::-1, :])

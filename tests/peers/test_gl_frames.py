@@ -121,10 +121,17 @@ def test_gate_rule():
         bad[4, 3, 1] += delta
         result = agreement(_fake(bad, face), ours)
         assert result.passed is passes and result.worst_pixel == (4, 3)
-    # At the id change (column 7 sees face 1 in its 3x3) a large difference is left out.
+    # Where the ids differ the pixel is left out; next to an id change it is compared at 1 spp,
+    # left out with supersampling (its other samples may see the other face).
+    moved = face.copy()
+    moved[5, 7] = 1
     edge = base.copy()
     edge[5, 7] += 1.0
-    assert agreement(_fake(edge, face), ours).passed
+    assert agreement(_fake(edge, moved), ours).passed
+    next_to = base.copy()
+    next_to[5, 7] += 1.0
+    assert not agreement(_fake(next_to, face), ours).passed
+    assert agreement(_fake(next_to, face), ours, samples_per_pixel=4).passed
     # In the band (dilated by 1 px) it is left out; two pixels away it is not.
     band = np.zeros((12, 12), bool)
     band[2, 2] = True
@@ -141,4 +148,54 @@ def test_gate_rule():
         assert agreement(_fake(off, face), _fake(bright, face)).passed is passes
     # No interior pixel: nothing was checked, so the gate does not pass.
     stripes = np.arange(12)[None, :].repeat(12, 0)
-    assert not agreement(_fake(base, stripes), _fake(base, stripes)).passed
+    assert not agreement(_fake(base, stripes), _fake(base, stripes), samples_per_pixel=4).passed
+    assert not agreement(_fake(base, stripes), _fake(base, stripes + 1)).passed
+
+
+def test_supersampling_split_over_shifted_frames(monkeypatch):
+    """With a frame budget below n^2 H W samples ``localillum.render`` draws m x m shifted frames
+    (``render._FRAME_SAMPLES``); GL follows the same layout (``inputs.frame_layout``)."""
+    import importlib
+
+    from peers.opengl import inputs
+
+    numpy_render = importlib.import_module("localillum.render")  # the module, not the function
+
+    assert inputs.FRAME_SAMPLES == numpy_render._FRAME_SAMPLES
+    scene = _scene("lights_spot", 40)
+    settings = RenderSettings(tessellation=8, samples_per_pixel=16)
+    for budget in (1, 40 * 30 * 4):  # m = 4 (k = 1), then m = 2 (k = 2)
+        monkeypatch.setattr(numpy_render, "_FRAME_SAMPLES", budget)
+        monkeypatch.setattr(inputs, "FRAME_SAMPLES", budget)
+        layout = inputs.frame_layout(settings, 40, 30)
+        assert layout.m * layout.k == 4 and layout.m > 1
+        gl = opengl.render_opengl(scene, settings)
+        result = agreement(gl, render(scene, settings))
+        assert result.passed and result.interior > 400, result.to_dict()
+
+
+def test_mirror_lookup_in_a_smooth_environment():
+    """A mirror sphere inside a lit, smoothly shaded sphere: the environment has no id change
+    that matters (one smooth shape), so every mirror pixel is compared, band or not."""
+    from localillum.scenefile import parse_scene
+
+    raw = {
+        "camera": {"origin": [0.0, 0.3, 2.2], "target": [0.0, 0.0, 0.0], "fov": 40.0, "width": 48, "height": 48},
+        "materials": {
+            "mirror": {"k_d": [0.0, 0.0, 0.0], "k_m": [0.9, 0.9, 0.9]},
+            "room": {"k_d": [0.6, 0.5, 0.4], "k_a": [0.1, 0.1, 0.1], "two_sided": True},
+        },
+        "shapes": [
+            {"type": "sphere", "material": "mirror", "radius": 0.5},
+            {"type": "sphere", "material": "room", "radius": 4.0},
+        ],
+        "lights": [{"type": "point", "position": [1.5, 2.0, 1.0], "intensity": 4.0}],
+    }
+    scene = parse_scene(raw)
+    for local in (True, False):
+        settings = RenderSettings(tessellation=48, environment_resolution=32, local_viewer=local)
+        ours, gl = render(scene, settings), opengl.render_opengl(scene, settings)
+        mirror = (ours.shape_id == 0) & (ours.face == gl.face)
+        assert mirror.sum() > 300
+        difference = np.abs(ours.radiance.astype(float) - gl.radiance).max(axis=-1)[mirror]
+        assert difference.max() < 2e-4, (local, difference.max())
