@@ -89,7 +89,9 @@ def _frame(
     projection: str, view: np.ndarray, clip: np.ndarray, width: int, height: int, near: float, far: float
 ) -> ViewFrame:
     """As ``lightview.render_view`` builds its matrices."""
-    viewport = np.array([[width / 2.0, 0.0, width / 2.0], [0.0, -height / 2.0, height / 2.0], [0.0, 0.0, 1.0]])
+    viewport = np.array(
+        [[width / 2.0, 0.0, width / 2.0], [0.0, -height / 2.0, height / 2.0], [0.0, 0.0, 1.0]]
+    )
     raster_from_world = viewport @ (clip @ view)[[0, 1, 3]]
     return ViewFrame(projection, view, clip, raster_from_world, width, height, float(near), float(far))
 
@@ -174,7 +176,9 @@ def shadow_frames(
     world_from_cube = np.eye(3) if light.normal is None else _frame_about(light.normal)
     skip: tuple[int, ...] = () if light.normal is None else (5,)
     if receiver_faces is not None:
-        unused = _unreached_cube_faces(world, np.asarray(receiver_faces, np.int64), position, world_from_cube.T)
+        unused = _unreached_cube_faces(
+            world, np.asarray(receiver_faces, np.int64), position, world_from_cube.T
+        )
         skip = tuple(sorted(set(skip) | set(unused)))
     tan_half = 1.0 / (1.0 - 2.0 * margin_texels / resolution)
     p = world.p_world[np.unique(world.faces[casters])] if casters.size else np.zeros((1, 3))

@@ -53,6 +53,6 @@ __all__ = [
     "fixed_function_limits",
     "gl_info",
     "render_opengl",
-    "unsupported_reason",
     "unavailable_reason",
+    "unsupported_reason",
 ]

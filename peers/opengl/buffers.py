@@ -122,7 +122,9 @@ def point_arrays(buffers: list[int], stride_floats: int) -> None:
     for _, location, size, offset in SOUP_ATTRIBUTES:
         if stride_floats == SOUP_STRIDE:
             GL.glEnableVertexAttribArray(location)
-            GL.glVertexAttribPointer(location, size, GL.GL_FLOAT, GL.GL_FALSE, stride, ctypes.c_void_p(offset))
+            GL.glVertexAttribPointer(
+                location, size, GL.GL_FLOAT, GL.GL_FALSE, stride, ctypes.c_void_p(offset)
+            )
         else:
             GL.glDisableVertexAttribArray(location)
 

@@ -10,8 +10,8 @@ takes ``GL`` from here, so this ordering holds whichever module is imported firs
 
 from __future__ import annotations
 
-import ctypes
 import os
+from typing import Any
 
 import numpy as np
 
@@ -25,9 +25,8 @@ PLATFORM = os.environ["PYOPENGL_PLATFORM"]
 try:  # PyOpenGL raises ImportError, AttributeError or its own errors when the library is missing.
     from OpenGL import GL, platform
 
-    if PLATFORM == "egl":
-        osmesa = None
-    else:
+    osmesa: Any = None
+    if PLATFORM != "egl":
         from OpenGL import osmesa
     _IMPORT_ERROR: str | None = None
 except Exception as _error:

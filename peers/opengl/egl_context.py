@@ -49,7 +49,11 @@ class EGLContext:
             return ctypes.CFUNCTYPE(restype, *argtypes)(address)  # type: ignore[arg-type]
 
         query_devices = extension(
-            b"eglQueryDevicesEXT", ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_int)
+            b"eglQueryDevicesEXT",
+            ctypes.c_uint,
+            ctypes.c_int,
+            ctypes.POINTER(ctypes.c_void_p),
+            ctypes.POINTER(ctypes.c_int),
         )
         platform_display = extension(
             b"eglGetPlatformDisplayEXT", ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p, ctypes.c_void_p
@@ -66,15 +70,33 @@ class EGLContext:
         if not display:
             raise RuntimeError("EGL: eglGetPlatformDisplayEXT failed")
         for name, restype, argtypes in (
-            ("eglInitialize", ctypes.c_uint, [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]),
+            (
+                "eglInitialize",
+                ctypes.c_uint,
+                [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)],
+            ),
             ("eglBindAPI", ctypes.c_uint, [ctypes.c_uint]),
             (
                 "eglChooseConfig",
                 ctypes.c_uint,
-                [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_void_p), ctypes.c_int, ctypes.POINTER(ctypes.c_int)],
+                [
+                    ctypes.c_void_p,
+                    ctypes.POINTER(ctypes.c_int),
+                    ctypes.POINTER(ctypes.c_void_p),
+                    ctypes.c_int,
+                    ctypes.POINTER(ctypes.c_int),
+                ],
             ),
-            ("eglCreateContext", ctypes.c_void_p, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)]),
-            ("eglMakeCurrent", ctypes.c_uint, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]),
+            (
+                "eglCreateContext",
+                ctypes.c_void_p,
+                [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)],
+            ),
+            (
+                "eglMakeCurrent",
+                ctypes.c_uint,
+                [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p],
+            ),
         ):
             function = getattr(egl, name)
             function.restype = restype
@@ -86,8 +108,13 @@ class EGLContext:
             raise RuntimeError("EGL: eglBindAPI(EGL_OPENGL_API) failed (no desktop GL on this device)")
         config = ctypes.c_void_p()
         found = ctypes.c_int(0)
-        wanted = (ctypes.c_int * 5)(_EGL_RENDERABLE_TYPE, _EGL_OPENGL_BIT, _EGL_SURFACE_TYPE, _EGL_PBUFFER_BIT, _EGL_NONE)
-        if not egl.eglChooseConfig(display, wanted, ctypes.byref(config), 1, ctypes.byref(found)) or not found.value:
+        wanted = (ctypes.c_int * 5)(
+            _EGL_RENDERABLE_TYPE, _EGL_OPENGL_BIT, _EGL_SURFACE_TYPE, _EGL_PBUFFER_BIT, _EGL_NONE
+        )
+        if (
+            not egl.eglChooseConfig(display, wanted, ctypes.byref(config), 1, ctypes.byref(found))
+            or not found.value
+        ):
             raise RuntimeError("EGL: no desktop-GL config (eglChooseConfig)")
         attributes = (ctypes.c_int * 7)(
             _EGL_CONTEXT_MAJOR_VERSION,

@@ -84,7 +84,9 @@ def environment_source(local_viewer: bool, aov: bool) -> str:
         "    float x0 = min(floor(x), n - 1.0), y0 = min(floor(y), n - 1.0);\n"
         "    float x1 = min(x0 + 1.0, n - 1.0), y1 = min(y0 + 1.0, n - 1.0);\n"
         "    float fx = x - x0, fy = y - y0;\n"
-        "    int layer = int(base) + face;\n" + band + "    vec3 top = env_texel(y0, x0, layer, n) * (1.0 - fx) + env_texel(y0, x1, layer, n) * fx;\n"
+        "    int layer = int(base) + face;\n"
+        + band
+        + "    vec3 top = env_texel(y0, x0, layer, n) * (1.0 - fx) + env_texel(y0, x1, layer, n) * fx;\n"
         "    vec3 bottom = env_texel(y1, x0, layer, n) * (1.0 - fx) + env_texel(y1, x1, layer, n) * fx;\n"
         "    return top * (1.0 - fy) + bottom * fy;\n"
         "}\n"

@@ -45,12 +45,16 @@ def environment_views(
     for index in mirrors:
         centre = np.asarray(mirror_centre(scene, index, world), dtype=np.float64)
         reach = (
-            float(np.max(np.linalg.norm(base_world.p_world - centre, axis=1))) if base_world.p_world.size else 1.0
+            float(np.max(np.linalg.norm(base_world.p_world - centre, axis=1)))
+            if base_world.p_world.size
+            else 1.0
         )
         far = 1.01 * reach + 1e-6
         near = 1e-5 * far
         layers[index] = len(views)
         for k in range(6):
             camera = face_camera(centre, k, n, near, far)
-            views.append(prepare_view(replace(base, camera=camera), face_settings, camera, base_world, None, None, {}))
+            views.append(
+                prepare_view(replace(base, camera=camera), face_settings, camera, base_world, None, None, {})
+            )
     return views, layers

@@ -67,12 +67,18 @@ FAMILIES: dict[str, Family] = {
     "gouraud map": Family({"shading": "gouraud", **_MAP}),
     "vertex gouraud": Family({"shading": "gouraud", "shadows": "vertex"}),
     "vertex phong": Family({"shading": "phong", "shadows": "vertex"}),
-    "radiosity vertex": Family({"shading": "gouraud", "indirect": "vertex", **_RADIOSITY}, _radiosity, "radiosity"),
-    "radiosity lightmap": Family({"shading": "gouraud", "indirect": "lightmap", **_RADIOSITY}, _radiosity, "radiosity"),
+    "radiosity vertex": Family(
+        {"shading": "gouraud", "indirect": "vertex", **_RADIOSITY}, _radiosity, "radiosity"
+    ),
+    "radiosity lightmap": Family(
+        {"shading": "gouraud", "indirect": "lightmap", **_RADIOSITY}, _radiosity, "radiosity"
+    ),
     "static gouraud": Family({"shading": "gouraud", "shadows": "vertex"}, precomputed="static"),
     "static phong": Family({"shading": "phong"}, precomputed="static"),
     "mirror local": Family({"shading": "phong", "environment_resolution": 32}, _mirror),
-    "mirror non-local": Family({"shading": "phong", "local_viewer": False, "environment_resolution": 32}, _mirror),
+    "mirror non-local": Family(
+        {"shading": "phong", "local_viewer": False, "environment_resolution": 32}, _mirror
+    ),
     "screen": Family({"shading": "phong", "interpolation": "screen"}),
     "screen gouraud": Family({"shading": "gouraud", "interpolation": "screen"}),
 }
@@ -95,11 +101,19 @@ def scaled(scene: Scene, long_side: int) -> Scene:
 
 
 def render_pair(
-    scene: Scene, name: str, base: RenderSettings = BASE, **gl_options: Any
+    scene: Scene,
+    name: str,
+    base: RenderSettings = BASE,
+    overrides: dict[str, Any] | None = None,
+    **gl_options: Any,
 ) -> tuple[Image, GLImage, RenderSettings]:
-    """(NumPy image, GL image, settings) of family ``name`` on ``scene`` (same precomputed inputs)."""
+    """(NumPy image, GL image, settings) of family ``name`` on ``scene`` (same precomputed inputs);
+    settings: ``base``, then the family's, then those of ``overrides`` that the family sets (e.g. a
+    finer shadow map for the shadow-map families)."""
     family = FAMILIES[name]
     settings = base.replace(**family.settings)
+    if overrides:
+        settings = settings.replace(**{k: v for k, v in overrides.items() if k in family.settings})
     extra: dict[str, Any] = {}
     if family.precomputed == "static":
         extra["static"] = precompute_static_lighting(scene, settings)

@@ -78,7 +78,9 @@ class GLView:
 
     def _prepare_shadows(self) -> None:
         resolution = self.setup.settings.shadow_map_resolution
-        self.shadow_texture = self.resources.array_texture(resolution, resolution, len(self.rendered), GL.GL_R32F)
+        self.shadow_texture = self.resources.array_texture(
+            resolution, resolution, len(self.rendered), GL.GL_R32F
+        )
         self.textures["u_shadow_maps"] = self.shadow_texture
         self.shadow_targets = [
             Target(resolution, resolution, [(self.shadow_texture, layer)], self.resources)
@@ -93,7 +95,12 @@ class GLView:
         GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self.caster_buffers[0])
         GL.glBufferData(GL.GL_ARRAY_BUFFER, positions.nbytes, positions, GL.GL_STATIC_DRAW)
         GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, self.caster_buffers[1])
-        GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, max(indices.nbytes, 4), indices if indices.size else np.zeros(1, np.uint32), GL.GL_STATIC_DRAW)
+        GL.glBufferData(
+            GL.GL_ELEMENT_ARRAY_BUFFER,
+            max(indices.nbytes, 4),
+            indices if indices.size else np.zeros(1, np.uint32),
+            GL.GL_STATIC_DRAW,
+        )
         self.caster_count = int(indices.size)
         self.depth_program = glsl.program(self.context, glsl.DEPTH_VERTEX, glsl.DEPTH_FRAGMENT)
 
@@ -117,7 +124,12 @@ class GLView:
         for view, target in zip(self.rendered, self.shadow_targets, strict=True):
             target.bind()
             GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-            GL.glUniformMatrix4fv(clip_location, 1, GL.GL_TRUE, np.ascontiguousarray(view.clip_from_world, dtype=np.float32))
+            GL.glUniformMatrix4fv(
+                clip_location,
+                1,
+                GL.GL_TRUE,
+                np.ascontiguousarray(view.clip_from_world, dtype=np.float32),  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+            )
             GL.glUniform4f(row_location, *(float(-c) for c in view.view_from_world[2]))
             if self.caster_count:
                 GL.glDrawElements(GL.GL_TRIANGLES, self.caster_count, GL.GL_UNSIGNED_INT, ctypes.c_void_p(0))
@@ -205,24 +217,32 @@ class GLView:
         for linked in set(programs.values()):
             GL.glUseProgram(linked)
             loc = lambda name, p=linked: glsl.uniform_location(p, name)  # noqa: E731
-            GL.glUniform4fv(loc("u_lights"), table.shape[0], table)
+            GL.glUniform4fv(loc("u_lights"), table.shape[0], table)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
             GL.glUniform3f(loc("u_ambient"), *(float(a) for a in setup.ambient))
             for name, unit in UNITS.items():
                 GL.glUniform1i(loc(name), unit)
             if shadow_tables is not None:
                 views, shadow = shadow_tables
-                GL.glUniform4fv(loc("u_views"), views.shape[0], views)
-                GL.glUniform4fv(loc("u_shadow"), shadow.shape[0], shadow)
-                GL.glUniform2f(loc("u_bias"), setup.settings.shadow_bias_constant, setup.settings.shadow_bias_slope)
+                GL.glUniform4fv(loc("u_views"), views.shape[0], views)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+                GL.glUniform4fv(loc("u_shadow"), shadow.shape[0], shadow)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+                GL.glUniform2f(
+                    loc("u_bias"), setup.settings.shadow_bias_constant, setup.settings.shadow_bias_slope
+                )
                 GL.glUniform1i(loc("u_shadow_count"), len(self.frames))
             if cue is not None:
                 planes = cue.power
-                values = (planes[0], planes[1], planes[2], 0.0) if planes is not None else (cue.front, cue.back, cue.s_front, cue.s_back)
+                values = (
+                    (planes[0], planes[1], planes[2], 0.0)
+                    if planes is not None
+                    else (cue.front, cue.back, cue.s_front, cue.s_back)
+                )
                 GL.glUniform4f(loc("u_cue_planes"), *(float(v) for v in values))
                 GL.glUniform3f(loc("u_cue_colour"), *(float(c) for c in cue.colour))
             if setup.mirrors:
-                GL.glUniform4fv(loc("u_env_rot"), 18, rotations)
-                GL.glUniform3f(loc("u_env_info"), tans[0], tans[1], float(setup.settings.environment_resolution))
+                GL.glUniform4fv(loc("u_env_rot"), 18, rotations)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+                GL.glUniform3f(
+                    loc("u_env_info"), tans[0], tans[1], float(setup.settings.environment_resolution)
+                )
                 GL.glUniform3f(loc("u_eye_world"), *(float(c) for c in camera_position(camera)))
                 GL.glUniform3f(loc("u_to_camera"), *(float(-c) for c in camera.forward))
         GL.glUseProgram(0)
@@ -243,7 +263,9 @@ class GLView:
 
     # ----------------------------------------------------------------------------------- camera
 
-    def camera_matrices(self, offset: tuple[float, float], width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    def camera_matrices(
+        self, offset: tuple[float, float], width: int, height: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(view_from_world, reversed-Z clip) of the camera, shifted by the sample offset."""
         camera = self.setup.camera
         view = view_from_world(camera)
@@ -275,7 +297,7 @@ class GLView:
         if attachments > 1:
             GL.glClearBufferfv(GL.GL_COLOR, 1, (-1.0, float("inf"), 0.0, 0.0))
         GL.glMatrixMode(GL.GL_PROJECTION)
-        GL.glLoadMatrixd(_matrix(clip))
+        GL.glLoadMatrixd(_matrix(clip))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         materials = setup.world.materials
         set_material: Callable[[int, int], None]
         if programs is None:
@@ -287,13 +309,19 @@ class GLView:
             GL.glDisable(GL.GL_LIGHTING)
             GL.glDisable(GL.GL_FOG)
             self.set_uniforms(programs, view)
-            self.resources.bind_textures({**self.textures, "u_vertex_table": self.vertex_tables[min(frame, len(self.vertex_tables) - 1)]})
+            self.resources.bind_textures(
+                {
+                    **self.textures,
+                    "u_vertex_table": self.vertex_tables[min(frame, len(self.vertex_tables) - 1)],
+                }
+            )
 
             def set_material(m: int, first: int) -> None:
                 self._material(programs[m], m)
                 GL.glUniform1i(glsl.uniform_location(programs[m], "u_first"), first)
+
         GL.glMatrixMode(GL.GL_MODELVIEW)
-        GL.glLoadMatrixd(_matrix(view))
+        GL.glLoadMatrixd(_matrix(view))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         if not self.buffers:
             return
         point_arrays(self.buffers, self.stride)
@@ -314,9 +342,9 @@ class GLView:
         GL.glClearColor(-1.0, float("inf"), 0.0, 0.0)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
         GL.glMatrixMode(GL.GL_PROJECTION)
-        GL.glLoadMatrixd(_matrix(clip))
+        GL.glLoadMatrixd(_matrix(clip))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         GL.glMatrixMode(GL.GL_MODELVIEW)
-        GL.glLoadMatrixd(_matrix(view))
+        GL.glLoadMatrixd(_matrix(view))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         aux = glsl.program(self.context, glsl.AUX_VERTEX, glsl.AUX_FRAGMENT)
         GL.glUseProgram(aux)
         location = glsl.uniform_location(aux, "u_first")

@@ -146,5 +146,3 @@ def program(context: Context, vertex: str, fragment: str) -> int:
     if key not in context.programs:
         context.programs[key] = _link(vertex, fragment)
     return context.programs[key]
-
-

@@ -159,14 +159,17 @@ def shadow_inputs(
     frame_camera = dataclasses.replace(camera, width=camera.width * layout.k, height=camera.height * layout.k)
     need_frames = layout.m == 1 or (settings.shadows == "map" and settings.shading == "gouraud")
     per_frame = (
-        tuple(camera_faces(camera, settings, world, clipped, offset, frame_camera) for offset in layout.offsets)
+        tuple(
+            camera_faces(camera, settings, world, clipped, offset, frame_camera) for offset in layout.offsets
+        )
         if need_frames
         else ()
     )
     receivers = per_frame[0] if layout.m == 1 else _used(clipped.source_face, world.faces.shape[0])
     if settings.shadows == "vertex":
         shadowing = build_shadowing(world, lights, settings, receivers)
-        assert shadowing is not None and shadowing.vertex_visible is not None
+        assert shadowing is not None
+        assert shadowing.vertex_visible is not None
         return ShadowInputs(None, np.asarray(shadowing.vertex_visible), None, per_frame)
     frames = shadowing_frames(world, lights, settings, receivers)
     owners = None

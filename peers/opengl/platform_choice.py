@@ -38,7 +38,7 @@ class Probes:
 
 
 def choose_platform(probes: Probes) -> str:
-    """"egl" when an NVIDIA driver is loaded and an EGL device is NVIDIA's, else "osmesa";
+    """ "egl" when an NVIDIA driver is loaded and an EGL device is NVIDIA's, else "osmesa";
     a preset ``PYOPENGL_PLATFORM`` is kept as it is."""
     if probes.preset:
         return probes.preset
@@ -84,7 +84,9 @@ def egl_device_extensions() -> tuple[str, ...]:
 def probe() -> Probes:
     """The real probes of this machine and process."""
     try:
-        nvidia = os.path.isfile("/proc/driver/nvidia/version") and os.access("/proc/driver/nvidia/version", os.R_OK)
+        nvidia = os.path.isfile("/proc/driver/nvidia/version") and os.access(
+            "/proc/driver/nvidia/version", os.R_OK
+        )
     except OSError:
         nvidia = False
     try:

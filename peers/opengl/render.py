@@ -173,7 +173,9 @@ def render_opengl(
             aux_texture = resources.array_texture(n_env, n_env, len(env), GL.GL_RGBA32F)
             for layer, setup in enumerate(env):
                 env_views.append(GLView(context, setup, resources, "glsl", {}))
-                env_targets.append(Target(n_env, n_env, [(env_texture, layer), (aux_texture, layer)], resources))
+                env_targets.append(
+                    Target(n_env, n_env, [(env_texture, layer), (aux_texture, layer)], resources)
+                )
         view = GLView(context, main, resources, chosen, textures)
         image_colour = resources.texture_2d(width, height)
         image_aux = resources.texture_2d(width, height)
@@ -201,7 +203,9 @@ def render_opengl(
                 return
             for index, offset in enumerate(layout.offsets):
                 view.camera_pass(frame_target, offset, index, programs)
-                _resolve(resolve, image, frame_colour, layout.k, 1.0 / (layout.n * layout.n), clear=index == 0)
+                _resolve(
+                    resolve, image, frame_colour, layout.k, 1.0 / (layout.n * layout.n), clear=index == 0
+                )
 
         runs: dict[str, list[float]] = {"frame": [], "frame_static": [], "light_passes": [], "readback": []}
         radiance = np.zeros((height, width, 3), np.float32)

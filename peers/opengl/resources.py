@@ -90,7 +90,9 @@ class Resources:
     def texture_2d(self, width: int, height: int) -> int:
         """An RGBA32F 2D texture (nearest filtering)."""
         if max(width, height) > self.max_size:
-            raise GLUnsupported(f"render_opengl: {width}x{height} exceeds GL_MAX_TEXTURE_SIZE {self.max_size}")
+            raise GLUnsupported(
+                f"render_opengl: {width}x{height} exceeds GL_MAX_TEXTURE_SIZE {self.max_size}"
+            )
         texture = int(GL.glGenTextures(1))
         self.textures.append(texture)
         GL.glBindTexture(GL.GL_TEXTURE_2D, texture)
@@ -105,13 +107,26 @@ class Resources:
         """A 2D array texture (R32F or RGBA32F), nearest filtering; data: (layers, H, W[, 4])
         float32, GL row order (row 0 at the bottom), or None."""
         if max(width, height) > self.max_size:
-            raise GLUnsupported(f"render_opengl: {width}x{height} exceeds GL_MAX_TEXTURE_SIZE {self.max_size}")
+            raise GLUnsupported(
+                f"render_opengl: {width}x{height} exceeds GL_MAX_TEXTURE_SIZE {self.max_size}"
+            )
         texture = int(GL.glGenTextures(1))
         self.textures.append(texture)
         GL.glBindTexture(GL.GL_TEXTURE_2D_ARRAY, texture)
         fmt = GL.GL_RED if internal == GL.GL_R32F else GL.GL_RGBA
         pixels = None if data is None else np.ascontiguousarray(data, dtype=np.float32)
-        GL.glTexImage3D(GL.GL_TEXTURE_2D_ARRAY, 0, internal, width, height, layers, 0, fmt, GL.GL_FLOAT, pixels)
+        GL.glTexImage3D(
+            GL.GL_TEXTURE_2D_ARRAY,
+            0,
+            internal,
+            width,
+            height,
+            layers,
+            0,
+            fmt,
+            GL.GL_FLOAT,
+            pixels,  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+        )
         for pname in (GL.GL_TEXTURE_MIN_FILTER, GL.GL_TEXTURE_MAG_FILTER):
             GL.glTexParameteri(GL.GL_TEXTURE_2D_ARRAY, pname, GL.GL_NEAREST)
         return texture
@@ -123,7 +138,9 @@ class Resources:
             table = np.zeros((1, 4), np.float32)
         limit = int(GL.glGetIntegerv(GL.GL_MAX_TEXTURE_BUFFER_SIZE))
         if table.shape[0] > limit:
-            raise GLUnsupported(f"render_opengl: a table of {table.shape[0]} texels exceeds GL_MAX_TEXTURE_BUFFER_SIZE {limit}")
+            raise GLUnsupported(
+                f"render_opengl: a table of {table.shape[0]} texels exceeds GL_MAX_TEXTURE_BUFFER_SIZE {limit}"
+            )
         buffer = int(GL.glGenBuffers(1))
         self.buffers.append(buffer)
         GL.glBindBuffer(GL.GL_TEXTURE_BUFFER, buffer)

@@ -143,7 +143,9 @@ def _vertex_shader(spec: ProgramSpec) -> str:
     interp = "flat" if spec.shading == "flat" else "smooth"
     parts = [_HEADER, _common_uniforms(spec)]
     if vertex_lit:
-        parts.append(illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms))
+        parts.append(
+            illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms)
+        )
         if spec.visibility == "map":
             parts.append(shadow_source(spec.shadow_kinds, spec.views, spec.kernel, spec.aov))
     parts.append(
@@ -218,7 +220,11 @@ def _vertex_lighting(spec: ProgramSpec) -> list[str]:
             "    vec4 corners = texelFetch(u_face_table, drawn * 2 + 1);",
         ]
     else:
-        lines += ["    vec3 p_world = gl_Vertex.xyz;", "    vec3 p_lit = p_eye.xyz;", "    vec3 n = gl_NormalMatrix * gl_Normal;"]
+        lines += [
+            "    vec3 p_world = gl_Vertex.xyz;",
+            "    vec3 p_lit = p_eye.xyz;",
+            "    vec3 n = gl_NormalMatrix * gl_Normal;",
+        ]
     if spec.visibility == "map":
         normal = (
             "texelFetch(u_face_table, drawn * 2).xyz"
@@ -230,7 +236,10 @@ def _vertex_lighting(spec: ProgramSpec) -> list[str]:
         if flat and spec.flat_visibility == "mean":
             for i in range(len(spec.lights)):
                 texel = _offset(spec, "vis") + i // 4
-                fetch = [f"texelFetch(u_vertex_table, int(corners.{c}) * {spec.vertex_stride} + {texel})[{i % 4}]" for c in "xyz"]
+                fetch = [
+                    f"texelFetch(u_vertex_table, int(corners.{c}) * {spec.vertex_stride} + {texel})[{i % 4}]"
+                    for c in "xyz"
+                ]
                 lines.append(f"    vis[{i}] = ({fetch[0]} + {fetch[1]} + {fetch[2]}) / 3.0;")
         else:
             corner = {"first": "x", "last": "z"}.get(spec.flat_visibility, "x")
@@ -240,8 +249,12 @@ def _vertex_lighting(spec: ProgramSpec) -> list[str]:
     if spec.static:
         back = "static_back" if spec.static_back else "static_front"
         if flat:
+
             def mean(name: str) -> str:
-                fetch = [f"texelFetch(u_vertex_table, int(corners.{c}) * {spec.vertex_stride} + {_offset(spec, name)}).rgb" for c in "xyz"]
+                fetch = [
+                    f"texelFetch(u_vertex_table, int(corners.{c}) * {spec.vertex_stride} + {_offset(spec, name)}).rgb"
+                    for c in "xyz"
+                ]
                 return f"(({fetch[0]} + {fetch[1]} + {fetch[2]}) / 3.0)"
 
             stored_front, stored_back = mean("static_front"), mean(back)
@@ -265,7 +278,9 @@ def _fragment_shader(spec: ProgramSpec) -> str:
     interp = "flat" if spec.shading == "flat" else "smooth"
     parts = [_HEADER, _common_uniforms(spec), _CUE[spec.cue]]
     if not vertex_lit:
-        parts.append(illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms))
+        parts.append(
+            illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms)
+        )
         if spec.visibility == "map":
             parts.append(shadow_source(spec.shadow_kinds, spec.views, spec.kernel, spec.aov))
     if spec.mirror:
@@ -340,7 +355,9 @@ def _phong_body(spec: ProgramSpec) -> list[str]:
     for i in range(n_lights):
         lines.append(f"    vis[{i}] = 1.0;")
     if spec.visibility == "map":
-        lines.append(f"    shadow_visibility(v_pw{scale}, texelFetch(u_face_table, drawn * 2).xyz, vis, band);")
+        lines.append(
+            f"    shadow_visibility(v_pw{scale}, texelFetch(u_face_table, drawn * 2).xyz, vis, band);"
+        )
     elif spec.visibility == "vertex":
         for i in range(len(spec.lights)):
             lines.append(f"    vis[{i}] = v_vis[{i // 4}][{i % 4}]{scale};")

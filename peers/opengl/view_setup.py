@@ -73,7 +73,9 @@ def resolve_world(
     if settings.indirect == "none":
         return (world if world is not None else build_world(scene, settings)), None
     if static is not None:
-        raise ValueError("render_opengl: static lighting and radiosity both replace the diffuse term; pass one of them")
+        raise ValueError(
+            "render_opengl: static lighting and radiosity both replace the diffuse term; pass one of them"
+        )
     if radiosity is None:
         radiosity = precompute(scene, settings, world=world)
     elif radiosity.key != solution_key(scene, settings):

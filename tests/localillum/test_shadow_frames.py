@@ -21,7 +21,12 @@ SCENES = ("lights_directional", "lights_spot", "lights_point", "lights_area", "c
 def test_frames_equal_the_rendered_maps(name):
     scene = load_scene(scenes.path(name))
     settings = RenderSettings(
-        shading="phong", tessellation=8, shadows="map", shadow_map_resolution=32, shadow_pcf=3, area_light_samples=2
+        shading="phong",
+        tessellation=8,
+        shadows="map",
+        shadow_map_resolution=32,
+        shadow_pcf=3,
+        area_light_samples=2,
     )
     world = build_world(scene, settings)
     lights = expand_lights(scene, settings)
@@ -43,5 +48,10 @@ def test_frames_equal_the_rendered_maps(name):
             assert view.projection == mine.projection
             for key in ("view_from_world", "clip_from_view", "raster_from_world"):
                 np.testing.assert_array_equal(getattr(view, key), getattr(mine, key), err_msg=key)
-            assert (view.width, view.height, view.near, view.far) == (mine.width, mine.height, mine.near, mine.far)
+            assert (view.width, view.height, view.near, view.far) == (
+                mine.width,
+                mine.height,
+                mine.near,
+                mine.far,
+            )
     assert compared >= 1

@@ -31,7 +31,9 @@ def test_frame_is_light_passes_plus_camera_passes():
     for key in ("frame", "frame_static", "light_passes", "readback"):
         assert len(t[f"{key}_runs"]) == 3
         assert t[key] == pytest.approx(float(np.median(t[f"{key}_runs"])))
-    for whole, static, light in zip(t["frame_runs"], t["frame_static_runs"], t["light_passes_runs"], strict=True):
+    for whole, static, light in zip(
+        t["frame_runs"], t["frame_static_runs"], t["light_passes_runs"], strict=True
+    ):
         assert whole == pytest.approx(static + light, rel=1e-9, abs=1e-12)
         assert light > 0 and static > 0
     assert t["draw"] == t["frame"]
@@ -81,7 +83,9 @@ def test_environment_faces_are_the_numpy_faces_texel_for_texel():
         for target in (GL.GL_CLAMP_VERTEX_COLOR, GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_CLAMP_READ_COLOR):
             GL.glClampColor(target, GL.GL_FALSE)
         for k, setup in enumerate(views):
-            target = Target(n, n, [(resources.texture_2d(n, n), -1), (resources.texture_2d(n, n), -1)], resources)
+            target = Target(
+                n, n, [(resources.texture_2d(n, n), -1), (resources.texture_2d(n, n), -1)], resources
+            )
             view = GLView(context, setup, resources, "glsl", {})
             view.camera_pass(target, (0.0, 0.0), 0, view.programs(aov=True), attachments=2)
             target.bind(2)
@@ -180,7 +184,13 @@ def test_mirror_lookup_in_a_smooth_environment():
     from localillum.scenefile import parse_scene
 
     raw = {
-        "camera": {"origin": [0.0, 0.3, 2.2], "target": [0.0, 0.0, 0.0], "fov": 40.0, "width": 48, "height": 48},
+        "camera": {
+            "origin": [0.0, 0.3, 2.2],
+            "target": [0.0, 0.0, 0.0],
+            "fov": 40.0,
+            "width": 48,
+            "height": 48,
+        },
         "materials": {
             "mirror": {"k_d": [0.0, 0.0, 0.0], "k_m": [0.9, 0.9, 0.9]},
             "room": {"k_d": [0.6, 0.5, 0.4], "k_a": [0.1, 0.1, 0.1], "two_sided": True},

@@ -62,7 +62,9 @@ print(json.dumps({"info": info, "passed": a.passed, "interior": a.interior}))
 
 def _run(platform: str) -> dict:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "PYOPENGL_PLATFORM": platform}
-    out = subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, timeout=300
+    )
     if out.returncode != 0:
         pytest.fail(f"{platform}: {out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
