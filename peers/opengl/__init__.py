@@ -1,32 +1,51 @@
-"""OpenGL peer: our scenes rendered by Mesa (OSMesa + llvmpipe) from the rasterizer's own arrays.
+"""OpenGL peer: our scenes rendered by GL (Mesa llvmpipe via OSMesa, or an NVIDIA GPU via EGL) from
+the rasterizer's own arrays: the raster engine whose frame times are the report's speed axis.
 
-The classic local illumination model is what OpenGL's fixed-function pipeline implements, so GL is
-both an independent check of ``localillum.render`` and its speed peer. :func:`render_opengl` draws
-exactly the arrays the rasterizer draws: ``localillum.database.build_world`` (positions, vertex
-normals, faces, materials), ``localillum.camera.view_from_world`` / ``clip_from_view``,
-``localillum.lights.expand_lights`` and ``scene.ambient``.
+:func:`render_opengl` draws exactly what ``localillum.render`` draws, from the same arrays:
+``build_world`` (or the precomputed static lighting's / radiosity's world), the camera matrices,
+``expand_lights``, the light-view matrices (``localillum.shadow_frames``), the vertex visibility,
+static lighting and radiosity tables, and it renders every raster configuration of the report's
+sweep: flat / Gouraud / Phong, local and non-local viewer, every attenuation law and fog mode,
+area-light samples, screen-linear interpolation, ``samples_per_pixel`` (the renderer's shifted
+k-times frames and box filter), shadow maps (depth rendered by GL, ``shadows.py``'s comparison
+rule and k x k bilinear PCF in GLSL), vertex shadows, static lighting, radiosity at vertices and in
+light maps, and mirrors (cube environment maps rendered by GL). What it cannot draw exactly
+(the scan-line mode, baked materials, ...) is refused: :func:`unsupported_reason` says why without
+a GL context, and ``render_opengl`` raises :class:`GLUnsupported` with the same reason.
+``validation.agreement`` is the gate that decides whether a GL image may stand for the NumPy one.
 
 Modules, in the order a frame uses them:
 
-* ``context``: the process's OSMesa context and float framebuffers, :func:`unavailable_reason`,
-  :func:`gl_info`, the errors. It sets ``PYOPENGL_PLATFORM=osmesa`` before PyOpenGL is imported
-  (unless the user set it); if PyOpenGL was already imported for another platform, OSMesa cannot
-  be used in this process.
-* ``buffers``: the world's vertices and faces as GL buffers, batched by material.
+* ``platform_choice``, ``context``, ``egl_context``: the process's GL context (EGL on the NVIDIA
+  EGL device where an NVIDIA driver is loaded, else OSMesa; ``PYOPENGL_PLATFORM`` is set before
+  PyOpenGL is imported unless the user set it), :func:`unavailable_reason`, :func:`gl_info`.
+* ``support``: :func:`unsupported_reason`.
+* ``inputs``, ``view_setup``, ``environment_pass``: the NumPy-side inputs of each view (the sample
+  layout, the faces the camera sees, shadow inputs, per-vertex tables; the mirrors' face views).
+* ``buffers``, ``tables``, ``resources``: vertex buffers (batched by material), buffer textures,
+  float render targets.
 * ``fixed_function``: pipeline ``"fixed"``, GL 1.x lights, materials and fog;
   :func:`fixed_function_limits` lists what stops a scene from using it.
-* ``glsl``: pipeline ``"glsl"``, our whole illumination model as generated GLSL 3.30.
-* ``render``: :func:`render_opengl` and its result :class:`GLImage`. ``pipeline="auto"`` takes
-  fixed function wherever it can.
+* ``illumination_glsl``, ``shadow_glsl``, ``environment_glsl``, ``shading_glsl``, ``glsl``: pipeline
+  ``"glsl"``, generated GLSL 3.30: the illumination model, the shadow-map lookup, the mirror term,
+  the camera-pass programs, the compiler and the fixed depth / id / box-filter programs.
+* ``gl_view``: one view on GL (its shadow passes and camera passes); ``render``: :func:`render_opengl`
+  and :class:`GLImage` (``timings`` documents what each number holds).
+* ``validation``, ``families``: the gate and the sweep's configuration families.
 
-What cross-validation against ``localillum.render`` found (``tests/peers/test_peer_opengl.py``):
+What cross-validation against ``localillum.render`` found (``tests/peers/``,
+``benchmarks/bench_gl_agreement.py``):
 
-* Interior pixels agree to <= 2e-5 (float32 rounding in GL; most scenes <= 2e-6) for flat,
-  Gouraud and Phong, fixed function and GLSL. GL's Gouraud interpolation equals exact
-  ray-plane barycentrics to 1e-6, i.e. perspective-correct: our ``interpolation="perspective"``.
+* Pixels that see the same face agree to <= 3e-5 (float32 rounding in GL) for every family on
+  every built-in scene at 64 px, shadows and mirrors included; at 128 px the n = 1000 highlights
+  of ``physical_highlights`` exceed 1e-4 on one or two pixels (non-local viewer, screen-linear):
+  float32 interpolation of the normal, multiplied by the exponent.
 * Triangle ids agree except for about one pixel per image whose centre lies within rounding of a
   shared edge (both use a top-left rule on positions snapped to 1/256 px; ours snaps float64, Mesa
   float32 positions).
+* Shadow maps: GL's light-view depth and lookups reproduce the NumPy visibility wherever the
+  footprint is not within a texel of a shadow edge; there a float32 / float64 difference in the
+  light-view rasterization can move an edge by a texel (the gate's band).
 * Screen-linear interpolation of triangles that cross the near plane follows two conventions:
   ours is screen-linear across the clipped polygon, with the 3D clip point's attributes at the
   new vertices; GL's ``noperspective`` is screen-linear across the whole projected triangle. The
