@@ -209,3 +209,67 @@ def test_mirror_lookup_in_a_smooth_environment():
         assert mirror.sum() > 300
         difference = np.abs(ours.radiance.astype(float) - gl.radiance).max(axis=-1)[mirror]
         assert difference.max() < 2e-4, (local, difference.max())
+
+
+@pytest.mark.parametrize(
+    ("light", "cue"),
+    [
+        (
+            {"attenuation_power": {"a": 0.7, "n": 1.5, "b": 0.2}},
+            {"mode": "power", "power": {"a": 0.05, "n": 1.3, "b": 0.6}, "colour": [0.2, 0.3, 0.4]},
+        ),
+        (
+            {"attenuation": [0.25, 0.5, 0.25], "clamp": True},
+            {"front": 1.0, "back": 9.0, "s_front": 0.9, "s_back": 0.2, "colour": 0.1},
+        ),
+        ({"attenuation_power": {"a": 1.0, "n": 3.0, "b": 0.0}, "clamp": True}, None),
+    ],
+)
+def test_attenuation_laws_and_fog_modes(light, cue):
+    from localillum.scenefile import parse_scene
+
+    raw = {
+        "camera": {
+            "origin": [0.0, 1.0, 6.0],
+            "target": [0.0, 0.0, 0.0],
+            "fov": 45.0,
+            "width": 48,
+            "height": 36,
+        },
+        "materials": {
+            "m": {"k_d": [0.6, 0.5, 0.4], "k_a": [0.2, 0.2, 0.2], "k_s": [0.3, 0.3, 0.3], "shininess": 12.0}
+        },
+        "shapes": [
+            {"type": "sphere", "material": "m", "radius": 1.0},
+            {
+                "type": "rectangle",
+                "material": "m",
+                "transform": [
+                    {"scale": [6.0, 6.0, 1.0]},
+                    {"rotate": {"axis": [1, 0, 0], "angle": -90}},
+                    {"translate": [0, -1, 0]},
+                ],
+            },
+        ],
+        "lights": [
+            {"type": "ambient", "intensity": 0.1},
+            {"type": "point", "position": [1.5, 2.5, 1.5], "intensity": 3.0, **light},
+            {
+                "type": "spot",
+                "position": [-2.0, 3.0, 1.0],
+                "target": [0, 0, 0],
+                "intensity": 4.0,
+                "cutoff": 30.0,
+                "falloff": "linear",
+                "beam_width": 20.0,
+                **light,
+            },
+        ],
+    }
+    if cue is not None:
+        raw["depth_cue"] = cue
+    scene = parse_scene(raw)
+    for shading in ("gouraud", "phong"):
+        settings = RenderSettings(tessellation=16, shading=shading, shadows="map", shadow_map_resolution=128)
+        result = agreement(opengl.render_opengl(scene, settings), render(scene, settings))
+        assert result.passed and result.interior > 800, (shading, result.to_dict())
