@@ -30,7 +30,7 @@ from .resources import UNITS, Resources, Target
 from .shading_glsl import ProgramSpec, program_sources
 from .shadow_glsl import VEC4_PER_VIEW, shadow_uniforms, view_list
 from .tables import face_table, lightmap_table
-from .view_setup import ViewSetup
+from .view_setup import ViewSetup, needs_precision
 
 __all__ = ["GLView"]
 
@@ -180,6 +180,7 @@ class GLView:
             vertex_stride=setup.table_layout.stride,
             offsets=setup.table_layout.offsets,
             aov=aov,
+            precise=needs_precision(settings, materials.k_s[m], materials.shininess[m]),
         )
 
     def programs(self, aov: bool) -> dict[int, int]:
@@ -315,6 +316,21 @@ class GLView:
                     "u_vertex_table": self.vertex_tables[min(frame, len(self.vertex_tables) - 1)],
                 }
             )
+
+            clip_from_world = np.ascontiguousarray(clip @ view, dtype=np.float64)
+            for linked in set(programs.values()):
+                if glsl.uniform_location(linked, "u_clip_d") >= 0:  # the precise path's uniforms
+                    GL.glUseProgram(linked)
+                    GL.glUniformMatrix4dv(
+                        glsl.uniform_location(linked, "u_clip_d"), 1, GL.GL_TRUE, clip_from_world
+                    )  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+                    GL.glUniformMatrix4dv(
+                        glsl.uniform_location(linked, "u_view_d"),
+                        1,
+                        GL.GL_TRUE,
+                        np.ascontiguousarray(view, dtype=np.float64),
+                    )  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+                    GL.glUniform2f(glsl.uniform_location(linked, "u_viewport"), target.width, target.height)
 
             def set_material(m: int, first: int) -> None:
                 self._material(programs[m], m)

@@ -46,6 +46,7 @@ def illuminate_source(
     physical: bool,
     *,
     terms: str = "all",
+    precise: bool = False,
 ) -> str:
     """GLSL ``vec3 illuminate(vec3 p, vec3 n, float vis[N])``: our model, eye space.
 
@@ -53,6 +54,11 @@ def illuminate_source(
     uniforms (``u_lights``, see :func:`light_uniforms`). specular: None (k_s = 0), "phong" (R.V)
     or "blinn" (N.H). vis: per light the fraction that reaches p (1 without shadows).
     terms: "all", or "specular" (static lighting: only the view-dependent term).
+    precise: the signature gains ``dvec3 pd, dvec3 nd`` (p and the unit n in double precision)
+    and the specular lobe is evaluated from them in double: its base (r.v or n.h) with l and v in
+    double, and base^n as exp(n ln(base)) with ln(1 - delta) from its series for delta < 0.05.
+    A float32 base carries an absolute error of ~1e-7 and the exponent multiplies it n-fold
+    (``gl_view.PRECISE_SHININESS``). The caller enables ``GL_ARB_gpu_shader_fp64``.
     """
     count = max(len(lights), 1)
     diffuse = terms == "all"
@@ -61,7 +67,8 @@ def illuminate_source(
         "uniform vec3 u_ambient, u_k_a, u_k_d, u_k_s;",
         "uniform float u_shininess;",
         "// L = k_a I_a + sum vis f_att spot lobe I_p [k_d (n.l)^+ + specular]",
-        f"vec3 illuminate(vec3 p, vec3 n, float vis[{count}]) {{",
+        f"vec3 illuminate(vec3 p, vec3 n, float vis[{count}]"
+        + (", dvec3 pd, dvec3 nd) {" if precise else ") {"),
         "    vec3 v = " + ("normalize(-p);" if local_viewer else "vec3(0.0, 0.0, 1.0);"),
         "    vec3 L = " + ("u_k_a * u_ambient;" if diffuse else "vec3(0.0);"),
         "    vec3 l; float w; float nl;",
@@ -75,19 +82,31 @@ def illuminate_source(
         factor = "(u_shininess + 8.0) / 8.0 * nl"
     lobe = ""
     if specular is not None:
-        lobe = f"(u_shininess == 0.0 ? 1.0 : pow({lobe_base}, u_shininess))"
+        power = f"precise_lobe(ld, vd, nd)" if precise else f"pow({lobe_base}, u_shininess)"
+        lobe = f"(u_shininess == 0.0 ? 1.0 : {power})"
         lobe = f"u_k_s * ({lobe}{' * ' + factor if physical else ''})"
+    if precise:
+        lines[4:4] = _precise_lobe_source(specular)
+        lines.append("    dvec3 vd = " + ("normalize(-pd);" if local_viewer else "dvec3(0.0, 0.0, 1.0);"))
+        lines.append("    dvec3 ld;")
     for i, light in enumerate(lights):
         k = VEC4_PER_LIGHT * i
         lines.append(f"    // light {i}: {light.kind}")
         if light.kind == "directional":
             lines += [f"    l = u_lights[{k}].xyz;", f"    w = vis[{i}];"]
+            if precise:
+                lines.append(f"    ld = normalize(dvec3(u_lights[{k}].xyz));")
         else:
             lines += [
                 f"    {{ vec3 to_light = u_lights[{k}].xyz - p;",
                 "      float d = length(to_light);",
                 "      l = d < 1e-12 ? vec3(0.0) : to_light / d;",
             ]
+            if precise:
+                lines.append(
+                    f"      {{ dvec3 tl = dvec3(u_lights[{k}].xyz) - pd; double dl = length(tl);"
+                    " ld = dl < 1e-12lf ? dvec3(0.0) : tl / dl; }"
+                )
             if light.attenuation_power is not None:
                 # The lecture's 1 / (a d^n + b); u_lights[k + 2] = (a, n, b).
                 lines.append(
@@ -126,6 +145,28 @@ def illuminate_source(
             lines.append(f"    if (nl > 1e-12) L += u_lights[{k + 1}].rgb * (w * ({lobe}));")
     lines += ["    return L;", "}", ""]
     return "\n".join(lines)
+
+
+def _precise_lobe_source(specular: str | None) -> list[str]:
+    """GLSL ``float precise_lobe(dvec3 l, dvec3 v, dvec3 n)`` (see ``illuminate_source``)."""
+    if specular == "phong":
+        base = "double b = 2.0lf * dot(n, l) * dot(n, v) - dot(l, v);"
+    else:
+        base = (
+            "double s = sqrt(max(2.0lf + 2.0lf * dot(l, v), 0.0lf));"
+            " double b = s < 1e-12lf ? 0.0lf : (dot(n, l) + dot(n, v)) / s;"
+        )
+    return [
+        "float precise_lobe(dvec3 l, dvec3 v, dvec3 n) {",
+        f"    {base}",
+        "    b = max(b, 0.0lf);",
+        "    double delta = 1.0lf - b;",
+        "    if (delta >= 0.05lf) return pow(float(b), u_shininess);",
+        "    double series = 1.0lf + delta * (1.0lf / 2.0lf + delta * (1.0lf / 3.0lf + delta * (1.0lf / 4.0lf"
+        " + delta * (1.0lf / 5.0lf + delta * (1.0lf / 6.0lf + delta * (1.0lf / 7.0lf + delta / 8.0lf))))));",
+        "    return exp(float(double(u_shininess) * (-delta * series)));",
+        "}",
+    ]
 
 
 def light_uniforms(lights: tuple[Light, ...], view: np.ndarray) -> np.ndarray:

@@ -48,7 +48,11 @@ class ProgramSpec:
     indirect: "none" / "vertex" / "lightmap"; lightmap_resolution: R.
     mirror: the material adds k_m L_env(r); cue: "none" / "linear" / "power".
     two_sided: material lit on its back; vertex_stride, offsets: ``tables`` layout; aov: also
-    write (drawn face, view depth, band flags) to output 1.
+    write (drawn face, view depth, band flags) to output 1. precise: Phong of a high exponent
+    (``view_setup.PRECISE_SHININESS``): the fragment's barycentrics, point and normal recomputed
+    in double precision from the unsnapped vertices (as the NumPy rasterizer's attribute planes)
+    and the lobe in double (``illumination_glsl``); GL's own float32 interpolation is off by
+    ~1e-6 in the barycentrics, which an exponent of 1000 turns into 1e-4 of the radiance.
     """
 
     lights: tuple
@@ -75,9 +79,15 @@ class ProgramSpec:
     vertex_stride: int
     offsets: tuple[tuple[str, int], ...]
     aov: bool
+    precise: bool = False
 
 
 _HEADER = "#version 330 compatibility\n"
+
+
+def _header(spec: ProgramSpec) -> str:
+    return _HEADER + ("#extension GL_ARB_gpu_shader_fp64 : require\n" if spec.precise else "")
+
 
 _CUE = {
     "none": "vec3 depth_cue(vec3 L, float depth) { return L; }\nfloat cue_s0(float depth) { return 1.0; }\n",
@@ -141,7 +151,7 @@ def _vertex_shader(spec: ProgramSpec) -> str:
     n_lights = _light_count(spec)
     vertex_lit = spec.shading != "phong"
     interp = "flat" if spec.shading == "flat" else "smooth"
-    parts = [_HEADER, _common_uniforms(spec)]
+    parts = [_header(spec), _common_uniforms(spec)]
     if vertex_lit:
         parts.append(
             illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms)
@@ -276,11 +286,20 @@ def _fragment_shader(spec: ProgramSpec) -> str:
     n_lights = _light_count(spec)
     vertex_lit = spec.shading != "phong"
     interp = "flat" if spec.shading == "flat" else "smooth"
-    parts = [_HEADER, _common_uniforms(spec), _CUE[spec.cue]]
+    parts = [_header(spec), _common_uniforms(spec), _CUE[spec.cue]]
     if not vertex_lit:
         parts.append(
-            illuminate_source(spec.lights, spec.local_viewer, spec.specular, spec.physical, terms=spec.terms)
+            illuminate_source(
+                spec.lights,
+                spec.local_viewer,
+                spec.specular,
+                spec.physical,
+                terms=spec.terms,
+                precise=spec.precise,
+            )
         )
+        if spec.precise:
+            parts.append(_precise_point_source(spec))
         if spec.visibility == "map":
             parts.append(shadow_source(spec.shadow_kinds, spec.views, spec.kernel, spec.aov))
     if spec.mirror:
@@ -350,6 +369,17 @@ def _phong_body(spec: ProgramSpec) -> list[str]:
         "    n = length_n > 0.0 ? n / length_n : vec3(0.0);",
         "    bool flip = u_two_sided && !front_side;",
         "    if (flip) n = -n;",
+    ]
+    if spec.precise:
+        lines += [
+            "    dvec3 pd = dvec3(p), nd = dvec3(n);",
+            "    if (precise_point(drawn, pd, nd)) {",
+            "        if (flip) nd = -nd;",
+            "        p = vec3(pd);",
+            "        n = vec3(nd);",
+            "    }",
+        ]
+    lines += [
         f"    float vis[{n_lights}];",
     ]
     for i in range(n_lights):
@@ -366,10 +396,56 @@ def _phong_body(spec: ProgramSpec) -> list[str]:
     elif spec.lighting == "ambient":
         lines.append("    vec3 L = u_k_a * u_ambient;")
     else:
-        lines.append("    vec3 L = illuminate(p, n, vis);")
+        lines.append("    vec3 L = illuminate(p, n, vis" + (", pd, nd);" if spec.precise else ");"))
         if spec.static:
             lines.append(f"    L += (flip ? v_static_back : v_static_front){scale};")
     return lines
+
+
+def _precise_point_source(spec: ProgramSpec) -> str:
+    """GLSL ``bool precise_point(int drawn, inout dvec3 pd, inout dvec3 nd)``: the eye-space point
+    and unit normal of the pixel centre on drawn face ``drawn``, in double precision: homogeneous
+    barycentrics of ``gl_FragCoord`` from the corners' clip coordinates (perspective-correct, or
+    screen-linear), the corners' positions and normals stored as float32 hi + lo pairs."""
+    stride = spec.vertex_stride
+
+    def fetch(name: str, index: str) -> str:
+        hi, lo = _offset(spec, f"{name}_hi"), _offset(spec, f"{name}_lo")
+        return (
+            f"dvec3(texelFetch(u_vertex_table, {index} * {stride} + {hi}).xyz)"
+            f" + dvec3(texelFetch(u_vertex_table, {index} * {stride} + {lo}).xyz)"
+        )
+
+    weights = "dvec3 b = (q * w) / dot(q, w);" if spec.screen else "dvec3 b = q / (q.x + q.y + q.z);"
+    return (
+        "uniform dmat4 u_clip_d;   // clip_from_world of this sample frame\n"
+        "uniform dmat4 u_view_d;   // view_from_world\n"
+        "uniform vec2 u_viewport;  // frame size in pixels\n"
+        "bool precise_point(int drawn, inout dvec3 pd, inout dvec3 nd) {\n"
+        "    vec4 c = texelFetch(u_face_table, drawn * 2 + 1);\n"
+        "    int v0 = int(c.x), v1 = int(c.y), v2 = int(c.z);\n"
+        f"    dvec3 P0 = {fetch('pos', 'v0')};\n"
+        f"    dvec3 P1 = {fetch('pos', 'v1')};\n"
+        f"    dvec3 P2 = {fetch('pos', 'v2')};\n"
+        "    dvec4 h0 = u_clip_d * dvec4(P0, 1.0lf), h1 = u_clip_d * dvec4(P1, 1.0lf);\n"
+        "    dvec4 h2 = u_clip_d * dvec4(P2, 1.0lf);\n"
+        "    dvec2 ndc = dvec2(gl_FragCoord.xy) / dvec2(u_viewport) * 2.0lf - 1.0lf;\n"
+        "    dvec3 r0 = dvec3(h0.x, h1.x, h2.x), r1 = dvec3(h0.y, h1.y, h2.y), w = dvec3(h0.w, h1.w, h2.w);\n"
+        "    dvec3 c0 = cross(r1, w), c1 = cross(w, r0), c2 = cross(r0, r1);\n"
+        "    double det = dot(r0, c0);\n"
+        "    if (abs(det) < 1e-300lf) return false;\n"
+        "    dvec3 q = (c0 * ndc.x + c1 * ndc.y + c2) / det;\n"
+        f"    {weights}\n"
+        "    dvec3 pw = b.x * P0 + b.y * P1 + b.z * P2;\n"
+        f"    dvec3 nw = b.x * ({fetch('nrm', 'v0')}) + b.y * ({fetch('nrm', 'v1')})\n"
+        f"        + b.z * ({fetch('nrm', 'v2')});\n"
+        "    double len = length(nw);\n"
+        "    if (!(len > 1e-300lf)) return false;\n"
+        "    pd = (u_view_d * dvec4(pw, 1.0lf)).xyz;\n"
+        "    nd = dmat3(u_view_d) * (nw / len);\n"
+        "    return true;\n"
+        "}\n"
+    )
 
 
 def _lightmap_lookup(spec: ProgramSpec) -> list[str]:

@@ -7,7 +7,9 @@ Values come from the NumPy precomputation, unchanged (float64 rounded to float32
   mode, or the static lighting's stored visibility), ``static_front`` / ``static_back`` the stored
   k_a I_a + diffuse (``static_lighting``), ``radiosity`` the patch-mesh vertex radiance
   (``radiosity.storage.VertexRadiance``), ``owner`` the unit normal of the face Gouraud lights the
-  vertex as (its shadow-map lookup's receiver plane, ``inputs.gouraud_owners``);
+  vertex as (its shadow-map lookup's receiver plane, ``inputs.gouraud_owners``), ``pos_*`` and
+  ``nrm_*`` the world position and normal as float32 hi + lo pairs (hi + lo = the float64 value to
+  ~1e-14, for ``shading_glsl``'s precise path);
 * face table, 2 texels per drawn face (batch order): (unit world face normal, environment-map
   layer or -1), (corner vertex ids, world face id);
 * light maps, R x R texels per drawn face (``radiosity.storage.LightMaps``, texel (a, b) at
@@ -22,7 +24,7 @@ import numpy as np
 
 from localillum.database import WorldGeometry, face_normals
 
-__all__ = ["Layout", "face_table", "layout", "lightmap_table", "vertex_table"]
+__all__ = ["Layout", "face_table", "hi_lo", "layout", "lightmap_table", "vertex_table"]
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,9 @@ class Layout:
     stride: int
 
 
-def layout(lights: int, visibility: bool, static: bool, radiosity: bool, owner: bool) -> Layout:
+def layout(
+    lights: int, visibility: bool, static: bool, radiosity: bool, owner: bool, precise: bool = False
+) -> Layout:
     """The vertex table's layout for the entries asked for."""
     offsets = []
     position = 0
@@ -43,6 +47,10 @@ def layout(lights: int, visibility: bool, static: bool, radiosity: bool, owner: 
         ("static_back", static, 1),
         ("radiosity", radiosity, 1),
         ("owner", owner, 1),
+        ("pos_hi", precise, 1),
+        ("pos_lo", precise, 1),
+        ("nrm_hi", precise, 1),
+        ("nrm_lo", precise, 1),
     ):
         if wanted:
             offsets.append((name, position))
@@ -62,6 +70,13 @@ def vertex_table(count: int, table_layout: Layout, entries: dict[str, np.ndarray
         padded[:, : data.shape[1]] = data
         table[:, offsets[name] : offsets[name] + texels, :] = padded.reshape(count, texels, 4)
     return table.reshape(-1, 4)
+
+
+def hi_lo(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(hi, lo) float32 with hi + lo = ``values`` (float64) to about 2^-48 relative."""
+    hi = np.asarray(values, dtype=np.float64).astype(np.float32)
+    lo = (np.asarray(values, dtype=np.float64) - hi.astype(np.float64)).astype(np.float32)
+    return hi, lo
 
 
 def face_table(world: WorldGeometry, order: np.ndarray, env_layers: dict[int, int]) -> np.ndarray:

@@ -22,9 +22,17 @@ from localillum.settings import RenderSettings
 from localillum.static_lighting import StaticLighting
 
 from .inputs import FrameLayout, ShadowInputs, frame_layout, shadow_inputs
-from .tables import Layout, layout, vertex_table
+from .tables import Layout, hi_lo, layout, vertex_table
 
-__all__ = ["ViewSetup", "prepare_view", "resolve_world"]
+__all__ = ["PRECISE_SHININESS", "ViewSetup", "needs_precision", "prepare_view", "resolve_world"]
+
+#: Phong materials with a larger exponent take the double-precision path (``shading_glsl``).
+PRECISE_SHININESS = 100.0
+
+
+def needs_precision(settings: RenderSettings, k_s: np.ndarray, shininess: float) -> bool:
+    """Whether a material is shaded on the double-precision path."""
+    return settings.shading == "phong" and bool(np.any(k_s)) and float(shininess) > PRECISE_SHININESS
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,12 +123,18 @@ def prepare_view(
     if stored and static is not None:
         vertex_vis = static.visibility
     owners = shadow.owners
+    materials = world.materials
+    precise = any(
+        needs_precision(settings, materials.k_s[m], materials.shininess[m])
+        for m in range(len(materials.names))
+    )
     table_layout = layout(
         len(lights),
         vertex_vis is not None,
         static is not None,
         radiosity is not None and settings.indirect == "vertex",
         owners is not None,
+        precise,
     )
     count = world.p_world.shape[0]
     entries: dict[str, np.ndarray] = {}
@@ -131,6 +145,9 @@ def prepare_view(
         entries["static_back"] = np.asarray(static.back if static.back is not None else static.front)
     if radiosity is not None and settings.indirect == "vertex":
         entries["radiosity"] = np.asarray(radiosity.vertex.values)
+    if precise:
+        entries["pos_hi"], entries["pos_lo"] = hi_lo(world.p_world)
+        entries["nrm_hi"], entries["nrm_lo"] = hi_lo(world.n_world)
     tables = []
     if owners is None:
         tables.append(vertex_table(count, table_layout, entries))

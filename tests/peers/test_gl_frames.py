@@ -273,3 +273,16 @@ def test_attenuation_laws_and_fog_modes(light, cue):
         settings = RenderSettings(tessellation=16, shading=shading, shadows="map", shadow_map_resolution=128)
         result = agreement(opengl.render_opengl(scene, settings), render(scene, settings))
         assert result.passed and result.interior > 800, (shading, result.to_dict())
+
+
+@pytest.mark.parametrize("family", ["phong non-local", "screen"])
+def test_exponent_1000_highlights_agree(family):
+    """``physical_highlights`` at the report's size: the n = 1000 sphere's radiance changes by
+    3.5e-4 for a barycentric change of 1e-6, so GL's float32 interpolation alone would exceed the
+    gate; the precise path (double barycentrics and lobe, ``shading_glsl``) keeps it within."""
+    from peers.opengl.families import BASE, render_pair
+
+    scene = scaled(load_scene(scenes.path("physical_highlights")), 128)
+    ours, gl, _ = render_pair(scene, family, BASE.replace(tessellation=16))
+    result = agreement(gl, ours)
+    assert result.passed and result.interior > 4000, result.to_dict()
