@@ -82,7 +82,7 @@ def illuminate_source(
         factor = "(u_shininess + 8.0) / 8.0 * nl"
     lobe = ""
     if specular is not None:
-        power = f"precise_lobe(ld, vd, nd)" if precise else f"pow({lobe_base}, u_shininess)"
+        power = "precise_lobe(ld, vd, nd)" if precise else f"pow({lobe_base}, u_shininess)"
         lobe = f"(u_shininess == 0.0 ? 1.0 : {power})"
         lobe = f"u_k_s * ({lobe}{' * ' + factor if physical else ''})"
     if precise:
