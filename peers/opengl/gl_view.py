@@ -317,19 +317,15 @@ class GLView:
                 }
             )
 
-            clip_from_world = np.ascontiguousarray(clip @ view, dtype=np.float64)
+            clip_d = np.ascontiguousarray(clip @ view, dtype=np.float64)
+            view_d = np.ascontiguousarray(view, dtype=np.float64)
             for linked in set(programs.values()):
-                if glsl.uniform_location(linked, "u_clip_d") >= 0:  # the precise path's uniforms
+                clip_at = glsl.uniform_location(linked, "u_clip_d")
+                if clip_at >= 0:  # the precise path's uniforms
+                    view_at = glsl.uniform_location(linked, "u_view_d")
                     GL.glUseProgram(linked)
-                    GL.glUniformMatrix4dv(
-                        glsl.uniform_location(linked, "u_clip_d"), 1, GL.GL_TRUE, clip_from_world
-                    )  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
-                    GL.glUniformMatrix4dv(
-                        glsl.uniform_location(linked, "u_view_d"),
-                        1,
-                        GL.GL_TRUE,
-                        np.ascontiguousarray(view, dtype=np.float64),
-                    )  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+                    GL.glUniformMatrix4dv(clip_at, 1, GL.GL_TRUE, clip_d)  # type: ignore[arg-type]  # ndarray is a buffer
+                    GL.glUniformMatrix4dv(view_at, 1, GL.GL_TRUE, view_d)  # type: ignore[arg-type]  # ndarray is a buffer
                     GL.glUniform2f(glsl.uniform_location(linked, "u_viewport"), target.width, target.height)
 
             def set_material(m: int, first: int) -> None:
