@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .environment_glsl import environment_source
+from .fragment_glsl import CUE, lightmap_lookup, precise_point_source
 from .illumination_glsl import illuminate_source
 from .shadow_glsl import shadow_source
 
@@ -87,30 +88,6 @@ _HEADER = "#version 330 compatibility\n"
 
 def _header(spec: ProgramSpec) -> str:
     return _HEADER + ("#extension GL_ARB_gpu_shader_fp64 : require\n" if spec.precise else "")
-
-
-_CUE = {
-    "none": "vec3 depth_cue(vec3 L, float depth) { return L; }\nfloat cue_s0(float depth) { return 1.0; }\n",
-    "linear": """
-uniform vec4 u_cue_planes;   // front, back, s_front, s_back
-uniform vec3 u_cue_colour;
-float cue_s0(float depth) {
-    float t = clamp((depth - u_cue_planes.x) / (u_cue_planes.y - u_cue_planes.x), 0.0, 1.0);
-    return u_cue_planes.z + (u_cue_planes.w - u_cue_planes.z) * t;
-}
-vec3 depth_cue(vec3 L, float depth) { float s0 = cue_s0(depth); return s0 * L + (1.0 - s0) * u_cue_colour; }
-""",
-    "power": """
-uniform vec4 u_cue_planes;   // a, n, b of s0 = min(1, 1 / (a d^n + b))
-uniform vec3 u_cue_colour;
-float cue_s0(float depth) {
-    float d = max(depth, 0.0);
-    float dn = d > 0.0 ? pow(d, u_cue_planes.y) : (u_cue_planes.y == 0.0 ? 1.0 : 0.0);
-    return min(1.0, 1.0 / max(u_cue_planes.x * dn + u_cue_planes.z, 1e-30));
-}
-vec3 depth_cue(vec3 L, float depth) { float s0 = cue_s0(depth); return s0 * L + (1.0 - s0) * u_cue_colour; }
-""",
-}
 
 
 def _offset(spec: ProgramSpec, name: str) -> int:
@@ -286,7 +263,7 @@ def _fragment_shader(spec: ProgramSpec) -> str:
     n_lights = _light_count(spec)
     vertex_lit = spec.shading != "phong"
     interp = "flat" if spec.shading == "flat" else "smooth"
-    parts = [_header(spec), _common_uniforms(spec), _CUE[spec.cue]]
+    parts = [_header(spec), _common_uniforms(spec), CUE[spec.cue]]
     if not vertex_lit:
         parts.append(
             illuminate_source(
@@ -299,7 +276,7 @@ def _fragment_shader(spec: ProgramSpec) -> str:
             )
         )
         if spec.precise:
-            parts.append(_precise_point_source(spec))
+            parts.append(precise_point_source(spec))
         if spec.visibility == "map":
             parts.append(shadow_source(spec.shadow_kinds, spec.views, spec.kernel, spec.aov))
     if spec.mirror:
@@ -340,7 +317,7 @@ def _fragment_shader(spec: ProgramSpec) -> str:
     if spec.indirect == "vertex":
         body.append(f"    if (front_side) L += v_indirect{' / v_w' if spec.screen else ''};")
     elif spec.indirect == "lightmap":
-        body += _lightmap_lookup(spec)
+        body += lightmap_lookup(spec)
     body += [
         "    if (front_side) L += u_emission;",
         "    L = depth_cue(L, v_depth);",
@@ -400,73 +377,6 @@ def _phong_body(spec: ProgramSpec) -> list[str]:
         if spec.static:
             lines.append(f"    L += (flip ? v_static_back : v_static_front){scale};")
     return lines
-
-
-def _precise_point_source(spec: ProgramSpec) -> str:
-    """GLSL ``bool precise_point(int drawn, inout dvec3 pd, inout dvec3 nd)``: the eye-space point
-    and unit normal of the pixel centre on drawn face ``drawn``, in double precision: homogeneous
-    barycentrics of ``gl_FragCoord`` from the corners' clip coordinates (perspective-correct, or
-    screen-linear), the corners' positions and normals stored as float32 hi + lo pairs."""
-    stride = spec.vertex_stride
-
-    def fetch(name: str, index: str) -> str:
-        hi, lo = _offset(spec, f"{name}_hi"), _offset(spec, f"{name}_lo")
-        return (
-            f"dvec3(texelFetch(u_vertex_table, {index} * {stride} + {hi}).xyz)"
-            f" + dvec3(texelFetch(u_vertex_table, {index} * {stride} + {lo}).xyz)"
-        )
-
-    weights = "dvec3 b = (q * w) / dot(q, w);" if spec.screen else "dvec3 b = q / (q.x + q.y + q.z);"
-    return (
-        "uniform dmat4 u_clip_d;   // clip_from_world of this sample frame\n"
-        "uniform dmat4 u_view_d;   // view_from_world\n"
-        "uniform vec2 u_viewport;  // frame size in pixels\n"
-        "bool precise_point(int drawn, inout dvec3 pd, inout dvec3 nd) {\n"
-        "    vec4 c = texelFetch(u_face_table, drawn * 2 + 1);\n"
-        "    int v0 = int(c.x), v1 = int(c.y), v2 = int(c.z);\n"
-        f"    dvec3 P0 = {fetch('pos', 'v0')};\n"
-        f"    dvec3 P1 = {fetch('pos', 'v1')};\n"
-        f"    dvec3 P2 = {fetch('pos', 'v2')};\n"
-        "    dvec4 h0 = u_clip_d * dvec4(P0, 1.0lf), h1 = u_clip_d * dvec4(P1, 1.0lf);\n"
-        "    dvec4 h2 = u_clip_d * dvec4(P2, 1.0lf);\n"
-        "    dvec2 ndc = dvec2(gl_FragCoord.xy) / dvec2(u_viewport) * 2.0lf - 1.0lf;\n"
-        "    dvec3 r0 = dvec3(h0.x, h1.x, h2.x), r1 = dvec3(h0.y, h1.y, h2.y), w = dvec3(h0.w, h1.w, h2.w);\n"
-        "    dvec3 c0 = cross(r1, w), c1 = cross(w, r0), c2 = cross(r0, r1);\n"
-        "    double det = dot(r0, c0);\n"
-        "    if (abs(det) < 1e-300lf) return false;\n"
-        "    dvec3 q = (c0 * ndc.x + c1 * ndc.y + c2) / det;\n"
-        f"    {weights}\n"
-        "    dvec3 pw = b.x * P0 + b.y * P1 + b.z * P2;\n"
-        f"    dvec3 nw = b.x * ({fetch('nrm', 'v0')}) + b.y * ({fetch('nrm', 'v1')})\n"
-        f"        + b.z * ({fetch('nrm', 'v2')});\n"
-        "    double len = length(nw);\n"
-        "    if (!(len > 1e-300lf)) return false;\n"
-        "    pd = (u_view_d * dvec4(pw, 1.0lf)).xyz;\n"
-        "    nd = dmat3(u_view_d) * (nw / len);\n"
-        "    return true;\n"
-        "}\n"
-    )
-
-
-def _lightmap_lookup(spec: ProgramSpec) -> list[str]:
-    r = spec.lightmap_resolution
-    scale = " / v_w" if spec.screen else ""
-    return [
-        f"    vec3 b = v_bary{scale};",
-        f"    float x = clamp(b.y * {r:.1f} - 0.5, 0.0, {r - 1:.1f});",
-        f"    float y = clamp(b.z * {r:.1f} - 0.5, 0.0, {r - 1:.1f});",
-        f"    int ia = min(int(floor(x)), {max(r - 2, 0)});",
-        f"    int ib = min(int(floor(y)), {max(r - 2, 0)});",
-        "    float fa = x - float(ia), fb = y - float(ib);",
-        f"    int ia1 = min(ia + 1, {r - 1}), ib1 = min(ib + 1, {r - 1});",
-        f"    int tex = drawn * {r * r};",
-        f"    vec3 t00 = texelFetch(u_lightmap, tex + ia * {r} + ib).rgb;",
-        f"    vec3 t10 = texelFetch(u_lightmap, tex + ia1 * {r} + ib).rgb;",
-        f"    vec3 t01 = texelFetch(u_lightmap, tex + ia * {r} + ib1).rgb;",
-        f"    vec3 t11 = texelFetch(u_lightmap, tex + ia1 * {r} + ib1).rgb;",
-        "    vec3 lm = (1.0 - fa) * (1.0 - fb) * t00 + fa * (1.0 - fb) * t10 + (1.0 - fa) * fb * t01 + fa * fb * t11;",
-        "    if (front_side) L += lm;",
-    ]
 
 
 def program_sources(spec: ProgramSpec) -> tuple[str, str]:
