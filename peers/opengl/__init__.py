@@ -36,10 +36,12 @@ Modules, in the order a frame uses them:
 What cross-validation against ``localillum.render`` found (``tests/peers/``,
 ``benchmarks/bench_gl_agreement.py``):
 
-* Pixels that see the same face agree to <= 3e-5 (float32 rounding in GL) for every family on
-  every built-in scene at 64 px, shadows and mirrors included; at 128 px the n = 1000 highlights
-  of ``physical_highlights`` exceed 1e-4 on one or two pixels (non-local viewer, screen-linear):
-  float32 interpolation of the normal, multiplied by the exponent.
+* Pixels that see the same face agree to <= 3.2e-5 (float32 rounding in GL) for every family on
+  every built-in scene at 64 and 128 px, shadows and mirrors included. GL's own attribute
+  interpolation is off by ~1e-6 in the barycentrics (Mesa interpolates from its snapped vertex
+  positions; the NumPy rasterizer from the unsnapped ones): harmless except where a Phong exponent
+  amplifies it (``physical_highlights``' n = 1000 sphere: 3.5e-4 of radiance per 1e-6), so
+  exponents above 100 take a double-precision path (``shading_glsl``).
 * Triangle ids agree except for about one pixel per image whose centre lies within rounding of a
   shared edge (both use a top-left rule on positions snapped to 1/256 px; ours snaps float64, Mesa
   float32 positions).
