@@ -79,6 +79,7 @@ __all__ = [
     "BatchSums",
     "ReferenceTimeout",
     "batch_plan",
+    "composite",
     "converge",
     "relative_noise",
     "render_batch",
@@ -266,6 +267,13 @@ def render_batch(
     return image, emitted
 
 
+def composite(image: np.ndarray, emitted: np.ndarray | None, background: np.ndarray) -> np.ndarray:
+    """(H, W, 3) float64 radiance of one batch (:func:`render_batch`): L + (1 - alpha) * background,
+    alpha the batch's surface coverage, plus the visible emitters."""
+    batch: np.ndarray = image[..., :3] + (1.0 - image[..., 3])[..., None] * background
+    return batch if emitted is None else batch + emitted
+
+
 class BatchSums:
     """The running sums of a reference's batches, from which its mean and variance of the mean
     follow (the formulas of the module docstring). Each batch is composited over the scene's
@@ -292,9 +300,7 @@ class BatchSums:
     def add(self, image: np.ndarray, emitted: np.ndarray | None, samples: int) -> None:
         """Add one batch of ``samples`` spp (``image``, ``emitted``: :func:`render_batch`)."""
         alpha = image[..., 3]
-        batch = image[..., :3] + (1.0 - alpha)[..., None] * self._background
-        if emitted is not None:
-            batch = batch + emitted
+        batch = composite(image, emitted, self._background)
         if self._shift is None:
             self._shift = batch
         d = batch - self._shift
