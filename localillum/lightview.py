@@ -28,6 +28,7 @@ import numpy as np
 
 from .clipping import clip_triangles
 from .database import WorldGeometry
+from .parallel import row_product
 from .projection import SUBPIXEL_BITS, ScreenTriangles
 from .rasterizer import rasterize
 
@@ -243,7 +244,7 @@ def render_view(
         raise ValueError(f"render_view: expected a resolution >= 1 x 1, got {width} x {height}")
     face_ids = np.arange(world.faces.shape[0]) if faces is None else np.asarray(faces, np.int64)
     clip_from_world = clip_from_view @ view_from_world
-    p_clip = world.p_world @ clip_from_world[:, :3].T + clip_from_world[:, 3]
+    p_clip = row_product(world.p_world, clip_from_world[:, :3].T) + clip_from_world[:, 3]
     face_ids = _inside_side_planes(p_clip, world.faces, face_ids)
     clipped = clip_triangles(p_clip, world.faces, face_ids)
     fragments = rasterize(
@@ -288,11 +289,14 @@ def _inside_side_planes(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndar
     clipper's own half-space test, so nothing it would keep is dropped."""
     if face_ids.size == 0:
         return face_ids
-    corners = p_clip[faces[face_ids]]  # (K, 3, 4)
-    w = corners[..., 3]
+    corners = [p_clip[faces[face_ids, k]] for k in range(3)]  # three (K, 4)
     outside = np.zeros(face_ids.size, dtype=bool)
     for axis in (0, 1):
-        outside |= np.all(corners[..., axis] > w, axis=1) | np.all(corners[..., axis] < -w, axis=1)
+        above, below = (np.ones(face_ids.size, dtype=bool) for _ in range(2))
+        for corner in corners:  # all three corners beyond the same plane
+            above &= corner[:, axis] > corner[:, 3]
+            below &= corner[:, axis] < -corner[:, 3]
+        outside |= above | below
     kept: np.ndarray = face_ids[~outside]
     return kept
 
@@ -448,7 +452,9 @@ def cube_views(
     world_from_cube = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
     tan_half = 1.0 / (1.0 - 2.0 * margin_texels / resolution)
     ids = np.arange(world.faces.shape[0]) if faces is None else np.asarray(faces, np.int64)
-    p = world.p_world[np.unique(world.faces[ids])] if ids.size else np.zeros((1, 3))
+    used = np.zeros(world.p_world.shape[0], dtype=bool)
+    used[world.faces[ids]] = True  # the casters' vertices (np.unique without the sort)
+    p = world.p_world[used] if ids.size else np.zeros((1, 3))
     far = max(1.01 * float(np.abs(p - np.asarray(position)).max()) * math.sqrt(3.0), 1e-9)
     views: list[LightView | None] = []
     for index, (forward, up) in enumerate(CUBE_FACES):

@@ -8,6 +8,7 @@ Chunks of ~64k elements also keep the temporaries of long NumPy expressions in c
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -15,9 +16,23 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["THREADS_ENV", "for_chunks", "rows", "take_rows", "thread_count"]
+__all__ = [
+    "PRODUCT_ROWS",
+    "THREADS_ENV",
+    "for_chunks",
+    "row_blocks",
+    "row_product",
+    "rows",
+    "take_rows",
+    "thread_count",
+]
 
 CHUNK = 1 << 16
+#: Rows per block of :func:`row_product` (and of the shadow lookup's per-point work): OpenBLAS
+#: runs a (M, 3) x (3, 4) product on its own threads from M ~ 20k on, and waking them costs far
+#: more than the product (measured on a loaded 2-core machine: 50k x 3 by 3 x 4, 9.6 ms threaded,
+#: 0.23 ms in 16k-row blocks); the blocks also keep (M, 3) temporaries in the L2 cache.
+PRODUCT_ROWS = 8192
 #: The environment variable that sets what ``threads=0`` means (a positive integer), like
 #: ``OMP_NUM_THREADS``: the distributed report sets it to cores // workers in each worker process.
 THREADS_ENV = "LOCALILLUM_THREADS"
@@ -71,3 +86,23 @@ def take_rows(table: np.ndarray, index: np.ndarray) -> np.ndarray:
     table = np.ascontiguousarray(table)
     picked = np.take(rows(table), index)
     return picked.view(table.dtype).reshape(*index.shape, *table.shape[1:])
+
+
+def row_blocks(start: int, end: int, size: int = PRODUCT_ROWS) -> list[slice]:
+    """Consecutive slices of at most about ``size`` rows covering range(start, end), none of one
+    row unless the range is one row: NumPy multiplies a single (1, k) row by another path (a
+    matrix-vector product, rounded differently), any block of two rows or more exactly as the
+    whole array (each output element is the same dot product, in the same order)."""
+    bounds = [*range(start, end, size), end]
+    if len(bounds) > 2 and bounds[-1] - bounds[-2] == 1:
+        del bounds[-2]
+    return [slice(a, b) for a, b in itertools.pairwise(bounds)]
+
+
+def row_product(a: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``a @ matrix`` for an (M, k) ``a`` and a (k, m) ``matrix``, in :func:`row_blocks`:
+    bit-identical to the single product, with BLAS kept on the calling thread."""
+    out = np.empty((a.shape[0], matrix.shape[1]), dtype=np.result_type(a, matrix))
+    for part in row_blocks(0, a.shape[0]):
+        np.matmul(a[part], matrix, out=out[part])
+    return out

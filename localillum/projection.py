@@ -17,6 +17,7 @@ import numpy as np
 
 from .camera import clip_from_view, raster_from_ndc, view_from_world
 from .frozen import lock_arrays
+from .parallel import row_product
 from .scene import Camera
 
 __all__ = ["SUBPIXEL_BITS", "ClipVertices", "ScreenTriangles", "to_clip", "to_raster"]
@@ -69,7 +70,7 @@ class ScreenTriangles:
 def to_clip(p_world: np.ndarray, camera: Camera) -> ClipVertices:
     """Apply view_from_world and clip_from_view. p_world: (V, 3) float64, world frame."""
     view = view_from_world(camera)
-    p_view = p_world @ view[:3, :3].T + view[:3, 3]
+    p_view = row_product(p_world, view[:3, :3].T) + view[:3, 3]
     clip = clip_from_view(camera)
     p_clip = np.empty((p_view.shape[0], 4))
     p_clip[:, 0] = clip[0, 0] * p_view[:, 0]

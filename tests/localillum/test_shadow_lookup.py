@@ -5,6 +5,7 @@ nearest comparisons of the stored depth with the receiver plane's depth on the t
 
 import numpy as np
 import pytest
+from support.shadow_lookup_v1 import map_visibility_v1
 
 from localillum import RenderSettings, parse_scene
 from localillum.database import build_world, face_normals
@@ -136,3 +137,89 @@ def test_fast_lookup_matches_the_per_texel_ray_definition(light, kernel):
     assert close.mean() >= 0.998, f"{(~close).sum()} of {close.size} differ"
     assert np.all(got[close] == got[close].clip(0, 1))
     np.testing.assert_array_equal(got[expected == 0.0] == 0.0, np.ones((expected == 0.0).sum(), bool))
+
+
+AREA = {
+    "type": "area",
+    "radiance": 8.0,
+    "transform": [
+        {"scale": [0.5, 0.5, 1.0]},
+        {"rotate": {"axis": [1.0, 0.0, 0.0], "angle": 90.0}},
+        {"translate": [0.3, 2.8, 0.3]},
+    ],
+}
+WIDE_SPOT = {
+    "type": "spot",
+    "position": [0.5, 2.5, 0.5],
+    "direction": [0, -1, 0],
+    "cutoff": 90.0,
+    "intensity": 3.0,
+}
+
+
+def hard_points(world, rng, light):
+    """Points that reach every branch of the lookup: on the faces (lit and shadowed), anywhere
+    in a box around the scene with random normals (outside a spot's map, beyond a directional
+    map's border, behind a hemicube), zero normals (the |den| guard), normals at grazing angles
+    to the light (the clamp), the light's own position."""
+    faces = rng.integers(0, world.faces.shape[0], 3000)
+    bary = rng.dirichlet([1.0, 1.0, 1.0], faces.size)
+    on = np.einsum("pk,pkc->pc", bary, world.p_world[world.faces[faces]])
+    n_on, _ = face_normals(world.p_world, world.faces[faces])
+    box = rng.uniform([-4.0, -1.0, -4.0], [4.0, 4.0, 4.0], (1500, 3))
+    n_box = rng.normal(size=box.shape)
+    n_box /= np.linalg.norm(n_box, axis=1, keepdims=True)
+    n_box[:100] = 0.0
+    centre = np.asarray(light.position if light.position is not None else [0.0, 0.0, 0.0])
+    to_light = centre - on[:500] if light.position is not None else -np.asarray(light.direction)
+    grazing = np.cross(np.broadcast_to(to_light, (500, 3)), rng.normal(size=(500, 3)))
+    grazing /= np.linalg.norm(grazing, axis=1, keepdims=True)
+    p = np.concatenate([on, box, on[:500], centre[None]])
+    n = np.concatenate([n_on, n_box, grazing, [[0.0, 1.0, 0.0]]])
+    order = rng.permutation(p.shape[0])
+    return p[order], n[order]
+
+
+@pytest.mark.parametrize("kernel", [1, 3, 5, 9])
+@pytest.mark.parametrize(
+    "light", [*LIGHTS, WIDE_SPOT, AREA], ids=["point", "directional", "spot", "wide_spot", "area"]
+)
+def test_lookup_is_bit_for_bit_the_first_implementation(light, kernel):
+    """The rewritten lookup (one stable sort instead of a mask per cube face, blocks, one stacked
+    depth array, bounds that skip the guard and the clamp) against the first vectorised lookup
+    kept verbatim in tests/support/shadow_lookup_v1.py: the same bits for every point, whether
+    the points come in one call, in calls of 777 or one or two at a time (a (1, 3) row is
+    multiplied by NumPy's matrix-vector path, rounded apart), at every kernel size (k = 9 sums
+    8 middle rows: NumPy's pairwise order)."""
+    scene = scene_with(light)
+    settings = RenderSettings(tessellation=16, area_light_samples=2)
+    world = build_world(scene, settings)
+    rng = np.random.default_rng(7)
+    sample = expand_lights(scene, settings)[-1]
+    p, n = hard_points(world, rng, sample)
+    # Receivers on the floor only: cube faces looking up are skipped, points there stay lit.
+    floor = np.flatnonzero(world.face_shape == 0)
+    shadow_map = build_shadow_map(world, sample, 128, receivers_world=None, receiver_faces=floor)
+    if shadow_map.kind == "cube":
+        assert any(view is None for view in shadow_map.views)
+    expected = map_visibility_v1(shadow_map, p, n, kernel=kernel)
+    assert 0.05 < np.mean(expected < 1.0) < 0.95
+    np.testing.assert_array_equal(map_visibility(shadow_map, p, n, kernel=kernel), expected)
+    for count in (777, 2, 1):  # both group by face; a one-row product is rounded apart (in both)
+        calls = [slice(s, s + count) for s in range(0, p.shape[0] if count > 2 else 60, count)]
+        got = [map_visibility(shadow_map, p[s], n[s], kernel=kernel) for s in calls]
+        old = [map_visibility_v1(shadow_map, p[s], n[s], kernel=kernel) for s in calls]
+        np.testing.assert_array_equal(np.concatenate(got), np.concatenate(old))
+
+
+def test_the_stacked_depth_is_the_views_depth():
+    """ShadowMap.depth stacks the rendered views (no copy: the views' arrays are its slices)."""
+    scene = scene_with(AREA)
+    settings = RenderSettings(tessellation=16, area_light_samples=1)
+    world = build_world(scene, settings)
+    shadow_map = build_shadow_map(world, expand_lights(scene, settings)[0], 64)
+    assert shadow_map.views[5] is None and shadow_map.slot.tolist() == [0, 1, 2, 3, 4, -1]
+    for view, slot in zip(shadow_map.views[:5], shadow_map.slot[:5], strict=True):
+        assert np.shares_memory(view.depth, shadow_map.depth)
+        np.testing.assert_array_equal(view.depth, shadow_map.depth[slot])
+    assert not shadow_map.depth.flags.writeable
