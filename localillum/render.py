@@ -26,7 +26,7 @@ from .scanline import scanline_weights
 from .scene import LIGHTING_MODES, Camera, Scene
 from .settings import RenderSettings
 from .shading import ShadingContext, shade
-from .shadows import Shadowing, build_shadowing
+from .shadows import Shadowing, build_shadowing, lights_reach
 from .static_lighting import StaticLighting, precompute_static_lighting
 
 __all__ = ["Image", "render"]
@@ -271,11 +271,12 @@ def _clip(
     shadowing = None
     if frames > 1 and settings.shadows != "none" and not static_shadows:
         # One shadowing for all samples, fitted to every face that survived clipping (a superset
-        # of the faces any sample sees), instead of n^2 shadow-map renders.
-        shadowing = build_shadowing(
-            world, expand_lights(scene, settings), settings, _used(clipped.source_face, world.faces.shape[0])
-        )
-        clock.lap("shadows")
+        # of the faces any sample sees), instead of n^2 shadow-map renders; none where no lit
+        # term can change (radiosity replaces the lights' diffuse term: only k_s counts).
+        faces = _used(clipped.source_face, world.faces.shape[0])
+        if lights_reach(world, faces, diffuse=settings.indirect == "none"):
+            shadowing = build_shadowing(world, expand_lights(scene, settings), settings, faces)
+            clock.lap("shadows")
     return _Clipped(clipped, front, shadowing)
 
 
@@ -330,9 +331,13 @@ def _render_sample(
     # static lighting stored its vertex visibility once
     lights = expand_lights(scene, settings)
     shadowing = prepared.shadowing
-    if shadowing is None and settings.shadows != "none" and static is None:  # fitted to the faces seen
-        shadowing = build_shadowing(world, lights, settings, _used(fragments.face, world.faces.shape[0]))
-        clock.lap("shadows")
+    if shadowing is None and settings.shadows != "none" and static is None:
+        # Static lighting stored its vertex visibility. No pass where no lit term can change
+        # (radiosity's world has k_d = 0: with k_s = 0 too, the lights add exact zeros).
+        seen = _used(fragments.face, world.faces.shape[0])
+        if lights_reach(world, seen):
+            shadowing = build_shadowing(world, lights, settings, seen)  # fitted to the faces seen
+            clock.lap("shadows")
     # 6.3b the lecture's optimisation 1: colours of "baked" materials computed at their vertices
     bake = static
     codes = world.materials.lighting_codes()

@@ -25,7 +25,7 @@ from .database import WorldGeometry, face_normals
 from .frozen import lock_arrays
 from .parallel import take_rows
 from .raycast import caster_faces, ray_visibility
-from .scene import Light
+from .scene import LIGHTING_MODES, Light
 from .settings import RenderSettings
 from .shadow_maps import ShadowMap, build_shadow_map, map_visibility
 
@@ -35,6 +35,7 @@ __all__ = [
     "build_shadow_map",
     "build_shadowing",
     "caster_faces",
+    "lights_reach",
     "map_visibility",
     "ray_visibility",
 ]
@@ -148,3 +149,20 @@ def build_shadowing(
         face_normals(world.p_world, world.faces)[0],
     )
 
+
+def lights_reach(world: WorldGeometry, faces: np.ndarray, diffuse: bool = True) -> bool:
+    """Whether light from the lights can reach the image through the world faces ``faces`` (K,)
+    int: some of them has a material lit by the lights (lighting "full") with k_s != 0, or
+    k_d != 0 when ``diffuse`` (False where radiosity replaces the diffuse term; its world then
+    also has k_d = 0). If not, every light term is k * (sum of finite non-negative terms) with
+    k = +0, exactly 0 whatever the visibility: a shadow pass could not change one pixel.
+    """
+    if faces.size == 0:
+        return False
+    table = world.materials
+    materials = np.flatnonzero(np.bincount(world.face_material[faces], minlength=len(table.names)))
+    lit = table.lighting_codes()[materials] == LIGHTING_MODES.index("full")
+    reflects = np.any(table.k_s[materials] != 0.0, axis=1)
+    if diffuse:
+        reflects |= np.any(table.k_d[materials] != 0.0, axis=1)
+    return bool(np.any(lit & reflects))
