@@ -129,6 +129,9 @@ def render(
     uncached, when None. Its world replaces ``world``: "vertex" draws the patch mesh (then
     ``Image.face`` indexes the patch faces). A solution made for another scene or other solver
     settings is refused (its key must be ``solution_key(scene, settings)``).
+    Shadows (``settings.shadows``) are built only where a lit term can change: with radiosity
+    the lights add only the specular term, so where every material seen has k_s = 0 the frame
+    has no shadow pass (:func:`~localillum.shadows.lights_reach`; the image is the same bits).
     With ``settings.samples_per_pixel`` = n^2 > 1, the n x n stratified samples
     (i + (a + 1/2) / n, j + (b + 1/2) / n) are drawn as m x m frames of (k H, k W) pixels, n = m k:
     frame (a_m, b_m) is the k-fold camera shifted by ((a_m + 1/2) / m - 1/2, ...) of its pixels
