@@ -62,21 +62,31 @@ def clip_triangles(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) 
     face_ids: (K,) int ids of the faces to clip (e.g. those that survived culling).
     Faces with a non-finite vertex are dropped (never rasterized as NaN).
     """
-    tri = p_clip[faces[face_ids]]  # (K, 3, 4)
-    finite = np.all(np.isfinite(tri), axis=(1, 2))
-    tri, face_ids = tri[finite], face_ids[finite]
-    distances = np.einsum("kvc,pc->kvp", tri, CLIP_PLANES)  # (K, 3, planes)
-    inside = distances >= 0
-    all_inside = np.all(inside, axis=(1, 2))
-    # Entirely outside one plane: trivially rejected.
-    rejected = np.any(np.all(~inside, axis=1), axis=1)
+    # Classified per vertex, then per face from its corners: bit p of a vertex's code says it
+    # is inside CLIP_PLANES[p]. Each plane's distance c . (x, y, z, w) has at most two non-zero
+    # terms, so it is the one rounding written out here, whatever the order of the sum.
+    x, y, z, w = (p_clip[:, c] for c in range(4))
+    with np.errstate(invalid="ignore", over="ignore"):
+        distances = (z, w - z, GUARD_BAND * w - x, x + GUARD_BAND * w, GUARD_BAND * w - y, y + GUARD_BAND * w)
+        code = np.zeros(p_clip.shape[0], dtype=np.uint8)
+        for bit, distance in enumerate(distances):
+            code |= (distance >= 0).astype(np.uint8) << bit
+    finite = np.isfinite(p_clip).all(axis=1)
+    corners = faces[face_ids]  # (K, 3)
+    keep = finite[corners[:, 0]] & finite[corners[:, 1]] & finite[corners[:, 2]]
+    corners, face_ids = corners[keep], face_ids[keep]
+    c0, c1, c2 = code[corners[:, 0]], code[corners[:, 1]], code[corners[:, 2]]
+    everything = np.uint8((1 << len(CLIP_PLANES)) - 1)
+    all_inside = (c0 & c1 & c2) == everything
+    # Entirely outside one plane (no corner has its bit): trivially rejected.
+    rejected = (c0 | c1 | c2) != everything
     needs = ~all_inside & ~rejected
     identity = np.broadcast_to(np.eye(3), (int(all_inside.sum()), 3, 3))
-    out_p = [tri[all_inside]]
+    out_p = [p_clip[corners[all_inside]]]
     out_src = [face_ids[all_inside]]
     out_w = [identity]
     if np.any(needs):
-        p = tri[needs]
+        p = p_clip[corners[needs]]
         src = face_ids[needs]
         w = np.broadcast_to(np.eye(3), (p.shape[0], 3, 3)).copy()
         for plane in CLIP_PLANES:

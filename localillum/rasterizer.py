@@ -163,11 +163,15 @@ def rasterize(
     """
     edges = setup_edges(screen.xy_fixed)
     x, y = screen.xy_fixed[..., 0], screen.xy_fixed[..., 1]
-    # Pixel-centre bounding boxes: i + 0.5 >= x_min  <=>  i >= ceil((X_min - HALF) / ONE).
-    i_min = np.maximum(-((-(x.min(axis=1) - _HALF)) // _ONE), 0)
-    i_max = np.minimum((x.max(axis=1) - _HALF) // _ONE, width - 1)
-    j_min = np.maximum(-((-(y.min(axis=1) - _HALF)) // _ONE), 0)
-    j_max = np.minimum((y.max(axis=1) - _HALF) // _ONE, height - 1)
+    # Corner extremes per triangle (elementwise over the three corners: NumPy reduces a
+    # length-3 axis slowly). Pixel-centre bounding boxes: i + 0.5 >= x_min  <=>
+    # i >= ceil((X_min - HALF) / ONE).
+    x_lo, x_hi = (f(f(x[:, 0], x[:, 1]), x[:, 2]) for f in (np.minimum, np.maximum))
+    y_lo, y_hi = (f(f(y[:, 0], y[:, 1]), y[:, 2]) for f in (np.minimum, np.maximum))
+    i_min = np.maximum(-((-(x_lo - _HALF)) // _ONE), 0)
+    i_max = np.minimum((x_hi - _HALF) // _ONE, width - 1)
+    j_min = np.maximum(-((-(y_lo - _HALF)) // _ONE), 0)
+    j_max = np.minimum((y_hi - _HALF) // _ONE, height - 1)
     box_w = i_max - i_min + 1
     box_h = j_max - j_min + 1
     alive = edges.keep & (box_w > 0) & (box_h > 0)
@@ -333,7 +337,12 @@ def _scan_block(
             inside &= test
     # Depth and pixel index only at covered candidates (a third to a half of the block):
     # z = (z0 + z_y dy) + z_x dx, the same operations in the same order as on the whole block.
-    t, cy, cx = np.nonzero(inside)
+    # np.nonzero of the 3-d mask, from its flat indices (a 3-d nonzero is ~10x slower here).
+    flat = np.flatnonzero(inside)
+    t = flat // (gh * gw)
+    cy = flat - t * (gh * gw)
+    cx = cy % gw
+    cy //= gw
     plane = z_plane[ids]
     z0 = plane[:, 0] * (i0 + 0.5) + plane[:, 1] * (j0 + 0.5) + plane[:, 2]
     z = z0[t] + plane[t, 1] * cy

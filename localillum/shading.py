@@ -89,11 +89,21 @@ class ShadingContext:
 
 def _normalize(vectors: np.ndarray) -> np.ndarray:
     """Rows of (N, 3) ``vectors`` scaled to unit length, in place; zero rows stay zero."""
+    return _normalized(vectors)[0]
+
+
+def _normalized(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_normalize` and the (N,) bool mask of the rows left non-zero: the rows of finite
+    length > 1e-300 (a scaled row has a component of at least 1/sqrt(3)); where a length
+    overflowed (rows beyond 1e154), the rows are tested one by one."""
     length = np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
     ok = length > 1e-300
     np.divide(vectors, np.where(ok, length, 1.0)[:, None], out=vectors)
-    vectors[~ok] = 0.0
-    return vectors
+    if not ok.all():
+        vectors[~ok] = 0.0
+    if np.isinf(length).any():
+        ok = np.any(vectors, axis=1)
+    return vectors, ok
 
 
 def _view_vectors(
@@ -250,13 +260,35 @@ def _surface_points(pixel: np.ndarray, depth: np.ndarray, context: ShadingContex
     return p
 
 
+def _blend(table: np.ndarray, rows: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """(P, 3) sum_k bary[:, k] * table[k, :, rows]: the corner values of a component-major
+    (3 corners, 3 components, M) ``table`` at its columns ``rows`` (P,), blended with the weights
+    bary (P, 3). The same operations in the same order as ``_interpolate``'s einsum (its sum
+    runs k = 0, 1, 2 from the left), on (P,) columns: 9 gathers of 8 bytes and 9 passes instead
+    of a (P, 3, 3) gather and einsum's strided loop, about twice as fast."""
+    out = np.empty((rows.size, 3))
+    weights = (bary[:, 0], bary[:, 1], bary[:, 2])
+    for c in range(3):
+        column = weights[0] * np.take(table[0, c], rows)
+        column += weights[1] * np.take(table[1, c], rows)
+        column += weights[2] * np.take(table[2, c], rows)
+        out[:, c] = column
+    return out
+
+
 def _pixel_normals(
     corners: np.ndarray, bary: np.ndarray, face: np.ndarray, context: ShadingContext
 ) -> np.ndarray:
     """Interpolated, renormalised vertex normals; the face normal where they cancel."""
+    return _renormalised(_interpolate(context.world.n_world, corners, bary), face, context)
+
+
+def _renormalised(interpolated: np.ndarray, face: np.ndarray, context: ShadingContext) -> np.ndarray:
+    """Interpolated vertex normals (P, 3) of points on world faces ``face`` (P,), renormalised
+    (in place); the face normal where they cancel."""
     world = context.world
-    n = _normalize(_interpolate(world.n_world, corners, bary))
-    degenerate = ~np.any(n, axis=1)
+    n, ok = _normalized(interpolated)
+    degenerate = ~ok
     if np.any(degenerate):
         n_face, _ = face_normals(world.p_world, world.faces[face[degenerate]])
         n[degenerate] = n_face
@@ -368,15 +400,16 @@ def shade_gouraud(fragments: Fragments, context: ShadingContext, target: FrameBu
         corner_colour[flip] = _vertex_light(flipped_corners, flipped_faces, context, True).reshape(-1, 3, 3)
     aovs = context.settings.aovs
     quad_row, quad_colour = _quad_colours(fragments, context, flip[inverse])
+    # Component-major (corner, component, face) tables of the faces seen, blended per pixel.
+    colour_table = np.ascontiguousarray(corner_colour.transpose(1, 2, 0))
+    normal_table = np.ascontiguousarray(world.n_world[corners].transpose(1, 2, 0)) if aovs else None
 
     def work(part: slice) -> None:
         b, rows = bary[part], inverse[part]
-        L = np.einsum("pk,pkc->pc", b, take_rows(corner_colour, rows))
+        L = _blend(colour_table, rows, b)
         n = None
-        if aovs:
-            n = _signed(
-                _pixel_normals(take_rows(world.faces, face[part]), b, face[part], context), flip[rows]
-            )
+        if normal_table is not None:
+            n = _signed(_renormalised(_blend(normal_table, rows, b), face[part], context), flip[rows])
         if quad_row is not None:
             q = quad_row[part]
             inside = q >= 0
