@@ -3,7 +3,9 @@
 A material with a mirror reflectance ``k_m`` adds k_m L_env(r) to its shaded radiance, where
 r = 2 (n . v) n - v is the mirror direction of the unit vector v to the eye about the per-pixel
 unit normal n, and L_env is looked up in a cube environment map: six 90-degree views rendered by
-this project's own rasterizer (:func:`localillum.render.render`) from the centre of the mirror shape.
+this project's own rasterizer from the centre of the mirror shape. The frame renderer is an
+argument (:class:`FrameRenderer`; :func:`localillum.render.render` passes itself), so this stage
+does not import the renderer that calls it.
 
 What the approximation gets wrong, on purpose (the classic limits, measured by the report's
 ``mirror`` measure):
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Collection
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 
@@ -36,6 +39,7 @@ from .database import WorldGeometry, build_world
 from .frozen import lock_arrays
 from .illumination import depth_cue
 from .lightview import CUBE_FACES
+from .radiosity.precompute import Baked, precompute
 from .rasterizer import Fragments
 from .scene import Camera, DepthCue, Scene
 from .settings import RenderSettings
@@ -44,6 +48,8 @@ __all__ = [
     "FACE_FORWARD",
     "FACE_UP",
     "EnvironmentMap",
+    "Frame",
+    "FrameRenderer",
     "add_environment",
     "environment_lookup",
     "environment_maps",
@@ -83,6 +89,29 @@ class EnvironmentMap:
         return int(self.faces.shape[1])
 
 
+class Frame(Protocol):
+    """What the environment stage reads of a rendered frame."""
+
+    @property
+    def radiance(self) -> np.ndarray:
+        """(H, W, 3) float32 linear RGB radiance, row 0 at the top."""
+        ...
+
+
+class FrameRenderer(Protocol):
+    """A frame renderer with :func:`localillum.render.render`'s signature (the faces of a cube
+    map are frames of the same pipeline)."""
+
+    def __call__(
+        self,
+        scene: Scene,
+        settings: RenderSettings | None = None,
+        world: WorldGeometry | None = None,
+        *,
+        radiosity: Baked | None = None,
+    ) -> Frame: ...
+
+
 def face_camera(
     centre_world: np.ndarray, face: int, resolution: int, near: float = 1e-3, far: float = 1e3
 ) -> Camera:
@@ -120,15 +149,17 @@ def mirror_centre(scene: Scene, index: int, world: WorldGeometry) -> np.ndarray:
 
 
 def render_environment(
-    scene: Scene, settings: RenderSettings, centre_world: np.ndarray, exclude: Collection[int]
+    scene: Scene,
+    settings: RenderSettings,
+    centre_world: np.ndarray,
+    exclude: Collection[int],
+    render: FrameRenderer,
 ) -> EnvironmentMap:
     """The six faces of the cube map at ``centre_world``: ``scene`` without the shapes ``exclude``
-    (the mirrors), rendered by :func:`localillum.render.render` with ``settings`` but environment
-    mapping off, one sample per pixel, ``environment_resolution`` pixels per side, no depth cueing
-    (the main camera's cue applies to the mirror pixel) and the ambient intensity I_a where a face
-    sees nothing. near/far enclose every vertex of that scene."""
-    from .render import render  # the renderer calls this module: import at call time
-
+    (the mirrors), drawn by ``render`` (:func:`localillum.render.render`) with ``settings`` but
+    environment mapping off, one sample per pixel, ``environment_resolution`` pixels per side, no
+    depth cueing (the main camera's cue applies to the mirror pixel) and the ambient intensity I_a
+    where a face sees nothing. near/far enclose every vertex of that scene."""
     kept = tuple(shape for i, shape in enumerate(scene.shapes) if i not in set(exclude))
     centre = np.asarray(centre_world, dtype=np.float64)
     base = replace(scene, shapes=kept, depth_cue=None, background=np.asarray(scene.ambient, np.float64))
@@ -140,8 +171,6 @@ def render_environment(
     n = settings.environment_resolution
     radiosity = None
     if face_settings.indirect != "none":
-        from .radiosity.precompute import precompute
-
         radiosity = precompute(base, face_settings, world=world)  # the camera is not part of it
     faces = np.empty((6, n, n, 3), dtype=np.float32)
     for k in range(6):
@@ -261,15 +290,16 @@ def environment_radiance(
 
 
 def environment_maps(
-    scene: Scene, settings: RenderSettings, world: WorldGeometry
+    scene: Scene, settings: RenderSettings, world: WorldGeometry, render: FrameRenderer
 ) -> dict[int, EnvironmentMap]:
     """One cube map per mirror shape (shape index -> map), each centred at the shape's centre and
-    rendered without any mirror shape; empty when environment mapping is off or nothing mirrors."""
+    drawn by ``render`` without any mirror shape; empty when environment mapping is off or
+    nothing mirrors."""
     if not settings.environment_maps:
         return {}
     mirrors = mirror_shapes(scene)
     return {
-        index: render_environment(scene, settings, mirror_centre(scene, index, world), mirrors)
+        index: render_environment(scene, settings, mirror_centre(scene, index, world), mirrors, render)
         for index in mirrors
     }
 

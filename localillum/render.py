@@ -153,7 +153,7 @@ def render(
     k = _samples_per_frame_side(n, camera.width * camera.height)
     m = n // k
     prepared = _clip(scene, camera, settings, world, m * m, clock, static_shadows=static is not None)
-    maps = environment_maps(scene, settings, world)
+    maps = environment_maps(scene, settings, world, render)  # the faces are frames of this pipeline
     if maps:
         clock.lap("environment")
     if n == 1:

@@ -1,11 +1,13 @@
-"""Import direction (issue 9): packages import one way, and the renderer never loads Mitsuba.
+"""Import direction (issue 9): packages import one way, the renderer never loads Mitsuba, and no
+modules import each other (issue 24).
 
-Two independent checks. (a) import-linter reads every import statement of every module (including
+Three independent checks. (a) import-linter reads every import statement of every module (including
 the lazy ones inside functions) and checks the contracts in pyproject.toml's ``[tool.importlinter]``:
 ``localillum_cli > comparison > reference > localillum``, ``peers`` on ``localillum`` only, and
 ``localillum`` free of Mitsuba/drjit and the report stack. (b) Each package is imported in a fresh
 interpreter and ``sys.modules`` is inspected afterwards: what the import really loads, transitive
-third-party imports included, which a static check of our own files cannot see.
+third-party imports included, which a static check of our own files cannot see. (c) The import graph of all five packages
+(grimp's, as import-linter reads it) has no cycle.
 """
 
 from __future__ import annotations
@@ -73,3 +75,74 @@ def test_import_contracts_hold() -> None:
     )
     assert done.returncode == 0, f"import contracts broken:\n{done.stdout}\n{done.stderr}"
     assert "0 broken" in done.stdout and " kept" in done.stdout, done.stdout
+
+
+PACKAGES = ("localillum", "reference", "comparison", "peers", "localillum_cli")
+
+# Run in a fresh interpreter with this checkout first on the path (as the probe above), so the graph
+# is this tree's: every import statement of every module, the lazy ones inside functions included,
+# as import-linter's grimp reads them (only ``if TYPE_CHECKING:`` imports are left out).
+_GRAPH = (
+    "import json, sys, grimp; g = grimp.build_graph(*sys.argv[1:], cache_dir=None, "
+    "exclude_type_checking_imports=True); "
+    "print(json.dumps({m: sorted(g.find_modules_directly_imported_by(m)) for m in g.modules}))"
+)
+
+
+def strongly_connected(graph: dict[str, list[str]]) -> list[list[str]]:
+    """The strongly connected components of ``graph`` (module -> modules it imports) with more than
+    one module or a self-import: each is a set of modules that import each other (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    components: list[list[str]] = []
+
+    def visit(module: str) -> None:
+        index[module] = low[module] = len(index)
+        stack.append(module)
+        for imported in graph.get(module, ()):
+            if imported not in index:
+                visit(imported)
+                low[module] = min(low[module], low[imported])
+            elif imported in stack:
+                low[module] = min(low[module], index[imported])
+        if low[module] == index[module]:
+            component = []
+            while True:
+                member = stack.pop()
+                component.append(member)
+                if member == module:
+                    break
+            if len(component) > 1 or module in graph.get(module, ()):
+                components.append(sorted(component))
+
+    for module in sorted(graph):
+        if module not in index:
+            visit(module)
+    return components
+
+
+def test_strongly_connected_finds_cycles_and_only_cycles() -> None:
+    graph = {"a": ["b"], "b": ["c", "d"], "c": ["a"], "d": ["e"], "e": [], "f": ["f"], "g": ["e"]}
+    assert sorted(strongly_connected(graph)) == [["a", "b", "c"], ["f"]]
+    assert strongly_connected({"a": ["b"], "b": []}) == []
+
+
+def test_no_import_cycle_among_project_modules() -> None:
+    """No two modules of the project import each other, directly or through others (issue 24):
+    a cycle makes import order matter and hides which stage depends on which."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run(
+        [sys.executable, "-c", _GRAPH, *PACKAGES],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, f"import graph failed:\n{done.stderr}"
+    graph = json.loads(done.stdout.strip().splitlines()[-1])
+    assert {module.split(".")[0] for module in graph} == set(PACKAGES)  # the graph is the project's
+    assert len(graph) > 100
+    cycles = strongly_connected(graph)
+    assert not cycles, "modules that import each other:\n" + "\n".join(" <-> ".join(c) for c in cycles)

@@ -54,8 +54,8 @@ def test_scaled_environment_keeps_the_cube_map() -> None:
     scene = load_scene(scenes.path("reflection_mirror"))
     settings = RenderSettings(tessellation=16, environment_resolution=16)
     centre = mirror_centre(scene, 0, build_world(scene, settings))
-    near = render_environment(scene, settings, centre, (0,))
-    far = render_environment(scaled_environment(scene, 4.0, settings), settings, centre, (0,))
+    near = render_environment(scene, settings, centre, (0,), render)
+    far = render_environment(scaled_environment(scene, 4.0, settings), settings, centre, (0,), render)
     np.testing.assert_allclose(far.faces, near.faces, rtol=1e-4, atol=1e-6)
 
 
