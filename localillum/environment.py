@@ -36,8 +36,8 @@ import numpy as np
 
 from .camera import camera_position, view_from_world
 from .database import WorldGeometry, build_world
+from .depth_cueing import depth_cue
 from .frozen import lock_arrays
-from .illumination import depth_cue
 from .lightview import CUBE_FACES
 from .radiosity.precompute import Baked, precompute
 from .rasterizer import Fragments

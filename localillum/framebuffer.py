@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .database import WorldGeometry
+from .depth_cueing import depth_cue
 from .errors import RadianceOverflowWarning
-from .illumination import depth_cue
 from .parallel import CHUNK, rows
 from .rasterizer import Fragments
 from .scene import DepthCue

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import localillum.illumination as illumination
+import localillum.light_loop as light_loop
 import localillum.shading as shading
 from localillum import RenderSettings, SceneError, parse_scene, render
 from localillum.database import build_world
@@ -182,7 +183,7 @@ def test_zero_specular_is_skipped_and_changes_nothing(monkeypatch):
     lights = [light for light in scene_dict()["lights"] if light["type"] != "spot"]  # no cos^n falloff
     scene = parse_scene(scene_dict({"m": {"k_d": 0.6, "k_s": 0.0, "shininess": 30.0}}, lights=lights))
     settings = RenderSettings(tessellation=16)
-    calls = counting(monkeypatch, illumination, "_power")
+    calls = counting(monkeypatch, light_loop, "power")  # the specular lobe's power
     skipped = render(scene, settings)
     assert calls == []  # no specular lobe raised to n
     full = render(scene, settings.replace(skip_zero_specular=False))
@@ -263,7 +264,7 @@ def test_static_lighting_matches_full_gouraud_on_a_camera_path(monkeypatch, shad
     for angle in (0.0, 0.7, 1.9):
         camera = {"origin": [4 * np.sin(angle), 1.5, 4 * np.cos(angle)]}
         scene = parse_scene({**base, "camera": {**base["camera"], **camera}})
-        calls = counting(monkeypatch, illumination, "_illuminate_chunk")
+        calls = counting(monkeypatch, illumination, "illuminate_chunk")
         frame = render(scene, settings, static=static)
         assert "shadows" not in frame.timings  # the vertex visibility was stored once
         monkeypatch.undo()
@@ -279,7 +280,7 @@ def test_static_lighting_with_diffuse_materials_skips_the_light_loop(monkeypatch
     scene = parse_scene(scene_dict({"m": {"k_d": 0.6}}))
     settings = RenderSettings(shading="phong", tessellation=12)
     static = precompute_static_lighting(scene, settings)
-    calls = counting(monkeypatch, illumination, "_illuminate_chunk")
+    calls = counting(monkeypatch, illumination, "illuminate_chunk")
     render(scene, settings, static=static)
     assert calls == []  # ... but not when no material has a specular term
 
@@ -288,7 +289,7 @@ def test_static_lighting_with_diffuse_materials_skips_the_light_loop(monkeypatch
 
 
 def test_power_attenuation_with_a_negative_integer_exponent_terminates():
-    # Scene files refuse n < 0, but Light is public: _power's binary exponentiation looped
+    # Scene files refuse n < 0, but Light is public: vector_math.power's binary exponentiation looped
     # forever on a negative integer (-1 >> 1 == -1). Run in a child process so that a hang fails.
     code = (
         "import json; import numpy as np; from localillum.illumination import attenuation; "
