@@ -26,7 +26,7 @@ import numpy as np
 from .database import WorldGeometry
 from .frozen import lock_arrays
 from .lightview import LightView, cube_views, directional_view, spot_view
-from .parallel import row_blocks, row_product, take_rows
+from .parallel import row_blocks, take_rows
 from .raycast import caster_faces
 from .scene import Light
 
@@ -331,31 +331,40 @@ def map_visibility(
     from one stacked array (``ShadowMap.depth``)."""
     p = np.ascontiguousarray(p_world, dtype=np.float64)
     n = np.ascontiguousarray(n_face_world, dtype=np.float64)
-    visibility = np.ones(p.shape[0])
+    count = p.shape[0]
+    visibility = np.ones(count)
     first = next((view for view in shadow_map.views if view is not None), None)
     if first is None:  # a cube none of whose faces any receiver can look up
         return visibility
     terms = (bias_constant, bias_slope, kernel)
     if shadow_map.position is None:
-        cos_theta = np.einsum("ij,ij->i", n, np.broadcast_to(first.view_from_world[2, :3], p.shape))
-        for part in row_blocks(0, p.shape[0], _BLOCK):
-            taps = _Taps(first, 0, p[part], n[part], cos_theta[part], *terms)
+        to_light = np.broadcast_to(first.view_from_world[2, :3], (min(count, _BLOCK), 3))  # -forward
+        for part in row_blocks(0, count, _BLOCK):
+            cos_theta = np.einsum("ij,ij->i", n[part], to_light[: part.stop - part.start])
+            taps = _Taps(first, 0, p[part], n[part], cos_theta, *terms)
             visibility[part] = taps.visibility(shadow_map.depth)
         return visibility
-    to_light = shadow_map.position - p
-    distance = np.linalg.norm(to_light, axis=1)
-    cos_theta = np.einsum("ij,ij->i", n, to_light) / np.where(distance > 0, distance, 1.0)
-    if shadow_map.kind == "perspective":
-        d = np.empty(p.shape[0])
-        for part in row_blocks(0, p.shape[0]):
-            d[part] = first.project(p[part])[1]
-        groups = [(first, 0, np.flatnonzero(d > 0))]
+    # Per block of points (every operation acts on rows; blocks keep the temporaries in cache):
+    # the cosine to the light and, for a cube, the face of the dominant axis (cube frame).
+    cube = shadow_map.kind == "cube"
+    cos_theta = np.empty(count)
+    face = np.empty(count, dtype=np.int8)
+    depth = np.empty(count)
+    for part in row_blocks(0, count, _BLOCK):
+        to_light = shadow_map.position - p[part]
+        square = to_light * to_light
+        distance = np.sqrt((square[:, 0] + square[:, 1]) + square[:, 2])  # np.linalg.norm's sum
+        cos_theta[part] = np.einsum("ij,ij->i", n[part], to_light) / np.where(distance > 0, distance, 1.0)
+        if cube:
+            local = np.matmul(-to_light, shadow_map.cube_from_world.T)
+            axis = np.argmax(np.abs(local), axis=1)
+            face[part] = 2 * axis + (np.take_along_axis(local, axis[:, None], axis=1)[:, 0] < 0)
+        else:
+            depth[part] = first.project(p[part])[1]
+    if not cube:
+        groups = [(first, 0, np.flatnonzero(depth > 0))]  # points behind the spot stay lit
     else:
-        # Cube: each point is looked up in the face of its dominant axis (cube frame).
-        local = row_product(-to_light, shadow_map.cube_from_world.T)
-        axis = np.argmax(np.abs(local), axis=1)
-        face = 2 * axis + (np.take_along_axis(local, axis[:, None], axis=1)[:, 0] < 0)
-        order = np.argsort(face.astype(np.int8), kind="stable")  # each face's points in order
+        order = np.argsort(face, kind="stable")  # one sort instead of a mask per face
         ends = np.cumsum(np.bincount(face, minlength=6))
         # Points of a skipped face (behind a one-sided emitter, whose lobe is 0 there) stay lit.
         groups = [
