@@ -32,7 +32,7 @@ from .lightview import (
 from .raycast import caster_faces
 from .scene import Light
 from .settings import RenderSettings
-from .shadows import _frame_about, _unreached_cube_faces
+from .shadow_maps import frame_about, unreached_cube_faces
 
 __all__ = ["ShadowFrames", "ViewFrame", "shadow_frames", "shadowing_frames"]
 
@@ -173,10 +173,10 @@ def shadow_frames(
         return ShadowFrames("perspective", (view,), position, np.eye(3), casters)
     if light.kind not in ("point", "spot"):
         raise ValueError(f"shadow_frames: expected a directional, point or spot light, got {light.kind!r}")
-    world_from_cube = np.eye(3) if light.normal is None else _frame_about(light.normal)
+    world_from_cube = np.eye(3) if light.normal is None else frame_about(light.normal)
     skip: tuple[int, ...] = () if light.normal is None else (5,)
     if receiver_faces is not None:
-        unused = _unreached_cube_faces(
+        unused = unreached_cube_faces(
             world, np.asarray(receiver_faces, np.int64), position, world_from_cube.T
         )
         skip = tuple(sorted(set(skip) | set(unused)))

@@ -30,7 +30,7 @@ from .parallel import row_blocks, take_rows
 from .raycast import caster_faces
 from .scene import Light
 
-__all__ = ["ShadowMap", "build_shadow_map", "map_visibility"]
+__all__ = ["ShadowMap", "build_shadow_map", "frame_about", "map_visibility", "unreached_cube_faces"]
 
 _TAN_CAP = 10.0
 
@@ -83,7 +83,7 @@ class ShadowMap:
         return cls(kind, shared, position, cube_from_world, stack, slot)
 
 
-def _frame_about(normal: np.ndarray) -> np.ndarray:
+def frame_about(normal: np.ndarray) -> np.ndarray:
     """(3, 3) world_from_cube whose +z column is ``normal`` (unit)."""
     z = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
     helper = np.eye(3)[int(np.argmin(np.abs(z)))]
@@ -135,10 +135,10 @@ def build_shadow_map(
         return ShadowMap.of("perspective", (view,), position, np.eye(3))
     if light.kind not in ("point", "spot"):
         raise ValueError(f"build_shadow_map: expected a directional, point or spot light, got {light.kind!r}")
-    world_from_cube = np.eye(3) if light.normal is None else _frame_about(light.normal)
+    world_from_cube = np.eye(3) if light.normal is None else frame_about(light.normal)
     skip: tuple[int, ...] = () if light.normal is None else (5,)  # a one-sided emitter sees no -normal face
     if receiver_faces is not None:
-        unused = _unreached_cube_faces(
+        unused = unreached_cube_faces(
             world, np.asarray(receiver_faces, np.int64), position, world_from_cube.T
         )
         skip = tuple(sorted(set(skip) | set(unused)))
@@ -155,7 +155,7 @@ def build_shadow_map(
     return ShadowMap.of("cube", views, position, world_from_cube.T)
 
 
-def _unreached_cube_faces(
+def unreached_cube_faces(
     world: WorldGeometry, faces: np.ndarray, position: np.ndarray, cube_from_world: np.ndarray
 ) -> tuple[int, ...]:
     """Cube faces (indices of ``lightview.CUBE_FACES``) into which no point of the triangles

@@ -203,7 +203,7 @@ def test_report_sweep_has_radiosity_points_with_their_precomputation(room_report
     frames = room_report["config"].amortise_frames
     for p in radiosity:
         engine = p["costs"][p["costs"]["engine"]]
-        frame = engine["cost"] if "cost" in engine else engine
+        frame = engine.get("cost", engine)
         once = frame["light_passes"] + p["precompute_seconds"]
         assert p["costs"]["amortise_frames"] == frames
         assert p["seconds"] == pytest.approx(frame["frame_static"] + once / frames, rel=1e-12)
