@@ -41,6 +41,7 @@ from .topic_budget import topic_errors
 __all__ = [
     "SweepItem",
     "finish_sweep",
+    "ladder_fit",
     "measure_sweep_item",
     "sweep_cache_points",
     "sweep_items",
@@ -184,6 +185,29 @@ def finish_sweep(
     return points
 
 
+def ladder_fit(points: Sequence[SweepPoint], integrator: Any) -> tuple[float, float]:
+    """(fixed [s], per_spp [s]) of ``integrator``'s reference rungs: the least-squares line
+    seconds = fixed + per_spp * spp over the rungs (both clipped at >= 0; one rung: no fixed cost).
+    Mitsuba's frame is a kernel launch plus work linear in pixels x samples: at the report's
+    ~128^2 pixels the launch is most of a low-spp frame, so scaling the whole frame by the pixel
+    count would overstate a larger image's cost."""
+    rungs = [
+        (float(p.params["spp"]), p.seconds)
+        for p in points
+        if p.renderer == "reference" and p.params.get("integrator") == integrator
+    ]
+    if not rungs:
+        return 0.0, 0.0
+    spp = np.array([r[0] for r in rungs])
+    seconds = np.array([r[1] for r in rungs])
+    if np.ptp(spp) == 0:
+        return 0.0, float(seconds.mean() / spp[0])
+    per_spp, fixed = np.polyfit(spp, seconds, 1)
+    per_spp = max(float(per_spp), 0.0)
+    fixed = max(float(fixed), 0.0)
+    return fixed, per_spp
+
+
 def with_hd_costs(
     scene: Any, config: ReportConfig, points: Sequence[SweepPoint], cache_dir: Path | None
 ) -> list[SweepPoint]:
@@ -191,8 +215,9 @@ def with_hd_costs(
     ``costs["hd"]``: the same configuration at about ``config.hd_size``^2 pixels (1920 x 1080 at
     1440), aspect kept. A raster point is rendered there by the cost engine (GL: measured, no
     gate at that size, its gate at the report's size applies; NumPy: not rendered, too slow to time
-    there, recorded as None); a reference point is extrapolated from its measured frame time by
-    the pixel ratio (Mitsuba's time is linear in pixels x spp), marked ``"estimate"``."""
+    there, recorded as None); a reference point is estimated from its ladder (:func:`ladder_fit`:
+    a fixed cost per frame plus a cost per sample, the samples scaled by the pixel ratio), marked
+    ``"estimate"``."""
     if not config.hd_size:
         return list(points)
     hd_scene = resized_scene(scene, config.hd_size)
@@ -205,7 +230,11 @@ def with_hd_costs(
         p = points[i]
         hd: dict[str, Any] = {"size": size, "pixels": hd_pixels}
         if p.renderer == "reference":
-            hd.update(seconds=p.seconds * hd_pixels / pixels, kind="estimate", engine="mitsuba")
+            fixed, per_spp = ladder_fit(points, p.params.get("integrator"))
+            seconds = fixed + per_spp * float(p.params.get("spp", 0)) * hd_pixels / pixels
+            hd.update(
+                seconds=seconds, kind="estimate", engine="mitsuba", fit={"fixed": fixed, "per_spp": per_spp}
+            )
         elif engine.name == "gl" and (p.costs or {}).get("engine") == "gl":
             settings = config.chosen_for(scene).replace(**p.params)
             baked = None

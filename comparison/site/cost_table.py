@@ -174,9 +174,13 @@ def engine_paragraph(sweep: JsonMap) -> str:
     counts = gl_gate_counts(sweep.get("points") or [])
     parts = [f"<b>Cost engine:</b> raster configurations are costed on {html.escape(engine_summary(sweep))}"]
     if raster.get("name") == "gl":
+        parts[0] = (
+            "<b>Cost engine:</b> raster configurations are costed on OpenGL (GL_RENDERER "
+            f"&ldquo;{html.escape(str(raster.get('renderer')))}&rdquo;, GL_VERSION "
+            f"&ldquo;{html.escape(str(raster.get('version')))}&rdquo;)"
+        )
         parts.append(
-            f" (GL_RENDERER &ldquo;{html.escape(str(raster.get('renderer')))}&rdquo;, GL_VERSION "
-            f"&ldquo;{html.escape(str(raster.get('version')))}&rdquo;): a frame is every GL pass of it "
+            ": a frame is every GL pass of it "
             "with <code>glFinish</code> before the clock stops, warm (geometry uploaded and shaders "
             "compiled before; read-back outside), median of the timed repeats. A configuration's GL "
             "time is used only where its GL image agrees with the NumPy image of the same "
@@ -209,6 +213,8 @@ def engine_paragraph(sweep: JsonMap) -> str:
         )
     parts.append(
         " The ~1080p column renders the points shown at about 1920 &times; 1080 pixels (aspect kept): "
-        "GL measured, Mitsuba extrapolated from its measured frame by the pixel count (an estimate)."
+        "GL measured; Mitsuba estimated from its ladder's measured frames, a fixed cost per frame plus "
+        "a cost per sample and pixel (a least-squares line of time against spp), the samples scaled "
+        "to the larger image."
     )
     return f'<p class="note">{"".join(parts)}</p>'

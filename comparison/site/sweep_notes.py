@@ -93,7 +93,8 @@ def timing_notes(result: JsonMap) -> str:
                     f"Timing not monotone in spp: {html.escape(high['label'])} "
                     f"({fmt_seconds(high['seconds'])}) is faster than {html.escape(low['label'])} "
                     f"({fmt_seconds(low['seconds'])}): at these sizes Mitsuba's fixed cost "
-                    "(scene construction, kernel compilation) and the machine's load dominate; "
+                    "per frame (launching its kernels; the scene is loaded before) and the machine's "
+                    "load dominate; "
                     "compare the ranges of the repeats, not the medians."
                 )
     return "".join(f'<p class="note caveat">{p}</p>' for p in parts)

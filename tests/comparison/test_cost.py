@@ -82,3 +82,19 @@ def test_numpy_frame_cost_splits_the_light_passes_of_each_repeat():
     assert cost.light_passes == pytest.approx(0.02)
     for total, static, light in zip(timing.samples, cost.static_samples, (0.01, 0.02, 0.03), strict=True):
         assert static == pytest.approx(max(total - light, 0.0), abs=1e-15)
+
+
+def test_the_mitsuba_1080p_estimate_is_a_fixed_cost_plus_a_cost_per_sample():
+    from comparison.sweep import SweepPoint
+    from comparison.sweep_measure import ladder_fit
+
+    def rung(integrator, spp, seconds):
+        return SweepPoint(
+            "reference", f"{integrator} {spp}", {"integrator": integrator, "spp": spp}, seconds, 0.1
+        )
+
+    points = [rung("gi", spp, 0.004 + 0.0005 * spp) for spp in (2, 4, 8, 16)] + [rung("direct", 2, 0.5)]
+    fixed, per_spp = ladder_fit(points, "gi")
+    assert fixed == pytest.approx(0.004, rel=1e-9) and per_spp == pytest.approx(0.0005, rel=1e-9)
+    assert ladder_fit(points, "direct") == (0.0, 0.25)  # one rung: all of it per sample
+    assert ladder_fit(points, "unshadowed") == (0.0, 0.0)
