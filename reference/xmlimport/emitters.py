@@ -8,25 +8,28 @@ irradiance E [W/m^2] -> I_p = E / pi; ``to_world`` gives the position (translati
 * ``spot``: Mitsuba's linear falloff (1 inside ``beam_width``, linear in angle to 0 at
   ``cutoff_angle``) is the local ``falloff = "linear"`` spot: exact (a textured spot is refused).
 * ``directional``: exact.
-* ``constant``: the ambient term I_a = its radiance, and the background (camera rays that miss see
-  it): recorded as approximated, since ambient k_a I_a is exact only on convex unoccluded points
-  (the unshadowed rung with k_a = k_d); elsewhere the environment is occluded and interreflected.
-* ``envmap``: the mean radiance of its pixels as ambient and background, approximated; measured
-  size: the pixels' luminance deviates from the mean by the recorded relative standard deviation.
-* anything else: refused, naming the plugin.
+* ``constant``: the ambient light I_a = its radiance, and the background (camera rays that miss
+  see it): exact, since the imported scene's reference renders the same constant environment (the
+  local ambient term k_a I_a is exact only on convex unoccluded points: the gap chain's later
+  causes measure that, as for any scene).
+* ``envmap``: its ``scale`` times its solid-angle mean radiance (:func:`environment_mean`) as the
+  ambient light and the background, approximated; the caller measures the constant's size
+  against the map (``reference.xmlimport.standins``).
+* anything else: :class:`Unsupported` (the caller drops it or refuses, naming the element).
 """
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
 
-from localillum.radiometry import REC709_LUMINANCE, empirical_intensity
+from localillum.radiometry import empirical_intensity
 from reference.mapping import MappingRecorder
-from reference.xmlimport.loader import XMLImportError, class_name, matrix_of, param, vector_of
+from reference.xmlimport.loader import Unsupported, class_name, matrix_of, param, vector_of
 
-__all__ = ["light_entries"]
+__all__ = ["Unsupported", "environment_mean", "light_entries"]
 
 
 def _scalar(value: Any) -> float:
@@ -34,11 +37,11 @@ def _scalar(value: Any) -> float:
 
 
 def light_entries(
-    mi: Any, emitter: Any, index: int, source: str, record: MappingRecorder
+    mi: Any, emitter: Any, item: str, record: MappingRecorder
 ) -> tuple[list[dict[str, Any]], np.ndarray | None]:
-    """``(light tables, background radiance or None)`` of one loaded non-area emitter."""
+    """``(light tables, background radiance or None)`` of one loaded non-area emitter, recorded
+    as ``item``; raises :class:`Unsupported` for one without a local counterpart."""
     plugin = class_name(emitter)
-    item = f"emitters[{index}] ({plugin})"
     if plugin == "PointLight":
         intensity = vector_of(param(mi, emitter, "intensity.value"))
         position = param(mi, emitter, "position")
@@ -53,9 +56,7 @@ def light_entries(
     if plugin == "SpotLight":
         texture = param(mi, emitter, "texture.value")
         if texture is not None and np.any(np.array(texture, dtype=np.float64) != 1.0):
-            raise XMLImportError(
-                source, f'<emitter type="spot"> #{index}', "a textured spot has no local counterpart"
-            )
+            raise Unsupported("a textured spot (its texture) has no local counterpart")
         matrix = matrix_of(param(mi, emitter, "to_world"))
         axis = matrix[:3, 2] / np.linalg.norm(matrix[:3, 2])
         intensity = vector_of(param(mi, emitter, "intensity.value"))
@@ -99,28 +100,51 @@ def light_entries(
         radiance = vector_of(param(mi, emitter, "radiance.value"))
         record.add(
             item,
-            "approximated",
-            f"constant environment of radiance {radiance.tolist()} -> "
-            "ambient I_a and background: exact only for convex unoccluded points (k_a I_a "
-            "with k_a = k_d under the unshadowed rung); occluded and interreflected otherwise",
+            "exact",
+            f"constant environment of radiance {radiance.tolist()} -> the ambient light I_a and the "
+            "background: the imported scene's reference renders the same constant environment; the "
+            "local ambient term k_a I_a is exact only on convex unoccluded points (the gap chain "
+            "measures the rest)",
         )
         return [{"type": "ambient", "intensity": radiance.tolist()}], radiance
     if plugin == "EnvironmentMapEmitter":
-        data = np.array(param(mi, emitter, "data"), dtype=np.float64)
-        pixels = data.reshape(-1, data.shape[-1])[:, :3]
-        mean = pixels.mean(axis=0)
-        luminance = pixels @ np.asarray(REC709_LUMINANCE)
-        spread = float(np.std(luminance) / max(float(np.mean(luminance)), 1e-12))
+        mean, scale, size = environment_mean(mi, emitter)
         record.add(
             item,
             "approximated",
-            f"environment map -> its mean pixel radiance {mean.tolist()} "
-            f"as ambient and background; measured size: pixel luminance relative standard "
-            f"deviation {spread:.3g} (pixels not weighted by solid angle)",
+            f"environment map ({size[0]}x{size[1]}, scale {scale:g}) -> its solid-angle mean "
+            f"radiance {_fmt(mean)} (scale included; rows weighted by sin theta) as the ambient "
+            "light I_a and the background. What the constant stands for: the uniform environment "
+            "with the map's irradiance averaged over all normal directions (pi I_a = the mean of "
+            "E(n) over n); the map's directional variation is lost",
         )
         return [{"type": "ambient", "intensity": mean.tolist()}], mean
-    raise XMLImportError(
-        source,
-        f"<emitter> #{index} ({plugin})",
-        f"unsupported emitter plugin {plugin!r}; supported: point, spot, directional, area, constant, envmap",
+    raise Unsupported(
+        f"emitter plugin {plugin!r} has no local counterpart; supported: point, spot, directional, "
+        "area (on a rectangle or a planar parallelogram mesh), constant, envmap"
     )
+
+
+def environment_mean(mi: Any, emitter: Any) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """(mean radiance (3,) with ``scale``, scale, (width, height)) of an ``envmap`` emitter: the
+    mean over all directions, row i of the lat-long map weighted by sin(theta_i), theta_i =
+    (i + 1/2) pi / H (Mitsuba pads its data with wrapped columns; they are left out)."""
+    data = np.array(param(mi, emitter, "data"), dtype=np.float64)
+    scale = _scalar(param(mi, emitter, "scale"))
+    match = re.search(r"res\s*=\s*\"?\[(\d+),\s*(\d+)\]", str(emitter))
+    width = int(match.group(1)) if match else data.shape[1]
+    pad = data.shape[1] - width
+    if pad == 2:
+        data = data[:, 1:-1]
+    elif pad == 1:
+        data = data[:, :-1]
+    height = data.shape[0]
+    theta = (np.arange(height) + 0.5) * np.pi / height
+    weights = np.sin(theta)
+    rows = data[..., :3].mean(axis=1)  # (H, 3)
+    mean = scale * (weights @ rows) / weights.sum()
+    return mean, scale, (int(data.shape[1]), int(height))
+
+
+def _fmt(values: np.ndarray) -> str:
+    return "(" + ", ".join(f"{float(c):.6g}" for c in values) + ")"

@@ -18,7 +18,7 @@ import numpy as np
 from localillum.scene import SceneError
 from reference.variant import import_mitsuba
 
-__all__ = ["XMLImportError", "class_name", "load_xml", "matrix_of", "param", "vector_of"]
+__all__ = ["Unsupported", "XMLImportError", "class_name", "load_xml", "matrix_of", "param", "vector_of"]
 
 
 class XMLImportError(SceneError):
@@ -30,6 +30,16 @@ class XMLImportError(SceneError):
     def __init__(self, source: str, element: str, message: str):
         self.element = element
         super().__init__(source, element, message)
+
+
+class Unsupported(Exception):
+    """An item (emitter, BSDF, shape) the local model has no counterpart for: the import drops
+    it (``allow_drop``, recorded with its measured effect) or refuses, naming the element.
+    ``what``: the item in a few words; ``why``: the reason (said once when several are refused)."""
+
+    def __init__(self, what: str, why: str = ""):
+        self.what, self.why = what, why
+        super().__init__(f"{what}: {why}" if why else what)
 
 
 def load_xml(path: str | Path, params: dict[str, Any] | None = None, variant: str | None = None) -> Any:

@@ -8,15 +8,19 @@ from the XML, so defaults, textures and spectra are what Mitsuba renders:
   approximated with the measured size: the largest deviation from the mean, relative to it.
 * ``twosided``: the wrapped BSDF's material with ``two_sided = true`` (exact as such).
 * ``plastic``, ``roughplastic``, ``conductor``, ``roughconductor`` (reflection only): the
-  nearest local model, a physical normalised Blinn-Phong material (``localillum_blinn``): k_d and
-  k_s fitted by least squares to Mitsuba's f cos(theta_o) over a set of direction pairs, exponent
-  n = 2 / alpha^2 - 2 (Walter et al.'s Beckmann/Phong correspondence) for rough ones and
-  :data:`SMOOTH_EXPONENT` for delta lobes, whose albedo is taken from Mitsuba's sampled
-  directional albedo instead. k_a is Mitsuba's mean directional albedo (what a constant
-  environment reflects). Recorded as approximated with the measured size: the largest difference
-  of directional albedo (local - Mitsuba) over :data:`ALBEDO_ANGLES`, relative to Mitsuba's.
-* anything else (``dielectric`` and other transmitting or layered plugins): refused with an
-  :class:`~reference.xmlimport.loader.XMLImportError` naming the plugin.
+  nearest local model, a physical normalised Blinn-Phong material (``localillum_blinn``), fitted
+  to Mitsuba's measured lobes: each component's directional albedo is sampled from Mitsuba's own
+  BSDF (``BSDFContext.component``) at :data:`FIT_ANGLES`; k_d is the diffuse component's mean
+  albedo, k_s the weighted least-squares factor of the local lobe's albedo (:func:`lobe_albedo`,
+  resolved for any exponent) against the specular component's (weights sin cos: projected solid
+  angle), so the lobe's energy is Mitsuba's whatever its width (a 0.005-alpha plastic's Fresnel
+  reflectance of ~0.11, not k_s = 1). Exponent n = 2 / alpha^2 - 2 (Walter et al.'s
+  Beckmann/Phong correspondence) for rough lobes and :data:`SMOOTH_EXPONENT` for delta lobes. k_a
+  is Mitsuba's mean directional albedo (what a constant environment reflects). Recorded as
+  approximated with the largest directional-albedo difference over :data:`ALBEDO_ANGLES`; the
+  caller measures the image size of the stand-in (``reference.xmlimport.standins``).
+* anything else (``dielectric`` and other transmitting or layered plugins):
+  :class:`~reference.xmlimport.loader.Unsupported` (the shapes using it are dropped or refused).
 """
 
 from __future__ import annotations
@@ -28,9 +32,16 @@ from typing import Any
 import numpy as np
 
 from reference.mapping import MappingRecorder
-from reference.xmlimport.loader import XMLImportError, class_name, param
+from reference.xmlimport.loader import Unsupported, class_name, param
 
-__all__ = ["ALBEDO_ANGLES", "FITTED_PLUGINS", "SMOOTH_EXPONENT", "material_entry"]
+__all__ = [
+    "ALBEDO_ANGLES",
+    "FITTED_PLUGINS",
+    "FIT_ANGLES",
+    "SMOOTH_EXPONENT",
+    "lobe_albedo",
+    "material_entry",
+]
 
 #: Incidence angles [deg] at which directional albedos are compared.
 ALBEDO_ANGLES = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0)
@@ -81,37 +92,44 @@ def _unit(theta_deg: float) -> np.ndarray:
     return np.array([math.sin(t), 0.0, math.cos(t)])
 
 
-def _albedo(mi: Any, bsdf: Any, theta_deg: float) -> np.ndarray:
-    """(3,) Mitsuba's directional albedo at incidence theta (sampled, fixed seed; delta lobes too)."""
+def _albedo(mi: Any, bsdf: Any, theta_deg: float, component: int | None = None) -> np.ndarray:
+    """(3,) Mitsuba's directional albedo at incidence theta (sampled, fixed seed; delta lobes too),
+    of one ``component`` of the BSDF only when given (``BSDFContext.component``)."""
     rng = np.random.default_rng(12345)
     wi = np.tile(_unit(theta_deg), (_SAMPLES, 1))
     uv = rng.random((_SAMPLES, 2))
     si = _interaction(mi, wi, uv)
     s1 = rng.random(_SAMPLES)
     s2 = rng.random((_SAMPLES, 2))
-    _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(s1), mi.Point2f(s2[:, 0], s2[:, 1]))
+    context = mi.BSDFContext()
+    if component is not None:
+        context.component = component
+    _, weight = bsdf.sample(context, si, mi.Float(s1), mi.Point2f(s2[:, 0], s2[:, 1]))
     return _colour(weight, _SAMPLES).mean(axis=0)
 
 
-def _hemisphere(count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Midpoint grid of the hemisphere: directions (count*2count, 3) and solid angles."""
-    theta = (np.arange(count) + 0.5) * (0.5 * math.pi / count)
-    phi = (np.arange(2 * count) + 0.5) * (math.pi / count)
+def lobe_albedo(theta_deg: float, n: float, cells: int = 384) -> float:
+    """Directional albedo of the local lobe (n+8)/(8 pi) cos^n(theta_h) at incidence theta,
+    integrated over the half vector h (d omega_o = 4 (wi . h) d omega_h) on a midpoint grid that
+    covers the lobe (theta_h up to where cos^n falls below 1e-12), so that any n is resolved."""
+    wi = _unit(theta_deg)
+    top = math.pi / 2 if n <= 0 else min(math.pi / 2, math.acos(math.exp(math.log(1e-12) / n)))
+    theta = (np.arange(cells) + 0.5) * (top / cells)
+    phi = (np.arange(2 * cells) + 0.5) * (math.pi / cells)
     t, p = np.meshgrid(theta, phi, indexing="ij")
-    d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
-    return d, (np.sin(t) * (0.5 * math.pi / count) * (math.pi / count)).reshape(-1)
+    h = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    d_omega = np.sin(t) * (top / cells) * (math.pi / cells)
+    cos_ih = h @ wi
+    wo_z = 2.0 * cos_ih * h[..., 2] - wi[2]
+    lobe = (n + 8.0) / (8.0 * math.pi) * np.cos(t) ** n
+    value = lobe * np.clip(wo_z, 0.0, None) * 4.0 * np.clip(cos_ih, 0.0, None)
+    return float(np.sum(value * d_omega))
 
 
-def _blinn(wi: np.ndarray, wo: np.ndarray, n: float) -> np.ndarray:
-    """The local lobe (n+8)/(8 pi) cos^n(theta_h) cos(theta_o) (``localillum.radiometry``)."""
-    h = wi + wo
-    h = h / np.linalg.norm(h, axis=-1, keepdims=True)
-    return (n + 8.0) / (8.0 * math.pi) * np.clip(h[..., 2], 0.0, None) ** n * np.clip(wo[..., 2], 0.0, None)
-
-
-def _lobe_albedo(theta_deg: float, n: float) -> float:
-    wo, d_omega = _hemisphere(512)
-    return float(np.sum(_blinn(_unit(theta_deg)[None], wo, n) * d_omega))
+#: Incidence angles [deg] of the fit (midpoints of 12 bands of 7.5 deg) and their weights
+#: sin(theta) cos(theta): the share of the projected solid angle each band stands for.
+FIT_ANGLES = tuple((k + 0.5) * 7.5 for k in range(12))
+_FIT_WEIGHTS = np.array([math.sin(math.radians(t)) * math.cos(math.radians(t)) for t in FIT_ANGLES])
 
 
 def _inner_class(bsdf: Any) -> str:
@@ -134,10 +152,19 @@ def _diffuse(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str
             "approximated",
             f"{plugin}: textured diffuse reflectance "
             f"replaced by its mean over a {_UV_GRID}x{_UV_GRID} uv grid, k_d = {_fmt(mean)}; "
-            f"measured size: the texture deviates from it by up to {100 * deviation:.1f} % "
+            f"the texture deviates from it by up to {100 * deviation:.1f} % "
             "(of the mean)",
         )
     return entry
+
+
+def _components(mi: Any, bsdf: Any) -> tuple[list[int], list[int]]:
+    """(diffuse, specular) component indices of a loaded BSDF, by their flags."""
+    diffuse, specular = [], []
+    for index in range(bsdf.component_count()):
+        flags = bsdf.flags(index)
+        (diffuse if mi.has_flag(flags, mi.BSDFFlags.DiffuseReflection) else specular).append(index)
+    return diffuse, specular
 
 
 def _fitted(
@@ -148,49 +175,41 @@ def _fitted(
     if not smooth and a is None:
         raise ValueError(f"{plugin}: no roughness parameter found")  # pragma: no cover
     n = SMOOTH_EXPONENT if a is None else max(1.0, 2.0 / (a * a) - 2.0)
-    # Least squares on f cos over direction pairs: columns cos/pi (Lambert) and the lobe.
-    rng = np.random.default_rng(7)
-    count = 4096
-    wi = _sample_hemisphere(rng, count)
-    wo = _sample_hemisphere(rng, count)
-    uv = np.full((count, 2), 0.5)
-    target = _eval(mi, bsdf, wi, wo, uv)
-    lambert = wo[:, 2] / math.pi
-    lobe = np.zeros(count) if smooth else _blinn(wi, wo, n)
-    albedo_mi = np.array([_albedo(mi, bsdf, t) for t in ALBEDO_ANGLES])  # (A, 3)
-    lobe_albedo = np.array([_lobe_albedo(t, n) for t in ALBEDO_ANGLES])  # (A,)
-    k_d, k_s = np.zeros(3), np.zeros(3)
-    for c in range(3):
-        if smooth:
-            k_d[c] = max(0.0, float(np.dot(lambert, target[:, c]) / np.dot(lambert, lambert)))
-            # The delta lobe: what Mitsuba's sampled albedo has beyond the fitted diffuse part
-            # (least squares over the incidence angles).
-            excess = albedo_mi[:, c] - k_d[c]
-            k_s[c] = max(0.0, float(np.dot(lobe_albedo, excess) / np.dot(lobe_albedo, lobe_albedo)))
-        else:
-            design = np.stack([lambert, lobe], axis=1)
-            solution, *_ = np.linalg.lstsq(design, target[:, c], rcond=None)
-            k_d[c], k_s[c] = np.clip(solution, 0.0, None)
+    inner = bsdf  # a twosided BSDF samples its front BSDF for wi on the front (wi.z > 0)
+    diffuse, specular = _components(mi, inner)
+    # Mitsuba's measured lobes, component by component (sampled directional albedos): the
+    # diffuse part becomes k_d, the specular lobe's energy k_s (weighted least squares over the
+    # incidence angles of the local lobe's own albedo), whatever the lobe's width.
+    albedo_d = np.array([sum((_albedo(mi, inner, t, c) for c in diffuse), np.zeros(3)) for t in FIT_ANGLES])
+    albedo_s = np.array([sum((_albedo(mi, inner, t, c) for c in specular), np.zeros(3)) for t in FIT_ANGLES])
+    lobe = np.array([lobe_albedo(t, n) for t in FIT_ANGLES])
+    w = _FIT_WEIGHTS
+    k_d = np.clip((w @ albedo_d) / w.sum(), 0.0, 1.0)
+    k_s = np.clip((w * lobe) @ albedo_s / float(np.sum(w * lobe * lobe)), 0.0, None)
     total = k_d + k_s
     if np.any(total > 1.0):
         scale = np.where(total > 1.0, 1.0 / np.maximum(total, 1e-300), 1.0)
         k_d, k_s = k_d * scale, k_s * scale
-    albedo_local = k_d[None] + k_s[None] * lobe_albedo[:, None]
+    albedo_mi = np.array([_albedo(mi, bsdf, t) for t in ALBEDO_ANGLES])  # (A, 3)
+    lobe_at = np.array([lobe_albedo(t, n) for t in ALBEDO_ANGLES])
+    albedo_local = k_d[None] + k_s[None] * lobe_at[:, None]
     size = float(np.max(np.abs(albedo_local - albedo_mi)) / max(float(np.max(albedo_mi)), 1e-12))
     k_a = np.clip(albedo_mi.mean(axis=0), 0.0, 1.0)
     lobe_text = (
         f"a near-mirror lobe n = {n:g} for its delta lobe"
         if smooth
-        else f"n = 2/alpha^2 - 2 = {n:.4g} (alpha {a:g})"
+        else f"n = 2/alpha^2 - 2 = {n:.4g} (alpha {a:g}, the Beckmann/Phong correspondence)"
     )
     record.add(
         f"materials.{name}",
         "approximated",
         f"{plugin} -> physical normalised Blinn-Phong "
-        f"k_d = {_fmt(k_d)}, k_s = {_fmt(k_s)}, {lobe_text}, k_a = mean albedo {_fmt(k_a)} "
-        f"(fitted to Mitsuba's f cos over {count} direction pairs and its sampled albedo); "
-        f"measured size: directional albedo differs by up to {100 * size:.1f} % over "
-        f"{', '.join(f'{t:g}' for t in ALBEDO_ANGLES)} deg; lobe shape and Fresnel not matched",
+        f"k_d = {_fmt(k_d)} (its diffuse component's mean albedo), k_s = {_fmt(k_s)} (its "
+        f"specular component's albedo {_fmt(albedo_s[0])} at {FIT_ANGLES[0]:g} deg .. "
+        f"{_fmt(albedo_s[-1])} at {FIT_ANGLES[-1]:g} deg, fitted with the local lobe's), "
+        f"{lobe_text}, k_a = mean albedo {_fmt(k_a)}; directional albedo differs by up to "
+        f"{100 * size:.1f} % over {', '.join(f'{t:g}' for t in ALBEDO_ANGLES)} deg; "
+        "lobe shape and Fresnel not matched",
     )
     return {
         "k_d": [float(c) for c in k_d],
@@ -212,18 +231,9 @@ def _roughness(mi: Any, bsdf: Any, prefix: str) -> float | None:
     return float(np.mean(values)) if values else None
 
 
-def _sample_hemisphere(rng: np.random.Generator, count: int) -> np.ndarray:
-    u = rng.random((count, 2))
-    z = u[:, 0]
-    r = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
-    phi = 2.0 * math.pi * u[:, 1]
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-
-
-def material_entry(
-    mi: Any, bsdf: Any, name: str, source: str, element: str, record: MappingRecorder
-) -> dict[str, Any]:
-    """The scene-table entry ``[materials.<name>]`` of a loaded BSDF; records its mapping."""
+def material_entry(mi: Any, bsdf: Any, name: str, record: MappingRecorder) -> dict[str, Any]:
+    """The scene-table entry ``[materials.<name>]`` of a loaded BSDF; records its mapping.
+    Raises :class:`~reference.xmlimport.loader.Unsupported` for a BSDF without a local counterpart."""
     plugin = class_name(bsdf)
     two_sided = plugin == "TwoSided"
     inner = _inner_class(bsdf) if two_sided else plugin
@@ -238,10 +248,8 @@ def material_entry(
             if "Dielectric" in inner
             else f"supported: diffuse, twosided, {', '.join(FITTED_PLUGINS)} (Mitsuba classes)"
         )
-        raise XMLImportError(
-            source,
-            element,
-            f"unsupported BSDF plugin {inner!r} (Mitsuba class; bsdf id {bsdf.id()!r}): {why}",
+        raise Unsupported(
+            f"BSDF plugin {inner!r} (Mitsuba class; bsdf id {bsdf.id()!r}) has no local counterpart: {why}"
         )
     entry["two_sided"] = two_sided
     return entry

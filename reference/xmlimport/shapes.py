@@ -8,10 +8,15 @@ area emitters attached to shapes.
   file then carries them per corner. Exact.
 * ``sphere``, ``rectangle``, ``disk``, ``cylinder``: the same canonical shape with Mitsuba's
   ``to_world`` (the scene model's canonical forms are Mitsuba's). Exact.
+  A sphere whose ``to_world`` mirrors (e.g. ``radius="-1"``, an invalid value Mitsuba accepts:
+  its normals then point inward, so a one-sided BSDF is black from outside) is imported as the
+  sphere of radius |r| and recorded as approximated, with the radius-|r| sphere as its stand-in.
 * An ``area`` emitter on a planar parallelogram (a ``rectangle``, or a mesh of two triangles
   forming one) becomes the local area light of the same corners and emitting side, exact; the
-  shape's BSDF is dropped there (the local area light is black), recorded. An area emitter on any
-  other shape is not represented (recorded); the shape is imported without it.
+  shape's BSDF is dropped there (the local area light is black): approximated unless the BSDF is
+  black, its stand-in a black BSDF. The project's area lights are rectangles (drawn with N x N
+  point lights): an area emitter on any other shape (a sphere, another mesh) raises
+  :class:`~reference.xmlimport.loader.Unsupported`, as does any other unsupported shape.
 """
 
 from __future__ import annotations
@@ -21,8 +26,9 @@ from typing import Any
 import numpy as np
 
 from reference.mapping import MappingRecorder
-from reference.xmlimport.loader import XMLImportError, class_name, matrix_of, param, vector_of
+from reference.xmlimport.loader import Unsupported, class_name, matrix_of, param, vector_of
 from reference.xmlimport.meshfiles import MeshBuffers, face_normal_mesh
+from reference.xmlimport.standins import StandIn
 
 __all__ = ["ANALYTIC", "area_light_entry", "mesh_buffers", "shape_entry"]
 
@@ -45,17 +51,19 @@ def mesh_buffers(shape: Any) -> MeshBuffers:
 
 
 def shape_entry(
-    mi: Any, shape: Any, index: int, material: str, mesh_file: str, source: str, record: MappingRecorder
-) -> tuple[dict[str, Any], MeshBuffers | None]:
-    """``(shape table, mesh to write or None)`` of loaded shape ``index``."""
+    mi: Any, shape: Any, index: int, material: str, mesh_file: str, item: str, record: MappingRecorder
+) -> tuple[dict[str, Any], MeshBuffers | None, StandIn | None]:
+    """``(shape table, mesh to write or None, stand-in or None)`` of loaded shape ``index``,
+    recorded as ``item``; raises :class:`Unsupported` for a shape without a local counterpart."""
     plugin = class_name(shape)
     name = shape.id() or f"{plugin.lower()}_{index}"
-    item = f"shapes[{index}] ({plugin} {name!r})"
     entry: dict[str, Any] = {"name": name, "material": material}
     if shape.is_mesh():
         mesh = mesh_buffers(shape)
         if mesh.faces.shape[0] == 0:
-            raise XMLImportError(source, f"<shape> {name!r} ({plugin})", "the mesh has no faces")
+            raise Unsupported("the mesh has no faces")
+        if not np.isfinite(mesh.positions).all():
+            raise Unsupported("the mesh has non-finite vertex positions")
         normals = "vertex normals as loaded"
         if mesh.normals is None:
             mesh = face_normal_mesh(mesh)
@@ -67,22 +75,38 @@ def shape_entry(
             f"mesh, {mesh.faces.shape[0]} triangles, Mitsuba's world-space "
             f"float32 buffers as loaded, {normals}; written to {mesh_file}",
         )
-        return entry, mesh
+        return entry, mesh, None
     if plugin not in ANALYTIC:
-        raise XMLImportError(
-            source,
-            f"<shape> {name!r}",
-            f"unsupported shape plugin {plugin!r}; "
-            f"expected a mesh or one of {', '.join(ANALYTIC)} (Mitsuba classes)",
+        raise Unsupported(
+            f"a {plugin} shape",
+            f"no local counterpart; expected a mesh or one of {', '.join(ANALYTIC)} (Mitsuba classes)",
         )
     to_world = matrix_of(param(mi, shape, "to_world"))
+    if not np.isfinite(to_world).all():
+        raise Unsupported("its to_world transform is not finite")
+    standin = None
+    note = f"analytic {ANALYTIC[plugin]}, Mitsuba's canonical form under its to_world"
+    status = "exact"
+    if plugin == "Sphere" and np.linalg.det(to_world[:3, :3]) < 0:
+        radius = float(np.cbrt(np.linalg.det(to_world[:3, :3])))
+        to_world = to_world.copy()
+        to_world[:3, :3] = -to_world[:3, :3]
+        status = "approximated"
+        note = (
+            f"invalid sphere (radius {radius:g}, or a mirroring to_world; expected a radius > 0): "
+            "Mitsuba renders it with inward normals, so a one-sided BSDF is black from outside; "
+            f"imported as the sphere of radius {abs(radius):g} with outward normals"
+        )
+        standin = StandIn(
+            item, "shape", index, {"type": "sphere", "to_world": mi.ScalarTransform4f(to_world.tolist())}
+        )
     entry.update(type=ANALYTIC[plugin], transform=_matrix_ops(to_world))
     if plugin == "Sphere":
         entry.update(center=[0.0, 0.0, 0.0], radius=1.0)
     if plugin == "Cylinder":
         entry.update(p0=[0.0, 0.0, 0.0], p1=[0.0, 0.0, 1.0], radius=1.0)
-    record.add(item, "exact", f"analytic {ANALYTIC[plugin]}, Mitsuba's canonical form under its to_world")
-    return entry, None
+    record.add(item, status, note)
+    return entry, None, standin
 
 
 def _parallelogram(mesh: MeshBuffers) -> np.ndarray | None:
@@ -120,15 +144,27 @@ def _parallelogram(mesh: MeshBuffers) -> np.ndarray | None:
     return None
 
 
-def area_light_entry(mi: Any, shape: Any, index: int, record: MappingRecorder) -> dict[str, Any] | None:
-    """The ``[[lights]]`` entry of the area emitter on loaded shape ``index``, or None (recorded)."""
+def _describe(mi: Any, shape: Any) -> str:
+    plugin = class_name(shape)
+    box = shape.bbox()
+    centre = np.array(box.center(), dtype=np.float64).reshape(-1)[:3]
+    extent = np.array(box.extents(), dtype=np.float64).reshape(-1)[:3]
+    if plugin == "Sphere":
+        return f"a sphere of radius {0.5 * float(extent[0]):.4g} at {np.round(centre, 4).tolist()}"
+    return f"a {plugin} around {np.round(centre, 4).tolist()} (extent {np.round(extent, 4).tolist()})"
+
+
+def area_light_entry(
+    mi: Any, shape: Any, index: int, item: str, record: MappingRecorder
+) -> tuple[dict[str, Any], StandIn | None]:
+    """``(the [[lights]] entry, stand-in or None)`` of the area emitter on loaded shape
+    ``index``, recorded as ``item``; raises :class:`Unsupported` where the project has no such
+    area light (anything but a parallelogram, or a textured radiance)."""
     emitter = shape.emitter()
     plugin = class_name(shape)
-    item = f"shapes[{index}].emitter (AreaLight on {plugin} {shape.id()!r})"
     radiance = param(mi, emitter, "radiance.value")
     if radiance is None:
-        record.add(item, "not represented", "area emitter with a textured radiance: dropped")
-        return None
+        raise Unsupported(f"an area emitter with a textured radiance on {_describe(mi, shape)}")
     radiance = vector_of(radiance)
     matrix = None
     if plugin == "Rectangle":
@@ -139,18 +175,17 @@ def area_light_entry(mi: Any, shape: Any, index: int, record: MappingRecorder) -
     elif shape.is_mesh():
         matrix = _parallelogram(mesh_buffers(shape))
     if matrix is None:
-        record.add(
-            item,
-            "not represented",
-            f"area emitter on a {plugin} that is not a planar "
-            "parallelogram: the local area light is a rectangle; the emitter is dropped",
+        raise Unsupported(
+            f"an area emitter of radiance {np.round(radiance, 4).tolist()} on {_describe(mi, shape)}",
+            "the project's area lights are rectangles (N x N point lights); expected a rectangle or "
+            "a planar parallelogram mesh",
         )
-        return None
     note = (
         f"area light of radiance {radiance.tolist()} on the shape's parallelogram (same "
         "corners, same emitting side, front only); the shape is drawn as the local area light"
     )
     reflectance = param(mi, shape.bsdf(), "reflectance.value")
+    standin = None
     if (
         class_name(shape.bsdf()) == "SmoothDiffuse"
         and reflectance is not None
@@ -166,4 +201,7 @@ def area_light_entry(mi: Any, shape: Any, index: int, record: MappingRecorder) -
             "the luminaire itself reflects is missing (the gi rung only: nothing lights it "
             "directly)",
         )
-    return {"type": "area", "radiance": [float(c) for c in radiance], "transform": _matrix_ops(matrix)}
+        black = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
+        standin = StandIn(item, "bsdf", replacement=black, shapes=(index,))
+    light = {"type": "area", "radiance": [float(c) for c in radiance], "transform": _matrix_ops(matrix)}
+    return light, standin

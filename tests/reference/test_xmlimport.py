@@ -120,9 +120,13 @@ def test_cbox_mapping_and_record(tmp_path: Path) -> None:
     imported = import_xml(CBOX / "cbox-rgb.xml", tmp_path / "c.toml", params={"res": 32})
     assert imported.scene.camera.width == 32  # $res
     statuses = {entry.item: entry.status for entry in imported.mapping.entries}
-    luminaire = [item for item in statuses if item.endswith("emitter (AreaLight on OBJMesh '')")]
+    luminaire = [item for item in statuses if ".emitter (AreaLight on OBJMesh) at " in item]
     assert len(luminaire) == 1 and statuses[luminaire[0]] == "approximated"  # its BSDF dropped
-    assert all(status == "exact" for item, status in statuses.items() if item != luminaire[0])
+    assert "shapes.xml:3 <shape" in luminaire[0]  # named by its element
+    # The XML's integrator and sampler are recorded as not used; everything else is exact.
+    unused = [item for item, status in statuses.items() if status == "not represented"]
+    assert sorted(i.split(" at ")[0] for i in unused) == ["film settings", "integrator", "sampler"], unused
+    assert all(s == "exact" for item, s in statuses.items() if item not in luminaire + unused)
     record = read_record(tmp_path / "c.toml")
     assert record is not None and record["source"] == str((CBOX / "cbox-rgb.xml").resolve())
     assert record["params"] == {"res": 32} and record["mapping"] == imported.mapping
@@ -213,7 +217,9 @@ def test_cbox_raster_passes_the_z_test_against_mitsuba_rendering_the_xml(tmp_pat
 
 @needs_external
 def test_docs_spot_scene_mapping(tmp_path: Path) -> None:
-    imported = import_xml(DOCS / "emitter_spot_no_texture.xml", tmp_path / "spot.toml")
+    imported = import_xml(
+        DOCS / "emitter_spot_no_texture.xml", tmp_path / "spot.toml", allow_outside=True, measure=False
+    )
     scene, mapping = imported.scene, imported.mapping
     spots = [light for light in scene.lights if light.kind == "spot"]
     assert len(spots) == 2 and all(s.falloff == "linear" for s in spots)
@@ -232,13 +238,15 @@ def test_docs_spot_scene_mapping(tmp_path: Path) -> None:
     assert mapping[f"materials.{sphere.material}"].status == "exact"  # Mitsuba's default diffuse
     np.testing.assert_allclose(scene.materials[sphere.material].k_d, 0.5)
     np.testing.assert_allclose(sphere.world_from_object[:3, 3], [0.0, 0.0, 1.0])
-    assert sum(e.status == "approximated" for e in mapping.entries if e.item.startswith("emitters")) == 1
-    assert all(e.status == "exact" for e in mapping.entries if "SpotLight" in e.item)
+    # The constant environment is rendered as such by the imported scene's reference: exact.
+    assert all(e.status == "exact" for e in mapping.entries if e.item.startswith("emitters"))
 
 
 @needs_external
 def test_docs_twosided_cbox_mapping(tmp_path: Path) -> None:
-    imported = import_xml(DOCS / "bsdf_twosided_cbox.xml", tmp_path / "ts.toml")
+    imported = import_xml(
+        DOCS / "bsdf_twosided_cbox.xml", tmp_path / "ts.toml", allow_outside=True, measure=False
+    )
     scene, mapping = imported.scene, imported.mapping
     assert (
         mapping["film.rfilter"].status == "approximated" and "GaussianFilter" in mapping["film.rfilter"].note
@@ -336,7 +344,7 @@ def test_cli_import_and_render_take_xml(
     )
     assert main(["import", str(xml), "-o", str(tmp_path / "s.toml")]) == 0
     out = capsys.readouterr().out
-    assert "emitters[0] (PointLight): exact" in out and "mapping: " in out
+    assert 'emitters[0] (PointLight) at s.xml:1 <emitter type="point">: exact' in out and "mapping: " in out
     assert main(["render", str(xml), "-o", str(tmp_path / "r.exr")]) == 0
     assert (tmp_path / "r.exr").is_file()
     bad = _xml(tmp_path / "bad.xml", '<shape type="sphere"><bsdf type="dielectric"/></shape>')
@@ -355,7 +363,9 @@ def test_import_cause_is_nil_where_the_mapping_is_exact_and_measured_where_not(t
         (DOCS / "emitter_spot_no_texture.xml", {}, False, 16),
     ]  # 683 x 512: few samples
     for xml, params, exact, spp in cases:
-        scene = import_xml(xml, tmp_path / f"{xml.stem}.toml", params=params).scene
+        scene = import_xml(
+            xml, tmp_path / f"{xml.stem}.toml", params=params, allow_outside=True, measure=False
+        ).scene
         original = render_imported_reference(scene, "unshadowed", spp=spp, source="original")
         translated = render_imported_reference(scene, "unshadowed", spp=spp, seed=1, source="translated")
         assert original.mapping == read_record(tmp_path / f"{xml.stem}.toml")["mapping"]
@@ -401,4 +411,4 @@ def test_analytic_shapes_rectangle_emitter_directional_and_envmap(tmp_path: Path
     np.testing.assert_allclose(kinds["ambient"].intensity, [1.0, 0.5, 0.25], rtol=1e-6)
     np.testing.assert_allclose(scene.background, [1.0, 0.5, 0.25], rtol=1e-6)
     envmap = next(e for e in mapping.entries if "EnvironmentMapEmitter" in e.item)
-    assert envmap.status == "approximated" and "relative standard deviation" in envmap.note
+    assert envmap.status == "approximated" and "measured size: relMSE" in envmap.note
