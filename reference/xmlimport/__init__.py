@@ -58,7 +58,8 @@ IMPORT_VERSION = "localillum-xmlimport-2"
 class ImportedScene:
     """An imported scene: the loaded ``scene``, the ``mapping`` of every item, the ``toml`` it was
     written to, the ``source`` XML, the film's reconstruction filter (``rfilter``), the measured
-    sizes (item -> relMSE record) and the ``files`` read."""
+    sizes (item -> relMSE record), the ``files`` read and the ``standins`` that were measured
+    (Mitsuba objects of this process: not stored)."""
 
     scene: Scene
     mapping: Mapping
@@ -67,6 +68,7 @@ class ImportedScene:
     rfilter: str
     measured: dict[str, dict[str, Any]]
     files: tuple[str, ...]
+    standins: tuple[StandIn, ...] = ()
 
 
 def _material_name(bsdf: Any, index: int) -> str:
@@ -298,4 +300,5 @@ def import_xml(
         rfilter,
         {item: m.to_json() for item, m in measured.items()},
         tuple(str(f.path) for f in document.files),
+        tuple(state.standins),
     )

@@ -27,17 +27,62 @@ from typing import Any
 
 import numpy as np
 
+from localillum.imageio import ImageFileError
 from localillum.scene import Scene
+from reference.cache import cache_path, read_reference_exr, store_reference
 from reference.mapping import Mapping
 from reference.plugins import register_plugins
 from reference.render import SEED_STRIDE, batch_plan, render_reference
 from reference.result import Reference
 from reference.translate import INTEGRATORS
-from reference.variant import select_variant
+from reference.variant import import_mitsuba, select_variant
 from reference.xmlimport.loader import load_xml
 from reference.xmlimport.writer import read_record
 
-__all__ = ["render_imported_reference", "render_original"]
+__all__ = ["original_key", "render_imported_reference", "render_original"]
+
+
+def _resize(mi: Any, scene: Any, size: tuple[int, int] | None) -> tuple[int, int]:
+    """Set the first sensor's film to ``size`` (width, height; None: keep); return the size."""
+    sensor = scene.sensors()[0]
+    if size is not None:
+        params = mi.traverse(sensor)
+        params["film.size"] = mi.ScalarVector2u(int(size[0]), int(size[1]))
+        params["film.crop_size"] = mi.ScalarVector2u(int(size[0]), int(size[1]))
+        params.update()
+    width, height = (int(c) for c in np.array(sensor.film().size()).reshape(-1)[:2])
+    return width, height
+
+
+def original_key(
+    xml_path: str | Path,
+    integrator: str,
+    spp: int,
+    seed: int,
+    batches: int,
+    variant: str,
+    mitsuba_version: str,
+    params: dict[str, Any] | None,
+    size: tuple[int, int] | None,
+    files: dict[str, str] | None = None,
+) -> str:
+    """Hex SHA-256 cache key of a render of the original XML: every file it reads by content
+    (``files``: path -> SHA-256, as the import record lists them; default: the XML alone),
+    parameters, rung, spp, seed, batches, variant, Mitsuba version, film size."""
+    record = {
+        "kind": "original-xml",
+        "xml": str(Path(xml_path).resolve()),
+        "files": files or {"xml": hashlib.sha256(Path(xml_path).read_bytes()).hexdigest()},
+        "params": {str(k): str(v) for k, v in (params or {}).items()},
+        "rung": integrator,
+        "spp": int(spp),
+        "seed": int(seed),
+        "batches": int(batches),
+        "variant": variant,
+        "mitsuba": mitsuba_version,
+        "size": list(size) if size is not None else None,
+    }
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
 
 
 def render_original(
@@ -51,26 +96,40 @@ def render_original(
     scene_hash: str = "",
     batches: int | None = None,
     variant: str | None = None,
+    size: tuple[int, int] | None = None,
+    files: dict[str, str] | None = None,
+    cache_dir: str | Path | None = None,
 ) -> Reference:
     """Mitsuba's render of the XML itself with its integrator replaced by rung ``integrator``.
 
     params: the XML's ``$name`` parameters (those the import used, from its record). mapping,
-    scene_hash: of the imported scene, carried into the :class:`Reference`. Returns radiance
-    (H, W, 3) float32 with its variance of the mean (the film's size and filter from the XML).
+    scene_hash: of the imported scene, carried into the :class:`Reference`. size: (width,
+    height) of the film (the report's resized camera; None: the XML's). files: the import
+    record's file digests (part of the cache key). cache_dir: where the render is cached
+    (``reference.cache`` files; None: not cached). Returns radiance (H, W, 3) float32 with its
+    variance of the mean (the film's filter from the XML).
     """
     if integrator not in INTEGRATORS:
         raise ValueError(
             f"render_original: integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}"
         )
     chosen = select_variant(variant)
+    plan = batch_plan(int(spp), batches)
+    total = sum(plan)
+    mi = import_mitsuba(chosen)
+    key = original_key(
+        xml_path, integrator, total, seed, len(plan), chosen, mi.__version__, params, size, files
+    )
+    if cache_dir is not None:
+        cached = _cached(cache_dir, key, size)
+        if cached is not None:
+            return cached
     start = time.perf_counter()
     mi, scene = load_xml(xml_path, params, chosen)
     register_plugins(mi)
     rung = dict(INTEGRATORS[integrator], hide_emitters=False)
     mi_integrator = mi.load_dict(rung)
-    plan = batch_plan(int(spp), batches)
-    total = sum(plan)
-    width, height = (int(c) for c in np.array(scene.sensors()[0].film().size()).reshape(-1)[:2])
+    width, height = _resize(mi, scene, size)
     sum_x = np.zeros((height, width, 3))
     sum_x2 = np.zeros((height, width, 3))
     for k, samples in enumerate(plan):
@@ -82,19 +141,7 @@ def render_original(
         sum_x2 += samples * image * image
     mean = sum_x / total
     variance_of_mean = np.maximum(sum_x2 / total - mean * mean, 0.0) / (len(plan) - 1)
-    key_text = json.dumps(
-        {
-            "xml": str(Path(xml_path).resolve()),
-            "bytes": hashlib.sha256(Path(xml_path).read_bytes()).hexdigest(),
-            "params": params or {},
-            "rung": integrator,
-            "spp": total,
-            "seed": seed,
-            "variant": chosen,
-        },
-        sort_keys=True,
-    )
-    return Reference(
+    reference = Reference(
         radiance=mean.astype(np.float32),
         variance_of_mean=variance_of_mean.astype(np.float32),
         coverage=np.ones(mean.shape[:2], np.float32),
@@ -105,11 +152,27 @@ def render_original(
         variant=chosen,
         mitsuba_version=mi.__version__,
         scene_hash=scene_hash,
-        key="original-xml-" + hashlib.sha256(key_text.encode()).hexdigest(),
+        key=key,
         seconds=time.perf_counter() - start,
         mapping=mapping or Mapping(()),
-        settings={"source": "original XML"},
+        settings={"source": "original XML", "xml": str(Path(xml_path).resolve())},
     )
+    if cache_dir is not None:
+        store_reference(cache_dir, reference)
+    return reference
+
+
+def _cached(cache_dir: str | Path, key: str, size: tuple[int, int] | None) -> Reference | None:
+    path = cache_path(cache_dir, key)
+    if not path.is_file():
+        return None
+    try:
+        reference = read_reference_exr(path)
+    except (ImageFileError, ValueError, KeyError, TypeError):
+        return None  # unusable: rendered again and replaced
+    if reference.key != key or (size is not None and reference.radiance.shape[:2] != (size[1], size[0])):
+        return None
+    return reference
 
 
 def render_imported_reference(
@@ -151,4 +214,7 @@ def render_imported_reference(
         mapping=record["mapping"],
         scene_hash=scene.content_hash(),
         variant=variant,
+        size=(scene.camera.width, scene.camera.height),
+        files={str(f[0]): str(f[3]) for f in record.get("files", [])} or None,
+        cache_dir=cache_dir,
     )
