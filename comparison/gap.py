@@ -203,6 +203,9 @@ class GapDecomposition:
     noise_bias_relmse: float
     tolerance: float
     adds_up: bool
+    #: Further records of the chain written into :meth:`to_dict` (e.g. ``import``: the import
+    #: cause of an XML scene, :mod:`comparison.import_cause`).
+    extras: dict = field(default_factory=dict, compare=False)
 
     def step(self, key: str) -> GapStep:
         for step in self.steps:
@@ -228,6 +231,7 @@ class GapDecomposition:
         }
         data["images"] = list(self.images)
         data["steps"] = [step.to_dict() for step in self.steps]
+        data.update(self.extras)
         return data
 
 

@@ -61,9 +61,29 @@ def _spp(header: dict[str, object]) -> int | None:
     return int(value) if isinstance(value, (int, float)) and value >= 1 else None
 
 
+def _floating(path: Path, array: np.ndarray, what: str) -> None:
+    """Refuse integer channels (an id or mask layer) where radiance or a variance belongs."""
+    if np.asarray(array).dtype.kind != "f":
+        raise InputError(
+            f"{str(path)!r}: {what} holds {np.asarray(array).dtype} integers; expected floating-point "
+            "(half or float) values"
+        )
+
+
+def _partial(path: Path, channels: dict[str, np.ndarray], layer: str) -> None:
+    """Refuse a layer present with only some of its channels (``var.R`` without ``var.G``)."""
+    parts = sorted(name for name in channels if name.startswith(f"{layer}."))
+    if parts and layer not in channels:
+        raise InputError(
+            f"{str(path)!r}: layer {layer!r} has only the channels {', '.join(parts)}; expected "
+            f"{layer}.R, {layer}.G and {layer}.B"
+        )
+
+
 def _variance(
     path: Path, array: NDArray[np.float32], shape: tuple[int, ...], what: str
 ) -> NDArray[np.float64]:
+    _floating(path, array, what)
     a = np.asarray(array, dtype=np.float64)
     if a.shape != shape:
         raise InputError(f"{str(path)!r}: {what} has shape {a.shape}; expected {shape}")
@@ -79,6 +99,8 @@ def read_image_input(path: str | os.PathLike[str], *, require_finite: bool) -> I
     channels, header = _read(p)
     if "RGB" not in channels:
         raise InputError(f"{str(p)!r}: no RGB layer (channels {sorted(channels)}); expected R, G, B")
+    _floating(p, channels["RGB"], "layer 'RGB'")
+    _partial(p, channels, "var")
     rgb = np.asarray(channels["RGB"], dtype=np.float64)
     if require_finite and not np.isfinite(rgb).all():
         raise InputError(
@@ -87,6 +109,7 @@ def read_image_input(path: str | os.PathLike[str], *, require_finite: bool) -> I
     variance = _variance(p, channels["var"], rgb.shape, "layer 'var'") if "var" in channels else None
     coverage = None
     if "A" in channels:
+        _floating(p, channels["A"], "layer 'A'")
         coverage = np.asarray(channels["A"], dtype=np.float64)
         if coverage.shape != rgb.shape[:2] or not np.isfinite(coverage).all():
             raise InputError(f"{str(p)!r}: layer 'A' must be a finite (H, W) coverage like RGB")
@@ -97,6 +120,7 @@ def read_variance(path: str | os.PathLike[str], shape: tuple[int, ...]) -> NDArr
     """A variance-of-the-mean image: the ``var`` layer of ``path``, else its ``RGB`` layer."""
     p = Path(path)
     channels, _ = _read(p)
+    _partial(p, channels, "var")
     layer = "var" if "var" in channels else "RGB" if "RGB" in channels else None
     if layer is None:
         raise InputError(f"{str(p)!r}: neither a 'var' nor an 'RGB' layer (channels {sorted(channels)})")

@@ -67,6 +67,7 @@ from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
 from .baseline import compare_with_baseline
 from .config import ReportConfig
+from .import_cause import add_import_cause
 from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
@@ -378,7 +379,7 @@ def _inputs(
 ) -> dict[str, Any]:
     # The slug is part of the inputs: a copy of a scene under another file name is its own entry
     # (its pages link to its own folder), not the original's cached folder.
-    return {
+    inputs = {
         "format": RESULTS_FORMAT,
         "name": name,
         "scene_hash": scene.content_hash(),
@@ -387,6 +388,10 @@ def _inputs(
         "mitsuba": env.get("mitsuba"),
         "variant": reference_info.get("variant"),
     }
+    imported = read_record(scene.source)  # an imported XML: every file it reads, by content
+    if imported is not None:
+        inputs["import"] = {"files": imported.get("files"), "params": imported.get("params")}
+    return inputs
 
 
 def _hash(inputs: dict[str, Any]) -> str:
@@ -492,6 +497,8 @@ def report_scene(
             # The scene itself holds read-only mappings (not picklable); it is reloaded on resume.
             checkpoints.save("analysis", replace(analysis, scene=None, original=None))
         analysis = replace(analysis, scene=scene, original=original)
+        if imported is not None:  # the original XML's renders and the chain's import cause
+            analysis = add_import_cause(analysis, imported, config, references.cache_dir)
         stage("artefacts")
         # The artefact measures draw their own charts into scene_dir (comparison.artefact_measures).
         # Its checkpoint is per folder: the charts it names live in this scene_dir.

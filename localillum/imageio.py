@@ -283,6 +283,49 @@ def write_exr(
     return atomic_write(path, write)
 
 
+@contextlib.contextmanager
+def _library_stderr() -> Any:
+    """Collect what the OpenEXR library says while it reads: the C library writes to the
+    process's stderr (file descriptor 2), its Python binding prints warnings to ``sys.stdout``.
+    On a failure the caller puts the first line into one error message; on success the text is
+    written back where it was going. Yields a function returning the text collected so far."""
+    import io
+    import sys
+
+    printed = io.StringIO()
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable descriptor 2: collect the Python part only
+        with contextlib.redirect_stdout(printed):
+            yield printed.getvalue
+        sys.stdout.write(printed.getvalue())
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        failed = False
+
+        def said() -> str:
+            sink.seek(0)
+            return sink.read().decode("utf-8", "replace") + printed.getvalue()
+
+        try:
+            with contextlib.redirect_stdout(printed):
+                yield said
+        except BaseException:
+            failed = True
+            raise
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if not failed:
+                sink.seek(0)
+                text = sink.read()
+                if text:
+                    os.write(2, text)
+                sys.stdout.write(printed.getvalue())
+
+
 def read_exr(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read an EXR file into ``(channels, header)`` (layout and decoding: module docstring).
 
@@ -297,19 +340,24 @@ def read_exr(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[
         raise ImageFileError(f"{str(path)!r}: EXR file does not exist")
     if not path.is_file():
         raise ImageFileError(f"{str(path)!r}: is not a regular file")
-    try:
-        exr = OpenEXR.File(str(path), separate_channels=True)
-        parts = exr.parts
-        if len(parts) != 1:
-            raise ImageFileError(f"{str(path)!r}: has {len(parts)} parts; expected a single-part EXR")
-        raw_header = dict(exr.header())
-        raw_channels = {name: channel.pixels for name, channel in exr.channels().items()}
-    except ImageFileError:
-        raise
-    except Exception as error:  # truncation shows up as RuntimeError or ValueError ("0 parts")
-        raise ImageFileError(
-            f"{str(path)!r}: not a readable EXR file (missing data, truncated or corrupt): {error}"
-        ) from None
+    with _library_stderr() as said:
+        try:
+            exr = OpenEXR.File(str(path), separate_channels=True)
+            parts = exr.parts
+            if not parts:  # the library reports the bad chunk on stderr and returns no part
+                raise ValueError("no readable part")
+            if len(parts) != 1:
+                raise ImageFileError(f"{str(path)!r}: has {len(parts)} parts; expected a single-part EXR")
+            raw_header = dict(exr.header())
+            raw_channels = {name: channel.pixels for name, channel in exr.channels().items()}
+        except ImageFileError:
+            raise
+        except Exception as error:  # truncation shows up as RuntimeError or ValueError
+            detail = said().strip().splitlines()
+            reason = detail[0] if detail else str(error)
+            raise ImageFileError(
+                f"{str(path)!r}: not a readable EXR file (missing data, truncated or corrupt): {reason}"
+            ) from None
     if not raw_channels:
         raise ImageFileError(f"{str(path)!r}: EXR file has no channels")
 

@@ -19,13 +19,62 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["add_compare_parser", "run_compare"]
+__all__ = ["EXPOSURE_STOPS", "add_compare_parser", "exposure_stops", "run_compare"]
+
+#: The range of a display exposure in stops: 2^64 times any float32 radiance is still finite in
+#: the float64 tone mapping, and nothing shows outside it.
+EXPOSURE_STOPS = 64.0
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def exposure_stops(text: str) -> float:
+    """argparse type of ``--exposure``: a finite number of stops within +-:data:`EXPOSURE_STOPS`."""
+    value = _number(text)
+    if abs(value) > EXPOSURE_STOPS:
+        raise argparse.ArgumentTypeError(
+            f"expected an exposure in [-{EXPOSURE_STOPS:g}, {EXPOSURE_STOPS:g}] stops, got {text!r}"
+        )
+    return value
+
+
+def _ranged(low: float, high: float, *, open_low: bool = False, what: str = "a number") -> Any:
+    def parse(text: str) -> float:
+        value = _number(text)
+        if value < low or value > high or (open_low and value == low):
+            bracket = "(" if open_low else "["
+            raise argparse.ArgumentTypeError(f"expected {what} in {bracket}{low:g}, {high:g}], got {text!r}")
+        return value
+
+    return parse
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+_NONNEGATIVE = _ranged(0.0, math.inf, what="a number >= 0")
 
 
 def add_compare_parser(commands: Any) -> argparse.ArgumentParser:
@@ -53,32 +102,49 @@ def add_compare_parser(commands: Any) -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--spp",
-        type=int,
+        type=_count,
         help="reference spp for the variance floor 1e-4/spp (default: from the reference's header)",
     )
-    c.add_argument("--min-variance", type=float, help="variance-of-the-mean floor (instead of 1e-4/spp)")
-    c.add_argument("--max-relmse", type=float)
-    c.add_argument("--max-abs-error", type=float)
-    c.add_argument("--percentile", type=float, default=99.0, help="percentile of |diff| reported (99)")
-    c.add_argument("--max-percentile-error", type=float)
-    c.add_argument("--min-psnr", type=float)
-    c.add_argument("--min-ssim", type=float)
-    c.add_argument("--max-flip", type=float, help="bound on the mean HDR-FLIP")
-    c.add_argument("--max-delta-e", type=float, help="bound on the mean CIEDE2000")
+    c.add_argument(
+        "--min-variance", type=_NONNEGATIVE, help="variance-of-the-mean floor (instead of 1e-4/spp)"
+    )
+    c.add_argument("--max-relmse", type=_NONNEGATIVE)
+    c.add_argument("--max-abs-error", type=_NONNEGATIVE)
+    c.add_argument(
+        "--percentile",
+        type=_ranged(0.0, 100.0, what="a percentile"),
+        default=99.0,
+        help="percentile of |diff| reported (99)",
+    )
+    c.add_argument("--max-percentile-error", type=_NONNEGATIVE)
+    c.add_argument("--min-psnr", type=_number)
+    c.add_argument("--min-ssim", type=_ranged(-1.0, 1.0, what="an SSIM"))
+    c.add_argument("--max-flip", type=_NONNEGATIVE, help="bound on the mean HDR-FLIP")
+    c.add_argument("--max-delta-e", type=_NONNEGATIVE, help="bound on the mean CIEDE2000")
     c.add_argument(
         "--z-fraction",
-        type=float,
+        type=_ranged(0.0, 1.0, open_low=True, what="a fraction"),
         default=0.9975,
         help="fraction of pixel-channels the z-test must accept (0.9975)",
     )
-    c.add_argument("--alpha", type=float, default=0.01, help="family-wise level of the z-test (0.01)")
+    c.add_argument(
+        "--alpha",
+        type=_ranged(0.0, 1.0, open_low=True, what="a level"),
+        default=0.01,
+        help="family-wise level of the z-test (0.01)",
+    )
     c.add_argument("--mask", type=Path, help="PNG/EXR mask: white = compare, black = leave out")
     c.add_argument(
         "--exclude-background",
         action="store_true",
         help="leave out pixels with zero coverage in the reference's 'A' layer",
     )
-    c.add_argument("--exposure", type=float, default=0.0, help="display exposure of SSIM/CIEDE2000 (stops)")
+    c.add_argument(
+        "--exposure",
+        type=exposure_stops,
+        default=0.0,
+        help=f"display exposure of SSIM/CIEDE2000 (stops, within +-{EXPOSURE_STOPS:g})",
+    )
     c.add_argument("--diagnostics", type=Path, help="directory for the diff / heat-map / z-map images")
     c.add_argument("--json", action="store_true", help="print the result as JSON")
     return c

@@ -49,7 +49,7 @@ from localillum.settings import (
     SHADOW_MODES,
     RenderSettings,
 )
-from localillum_cli.compare_command import add_compare_parser, run_compare
+from localillum_cli.compare_command import EXPOSURE_STOPS, add_compare_parser, exposure_stops, run_compare
 from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
 __all__ = ["build_parser", "main", "render_settings", "report_config"]
@@ -209,7 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf, help="percentage-closer filter size k (odd)"
     )
-    r.add_argument("--exposure", type=finite_float, default=0.0, help="preview exposure in stops")
+    r.add_argument(
+        "--exposure",
+        type=exposure_stops,
+        default=0.0,
+        help=f"preview exposure in stops (within +-{EXPOSURE_STOPS:g})",
+    )
     _add_size(r)
     add_debug(r)
 

@@ -11,6 +11,7 @@ from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
 from ..report_results import SceneResult
 from ..results import write_text
 from .cause_notes import cause_notes, share_cell
+from .import_notes import import_paragraph
 from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 from .sweep_notes import budget_notes, interval_cell, refinement_notes, timing_notes
 from .topic_box import topic_box
@@ -172,6 +173,7 @@ def _gap_section(result: dict) -> str:
         + f'<p class="note">{closure}</p>'
         + cause_notes(gap)
         + _radiosity_paragraph(gap.get("radiosity"))
+        + import_paragraph(gap.get("import"))
         + '<h3>The ambient term</h3><p class="note">Best grey ambient I_a &ge; 0 for I_a k_a added '
         "to the base image, least squares in the relMSE weights against the GI reference, and the "
         "error that remains with it. The fit sees the reference itself: it is the best any constant "
