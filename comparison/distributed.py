@@ -53,6 +53,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from localillum.parallel import THREADS_ENV
 
+from .baseline import BaselineError, check_baseline_dir
 from .config import ReportConfig
 from .report import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
 from .report_layout import STABILITY_DIR
@@ -75,8 +76,11 @@ __all__ = [
     "TIMING_RESOURCE",
     "GraphSummary",
     "TaskSpec",
+    "WORKERS_PER_CORE",
     "WorkerThreads",
+    "check_workers",
     "critical_path",
+    "local_worker_limit",
     "report_graph",
     "run_distributed_report",
     "simulated_makespan",
@@ -116,17 +120,84 @@ def _configure_workers(client: Client) -> None:
     )
 
 
+#: Local worker processes per core at most (``--workers``): more only queue on the same cores
+#: (and each process holds its own Mitsuba); a larger cluster is one ``--scheduler`` away.
+WORKERS_PER_CORE = 4
+
+
+def local_worker_limit() -> int:
+    """The most worker processes :func:`start_cluster` starts on this machine."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return WORKERS_PER_CORE * max(1, cores)
+
+
+def check_workers(workers: int) -> None:
+    """Refuse a worker count outside 1..:func:`local_worker_limit` (ReportError, one line)."""
+    limit = local_worker_limit()
+    if not 1 <= workers <= limit:
+        raise ReportError(
+            f"--workers {workers}: expected 1..{limit} local worker processes ({WORKERS_PER_CORE} per "
+            "core of this machine); for a larger cluster start the workers yourself and give --scheduler"
+        )
+
+
 def start_cluster(workers: int, dashboard_address: str | None = ":8787") -> LocalCluster:
-    """A local cluster of ``workers`` single-threaded worker processes, each with one ``timing``."""
-    if workers < 1:
-        raise ReportError(f"--workers: expected >= 1 worker processes, got {workers}")
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        resources={TIMING_RESOURCE: 1},
-        dashboard_address=dashboard_address,
-    )
+    """A local cluster of ``workers`` single-threaded worker processes, each with one ``timing``.
+
+    SIGINT/SIGTERM while the cluster starts (raised as KeyboardInterrupt by the command line):
+    Dask's half-built cluster cannot be closed (its workers are still starting, and Dask's own exit
+    hook would fail on them with a traceback), so the worker processes this process started are
+    terminated here, the hook is taken off, and the interrupt goes on."""
+    check_workers(workers)
+    try:
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            resources={TIMING_RESOURCE: 1},
+            dashboard_address=dashboard_address,
+        )
+    except KeyboardInterrupt:
+        _abandon_starting_cluster()
+        raise
+
+
+def _abandon_starting_cluster() -> None:
+    """Terminate the worker processes of a cluster interrupted while it started (module's own
+    children only) and drop Dask's exit hook, which cannot close such a cluster."""
+    import atexit
+    import logging
+    import multiprocessing
+
+    from distributed.deploy.spec import close_clusters
+
+    atexit.unregister(close_clusters)
+    # The half-started nannies' futures fail once their processes are gone; the process is
+    # exiting on the interrupt, so their reports (asyncio's "never retrieved") are not news.
+    for name in ("asyncio", "distributed", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    for child in multiprocessing.active_children():
+        child.terminate()
+    for child in multiprocessing.active_children():
+        child.join(timeout=5)
+
+
+def _silence_logs() -> None:
+    """Run on a worker being shut down after an interrupt: its heartbeats to the closing
+    scheduler fail, and their tracebacks would only fill the user's terminal."""
+    import logging
+
+    for name in ("distributed", "asyncio", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _quiet_shutdown(client: Client) -> None:
+    """Silence Dask's logs on the workers and here before the cluster closes on an interrupt."""
+    _silence_logs()
+    try:
+        client.run(_silence_logs)
+    except Exception:  # a worker that is already gone has nothing left to say
+        pass
 
 
 def _check_resources(client: Client) -> None:
@@ -240,12 +311,21 @@ def run_distributed_report(
     scheduler: str | None = None,
     client: Client | None = None,
     dashboard_address: str | None = ":8787",
+    baseline: str | Path | None = None,
 ) -> int:
     """:func:`comparison.report.run_report` with the scenes' stages as tasks on a Dask cluster:
     ``workers`` local worker processes, or the scheduler at ``scheduler``, or an existing
-    ``client``. Same output and return value as the in-process run (module docstring)."""
+    ``client``. Same output and return value as the in-process run (module docstring), and the
+    same ``baseline`` comparison (the baseline folder is checked before the cluster starts)."""
     if sum(x is not None for x in (workers, scheduler, client)) != 1:
         raise ReportError("give exactly one of --workers N and --scheduler ADDRESS")
+    if workers is not None:
+        check_workers(workers)
+    if baseline is not None:
+        try:
+            check_baseline_dir(Path(baseline), Path(out))
+        except BaselineError as error:
+            raise ReportError(str(error)) from None
     out, cache_dir = Path(out), Path(cache) if cache is not None else default_cache()
     started = time.perf_counter()
     jobs = [
@@ -281,6 +361,7 @@ def run_distributed_report(
     except KeyboardInterrupt:
         if client is not None:
             client.cancel(list(futures.values()))
+            _quiet_shutdown(client)
         print(
             "localillum report: interrupted; the cluster is stopped, a re-run resumes from the cache",
             file=sys.stderr,
@@ -303,6 +384,7 @@ def run_distributed_report(
         cache_dir,
         computed=_scene_results(jobs, specs, outcomes, config),
         global_models=analysed,
+        baseline=baseline,
     )
     print(
         f"localillum report: {time.perf_counter() - started:.1f} s in all with the cluster", file=sys.stderr

@@ -65,7 +65,7 @@ from reference.xmlimport.writer import read_record
 
 from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
-from .baseline import compare_with_baseline
+from .baseline import BaselineError, check_baseline_dir, compare_with_baseline
 from .config import ReportConfig
 from .import_cause import add_import_cause
 from .report_layout import STABILITY_DIR, scene_slug
@@ -313,8 +313,11 @@ def run_report(
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as error:
         raise ReportError(f"report output {out}: not a directory ({error})") from None
-    if baseline is not None and not (Path(baseline) / "index.json").is_file():
-        raise ReportError(f"--baseline {baseline}: not a report directory (no index.json)")
+    if baseline is not None:
+        try:
+            check_baseline_dir(Path(baseline), out)
+        except BaselineError as error:
+            raise ReportError(str(error)) from None
     cache_dir = Path(cache) if cache is not None else default_cache()
     jobs = resolve_scenes(scenes)
     env = environment()
@@ -362,6 +365,12 @@ def run_report(
         print(
             f"localillum report: stability: {stability.error} (see {out / STABILITY_DIR / 'index.html'})",
             file=sys.stderr,
+        )
+    if check is not None and check.input_problems:
+        problems = check.input_problems
+        raise ReportError(
+            f"--baseline {baseline}: {len(problems)} file(s) could not be compared, the first: "
+            f"{problems[0]} (the report is written; its regression section lists them all)"
         )
     if check is not None and not check.passed:
         print(

@@ -371,11 +371,15 @@ def _reference(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     # lazy: as above
-    from comparison.report import ReportError, run_report
+    from comparison.report import ReportError, resolve_scenes, run_report
 
     config = report_config(args)
     if args.scenes:
         args.scenes = [str(_scene_path(Path(s))) if is_xml(s) else s for s in args.scenes]
+        # A name that is no scene is bad input (exit 2) before anything runs, not a failed scene.
+        unknown = [job.problem for job in resolve_scenes(args.scenes) if job.problem]
+        if unknown:
+            raise InputError(f"--scenes: {unknown[0]}")
     try:
         if args.workers is None and args.scheduler is None:
             return run_report(config, args.scenes, args.out, args.cache, baseline=args.baseline)
@@ -396,6 +400,7 @@ def _distributed_report(args: argparse.Namespace, config: Any) -> int:
         args.cache,  # type: ignore[arg-type]
         workers=args.workers,
         scheduler=args.scheduler,
+        baseline=args.baseline,
     )
 
 

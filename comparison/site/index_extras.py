@@ -127,10 +127,19 @@ def baseline_summary(baseline: BaselineComparison) -> str:
         if not failed
         else f'<span class="failed">{len(failed)} scene(s) fail</span>: ' + html.escape(", ".join(failed))
     )
+    problems = baseline.input_problems
+    not_compared = (
+        '<p class="note caveat"><b>Could not be compared</b> (the baseline\'s files are not what a '
+        "report writes; those scenes count as failed):</p><ul>"
+        + "".join(f"<li>{html.escape(p)}</li>" for p in problems)
+        + "</ul>"
+        if problems
+        else ""
+    )
     return (
         f"<h2>Regression against <code>{html.escape(baseline.baseline)}</code></h2><p>{verdict_html} "
         "(z-test of every image against the baseline's, both variances; failures first, changed "
-        'numbers highlighted; <a href="baseline.json">baseline.json</a>).</p>'
+        'numbers highlighted; <a href="baseline.json">baseline.json</a>).</p>' + not_compared
     )
 
 

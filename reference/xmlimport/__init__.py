@@ -299,6 +299,6 @@ def import_xml(
         xml_path,
         rfilter,
         {item: m.to_json() for item, m in measured.items()},
-        tuple(str(f.path) for f in document.files),
+        tuple(dict.fromkeys(str(f.path) for f in document.files)),
         tuple(state.standins),
     )
