@@ -36,6 +36,7 @@ with identical bytes). The output folder is written by the client only.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -74,9 +75,9 @@ from .task_graph import (
 __all__ = [
     "RASTER_CHUNK",
     "TIMING_RESOURCE",
+    "WORKERS_PER_CORE",
     "GraphSummary",
     "TaskSpec",
-    "WORKERS_PER_CORE",
     "WorkerThreads",
     "check_workers",
     "critical_path",
@@ -194,10 +195,8 @@ def _silence_logs() -> None:
 def _quiet_shutdown(client: Client) -> None:
     """Silence Dask's logs on the workers and here before the cluster closes on an interrupt."""
     _silence_logs()
-    try:
+    with contextlib.suppress(Exception):  # a worker that is already gone has nothing left to say
         client.run(_silence_logs)
-    except Exception:  # a worker that is already gone has nothing left to say
-        pass
 
 
 def _check_resources(client: Client) -> None:
