@@ -236,6 +236,8 @@ def import_xml(
     mi, loaded = load_xml(xml_path, params, variant)
     state = _Import(mi, loaded, document, allow_drop)
     camera, rfilter = camera_table(mi, loaded, source, state.record)
+    if state.elements.sensors:
+        state.where["camera"] = state.elements.where(state.elements.sensors[0])
     if not rfilter.startswith("BoxFilter"):
         state.standins.append(StandIn("film.rfilter", "filter"))
     materials, shapes, lights, meshes, background = _translate(state, plan.meshes.name)

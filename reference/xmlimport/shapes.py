@@ -87,19 +87,31 @@ def shape_entry(
     standin = None
     note = f"analytic {ANALYTIC[plugin]}, Mitsuba's canonical form under its to_world"
     status = "exact"
-    if plugin == "Sphere" and np.linalg.det(to_world[:3, :3]) < 0:
-        radius = float(np.cbrt(np.linalg.det(to_world[:3, :3])))
-        to_world = to_world.copy()
-        to_world[:3, :3] = -to_world[:3, :3]
-        status = "approximated"
-        note = (
-            f"invalid sphere (radius {radius:g}, or a mirroring to_world; expected a radius > 0): "
-            "Mitsuba renders it with inward normals, so a one-sided BSDF is black from outside; "
-            f"imported as the sphere of radius {abs(radius):g} with outward normals"
-        )
-        standin = StandIn(
-            item, "shape", index, {"type": "sphere", "to_world": mi.ScalarTransform4f(to_world.tolist())}
-        )
+    if plugin == "Sphere":
+        # Mitsuba keeps a sphere's centre and one radius (its bounding box shows them) and
+        # ignores the rest of to_world (a non-uniform scale, a rotation): import that sphere.
+        box = shape.bbox()
+        centre = np.array(box.center(), dtype=np.float64).reshape(-1)[:3]
+        radius = 0.5 * float(np.array(box.extents(), dtype=np.float64).reshape(-1)[0])
+        linear = to_world[:3, :3]
+        similar = np.allclose(linear.T @ linear, np.eye(3) * radius * radius, rtol=1e-5, atol=1e-12 * radius)
+        if not similar:
+            note += f" (its non-uniform to_world is ignored by Mitsuba: the sphere of radius {radius:g})"
+        mirrored = np.linalg.det(linear) < 0
+        to_world = np.eye(4)
+        to_world[:3, :3] *= radius
+        to_world[:3, 3] = centre
+        if mirrored:
+            status = "approximated"
+            note = (
+                f"invalid sphere (a negative radius or a mirroring to_world; expected a radius > 0): "
+                "Mitsuba renders it with inward normals, so a one-sided BSDF is black from outside; "
+                f"imported as the sphere of radius {radius:g} at {np.round(centre, 6).tolist()} with "
+                "outward normals"
+            )
+            standin = StandIn(
+                item, "shape", index, {"type": "sphere", "to_world": mi.ScalarTransform4f(to_world.tolist())}
+            )
     entry.update(type=ANALYTIC[plugin], transform=_matrix_ops(to_world))
     if plugin == "Sphere":
         entry.update(center=[0.0, 0.0, 0.0], radius=1.0)

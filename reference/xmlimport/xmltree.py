@@ -339,6 +339,8 @@ def read_xml(
     the file and line: not XML, not UTF-8, an undefined parameter, a non-finite number, or (unless
     ``allow_outside``) a file read from outside the scene's folder."""
     path = Path(os.path.abspath(path))
+    if path.exists() and not path.is_file():
+        raise XMLImportError(str(path), "<file>", "not a regular file; expected an XML scene file")
     if not path.is_file():
         raise XMLImportError(str(path), "<file>", "XML scene file not found")
     state = _State(path, {str(k): str(v) for k, v in (params or {}).items()}, [], [], [], allow_outside)
