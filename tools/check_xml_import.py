@@ -12,8 +12,9 @@ its import measured at:
   where the mapping says exact, the two are the same scene, so this is noise: the check is
   ``<= 2 x`` the two-seed noise;
 * the import cause: relMSE of the imported scene's reference against the original XML;
-* every approximation's stated size (the import's ``measured size``) against the same
-  measurement redone with other seeds and ``--spp`` samples: within 10 %.
+* every approximation's stated size (the import's ``measured size``, paired seeds) against an
+  independent measurement: the XML and the XML with that stand-in rendered with independent seeds
+  at ``--spp`` samples, relMSE minus its noise part: within 10 %.
 
 Prints one table per scene; exit 1 when a check fails.
 """
@@ -37,7 +38,6 @@ from reference.xmlimport.loader import load_xml  # noqa: E402
 from reference.xmlimport.standins import (  # noqa: E402
     PATH,
     build_scene,
-    paired_size,
     render_batches,
 )
 
@@ -46,6 +46,16 @@ DOCS = ROOT.parent / "shared" / "external" / "mitsuba-data" / "docs" / "scenes"
 
 def relmse(truth: np.ndarray, image: np.ndarray) -> float:
     return float(np.mean((image - truth) ** 2 / (truth * truth + 1e-2)))
+
+
+def unpaired_size(original: np.ndarray, other: np.ndarray) -> tuple[float, float]:
+    """relMSE of ``other`` against ``original`` ((K, H, W, 3) batches of independent seeds) minus
+    its noise part mean(w (Var[O] + Var[S])) from the batch spreads."""
+    o, s = original.mean(axis=0), other.mean(axis=0)
+    w = 1.0 / (o * o + 1e-2)
+    k = original.shape[0]
+    noise = float(np.mean(w * (original.var(axis=0, ddof=1) + other.var(axis=0, ddof=1)) / k))
+    return float(np.mean(w * (o - s) ** 2)) - noise, noise
 
 
 def check(xml: Path, spp: int, folder: Path) -> bool:
@@ -74,10 +84,12 @@ def check(xml: Path, spp: int, folder: Path) -> bool:
     print(f"  import cause: relMSE(original, translated)             {cause:.4g}")
     print("  approximation                      stated      re-measured   ratio")
     base = render_batches(mi, build_scene(mi, loaded, (), width, height, PATH), spp, batches, 21)
-    for standin in standins:
+    for number, standin in enumerate(standins):
         stated = imported.measured[standin.item]["relmse"]
-        other = render_batches(mi, build_scene(mi, loaded, (standin,), width, height, PATH), spp, batches, 21)
-        again, part = paired_size(base, other)
+        other = render_batches(
+            mi, build_scene(mi, loaded, (standin,), width, height, PATH), spp, batches, 31 + number
+        )
+        again, part = unpaired_size(base, other)
         ratio = stated / again if again > 0 else float("inf")
         good = abs(ratio - 1.0) <= 0.1
         ok &= good

@@ -12,8 +12,9 @@ irradiance E [W/m^2] -> I_p = E / pi; ``to_world`` gives the position (translati
   see it): exact, since the imported scene's reference renders the same constant environment (the
   local ambient term k_a I_a is exact only on convex unoccluded points: the gap chain's later
   causes measure that, as for any scene).
-* ``envmap``: its ``scale`` times its solid-angle mean radiance (:func:`environment_mean`) as the
-  ambient light and the background, approximated; the caller measures the constant's size
+* ``envmap``: its mean radiance over all directions with its ``scale`` (:func:`environment_mean`:
+  the solid-angle mean of what Mitsuba evaluates) as the ambient light and the background,
+  approximated; the caller measures the constant's size
   against the map (``reference.xmlimport.standins``).
 * anything else: :class:`Unsupported` (the caller drops it or refuses, naming the element).
 """
@@ -113,7 +114,7 @@ def light_entries(
             item,
             "approximated",
             f"environment map ({size[0]}x{size[1]}, scale {scale:g}) -> its solid-angle mean "
-            f"radiance {_fmt(mean)} (scale included; rows weighted by sin theta) as the ambient "
+            f"radiance {_fmt(mean)} (the solid-angle mean of the map Mitsuba renders, scale included) as the ambient "
             "light I_a and the background. What the constant stands for: the uniform environment "
             "with the map's irradiance averaged over all normal directions (pi I_a = the mean of "
             "E(n) over n); the map's directional variation is lost",
@@ -126,24 +127,29 @@ def light_entries(
 
 
 def environment_mean(mi: Any, emitter: Any) -> tuple[np.ndarray, float, tuple[int, int]]:
-    """(mean radiance (3,) with ``scale``, scale, (width, height)) of an ``envmap`` emitter: the
-    mean over all directions, row i of the lat-long map weighted by sin(theta_i), theta_i =
-    (i + 1/2) pi / H (Mitsuba pads its data with wrapped columns; they are left out)."""
-    data = np.array(param(mi, emitter, "data"), dtype=np.float64)
+    """(mean radiance (3,), scale, (width, height)) of an ``envmap`` emitter: the mean over all
+    directions of what Mitsuba's own ``eval`` returns (its ``scale`` included, its bilinear
+    interpolation of the texels too), by a midpoint quadrature in (theta, phi) with sin(theta)
+    weights, 4 cells per texel row (256..1024 rows). For a fine map this is the texel mean with
+    row i weighted by sin(theta_i); for a coarse one with steep rows the interpolation moves it
+    (the test's 8-row map: 15 %)."""
+    import drjit as dr  # lazy: Mitsuba (and Dr.Jit) are optional
+
     scale = _scalar(param(mi, emitter, "scale"))
     match = re.search(r"res\s*=\s*\"?\[(\d+),\s*(\d+)\]", str(emitter))
-    width = int(match.group(1)) if match else data.shape[1]
-    pad = data.shape[1] - width
-    if pad == 2:
-        data = data[:, 1:-1]
-    elif pad == 1:
-        data = data[:, :-1]
-    height = data.shape[0]
-    theta = (np.arange(height) + 0.5) * np.pi / height
-    weights = np.sin(theta)
-    rows = data[..., :3].mean(axis=1)  # (H, 3)
-    mean = scale * (weights @ rows) / weights.sum()
-    return mean, scale, (int(data.shape[1]), int(height))
+    data_shape = np.array(param(mi, emitter, "data"), dtype=np.float32).shape
+    width, height = (int(match.group(1)), int(match.group(2))) if match else (data_shape[1], data_shape[0])
+    rows = int(min(max(4 * height, 256), 1024))
+    theta = (np.arange(rows) + 0.5) * np.pi / rows
+    phi = (np.arange(2 * rows) + 0.5) * np.pi / rows
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    weights = np.sin(t).reshape(-1)
+    direction = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
+    si = dr.zeros(mi.SurfaceInteraction3f, direction.shape[0])
+    si.wi = mi.Vector3f(-direction[:, 0], -direction[:, 1], -direction[:, 2])  # wi points away
+    values = np.array(emitter.eval(si), dtype=np.float64).reshape(3, -1)
+    mean = values @ weights / weights.sum()
+    return mean, scale, (width, height)
 
 
 def _fmt(values: np.ndarray) -> str:
