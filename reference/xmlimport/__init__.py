@@ -133,7 +133,7 @@ def _translate(
 ) -> tuple[dict[str, Any], list[dict[str, Any]], list[dict[str, Any]], dict[str, MeshBuffers], np.ndarray]:
     mi, loaded = state.mi, state.loaded
     materials: dict[str, dict[str, Any]] = {}
-    refused_materials: dict[str, str] = {}
+    refused_materials: dict[str, Unsupported] = {}
     shapes: list[dict[str, Any]] = []
     lights: list[dict[str, Any]] = []
     meshes: dict[str, MeshBuffers] = {}
@@ -203,7 +203,7 @@ def _translate(
         lights.extend(entries)
         if seen is not None:
             background = background + seen
-        if class_name(emitter) == "EnvironmentMapEmitter":
+        if class_name(emitter) == "EnvironmentMapEmitter" and seen is not None:
             constant = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in seen]}}
             state.standins.append(StandIn(item, "emitter", index, constant))
     return materials, shapes, lights, meshes, background

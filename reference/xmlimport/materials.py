@@ -160,7 +160,8 @@ def _diffuse(mi: Any, bsdf: Any, name: str, record: MappingRecorder, plugin: str
 
 def _components(mi: Any, bsdf: Any) -> tuple[list[int], list[int]]:
     """(diffuse, specular) component indices of a loaded BSDF, by their flags."""
-    diffuse, specular = [], []
+    diffuse: list[int] = []
+    specular: list[int] = []
     for index in range(bsdf.component_count()):
         flags = bsdf.flags(index)
         (diffuse if mi.has_flag(flags, mi.BSDFFlags.DiffuseReflection) else specular).append(index)

@@ -202,8 +202,9 @@ def build_scene(
     for index, shape in enumerate(loaded.shapes()):
         key = f"shape_{index:04d}"
         if index in replaced:
-            if replaced[index] is not None:
-                entry = dict(replaced[index])
+            replacement = replaced[index]
+            if replacement is not None:
+                entry = dict(replacement)
                 entry.setdefault("bsdf", bsdfs.get(index, shape.bsdf()))
                 scene[key] = entry
             continue
@@ -216,8 +217,9 @@ def build_scene(
     others = [e for e in loaded.emitters() if class_name(e) != "AreaLight"]
     for index, emitter in enumerate(others):
         if index in emitters:
-            if emitters[index] is not None:
-                scene[f"emitter_{index:04d}"] = dict(emitters[index])
+            new = emitters[index]
+            if new is not None:
+                scene[f"emitter_{index:04d}"] = dict(new)
         else:
             scene[f"emitter_{index:04d}"] = emitter
     return mi.load_dict(scene, optimize=False)
@@ -267,7 +269,8 @@ def measure_standins(
     the XML scene and each stand-in are rendered with the same ``batches`` seeds."""
     register_plugins(mi)  # the local BSDFs of the stand-ins
     film = loaded.sensors()[0].film()
-    width, height = measure_size(*(int(c) for c in np.array(film.size()).reshape(-1)[:2]), pixels)
+    film_width, film_height = (int(c) for c in np.array(film.size()).reshape(-1)[:2])
+    width, height = measure_size(film_width, film_height, pixels)
     original = render_batches(mi, build_scene(mi, loaded, (), width, height, PATH), spp, batches, seed)
     out: dict[str, Measured] = {}
     for standin in standins:

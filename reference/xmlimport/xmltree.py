@@ -197,7 +197,7 @@ def _first_bad_byte(data: bytes) -> int | None:
 
 def _substitute(value: str, params: dict[str, str], shown: str, node: _Node) -> str:
     for name in sorted(params, key=len, reverse=True):
-        value = re.sub(r"(?<!\\)\$" + re.escape(name), lambda _m, n=name: params[n], value)
+        value = re.sub(r"(?<!\\)\$" + re.escape(name), params[name].replace("\\", r"\\"), value)
     missing = _PARAM.search(value)
     if missing:
         raise XMLImportError(
@@ -320,8 +320,8 @@ def _build(state: _State, node: _Node, parent_tag: str, depth: int) -> list[XMLE
             included = _parse_file(path, str(path))
             element = XMLElement("include", attrs, node.file, node.line)
             state.includes.append(element)
-            children = [c for child in included.children for c in _build(state, child, "scene", depth + 1)]
-            return [element, *children]
+            expanded = [c for child in included.children for c in _build(state, child, "scene", depth + 1)]
+            return [element, *expanded]
     elif attrs.get("name") == "filename" and node.tag == "string":
         # Resolved when Mitsuba instantiates the plugin: after every <path> (below, in read_xml).
         state.pending.append((_ROLES.get(parent_tag, "data"), attrs.get("value", ""), node))
