@@ -6,6 +6,7 @@ compared, and no tampered baseline passes."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -96,3 +97,17 @@ def test_a_bad_baseline_keeps_the_index_and_exits_with_one_line(
     assert "Traceback" not in err and "internal error" not in err
     if case.expect == 2:
         assert len(errors) == 1 and case.fragment in errors[0] and "Could not be compared" in index
+
+
+def test_local_workers_are_bounded_by_the_cores() -> None:
+    pytest.importorskip("distributed")
+    from comparison.distributed import WORKERS_PER_CORE, check_workers, local_worker_limit
+    from comparison.report import ReportError
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    assert local_worker_limit() == WORKERS_PER_CORE * cores
+    check_workers(1)
+    check_workers(local_worker_limit())
+    for bad in (0, local_worker_limit() + 1, 100000):
+        with pytest.raises(ReportError, match=f"--workers {bad}: expected 1..{local_worker_limit()}"):
+            check_workers(bad)

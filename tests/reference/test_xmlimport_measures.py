@@ -118,15 +118,20 @@ def test_stated_sizes_agree_with_an_independent_measurement(tmp_path: Path) -> N
         '<rgb name="color1" value="0.8"/></texture></bsdf></shape><shape type="sphere"><float name="radius" '
         'value="0.5"/></shape><emitter type="envmap"><string name="filename" value="env.exr"/></emitter>'
     )
-    sensor = SENSOR.replace('value="8"', 'value="24"')
+    # A Gaussian film filter: a small effect, of the order of the renders' noise.
+    sensor = SENSOR.replace('value="8"', 'value="24"').replace(
+        '<rfilter type="box"/>', '<rfilter type="gaussian"/>'
+    )
     (tmp_path / "m.xml").write_text(scene_xml(body, sensor=sensor))
     imported = import_xml(tmp_path / "m.xml", tmp_path / "m.toml")
     mi = import_mitsuba(select_variant())
     _, loaded = load_xml(tmp_path / "m.xml")
-    assert len(imported.standins) == 2  # the checkerboard's mean and the map's constant
+    # the filter, the checkerboard's mean and the map's constant
+    assert [s.target for s in imported.standins] == ["filter", "bsdf", "emitter"]
     for standin in imported.standins:
         stated = imported.measured[standin.item]
         again = _unpaired(mi, loaded, standin, stated["width"], stated["height"], 4 * stated["spp"])
+        print(f"{standin.item}: stated {stated['relmse']:.4g}, again {again:.4g}")
         assert stated["relmse"] == pytest.approx(again, rel=0.1), standin.item
         entry = imported.mapping[standin.item]
         assert entry.status == "approximated" and f"relMSE {stated['relmse']:.3g}" in entry.note
@@ -226,3 +231,52 @@ def test_xml_scene_given_to_render_is_reused_until_a_file_it_reads_changes(
     )
     with pytest.raises(XMLImportError, match=r"--allow-outside` and give SCENE.toml instead"):
         imported_toml(outside / "o.xml")
+
+
+def test_sphere_is_imported_as_the_sphere_mitsuba_renders(tmp_path: Path) -> None:
+    # Mitsuba keeps a sphere's centre and radius and ignores a non-uniform to_world (it warns):
+    # the import must not turn it into the ellipsoid the matrix describes. The mapping says exact,
+    # so the imported scene's reference equals Mitsuba's render of the XML within the noise.
+    from comparison.metrics import mitsuba_variance_floor, z_test
+    from reference.render import render_reference
+    from reference.xmlimport.original import render_original
+
+    body = (
+        '<shape type="sphere"><transform name="to_world"><scale x="1" y="2" z="1"/><translate x="0.3"/>'
+        "</transform></shape>" + LIGHT
+    )
+    (tmp_path / "s.xml").write_text(scene_xml(body, sensor=SENSOR.replace('value="8"', 'value="16"')))
+    imported = import_xml(tmp_path / "s.xml", tmp_path / "s.toml", measure=False)
+    (shape,) = imported.scene.shapes
+    np.testing.assert_allclose(shape.world_from_object[:3, :3], np.eye(3), atol=1e-6)
+    np.testing.assert_allclose(shape.world_from_object[:3, 3], [0.3, 0.0, 0.0], atol=1e-6)
+    assert imported.mapping["shapes[0]"].status == "exact"
+    original = render_original(tmp_path / "s.xml", "direct", spp=256, seed=3)
+    translated = render_reference(imported.scene, "direct", spp=256, seed=4, progress=False)
+    result = z_test(
+        image_true=original.radiance,
+        image_test=translated.radiance,
+        variance_true=original.variance_of_mean,
+        variance_test=translated.variance_of_mean,
+        min_variance_of_mean=mitsuba_variance_floor(256),
+    )
+    assert result.passed, result.summary()
+
+
+def test_paired_size_is_unbiased_by_the_noise() -> None:
+    # Synthetic batches with a known difference: the estimate must find mean(w delta^2) whether
+    # the two renders' noise is shared (paired seeds) or not, and not the noise on top of it.
+    from reference.xmlimport.standins import paired_size
+
+    rng = np.random.default_rng(5)
+    truth = rng.uniform(0.2, 1.0, (64, 64, 3))
+    delta = 0.01 * rng.standard_normal(truth.shape)
+    expected = float(np.mean(delta**2 / (truth**2 + 1e-2)))
+    for shared in (0.0, 0.9):
+        common = rng.standard_normal((8, *truth.shape))
+        own = rng.standard_normal((2, 8, *truth.shape))
+        noise = 0.015 * (shared * common + math.sqrt(1 - shared**2) * own)  # std per batch
+        size, part = paired_size(truth + noise[0], truth + delta + noise[1])
+        if shared == 0.0:
+            assert part > 0.4 * expected  # the noise is of the effect's size...
+        assert size == pytest.approx(expected, rel=0.1), shared  # ...and is taken out
