@@ -26,11 +26,12 @@ from typing import Any
 
 import numpy as np
 
+from localillum.output import MAX_EXPOSURE
+
 __all__ = ["EXPOSURE_STOPS", "add_compare_parser", "exposure_stops", "run_compare"]
 
-#: The range of a display exposure in stops: 2^64 times any float32 radiance is still finite in
-#: the float64 tone mapping, and nothing shows outside it.
-EXPOSURE_STOPS = 64.0
+#: The range of a display exposure in stops (``localillum.output.MAX_EXPOSURE``).
+EXPOSURE_STOPS = MAX_EXPOSURE
 
 
 def _number(text: str) -> float:
