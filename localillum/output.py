@@ -16,12 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OutputError
+from .errors import InputError, OutputError
 from .imageio import writable_target, write_exr, write_png_preview
 from .render import Image
 from .scene import Scene
 
-__all__ = ["blank_result", "image_channels", "output_paths", "save_image", "scene_inputs"]
+__all__ = ["MAX_EXPOSURE", "blank_result", "image_channels", "output_paths", "save_image", "scene_inputs"]
+
+
+#: The widest preview exposure in stops: 2^64 times any float32 radiance is still finite in the
+#: float64 tone mapping, and no display shows anything beyond it.
+MAX_EXPOSURE = 64.0
 
 
 def scene_inputs(scene: Scene) -> list[Path]:
@@ -142,6 +147,11 @@ def save_image(
     header.update(extra_header or {})
     if preview and path.with_suffix(".png") == path:
         raise OutputError(f"{str(path)!r}: the preview would overwrite the image; expected an .exr path")
+    if preview and not (np.isfinite(exposure) and abs(float(exposure)) <= MAX_EXPOSURE):
+        # checked before anything is written: 2**exposure overflows past about 1024 stops
+        raise InputError(
+            f"exposure {exposure!r}: expected a finite number of stops within +-{MAX_EXPOSURE:g}"
+        )
     written = write_exr(path, image_channels(image), header)
     if preview:
         write_png_preview(path.with_suffix(".png"), image.radiance, exposure=exposure)
