@@ -38,10 +38,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
+import threading
 import time
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -145,42 +147,45 @@ def check_workers(workers: int) -> None:
 def start_cluster(workers: int, dashboard_address: str | None = ":8787") -> LocalCluster:
     """A local cluster of ``workers`` single-threaded worker processes, each with one ``timing``.
 
-    SIGINT/SIGTERM while the cluster starts (raised as KeyboardInterrupt by the command line):
-    Dask's half-built cluster cannot be closed (its workers are still starting, and Dask's own exit
-    hook would fail on them with a traceback), so the worker processes this process started are
-    terminated here, the hook is taken off, and the interrupt goes on."""
+    SIGINT/SIGTERM while the cluster starts: Dask cannot close a half-started cluster (its
+    workers are still spawning, and its own exit hook fails on them with a traceback), so the
+    signal is held until the cluster is up (a few seconds: the count is bounded by
+    :func:`check_workers`), then the cluster is closed and the interrupt raised."""
     check_workers(workers)
-    try:
-        return LocalCluster(
+    with _deferred_interrupts() as received:
+        cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
             resources={TIMING_RESOURCE: 1},
             dashboard_address=dashboard_address,
         )
-    except KeyboardInterrupt:
-        _abandon_starting_cluster()
-        raise
+    if received:
+        _silence_logs()
+        cluster.close()
+        raise KeyboardInterrupt
+    return cluster
 
 
-def _abandon_starting_cluster() -> None:
-    """Terminate the worker processes of a cluster interrupted while it started (module's own
-    children only) and drop Dask's exit hook, which cannot close such a cluster."""
-    import atexit
-    import logging
-    import multiprocessing
+@contextlib.contextmanager
+def _deferred_interrupts() -> Iterator[list[int]]:
+    """Note SIGINT and SIGTERM instead of acting on them (main thread only); yields the list of
+    the signals received. Child processes started meanwhile get the default dispositions (a
+    Python handler is not inherited across exec), so they can still be stopped."""
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
 
-    from distributed.deploy.spec import close_clusters
+    def note(signum: int, frame: Any) -> None:
+        received.append(signum)
 
-    atexit.unregister(close_clusters)
-    # The half-started nannies' futures fail once their processes are gone; the process is
-    # exiting on the interrupt, so their reports (asyncio's "never retrieved") are not news.
-    for name in ("asyncio", "distributed", "tornado"):
-        logging.getLogger(name).setLevel(logging.CRITICAL)
-    for child in multiprocessing.active_children():
-        child.terminate()
-    for child in multiprocessing.active_children():
-        child.join(timeout=5)
+    previous = {number: signal.signal(number, note) for number in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def _silence_logs() -> None:
