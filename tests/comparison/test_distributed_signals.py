@@ -76,3 +76,32 @@ def test_sigterm_stops_the_local_cluster_without_a_traceback(tmp_path: Path, del
         time.sleep(0.5)
         alive = [pid for pid in children if Path(f"/proc/{pid}").exists()]
     assert alive == [], f"worker processes left: {alive}"
+
+
+@pytest.mark.slow
+def test_a_signal_while_the_cluster_starts_is_held_until_it_can_be_closed() -> None:
+    # In-process and deterministic: SIGTERM 0.2 s into start_cluster (which takes seconds to
+    # spawn its workers), with the command line's handler (SIGTERM raised as KeyboardInterrupt).
+    import multiprocessing
+    import threading
+
+    from comparison.distributed import start_cluster
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGTERM))
+    started = time.monotonic()
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            start_cluster(2, dashboard_address=None)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGTERM, previous)
+    assert time.monotonic() - started > 0.2  # the signal came while it started
+    deadline = time.monotonic() + 15.0
+    while multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert multiprocessing.active_children() == []  # the cluster was closed, not abandoned
