@@ -92,8 +92,8 @@ def _gap_section(result: dict) -> str:
         )
     rows.append(
         [
-            "<b>total</b> (empirical vs GI)",
-            "I0 &rarr; I5",
+            "<b>total</b> (empirical vs GI" + (" of the original XML)" if gap.get("import") else ")"),
+            "I0 &rarr; I6" if gap.get("import") else "I0 &rarr; I5",
             fmt(gap["total_mean_signed"]),
             fmt(gap["total_relmse"]),
             "100%",
