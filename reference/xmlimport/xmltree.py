@@ -272,7 +272,7 @@ def _read(state: _State, role: str, name: str, node: _Node, first: Path | None) 
         raise XMLImportError(
             str(state.root_file),
             f"{_relative(node.file, state.root_file)}:{node.line} <{node.tag}>",
-            f"reads {path} ({role}), outside the scene's folder {state.root_file.parent} "
+            f"reads {os.path.abspath(path)} ({role}), outside the scene's folder {state.root_file.parent} "
             "(.., an absolute path or a symbolic link out of it); give --allow-outside to read it",
         )
     return path
