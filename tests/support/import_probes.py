@@ -214,6 +214,27 @@ def import_inputs() -> list[Case]:
             "not a finite number",
             _nothing,
         ),
+        Case(
+            f,
+            "radius_a_word",
+            _xml(
+                "w.xml", scene_xml('<shape type="sphere"><float name="radius" value="abc"/></shape>' + LIGHT)
+            ),
+            2,
+            'could not parse floating point value "abc"',
+            _nothing,
+        ),
+        Case(
+            f,
+            "width_a_word",
+            _xml(
+                "ww.xml",
+                scene_xml(sensor=SENSOR.replace('name="width" value="8"', 'name="width" value="eight"')),
+            ),
+            2,
+            'could not parse integer value "eight"',
+            _nothing,
+        ),
         Case(f, "not_xml", _xml("g.xml", b"\x00\x01garbage"), 2, "not", _nothing),
         Case(f, "empty_file", _xml("z.xml", b""), 2, "not well-formed XML", _nothing),
         Case(f, "root_not_scene", _xml("r.xml", "<shape/>"), 2, "the root element must be <scene", _nothing),
