@@ -8,7 +8,7 @@
 - random valid scenes through ``localillum reference`` (``random_scene``, integrators direct and gi,
   4 spp): finished, clear errors, tracebacks and hangs (still running after ``--timeout`` seconds).
 
-- the families of issue 23 (``tests/support/import_probes``): import inputs and outputs, compare
+- the families of issue 23 (``tests/support/import_probes``, ``input_probes``): import inputs and outputs, compare
   inputs, report options and tampered baselines, each counted as destructive exits, internal
   errors, silent passes and unclear outcomes (``--families`` only, ``--no-families`` to skip).
 
@@ -28,14 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.support.import_probes import (  # noqa: E402
-    baseline_inputs,
-    compare_inputs,
-    import_inputs,
-    import_outputs,
-    judge,
-    report_options,
-)
+from tests.support.import_probes import import_inputs, import_outputs, judge  # noqa: E402
+from tests.support.input_probes import baseline_inputs, compare_inputs, report_options  # noqa: E402
 from tests.support.probes import careless_outputs, malformed_inputs, random_scene, snapshot  # noqa: E402
 
 

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from localillum_cli.main import main
-from tests.support.import_probes import compare_inputs, judge, report_options
+from tests.support.import_probes import judge
+from tests.support.input_probes import compare_inputs, report_options
 from tests.support.probes import snapshot
 
 

@@ -16,7 +16,7 @@ pytest.importorskip("mitsuba")
 from comparison.baseline import compare_with_baseline
 from comparison.config import quick_config
 from comparison.report import run_report
-from tests.support.import_probes import baseline_inputs
+from tests.support.input_probes import baseline_inputs
 
 SCENE = """
 name = "probe_box"
