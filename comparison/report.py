@@ -65,9 +65,10 @@ from reference.xmlimport.writer import read_record
 
 from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
-from .baseline import compare_with_baseline
+from .baseline import BaselineError, check_baseline_dir, compare_with_baseline
 from .config import ReportConfig
 from .cost import engine_for
+from .import_cause import add_import_cause
 from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
@@ -327,8 +328,11 @@ def run_report(
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as error:
         raise ReportError(f"report output {out}: not a directory ({error})") from None
-    if baseline is not None and not (Path(baseline) / "index.json").is_file():
-        raise ReportError(f"--baseline {baseline}: not a report directory (no index.json)")
+    if baseline is not None:
+        try:
+            check_baseline_dir(Path(baseline), out)
+        except BaselineError as error:
+            raise ReportError(str(error)) from None
     cache_dir = Path(cache) if cache is not None else default_cache()
     jobs = resolve_scenes(scenes)
     env = environment()
@@ -377,6 +381,12 @@ def run_report(
             f"localillum report: stability: {stability.error} (see {out / STABILITY_DIR / 'index.html'})",
             file=sys.stderr,
         )
+    if check is not None and check.input_problems:
+        problems = check.input_problems
+        raise ReportError(
+            f"--baseline {baseline}: {len(problems)} file(s) could not be compared, the first: "
+            f"{problems[0]} (the report is written; its regression section lists them all)"
+        )
     if check is not None and not check.passed:
         print(
             "localillum report: regression against "
@@ -393,7 +403,7 @@ def _inputs(
 ) -> dict[str, Any]:
     # The slug is part of the inputs: a copy of a scene under another file name is its own entry
     # (its pages link to its own folder), not the original's cached folder.
-    return {
+    inputs = {
         "format": RESULTS_FORMAT,
         "name": name,
         "scene_hash": scene.content_hash(),
@@ -404,6 +414,10 @@ def _inputs(
         # the engine whose frame times the sweep holds (GL may be missing on one machine)
         "raster_engine": engine_for(config.cost_engine).describe(),
     }
+    imported = read_record(scene.source)  # an imported XML: every file it reads, by content
+    if imported is not None:
+        inputs["import"] = {"files": imported.get("files"), "params": imported.get("params")}
+    return inputs
 
 
 def _hash(inputs: dict[str, Any]) -> str:
@@ -509,6 +523,8 @@ def report_scene(
             # The scene itself holds read-only mappings (not picklable); it is reloaded on resume.
             checkpoints.save("analysis", replace(analysis, scene=None, original=None))
         analysis = replace(analysis, scene=scene, original=original)
+        if imported is not None:  # the original XML's renders and the chain's import cause
+            analysis = add_import_cause(analysis, imported, config, references.cache_dir)
         stage("artefacts")
         # The artefact measures draw their own charts into scene_dir (comparison.artefact_measures).
         # Its checkpoint is per folder: the charts it names live in this scene_dir.

@@ -50,7 +50,7 @@ from localillum.settings import (
     SHADOW_MODES,
     RenderSettings,
 )
-from localillum_cli.compare_command import add_compare_parser, run_compare
+from localillum_cli.compare_command import EXPOSURE_STOPS, add_compare_parser, exposure_stops, run_compare
 from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
 __all__ = ["build_parser", "main", "render_settings", "report_config"]
@@ -210,7 +210,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf, help="percentage-closer filter size k (odd)"
     )
-    r.add_argument("--exposure", type=finite_float, default=0.0, help="preview exposure in stops")
+    r.add_argument(
+        "--exposure",
+        type=exposure_stops,
+        default=0.0,
+        help=f"preview exposure in stops (within +-{EXPOSURE_STOPS:g})",
+    )
     _add_size(r)
     add_debug(r)
 
@@ -393,11 +398,15 @@ def _reference(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     # lazy: as above
-    from comparison.report import ReportError, run_report
+    from comparison.report import ReportError, resolve_scenes, run_report
 
     config = report_config(args)
     if args.scenes:
         args.scenes = [str(_scene_path(Path(s))) if is_xml(s) else s for s in args.scenes]
+        # A name that is no scene is bad input (exit 2) before anything runs, not a failed scene.
+        unknown = [job.problem for job in resolve_scenes(args.scenes) if job.problem]
+        if unknown:
+            raise InputError(f"--scenes: {unknown[0]}")
     try:
         if args.workers is None and args.scheduler is None:
             return run_report(config, args.scenes, args.out, args.cache, baseline=args.baseline)
@@ -418,6 +427,7 @@ def _distributed_report(args: argparse.Namespace, config: Any) -> int:
         args.cache,  # type: ignore[arg-type]
         workers=args.workers,
         scheduler=args.scheduler,
+        baseline=args.baseline,
     )
 
 

@@ -12,6 +12,7 @@ from ..report_results import SceneResult
 from ..results import write_text
 from .cause_notes import cause_notes, share_cell
 from .cost_table import cost_table, engine_paragraph, topic_clause
+from .import_notes import import_paragraph
 from .markup import figure, fmt, fmt_seconds, html_table, image, json_block, link, page, pct
 from .sweep_notes import budget_notes, refinement_notes, timing_notes
 from .topic_box import topic_box
@@ -92,8 +93,8 @@ def _gap_section(result: dict) -> str:
         )
     rows.append(
         [
-            "<b>total</b> (empirical vs GI)",
-            "I0 &rarr; I5",
+            "<b>total</b> (empirical vs GI" + (" of the original XML)" if gap.get("import") else ")"),
+            "I0 &rarr; I6" if gap.get("import") else "I0 &rarr; I5",
             fmt(gap["total_mean_signed"]),
             fmt(gap["total_relmse"]),
             "100%",
@@ -173,6 +174,7 @@ def _gap_section(result: dict) -> str:
         + f'<p class="note">{closure}</p>'
         + cause_notes(gap)
         + _radiosity_paragraph(gap.get("radiosity"))
+        + import_paragraph(gap.get("import"))
         + '<h3>The ambient term</h3><p class="note">Best grey ambient I_a &ge; 0 for I_a k_a added '
         "to the base image, least squares in the relMSE weights against the GI reference, and the "
         "error that remains with it. The fit sees the reference itself: it is the best any constant "
