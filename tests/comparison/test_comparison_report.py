@@ -288,8 +288,8 @@ def test_json_encoding_of_non_finite_values(tmp_path):
     assert read_json(tmp_path / "bad.json") is None  # a truncated file counts as absent
 
 
-def test_unknown_scene_name_fails_alone(batch, tmp_path):
-    # the batch's cache: the Stability page is restored from it, not recomputed
+def test_unknown_scene_name_is_bad_input_and_writes_nothing(batch, tmp_path, capsys):
+    # issue 23: an unknown name is an input error (exit 2, one line naming it), not a failed scene
     rc = main(
         [
             "report",
@@ -304,10 +304,9 @@ def test_unknown_scene_name_fails_alone(batch, tmp_path):
             "no_such_scene_anywhere",
         ]
     )
-    assert rc == 1
-    rows = _rows(_strict_json(tmp_path / "o" / "index.json"))
-    assert rows["no_such_scene_anywhere"]["status"] == "failed"
-    assert "not found" in rows["no_such_scene_anywhere"]["error"]
+    assert rc == 2
+    assert "no_such_scene_anywhere" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
 
 
 # ---------------------------------------------------------------------------------------- stability
