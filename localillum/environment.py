@@ -16,9 +16,14 @@ What the approximation gets wrong, on purpose (the classic limits, measured by t
   and the maps are rendered with environment mapping off).
 * The shapes left out also cast no shadows in the maps (with ``shadows`` on), and what the maps
   show is the local model's image of the scene (no interreflection unless ``indirect`` is on).
-* Directions that see nothing get the ambient intensity I_a: the reference's ambient term is a
-  constant environment of radiance I_a, which is what a mirror ray that escapes sees there (the
-  background colour is only composited behind camera rays).
+* Directions that see nothing see the scene's environment map (``[environment]``,
+  ``localillum.latlong``: the map's bilinear radiance along the direction of each face pixel's
+  centre, drawn into the faces, so a mirror reads it filtered twice: by the map's and by the cube
+  face's bilinear lookup; exact for a constant map, blurred to the face's resolution otherwise),
+  or without one the ambient intensity I_a: the reference's ambient term is a constant
+  environment of radiance I_a, which is what a mirror ray that escapes sees there (the
+  background colour is only composited behind camera rays; the map is seen by mirrors whether or
+  not it is ``visible`` to the camera, as in the reference).
 
 Face order and orientation (OpenGL's cube-map order, each face a :class:`~localillum.scene.Camera`
 with Mitsuba's look-at, so that :func:`environment_lookup` and the face renders agree exactly):
@@ -55,6 +60,7 @@ __all__ = [
     "environment_maps",
     "environment_radiance",
     "face_camera",
+    "face_scene",
     "mirror_centre",
     "mirror_shapes",
     "reflect",
@@ -148,6 +154,23 @@ def mirror_centre(scene: Scene, index: int, world: WorldGeometry) -> np.ndarray:
     return box_centre
 
 
+def face_scene(scene: Scene, exclude: Collection[int]) -> Scene:
+    """The scene a cube map's faces draw (also the OpenGL peer's): ``scene`` without the shapes
+    ``exclude`` (the mirrors) and without depth cueing; where a face sees nothing, its environment
+    map (made visible to the faces) or, without one, the ambient intensity I_a."""
+    left_out = set(exclude)
+    kept = tuple(shape for i, shape in enumerate(scene.shapes) if i not in left_out)
+    if scene.environment is not None:
+        return replace(
+            scene,
+            shapes=kept,
+            depth_cue=None,
+            background=np.zeros(3),
+            environment=replace(scene.environment, visible=True),
+        )
+    return replace(scene, shapes=kept, depth_cue=None, background=np.asarray(scene.ambient, np.float64))
+
+
 def render_environment(
     scene: Scene,
     settings: RenderSettings,
@@ -158,11 +181,11 @@ def render_environment(
     """The six faces of the cube map at ``centre_world``: ``scene`` without the shapes ``exclude``
     (the mirrors), drawn by ``render`` (:func:`localillum.render.render`) with ``settings`` but
     environment mapping off, one sample per pixel, ``environment_resolution`` pixels per side, no
-    depth cueing (the main camera's cue applies to the mirror pixel) and the ambient intensity I_a
-    where a face sees nothing. near/far enclose every vertex of that scene."""
-    kept = tuple(shape for i, shape in enumerate(scene.shapes) if i not in set(exclude))
+    depth cueing (the main camera's cue applies to the mirror pixel) and, where a face sees
+    nothing, the environment map or the ambient intensity I_a (:func:`face_scene`). near/far
+    enclose every vertex of that scene."""
     centre = np.asarray(centre_world, dtype=np.float64)
-    base = replace(scene, shapes=kept, depth_cue=None, background=np.asarray(scene.ambient, np.float64))
+    base = face_scene(scene, exclude)
     face_settings = settings.replace(environment_maps=False, samples_per_pixel=1, aovs=False)
     world = build_world(base, face_settings)
     reach = float(np.max(np.linalg.norm(world.p_world - centre, axis=1))) if world.p_world.size else 1.0
@@ -174,11 +197,11 @@ def render_environment(
         radiosity = precompute(base, face_settings, world=world)  # the camera is not part of it
     faces = np.empty((6, n, n, 3), dtype=np.float32)
     for k in range(6):
-        face_scene = replace(base, camera=face_camera(centre, k, n, near, far))
+        one_face = replace(base, camera=face_camera(centre, k, n, near, far))
         if radiosity is not None:
-            image = render(face_scene, face_settings, radiosity=radiosity)
+            image = render(one_face, face_settings, radiosity=radiosity)
         else:
-            image = render(face_scene, face_settings, world=world)
+            image = render(one_face, face_settings, world=world)
         faces[k] = image.radiance
     return EnvironmentMap(faces, centre.copy())
 

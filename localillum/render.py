@@ -16,6 +16,7 @@ from .display import RadianceDisplay
 from .environment import EnvironmentMap, add_environment, environment_maps
 from .framebuffer import FrameBuffer, box_downsample
 from .frozen import lock_arrays
+from .latlong import seen_behind
 from .lights import expand_lights
 from .projection import to_clip, to_raster
 from .radiosity.patches import patch_world
@@ -377,4 +378,12 @@ def _render_sample(
     if maps:
         add_environment(target.radiance, fragments, world, front, maps, camera, settings, scene.depth_cue)
         clock.lap("environment")
+    # 6.6 a visible environment map behind everything, along each empty pixel's ray (localillum.latlong)
+    env = scene.environment
+    if env is not None and env.visible:
+        empty = np.flatnonzero(target.face < 0)
+        if empty.size:
+            seen = seen_behind(env.texels, env.scale, env.world_from_map, to_world, camera.width, empty)
+            target.radiance[empty] = seen.astype(np.float32)
+        clock.lap("background")
     return target.arrays()

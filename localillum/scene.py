@@ -19,6 +19,12 @@ Light units (empirical side; the physical mapping is in ``docs/CONVENTIONS.md``)
   to 1 as in the lecture; OpenGL does not clamp), physical default (c1, c2, c3) = (0, 0, 1).
 * ``area``: a one-sided emitting rectangle of radiance ``radiance`` [W m^-2 sr^-1]; the rasterizer
   approximates it by N x N point lights (render setting ``area_light_samples``).
+
+The scene's environment (``[environment]``, :class:`Environment`, optional) is a light at infinity
+given by a lat-long map of radiance [W m^-2 sr^-1] (``localillum.latlong``: Mitsuba's ``envmap``).
+The rasterizer uses it three ways: its solid-angle mean joins the ambient I_a (:attr:`Scene.ambient`),
+mirror rays that leave the scene see it (the cube maps of ``localillum.environment``), and, when
+``visible``, camera rays that leave the scene see it instead of ``background``.
 """
 
 from __future__ import annotations
@@ -36,11 +42,13 @@ import numpy as np
 from .errors import InputError
 from .frozen import read_only
 from .hashing import HASH_OMIT_DEFAULT, stable_hash
+from .latlong import solid_angle_mean
 
 __all__ = [
     "LIGHTING_MODES",
     "Camera",
     "DepthCue",
+    "Environment",
     "Light",
     "Material",
     "Scene",
@@ -328,6 +336,53 @@ class DepthCue(_Value):
 
 
 @dataclass(frozen=True, eq=False)
+class Environment(_Value):
+    """The scene's light at infinity: a lat-long map (``localillum.latlong`` gives the direction
+    convention, the lookup and the mean; docs/CONVENTIONS.md the units).
+
+    file: the map's absolute path (an OpenEXR file; read once, never copied).
+    digest: SHA-256 hex of the file's bytes as read (what the content hash uses, not the path).
+    texels: (H, W, 3) float32 read-only linear RGB radiance [W m^-2 sr^-1] before ``scale``, row 0
+        the top row of the file (toward the map's +y); not compared (``digest`` stands for it).
+    scale: factor on every texel (Mitsuba's ``scale``), >= 0.
+    world_from_map: (3, 3) float64 read-only rotation (orthogonal) from the map frame to the world
+        (Mitsuba's ``to_world``; an environment at infinity has no position).
+    visible: whether camera rays that leave the scene see the map (else they see ``background``;
+        mirror rays see it either way).
+    ambient: (3,) float64 read-only, derived: scale x the map's solid-angle mean, the part of the
+        ambient I_a it contributes (what it stands for: ``localillum.latlong``).
+    """
+
+    file: str
+    digest: str
+    texels: np.ndarray = field(compare=False, repr=False)
+    scale: float = 1.0
+    world_from_map: np.ndarray = field(default_factory=lambda: np.eye(3))
+    visible: bool = True
+    ambient: np.ndarray = field(init=False, compare=False, repr=False)
+
+    _hash_fields = ("digest", "scale", "visible")
+
+    def __post_init__(self) -> None:
+        texels = self.texels
+        if not (isinstance(texels, np.ndarray) and texels.dtype == np.float32 and not texels.flags.writeable):
+            texels = read_only(texels, np.float32)  # the map can be large: copied only when writable
+        object.__setattr__(self, "texels", texels)
+        object.__setattr__(self, "scale", float(self.scale))
+        _freeze_arrays(self, "world_from_map")
+        object.__setattr__(self, "ambient", read_only(self.scale * solid_angle_mean(texels)))
+
+    def content(self) -> dict[str, Any]:
+        """What the environment renders: the map by its bytes' digest, scale, rotation, visibility."""
+        return {
+            "map": {"sha256": self.digest, "suffix": Path(self.file).suffix.lower()},
+            "scale": self.scale,
+            "world_from_map": self.world_from_map,
+            "visible": self.visible,
+        }
+
+
+@dataclass(frozen=True, eq=False)
 class Scene(_Value):
     """A validated scene. ``source`` is the file it came from (or a label); not compared.
 
@@ -335,6 +390,7 @@ class Scene(_Value):
     background: (3,) float64 read-only linear RGB radiance behind everything.
     study_table: the file's ``[study]`` table (how the report studies the scene; the renderer
     ignores it), deep read-only; ``comparison.study.study_of`` validates it.
+    environment: the light at infinity (:class:`Environment`) or None.
     """
 
     name: str
@@ -347,6 +403,7 @@ class Scene(_Value):
     background: np.ndarray
     study_table: Mapping[str, Any] = field(default_factory=dict)
     source: str = field(default="<dict>", compare=False)
+    environment: Environment | None = field(default=None, metadata=_NEW_FIELD)
 
     _hash_fields = ("name",)
 
@@ -358,17 +415,27 @@ class Scene(_Value):
         object.__setattr__(self, "study_table", freeze_table(self.study_table))
 
     @property
-    def ambient(self) -> np.ndarray:
-        """(3,) total ambient intensity I_a (sum over ambient lights)."""
+    def ambient_lights(self) -> np.ndarray:
+        """(3,) sum of the ambient lights' I_a (the environment's part left out)."""
         total = np.zeros(3)
         for light in self.lights:
             if light.kind == "ambient":
                 total = total + light.intensity
         return total
 
+    @property
+    def ambient(self) -> np.ndarray:
+        """(3,) total ambient intensity I_a: the ambient lights plus the environment's solid-angle
+        mean radiance (:attr:`Environment.ambient`)."""
+        total = self.ambient_lights
+        if self.environment is not None:
+            total = total + self.environment.ambient
+        return total
+
     def content(self) -> dict[str, Any]:
         """What the scene renders and studies, as plain values: every field of the camera, the
-        materials, shapes, lights and depth cue, the background, the study table, and each mesh
+        materials, shapes, lights and depth cue, the background, the study table, the environment
+        (its map by the SHA-256 of its bytes), and each mesh
         file by the SHA-256 of its bytes and its suffix (not its path, so that the hash does not
         depend on where the checkout is). Name, description and source are labels, left out."""
         shapes = []
@@ -386,7 +453,7 @@ class Scene(_Value):
                     "bytes": Path(shape.file).read_bytes(),
                 }
             shapes.append(entry)
-        return {
+        content = {
             "camera": self.camera,
             "materials": dict(self.materials),
             "shapes": shapes,
@@ -395,6 +462,9 @@ class Scene(_Value):
             "background": self.background,
             "study": self.study_table,
         }
+        if self.environment is not None:  # absent otherwise: older hashes stay valid
+            content["environment"] = self.environment.content()
+        return content
 
     def content_hash(self) -> str:
         """:func:`~localillum.hashing.stable_hash` of :meth:`content` (64 hex characters)."""

@@ -4,6 +4,12 @@ Everything is validated on load; a bad file raises :class:`~localillum.scene.Sce
 file, the key path (``shapes[2].radius``) and what was expected (with the closest valid key for a
 misspelt one). The units of every key are those of the model (:mod:`localillum.scene`).
 
+The optional ``[environment]`` table is the scene's light at infinity (:class:`~localillum.scene.Environment`):
+``map`` (an OpenEXR lat-long map of linear RGB radiance, relative to the scene file; read with the
+project's own reader, never copied), ``scale`` (default 1), ``transform`` (operations as for
+shapes, composing a rotation: the map's ``to_world``) and ``visible`` (default true: the camera
+sees the map where it sees no surface, so ``background`` may not be set as well).
+
 The optional ``[study]`` table says how the report studies the scene; the renderer ignores it. It
 is kept, checked only to be a table, as :attr:`Scene.study_table` and validated by
 ``comparison.study``.
@@ -19,9 +25,21 @@ from typing import Any
 
 import numpy as np
 
+from .latlong import MapError, read_map
 from .meshio import MeshError, read_mesh
 from .polygons import PolygonError, triangulate_polygons
-from .scene import LIGHTING_MODES, Camera, DepthCue, Light, Material, Scene, SceneError, Shape, thaw_table
+from .scene import (
+    LIGHTING_MODES,
+    Camera,
+    DepthCue,
+    Environment,
+    Light,
+    Material,
+    Scene,
+    SceneError,
+    Shape,
+    thaw_table,
+)
 from .tables import TableReader
 from .transforms import transform_from_ops
 
@@ -96,7 +114,7 @@ def parse_scene(raw: dict[str, Any], source: str = "<dict>", base_dir: str | Pat
     name = root.string("name", Path(source).stem if source != "<dict>" else "scene")
     description = root.string("description", "")
     background = root.vector("background", [0.0, 0.0, 0.0], allow_scalar=True, minimum=0.0)
-    root.used.update({"camera", "materials", "shapes", "lights", "depth_cue", "study"})
+    root.used.update({"camera", "materials", "shapes", "lights", "depth_cue", "study", "environment"})
     if "camera" not in raw:
         raise SceneError(source, "camera", "missing required table [camera]")
     camera = _parse_camera(source, raw["camera"])
@@ -113,6 +131,15 @@ def parse_scene(raw: dict[str, Any], source: str = "<dict>", base_dir: str | Pat
         raise SceneError(source, "lights", "expected an array of tables [[lights]]")
     lights = tuple(_parse_light(source, f"lights[{i}]", item) for i, item in enumerate(lights_raw))
     depth_cue = _parse_depth_cue(source, raw["depth_cue"]) if "depth_cue" in raw else None
+    environment = (
+        _parse_environment(source, raw["environment"], Path(base_dir)) if "environment" in raw else None
+    )
+    if environment is not None and environment.visible and np.any(background > 0):
+        raise root.error(
+            "background",
+            "expected no background with a visible [environment] (the camera sees the map where it "
+            "sees no surface); set environment.visible = false to see the background instead",
+        )
     study_table = raw.get("study", {})
     if not isinstance(study_table, dict):
         raise SceneError(source, "study", "expected a table [study]")
@@ -128,7 +155,34 @@ def parse_scene(raw: dict[str, Any], source: str = "<dict>", base_dir: str | Pat
         background=background,
         study_table=study_table,
         source=source,
+        environment=environment,
     )
+
+
+def _parse_environment(source: str, table: Any, base_dir: Path) -> Environment:
+    r = TableReader(source, "environment", table)
+    path = (base_dir / r.string("map", required=True)).resolve()
+    try:
+        texels, digest = read_map(path, MAX_INTENSITY)
+    except MapError as error:
+        raise r.error("map", str(error)) from None
+    scale = r.number("scale", 1.0, minimum=0.0)
+    matrix = transform_from_ops(r.get("transform", [], False), source, "environment.transform")
+    visible = r.boolean("visible", True)
+    r.finish()
+    linear = matrix[:3, :3]
+    if not np.allclose(linear.T @ linear, np.eye(3), rtol=0.0, atol=1e-6):
+        singular = np.linalg.svd(linear, compute_uv=False)
+        raise r.error(
+            "transform",
+            "expected a rotation (an environment at infinity has no scale or shear), got singular "
+            f"values {', '.join(f'{v:.6g}' for v in singular)}",
+        )
+    if np.any(matrix[:3, 3] != 0.0):
+        raise r.error("transform", "expected no translation: an environment at infinity has no position")
+    if scale * float(texels.max()) > MAX_INTENSITY:
+        raise r.error("scale", f"expected scale x the brightest texel <= {MAX_INTENSITY:g}, got {scale:g}")
+    return Environment(str(path), digest, texels, scale, linear.copy(), visible)
 
 
 def _parse_camera(source: str, table: Any) -> Camera:
@@ -456,6 +510,16 @@ def scene_table(scene: Scene) -> dict[str, Any]:
                 "colour": vec(cue.colour),
             }
         )
+    if scene.environment is not None:
+        env = scene.environment
+        rotation = np.eye(4)
+        rotation[:3, :3] = env.world_from_map
+        table["environment"] = {
+            "map": env.file,
+            "scale": env.scale,
+            "transform": matrix(rotation),
+            "visible": env.visible,
+        }
     if scene.study_table:
         table["study"] = thaw_table(scene.study_table)
     return table
