@@ -43,9 +43,21 @@ lights
     cos^n: the Python emitter ``localillum_warn_spot`` (``reference.emitters``) with
     I(theta) = pi I_p cos^n(theta) inside the cutoff, exact. Area: an ``area`` emitter of radiance
     L_e on a black ``rectangle`` with the light's ``world_from_object`` (front side only, as ours).
-    Ambient: one ``constant`` emitter of radiance I_a = sum of the ambient lights: exact for diffuse
+    Ambient: one ``constant`` emitter of radiance I_a = sum of the ambient lights (the environment's
+    mean is the ``envmap``'s, not a second constant): exact for diffuse
     materials with k_a = k_d under the ``unshadowed`` integrator (any shape) and on convex
     unoccluded objects otherwise; approximated where k_a != k_d or k_s != 0.
+environment
+    ``[environment]`` (a lat-long map, ``localillum.latlong``): Mitsuba's ``envmap`` of the very
+    float32 texels the rasterizer read (passed as a ``Bitmap``, so both sides see the same map),
+    its ``scale``, ``to_world`` = the map's rotation. Units: texel x scale = radiance
+    [W m^-2 sr^-1] on both sides; the direction convention (u = atan2(x, -z) / 2 pi, v = acos(y)
+    / pi, bilinear between texels) is Mitsuba's, which ``localillum.latlong`` follows. Exact as a
+    light: it lights the scene, mirrors see it, and (``visible``) the camera sees it through the
+    emission pass (:func:`emission_scene`). What the rasterizer does with it is recorded as
+    ``environment (raster)``: mirrors and the visible background see the map itself (through the
+    cube map), the ambient term k_a I_a only its solid-angle mean, with its size for a white
+    convex diffuse object (``localillum.latlong.ambient_error``).
 background
     Camera rays that miss must show ``scene.background`` without it lighting the scene. The
     integrators run with ``hide_emitters = True`` (misses and directly seen emitters give 0) and the
@@ -61,6 +73,7 @@ import json
 
 import numpy as np
 
+from localillum.latlong import ambient_error
 from localillum.radiometry import classic_to_physical_factor, irradiance, physical_k_s, radiant_intensity
 from localillum.scene import Light, Material, Scene, SceneError
 from localillum.settings import RenderSettings
@@ -337,8 +350,50 @@ def _light_entries(mi, index: int, area_index: int, light: Light, record: Mappin
     raise ValueError(f"scene_dict: {item}: unknown light kind {light.kind!r}")  # pragma: no cover
 
 
+def _environment_entry(mi, scene: Scene, record: MappingRecorder) -> dict:
+    """The ``envmap`` of ``scene.environment`` (module docstring), or {} without one."""
+    env = scene.environment
+    if env is None:
+        return {}
+    height, width = env.texels.shape[:2]
+    rotation = np.eye(4)
+    rotation[:3, :3] = env.world_from_map
+    seen = (
+        "seen by the camera where it sees no surface (emission pass)"
+        if env.visible
+        else "hidden from the camera"
+    )
+    record.add(
+        "environment",
+        "exact",
+        f"envmap of {env.file} ({width}x{height} texels, the rasterizer's float32 texels as a Bitmap), "
+        f"scale {env.scale:g}, to_world = the map's rotation; radiance = scale x texel "
+        f"[W m^-2 sr^-1] on both sides, Mitsuba's lat-long convention on both; {seen}",
+    )
+    error = ambient_error(env.texels, env.scale)
+    record.add(
+        "environment (raster)",
+        "exact" if error == 0.0 else "approximated",
+        "mirrors and the visible background see the map itself (baked into each mirror's cube map, "
+        "bilinear twice); the ambient term k_a I_a uses only its solid-angle mean "
+        f"{_fmt(env.ambient)} W/m^2/sr (the uniform environment of the same normal-averaged "
+        "irradiance), missing the map's directional variation: on a white convex unoccluded diffuse "
+        f"object, relMSE {error:.3g} against the exact rho E(n)/pi over all normals",
+    )
+    return {
+        "environment": {
+            "type": "envmap",
+            "bitmap": mi.Bitmap(
+                np.array(env.texels, dtype=np.float32, order="C")
+            ),  # a writable copy: nanobind refuses read-only arrays
+            "scale": float(env.scale),
+            "to_world": mitsuba_transform(mi, rotation),
+        }
+    }
+
+
 def _ambient_entry(scene: Scene, integrator: str, record: MappingRecorder) -> dict:
-    ambient = np.asarray(scene.ambient, dtype=np.float64)
+    ambient = np.asarray(scene.ambient_lights, dtype=np.float64)
     if not np.any(ambient > 0):
         return {}
     used = {shape.material for shape in scene.shapes}
@@ -452,6 +507,7 @@ def scene_dict(
             area_lights += light.kind == "area"
             result.update(_light_entries(mi, index, area_index, light, record))
     result.update(_ambient_entry(scene, name, record))
+    result.update(_environment_entry(mi, scene, record))
     background = np.asarray(scene.background, dtype=np.float64)
     record.add(
         "background",
@@ -472,10 +528,12 @@ def scene_dict(
 
 
 def emission_scene(scene: Scene, *, settings: RenderSettings | None = None, variant: str):
-    """The scene's directly visible area emitters alone (``path`` with max_depth 1, no
-    environment), or None without area lights. Integrators run with ``hide_emitters``, so this
-    pass adds what the camera sees of the lights, as the rasterizer draws them."""
-    if not any(light.kind == "area" for light in scene.lights):
+    """The scene's directly visible area emitters and visible environment map alone (``path``
+    with max_depth 1, no constant environment), or None without either. Integrators run with
+    ``hide_emitters``, so this pass adds what the camera sees of the lights, as the rasterizer
+    draws them."""
+    visible = scene.environment is not None and scene.environment.visible
+    if not visible and not any(light.kind == "area" for light in scene.lights):
         return None
     d, _ = scene_dict(
         scene,
@@ -484,6 +542,8 @@ def emission_scene(scene: Scene, *, settings: RenderSettings | None = None, vari
         variant=variant,
     )
     d.pop("ambient", None)
+    if not visible:
+        d.pop("environment", None)
     return import_mitsuba(variant).load_dict(d, optimize=False)
 
 
