@@ -1,7 +1,8 @@
 """Mirrors on GL: the cube environment maps ``localillum.environment`` renders, rendered by GL.
 
 For each mirror shape (``environment.mirror_shapes``) the six faces of its map are six views
-(``view_setup``) of the scene without the mirror shapes, no depth cueing, the ambient intensity as
+(``view_setup``) of ``environment.face_scene``: the scene without the mirror shapes, no depth
+cueing, the environment map (drawn by the sky pass of ``gl_view``) or the ambient intensity as
 background, environment mapping off, one sample per pixel, seen by the face cameras of
 ``environment.face_camera`` at ``environment.mirror_centre`` with the near/far planes of
 ``environment.render_environment``; each is drawn into one layer of an RGBA32F 2D array texture
@@ -17,7 +18,7 @@ from dataclasses import replace
 import numpy as np
 
 from localillum.database import WorldGeometry, build_world
-from localillum.environment import face_camera, mirror_centre, mirror_shapes
+from localillum.environment import face_camera, face_scene, mirror_centre, mirror_shapes
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
@@ -35,8 +36,7 @@ def environment_views(
     mirrors = mirror_shapes(scene)
     if not mirrors:
         return [], {}
-    kept = tuple(shape for i, shape in enumerate(scene.shapes) if i not in set(mirrors))
-    base = replace(scene, shapes=kept, depth_cue=None, background=np.asarray(scene.ambient, np.float64))
+    base = face_scene(scene, mirrors)
     face_settings = settings.replace(environment_maps=False, samples_per_pixel=1, aovs=False)
     base_world = build_world(base, face_settings)
     n = settings.environment_resolution

@@ -8,17 +8,20 @@
   tie rule), view depth written as a float;
 * :meth:`GLView.camera_pass`: one sample frame of the camera (the clip matrix shifted by the
   frame's sub-pixel offset, ``projection.to_raster``'s), reversed-Z float depth (depth 1 at near,
-  GL_GREATER), background cleared, one draw per material batch, fixed function or GLSL.
+  GL_GREATER), background cleared (or, with a visible environment map, the sky pass drawn over
+  every pixel first, depth untouched: ``glsl.SKY_FRAGMENT``), one draw per material batch, fixed
+  function or GLSL.
 """
 
 from __future__ import annotations
 
 import ctypes
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
-from localillum.camera import camera_position, clip_from_view, view_from_world
+from localillum.camera import camera_position, clip_from_view, view_from_world, world_from_raster
 from localillum.scene import LIGHTING_MODES
 
 from . import fixed_function, glsl
@@ -59,6 +62,16 @@ class GLView:
         resources.buffers.extend(self.buffers)
         self.textures = dict(textures)
         self.compile_seconds = 0.0
+        env = setup.scene.environment
+        self.sky = None
+        if env is not None and env.visible:
+            if "u_sky" not in self.textures:
+                raise ValueError("GLView: a visible environment map needs its texture (u_sky)")
+            import time
+
+            start = time.perf_counter()
+            self.sky = glsl.program(context, glsl.RESOLVE_VERTEX, glsl.SKY_FRAGMENT)
+            self.compile_seconds += time.perf_counter() - start
         self.frames = setup.shadow.frames or ()
         self.views = view_list(self.frames)
         self.rendered = [v for v in self.views if v is not None]
@@ -297,6 +310,8 @@ class GLView:
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
         if attachments > 1:
             GL.glClearBufferfv(GL.GL_COLOR, 1, (-1.0, float("inf"), 0.0, 0.0))
+        if self.sky is not None:
+            self._sky_pass(target, offset, attachments)
         GL.glMatrixMode(GL.GL_PROJECTION)
         GL.glLoadMatrixd(_matrix(clip))  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
         materials = setup.world.materials
@@ -345,6 +360,37 @@ class GLView:
                 GL.glDisable(GL.GL_CULL_FACE)
             GL.glDrawElements(GL.GL_TRIANGLES, 3 * count, GL.GL_UNSIGNED_INT, ctypes.c_void_p(12 * first))
         GL.glUseProgram(0)
+
+    def _sky_pass(self, target: Target, offset: tuple[float, float], attachments: int) -> None:
+        """Draw the environment map seen through every pixel centre of ``target`` (attachment 0
+        only: the id buffer keeps its cleared background), without touching the depth buffer."""
+        env = self.setup.scene.environment
+        assert env is not None
+        assert self.sky is not None
+        camera = replace(self.setup.camera, width=target.width, height=target.height)
+        shift = np.array([[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]])
+        world_from_pixel = world_from_raster(camera) @ shift  # as render._render_sample's to_world
+        target.bind(1)
+        GL.glDisable(GL.GL_DEPTH_TEST)
+        GL.glDepthMask(GL.GL_FALSE)
+        GL.glDisable(GL.GL_CULL_FACE)
+        GL.glUseProgram(self.sky)
+        GL.glActiveTexture(GL.GL_TEXTURE0 + UNITS["u_sky"])
+        GL.glBindTexture(GL.GL_TEXTURE_2D_ARRAY, self.textures["u_sky"])
+        GL.glUniform1i(glsl.uniform_location(self.sky, "u_sky"), UNITS["u_sky"])
+        rows = [np.ascontiguousarray(m, dtype=np.float32) for m in (world_from_pixel, env.world_from_map.T)]
+        for name, value in zip(("u_world_from_pixel", "u_map_from_world"), rows, strict=True):
+            GL.glUniformMatrix3fv(glsl.uniform_location(self.sky, name), 1, GL.GL_TRUE, value)  # type: ignore[arg-type]  # ndarray is a buffer; the stubs need Python 3.12 for that
+        height, width = env.texels.shape[:2]
+        GL.glUniform4f(
+            glsl.uniform_location(self.sky, "u_sky_info"), width, height, env.scale, float(target.height)
+        )
+        GL.glDrawArrays(GL.GL_TRIANGLES, 0, 3)
+        GL.glUseProgram(0)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        GL.glDepthMask(GL.GL_TRUE)
+        GL.glEnable(GL.GL_DEPTH_TEST)
+        target.bind(attachments)
 
     def aux_pass(self, target: Target, offset: tuple[float, float]) -> None:
         """Fixed-function frames: triangle ids and eye depth into attachment 1 (``glsl.AUX_*``)."""

@@ -2,8 +2,9 @@
 
 A frame is a sequence of GL passes over float framebuffers (the default OSMesa buffer clamps to
 [0, 1]; colour clamping is off): the light-view depth passes of the shadow maps, the camera
-passes of each mirror's six environment-map faces (with their own shadow passes), then the camera
-pass of every sub-pixel sample frame and, with supersampling, the box filter that adds each frame
+passes of each mirror's six environment-map faces (with their own shadow passes; a scene's
+environment map drawn behind them by the sky pass), then the camera pass of every sub-pixel
+sample frame (the sky pass first where the environment is visible) and, with supersampling, the box filter that adds each frame
 into the image. A separate *AOV* pass (not timed) draws the same frames again with programs that
 also write the drawn triangle, the view depth and the validation band (``validation``).
 """
@@ -164,7 +165,14 @@ def render_opengl(
         GL.glCullFace(GL.GL_BACK)
         context.glClipControl(GL.GL_LOWER_LEFT, GL.GL_ZERO_TO_ONE)
         n_env = settings.environment_resolution
-        textures: dict[str, int] = {}
+        sky: dict[str, int] = {}
+        if scene.environment is not None:  # the sky pass's map (gl_view): rows as in the file
+            texels = scene.environment.texels
+            rgba = np.concatenate([texels, np.ones((*texels.shape[:2], 1), np.float32)], axis=2)
+            sky["u_sky"] = resources.array_texture(
+                texels.shape[1], texels.shape[0], 1, GL.GL_RGBA32F, rgba[None]
+            )
+        textures: dict[str, int] = dict(sky)
         env_views: list[GLView] = []
         env_targets: list[Target] = []
         if env:
@@ -172,7 +180,7 @@ def render_opengl(
             textures["u_env"] = env_texture
             aux_texture = resources.array_texture(n_env, n_env, len(env), GL.GL_RGBA32F)
             for layer, setup in enumerate(env):
-                env_views.append(GLView(context, setup, resources, "glsl", {}))
+                env_views.append(GLView(context, setup, resources, "glsl", dict(sky)))
                 env_targets.append(
                     Target(n_env, n_env, [(env_texture, layer), (aux_texture, layer)], resources)
                 )

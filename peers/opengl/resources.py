@@ -23,8 +23,9 @@ UNITS = {
     "u_env": 4,
     "u_env_band": 5,
     "u_source": 6,
+    "u_sky": 7,
 }
-_ARRAY_UNITS = ("u_shadow_maps", "u_env", "u_env_band")
+_ARRAY_UNITS = ("u_shadow_maps", "u_env", "u_env_band", "u_sky")
 _BUFFER_UNITS = ("u_vertex_table", "u_face_table", "u_lightmap")
 
 
