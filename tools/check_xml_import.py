@@ -8,7 +8,9 @@ its import measured at:
 
 * two-seed noise: relMSE of the original XML rendered with seed 0 against seed 1 (gi rung);
 * exactness: relMSE of the imported scene's own reference (``reference.render``, gi rung) against
-  the original XML with every stand-in of the import put in (``reference.xmlimport.standins``):
+  the original XML with every stand-in of the import put in (``reference.xmlimport.standins``;
+  not the ``raster_only`` ones, such as an environment map's ambient constant: the imported scene
+  renders the map itself):
   where the mapping says exact, the two are the same scene, so this is noise: the check is
   ``<= 2 x`` the two-seed noise;
 * the import cause: relMSE of the imported scene's reference against the original XML;
@@ -69,7 +71,8 @@ def check(xml: Path, spp: int, folder: Path) -> bool:
     batches = 8
     o0 = render_batches(mi, build_scene(mi, loaded, (), width, height, PATH), spp, batches, 11).mean(0)
     o1 = render_batches(mi, build_scene(mi, loaded, (), width, height, PATH), spp, batches, 12).mean(0)
-    all_in = render_batches(mi, build_scene(mi, loaded, standins, width, height, PATH), spp, batches, 13)
+    translated_in = [s for s in standins if not s.raster_only]
+    all_in = render_batches(mi, build_scene(mi, loaded, translated_in, width, height, PATH), spp, batches, 13)
     translated = render_reference(scene, "gi", spp=spp, seed=14, progress=False)
     noise = relmse(o0, o1)
     exact = relmse(all_in.mean(0), np.asarray(translated.radiance, np.float64))

@@ -29,7 +29,7 @@ import numpy as np
 
 from localillum.scene import Material, Scene
 from reference.mapping import Mapping, MappingEntry, MappingRecorder
-from reference.xmlimport.emitters import light_entries
+from reference.xmlimport.emitters import ambient_note, environment_table, light_entries
 from reference.xmlimport.inventory import account_elements, scene_elements
 from reference.xmlimport.loader import Unsupported, XMLImportError, class_name, load_xml
 from reference.xmlimport.materials import material_entry
@@ -128,9 +128,34 @@ class _Import:
             self.standins.append(standin)
 
 
+def _environment(
+    state: _Import, index: int, count: int, emitter: Any, item: str
+) -> tuple[dict[str, Any] | None, str]:
+    """The ``[environment]`` table of loaded envmap ``index`` of ``count`` non-area emitters (its
+    items recorded, its ambient stand-in added), or (None, why not)."""
+    element = state.elements.emitters[index] if len(state.elements.emitters) == count else None
+    read = state.document.file_named_by(element) if element is not None else None
+    table, mean, why = environment_table(
+        state.mi, emitter, item, state.record, read.path if read is not None else None
+    )
+    if table is not None:
+        ambient_item = f"{item}: the raster's ambient"
+        state.record.add(ambient_item, "approximated", ambient_note(mean))
+        constant = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in mean]}}
+        state.standins.append(StandIn(ambient_item, "emitter", index, constant, raster_only=True))
+    return table, why
+
+
 def _translate(
     state: _Import, folder: str
-) -> tuple[dict[str, Any], list[dict[str, Any]], list[dict[str, Any]], dict[str, MeshBuffers], np.ndarray]:
+) -> tuple[
+    dict[str, Any],
+    list[dict[str, Any]],
+    list[dict[str, Any]],
+    dict[str, MeshBuffers],
+    np.ndarray,
+    dict[str, Any] | None,
+]:
     mi, loaded = state.mi, state.loaded
     materials: dict[str, dict[str, Any]] = {}
     refused_materials: dict[str, Unsupported] = {}
@@ -189,12 +214,23 @@ def _translate(
             replacement = _bsdf_standin(materials[name], name)
             state.standins.append(StandIn(item, "bsdf", replacement=replacement, shapes=tuple(indices)))
     background = np.zeros(3)
+    environment = None
     others = [e for e in loaded.emitters() if class_name(e) != "AreaLight"]
     for index, emitter in enumerate(others):
         where = state.elements.emitter(index, len(others))
         item = state.item(f"emitters[{index}] ({class_name(emitter)})", where)
+        why_not = ""
+        if class_name(emitter) == "EnvironmentMapEmitter":
+            if environment is None:
+                table, why_not = _environment(state, index, len(others), emitter, item)
+                if table is not None:
+                    environment = table
+                    state.where["environment"] = where or item
+                    continue
+            else:
+                why_not = "the scene has one environment map, and another one came first"
         try:
-            entries, seen = light_entries(mi, emitter, item, state.record)
+            entries, seen = light_entries(mi, emitter, item, state.record, why_not)
         except Unsupported as why:
             state.drop(item, where, why, "light", StandIn(item, "emitter", index))
             continue
@@ -206,7 +242,17 @@ def _translate(
         if class_name(emitter) == "EnvironmentMapEmitter" and seen is not None:
             constant = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in seen]}}
             state.standins.append(StandIn(item, "emitter", index, constant))
-    return materials, shapes, lights, meshes, background
+    if environment is not None and np.any(background > 0):
+        state.record.add(
+            "background",
+            "approximated",
+            f"the camera sees the environment map where it sees no surface; the rest of the XML's "
+            f"background ({[float(c) for c in background]}, constant environments) is not drawn "
+            "behind it (a visible environment map is the whole background of the local scene), "
+            "though it still lights the scene as ambient light",
+        )
+        background = np.zeros(3)
+    return materials, shapes, lights, meshes, background, environment
 
 
 def import_xml(
@@ -240,7 +286,7 @@ def import_xml(
         state.where["camera"] = state.elements.where(state.elements.sensors[0])
     if not rfilter.startswith("BoxFilter"):
         state.standins.append(StandIn("film.rfilter", "filter"))
-    materials, shapes, lights, meshes, background = _translate(state, plan.meshes.name)
+    materials, shapes, lights, meshes, background, environment = _translate(state, plan.meshes.name)
     if state.drops and not allow_drop:
         raise XMLImportError(
             source,
@@ -268,6 +314,7 @@ def import_xml(
         "materials": materials,
         "shapes": shapes,
         "lights": lights,
+        **({"environment": environment} if environment is not None else {}),
     }
     digests = file_digests(document)
     sidecar = {

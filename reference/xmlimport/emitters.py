@@ -12,25 +12,35 @@ irradiance E [W/m^2] -> I_p = E / pi; ``to_world`` gives the position (translati
   see it): exact, since the imported scene's reference renders the same constant environment (the
   local ambient term k_a I_a is exact only on convex unoccluded points: the gap chain's later
   causes measure that, as for any scene).
-* ``envmap``: its mean radiance over all directions with its ``scale`` (:func:`environment_mean`:
-  the solid-angle mean of what Mitsuba evaluates) as the ambient light and the background,
-  approximated; the caller measures the constant's size
-  against the map (``reference.xmlimport.standins``).
+* ``envmap`` (:func:`environment_table`): the scene's ``[environment]``, the map file referenced
+  (not copied), its ``scale``, the rotation of its ``to_world`` (its translation means nothing for
+  a light at infinity), visible to the camera as in the XML: exact (the imported scene's reference
+  renders an ``envmap`` of the same texels). The rasterizer uses the map itself for mirrors and
+  the background and, for the lecture's ambient term, only its solid-angle mean: that is recorded
+  as a second, approximated item whose size the caller measures (the XML with the constant in
+  place of the map, ``reference.xmlimport.standins``). Where the map cannot be the scene's (not
+  an OpenEXR file of R, G, B, a ``to_world`` that is not a rotation, a second map): as before, its
+  mean radiance over all directions with its ``scale`` (:func:`environment_mean`: the solid-angle
+  mean of what Mitsuba evaluates) as the ambient light and the background, approximated and
+  measured.
 * anything else: :class:`Unsupported` (the caller drops it or refuses, naming the element).
 """
 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from localillum.latlong import MapError, read_map, solid_angle_mean
 from localillum.radiometry import empirical_intensity
+from localillum.scenefile import MAX_INTENSITY
 from reference.mapping import MappingRecorder
 from reference.xmlimport.loader import Unsupported, class_name, matrix_of, param, vector_of
 
-__all__ = ["Unsupported", "environment_mean", "light_entries"]
+__all__ = ["Unsupported", "ambient_note", "environment_mean", "environment_table", "light_entries"]
 
 
 def _scalar(value: Any) -> float:
@@ -38,10 +48,11 @@ def _scalar(value: Any) -> float:
 
 
 def light_entries(
-    mi: Any, emitter: Any, item: str, record: MappingRecorder
+    mi: Any, emitter: Any, item: str, record: MappingRecorder, why_not_map: str = ""
 ) -> tuple[list[dict[str, Any]], np.ndarray | None]:
     """``(light tables, background radiance or None)`` of one loaded non-area emitter, recorded
-    as ``item``; raises :class:`Unsupported` for one without a local counterpart."""
+    as ``item``; raises :class:`Unsupported` for one without a local counterpart. why_not_map:
+    for an ``envmap``, why it is not the scene's environment (:func:`environment_table`)."""
     plugin = class_name(emitter)
     if plugin == "PointLight":
         intensity = vector_of(param(mi, emitter, "intensity.value"))
@@ -117,12 +128,82 @@ def light_entries(
             f"radiance {_fmt(mean)} (the solid-angle mean of the map Mitsuba renders, scale included) as the ambient "
             "light I_a and the background. What the constant stands for: the uniform environment "
             "with the map's irradiance averaged over all normal directions (pi I_a = the mean of "
-            "E(n) over n); the map's directional variation is lost",
+            "E(n) over n); the map's directional variation is lost"
+            + (f" (not the scene's environment map: {why_not_map})" if why_not_map else ""),
         )
         return [{"type": "ambient", "intensity": mean.tolist()}], mean
     raise Unsupported(
         f"emitter plugin {plugin!r} has no local counterpart; supported: point, spot, directional, "
         "area (on a rectangle or a planar parallelogram mesh), constant, envmap"
+    )
+
+
+#: How far a loaded ``to_world``'s linear part may be from a rotation (float32 and 6-digit XML
+#: matrices are ~1e-6 off); the nearest rotation is written.
+_ROTATION_TOLERANCE = 1e-4
+
+
+def environment_table(
+    mi: Any, emitter: Any, item: str, record: MappingRecorder, map_file: Path | None
+) -> tuple[dict[str, Any] | None, np.ndarray, str]:
+    """(the ``[environment]`` table or None, I_a = scale x the map's solid-angle mean (3,), why
+    not) of a loaded ``envmap`` whose ``filename`` resolved to ``map_file``. The table is made
+    (and ``item`` recorded exact) when the project reads the file to the very texels Mitsuba
+    loaded and ``to_world`` is a rotation; otherwise None and the reason."""
+    scale = _scalar(param(mi, emitter, "scale"))
+    if map_file is None:
+        return None, np.zeros(3), "its file is not known (a map built in memory)"
+    try:
+        texels, _ = read_map(map_file, MAX_INTENSITY)
+    except MapError as error:
+        return None, np.zeros(3), f"the project reads OpenEXR maps of R, G, B only ({error})"
+    loaded = np.array(param(mi, emitter, "data"), dtype=np.float32)
+    height, width = texels.shape[:2]
+    # Mitsuba pads the columns for the periodic seam (3.9.1: one on each side; others: one after).
+    same = loaded.shape[0] == height and any(
+        np.array_equal(loaded[:, start : start + width], texels)
+        for start in range(max(0, loaded.shape[1] - width + 1))
+    )
+    if not same:
+        return None, np.zeros(3), "Mitsuba loaded other texels than the file holds"
+    matrix = matrix_of(param(mi, emitter, "to_world"))
+    u, singular, vt = np.linalg.svd(matrix[:3, :3])
+    if np.max(np.abs(singular - 1.0)) > _ROTATION_TOLERANCE:
+        return None, np.zeros(3), f"its to_world scales or shears (singular values {singular.tolist()})"
+    rotation = np.eye(4)
+    rotation[:3, :3] = u @ vt  # the nearest rotation (orthogonal to rounding)
+    mean = scale * solid_angle_mean(texels)
+    shift = np.linalg.norm(matrix[:3, 3])
+    record.add(
+        item,
+        "exact",
+        f"environment map {map_file} ({width}x{height}, scale {scale:g}) -> the scene's [environment] "
+        "(the file referenced, not copied; to_world's rotation"
+        + (f", its translation ({shift:g}) dropped: a light at infinity has no position" if shift else "")
+        + "; seen by the camera as in the XML): the imported scene's reference renders an envmap of "
+        "the same texels, scale and rotation",
+    )
+    return (
+        {
+            "map": str(map_file),
+            "scale": scale,
+            "transform": [{"matrix": rotation.tolist()}],
+            "visible": True,
+        },
+        mean,
+        "",
+    )
+
+
+def ambient_note(mean: np.ndarray) -> str:
+    """The mapping note of what the rasterizer makes of an imported environment map."""
+    return (
+        "the rasterizer uses the map itself for mirror rays and the visible background (through "
+        "each mirror's cube map), and for the lecture's ambient term k_a I_a only its solid-angle "
+        f"mean radiance I_a = {_fmt(mean)} (scale included): the uniform environment with the map's "
+        "irradiance averaged over all normal directions (pi I_a = the mean of E(n) over n); the map's "
+        "directional variation is lost there (the stand-in: the XML with this constant in place of "
+        "the map)"
     )
 
 

@@ -62,13 +62,17 @@ class StandIn:
     ``shapes`` get ``replacement`` as their BSDF), "shape" (shape ``index`` becomes
     ``replacement``, a shape dict without BSDF, or is removed when None), "area" (shape
     ``index`` loses its area emitter) or "filter" (the film's filter becomes a box).
-    replacement: a Mitsuba dict, or None for a removal."""
+    replacement: a Mitsuba dict, or None for a removal.
+    raster_only: the imported scene's reference renders the item itself (it is translated
+    exactly); the stand-in is what only the rasterizer puts in its place (an environment map's
+    ambient constant), measured all the same but not part of the translated scene."""
 
     item: str
     target: str
     index: int = -1
     replacement: Mapping[str, Any] | None = None
     shapes: tuple[int, ...] = ()
+    raster_only: bool = False
 
 
 @dataclass(frozen=True)

@@ -130,6 +130,14 @@ class XMLDocument:
         """The files read from outside the scene's folder."""
         return tuple(f for f in self.files if not f.inside)
 
+    def file_named_by(self, element: XMLElement) -> FileRead | None:
+        """The file that ``element``'s ``<string name="filename">`` child resolved to, or None."""
+        child = element.property("filename")
+        if child is None:
+            return None
+        where = f"{_relative(child.file, self.path)}:{child.line} <{child.tag}>"
+        return next((f for f in self.files if f.element == where), None)
+
 
 class _Node:
     """A mutable element while parsing."""

@@ -1,6 +1,7 @@
 """Issue 23, scope 3: ``report --scenes X.xml`` renders the original XML with Mitsuba at each rung
 and puts "import" first in the gap chain (the imported scene's GI minus the XML's), and the page
-shows it. Checked against the page's own EXRs: the import step's stand-alone relMSE is
+shows it (here the floor's checkerboard, which the import replaces by its mean; the environment
+map is imported as itself). Checked against the page's own EXRs: the import step's stand-alone relMSE is
 relMSE(I6, I5) of ``img_gi_original.exr`` and ``img_gi.exr``, and the chain still telescopes."""
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ SENSOR = (
 )
 BODY = (
     '<shape type="rectangle"><transform name="to_world"><scale value="3"/></transform>'
-    '<bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf></shape>'
+    '<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1"/>'
+    '<rgb name="color1" value="0.8"/></texture></bsdf></shape>'
     '<shape type="sphere"><point name="center" x="0" y="0" z="0.5"/><float name="radius" value="0.5"/>'
     '<bsdf type="diffuse"><rgb name="reflectance" value="0.7, 0.4, 0.2"/></bsdf></shape>'
     '<emitter type="point"><point name="position" x="1" y="-1" z="3"/><rgb name="intensity" value="6"/></emitter>'
@@ -34,7 +36,7 @@ BODY = (
 def test_report_of_an_xml_scene_has_the_import_cause_first(tmp_path: Path, monkeypatch, capsys) -> None:
     monkeypatch.setenv("LOCALILLUM_CACHE", str(tmp_path / "cache"))
     sky = np.zeros((8, 16, 3), np.float32)
-    sky[:3] = [2.0, 2.2, 2.6]  # a bright sky above, dark below: far from its constant
+    sky[:3] = [2.0, 2.2, 2.6]  # a bright sky above, dark below (imported as the map itself)
     write_exr(tmp_path / "sky.exr", {"RGB": sky})
     xml = tmp_path / "outdoor.xml"
     xml.write_text(f'<scene version="3.0.0">{SENSOR}{BODY}</scene>')

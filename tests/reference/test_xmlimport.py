@@ -408,7 +408,13 @@ def test_analytic_shapes_rectangle_emitter_directional_and_envmap(tmp_path: Path
     np.testing.assert_allclose(area.normal, [0.0, 0.0, 1.0])
     np.testing.assert_allclose(kinds["directional"].intensity, 2.0 / np.pi)
     np.testing.assert_allclose(kinds["directional"].direction, [0.0, 0.0, -1.0], atol=1e-7)
-    np.testing.assert_allclose(kinds["ambient"].intensity, [1.0, 0.5, 0.25], rtol=1e-6)
-    np.testing.assert_allclose(scene.background, [1.0, 0.5, 0.25], rtol=1e-6)
-    envmap = next(e for e in mapping.entries if "EnvironmentMapEmitter" in e.item)
-    assert envmap.status == "approximated" and "measured size: relMSE" in envmap.note
+    # The map is the scene's environment (referenced, not copied), its mean the raster's ambient.
+    assert "ambient" not in kinds and scene.environment is not None
+    assert scene.environment.file == str(tmp_path / "env.exr") and scene.environment.visible
+    np.testing.assert_array_equal(scene.environment.texels, pixels)
+    np.testing.assert_allclose(scene.ambient, [1.0, 0.5, 0.25], rtol=1e-6)
+    np.testing.assert_allclose(scene.background, 0.0)  # the camera sees the map itself
+    envmap, ambient = [e for e in mapping.entries if "EnvironmentMapEmitter" in e.item]
+    assert envmap.status == "exact" and "referenced, not copied" in envmap.note
+    assert ambient.status == "approximated" and ambient.item.endswith("the raster's ambient")
+    assert "solid-angle mean" in ambient.note and "measured size: relMSE" in ambient.note

@@ -1,8 +1,10 @@
 """Issue 23: the imported approximations are what they say, measured against Mitsuba itself.
 
-* An ``envmap``'s constant stand-in is its mean radiance over the sphere of directions with its
-  ``scale``: checked against Mitsuba's own ``eval`` of the map over 2^20 stratified directions
-  (the plain pixel mean, which over-weights the poles, is off by more than 10 % for this map).
+* An ``envmap`` becomes the scene's environment (the map itself, its ``scale``); the raster's
+  ambient constant (and its stand-in) is the map's mean radiance over the sphere of directions
+  with its ``scale``: checked against Mitsuba's own ``eval`` of the map over 2^20 stratified
+  directions (the plain pixel mean, which over-weights the poles, is off by more than 10 % for
+  this map).
 * A rough plastic's lobe energy is its Fresnel reflectance: at normal incidence the fitted lobe
   carries about F(0) = ((eta - 1) / (eta + 1))^2 (closed form), not k_s = 1.
 * Each approximation's stated size (a relMSE of the image, measured at import with paired seeds)
@@ -69,7 +71,8 @@ def test_envmap_stand_in_is_the_mean_over_directions_with_its_scale(tmp_path: Pa
         '<emitter type="envmap"><string name="filename" value="env.exr"/><float name="scale" value="3"/></emitter>'
     )
     (tmp_path / "e.xml").write_text(scene_xml(body))
-    scene = import_xml(tmp_path / "e.xml", tmp_path / "e.toml", measure=False).scene
+    imported = import_xml(tmp_path / "e.xml", tmp_path / "e.toml", measure=False)
+    scene = imported.scene
     mi = import_mitsuba(select_variant())
     emitter = mi.load_dict({"type": "envmap", "filename": str(tmp_path / "env.exr"), "scale": 3.0})
     n = 1 << 20
@@ -81,7 +84,13 @@ def test_envmap_stand_in_is_the_mean_over_directions_with_its_scale(tmp_path: Pa
     si.wi = mi.Vector3f(-r * np.cos(phi), -r * np.sin(phi), -z)
     mean = np.array(emitter.eval(si), dtype=np.float64).mean(axis=1)
     np.testing.assert_allclose(scene.ambient, mean, rtol=5e-3)
-    np.testing.assert_allclose(scene.background, mean, rtol=5e-3)
+    # The map itself is the scene's environment and background; the constant is the raster's
+    # ambient, measured as a stand-in that the translated scene does not use.
+    assert scene.environment is not None and scene.environment.scale == 3.0
+    np.testing.assert_allclose(scene.background, 0.0)
+    (standin,) = imported.standins
+    assert standin.raster_only and standin.item.endswith("the raster's ambient")
+    np.testing.assert_allclose(standin.replacement["radiance"]["value"], mean, rtol=5e-3)
     plain = 3.0 * image.reshape(-1, 3).mean(axis=0)
     assert np.all(np.abs(plain / mean - 1.0) > 0.1)  # the test tells the two apart
 
