@@ -6,7 +6,11 @@ For each scene (default: ``bsdf_diffuse_plain.xml`` and ``bsdf_plastic_shiny.xml
 ``../shared/external/mitsuba-data/docs/scenes``), imported with ``--allow-outside``, at the size
 its import measured at:
 
-* two-seed noise: relMSE of the original XML rendered with seed 0 against seed 1 (gi rung);
+* two-seed noise: relMSE of the original XML with every translated stand-in put in (the scene the
+  exactness check compares, with its box filter) rendered with two seeds (gi rung); the original
+  XML's own two-seed noise is printed beside it: its film filter (a Gaussian in Mitsuba's
+  documentation scenes) blurs the noise of neighbouring pixels together, about 3x below that of
+  the box-filtered images compared;
 * exactness: relMSE of the imported scene's own reference (``reference.render``, gi rung) against
   the original XML with every stand-in of the import put in (``reference.xmlimport.standins``;
   not the ``raster_only`` ones, such as an environment map's ambient constant: the imported scene
@@ -73,13 +77,15 @@ def check(xml: Path, spp: int, folder: Path) -> bool:
     o1 = render_batches(mi, build_scene(mi, loaded, (), width, height, PATH), spp, batches, 12).mean(0)
     translated_in = [s for s in standins if not s.raster_only]
     all_in = render_batches(mi, build_scene(mi, loaded, translated_in, width, height, PATH), spp, batches, 13)
+    again = render_batches(mi, build_scene(mi, loaded, translated_in, width, height, PATH), spp, batches, 15)
     translated = render_reference(scene, "gi", spp=spp, seed=14, progress=False)
-    noise = relmse(o0, o1)
+    noise = relmse(all_in.mean(0), again.mean(0))
     exact = relmse(all_in.mean(0), np.asarray(translated.radiance, np.float64))
     cause = relmse(o0, np.asarray(translated.radiance, np.float64))
     ok = exact <= 2.0 * noise
     print(f"\n{xml.name} at {width}x{height}, {spp} spp (gi rung, Mitsuba on both sides)")
-    print(f"  two-seed noise relMSE(original s0, original s1)        {noise:.4g}")
+    print(f"  two-seed noise relMSE(all stand-ins in, s13 vs s15)    {noise:.4g}")
+    print(f"  (the original XML's own, its film filter: {relmse(o0, o1):.4g})")
     print(
         f"  exact parts: relMSE(all stand-ins in, translated)       {exact:.4g}  "
         f"({exact / noise:.2f} x noise, limit 2) {'ok' if ok else 'FAIL'}"

@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum.imageio import write_exr
@@ -201,3 +202,33 @@ def test_museum_map_reads_as_mitsuba_reads_it(external_dir: Path, tmp_path: Path
     print(
         f"\nmuseum.exr x 3: I_a = {env.ambient.tolist()}, ambient relMSE (white, all normals) {ambient_error(env.texels, 3.0):.3g}"
     )
+
+
+def test_import_references_the_map_and_reads_outside_only_when_allowed(tmp_path: Path) -> None:
+    from reference.xmlimport import XMLImportError, import_xml
+    from tests.support.import_probes import scene_xml
+
+    (tmp_path / "sky").mkdir()
+    _smooth_map(tmp_path / "sky" / "env.exr")
+    scene_folder = tmp_path / "scene"
+    scene_folder.mkdir()
+    body = (
+        '<shape type="sphere"><bsdf type="conductor"><string name="material" value="none"/></bsdf></shape>'
+        '<emitter type="envmap"><string name="filename" value="../sky/env.exr"/><float name="scale" value="2"/>'
+        '<transform name="to_world"><rotate y="1" angle="40"/><translate z="5"/></transform></emitter>'
+    )
+    (scene_folder / "s.xml").write_text(scene_xml(body))
+    with pytest.raises(XMLImportError, match=r"env\.exr \(environment map\), outside the scene's folder"):
+        import_xml(scene_folder / "s.xml", scene_folder / "s.toml", measure=False)
+    imported = import_xml(scene_folder / "s.xml", scene_folder / "s.toml", measure=False, allow_outside=True)
+    env = imported.scene.environment
+    assert env is not None and env.file == str((tmp_path / "sky" / "env.exr").resolve()) and env.scale == 2.0
+    assert not list(scene_folder.rglob("*.exr"))  # referenced, not copied
+    angle = math.radians(40.0)
+    rotation = [
+        [math.cos(angle), 0.0, math.sin(angle)],
+        [0.0, 1.0, 0.0],
+        [-math.sin(angle), 0.0, math.cos(angle)],
+    ]
+    np.testing.assert_allclose(env.world_from_map, rotation, atol=1e-6)  # the translation dropped
+    assert str(env.file) in (scene_folder / "s.toml").read_text()
