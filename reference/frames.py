@@ -79,7 +79,6 @@ def thread_count(variant: str | None = None) -> int | None:
     if not chosen.startswith("llvm"):
         return None
     import_mitsuba(chosen)
-    # lazy: drjit is imported by import_mitsuba above, after its LLVM path was set
-    import drjit as dr
+    import drjit as dr  # lazy: loaded by import_mitsuba above, after its LLVM path was set
 
     return int(dr.thread_count())
