@@ -67,6 +67,8 @@ from .analysis import analyse_scene
 from .artefact_measures import ArtefactContext, scene_artefacts
 from .baseline import compare_with_baseline
 from .config import ReportConfig
+from .course.context import claim_context
+from .course.scene_measures import scene_claims
 from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
@@ -429,7 +431,7 @@ def report_scene(
     """Process one scene; never raises except KeyboardInterrupt/SystemExit. Returns its results."""
     scene_dir = out / job.name
     results_path = scene_dir / "results.json"
-    stages = ["load", "references", "empirical", "gap", "sweep", "artefacts", "figures", "page"]
+    stages = ["load", "references", "empirical", "gap", "sweep", "artefacts", "claims", "figures", "page"]
     bar = _progress(total=len(stages), desc=job.name, unit="stage")
     timings: dict[str, float] = {}
     clock = [time.perf_counter()]
@@ -505,13 +507,22 @@ def report_scene(
             )
             checkpoints.save(artefacts_stage, artefacts)
         lap("artefacts")
+        stage("claims")
+        # The lecture's claims measured on this scene (comparison.course); their A/B images live
+        # in scene_dir, so the checkpoint is per folder, as the artefacts'.
+        claims_stage = f"claims-{stable_hash(str(scene_dir.resolve()))[:16]}"
+        claims = checkpoints.load(claims_stage)
+        if claims is None:
+            claims = scene_claims(claim_context(analysis, config, scene_dir, artefacts, references), job.name)
+            checkpoints.save(claims_stage, claims)
+        lap("claims")
         stage("figures")
         figures = write_scene_figures(analysis, config, scene_dir)
         lap("figures")
         result = replace(
             result,
             status="ok",
-            findings=analysis.findings(config, artefacts, figures),
+            findings=replace(analysis.findings(config, artefacts, figures), claims=tuple(claims)),
             inputs=inputs,
             inputs_hash=inputs_hash,
             reference=reference_info,

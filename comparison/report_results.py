@@ -207,6 +207,7 @@ _FINDING_KEYS = (
     "notes",
     "settings",
     "reference_noise",
+    "claims",
 )
 
 
@@ -216,7 +217,9 @@ class SceneFindings:
 
     size: (width, height) px of the resized scene; triangles: chain image -> triangle count;
     excluded_pixels: pixels left out of every measure (area lights seen by the camera); exposure:
-    display exposure in stops; images / metrics: in gap-chain order; figures: chart name -> files.
+    display exposure in stops; images / metrics: in gap-chain order; figures: chart name -> files;
+    claims: the lecture's claims measured on the scene (comparison.course.scene_measures: value,
+    noise, detail, A/B images, verdict), in registry order.
     """
 
     scene_name: str
@@ -238,9 +241,12 @@ class SceneFindings:
     notes: tuple[str, ...]
     settings: JsonMap
     reference_noise: JsonMap | None = None
+    claims: tuple[JsonMap, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        extra = {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        extra: dict[str, Any] = {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        if self.claims:
+            extra["claims"] = list(self.claims)
         return to_jsonable(
             {
                 **extra,
@@ -289,6 +295,7 @@ class SceneFindings:
             notes=tuple(data.get("notes", ())),
             settings=data["settings"],
             reference_noise=data.get("reference_noise"),
+            claims=tuple(data.get("claims", ())),
         )
 
 
