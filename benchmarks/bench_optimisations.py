@@ -2,11 +2,12 @@
 same run (issue 10, scope 3).
 
 Usage: python benchmarks/bench_optimisations.py [--sizes 512x512 1920x1080] [--tessellation 64]
-       [--repeat 2] [--frames 30] [--gi WxH] [--out DIR]
+       [--max-seconds 20] [--frames 30] [--gi WxH] [--out DIR]
 Scene: ``heavy`` (30 glossy spheres on a floor, one directional and one point light; 119552
-triangles at tessellation 64). For every optimisation it prints the best-of-``repeat`` seconds per
-frame without / with it, the speed-up, the seconds of the stage it acts on (the profile: that
-stage must shrink), and the error of the optimised image against the unoptimised one (relMSE, max
+triangles at tessellation 64). For every optimisation it prints the median seconds per frame
+without / with it over interleaved timed pairs, the speed-up with its interval (pairs are added
+until it excludes 1 or ``--max-seconds``: comparison.course.speedup), the seconds of the stage it
+acts on (the profile: that stage must shrink), and the error of the optimised image against the unoptimised one (relMSE, max
 |difference|, mean CIEDE2000, FLIP); optimisation 8 is the time per frame over a camera path of
 ``frames`` positions, the precomputation included. ``--gi WxH`` adds both images' relMSE against
 Mitsuba's GI reference at that (small) size, from the reference cache. ``--out`` writes the
@@ -34,21 +35,18 @@ def report(study: OptimisationStudy) -> None:
         f"(optimisation 8 over {study.frames} frames)"
     )
     print(
-        f"{'#':>2} {'optimisation':<22} {'without s':>9} {'with s':>8} {'speed-up':>8} {'stage':>9} "
-        f"{'stage x':>7} {'relMSE':>9} {'max|d|':>8} {'dE00':>6} {'FLIP':>6} {'GI relMSE w/o -> w':>20}  verdict"
+        f"{'#':>2} {'optimisation':<22} {'stage':>12} {'stage x':>8} {'interval':>15} {'frame x':>8} "
+        f"{'interval':>15} {'pairs':>5} {'relMSE':>9} {'max|d|':>8} {'dE00':>6}  verdict"
     )
     for r in study.rows:
-        stage_x = r.stage_without / r.stage_with if r.stage_with > 0 else float("inf")
-        gi = "" if r.gi_relmse_without is None else f"{r.gi_relmse_without:.4f} -> {r.gi_relmse_with:.4f}"
+        s = r.speed
+        stage_interval = f"[{s.low:.3f}, {s.high:.3f}]"
+        frame_interval = f"[{s.frame_low:.3f}, {s.frame_high:.3f}]"
         print(
-            f"{r.number:>2} {r.key:<22} {r.seconds_without:9.3f} {r.seconds_with:8.3f} {r.speedup:8.2f} "
-            f"{r.stage:>9} {stage_x:7.2f} {r.relmse:9.2e} {r.max_abs:8.1e} {r.delta_e2000:6.3f} "
-            f"{r.flip:6.4f} {gi:>20}  {r.verdict}"
+            f"{r.number:>2} {r.key:<22} {s.stage!s:>12} {s.speedup:8.3f} {stage_interval:>15} "
+            f"{s.frame_speedup:8.3f} {frame_interval:>15} {s.pairs:5d} {r.relmse:9.2e} {r.max_abs:8.1e} "
+            f"{r.delta_e2000:6.3f}  {r.verdict}"
         )
-    base = study.light_cost[0][1]
-    costs = ", ".join(f"{n} lights {t:.3f} s" for n, t in study.light_cost)
-    per = (study.light_cost[-1][1] - base) / (study.light_cost[-1][0] - study.light_cost[0][0])
-    print(f"cost per added light: {costs}; {per:.3f} s per light ({per / base:.0%} of a 1-light frame)")
     print(f"JND: mean CIEDE2000 {JND_DELTA_E2000:g} (Sharma, Wu & Dalal 2005)")
 
 
@@ -56,7 +54,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", nargs="+", default=["512x512", "1920x1080"])
     parser.add_argument("--tessellation", type=int, default=64)
-    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument(
+        "--max-seconds", type=float, default=20.0, help="cap of each optimisation's timed pairs"
+    )
     parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--gi", default=None, help="WxH of the GI comparison (e.g. 160x90)")
     parser.add_argument("--spp", type=int, default=64)
@@ -69,7 +69,7 @@ def main() -> None:
         w, h = (int(x) for x in size.split("x"))
         start = time.perf_counter()
         study = measure_optimisations(
-            scene.with_camera(width=w, height=h), settings, repeat=args.repeat, frames=args.frames
+            scene.with_camera(width=w, height=h), settings, max_seconds=args.max_seconds, frames=args.frames
         )
         report(study)
         print(f"({time.perf_counter() - start:.0f} s for this size)")
@@ -80,7 +80,9 @@ def main() -> None:
         w, h = (int(x) for x in args.gi.split("x"))
         small = scene.with_camera(width=w, height=h)
         gi = np.asarray(render_reference(small, "gi", args.spp, 0, progress=False).radiance)
-        study = measure_optimisations(small, settings, repeat=1, frames=args.frames, gi=gi)
+        study = measure_optimisations(
+            small, settings, max_seconds=args.max_seconds, frames=args.frames, gi=gi
+        )
         report(study)
         studies.append(study)
     if args.out:

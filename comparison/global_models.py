@@ -7,11 +7,13 @@ against the converged Mitsuba GI reference of the report's reference cache. Ever
 goes through ``localillum.radiosity.precompute.load_or_precompute`` in that cache (the sweep's
 solutions are reused). It returns a frozen :class:`GlobalModels`:
 
-- patch ladder: at each ``config.sweep_radiosity_patches`` target (hemicube resolution
+- patch ladder: at each ``config.sweep_radiosity_patches`` target and half the smallest (so that
+  the rate rests on at least three points; hemicube resolution
   ``max(config.sweep_hemicube_resolutions)``): patch count, shots, relMSE of the vertex and the
   light-map display, their per-frame seconds, and the precomputation split (patches, direct
   first shot, form factors = the hemicubes, solve = the solver's time without the hemicubes,
-  storage); the rate is the least-squares slope of log relMSE (vertex) on log patch count;
+  storage); the rate is the least-squares slope of log relMSE (vertex) on log patch count over
+  those levels (None with fewer than three);
 - shot ladder: at the middle patch target, the solver stopped after k shots
   (``radiosity_max_iterations`` = k: P/8, P/4, P/2, P, 2P of its patch count P, capped at the shots
   it needed to converge, and the converged solution), relMSE (vertex) against GI; and the
@@ -20,7 +22,9 @@ solutions are reused). It returns a frozen :class:`GlobalModels`:
   local model without radiosity for scale.
 
 relMSE is :func:`comparison.metrics.relmse` with the emitter pixels left out as in the report
-(:func:`comparison.analysis.emitter_mask`). Times are this machine's, measured in this run per frame
+(:func:`comparison.analysis.emitter_mask`), against the very GI reference of the scene's own page
+(:func:`comparison.noise_target.scene_gi`: the spp its noise target chose), whose noise level
+``gi_noise`` the page states beside the errors. Times are this machine's, measured in this run per frame
 (median of ``config.repeats`` after a warm-up); precomputation times are those measured when each
 solution was computed (also on a cache hit).
 """
@@ -40,6 +44,7 @@ from localillum.settings import RenderSettings
 from .analysis import emitter_mask
 from .config import ReportConfig
 from .metrics import relmse
+from .noise_target import scene_gi
 from .timing import time_call
 
 __all__ = ["GlobalModels", "PatchLevel", "ShotLevel", "analyse_global_models", "cost_split"]
@@ -86,6 +91,7 @@ class GlobalModels:
     settings: dict[str, Any]
     gi_spp: int
     gi_seconds: float
+    gi_noise: float
     local_relmse: float
     local_frame: float
     levels: tuple[PatchLevel, ...]
@@ -111,6 +117,7 @@ class GlobalModels:
             "settings": dict(self.settings),
             "gi_spp": self.gi_spp,
             "gi_seconds": self.gi_seconds,
+            "gi_noise": self.gi_noise,
             "local_relmse": self.local_relmse,
             "local_frame": self.local_frame,
             "levels": [dict(level.__dict__) for level in self.levels],
@@ -154,13 +161,14 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
     """The page's analysis of ``scene`` (resized as the report draws it); ``references``: the
     report's :class:`comparison.report.References` (its cache holds GI and the radiosity)."""
     cache_dir = getattr(references, "cache_dir", None)
-    gi_ref = references.converged(scene, "gi", config.gi_spp, config.seed)
-    gi = np.asarray(gi_ref.radiance, dtype=np.float64)
     chosen = config.chosen_for(scene)
     exclude = emitter_mask(render(scene, config.fine), scene)
+    gi_ref, gi_noise = scene_gi(scene, config, references, exclude)
+    gi = np.asarray(gi_ref.radiance, dtype=np.float64)
     local, local_frame = _frame(scene, chosen, None, config)
     hemicube = int(max(config.sweep_hemicube_resolutions))
-    targets = sorted(set(config.sweep_radiosity_patches))
+    smallest = min(config.sweep_radiosity_patches)
+    targets = sorted(set(config.sweep_radiosity_patches) | {max(16, smallest // 2)})
     levels, image = [], None
     for target in targets:
         settings = chosen.replace(radiosity_patches=int(target), hemicube_resolution=hemicube)
@@ -185,7 +193,7 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
     errors = np.array([level.relmse_vertex for level in levels])
     rate = (
         float(np.polyfit(np.log(counts), np.log(errors), 1)[0])
-        if len(levels) >= 2 and np.all(errors > 0) and np.unique(counts).size >= 2
+        if len(levels) >= 3 and np.all(errors > 0) and np.unique(counts).size >= 3
         else None
     )
     middle = targets[(len(targets) - 1) // 2]
@@ -227,6 +235,7 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
         settings=described,
         gi_spp=int(gi_ref.spp),
         gi_seconds=float(gi_ref.seconds),
+        gi_noise=gi_noise,
         local_relmse=relmse(gi, local, exclude=exclude).value,
         local_frame=local_frame,
         levels=tuple(levels),

@@ -23,7 +23,7 @@ from localillum.projection import to_clip
 from localillum.render import render
 from localillum.scenefile import parse_scene, scene_table
 
-__all__ = ["depth_cue_effect", "depth_step", "pipeline_stages", "z_fighting_fraction"]
+__all__ = ["depth_cue_effect", "depth_step", "pipeline_stages", "z_fighting_fraction", "z_fighting_scene"]
 
 
 def _median_seconds(function: Callable[[], Any], repeats: int = 3) -> float:
@@ -37,8 +37,9 @@ def _median_seconds(function: Callable[[], Any], repeats: int = 3) -> float:
 
 
 def depth_step(depth: float, near: float, far: float) -> float:
-    """The smallest view-depth difference [scene units] the float32 NDC z-buffer resolves at view
-    depth ``depth``: one float32 ulp of z = f/(f - n) (1 - n/d) over dz/dd = f n / ((f - n) d^2)."""
+    """The smallest view-depth difference [scene units] the float32 z-buffer resolves at view
+    depth ``depth``: one float32 ulp of the depth-buffer value z = f/(f - n) (1 - n/d) in [0, 1]
+    (near -> 0, far -> 1; docs/CONVENTIONS.md) over dz/dd = f n / ((f - n) d^2)."""
     z = far / (far - near) * (1.0 - near / depth)
     ulp = float(np.spacing(np.float32(max(z, float(np.finfo(np.float32).tiny)))))
     return ulp * depth * depth * (far - near) / (far * near)
@@ -57,12 +58,11 @@ def _plane(name: str, material: str, centre: np.ndarray, eye: np.ndarray, size: 
     }
 
 
-def z_fighting_fraction(scene: Any, settings: Any, depth: float, gap: float) -> float:
-    """Fraction of the covered pixels where the farther of two parallel squares, ``gap`` apart
-    along the view axis at view depth ``depth``, tilted 60 degrees so that their depth varies
-    across the image, wins the z-test (0: no z-fighting). The farther square comes first in the
-    scene, so it wins the ties (equal float32 depth goes to the lower triangle index): what a
-    z-buffer cannot separate shows up as wrong pixels."""
+def z_fighting_scene(scene: Any, depth: float, gap: float) -> Any:
+    """Two parallel squares ``gap`` apart along the view axis at view depth ``depth`` in front of
+    ``scene``'s camera, tilted 60 degrees so that their depth varies across the image, no lights
+    (flat k_d: the near one "front" red, the far one "back" blue). The farther square comes first
+    in the scene, so it wins the ties (equal float32 depth goes to the lower triangle index)."""
     table = scene_table(scene)
     camera = scene.camera
     eye = np.asarray(camera_position(camera), np.float64)
@@ -70,16 +70,26 @@ def z_fighting_fraction(scene: Any, settings: Any, depth: float, gap: float) -> 
     table.update(
         name="z_fighting",
         description="two parallel squares",
-        lights=[],
+        lights=[{"type": "ambient", "intensity": 1.0}],
         shapes=[
             _plane("back", "back", eye + (depth + gap) * forward, eye, 0.3 * depth),
             _plane("front", "front", eye + depth * forward, eye, 0.3 * depth),
         ],
-        materials={"front": {"k_d": 0.5}, "back": {"k_d": 0.5}},
+        materials={
+            "front": {"k_a": [0.8, 0.15, 0.1], "k_d": 0.0},
+            "back": {"k_a": [0.1, 0.25, 0.8], "k_d": 0.0},
+        },
     )
     table.pop("study", None)
     table.pop("depth_cue", None)
-    image = render(parse_scene(table, "z_fighting"), dataclasses.replace(settings, shading="flat"))
+    return parse_scene(table, "z_fighting")
+
+
+def z_fighting_fraction(scene: Any, settings: Any, depth: float, gap: float) -> float:
+    """Fraction of the covered pixels where the farther of two parallel squares
+    (:func:`z_fighting_scene`) wins the z-test (0: no z-fighting): what a z-buffer cannot
+    separate shows up as wrong pixels."""
+    image = render(z_fighting_scene(scene, depth, gap), dataclasses.replace(settings, shading="flat"))
     seen = image.shape_id[image.shape_id >= 0]
     return float(np.mean(seen == 0)) if seen.size else 0.0
 
@@ -141,7 +151,8 @@ def pipeline_stages(ctx: Any) -> dict[str, Any]:
         "method": (
             "Counts from the stages themselves (localillum.database, culling, clipping) at the judged "
             "settings; culling's saving: median of 3 timed frames with culling on and off (after a "
-            "warm-up); depth step: one float32 ulp of NDC z mapped back to view depth; z-fighting: "
+            "warm-up); depth step: one float32 ulp of the depth-buffer value z in [0, 1] (near 0, far 1) "
+            "mapped back to view depth; z-fighting: "
             "two parallel squares at the farthest visible depth, the given number of depth steps "
             "apart, rendered by the rasterizer: the fraction of their pixels where the farther wins."
         ),

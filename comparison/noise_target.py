@@ -17,10 +17,11 @@ from localillum.render import render
 from .config import ReportConfig
 from .convergence import noise_level, smallest_error
 from .metrics import relmse
+from .scene_variants import physical_scene
 from .study import study_of
 from .sweep import shadowed_grid
 
-__all__ = ["converged_gi"]
+__all__ = ["converged_gi", "scene_gi"]
 
 
 def _likely_best(scene: Any, config: ReportConfig, references: Any) -> list[np.ndarray]:
@@ -77,3 +78,19 @@ def converged_gi(
         candidates = errors(gi)
         history.append((spp, noise_level(np.asarray(gi.radiance, np.float64), gi.variance_of_mean, exclude)))
     return gi, history, candidates
+
+
+def scene_gi(
+    scene: Any, config: ReportConfig, references: Any, exclude: np.ndarray | None
+) -> tuple[Any, float]:
+    """The converged GI reference of a scene page (the same one: :func:`converged_gi` from the gap
+    chain's I0, I1 and I2, cached) and its noise level; for the pages that score against a scene's
+    reference without its analysis (the global models page)."""
+    physical, _ = physical_scene(scene)
+    rasters = [
+        render(scene, config.chosen_for(scene)).radiance,
+        render(scene, config.fine).radiance,
+        render(physical, config.fine).radiance,
+    ]
+    gi, history, _ = converged_gi(scene, config, references, rasters, exclude)
+    return gi, float(history[-1][1])

@@ -2,14 +2,19 @@
 configuration without it, in the same run.
 
 :func:`measure_optimisations` renders every pair (unoptimised, optimised) of :data:`OPTIMISATIONS`
-on one scene, best of ``repeat`` frames each, and returns an :class:`OptimisationStudy` (frozen,
-``to_json``): the speed-up of the frame and of the stage the optimisation acts on, the error of
+on one scene, timed in interleaved pairs until the speed-up's interval excludes 1 or a cap
+(:func:`comparison.course.speedup.paired_speedup`, issue 21: single best-of-2 timings flipped 7 of
+8 verdicts between two runs), and returns an :class:`OptimisationStudy` (frozen, ``to_json``): the
+speed-up of the frame with its interval and of the stage the optimisation acts on, the error of
 the optimised image against the unoptimised one (relMSE, max |difference|, CIEDE2000, FLIP) and,
 when a GI reference is given, both images' relMSE against it. Optimisation 3's highlight shift is
 measured in pixels (:func:`highlight_shift`) and against a just-noticeable difference: mean
 CIEDE2000 of 1.0 (Sharma, Wu & Dalal 2005, "The CIEDE2000 color-difference formula", the unit of
 the formula is scaled so that 1 is about one just-noticeable difference), stated on the page.
-Optimisation 8 is timed per frame over a camera path (``frames`` >= 30 positions on a circle).
+Optimisation 8 is timed per frame over a camera path (``frames`` positions on an arc), its
+precomputation spread over the frames. Three rows beside the lecture's numbers: "2b" a grey
+against a coloured light, "2c" one light against four, "5b" Gouraud against Phong shading (the
+lecture's "Phong shader: computationally expensive").
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from localillum.scenefile import parse_scene, scene_table
 from localillum.static_lighting import precompute_static_lighting
 
 from . import metrics
+from .course.speedup import SpeedUp, paired_speedup
 
 __all__ = [
     "JND_DELTA_E2000",
@@ -38,7 +44,9 @@ __all__ = [
     "OptimisationRow",
     "OptimisationStudy",
     "highlight_shift",
+    "image_errors",
     "measure_optimisations",
+    "optimisation_pairs",
 ]
 
 #: Mean CIEDE2000 below which a difference is taken as not noticeable (Sharma et al. 2005).
@@ -47,8 +55,9 @@ JND_DELTA_E2000 = 1.0
 
 @dataclass(frozen=True)
 class Optimisation:
-    """One of the lecture's optimisations: number, key, the lecture's words, the stage it shrinks,
-    and whether the claim says the image stays the same."""
+    """One of the lecture's optimisations: number, key, the lecture's words, the stages it shrinks
+    ("+"-joined names of ``Image.timings``: their sum is what is timed), and whether the claim says
+    the image stays the same."""
 
     number: str
     key: str
@@ -62,7 +71,7 @@ OPTIMISATIONS = (
         "1",
         "baked_floor",
         "Is lighting needed? ... colors at the vertices ... Example: background polygon",
-        "shading",
+        "shading+bake",
         False,
     ),
     Optimisation(
@@ -105,11 +114,33 @@ OPTIMISATIONS = (
         True,
     ),
     Optimisation(
+        "2b",
+        "grey_light",
+        "Gray-scale light source is faster than a colored light source",
+        "shading",
+        False,
+    ),
+    Optimisation(
+        "2c",
+        "one_light",
+        "The number of light sources (some graphics accelerators are optimized for lighting "
+        "calculations with only one source)",
+        "shading",
+        False,
+    ),
+    Optimisation(
+        "5b",
+        "gouraud_not_phong",
+        "Phong Shader ... Con: computationally expensive",
+        "shading",
+        False,
+    ),
+    Optimisation(
         "8",
         "static_lighting",
         "If the light sources are static with respect to geometry ... the "
         "diffuse and ambient lighting can be precomputed and stored as colors at the vertices",
-        "frame",
+        "shading+bake",
         True,
     ),
 )
@@ -117,16 +148,14 @@ OPTIMISATIONS = (
 
 @dataclass(frozen=True)
 class OptimisationRow:
-    """Measured figures of one optimisation (seconds are best-of-repeat per frame)."""
+    """Measured figures of one optimisation: ``speed`` (the timed pairs, their speed-up and its
+    interval; seconds are medians per frame), the image errors of the optimised frame against the
+    unoptimised one, and the verdict."""
 
     number: str
     key: str
     claim: str
-    seconds_without: float
-    seconds_with: float
-    stage: str
-    stage_without: float
-    stage_with: float
+    speed: SpeedUp
     relmse: float
     max_abs: float
     delta_e2000: float
@@ -139,7 +168,24 @@ class OptimisationRow:
 
     @property
     def speedup(self) -> float:
-        return self.seconds_without / self.seconds_with if self.seconds_with > 0 else math.inf
+        return self.speed.speedup
+
+    @property
+    def seconds_without(self) -> float:
+        return self.speed.seconds_without
+
+    @property
+    def seconds_with(self) -> float:
+        return self.speed.seconds_with
+
+    @property
+    def stage(self) -> str | None:
+        return self.speed.stage
+
+    def to_json(self) -> dict[str, Any]:
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "speed"}
+        data.update(speed=self.speed.to_json(), speedup=self.speedup)
+        return data
 
 
 @dataclass(frozen=True)
@@ -153,7 +199,6 @@ class OptimisationStudy:
     triangles: int
     frames: int
     rows: tuple[OptimisationRow, ...]
-    light_cost: tuple[tuple[int, float], ...]  # (lights, seconds per frame)
     images: dict[str, tuple[np.ndarray, np.ndarray]] = dataclasses.field(compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -163,8 +208,7 @@ class OptimisationStudy:
             "height": self.height,
             "triangles": self.triangles,
             "frames": self.frames,
-            "rows": [{**dataclasses.asdict(r), "speedup": r.speedup} for r in self.rows],
-            "light_cost": [list(x) for x in self.light_cost],
+            "rows": [r.to_json() for r in self.rows],
             "jnd_delta_e2000": JND_DELTA_E2000,
         }
 
@@ -180,26 +224,38 @@ def highlight_shift(image_true: np.ndarray, image_test: np.ndarray, mask: np.nda
     return float(np.linalg.norm(positions[0] - positions[1]))
 
 
-def _timed(scene: Scene, settings: RenderSettings, repeat: int, **kwargs: Any) -> tuple[float, Image]:
-    best, image = math.inf, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        frame = render(scene, settings, **kwargs)
-        elapsed = time.perf_counter() - start
-        if elapsed < best:
-            best, image = elapsed, frame
-    assert image is not None
-    return best, image
-
-
 def _with_material(scene: Scene, name: str, **keys: Any) -> Scene:
     table = scene_table(scene)
     table["materials"][name].update(keys)
     return parse_scene(table, scene.source)
 
 
+def _with_lights(
+    scene: Scene, count: int | None = None, tint: tuple[float, float, float] | None = None
+) -> Scene:
+    """The scene's non-ambient lights repeated to ``count`` (each at 1/count of its intensity, so
+    the image keeps its brightness), or each tinted by ``tint`` (normalised to the same luminance)."""
+    table = scene_table(scene)
+    ambient = [e for e in table["lights"] if e["type"] == "ambient"]
+    lit = [e for e in table["lights"] if e["type"] != "ambient"]
+    if count is not None:
+        scale = len(lit) / count
+        lit = [dict(lit[k % len(lit)]) for k in range(count)]
+        for entry in lit:
+            entry["intensity"] = (np.asarray(entry["intensity"], np.float64) * scale).tolist()
+    if tint is not None:
+        weights = np.asarray(REC709_LUMINANCE)
+        factor = np.asarray(tint, np.float64) / float(np.asarray(tint) @ weights)
+        for entry in lit:
+            entry["intensity"] = (
+                np.broadcast_to(np.asarray(entry["intensity"], np.float64), 3) * factor
+            ).tolist()
+    table["lights"] = ambient + lit
+    return parse_scene(table, scene.source)
+
+
 def _camera_path(scene: Scene, frames: int) -> list[Scene]:
-    """``frames`` cameras on a circle about the target, at the camera's height and distance."""
+    """``frames`` cameras on an arc about the target, at the camera's height and distance."""
     cam = scene.camera
     offset = cam.origin - cam.target
     radius, height = float(np.hypot(offset[0], offset[2])), float(offset[1])
@@ -212,8 +268,8 @@ def _camera_path(scene: Scene, frames: int) -> list[Scene]:
     return path
 
 
-def _verdict(row: dict[str, Any], claim_same: bool, speedup: float) -> str:
-    faster = "faster" if speedup > 1.05 else "no faster" if speedup > 0.95 else "slower"
+def _verdict(row: dict[str, Any], claim_same: bool, speed: SpeedUp) -> str:
+    faster = "faster" if speed.low > 1.0 else "slower" if speed.high < 1.0 else "no measurable difference"
     if claim_same:
         same = row["max_abs"] <= 1e-5
         return (
@@ -230,7 +286,9 @@ def _verdict(row: dict[str, Any], claim_same: bool, speedup: float) -> str:
     return f"{faster}; image changes (relMSE {row['relmse']:.2g})"
 
 
-def _errors(without: Image, with_: Image, gi: np.ndarray | None) -> dict[str, Any]:
+def image_errors(without: Image, with_: Image, gi: np.ndarray | None) -> dict[str, Any]:
+    """relMSE, max |difference|, mean CIEDE2000 and FLIP of the optimised frame against the
+    unoptimised one, and both frames' relMSE against ``gi`` ((H, W, 3) or None)."""
     a, b = without.radiance.astype(np.float64), with_.radiance.astype(np.float64)
     out: dict[str, Any] = {
         "relmse": metrics.relmse(a, b).value,
@@ -246,45 +304,68 @@ def _errors(without: Image, with_: Image, gi: np.ndarray | None) -> dict[str, An
     return out
 
 
-def measure_optimisations(
-    scene: Scene,
-    base: RenderSettings,
-    *,
-    repeat: int = 2,
-    frames: int = 30,
-    gi: np.ndarray | None = None,
-    floor: str = "floor",
-) -> OptimisationStudy:
-    """Render every optimisation of :data:`OPTIMISATIONS` against its unoptimised twin on ``scene``.
-
-    base: the unoptimised settings (Phong unless a pair says otherwise). gi: (H, W, 3) GI reference
-    radiance of ``scene`` at its size, or None. floor: the material baked by optimisation 1 (the
-    lecture's "background polygon").
-    """
-    world = build_world(scene, base)
-    pairs: dict[str, tuple[Any, Any]] = {
+def optimisation_pairs(
+    scene: Scene, base: RenderSettings, floor: str = "floor"
+) -> dict[str, tuple[tuple[Scene, RenderSettings], tuple[Scene, RenderSettings]]]:
+    """key -> ((scene, settings) without, (scene, settings) with) of every optimisation but 8."""
+    return {
         "baked_floor": ((scene, base), (_with_material(scene, floor, lighting="baked"), base)),
         "light_constants": (
             (scene, base.replace(local_viewer=False, light_constants=False)),
             (scene, base.replace(local_viewer=False)),
         ),
+        "grey_light": ((_with_lights(scene, tint=(1.2, 1.0, 0.7)), base), (scene, base)),
+        "one_light": ((_with_lights(scene, count=4), base), (_with_lights(scene, count=1), base)),
         "non_local_viewer": ((scene, base), (scene, base.replace(local_viewer=False))),
         "prenormalised_normals": ((scene, base), (scene, base.replace(prenormalised_normals=True))),
         "flat": ((scene, base.replace(shading="gouraud")), (scene, base.replace(shading="flat"))),
+        "gouraud_not_phong": (
+            (scene, base.replace(shading="phong")),
+            (scene, base.replace(shading="gouraud")),
+        ),
         "one_sided": ((scene, base), (scene, base.replace(one_sided_lighting=True))),
         "zero_specular": ((scene, base.replace(skip_zero_specular=False)), (scene, base)),
     }
+
+
+def measure_optimisations(
+    scene: Scene,
+    base: RenderSettings,
+    *,
+    frames: int = 30,
+    gi: np.ndarray | None = None,
+    floor: str = "floor",
+    max_seconds: float = 20.0,
+    k: float = 3.0,
+) -> OptimisationStudy:
+    """Render every optimisation of :data:`OPTIMISATIONS` against its unoptimised twin on ``scene``.
+
+    base: the unoptimised settings (Phong unless a pair says otherwise). gi: (H, W, 3) GI reference
+    radiance of ``scene`` at its size, or None. floor: the material baked by optimisation 1 (the
+    lecture's "background polygon"). max_seconds, k: the cap of each optimisation's timed pairs
+    and the interval's width in standard errors (:func:`comparison.course.speedup.paired_speedup`).
+    """
+    world = build_world(scene, base)
+    pairs = optimisation_pairs(scene, base, floor)
     rows, images = [], {}
     for spec in OPTIMISATIONS:
         if spec.key == "static_lighting":
-            row, pair = _static_row(spec, scene, base.replace(shading="gouraud"), frames, gi)
+            row, pair = _static_row(spec, scene, base.replace(shading="gouraud"), frames, gi, max_seconds, k)
         else:
             (s0, c0), (s1, c1) = pairs[spec.key]
             # Stage 1 is shared unless the optimisation acts on it.
             shared = spec.stage != "database"
-            t0, i0 = _timed(s0, c0, repeat, **({"world": world} if shared else {}))
-            t1, i1 = _timed(s1, c1, repeat, **({"world": build_world(s1, c1)} if shared else {}))
-            fields = _errors(i0, i1, gi)
+            w0 = {"world": world if s0 is scene else build_world(s0, c0)} if shared else {}
+            w1 = {"world": world if s1 is scene else build_world(s1, c1)} if shared else {}
+            speed = paired_speedup(
+                lambda _i, s=s0, c=c0, w=w0: render(s, c, **w),
+                lambda _i, s=s1, c=c1, w=w1: render(s, c, **w),
+                stages=tuple(spec.stage.split("+")),
+                max_seconds=max_seconds,
+                k=k,
+            )
+            i0, i1 = render(s0, c0, **w0), render(s1, c1, **w1)
+            fields = image_errors(i0, i1, gi)
             fields["highlight_shift_px"] = (
                 highlight_shift(i0.radiance, i1.radiance, i0.face >= 0)
                 if spec.key == "non_local_viewer"
@@ -294,27 +375,14 @@ def measure_optimisations(
                 spec.number,
                 spec.key,
                 spec.claim,
-                t0,
-                t1,
-                spec.stage,
-                float(i0.timings.get(spec.stage, t0)),
-                float(i1.timings.get(spec.stage, t1)),
+                speed,
                 same_image_claimed=spec.same_image,
-                verdict=_verdict(fields, spec.same_image, t0 / t1),
+                verdict=_verdict(fields, spec.same_image, speed),
                 **fields,
             )
             pair = (i0.radiance, i1.radiance)
         rows.append(row)
         images[spec.key] = pair
-    light_cost = []
-    for count in (1, 2, 4):
-        table = scene_table(scene)
-        lit = [e for e in table["lights"] if e["type"] != "ambient"]
-        table["lights"] = [e for e in table["lights"] if e["type"] == "ambient"] + [
-            lit[k % len(lit)] for k in range(count)
-        ]
-        t, _ = _timed(parse_scene(table, scene.source), base, repeat, world=world)
-        light_cost.append((count, t))
     return OptimisationStudy(
         scene.name,
         scene.camera.width,
@@ -322,49 +390,54 @@ def measure_optimisations(
         world.triangle_count,
         frames,
         tuple(rows),
-        tuple(light_cost),
         images,
     )
 
 
 def _static_row(
-    spec: Optimisation, scene: Scene, settings: RenderSettings, frames: int, gi: np.ndarray | None
+    spec: Optimisation,
+    scene: Scene,
+    settings: RenderSettings,
+    frames: int,
+    gi: np.ndarray | None,
+    max_seconds: float,
+    k: float,
 ) -> tuple[OptimisationRow, tuple[np.ndarray, np.ndarray]]:
-    """Optimisation 8: time per frame over a camera path, static lighting against full lighting."""
+    """Optimisation 8: time per frame over a camera path, static lighting against full lighting;
+    the precomputation is paid once, spread over the ``frames`` of the path."""
     path = _camera_path(scene, frames)
     world = build_world(scene, settings)
     start = time.perf_counter()
-    full = [render(frame, settings, world=world) for frame in path]
-    t_full = (time.perf_counter() - start) / frames
-    start = time.perf_counter()
     static = precompute_static_lighting(scene, settings, world)
     t_pre = time.perf_counter() - start
-    start = time.perf_counter()
-    fast = [render(frame, settings, static=static) for frame in path]
-    t_static = (time.perf_counter() - start + t_pre) / frames  # the precomputation is paid once, included
-    fields = _errors(full[0], fast[0], None)
-    worst = max(float(np.abs(a.radiance - b.radiance).max()) for a, b in zip(full, fast, strict=True))
-    fields["max_abs"] = worst
+    speed = paired_speedup(
+        lambda i: render(path[i % frames], settings, world=world),
+        lambda i: render(path[i % frames], settings, static=static),
+        stages=tuple(spec.stage.split("+")),
+        max_seconds=max_seconds,
+        k=k,
+        extra_with=t_pre / frames,
+    )
+    full = [render(frame, settings, world=world) for frame in path[:: max(1, frames // 6)]]
+    fast = [render(frame, settings, static=static) for frame in path[:: max(1, frames // 6)]]
+    fields = image_errors(full[0], fast[0], None)
+    fields["max_abs"] = max(
+        float(np.abs(a.radiance - b.radiance).max()) for a, b in zip(full, fast, strict=True)
+    )
     fields["highlight_shift_px"] = None
     if gi is not None:
-        first = _errors(render(scene, settings, world=world), render(scene, settings, static=static), gi)
+        first = image_errors(render(scene, settings, world=world), render(scene, settings, static=static), gi)
         fields["gi_relmse_without"], fields["gi_relmse_with"] = (
             first["gi_relmse_without"],
             first["gi_relmse_with"],
         )
-    shade0 = float(np.mean([f.timings["shading"] for f in full]))
-    shade1 = float(np.mean([f.timings["shading"] for f in fast]))
     row = OptimisationRow(
         spec.number,
         spec.key,
         spec.claim,
-        t_full,
-        t_static,
-        "shading",
-        shade0,
-        shade1,
+        speed,
         same_image_claimed=True,
-        verdict=_verdict(fields, True, t_full / t_static),
+        verdict=_verdict(fields, True, speed),
         **fields,
     )
     return row, (full[0].radiance, fast[0].radiance)

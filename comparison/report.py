@@ -69,6 +69,7 @@ from .baseline import compare_with_baseline
 from .config import ReportConfig
 from .course.context import claim_context
 from .course.scene_measures import scene_claims
+from .course.studies import run_course_studies
 from .report_layout import STABILITY_DIR, scene_slug
 from .report_results import RESULTS_FORMAT, SceneResult
 from .results import code_digest, read_json, write_json, write_text
@@ -76,6 +77,7 @@ from .scene_cache import StageCheckpoints, restore_folder, store_folder, verify_
 from .scene_figures import write_scene_figures
 from .scene_variants import resized_scene
 from .site import write_index, write_scene_page
+from .site.course_pages import write_topic_pages
 from .site.global_models_page import report_global_models
 from .stability_report import report_stability
 
@@ -338,6 +340,7 @@ def run_report(
         config, out, references.cache_dir, env, references.info(), progress=_progress
     )
     report_global_models(jobs, config, out, references, analysed=global_models)
+    course = _course_pages(config, out, references.cache_dir, results)
     check = None
     if baseline is not None:
         try:
@@ -353,7 +356,7 @@ def run_report(
     print(
         f"localillum report: {len(results) - len(failed)} of {len(results)} scenes ok "
         f"({skipped} unchanged, reused); stability sweeps {stability.status}"
-        f"{' (unchanged, reused)' if stability.skipped else ''}; "
+        f"{' (unchanged, reused)' if stability.skipped else ''}; course pages {course}; "
         f"{time.perf_counter() - started:.1f} s -> {out / 'index.html'}",
         file=sys.stderr,
     )
@@ -373,6 +376,26 @@ def run_report(
             file=sys.stderr,
         )
     return 1 if failed or stability.status != "ok" or (check is not None and not check.passed) else 0
+
+
+def _course_pages(
+    config: ReportConfig, out: Path, cache_dir: Path | None, results: Sequence[SceneResult]
+) -> str:
+    """The report-level course studies (optimisations, pipeline: comparison.course.studies) and the
+    topic pages; a failure is written as a page and reported, the report goes on. Returns a few
+    words for the summary line."""
+    try:
+        course = run_course_studies(config, out, cache_dir)
+        status = "reused" if course.get("reused") else f"{float(course.get('seconds', 0.0)):.0f} s"
+    except Exception as error:  # a failed study must not lose the report
+        course = {"claims": {}, "error": f"{type(error).__name__}: {error}"}
+        write_text(
+            out / "optimisations.html",
+            f"<pre>course studies failed:\n{html.escape(traceback.format_exc())}</pre>",
+        )
+        status = f"FAILED ({course['error']})"
+    write_topic_pages(out, results, course)
+    return status
 
 
 def _inputs(

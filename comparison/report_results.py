@@ -68,7 +68,9 @@ class FigureFiles:
 @dataclass(frozen=True)
 class ChainImageRecord:
     """One image of the gap chain: its label and preview; for a reference image (``integrator``
-    set) the reference's provenance and translation record (``mapping``: (item, status, note))."""
+    set) the reference's provenance and translation record (``mapping``: (item, status, note));
+    negative_fraction: for a constructed image (I3'), the fraction of its pixels with a negative
+    channel (not radiance; the preview marks them), else None."""
 
     name: str
     label: str
@@ -82,9 +84,12 @@ class ChainImageRecord:
     cache_hit: bool | None = None
     scene_hash: str | None = None
     mapping: tuple[tuple[str, str, str], ...] = ()
+    negative_fraction: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         data: dict[str, Any] = {"label": self.label, "png": self.png}
+        if self.negative_fraction is not None:
+            data["negative_fraction"] = self.negative_fraction
         if self.integrator is None:
             data["seconds"] = self.seconds
             return data
@@ -116,6 +121,7 @@ class ChainImageRecord:
             cache_hit=data.get("cache_hit"),
             scene_hash=data.get("scene_hash"),
             mapping=tuple((str(a), str(b), str(c)) for a, b, c in data.get("mapping", ())),
+            negative_fraction=data.get("negative_fraction"),
         )
 
 
@@ -244,7 +250,9 @@ class SceneFindings:
     claims: tuple[JsonMap, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        extra: dict[str, Any] = {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        extra: dict[str, Any] = (
+            {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        )
         if self.claims:
             extra["claims"] = list(self.claims)
         return to_jsonable(

@@ -12,11 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from localillum.imageio import write_png_preview
+from localillum.imageio import to_display_srgb, write_png_preview
 
 from . import charts
 from .analysis import HEATMAPS, SceneAnalysis
 from .config import ReportConfig
+from .course.context import write_srgb_png
 from .report_results import FigureFiles
 from .results import to_jsonable
 from .viewer_files import write_viewer_files
@@ -36,9 +37,14 @@ def write_scene_figures(
     step-map charts into ``scene_dir``; returns chart name -> files."""
     exposure = analysis.exposure
     for record in analysis.images:
-        write_png_preview(
-            scene_dir / record.png, analysis.arrays[record.name], exposure=exposure, tonemap=config.tonemap
-        )
+        radiance = analysis.arrays[record.name]
+        if record.negative_fraction is not None:
+            # a constructed image: negative pixels are not radiance, marked magenta (not black)
+            srgb = to_display_srgb(np.maximum(radiance, 0.0), exposure, config.tonemap)
+            srgb[np.any(radiance < 0, axis=-1)] = (1.0, 0.0, 1.0)
+            write_srgb_png(scene_dir / record.png, srgb)
+            continue
+        write_png_preview(scene_dir / record.png, radiance, exposure=exposure, tonemap=config.tonemap)
     write_png_preview(
         scene_dir / "img_best_ambient.png", analysis.best_ambient, exposure=exposure, tonemap=config.tonemap
     )

@@ -1,20 +1,15 @@
 """The lecture's topics, in the lecture's order, and which report pages belong to each (issue 12,
-scope 2). Each topic quotes the lecture's claim, says what the report measures for it and judges,
-from a scene's results, whether the claim holds there.
-
-The judgement is deliberately simple and stated with the number it rests on: for each topic the
-*cause* of the gap chain the claim is about (:data:`comparison.gap.CHAIN_NAMES` causes:
-interpolation, brdf, mapping, shadows, indirect) and whether the claim predicts that cause to be
-small ("the model suffices") or to be the main error ("the artefact is there").
+scope 2). Each topic quotes the lecture, asks the question its topic page opens with and says what
+the report measures for it. The verdicts are the claims' (issue 21): :mod:`comparison.course.registry`
+holds one claim per testable statement, each with its own measure and rule, and the topic pages
+(:mod:`comparison.site.course_pages`) show them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
-__all__ = ["TOPICS", "Topic", "topic_of", "verdict"]
+__all__ = ["TOPICS", "Topic", "topic_of"]
 
 
 @dataclass(frozen=True)
@@ -22,11 +17,7 @@ class Topic:
     """One lecture topic. claim: quoted from the lecture (fragments joined by " ... "; a formula the
     lecture typesets is transliterated in [brackets]); measured: what the pages measure;
     scenes: the built-in scenes of the topic (a scene name starting with one of ``prefixes``
-    belongs to it too); cause / expect: the gap cause the claim is about and whether the claim
-    expects it to be "small" (it adds less relMSE than the budget), "main" (the largest share) or
-    "present" (at least 10 % of the error); "recovers": the best ambient term recovers at least half
-    of the no-ambient error; "measure": the claim is judged by the page's artefact measure, not by
-    the gap (the verdict then says so)."""
+    belongs to it too); question: what the topic page asks before it shows any number."""
 
     key: str
     title: str
@@ -34,8 +25,7 @@ class Topic:
     measured: str
     scenes: tuple[str, ...]
     prefixes: tuple[str, ...]
-    cause: str
-    expect: str
+    question: str
 
 
 TOPICS: tuple[Topic, ...] = (
@@ -48,8 +38,7 @@ TOPICS: tuple[Topic, ...] = (
         "The gap of the local model to full global illumination, split into its causes.",
         ("cornell_box",),
         (),
-        "indirect",
-        "main",
+        "A room lit by one lamp: how much of its light does a local (first-order) model leave out, and what does the full simulation cost?",
     ),
     Topic(
         "reflection",
@@ -60,8 +49,7 @@ TOPICS: tuple[Topic, ...] = (
         "ideal conductor (the mirror measure).",
         ("physical_highlights", "reflection_mirror"),
         (),
-        "brdf",
-        "measure",
+        "A mirror ball among coloured boxes: what does a local model draw on it, and how close does an environment map come?",
     ),
     Topic(
         "ambient",
@@ -70,8 +58,7 @@ TOPICS: tuple[Topic, ...] = (
         "How much of the missing interreflection a constant ambient term recovers.",
         ("ambient_only",),
         (),
-        "indirect",
-        "recovers",
+        "Can one constant ambient term stand in for all the light bounced around a room?",
     ),
     Topic(
         "lambert",
@@ -80,8 +67,7 @@ TOPICS: tuple[Topic, ...] = (
         "The Lambert model against the physical diffuse BRDF: only interpolation and light transport differ.",
         ("lambert_sphere", "lights_directional"),
         (),
-        "brdf",
-        "small",
+        "Walk around a matte sphere: does a point on it get brighter or darker as you move, and is the cosine law what physics computes?",
     ),
     Topic(
         "attenuation",
@@ -92,8 +78,7 @@ TOPICS: tuple[Topic, ...] = (
         "(the mapping cause holds the difference).",
         (),
         ("attenuation",),
-        "mapping",
-        "small",
+        "Bring a lamp close to a floor: what happens to the spot below it under 1/d^2, and under the lecture's alternative law?",
     ),
     Topic(
         "depth_cue",
@@ -102,8 +87,7 @@ TOPICS: tuple[Topic, ...] = (
         "Depth cueing has no physical counterpart: its effect is the mapping cause.",
         ("depth_cueing",),
         (),
-        "mapping",
-        "present",
+        "With depth cueing on, do the distant spheres of a row look darker?",
     ),
     Topic(
         "shading",
@@ -113,8 +97,7 @@ TOPICS: tuple[Topic, ...] = (
         "The judged shading mode's interpolation error and its refinement curve.",
         ("shading_lowpoly",),
         (),
-        "interpolation",
-        "main",
+        "Flat shading of a coarse cylinder: where do you see bands, do Gouraud and Phong remove them, and is flat shading faster?",
     ),
     Topic(
         "phong",
@@ -123,8 +106,7 @@ TOPICS: tuple[Topic, ...] = (
         "Highlights of the Phong model under Gouraud and Phong shading.",
         ("phong_highlights",),
         (),
-        "interpolation",
-        "main",
+        "Move the camera around a shiny sphere: does the highlight stay put? How does n shape it, and does Gouraud shading draw it right?",
     ),
     Topic(
         "interpolation",
@@ -135,8 +117,7 @@ TOPICS: tuple[Topic, ...] = (
         "Silhouettes, orientation, perspective and bad normals; the interpolation cause and refinement.",
         (),
         ("interpolation_",),
-        "interpolation",
-        "main",
+        "Turn a Gouraud-shaded quad on screen, tilt a plane away from you, use bad normals: when does interpolation go wrong, and does refining fix it?",
     ),
     Topic(
         "pipeline",
@@ -147,8 +128,7 @@ TOPICS: tuple[Topic, ...] = (
         "A heavy scene through every stage (stage timings on its page).",
         ("heavy",),
         (),
-        "interpolation",
-        "measure",
+        "Which stage of the polygon pipeline costs most, and what do culling, clipping and the z-buffer each do?",
     ),
     Topic(
         "lights",
@@ -157,8 +137,18 @@ TOPICS: tuple[Topic, ...] = (
         "Point, spot (Warn), area and coloured lights against their Mitsuba counterparts.",
         (),
         ("lights_",),
-        "mapping",
-        "small",
+        "Do the abstract lights have physical counterparts, and does an area light made of many points give a real penumbra?",
+    ),
+    Topic(
+        "optimisations",
+        "Lighting optimisations",
+        "Is lighting needed? ... Gray-scale light source is faster than a colored light source ... "
+        "Non-local viewer trick (camera at infinity) ... Flat shading is faster than the Gouraud one",
+        "The lecture's optimisations 1-8, each timed against the same frame without it (speed-up with its "
+        "interval) and its image compared (the optimisations page).",
+        (),
+        (),
+        "Which of the eight lighting optimisations make a frame measurably faster, and which change the image?",
     ),
 )
 
@@ -169,37 +159,3 @@ def topic_of(scene: str) -> Topic | None:
         if scene in topic.scenes or any(scene.startswith(p) for p in topic.prefixes):
             return topic
     return None
-
-
-def verdict(topic: Topic, headline: Mapping[str, Any]) -> tuple[bool | None, str]:
-    """Whether the topic's claim holds on a scene, from its headline (``results.json``), and why."""
-    if topic.expect == "measure":
-        return None, "judged by the measures on the page, not by the gap"
-    if topic.expect == "recovers":
-        recovered = headline.get("ambient_recovered")
-        if recovered is None:
-            return None, "not measured"
-        return recovered >= 0.5, (
-            f"the best constant ambient term recovers {100 * recovered:.1f}% of the error without ambient"
-        )
-    fractions = {k: v for k, v in (headline.get("fractions") or {}).items() if v is not None}
-    total = headline.get("total_relmse")
-    share = fractions.get(topic.cause)
-    if share is None or total is None:
-        return None, "not measured"
-    budget = headline.get("budget") or 0.0
-    if topic.expect == "small":
-        part = share * total
-        ok = part <= budget
-        return ok, (
-            f"the {topic.cause} cause adds relMSE {part:.3g} "
-            f"({100 * share:.1f}% of {total:.3g}), {'within' if ok else 'above'} the budget {budget:g}"
-        )
-    if topic.expect == "present":
-        return share >= 0.1, f"the {topic.cause} cause is {100 * share:.1f}% of the error"
-    largest = max(fractions, key=lambda k: fractions[k])
-    ok = largest == topic.cause
-    return ok, (
-        f"the {topic.cause} cause is {100 * share:.1f}% of the error"
-        + ("" if ok else f"; the largest is {largest} ({100 * fractions[largest]:.1f}%)")
-    )

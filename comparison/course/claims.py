@@ -99,13 +99,18 @@ class Claim:
 
 @dataclass(frozen=True)
 class AbImage:
-    """One image of an A/B pair: its label and PNG (relative to the page that measured it)."""
+    """One image of an A/B pair: its label, PNG (relative to the page that measured it) and size
+    (width, height) [px], or None where unknown."""
 
     label: str
     png: str
+    size: tuple[int, int] | None = None
 
-    def to_json(self) -> dict[str, str]:
-        return {"label": self.label, "png": self.png}
+    def to_json(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"label": self.label, "png": self.png}
+        if self.size is not None:
+            data["size"] = list(self.size)
+        return data
 
 
 @dataclass(frozen=True)

@@ -109,7 +109,7 @@ class ClaimContext:
         if mark_negative:
             srgb[negative] = (1.0, 0.0, 1.0)
         write_srgb_png(Path(self.scene_dir) / name, srgb)
-        return AbImage(label, name)
+        return AbImage(label, name, (int(rgb.shape[1]), int(rgb.shape[0])))
 
     def measure(self, name: str) -> Mapping[str, Any] | None:
         return measure_of(self.artefacts, name)

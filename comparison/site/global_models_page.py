@@ -154,7 +154,13 @@ def write_global_models_page(result: GlobalModels, out: Path, tonemap: str = "re
         [fmt(f"Mitsuba GI reference, {result.gi_spp} spp"), fmt_seconds(result.gi_seconds), fmt("")]
     )
     costs = html_table(["cost", "seconds", "share of the precomputation"], cost_rows)
-    rate = "" if result.rate is None else f" relMSE falls as P^{fmt(result.rate, 3)} (least squares, vertex)."
+    counts = [level.patches for level in result.levels]
+    rate = (
+        f" Not fitted: {len(counts)} patch counts (a rate needs at least three)."
+        if result.rate is None
+        else f" relMSE falls as P^{fmt(result.rate, 3)} (least squares on log-log, vertex, over {len(counts)} "
+        f"patch counts from {min(counts)} to {max(counts)}; a rate holds over that range only)."
+    )
     width, height = result.size
     s = result.settings
     body = (
@@ -165,7 +171,8 @@ def write_global_models_page(result: GlobalModels, out: Path, tonemap: str = "re
         f"judged configuration ({fmt(s['shading'])}, tessellation {fmt(s['tessellation'])}) with radiosity "
         f"from hemicubes of {fmt(s['hemicube_resolution'])}&sup2; cells, {fmt(s['radiosity_solver'])} solver "
         f"to an unshot fraction of {fmt(s['radiosity_tolerance'])}; only diffuse light is transported. "
-        f"Truth: the converged GI reference ({fmt(result.gi_spp)} spp) of the report's cache. Without "
+        f"Truth: the converged GI reference of the scene's own page ({fmt(result.gi_spp)} spp); its noise adds "
+        f"relMSE {fmt(result.gi_noise, 2)} to every error on this page. Without "
         f"radiosity the local model's relMSE is {fmt(result.local_relmse)} "
         f"({fmt_seconds(result.local_frame)} per frame).</p>"
         f"<p><b>Radiosity, {fmt(best.patches)} patches: relMSE {fmt(best.relmse_vertex)} (vertex), "

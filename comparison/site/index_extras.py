@@ -9,8 +9,9 @@ from collections.abc import Sequence
 from ..baseline import BaselineComparison, SceneCheck
 from ..index_results import IndexRow
 from ..report_results import SceneResult
-from ..topics import TOPICS, topic_of, verdict
-from .markup import fmt, link, pct
+from ..topics import TOPICS, topic_of
+from .course_pages import TOPICS_DIR, verdict_badge
+from .markup import fmt, html_table, link, pct
 from .summary_chart import summary_chart
 
 __all__ = [
@@ -38,44 +39,43 @@ INDEX_CELL_OF = {
 
 
 def _holds(result: SceneResult) -> str:
-    topic = topic_of(result.scene)
-    if topic is None or result.findings is None:
-        return ""
-    ok, why = verdict(topic, result.findings.headline.to_json())
-    word = {
-        True: '<span class="ok">holds</span>',
-        False: '<span class="failed">does not hold</span>',
-        None: "not measured",
-    }[ok]
-    return f"{word}: {html.escape(why)}"
+    """The verdicts of the lecture's claims measured on the scene, one badge each."""
+    if result.findings is None or not result.findings.claims:
+        return "no claim measured here"
+    return ", ".join(
+        f"{html.escape(str(c.get('claim')))} {verdict_badge(str(c.get('verdict')))}"
+        for c in result.findings.claims
+    )
 
 
 def topics_section(results: Sequence[SceneResult]) -> str:
-    """The pages grouped by lecture topic, in the lecture's order; scenes of no topic last."""
-    parts = ["<h2>By lecture topic</h2>"]
+    """The pages grouped by lecture topic, in the lecture's order, one row per topic (its topic
+    page, its scenes with the verdicts of the claims measured there); scenes of no topic last."""
+    rows = []
     placed: set[str] = set()
+    failed = '<span class="failed">FAILED</span>'
     for topic in TOPICS:
         members = [r for r in results if topic_of(r.scene) is topic]
-        if not members:
-            continue
         placed.update(r.scene for r in members)
-        failed = '<span class="failed">FAILED</span>'
-        items = "".join(
-            f"<li>{link(f'{r.scene}/index.html', r.scene)} &mdash; {_holds(r) if r.ok else failed}</li>"
-            for r in members
+        scenes = "<br>".join(
+            f"{link(f'{r.scene}/index.html', r.scene)}: {_holds(r) if r.ok else failed}" for r in members
         )
-        parts.append(
-            f'<h3 id="topic-{topic.key}">{html.escape(topic.title)}</h3>'
-            f'<p class="note">&ldquo;{html.escape(topic.claim)}&rdquo;</p><ul>{items}</ul>'
+        rows.append(
+            [
+                f'<span id="topic-{topic.key}">{link(f"{TOPICS_DIR}/{topic.key}.html", topic.title)}</span>',
+                html.escape(topic.question),
+                scenes or '<span class="note">report-level pages (see the topic page)</span>',
+            ]
         )
     rest = [r for r in results if r.scene not in placed]
     if rest:
-        parts.append(
-            "<h3>Other scenes</h3><ul>"
-            + "".join(f"<li>{link(f'{r.scene}/index.html', r.scene)}</li>" for r in rest)
-            + "</ul>"
-        )
-    return "".join(parts)
+        rows.append(["other scenes", "", "<br>".join(link(f"{r.scene}/index.html", r.scene) for r in rest)])
+    return (
+        '<h2>By lecture topic</h2><p class="note">Each topic page asks the lecture\'s questions first and '
+        "reveals the measured answers on a click; the scenes below show the verdicts of the claims "
+        "measured on each.</p>"
+        + html_table(["topic", "the question", "scenes and their claims"], rows, left=3)
+    )
 
 
 def summary_section(results: Sequence[SceneResult], rows: Sequence[IndexRow]) -> str:

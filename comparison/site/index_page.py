@@ -17,6 +17,7 @@ from ..report_results import SceneResult
 from ..results import write_csv, write_json, write_text
 from ..stability_results import StabilityResult
 from . import markup
+from .course_pages import TOPICS_DIR
 from .guide_page import GUIDE_PAGE, write_guide
 from .index_extras import (
     ambient_cell,
@@ -298,18 +299,25 @@ def write_index(
     ok = sum(1 for r in rows if r["status"] == "ok")
     reused = sum(1 for r in rows if r["skipped"])
     computed = sum(r["seconds"] or 0.0 for r in rows)
+    course_links = [
+        (f"{TOPICS_DIR}/index.html", "The lecture's claims, topic by topic"),
+        ("optimisations.html", "Lighting optimisations"),
+        ("pipeline.html", "The polygon pipeline, stage by stage"),
+        ("global_models.html", "Global models: radiosity vs path tracing"),
+        (f"{STABILITY_DIR}/index.html", "Stability where methods fail"),
+        (GUIDE_PAGE, "How to read this report"),
+    ]
+    links = " &middot; ".join(markup.link(p, label) for p, label in course_links if (out / p).exists())
     body = (
         f"<h1>localillum report</h1><p>{ok} of {len(rows)} scenes ok"
         f"{' (--quick)' if config.quick else ''}; this run took {seconds:.1f} s ({reused} unchanged "
         f"scenes reused); computing the scenes took {computed:.0f} s in all (column s). Images of "
         f"about {config.size}&times;{config.size} pixels (aspect kept). "
         'Machine-readable: <a href="index.json">index.json</a>, <a href="index.csv">index.csv</a>, '
-        "and each scene's results.json. <a href=\""
-        + GUIDE_PAGE
-        + '">How to read this report</a>.</p>'
+        "and each scene's results.json.</p>"
+        f'<p class="courselinks">{links}</p>'
         + topics_section(results)
-        + summary_section(results, rows)
-        + "<h2>All scenes</h2>"
+        + "<details open><summary><h2>All scenes</h2></summary>"
         "<p class=\"note\">Columns interp. .. indirect: each cause's share of the empirical image's "
         "relMSE against the GI reference (they add up to 100%; negative where a cause cancels "
         "another). Ambient recovers: share of the local model's no-ambient error that the best "
@@ -318,20 +326,13 @@ def write_index(
         "says why there is no such level (the rasterizer always faster, or faster wherever it can "
         "get at all).</p>"
         + table
+        + "</details>"
+        + summary_section(results, rows)
         + _stability_index_section(stability_entry, stability)
-        + (
-            '<p><a href="optimisations.html">Lighting optimisations</a></p>'
-            if (out / "optimisations.html").exists()
-            else ""
-        )
-        + (
-            '<p><a href="global_models.html">Global models: radiosity vs path tracing</a></p>'
-            if (out / "global_models.html").exists()
-            else ""
-        )
         + '<script src="viewer.js"></script>'
-        + "<h2>Versions</h2>"
+        + "<details><summary>Versions</summary>"
         + json_block(dict(env))
+        + "</details>"
     )
     write_text(out / "index.html", page("localillum report", body, "style.css"))
     return index

@@ -1,5 +1,7 @@
-"""The "Lighting optimisations" page: one table per measured size (optimisation, the lecture's claim
-quoted, measured speed-up, measured error, verdict) with the image pair (without | with) of each."""
+"""The "Lighting optimisations" page: per measured size, one row per optimisation (the lecture's
+claim quoted, the speed-up with its interval, the image error, the verdict) and the image pair
+(without | with) of each; written by ``./run report`` (comparison.course.studies) and by
+``benchmarks/bench_optimisations.py``."""
 
 from __future__ import annotations
 
@@ -9,82 +11,122 @@ from pathlib import Path
 
 from localillum.imageio import write_png_preview
 
-from ..optimisations import JND_DELTA_E2000, OptimisationStudy
+from ..optimisations import JND_DELTA_E2000, OptimisationRow, OptimisationStudy
 from ..results import write_json, write_text
 from .markup import fmt, html_table, page, stylesheet
 
-__all__ = ["PAGE", "write_optimisations_page"]
+__all__ = ["PAGE", "speed_cell", "write_optimisations_page"]
 
 #: The page's file name under the report folder (the index links it when present).
 PAGE = "optimisations.html"
 
 
-def write_optimisations_page(studies: Sequence[OptimisationStudy], out: Path) -> Path:
+def speed_cell(row: OptimisationRow) -> str:
+    """The speed-up of the stages the optimisation acts on, its interval and the stopping reason;
+    the frame's speed-up from the same pairs beside it."""
+    s = row.speed
+    word = (
+        '<span class="ok">faster</span>'
+        if s.low > 1.0
+        else '<span class="failed">slower</span>'
+        if s.high < 1.0
+        else "no measurable difference"
+    )
+    stage = ""
+    if s.stage_without is not None and s.stage_with is not None:
+        stage = (
+            f"{html.escape(str(s.stage))} {1e3 * s.stage_without:.3g} &rarr; {1e3 * s.stage_with:.3g} ms: "
+        )
+    frame = ""
+    if s.frame_speedup is not None:
+        frame = (
+            f"<br>frame {s.frame_speedup:.3g}&times; [{s.frame_low:.3g}, {s.frame_high:.3g}] "
+            f"({1e3 * s.seconds_without:.3g} &rarr; {1e3 * s.seconds_with:.3g} ms)"
+        )
+    return (
+        f"{word}: {stage}<b>{s.speedup:.3g}&times;</b> [{s.low:.3g}, {s.high:.3g}] "
+        f'<span class="note">(&plusmn;{s.k:g} se, {s.pairs} pairs, {html.escape(s.stopped)})</span>{frame}'
+    )
+
+
+def _error_cell(r: OptimisationRow) -> str:
+    error = f"relMSE {fmt(r.relmse)}, max |d| {fmt(r.max_abs)}, dE00 {fmt(r.delta_e2000, 3)}, FLIP {fmt(r.flip, 3)}"
+    if r.highlight_shift_px is not None:
+        error += f", highlight shift {r.highlight_shift_px:.1f} px"
+    if r.gi_relmse_without is not None:
+        error += f"; vs GI relMSE {fmt(r.gi_relmse_without)} &rarr; {fmt(r.gi_relmse_with)}"
+    return error
+
+
+def write_optimisations_page(
+    studies: Sequence[OptimisationStudy], out: Path, css: str = "style.css", claims_link: str | None = None
+) -> Path:
     """Write ``out/optimisations.html``, ``optimisations.json`` and the image pairs under
-    ``out/optimisations/``; returns the page's path."""
+    ``out/optimisations/``; returns the page's path. claims_link: where the lecture's topics are
+    (the report's topic pages), or None."""
     out = Path(out)
     images = out / "optimisations"
     images.mkdir(parents=True, exist_ok=True)
-    write_text(out / "style.css", stylesheet())
+    if css == "style.css":
+        write_text(out / "style.css", stylesheet())
     write_json(out / "optimisations.json", [s.to_json() for s in studies])
     sections = []
     for study in studies:
         tag = f"{study.width}x{study.height}"
-        rows = []
+        rows, pairs = [], []
         for r in study.rows:
             without, with_ = study.images[r.key]
             files = []
             for label, image in (("without", without), ("with", with_)):
                 name = f"{tag}_{r.key}_{label}.png"
-                write_png_preview(images / name, image)
-                files.append(f'<img class="thumb" src="optimisations/{name}" alt="{label}">')
-            error = (
-                f"relMSE {fmt(r.relmse)}, max |d| {fmt(r.max_abs)}, dE00 {fmt(r.delta_e2000, 3)}, "
-                f"FLIP {fmt(r.flip, 3)}"
-            )
-            if r.highlight_shift_px is not None:
-                error += f", highlight shift {r.highlight_shift_px:.1f} px"
-            if r.gi_relmse_without is not None:
-                error += f"; vs GI relMSE {fmt(r.gi_relmse_without)} &rarr; {fmt(r.gi_relmse_with)}"
-            stage = f" ({r.stage} {r.stage_without:.3f} &rarr; {r.stage_with:.3f} s)"
+                write_png_preview(images / name, image, tonemap="reinhard")
+                files.append(
+                    f'<figure><img class="ab" src="optimisations/{name}" alt="{label}">'
+                    f"<figcaption>{label}</figcaption></figure>"
+                )
             rows.append(
                 [
-                    r.number,
-                    html.escape(r.key),
+                    f'<a href="#opt-{html.escape(r.key)}">{r.number}</a>',
                     f"&ldquo;{html.escape(r.claim)}&rdquo;",
-                    f"{r.speedup:.2f}&times;{stage}",
-                    error,
+                    speed_cell(r),
+                    _error_cell(r),
                     html.escape(r.verdict),
-                    " ".join(files),
                 ]
             )
-        costs = ", ".join(f"{n}: {t:.3f} s" for n, t in study.light_cost)
+            pairs.append(
+                f'<h3 id="opt-{html.escape(r.key)}">{r.number}. {html.escape(r.key)}</h3>'
+                f'<div class="strip">{"".join(files)}</div>'
+            )
         sections.append(
             f"<h2>{html.escape(study.scene)} {tag}, {study.triangles} triangles</h2>"
             + html_table(
-                [
-                    "#",
-                    "optimisation",
-                    "the lecture's claim",
-                    "speed-up (stage)",
-                    "error vs unoptimised raster",
-                    "verdict",
-                    "without | with",
-                ],
+                ["#", "the lecture's claim", "speed-up [interval]", "error vs unoptimised frame", "verdict"],
                 rows,
-                left=3,
+                left=2,
             )
-            + f"<p>Seconds per frame by number of lights: {costs}.</p>"
+            + "<details><summary>The image pairs (without | with)</summary>"
+            + "".join(pairs)
+            + "</details>"
         )
+    topics = (
+        f' The lecture\'s topics: <a href="{html.escape(claims_link)}">topic pages</a>.'
+        if claims_link
+        else ""
+    )
     body = (
         "<h1>Lighting optimisations</h1><p>The lecture's &ldquo;Lighting Optimization 1-8&rdquo; "
         "(after Moeller-Haines), each rendered against the same configuration without it, in the same "
-        "run, best of the repeats; optimisation 8 per frame over a camera path, its precomputation "
-        f"included. A difference counts as noticeable above a mean CIEDE2000 of {JND_DELTA_E2000:g} "
-        "(about one just-noticeable difference: Sharma, Wu &amp; Dalal 2005). Timings come from a "
-        "shared, loaded machine: compare the ratios, not the seconds. Data: "
-        '<a href="optimisations.json">optimisations.json</a>.</p>' + "".join(sections)
+        "run. Timing: interleaved pairs (one frame without, one with, the order alternating), added "
+        "until the speed-up's interval (&plusmn;3 standard errors of the median log ratio) excludes 1 "
+        "or the cap. The verdict is that of the stages the optimisation acts on (the lighting is the "
+        "shading stage: its effect is not diluted by the rest of the frame); the frame's speed-up from "
+        "the same pairs is shown below it; at the cap the page says &ldquo;no measurable difference&rdquo;. Optimisation 8 "
+        "per frame over a camera path, its precomputation spread over the frames. A difference counts "
+        f"as noticeable above a mean CIEDE2000 of {JND_DELTA_E2000:g} (about one just-noticeable "
+        "difference: Sharma, Wu &amp; Dalal 2005). Timings come from a shared machine: compare the "
+        f'ratios, not the seconds. Data: <a href="optimisations.json">optimisations.json</a>.{topics}</p>'
+        + "".join(sections)
     )
     path = out / PAGE
-    write_text(path, page("Lighting optimisations", body, "style.css"))
+    write_text(path, page("Lighting optimisations", body, css))
     return path

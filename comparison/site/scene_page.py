@@ -27,11 +27,30 @@ def in_chain_order(mapping: dict) -> list:
     return known + [(k, v) for k, v in mapping.items() if k not in CHAIN_ORDER]
 
 
+def _image_class(result: dict) -> str:
+    """The chain images' class: "px", and "wide" (shown 512 px wide) for a wide image (the
+    highlight scenes: at least twice as wide as high)."""
+    width, height = (result.get("size") or [1, 1])[:2]
+    return "px wide" if width >= 2 * height else "px"
+
+
 def _images_section(result: dict) -> str:
     items = []
+    css = _image_class(result)
     for name, record in in_chain_order(result.get("images", {})):
         caption = [html.escape(record["label"])]
-        if "spp" in record:
+        if name == "raster_shadowed":
+            # a constructed image: I3 - (I2 - I2s), no render of its own to time
+            negative = record.get("negative_fraction")
+            caption.append(
+                "constructed, not rendered: no time of its own"
+                + (
+                    f"; {pct(negative)} of its pixels are negative (not radiance), shown magenta"
+                    if negative
+                    else ""
+                )
+            )
+        elif "spp" in record:
             caption.append(
                 f"{record['spp']} spp, {fmt(record.get('seconds'), 3)} s"
                 f"{' (cache)' if record.get('cache_hit') else ''}"
@@ -39,17 +58,17 @@ def _images_section(result: dict) -> str:
         elif record.get("seconds") is not None:
             caption.append(f"{fmt(record['seconds'] * 1e3, 3)} ms")
         items.append(
-            f"<figure>{image(record['png'], name, 'px')}"
+            f"<figure>{image(record['png'], name, css)}"
             f"<figcaption>{'<br>'.join(caption)}</figcaption></figure>"
         )
     ambient = result.get("ambient") or {}
     items.append(
-        f'<figure><img class="px" src="img_best_ambient.png" alt="best ambient">'
+        f'<figure><img class="{css}" src="img_best_ambient.png" alt="best ambient">'
         f"<figcaption>I2 without ambient + best I_a = {fmt(ambient.get('best_ambient'), 3)}"
         f"</figcaption></figure>"
     )
     return (
-        '<h2>Images</h2><p class="note">Tone mapping: linear radiance &times; 2^exposure, '
+        '<h2>The images of the gap chain, with their render times</h2><p class="note">Tone mapping: linear radiance &times; 2^exposure, '
         f"exposure {fmt(result.get('exposure'))} stops (the GI reference's 99th luminance "
         f"percentile to 0.9), then {html.escape(str(result.get('tonemap')))} per channel and the "
         "sRGB curve; every image on this page uses the same mapping. Shown enlarged, pixelated.</p>"
@@ -409,14 +428,31 @@ def _settings_section(result: dict) -> str:
         f"<code>{html.escape(str(result.get('inputs_hash')))}</code>.</p>"
         + "<h3>Stage timings (s, this run)</h3>"
         + html_table(["stage", "s"], timing_rows)
-        + "<h3>Rasterizer settings</h3>"
-        + json_block(result.get("settings", {}))
-        + "<h3>Reference</h3>"
-        + json_block(result.get("reference", {}))
-        + "<h3>Report options</h3>"
-        + json_block(result.get("config", {}))
-        + "<h3>Versions</h3>"
-        + json_block(result.get("versions", {}))
+        + "".join(
+            f"<details><summary>{title} (raw JSON)</summary>{json_block(result.get(key, {}))}</details>"
+            for title, key in (
+                ("Rasterizer settings", "settings"),
+                ("Reference", "reference"),
+                ("Report options", "config"),
+                ("Versions", "versions"),
+            )
+        )
+    )
+
+
+def collapsed(section: str) -> str:
+    """A page section behind a click: its first <h2> becomes the <summary> of a closed
+    <details> (the first screens of a page hold the images, the claims and the viewer)."""
+    if not section:
+        return ""
+    start = section.find("<h2")
+    end = section.find("</h2>")
+    if start < 0 or end < 0:
+        return f'<details class="section"><summary>more</summary>{section}</details>'
+    end += len("</h2>")
+    return (
+        f'<details class="section"><summary>{section[start:end]}</summary>'
+        f"{section[:start]}{section[end:]}</details>"
     )
 
 
@@ -445,14 +481,18 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
             "<h2>Versions</h2>" + json_block(result.get("versions", {}))
         )
     else:
-        viewer = viewer_section(read_manifest(scene_dir), float(result.get("exposure") or 0.0))
+        viewer = viewer_section(
+            read_manifest(scene_dir),
+            float(result.get("exposure") or 0.0),
+            size=tuple(result.get("size") or (0, 0)),
+        )
         body = (
             "".join(head)
-            + _images_section(result)
             + viewer
             + "".join(
-                section(result)
+                collapsed(section(result))
                 for section in (
+                    _images_section,
                     _maps_section,
                     _gap_section,
                     _sweep_section,

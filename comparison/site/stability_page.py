@@ -94,25 +94,26 @@ def _trust_section(entry: dict) -> str:
 
 
 def _stability_entry(entry: dict) -> str:
+    """One study as one line (its verdict) with everything else behind a click; the anchor the
+    scene pages link to is the line's."""
     name = entry["name"]
-    parts = [f'<h2 id="{anchor(name)}">{html.escape(entry.get("title", name))}</h2>']
+    title = html.escape(entry.get("title", name))
     if "error" in entry:
-        parts.append(
-            f'<p class="failed">FAILED: {html.escape(entry["error"])}</p>'
-            f"<details><summary>traceback</summary><pre>{html.escape(entry.get('traceback', ''))}"
-            "</pre></details>"
+        return (
+            f'<details class="study" id="{anchor(name)}"><summary><b>{title}</b>: '
+            f'<span class="failed">FAILED: {html.escape(entry["error"])}</span></summary>'
+            f"<pre>{html.escape(entry.get('traceback', ''))}</pre></details>"
         )
-        return "".join(parts)
     failed = [c["name"] for c in entry.get("checks", []) if not c["passed"]]
     verdict = (
         '<span class="ok">all checks pass</span>'
         if not failed
         else '<span class="failed">FAILED: ' + html.escape(", ".join(failed)) + "</span>"
     )
-    parts.append(
-        f"<p>{verdict} ({len(entry.get('checks', []))} checks; computed in "
-        f"{fmt_seconds(entry.get('seconds'))}).</p>"
-    )
+    parts = [
+        f'<details class="study" id="{anchor(name)}"><summary><b>{title}</b>: {verdict} '
+        f"({len(entry.get('checks', []))} checks; computed in {fmt_seconds(entry.get('seconds'))})</summary>"
+    ]
     parts.append(figure(entry.get("figure"), name))
     rows, classes = _check_rows(entry.get("checks", []))
     parts.append(
@@ -126,7 +127,7 @@ def _stability_entry(entry: dict) -> str:
     parts.append(_headline_table(entry.get("headline", {})))
     if entry.get("side") == "reference":
         parts.append(_trust_section(entry))
-    parts.append(f'<p class="note">{html.escape(entry.get("method", ""))}</p>')
+    parts.append(f'<p class="note">{html.escape(entry.get("method", ""))}</p></details>')
     return "".join(parts)
 
 
@@ -244,20 +245,28 @@ def write_stability_page(directory: Path, stability: StabilityResult) -> Path:
     ):
         entries = [e for e in result.get("sweeps", []) if e.get("side") == side]
         if entries:
-            parts.append(f"<h1>{title}</h1>" + "".join(_stability_entry(e) for e in entries))
+            parts.append(
+                f"<h2>{title}: one line per study, click for its checks</h2>"
+                + "".join(_stability_entry(e) for e in entries)
+            )
     # Scene pages link to these sections: keep their anchors when a sweep was not run.
     done = {e["name"] for e in result.get("sweeps", [])}
     missing = sorted({n for names in SCENE_MEASURE_SWEEPS.values() for n in names} - done)
     if missing:
         parts.append(
-            "<h1>Not run</h1>"
+            "<h2>Not run</h2>"
             + "".join(
-                f'<h2 id="{anchor(n)}">{html.escape(n)}</h2><p>not run in this report '
+                f'<p id="{anchor(n)}"><b>{html.escape(n)}</b>: not run in this report '
                 "(ReportConfig.stability_sweeps, or the batch failed before it)</p>"
                 for n in missing
             )
         )
-    parts.append("<h2>Options and versions</h2>" + json_block(cfg) + json_block(result.get("versions", {})))
+    parts.append(
+        "<details><summary>Options and versions (raw JSON)</summary>"
+        + json_block(cfg)
+        + json_block(result.get("versions", {}))
+        + "</details>"
+    )
     return write_text(
         Path(directory) / "index.html", page("localillum report: stability", "".join(parts), "../style.css")
     )

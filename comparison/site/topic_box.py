@@ -1,5 +1,6 @@
-"""The box that opens a scene page: the lecture's claim (quoted), what was measured, and whether
-the claim holds here (issue 12, scope 2; the topics and the judgement: :mod:`comparison.topics`)."""
+"""The box that opens a scene page: the lecture topic (quoted), what was measured, and the
+lecture's claims measured on this scene, each as "predict, then reveal" (issue 21, scope 7; the
+claims and their verdicts: :mod:`comparison.course.registry`, :mod:`comparison.site.course_pages`)."""
 
 from __future__ import annotations
 
@@ -7,24 +8,20 @@ import html
 from collections.abc import Mapping
 from typing import Any
 
-from ..topics import topic_of, verdict
+from ..topics import topic_of
+from .course_pages import TOPICS_DIR, scene_claims_box
 from .markup import fmt
 
 __all__ = ["topic_box"]
 
 
 def topic_box(result: Mapping[str, Any]) -> str:
-    """The claim / measured / holds-here box of a scene's results ('' for a scene of no topic)."""
+    """The topic box and the claims of a scene's results ('' for a scene of no topic and no claim)."""
     topic = topic_of(str(result.get("scene")))
     headline = result.get("headline")
+    claims = scene_claims_box(result)
     if topic is None or not headline:
-        return ""
-    ok, why = verdict(topic, headline)
-    holds = {
-        True: '<span class="ok">yes</span>',
-        False: '<span class="failed">no</span>',
-        None: "not measured",
-    }[ok]
+        return claims
     chosen = (result.get("settings") or {}).get("chosen") or {}
     judged = (
         (
@@ -35,9 +32,10 @@ def topic_box(result: Mapping[str, Any]) -> str:
         else "the judged configuration"
     )
     return (
-        f'<dl class="claim" id="claim"><dt>Lecture topic: {html.escape(topic.title)}</dt>'
-        f"<dt>Claim</dt><dd>&ldquo;{html.escape(topic.claim)}&rdquo;</dd>"
+        f'<dl class="claim" id="claim"><dt>Lecture topic: <a href="../{TOPICS_DIR}/{topic.key}.html">'
+        f"{html.escape(topic.title)}</a></dt>"
+        f"<dt>The lecture</dt><dd>&ldquo;{html.escape(topic.claim)}&rdquo;</dd>"
         f"<dt>What was measured</dt><dd>{html.escape(topic.measured)} Judged image: "
         f"{html.escape(judged)}; relMSE against global illumination {fmt(headline.get('total_relmse'))}.</dd>"
-        f"<dt>Holds here?</dt><dd>{holds}: {html.escape(why)}.</dd></dl>"
+        "</dl>" + claims
     )

@@ -5,8 +5,14 @@
  *  - one canvas per image, all with the same zoom and pan (nearest-neighbour pixels);
  *  - one exposure control for every image (linear x 2^exposure, Reinhard x/(1+x), sRGB curve:
  *    the tone mapping of the page's PNGs at their exposure);
- *  - the linear RGB value of each image under the cursor.
- * State is mirrored in data-* attributes of the viewer element (data-zoom, data-shown, ...).
+ *  - the linear RGB value of each image under the cursor;
+ *  - optionally (when the block has a select.mode): a difference mode: |A - B| or the relative
+ *    error (A - B)^2 / (B^2 + 0.01) of the luminance in false colour (viridis-like, scaled by
+ *    2^scale), or the signed A - B (blue below, red above); an error histogram (log10) with its
+ *    50th, 90th and 99th percentiles; and the worst pixels (a click zooms to one).
+ * State is mirrored in data-* attributes of the viewer element (data-zoom, data-shown, data-mode,
+ * data-percentiles, data-worst, ...). The public object LocalillumViewer (register, viewers, start)
+ * keeps its interface: blocks without the difference controls work as before.
  */
 (function () {
   "use strict";
@@ -30,6 +36,23 @@
   function display(x, gain) {
     var v = Math.max(0, x) * gain;
     return Math.round(255 * srgb(v / (1 + v)));
+  }
+
+  var VIRIDIS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
+
+  function falseColour(t) {
+    var x = Math.min(1, Math.max(0, t)) * (VIRIDIS.length - 1), i = Math.min(VIRIDIS.length - 2, Math.floor(x));
+    var f = x - i, a = VIRIDIS[i], b = VIRIDIS[i + 1];
+    return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])];
+  }
+
+  function diverging(t) {
+    var v = Math.min(1, Math.max(-1, t));
+    return v < 0 ? [255 * (1 + v), 255 * (1 + v), 255] : [255, 255 * (1 - v), 255 * (1 - v)];
+  }
+
+  function luminance(data, i) {
+    return 0.2126 * data[3 * i] + 0.7152 * data[3 * i + 1] + 0.0722 * data[3 * i + 2];
   }
 
   function Viewer(root) {
@@ -57,8 +80,8 @@
     var selA = this.q("select.va"), selB = this.q("select.vb");
     selA.value = this.names[this.a];
     selB.value = this.names[this.b];
-    selA.addEventListener("change", function () { self.a = self.names.indexOf(selA.value); self.draw(); });
-    selB.addEventListener("change", function () { self.b = self.names.indexOf(selB.value); self.draw(); });
+    selA.addEventListener("change", function () { self.a = self.names.indexOf(selA.value); self.refresh(); });
+    selB.addEventListener("change", function () { self.b = self.names.indexOf(selB.value); self.refresh(); });
     var split = this.q("input.split");
     split.addEventListener("input", function () {
       self.split = parseFloat(split.value) / 1000;
@@ -74,8 +97,124 @@
       self.zoom = 1; self.panX = 0; self.panY = 0; self.draw();
     });
     [this.compare].concat(this.tiles).forEach(function (canvas) { self.listen(canvas); });
+    this.mode = "split";
+    this.diffScale = 0;
+    this.diffCanvas = document.createElement("canvas");
+    var mode = this.q("select.mode"), scale = this.q("input.diff-scale");
+    if (mode) {
+      mode.addEventListener("change", function () { self.setMode(mode.value); });
+    }
+    if (scale) {
+      scale.addEventListener("input", function () { self.diffScale = parseFloat(scale.value); self.updateDifference(); });
+    }
     this.setExposure(this.exposure);
+    if (mode) { this.updateDifference(); }
   }
+
+  Viewer.prototype.refresh = function () {
+    if (this.q("select.mode")) { this.updateDifference(); } else { this.draw(); }
+  };
+
+  Viewer.prototype.setMode = function (mode) {
+    this.mode = mode;
+    this.root.setAttribute("data-mode", mode);
+    this.updateDifference();
+  };
+
+  /* The per-pixel error of A against B: "diff" |Y_A - Y_B|, "relative" (Y_A - Y_B)^2 / (Y_B^2 + 0.01),
+   * "signed" Y_A - Y_B (Y: Rec. 709 luminance of the linear values). */
+  Viewer.prototype.errors = function (kind) {
+    var A = this.images[this.a], B = this.images[this.b], n = this.width * this.height;
+    var out = new Float64Array(n);
+    for (var i = 0; i < n; i++) {
+      var ya = luminance(A.data, i), yb = luminance(B.data, i), d = ya - yb;
+      out[i] = kind === "relative" ? d * d / (yb * yb + 0.01) : kind === "signed" ? d : Math.abs(d);
+    }
+    return out;
+  };
+
+  Viewer.prototype.updateDifference = function () {
+    if (!this.q("select.mode")) { return; }
+    var kind = this.mode === "split" ? "diff" : this.mode;
+    var err = this.errors(kind), n = err.length, self = this;
+    var sorted = Array.prototype.slice.call(err).map(Math.abs).sort(function (x, y) { return x - y; });
+    var pct = function (p) { return sorted[Math.min(n - 1, Math.floor(p * (n - 1)))]; };
+    var p = {p50: pct(0.5), p90: pct(0.9), p99: pct(0.99), max: sorted[n - 1]};
+    var top = p.p99 > 0 ? p.p99 : (p.max > 0 ? p.max : 1);
+    var gain = Math.pow(2, this.diffScale) / top;
+    var off = this.diffCanvas;
+    off.width = this.width;
+    off.height = this.height;
+    var ctx = off.getContext("2d"), pixels = ctx.createImageData(this.width, this.height);
+    for (var i = 0; i < n; i++) {
+      var c = kind === "signed" ? diverging(err[i] * gain) : falseColour(err[i] * gain);
+      pixels.data[4 * i] = c[0]; pixels.data[4 * i + 1] = c[1]; pixels.data[4 * i + 2] = c[2];
+      pixels.data[4 * i + 3] = 255;
+    }
+    ctx.putImageData(pixels, 0, 0);
+    this.drawHistogram(sorted, p);
+    var order = Array.prototype.map.call(err, function (v, i) { return i; });
+    order.sort(function (x, y) { return Math.abs(err[y]) - Math.abs(err[x]); });
+    var worst = order.slice(0, 5).map(function (i) {
+      return {x: i % self.width, y: Math.floor(i / self.width), error: err[i]};
+    });
+    var table = this.q("table.worst");
+    if (table) {
+      while (table.rows.length > 1) { table.deleteRow(1); }
+      worst.forEach(function (w) {
+        var row = table.insertRow(-1);
+        row.insertCell(-1).textContent = "(" + w.x + ", " + w.y + ")";
+        row.insertCell(-1).textContent = w.error.toPrecision(4);
+        row.addEventListener("click", function () { self.zoomTo(w.x, w.y); });
+      });
+    }
+    var label = this.q(".percentiles");
+    if (label) {
+      label.textContent = kind + " error of A against B: 50th percentile " + p.p50.toPrecision(3) +
+        ", 90th " + p.p90.toPrecision(3) + ", 99th " + p.p99.toPrecision(3) + ", max " + p.max.toPrecision(3) +
+        " (colour scale: 0 to 99th percentile x 2^" + this.diffScale + ")";
+    }
+    this.root.setAttribute("data-percentiles", JSON.stringify(p));
+    this.root.setAttribute("data-worst", JSON.stringify(worst));
+    this.draw();
+  };
+
+  Viewer.prototype.drawHistogram = function (sorted, p) {
+    var canvas = this.q("canvas.histogram");
+    if (!canvas) { return; }
+    var ctx = canvas.getContext("2d"), bins = new Array(canvas.width).fill(0);
+    var positive = sorted.filter(function (v) { return v > 0; });
+    ctx.fillStyle = "#fff";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    if (!positive.length) { return; }
+    var lo = Math.log10(positive[0]), hi = Math.log10(positive[positive.length - 1]);
+    if (hi <= lo) { hi = lo + 1; }
+    var x = function (v) { return Math.min(canvas.width - 1, Math.floor((Math.log10(v) - lo) / (hi - lo) * (canvas.width - 1))); };
+    positive.forEach(function (v) { bins[x(v)] += 1; });
+    var peak = Math.max.apply(null, bins);
+    ctx.fillStyle = "#447";
+    bins.forEach(function (count, i) {
+      var h = Math.round((canvas.height - 12) * count / peak);
+      ctx.fillRect(i, canvas.height - 12 - h, 1, h);
+    });
+    ctx.fillStyle = "#b00020";
+    ctx.font = "10px sans-serif";
+    [["50", p.p50], ["90", p.p90], ["99", p.p99]].forEach(function (q) {
+      if (q[1] > 0) { var px = x(q[1]); ctx.fillRect(px, 0, 1, canvas.height - 12); ctx.fillText(q[0], px + 2, 10); }
+    });
+    ctx.fillStyle = "#000";
+    ctx.fillText("1e" + lo.toFixed(1), 0, canvas.height - 1);
+    ctx.fillText("1e" + hi.toFixed(1), canvas.width - 36, canvas.height - 1);
+  };
+
+  Viewer.prototype.zoomTo = function (x, y) {
+    var c = this.compare;
+    this.zoom = 8;
+    var s = this.scale(c);
+    this.panX = x + 0.5 - c.width / (2 * s);
+    this.panY = y + 0.5 - c.height / (2 * s);
+    this.draw();
+  };
 
   Viewer.prototype.scale = function (canvas) {
     return (canvas.width / this.width) * this.zoom;
@@ -154,13 +293,15 @@
     }
     ctx.imageSmoothingEnabled = false;
     ctx.setTransform(s, 0, 0, s, -this.panX * s, -this.panY * s);
-    ctx.drawImage(this.offscreen[k], 0, 0);
+    ctx.drawImage(k === "difference" ? this.diffCanvas : this.offscreen[k], 0, 0);
     ctx.restore();
   };
 
   Viewer.prototype.draw = function () {
     var self = this, c = this.compare;
-    if (this.flickering) {
+    if (this.mode && this.mode !== "split") {
+      this.paint(c, "difference");
+    } else if (this.flickering) {
       this.paint(c, this.phase ? this.b : this.a);
     } else {
       this.paint(c, this.a);
@@ -170,7 +311,8 @@
       ctx.fillRect(x, 0, 1, c.height);
     }
     this.tiles.forEach(function (tile, k) { self.paint(tile, k); });
-    var shown = this.flickering ? this.names[this.phase ? this.b : this.a]
+    var shown = this.mode && this.mode !== "split" ? this.mode + "(" + this.names[this.a] + "," + this.names[this.b] + ")"
+              : this.flickering ? this.names[this.phase ? this.b : this.a]
                                 : this.names[this.a] + "|" + this.names[this.b];
     this.root.setAttribute("data-zoom", String(this.zoom));
     this.root.setAttribute("data-pan", this.panX.toFixed(3) + "," + this.panY.toFixed(3));

@@ -13,7 +13,7 @@ from typing import Any
 from ..results import read_json
 from ..viewer_files import VIEWER_MANIFEST
 
-__all__ = ["read_manifest", "viewer_script", "viewer_section"]
+__all__ = ["canvas_size", "read_manifest", "viewer_script", "viewer_section"]
 
 
 def viewer_script() -> str:
@@ -33,16 +33,39 @@ def _options(images: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
-def viewer_section(images: Sequence[Mapping[str, Any]], exposure: float, css_width: int = 384) -> str:
+def canvas_size(size: Sequence[int] | None, css_width: int) -> tuple[int, int]:
+    """(width, height) of a canvas ``css_width`` wide in the aspect of an image of ``size``
+    (width, height) px; square without a size."""
+    if not size or len(size) < 2 or not size[0] or not size[1]:
+        return css_width, css_width
+    return css_width, max(1, round(css_width * int(size[1]) / int(size[0])))
+
+
+def viewer_section(
+    images: Sequence[Mapping[str, Any]],
+    exposure: float,
+    css_width: int | None = None,
+    size: Sequence[int] | None = None,
+    difference: bool = True,
+) -> str:
     """The viewer block (controls, comparison canvas, one tile per image, the value table, the
-    downloads) and the script tags of the values; '' without images."""
+    downloads; with ``difference`` also the difference mode, the error histogram and the worst
+    pixels) and the script tags of the values; '' without images.
+
+    size: (width, height) of the images [px]: the canvases take their aspect (square without it);
+    css_width: the comparison canvas's width (default 512, 768 for an image at least twice as
+    wide as high)."""
     if not images:
         return ""
+    if css_width is None:
+        css_width = 768 if size and len(size) >= 2 and size[0] >= 2 * max(size[1], 1) else 512
+    width, height = canvas_size(size, css_width)
     names = json.dumps([i["name"] for i in images])
     labels = json.dumps([i["label"] for i in images])
-    tile = max(96, css_width // 3)
+    # tiles at least 256 px on their long side (512 for a wide image: the highlight scenes)
+    tile_w, tile_h = canvas_size(size, 512 if css_width >= 768 else 256)
     tiles = "".join(
-        f'<figure><canvas class="tile" width="{tile}" height="{tile}"></canvas>'
+        f'<figure><canvas class="tile" width="{tile_w}" height="{tile_h}"></canvas>'
         f"<figcaption>{html.escape(i['label'])}</figcaption></figure>"
         for i in images
     )
@@ -64,9 +87,30 @@ def viewer_section(images: Sequence[Mapping[str, Any]], exposure: float, css_wid
         for i in images
     )
     scripts = "".join(f'<script src="{html.escape(i["values"])}"></script>' for i in images)
+    modes = (
+        '<div class="modes"><label>show <select class="mode"><option value="split">A | B (slider)</option>'
+        '<option value="diff">|A &minus; B| in false colour</option>'
+        '<option value="relative">relative error (A &minus; B)&sup2; / (B&sup2; + 0.01)</option>'
+        '<option value="signed">signed A &minus; B (blue: A darker, red: A brighter)</option></select></label> '
+        '<label>colour scale <input class="diff-scale" type="range" min="-8" max="8" step="0.5" value="0"> '
+        "2^k &times; the 99th percentile</label></div>"
+        if difference
+        else ""
+    )
+    errors = (
+        '<div class="strip"><figure><canvas class="histogram" width="320" height="90"></canvas>'
+        "<figcaption>histogram of the error (log10 scale), percentiles marked</figcaption></figure>"
+        '<figure><table class="worst"><tr><th class="l">worst pixels</th><th>error</th></tr></table>'
+        "<figcaption>click a row to zoom there</figcaption></figure></div>"
+        '<p class="percentiles note"></p>'
+        if difference
+        else ""
+    )
     return (
         '<h2 id="viewer">Image viewer</h2><p class="note">Compare any two images: the slider splits '
-        "A (left) from B (right), <i>flicker</i> alternates them. Zoom (buttons or wheel) and pan (drag) act "
+        "A (left) from B (right), <i>flicker</i> alternates them, <i>show</i> switches to their "
+        "difference in false colour with its histogram and worst pixels (the tools tev, idiff and FLIP "
+        "give). Zoom (buttons or wheel) and pan (drag) act "
         "on every image at once, pixels nearest-neighbour; the exposure applies to all (linear &times; "
         "2^exposure, Reinhard, sRGB, as the PNGs). The table gives each image's linear RGB radiance under "
         "the cursor, read from the same float32 values as its EXR.</p>"
@@ -81,10 +125,13 @@ def viewer_section(images: Sequence[Mapping[str, Any]], exposure: float, css_wid
         '<button type="button" class="zoom-reset">fit</button> '
         '<label>exposure <input class="exposure" type="range" min="-10" max="10" step="0.25"> '
         '<span class="exposure-value"></span> stops</label></div>'
-        f'<canvas class="compare" width="{css_width}" height="{css_width}"></canvas>'
-        f'<div class="strip tiles">{tiles}</div>'
+        f"{modes}"
+        '<div class="viewrow">'
+        f'<canvas class="compare" width="{width}" height="{height}"></canvas>'
+        f'<div class="side">{errors}'
         '<p class="cursor">move the cursor over an image</p>'
         '<table class="values"><tr><th class="l">image</th><th>R</th><th>G</th><th>B</th>'
-        f'<th class="l">files</th></tr>{rows}</table></div>'
+        f'<th class="l">files</th></tr>{rows}</table></div></div>'
+        f'<div class="strip tiles">{tiles}</div></div>'
         '<script src="../viewer.js"></script>' + scripts
     )

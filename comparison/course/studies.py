@@ -1,0 +1,241 @@
+"""The report-level course studies of ``./run report`` (issue 21, scope 3): the lighting
+optimisations (:mod:`comparison.optimisations`, timed with intervals) and the polygon pipeline
+stage by stage (:mod:`comparison.course.pipeline_study`), both on ``heavy`` at the report's size,
+and the claims they settle.
+
+:func:`run_course_studies` writes ``optimisations.html`` (+ ``optimisations/``,
+``optimisations.json``), ``pipeline.html`` (+ ``pipeline/``) and ``course.json`` (claim key ->
+its measurements, as the scenes' ``results.json`` store theirs) into the report folder. The
+finished files are kept in ``<cache>/comparison/course-<hash>/``, keyed by the code, the report
+options and the machine (the timings are this machine's), so a second report copies them.
+"""
+
+from __future__ import annotations
+
+import platform
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+from localillum import scenes as builtin_scenes
+from localillum.hashing import stable_hash
+from localillum.imageio import write_png_preview
+from localillum.scenefile import load_scene
+
+from ..config import ReportConfig
+from ..optimisations import OptimisationStudy, measure_optimisations
+from ..results import code_digest, read_json, write_json
+from ..scene_variants import resized_scene
+from ..site.course_pages import write_pipeline_page
+from ..site.optimisations_page import write_optimisations_page
+from .claims import AbImage, Measured
+from .pipeline_study import PipelineStudy, clipping_camera, study_pipeline
+from .registry import CLAIMS_BY_KEY
+
+__all__ = ["COURSE_JSON", "OPTIMISATION_CLAIMS", "run_course_studies"]
+
+#: The file of the report-level claims (report folder).
+COURSE_JSON = "course.json"
+
+#: comparison.optimisations row key -> the registry's claim.
+OPTIMISATION_CLAIMS = {
+    "baked_floor": "opt1_baked_floor",
+    "light_constants": "opt2_light_constants",
+    "grey_light": "opt2_grey_light",
+    "one_light": "opt2_light_count",
+    "non_local_viewer": "opt3_non_local",
+    "prenormalised_normals": "opt4_prenormalised",
+    "flat": "flat_faster",
+    "gouraud_not_phong": "phong_expensive",
+    "one_sided": "opt6_one_sided",
+    "zero_specular": "opt7_zero_specular",
+    "static_lighting": "opt8_static",
+}
+
+
+def _settings(config: ReportConfig) -> dict[str, Any]:
+    """The studies' options. Optimisations: ``heavy`` at its own 320 x 180 and tessellation 16
+    (6752 triangles, about 3400 vertices against 57600 pixels: the lecture's polygonal scenes,
+    where lighting per vertex is cheaper than per pixel; at the report's 128^2 size and 119552
+    triangles there are more vertices than pixels and Gouraud costs more than Phong), the cap of
+    each optimisation's timed pairs [s], the camera-path frames of optimisation 8. Pipeline: the
+    report's size, tessellation 64 (119552 triangles), timed frames."""
+    common = {"optimisation_size": (320, 180), "optimisation_tessellation": 16, "frames": 12}
+    if config.quick:
+        return {**common, "tessellation": 32, "max_seconds": 2.0, "pipeline_frames": 5}
+    return {**common, "tessellation": 64, "max_seconds": 5.0, "pipeline_frames": 9}
+
+
+def _inputs_hash(config: ReportConfig) -> str:
+    return stable_hash(
+        {
+            "code": code_digest(),
+            "config": config.digest(),
+            "host": platform.node(),
+            "settings": _settings(config),
+        }
+    )
+
+
+def _optimisation_claims(study: OptimisationStudy) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {}
+    tag = f"{study.width}x{study.height}"
+    for row in study.rows:
+        key = OPTIMISATION_CLAIMS.get(row.key)
+        if key is None:
+            continue
+        images = (
+            AbImage(CLAIMS_BY_KEY[key].ab[0], f"optimisations/{tag}_{row.key}_without.png"),
+            AbImage(CLAIMS_BY_KEY[key].ab[1], f"optimisations/{tag}_{row.key}_with.png"),
+        )
+        measured = Measured(
+            key,
+            row.speedup,
+            row.speed.noise,
+            f"{row.speed.statement()}; image {row.verdict.split(';')[0] if row.same_image_claimed else 'changes'}: "
+            f"max |difference| {row.max_abs:.2g}, mean dE00 {row.delta_e2000:.3g}.",
+            images,
+            {"speed": row.speed.to_json(), "row": row.key},
+        )
+        out[key] = [
+            {**measured.to_json(CLAIMS_BY_KEY[key].rule), "page": f"optimisations.html#opt-{row.key}"}
+        ]
+    return out
+
+
+def _pipeline_claims(study: PipelineStudy) -> dict[str, list[dict[str, Any]]]:
+    counts = study.counts
+    largest = max(study.stages, key=lambda s: s[2])
+    share = largest[2] / study.frame if study.frame > 0 else 0.0
+    picture = {name: AbImage(label, f"pipeline/{name}.png") for name, label in _PICTURES}
+    fighting = dict(study.z_fighting)
+    items = [
+        Measured(
+            "pipeline_stages",
+            share,
+            largest[3] / study.frame if study.frame > 0 else 0.0,
+            f"The largest stage is {largest[1]}: {1e3 * largest[2]:.3g} ms of a {1e3 * study.frame:.3g} ms frame "
+            f"(median of {study.frames}; {counts['triangles']} triangles at tessellation {study.tessellation}).",
+            tuple(picture[n] for n in ("wireframe", "back_faces", "clipped", "depth_buffer")),
+        ),
+        Measured(
+            "backface_half",
+            counts["back_facing"] / counts["triangles"],
+            0.0,
+            f"{counts['back_facing']} of {counts['triangles']} triangles face away from the camera and are culled.",
+            (picture["back_faces"],),
+        ),
+        Measured(
+            "clipping_cuts",
+            float(counts["faces_cut"]),
+            0.0,
+            f"The clip planes cut {counts['faces_cut']} faces into {counts['triangles_from_cuts']} triangles and "
+            f"drop {counts['dropped_outside']} faces wholly outside; {counts['after_clipping']} triangles reach "
+            "the projection.",
+            (picture["clipped"],),
+        ),
+        Measured(
+            "zbuffer_resolution",
+            fighting[4.0],
+            0.0,
+            f"At the farthest visible depth {study.depth_range[1]:.3g} one float32 depth step is "
+            f"{study.z_step:.2g} scene units: squares 4 steps apart z-fight on {100 * fighting[4.0]:.1f}% "
+            f"of their pixels, 0.25 steps apart on {100 * fighting[0.25]:.1f}%.",
+            (picture["z_fighting_4"], picture["z_fighting_0.25"]),
+        ),
+    ]
+    return {m.claim: [{**m.to_json(CLAIMS_BY_KEY[m.claim].rule), "page": "pipeline.html"}] for m in items}
+
+
+#: The pipeline page's pictures: (file stem, label).
+_PICTURES = (
+    ("frame", "the frame"),
+    ("wireframe", "wireframe: every projected triangle"),
+    ("back_faces", "back faces (culled), tinted red"),
+    ("clipped", "clipped polygons (yellow)"),
+    ("depth_buffer", "depth buffer z in [0, 1], stretched"),
+    ("view_depth", "view depth d, linear"),
+    ("z_fighting_4", "two squares 4 depth steps apart"),
+    ("z_fighting_0.25", "0.25 depth steps apart: z-fighting"),
+)
+
+
+def _restore(cached: Path, out: Path) -> dict[str, Any] | None:
+    done = read_json(cached / "done.json")
+    if not done:
+        return None
+    for path in sorted(cached.rglob("*")):
+        if path.is_file() and path.name != "done.json":
+            target = out / path.relative_to(cached)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target)
+    return done
+
+
+def _store(cache_dir: Path, name: str, out: Path, files: list[Path], done: dict[str, Any]) -> None:
+    entry = cache_dir / "comparison" / name
+    scratch = entry.with_name(entry.name + ".tmp")
+    shutil.rmtree(scratch, ignore_errors=True)
+    for path in files:
+        target = scratch / path.relative_to(out)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, target)
+    write_json(scratch / "done.json", done)
+    shutil.rmtree(entry, ignore_errors=True)
+    scratch.rename(entry)
+
+
+def run_course_studies(config: ReportConfig, out: Path, cache_dir: Path | None) -> dict[str, Any]:
+    """Measure (or restore from the cache) the optimisations and the pipeline study and write
+    their pages and ``course.json`` into ``out``; returns {"claims": ..., "seconds": ...,
+    "reused": bool}."""
+    out = Path(out)
+    key = _inputs_hash(config)
+    name = f"course-{key[:24]}"
+    if cache_dir is not None:
+        done = _restore(Path(cache_dir) / "comparison" / name, out)
+        if done is not None:
+            return {**done, "reused": True}
+    options = _settings(config)
+    started = time.perf_counter()
+    original = load_scene(builtin_scenes.path("heavy"))
+    heavy = resized_scene(original, config.size)
+    settings = config.fine.replace(tessellation=options["tessellation"])
+    timed = {}
+    start = time.perf_counter()
+    width, height = options["optimisation_size"]
+    study = measure_optimisations(
+        original.with_camera(width=width, height=height),
+        config.fine.replace(tessellation=options["optimisation_tessellation"]),
+        frames=options["frames"],
+        max_seconds=options["max_seconds"],
+    )
+    write_optimisations_page([study], out, claims_link="topics/index.html")
+    timed["optimisations"] = time.perf_counter() - start
+    start = time.perf_counter()
+    pipeline = study_pipeline(clipping_camera(heavy), settings, frames=options["pipeline_frames"])
+    folder = out / "pipeline"
+    folder.mkdir(parents=True, exist_ok=True)
+    for stem, _ in _PICTURES:
+        write_png_preview(
+            folder / f"{stem}.png", pipeline.images[stem], tonemap="reinhard" if stem == "frame" else "clip"
+        )
+    write_json(out / "pipeline.json", pipeline.to_json())
+    timed["pipeline"] = time.perf_counter() - start
+    claims = {**_optimisation_claims(study), **_pipeline_claims(pipeline)}
+    write_pipeline_page(out, pipeline, claims, _PICTURES)
+    done = {"claims": claims, "seconds": time.perf_counter() - started, "stages": timed, "options": options}
+    write_json(out / COURSE_JSON, done)
+    if cache_dir is not None:
+        files = [
+            out / "optimisations.html",
+            out / "optimisations.json",
+            out / "pipeline.html",
+            out / "pipeline.json",
+        ]
+        files += (
+            sorted((out / "optimisations").glob("*.png")) + sorted(folder.glob("*.png")) + [out / COURSE_JSON]
+        )
+        _store(Path(cache_dir), name, out, files, done)
+    return {**done, "reused": False}
