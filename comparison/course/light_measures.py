@@ -149,7 +149,9 @@ def _light_at(
     scene: Any, height: float, law: tuple[float, float, float] | None = None, clamp: bool | None = None
 ):
     """The scene with its first point light ``height`` above the floor (the first rectangle's
-    height: the attenuation scenes' plane), optionally with another attenuation law."""
+    height: the attenuation scenes' plane), optionally with another attenuation law, seen by a
+    64 x 64 camera 1.5 m straight above the point below the light (8 degrees: 3 mm pixels, so
+    that the brightest pixel is the spot's peak however small the spot)."""
     lights = [light for light in scene.lights if light.kind == "point"]
     if not lights:
         raise ValueError(f"{scene.name}: no point light")
@@ -170,12 +172,22 @@ def _light_at(
                     entry["clamp"] = clamp
                 break
 
-    return scene_variant(scene, f"point light {height:g} above the floor", edit)
+    variant = scene_variant(scene, f"point light {height:g} above the floor", edit)
+    below = np.array([position[0], floor_y, position[2]])
+    return variant.with_camera(
+        origin=below + np.array([0.0, 1.5, 0.0]),
+        target=below,
+        up=np.array([0.0, 0.0, -1.0]),
+        fov=8.0,
+        fov_axis="x",
+        width=64,
+        height=64,
+    )
 
 
 def attenuation_blowup(scene: Any, settings: Any, law=None, clamp=None, near: float = 0.05, far: float = 1.0):
     """(peak radiance near / peak far, near image, far image): the brightest pixel's luminance
-    with the point light ``near`` and ``far`` above the floor."""
+    below the point light ``near`` and ``far`` above the floor (:func:`_light_at`'s close-up)."""
     images = [
         render(_light_at(scene, h, law, clamp), settings).radiance.astype(np.float64) for h in (near, far)
     ]
@@ -265,8 +277,8 @@ def error_ratio(
     independent."""
     e_a, s_a = relmse_with_noise(truth, variance, a, exclude)
     e_b, s_b = relmse_with_noise(truth, variance, b, exclude)
-    if not (e_a > 0 and e_b > 0):
-        return math.nan, math.inf, e_a, e_b
+    # an error within its noise of 0 counts as its noise (the ratio of two such is ~1 +- ~1.4)
+    e_a, e_b = max(e_a, s_a, 1e-12), max(e_b, s_b, 1e-12)
     value = e_a / e_b
     return value, value * math.hypot(s_a / e_a, s_b / e_b), e_a, e_b
 

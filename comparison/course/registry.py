@@ -168,13 +168,13 @@ CLAIMS: tuple[Claim, ...] = (
         (13,),
         "Alternative representation ... [f_att = min(1/(c1 + c2 d_L + c3 d_L^2), 1)]",
         "Bring a lamp from 1 m to 5 cm above a floor: how much brighter does the spot below it get, under 1/d^2 and under the alternative law?",
-        "Peak radiance with the light 0.05 m above the floor over the peak with it 1 m above (the scene's law; rasterizer, Phong shading).",
+        "Peak radiance below the light 0.05 m above the floor over the peak with it 1 m above (the scene's law; rasterizer, Phong shading; a 64 x 64 close-up from 1.5 m straight above, 3 mm pixels).",
         "x brighter at 5 cm than at 1 m",
         DETERMINISTIC,
         Rule("below", 100.0),
         ("attenuation_clamped", "attenuation_empirical"),
-        ("1/d^2, light 5 cm above the floor", "the scene's law, same position"),
-        "A burns out into a white dot (400 x brighter than at 1 m); B stays a soft spot.",
+        ("1/d^2, light 5 cm above the floor (close-up)", "the scene's law, same position"),
+        "A burns out into a white dot (400 x brighter than at 1 m); B stays a soft, dimmer spot.",
     ),
     # -- 14: depth cueing ------------------------------------------------------------------------
     Claim(
@@ -561,7 +561,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "phong_expensive",
         "phong",
-        (21,),
+        (21, 19),
         "Phong Shader ... Con: computationally expensive",
         "How much longer does per-pixel (Phong) shading take than per-vertex (Gouraud)?",
         "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, tessellation 16), the frame's beside it: of Gouraud over Phong shading on heavy.",

@@ -184,9 +184,10 @@ def flat_mach_bands(ctx: ClaimContext) -> Measured:
     data = ctx.measure("mach_bands") or mach_bands(_artefact_context(ctx))
     values = data["values"]
     flat, gouraud = values["flat"]["relative"], values["gouraud"]["relative"]
+    # 1e-6 of the row's peak: below it there is no band to see (two band-free images give 1)
     return Measured(
         "flat_mach_bands",
-        flat / gouraud if gouraud > 0 else math.inf,
+        (flat + 1e-6) / (gouraud + 1e-6),
         0.0,
         f"Mach-band strength relative to the scan line's peak: flat {flat:.3g}, Gouraud {gouraud:.3g}, "
         f"Phong {values.get('phong', {}).get('relative', math.nan):.3g} (tessellation {ctx.chosen.tessellation}).",
@@ -350,9 +351,16 @@ def _error_ratio(ctx: ClaimContext, a: np.ndarray, b: np.ndarray) -> tuple[float
     truth, variance = ctx.reference("unshadowed")
     e_a, s_a = relmse_with_noise(truth, variance, a, ctx.exclude)
     e_b, s_b = relmse_with_noise(truth, variance, b, ctx.exclude)
-    value = e_a / e_b if e_b > 0 else math.inf
-    spread = value * math.hypot(s_a / e_a, s_b / e_b) if e_a > 0 and e_b > 0 else math.inf
-    return value, spread, e_a, e_b, noise_level(truth, variance, ctx.exclude)
+    # an error within its noise of 0 counts as its noise (comparison.course.light_measures.error_ratio)
+    e_a, e_b = max(e_a, s_a, 1e-12), max(e_b, s_b, 1e-12)
+    value = e_a / e_b
+    return (
+        value,
+        value * math.hypot(s_a / e_a, s_b / e_b),
+        e_a,
+        e_b,
+        noise_level(truth, variance, ctx.exclude),
+    )
 
 
 def bad_vertex_normals(ctx: ClaimContext) -> Measured:
@@ -417,8 +425,11 @@ def mirror_cube_map(ctx: ClaimContext) -> Measured:
         raise ValueError(f"{ctx.scene.name}: the mirror measure did not run")
     data = measure["data"]
     best_n, best = min(data["ladder"], key=lambda item: item[1])
-    value = data["no_map"] / best
-    noise = value * math.hypot(data["reference_noise"] / data["no_map"], data["reference_noise"] / best)
+    # errors below the reference's noise there count as that noise (nothing is resolved below it)
+    floor = max(float(data["reference_noise"]), 1e-12)
+    no_map, best_error = max(float(data["no_map"]), floor), max(float(best), floor)
+    value = no_map / best_error
+    noise = value * math.hypot(floor / no_map, floor / best_error)
     settings = ctx.chosen.replace(environment_maps=True, environment_resolution=int(best_n))
     return Measured(
         "mirror_cube_map",

@@ -33,7 +33,7 @@ from .claims import AbImage, Measured
 from .pipeline_study import PipelineStudy, clipping_camera, study_pipeline
 from .registry import CLAIMS_BY_KEY
 
-__all__ = ["COURSE_JSON", "OPTIMISATION_CLAIMS", "run_course_studies"]
+__all__ = ["COURSE_JSON", "OPTIMISATION_CLAIMS", "PIPELINE_CLAIMS", "run_course_studies"]
 
 #: The file of the report-level claims (report folder).
 COURSE_JSON = "course.json"
@@ -52,6 +52,10 @@ OPTIMISATION_CLAIMS = {
     "zero_specular": "opt7_zero_specular",
     "static_lighting": "opt8_static",
 }
+
+
+#: The claims the pipeline study settles (:func:`_pipeline_claims`).
+PIPELINE_CLAIMS = ("pipeline_stages", "backface_half", "clipping_cuts", "zbuffer_resolution")
 
 
 def _settings(config: ReportConfig) -> dict[str, Any]:
@@ -145,6 +149,7 @@ def _pipeline_claims(study: PipelineStudy) -> dict[str, list[dict[str, Any]]]:
             (picture["z_fighting_4"], picture["z_fighting_0.25"]),
         ),
     ]
+    assert tuple(m.claim for m in items) == PIPELINE_CLAIMS
     return {m.claim: [{**m.to_json(CLAIMS_BY_KEY[m.claim].rule), "page": "pipeline.html"}] for m in items}
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from comparison.site.guide_page import write_guide
 from comparison.site.summary_chart import summary_chart
 from comparison.site.topic_box import topic_box
-from comparison.topics import TOPICS, topic_of, verdict
+from comparison.topics import TOPICS, topic_of
 from localillum import scenes
 
 LECTURE = Path("/work/shared/seeds/000_77a4ce37cfaf0cd4.txt")
@@ -31,6 +31,7 @@ def test_every_builtin_scene_has_a_topic_and_topics_follow_the_lecture() -> None
             "Interpolation Problems",
             "Rendering Polygonal Scene",
             "Definition of Light Sources",
+            "Lighting Optimization",
         ]
         positions = [text.index(h) for h in headings]
         assert positions == sorted(positions) and len(headings) == len(TOPICS)
@@ -49,29 +50,28 @@ def test_claims_are_quoted_from_the_lecture() -> None:
             assert " ".join(words.split()) in " ".join(text.split()), (topic.key, words)
 
 
-def test_verdicts() -> None:
-    interpolation = next(t for t in TOPICS if t.key == "interpolation")
-    ok, why = verdict(
-        interpolation,
-        {"total_relmse": 0.2, "budget": 0.02, "fractions": {"interpolation": 0.7, "indirect": 0.3}},
-    )
-    assert ok is True and "70.0%" in why
-    ok, why = verdict(
-        interpolation,
-        {"total_relmse": 0.2, "budget": 0.02, "fractions": {"interpolation": 0.1, "indirect": 0.9}},
-    )
-    assert ok is False and "largest is indirect" in why
-    attenuation = next(t for t in TOPICS if t.key == "attenuation")
-    ok, _ = verdict(attenuation, {"total_relmse": 0.5, "budget": 0.02, "fractions": {"mapping": 0.01}})
-    assert ok is True
+def test_topic_box_asks_first_and_reveals_the_claims_on_a_click() -> None:
+    claim = {
+        "claim": "empirical_attenuation_bounded",
+        "value": 2.2,
+        "noise": 0.0,
+        "detail": "the numbers",
+        "images": [{"label": "A", "png": "a.png"}, {"label": "B", "png": "b.png"}],
+        "verdict": "as the lecture predicts",
+    }
     box = topic_box(
         {
             "scene": "attenuation_clamped",
             "headline": {"total_relmse": 0.5, "budget": 0.02, "fractions": {"mapping": 0.9}},
             "settings": {"chosen": {"shading": "phong", "tessellation": 16, "normals": "analytic"}},
+            "claims": [claim],
         }
     )
-    assert "Claim" in box and "What was measured" in box and "Holds here?" in box and ">no<" in box
+    question, reveal = box.index("Bring a lamp"), box.index('<details class="reveal">')
+    assert question < reveal < box.index("as the lecture predicts") < box.index('src="a.png"')
+    assert "What you should see" in box and "../topics/attenuation.html" in box
+    # a scene of no topic and no claim has no box
+    assert topic_box({"scene": "browser_box", "headline": {"total_relmse": 0.1}}) == ""
 
 
 def test_summary_chart_and_guide(tmp_path: Path) -> None:
@@ -91,15 +91,3 @@ def test_summary_chart_and_guide(tmp_path: Path) -> None:
     text = write_guide(tmp_path).read_text()
     for needed in ("relMSE", "exceed 100 %", "z-test", "Each cause alone".lower()):
         assert needed.lower() in text.lower()
-
-
-def test_ambient_and_measure_verdicts() -> None:
-    ambient = next(t for t in TOPICS if t.key == "ambient")
-    ok, why = verdict(
-        ambient, {"ambient_recovered": 0.62, "fractions": {"indirect": -0.3}, "total_relmse": 0.2}
-    )
-    assert ok is True and "62.0%" in why
-    pipeline = next(t for t in TOPICS if t.key == "pipeline")
-    assert verdict(pipeline, {"fractions": {"interpolation": 0.0}, "total_relmse": 0.9})[0] is None
-    depth = next(t for t in TOPICS if t.key == "depth_cue")
-    assert verdict(depth, {"fractions": {"mapping": 0.136, "shadows": 0.8}, "total_relmse": 0.3})[0] is True
