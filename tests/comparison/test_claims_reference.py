@@ -14,8 +14,8 @@ from support.claims import builtin, context, edited, verdict
 
 from comparison.artefact_measures.context import ArtefactContext
 from comparison.course.claims import CONTRARY, PREDICTED
-from comparison.gap import ChainImage, decompose, raster_shadowed_image
 from comparison.gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
+from comparison.gap import ChainImage, decompose, raster_shadowed_image
 from comparison.mirror_measures import mirror_effect
 from comparison.radiosity_gap import compare_radiosity
 from comparison.scene_variants import physical_scene
@@ -46,7 +46,7 @@ def test_ambient_stands_in_for_a_room_not_for_a_lone_sphere(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "key, scene",
+    ("key", "scene"),
     [
         ("lambert_cosine", "lambert_sphere"),
         ("inverse_square", "attenuation"),
@@ -81,7 +81,7 @@ def _no_blocker(table):
 def test_shadow_maps_matter_only_where_something_casts_a_shadow(tmp_path):
     scene = builtin("lights_point", 32)
     assert verdict("shadow_rays", context(scene, tmp_path, ("direct",), 64))[0] == PREDICTED
-    result, measured = verdict(
+    result, _measured = verdict(
         "shadow_rays", context(edited(scene, "floor only", _no_blocker), tmp_path, ("direct",), 64)
     )
     assert result != PREDICTED

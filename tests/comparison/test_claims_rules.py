@@ -93,7 +93,7 @@ def test_quotes_are_the_lecture_s_words():
     lecture = _normalised(LECTURE.read_text(encoding="utf-8"))
     for claim in CLAIMS:
         for fragment in claim.quote.split(" ... "):
-            if fragment.startswith("[") or fragment.startswith("("):
+            if fragment.startswith(("[", "(")):
                 continue  # a formula the lecture typesets, or a remark marked as not the lecture's
             words = _normalised(fragment.split(" [")[0].split(" (Blinn")[0])
             assert words in lecture, (claim.key, words)
