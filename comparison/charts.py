@@ -248,12 +248,16 @@ def sweep_chart(sweep: dict, title: str):
         )
     cross = sweep.get("crossover") or {}
     if cross.get("error") is not None:
+        # only a crossing of the speed curves is a crossover (the index's rule, issue 12 item 5)
+        crossing = cross.get("kind") in ("speed", "always")
         ax.axhline(
             cross["error"],
             color="#e76f51",
             linestyle="-.",
             linewidth=0.9,
-            label=f"crossover {cross['error']:.3g}",
+            label=f"crossover {cross['error']:.3g}"
+            if crossing
+            else f"no crossover ({cross.get('kind')}): level {cross['error']:.3g}",
         )
     if sweep.get("pick") is not None:
         p = points[sweep["pick"]]

@@ -7,13 +7,13 @@ against the converged Mitsuba GI reference of the report's reference cache. Ever
 goes through ``localillum.radiosity.precompute.load_or_precompute`` in that cache (the sweep's
 solutions are reused). It returns a frozen :class:`GlobalModels`:
 
-- patch ladder: at each ``config.sweep_radiosity_patches`` target and half the smallest (so that
-  the rate rests on at least three points; hemicube resolution
+- patch ladder: at each ``config.sweep_radiosity_patches`` target (hemicube resolution
   ``max(config.sweep_hemicube_resolutions)``): patch count, shots, relMSE of the vertex and the
   light-map display, their per-frame seconds, and the precomputation split (patches, direct
   first shot, form factors = the hemicubes, solve = the solver's time without the hemicubes,
-  storage); the rate is the least-squares slope of log relMSE (vertex) on log patch count over
-  those levels (None with fewer than three);
+  storage); the rate (:func:`patch_rate`) is the least-squares slope of log relMSE (vertex) on
+  log patch count over at least three distinct patch counts, else None (a target below the
+  mesh's triangle count gives no new patch count: the Cornell box's 482 triangles at t16);
 - shot ladder: at the middle patch target, the solver stopped after k shots
   (``radiosity_max_iterations`` = k: P/8, P/4, P/2, P, 2P of its patch count P, capped at the shots
   it needed to converge, and the converged solution), relMSE (vertex) against GI; and the
@@ -32,6 +32,7 @@ solution was computed (also on a cache hit).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -47,7 +48,7 @@ from .metrics import relmse
 from .noise_target import scene_gi
 from .timing import time_call
 
-__all__ = ["GlobalModels", "PatchLevel", "ShotLevel", "analyse_global_models", "cost_split"]
+__all__ = ["GlobalModels", "PatchLevel", "ShotLevel", "analyse_global_models", "cost_split", "patch_rate"]
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,16 @@ class GlobalModels:
         }
 
 
+def patch_rate(levels: Sequence[PatchLevel]) -> float | None:
+    """The least-squares slope of log relMSE (vertex) on log patch count over ``levels``, or None
+    with fewer than three distinct patch counts (a two-point "rate" is no fit) or a zero error."""
+    counts = np.array([level.patches for level in levels], dtype=np.float64)
+    errors = np.array([level.relmse_vertex for level in levels], dtype=np.float64)
+    if np.unique(counts).size < 3 or not np.all(errors > 0):
+        return None
+    return float(np.polyfit(np.log(counts), np.log(errors), 1)[0])
+
+
 def cost_split(baked: Baked) -> dict[str, float]:
     """The precomputation of ``baked`` by job [s]: patches, direct (first shot of the point, spot
     and directional lights), form_factors (the hemicubes), solve (the solver without the
@@ -167,8 +178,7 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
     gi = np.asarray(gi_ref.radiance, dtype=np.float64)
     local, local_frame = _frame(scene, chosen, None, config)
     hemicube = int(max(config.sweep_hemicube_resolutions))
-    smallest = min(config.sweep_radiosity_patches)
-    targets = sorted(set(config.sweep_radiosity_patches) | {max(16, smallest // 2)})
+    targets = sorted(set(config.sweep_radiosity_patches))
     levels, image = [], None
     for target in targets:
         settings = chosen.replace(radiosity_patches=int(target), hemicube_resolution=hemicube)
@@ -189,13 +199,7 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
             )
         )
         image = vertex
-    counts = np.array([level.patches for level in levels], dtype=np.float64)
-    errors = np.array([level.relmse_vertex for level in levels])
-    rate = (
-        float(np.polyfit(np.log(counts), np.log(errors), 1)[0])
-        if len(levels) >= 3 and np.all(errors > 0) and np.unique(counts).size >= 3
-        else None
-    )
+    rate = patch_rate(levels)
     middle = targets[(len(targets) - 1) // 2]
     base = chosen.replace(radiosity_patches=int(middle), hemicube_resolution=hemicube)
     converged = load_or_precompute(scene, base, cache_dir)

@@ -145,9 +145,20 @@ def pipeline_stages(ctx: Any) -> dict[str, Any]:
             f"apart z-fight on {100 * fighting[0]:.0f}% of their pixels, 16 steps apart on "
             f"{100 * fighting[-1]:.0f}%."
         )
+    notes = [
+        "The stages timed one by one (localillum.Image.timings), with a camera low over the floor whose "
+        "near plane cuts triangles, and a picture of each stage (wireframe, back faces, clipped polygons, "
+        "the depth buffer): the report's pipeline page (pipeline.html). From this scene's own camera "
+        + (
+            "clipping cuts nothing: every triangle is inside the view volume or wholly outside it."
+            if rows[5][1] == 0
+            else f"clipping cuts {rows[5][1]} faces."
+        )
+    ]
     return {
         "name": "pipeline",
         "title": "The pipeline stages: culling, clipping, z-buffer",
+        "notes": notes,
         "method": (
             "Counts from the stages themselves (localillum.database, culling, clipping) at the judged "
             "settings; culling's saving: median of 3 timed frames with culling on and off (after a "

@@ -161,10 +161,11 @@ def silhouette(ctx: ArtefactContext) -> dict:
         sums.append(result.sum_abs)
         mismatches.append(result.mismatched)
     usable = [(lv, m) for lv, m in zip(levels, mismatches, strict=True) if m > 0]
-    fit = art.fit_convergence_order(*zip(*usable, strict=True)) if len(usable) >= 2 else None
+    # a rate rests on at least three points, and holds over their range only
+    fit = art.fit_convergence_order(*zip(*usable, strict=True)) if len(usable) >= 3 else None
     title = "silhouette: pixels whose shape differs"
     if fit is not None:
-        title += f" (order {fit.order:.2f})"
+        title += f" (order {fit.order:.2f}, levels {usable[0][0]}-{usable[-1][0]})"
     figure = ctx.figure(
         "silhouette",
         levels,
@@ -198,9 +199,11 @@ def silhouette(ctx: ArtefactContext) -> dict:
         ),
         "headline": (
             f"The silhouette's area error falls with order {fit.order:.2f} in the tessellation "
-            f"level ({mismatches[0]} px at {levels[0]}, {mismatches[-1]} px at {levels[-1]})."
+            f"level, fitted over the {len(usable)} levels {usable[0][0]}-{usable[-1][0]} with a non-zero "
+            f"count ({mismatches[0]} px at {levels[0]}, {mismatches[-1]} px at {levels[-1]})."
             if fit is not None
-            else f"id mismatches: {mismatches}"
+            else f"id mismatches {mismatches} at levels {levels}; no order fitted ({len(usable)} non-zero "
+            "levels: a rate needs at least three)"
         ),
         "figure": figure,
         "values": {

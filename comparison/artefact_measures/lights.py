@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from localillum.database import build_world
+
 from ..scene_variants import physical_scene
 from .context import ArtefactContext, section_table
 
@@ -43,6 +47,12 @@ def area_light(ctx: ArtefactContext) -> dict:
     }
 
 
+def _nearest_vertex(ctx: ArtefactContext, tessellation: int, position) -> float:
+    """Distance of the world vertex nearest to ``position`` at ``tessellation`` [scene units]."""
+    world = build_world(ctx.scene, ctx.chosen.replace(tessellation=tessellation))
+    return float(np.linalg.norm(world.p_world - np.asarray(position, np.float64), axis=1).min())
+
+
 def attenuation_note(ctx: ArtefactContext) -> dict:
     notes = []
     for i, light in enumerate(ctx.scene.lights):
@@ -54,10 +64,42 @@ def attenuation_note(ctx: ArtefactContext) -> dict:
                 "(reference.translate), so the mapping residual of the gap is the attenuation "
                 "model's difference."
             )
+    rows = []
+    point = next((light for light in ctx.scene.lights if light.kind == "point"), None)
+    if point is not None and "unshadowed" in ctx.references:
+        # Why Gouraud's coarse rows of the sweep reach relMSE in the hundreds: a vertex close under
+        # the light takes f_att there, and the triangles around it spread that over their area.
+        truth = ctx.unshadowed()
+        c1, c2, c3 = point.attenuation
+        for level in ctx.levels():
+            image = ctx.render(ctx.chosen.replace(shading="gouraud", tessellation=level))
+            distance = _nearest_vertex(ctx, level, point.position)
+            f_att = 1.0 / (c1 + c2 * distance + c3 * distance**2)
+            rows.append(
+                [
+                    level,
+                    distance,
+                    min(f_att, 1.0) if point.clamp else f_att,
+                    ctx.relmse(truth, image.radiance),
+                ]
+            )
+        worst = max(rows, key=lambda r: r[3])
+        notes.append(
+            f"Gouraud's worst level is tessellation {worst[0]}: relMSE {worst[3]:.3g} against the unshadowed "
+            f"reference, because its nearest vertex is {worst[1]:.3g} m from the light, where f_att = "
+            f"{worst[2]:.3g}; Gouraud interpolates that vertex's colour over its triangles. Per-pixel "
+            "(Phong) shading evaluates f_att at every pixel and has no such row (the judged configuration "
+            "is Phong for this reason)."
+        )
     return {
         "name": "attenuation",
         "title": "Attenuation model",
         "notes": notes,
+        "table": section_table(
+            ["tessellation", "nearest vertex to the light [m]", "f_att there", "Gouraud relMSE"], rows
+        )
+        if rows
+        else None,
         "headline": "See the gap's mapping-residual share and the light-distance sweep.",
     }
 

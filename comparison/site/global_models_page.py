@@ -154,9 +154,11 @@ def write_global_models_page(result: GlobalModels, out: Path, tonemap: str = "re
         [fmt(f"Mitsuba GI reference, {result.gi_spp} spp"), fmt_seconds(result.gi_seconds), fmt("")]
     )
     costs = html_table(["cost", "seconds", "share of the precomputation"], cost_rows)
-    counts = [level.patches for level in result.levels]
+    counts = sorted({level.patches for level in result.levels})
     rate = (
-        f" Not fitted: {len(counts)} patch counts (a rate needs at least three)."
+        f" No rate fitted: {len(counts)} distinct patch count(s) ({', '.join(str(c) for c in counts)}); a rate "
+        "needs at least three (a target below the mesh's triangle count adds no patches). "
+        "benchmarks/bench_radiosity.py fits one over more levels."
         if result.rate is None
         else f" relMSE falls as P^{fmt(result.rate, 3)} (least squares on log-log, vertex, over {len(counts)} "
         f"patch counts from {min(counts)} to {max(counts)}; a rate holds over that range only)."

@@ -440,6 +440,34 @@ def _settings_section(result: dict) -> str:
     )
 
 
+def noise_line(result: dict) -> str:
+    """The reference's noise against the page's errors. Red "reference not converged" only when
+    its noise does not resolve the page's headline (the judged image's relMSE): a reference that
+    resolves the headline but not the page's smallest error (a near-perfect configuration of the
+    sweep) says so in a note, with both numbers."""
+    noise = result.get("reference_noise") or {}
+    if not noise:
+        return ""
+    statement = html.escape(str(noise.get("statement")))
+    if noise.get("converged"):
+        return f'<p class="note" id="reference-noise">{statement}</p>'
+    level, fraction = noise.get("level"), noise.get("fraction") or 0.1
+    headline = (result.get("headline") or {}).get("total_relmse")
+    if (
+        isinstance(level, (int, float))
+        and isinstance(headline, (int, float))
+        and level <= fraction * headline
+    ):
+        return (
+            f'<p class="note caveat" id="reference-noise">The GI reference resolves this page\'s headline: its '
+            f"noise adds relMSE {fmt(level, 3)}, under {fmt(fraction)} &times; the judged image's "
+            f"{fmt(headline)}. It does not resolve the smallest error the page reports "
+            f"({fmt(noise.get('smallest'), 3)}): errors below {fmt(level / fraction, 2)} are noise here. "
+            f"{statement}</p>"
+        )
+    return f'<p class="failed" id="reference-noise"><b>Reference not converged.</b> {statement}</p>'
+
+
 def collapsed(section: str) -> str:
     """A page section behind a click: its first <h2> becomes the <summary> of a closed
     <details> (the first screens of a page hold the images, the claims and the viewer)."""
@@ -468,12 +496,7 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
         head.append(f"<p>{html.escape(result['description'])}</p>")
     head.append('<p>Machine-readable: <a href="results.json">results.json</a></p>')
     head.append(topic_box(result))
-    noise = result.get("reference_noise") or {}
-    if noise:
-        css = "note" if noise.get("converged") else "failed"
-        flag = "" if noise.get("converged") else "<b>Reference not converged.</b> "
-        statement = html.escape(str(noise.get("statement")))
-        head.append(f'<p class="{css}" id="reference-noise">{flag}{statement}</p>')
+    head.append(noise_line(result))
     if result.get("status") != "ok":
         body = "".join(head) + (
             f'<p class="failed">FAILED: {html.escape(str(result.get("error")))}</p>'
