@@ -22,13 +22,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from localillum import RenderSettings, Scene, render
-from localillum.database import build_world
+from localillum.database import WorldGeometry, build_world
 from localillum.radiometry import REC709_LUMINANCE
 from localillum.render import Image
 from localillum.scenefile import parse_scene, scene_table
@@ -355,16 +357,20 @@ def measure_optimisations(
             (s0, c0), (s1, c1) = pairs[spec.key]
             # Stage 1 is shared unless the optimisation acts on it.
             shared = spec.stage != "database"
-            w0 = {"world": world if s0 is scene else build_world(s0, c0)} if shared else {}
-            w1 = {"world": world if s1 is scene else build_world(s1, c1)} if shared else {}
+            w0 = (world if s0 is scene else build_world(s0, c0)) if shared else None
+            w1 = (world if s1 is scene else build_world(s1, c1)) if shared else None
+
+            def frame(scene_k: Scene, settings_k: RenderSettings, world_k: WorldGeometry | None) -> Image:
+                return render(scene_k, settings_k, world=world_k)
+
             speed = paired_speedup(
-                lambda _i, s=s0, c=c0, w=w0: render(s, c, **w),
-                lambda _i, s=s1, c=c1, w=w1: render(s, c, **w),
+                partial(_frame_at, frame, s0, c0, w0),
+                partial(_frame_at, frame, s1, c1, w1),
                 stages=tuple(spec.stage.split("+")),
                 max_seconds=max_seconds,
                 k=k,
             )
-            i0, i1 = render(s0, c0, **w0), render(s1, c1, **w1)
+            i0, i1 = frame(s0, c0, w0), frame(s1, c1, w1)
             fields = image_errors(i0, i1, gi)
             fields["highlight_shift_px"] = (
                 highlight_shift(i0.radiance, i1.radiance, i0.face >= 0)
@@ -392,6 +398,13 @@ def measure_optimisations(
         tuple(rows),
         images,
     )
+
+
+def _frame_at(
+    frame: Callable[..., Image], scene: Scene, settings: RenderSettings, world: Any, _index: int
+) -> Image:
+    """One frame of a timed pair (the pair's index is not needed: the camera stays)."""
+    return frame(scene, settings, world)
 
 
 def _static_row(

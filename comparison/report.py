@@ -77,7 +77,7 @@ from .scene_cache import StageCheckpoints, restore_folder, store_folder, verify_
 from .scene_figures import write_scene_figures
 from .scene_variants import resized_scene
 from .site import write_index, write_scene_page
-from .site.course_pages import write_topic_pages
+from .site.course_pages import write_raytracing_page, write_topic_pages
 from .site.global_models_page import report_global_models
 from .stability_report import report_stability
 
@@ -394,6 +394,7 @@ def _course_pages(
             f"<pre>course studies failed:\n{html.escape(traceback.format_exc())}</pre>",
         )
         status = f"FAILED ({course['error']})"
+    write_raytracing_page(out, results)
     write_topic_pages(out, results, course)
     return status
 

@@ -64,11 +64,35 @@ def _settings(config: ReportConfig) -> dict[str, Any]:
     where lighting per vertex is cheaper than per pixel; at the report's 128^2 size and 119552
     triangles there are more vertices than pixels and Gouraud costs more than Phong), the cap of
     each optimisation's timed pairs [s], the camera-path frames of optimisation 8. Pipeline: the
-    report's size, tessellation 64 (119552 triangles), timed frames."""
-    common = {"optimisation_size": (320, 180), "optimisation_tessellation": 16, "frames": 12}
+    report's size, tessellation 64 (119552 triangles), timed frames. ``--quick`` halves the
+    optimisations' image and cuts the caps; a report below 64 px (the test suite's) is a look at
+    the pages only: tiny images, caps of a fraction of a second."""
+    if config.size < 64:
+        return {
+            "optimisation_size": (96, 54),
+            "optimisation_tessellation": 8,
+            "frames": 4,
+            "tessellation": 8,
+            "max_seconds": 0.2,
+            "pipeline_frames": 2,
+        }
     if config.quick:
-        return {**common, "tessellation": 32, "max_seconds": 2.0, "pipeline_frames": 5}
-    return {**common, "tessellation": 64, "max_seconds": 5.0, "pipeline_frames": 9}
+        return {
+            "optimisation_size": (160, 90),
+            "optimisation_tessellation": 16,
+            "frames": 12,
+            "tessellation": 32,
+            "max_seconds": 2.0,
+            "pipeline_frames": 5,
+        }
+    return {
+        "optimisation_size": (320, 180),
+        "optimisation_tessellation": 16,
+        "frames": 12,
+        "tessellation": 64,
+        "max_seconds": 5.0,
+        "pipeline_frames": 9,
+    }
 
 
 def _inputs_hash(config: ReportConfig) -> str:

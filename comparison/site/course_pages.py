@@ -20,13 +20,18 @@ from ..topics import TOPICS
 from .markup import fmt, html_table, image, link, page, text
 
 __all__ = [
+    "RAYTRACING_PAGE",
     "TOPICS_DIR",
     "claim_block",
     "scene_claims_box",
     "verdict_badge",
     "write_pipeline_page",
+    "write_raytracing_page",
     "write_topic_pages",
 ]
+
+#: The page "what ray and path tracing add" (report folder).
+RAYTRACING_PAGE = "raytracing.html"
 
 #: The topic pages' folder under the report.
 TOPICS_DIR = "topics"
@@ -146,6 +151,20 @@ def _tally(entries: Sequence[tuple[str, str, Mapping[str, Any]]]) -> str:
     return ", ".join(f"{n} {text(v)}" for v, n in counts.items()) or "not measured in this report"
 
 
+#: Report pages beside a topic's claims: topic key -> ((page, label), ...).
+SEE_ALSO = {
+    "models": (
+        ("raytracing.html", "what ray and path tracing add"),
+        ("global_models.html", "radiosity vs path tracing"),
+    ),
+    "reflection": (("raytracing.html", "what ray and path tracing add"),),
+    "pipeline": (("pipeline.html", "the pipeline stage by stage"),),
+    "optimisations": (("optimisations.html", "the optimisations page"),),
+    "shading": (("optimisations.html", "the optimisations page (speed)"),),
+    "phong": (("optimisations.html", "the optimisations page (speed)"),),
+}
+
+
 def write_topic_pages(out: Path, results: Sequence[SceneResult], course: Mapping[str, Any]) -> Path:
     """Write ``topics/<key>.html`` for every lecture topic and ``topics/index.html`` (the claims,
     one line each, with their verdicts); returns the index's path."""
@@ -178,9 +197,14 @@ def write_topic_pages(out: Path, results: Sequence[SceneResult], course: Mapping
                     _tally(entries),
                 ]
             )
+        see = " &middot; ".join(
+            link(f"../{p}", label) for p, label in SEE_ALSO.get(topic.key, ()) if (Path(out) / p).exists()
+        )
         body = (
             f'<p><a href="index.html">&larr; all topics</a> &middot; <a href="../index.html">report</a></p>'
             f"<h1>{text(topic.title)}</h1><p>{text(topic.question)}</p>"
+            + (f'<p class="note">See also: {see}.</p>' if see else "")
+            + ""
             '<p class="note">Each question below is the lecture\'s; make your prediction, then open its '
             "answer: the measured number with its noise, the verdict against the lecture, and the A/B pair "
             "that shows it.</p>" + "".join(sections)
@@ -251,4 +275,48 @@ def write_pipeline_page(
     )
     return write_text(
         Path(out) / "pipeline.html", page("localillum: the polygon pipeline", body, "style.css")
+    )
+
+
+def write_raytracing_page(out: Path, results: Sequence[SceneResult]) -> Path | None:
+    """``raytracing.html``: what ray and path tracing add to the local model, from the claims the
+    scenes measured (the mirror by recursion against the cube map, shadows by rays against shadow
+    maps, the bounces a first-order model leaves out, radiosity's share of them); None when no
+    scene measured any of them."""
+    wanted = ("mirror_cube_map", "shadow_rays", "local_first_order", "radiosity_recovers")
+    found: dict[str, list[tuple[str, Mapping[str, Any]]]] = {key: [] for key in wanted}
+    for result in results:
+        for entry in result.findings.claims if result.findings is not None else ():
+            if entry.get("claim") in found:
+                found[str(entry["claim"])].append((result.scene, entry))
+    if not any(found.values()):
+        return None
+    intro = {
+        "mirror_cube_map": "A ray tracer follows the mirror's reflected ray into the scene, recursively (Whitted); "
+        "the rasterizer looks the direction up in a cube map rendered from the mirror's centre, exact only for an "
+        "environment at infinity.",
+        "shadow_rays": "A ray tracer sends one ray from each point to each light; the rasterizer renders a depth "
+        "map from the light and compares depths (aliasing, bias, no penumbra from a point light).",
+        "local_first_order": "A path tracer follows the light over every bounce; the local model stops at the "
+        "first.",
+        "radiosity_recovers": "Radiosity transports the diffuse bounces between patches, precomputed once: the "
+        "lecture's other global model.",
+    }
+    parts = []
+    for key in wanted:
+        claim = CLAIMS_BY_KEY[key]
+        for scene, entry in found[key]:
+            parts.append(
+                f"<h2>{text(claim.question)}</h2><p>{text(intro[key])}</p>"
+                + claim_block(claim, entry, f"{scene}/", link(f"{scene}/index.html#claims", scene) + ":")
+            )
+    body = (
+        '<p><a href="index.html">&larr; report</a> &middot; <a href="topics/models.html">topic page</a></p>'
+        "<h1>What ray and path tracing add</h1><p>The lecture's global models (&ldquo;Ray-Tracing (photons)&rdquo;, "
+        "&ldquo;Radiosity&rdquo;) against what the local pipeline does instead, each with its measured number "
+        "(the physical side is Mitsuba 3's path tracer: mirrors by recursion, shadows by rays, every bounce).</p>"
+        + "".join(parts)
+    )
+    return write_text(
+        Path(out) / RAYTRACING_PAGE, page("localillum: what ray and path tracing add", body, "style.css")
     )

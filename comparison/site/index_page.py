@@ -303,6 +303,7 @@ def write_index(
         (f"{TOPICS_DIR}/index.html", "The lecture's claims, topic by topic"),
         ("optimisations.html", "Lighting optimisations"),
         ("pipeline.html", "The polygon pipeline, stage by stage"),
+        ("raytracing.html", "What ray and path tracing add"),
         ("global_models.html", "Global models: radiosity vs path tracing"),
         (f"{STABILITY_DIR}/index.html", "Stability where methods fail"),
         (GUIDE_PAGE, "How to read this report"),

@@ -190,8 +190,17 @@ def test_site_files_exist(batch):
 
 def test_every_img_and_link_target_exists(batch):
     out = batch["out"]
-    pages = [out / "index.html", *out.glob("*/index.html")]
-    assert len(pages) == 5  # index, three scenes, stability
+    pages = sorted(out.rglob("*.html"))
+    names = {p.relative_to(out).as_posix() for p in pages}
+    # index, three scenes, stability, and the course pages (issue 21): topics, optimisations, pipeline
+    assert {
+        "index.html",
+        "stability/index.html",
+        "topics/index.html",
+        "optimisations.html",
+        "pipeline.html",
+    } <= names
+    assert len([n for n in names if n.endswith("/index.html")]) == 5  # + three scenes
     for page in pages:
         text = page.read_text(encoding="utf-8")
         for target in re.findall(r'(?:src|href)="([^"]+)"', text):

@@ -9,8 +9,9 @@
   highlight scenes' wide images).
 
 The report: four built-in scenes at 32 px (the Cornell box for the global models page, a wide
-highlight scene, two lecture scenes), the sweeps, the course studies and the Stability page cut
-to a few seconds (their options, not their code): about a minute on 2 shared cores.
+highlight scene, two lecture scenes), the sweeps and the Stability page cut to a few seconds
+(their options, not their code; the course studies are that small by themselves below 64 px):
+about a minute and a half on 2 shared cores.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import re
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("mitsuba")
@@ -28,7 +30,6 @@ pytest.importorskip("mitsuba")
 from support.browser import CHROMIUM
 
 from comparison.config import quick_config
-from comparison.course import studies
 from comparison.report import run_report
 
 pytestmark = [
@@ -87,18 +88,6 @@ def _chromium(user_data: Path, page: Path) -> dict:
     return json.loads(html.unescape(found.group(1)))
 
 
-def _fast(config):
-    """The course studies' options cut to seconds (the pages' layout is what is tested)."""
-    return {
-        "optimisation_size": (96, 54),
-        "optimisation_tessellation": 8,
-        "frames": 4,
-        "tessellation": 8,
-        "max_seconds": 0.1,
-        "pipeline_frames": 2,
-    }
-
-
 @pytest.fixture(scope="module")
 def probed(tmp_path_factory):
     root = tmp_path_factory.mktemp("course-browser")
@@ -113,9 +102,7 @@ def probed(tmp_path_factory):
         sweep_vertex_shadows=False,
         sweep_radiosity_patches=(64,),
     )
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(studies, "_settings", _fast)
-        assert run_report(config, SCENES, root / "site", root / "cache") == 0
+    assert run_report(config, SCENES, root / "site", root / "cache") == 0
     site = root / "site"
     pages = sorted(p for p in site.rglob("*.html") if ".probe." not in p.name)
     out = {}
@@ -125,7 +112,23 @@ def probed(tmp_path_factory):
             page.read_text(encoding="utf-8").replace("</body>", PROBE + "</body>"), encoding="utf-8"
         )
         out[page.relative_to(site).as_posix()] = _chromium(root / "profile", probe)
+    out["__site__"] = site
     return out
+
+
+def _pages(probed):
+    return {k: v for k, v in probed.items() if k != "__site__"}
+
+
+def test_the_constructed_image_marks_its_negative_pixels(probed):
+    from PIL import Image
+
+    site = probed["__site__"]
+    record = json.loads((site / "cornell_box" / "results.json").read_text())["images"]["raster_shadowed"]
+    pixels = np.asarray(Image.open(site / "cornell_box" / record["png"]).convert("RGB"), np.int64)
+    magenta = np.mean(np.all(pixels == (255, 0, 255), axis=-1))
+    assert magenta == pytest.approx(record["negative_fraction"], abs=1e-9)
+    assert record.get("seconds") is None
 
 
 def test_every_page_was_opened(probed):
@@ -140,19 +143,19 @@ def test_every_page_was_opened(probed):
     }
     expected |= {f"{s}/index.html" for s in SCENES}
     expected |= {"topics/phong.html", "topics/models.html", "topics/interpolation.html"}
-    assert expected <= set(probed)
+    assert expected <= set(_pages(probed))
 
 
 def test_at_most_three_screens_before_the_first_details(probed):
     limit = 3 * SCREEN[1]
-    for page, probe in probed.items():
+    for page, probe in _pages(probed).items():
         before = probe["first"] if probe["first"] is not None else probe["height"]
         assert before <= limit, f"{page}: {before:.0f} px before the first <details> (limit {limit})"
 
 
 def test_the_viewer_keeps_every_image_s_aspect(probed):
     seen = 0
-    for page, probe in probed.items():
+    for page, probe in _pages(probed).items():
         for c in probe["canvases"]:
             (w, h), (cw, ch), (sw, sh) = c["image"], c["canvas"], c["shown"]
             assert abs(ch - cw * h / w) <= 1, (page, c)
@@ -163,7 +166,7 @@ def test_the_viewer_keeps_every_image_s_aspect(probed):
 
 def test_images_are_big_enough_to_read(probed):
     shown = 0
-    for page, probe in probed.items():
+    for page, probe in _pages(probed).items():
         for image in probe["images"]:
             width, height = image["shown"]
             if width == 0:  # a figure of a section that is not laid out (print-only)
