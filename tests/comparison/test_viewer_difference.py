@@ -61,7 +61,7 @@ PX, PY = 7, 13
 def _images() -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(3)
     a = rng.uniform(0.05, 0.8, (H, W, 3)).astype(np.float32)
-    b = a.copy()
+    b = a + rng.uniform(-0.02, 0.02, (H, W, 3)).astype(np.float32)  # every pixel a distinct error
     b[PY, PX] = a[PY, PX] + np.float32(0.25)  # B brighter here: A - B < 0 (blue in the signed mode)
     b[2, 30] = a[2, 30] + np.float32(0.6)  # the worst pixel
     b[10:14, 20:24] += np.float32(0.05)
