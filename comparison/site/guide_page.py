@@ -16,9 +16,13 @@ GUIDE_PAGE = "guide.html"
 _SECTIONS = (
     (
         "The question of every page",
-        "Each scene page opens with a box: the lecture's <b>claim</b> (quoted), <b>what was measured</b> and "
-        "whether the claim <b>holds here</b>, judged from one named number. The index groups the pages by "
-        "the lecture's topics in the lecture's order.",
+        "Each scene page opens with its lecture topic and the lecture's <b>questions</b> that the scene "
+        "settles; predict, then click for the <b>measured answer</b>: the number, its noise, the A/B pair "
+        "that shows it, what you should see, and the verdict: <i>as the lecture predicts</i> (on the "
+        "predicted side of the rule's bound by more than 2 noise; 3 for speed-ups), <i>contrary to the "
+        "lecture</i> (on the other side by as much) or <i>within noise</i> (the measurement cannot tell). "
+        "The topic pages (topics/) collect every measurement of each claim; the index groups the scenes "
+        "by the lecture's topics in the lecture's order.",
     ),
     (
         "Metrics",
