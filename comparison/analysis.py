@@ -572,12 +572,6 @@ def analyse_scene(
     images = tuple(
         _image_record(name, label, refs.get(name), seconds.get(name)) for name, label in CHAIN_NAMES
     )
-    # I3' is constructed (I3 - (I2 - I2s)): it has no render time, and can go negative
-    negative = float(np.mean(np.any(arrays["raster_shadowed"] < 0, axis=-1)))
-    images = tuple(
-        replace(r, seconds=None, negative_fraction=negative) if r.name == "raster_shadowed" else r
-        for r in images
-    )
     return SceneAnalysis(
         scene=scene,
         original=original,

@@ -71,7 +71,7 @@ from .course.context import claim_context
 from .course.scene_measures import scene_claims
 from .course.studies import run_course_studies
 from .report_layout import STABILITY_DIR, scene_slug
-from .report_results import RESULTS_FORMAT, SceneResult
+from .report_results import RESULTS_FORMAT, SceneResult, constructed_records
 from .results import code_digest, read_json, write_json, write_text
 from .scene_cache import StageCheckpoints, restore_folder, store_folder, verify_checksums, write_checksums
 from .scene_figures import write_scene_figures
@@ -517,7 +517,7 @@ def report_scene(
             )
             # The scene itself holds read-only mappings (not picklable); it is reloaded on resume.
             checkpoints.save("analysis", replace(analysis, scene=None, original=None))
-        analysis = replace(analysis, scene=scene, original=original)
+        analysis = replace(analysis, scene=scene, original=original, images=constructed_records(analysis))
         stage("artefacts")
         # The artefact measures draw their own charts into scene_dir (comparison.artefact_measures).
         # Its checkpoint is per folder: the charts it names live in this scene_dir.

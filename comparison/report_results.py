@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
+
+import numpy as np
 
 from .results import to_jsonable
 
@@ -31,6 +33,7 @@ __all__ = [
     "JsonMap",
     "SceneFindings",
     "SceneResult",
+    "constructed_records",
     "number_from_json",
 ]
 
@@ -190,6 +193,19 @@ class Headline:
             crossover_relmse=number_from_json(data.get("crossover_relmse")),
             rasterizer_floor_relmse=number_from_json(data.get("rasterizer_floor_relmse")),
         )
+
+
+def constructed_records(analysis: Any) -> tuple[ChainImageRecord, ...]:
+    """The chain records of a :class:`comparison.analysis.SceneAnalysis` with the constructed
+    image I3' (``raster_shadowed`` = I3 - (I2 - I2s)) marked: no render time of its own (its
+    ``seconds`` were I2s's) and the fraction of its pixels with a negative channel."""
+    out = []
+    for record in analysis.images:
+        if record.name == "raster_shadowed":
+            negative = float(np.mean(np.any(np.asarray(analysis.arrays[record.name]) < 0, axis=-1)))
+            record = replace(record, seconds=None, negative_fraction=negative)
+        out.append(record)
+    return tuple(out)
 
 
 #: Keys of a scene's results.json that belong to :class:`SceneFindings`.

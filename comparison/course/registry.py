@@ -3,7 +3,8 @@ per testable statement of the lecture, in the lecture's order (issue 21, scope 1
 
 Quotes are the lecture's words (``/work/shared/seeds``: "Visualisation, Rendering and Animation",
 chapter 5, Light-Material Interaction), fragments joined by " ... ", formulas transliterated in
-brackets. The measures are in :mod:`comparison.course.scene_measures` (a scene's claims) and
+brackets; the lighting optimisations' claims are in :mod:`comparison.course.optimisation_claims`.
+The measures are in :mod:`comparison.course.scene_measures` (a scene's claims) and
 :mod:`comparison.course.studies` (the report-level pages: optimisations, pipeline); each rule has a
 test with a scene where its verdict flips (``tests/comparison/test_claims_*.py``).
 """
@@ -11,26 +12,17 @@ test with a scene where its verdict flips (``tests/comparison/test_claims_*.py``
 from __future__ import annotations
 
 from .claims import Claim, Rule, claim_index
+from .optimisation_claims import DETERMINISTIC, OPTIMISATION_CLAIMS, SPEED, TIMED
 
-__all__ = ["CLAIMS", "CLAIMS_BY_KEY", "claims_of_scene", "claims_of_topic"]
+__all__ = ["CLAIMS", "CLAIMS_BY_KEY", "SPEED", "TIMED", "claims_of_scene", "claims_of_topic"]
 
-#: The noise statement of a deterministic rasterizer measure.
-DETERMINISTIC = "none: a deterministic rasterizer measure (bit-for-bit repeatable)"
-#: The noise statement of a timed speed-up.
-TIMED = (
-    "the speed-up's standard error from interleaved timed pairs (median of the log ratios, "
-    "1.4826 MAD, 1.2533/sqrt(pairs)); pairs are added until the interval excludes 1 or the cap"
-)
 #: The noise statement of a relMSE (or a ratio of two) against a reference.
 RELMSE_NOISE = (
     "the reference's Monte Carlo noise propagated into the debiased relMSE "
     "(comparison.course.context.relmse_with_noise); errors of a ratio taken as independent"
 )
-#: Speed claims need 3 noise: the repeats stop when the interval excludes 1, so it is looked at
-#: several times (comparison.course.speedup).
-SPEED = Rule("above", 1.0, k=3.0)
 
-CLAIMS: tuple[Claim, ...] = (
+_LECTURE_CLAIMS: tuple[Claim, ...] = (
     # -- 1-4: illumination models ------------------------------------------------------------
     Claim(
         "local_first_order",
@@ -438,187 +430,10 @@ CLAIMS: tuple[Claim, ...] = (
         ("1 point light: hard shadow", "4 x 4 point lights", "Mitsuba area light"),
         "A's shadow has a sharp edge; B's is soft, made of 16 overlapping shadows; C's is continuous.",
     ),
-    # -- 33-35: lighting optimisations ------------------------------------------------------------------
-    Claim(
-        "opt1_baked_floor",
-        "optimisations",
-        (33,),
-        "Is lighting needed? ... colors at the vertices ... Example: background polygon",
-        "Baking the floor's lighting into its vertices: how much faster is a frame?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: with the floor's lighting baked at its vertices (lighting = baked).",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("lit floor", "baked floor"),
-        "The floor's shading becomes Gouraud-like; the spheres stay.",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt2_light_constants",
-        "optimisations",
-        (33,),
-        "Directional light source gives normalised vector ... Spot light: in-cone test for vertices",
-        "Computing a directional light's vector once per scene instead of per pixel: is it faster?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: with per-light constants hoisted (light_constants, non-local viewer both sides).",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("per-pixel light vectors", "hoisted light constants"),
-        "The same image.",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt2_grey_light",
-        "optimisations",
-        (33,),
-        "Gray-scale light source is faster than a colored light source",
-        "Is a grey light faster than a coloured one?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: of heavy with grey lights over the same lights tinted (the same luminance), everything else equal.",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("coloured lights", "grey lights"),
-        "The same shading, different tint; NumPy computes the three channels either way.",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt2_light_count",
-        "optimisations",
-        (33,),
-        "The number of light sources (some graphics accelerators are optimized for lighting calculations with only one source)",
-        "Does every added light cost shading time?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: of one light over four (the scene's lights repeated).",
-        "x faster with 1 light than 4",
-        TIMED,
-        SPEED,
-        (),
-        ("4 lights", "1 light"),
-        "Brighter with more lights; the shading stage grows with each.",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt3_non_local",
-        "optimisations",
-        (34,),
-        "Non-local viewer trick (camera at infinity) ... the halfway vector h is computed only once for each scene",
-        "With the viewer at infinity, is a frame faster?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: with local_viewer = false.",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("local viewer", "non-local viewer"),
-        "The highlights move slightly.",
-        "optimisations.html",
-    ),
-    Claim(
-        "nonlocal_viewer_undetectable",
-        "optimisations",
-        (34,),
-        "The error (slight shift in the locations of the specular highlights) of this simplification is not usually not detectable",
-        "Put the viewer at infinity: can you see the difference?",
-        "Mean CIEDE2000 between the local- and non-local-viewer images over the covered pixels (1 = about one just-noticeable difference, Sharma et al. 2005), judged configuration.",
-        "mean dE00",
-        DETERMINISTIC,
-        Rule("below", 1.0),
-        ("lights_directional",),
-        ("local viewer", "non-local viewer"),
-        "The sphere's highlight shifts by a few pixels; nothing else changes.",
-    ),
-    Claim(
-        "opt4_prenormalised",
-        "optimisations",
-        (35,),
-        "If the model will be not scaled during rendering all normals should be normalised as a preprocess",
-        "Normalising the normals once: is the database stage faster?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: with prenormalised normals.",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("normalised per frame", "normalised once"),
-        "The same image.",
-        "optimisations.html",
-    ),
-    Claim(
-        "flat_faster",
-        "shading",
-        (15,),
-        "Flat-Shading ... single color value for each polygon/triangle ... advantage: very fast ... Flat shading is faster than the Gouraud one",
-        "Is flat shading faster than Gouraud shading?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: of flat over Gouraud shading on heavy.",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("Gouraud", "flat"),
-        "B is faceted, A smooth.",
-        "optimisations.html",
-    ),
-    Claim(
-        "phong_expensive",
-        "phong",
-        (21, 19),
-        "Phong Shader ... Con: computationally expensive",
-        "How much longer does per-pixel (Phong) shading take than per-vertex (Gouraud)?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: of Gouraud over Phong shading on heavy.",
-        "x faster than Phong",
-        TIMED,
-        SPEED,
-        (),
-        ("Phong", "Gouraud"),
-        "A's highlights are round, B's dimmer and polygonal.",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt6_one_sided",
-        "optimisations",
-        (35,),
-        "If a non needed lighting is computed for both sides of a polygon then turn this feature off",
-        "Lighting one side only: is it faster?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: with one-sided lighting.",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("two-sided lighting", "one-sided lighting"),
-        "The same image (closed objects show only front faces).",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt7_zero_specular",
-        "optimisations",
-        (35,),
-        "If possible, set the material specular component to (0,0,0) to supress the expensive higlight calculations",
-        "Skipping the highlight of materials without one: is it faster?",
-        "Speed-up of the stage it acts on (shading, database for 4; heavy at 320 x 180, 160 x 90 with --quick, tessellation 16), the frame's beside it: when zero-specular materials skip the specular term.",
-        "x faster",
-        TIMED,
-        SPEED,
-        (),
-        ("specular term computed", "skipped where k_s = 0"),
-        "The same image.",
-        "optimisations.html",
-    ),
-    Claim(
-        "opt8_static",
-        "optimisations",
-        (35,),
-        "If the light sources are static with respect to geometry ... the diffuse and ambient lighting can be precomputed and stored as colors at the vertices",
-        "Precomputing the diffuse lighting once: how much faster is each frame of a camera path?",
-        "Speed-up of the shading stage per frame over a 12-frame camera path (the precomputation spread over the frames), Gouraud, heavy at 320 x 180 (160 x 90 with --quick).",
-        "x faster per frame",
-        TIMED,
-        SPEED,
-        (),
-        ("lit every frame", "static lighting"),
-        "The same image: only the camera moves.",
-        "optimisations.html",
-    ),
 )
+
+#: Every claim, in the lecture's order (the optimisations' last, as in the lecture).
+CLAIMS: tuple[Claim, ...] = (*_LECTURE_CLAIMS, *OPTIMISATION_CLAIMS)
 
 CLAIMS_BY_KEY = claim_index(CLAIMS)
 
