@@ -417,7 +417,13 @@ def _static_row(
     k: float,
 ) -> tuple[OptimisationRow, tuple[np.ndarray, np.ndarray]]:
     """Optimisation 8: time per frame over a camera path, static lighting against full lighting;
-    the precomputation is paid once, spread over the ``frames`` of the path."""
+    the precomputation is paid once, spread over the ``frames`` of the path. On the lecture's
+    condition: "polygonal data attached to a material without specular parameters" (every k_s
+    set to 0; with specular materials the highlight is still evaluated per frame)."""
+    table = scene_table(scene)
+    for material in table["materials"].values():
+        material["k_s"] = 0.0
+    scene = parse_scene(table, f"{scene.source} [no specular]")
     path = _camera_path(scene, frames)
     world = build_world(scene, settings)
     start = time.perf_counter()

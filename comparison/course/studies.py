@@ -63,7 +63,9 @@ def _settings(config: ReportConfig) -> dict[str, Any]:
     (6752 triangles, about 3400 vertices against 57600 pixels: the lecture's polygonal scenes,
     where lighting per vertex is cheaper than per pixel; at the report's 128^2 size and 119552
     triangles there are more vertices than pixels and Gouraud costs more than Phong), the cap of
-    each optimisation's timed pairs [s], the camera-path frames of optimisation 8. Pipeline: the
+    each optimisation's timed pairs [s] (12 s: on a loaded machine fewer pairs fit in the cap and
+    the interval stays wide, so the cap is generous; on a quiet one most optimisations decide
+    within 12-24 pairs, a few seconds), the camera-path frames of optimisation 8. Pipeline: the
     report's size, tessellation 64 (119552 triangles), timed frames. ``--quick`` halves the
     optimisations' image and cuts the caps; a report below 64 px (the test suite's) is a look at
     the pages only: tiny images, caps of a fraction of a second."""
@@ -82,7 +84,7 @@ def _settings(config: ReportConfig) -> dict[str, Any]:
             "optimisation_tessellation": 16,
             "frames": 12,
             "tessellation": 32,
-            "max_seconds": 2.0,
+            "max_seconds": 3.0,
             "pipeline_frames": 5,
         }
     return {
@@ -90,7 +92,7 @@ def _settings(config: ReportConfig) -> dict[str, Any]:
         "optimisation_tessellation": 16,
         "frames": 12,
         "tessellation": 64,
-        "max_seconds": 5.0,
+        "max_seconds": 12.0,
         "pipeline_frames": 9,
     }
 
