@@ -8,12 +8,12 @@ optimisation acts on, where its effect is not diluted by the rest of the frame),
 call without stages; the frame's own speed-up is estimated from the same pairs beside it. The
 speed-up is exp(median of the log ratios t_without / t_with) and its standard error, robust to
 the odd slow call, is 1.4826 MAD / sqrt(pairs) x 1.2533 (the median's efficiency against the
-mean) on the log scale, times the speed-up. After each look (``looks`` pairs: 12, 24, 48, 96 by
-default; a median and a MAD of fewer pairs are too unsteady to stop on) the repeats stop when the
+mean) on the log scale, times the speed-up. After each look (``looks`` pairs: 12, 24, 48, 96, 192
+by default; a median and a MAD of fewer pairs are too unsteady to stop on) the repeats stop when the
 interval speed-up +- ``k`` standard errors lies wholly above or below 1, or when ``max_seconds``
 of timing are spent; at the cap the page says "no measurable difference". Looking several times
-at an interval raises the chance of a false "faster"; ``k`` = 3 at four looks keeps it under 1 %
-per optimisation (each look 0.27 %).
+at an interval raises the chance of a false "faster"; ``k`` = 3 at five looks keeps it under
+1.5 % per optimisation (each look 0.27 %).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import numpy as np
 __all__ = ["LOOKS", "SpeedUp", "paired_speedup"]
 
 #: Pair counts after which the interval is looked at.
-LOOKS = (12, 24, 48, 96)
+LOOKS = (12, 24, 48, 96, 192)
 
 
 @dataclass(frozen=True)
