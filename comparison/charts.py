@@ -247,14 +247,17 @@ def sweep_chart(sweep: dict, title: str):
             label="noise of converged ref.",
         )
     cross = sweep.get("crossover") or {}
-    # only a crossing of the speed curves is a crossover (the index says the same; issue 12, item 5)
-    if cross.get("error") is not None and cross.get("kind", "speed") in ("speed", "always"):
+    if cross.get("error") is not None:
+        # only a crossing of the speed curves is a crossover (the index's rule, issue 12 item 5)
+        crossing = cross.get("kind") in ("speed", "always")
         ax.axhline(
             cross["error"],
             color="#e76f51",
             linestyle="-.",
             linewidth=0.9,
-            label=f"crossover {cross['error']:.3g}",
+            label=f"crossover {cross['error']:.3g}"
+            if crossing
+            else f"no crossover ({cross.get('kind')}): level {cross['error']:.3g}",
         )
     if sweep.get("pick") is not None:
         p = points[sweep["pick"]]

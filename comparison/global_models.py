@@ -11,7 +11,9 @@ solutions are reused). It returns a frozen :class:`GlobalModels`:
   ``max(config.sweep_hemicube_resolutions)``): patch count, shots, relMSE of the vertex and the
   light-map display, their per-frame seconds, and the precomputation split (patches, direct
   first shot, form factors = the hemicubes, solve = the solver's time without the hemicubes,
-  storage); the rate is the least-squares slope of log relMSE (vertex) on log patch count;
+  storage); the rate (:func:`patch_rate`) is the least-squares slope of log relMSE (vertex) on
+  log patch count over at least three distinct patch counts, else None (a target below the
+  mesh's triangle count gives no new patch count: the Cornell box's 482 triangles at t16);
 - shot ladder: at the middle patch target, the solver stopped after k shots
   (``radiosity_max_iterations`` = k: P/8, P/4, P/2, P, 2P of its patch count P, capped at the shots
   it needed to converge, and the converged solution), relMSE (vertex) against GI; and the
@@ -20,7 +22,9 @@ solutions are reused). It returns a frozen :class:`GlobalModels`:
   local model without radiosity for scale.
 
 relMSE is :func:`comparison.metrics.relmse` with the emitter pixels left out as in the report
-(:func:`comparison.analysis.emitter_mask`). Times are this machine's, measured in this run per frame
+(:func:`comparison.analysis.emitter_mask`), against the very GI reference of the scene's own page
+(:func:`comparison.noise_target.scene_gi`: the spp its noise target chose), whose noise level
+``gi_noise`` the page states beside the errors. Times are this machine's, measured in this run per frame
 (median of ``config.repeats`` after a warm-up); precomputation times are those measured when each
 solution was computed (also on a cache hit).
 """
@@ -28,6 +32,7 @@ solution was computed (also on a cache hit).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,9 +45,10 @@ from localillum.settings import RenderSettings
 from .analysis import emitter_mask
 from .config import ReportConfig
 from .metrics import relmse
+from .noise_target import scene_gi
 from .timing import time_call
 
-__all__ = ["GlobalModels", "PatchLevel", "ShotLevel", "analyse_global_models", "cost_split"]
+__all__ = ["GlobalModels", "PatchLevel", "ShotLevel", "analyse_global_models", "cost_split", "patch_rate"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +92,7 @@ class GlobalModels:
     settings: dict[str, Any]
     gi_spp: int
     gi_seconds: float
+    gi_noise: float
     local_relmse: float
     local_frame: float
     levels: tuple[PatchLevel, ...]
@@ -111,6 +118,7 @@ class GlobalModels:
             "settings": dict(self.settings),
             "gi_spp": self.gi_spp,
             "gi_seconds": self.gi_seconds,
+            "gi_noise": self.gi_noise,
             "local_relmse": self.local_relmse,
             "local_frame": self.local_frame,
             "levels": [dict(level.__dict__) for level in self.levels],
@@ -120,6 +128,16 @@ class GlobalModels:
             "history": list(self.history),
             "excluded_pixels": 0 if self.exclude is None else int(self.exclude.sum()),
         }
+
+
+def patch_rate(levels: Sequence[PatchLevel]) -> float | None:
+    """The least-squares slope of log relMSE (vertex) on log patch count over ``levels``, or None
+    with fewer than three distinct patch counts (a two-point "rate" is no fit) or a zero error."""
+    counts = np.array([level.patches for level in levels], dtype=np.float64)
+    errors = np.array([level.relmse_vertex for level in levels], dtype=np.float64)
+    if np.unique(counts).size < 3 or not np.all(errors > 0):
+        return None
+    return float(np.polyfit(np.log(counts), np.log(errors), 1)[0])
 
 
 def cost_split(baked: Baked) -> dict[str, float]:
@@ -154,10 +172,10 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
     """The page's analysis of ``scene`` (resized as the report draws it); ``references``: the
     report's :class:`comparison.report.References` (its cache holds GI and the radiosity)."""
     cache_dir = getattr(references, "cache_dir", None)
-    gi_ref = references.converged(scene, "gi", config.gi_spp, config.seed)
-    gi = np.asarray(gi_ref.radiance, dtype=np.float64)
     chosen = config.chosen_for(scene)
     exclude = emitter_mask(render(scene, config.fine), scene)
+    gi_ref, gi_noise = scene_gi(scene, config, references, exclude)
+    gi = np.asarray(gi_ref.radiance, dtype=np.float64)
     local, local_frame = _frame(scene, chosen, None, config)
     hemicube = int(max(config.sweep_hemicube_resolutions))
     targets = sorted(set(config.sweep_radiosity_patches))
@@ -181,13 +199,7 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
             )
         )
         image = vertex
-    counts = np.array([level.patches for level in levels], dtype=np.float64)
-    errors = np.array([level.relmse_vertex for level in levels])
-    rate = (
-        float(np.polyfit(np.log(counts), np.log(errors), 1)[0])
-        if len(levels) >= 2 and np.all(errors > 0) and np.unique(counts).size >= 2
-        else None
-    )
+    rate = patch_rate(levels)
     middle = targets[(len(targets) - 1) // 2]
     base = chosen.replace(radiosity_patches=int(middle), hemicube_resolution=hemicube)
     converged = load_or_precompute(scene, base, cache_dir)
@@ -227,6 +239,7 @@ def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> 
         settings=described,
         gi_spp=int(gi_ref.spp),
         gi_seconds=float(gi_ref.seconds),
+        gi_noise=gi_noise,
         local_relmse=relmse(gi, local, exclude=exclude).value,
         local_frame=local_frame,
         levels=tuple(levels),

@@ -68,14 +68,18 @@ from .artefact_measures import ArtefactContext, scene_artefacts
 from .baseline import BaselineError, check_baseline_dir, compare_with_baseline
 from .config import ReportConfig
 from .cost import engine_for
+from .course.context import claim_context
+from .course.scene_measures import scene_claims
+from .course.studies import run_course_studies
 from .import_cause import add_import_cause
 from .report_layout import STABILITY_DIR, scene_slug
-from .report_results import RESULTS_FORMAT, SceneResult
+from .report_results import RESULTS_FORMAT, SceneResult, constructed_records
 from .results import code_digest, read_json, write_json, write_text
 from .scene_cache import StageCheckpoints, restore_folder, store_folder, verify_checksums, write_checksums
 from .scene_figures import write_scene_figures
 from .scene_variants import resized_scene
 from .site import write_index, write_scene_page
+from .site.course_pages import write_raytracing_page, write_topic_pages
 from .site.global_models_page import report_global_models
 from .stability_report import report_stability
 
@@ -355,6 +359,7 @@ def run_report(
         config, out, references.cache_dir, env, references.info(), progress=_progress
     )
     report_global_models(jobs, config, out, references, analysed=global_models)
+    course = _course_pages(config, out, references.cache_dir, results)
     check = None
     if baseline is not None:
         try:
@@ -370,7 +375,7 @@ def run_report(
     print(
         f"localillum report: {len(results) - len(failed)} of {len(results)} scenes ok "
         f"({skipped} unchanged, reused); stability sweeps {stability.status}"
-        f"{' (unchanged, reused)' if stability.skipped else ''}; "
+        f"{' (unchanged, reused)' if stability.skipped else ''}; course pages {course}; "
         f"{time.perf_counter() - started:.1f} s -> {out / 'index.html'}",
         file=sys.stderr,
     )
@@ -396,6 +401,27 @@ def run_report(
             file=sys.stderr,
         )
     return 1 if failed or stability.status != "ok" or (check is not None and not check.passed) else 0
+
+
+def _course_pages(
+    config: ReportConfig, out: Path, cache_dir: Path | None, results: Sequence[SceneResult]
+) -> str:
+    """The report-level course studies (optimisations, pipeline: comparison.course.studies) and the
+    topic pages; a failure is written as a page and reported, the report goes on. Returns a few
+    words for the summary line."""
+    try:
+        course = run_course_studies(config, out, cache_dir)
+        status = "reused" if course.get("reused") else f"{float(course.get('seconds', 0.0)):.0f} s"
+    except Exception as error:  # a failed study must not lose the report
+        course = {"claims": {}, "error": f"{type(error).__name__}: {error}"}
+        write_text(
+            out / "optimisations.html",
+            f"<pre>course studies failed:\n{html.escape(traceback.format_exc())}</pre>",
+        )
+        status = f"FAILED ({course['error']})"
+    write_raytracing_page(out, results)
+    write_topic_pages(out, results, course)
+    return status
 
 
 def _inputs(
@@ -460,7 +486,7 @@ def report_scene(
     """Process one scene; never raises except KeyboardInterrupt/SystemExit. Returns its results."""
     scene_dir = out / job.name
     results_path = scene_dir / "results.json"
-    stages = ["load", "references", "empirical", "gap", "sweep", "artefacts", "figures", "page"]
+    stages = ["load", "references", "empirical", "gap", "sweep", "artefacts", "claims", "figures", "page"]
     bar = _progress(total=len(stages), desc=job.name, unit="stage")
     timings: dict[str, float] = {}
     clock = [time.perf_counter()]
@@ -522,7 +548,7 @@ def report_scene(
             )
             # The scene itself holds read-only mappings (not picklable); it is reloaded on resume.
             checkpoints.save("analysis", replace(analysis, scene=None, original=None))
-        analysis = replace(analysis, scene=scene, original=original)
+        analysis = replace(analysis, scene=scene, original=original, images=constructed_records(analysis))
         if imported is not None:  # the original XML's renders and the chain's import cause
             analysis = add_import_cause(analysis, imported, config, references.cache_dir)
         stage("artefacts")
@@ -538,13 +564,22 @@ def report_scene(
             )
             checkpoints.save(artefacts_stage, artefacts)
         lap("artefacts")
+        stage("claims")
+        # The lecture's claims measured on this scene (comparison.course); their A/B images live
+        # in scene_dir, so the checkpoint is per folder, as the artefacts'.
+        claims_stage = f"claims-{stable_hash(str(scene_dir.resolve()))[:16]}"
+        claims = checkpoints.load(claims_stage)
+        if claims is None:
+            claims = scene_claims(claim_context(analysis, config, scene_dir, artefacts, references), job.name)
+            checkpoints.save(claims_stage, claims)
+        lap("claims")
         stage("figures")
         figures = write_scene_figures(analysis, config, scene_dir)
         lap("figures")
         result = replace(
             result,
             status="ok",
-            findings=analysis.findings(config, artefacts, figures),
+            findings=replace(analysis.findings(config, artefacts, figures), claims=tuple(claims)),
             inputs=inputs,
             inputs_hash=inputs_hash,
             reference=reference_info,

@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
+
+import numpy as np
 
 from .results import to_jsonable
 
@@ -31,6 +33,7 @@ __all__ = [
     "JsonMap",
     "SceneFindings",
     "SceneResult",
+    "constructed_records",
     "number_from_json",
 ]
 
@@ -68,7 +71,9 @@ class FigureFiles:
 @dataclass(frozen=True)
 class ChainImageRecord:
     """One image of the gap chain: its label and preview; for a reference image (``integrator``
-    set) the reference's provenance and translation record (``mapping``: (item, status, note))."""
+    set) the reference's provenance and translation record (``mapping``: (item, status, note));
+    negative_fraction: for a constructed image (I3'), the fraction of its pixels with a negative
+    channel (not radiance; the preview marks them), else None."""
 
     name: str
     label: str
@@ -82,9 +87,12 @@ class ChainImageRecord:
     cache_hit: bool | None = None
     scene_hash: str | None = None
     mapping: tuple[tuple[str, str, str], ...] = ()
+    negative_fraction: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         data: dict[str, Any] = {"label": self.label, "png": self.png}
+        if self.negative_fraction is not None:
+            data["negative_fraction"] = self.negative_fraction
         if self.integrator is None:
             data["seconds"] = self.seconds
             return data
@@ -116,6 +124,7 @@ class ChainImageRecord:
             cache_hit=data.get("cache_hit"),
             scene_hash=data.get("scene_hash"),
             mapping=tuple((str(a), str(b), str(c)) for a, b, c in data.get("mapping", ())),
+            negative_fraction=data.get("negative_fraction"),
         )
 
 
@@ -186,6 +195,19 @@ class Headline:
         )
 
 
+def constructed_records(analysis: Any) -> tuple[ChainImageRecord, ...]:
+    """The chain records of a :class:`comparison.analysis.SceneAnalysis` with the constructed
+    image I3' (``raster_shadowed`` = I3 - (I2 - I2s)) marked: no render time of its own (its
+    ``seconds`` were I2s's) and the fraction of its pixels with a negative channel."""
+    out = []
+    for record in analysis.images:
+        if record.name == "raster_shadowed":
+            negative = float(np.mean(np.any(np.asarray(analysis.arrays[record.name]) < 0, axis=-1)))
+            record = replace(record, seconds=None, negative_fraction=negative)
+        out.append(record)
+    return tuple(out)
+
+
 #: Keys of a scene's results.json that belong to :class:`SceneFindings`.
 _FINDING_KEYS = (
     "scene_name",
@@ -207,6 +229,7 @@ _FINDING_KEYS = (
     "notes",
     "settings",
     "reference_noise",
+    "claims",
 )
 
 
@@ -216,7 +239,9 @@ class SceneFindings:
 
     size: (width, height) px of the resized scene; triangles: chain image -> triangle count;
     excluded_pixels: pixels left out of every measure (area lights seen by the camera); exposure:
-    display exposure in stops; images / metrics: in gap-chain order; figures: chart name -> files.
+    display exposure in stops; images / metrics: in gap-chain order; figures: chart name -> files;
+    claims: the lecture's claims measured on the scene (comparison.course.scene_measures: value,
+    noise, detail, A/B images, verdict), in registry order.
     """
 
     scene_name: str
@@ -238,9 +263,14 @@ class SceneFindings:
     notes: tuple[str, ...]
     settings: JsonMap
     reference_noise: JsonMap | None = None
+    claims: tuple[JsonMap, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        extra = {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        extra: dict[str, Any] = (
+            {} if self.reference_noise is None else {"reference_noise": self.reference_noise}
+        )
+        if self.claims:
+            extra["claims"] = list(self.claims)
         return to_jsonable(
             {
                 **extra,
@@ -289,6 +319,7 @@ class SceneFindings:
             notes=tuple(data.get("notes", ())),
             settings=data["settings"],
             reference_noise=data.get("reference_noise"),
+            claims=tuple(data.get("claims", ())),
         )
 
 

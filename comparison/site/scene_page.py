@@ -29,11 +29,30 @@ def in_chain_order(mapping: dict) -> list:
     return known + [(k, v) for k, v in mapping.items() if k not in CHAIN_ORDER]
 
 
+def _image_class(result: dict) -> str:
+    """The chain images' class: "px", and "wide" (shown 512 px wide) for a wide image (the
+    highlight scenes: at least twice as wide as high)."""
+    width, height = (result.get("size") or [1, 1])[:2]
+    return "px wide" if width >= 2 * height else "px"
+
+
 def _images_section(result: dict) -> str:
     items = []
+    css = _image_class(result)
     for name, record in in_chain_order(result.get("images", {})):
         caption = [html.escape(record["label"])]
-        if "spp" in record:
+        if name == "raster_shadowed":
+            # a constructed image: I3 - (I2 - I2s), no render of its own to time
+            negative = record.get("negative_fraction")
+            caption.append(
+                "constructed, not rendered: no time of its own"
+                + (
+                    f"; {pct(negative)} of its pixels are negative (not radiance), shown magenta"
+                    if negative
+                    else ""
+                )
+            )
+        elif "spp" in record:
             caption.append(
                 f"{record['spp']} spp, {fmt(record.get('seconds'), 3)} s"
                 f"{' (cache)' if record.get('cache_hit') else ''}"
@@ -41,17 +60,17 @@ def _images_section(result: dict) -> str:
         elif record.get("seconds") is not None:
             caption.append(f"{fmt(record['seconds'] * 1e3, 3)} ms")
         items.append(
-            f"<figure>{image(record['png'], name, 'px')}"
+            f"<figure>{image(record['png'], name, css)}"
             f"<figcaption>{'<br>'.join(caption)}</figcaption></figure>"
         )
     ambient = result.get("ambient") or {}
     items.append(
-        f'<figure><img class="px" src="img_best_ambient.png" alt="best ambient">'
+        f'<figure><img class="{css}" src="img_best_ambient.png" alt="best ambient">'
         f"<figcaption>I2 without ambient + best I_a = {fmt(ambient.get('best_ambient'), 3)}"
         f"</figcaption></figure>"
     )
     return (
-        '<h2>Images</h2><p class="note">Tone mapping: linear radiance &times; 2^exposure, '
+        '<h2>The images of the gap chain, with their render times</h2><p class="note">Tone mapping: linear radiance &times; 2^exposure, '
         f"exposure {fmt(result.get('exposure'))} stops (the GI reference's 99th luminance "
         f"percentile to 0.9), then {html.escape(str(result.get('tonemap')))} per channel and the "
         "sRGB curve; every image on this page uses the same mapping. Shown enlarged, pixelated.</p>"
@@ -385,14 +404,59 @@ def _settings_section(result: dict) -> str:
         f"<code>{html.escape(str(result.get('inputs_hash')))}</code>.</p>"
         + "<h3>Stage timings (s, this run)</h3>"
         + html_table(["stage", "s"], timing_rows)
-        + "<h3>Rasterizer settings</h3>"
-        + json_block(result.get("settings", {}))
-        + "<h3>Reference</h3>"
-        + json_block(result.get("reference", {}))
-        + "<h3>Report options</h3>"
-        + json_block(result.get("config", {}))
-        + "<h3>Versions</h3>"
-        + json_block(result.get("versions", {}))
+        + "".join(
+            f"<details><summary>{title} (raw JSON)</summary>{json_block(result.get(key, {}))}</details>"
+            for title, key in (
+                ("Rasterizer settings", "settings"),
+                ("Reference", "reference"),
+                ("Report options", "config"),
+                ("Versions", "versions"),
+            )
+        )
+    )
+
+
+def noise_line(result: dict) -> str:
+    """The reference's noise against the page's errors. Red "reference not converged" only when
+    its noise does not resolve the page's headline (the judged image's relMSE): a reference that
+    resolves the headline but not the page's smallest error (a near-perfect configuration of the
+    sweep) says so in a note, with both numbers."""
+    noise = result.get("reference_noise") or {}
+    if not noise:
+        return ""
+    statement = html.escape(str(noise.get("statement")))
+    if noise.get("converged"):
+        return f'<p class="note" id="reference-noise">{statement}</p>'
+    level, fraction = noise.get("level"), noise.get("fraction") or 0.1
+    headline = (result.get("headline") or {}).get("total_relmse")
+    if (
+        isinstance(level, (int, float))
+        and isinstance(headline, (int, float))
+        and level <= fraction * headline
+    ):
+        return (
+            f'<p class="note caveat" id="reference-noise">The GI reference resolves this page\'s headline: its '
+            f"noise adds relMSE {fmt(level, 3)}, under {fmt(fraction)} &times; the judged image's "
+            f"{fmt(headline)}. It does not resolve the smallest error the page reports "
+            f"({fmt(noise.get('smallest'), 3)}): errors below {fmt(level / fraction, 2)} are noise here. "
+            f"{statement}</p>"
+        )
+    return f'<p class="failed" id="reference-noise"><b>Reference not converged.</b> {statement}</p>'
+
+
+def collapsed(section: str) -> str:
+    """A page section behind a click: its first <h2> becomes the <summary> of a closed
+    <details> (the first screens of a page hold the images, the claims and the viewer)."""
+    if not section:
+        return ""
+    start = section.find("<h2")
+    end = section.find("</h2>")
+    if start < 0 or end < 0:
+        return f'<details class="section"><summary>more</summary>{section}</details>'
+    end += len("</h2>")
+    return (
+        f'<details class="section"><summary>{section[start:end]}</summary>'
+        f"{section[:start]}{section[end:]}</details>"
     )
 
 
@@ -408,12 +472,7 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
         head.append(f"<p>{html.escape(result['description'])}</p>")
     head.append('<p>Machine-readable: <a href="results.json">results.json</a></p>')
     head.append(topic_box(result))
-    noise = result.get("reference_noise") or {}
-    if noise:
-        css = "note" if noise.get("converged") else "failed"
-        flag = "" if noise.get("converged") else "<b>Reference not converged.</b> "
-        statement = html.escape(str(noise.get("statement")))
-        head.append(f'<p class="{css}" id="reference-noise">{flag}{statement}</p>')
+    head.append(noise_line(result))
     if result.get("status") != "ok":
         body = "".join(head) + (
             f'<p class="failed">FAILED: {html.escape(str(result.get("error")))}</p>'
@@ -421,14 +480,18 @@ def write_scene_page(scene_dir: Path, scene_result: SceneResult) -> Path:
             "<h2>Versions</h2>" + json_block(result.get("versions", {}))
         )
     else:
-        viewer = viewer_section(read_manifest(scene_dir), float(result.get("exposure") or 0.0))
+        viewer = viewer_section(
+            read_manifest(scene_dir),
+            float(result.get("exposure") or 0.0),
+            size=tuple(result.get("size") or (0, 0)),
+        )
         body = (
             "".join(head)
-            + _images_section(result)
             + viewer
             + "".join(
-                section(result)
+                collapsed(section(result))
                 for section in (
+                    _images_section,
                     _maps_section,
                     _gap_section,
                     _sweep_section,
