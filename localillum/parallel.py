@@ -76,8 +76,11 @@ def rows(array: np.ndarray) -> np.ndarray:
     indexing the (N, 3) array (which loops over the trailing axis per row)."""
     if not array.flags.c_contiguous:
         raise ValueError("rows: expected a C-contiguous array")
-    row_bytes = array.dtype.itemsize * (array.size // max(array.shape[0], 1))
-    return array.reshape(array.shape[0], -1).view(np.dtype((np.void, row_bytes))).reshape(array.shape[0])
+    row_items = int(np.prod(array.shape[1:], dtype=np.int64))  # not size // rows: a table may be empty
+    row_bytes = array.dtype.itemsize * row_items
+    return (
+        array.reshape(array.shape[0], row_items).view(np.dtype((np.void, row_bytes))).reshape(array.shape[0])
+    )
 
 
 def take_rows(table: np.ndarray, index: np.ndarray) -> np.ndarray:

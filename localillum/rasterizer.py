@@ -14,6 +14,13 @@ lower triangle index. The result does not depend on processing order: bit-for-bi
 Vectorisation: triangles are grouped by the rounded-up size of their pixel bounding box; each
 group is processed as one (triangles, rows, columns) block, in chunks of at most
 ``settings.max_fragments`` candidates. This per-group loop is the only loop of the pipeline.
+The per-triangle setup (edge values at the block origin, steps, depth plane) is computed once
+for all triangles in block order, so a block is a slice; a candidate's coverage is three
+broadcast comparisons of small row and column tables, never a summed block.
+
+Two entry points: :func:`rasterize` (the camera: :class:`Fragments` with barycentrics) and
+:func:`rasterize_depth` (a light view: :class:`Coverage`, the same visible surface and view
+depth without the weights). Both give the same pixels, faces and depths bit for bit.
 
 Precision, per step: coverage is exact int64 (edge functions of 1/256-pixel fixed-point
 positions; products reach 2^41 at 4K, beyond int32 and beyond float32's 24-bit mantissa). Depth
@@ -31,19 +38,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from .frozen import lock_arrays
-from .parallel import for_chunks, thread_count
+from .parallel import for_chunks, take_rows, thread_count
 from .projection import SUBPIXEL_BITS, ScreenTriangles
 
-__all__ = ["EdgeSetup", "Fragments", "rasterize", "setup_edges"]
+__all__ = ["Coverage", "EdgeSetup", "Fragments", "rasterize", "rasterize_depth", "setup_edges"]
 
 _ONE = 1 << SUBPIXEL_BITS
 _HALF = _ONE // 2
 _EMPTY = np.uint64(np.iinfo(np.uint64).max)
+#: Columns of vertex k + 1 and k + 2 for k = 0, 1, 2 (np.roll of a length-3 axis, without its copies).
+_NEXT, _AFTER = [1, 2, 0], [2, 0, 1]
 _LOW32 = np.uint64(0xFFFFFFFF)
-#: int32 edge sums are used when |E| < 2^30 over the block; -2^30 marks candidates outside the box.
-_OUTSIDE = 1 << 30
-#: Candidates scanned per block: the block's int32 sums, masks and covered-candidate arrays stay
-#: in the L2 cache (a few MiB) instead of streaming through memory.
+#: Candidates scanned per block: the block's masks and covered-candidate arrays stay in the L2
+#: cache (a few MiB) instead of streaming through memory.
 _SCAN_CANDIDATES = 1 << 16
 
 
@@ -122,8 +129,8 @@ class EdgeSetup:
 def setup_edges(xy_fixed: np.ndarray) -> EdgeSetup:
     """Edge equations of triangles given by (T, 3, 2) int64 fixed-point raster positions."""
     x, y = xy_fixed[..., 0], xy_fixed[..., 1]
-    xa, ya = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)  # vertex k + 1
-    xb, yb = np.roll(x, -2, axis=1), np.roll(y, -2, axis=1)  # vertex k + 2
+    xa, ya = x[:, _NEXT], y[:, _NEXT]  # vertex k + 1
+    xb, yb = x[:, _AFTER], y[:, _AFTER]  # vertex k + 2
     a = -(yb - ya)
     b = xb - xa
     area = a[:, 0] * x[:, 0] + b[:, 0] * y[:, 0] - (a[:, 0] * xa[:, 0] + b[:, 0] * ya[:, 0])
@@ -161,6 +168,125 @@ def rasterize(
     screen-linear interpolation of the classic scan-line shader. threads: worker threads (0: one
     per core); the result does not depend on it.
     """
+    planes = _attribute_planes(screen)
+    pixel, tri = _nearest(screen, planes, width, height, max_fragments, threads)
+    weights = np.empty((pixel.size, 3))
+    depth = np.empty(pixel.size)
+
+    # Component-major copies (coefficient, k, T): gathering rows of a (T,) array is about 3x
+    # faster than gathering (3, 3) blocks of a (T, 3, 3) one, and faster than one gather of
+    # 72-byte rows (take_rows) followed by strided arithmetic (measured).
+    q_soa = np.ascontiguousarray(planes.q.transpose(1, 2, 0))
+    lam_soa = None if perspective else np.ascontiguousarray(planes.lam.transpose(1, 2, 0))
+    any_clipped = bool(planes.clipped.any())
+
+    def resolve(part: slice) -> None:
+        t = tri[part]
+        px, py = _centres(pixel[part], width)
+        q_at = _evaluate(q_soa, t, px, py)
+        total = q_at[0] + q_at[1]
+        total += q_at[2]
+        np.divide(1.0, total, out=depth[part])
+        w = weights[part]
+        if lam_soa is None:
+            np.divide(q_at, total, out=w.T)
+        else:
+            w.T[...] = _evaluate(lam_soa, t, px, py)
+        # Only triangles cut by the clipper need their weights mapped back to the source face.
+        if any_clipped:
+            clipped = planes.clipped[t]
+            if np.any(clipped):
+                w[clipped] = np.einsum("pk,pkj->pj", w[clipped], screen.weights[t[clipped]])
+
+    for_chunks(pixel.size, resolve, threads)
+
+    return Fragments(width, height, pixel, screen.source_face[tri], tri, depth, weights)
+
+
+@dataclass(frozen=True, eq=False)
+class Coverage:
+    """The nearest surface at every covered pixel centre, without interpolation weights: what a
+    depth-only view (a shadow map's light view) needs. The same P entries as :class:`Fragments`
+    of the same triangles, bit for bit (pixel, face, clipped, perspective-correct depth).
+
+    pixel, face, clipped: (P,) int64; depth: (P,) float64 1 / sum_k(q_k) at the pixel centre, the
+    view depth d = w_clip of a perspective view [scene units].
+    """
+
+    width: int
+    height: int
+    pixel: np.ndarray
+    face: np.ndarray
+    clipped: np.ndarray
+    depth: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
+
+
+def rasterize_depth(
+    screen: ScreenTriangles, width: int, height: int, *, max_fragments: int = 1 << 20, threads: int = 1
+) -> Coverage:
+    """:func:`rasterize` (perspective) without the barycentrics: visibility and depth only."""
+    planes = _attribute_planes(screen)
+    pixel, tri = _nearest(screen, planes, width, height, max_fragments, threads)
+    depth = np.empty(pixel.size)
+    q_soa = np.ascontiguousarray(planes.q.transpose(1, 2, 0))
+
+    def resolve(part: slice) -> None:
+        q_at = _evaluate(q_soa, tri[part], *_centres(pixel[part], width))
+        total = q_at[0] + q_at[1]
+        total += q_at[2]
+        np.divide(1.0, total, out=depth[part])
+
+    for_chunks(pixel.size, resolve, threads)
+    return Coverage(width, height, pixel, screen.source_face[tri], tri, depth)
+
+
+def _centres(pixel: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Raster x, y (float64) of the centres of flat pixel indices ``pixel``."""
+    row = pixel // width
+    return (pixel - row * width) + 0.5, row + 0.5
+
+
+def _evaluate(soa: np.ndarray, t: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """(3, C) plane values of triangles t at (px, py): (1 term + x term) + y term."""
+    values = np.take(soa[2], t, axis=1)
+    values += np.take(soa[0], t, axis=1) * px
+    values += np.take(soa[1], t, axis=1) * py
+    return values
+
+
+@dataclass(frozen=True, eq=False)
+class _Scan:
+    """The scan setup of the T rasterized triangles, in block order (triangles of one block
+    size are consecutive), so that a block is a slice.
+
+    ids: (T,) uint64 triangle index (the key's low bits). e_origin: (T, 3) int64 E_k + bias at
+    the block's first candidate (i0 + 1/2, j0 + 1/2); step_x, step_y: (T, 3) int64 its change
+    per pixel in x and y. box_w, box_h: (T,) int64 pixel box. base: (T,) int64 flat pixel index
+    of the first candidate. z0, zx, zy: (T,) float64 z_ndc at the first candidate and per pixel.
+    """
+
+    ids: np.ndarray
+    e_origin: np.ndarray
+    step_x: np.ndarray
+    step_y: np.ndarray
+    box_w: np.ndarray
+    box_h: np.ndarray
+    base: np.ndarray
+    z0: np.ndarray
+    zx: np.ndarray
+    zy: np.ndarray
+
+    def __post_init__(self) -> None:
+        lock_arrays(self)  # value semantics: the arrays are read-only (localillum.frozen)
+
+
+def _nearest(
+    screen: ScreenTriangles, planes: _Planes, width: int, height: int, max_fragments: int, threads: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The covered pixels (P,) int64, ascending, and the nearest triangle at each (P,) int64."""
     edges = setup_edges(screen.xy_fixed)
     x, y = screen.xy_fixed[..., 0], screen.xy_fixed[..., 1]
     # Corner extremes per triangle (elementwise over the three corners: NumPy reduces a
@@ -177,75 +303,67 @@ def rasterize(
     alive = edges.keep & (box_w > 0) & (box_h > 0)
     triangle_ids = np.flatnonzero(alive)
 
-    planes = _attribute_planes(screen)
-    blocks = []  # (triangle ids, block width, block height), in a fixed order
-    if triangle_ids.size:
-        group_code = _block_index(box_w[triangle_ids]) * 64 + _block_index(box_h[triangle_ids])
-        order = np.argsort(group_code, kind="stable")
-        sorted_ids, sorted_codes = triangle_ids[order], group_code[order]
-        starts = np.flatnonzero(np.r_[True, sorted_codes[1:] != sorted_codes[:-1]])
-        ends = np.r_[starts[1:], sorted_codes.size]
+    blocks = []  # (start, stop, block width, block height) into the sorted triangles, fixed order
+    group_code = _block_index(box_w[triangle_ids]) * 64 + _block_index(box_h[triangle_ids])
+    order = np.argsort(group_code, kind="stable")
+    ids, codes = triangle_ids[order], group_code[order]
+    if ids.size:
+        starts = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]])
+        ends = np.r_[starts[1:], codes.size]
         for start, end in zip(starts, ends, strict=True):
-            gw = int(_BLOCK_SIZES[sorted_codes[start] // 64])
-            gh = int(_BLOCK_SIZES[sorted_codes[start] % 64])
+            gw = int(_BLOCK_SIZES[codes[start] // 64])
+            gh = int(_BLOCK_SIZES[codes[start] % 64])
             per_chunk = max(1, min(max_fragments, _SCAN_CANDIDATES) // (gw * gh))
             for chunk_start in range(start, end, per_chunk):
-                blocks.append((sorted_ids[chunk_start : min(end, chunk_start + per_chunk)], gw, gh))
+                blocks.append((int(chunk_start), int(min(end, chunk_start + per_chunk)), gw, gh))
+    scan = _scan_setup(
+        ids, edges, i_min[ids], j_min[ids], box_w[ids], box_h[ids], take_rows(planes.z, ids), width
+    )
 
     # Each worker min-merges its share of the blocks into its own key buffer; the minimum over
     # buffers is order independent, so the thread count cannot change the result.
     workers = max(1, min(thread_count(threads), len(blocks)))
     zkeys = [np.full(width * height, _EMPTY, dtype=np.uint64) for _ in range(workers)]
 
-    def scan(worker: int) -> None:
-        for ids, gw, gh in blocks[worker::workers]:
-            _scan_block(ids, gw, gh, edges, i_min, j_min, box_w, box_h, planes.z, width, zkeys[worker])
+    def work(worker: int) -> None:
+        for start, stop, gw, gh in blocks[worker::workers]:
+            _scan_block(scan, start, stop, gw, gh, width, zkeys[worker])
 
-    for_chunks(workers, lambda part: scan(part.start), workers, chunk=1)
+    for_chunks(workers, lambda part: work(part.start), workers, chunk=1)
     zkey = zkeys[0]
     for other in zkeys[1:]:
         np.minimum(zkey, other, out=zkey)
-
     pixel = np.flatnonzero(zkey != _EMPTY)
-    tri = (zkey[pixel] & _LOW32).astype(np.int64)
-    weights = np.empty((pixel.size, 3))
-    depth = np.empty(pixel.size)
+    return pixel, (zkey[pixel] & _LOW32).astype(np.int64)
 
-    # Component-major copies (coefficient, k, T): gathering rows of a (T,) array is about 3x
-    # faster than gathering (3, 3) blocks of a (T, 3, 3) one, and faster than one gather of
-    # 72-byte rows (take_rows) followed by strided arithmetic (measured).
-    q_soa = np.ascontiguousarray(planes.q.transpose(1, 2, 0))
-    lam_soa = None if perspective else np.ascontiguousarray(planes.lam.transpose(1, 2, 0))
-    any_clipped = bool(planes.clipped.any())
 
-    def evaluate(soa: np.ndarray, t: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        """(3, C) plane values, (1 term + x term) + y term."""
-        values = np.take(soa[2], t, axis=1)
-        values += np.take(soa[0], t, axis=1) * px
-        values += np.take(soa[1], t, axis=1) * py
-        return values
-
-    def resolve(part: slice) -> None:
-        t = tri[part]
-        row = pixel[part] // width
-        px = (pixel[part] - row * width) + 0.5
-        py = row + 0.5
-        q_at = evaluate(q_soa, t, px, py)
-        total = q_at[0] + q_at[1]
-        total += q_at[2]
-        np.divide(1.0, total, out=depth[part])
-        w = (np.divide(q_at, total, out=q_at) if lam_soa is None else evaluate(lam_soa, t, px, py)).T
-        # Only triangles cut by the clipper need their weights mapped back to the source face.
-        if any_clipped:
-            clipped = planes.clipped[t]
-            if np.any(clipped):
-                w = np.ascontiguousarray(w)
-                w[clipped] = np.einsum("pk,pkj->pj", w[clipped], screen.weights[t[clipped]])
-        weights[part] = w
-
-    for_chunks(pixel.size, resolve, threads)
-
-    return Fragments(width, height, pixel, screen.source_face[tri], tri, depth, weights)
+def _scan_setup(
+    ids: np.ndarray,
+    edges: EdgeSetup,
+    i0: np.ndarray,
+    j0: np.ndarray,
+    box_w: np.ndarray,
+    box_h: np.ndarray,
+    z_plane: np.ndarray,
+    width: int,
+) -> _Scan:
+    """The :class:`_Scan` of triangles ``ids`` (in block order) with pixel boxes from (i0, j0)."""
+    a, b = take_rows(edges.a, ids), take_rows(edges.b, ids)
+    e_origin = a * (i0 * _ONE + _HALF)[:, None] + b * (j0 * _ONE + _HALF)[:, None] + take_rows(edges.c, ids)
+    e_origin += take_rows(edges.bias, ids)
+    z0 = z_plane[:, 0] * (i0 + 0.5) + z_plane[:, 1] * (j0 + 0.5) + z_plane[:, 2]
+    return _Scan(
+        ids.astype(np.uint64),
+        e_origin,
+        a * _ONE,
+        b * _ONE,
+        box_w,
+        box_h,
+        j0 * width + i0,
+        z0,
+        np.ascontiguousarray(z_plane[:, 0]),
+        np.ascontiguousarray(z_plane[:, 1]),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -272,86 +390,68 @@ class _Planes:
 
 def _attribute_planes(screen: ScreenTriangles) -> _Planes:
     x, y = screen.xy_raster[..., 0], screen.xy_raster[..., 1]
-    xa, ya = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
-    xb, yb = np.roll(x, -2, axis=1), np.roll(y, -2, axis=1)
+    xa, ya = x[:, _NEXT], y[:, _NEXT]
+    xb, yb = x[:, _AFTER], y[:, _AFTER]
     alpha, beta = -(yb - ya), xb - xa
     gamma = -(alpha * xa + beta * ya)
     area = alpha[:, 0] * x[:, 0] + beta[:, 0] * y[:, 0] + gamma[:, 0]
     safe = np.where(area != 0, area, 1.0)[:, None]
-    lam = np.stack([alpha / safe, beta / safe, gamma / safe], axis=1)  # (T, coef, k)
+    lam = np.empty((x.shape[0], 3, 3))  # (T, coef, k)
+    for coefficient, term in enumerate((alpha, beta, gamma)):
+        np.divide(term, safe, out=lam[:, coefficient])
     q = lam * screen.inv_w[:, None, :]
     z = np.einsum("tck,tk->tc", lam, screen.z_ndc)
     clipped = np.any(screen.weights != np.eye(3), axis=(1, 2))
     return _Planes(lam, q, z, clipped)
 
 
-def _scan_block(
-    ids: np.ndarray,
-    gw: int,
-    gh: int,
-    edges: EdgeSetup,
-    i_min: np.ndarray,
-    j_min: np.ndarray,
-    box_w: np.ndarray,
-    box_h: np.ndarray,
-    z_plane: np.ndarray,
-    width: int,
-    zkey: np.ndarray,
-) -> None:
-    """Coverage and depth of the (len(ids), gh, gw) candidate block; min-merge into zkey.
+#: Row and column terms of candidates outside a triangle's pixel box (edge 0 only): beyond any
+#: edge value (|E| < 2^42 at 4K), so the comparison fails whatever the other term.
+_FAR = 1 << 62
+
+
+def _scan_block(scan: _Scan, start: int, stop: int, gw: int, gh: int, width: int, zkey: np.ndarray) -> None:
+    """Coverage and depth of the (stop - start, gh, gw) candidate block of triangles
+    scan[start:stop]; min-merge into zkey.
 
     E_k at candidate (dx, dy) of a block is row_k(dy) + col_k(dx), with row_k = E_k(origin) +
-    B_k ONE dy and col_k = A_k ONE dx: two small (n, gh) and (n, gw) tables and one broadcast
-    add per edge into a reused buffer. The sum is exact in int32 when the block's bound on |E|
-    is below 2^30 (triangles up to about 60 x 60 pixels; checked per block, int64 otherwise):
-    half the memory traffic of int64 with the same integers. Candidates outside the triangle's
-    pixel box get a row/column term on edge 0 below minus the bound of the other term (-2^30 in
-    int32), so they fail the test without a separate mask pass.
+    B_k ONE dy and col_k = A_k ONE dx: two small (n, gh) and (n, gw) tables per edge, and the
+    test E_k >= 0 is the broadcast comparison col_k(dx) >= -row_k(dy), exact in int64, written
+    straight into the (n, gh, gw) mask (the sum itself is never stored). Candidates outside the
+    triangle's pixel box get column term -_FAR or negated row term _FAR on edge 0, so they fail.
     """
-    n = ids.size
+    part = slice(start, stop)
     dx = np.arange(gw, dtype=np.int64)
     dy = np.arange(gh, dtype=np.int64)
-    i0, j0 = i_min[ids], j_min[ids]
-    a, b = edges.a[ids], edges.b[ids]
-    e_origin = a * (i0 * _ONE + _HALF)[:, None] + b * (j0 * _ONE + _HALF)[:, None] + edges.c[ids]
-    e_origin += edges.bias[ids]  # (n, 3)
-    step_x, step_y = a * _ONE, b * _ONE
-    bound = np.abs(e_origin) + np.abs(step_x) * (gw - 1) + np.abs(step_y) * (gh - 1)
-    largest = int(bound.max())
-    dtype = np.int32 if largest < _OUTSIDE else np.int64
-    outside = _OUTSIDE if largest < _OUTSIDE else largest + 1  # row or column term alone <= bound
-    buffer = np.empty((n, gh, gw), dtype=dtype)
-    test = np.empty((n, gh, gw), dtype=bool)
-    inside = np.empty((n, gh, gw), dtype=bool)
-    for k in range(3):
-        row = e_origin[:, k, None] + step_y[:, k, None] * dy  # (n, gh) int64, exact
-        col = step_x[:, k, None] * dx  # (n, gw)
-        if k == 0:
-            row[dy[None, :] >= box_h[ids][:, None]] = -outside
-            col[dx[None, :] >= box_w[ids][:, None]] = -outside
-        np.add(row.astype(dtype)[:, :, None], col.astype(dtype)[:, None, :], out=buffer)
-        if k == 0:
-            np.greater_equal(buffer, 0, out=inside)
-        else:
-            np.greater_equal(buffer, 0, out=test)
-            inside &= test
+    neg_row = scan.step_y[part, :, None] * dy  # (n, 3, gh), exact int64
+    neg_row += scan.e_origin[part, :, None]
+    np.negative(neg_row, out=neg_row)
+    col = scan.step_x[part, :, None] * dx  # (n, 3, gw)
+    neg_row[:, 0][dy >= scan.box_h[part, None]] = _FAR
+    col[:, 0][dx >= scan.box_w[part, None]] = -_FAR
+    inside = np.greater_equal(col[:, 0, None, :], neg_row[:, 0, :, None])  # (n, gh, gw)
+    test = np.empty_like(inside)
+    for k in (1, 2):
+        np.greater_equal(col[:, k, None, :], neg_row[:, k, :, None], out=test)
+        inside &= test
     # Depth and pixel index only at covered candidates (a third to a half of the block):
     # z = (z0 + z_y dy) + z_x dx, the same operations in the same order as on the whole block.
     # np.nonzero of the 3-d mask, from its flat indices (a 3-d nonzero is ~10x slower here).
     flat = np.flatnonzero(inside)
-    t = flat // (gh * gw)
-    cy = flat - t * (gh * gw)
-    cx = cy % gw
-    cy //= gw
-    plane = z_plane[ids]
-    z0 = plane[:, 0] * (i0 + 0.5) + plane[:, 1] * (j0 + 0.5) + plane[:, 2]
-    z = z0[t] + plane[t, 1] * cy
-    z += plane[t, 0] * cx
+    if flat.size == 0:
+        return
+    t = flat // (gh * gw)  # integer division by a constant is fast in NumPy; % is not
+    cx = flat - t * (gh * gw)
+    cy = cx // gw
+    cx -= cy * gw
+    z = np.take(scan.z0[part], t)
+    z += np.take(scan.zy[part], t) * cy
+    z += np.take(scan.zx[part], t) * cx
     np.clip(z, 0.0, 1.0, out=z)
     key = z.astype(np.float32).view(np.uint32).astype(np.uint64)
     key <<= np.uint64(32)
-    key |= ids[t].astype(np.uint64)
-    pixel = (j0 * width + i0)[t]
+    key |= np.take(scan.ids[part], t)
+    pixel = np.take(scan.base[part], t)
     pixel += cy * width
     pixel += cx
     np.minimum.at(zkey, pixel, key)
