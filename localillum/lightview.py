@@ -28,9 +28,9 @@ import numpy as np
 
 from .clipping import clip_triangles
 from .database import WorldGeometry
-from .parallel import row_product
+from .parallel import for_chunks, row_product, thread_count
 from .projection import SUBPIXEL_BITS, ScreenTriangles
-from .rasterizer import rasterize
+from .rasterizer import Coverage, Fragments, rasterize, rasterize_depth
 
 __all__ = [
     "CUBE_FACES",
@@ -247,20 +247,18 @@ def render_view(
     p_clip = row_product(world.p_world, clip_from_world[:, :3].T) + clip_from_world[:, 3]
     face_ids = _inside_side_planes(p_clip, world.faces, face_ids)
     clipped = clip_triangles(p_clip, world.faces, face_ids)
-    fragments = rasterize(
-        _screen(clipped.p_clip, clipped.source_face, clipped.weights, width, height),
-        width,
-        height,
-        perspective=True,
-        threads=threads,
-    )
+    screen = _screen(clipped.p_clip, clipped.source_face, clipped.weights, width, height)
     depth = np.full(width * height, np.inf)
+    fragments: Coverage | Fragments
     if projection == "perspective":
-        # w_clip = d: the rasterizer's perspective-correct 1 / sum(b_k / w_k) is the view depth.
+        # w_clip = d: the rasterizer's perspective-correct 1 / sum(b_k / w_k) is the view depth,
+        # which the depth-only pass gives without the barycentrics.
+        fragments = rasterize_depth(screen, width, height, threads=threads)
         depth[fragments.pixel] = fragments.depth
     else:
         # View depth is affine in the world point: interpolate the corners' depths (3 values per
         # fragment instead of their 9 coordinates).
+        fragments = rasterize(screen, width, height, perspective=True, threads=threads)
         d_vertex = -(world.p_world @ view_from_world[2, :3] + view_from_world[2, 3])
         depth[fragments.pixel] = np.einsum("pk,pk->p", fragments.bary, d_vertex[world.faces[fragments.face]])
     face = np.full(width * height, -1, dtype=np.int64)
@@ -286,18 +284,16 @@ def _inside_side_planes(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndar
     """The ids among ``face_ids`` of triangles not wholly outside one of the four side planes
     (-w <= x, y <= w) of the view volume: the others cannot cover a texel, and dropping them
     first spares the clipper (a cube face sees about a sixth of the scene). The test is the
-    clipper's own half-space test, so nothing it would keep is dropped."""
+    clipper's own half-space test, so nothing it would keep is dropped. Classified per vertex
+    (bit p: beyond side plane p), a triangle is outside when its corners share a bit."""
     if face_ids.size == 0:
         return face_ids
-    corners = [p_clip[faces[face_ids, k]] for k in range(3)]  # three (K, 4)
-    outside = np.zeros(face_ids.size, dtype=bool)
-    for axis in (0, 1):
-        above, below = (np.ones(face_ids.size, dtype=bool) for _ in range(2))
-        for corner in corners:  # all three corners beyond the same plane
-            above &= corner[:, axis] > corner[:, 3]
-            below &= corner[:, axis] < -corner[:, 3]
-        outside |= above | below
-    kept: np.ndarray = face_ids[~outside]
+    x, y, w = p_clip[:, 0], p_clip[:, 1], p_clip[:, 3]
+    code = (x > w).view(np.uint8) | ((x < -w).view(np.uint8) << 1)
+    code |= ((y > w).view(np.uint8) << 2) | ((y < -w).view(np.uint8) << 3)
+    corners = faces[face_ids]
+    shared = code[corners[:, 0]] & code[corners[:, 1]] & code[corners[:, 2]]
+    kept: np.ndarray = face_ids[shared == 0]
     return kept
 
 
@@ -456,13 +452,17 @@ def cube_views(
     used[world.faces[ids]] = True  # the casters' vertices (np.unique without the sort)
     p = world.p_world[used] if ids.size else np.zeros((1, 3))
     far = max(1.01 * float(np.abs(p - np.asarray(position)).max()) * math.sqrt(3.0), 1e-9)
-    views: list[LightView | None] = []
-    for index, (forward, up) in enumerate(CUBE_FACES):
-        if index in skip:
-            views.append(None)
-            continue
-        views.append(
-            perspective_view(
+    rendered = [index for index in range(len(CUBE_FACES)) if index not in skip]
+    views: list[LightView | None] = [None] * len(CUBE_FACES)
+    # The faces are independent: with several threads each renders whole faces (its serial
+    # setup, clipping and resolve included) instead of sharing the scan of one face at a time.
+    workers = max(1, min(thread_count(threads), len(rendered)))
+    inner = max(1, thread_count(threads) // workers)
+
+    def render(part: slice) -> None:
+        for index in rendered[part]:
+            forward, up = CUBE_FACES[index]
+            views[index] = perspective_view(
                 world,
                 position,
                 world_from_cube @ forward,
@@ -472,9 +472,10 @@ def cube_views(
                 near=_NEAR_FRACTION * far,
                 far=far,
                 faces=ids,
-                threads=threads,
+                threads=inner,
             )
-        )
+
+    for_chunks(len(rendered), render, workers, chunk=1)
     return tuple(views)
 
 

@@ -27,7 +27,8 @@ from .parallel import take_rows
 from .raycast import caster_faces, ray_visibility
 from .scene import LIGHTING_MODES, Light
 from .settings import RenderSettings
-from .shadow_maps import ShadowMap, build_shadow_map, map_visibility
+from .shadow_lookup import map_visibility
+from .shadow_maps import ShadowMap, build_shadow_map
 
 __all__ = [
     "ShadowMap",
@@ -116,7 +117,9 @@ def build_shadowing(
     if settings.shadows == "none":
         return None
     faces = np.asarray(visible_faces, dtype=np.int64)
-    vertices = np.unique(world.faces[faces]) if faces.size else np.zeros(0, np.int64)
+    used = np.zeros(world.p_world.shape[0], dtype=bool)
+    used[world.faces[faces]] = True
+    vertices = np.flatnonzero(used)  # np.unique of the corners, without the sort
     if settings.shadows == "vertex":
         table = np.ones((world.p_world.shape[0], len(lights)))
         for index, light in enumerate(lights):

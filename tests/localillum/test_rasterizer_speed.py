@@ -1,8 +1,9 @@
 """The restructured rasterizer (per-triangle setup in block order, edge tests as broadcast
-comparisons, depth-only resolution for light views) against the implementation it replaced,
-kept as an oracle: the same bits, for every array.
+comparisons, depth-only resolution for light views) and the light views' per-vertex culling
+against the implementations they replaced, kept as oracles: the same bits, for every array.
 
-``tests/support/rasterizer_v1.py`` is the rasterizer of commit 89bf1ce verbatim. Each comparison is exact
+``tests/support/rasterizer_v1.py`` is the rasterizer of commit 89bf1ce verbatim; the side-plane
+test and the cube-face reachability of that commit are copied below. Each comparison is exact
 (``assert_array_equal`` on float arrays compares bits up to the sign of zero; the depth and
 weight arrays are compared as raw bytes too).
 """
@@ -16,8 +17,11 @@ from support.rasterizer_v1 import rasterize_v1
 from localillum import RenderSettings, parse_scene
 from localillum.clipping import clip_triangles
 from localillum.database import build_world
+from localillum.lightview import _inside_side_planes
 from localillum.projection import ScreenTriangles, to_clip, to_raster
 from localillum.rasterizer import rasterize, rasterize_depth
+from localillum.shadow_lookup import _dominant_face
+from localillum.shadow_maps import unreached_cube_faces
 
 
 def random_screen(rng: np.random.Generator, width: int, height: int, count: int) -> ScreenTriangles:
@@ -114,6 +118,109 @@ def test_a_camera_inside_the_scene_clips_and_rasterizes_as_before():
             expected = rasterize_v1(screen, 120, 90, perspective=perspective)
             assert_same(rasterize(screen, 120, 90, perspective=perspective, threads=2), expected)
         assert_same(rasterize_depth(screen, 120, 90), rasterize_v1(screen, 120, 90))
+
+
+def inside_side_planes_v1(p_clip, faces, face_ids):
+    """``lightview._inside_side_planes`` of commit 89bf1ce (corners gathered per face)."""
+    if face_ids.size == 0:
+        return face_ids
+    corners = [p_clip[faces[face_ids, k]] for k in range(3)]
+    outside = np.zeros(face_ids.size, dtype=bool)
+    for axis in (0, 1):
+        above, below = (np.ones(face_ids.size, dtype=bool) for _ in range(2))
+        for corner in corners:
+            above &= corner[:, axis] > corner[:, 3]
+            below &= corner[:, axis] < -corner[:, 3]
+        outside |= above | below
+    return face_ids[~outside]
+
+
+def test_side_plane_culling_keeps_exactly_the_faces_it_kept():
+    rng = np.random.default_rng(5)
+    p_clip = rng.uniform(-3.0, 3.0, size=(400, 4))
+    p_clip[:80, 0] = p_clip[:80, 3]  # on the planes x = w, x = -w, y = w, y = -w
+    p_clip[80:160, 0] = -p_clip[80:160, 3]
+    p_clip[160:240, 1] = p_clip[160:240, 3]
+    p_clip[240:300, 1] = -p_clip[240:300, 3]
+    p_clip[300:310] = np.nan
+    p_clip[310:320, 0] = np.inf
+    faces = rng.integers(0, 400, size=(5000, 3))
+    faces[:2000] = rng.integers(0, 320, size=(2000, 3))  # many triangles of on-plane vertices
+    face_ids = np.sort(rng.choice(5000, size=3000, replace=False))
+    expected = inside_side_planes_v1(p_clip, faces, face_ids)
+    assert 300 < expected.size < 2900
+    np.testing.assert_array_equal(_inside_side_planes(p_clip, faces, face_ids), expected)
+    assert _inside_side_planes(p_clip, faces, face_ids[:0]).size == 0
+
+
+def unreached_cube_faces_v1(world, faces, position, cube_from_world):
+    """``shadow_maps.unreached_cube_faces`` of commit 89bf1ce (per triangle corner)."""
+    if faces.size == 0:
+        return tuple(range(6))
+    local = (world.p_world[world.faces[faces]] - position) @ cube_from_world.T
+    slack = 1e-9 * np.abs(local).max(axis=2)
+    unreached = []
+    for index in range(6):
+        axis, sign = divmod(index, 2)
+        main = (-1.0 if sign else 1.0) * local[..., axis]
+        reach = np.ones(faces.size, dtype=bool)
+        for other in (b for b in range(3) if b != axis):
+            for side in (1.0, -1.0):
+                inside = main + side * local[..., other] >= -slack
+                reach &= inside[:, 0] | inside[:, 1] | inside[:, 2]
+        if not reach.any():
+            unreached.append(index)
+    return tuple(unreached)
+
+
+def test_unreached_cube_faces_are_those_of_the_per_corner_test():
+    scene = parse_scene(
+        {
+            "camera": {"origin": [0, 1, 4], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},
+            "materials": {"m": {"k_d": 0.5}},
+            "shapes": [
+                {
+                    "type": "box",
+                    "material": "m",
+                    "transform": [{"scale": 0.5}, {"translate": [0.6, 0.5, 0.2]}],
+                },
+                {"type": "sphere", "material": "m", "center": [-1.0, 0.3, 0.4], "radius": 0.3},
+                {
+                    "type": "rectangle",
+                    "material": "m",
+                    "transform": [{"scale": [3.0, 3.0, 1.0]}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                },
+            ],
+            "lights": [{"type": "ambient", "intensity": 1.0}],
+        }
+    )
+    world = build_world(scene, RenderSettings(tessellation=12))
+    rng = np.random.default_rng(6)
+    rotations = [np.eye(3), np.linalg.qr(rng.normal(size=(3, 3)))[0]]
+    seen = set()
+    for position in ([0.6, 0.5, 0.2], [0.0, 1.0, 0.0], [0.6, 1.0, 0.2], [-1.0, 0.3, 0.4], world.p_world[5]):
+        for rotation in rotations:
+            for faces in (
+                np.arange(world.faces.shape[0]),
+                np.flatnonzero(world.face_shape == 0),
+                np.arange(3),
+            ):
+                expected = unreached_cube_faces_v1(world, faces, np.asarray(position), rotation)
+                assert unreached_cube_faces(world, faces, np.asarray(position), rotation) == expected
+                seen.add(len(expected))
+    assert len(seen) >= 3  # none, some and most faces unreached among the cases
+
+
+def test_dominant_face_is_argmax_with_its_ties():
+    rng = np.random.default_rng(8)
+    local = rng.normal(size=(5000, 3))
+    local[:2000] = rng.integers(-2, 3, size=(2000, 3)).astype(float)  # exact ties and zeros
+    local[:40] *= -0.0
+    axis = np.argmax(np.abs(local), axis=1)
+    expected = 2 * axis + (local[np.arange(local.shape[0]), axis] < 0)
+    got = _dominant_face(local)
+    assert got.dtype == np.int8
+    np.testing.assert_array_equal(got, expected)
 
 
 def test_no_triangle_or_none_on_screen_gives_no_fragment():

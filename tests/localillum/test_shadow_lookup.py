@@ -223,3 +223,86 @@ def test_the_stacked_depth_is_the_views_depth():
         assert np.shares_memory(view.depth, shadow_map.depth)
         np.testing.assert_array_equal(view.depth, shadow_map.depth[slot])
     assert not shadow_map.depth.flags.writeable
+
+
+@pytest.mark.parametrize("kernel", [1, 3, 5])
+@pytest.mark.parametrize(
+    "light", [LIGHTS[0], LIGHTS[1], LIGHTS[2], AREA], ids=["point", "directional", "spot", "area"]
+)
+def test_lookup_terms_are_those_of_the_first_implementation(light, kernel):
+    """The per-point terms of the lookup (issue 20's second round computes them with fewer
+    passes: columns instead of (N, 2) pairs, offsets as steps + one exact bracket, in-place
+    bias and clamp) against the formulas of tests/support/shadow_lookup_v1.py, bit for bit,
+    and the bound that lets a pass skip the clamp: |slope| <= reach at every texel. A last-bit
+    change of a term flips a comparison only at a knife edge, which the end-to-end test above
+    rarely meets; this test sees it."""
+    scene = scene_with(light)
+    settings = RenderSettings(tessellation=16, area_light_samples=1)
+    world = build_world(scene, settings)
+    sample = expand_lights(scene, settings)[0]
+    p, n = hard_points(world, np.random.default_rng(9), sample)
+    shadow_map = build_shadow_map(world, sample, 128)
+    checked, clamps = 0, 0
+    for slot, view in enumerate(view for view in shadow_map.views if view is not None):
+        xy, d, _, _ = view.plane_depth_coefficients(p, n)
+        front = (d > 0) & (np.abs(xy) < 1e6).all(axis=1)  # in front of the view (any face)
+        margin = kernel // 2 + 1
+        within = front & (xy >= margin + 1).all(axis=1) & (xy < view.width - margin - 1).all(axis=1)
+        # Points of the map's interior (no texel clamped: the fast offsets) and all points in
+        # front (the border clamps some: the clamped offsets).
+        for pick, clamped in ((within, False), (front, True)):
+            if pick.sum() < 50:
+                continue
+            clamps += check_terms(view, slot, p[pick], n[pick], shadow_map.position, kernel, clamped)
+            checked += 1
+    assert checked >= 2 and (clamps or shadow_map.kind == "orthographic")
+
+
+def check_terms(view, slot, q, m, position, kernel, clamped) -> bool:
+    """Compare the terms (assert) and say whether the border clamped some texel."""
+    from localillum.shadow_lookup import _TAN_CAP, _Taps
+
+    if position is None:
+        cos = m @ view.view_from_world[2, :3]
+    else:
+        to_light = position - q
+        cos = np.einsum("ij,ij->i", m, to_light) / np.linalg.norm(to_light, axis=1)
+    taps = _Taps(view, slot, q, m, cos, 0.7, 1.3, kernel)
+    xy, d, g, base = view.plane_depth_coefficients(q, m)
+    texel = view.texel_size(d)
+    c = np.clip(np.abs(cos), 1e-6, 1.0)
+    bias = texel * (0.7 + 1.3 * np.minimum(np.sqrt(1.0 - c * c) / c, _TAN_CAP))
+    radius = kernel // 2
+    steps = np.arange(-radius, radius + 2)
+    tx, ty = xy[:, 0] - 0.5, xy[:, 1] - 0.5
+    i0, j0 = np.floor(tx), np.floor(ty)
+    cols = np.clip(i0[:, None] + steps, 0, view.width - 1)
+    rows = np.clip(j0[:, None] + steps, 0, view.height - 1)
+    some_clamped = bool(np.any(cols != i0[:, None] + steps) or np.any(rows != j0[:, None] + steps))
+    assert clamped or not some_clamped
+    g32 = g.astype(np.float32)
+    dx = (cols + 0.5 - xy[:, :1]).astype(np.float32) * g32[:, :1]
+    dy = (rows + 0.5 - xy[:, 1:]).astype(np.float32) * g32[:, 1:]
+    expected = {
+        "bias": bias.astype(np.float32),
+        "cap": (texel * (radius + 2.0) * _TAN_CAP).astype(np.float32),
+        "fx": tx - i0,
+        "fy": ty - j0,
+        "sx": dx.T,
+        "sy": dy.T,
+        "col": cols.T.astype(np.int64),
+        "row": (rows.T * view.width + slot * view.width * view.height).astype(np.int64),
+        "d": d,
+        "neg_d32": -d.astype(np.float32),
+        "base32": base.astype(np.float32),
+    }
+    for name, want in expected.items():
+        got = getattr(taps, name)
+        assert got.dtype == want.dtype and got.tobytes() == want.tobytes(), name
+    slope = taps.sy[:, None, :] + taps.sx[None, :, :]  # float32, as each pass forms it
+    assert np.all(np.abs(slope).max(axis=(0, 1)) <= taps.reach)
+    if not taps.clamped:  # the bound that lets the passes skip the clamp holds at every texel
+        with np.errstate(divide="ignore", invalid="ignore"):
+            delta = taps.neg_d32 * slope / (slope + taps.base32) if taps.perspective else slope
+        assert np.all(np.abs(delta) <= taps.cap)
+    return some_clamped
