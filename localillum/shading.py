@@ -268,10 +268,14 @@ def _blend(table: np.ndarray, rows: np.ndarray, bary: np.ndarray) -> np.ndarray:
     of a (P, 3, 3) gather and einsum's strided loop, about twice as fast."""
     out = np.empty((rows.size, 3))
     weights = (bary[:, 0], bary[:, 1], bary[:, 2])
+    column, term = np.empty(rows.size), np.empty(rows.size)
     for c in range(3):
-        column = weights[0] * np.take(table[0, c], rows)
-        column += weights[1] * np.take(table[1, c], rows)
-        column += weights[2] * np.take(table[2, c], rows)
+        np.take(table[0, c], rows, out=column)
+        column *= weights[0]
+        for k in (1, 2):
+            np.take(table[k, c], rows, out=term)
+            term *= weights[k]
+            column += term
         out[:, c] = column
     return out
 
