@@ -1,20 +1,26 @@
 """The NumPy raster's slow paths against their peers, all in one run (issue 20 item 5).
 
 Prints three ratios, each measured in the same process and run (compare ratios, not seconds; the
-machine's load moves both sides):
+machine's load moves both sides), and a summary of the three against their targets:
 
 1. Shadow maps: the 1920x1080 / ~100k-triangle Phong frame of ``bench_shadows.py`` (a sphere on a
    floor, one point light) with ``shadows = "none"`` and ``"map"`` (each ``--resolutions``, PCF 3x3),
-   median of ``--repeats`` frames taken alternately, the world prebuilt. Target: map <= 2x none.
+   median of ``--repeats`` frames taken alternately, the world prebuilt. Target: map <= 2x none
+   (at the first resolution, 1024^2 by default).
 2. Radiosity with shadows: the Cornell box (``scenes/cornell_box.toml``, its own 128x128 camera,
    Gouraud, ``indirect = "vertex"``; the solution precomputed once, not timed) with ``shadows =
    "none"`` and ``"map"``. Every Cornell material has k_s = 0, so the frame has no shadow pass
    (``localillum.shadows.lights_reach``); the row says whether the pass ran. Target: <= 2x.
 3. Gouraud against Mesa's fixed function: ``bench_opengl.py``'s two spheres on a floor at 1920x1080
-   with ~100k triangles (Blinn materials, two lights and ambient), ours (median of ``--repeats``,
-   world prebuilt) against ``peers.opengl.render_opengl(pipeline="fixed")``'s draw + glFinish +
-   readback (median of as many draws; context, upload and compile excluded), with and without our
-   normal buffer (``aovs``). Target: <= 3x. Skipped with a note where GL is unavailable.
+   with ~100k triangles (Blinn materials, two lights and ambient), ours (world prebuilt) against
+   ``peers.opengl.render_opengl(pipeline="fixed")``'s draw + glFinish + readback of the radiance
+   (context, upload and compile excluded: the world is already on the "GPU"), the two taken in
+   turn ``--repeats`` times, medians. Ours with and without the normal buffer (``aovs``): GL
+   writes no normal buffer, so the like-with-like row, which the target uses, is ``aovs off``;
+   ours still writes depth, face and surface-id buffers, which GL's timed draw does not read
+   back. Our scene database build (stage 1, cacheable per tessellation like GL's upload) is
+   excluded from both rows and printed apart, with the ratio that includes it. Target: <= 3x.
+   Skipped with a note where GL is unavailable.
 
 Each row prints the per-stage split of its median frame (``Image.timings``, ms).
 
@@ -66,7 +72,8 @@ def alternate(frames: dict[str, object], repeats: int) -> dict[str, tuple[float,
     return out
 
 
-def shadow_maps(repeats: int, resolutions: list[int]) -> None:
+def shadow_maps(repeats: int, resolutions: list[int]) -> float:
+    """Row 1; returns the ratio at the first resolution."""
     scene = shadow_scene(1920, 1080)
     base = RenderSettings(shading="phong", tessellation=320)
     world = build_world(scene, base)
@@ -83,9 +90,11 @@ def shadow_maps(repeats: int, resolutions: list[int]) -> None:
         print(
             f"  shadows {label:12s} {1e3 * seconds:8.1f} ms  {seconds / plain:5.2f}x none   {stages(timings)}"
         )
+    return results[f"map {resolutions[0]}^2"][0] / plain if resolutions else float("nan")
 
 
-def cornell(repeats: int) -> None:
+def cornell(repeats: int) -> float:
+    """Row 2; returns the ratio."""
     scene = load_scene(ROOT / "scenes" / "cornell_box.toml")
     base = RenderSettings(
         shading="gouraud", tessellation=4, radiosity_patches=256, hemicube_resolution=32, indirect="vertex"
@@ -105,32 +114,61 @@ def cornell(repeats: int) -> None:
         print(
             f"  shadows {label:5s} {1e3 * seconds:8.1f} ms  {seconds / plain:5.2f}x none{ran}   {stages(timings)}"
         )
+    return results["map"][0] / plain
 
 
-def gouraud_vs_fixed(repeats: int) -> None:
+def gouraud_vs_fixed(repeats: int) -> tuple[float, float] | None:
+    """Row 3; returns (aovs off, aovs on) ratios, None where GL is unavailable."""
     try:
         from bench_opengl import two_spheres
 
         from peers import opengl
     except ImportError as error:
         print(f"\n## 3. Gouraud vs GL fixed function: skipped, the OpenGL peer is unavailable ({error})")
-        return
+        return None
     info = opengl.gl_info()
     scene = two_spheres(1920, 1080)
     base = RenderSettings(shading="gouraud", tessellation=224, flat_at="last")
-    world = build_world(scene, base)
-    gl = opengl.render_opengl(scene, base, world=world, repeats=repeats, warmup=1, pipeline="fixed")
-    gl_seconds = statistics.median(gl.timings["draw_runs"]) + gl.timings["readback"]
+    builds = []
+    for _ in range(3):
+        start = time.perf_counter()
+        world = build_world(scene, base)
+        builds.append(time.perf_counter() - start)
+    database = statistics.median(builds)
+    configs = {"aovs off (like GL)": base.replace(aovs=False), "aovs on (default)": base}
+    frames = {label: (lambda s=s: render(scene, s, world=world)) for label, s in configs.items()}
+
+    def gl_frame() -> float:
+        image = opengl.render_opengl(scene, base, world=world, repeats=1, warmup=1, pipeline="fixed")
+        return float(image.timings["draw"] + image.timings["readback"])
+
+    # GL and ours in turn, so that the machine's load moves both alike.
+    gl_runs: list[float] = []
+    ours: dict[str, list[tuple[float, dict[str, float]]]] = {label: [] for label in frames}
+    for frame in frames.values():
+        frame()
+    for _ in range(repeats):
+        gl_runs.append(gl_frame())
+        for label, frame in frames.items():
+            start = time.perf_counter()
+            image = frame()
+            ours[label].append((time.perf_counter() - start, image.timings))
+    gl_seconds = statistics.median(gl_runs)
     print(
         f"\n## 3. Gouraud vs GL fixed function ({info['renderer']}): 1920x1080, "
-        f"{world.triangle_count} triangles; GL draw + readback {1e3 * gl_seconds:.1f} ms"
+        f"{world.triangle_count} triangles; GL draw + glFinish + readback {1e3 * gl_seconds:.1f} ms "
+        f"(median of {repeats}); our stage 1 (build_world, excluded below) {1e3 * database:.1f} ms"
     )
-    configs = {"aovs on (default)": base, "aovs off": base.replace(aovs=False)}
-    frames = {label: (lambda s=s: render(scene, s, world=world)) for label, s in configs.items()}
-    for label, (seconds, timings) in alternate(frames, repeats).items():
+    ratios = []
+    for label, runs in ours.items():
+        seconds = statistics.median(t for t, _ in runs)
+        timings = sorted(runs, key=lambda run: run[0])[len(runs) // 2][1]
+        ratios.append(seconds / gl_seconds)
         print(
-            f"  ours {label:18s} {1e3 * seconds:8.1f} ms  {seconds / gl_seconds:5.2f}x GL   {stages(timings)}"
+            f"  ours {label:18s} {1e3 * seconds:8.1f} ms  {seconds / gl_seconds:5.2f}x GL "
+            f"({(seconds + database) / gl_seconds:5.2f}x with stage 1)   {stages(timings)}"
         )
+    return ratios[0], ratios[1]
 
 
 def main() -> None:
@@ -143,9 +181,20 @@ def main() -> None:
         f"median of {args.repeats} frames after one warm-up; a shared machine moves the seconds, "
         "the ratios less"
     )
-    shadow_maps(args.repeats, args.resolutions)
-    cornell(args.repeats)
-    gouraud_vs_fixed(args.repeats)
+    shadow = shadow_maps(args.repeats, args.resolutions)
+    radiosity = cornell(args.repeats)
+    gouraud = gouraud_vs_fixed(args.repeats)
+    print("\n## summary (ratio, target)")
+    if args.resolutions:
+        print(f"  1. shadows map {args.resolutions[0]}^2 / none      {shadow:5.2f}x  (<= 2x)")
+    print(f"  2. Cornell radiosity, map / none  {radiosity:5.2f}x  (<= 2x)")
+    if gouraud is None:
+        print("  3. Gouraud / GL fixed function    skipped (no OpenGL)")
+    else:
+        print(
+            f"  3. Gouraud / GL fixed function    {gouraud[0]:5.2f}x  (<= 3x; aovs off, like GL; "
+            f"with the normal buffer {gouraud[1]:.2f}x)"
+        )
 
 
 if __name__ == "__main__":
