@@ -72,7 +72,7 @@ def test_environment_faces_are_the_numpy_faces_texel_for_texel():
     scene = _scene("reflection_mirror")
     settings = RenderSettings(tessellation=8, environment_resolution=24)
     world = build_world(scene, settings)
-    reference = next(iter(environment_maps(scene, settings, world).values())).faces
+    reference = next(iter(environment_maps(scene, settings, world, render).values())).faces
     context = current_context()
     views, layers = environment_views(scene, settings, world)
     assert len(views) == 6 and list(layers.values()) == [0]
