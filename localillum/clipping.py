@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .frozen import lock_arrays
+from .parallel import take_rows
 
 __all__ = ["CLIP_PLANES", "GUARD_BAND", "ClippedTriangles", "clip_triangles"]
 
@@ -82,20 +83,23 @@ def clip_triangles(p_clip: np.ndarray, faces: np.ndarray, face_ids: np.ndarray) 
     rejected = (c0 | c1 | c2) != everything
     needs = ~all_inside & ~rejected
     identity = np.broadcast_to(np.eye(3), (int(all_inside.sum()), 3, 3))
-    out_p = [p_clip[corners[all_inside]]]
+    out_p = [take_rows(p_clip, corners[all_inside])]
     out_src = [face_ids[all_inside]]
     out_w = [identity]
-    if np.any(needs):
-        p = p_clip[corners[needs]]
-        src = face_ids[needs]
-        w = np.broadcast_to(np.eye(3), (p.shape[0], 3, 3)).copy()
-        for plane in CLIP_PLANES:
-            p, w, src = _clip_one_plane(p, w, src, plane)
-            if p.shape[0] == 0:
-                break
-        out_p.append(p)
-        out_src.append(src)
-        out_w.append(w)
+    if not np.any(needs):
+        # Nothing to cut (the usual case): no concatenation, and the weights stay one
+        # broadcast identity (read-only, like every array of the result).
+        return ClippedTriangles(out_p[0], out_src[0].astype(np.int64), identity)
+    p = p_clip[corners[needs]]
+    src = face_ids[needs]
+    w = np.broadcast_to(np.eye(3), (p.shape[0], 3, 3)).copy()
+    for plane in CLIP_PLANES:
+        p, w, src = _clip_one_plane(p, w, src, plane)
+        if p.shape[0] == 0:
+            break
+    out_p.append(p)
+    out_src.append(src)
+    out_w.append(w)
     return ClippedTriangles(
         np.concatenate(out_p), np.concatenate(out_src).astype(np.int64), np.concatenate(out_w)
     )

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .parallel import take_rows
+
 __all__ = ["cull_mask", "facing"]
 
 
@@ -19,8 +21,15 @@ def facing(p_world: np.ndarray, faces: np.ndarray, eye_world: np.ndarray) -> np.
     p_world: (V, 3) float64 world positions; faces: (F, 3) int vertex ids (CCW = front);
     eye_world: (3,) float64. Degenerate faces (zero normal) count as back-facing.
     """
-    p0 = p_world[faces[:, 0]]
-    n_geometric = np.cross(p_world[faces[:, 1]] - p0, p_world[faces[:, 2]] - p0)
+    p_world = np.ascontiguousarray(p_world, dtype=np.float64)
+    p0 = take_rows(p_world, faces[:, 0])
+    a = take_rows(p_world, faces[:, 1]) - p0
+    b = take_rows(p_world, faces[:, 2]) - p0
+    # np.cross's products and differences, written out (it also copies both operands first).
+    n_geometric = np.empty(a.shape)
+    for c, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(a[:, i], b[:, j], out=n_geometric[:, c])
+        n_geometric[:, c] -= a[:, j] * b[:, i]
     front: np.ndarray = np.einsum("ij,ij->i", n_geometric, eye_world - p0) > 0
     return front
 

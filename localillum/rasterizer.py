@@ -262,8 +262,8 @@ class _Scan:
     """The scan setup of the T rasterized triangles, in block order (triangles of one block
     size are consecutive), so that a block is a slice.
 
-    ids: (T,) uint64 triangle index (the key's low bits). e_origin: (T, 3) int64 E_k + bias at
-    the block's first candidate (i0 + 1/2, j0 + 1/2); step_x, step_y: (T, 3) int64 its change
+    ids: (T,) uint64 triangle index (the key's low bits). e_origin: (3, T) int64 E_k + bias at
+    the block's first candidate (i0 + 1/2, j0 + 1/2); step_x, step_y: (3, T) int64 its change
     per pixel in x and y. box_w, box_h: (T,) int64 pixel box. base: (T,) int64 flat pixel index
     of the first candidate. z0, zx, zy: (T,) float64 z_ndc at the first candidate and per pixel.
     """
@@ -354,9 +354,9 @@ def _scan_setup(
     z0 = z_plane[:, 0] * (i0 + 0.5) + z_plane[:, 1] * (j0 + 0.5) + z_plane[:, 2]
     return _Scan(
         ids.astype(np.uint64),
-        e_origin,
-        a * _ONE,
-        b * _ONE,
+        np.ascontiguousarray(e_origin.T),
+        np.ascontiguousarray((a * _ONE).T),
+        np.ascontiguousarray((b * _ONE).T),
         box_w,
         box_h,
         j0 * width + i0,
@@ -411,37 +411,60 @@ _FAR = 1 << 62
 
 
 def _scan_block(scan: _Scan, start: int, stop: int, gw: int, gh: int, width: int, zkey: np.ndarray) -> None:
-    """Coverage and depth of the (stop - start, gh, gw) candidate block of triangles
-    scan[start:stop]; min-merge into zkey.
+    """Coverage and depth of the n x gh x gw candidates of triangles scan[start:stop] (n =
+    stop - start), min-merged into zkey.
 
     E_k at candidate (dx, dy) of a block is row_k(dy) + col_k(dx), with row_k = E_k(origin) +
-    B_k ONE dy and col_k = A_k ONE dx: two small (n, gh) and (n, gw) tables per edge, and the
+    B_k ONE dy and col_k = A_k ONE dx: two small (gh, n) and (gw, n) tables per edge, and the
     test E_k >= 0 is the broadcast comparison col_k(dx) >= -row_k(dy), exact in int64, written
-    straight into the (n, gh, gw) mask (the sum itself is never stored). Candidates outside the
+    straight into the candidate mask (the sum itself is never stored). Candidates outside the
     triangle's pixel box get column term -_FAR or negated row term _FAR on edge 0, so they fail.
+    The mask is laid out (gh, gw, n), the triangles innermost, when there are at least gw of
+    them (NumPy's inner loops then run along n, not along a short row), else (n, gh, gw); the
+    minimum over candidates does not depend on their order.
     """
     part = slice(start, stop)
+    n = stop - start
     dx = np.arange(gw, dtype=np.int64)
     dy = np.arange(gh, dtype=np.int64)
-    neg_row = scan.step_y[part, :, None] * dy  # (n, 3, gh), exact int64
-    neg_row += scan.e_origin[part, :, None]
+    across = n >= gw  # triangles innermost
+    shape_y, shape_x = (
+        ((slice(None), None, part), (slice(None), None, part))
+        if across
+        else ((slice(None), part, None), (slice(None), part, None))
+    )
+    steps_y = dy[None, :, None] if across else dy[None, None, :]
+    steps_x = dx[None, :, None] if across else dx[None, None, :]
+    neg_row = scan.step_y[shape_y] * steps_y  # (3, gh, n) or (3, n, gh), exact int64
+    neg_row += scan.e_origin[shape_y]
     np.negative(neg_row, out=neg_row)
-    col = scan.step_x[part, :, None] * dx  # (n, 3, gw)
-    neg_row[:, 0][dy >= scan.box_h[part, None]] = _FAR
-    col[:, 0][dx >= scan.box_w[part, None]] = -_FAR
-    inside = np.greater_equal(col[:, 0, None, :], neg_row[:, 0, :, None])  # (n, gh, gw)
+    col = scan.step_x[shape_x] * steps_x  # (3, gw, n) or (3, n, gw)
+    if across:
+        neg_row[0][dy[:, None] >= scan.box_h[None, part]] = _FAR
+        col[0][dx[:, None] >= scan.box_w[None, part]] = -_FAR
+        pairs = [(col[k][None, :, :], neg_row[k][:, None, :]) for k in range(3)]  # (gh, gw, n)
+    else:
+        neg_row[0][dy[None, :] >= scan.box_h[part, None]] = _FAR
+        col[0][dx[None, :] >= scan.box_w[part, None]] = -_FAR
+        pairs = [(col[k][:, None, :], neg_row[k][:, :, None]) for k in range(3)]  # (n, gh, gw)
+    inside = np.greater_equal(*pairs[0])
     test = np.empty_like(inside)
     for k in (1, 2):
-        np.greater_equal(col[:, k, None, :], neg_row[:, k, :, None], out=test)
+        np.greater_equal(*pairs[k], out=test)
         inside &= test
     # Depth and pixel index only at covered candidates (a third to a half of the block):
     # z = (z0 + z_y dy) + z_x dx, the same operations in the same order as on the whole block.
-    # np.nonzero of the 3-d mask, from its flat indices (a 3-d nonzero is ~10x slower here).
+    # np.nonzero of the 3-d mask, from its flat indices (a 3-d nonzero is ~10x slower here);
+    # integer division by a constant is fast in NumPy, % is not.
     flat = np.flatnonzero(inside)
     if flat.size == 0:
         return
-    t = flat // (gh * gw)  # integer division by a constant is fast in NumPy; % is not
-    cx = flat - t * (gh * gw)
+    if across:
+        cx = flat // n
+        t = flat - cx * n
+    else:
+        t = flat // (gh * gw)
+        cx = flat - t * (gh * gw)
     cy = cx // gw
     cx -= cy * gw
     z = np.take(scan.z0[part], t)
