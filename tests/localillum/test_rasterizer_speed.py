@@ -253,3 +253,19 @@ def test_no_triangle_or_none_on_screen_gives_no_fragment():
         for threads in (1, 2):
             assert rasterize(screen, 32, 32, threads=threads).pixel.size == 0
             assert rasterize_depth(screen, 32, 32, threads=threads).pixel.size == 0
+
+
+def test_facing_is_the_cross_product_test_bit_for_bit():
+    """``culling.facing`` writes np.cross out (no operand copies); the sign of n . (eye - p0) must
+    be that of np.cross + einsum for every face, the eye on planes and vertices included."""
+    from localillum.culling import facing
+
+    rng = np.random.default_rng(12)
+    p = rng.normal(size=(300, 3)) * 10.0 ** rng.integers(-3, 3, size=(300, 1))
+    faces = rng.integers(0, 300, size=(4000, 3))
+    faces[:50, 1] = faces[:50, 0]  # degenerate
+    for eye in [*rng.normal(size=(6, 3)), p[7], p[faces[60]].mean(axis=0), np.zeros(3)]:
+        p0 = p[faces[:, 0]]
+        n = np.cross(p[faces[:, 1]] - p0, p[faces[:, 2]] - p0)
+        expected = np.einsum("ij,ij->i", n, eye - p0) > 0
+        np.testing.assert_array_equal(facing(p, faces, eye), expected)
