@@ -456,8 +456,10 @@ def cube_views(
     views: list[LightView | None] = [None] * len(CUBE_FACES)
     # The faces are independent: with several threads each renders whole faces (its serial
     # setup, clipping and resolve included) instead of sharing the scan of one face at a time.
+    # A face rendered by a worker runs single-threaded: a nested loop on the worker pool of the
+    # same size would wait for workers that are all waiting (``parallel.for_chunks``).
     workers = max(1, min(thread_count(threads), len(rendered)))
-    inner = max(1, thread_count(threads) // workers)
+    inner = threads if workers == 1 else 1
 
     def render(part: slice) -> None:
         for index in rendered[part]:

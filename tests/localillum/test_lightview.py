@@ -147,3 +147,31 @@ def test_bad_arguments_are_refused():
         spot_view(world, [0, 1, 0], [0, -1, 0], 95.0, 8)
     with pytest.raises(ValueError, match="resolution"):
         render_view(world, np.eye(4), np.eye(4), "orthographic", 0, 8, 0.1, 1.0)
+
+
+def test_cube_faces_rendered_in_parallel_are_the_sequential_faces():
+    """cube_views renders whole faces per worker thread: any thread count gives the same faces,
+    and a worker's face never waits on the pool it runs in (4 threads over 2 faces deadlocked
+    when each face asked the same 2-worker pool for its own scan)."""
+    import threading
+
+    world = world_of([FLOOR, {"type": "sphere", "material": "m", "center": [0, 0.8, 0], "radius": 0.7}])
+    eye = np.array([0.4, 2.0, 0.3])
+    expected = cube_views(world, eye, 48, threads=1)
+    for threads, skip in ((2, ()), (4, (0, 1, 2, 3))):
+        result: list = []
+        worker = threading.Thread(
+            target=lambda out=result, t=threads, s=skip: out.append(
+                cube_views(world, eye, 48, threads=t, skip=s)
+            ),
+            daemon=True,
+        )
+        worker.start()
+        worker.join(timeout=120)
+        assert result, f"cube_views(threads={threads}) did not finish"
+        for index, (got, want) in enumerate(zip(result[0], expected, strict=True)):
+            if index in skip:
+                assert got is None
+                continue
+            np.testing.assert_array_equal(got.depth, want.depth)
+            np.testing.assert_array_equal(got.face, want.face)
