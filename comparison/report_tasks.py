@@ -126,12 +126,9 @@ def configure_worker(threads: int) -> None:
     depend on the thread counts (the rasterizer's chunks and Mitsuba's seeded samples are fixed)."""
     os.environ[THREADS_ENV] = str(threads)
     try:
-        from reference.variant import import_mitsuba  # lazy: a worker may run no reference at all
+        from reference.variant import set_thread_count  # lazy: a worker may run no reference at all
 
-        import_mitsuba()
-        import drjit  # lazy: loaded by import_mitsuba above, after DRJIT_LIBLLVM_PATH is set
-
-        drjit.set_thread_count(threads)
+        set_thread_count(threads)  # Mitsuba imported, its variant selected; at least 2 threads
     except Exception:  # no usable Mitsuba: the reference tasks report it themselves
         return
 

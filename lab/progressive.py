@@ -39,7 +39,7 @@ from reference.plugins import register_plugins
 from reference.render import SEED_STRIDE, BatchSums, render_batch
 from reference.result import Reference
 from reference.translate import emission_scene, mitsuba_scene, translation_settings
-from reference.variant import import_mitsuba, select_variant
+from reference.variant import import_mitsuba, select_variant, set_thread_count
 
 __all__ = ["KEPT_JOBS", "ReferenceSpec", "ReferenceUpdate", "ReferenceWorker"]
 
@@ -202,9 +202,7 @@ class ReferenceWorker:
             self._mi = import_mitsuba(self.variant)
             register_plugins(self._mi)
             if self._threads:
-                import drjit  # lazy: Dr.Jit comes with Mitsuba, loaded only in this thread
-
-                drjit.set_thread_count(self._threads)
+                set_thread_count(self._threads, self.variant)  # at least 2: one deadlocks EXR reads
         except Exception as error:  # the lab still serves the raster without Mitsuba
             self.startup_error = f"Mitsuba unavailable: {type(error).__name__}: {error}"
         finally:

@@ -377,6 +377,28 @@ def import_mitsuba(variant: str | None = None):
     return mi
 
 
+#: Fewest Dr.Jit worker threads :func:`set_thread_count` sets: with one (``drjit.set_thread_count(1)``)
+#: Mitsuba 3.9.1 hangs for ever in its next OpenEXR read (``Bitmap::read_exr`` waits on an IlmThread
+#: task group no worker serves; ``mi.load_dict({"type": "envmap", "filename": ...})`` reproduces it,
+#: tests/reference/test_reference_variant.py); with two it does not.
+MIN_DRJIT_THREADS = 2
+
+
+def set_thread_count(threads: int, variant: str | None = None) -> int:
+    """Set Dr.Jit's worker thread count for this process to max(``threads``, 2)
+    (:data:`MIN_DRJIT_THREADS`: one thread deadlocks Mitsuba's EXR reader); returns the count set.
+    Imports Mitsuba first (``variant`` as in :func:`import_mitsuba`), so the LLVM path is set
+    before Dr.Jit loads."""
+    if threads < 1:
+        raise ValueError(f"set_thread_count: expected threads >= 1, got {threads}")
+    import_mitsuba(variant)
+    import drjit as dr  # lazy: loaded by import_mitsuba above, after DRJIT_LIBLLVM_PATH is set
+
+    count = max(int(threads), MIN_DRJIT_THREADS)
+    dr.set_thread_count(count)
+    return count
+
+
 class VariantNamespace:
     """Attribute access to one variant's Mitsuba types, independent of the
     variant set later: names are looked up in ``mitsuba.<variant>`` first,

@@ -177,3 +177,36 @@ def test_cuda_probe_reports_why_without_a_gpu():
         pytest.skip("a CUDA driver is present: the no-GPU path cannot be exercised here")
     result = variant.probe_variant("cuda_ad_rgb")
     assert not result.ok and "CUDA" in result.reason
+
+
+_EXR_AFTER_THREADS = r"""
+import sys
+import numpy as np
+import OpenEXR
+from reference.variant import import_mitsuba, set_thread_count
+mi = import_mitsuba()
+path = sys.argv[1]
+pixels = np.ascontiguousarray(np.ones((4, 8, 3), np.float32))
+OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION}, {"RGB": pixels}).write(path)
+print("threads", set_thread_count(1), flush=True)
+mi.load_dict({"type": "envmap", "filename": path})
+print("read", flush=True)
+"""
+
+
+def test_one_thread_is_raised_to_two_so_mitsuba_can_still_read_an_exr(tmp_path):
+    """drjit.set_thread_count(1) makes Mitsuba 3.9.1's next EXR read wait for ever (an envmap's
+    file, an XML scene's textures): set_thread_count never goes below MIN_DRJIT_THREADS."""
+    from reference.variant import MIN_DRJIT_THREADS
+
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, "-c", _EXR_AFTER_THREADS, str(tmp_path / "map.exr")],
+        cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root)},
+        capture_output=True,
+        text=True,
+        timeout=60,  # the hang it guards against never ends; the run takes ~2 s
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert f"threads {MIN_DRJIT_THREADS}" in done.stdout and "read" in done.stdout
