@@ -193,20 +193,23 @@ def _normalize(vectors: np.ndarray) -> np.ndarray:
     return np.where(length > 1e-300, vectors / np.where(length > 1e-300, length, 1.0), 0.0)
 
 
-def object_mesh(shape: Shape, tessellation: int) -> TriangleMesh:
+def object_mesh(shape: Shape, tessellation: int, polygon_cells: int | None = None) -> TriangleMesh:
     """Object-frame mesh of a ``mesh`` shape: its file, or its inline polygons (exact geometry)
-    refined into max(1, tessellation // 4)^2 triangles each (``localillum.polygons.subdivide``)."""
+    refined into k^2 triangles each (``localillum.polygons.subdivide``), k = ``polygon_cells`` or
+    max(1, tessellation // 4) when None."""
     if shape.file is not None:
         return read_mesh(shape.file)
     assert shape.vertices is not None, "a mesh shape has file or arrays"
     assert shape.faces is not None, "a mesh shape has file or arrays"
-    return subdivide(TriangleMesh(shape.vertices, shape.faces, shape.normals), max(1, tessellation // 4))
+    cells = max(1, tessellation // 4) if polygon_cells is None else polygon_cells
+    return subdivide(TriangleMesh(shape.vertices, shape.faces, shape.normals), cells)
 
 
-def shape_mesh(shape: Shape, settings: RenderSettings) -> TriangleMesh:
-    """Object-frame mesh of one shape with vertex normals chosen by ``settings.normals``."""
+def shape_mesh(shape: Shape, settings: RenderSettings, polygon_cells: int | None = None) -> TriangleMesh:
+    """Object-frame mesh of one shape with vertex normals chosen by ``settings.normals``
+    (``polygon_cells``: as :func:`object_mesh`)."""
     mesh = (
-        object_mesh(shape, settings.tessellation)
+        object_mesh(shape, settings.tessellation, polygon_cells)
         if shape.kind == "mesh"
         else tessellate(shape, settings.tessellation)
     )
@@ -225,14 +228,17 @@ def shape_mesh(shape: Shape, settings: RenderSettings) -> TriangleMesh:
     return TriangleMesh(mesh.positions, mesh.faces, vertex_normals(mesh.positions, mesh.faces, mode))
 
 
-def build_world(scene: Scene, settings: RenderSettings) -> WorldGeometry:
-    """Stage "database -> world": tessellate, transform and concatenate every shape."""
+def build_world(scene: Scene, settings: RenderSettings, *, polygon_cells: int | None = None) -> WorldGeometry:
+    """Stage "database -> world": tessellate, transform and concatenate every shape.
+
+    polygon_cells: refinement k of inline polygon meshes (default from ``settings.tessellation``,
+    :func:`object_mesh`); the radiosity mesh uses 1, the exact polygons (it meshes them itself)."""
     materials = material_table(scene)
     index_of = {name: i for i, name in enumerate(materials.names)}
     positions, normals, faces, face_material, face_shape = [], [], [], [], []
     offset = 0
     for shape_index, shape in enumerate(scene.shapes):
-        mesh = shape_mesh(shape, settings)
+        mesh = shape_mesh(shape, settings, polygon_cells)
         matrix = shape.world_from_object
         p = mesh.positions @ matrix[:3, :3].T + matrix[:3, 3]
         # Normals transform with the inverse transpose; a mirroring transform flips the winding.

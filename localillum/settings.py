@@ -9,6 +9,7 @@ from typing import Any
 from .hashing import HASH_OMIT_DEFAULT
 
 __all__ = [
+    "CHOICES",
     "FLAT_AT",
     "INDIRECT_MODES",
     "INTERPOLATIONS",
@@ -26,6 +27,18 @@ FLAT_AT = ("centroid", "first", "last")
 SHADOW_MODES = ("none", "vertex", "map")
 INDIRECT_MODES = ("none", "vertex", "lightmap")
 RADIOSITY_SOLVERS = ("progressive", "jacobi", "gauss_seidel")
+
+#: The settings that take one of a few names, with the names they accept (the command line's
+#: ``choices`` come from here too).
+CHOICES: dict[str, tuple[str, ...]] = {
+    "shading": SHADING_MODES,
+    "normals": NORMAL_MODES,
+    "interpolation": INTERPOLATIONS,
+    "flat_at": FLAT_AT,
+    "shadows": SHADOW_MODES,
+    "indirect": INDIRECT_MODES,
+    "radiosity_solver": RADIOSITY_SOLVERS,
+}
 
 
 @dataclass(frozen=True)
@@ -73,10 +86,19 @@ class RenderSettings:
         holds the direct diffuse light, shadowed, plus all diffuse interreflection; ambient light
         stands in for exactly that interreflection, so it is dropped) and the renderer adds only
         the view-dependent specular term of the lights (radiosity transports diffuse light only).
-    radiosity_patches: target patch count of the radiosity mesh (uniform subdivision of every
-        world triangle); used when ``radiosity_max_edge`` is 0.
-    radiosity_max_edge: if > 0, subdivide every world triangle until no patch edge is longer than
-        this [scene units] (then ``radiosity_patches`` is ignored).
+    radiosity_patches: target patch count of the radiosity mesh (``localillum.radiosity.patches``:
+        a uniform subdivision of the radiosity world's triangles, then adaptive subdivision);
+        used when ``radiosity_max_edge`` is 0.
+    radiosity_max_edge: if > 0, subdivide every receiving world triangle until no patch edge is
+        longer than this [scene units] (then ``radiosity_patches`` and the refinement are unused).
+    radiosity_refinement: the fraction of ``radiosity_patches`` placed by adaptive subdivision
+        where the radiosity changes fast (``localillum.radiosity.refinement``), in [0, 1); 0 (the
+        default): the uniform mesh alone. Measured: sharp shadows of a point light gain (relMSE
+        against a fine solution 0.011 -> 0.0064 at ~260 patches with 0.2), the Cornell box's smooth
+        field loses (against Mitsuba GI 0.0156 -> 0.0192 at ~300).
+    radiosity_emitter_ratio: area lights are meshed so that a patch is at most this fraction of
+        its distance to the nearest receiver (> 0; their patches capped at a quarter of the
+        target).
     hemicube_resolution: cells per side of a hemicube's top face (the side faces have half as many
         rows); the form factors' visibility resolution.
     radiosity_solver: "progressive" (shoot the largest unshot power first), "jacobi" or
@@ -132,6 +154,8 @@ class RenderSettings:
     radiosity_tolerance: float = 1e-3
     radiosity_max_iterations: int = 100000
     lightmap_resolution: int = 8
+    radiosity_refinement: float = field(default=0.0, metadata={HASH_OMIT_DEFAULT: True})
+    radiosity_emitter_ratio: float = field(default=0.5, metadata={HASH_OMIT_DEFAULT: True})
     light_constants: bool = True
     skip_zero_specular: bool = True
     prenormalised_normals: bool = False
@@ -140,16 +164,7 @@ class RenderSettings:
     environment_resolution: int = field(default=128, metadata={HASH_OMIT_DEFAULT: True})
 
     def __post_init__(self) -> None:
-        checks = [
-            ("shading", SHADING_MODES),
-            ("normals", NORMAL_MODES),
-            ("interpolation", INTERPOLATIONS),
-            ("flat_at", FLAT_AT),
-            ("shadows", SHADOW_MODES),
-            ("indirect", INDIRECT_MODES),
-            ("radiosity_solver", RADIOSITY_SOLVERS),
-        ]
-        for name, choices in checks:
+        for name, choices in CHOICES.items():
             if getattr(self, name) not in choices:
                 raise ValueError(
                     f"RenderSettings.{name}: expected one of {', '.join(choices)}, "
@@ -222,6 +237,20 @@ class RenderSettings:
             finite = isinstance(value, (int, float)) and 0.0 <= value < float("inf")
             if isinstance(value, bool) or not finite:
                 raise ValueError(f"RenderSettings.{name}: expected a finite number >= 0, got {value!r}")
+        refinement = self.radiosity_refinement
+        if (
+            isinstance(refinement, bool)
+            or not isinstance(refinement, (int, float))
+            or not 0.0 <= refinement < 1.0
+        ):
+            raise ValueError(
+                f"RenderSettings.radiosity_refinement: expected a fraction in [0, 1), got {refinement!r}"
+            )
+        ratio = self.radiosity_emitter_ratio
+        if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not 0.0 < ratio < float("inf"):
+            raise ValueError(
+                f"RenderSettings.radiosity_emitter_ratio: expected a finite number > 0, got {ratio!r}"
+            )
         if not 0.0 < self.radiosity_tolerance < 1.0:
             raise ValueError(
                 "RenderSettings.radiosity_tolerance: expected a fraction in (0, 1), "

@@ -1,9 +1,12 @@
-"""Command line: ``localillum render | reference | report``.
+"""Command line: ``localillum render | reference | report | compare | import``.
 
-``render`` is the empirical pipeline (NumPy only). ``reference`` (package ``reference``, Mitsuba)
-and ``report`` (package ``comparison``) are imported lazily, so ``localillum render`` never loads
-Mitsuba. The defaults of ``render``'s options are those of :class:`localillum.settings.RenderSettings`
-(read from it, not repeated here).
+``render`` is the empirical pipeline (NumPy only): one option per field of
+:class:`localillum.settings.RenderSettings`, generated from it with its defaults and help
+(``localillum_cli.render_options``), plus ``--static-lighting`` and ``--radiosity-cache``.
+``reference`` (package ``reference``, Mitsuba) renders a Mitsuba 3 reference, ``report`` (package
+``comparison``) the comparison report, ``compare`` tests an EXR against a reference EXR and
+``import`` turns a Mitsuba XML scene into a scene TOML; the Mitsuba and report packages are
+imported lazily, so ``localillum render`` never loads Mitsuba.
 
 Errors (``localillum.errors``): bad input (a scene file, an option, an output path) exits 2, a run
 that fails on valid input (out of memory, disk full, a reference over its time budget) exits 1,
@@ -18,7 +21,6 @@ from __future__ import annotations
 import argparse
 import errno
 import math
-import re
 import signal
 import sys
 import traceback
@@ -38,24 +40,18 @@ from localillum.errors import (
     RunFailure,
 )
 from localillum.output import blank_result, output_paths, save_image, scene_inputs
+from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 from localillum.scene import Scene
 from localillum.scenefile import MAX_IMAGE_SIZE, load_scene
-from localillum.settings import (
-    FLAT_AT,
-    INTERPOLATIONS,
-    NORMAL_MODES,
-    SHADING_MODES,
-    SHADOW_MODES,
-    RenderSettings,
-)
+from localillum.settings import RenderSettings
+from localillum.static_lighting import precompute_static_lighting
 from localillum_cli.compare_command import add_compare_parser, run_compare
+from localillum_cli.render_options import add_render_options
+from localillum_cli.render_options import render_settings as options_settings
 from localillum_cli.xml_scenes import add_import_parser, imported_toml, is_xml, run_import
 
 __all__ = ["build_parser", "main", "render_settings", "report_config"]
-
-#: The defaults of the render options.
-DEFAULTS = RenderSettings()
 
 
 def image_size(text: str) -> int:
@@ -133,82 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="output EXR path (a .png preview is written beside it)",
     )
-    r.add_argument("--shading", choices=SHADING_MODES, default=DEFAULTS.shading)
-    r.add_argument("--tessellation", type=int, default=DEFAULTS.tessellation)
-    r.add_argument("--normals", choices=NORMAL_MODES, default=DEFAULTS.normals)
-    r.add_argument("--interpolation", choices=INTERPOLATIONS, default=DEFAULTS.interpolation)
-    culling = r.add_mutually_exclusive_group()
-    culling.add_argument(
-        "--culling",
-        dest="culling",
-        action="store_true",
-        default=DEFAULTS.culling,
-        help="enable backface culling" + (" (default)" if DEFAULTS.culling else ""),
-    )
-    culling.add_argument(
-        "--no-culling",
-        dest="culling",
-        action="store_false",
-        help="disable backface culling" + ("" if DEFAULTS.culling else " (default)"),
-    )
-    viewer = r.add_mutually_exclusive_group()
-    viewer.add_argument(
-        "--local-viewer",
-        dest="local_viewer",
-        action="store_true",
-        default=DEFAULTS.local_viewer,
-        help="v per point" + (" (default)" if DEFAULTS.local_viewer else ""),
-    )
-    viewer.add_argument(
-        "--non-local-viewer",
-        dest="local_viewer",
-        action="store_false",
-        help="viewer at infinity (constant v)" + ("" if DEFAULTS.local_viewer else " (default)"),
-    )
-    r.add_argument("--flat-at", choices=FLAT_AT, default=DEFAULTS.flat_at)
-    r.add_argument("--area-light-samples", type=int, default=DEFAULTS.area_light_samples)
-    r.add_argument(
-        "--samples-per-pixel",
-        type=int,
-        default=DEFAULTS.samples_per_pixel,
-        help="stratified n x n samples per pixel, box-filtered (a perfect square: 1, 4, 9, 16, ...)",
-    )
-    r.add_argument(
-        "--max-fragments", type=int, default=DEFAULTS.max_fragments, help="fragment budget of one tile pass"
-    )
-    r.add_argument(
-        "--threads",
-        type=int,
-        default=DEFAULTS.threads,
-        help="worker threads of the rasterizer (0: one per core; the image is the same for any count)",
-    )
-    r.add_argument(
-        "--shadows",
-        choices=SHADOW_MODES,
-        default=DEFAULTS.shadows,
-        help="raster shadows: none, vertex (ray cast per vertex), map (shadow maps)",
-    )
-    r.add_argument(
-        "--shadow-map-resolution",
-        type=int,
-        default=DEFAULTS.shadow_map_resolution,
-        help="texels per side of a shadow map",
-    )
-    r.add_argument(
-        "--shadow-bias-constant",
-        type=finite_float,
-        default=DEFAULTS.shadow_bias_constant,
-        help="depth bias in texels",
-    )
-    r.add_argument(
-        "--shadow-bias-slope",
-        type=finite_float,
-        default=DEFAULTS.shadow_bias_slope,
-        help="slope-scaled bias (texels per tan)",
-    )
-    r.add_argument(
-        "--shadow-pcf", type=int, default=DEFAULTS.shadow_pcf, help="percentage-closer filter size k (odd)"
-    )
+    add_render_options(r)
     r.add_argument("--exposure", type=finite_float, default=0.0, help="preview exposure in stops")
     _add_size(r)
     add_debug(r)
@@ -273,38 +194,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def render_settings(args: argparse.Namespace) -> RenderSettings:
-    """The RenderSettings of ``localillum render``'s options (the others keep their defaults).
+    """The RenderSettings of ``localillum render``'s options (``localillum_cli.render_options``).
 
     Raises :class:`InputError` naming the option (``--tessellation``) for a value the settings refuse.
     """
-    try:
-        return _settings(args)
-    except ValueError as error:
-        match = re.match(r"RenderSettings\.(\w+): (.*)", str(error))
-        if match is None:
-            raise InputError(f"render options: {error}") from None
-        raise InputError(f"--{match.group(1).replace('_', '-')}: {match.group(2)}") from None
-
-
-def _settings(args: argparse.Namespace) -> RenderSettings:
-    return DEFAULTS.replace(
-        shading=args.shading,
-        tessellation=args.tessellation,
-        normals=args.normals,
-        interpolation=args.interpolation,
-        culling=args.culling,
-        local_viewer=args.local_viewer,
-        flat_at=args.flat_at,
-        area_light_samples=args.area_light_samples,
-        samples_per_pixel=args.samples_per_pixel,
-        max_fragments=args.max_fragments,
-        threads=args.threads,
-        shadows=args.shadows,
-        shadow_map_resolution=args.shadow_map_resolution,
-        shadow_bias_constant=args.shadow_bias_constant,
-        shadow_bias_slope=args.shadow_bias_slope,
-        shadow_pcf=args.shadow_pcf,
-    )
+    return options_settings(args)
 
 
 def report_config(args: argparse.Namespace) -> Any:  # comparison.config.ReportConfig (lazy import)
@@ -344,7 +238,7 @@ def _render(args: argparse.Namespace) -> int:
     settings = render_settings(args)
     scene = _load(args.scene, args.width, args.height)
     exr, _ = output_paths(args.output, scene_inputs(scene))
-    image = render(scene, settings)
+    image = render(scene, settings, **_precomputed(args, scene, settings))
     blank = blank_result(image.radiance, image.shape_id)
     save_image(image, exr, exposure=args.exposure)
     total = sum(image.timings.values())
@@ -355,6 +249,20 @@ def _render(args: argparse.Namespace) -> int:
     if blank is not None:
         print(f"localillum render: warning: {scene.source}: {blank}", file=sys.stderr)
     return 0
+
+
+def _precomputed(args: argparse.Namespace, scene: Scene, settings: RenderSettings) -> dict[str, Any]:
+    """The precomputed lighting ``render`` gets: static vertex lighting (``--static-lighting``) or
+    the radiosity solution from ``--radiosity-cache`` (``--indirect`` vertex or lightmap)."""
+    if args.static_lighting:
+        if settings.indirect != "none":
+            raise InputError(
+                "--static-lighting: radiosity (--indirect) replaces the same terms; pass one of them"
+            )
+        return {"static": precompute_static_lighting(scene, settings)}
+    if settings.indirect != "none" and args.radiosity_cache is not None:
+        return {"radiosity": load_or_precompute(scene, settings, args.radiosity_cache)}
+    return {}
 
 
 def _reference(args: argparse.Namespace) -> int:

@@ -4,8 +4,8 @@
 
 L_i: the radiance leaving patch i (emitted + diffusely reflected) [W m^-2 sr^-1]; B_i = pi L_i is
 the classic radiosity. L0_i = L_e,i + rho_i H_direct,i / pi: the emission plus the reflected
-direct light of the point, spot and directional lights (``direct``), which therefore "shoot
-first". F_ij: the form factor from i to j (the fraction of the power leaving i that reaches j;
+direct light of the point, spot and directional lights (``direct.DirectLight``), which therefore
+"shoot first", from the light. F_ij: the form factor from i to j (the fraction of the power leaving i that reaches j;
 ``formfactors``), rows from the hemicube at patch i. Only diffuse reflection is transported:
 rho = k_d; specular reflection (k_s) is not part of the solution (the renderer adds it per frame).
 
@@ -22,10 +22,12 @@ Solvers (``RenderSettings.radiosity_solver``):
 
 Convergence: the unshot power (progressive) or the residual power pi sum_i A_i |r_i| with
 r = L0 + rho F L - L (gathering), as a fraction of the input power, falls below
-``radiosity_tolerance``. Energy book-keeping (every shot or sweep): input power = emitted +
-direct received; absorbed sum_i (1 - rho_i) Phi_in,i plus what hits the back of one-sided patches;
-escaped = power that left a patch towards no patch (open scenes); at convergence input = absorbed +
-escaped + unshot.
+``radiosity_tolerance``. Energy book-keeping (every shot or sweep): input power = emitted by the
+area lights (pi L_e A) + emitted by the other lights into their views (``DirectLight.emitted``);
+absorbed = sum_i (1 - rho_i) Phi_in,i plus what hits the back of one-sided patches (from the
+lights or from other patches); escaped = power that left a light or a patch towards no patch (open
+scenes); input = absorbed + escaped + unshot to rounding, at every step. A scene without patches
+has an empty solution (no light is transported; the renderer then draws the background only).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..frozen import lock_arrays
+from .direct import DirectLight
 from .patches import Patches
 
 __all__ = ["MAX_MATRIX_PATCHES", "SOLVERS", "Solution", "solve"]
@@ -99,14 +102,15 @@ class Solution:
         return float(np.abs(lost).sum()) / total
 
 
-def _input(patches: Patches, direct_irradiance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """L0 (P, 3), input power (3,), and absorbed power of the direct light (3,)."""
+def _input(patches: Patches, direct: DirectLight) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """L0 (P, 3), input power (3,), absorbed (3,) and escaped (3,) power of the first shot."""
     area = np.asarray(patches.area)[:, None]
     rho = np.asarray(patches.rho)
-    l0 = np.asarray(patches.emission) + rho * direct_irradiance / np.pi
+    irradiance = np.asarray(direct.irradiance)
+    l0 = np.asarray(patches.emission) + rho * irradiance / np.pi
     emitted = np.pi * (np.asarray(patches.emission) * area).sum(axis=0)
-    direct_power = direct_irradiance * area
-    return l0, emitted + direct_power.sum(axis=0), ((1.0 - rho) * direct_power).sum(axis=0)
+    absorbed = ((1.0 - rho) * irradiance * area).sum(axis=0) + np.asarray(direct.back)
+    return l0, emitted + np.asarray(direct.emitted), absorbed, np.asarray(direct.escaped, dtype=np.float64)
 
 
 def _progressive(
@@ -115,6 +119,7 @@ def _progressive(
     l0: np.ndarray,
     input_power: np.ndarray,
     absorbed: np.ndarray,
+    escaped: np.ndarray,
     tolerance: float,
     max_iterations: int,
 ) -> _Outcome:
@@ -123,7 +128,7 @@ def _progressive(
     radiance = l0.copy()
     unshot = l0.copy()
     received = np.zeros_like(l0)  # power received from other patches [W]
-    escaped = np.zeros(3)
+    escaped = escaped.copy()
     history: list[float] = []
     total_in = max(float(input_power.sum()), 1e-300)
     cache: dict[int, np.ndarray] = {}
@@ -163,6 +168,7 @@ def _gather(
     l0: np.ndarray,
     input_power: np.ndarray,
     absorbed: np.ndarray,
+    escaped_direct: np.ndarray,
     tolerance: float,
     max_iterations: int,
     seidel: bool,
@@ -196,7 +202,7 @@ def _gather(
     # Power leaving each patch, split by the matrix: received by others, or escaped.
     leaving = np.pi * radiance * area[:, None]
     received = matrix.T @ leaving
-    escaped = ((1.0 - matrix.sum(axis=1) - back)[:, None] * leaving).sum(axis=0)
+    escaped = escaped_direct + ((1.0 - matrix.sum(axis=1) - back)[:, None] * leaving).sum(axis=0)
     absorbed = absorbed + (back[:, None] * leaving).sum(axis=0)
     # The power the last sweep has not yet moved (the residual) plays the role of "unshot".
     residual = l0 + rho * (matrix @ radiance) - radiance
@@ -211,7 +217,7 @@ SOLVERS = ("progressive", "jacobi", "gauss_seidel")
 def solve(
     patches: Patches,
     rows: RowSource,
-    direct_irradiance: np.ndarray | None = None,
+    direct: DirectLight | np.ndarray | None = None,
     *,
     solver: str = "progressive",
     tolerance: float = 1e-3,
@@ -220,22 +226,20 @@ def solve(
     """Solve the radiosity equation (module docstring).
 
     rows: the form-factor row source (``formfactors.HemicubeRows`` or any i -> (P,) F_ij).
-    direct_irradiance: (P, 3) float64 irradiance [W m^-2] of the point, spot and directional
-        lights on each patch (visibility included), or None for none.
+    direct: the first shot of the point, spot and directional lights (``direct.direct_light``),
+        or a bare (P, 3) float64 irradiance [W m^-2] on each patch (its power then counts as
+        emitted, none escaped), or None for none.
     """
     if solver not in SOLVERS:
         raise ValueError(f"radiosity: solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
     start = time.perf_counter()
-    direct = (
-        np.zeros((patches.count, 3))
-        if direct_irradiance is None
-        else np.asarray(direct_irradiance, dtype=np.float64)
-    )
-    if direct.shape != (patches.count, 3) or not np.isfinite(direct).all() or (direct < 0).any():
-        raise ValueError(f"radiosity: direct_irradiance must be ({patches.count}, 3) finite values >= 0")
-    l0, input_power, absorbed = _input(patches, direct)
-    if solver == "progressive":
-        out = _progressive(patches, rows, l0, input_power, absorbed, tolerance, max_iterations)
+    first = _first_shot(patches, direct)
+    l0, input_power, absorbed, escaped = _input(patches, first)
+    if patches.count == 0:
+        empty = np.zeros((0, 3))
+        out: _Outcome = (empty, empty, [], True, absorbed, escaped, np.zeros(3))
+    elif solver == "progressive":
+        out = _progressive(patches, rows, l0, input_power, absorbed, escaped, tolerance, max_iterations)
     else:
         out = _gather(
             patches,
@@ -243,13 +247,14 @@ def solve(
             l0,
             input_power,
             absorbed,
+            escaped,
             tolerance,
             max_iterations,
             seidel=solver == "gauss_seidel",
         )
     radiance, received, history, converged, absorbed, escaped, unshot_power = out
     area = np.asarray(patches.area)[:, None]
-    incident = direct + received / np.where(area > 0, area, 1.0)
+    incident = np.asarray(first.irradiance) + received / np.where(area > 0, area, 1.0)
     reflected = radiance - np.asarray(patches.emission)
     return Solution(
         radiance=radiance,
@@ -265,3 +270,19 @@ def solve(
         solver=solver,
         seconds=time.perf_counter() - start,
     )
+
+
+def _first_shot(patches: Patches, direct: DirectLight | np.ndarray | None) -> DirectLight:
+    if direct is None:
+        return DirectLight.none(patches.count)
+    if isinstance(direct, DirectLight):
+        irradiance = np.asarray(direct.irradiance)
+    else:
+        irradiance = np.asarray(direct, dtype=np.float64)
+    if irradiance.shape != (patches.count, 3) or not np.isfinite(irradiance).all() or (irradiance < 0).any():
+        raise ValueError(f"radiosity: the direct irradiance must be ({patches.count}, 3) finite values >= 0")
+    if isinstance(direct, DirectLight):
+        return direct
+    power = (irradiance * np.asarray(patches.area)[:, None]).sum(axis=0)
+    zero = np.zeros(3)
+    return DirectLight(irradiance, power, power, zero, zero)

@@ -11,12 +11,19 @@ import pytest
 import localillum.radiosity.solver as solver_module
 from localillum import RenderSettings, render
 from localillum.database import build_world
-from localillum.radiosity.direct import direct_irradiance
+from localillum.radiosity.direct import direct_light
 from localillum.radiosity.formfactors import HemicubeRows
 from localillum.radiosity.patches import build_patches, subdivision_levels
-from localillum.radiosity.precompute import load_or_precompute, precompute, solution_key
+from localillum.radiosity.precompute import FORMAT, load_or_precompute, precompute, solution_key
+from localillum.radiosity.reciprocity import ReciprocalRows
 from localillum.radiosity.solver import solve
-from localillum.radiosity.storage import gouraud_lookup, light_maps, lightmap_lookup, vertex_radiance
+from localillum.radiosity.storage import (
+    DisplayMap,
+    gouraud_lookup,
+    light_maps,
+    lightmap_lookup,
+    vertex_radiance,
+)
 from localillum.scenefile import parse_scene
 
 CAMERA = {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "fov": 60.0, "width": 16, "height": 16}
@@ -102,31 +109,26 @@ def test_uniform_enclosure_converges_to_e_over_one_minus_rho(solver):
     rho, emitted = 0.6, np.array([1.0, 2.0, 0.5])
     world, patches = _box_patches(box_scene(rho), 96)
     patches = replace(patches, emission=np.broadcast_to(emitted, (patches.count, 3)).copy())
-    rows = HemicubeRows(patches, world, 32)
-    solution = solve(patches, rows, solver=solver, tolerance=1e-6)
+    solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 32)), solver=solver, tolerance=1e-9)
     expected = emitted / (1.0 - rho)
     error = np.abs(solution.radiance / expected - 1.0)
     print(f"\n{solver}: {solution.iterations} iterations, max |L / (E / (1 - rho)) - 1| = {error.max():.2e}")
     assert solution.converged
-    if solver == "progressive":
-        # Shooting uses A_i F_ij / A_j for F_ji: exact only up to the hemicube's reciprocity
-        # error (tests/test_radiosity_formfactors.py; measured 9.2 % at this coarse mesh); the
-        # area-weighted mean is still right.
-        assert error.max() < 0.12
-        assert (
-            abs(
-                float(
-                    (solution.radiance * np.asarray(patches.area)[:, None]).sum(axis=0)[0]
-                    / np.asarray(patches.area).sum()
-                )
-                / expected[0]
-                - 1.0
-            )
-            < 2e-3
-        )
-    else:
-        # Gathering: rows sum to 1 (up to a lost cell), so the uniform answer is its fixed point.
-        assert error.max() < 2e-3
+    # Reciprocal, conservative rows (rows sum to 1 in a closed box): the uniform answer is the
+    # fixed point of shooting and gathering alike.
+    assert error.max() < 1e-7
+
+
+def test_shooting_with_raw_hemicube_rows_is_off_where_patches_differ_in_size():
+    # Why the solver shoots with reciprocal rows: with the raw rows of the shooters' hemicubes a
+    # uniform enclosure is not uniform (small patches cover few cells of a large shooter's
+    # hemicube). Measured 9 % on this mesh; the reciprocal rows give 1e-7 (test above).
+    rho, emitted = 0.6, np.array([1.0, 1.0, 1.0])
+    world, patches = _box_patches(box_scene(rho), 96)
+    patches = replace(patches, emission=np.broadcast_to(emitted, (patches.count, 3)).copy())
+    solution = solve(patches, HemicubeRows(patches, world, 32), solver="progressive", tolerance=1e-9)
+    error = np.abs(solution.radiance / (emitted / (1.0 - rho)) - 1.0)
+    assert error.max() > 0.02
 
 
 def test_energy_balance_at_convergence():
@@ -153,7 +155,21 @@ def test_gathering_refuses_a_matrix_that_does_not_fit(monkeypatch):
         solve(patches, HemicubeRows(patches, world, 8), solver="jacobi")
 
 
-def test_point_light_first_shot_is_the_local_model_with_shadows():
+def _triangle_solid_angle(eye: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Van Oosterom & Strackee (1983): the solid angle of triangles tri (N, 3, 3) seen from eye."""
+    r = tri - eye
+    length = np.linalg.norm(r, axis=2)
+    triple = np.einsum("nc,nc->n", r[:, 0], np.cross(r[:, 1], r[:, 2]))
+    dots = (
+        length[:, 0] * length[:, 1] * length[:, 2]
+        + np.einsum("nc,nc->n", r[:, 0], r[:, 1]) * length[:, 2]
+        + np.einsum("nc,nc->n", r[:, 0], r[:, 2]) * length[:, 1]
+        + np.einsum("nc,nc->n", r[:, 1], r[:, 2]) * length[:, 0]
+    )
+    return np.abs(2.0 * np.arctan2(triple, dots))
+
+
+def test_point_light_first_shot_is_its_solid_angle_on_each_patch_with_shadows():
     raw = {
         "camera": dict(CAMERA, origin=[0.0, 3.0, 3.0], target=[0.0, 0.0, 0.0]),
         "materials": {"floor": {"k_d": 0.5}},
@@ -178,33 +194,43 @@ def test_point_light_first_shot_is_the_local_model_with_shadows():
     scene = parse_scene(raw)
     settings = RenderSettings(tessellation=4)
     world = build_world(scene, settings)
-    patches = build_patches(world, patches=2000)
-    irradiance = direct_irradiance(patches, world, tuple(scene.lights), settings)
+    patches = build_patches(world, patches=800)
+    shot = direct_light(patches, world, tuple(scene.lights), 1024)
     floor = np.asarray(patches.face_shape) == 0
     c = np.asarray(patches.centroid_world)
-    d = np.array([0.0, 2.0, 0.0]) - c
-    closed = math.pi * 4.0 * d[:, 1] / np.linalg.norm(d, axis=1) ** 3  # pi I cos / r^2
-    # Far from the blocker's shadow: the closed form (up to averaging 4 points per patch).
+    corners = np.asarray(patches.p_world)[np.asarray(patches.faces)]
+    # The closed form: a point light of I = pi I_p puts I Omega on a patch of solid angle Omega.
+    closed = math.pi * 4.0 * _triangle_solid_angle(np.array([0.0, 2.0, 0.0]), corners) / patches.area
     lit = floor & (c[:, 0] > 0.3)
-    np.testing.assert_allclose(irradiance[lit, 0], closed[lit], rtol=0.02)
+    error = np.abs(shot.irradiance[lit, 0] / closed[lit] - 1.0)
+    print(f"\nfirst shot on lit floor patches vs I Omega / A: max {error.max():.1e}, mean {error.mean():.1e}")
+    # The cells' aliasing at each patch's outline (far, grazing patches cover few cells: measured
+    # max 1.6 %, mean 1.9e-3). With the light's cube map aligned to the world axes whole rows of
+    # cell centres fell on the floor's diagonal edges and went to one side: mean 1.8 %.
+    assert error.max() < 0.03 and error.mean() < 3e-3
     # The blocker (x in [-1.5, -0.5], z in [-0.5, 0.5] at height 1) casts x in [-3, -1],
     # z in [-1, 1] onto the floor from the light at height 2: deep inside, nothing arrives.
     dark = floor & (c[:, 0] > -1.8) & (c[:, 0] < -1.2) & (np.abs(c[:, 2]) < 0.6)
-    assert dark.any() and (irradiance[dark] == 0.0).all()
-    free = direct_irradiance(patches, world, tuple(scene.lights), settings, shadows=False)
-    assert (free[dark] > 0.0).all()
+    assert dark.any() and (shot.irradiance[dark] == 0.0).all()
+    # The books: what the light sends (4 pi I) is received, absorbed behind or escapes.
+    np.testing.assert_allclose(shot.emitted, 4.0 * math.pi * math.pi * 4.0, rtol=1e-12)
+    np.testing.assert_allclose(shot.received + shot.back + shot.escaped, shot.emitted, rtol=1e-12)
 
 
 # ---- storage -----------------------------------------------------------------------------------
 
 
-def test_vertex_values_and_light_maps_reproduce_a_linear_field():
+def _identity_map(world) -> DisplayMap:
+    return DisplayMap(
+        np.arange(world.triangle_count), np.broadcast_to(np.eye(3), (world.triangle_count, 3, 3))
+    )
+
+
+def test_vertex_values_and_light_maps_reproduce_a_constant_and_the_gouraud_field():
     world, patches = _box_patches(box_scene(), 200)
-    # A field linear in position is reproduced exactly by area-weighted vertex averaging only at
-    # vertices surrounded symmetrically; a constant field must come back everywhere.
     stored = vertex_radiance(patches, np.full((patches.count, 3), 0.25))
     np.testing.assert_allclose(stored.values, 0.25, rtol=1e-12)
-    maps = light_maps(patches, stored, world.triangle_count, 6)
+    maps = light_maps(patches, stored, _identity_map(world), 6)
     rng = np.random.default_rng(0)
     b = rng.dirichlet(np.ones(3), size=500)
     faces = rng.integers(0, world.triangle_count, size=500)
@@ -212,10 +238,11 @@ def test_vertex_values_and_light_maps_reproduce_a_linear_field():
     # Texel centres inside a triangle hold the Gouraud field at that point.
     values = rng.random((patches.p_world.shape[0], 3))
     stored = replace(stored, values=values)
-    maps = light_maps(patches, stored, world.triangle_count, 8)
+    maps = light_maps(patches, stored, _identity_map(world), 8)
     parent = np.asarray(patches.parent)
     s = (np.arange(8) + 0.5) / 8
-    for patch in range(0, patches.count, 17):
+    checked = 0
+    for patch in range(0, patches.count, 7):
         tri = int(parent[patch])
         corners = np.asarray(patches.bary)[patch]  # (3, 3) barycentrics in the parent
         centre = corners.mean(axis=0)
@@ -223,9 +250,7 @@ def test_vertex_values_and_light_maps_reproduce_a_linear_field():
         point = np.array([1 - s[a] - s[bb], s[a], s[bb]])
         if point[0] < 0:
             continue
-        # barycentrics of the texel centre within this patch, if it lies inside it
-        m = corners.T
-        w = np.linalg.solve(m, point)
+        w = np.linalg.solve(corners.T, point)  # barycentrics of the texel centre in this patch
         if (w < -1e-12).any():
             continue
         expected = w @ values[np.asarray(patches.faces)[patch]]
@@ -233,6 +258,8 @@ def test_vertex_values_and_light_maps_reproduce_a_linear_field():
         np.testing.assert_allclose(
             gouraud_lookup(stored, np.array([patch]), w[None])[0], expected, rtol=1e-12
         )
+        checked += 1
+    assert checked > 5
 
 
 def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
@@ -245,6 +272,8 @@ def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
     assert solution_key(scene, settings.replace(shading="flat", indirect="vertex")) == key
     assert solution_key(scene, settings.replace(hemicube_resolution=32)) != key
     assert solution_key(scene, settings.replace(radiosity_patches=64)) != key
+    assert solution_key(scene, settings.replace(radiosity_refinement=0.0)) != key
+    assert solution_key(scene, settings.replace(radiosity_emitter_ratio=0.25)) != key
     first = load_or_precompute(scene, settings, tmp_path)
     assert list((tmp_path / "radiosity").glob("*.npz")) == [tmp_path / "radiosity" / f"{key}.npz"]
     second = load_or_precompute(scene, settings, tmp_path)
