@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import localillum.radiosity.precompute as precompute_module
 import localillum.radiosity.solver as solver_module
 from localillum import RenderSettings, render
 from localillum.database import build_world
@@ -262,7 +263,7 @@ def test_vertex_values_and_light_maps_reproduce_a_constant_and_the_gouraud_field
     assert checked > 5
 
 
-def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
+def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path, monkeypatch):
     scene = parse_scene(box_scene(light=True))
     settings = RenderSettings(
         tessellation=4, radiosity_patches=48, hemicube_resolution=16, radiosity_tolerance=1e-2
@@ -274,6 +275,10 @@ def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path):
     assert solution_key(scene, settings.replace(radiosity_patches=64)) != key
     assert solution_key(scene, settings.replace(radiosity_refinement=0.0)) != key
     assert solution_key(scene, settings.replace(radiosity_emitter_ratio=0.25)) != key
+    # A change of the method bumps the format version, and with it every key: no stale reuse.
+    monkeypatch.setattr(precompute_module, "FORMAT", FORMAT + 1)
+    assert solution_key(scene, settings) != key
+    monkeypatch.undo()
     first = load_or_precompute(scene, settings, tmp_path)
     assert list((tmp_path / "radiosity").glob("*.npz")) == [tmp_path / "radiosity" / f"{key}.npz"]
     second = load_or_precompute(scene, settings, tmp_path)

@@ -229,3 +229,54 @@ def test_closed_box_rows_sum_to_one_and_are_reciprocal():
     print(f"reciprocity between box sides: max {side_rel.max():.4f}")
     # measured 3.4 % (the pairs of adjacent sides, where the centroid assumption is worst)
     assert side_rel.max() < 0.05
+
+
+def test_a_hemicube_sees_a_light_just_below_the_ceiling():
+    # The Cornell box's light hangs 1 mm below its ceiling, half a metre from the floor. The
+    # hemicube's z-test compares float32 NDC depths; with a near plane of 1e-6 of the scene the
+    # two were a tie that the ceiling won, and no hemicube saw the light at all.
+    raw = {
+        "camera": CAMERA,
+        "materials": MATERIAL,
+        "shapes": [
+            {
+                "type": "rectangle",
+                "material": "grey",
+                "transform": [{"scale": 0.01}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+            },
+            {
+                "type": "rectangle",
+                "material": "grey",  # the ceiling at y = 1, facing down
+                "transform": [
+                    {"scale": 1.0},
+                    {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                    {"translate": [0.0, 1.0, 0.0]},
+                ],
+            },
+        ],
+        "lights": [
+            {
+                "type": "area",
+                "radiance": 1.0,
+                "transform": [
+                    {"scale": 0.2},
+                    {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                    {"translate": [0.0, 0.998, 0.0]},
+                ],
+            }
+        ],
+    }
+    scene = parse_scene(raw)
+    world = build_world(scene, RenderSettings(tessellation=4))
+    mesh = build_patches(world, patches=1)
+    rows = HemicubeRows(mesh, world, 256)
+    shape = np.asarray(mesh.face_shape)
+    senders = np.flatnonzero(shape == 0)  # the floor's two triangles
+    measured = float(np.mean([rows(int(i))[shape == 2].sum() for i in senders]))
+    # Howell B-3 (a differential area to a parallel rectangle above one corner), four times: the
+    # point under the centre of the 0.4 x 0.4 square at height h.
+    x = 0.2 / 0.998
+    expected = 4 * (1 / (2 * math.pi)) * 2 * x / math.sqrt(1 + x * x) * math.atan(x / math.sqrt(1 + x * x))
+    print(f"\nfloor to a light 2 mm below the ceiling: hemicube {measured:.5f}, closed form {expected:.5f}")
+    # Cell aliasing of a light covering ~2600 cells: a few per cent (measured +-2 % per patch).
+    assert measured == pytest.approx(expected, rel=0.03)
