@@ -273,7 +273,7 @@ def test_cache_key_depends_on_solver_settings_not_on_the_camera(tmp_path, monkey
     assert solution_key(scene, settings.replace(shading="flat", indirect="vertex")) == key
     assert solution_key(scene, settings.replace(hemicube_resolution=32)) != key
     assert solution_key(scene, settings.replace(radiosity_patches=64)) != key
-    assert solution_key(scene, settings.replace(radiosity_refinement=0.0)) != key
+    assert solution_key(scene, settings.replace(radiosity_refinement=0.5)) != key
     assert solution_key(scene, settings.replace(radiosity_emitter_ratio=0.25)) != key
     # A change of the method bumps the format version, and with it every key: no stale reuse.
     monkeypatch.setattr(precompute_module, "FORMAT", FORMAT + 1)

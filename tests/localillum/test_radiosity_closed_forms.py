@@ -425,7 +425,7 @@ def test_t_vertices_are_interpolated_along_the_edge_they_sit_on():
 
 
 def test_a_linear_field_comes_back_through_the_light_maps():
-    scene, display, source = _plane_world(tessellation=16)  # display: each polygon triangle in 16
+    _, display, source = _plane_world(tessellation=16)  # display: each polygon triangle in 16
     mapping = display_map(display, source)
     assert display.triangle_count == 16 * source.triangle_count
     patches = build_patches(source, patches=50)
@@ -460,7 +460,7 @@ def test_a_linear_field_comes_back_through_the_light_maps():
 
 
 def test_the_patch_ladder_does_not_collapse_below_the_display_triangles():
-    scene, display, source = _plane_world(tessellation=64)  # 2 polygon triangles, 512 displayed
+    _, display, source = _plane_world(tessellation=64)  # 2 polygon triangles, 512 displayed
     assert display.triangle_count == 512
     counts = [build_patches(source, patches=target).count for target in (32, 64, 128, 256)]
     print(f"\npatch ladder 32/64/128/256 on a polygon drawn as 512 triangles: {counts}")
