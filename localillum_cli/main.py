@@ -131,6 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_render_options(r)
     r.add_argument("--exposure", type=finite_float, default=0.0, help="preview exposure in stops")
+    r.add_argument(
+        "--verbose",
+        action="store_true",
+        help="say on stderr when the precomputation and the render start",
+    )
     _add_size(r)
     add_debug(r)
 
@@ -146,8 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-budget",
         type=positive_seconds,
         default=None,
-        help="seconds the render may take (default: reference.render.DEFAULT_TIME_BUDGET)",
+        help="seconds the render may take (default: reference.render.default_time_budget, "
+        "which grows with the pixels times the spp)",
     )
+    ref.add_argument("--verbose", action="store_true", help="a line on stderr before each batch")
     _add_size(ref)
     add_debug(ref)
 
@@ -238,7 +245,11 @@ def _render(args: argparse.Namespace) -> int:
     settings = render_settings(args)
     scene = _load(args.scene, args.width, args.height)
     exr, _ = output_paths(args.output, scene_inputs(scene))
-    image = render(scene, settings, **_precomputed(args, scene, settings))
+    say = _say if args.verbose else _quiet
+    say(f"localillum render: preparing {scene.source}")
+    precomputed = _precomputed(args, scene, settings)
+    say(f"localillum render: rendering {scene.source} ({scene.camera.width}x{scene.camera.height})")
+    image = render(scene, settings, **precomputed)
     blank = blank_result(image.radiance, image.shape_id)
     save_image(image, exr, exposure=args.exposure)
     total = sum(image.timings.values())
@@ -249,6 +260,14 @@ def _render(args: argparse.Namespace) -> int:
     if blank is not None:
         print(f"localillum render: warning: {scene.source}: {blank}", file=sys.stderr)
     return 0
+
+
+def _say(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _quiet(line: str) -> None:
+    return None
 
 
 def _precomputed(args: argparse.Namespace, scene: Scene, settings: RenderSettings) -> dict[str, Any]:

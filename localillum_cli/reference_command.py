@@ -45,6 +45,7 @@ def run_reference(args: argparse.Namespace, scene: Scene) -> int:
             cache_dir=cache_dir,
             progress=True,
             time_budget=args.time_budget,
+            verbose=args.verbose,
         )
     except VariantError as error:
         raise RunFailure(f"Mitsuba: {error}") from None

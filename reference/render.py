@@ -27,12 +27,22 @@ L + (1 - alpha) * background (alpha = the fraction of the batch's samples in the
 surface), so misses show the scene background and it lights nothing (``reference.translate``).
 
 Time budget: every reference render runs under ``time_budget`` seconds (default
-:data:`DEFAULT_TIME_BUDGET`; ``localillum reference --time-budget``). Between batches, a render whose
-next batch would end past the budget stops with :class:`ReferenceTimeout` (a
-``localillum.errors.RunFailure``: exit 1, one line naming the scene, the integrator and the setting).
-A single Mitsuba call cannot be interrupted from Python, so a batch still running at twice the
-budget is ended by a watchdog thread, which prints the same line and exits the process with
-status 1 rather than let it hang.
+:func:`default_time_budget`: a fixed part for loading Mitsuba and compiling its kernels plus a part
+per pixel-sample, larger for the scalar variants; ``localillum reference --time-budget``). Between
+batches, a render whose next batch would end past the budget stops with :class:`ReferenceTimeout`
+(a ``localillum.errors.RunFailure``: exit 1, one line naming the scene, the integrator and the
+setting). A single Mitsuba call cannot be interrupted from Python, so a batch still running when
+the budget is spent is ended by a watchdog thread, which prints the same line and exits the
+process with status 1 rather than let it run on.
+
+Signals: the Python handler of SIGINT or SIGTERM runs only between bytecodes of the main thread,
+never inside a Mitsuba call, which can last minutes. While one runs, :class:`reference.stopping.SignalStop` listens
+on the interpreter's signal wake-up file descriptor (``signal.set_wakeup_fd``, written by the C
+handler the moment the signal arrives): if the call has not returned ``SIGNAL_GRACE`` seconds
+later, it prints ``<scene>: interrupted during the Mitsuba render`` and exits with status 130
+(nothing of the reference is written before its render ends, so nothing is left half written);
+if the call returns in time, the Python handler runs as usual (``KeyboardInterrupt``). Only in the
+main thread, and only for signals that have a Python handler.
 
 Geometry (:func:`render_aovs`): one camera ray per pixel **centre** from Mitsuba's own sensor
 (``sensor.sample_ray`` at film position ((i + 0.5)/W, (j + 0.5)/H)) intersected by Mitsuba's ray
@@ -45,9 +55,7 @@ differs (the tessellated silhouette), and no sampling band is needed beyond that
 from __future__ import annotations
 
 import math
-import os
 import sys
-import threading
 import time
 from dataclasses import dataclass
 
@@ -55,13 +63,21 @@ import numpy as np
 from tqdm import tqdm
 
 from localillum.database import build_world
-from localillum.errors import EXIT_FAILURE, RunFailure
 from localillum.frozen import lock_arrays
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 from reference import cache as reference_cache
 from reference.plugins import register_plugins
 from reference.result import Reference
+from reference.stopping import (
+    BUDGET_BASE,
+    BUDGET_PER_SAMPLE,
+    SIGNAL_GRACE,
+    ReferenceTimeout,
+    SignalStop,
+    Watchdog,
+    default_time_budget,
+)
 from reference.translate import (
     INTEGRATORS,
     emission_scene,
@@ -72,44 +88,18 @@ from reference.translate import (
 from reference.variant import import_mitsuba, select_variant
 
 __all__ = [
+    "BUDGET_BASE",
+    "BUDGET_PER_SAMPLE",
     "DEFAULT_BATCHES",
-    "DEFAULT_TIME_BUDGET",
     "SEED_STRIDE",
+    "SIGNAL_GRACE",
     "Aovs",
     "ReferenceTimeout",
     "batch_plan",
     "converge",
+    "default_time_budget",
     "relative_noise",
 ]
-
-#: Seconds one reference render may take by default (generous: the report's largest take ~1 min).
-DEFAULT_TIME_BUDGET = 1800.0
-
-
-class ReferenceTimeout(RunFailure):
-    """A reference render that would exceed its time budget (module docstring)."""
-
-
-class _Watchdog:
-    """Ends the process (exit 1, one line on stderr) if a render is still inside one Mitsuba call
-    at ``2 * budget``: a C++ loop cannot be interrupted, and a hang is worse than an exit."""
-
-    def __init__(self, budget: float, message: str) -> None:
-        self._done = threading.Event()
-        self._thread = threading.Thread(target=self._watch, args=(2.0 * budget, message), daemon=True)
-
-    def _watch(self, limit: float, message: str) -> None:
-        if not self._done.wait(limit):
-            print(f"localillum reference: error: {message}", file=sys.stderr, flush=True)
-            os._exit(EXIT_FAILURE)
-
-    def __enter__(self) -> _Watchdog:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._done.set()
-
 
 #: Batches a reference is split into for its variance estimate (at most; never more than spp).
 DEFAULT_BATCHES = 16
@@ -176,6 +166,7 @@ def render_reference(
     settings: RenderSettings | None = None,
     batches: int | None = None,
     time_budget: float | None = None,
+    verbose: bool = False,
 ) -> Reference:
     """Render (or fetch from the cache) a Mitsuba reference of ``scene``.
 
@@ -186,16 +177,18 @@ def render_reference(
     cache (``reference.cache.default_cache_dir()`` is the default one). progress: tqdm bar over the
     samples (shown only on a terminal). settings: render settings that affect the translation
     (``normals`` of meshes). batches: K (default :data:`DEFAULT_BATCHES`). time_budget: seconds
-    (default :data:`DEFAULT_TIME_BUDGET`); exceeded: :class:`ReferenceTimeout` (module docstring).
+    (default :func:`default_time_budget`); exceeded: :class:`ReferenceTimeout` (module docstring).
+    verbose: a line on stderr before each batch (``<scene>: <integrator> batch k of K ...``).
     """
     _check_args(scene, integrator, seed)
-    budget = DEFAULT_TIME_BUDGET if time_budget is None else float(time_budget)
-    if not (math.isfinite(budget) and budget > 0):
+    if time_budget is not None and not (math.isfinite(float(time_budget)) and float(time_budget) > 0):
         raise ValueError(
             f"render_reference: time_budget must be a finite number of seconds > 0, got {time_budget!r}"
         )
     plan = batch_plan(spp, batches)
     chosen = select_variant(variant)
+    pixels = scene.camera.width * scene.camera.height
+    budget = default_time_budget(pixels, int(spp), chosen) if time_budget is None else float(time_budget)
     mi = _mitsuba(chosen)
     key = reference_cache.reference_key(
         scene, integrator, int(spp), int(seed), chosen, mi.__version__, settings, len(plan)
@@ -205,7 +198,9 @@ def render_reference(
         cached = reference_cache.load_reference(cache_dir, key, scene)
         if cached is not None:
             return cached
-    reference = _render(mi, scene, integrator, plan, int(seed), chosen, settings, key, progress, budget)
+    reference = _render(
+        mi, scene, integrator, plan, int(seed), chosen, settings, key, progress, budget, verbose
+    )
     if use_cache:
         reference_cache.store_reference(cache_dir, reference)
     return reference
@@ -222,6 +217,7 @@ def _render(
     key: str,
     progress: bool,
     budget: float,
+    verbose: bool = False,
 ) -> Reference:
     start = time.perf_counter()
     over = (
@@ -239,23 +235,32 @@ def _render(
     sum_d = np.zeros((height, width, 3))
     sum_d2 = np.zeros((height, width, 3))
     coverage = np.zeros((height, width))
-    with _progress(total, f"{scene.name} {integrator}", progress) as bar, _Watchdog(budget, over):
+    stop = SignalStop(str(scene.source))
+    with (
+        _progress(total, f"{scene.name} {integrator}", progress) as bar,
+        Watchdog(max(0.0, budget - (time.perf_counter() - start)), over),
+        stop,
+    ):
         for k, samples in enumerate(plan):
             elapsed = time.perf_counter() - start
             if k and elapsed + elapsed / k > budget:  # the next batch would end past the budget
                 raise ReferenceTimeout(f"{over}: {k} of {len(plan)} batches took {elapsed:.1f} s")
-            image = np.asarray(
-                mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
-            )
+            if verbose:
+                print(
+                    f"{scene.source}: {integrator} batch {k + 1} of {len(plan)} ({samples} spp)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            with stop.call():
+                image = np.asarray(
+                    mi.render(mi_scene, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
+                )
             alpha = image[..., 3]
             batch = image[..., :3] + (1.0 - alpha)[..., None] * background
             if emitters is not None:
-                batch = (
-                    batch
-                    + np.asarray(
-                        mi.render(emitters, seed=seed * SEED_STRIDE + k, spp=samples), dtype=np.float64
-                    )[..., :3]
-                )
+                with stop.call():
+                    emitted = mi.render(emitters, seed=seed * SEED_STRIDE + k, spp=samples)
+                batch = batch + np.asarray(emitted, dtype=np.float64)[..., :3]
             if shift is None:
                 shift = batch
             d = batch - shift

@@ -9,13 +9,13 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from localillum_cli.main import main
 from tests.support.probes import careless_outputs, malformed_inputs, snapshot
+from tests.support.processes import wait_for_line
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -111,16 +111,18 @@ def _interrupt(tmp_path: Path, sig: signal.Signals) -> subprocess.CompletedProce
             # signal always arrives during the render
             "--samples-per-pixel",
             "64",
+            "--verbose",
         ],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.5)
+    # Wait for the readiness line (the render has started), not a fixed delay.
+    head = wait_for_line(process, "localillum render: rendering", timeout=120)
     process.send_signal(sig)
     out, err = process.communicate(timeout=120)
-    return subprocess.CompletedProcess(process.args, process.returncode, out, err)
+    return subprocess.CompletedProcess(process.args, process.returncode, out, head + err)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

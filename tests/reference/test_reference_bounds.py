@@ -5,8 +5,11 @@ light renders instead of hanging.
 
 from __future__ import annotations
 
+import importlib
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +18,8 @@ import pytest
 from localillum.errors import RunFailure
 from localillum.scene import SceneError
 from localillum.scenefile import MAX_INTENSITY, MIN_NEAR_OVER_FAR, load_scene, parse_scene
-from reference.render import ReferenceTimeout, render_reference
+from reference.render import SIGNAL_GRACE, ReferenceTimeout, default_time_budget, render_reference
+from tests.support.processes import wait_for_line
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -117,8 +121,8 @@ def test_problem3_time_budget_on_the_command_line_exits_1(tmp_path: Path) -> Non
 
 
 def test_problem3_watchdog_ends_a_batch_that_overruns_the_budget(tmp_path: Path) -> None:
-    # One Mitsuba call cannot be interrupted; a batch still running at twice the budget ends the
-    # process with exit 1 and the one-line message instead of hanging.
+    # One Mitsuba call cannot be interrupted; a batch still running when the budget is spent ends
+    # the process with exit 1 and the one-line message instead of running on.
     code = (
         "from localillum.scenefile import load_scene\nfrom reference.render import render_reference\n"
         f"s = load_scene({str(ROOT / 'scenes' / 'cornell_box.toml')!r}).with_camera(width=128, height=128)\n"
@@ -142,3 +146,89 @@ def test_problem3_huge_area_light_renders_direct_and_gi(tmp_path: Path) -> None:
     for integrator in ("direct", "gi"):
         reference = render_reference(scene, integrator, 8, 0, cache_dir=None, progress=False, time_budget=120)
         assert np.isfinite(reference.radiance).all() and reference.radiance.max() > 0
+
+
+def test_the_default_time_budget_grows_with_pixels_times_spp(monkeypatch) -> None:
+    assert default_time_budget(128 * 128, 1024, "llvm_ad_rgb") == pytest.approx(
+        120.0 + 2e-5 * 128 * 128 * 1024
+    )
+    assert default_time_budget(64 * 64, 64, "llvm_ad_rgb") < default_time_budget(64 * 64, 4096, "llvm_ad_rgb")
+    assert default_time_budget(64 * 64, 64, "scalar_rgb") > default_time_budget(64 * 64, 64, "llvm_ad_rgb")
+    # render_reference asks it for the budget of this scene's pixels and spp (a spy: the real
+    # function's answer is passed on).
+    render_module = importlib.import_module("reference.render")
+
+    asked = []
+
+    def spy(pixels, spp, variant):
+        asked.append((pixels, spp, variant))
+        return default_time_budget(pixels, spp, variant)
+
+    monkeypatch.setattr(render_module, "default_time_budget", spy)
+    scene = _scene(size=16)
+    reference = render_reference(scene, "direct", 8, 0, cache_dir=None, progress=False)
+    assert asked == [(16 * 16, 8, reference.variant)]
+    render_reference(scene, "direct", 8, 0, cache_dir=None, progress=False, time_budget=60.0)
+    assert len(asked) == 1  # an explicit budget is not replaced
+
+
+def _mitsuba_process(tmp_path: Path, *extra: str) -> subprocess.Popen:
+    """``localillum reference`` on the Cornell box at 512^2 and 2048 spp: 16 batches of ~30 M
+    pixel-samples each, many seconds per Mitsuba call on any machine here."""
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "localillum_cli",
+            "reference",
+            str(ROOT / "scenes" / "cornell_box.toml"),
+            "--spp",
+            "2048",
+            "--width",
+            "512",
+            "--height",
+            "512",
+            "--cache",
+            str(tmp_path / "cache"),
+            "-o",
+            str(tmp_path / "r.exr"),
+            "--verbose",
+            *extra,
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+@pytest.mark.slow  # ~15 s: Mitsuba starts and compiles its kernels
+def test_the_watchdog_stops_the_run_at_the_budget_not_twice(tmp_path: Path) -> None:
+    process = _mitsuba_process(tmp_path, "--time-budget", "8")
+    head = wait_for_line(process, "", timeout=300)  # the first line: batch 1 starts
+    ready = time.monotonic()
+    _, err = process.communicate(timeout=300)
+    after = time.monotonic() - ready
+    assert process.returncode == 1, head + err
+    assert "time budget of 8 s" in err and "Traceback" not in err
+    # The budget counts from the start of the render, just before the first batch.
+    print(f"\nwatchdog: the process ended {after:.1f} s after the first batch began (budget 8 s)")
+    assert after < 8.0 + 2.0
+    assert not (tmp_path / "r.exr").exists()
+
+
+@pytest.mark.slow  # ~10 s each
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_stops_a_running_mitsuba_render_within_seconds(tmp_path: Path, sig) -> None:
+    process = _mitsuba_process(tmp_path)
+    wait_for_line(process, str(ROOT / "scenes" / "cornell_box.toml"), timeout=300)
+    time.sleep(0.5)  # well inside the first Mitsuba call (it takes many seconds)
+    sent = time.monotonic()
+    process.send_signal(sig)
+    _, err = process.communicate(timeout=120)
+    took = time.monotonic() - sent
+    print(f"\n{sig.name}: the Mitsuba render ended {took:.1f} s after the signal")
+    assert process.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and err.strip().splitlines()[-1].endswith(("interrupted", "Mitsuba render"))
+    assert took < SIGNAL_GRACE + 3.0
+    assert not (tmp_path / "r.exr").exists() and not list((tmp_path / "cache").rglob("*.exr"))
