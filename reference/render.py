@@ -236,11 +236,10 @@ def _render(
     sum_d2 = np.zeros((height, width, 3))
     coverage = np.zeros((height, width))
     stop = SignalStop(str(scene.source))
-    with (
-        _progress(total, f"{scene.name} {integrator}", progress) as bar,
-        Watchdog(max(0.0, budget - (time.perf_counter() - start)), over),
-        stop,
-    ):
+    left = budget - (time.perf_counter() - start)
+    if left <= 0.0:  # spent on the translation already: stop before the first Mitsuba call
+        raise ReferenceTimeout(f"{over}: the scene's translation took {budget - left:.1f} s")
+    with _progress(total, f"{scene.name} {integrator}", progress) as bar, Watchdog(left, over), stop:
         for k, samples in enumerate(plan):
             elapsed = time.perf_counter() - start
             if k and elapsed + elapsed / k > budget:  # the next batch would end past the budget

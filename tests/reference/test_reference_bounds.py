@@ -125,8 +125,8 @@ def test_problem3_watchdog_ends_a_batch_that_overruns_the_budget(tmp_path: Path)
     # the process with exit 1 and the one-line message instead of running on.
     code = (
         "from localillum.scenefile import load_scene\nfrom reference.render import render_reference\n"
-        f"s = load_scene({str(ROOT / 'scenes' / 'cornell_box.toml')!r}).with_camera(width=128, height=128)\n"
-        "render_reference(s, 'gi', 2048, 0, cache_dir=None, progress=False, batches=2, time_budget=0.05)\n"
+        f"s = load_scene({str(ROOT / 'scenes' / 'cornell_box.toml')!r}).with_camera(width=256, height=256)\n"
+        "render_reference(s, 'gi', 2048, 0, cache_dir=None, progress=False, batches=2, time_budget=3)\n"
     )
     result = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600
