@@ -4,12 +4,20 @@ Markers (registered in pyproject.toml): ``mitsuba``, ``opengl``, ``browser``, ``
 three are applied here from what a test module imports (read from its syntax tree, not grepped), so
 ``-m "not mitsuba"`` deselects every test that can load Mitsuba; ``slow`` is set by the tests
 themselves. Test helpers shared by several modules live in ``tests/support/``.
+
+Tests write only inside their temporary folders: for the whole session ``LOCALILLUM_CACHE`` (the
+reference, radiosity and report cache, inherited by subprocesses) points into pytest's temporary
+folder, and the session fails if anything under the user's default cache
+(``~/.cache/localillum``) was created, changed or removed meanwhile (:func:`pytest_sessionfinish`).
 """
 
 from __future__ import annotations
 
 import ast
 import functools
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -105,3 +113,58 @@ def tmp_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     cache.mkdir()
     monkeypatch.setenv("LOCALILLUM_CACHE", str(cache))
     return cache
+
+
+USER_CACHE = Path.home() / ".cache" / "localillum"
+
+
+def _tree(root: Path) -> dict[str, tuple[int, int]]:
+    """Relative path -> (size, mtime_ns) of every file under ``root`` (empty if it is absent)."""
+    if not root.is_dir():
+        return {}
+    out = {}
+    for path in root.rglob("*"):
+        try:
+            stat = path.stat()
+        except OSError:
+            continue
+        out[str(path.relative_to(root))] = (stat.st_size, stat.st_mtime_ns)
+    return out
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    # The session's own cache, before any test module is imported or any test runs.
+    cache = Path(tempfile.mkdtemp(prefix="localillum-test-cache-"))
+    session.config.stash[_CACHE] = cache
+    session.config.stash[_PREVIOUS] = os.environ.get("LOCALILLUM_CACHE")
+    session.config.stash[_BEFORE] = _tree(USER_CACHE)
+    os.environ["LOCALILLUM_CACHE"] = str(cache)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    cache = session.config.stash.get(_CACHE, None)
+    if cache is not None:
+        shutil.rmtree(cache, ignore_errors=True)
+    previous = session.config.stash.get(_PREVIOUS, None)
+    if previous is None:
+        os.environ.pop("LOCALILLUM_CACHE", None)
+    else:
+        os.environ["LOCALILLUM_CACHE"] = previous
+    before = session.config.stash.get(_BEFORE, None)
+    if before is None:
+        return
+    after = _tree(USER_CACHE)
+    changed = sorted(
+        set(before) ^ set(after) | {k for k in before.keys() & after.keys() if before[k] != after[k]}
+    )
+    if changed:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        message = f"tests wrote into the user's cache {USER_CACHE}: {changed[:10]}"
+        if reporter is not None:
+            reporter.write_line(f"ERROR: {message}", red=True)
+
+
+_CACHE = pytest.StashKey[Path]()
+_PREVIOUS = pytest.StashKey[str | None]()
+_BEFORE = pytest.StashKey[dict[str, tuple[int, int]]]()
