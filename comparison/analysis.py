@@ -25,7 +25,7 @@ from localillum.render import render
 from localillum.settings import RenderSettings
 
 from .config import ReportConfig
-from .convergence import ReferenceNoise, reference_noise, smallest_error
+from .convergence import ReferenceNoise, noise_level, reference_noise, smallest_error
 from .gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
 from .gap import (
     AmbientFit,
@@ -547,8 +547,7 @@ def analyse_scene(
     machines = timing_machines_note(points)
     if machines is not None:
         notes.append(machines)
-    noise_map = np.asarray(refs["gi"].variance_of_mean, np.float64) / (gi * gi + 1e-2)
-    noise_floor = float(np.mean(noise_map if exclude is None else noise_map[~exclude]))
+    noise_floor = noise_level(gi, refs["gi"].variance_of_mean, exclude)
     sweep = summarise(points, config.budget_for(scene), noise_floor)
     lap("sweep")
     raster = [p.relmse for p in points if p.renderer == "rasterizer"]

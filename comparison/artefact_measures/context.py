@@ -18,6 +18,7 @@ from localillum.settings import RenderSettings
 from .. import charts
 from ..analysis import display_exposure
 from ..config import ReportConfig
+from ..convergence import noise_level
 from ..study import study_of
 
 
@@ -41,11 +42,7 @@ class ArtefactContext:
 
     def noise(self) -> float:
         """mean(Var / (L^2 + 0.01)) of the unshadowed reference: its own relMSE noise."""
-        truth = self.unshadowed()
-        ratio = np.asarray(self.references["unshadowed"].variance_of_mean, np.float64) / (
-            truth * truth + 1e-2
-        )
-        return float(np.mean(ratio if self.exclude is None else ratio[~self.exclude]))
+        return noise_level(self.unshadowed(), self.references["unshadowed"].variance_of_mean, self.exclude)
 
     def render(self, settings: RenderSettings, scene=None):
         return render(scene if scene is not None else self.scene, settings)
