@@ -1,5 +1,6 @@
 """Benchmark of radiosity on the Cornell box: relMSE against converged GI vs patch count, with the
-precomputation time, the per-frame time and the fitted convergence rate.
+precomputation time, the per-frame time and the fitted convergence rate. Errors leave out the pixels where the camera sees the light, dilated
+by one pixel (``comparison.analysis.emitter_mask``), as the report does.
 
 For each target patch count: precompute (patches, hemicubes at ``--hemicube``, progressive
 refinement to an unshot fraction of 1e-3), then draw 128^2 frames with ``indirect = "vertex"`` and
@@ -10,8 +11,8 @@ the least-squares slope of log relMSE against log patch count (relMSE ~ P^slope)
 own noise (variance of its mean over radiance^2, ~1e-4 at 4096 spp) is printed as the floor.
 This is a benchmark, not a test: it asserts nothing. The machine may be shared: timings then vary.
 
-    python benchmarks/bench_radiosity.py [--patches 128 256 512 1024] [--hemicube 32] [--spp 4096]
-                                         [--split 512]
+    python benchmarks/bench_radiosity.py [--patches 128 256 512 1024] [--hemicube 64] [--spp 4096]
+                                         [--split 512] [--refinement 0.0]
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from comparison.analysis import emitter_mask
+from comparison.convergence import noise_level
 from comparison.metrics import relmse, silhouette_band
 from localillum import RenderSettings, load_scene, render
 from localillum.radiosity.precompute import precompute
@@ -48,7 +51,10 @@ def frame_ms(scene, settings, baked, repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--patches", type=int, nargs="+", default=[128, 256, 512, 1024])
-    parser.add_argument("--hemicube", type=int, default=32)
+    parser.add_argument("--hemicube", type=int, default=64)
+    parser.add_argument(
+        "--refinement", type=float, default=0.0, help="RenderSettings.radiosity_refinement of every row"
+    )
     parser.add_argument("--spp", type=int, default=4096)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--split", type=int, default=512, help="patch count of the error split (0: none)")
@@ -57,15 +63,17 @@ def main() -> None:
     reference = render_reference(
         scene, "gi", spp=args.spp, seed=0, cache_dir=default_cache_dir(), progress=False
     )
-    noise = float(np.mean(reference.variance_of_mean / (reference.radiance.astype(np.float64) ** 2 + 1e-2)))
+    noise = noise_level(reference.radiance, reference.variance_of_mean)
     base = RenderSettings(
         shading="gouraud",
         tessellation=4,
         hemicube_resolution=args.hemicube,
         radiosity_tolerance=1e-3,
+        radiosity_refinement=args.refinement,
         threads=1,
     )
     local = render(scene, base)
+    exclude = emitter_mask(local, scene)
     local_ms = frame_ms(scene, base, None, args.repeats)
     print(f"Cornell box {scene.camera.width}x{scene.camera.height}; {os.cpu_count()} cores (possibly shared)")
     print(
@@ -74,7 +82,7 @@ def main() -> None:
         f"noise floor relMSE {noise:.1e}"
     )
     print(
-        f"local model (no radiosity): relMSE {relmse(reference.radiance, local.radiance).value:.4f}, "
+        f"local model (no radiosity): relMSE {relmse(reference.radiance, local.radiance, exclude=exclude).value:.4f}, "
         f"frame {local_ms:.1f} ms"
     )
     print(
@@ -91,7 +99,7 @@ def main() -> None:
         for mode in ("vertex", "lightmap"):
             image = render(scene, settings.replace(indirect=mode), radiosity=baked)
             row[mode] = (
-                relmse(reference.radiance, image.radiance).value,
+                relmse(reference.radiance, image.radiance, exclude=exclude).value,
                 frame_ms(scene, settings.replace(indirect=mode), baked, args.repeats),
             )
         counts.append(baked.patches.count)
@@ -107,17 +115,18 @@ def main() -> None:
         slope = np.polyfit(np.log(counts), np.log(errors), 1)[0]
         print(f"fitted rate (vertex): relMSE ~ P^{slope:.2f}")
     if args.split:
-        split(scene, reference.radiance, base.replace(radiosity_patches=args.split), args.hemicube)
+        split(scene, reference.radiance, base.replace(radiosity_patches=args.split), args.hemicube, exclude)
 
 
-def split(scene, truth: np.ndarray, settings: RenderSettings, hemicube: int) -> None:
+def split(scene, truth: np.ndarray, settings: RenderSettings, hemicube: int, exclude) -> None:
     """The remaining error at one patch count, in parts: form factors (hemicube at 2x resolution),
     interpolation (the patch constants drawn flat vs Gouraud vertex values vs light maps); what
     is left is meshing (falls with the patch count: the table above) and the local specular/
     emitter pixels."""
 
     def error(baked, mode: str) -> float:
-        return relmse(truth, render(scene, settings.replace(indirect=mode), radiosity=baked).radiance).value
+        image = render(scene, settings.replace(indirect=mode), radiosity=baked).radiance
+        return relmse(truth, image, exclude=exclude).value
 
     coarse = precompute(scene, settings)
     fine_settings = settings.replace(hemicube_resolution=2 * hemicube)
@@ -131,11 +140,13 @@ def split(scene, truth: np.ndarray, settings: RenderSettings, hemicube: int) -> 
     )
     vertex, lightmap, constant = error(coarse, "vertex"), error(coarse, "lightmap"), error(flat, "vertex")
     fine_vertex = relmse(
-        truth, render(scene, fine_settings.replace(indirect="vertex"), radiosity=fine).radiance
+        truth,
+        render(scene, fine_settings.replace(indirect="vertex"), radiosity=fine).radiance,
+        exclude=exclude,
     ).value
     image = render(scene, settings.replace(indirect="vertex"), radiosity=coarse)
     band = silhouette_band(image.shape_id, 1)
-    inside = relmse(truth, image.radiance, exclude=band).value
+    inside = relmse(truth, image.radiance, exclude=band | exclude).value
     print(
         f"pixel footprint: outside a 1-pixel band around shape edges ({band.mean():.0%} of pixels) "
         f"relMSE {inside:.4f} (Mitsuba's pixels are area averages, the raster's centre samples)"

@@ -491,3 +491,33 @@ def test_an_empty_scene_gives_a_black_image_not_a_crash():
     for mode in ("vertex", "lightmap"):
         image = render(scene, settings.replace(indirect=mode), radiosity=None)
         assert np.isfinite(image.radiance).all() and image.radiance.max() == 0.0
+
+
+# ---- refinement ------------------------------------------------------------------------------------
+
+
+def test_the_error_estimate_is_zero_on_a_linear_field_and_marks_a_jump():
+    from localillum.radiosity.refinement import error_estimate, refine, rounds
+
+    _, _, source = _plane_world()
+    patches = build_patches(source, patches=128)
+    c = np.asarray(patches.centroid_world)
+    # A linear field (in x): the area-weighted vertex values reproduce it at interior vertices, and
+    # the Gouraud field's patch means equal the patch values there.
+    linear = np.repeat((1.0 + 0.3 * c[:, 0])[:, None], 3, axis=1)
+    estimate = error_estimate(patches, linear)
+    corners = np.asarray(patches.p_world)[np.asarray(patches.faces)]
+    interior = np.abs(corners[:, :, [0, 2]]).max(axis=(1, 2)) < 0.99
+    assert interior.sum() > 20 and estimate[interior].max() < 1e-20
+    # A jump at x = 0.1 (a shadow edge): the patches it crosses or touches score highest.
+    jump = np.repeat(np.where(c[:, 0] < 0.1, 0.05, 1.0)[:, None], 3, axis=1)
+    estimate = error_estimate(patches, jump)
+    top = np.argsort(-estimate)[:10]
+    assert np.abs(c[top, 0] - 0.1).max() < 0.35
+    refined = refine(patches, source, jump, 5)
+    assert refined.count == patches.count + 3 * 5
+    np.testing.assert_allclose(np.asarray(refined.area).sum(), np.asarray(patches.area).sum(), rtol=1e-12)
+    # The rounds put the refinement's share of the target in two rounds of splits.
+    assert rounds(300, 0.0) == (300, [])
+    initial, steps = rounds(300, 0.5)
+    assert initial == 150 and sum(steps) == 50 and len(steps) == 2
