@@ -149,7 +149,7 @@ class ReportConfig:
     sweep_radiosity_patches: tuple[int, ...] = (
         256,
         1024,
-    )  # 482 and 968 patches on the Cornell box at t16: below the triangle count a target adds nothing
+    )  # 248 and 1020 patches on the Cornell box at any tessellation (radiosity world: exact polygons)
     sweep_hemicube_resolutions: tuple[int, ...] = (
         32,
     )  # 64 moved relMSE by 3e-4 (bench_radiosity) at twice the cost
