@@ -5,17 +5,20 @@
 L_i: the radiance leaving patch i (emitted + diffusely reflected) [W m^-2 sr^-1]; B_i = pi L_i is
 the classic radiosity. L0_i = L_e,i + rho_i H_direct,i / pi: the emission plus the reflected
 direct light of the point, spot and directional lights (``direct.DirectLight``), which therefore
-"shoot first", from the light. F_ij: the form factor from i to j (the fraction of the power leaving i that reaches j;
-``formfactors``), rows from the hemicube at patch i. Only diffuse reflection is transported:
-rho = k_d; specular reflection (k_s) is not part of the solution (the renderer adds it per frame).
+"shoot first", from the light. F_ij: the form factor from i to j (the fraction of the power
+leaving i that reaches j), row i from the hemicube at patch i (``formfactors``), made reciprocal
+with the other patches' rows by ``reciprocity.ReciprocalRows`` where ``precompute`` can hold the
+matrix. Only diffuse reflection is transported: rho = k_d; specular reflection (k_s) is not part
+of the solution (the renderer adds it per frame).
 
 Solvers (``RenderSettings.radiosity_solver``):
 
 * ``progressive`` refinement (Cohen et al. 1988): keep an unshot radiance dL; repeatedly take the
   patch with the largest unshot power pi dL_i A_i (summed over channels), and distribute it with
   its hemicube row: patch j receives the power pi dL_i A_i F_ij, of which it reflects rho_j (its
-  radiance and unshot radiance grow by rho_j dL_i A_i F_ij / A_j: reciprocity A_i F_ij = A_j F_ji
-  turns the row of the shooter into the column it needs). Needs one hemicube per shot only.
+  radiance and unshot radiance grow by rho_j dL_i A_i F_ij / A_j). With raw hemicube rows it
+  needs one hemicube per shot only, but a small j then gets what few cells of i's hemicube it
+  covers; with reciprocal rows (all rows first) it converges to the gathering solvers' answer.
 * ``jacobi`` / ``gauss_seidel`` gathering over the full matrix F (P^2 floats; refused above
   ``MAX_MATRIX_PATCHES``): sweeps of L <- L0 + rho F L, all rows from the previous sweep (Jacobi)
   or each row with the latest values (Gauss-Seidel).
