@@ -332,3 +332,57 @@ def test_render_refuses_a_solution_of_other_settings():
     render(scene, settings.replace(shading="flat"), radiosity=baked)  # display settings: fine
     with pytest.raises(ValueError, match="another scene or other solver settings"):
         render(scene, settings.replace(radiosity_patches=64), radiosity=baked)
+
+
+# ---- solver edge cases (mutation round of issue 24) ---------------------------------------------
+
+
+@pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel", "progressive"])
+def test_every_solver_closes_its_books_with_an_area_light(solver):
+    world, patches = _box_patches(box_scene(0.7, light=True), 96)
+    solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 16)), solver=solver, tolerance=1e-4)
+    assert solution.converged
+    assert solution.energy_error < 1e-9
+    assert solution.unshot_power.shape == (3,) and solution.absorbed_power.shape == (3,)
+    # The convergence measure is a fraction of the input power: below 1 from the first step on,
+    # and below the tolerance at the end.
+    assert 0.0 < solution.history[0] < 1.0 and solution.history[-1] < 1e-4
+
+
+def test_a_scene_without_light_converges_at_once():
+    world, patches = _box_patches(box_scene(0.5), 48)
+    solution = solve(patches, HemicubeRows(patches, world, 8))
+    assert solution.converged and solution.iterations == 0
+    assert (solution.radiance == 0).all() and solution.energy_error == 0.0
+
+
+def test_a_bare_irradiance_counts_as_emitted_power():
+    world, patches = _box_patches(box_scene(0.5), 48)
+    irradiance = np.full((patches.count, 3), [1.0, 2.0, 3.0])
+    solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 8)), irradiance, tolerance=1e-6)
+    power = (irradiance * np.asarray(patches.area)[:, None]).sum(axis=0)
+    np.testing.assert_allclose(solution.input_power, power, rtol=1e-12)
+    np.testing.assert_allclose(solution.escaped_power, 0.0, atol=1e-9 * power.max())
+    assert solution.energy_error < 1e-9
+    with pytest.raises(ValueError, match="finite values >= 0"):
+        solve(patches, HemicubeRows(patches, world, 8), -irradiance)
+
+
+def test_a_degenerate_patch_stays_finite():
+    # Scene files refuse zero-area faces, but tessellation can make them (a cone's apex): a
+    # world triangle with three collinear corners inside the lit box.
+    world = build_world(parse_scene(box_scene(0.6, light=True)), RenderSettings(tessellation=4))
+    extra = np.array([[0.1, 0.1, 0.1], [0.2, 0.2, 0.2], [0.3, 0.3, 0.3]])
+    v = world.p_world.shape[0]
+    world = replace(
+        world,
+        p_world=np.concatenate([world.p_world, extra]),
+        n_world=np.concatenate([world.n_world, np.tile([0.0, 1.0, 0.0], (3, 1))]),
+        faces=np.concatenate([world.faces, [[v, v + 1, v + 2]]]),
+        face_material=np.concatenate([world.face_material, [0]]).astype(np.int32),
+        face_shape=np.concatenate([world.face_shape, [0]]).astype(np.int32),
+    )
+    patches = build_patches(world, patches=96)
+    assert (np.asarray(patches.area) == 0).any()
+    solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 8)), tolerance=1e-4)
+    assert np.isfinite(solution.radiance).all() and solution.energy_error < 1e-9

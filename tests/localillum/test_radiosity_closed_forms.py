@@ -488,6 +488,9 @@ def test_an_empty_scene_gives_a_black_image_not_a_crash():
     settings = RenderSettings(indirect="vertex", radiosity_refinement=0.5)
     baked = precompute(scene, settings)
     assert baked.patches.count == 0 and baked.stats["converged"]
+    assert baked.reflected.shape == (0, 3) and baked.vertex.values.shape == (0, 3)
+    empty = solve(baked.patches, HemicubeRows(baked.patches, baked.world, 8))
+    assert empty.radiance.shape == empty.incident.shape == (0, 3) and empty.iterations == 0
     for mode in ("vertex", "lightmap"):
         image = render(scene, settings.replace(indirect=mode), radiosity=None)
         assert np.isfinite(image.radiance).all() and image.radiance.max() == 0.0
