@@ -15,6 +15,7 @@ the walls integrates to  integral L dA = rho / (1 - rho) * 4 pi I / pi = rho / (
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -406,8 +407,9 @@ def test_vertex_radiance_is_the_area_weighted_mean_of_unequal_patches():
 
 def test_t_vertices_are_interpolated_along_the_edge_they_sit_on():
     _, _, source = _plane_world()
-    patches = build_patches(source, patches=8)
-    patches = split_patches(patches, source, np.arange(patches.count) == 0)
+    patches = build_patches(source, patches=32)
+    patches = split_patches(patches, source, np.arange(patches.count) % 3 == 0)
+    patches = split_patches(patches, source, np.arange(patches.count) % 5 == 0)  # T-vertices on T-edges
     rng = np.random.default_rng(4)
     reflected = rng.random((patches.count, 3))
     stored = vertex_radiance(patches, reflected, source)
@@ -421,7 +423,7 @@ def test_t_vertices_are_interpolated_along_the_edge_they_sit_on():
                 stored.values[middle[0]], 0.5 * (stored.values[a] + stored.values[b]), rtol=1e-12
             )
             found += 1
-    assert found >= 2  # the split patch's midpoints on its neighbours' edges
+    assert found >= 10  # the split patches' midpoints on their neighbours' edges
 
 
 def test_a_linear_field_comes_back_through_the_light_maps():
@@ -457,6 +459,24 @@ def test_a_linear_field_comes_back_through_the_light_maps():
     np.testing.assert_allclose(
         lightmap_lookup(own, f, bary), pts @ gradient + [1.0, 2.0, 0.5], rtol=1e-5, atol=1e-6
     )
+
+
+def test_a_display_world_that_does_not_refine_the_radiosity_world_is_refused():
+    _, display, source = _plane_world(tessellation=16)
+    # One display triangle short: 31 is not a multiple of the radiosity world's 2.
+    other = replace(
+        display,
+        faces=display.faces[:-1],
+        face_material=display.face_material[:-1],
+        face_shape=display.face_shape[:-1],
+    )
+    with pytest.raises(ValueError, match="does not refine"):
+        display_map(other, source)
+    with pytest.raises(ValueError, match="does not refine"):
+        display_map(source, display)  # coarser than the radiosity world
+    stray = replace(display, face_shape=np.concatenate([display.face_shape[:-1], [1]]).astype(np.int32))
+    with pytest.raises(ValueError, match="does not refine"):
+        display_map(stray, source)  # a shape the radiosity world does not have
 
 
 def test_the_patch_ladder_does_not_collapse_below_the_display_triangles():
