@@ -474,9 +474,10 @@ def test_a_display_world_that_does_not_refine_the_radiosity_world_is_refused():
         display_map(other, source)
     with pytest.raises(ValueError, match="does not refine"):
         display_map(source, display)  # coarser than the radiosity world
-    stray = replace(display, face_shape=np.concatenate([display.face_shape[:-1], [1]]).astype(np.int32))
+    # Two display triangles of a shape the radiosity world does not have (30 stay a multiple of 2).
+    stray = replace(display, face_shape=np.concatenate([display.face_shape[:-2], [1, 1]]).astype(np.int32))
     with pytest.raises(ValueError, match="does not refine"):
-        display_map(stray, source)  # a shape the radiosity world does not have
+        display_map(stray, source)
 
 
 def test_the_patch_ladder_does_not_collapse_below_the_display_triangles():
