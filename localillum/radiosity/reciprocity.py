@@ -27,16 +27,16 @@ from .formfactors import HemicubeRows
 __all__ = ["ReciprocalRows", "enforce_reciprocity"]
 
 
-def enforce_reciprocity(matrix: np.ndarray, area: np.ndarray, totals: np.ndarray | None = None) -> np.ndarray:
+def enforce_reciprocity(matrix: np.ndarray, area: np.ndarray) -> np.ndarray:
     """(P, P) float64 form factors made reciprocal and conservative (module docstring) from the
     rows ``matrix`` (P, P) of patches of areas ``area`` (P,): A_i F'_ij = A_j F'_ji and
-    sum_j F'_ij = totals_i (default sum_j F_ij; to 1e-13)."""
+    sum_j F'_ij = sum_j F_ij (to 1e-13)."""
     f = np.asarray(matrix, dtype=np.float64)
     a = np.asarray(area, dtype=np.float64)
     exchange = a[:, None] * f
     weight = f + f.T
     symmetric = np.divide(f * exchange + f.T * exchange.T, weight, out=np.zeros_like(f), where=weight > 0)
-    target = exchange.sum(axis=1) if totals is None else a * np.asarray(totals, dtype=np.float64)
+    target = exchange.sum(axis=1)
     for _ in range(1000):
         total = symmetric.sum(axis=1)
         scale = np.sqrt(np.divide(target, total, out=np.ones_like(total), where=total > 0))
