@@ -368,7 +368,8 @@ def test_a_bare_irradiance_counts_as_emitted_power():
         solve(patches, HemicubeRows(patches, world, 8), -irradiance)
 
 
-def test_a_degenerate_patch_stays_finite():
+@pytest.mark.parametrize("solver", ["progressive", "gauss_seidel"])
+def test_a_degenerate_patch_stays_finite(solver):
     # Scene files refuse zero-area faces, but tessellation can make them (a cone's apex): a
     # world triangle with three collinear corners inside the lit box.
     world = build_world(parse_scene(box_scene(0.6, light=True)), RenderSettings(tessellation=4))
@@ -384,5 +385,5 @@ def test_a_degenerate_patch_stays_finite():
     )
     patches = build_patches(world, patches=96)
     assert (np.asarray(patches.area) == 0).any()
-    solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 8)), tolerance=1e-4)
+    solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 8)), solver=solver, tolerance=1e-4)
     assert np.isfinite(solution.radiance).all() and solution.energy_error < 1e-9
