@@ -71,7 +71,7 @@ def rounds(target: int, fraction: float) -> tuple[int, list[int]]:
     initial = max(1, round(target * (1.0 - fraction)))
     remaining = max(0, (target - initial) // 3)
     if remaining == 0 or fraction <= 0.0:
-        return (target if fraction <= 0.0 else initial), []
+        return target, []  # no split fits: the whole target uniform
     first = remaining // 2
     steps = [first, remaining - first] if first else [remaining]
     return initial, steps[:REFINEMENT_ROUNDS]

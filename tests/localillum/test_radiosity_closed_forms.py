@@ -541,7 +541,22 @@ def test_the_error_estimate_is_zero_on_a_linear_field_and_marks_a_jump():
     refined = refine(patches, source, jump, 5)
     assert refined.count == patches.count + 3 * 5
     np.testing.assert_allclose(np.asarray(refined.area).sum(), np.asarray(patches.area).sum(), rtol=1e-12)
-    # The rounds put the refinement's share of the target in two rounds of splits.
+    # The rounds put the refinement's share of the target in two rounds of splits (3 patches
+    # each), and the whole target uniform when not one split fits.
     assert rounds(300, 0.0) == (300, [])
-    initial, steps = rounds(300, 0.5)
-    assert initial == 150 and sum(steps) == 50 and len(steps) == 2
+    assert rounds(300, 0.5) == (150, [25, 25])
+    assert rounds(301, 0.2) == (241, [10, 10])
+    assert rounds(10, 0.5) == (5, [1])
+    assert rounds(4, 0.5) == (4, [])
+    # The relative change has a floor of a tenth of the mean: a dark region's tiny absolute jump
+    # (0.001 -> 0.002 at x = -0.6) ranks below a bright one's (1.0 -> 1.5 at x = 0.6).
+    x = c[:, 0]
+    field = np.where(x < 0.0, np.where(x < -0.6, 0.001, 0.002), np.where(x < 0.6, 1.0, 1.5))
+    estimate = error_estimate(patches, np.repeat(field[:, None], 3, axis=1))
+    span = corners[:, :, 0]
+
+    def crossing(at: float) -> np.ndarray:
+        return (span.min(axis=1) < at) & (span.max(axis=1) > at)
+
+    assert crossing(-0.6).any() and crossing(0.6).any()
+    assert estimate[crossing(-0.6)].max() < 0.1 * estimate[crossing(0.6)].max()
