@@ -387,3 +387,24 @@ def test_a_degenerate_patch_stays_finite(solver):
     assert (np.asarray(patches.area) == 0).any()
     solution = solve(patches, ReciprocalRows(HemicubeRows(patches, world, 8)), solver=solver, tolerance=1e-4)
     assert np.isfinite(solution.radiance).all() and solution.energy_error < 1e-9
+
+
+def test_precompute_meshes_the_light_by_distance_and_reports_its_rounds(tmp_path):
+    scene = parse_scene(box_scene(0.5, light=True))
+    settings = RenderSettings(
+        tessellation=4, radiosity_patches=200, hemicube_resolution=8, radiosity_tolerance=1e-2
+    )
+    baked = precompute(scene, settings)
+    # The light (0.4 x 0.4, 0.2 below the ceiling's receivers... its nearest receiver in front
+    # is 1.4 below) keeps the distance rule's mesh, not the budget's 2 triangles.
+    assert int(baked.patches.emitting.sum()) > 2
+    assert baked.stats["refinement_hemicubes"] == 0
+    assert baked.stats["final_fraction"] == baked.stats["history"][-1] < 1e-2
+    refined = precompute(scene, settings.replace(radiosity_refinement=0.5))
+    assert refined.stats["refinement_hemicubes"] > 0
+    # A refined mesh comes back from the cache as it was computed.
+    first = load_or_precompute(scene, settings.replace(radiosity_refinement=0.5), tmp_path)
+    again = load_or_precompute(scene, settings.replace(radiosity_refinement=0.5), tmp_path)
+    assert again.stats.get("cache_hit")
+    np.testing.assert_array_equal(again.patches.faces, first.patches.faces)
+    np.testing.assert_array_equal(again.vertex.values, first.vertex.values)

@@ -25,7 +25,7 @@ from localillum.database import build_world
 from localillum.radiosity.direct import direct_light
 from localillum.radiosity.formfactors import HemicubeRows
 from localillum.radiosity.patches import build_patches, patches_from, radiosity_world, split_patches
-from localillum.radiosity.precompute import precompute
+from localillum.radiosity.precompute import load_or_precompute, precompute
 from localillum.radiosity.reciprocity import ReciprocalRows
 from localillum.radiosity.solver import solve
 from localillum.radiosity.storage import (
@@ -494,7 +494,7 @@ def test_the_patch_ladder_does_not_collapse_below_the_display_triangles():
     np.testing.assert_array_equal(again.faces, patches.faces)
 
 
-def test_an_empty_scene_gives_a_black_image_not_a_crash():
+def test_an_empty_scene_gives_a_black_image_not_a_crash(tmp_path):
     raw = {
         "camera": {
             "origin": [0.0, 0.0, 0.0],
@@ -512,6 +512,8 @@ def test_an_empty_scene_gives_a_black_image_not_a_crash():
     assert baked.reflected.shape == (0, 3) and baked.vertex.values.shape == (0, 3)
     empty = solve(baked.patches, HemicubeRows(baked.patches, baked.world, 8))
     assert empty.radiance.shape == empty.incident.shape == (0, 3) and empty.iterations == 0
+    cached = load_or_precompute(scene, settings, tmp_path)
+    assert load_or_precompute(scene, settings, tmp_path).stats.get("cache_hit") and cached.patches.count == 0
     for mode in ("vertex", "lightmap"):
         image = render(scene, settings.replace(indirect=mode), radiosity=None)
         assert np.isfinite(image.radiance).all() and image.radiance.max() == 0.0
