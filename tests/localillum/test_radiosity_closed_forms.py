@@ -562,3 +562,118 @@ def test_the_error_estimate_is_zero_on_a_linear_field_and_marks_a_jump():
 
     assert crossing(-0.6).any() and crossing(0.6).any()
     assert estimate[crossing(-0.6)].max() < 0.1 * estimate[crossing(0.6)].max()
+
+
+# ---- emitter meshing by distance (mutation round) --------------------------------------------------
+
+
+def _light_over_floor(height: float, offset=(0.0, 0.0), floor: float = 1.0) -> dict:
+    raw = _floor_scene({"type": "point", "position": [0.0, 1.0, 0.0], "intensity": 1.0})
+    raw["shapes"][0]["transform"] = [{"scale": floor}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]
+    raw["lights"] = [
+        {
+            "type": "area",
+            "radiance": 1.0,
+            "transform": [
+                {"scale": 0.25},  # a 0.5 x 0.5 light facing down
+                {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                {"translate": [offset[0], height, offset[1]]},
+            ],
+        }
+    ]
+    return raw
+
+
+def _nearest_floor_distance(source, points: np.ndarray, emitting: np.ndarray) -> np.ndarray:
+    """Brute force: the distance from each point to a fine sampling of the receiving triangles."""
+    g = np.linspace(0.0, 1.0, 301)
+    u, v = np.meshgrid(g, g, indexing="ij")
+    keep = u + v <= 1.0
+    corners = source.p_world[source.faces][~emitting]
+    samples = np.concatenate(
+        [t[0] + u[keep, None] * (t[1] - t[0]) + v[keep, None] * (t[2] - t[0]) for t in corners]
+    )
+    return np.array([np.linalg.norm(samples - p, axis=1).min() for p in points])
+
+
+@pytest.mark.parametrize(
+    ("height", "offset", "floor"),
+    [
+        (0.5, (0.0, 0.0), 1.0),  # right above: the distance is the height
+        (2.0, (0.0, 0.0), 0.3),  # above a small floor (its triangles' cross products below 1)
+        (0.3, (1.6, 0.0), 1.0),  # beside the floor: its nearest point on an edge
+        (0.3, (1.6, 1.6), 1.0),  # past its corner: its nearest point a vertex
+        (0.05, (0.1, -0.15), 0.3),  # just above a small floor, off its diagonal
+        (0.2, (0.8, 0.8), 0.3),  # past a small floor's corner (edges shorter than 1)
+        (0.05, (0.65, 0.0), 0.3),  # beside a small floor: the nearest point inside a short edge
+    ],
+)
+def test_the_light_is_meshed_by_its_distance_to_the_receivers(height, offset, floor):
+    from localillum.radiosity.patches import emitter_levels
+
+    diagonal = math.sqrt(0.5)  # the light's triangles' longest edge
+    source = radiosity_world(
+        parse_scene(_light_over_floor(height, offset, floor)), RenderSettings(tessellation=4)
+    )
+    levels = emitter_levels(source, 0.5, 100000)
+    emitting = levels > 0
+    assert emitting.sum() == 2
+    centroids = source.p_world[source.faces][emitting].mean(axis=1)
+    distance = _nearest_floor_distance(source, centroids, emitting)
+    # The brute force samples the floor: its distances are at most a sample spacing too long.
+    spacing = 2.0 * floor * math.sqrt(2.0) / 300
+    for level, d in zip(levels[emitting], distance, strict=True):
+        assert level in {math.ceil(diagonal / (0.5 * x) - 1e-9) for x in (d, d - spacing)}, (level, d)
+
+
+def test_without_the_distance_rule_a_light_is_meshed_like_a_receiver():
+    raw = _light_over_floor(1.0)
+    light = raw["lights"][0]
+    as_receiver = dict(
+        raw,
+        lights=[],
+        shapes=[*raw["shapes"], {"type": "rectangle", "material": "floor", "transform": light["transform"]}],
+    )
+    settings = RenderSettings(tessellation=4)
+    for target in (8, 64, 200):
+        light_mesh = build_patches(radiosity_world(parse_scene(raw), settings), patches=target)
+        plain_mesh = build_patches(radiosity_world(parse_scene(as_receiver), settings), patches=target)
+        assert int(light_mesh.emitting.sum()) == int((np.asarray(plain_mesh.face_shape) == 1).sum())
+
+
+def test_the_light_touching_a_receiver_is_capped():
+    from localillum.radiosity.patches import emitter_levels
+
+    source = radiosity_world(parse_scene(_area_cube(0.5)), RenderSettings(tessellation=4))
+    # The ceiling light shares its edges with the walls: at distance 0 the rule asks for an
+    # infinite mesh; the cap decides: the largest common n with 2 n^2 <= cap.
+    for cap, n in ((18, 3), (17, 2), (20, 3)):
+        levels = emitter_levels(source, 0.5, cap)
+        assert sorted(levels[levels > 0].tolist()) == [n, n], cap
+
+
+def test_a_scene_of_a_light_alone_is_meshed():
+    raw = _light_over_floor(1.0)
+    raw["shapes"] = []
+    baked = precompute(
+        parse_scene(raw), RenderSettings(tessellation=4, radiosity_patches=32, hemicube_resolution=8)
+    )
+    assert baked.patches.count >= 2 and baked.patches.emitting.all()
+    assert np.isfinite(baked.reflected).all() and (baked.reflected == 0).all()
+
+
+def test_a_point_light_of_constant_attenuation_delivers_its_model():
+    # f_att = 1 (attenuation [1, 0, 0]): the model's irradiance is pi I_p cos(theta), no 1/d^2;
+    # integrated over the 2 x 2 floor from 1.5 above the centre: pi I_p integral h / r dA,
+    # by a fine midpoint rule here.
+    light = {"type": "point", "position": [0.0, 1.5, 0.0], "intensity": 2.0, "attenuation": [1.0, 0.0, 0.0]}
+    scene = parse_scene(_floor_scene(light))
+    settings = RenderSettings(tessellation=4, radiosity_patches=64, hemicube_resolution=8)
+    source = radiosity_world(scene, settings)
+    patches = build_patches(source, patches=64)
+    shot = direct_light(patches, source, tuple(scene.lights), 512)
+    received = float((shot.irradiance[:, 0] * np.asarray(patches.area)).sum())
+    x = (np.arange(1000) + 0.5) / 1000 * 2.0 - 1.0
+    xx, zz = np.meshgrid(x, x)
+    expected = math.pi * 2.0 * float((1.5 / np.sqrt(xx**2 + zz**2 + 1.5**2)).sum()) * (2.0 / 1000) ** 2
+    assert received == pytest.approx(expected, rel=1e-3)
