@@ -18,8 +18,9 @@ import pytest
 
 from localillum import RenderSettings
 from localillum.database import build_world
-from localillum.radiosity.formfactors import HemicubeRows, delta_form_factors
+from localillum.radiosity.formfactors import HemicubeRows, delta_form_factors, fill_cracks
 from localillum.radiosity.patches import build_patches
+from localillum.radiosity.solver import solve
 from localillum.scenefile import parse_scene
 
 # ---- closed forms (the oracles) ----------------------------------------------------------------
@@ -280,3 +281,50 @@ def test_a_hemicube_sees_a_light_just_below_the_ceiling():
     print(f"\nfloor to a light 2 mm below the ceiling: hemicube {measured:.5f}, closed form {expected:.5f}")
     # Cell aliasing of a light covering ~2600 cells: a few per cent (measured +-2 % per patch).
     assert measured == pytest.approx(expected, rel=0.03)
+
+
+def test_one_cell_cracks_are_closed_and_openings_kept():
+    ids = np.array(
+        [
+            [5, -1, 5, -1, -1, 7],
+            [5, 5, 5, -1, -1, 7],
+            [-1, 6, -1, -1, -1, -1],
+            [4, 6, 4, 4, -1, 8],
+        ]
+    )
+    filled = fill_cracks(ids)
+    expected = np.array(
+        [
+            [5, 5, 5, -1, -1, 7],  # (0, 1): between 5 and 5 in its row
+            [5, 5, 5, -1, -1, 7],
+            [5, 6, 5, -1, -1, 7],  # between 5 above and 4 below: the one above
+            [4, 6, 4, 4, 4, 8],  # (3, 4): between 4 and 8 in its row: the left one
+        ]
+    )
+    np.testing.assert_array_equal(filled, expected)  # the 2 x 2 and wider openings stay open
+    assert (fill_cracks(np.full((3, 3), -1)) == -1).all()
+
+
+def test_a_light_facing_a_back_side_is_absorbed_there():
+    # An emitting unit square facing the back of a one-sided unit square 1 away: the parallel
+    # squares' F = 0.19982 of the light's power meets the back side (absorbed, black behind), the
+    # rest escapes. The light shoots from three points: their back fractions average.
+    raw = {
+        "camera": CAMERA,
+        "materials": MATERIAL,
+        "shapes": [
+            {
+                "type": "rectangle",
+                "material": "grey",
+                "transform": [{"scale": 0.5}, {"translate": [0.0, 0.0, 1.0]}],
+            }
+        ],
+        "lights": [{"type": "area", "radiance": 1.0, "transform": [{"scale": 0.5}]}],
+    }
+    world = build_world(parse_scene(raw), RenderSettings(tessellation=4))
+    mesh = build_patches(world, patches=32)
+    solution = solve(mesh, HemicubeRows(mesh, world, 64), tolerance=1e-9)
+    emitted = math.pi * 1.0 * 1.0
+    print(f"\nabsorbed behind {solution.absorbed_power[0] / emitted:.5f} of the light, closed form 0.19982")
+    assert solution.absorbed_power[0] / emitted == pytest.approx(parallel_rectangles(1.0, 1.0, 1.0), rel=0.02)
+    np.testing.assert_allclose(solution.absorbed_power + solution.escaped_power, emitted, rtol=1e-12)
