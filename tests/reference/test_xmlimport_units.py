@@ -61,3 +61,21 @@ def test_an_imported_point_light_lights_the_closed_form(tmp_path: Path) -> None:
     )
     image = render(imported.scene, RenderSettings(shading="phong"))
     np.testing.assert_allclose(image.radiance[4, 4], 0.5 / math.pi * 10.0 / 4.0, rtol=1e-5)
+
+
+def test_emitters_placed_by_to_world(tmp_path: Path) -> None:
+    # A point light placed by its to_world (no position) and a directional light given by a
+    # to_world whose z axis is the direction (no direction vector): Mitsuba's conventions.
+    imported = _import(
+        tmp_path,
+        '<emitter type="point"><transform name="to_world"><translate x="0.5" y="-1" z="2"/></transform>'
+        '<rgb name="intensity" value="1"/></emitter>'
+        '<emitter type="directional"><transform name="to_world">'
+        '<lookat origin="0, 0, 0" target="1, 0, -1" up="0, 1, 0"/></transform>'
+        '<rgb name="irradiance" value="1"/></emitter>',
+    )
+    lights = {light.kind: light for light in imported.scene.lights}
+    np.testing.assert_allclose(lights["point"].position, [0.5, -1.0, 2.0], atol=1e-6)
+    np.testing.assert_allclose(
+        lights["directional"].direction, np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0), atol=1e-6
+    )
