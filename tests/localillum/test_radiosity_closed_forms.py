@@ -677,3 +677,31 @@ def test_a_point_light_of_constant_attenuation_delivers_its_model():
     xx, zz = np.meshgrid(x, x)
     expected = math.pi * 2.0 * float((1.5 / np.sqrt(xx**2 + zz**2 + 1.5**2)).sum()) * (2.0 / 1000) ** 2
     assert received == pytest.approx(expected, rel=1e-3)
+
+
+def test_the_error_estimate_scales_with_area_only_and_stays_finite():
+    from localillum.radiosity.refinement import error_estimate, refine
+
+    def plane(size: float):
+        raw = _floor_scene({"type": "point", "position": [0.0, 1.0, 0.0], "intensity": 1.0})
+        raw["shapes"][0]["transform"] = [{"scale": size}, {"rotate": {"axis": [1, 0, 0], "angle": -90}}]
+        source = radiosity_world(parse_scene(raw), RenderSettings(tessellation=4))
+        return source, build_patches(source, patches=128)
+
+    def field(patches, size):
+        x = np.asarray(patches.centroid_world)[:, 0] / size  # the same pattern on both planes
+        # Mostly bright, a dark quarter (x < -0.5) with its own small jump at x = -0.8.
+        value = np.where(x < -0.5, np.where(x < -0.8, 0.2, 0.3), 1.0)
+        return np.repeat(value[:, None], 3, axis=1)
+
+    (small_world, small), (_, big) = plane(1.0), plane(2.0)
+    e_small, e_big = error_estimate(small, field(small, 1.0)), error_estimate(big, field(big, 2.0))
+    # Relative, weighted by area: the plane twice the size scores exactly 4 times more.
+    np.testing.assert_allclose(e_big, 4.0 * e_small, rtol=1e-9)
+    # The dark quarter's own jump counts (its relative change has the floor 0.1 mean, not more).
+    x = np.asarray(small.centroid_world)[:, 0]
+    assert e_small[(x < -0.65) & (x > -0.95)].max() > 0.0
+    # All black: nothing to refine, and nothing not finite.
+    black = error_estimate(small, np.zeros((small.count, 3)))
+    assert np.isfinite(black).all() and (black == 0).all()
+    assert refine(small, small_world, field(small, 1.0), 0) is small
