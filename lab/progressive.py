@@ -39,7 +39,7 @@ from reference.plugins import register_plugins
 from reference.render import SEED_STRIDE, BatchSums, render_batch
 from reference.result import Reference
 from reference.translate import emission_scene, mitsuba_scene, translation_settings
-from reference.variant import import_mitsuba, select_variant, set_thread_count
+from reference.variant import import_mitsuba, mitsuba_lock, select_variant, set_thread_count
 
 __all__ = ["KEPT_JOBS", "ReferenceSpec", "ReferenceUpdate", "ReferenceWorker"]
 
@@ -236,10 +236,11 @@ class ReferenceWorker:
                 return
             start = time.perf_counter()
             if job.scenes is None:
-                scene, mapping = mitsuba_scene(
-                    spec.scene, integrator=spec.rung, settings=spec.settings, variant=self.variant
-                )
-                emitters = emission_scene(spec.scene, settings=spec.settings, variant=self.variant)
+                with mitsuba_lock():  # the lab's callers may render in other threads
+                    scene, mapping = mitsuba_scene(
+                        spec.scene, integrator=spec.rung, settings=spec.settings, variant=self.variant
+                    )
+                    emitters = emission_scene(spec.scene, settings=spec.settings, variant=self.variant)
                 job.scenes, job.mapping, job.sums = (scene, emitters), mapping, BatchSums(spec.scene)
             assert job.sums is not None
             k = job.sums.batches

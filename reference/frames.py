@@ -25,7 +25,7 @@ from localillum.settings import RenderSettings
 from reference.plugins import register_plugins
 from reference.render import SEED_STRIDE, composite, render_batch
 from reference.translate import emission_scene, mitsuba_scene
-from reference.variant import import_mitsuba, select_variant
+from reference.variant import import_mitsuba, mitsuba_lock, select_variant
 
 __all__ = ["PreparedReference", "prepare", "thread_count"]
 
@@ -48,8 +48,11 @@ class PreparedReference:
         self.variant = select_variant(variant)
         self._mi = import_mitsuba(self.variant)
         register_plugins(self._mi)
-        self._scene, _ = mitsuba_scene(scene, integrator=integrator, settings=settings, variant=self.variant)
-        self._emitters = emission_scene(scene, settings=settings, variant=self.variant)
+        with mitsuba_lock():  # Dr.Jit is not safe for two threads at once (mitsuba_lock)
+            self._scene, _ = mitsuba_scene(
+                scene, integrator=integrator, settings=settings, variant=self.variant
+            )
+            self._emitters = emission_scene(scene, settings=settings, variant=self.variant)
         self._background = np.asarray(scene.background, dtype=np.float64)
         self.integrator = integrator
         self.width, self.height = scene.camera.width, scene.camera.height

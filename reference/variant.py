@@ -23,8 +23,8 @@ Environment:
 ``DRJIT_LIBLLVM_PATH``
     Path of the libLLVM shared library Dr.Jit loads.
 
-Probe results are cached per process (``functools.lru_cache``); there is no
-other module state.
+Probe results and :func:`mitsuba_lock` are cached per process
+(``functools.lru_cache``); there is no other module state.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ import signal
 import subprocess
 import sys
 import sysconfig
+import threading
 import warnings
 
 ENV_VARIANT = "LOCALILLUM_MI_VARIANT"
@@ -359,6 +360,16 @@ def select_variant(preferred: str | None = None) -> str:
     if forced:
         return _select_cached(forced, f"environment variable {ENV_VARIANT}", libllvm)
     return _select_cached(None, "automatic choice", libllvm)
+
+
+@functools.cache
+def mitsuba_lock() -> threading.RLock:
+    """The process's one lock around Mitsuba calls that compile or launch kernels (``mi.load_dict``
+    of a scene, ``mi.render``). Dr.Jit's JIT state is per process: two Python threads rendering at
+    once (the lab's worker beside a caller's ``render_reference``) ended in a segmentation fault or
+    ``drjit.custom(<mitsuba.python.util._RenderOp>): error while performing a custom
+    differentiable operation`` in 2 of 3 runs here. Re-entrant: a render may load a scene."""
+    return threading.RLock()
 
 
 def import_mitsuba(variant: str | None = None):
