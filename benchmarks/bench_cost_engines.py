@@ -2,8 +2,8 @@
 
 Reads a finished report (``./run report`` writes ``reports/latest``): every raster point of its
 sweeps carries both its NumPy and its GL frame times (and the GL gate), measured in the same run
-(``comparison.cost``). This re-costs the same measurements under ``--engines`` (gl, numpy), picks
-again with the report's rule (``comparison.sweep.summarise``) and prints, per scene: whether any
+(``comparison.sweep.cost``). This re-costs the same measurements under ``--engines`` (gl, numpy), picks
+again with the report's rule (``comparison.sweep.points.summarise``) and prints, per scene: whether any
 raster configuration meets the budget, whether Mitsuba renders the page's model (the GI reference's
 mapping has no "not represented" item), and each engine's pick with its cost per frame. The
 closing lines count the scenes where the raster meets the budget and Mitsuba renders the same
@@ -21,9 +21,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from comparison.cost import recost
 from comparison.site.sweep_notes import different_model_items
-from comparison.sweep import SweepPoint, summarise
+from comparison.sweep.cost import recost
+from comparison.sweep.points import SweepPoint, summarise
 
 
 def main() -> None:

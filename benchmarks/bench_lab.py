@@ -120,7 +120,7 @@ async def _measure(address: str, started: float, drags: int, idle: float) -> dic
 def _peer_one_pass(size: int) -> float:
     """A one-pass (4 spp, 2 batches of 2) GI render_reference of the same scene in this process
     (Mitsuba warmed up by a first call), the plain API's time for a first image."""
-    from comparison.scene_variants import resized_scene
+    from comparison.study.variants import resized_scene
     from localillum import load_scene, scenes
     from reference.render import render_reference
 

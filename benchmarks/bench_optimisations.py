@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from comparison.optimisations import JND_DELTA_E2000, OptimisationStudy, measure_optimisations
+from comparison.course.optimisations import JND_DELTA_E2000, OptimisationStudy, measure_optimisations
 from comparison.site.optimisations_page import write_optimisations_page
 from localillum import RenderSettings, scenes
 from localillum.scenefile import load_scene

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from comparison.metrics import relmse, silhouette_band
+from comparison.measures.metrics import relmse, silhouette_band
 from localillum import RenderSettings, load_scene, render
 from localillum.radiosity.precompute import precompute
 from localillum.radiosity.storage import VertexRadiance

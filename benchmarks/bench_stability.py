@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
                 "trust_seconds": trust_seconds,
             }
     if args.json:
-        from comparison.results import write_json
+        from comparison.results.files import write_json
 
         write_json(args.json, results)
         print(f"wrote {args.json}")

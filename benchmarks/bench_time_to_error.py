@@ -20,7 +20,7 @@ SIZE^2 pixels, aspect kept; 1440^2 = 1920 x 1080) is measured on its own:
   printed beside the row). Time to an error = the fastest configuration that reaches it.
 
 relMSE = mean((x - r)^2 / (r^2 + 1e-2)) over all pixel-channels, silhouettes included
-(``comparison.metrics.relmse``, the report's measure). Printed: the times and the ratios Mitsuba /
+(``comparison.measures.metrics.relmse``, the report's measure). Printed: the times and the ratios Mitsuba /
 GL (target: >= 100) and Mitsuba / NumPy, measured in the same run. Nothing is asserted.
 
     python benchmarks/bench_time_to_error.py [--sizes 256 1440] [--reference-spp 4096] [--numpy]
@@ -38,8 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
 
-from comparison.metrics import relmse
-from comparison.scene_variants import resized_scene
+from comparison.measures.metrics import relmse
+from comparison.study.variants import resized_scene
 from localillum import RenderSettings, load_scene, render
 from localillum.scene import Scene
 from localillum.scenes import path as scene_path

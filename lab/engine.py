@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from comparison.analysis import display_exposure
+from comparison.analysis.scene import display_exposure
 from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import Image, render
 from localillum.scene import Scene, SceneError
@@ -55,7 +55,7 @@ MAX_MESSAGES_PER_SECOND = 60
 
 def encode_image(rgb: np.ndarray) -> str:
     """Base64 of an (H, W, 3) or (H, W) image as little-endian float32, rows top to bottom: the
-    encoding of the report viewer's ``.values.js`` files (``comparison.viewer_files``)."""
+    encoding of the report viewer's ``.values.js`` files (``comparison.figures.viewer_files``)."""
     return base64.b64encode(np.ascontiguousarray(np.asarray(rgb, dtype="<f4")).tobytes()).decode("ascii")
 
 

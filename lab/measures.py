@@ -1,11 +1,11 @@
 """The numbers the lab shows between its two images, each with the reference's current noise.
 
-Every measure is one of the report's (``comparison.metrics``, ``comparison.convergence``,
+Every measure is one of the report's (``comparison.measures.metrics``, ``comparison.measures.convergence``,
 ``comparison.artefacts``), applied to the raster image (the test) against the Mitsuba image at its
 current refinement (the truth); pixels where the camera sees an area light are left out as in the
-report (``comparison.analysis.emitter_mask``). What the lab adds is the noise of each number:
+report (``comparison.analysis.scene.emitter_mask``). What the lab adds is the noise of each number:
 
-- relMSE: the reference's noise level ``comparison.convergence.noise_level`` = mean(Var[mean] /
+- relMSE: the reference's noise level ``comparison.measures.convergence.noise_level`` = mean(Var[mean] /
   (I^2 + 0.01)), the relMSE its Monte Carlo noise alone adds to any image measured against it; the
   difference is called *real* when relMSE >= 10 x that level (the report's noise target fraction
   0.1), otherwise *still noise*.
@@ -30,10 +30,10 @@ import numpy as np
 import scipy.ndimage
 
 from comparison import artefacts as art
-from comparison.analysis import emitter_mask
-from comparison.convergence import noise_level
-from comparison.metrics import delta_e2000, relmse
-from comparison.study import study_of
+from comparison.analysis.scene import emitter_mask
+from comparison.measures.convergence import noise_level
+from comparison.measures.metrics import delta_e2000, relmse
+from comparison.study.table import study_of
 from localillum.radiometry import REC709_LUMINANCE
 from localillum.scene import Scene
 

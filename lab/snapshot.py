@@ -1,7 +1,7 @@
 """ "Save this state": a static page of what a client sees, to share or put on a course site.
 
 ``<snapshot_dir>/<scene>-<time>-<digest>/index.html`` holds the raster and Mitsuba images (PNG, and
-the report viewer's EXR and values files, ``comparison.viewer_files``), the error map, every number
+the report viewer's EXR and values files, ``comparison.figures.viewer_files``), the error map, every number
 shown with its noise, and the full state (``state.json``: control values and edits, enough to set
 the lab to it again). The page uses the report's viewer (``comparison.site.viewer_block``) and its
 stylesheet, written beside the snapshot folders as the report writes them beside its pages.
@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from comparison.analysis import display_exposure
-from comparison.results import write_text
+from comparison.analysis.scene import display_exposure
+from comparison.figures.viewer_files import write_viewer_files
+from comparison.results.files import write_text
 from comparison.site.viewer_block import viewer_script, viewer_section
-from comparison.viewer_files import write_viewer_files
 from localillum.hashing import stable_hash
 from localillum.imageio import write_png_preview
 from localillum.testing import heat_map

@@ -3,7 +3,7 @@
 A state is the scene's name, its image size, the material and light the sliders edit, the raster
 settings, the edits made to materials and lights, and the reference's options. The scene that
 both sides render is the built-in (or command-line) scene with those edits, written back through
-the scene format (``comparison.scene_variants.scene_variant``), so that an edited scene is
+the scene format (``comparison.study.variants.scene_variant``), so that an edited scene is
 validated exactly as a file would be and its ``content_hash`` is what both caches key on.
 
 :func:`apply_changes` validates a whole message before anything of it is kept: a state is
@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from comparison.scene_variants import resized_scene, scene_variant
+from comparison.study.variants import resized_scene, scene_variant
 from localillum import scenes as builtin_scenes
 from localillum.scene import Scene
 from localillum.scenefile import load_scene

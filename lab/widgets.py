@@ -23,7 +23,7 @@ import ipywidgets as widgets
 import numpy as np
 from PIL import Image as PILImage
 
-from comparison.analysis import display_exposure
+from comparison.analysis.scene import display_exposure
 from localillum.imageio import to_display_srgb
 from localillum.testing import heat_map
 

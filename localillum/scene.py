@@ -389,7 +389,7 @@ class Scene(_Value):
     materials: name -> material, read-only, in file order (the material ids of the renderer).
     background: (3,) float64 read-only linear RGB radiance behind everything.
     study_table: the file's ``[study]`` table (how the report studies the scene; the renderer
-    ignores it), deep read-only; ``comparison.study.study_of`` validates it.
+    ignores it), deep read-only; ``comparison.study.table.study_of`` validates it.
     environment: the light at infinity (:class:`Environment`) or None.
     """
 

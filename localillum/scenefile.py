@@ -12,7 +12,7 @@ sees the map where it sees no surface, so ``background`` may not be set as well)
 
 The optional ``[study]`` table says how the report studies the scene; the renderer ignores it. It
 is kept, checked only to be a table, as :attr:`Scene.study_table` and validated by
-``comparison.study``.
+``comparison.study.table``.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Typed reading of the tables of a parsed TOML file, with errors that name the file and the key.
 
 Used by the scene reader (:mod:`localillum.scenefile`), the transform operations
-(:mod:`localillum.transforms`) and the report's ``[study]`` table (``comparison.study``).
+(:mod:`localillum.transforms`) and the report's ``[study]`` table (``comparison.study.table``).
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ Criteria (a comparison passes when every criterion that applies holds):
 - the z-test (:func:`z_test`) when ``variance_of_mean`` (the reference's variance of the mean) is
   given: at least ``required_fraction`` of the pixel-channels accept;
 - ``max_relmse``: relMSE = mean((t - r)^2 / (r^2 + 1e-2)) <= max_relmse (the definition of
-  ``comparison.metrics.relmse``, whose map is :func:`relmse_map`);
+  ``comparison.measures.metrics.relmse``, whose map is :func:`relmse_map`);
 - ``max_abs_error``: max |t - r| <= max_abs_error;
 - ``max_percentile_error``: the ``percentile``-th percentile of |t - r| <= max_percentile_error;
 - with no variance and no tolerance, ``max_relmse = DEFAULT_MAX_RELMSE`` (deterministic images).
@@ -25,7 +25,7 @@ Criteria (a comparison passes when every criterion that applies holds):
 A non-finite value in ``image_test`` fails the comparison (it is what a regression looks like); a
 non-finite or ill-shaped ``image_true`` or variance is bad input (``ValueError``).
 
-The z-test itself lives in :mod:`localillum.ztest` (re-exported here); ``comparison.metrics.z_test``
+The z-test itself lives in :mod:`localillum.ztest` (re-exported here); ``comparison.measures.metrics.z_test``
 is the same function. This module is NumPy-only because ``localillum`` imports nothing but NumPy and
 the standard library (OpenEXR and Pillow lazily, for the diagnostic files).
 """

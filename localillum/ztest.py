@@ -1,6 +1,6 @@
 """The variance-aware z-test of an image against a Monte Carlo reference (NumPy only).
 
-The one home of the test: ``comparison.metrics.z_test`` and ``localillum.testing`` use this
+The one home of the test: ``comparison.measures.metrics.z_test`` and ``localillum.testing`` use this
 module. p-values use ``math.erfc`` elementwise, since ``localillum`` imports nothing but NumPy and
 the standard library (SciPy would give the same values to the last bit or two).
 """

@@ -10,7 +10,7 @@
 Prints relMSE, PSNR, SSIM, HDR-FLIP, CIEDE2000, max and percentile errors, the z-test (when the
 reference has a variance: ``--variance`` or the ``var`` layer a ``localillum reference`` EXR
 carries; the test image's own ``var`` layer or ``--test-variance`` is added for noisy-vs-noisy) and
-the worst pixels; ``--json`` prints :meth:`comparison.image_comparison.Comparison.to_json` instead.
+the worst pixels; ``--json`` prints :meth:`comparison.measures.image_comparison.Comparison.to_json` instead.
 ``--diagnostics DIR`` writes the diff, heat-map and z-map images. Exit status: 0 pass, 1 fail,
 2 bad input (one line on stderr naming the file).
 """
@@ -159,8 +159,8 @@ def _fail(message: str) -> int:
 def run_compare(args: argparse.Namespace) -> int:
     """Run the ``compare`` subcommand; returns the exit status (0 pass, 1 fail, 2 bad input)."""
     # lazy: comparison loads SciPy, scikit-image and colour-science; `localillum render` must not.
-    from comparison.image_comparison import Tolerances, compare, write_diagnostics
-    from comparison.image_inputs import (
+    from comparison.measures.image_comparison import Tolerances, compare, write_diagnostics
+    from comparison.measures.image_inputs import (
         InputError,
         check_same_size,
         read_image_input,

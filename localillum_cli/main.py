@@ -329,11 +329,11 @@ def _settings(args: argparse.Namespace) -> RenderSettings:
     )
 
 
-def report_config(args: argparse.Namespace) -> Any:  # comparison.config.ReportConfig (lazy import)
+def report_config(args: argparse.Namespace) -> Any:  # comparison.study.config.ReportConfig (lazy import)
     """The ReportConfig of ``localillum report``'s options: the preset, with ``--size``,
     ``--cost-engine`` and ``--amortise-frames``."""
     # lazy: the comparison package (and its scientific dependencies) loads only for `report`
-    from comparison.config import default_config, quick_config
+    from comparison.study.config import default_config, quick_config
 
     config = quick_config() if args.quick else default_config()
     options = {
@@ -398,7 +398,7 @@ def _reference(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     # lazy: as above
-    from comparison.report import ReportError, resolve_scenes, run_report
+    from comparison.report.run import ReportError, resolve_scenes, run_report
 
     config = report_config(args)
     if args.scenes:
@@ -418,7 +418,7 @@ def _report(args: argparse.Namespace) -> int:
 def _distributed_report(args: argparse.Namespace, config: Any) -> int:
     """``report --workers N`` / ``--scheduler ADDRESS`` (Ctrl-C stops the cluster, then exit 130)."""
     # lazy: Dask is optional (the `distributed` extra) and the default report never loads it
-    from comparison.distributed import run_distributed_report
+    from comparison.distributed.cluster import run_distributed_report
 
     return run_distributed_report(
         config,

@@ -1,6 +1,6 @@
 """Warm Mitsuba frames: a scene translated and loaded once, then rendered frame after frame.
 
-What the report's speed axis times for the physical side (``comparison.cost``): the same thing
+What the report's speed axis times for the physical side (``comparison.sweep.cost``): the same thing
 it times for a raster engine, a frame of a scene already resident (Mitsuba: the scene loaded
 by ``mi.load_dict``, its kernels compiled by a warm-up frame; a raster engine: its geometry
 uploaded, its shaders compiled). One frame is one ``mi.render`` of ``spp`` samples per pixel

@@ -27,7 +27,7 @@ from support.golden_cases import (
     reference_case_scene,
 )
 
-from comparison.regression import write_golden
+from comparison.measures.regression import write_golden
 from localillum import render
 from peers.opengl import gl_info, render_opengl
 
@@ -70,7 +70,7 @@ def main() -> int:
 
 
 def regenerate_reference_goldens() -> list[str]:
-    from comparison.metrics import mitsuba_variance_floor, z_test
+    from comparison.measures.metrics import mitsuba_variance_floor, z_test
     from reference.render import render_reference
 
     failed = []

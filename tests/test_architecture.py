@@ -34,8 +34,8 @@ FORBIDDEN_AFTER_IMPORT: dict[str, tuple[str, ...]] = {
     "reference": ("comparison", "peers", "localillum_cli", "mitsuba", "drjit", "matplotlib"),
     "comparison": ("peers", "localillum_cli", "mitsuba", "drjit", "dask", "distributed"),
     # the default (in-process) report and the command line never load Dask (issue 15)
-    "comparison.report": ("dask", "distributed"),
-    "comparison.report_tasks": ("dask", "distributed"),
+    "comparison.report.run": ("dask", "distributed"),
+    "comparison.distributed.tasks": ("dask", "distributed"),
     "localillum_cli.main": ("dask", "distributed", "tornado", "mitsuba", "drjit"),
     # the lab's package and its subcommand load nothing until a lab starts (issue 22)
     "lab": ("localillum_cli", "tornado", "mitsuba", "drjit", "comparison", "reference", "ipywidgets"),

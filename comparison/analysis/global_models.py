@@ -21,9 +21,9 @@ solutions are reused). It returns a frozen :class:`GlobalModels`:
 - the image pair (vertex radiosity at the largest patch target, GI), the relMSE error map and the
   local model without radiosity for scale.
 
-relMSE is :func:`comparison.metrics.relmse` with the emitter pixels left out as in the report
-(:func:`comparison.analysis.emitter_mask`), against the very GI reference of the scene's own page
-(:func:`comparison.noise_target.scene_gi`: the spp its noise target chose), whose noise level
+relMSE is :func:`comparison.measures.metrics.relmse` with the emitter pixels left out as in the report
+(:func:`comparison.analysis.scene.emitter_mask`), against the very GI reference of the scene's own page
+(:func:`comparison.sweep.noise_target.scene_gi`: the spp its noise target chose), whose noise level
 ``gi_noise`` the page states beside the errors. Times are this machine's, measured in this run per frame
 (median of ``config.repeats`` after a warm-up); precomputation times are those measured when each
 solution was computed (also on a cache hit).
@@ -42,11 +42,11 @@ from localillum.radiosity.precompute import Baked, load_or_precompute
 from localillum.render import render
 from localillum.settings import RenderSettings
 
-from .analysis import emitter_mask
-from .config import ReportConfig
-from .metrics import relmse
-from .noise_target import scene_gi
-from .timing import time_call
+from ..measures.metrics import relmse
+from ..study.config import ReportConfig
+from ..sweep.noise_target import scene_gi
+from ..sweep.timing import time_call
+from .scene import emitter_mask
 
 __all__ = ["GlobalModels", "PatchLevel", "ShotLevel", "analyse_global_models", "cost_split", "patch_rate"]
 
@@ -170,7 +170,7 @@ def _frame(
 
 def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> GlobalModels:
     """The page's analysis of ``scene`` (resized as the report draws it); ``references``: the
-    report's :class:`comparison.report.References` (its cache holds GI and the radiosity)."""
+    report's :class:`comparison.report.run.References` (its cache holds GI and the radiosity)."""
     cache_dir = getattr(references, "cache_dir", None)
     chosen = config.chosen_for(scene)
     exclude = emitter_mask(render(scene, config.fine), scene)

@@ -1,10 +1,10 @@
 """The per-scene analysis of the report: references, empirical gap chain, gap, sweep.
 
-:func:`analyse_scene` is called by :func:`comparison.report.report_scene` for one resized scene
+:func:`analyse_scene` is called by :func:`comparison.report.run.report_scene` for one resized scene
 and returns a :class:`SceneAnalysis`: the numbers and the arrays the figures need. It writes no
 output file (the only file it touches is the timed sweep's cache entry, ``sweep_cache``, so a
-re-run does not re-time); :mod:`comparison.scene_figures` writes the images and charts and
-:meth:`SceneAnalysis.findings` turns it into the typed :class:`~comparison.report_results.SceneFindings`.
+re-run does not re-time); :mod:`comparison.report.scene_figures` writes the images and charts and
+:meth:`SceneAnalysis.findings` turns it into the typed :class:`~comparison.results.scene.SceneFindings`.
 Stage progress is reported through the ``stage``/``lap`` callbacks.
 """
 
@@ -24,11 +24,8 @@ from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 from localillum.settings import RenderSettings
 
-from .config import ReportConfig
-from .convergence import ReferenceNoise, reference_noise, smallest_error
-from .cost import engine_for
-from .gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
-from .gap import (
+from ..gap.chain import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
+from ..gap.chain import (
     AmbientFit,
     ChainImage,
     GapDecomposition,
@@ -36,14 +33,17 @@ from .gap import (
     fit_ambient,
     raster_shadowed_image,
 )
-from .noise_target import converged_gi
-from .radiosity_gap import RadiosityComparison, compare_radiosity
-from .report_results import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
-from .results import to_jsonable
-from .scene_variants import physical_scene, with_ambient
-from .study import study_of
-from .sweep import SweepResult, metric_result, summarise
-from .sweep_measure import sweep_points, timing_machines_note
+from ..gap.radiosity import RadiosityComparison, compare_radiosity
+from ..measures.convergence import ReferenceNoise, reference_noise, smallest_error
+from ..results.files import to_jsonable
+from ..results.scene import ChainImageRecord, ChainMetrics, FigureFiles, Headline, SceneFindings
+from ..study.config import ReportConfig
+from ..study.table import study_of
+from ..study.variants import physical_scene, with_ambient
+from ..sweep.cost import engine_for
+from ..sweep.measure import sweep_points, timing_machines_note
+from ..sweep.noise_target import converged_gi
+from ..sweep.points import SweepResult, metric_result, summarise
 
 __all__ = [
     "CHAIN_METRICS",
@@ -162,7 +162,7 @@ class SceneAnalysis:
         measure, or None; error_maps: chain image -> metric -> (H, W) float64 error map against GI;
         refs: integrator -> ``reference.render`` result (the artefact measures read them);
         chosen: the judged empirical settings (I0); radiosity: the radiosity image against GI beside
-        the chain (:mod:`comparison.radiosity_gap`), for scenes whose study asks for it, else None.
+        the chain (:mod:`comparison.gap.radiosity`), for scenes whose study asks for it, else None.
     """
 
     scene: Any
@@ -329,7 +329,7 @@ def analyse_scene(
     notes += physical_notes
     image = render(physical, config.fine)
     empirical["physical"], seconds["physical"] = image.radiance, sum(image.timings.values())
-    # I2s: I2 with the raster's shadow maps; it splits the chain's shadow step (comparison.gap).
+    # I2s: I2 with the raster's shadow maps; it splits the chain's shadow step (comparison.gap.chain).
     resolution, pcf = config.gap_shadows
     image = render(
         physical,

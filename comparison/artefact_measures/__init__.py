@@ -1,6 +1,6 @@
 """Artefact measures and stability sweeps on the report pages, where a scene calls for them.
 
-A scene names its measures in ``[study] measures`` (:data:`comparison.study.MEASURES`); each name
+A scene names its measures in ``[study] measures`` (:data:`comparison.study.table.MEASURES`); each name
 maps to a function in :data:`MEASURES` that renders what it needs at the report's size, applies
 the pure measures of :mod:`comparison.artefacts` and returns a section for the page:
 ``{"name", "title", "method", "table": {"columns", "rows"}, "headline", "figure", "values"}``

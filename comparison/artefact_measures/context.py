@@ -9,16 +9,16 @@ from typing import Any
 
 import numpy as np
 
-from comparison.metrics import relmse
+from comparison.measures.metrics import relmse
 from localillum.imageio import write_png_preview
 from localillum.render import render
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
-from .. import charts
-from ..analysis import display_exposure
-from ..config import ReportConfig
-from ..study import study_of
+from ..analysis.scene import display_exposure
+from ..figures import charts
+from ..study.config import ReportConfig
+from ..study.table import study_of
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import scipy.ndimage
 from comparison import artefacts as art
 from reference.render import render_aovs
 
-from ..study import study_of
+from ..study.table import study_of
 from .context import ArtefactContext, dataclass_dict, section_table
 
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from localillum.database import build_world
 
-from ..scene_variants import physical_scene
+from ..study.variants import physical_scene
 from .context import ArtefactContext, section_table
 
 

@@ -27,8 +27,8 @@ from localillum.render import render
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
-from .convergence import noise_level
-from .metrics import relmse
+from ..measures.convergence import noise_level
+from ..measures.metrics import relmse
 
 __all__ = ["MirrorErrors", "mirror_effect", "mirror_errors", "mirror_mask", "scaled_environment"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from comparison import artefacts as art
 
-from ..scene_variants import physical_scene
+from ..study.variants import physical_scene
 from .context import ArtefactContext, dataclass_dict, section_table
 
 

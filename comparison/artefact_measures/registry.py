@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import traceback
 
-from ..lecture_measures import depth_cue_effect, pipeline_stages
-from ..mirror_measures import mirror_effect
-from ..study import study_of
+from ..study.table import study_of
 from .context import ArtefactContext
 from .interpolation import highlight, mach_bands, silhouette
+from .lecture import depth_cue_effect, pipeline_stages
 from .lights import area_light, attenuation_note, mapping_pointer
+from .mirror import mirror_effect
 from .refinement import refinement
 from .stability import stability_distance, stability_grazing, stability_shininess
 from .viewing import orientation, perspective

@@ -11,7 +11,7 @@ from comparison import artefacts as art
 from localillum.database import build_world
 from localillum.settings import RenderSettings
 
-from ..scene_variants import scene_variant
+from ..study.variants import scene_variant
 from .context import ArtefactContext, all_finite, section_table
 
 

@@ -7,7 +7,7 @@ import numpy as np
 from comparison import artefacts as art
 from localillum.render import render
 
-from ..scene_variants import scene_variant
+from ..study.variants import scene_variant
 from .context import ArtefactContext, measure_images, section_table
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from comparison.metrics import silhouette_band
+from comparison.measures.metrics import silhouette_band
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ def silhouette_band_error(
 ) -> SilhouetteError:
     """Error in a band around the silhouettes (the lecture's "polygon silhouette").
 
-    Method: the band is the union of :func:`comparison.metrics.silhouette_band` of both id maps
+    Method: the band is the union of :func:`comparison.measures.metrics.silhouette_band` of both id maps
     (every pixel within ``width`` pixels, Chebyshev, of a pixel carrying another id) and of every
     pixel whose id differs between test and reference, so both outlines and the whole region
     between them count however far the silhouette moved. Ids are coverage masks (bool) or

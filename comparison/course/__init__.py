@@ -11,6 +11,6 @@ settle them.
   :mod:`~comparison.course.shading_measures`, :mod:`~comparison.course.viewpoint`,
   :mod:`~comparison.course.scene_measures`: the claim measures of a scene (the report's "claims"
   stage);
-- :mod:`~comparison.course.speedup`, :mod:`~comparison.course.studies`,
+- :mod:`~comparison.course.speedup`, :mod:`~comparison.report.studies`,
   :mod:`~comparison.course.pipeline_study`: the report-level studies (optimisations, pipeline).
 """

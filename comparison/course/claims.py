@@ -72,7 +72,7 @@ class Rule:
 class Claim:
     """One claim of the lecture.
 
-    key: identifier (anchors, JSON); topic: a :data:`comparison.topics.TOPICS` key; items: numbers
+    key: identifier (anchors, JSON); topic: a :data:`comparison.course.topics.TOPICS` key; items: numbers
     of the lecture's items (:mod:`comparison.course.lecture`) it settles; quote: the lecture's words
     (fragments joined by " ... ", formulas transliterated in brackets); question: what the student
     is asked to predict; measure: what is measured, in one sentence; unit: of the value; noise: how

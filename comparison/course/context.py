@@ -22,7 +22,7 @@ from localillum.render import Image, render
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
-from ..config import ReportConfig
+from ..study.config import ReportConfig
 from .claims import AbImage
 
 __all__ = ["ClaimContext", "claim_context", "luminance", "measure_of", "relmse_with_noise", "write_srgb_png"]
@@ -71,8 +71,8 @@ class ClaimContext:
     and ``variance_of_mean`` (H, W, 3) float64); arrays: gap-chain image name -> (H, W, 3) float64
     radiance (may be empty); exclude: (H, W) bool pixels left out (seen area lights) or None;
     artefacts: artefact measure name -> its JSON (the scene's ``[study] measures``); ambient: the
-    ambient fit's JSON (``comparison.gap.AmbientFit.to_dict``) or None; gap: the gap's JSON or None;
-    references: the report's :class:`comparison.report.References` (extra references, cached) or
+    ambient fit's JSON (``comparison.gap.chain.AmbientFit.to_dict``) or None; gap: the gap's JSON or None;
+    references: the report's :class:`comparison.report.run.References` (extra references, cached) or
     None; exposure: the page's display exposure [stops].
     """
 
@@ -127,7 +127,7 @@ def measure_of(artefacts: Mapping[str, Any] | None, name: str) -> Mapping[str, A
 def claim_context(
     analysis: Any, config: ReportConfig, scene_dir: Path, artefacts: Any, references: Any
 ) -> ClaimContext:
-    """The context of a scene's claims from its :class:`comparison.analysis.SceneAnalysis`."""
+    """The context of a scene's claims from its :class:`comparison.analysis.scene.SceneAnalysis`."""
     gap = analysis.gap.to_dict()
     if analysis.radiosity is not None:
         gap["radiosity"] = analysis.radiosity.to_dict()

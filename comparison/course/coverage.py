@@ -6,7 +6,7 @@ An item is
 
 - **covered** when at least one of its claims is measured by the report (a scene measure of
   :data:`comparison.course.scene_measures.MEASURES` on a built-in scene, or a report-level study
-  of :mod:`comparison.course.studies`) with an A/B pair and either a rule (a verdict that tests
+  of :mod:`comparison.report.studies`) with an A/B pair and either a rule (a verdict that tests
   it) or, for an item that names a stage or method, the stated reason it has no prediction;
 - **partly** when it has claims but none of them is measured that way;
 - **missing** when no claim settles it.
@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 from localillum import scenes as builtin_scenes
 
+from ..report.studies import OPTIMISATION_CLAIMS, PIPELINE_CLAIMS
 from .claims import Claim
 from .lecture import ITEMS, LectureItem
 from .registry import CLAIMS
 from .scene_measures import MEASURES
-from .studies import OPTIMISATION_CLAIMS, PIPELINE_CLAIMS
 
 __all__ = ["ItemCoverage", "coverage", "coverage_markdown"]
 

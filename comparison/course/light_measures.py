@@ -14,11 +14,11 @@ import scipy.ndimage
 from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 
-from ..convergence import noise_level
-from ..gap import fit_ambient
-from ..metrics import relmse, silhouette_band
-from ..scene_variants import physical_scene, scene_variant, with_ambient
-from ..timing import time_call
+from ..gap.chain import fit_ambient
+from ..measures.convergence import noise_level
+from ..measures.metrics import relmse, silhouette_band
+from ..study.variants import physical_scene, scene_variant, with_ambient
+from ..sweep.timing import time_call
 from .claims import Measured
 from .context import LUMINANCE, ClaimContext, luminance, relmse_with_noise
 

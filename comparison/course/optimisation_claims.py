@@ -1,6 +1,6 @@
 """The claims of the lecture's "Lighting Optimization" slides and the other speed claims (flat is
 fast, Phong shading is expensive), measured by the report's optimisations study
-(:mod:`comparison.course.studies`, :mod:`comparison.optimisations`); part of
+(:mod:`comparison.report.studies`, :mod:`comparison.course.optimisations`); part of
 :data:`comparison.course.registry.CLAIMS`. The non-local viewer's image claim is measured on a
 scene (``lights_directional``)."""
 

@@ -36,8 +36,8 @@ from localillum.render import Image
 from localillum.scenefile import parse_scene, scene_table
 from localillum.static_lighting import precompute_static_lighting
 
-from . import metrics
-from .course.speedup import SpeedUp, paired_speedup
+from ..measures import metrics
+from .speedup import SpeedUp, paired_speedup
 
 __all__ = [
     "JND_DELTA_E2000",

@@ -33,7 +33,7 @@ from localillum.render import render
 from localillum.scene import Scene
 from localillum.settings import RenderSettings
 
-from ..lecture_measures import depth_step, z_fighting_scene
+from ..artefact_measures.lecture import depth_step, z_fighting_scene
 
 __all__ = ["LECTURE_STAGES", "PipelineStudy", "clipping_camera", "study_pipeline"]
 

@@ -5,7 +5,7 @@ Quotes are the lecture's words (``/work/shared/seeds``: "Visualisation, Renderin
 chapter 5, Light-Material Interaction), fragments joined by " ... ", formulas transliterated in
 brackets; the lighting optimisations' claims are in :mod:`comparison.course.optimisation_claims`.
 The measures are in :mod:`comparison.course.scene_measures` (a scene's claims) and
-:mod:`comparison.course.studies` (the report-level pages: optimisations, pipeline); each rule has a
+:mod:`comparison.report.studies` (the report-level pages: optimisations, pipeline); each rule has a
 test with a scene where its verdict flips (``tests/comparison/test_claims_*.py``).
 """
 
@@ -72,7 +72,7 @@ _LECTURE_CLAIMS: tuple[Claim, ...] = (
         (4, 35),
         "Radiosity (waves, key is the light) ... Even the radiosity can also be precomputed and stored as colors at the vertices",
         "Precomputed radiosity at the vertices: how much of the missing indirect light does it bring back?",
-        "The share of the gap chain's indirect cause that the judged configuration with vertex radiosity recovers (comparison.radiosity_gap).",
+        "The share of the gap chain's indirect cause that the judged configuration with vertex radiosity recovers (comparison.gap.radiosity).",
         "of the indirect cause",
         "the GI reference's noise relMSE over the indirect cause's relMSE share",
         Rule("above", 0.5),
@@ -87,7 +87,7 @@ _LECTURE_CLAIMS: tuple[Claim, ...] = (
         (5, 3),
         "Perfect Specular ... Simplification of specular highlight computation and environment mapping calculations",
         "A mirror ball among coloured boxes: what does a local model draw on it, and how close does a cube environment map come?",
-        "relMSE on the mirror's pixels against Mitsuba's perfect mirror: no environment map over the best cube map (comparison.mirror_measures).",
+        "relMSE on the mirror's pixels against Mitsuba's perfect mirror: no environment map over the best cube map (comparison.artefact_measures.mirror).",
         "x lower error with the cube map",
         "the GI reference's noise relMSE on the mirror pixels, relative",
         Rule("above", 2.0),
@@ -102,7 +102,7 @@ _LECTURE_CLAIMS: tuple[Claim, ...] = (
         (9,),
         "Trivial Illumination Model: [I = I_a k_a] ... Intensity in the given scene constant ... Multiple reflections on surfaces in the scene",
         "Can one constant ambient term stand in for all the light bounced around a room?",
-        "The fraction of the no-ambient image's relMSE against GI that the best constant ambient term removes (an oracle fit: comparison.gap.fit_ambient).",
+        "The fraction of the no-ambient image's relMSE against GI that the best constant ambient term removes (an oracle fit: comparison.gap.chain.fit_ambient).",
         "of the no-ambient error",
         "the GI reference's noise relMSE over the no-ambient relMSE",
         Rule("above", 0.5),
@@ -392,7 +392,7 @@ _LECTURE_CLAIMS: tuple[Claim, ...] = (
         (30,),
         "Depth and visibility, (z-buffer)",
         "Two parallel squares a hair apart: does the z-buffer always draw the nearer one?",
-        "Fraction of the two squares' pixels where the farther wins, 4 float32 depth steps apart at the farthest visible depth of heavy (comparison.lecture_measures.z_fighting_fraction).",
+        "Fraction of the two squares' pixels where the farther wins, 4 float32 depth steps apart at the farthest visible depth of heavy (comparison.artefact_measures.lecture.z_fighting_fraction).",
         "of the pixels wrong",
         DETERMINISTIC,
         Rule("below", 0.01),

@@ -16,13 +16,13 @@ from localillum.render import render
 
 from ..artefact_measures.context import ArtefactContext
 from ..artefact_measures.interpolation import highlight, mach_bands, silhouette
-from ..convergence import noise_level
-from ..metrics import delta_e2000
-from ..optimisations import highlight_shift
-from ..scene_variants import scene_variant
-from ..study import study_of
+from ..measures.convergence import noise_level
+from ..measures.metrics import delta_e2000
+from ..study.table import study_of
+from ..study.variants import scene_variant
 from .claims import Measured
 from .context import LUMINANCE, ClaimContext, luminance, relmse_with_noise
+from .optimisations import highlight_shift
 from .viewpoint import orbit, view_change
 
 __all__ = [

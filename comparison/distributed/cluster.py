@@ -1,15 +1,15 @@
 """``localillum report --workers N`` / ``--scheduler ADDRESS``: the report's tasks on Dask.
 
-The in-process run (:func:`comparison.report.run_report`) stays the default and never imports
+The in-process run (:func:`comparison.report.run.run_report`) stays the default and never imports
 Dask; the command line imports this module only for ``--workers`` or ``--scheduler``.
 
-The task graph (:mod:`comparison.task_graph`; :mod:`comparison.report_tasks` says what each task
+The task graph (:mod:`comparison.distributed.task_graph`; :mod:`comparison.distributed.tasks` says what each task
 does): per scene its references, the sweep's inputs, its sweep chunks and its finish, plus one
 task per stability study and the Stability page's finish. Every sweep chunk is timed, so it asks
 for the worker resource ``timing`` (each worker has ``timing=1``): one timed task per worker at a
 time, never next to another task of the same worker. Each time records the machine that measured
-it (:class:`comparison.timing.Timing` ``host``); a scene page whose sweep times come from several
-machines says so (:func:`comparison.sweep_measure.timing_machines_note`).
+it (:class:`comparison.sweep.timing.Timing` ``host``); a scene page whose sweep times come from several
+machines says so (:func:`comparison.sweep.measure.timing_machines_note`).
 
 Threads: a worker runs one task at a time, and that task's rasterizer (``RenderSettings.threads``
 0: ``$LOCALILLUM_THREADS``, :func:`localillum.parallel.thread_count`) and Dr.Jit use
@@ -56,12 +56,11 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from localillum.parallel import THREADS_ENV
 
-from .baseline import BaselineError, check_baseline_dir
-from .config import ReportConfig
-from .report import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
-from .report_layout import STABILITY_DIR
-from .report_results import SceneResult
-from .report_tasks import TaskOutcome, configure_worker, finish_task, global_models_task, run_task
+from ..measures.baseline import BaselineError, check_baseline_dir
+from ..report.run import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
+from ..results.layout import STABILITY_DIR
+from ..results.scene import SceneResult
+from ..study.config import ReportConfig
 from .task_graph import (
     RASTER_CHUNK,
     TIMING_RESOURCE,
@@ -73,6 +72,7 @@ from .task_graph import (
     simulated_makespan,
     summarise_graph,
 )
+from .tasks import TaskOutcome, configure_worker, finish_task, global_models_task, run_task
 
 __all__ = [
     "RASTER_CHUNK",
@@ -94,7 +94,7 @@ __all__ = [
 
 class WorkerThreads(WorkerPlugin):
     """Per worker: threads = max(1, its cores // the workers on its machine), for the rasterizer
-    and Dr.Jit (:func:`comparison.report_tasks.configure_worker`, which also warms Mitsuba up).
+    and Dr.Jit (:func:`comparison.distributed.tasks.configure_worker`, which also warms Mitsuba up).
 
     per_host: host (IP) -> workers there, as counted by the client when it registers the plugin;
     a worker on a host it did not count takes all its cores. threads: a count for every worker
@@ -317,7 +317,7 @@ def run_distributed_report(
     dashboard_address: str | None = ":8787",
     baseline: str | Path | None = None,
 ) -> int:
-    """:func:`comparison.report.run_report` with the scenes' stages as tasks on a Dask cluster:
+    """:func:`comparison.report.run.run_report` with the scenes' stages as tasks on a Dask cluster:
     ``workers`` local worker processes, or the scheduler at ``scheduler``, or an existing
     ``client``. Same output and return value as the in-process run (module docstring), and the
     same ``baseline`` comparison (the baseline folder is checked before the cluster starts)."""

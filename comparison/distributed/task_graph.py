@@ -1,4 +1,4 @@
-"""The distributed report's task graph (:mod:`comparison.distributed`), without Dask: which tasks
+"""The distributed report's task graph (:mod:`comparison.distributed.cluster`), without Dask: which tasks
 a report still needs, and, once they ran, what the graph's shape allows.
 
 Per scene::
@@ -30,11 +30,17 @@ from typing import Any
 from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
 
-from .config import ReportConfig
-from .cost import engine_for
-from .report import References, SceneJob, environment, scene_inputs_hash, sweep_cache_file
-from .report_layout import STABILITY_DIR
-from .report_tasks import (
+from ..report.cache import cache_entry
+from ..report.run import References, SceneJob, environment, scene_inputs_hash, sweep_cache_file
+from ..report.stability import stability_inputs, stability_study_names
+from ..results.files import read_json
+from ..results.layout import STABILITY_DIR
+from ..site.global_models_page import global_models_job
+from ..study.config import ReportConfig
+from ..study.variants import resized_scene
+from ..sweep.cost import engine_for
+from ..sweep.measure import SweepItem, sweep_cache_points, sweep_items
+from .tasks import (
     TaskOutcome,
     finish_task,
     global_models_task,
@@ -44,12 +50,6 @@ from .report_tasks import (
     stability_task,
     sweep_task,
 )
-from .results import read_json
-from .scene_cache import cache_entry
-from .scene_variants import resized_scene
-from .site.global_models_page import global_models_job
-from .stability_report import stability_inputs, stability_study_names
-from .sweep_measure import SweepItem, sweep_cache_points, sweep_items
 
 __all__ = [
     "RASTER_CHUNK",
@@ -71,7 +71,7 @@ RASTER_CHUNK = 4
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """One task of the graph: ``function(*args)`` run by :func:`comparison.report_tasks.run_task`;
+    """One task of the graph: ``function(*args)`` run by :func:`comparison.distributed.tasks.run_task`;
     an argument that is a :class:`Dep` is replaced by that task's outcome (also inside tuples).
     scene: the job name it belongs to (None: the Stability page). timed: needs ``timing``."""
 
@@ -198,7 +198,7 @@ def report_graph(
     config: ReportConfig, jobs: Sequence[SceneJob], out: Path, cache_dir: Path, run_id: str
 ) -> list[TaskSpec]:
     """Every task a report still needs, a task after those it waits for (finished scenes and
-    unloadable scenes have none: the client's :func:`comparison.report.run_report` pass reuses the
+    unloadable scenes have none: the client's :func:`comparison.report.run.run_report` pass reuses the
     first and records the second). The stability studies come last: tasks submitted earlier run
     first when several are ready, so the scenes' chains (references, inputs, sweep, finish) start
     at once and the independent studies fill the workers a chain leaves idle at the end."""

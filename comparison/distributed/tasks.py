@@ -1,4 +1,4 @@
-"""The tasks of a distributed report (:mod:`comparison.distributed`), without Dask.
+"""The tasks of a distributed report (:mod:`comparison.distributed.cluster`), without Dask.
 
 Each task is a module-level function of picklable arguments that can run alone on any worker
 process of any machine that sees the same cache directory: the unit of work is one stage of one
@@ -17,7 +17,7 @@ sweep          one chunk of timed sweep configurations (rasterizer       (SweepP
                checkpointed in the cache, so a re-run after Ctrl-C
                resumes mid-scene
 finish         secondary metrics of the sweep into the sweep cache,      the typed SceneResult
-               then :func:`comparison.report.report_scene` (every
+               then :func:`comparison.report.run.report_scene` (every
                reference and the sweep are cache hits) into a scratch
                folder; the finished folder is kept in the cache
 stability      one study of the Stability page (an empirical sweep or a  StabilityEntry
@@ -32,7 +32,7 @@ global models  the analysis of the global models page (after its         GlobalM
 =============  ========================================================  =====================
 
 Images travel through the cache, not through the scheduler: the client restores each finished
-folder from ``<cache>/comparison/scenes/<inputs hash>/`` (:func:`comparison.report.run_report`
+folder from ``<cache>/comparison/scenes/<inputs hash>/`` (:func:`comparison.report.run.run_report`
 with ``computed``), so only the cache has to be shared by the machines, not the output folder.
 
 A task never raises an ordinary exception: :func:`run_task` returns it in the outcome, and a task
@@ -63,18 +63,18 @@ from localillum.parallel import THREADS_ENV
 from localillum.scene import Scene
 from localillum.scenefile import load_scene
 
-from .analysis import sweep_inputs
-from .config import ReportConfig
-from .cost import engine_for
-from .global_models import GlobalModels, analyse_global_models
-from .report import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
-from .report_layout import STABILITY_DIR
-from .report_results import SceneResult
-from .scene_cache import StageCheckpoints
-from .scene_variants import resized_scene
-from .stability_report import report_stability, run_stability_study
-from .stability_results import StabilityEntry, StabilityResult
-from .sweep_measure import SweepItem, finish_sweep, measure_sweep_item, sweep_cache_points
+from ..analysis.global_models import GlobalModels, analyse_global_models
+from ..analysis.scene import sweep_inputs
+from ..report.cache import StageCheckpoints
+from ..report.run import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
+from ..report.stability import report_stability, run_stability_study
+from ..results.layout import STABILITY_DIR
+from ..results.scene import SceneResult
+from ..results.stability import StabilityEntry, StabilityResult
+from ..study.config import ReportConfig
+from ..study.variants import resized_scene
+from ..sweep.cost import engine_for
+from ..sweep.measure import SweepItem, finish_sweep, measure_sweep_item, sweep_cache_points
 
 __all__ = [
     "TaskOutcome",
@@ -148,7 +148,7 @@ def reference_task(job: SceneJob, config: ReportConfig, cache_dir: Path, integra
 def inputs_task(
     job: SceneJob, config: ReportConfig, cache_dir: Path, gi: TaskOutcome
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The GI reference and the emitter mask (:func:`comparison.analysis.sweep_inputs`)."""
+    """The GI reference and the emitter mask (:func:`comparison.analysis.scene.sweep_inputs`)."""
     if not gi.ok:
         raise RuntimeError("the GI reference failed")
     return sweep_inputs(_scene(job, config), config, References(cache_dir, progress=False))
@@ -171,7 +171,7 @@ def sweep_task(
     """Time and measure a chunk of sweep configurations (points without secondary metrics).
 
     The measured chunk is kept among the scene's stage checkpoints (``inputs_hash``: the scene's,
-    :class:`comparison.scene_cache.StageCheckpoints`, atomic, cleared when the scene finishes), so
+    :class:`comparison.report.cache.StageCheckpoints`, atomic, cleared when the scene finishes), so
     a run stopped mid-scene re-times only the chunks that had not finished."""
     if not inputs.ok:
         raise RuntimeError("the sweep's inputs failed")
@@ -226,7 +226,7 @@ def _study_stage(name: str) -> str:
 def stability_study_task(
     config: ReportConfig, cache_dir: Path, stability_hash: str, name: str
 ) -> tuple[StabilityEntry, dict[str, bytes]]:
-    """One study of the Stability page (:func:`comparison.stability_report.run_stability_study`):
+    """One study of the Stability page (:func:`comparison.report.stability.run_stability_study`):
     its entry and its chart files (name -> bytes). A finished study (no error) is checkpointed
     under the page's inputs hash ``stability_hash``, so a re-run after Ctrl-C does not redo it."""
     checkpoints = StageCheckpoints(cache_dir, f"stability-{stability_hash}")

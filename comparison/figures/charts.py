@@ -17,7 +17,7 @@ import numpy as np
 
 from localillum.radiometry import REC709_LUMINANCE
 
-from .results import write_text
+from ..results.files import write_text
 
 __all__ = [
     "RC",
@@ -89,7 +89,7 @@ def _in_rc(function):
 def gap_chart(gap: dict, ambient: dict | None, title: str):
     """Three panels: relMSE shares as a waterfall, mean signed error as a waterfall, ambient fit.
 
-    gap: :meth:`comparison.gap.GapDecomposition.to_dict`; ambient: :meth:`AmbientFit.to_dict`.
+    gap: :meth:`comparison.gap.chain.GapDecomposition.to_dict`; ambient: :meth:`AmbientFit.to_dict`.
     """
     figure = _new_figure(10.0, 3.4)
     axes = figure.subplots(1, 3, width_ratios=[1.3, 1.3, 1.0])
@@ -175,7 +175,7 @@ RENDERER_STYLE = {
 def sweep_chart(sweep: dict, title: str):
     """Error (relMSE vs converged GI) against median time, log-log, Pareto front, budget, pick.
 
-    sweep: :meth:`comparison.sweep.SweepResult.to_dict`.
+    sweep: :meth:`comparison.sweep.points.SweepResult.to_dict`.
     """
     figure = _new_figure(6.4, 4.2)
     ax = figure.subplots()

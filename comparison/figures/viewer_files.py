@@ -21,7 +21,7 @@ import numpy as np
 
 from localillum.imageio import write_exr
 
-from .results import write_json, write_text
+from ..results.files import write_json, write_text
 
 __all__ = ["VIEWER_MANIFEST", "ViewerImage", "values_script", "write_viewer_files"]
 

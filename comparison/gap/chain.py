@@ -9,7 +9,7 @@ I0    the judged empirical image: the scene's ``[study]`` configuration (e.g. Go
       tessellation 16), its own materials and its ambient term
 I1    Phong shading at fine tessellation (``ReportConfig.fine``, analytic normals), same materials
 I2    the same with every classic material switched to the physical normalisation as the
-      reference maps it (:func:`comparison.scene_variants.physical_scene`: same lobe shape and
+      reference maps it (:func:`comparison.study.variants.physical_scene`: same lobe shape and
       peak at normal incidence, k_s' = 2 k_s / (n + 2) for Phong, 8 k_s / (n + 8) for Blinn)
 I3    Mitsuba, unshadowed direct light (emitter sampling without visibility: the local model);
       I3 = I2 up to noise where the mapping of ``reference`` is exact
@@ -37,7 +37,7 @@ steps are unchanged), so the telescoping below holds as it does for six images.
 
 so a cause's *signed* contribution is e_k itself (negative: it makes the empirical image too dark).
 Norm-based split: with the relMSE weights w = 1 / (I5^2 + epsilon) of
-:func:`comparison.metrics.relmse` (epsilon = 1e-2) and "mean" over pixels and channels,
+:func:`comparison.measures.metrics.relmse` (epsilon = 1e-2) and "mean" over pixels and channels,
 
     relMSE(I5, I0) = mean(w e^2) = sum_k mean(w e_k e) =: sum_k c_k
 
@@ -204,7 +204,7 @@ class GapDecomposition:
     tolerance: float
     adds_up: bool
     #: Further records of the chain written into :meth:`to_dict` (e.g. ``import``: the import
-    #: cause of an XML scene, :mod:`comparison.import_cause`).
+    #: cause of an XML scene, :mod:`comparison.gap.import_cause`).
     extras: dict = field(default_factory=dict, compare=False)
 
     def step(self, key: str) -> GapStep:

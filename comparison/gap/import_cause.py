@@ -13,7 +13,7 @@ at the report's image size and the spp of the imported scene's references, other
   chain then splits e = I0 - I6, and its extra step e_import = I5 - I6 (the imported scene's GI
   minus the XML's) is listed first. Placing the step first or last gives the same e_k for
   every step (moving it shifts every image after it by the same I5 - I6, which cancels in each
-  difference), so the telescoping and the shares are those of :func:`comparison.gap.decompose`.
+  difference), so the telescoping and the shares are those of :func:`comparison.gap.chain.decompose`.
 
 The sweep, the metrics table and the artefact measures stay measured against the imported
 scene's GI (what the local model is asked to reproduce); the page says so.
@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from .config import ReportConfig
-from .gap import SHADOW_SPLIT_CHAIN_NAMES, SHADOW_SPLIT_STEPS, ChainImage, decompose
-from .report_results import ChainImageRecord
+from ..results.scene import ChainImageRecord
+from ..study.config import ReportConfig
+from .chain import SHADOW_SPLIT_CHAIN_NAMES, SHADOW_SPLIT_STEPS, ChainImage, decompose
 
 __all__ = ["IMPORT_STEP", "ORIGINAL_IMAGE", "RUNGS", "ImportCause", "RungImport", "add_import_cause"]
 
@@ -80,7 +80,7 @@ def _rung(name: str, original: Any, translated: Any, exclude: np.ndarray | None)
 
 
 def add_import_cause(analysis: Any, record: Mapping[str, Any], config: ReportConfig, cache_dir: Any) -> Any:
-    """``analysis`` (a :class:`comparison.analysis.SceneAnalysis` of an imported scene) with the
+    """``analysis`` (a :class:`comparison.analysis.scene.SceneAnalysis` of an imported scene) with the
     original XML's renders, the chain extended by I6 and its import step first, the per-rung
     errors in the gap's ``import`` entry and a note (module docstring)."""
     # lazy: Mitsuba loads only when a reference is needed

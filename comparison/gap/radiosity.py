@@ -1,6 +1,6 @@
 """The radiosity image as an extra comparison beside the gap chain (not a link of it).
 
-The chain of :mod:`comparison.gap` ends with the indirect step e_ind = I4 - I5 (direct reference
+The chain of :mod:`comparison.gap.chain` ends with the indirect step e_ind = I4 - I5 (direct reference
 minus GI) and gives it the share c_ind = mean(w e_ind e) of the empirical image's error
 e = I0 - I5 (w: the relMSE weights of I5). The radiosity image R (the judged configuration drawn
 with precomputed radiosity, ``ReportConfig.radiosity_for``) is compared against I5 on its own:
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .gap import RELMSE_EPSILON, GapDecomposition, relmse_weights
+from .chain import RELMSE_EPSILON, GapDecomposition, relmse_weights
 
 __all__ = ["RadiosityComparison", "compare_radiosity"]
 

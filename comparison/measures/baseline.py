@@ -35,7 +35,7 @@ import numpy as np
 from localillum.imageio import read_exr
 from localillum.ztest import z_test
 
-from .results import read_json
+from ..results.files import read_json
 
 __all__ = [
     "COMPARED_NUMBERS",

@@ -1,7 +1,7 @@
 """Comparison of two images: every metric, the z-test and a pass/fail verdict (``localillum compare``).
 
 :func:`compare` runs :func:`localillum.testing.compare_images` (relMSE, max and percentile error, the
-variance-aware z-test, the worst pixels) and adds the perceptual metrics of :mod:`comparison.metrics`
+variance-aware z-test, the worst pixels) and adds the perceptual metrics of :mod:`comparison.measures.metrics`
 (PSNR, SSIM, HDR-FLIP, CIEDE2000), each with an optional bound in :class:`Tolerances`. The result, a
 frozen :class:`Comparison`, carries the maps for :func:`write_diagnostics` and :meth:`Comparison.to_json`.
 
@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from comparison import metrics
-from comparison.results import to_jsonable, write_json
+from comparison.measures import metrics
+from comparison.results.files import to_jsonable, write_json
 from localillum.imageio import write_png_preview
 from localillum.testing import ImageComparison, compare_images, heat_map
 from localillum.testing import write_diagnostics as write_core_diagnostics

@@ -5,7 +5,7 @@ Two kinds of golden, both small float32 ZIP EXRs written by :func:`write_golden`
 - deterministic images (the rasterizer): :func:`compare_to_golden`, every pixel-channel must satisfy
   ``|image - golden| <= atol + rtol * |golden|`` (NaN never does);
 - Monte Carlo references: :func:`compare_to_golden_ztest`, the variance-aware z-test of
-  :func:`comparison.metrics.z_test` against the golden's variance of the mean.
+  :func:`comparison.measures.metrics.z_test` against the golden's variance of the mean.
 
 A golden file holds the layer ``"RGB"`` (H, W, 3), optionally ``"var"`` (H, W, 3, the golden's
 per-pixel variance of the mean) and the header keys ``golden_provenance`` (what the golden was
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from comparison.metrics import mitsuba_variance_floor, z_test
+from comparison.measures.metrics import mitsuba_variance_floor, z_test
 from localillum.imageio import ImageFileError, read_exr, write_exr, write_png_preview
 
 __all__ = ["GOLDEN_FORMAT", "compare_to_golden", "compare_to_golden_ztest", "read_golden", "write_golden"]
@@ -87,7 +87,7 @@ def read_golden(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray | None,
     if not path.exists():
         raise ImageFileError(
             f"{str(path)!r}: golden file does not exist; create it with "
-            "comparison.regression.write_golden (see the README's golden-regeneration command)"
+            "comparison.measures.regression.write_golden (see the README's golden-regeneration command)"
         )
     channels, header = read_exr(path)
     if "RGB" not in channels:

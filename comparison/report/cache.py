@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from .results import read_json, write_text
+from ..results.files import read_json, write_text
 
 __all__ = [
     "CHECKSUMS",

@@ -2,7 +2,7 @@
 
 Per scene (stages, each with a progress bar): load -> references (converged unshadowed, direct and
 GI, from the reference cache) -> empirical chain (the rasterizer images of the gap chain) -> gap
-(:mod:`comparison.gap`) -> sweep (:mod:`comparison.sweep`, timed) -> artefacts (where the scene
+(:mod:`comparison.gap.chain`) -> sweep (:mod:`comparison.sweep.points`, timed) -> artefacts (where the scene
 calls for one and :mod:`comparison.artefacts` provides it) -> figures -> page.
 
 Output under ``--out`` (default ``reports/latest``)::
@@ -11,7 +11,7 @@ Output under ``--out`` (default ``reports/latest``)::
     <scene>/index.html  <scene>/results.json  <scene>/*.png  <scene>/*.svg
     stability/index.html  stability/results.json  stability/*.png  stability/*.svg
 
-After the scenes, the Stability page (:mod:`comparison.stability_report`): the stability sweeps
+After the scenes, the Stability page (:mod:`comparison.report.stability`): the stability sweeps
 of :mod:`comparison.stability` with ``ReportConfig.stability`` (smaller under ``--quick``), with
 the same resume, cache and failure behaviour as a scene.
 
@@ -25,19 +25,19 @@ Batch behaviour:
   sweep in ``<cache>/comparison/sweep-*.json``, so a report into a new ``--out`` with a warm cache
   copies unchanged scenes instead of recomputing them. Inside a scene, the finished analysis
   (references, empirical chain, gap, sweep) and artefact measures are checkpointed in
-  ``<cache>/comparison/checkpoints/`` (:class:`~comparison.scene_cache.StageCheckpoints`), so a
+  ``<cache>/comparison/checkpoints/`` (:class:`~comparison.report.cache.StageCheckpoints`), so a
   batch killed every few seconds still advances; every finished folder carries
   ``checksums.json`` and is reused (in ``--out`` or from the cache) only when it verifies;
 - names: a scene's folder and links are a sanitised unique slug of its file name
-  (:func:`comparison.report_layout.scene_slug`: no dot, so never ``..``), and the slug is part of
+  (:func:`comparison.results.layout.scene_slug`: no dot, so never ``..``), and the slug is part of
   the inputs hash (a copy of a scene under another name is not the original's cache entry);
 - a scene that fails (bad file, render error...) is recorded with its traceback, gets a page and
   a row in the index, and the batch goes on; ``run_report`` returns 1 when any scene failed;
-- ``--quick``: :func:`comparison.config.quick_config` (64 px, low spp, coarse sweep).
+- ``--quick``: :func:`comparison.study.config.quick_config` (64 px, low spp, coarse sweep).
 
-Every option is a field of the :class:`~comparison.config.ReportConfig` given to
+Every option is a field of the :class:`~comparison.study.config.ReportConfig` given to
 :func:`run_report` (the image size too: ``ReportConfig.size``); results are the typed
-:class:`~comparison.report_results.SceneResult`, ``stability_results.StabilityResult`` and
+:class:`~comparison.results.scene.SceneResult`, ``stability_results.StabilityResult`` and
 ``index_results.ReportIndex``.
 Library code raises :class:`ReportError` (never ``SystemExit``); the command line turns it into
 an exit code.
@@ -63,25 +63,25 @@ from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
 from reference.xmlimport.writer import read_record
 
-from .analysis import analyse_scene
-from .artefact_measures import ArtefactContext, scene_artefacts
-from .baseline import BaselineError, check_baseline_dir, compare_with_baseline
-from .config import ReportConfig
-from .cost import engine_for
-from .course.context import claim_context
-from .course.scene_measures import scene_claims
-from .course.studies import run_course_studies
-from .import_cause import add_import_cause
-from .report_layout import STABILITY_DIR, scene_slug
-from .report_results import RESULTS_FORMAT, SceneResult, constructed_records
-from .results import code_digest, read_json, write_json, write_text
-from .scene_cache import StageCheckpoints, restore_folder, store_folder, verify_checksums, write_checksums
+from ..analysis.scene import analyse_scene
+from ..artefact_measures import ArtefactContext, scene_artefacts
+from ..course.context import claim_context
+from ..course.scene_measures import scene_claims
+from ..gap.import_cause import add_import_cause
+from ..measures.baseline import BaselineError, check_baseline_dir, compare_with_baseline
+from ..results.files import code_digest, read_json, write_json, write_text
+from ..results.layout import STABILITY_DIR, scene_slug
+from ..results.scene import RESULTS_FORMAT, SceneResult, constructed_records
+from ..site import write_index, write_scene_page
+from ..site.course_pages import write_raytracing_page, write_topic_pages
+from ..site.global_models_page import report_global_models
+from ..study.config import ReportConfig
+from ..study.variants import resized_scene
+from ..sweep.cost import engine_for
+from .cache import StageCheckpoints, restore_folder, store_folder, verify_checksums, write_checksums
 from .scene_figures import write_scene_figures
-from .scene_variants import resized_scene
-from .site import write_index, write_scene_page
-from .site.course_pages import write_raytracing_page, write_topic_pages
-from .site.global_models_page import report_global_models
-from .stability_report import report_stability
+from .stability import report_stability
+from .studies import run_course_studies
 
 __all__ = [
     "RESULTS_FORMAT",
@@ -97,7 +97,7 @@ __all__ = [
     "write_scene_result",
 ]
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 class ReportError(Exception):
@@ -127,7 +127,7 @@ def resolve_scenes(names: Sequence[str | os.PathLike[str]] | None) -> list[Scene
     """``--scenes`` entries (names or files) -> jobs. Default: every ``scenes/*.toml`` (the first of
     ./scenes and the repository's scenes/ that exists), sorted by name. A job's ``name`` is its
     folder under ``--out`` and its link: a sanitised, unique slug
-    (:func:`comparison.report_layout.scene_slug`), whatever the file is called."""
+    (:func:`comparison.results.layout.scene_slug`), whatever the file is called."""
     if not names:
         for directory in _scene_dirs():
             files = sorted(directory.glob("*.toml"))
@@ -315,15 +315,15 @@ def run_report(
     """Run the report of ``scenes`` (names or files; None: every built-in scene) into ``out``,
     with references and finished folders cached under ``cache`` (None: :func:`default_cache`).
 
-    computed: results of scenes (by job name) computed elsewhere (:mod:`comparison.distributed`):
+    computed: results of scenes (by job name) computed elsewhere (:mod:`comparison.distributed.cluster`):
     a failed one is written as it is, a finished one is restored from ``cache`` (where its worker
     kept its folder) keeping the worker's reuse flags. global_models: the
-    :class:`comparison.global_models.GlobalModels` of the global models page computed elsewhere
+    :class:`comparison.analysis.global_models.GlobalModels` of the global models page computed elsewhere
     (None: computed here).
 
     Returns 0 when every scene and the Stability page succeeded, 1 when any failed (the report is
     written either way; a failed stability *check* is a result, not a failure). ``baseline``: a
-    previous report directory; each scene is compared with it (:mod:`comparison.baseline`), the
+    previous report directory; each scene is compared with it (:mod:`comparison.measures.baseline`), the
     index lists the failures first, and any failure returns 1. Raises
     :class:`ReportError` when ``out`` cannot be a directory.
     """
@@ -406,7 +406,7 @@ def run_report(
 def _course_pages(
     config: ReportConfig, out: Path, cache_dir: Path | None, results: Sequence[SceneResult]
 ) -> str:
-    """The report-level course studies (optimisations, pipeline: comparison.course.studies) and the
+    """The report-level course studies (optimisations, pipeline: comparison.report.studies) and the
     topic pages; a failure is written as a page and reported, the report goes on. Returns a few
     words for the summary line."""
     try:

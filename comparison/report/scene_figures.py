@@ -1,5 +1,5 @@
 """The files of a scene's page: the chain images (PNG previews) and the charts (PNG + SVG) of a
-:class:`comparison.analysis.SceneAnalysis`.
+:class:`comparison.analysis.scene.SceneAnalysis`.
 
 Every image of the page uses one display mapping: linear radiance times 2^exposure (the
 analysis's ``exposure``), then ``ReportConfig.tonemap`` and the sRGB curve.
@@ -14,13 +14,13 @@ import numpy as np
 
 from localillum.imageio import to_display_srgb, write_png_preview
 
-from . import charts
-from .analysis import HEATMAPS, SceneAnalysis
-from .config import ReportConfig
-from .course.context import write_srgb_png
-from .report_results import FigureFiles
-from .results import to_jsonable
-from .viewer_files import write_viewer_files
+from ..analysis.scene import HEATMAPS, SceneAnalysis
+from ..course.context import write_srgb_png
+from ..figures import charts
+from ..figures.viewer_files import write_viewer_files
+from ..results.files import to_jsonable
+from ..results.scene import FigureFiles
+from ..study.config import ReportConfig
 
 __all__ = ["write_scene_figures"]
 

@@ -13,7 +13,7 @@ pass/fail; headline; method; series) plus ``side`` ("empirical" or "reference"),
 Output under ``<out>/stability/``: ``index.html``, ``results.json`` (atomic, written last),
 ``<sweep>.png``, ``<sweep>.svg``.
 
-Batch behaviour, as for the scenes (:mod:`comparison.report`): skipped when ``results.json``
+Batch behaviour, as for the scenes (:mod:`comparison.report.run`): skipped when ``results.json``
 says ``ok`` with the same inputs hash (stability options, source of the project's packages,
 Mitsuba version and variant); kept in and restored from ``<cache>/comparison/scenes/<hash>/``; a
 sweep that raises is recorded with its traceback (the other sweeps still run, the page shows it,
@@ -32,21 +32,21 @@ from typing import Any
 
 from localillum.hashing import stable_hash
 
-from . import charts
-from .config import ReportConfig
-from .report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
-from .report_results import FigureFiles
-from .results import code_digest, read_json, write_json, write_text
-from .scene_cache import restore_folder, store_folder, verify_checksums, write_checksums
-from .site import write_stability_page
-from .stability import (
+from ..figures import charts
+from ..results.files import code_digest, read_json, write_json, write_text
+from ..results.layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
+from ..results.scene import FigureFiles
+from ..results.stability import STABILITY_FORMAT, StabilityEntry, StabilityResult
+from ..site import write_stability_page
+from ..stability import (
     EMPIRICAL_SWEEPS,
     StabilityConfig,
     noise_ladder,
     noise_scenes,
     trustworthy_spp,
 )
-from .stability_results import STABILITY_FORMAT, StabilityEntry, StabilityResult
+from ..study.config import ReportConfig
+from .cache import restore_folder, store_folder, verify_checksums, write_checksums
 
 __all__ = [
     "SCENE_MEASURE_SWEEPS",

@@ -1,5 +1,5 @@
 """The report-level course studies of ``./run report`` (issue 21, scope 3): the lighting
-optimisations (:mod:`comparison.optimisations`, timed with intervals) and the polygon pipeline
+optimisations (:mod:`comparison.course.optimisations`, timed with intervals) and the polygon pipeline
 stage by stage (:mod:`comparison.course.pipeline_study`), both on ``heavy`` at the report's size,
 and the claims they settle.
 
@@ -23,22 +23,22 @@ from localillum.hashing import stable_hash
 from localillum.imageio import write_png_preview
 from localillum.scenefile import load_scene
 
-from ..config import ReportConfig
-from ..optimisations import OptimisationStudy, measure_optimisations
-from ..results import code_digest, read_json, write_json
-from ..scene_variants import resized_scene
+from ..course.claims import AbImage, Measured
+from ..course.optimisations import OptimisationStudy, measure_optimisations
+from ..course.pipeline_study import PipelineStudy, clipping_camera, study_pipeline
+from ..course.registry import CLAIMS_BY_KEY
+from ..results.files import code_digest, read_json, write_json
 from ..site.course_pages import write_pipeline_page
 from ..site.optimisations_page import write_optimisations_page
-from .claims import AbImage, Measured
-from .pipeline_study import PipelineStudy, clipping_camera, study_pipeline
-from .registry import CLAIMS_BY_KEY
+from ..study.config import ReportConfig
+from ..study.variants import resized_scene
 
 __all__ = ["COURSE_JSON", "OPTIMISATION_CLAIMS", "PIPELINE_CLAIMS", "run_course_studies"]
 
 #: The file of the report-level claims (report folder).
 COURSE_JSON = "course.json"
 
-#: comparison.optimisations row key -> the registry's claim.
+#: comparison.course.optimisations row key -> the registry's claim.
 OPTIMISATION_CLAIMS = {
     "baked_floor": "opt1_baked_floor",
     "light_constants": "opt2_light_constants",

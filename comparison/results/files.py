@@ -81,7 +81,7 @@ def write_csv(path: str | os.PathLike, rows: list[dict], columns: list[str]) -> 
 
 def code_digest(packages: tuple[str, ...] = ("localillum", "reference", "comparison")) -> str:
     """SHA-256 over the source of the project's packages: a code change invalidates results."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     digest = hashlib.sha256()
     for package in packages:
         # every module and page file of the package, subpackages included (comparison.site, ...)

@@ -1,6 +1,6 @@
 """Typed index of the report (index.json): :class:`ReportIndex`, one :class:`IndexRow` per scene and
 the :class:`StabilityIndex` entry, with ``to_json`` / ``from_json`` as the scene results of
-:mod:`comparison.report_results` (results format 1; reports/README.md describes the keys).
+:mod:`comparison.results.scene` (results format 1; reports/README.md describes the keys).
 """
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .report_results import JsonMap, number_from_json
-from .results import to_jsonable
+from .files import to_jsonable
+from .scene import JsonMap, number_from_json
 
 __all__ = ["IndexRow", "ReportIndex", "StabilityIndex"]
 

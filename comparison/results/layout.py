@@ -1,7 +1,7 @@
 """Where things live in the report site: folder names and the anchors pages link to.
 
-One home for the names the batch drivers (:mod:`comparison.report`,
-:mod:`comparison.stability_report`) and the pages (:mod:`comparison.site`) share, so the pages
+One home for the names the batch drivers (:mod:`comparison.report.run`,
+:mod:`comparison.report.stability`) and the pages (:mod:`comparison.site`) share, so the pages
 do not import the drivers.
 """
 

@@ -1,6 +1,6 @@
 """Typed results of the report for one scene (:class:`SceneResult`), with ``to_json`` / ``from_json``;
-the Stability page's are in :mod:`comparison.stability_results`, the index's in
-:mod:`comparison.index_results` (same conventions, described here).
+the Stability page's are in :mod:`comparison.results.stability`, the index's in
+:mod:`comparison.results.index` (same conventions, described here).
 
 ``to_json()`` gives exactly the JSON of results format 1 (``results.json`` of a scene, of the
 Stability page, and ``index.json``; reports/README.md describes the keys), and
@@ -8,9 +8,9 @@ Stability page, and ``index.json``; reports/README.md describes the keys), and
 files written before these types existed read unchanged (tests/fixtures/report_format1).
 
 The parts computed by other modules keep those modules' own JSON (``JsonMap``, read-only by
-convention): the gap decomposition and ambient fits (:meth:`comparison.gap.GapResult.to_dict`),
-the sweep (:mod:`comparison.sweep`), the artefact measures and the stability sweeps. Non-finite
-numbers are floats here and become ``"inf"`` / ``null`` in the files (:func:`comparison.results.to_jsonable`).
+convention): the gap decomposition and ambient fits (:meth:`comparison.gap.chain.GapResult.to_dict`),
+the sweep (:mod:`comparison.sweep.points`), the artefact measures and the stability sweeps. Non-finite
+numbers are floats here and become ``"inf"`` / ``null`` in the files (:func:`comparison.results.files.to_jsonable`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .results import to_jsonable
+from .files import to_jsonable
 
 __all__ = [
     "RESULTS_FORMAT",
@@ -196,7 +196,7 @@ class Headline:
 
 
 def constructed_records(analysis: Any) -> tuple[ChainImageRecord, ...]:
-    """The chain records of a :class:`comparison.analysis.SceneAnalysis` with the constructed
+    """The chain records of a :class:`comparison.analysis.scene.SceneAnalysis` with the constructed
     image I3' (``raster_shadowed`` = I3 - (I2 - I2s)) marked: no render time of its own (its
     ``seconds`` were I2s's) and the fraction of its pixels with a negative channel."""
     out = []

@@ -1,6 +1,6 @@
 """Typed results of the Stability page (its results.json): :class:`StabilityResult`, one
 :class:`StabilityEntry` per sweep, with ``to_json`` / ``from_json`` as the scene results of
-:mod:`comparison.report_results` (results format 1; reports/README.md describes the keys).
+:mod:`comparison.results.scene` (results format 1; reports/README.md describes the keys).
 """
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from .report_results import FigureFiles, JsonMap
-from .results import to_jsonable
+from .files import to_jsonable
+from .scene import FigureFiles, JsonMap
 
 __all__ = ["STABILITY_FORMAT", "StabilityEntry", "StabilityResult"]
 

@@ -3,7 +3,7 @@ index.csv / stability.csv.
 
 Pages are plain HTML5 with one shared ``style.css`` (this package's data file) and relative links
 only (no scripts, no external resources), built from the typed results of
-:mod:`comparison.report_results`, so a page can be regenerated from a ``results.json`` alone
+:mod:`comparison.results.scene`, so a page can be regenerated from a ``results.json`` alone
 (``SceneResult.from_json``). Every file is written atomically.
 
 - :mod:`~comparison.site.markup`: number formats, tables, figures, the page skeleton, the stylesheet;

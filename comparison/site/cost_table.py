@@ -1,7 +1,7 @@
 """The speed-vs-accuracy tables of a scene page and the paragraph saying what timed them (issue 20).
 
-Reads a scene's ``results.json`` sweep (``comparison.sweep.SweepResult.to_dict``, the points'
-``costs`` of :mod:`comparison.cost`) and returns HTML.
+Reads a scene's ``results.json`` sweep (``comparison.sweep.points.SweepResult.to_dict``, the points'
+``costs`` of :mod:`comparison.sweep.cost`) and returns HTML.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from .sweep_notes import interval_cell
 
 __all__ = ["cost_table", "engine_paragraph", "engine_summary", "gl_gate_counts", "topic_clause"]
 
-#: What each topic budget measure is, for the page (``comparison.topic_budget``).
+#: What each topic budget measure is, for the page (``comparison.sweep.topic_budget``).
 TOPIC_WORDS = {
     "highlight_peak": "the highlight's relative peak error (largest over the glossy shapes)",
     "mach_bands": "the Mach-band strength on the scan row, relative to its peak",

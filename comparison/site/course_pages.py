@@ -3,7 +3,7 @@
 measured answers on a click (``topics/<key>.html``, ``topics/index.html``), and the pipeline page.
 
 A claim's measurements come from the scenes' ``results.json`` (``claims``) and from the report's
-``course.json`` (the report-level studies, :mod:`comparison.course.studies`).
+``course.json`` (the report-level studies, :mod:`comparison.report.studies`).
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from typing import Any
 
 from ..course.claims import CONTRARY, NO_PREDICTION, NOT_MEASURED, PREDICTED, WITHIN_NOISE, Claim
 from ..course.registry import CLAIMS_BY_KEY, claims_of_topic
-from ..report_results import SceneResult
-from ..results import write_text
-from ..topics import TOPICS
+from ..course.topics import TOPICS
+from ..results.files import write_text
+from ..results.scene import SceneResult
 from .markup import fmt, html_table, image, link, page, text
 
 __all__ = [

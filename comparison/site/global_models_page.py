@@ -1,6 +1,6 @@
 """The course page "Global models: radiosity vs path tracing" (``global_models.html``).
 
-:func:`write_global_models_page` renders a :class:`comparison.global_models.GlobalModels` (the
+:func:`write_global_models_page` renders a :class:`comparison.analysis.global_models.GlobalModels` (the
 pure analysis) into ``<out>/global_models.html`` with ``global_models.json`` and its images and
 charts under ``<out>/global_models/``; :func:`build_global_models_page` runs the analysis from the
 report's reference cache first (for the Cornell box by default). The index links the page when it
@@ -18,13 +18,13 @@ from typing import Any
 from localillum.imageio import write_png_preview
 from localillum.scenefile import load_scene
 
-from ..analysis import display_exposure
-from ..charts import heatmap_figure, save_figure, series_chart
-from ..config import ReportConfig
-from ..global_models import GlobalModels, analyse_global_models
-from ..results import write_json, write_text
-from ..scene_variants import resized_scene
-from ..study import study_of
+from ..analysis.global_models import GlobalModels, analyse_global_models
+from ..analysis.scene import display_exposure
+from ..figures.charts import heatmap_figure, save_figure, series_chart
+from ..results.files import write_json, write_text
+from ..study.config import ReportConfig
+from ..study.table import study_of
+from ..study.variants import resized_scene
 from .markup import fmt, fmt_seconds, html_table, page, pct, stylesheet
 
 __all__ = [

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..baseline import VARIANCE_FLOOR
-from ..results import write_text
+from ..measures.baseline import VARIANCE_FLOOR
+from ..results.files import write_text
 from .cause_notes import NOISE_FACTOR
 from .markup import page
 

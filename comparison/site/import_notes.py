@@ -1,5 +1,5 @@
 """The import cause on the page of a scene imported from a Mitsuba XML
-(:mod:`comparison.import_cause`): the original XML against the imported scene on each rung."""
+(:mod:`comparison.gap.import_cause`): the original XML against the imported scene on each rung."""
 
 from __future__ import annotations
 

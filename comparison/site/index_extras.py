@@ -6,10 +6,10 @@ from __future__ import annotations
 import html
 from collections.abc import Sequence
 
-from ..baseline import BaselineComparison, SceneCheck
-from ..index_results import IndexRow
-from ..report_results import SceneResult
-from ..topics import TOPICS, topic_of
+from ..course.topics import TOPICS, topic_of
+from ..measures.baseline import BaselineComparison, SceneCheck
+from ..results.index import IndexRow
+from ..results.scene import SceneResult
 from .course_pages import TOPICS_DIR, verdict_badge
 from .markup import fmt, html_table, link, pct
 from .summary_chart import summary_chart
@@ -24,7 +24,7 @@ __all__ = [
     "topics_section",
 ]
 
-#: Column of the index table that shows each compared headline number (comparison.baseline).
+#: Column of the index table that shows each compared headline number (comparison.measures.baseline).
 INDEX_CELL_OF = {
     "total_relmse": 3,
     "fraction_interpolation": 4,

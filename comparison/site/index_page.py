@@ -8,14 +8,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..baseline import BaselineComparison
-from ..config import ReportConfig
-from ..gap import SHADOW_STEP_KEYS
-from ..index_results import IndexRow, ReportIndex, StabilityIndex
-from ..report_layout import STABILITY_DIR
-from ..report_results import SceneResult
-from ..results import write_csv, write_json, write_text
-from ..stability_results import StabilityResult
+from ..gap.chain import SHADOW_STEP_KEYS
+from ..measures.baseline import BaselineComparison
+from ..results.files import write_csv, write_json, write_text
+from ..results.index import IndexRow, ReportIndex, StabilityIndex
+from ..results.layout import STABILITY_DIR
+from ..results.scene import SceneResult
+from ..results.stability import StabilityResult
+from ..study.config import ReportConfig
 from . import markup
 from .course_pages import TOPICS_DIR
 from .guide_page import GUIDE_PAGE, write_guide
@@ -108,7 +108,7 @@ def index_row(result: SceneResult) -> IndexRow:
     for key in ("interpolation", "brdf", "mapping", "shadows", "indirect", *SHADOW_STEP_KEYS):
         row[f"fraction_{key}"] = fractions.get(key)
     if row["fraction_shadows"] is None and all(fractions.get(k) is not None for k in SHADOW_STEP_KEYS):
-        # The split chain: "shadows" is the sum of its two steps (comparison.gap).
+        # The split chain: "shadows" is the sum of its two steps (comparison.gap.chain).
         row["fraction_shadows"] = sum(fractions[k] for k in SHADOW_STEP_KEYS)
     return IndexRow(row)
 
@@ -203,9 +203,9 @@ def write_index(
 ) -> ReportIndex:
     """index.html, index.json, index.csv, stability.csv and style.css under ``out``; returns the index.
 
-    stability: the Stability page's results (:func:`comparison.stability_report.report_stability`),
+    stability: the Stability page's results (:func:`comparison.report.stability.report_stability`),
     or None when it was not run. baseline: the regression check against a previous report
-    (:mod:`comparison.baseline`): a column per scene, failures first, changed numbers highlighted.
+    (:mod:`comparison.measures.baseline`): a column per scene, failures first, changed numbers highlighted.
     """
     out = Path(out)
     write_text(out / "style.css", stylesheet())

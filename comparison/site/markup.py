@@ -15,7 +15,7 @@ import urllib.parse
 from importlib import resources
 from typing import Any
 
-from ..results import to_jsonable
+from ..results.files import to_jsonable
 
 __all__ = [
     "figure",

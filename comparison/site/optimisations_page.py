@@ -1,6 +1,6 @@
 """The "Lighting optimisations" page: per measured size, one row per optimisation (the lecture's
 claim quoted, the speed-up with its interval, the image error, the verdict) and the image pair
-(without | with) of each; written by ``./run report`` (comparison.course.studies) and by
+(without | with) of each; written by ``./run report`` (comparison.report.studies) and by
 ``benchmarks/bench_optimisations.py``."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from pathlib import Path
 
 from localillum.imageio import write_png_preview
 
-from ..optimisations import JND_DELTA_E2000, OptimisationRow, OptimisationStudy
-from ..results import write_json, write_text
+from ..course.optimisations import JND_DELTA_E2000, OptimisationRow, OptimisationStudy
+from ..results.files import write_json, write_text
 from .markup import fmt, html_table, page, stylesheet
 
 __all__ = ["PAGE", "speed_cell", "write_optimisations_page"]

@@ -1,5 +1,5 @@
 """The page of one scene: images, error maps, the gap, speed vs accuracy, metrics, artefact
-measures, notes and settings, rendered from its :class:`comparison.report_results.SceneResult`."""
+measures, notes and settings, rendered from its :class:`comparison.results.scene.SceneResult`."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import html
 import json
 from pathlib import Path
 
-from ..report_layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
-from ..report_results import SceneResult
-from ..results import write_text
+from ..results.files import write_text
+from ..results.layout import SCENE_MEASURE_SWEEPS, STABILITY_DIR, anchor
+from ..results.scene import SceneResult
 from .cause_notes import cause_notes, share_cell
 from .cost_table import cost_table, engine_paragraph, topic_clause
 from .import_notes import import_paragraph
@@ -79,7 +79,7 @@ def _images_section(result: dict) -> str:
 
 
 def _radiosity_paragraph(comparison: dict | None) -> str:
-    """The radiosity image against GI beside the chain (``comparison.radiosity_gap``), if any."""
+    """The radiosity image against GI beside the chain (``comparison.gap.radiosity``), if any."""
     if not comparison:
         return ""
     return (
@@ -270,7 +270,7 @@ def _metrics_section(result: dict) -> str:
         '<h2>Metrics against the GI reference</h2><p class="note">relMSE = mean((t&minus;r)&sup2;/'
         "(r&sup2;+0.01)); PSNR peak 1.0 on linear values (inf for identical images); SSIM, "
         "CIEDE2000 and LDR-FLIP on the display images (Reinhard, exposure 0); HDR-FLIP on linear "
-        "values (comparison.metrics).</p>"
+        "values (comparison.measures.metrics).</p>"
         + html_table(
             ["image", "relMSE", "MSE", "PSNR dB", "SSIM", "&Delta;E00", "HDR-FLIP", "LDR-FLIP"], rows
         )

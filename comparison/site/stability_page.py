@@ -7,9 +7,9 @@ import html
 from pathlib import Path
 from typing import Any
 
-from ..report_layout import SCENE_MEASURE_SWEEPS, anchor
-from ..results import write_text
-from ..stability_results import StabilityResult
+from ..results.files import write_text
+from ..results.layout import SCENE_MEASURE_SWEEPS, anchor
+from ..results.stability import StabilityResult
 from .markup import figure, fmt, fmt_seconds, html_table, json_block, page
 
 __all__ = ["STABILITY_COLUMNS", "stability_rows", "stability_summary", "write_stability_page"]

@@ -8,7 +8,7 @@ import html
 from collections.abc import Mapping
 from typing import Any
 
-from ..topics import topic_of
+from ..course.topics import topic_of
 from .course_pages import TOPICS_DIR, scene_claims_box
 from .markup import fmt
 

@@ -1,5 +1,5 @@
 """The image viewer's HTML on a scene page (the script is ``viewer.js``, written beside
-``style.css``; the values and EXRs come from :mod:`comparison.viewer_files`)."""
+``style.css``; the values and EXRs come from :mod:`comparison.figures.viewer_files`)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..results import read_json
-from ..viewer_files import VIEWER_MANIFEST
+from ..figures.viewer_files import VIEWER_MANIFEST
+from ..results.files import read_json
 
 __all__ = ["canvas_size", "read_manifest", "viewer_script", "viewer_section"]
 

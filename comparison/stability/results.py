@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from comparison.results import to_jsonable
+from comparison.results.files import to_jsonable
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ class StabilitySweep:
         raise KeyError(f"{self.name}: no check {name!r}; have {[c.name for c in self.checks]}")
 
     def to_dict(self) -> dict:
-        """Plain JSON types; non-finite floats as ``"inf"``/``"-inf"``/None (``comparison.results``)."""
+        """Plain JSON types; non-finite floats as ``"inf"``/``"-inf"``/None (``comparison.results.files``)."""
         return to_jsonable(
             {
                 "name": self.name,

@@ -2,7 +2,7 @@
 
 What comes from the scene
 -------------------------
-A scene's optional ``[study]`` table (:class:`comparison.study.Study`) says how the report studies
+A scene's optional ``[study]`` table (:class:`comparison.study.table.Study`) says how the report studies
 it: the judged empirical configuration (shading, tessellation, normals: image I0 of the gap
 chain), the tessellation levels of its sweep and refinement measures, its relMSE error budget and
 the artefact measures its page shows. Without the table the parser's defaults apply (Gouraud,
@@ -10,7 +10,7 @@ tessellation 16, levels 4..128, budget 0.02).
 
 Error budget ("model no more than the scene needs")
 ---------------------------------------------------
-relMSE against the converged GI reference (the definition of :func:`comparison.metrics.relmse`):
+relMSE against the converged GI reference (the definition of :func:`comparison.measures.metrics.relmse`):
 ``ReportConfig.scene_budgets`` (name -> budget) overrides the scene's ``study.error_budget``. The
 sweep marks the cheapest configuration (either renderer) whose error is within the budget.
 
@@ -32,8 +32,8 @@ import numpy as np
 from localillum.hashing import stable_hash
 from localillum.settings import RenderSettings
 
-from .stability import EMPIRICAL_SWEEPS, StabilityConfig
-from .study import study_of
+from ..stability import EMPIRICAL_SWEEPS, StabilityConfig
+from .table import study_of
 
 __all__ = [
     "DEFAULT_SCENE_BUDGETS",
@@ -102,14 +102,14 @@ class ReportConfig:
         its ray cast grows with vertices x triangles).
     gap_shadows: (resolution, PCF size) of the shadow maps of I2s (1024: a 2048^2 map per area-light
         sample cost the Cornell box 72 s of its 4 min report), which splits the gap chain's
-        shadow step into what the raster's shadows recover and the residual (``comparison.gap``).
+        shadow step into what the raster's shadows recover and the residual (``comparison.gap.chain``).
     sweep_radiosity_patches, sweep_hemicube_resolutions: the radiosity configurations of the sweep
         for scenes whose study asks for them (``study.radiosity``): the judged configuration with
         ``indirect`` = vertex and lightmap at each target patch count x hemicube resolution
-        (``comparison.sweep.radiosity_grid``).
+        (``comparison.sweep.points.radiosity_grid``).
 
     cost_engine: the engine whose frame times are the raster side's speed axis
-        (:mod:`comparison.cost`): "gl" (the OpenGL peer, where it runs and its image agrees with
+        (:mod:`comparison.sweep.cost`): "gl" (the OpenGL peer, where it runs and its image agrees with
         the NumPy raster's; else NumPy, flagged) or "numpy". amortise_frames: frames over which a
         static scene's light passes (shadow maps, vertex visibility) and precomputation
         (radiosity) are amortised in a point's cost (1000: about 17 s at 60 Hz). gl_repeats: timed
@@ -117,7 +117,7 @@ class ReportConfig:
         about hd_size^2 pixels (1440^2 = 1920 x 1080), aspect ratio kept, for the points the page
         discusses (0: no such column).
     stability_references: the reference-side noise cases it runs.
-    noise_target_fraction, max_gi_spp: the GI reference's noise target (:mod:`comparison.convergence`):
+    noise_target_fraction, max_gi_spp: the GI reference's noise target (:mod:`comparison.measures.convergence`):
         its noise level at most this fraction of the smallest error the page reports; gi_spp is
         raised 4x at a time up to max_gi_spp to meet it. None of these last stability ones is part of
     :meth:`digest` (the scenes' inputs): the Stability page has its own inputs hash.

@@ -17,7 +17,7 @@ from localillum.tables import TableReader
 
 __all__ = ["BUDGET_MEASURES", "MEASURES", "Study", "parse_study", "study_of"]
 
-#: Topic measures a study's budget can also judge (``comparison.topic_budget.TOPIC_MEASURES``
+#: Topic measures a study's budget can also judge (``comparison.sweep.topic_budget.TOPIC_MEASURES``
 #: maps each name to its function; a test checks that both name the same set).
 BUDGET_MEASURES = ("highlight_peak", "mach_bands")
 
@@ -53,11 +53,11 @@ class Study:
     configuration must meet. scan_row: image row for profile measures (Mach bands), -1 = the
     middle row. measures: names of artefact measures (:data:`MEASURES`) the scene's page shows.
     radiosity: the sweep also draws the judged configuration with precomputed radiosity
-    (``comparison.sweep.radiosity_grid``) and the gap chain compares it against GI; for diffuse
+    (``comparison.sweep.points.radiosity_grid``) and the gap chain compares it against GI; for diffuse
     enclosures, where the indirect light is most of the image.
     budget_measure, budget_limit: a topic measure (:data:`BUDGET_MEASURES`, e.g. the highlight's
     relative peak error) that a configuration must also keep within ``budget_limit`` to meet the
-    budget (``comparison.topic_budget``); None: relMSE alone.
+    budget (``comparison.sweep.topic_budget``); None: relMSE alone.
     """
 
     shading: str = "gouraud"

@@ -25,7 +25,7 @@ _INTEGRATOR_RANK = {"unshadowed": 0, "direct": 1, "gi": 2}
 
 
 class TimedPoint(Protocol):
-    """What the pick reads of a sweep point (:class:`comparison.sweep.SweepPoint`)."""
+    """What the pick reads of a sweep point (:class:`comparison.sweep.points.SweepPoint`)."""
 
     # Read-only members: the points are frozen dataclasses.
     @property
@@ -42,7 +42,7 @@ class TimedPoint(Protocol):
 
 def within_budget(point: TimedPoint, budget: float, topic_limit: float | None = None) -> bool:
     """The point meets the budget: relMSE <= ``budget`` and, where the scene's study sets a topic
-    budget (``topic_limit``: :mod:`comparison.topic_budget`), its ``topic_error`` <= the limit (a
+    budget (``topic_limit``: :mod:`comparison.sweep.topic_budget`), its ``topic_error`` <= the limit (a
     point whose topic error could not be measured does not meet it)."""
     if not point.relmse <= budget:
         return False

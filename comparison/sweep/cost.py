@@ -143,7 +143,7 @@ class FrameCost:
 
 def numpy_frame_cost(render_once: Callable[[], Any], config: Any) -> tuple[Any, FrameCost, Timing]:
     """Time ``render_once()`` (returns a ``localillum.Image``) with the report's protocol
-    (:func:`comparison.timing.time_call`): ``(last image, FrameCost, Timing of the frames)``.
+    (:func:`comparison.sweep.timing.time_call`): ``(last image, FrameCost, Timing of the frames)``.
 
     The light passes of each repeat are its ``Image.timings["shadows"]`` (shadow-map rendering or
     the vertex ray cast; 0 without shadows); a static frame is the frame less them.
@@ -288,7 +288,7 @@ def _host() -> str:
 
 
 def recost(point: Any, engine: str, amortise_frames: int) -> Any:
-    """A sweep point (``comparison.sweep.SweepPoint``) costed again from its recorded ``costs``
+    """A sweep point (``comparison.sweep.points.SweepPoint``) costed again from its recorded ``costs``
     on ``engine`` ("gl" or "numpy") and ``amortise_frames``: what the same measurements give under
     another cost engine (``benchmarks/bench_cost_engines.py``). Reference points are returned as
     they are; a raster point without a usable GL time keeps its NumPy cost (flagged)."""

@@ -1,12 +1,12 @@
 """The timed sweep of one scene: its configurations, how each is timed and measured, and its cache.
 
-:func:`sweep_items` lists a scene's configurations (the raster grids of :mod:`comparison.sweep`,
+:func:`sweep_items` lists a scene's configurations (the raster grids of :mod:`comparison.sweep.points`,
 then the reference ladders); :func:`measure_sweep_item` times one of them (raster: NumPy and the
-run's cost engine, :mod:`comparison.cost`; reference: warm Mitsuba frames, :mod:`reference.frames`)
+run's cost engine, :mod:`comparison.sweep.cost`; reference: warm Mitsuba frames, :mod:`reference.frames`)
 and measures its relMSE against the converged GI reference; :func:`finish_sweep` adds the
 secondary metrics and the ~1080p cost column of the points the page discusses and keeps the sweep
-in its cache entry. The in-process report (:func:`comparison.analysis.analyse_scene`) and the
-distributed one (:mod:`comparison.report_tasks`) both go through these functions.
+in its cache entry. The in-process report (:func:`comparison.analysis.scene.analyse_scene`) and the
+distributed one (:mod:`comparison.distributed.tasks`) both go through these functions.
 """
 
 from __future__ import annotations
@@ -21,13 +21,13 @@ import numpy as np
 from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 
-from .config import ReportConfig
+from ..measures.metrics import relmse
+from ..results.files import read_json, write_json
+from ..study.config import ReportConfig
+from ..study.table import study_of
+from ..study.variants import resized_scene
 from .cost import engine_for, gl_frame_cost, numpy_frame_cost, point_cost
-from .metrics import relmse
-from .results import read_json, write_json
-from .scene_variants import resized_scene
-from .study import study_of
-from .sweep import (
+from .points import (
     SweepPoint,
     discussed_points,
     radiosity_grid,
@@ -89,7 +89,7 @@ def measure_sweep_item(
     secondary metrics yet) and its last (H, W, 3) image.
 
     A raster configuration is timed on NumPy and on the run's cost engine, and costed by
-    :func:`comparison.cost.point_cost` (its image is the NumPy raster's). A radiosity
+    :func:`comparison.sweep.cost.point_cost` (its image is the NumPy raster's). A radiosity
     configuration (``indirect`` not "none") is precomputed first, outside the timing, through
     ``load_or_precompute`` in the reference cache (``references.cache_dir``); its point's
     ``precompute_seconds`` is the precomputation's own time (as measured when it was computed, also
@@ -166,7 +166,7 @@ def finish_sweep(
     cache_dir: Path | None = None,
 ) -> list[SweepPoint]:
     """Add the topic errors (every point, where the scene's study sets a topic budget:
-    :mod:`comparison.topic_budget`), the secondary metrics and the ~1080p costs
+    :mod:`comparison.sweep.topic_budget`), the secondary metrics and the ~1080p costs
     (:func:`with_hd_costs`) of the points the page discusses to the measured points (in
     :func:`sweep_items` order) and keep them in ``sweep_cache`` (so a re-run does not re-time).
     cache_dir: the reference cache (radiosity solutions of the 1080p renders)."""
@@ -211,7 +211,7 @@ def ladder_fit(points: Sequence[SweepPoint], integrator: Any) -> tuple[float, fl
 def with_hd_costs(
     scene: Any, config: ReportConfig, points: Sequence[SweepPoint], cache_dir: Path | None
 ) -> list[SweepPoint]:
-    """The points, those the page discusses (:func:`comparison.sweep.discussed_points`) with
+    """The points, those the page discusses (:func:`comparison.sweep.points.discussed_points`) with
     ``costs["hd"]``: the same configuration at about ``config.hd_size``^2 pixels (1920 x 1080 at
     1440), aspect kept. A raster point is rendered there by the cost engine (GL: measured, no
     gate at that size, its gate at the report's size applies; NumPy: not rendered, too slow to time
@@ -263,7 +263,7 @@ def with_hd_costs(
 
 def timing_machines_note(points: Sequence[SweepPoint]) -> str | None:
     """A note for the page when the sweep's times come from more than one machine (a distributed
-    run, :mod:`comparison.distributed`): its chart then compares times of different machines."""
+    run, :mod:`comparison.distributed.cluster`): its chart then compares times of different machines."""
     hosts = sorted({p.timing.host for p in points if p.timing is not None and p.timing.host})
     if len(hosts) < 2:
         return None

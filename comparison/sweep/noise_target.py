@@ -1,7 +1,7 @@
 """The GI reference's noise target (issue 12, item 6): how many samples per pixel the converged
 GI reference of a scene needs, decided once for the in-process analysis
-(:func:`comparison.analysis.analyse_scene`) and for a distributed run's sweep inputs
-(:func:`comparison.analysis.sweep_inputs`), so that both score against the same reference.
+(:func:`comparison.analysis.scene.analyse_scene`) and for a distributed run's sweep inputs
+(:func:`comparison.analysis.scene.sweep_inputs`), so that both score against the same reference.
 """
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ import numpy as np
 from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 
-from .config import ReportConfig
-from .convergence import noise_level, smallest_error
-from .metrics import relmse
-from .scene_variants import physical_scene
-from .study import study_of
-from .sweep import shadowed_grid
+from ..measures.convergence import noise_level, smallest_error
+from ..measures.metrics import relmse
+from ..study.config import ReportConfig
+from ..study.table import study_of
+from ..study.variants import physical_scene
+from .points import shadowed_grid
 
 __all__ = ["converged_gi", "scene_gi"]
 

@@ -2,21 +2,21 @@
 
 Every configuration is timed in the same run (warm-up, then the median of repeats): a raster
 configuration on the NumPy rasterizer and on the run's cost engine (OpenGL where it runs and its
-image agrees with NumPy's; :mod:`comparison.cost`), a reference rung as a warm Mitsuba frame
+image agrees with NumPy's; :mod:`comparison.sweep.cost`), a reference rung as a warm Mitsuba frame
 (:mod:`reference.frames`). Its image (the NumPy raster's, or Mitsuba's) is measured against the
-converged GI reference with relMSE (:func:`comparison.metrics.relmse`, the primary error) plus the metrics
+converged GI reference with relMSE (:func:`comparison.measures.metrics.relmse`, the primary error) plus the metrics
 named in ``ReportConfig.metrics`` (HDR-FLIP, CIEDE2000).
 
 Definitions
 -----------
 - Pareto front: the points not dominated by another point, where p dominates q when
   time_p <= time_q and error_p <= error_q with at least one strict (both minimised).
-- Budget pick (:func:`comparison.budget.pick_within_budget`): of the configurations with error <=
+- Budget pick (:func:`comparison.sweep.budget.pick_within_budget`): of the configurations with error <=
   budget ("model no more than the scene needs"), the simplest whose timed repeats overlap those of
   the fastest (:func:`cheapest_within_budget`); None when no configuration meets the budget.
   Time is per frame, static lights: light passes (shadow maps, vertex visibility) and one-off
   precomputation (radiosity, :func:`radiosity_grid`) are amortised over
-  ``ReportConfig.amortise_frames`` frames (:mod:`comparison.cost`); the precomputation is also the
+  ``ReportConfig.amortise_frames`` frames (:mod:`comparison.sweep.cost`); the precomputation is also the
   point's ``precompute_seconds``, shown beside it.
 - Crossover (:func:`crossover`): for renderer r let t_r(e) = min time over r's configurations
   with error <= e (inf if none). The rasterizer is the faster way to an error level e when
@@ -37,12 +37,12 @@ from typing import Any
 
 import numpy as np
 
-from comparison.metrics import evaluate_metrics, flip_hdr, relmse
+from comparison.measures.metrics import evaluate_metrics, flip_hdr, relmse
 from localillum.radiometry import REC709_LUMINANCE
 from localillum.settings import RenderSettings
 
+from ..study.table import study_of
 from .budget import BudgetPick, pick_within_budget, within_budget
-from .study import study_of
 from .timing import Timing, time_call
 
 __all__ = [
@@ -67,15 +67,15 @@ __all__ = [
 @dataclass(frozen=True)
 class SweepPoint:
     """One timed configuration. seconds: its cost per frame [s] on the run's cost engine
-    (:mod:`comparison.cost`: a raster point's static-light frame on GL or NumPy plus its one-off
+    (:mod:`comparison.sweep.cost`: a raster point's static-light frame on GL or NumPy plus its one-off
     work amortised; a reference point's warm Mitsuba frame). relmse: against the converged GI
     reference. metrics: secondary metric values (None where a metric is undefined).
     precompute_seconds: the one-off precomputation of the configuration (radiosity: patches, form
     factors, solve); None where there is none. costs: a raster point's cost record
-    (:func:`comparison.cost.point_cost`: NumPy and GL frames, the gate, the engine used, the
+    (:func:`comparison.sweep.cost.point_cost`: NumPy and GL frames, the gate, the engine used, the
     amortisation; ``costs["hd"]`` the same at about 1920 x 1080 pixels where measured); a
     reference point's ``{"engine": "mitsuba", "variant", "load_seconds", ...}``. topic_error: the
-    scene's topic budget measure of the image (:mod:`comparison.topic_budget`), None without one."""
+    scene's topic budget measure of the image (:mod:`comparison.sweep.topic_budget`), None without one."""
 
     renderer: str  # "rasterizer" or "reference"
     label: str
@@ -269,7 +269,7 @@ def _ms(seconds: float) -> str:
 def rasterizer_grid(config, scene) -> list[tuple[str, dict]]:
     """(label, RenderSettings fields) of the unshadowed rasterizer configurations the report sweeps
     (the shadowed ones are :func:`shadowed_grid`)."""
-    from .scene_variants import has_area_light
+    from ..study.variants import has_area_light
 
     area = config.sweep_area_samples if has_area_light(scene) else (None,)
     grid = []
@@ -305,7 +305,7 @@ def shadowed_grid(config, scene) -> list[tuple[str, dict]]:
     the lecture's vertex visibility with Gouraud and Phong at the levels up to
     ``config.max_vertex_level`` (both local viewer; area lights with
     ``config.sweep_shadow_area_samples``^2 samples, each casting its own shadow)."""
-    from .scene_variants import has_area_light
+    from ..study.variants import has_area_light
 
     levels = config.sweep_levels(scene)
     extra = {"area_light_samples": int(config.sweep_shadow_area_samples)} if has_area_light(scene) else {}
@@ -400,7 +400,7 @@ def flip_exposure_bracket(image_true: np.ndarray) -> tuple[float, float] | None:
 
 
 def metric_result(image_true: np.ndarray, image_test: np.ndarray, name: str, exclude=None):
-    """One :mod:`comparison.metrics` result; display metrics on the Reinhard tone map, HDR-FLIP
+    """One :mod:`comparison.measures.metrics` result; display metrics on the Reinhard tone map, HDR-FLIP
     with :func:`flip_exposure_bracket`. exclude: (H, W) bool pixels left out of the value.
     Raises ValueError where the metric is undefined."""
     if name == "flip_hdr":
@@ -495,7 +495,7 @@ class SweepResult:
 
     noise_floor_relmse: mean(w Var[GI]) of the converged reference, the expected relMSE of a
     perfect image against it (errors near it are not resolved). engines: what timed the points:
-    ``{"raster": comparison.cost.Engine.to_dict(), "mitsuba": {"variant", "threads"},
+    ``{"raster": comparison.sweep.cost.Engine.to_dict(), "mitsuba": {"variant", "threads"},
     "amortise_frames": N}`` (None where not recorded). topic: (measure, limit) of the scene's topic
     budget, or None. in_budget: indices of the points that meet the budget (relMSE and topic).
     """
@@ -540,7 +540,7 @@ def summarise(
 
     noise_floor: the reference's own relMSE (finite, >= 0); recorded, it does not move the choice.
     engines: recorded (:class:`SweepResult`). topic: (measure, limit) of the scene's topic
-    budget (:mod:`comparison.topic_budget`): the pick also needs ``topic_error`` <= limit.
+    budget (:mod:`comparison.sweep.topic_budget`): the pick also needs ``topic_error`` <= limit.
     """
     if not (math.isfinite(noise_floor) and noise_floor >= 0):
         raise ValueError(f"summarise: noise_floor {noise_floor!r} must be a finite relMSE >= 0")

@@ -4,7 +4,7 @@ Whole-image relMSE cannot see a missed highlight: on ``phong_highlights`` Gourau
 met relMSE 0.02 while its highlight peaks were 63-68 % too dim. A scene's ``[study]`` may name a
 topic measure and a limit (``budget_measure``, ``budget_limit``); a sweep point then meets the
 budget only when its relMSE is within ``error_budget`` **and** its topic error is within the limit
-(:func:`comparison.budget.pick_within_budget`). Every sweep point, raster or reference, is measured
+(:func:`comparison.sweep.budget.pick_within_budget`). Every sweep point, raster or reference, is measured
 the same way, against the same converged GI image the relMSE uses.
 
 Measures (:data:`TOPIC_MEASURES`; each returns a magnitude >= 0, smaller is better):
@@ -31,8 +31,8 @@ import scipy.ndimage
 
 from localillum.render import render
 
-from . import artefacts as art
-from .study import study_of
+from .. import artefacts as art
+from ..study.table import study_of
 
 __all__ = ["TOPIC_MEASURES", "TopicMasks", "topic_errors", "topic_masks"]
 

@@ -1,6 +1,6 @@
 """The configuration families of the report's sweep, for validating GL against NumPy per family.
 
-``comparison.sweep`` explores (``rasterizer_grid``, ``shadowed_grid``, ``radiosity_grid``): flat,
+``comparison.sweep.points`` explores (``rasterizer_grid``, ``shadowed_grid``, ``radiosity_grid``): flat,
 Gouraud and Phong at several tessellations, local and non-local viewer, area-light samples,
 supersampling (16 spp), shadow maps (resolution x PCF), vertex visibility with Gouraud and Phong,
 radiosity at vertices and in light maps; the optimisations page adds precomputed static lighting,

@@ -12,7 +12,7 @@ states each stand-in's size as the relMSE of the image it changes:
     size = mean(w (O - S)^2) - mean(w (Var[O] + Var[S])),   w = 1 / (O^2 + 0.01)
 
 (O the original, S with the stand-in, means over pixels and channels, the relMSE of
-``comparison.metrics``). Both are rendered as the same K batches (same seeds: the paths agree
+``comparison.measures.metrics``). Both are rendered as the same K batches (same seeds: the paths agree
 until they meet what the stand-in changes, so their difference is far less noisy than either),
 and the spread of the K batch differences gives the variance of the mean difference: the noise
 part, subtracted and stated (:func:`paired_size`).

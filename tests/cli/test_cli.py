@@ -116,7 +116,7 @@ def test_render_options_reach_the_settings_threads_included():
 
 
 def test_report_size_option_builds_the_config():
-    from comparison.config import quick_config
+    from comparison.study.config import quick_config
     from localillum_cli.main import build_parser, report_config
 
     config = report_config(build_parser().parse_args(["report", "--quick", "--size", "24"]))

@@ -1,4 +1,4 @@
-"""``localillum compare`` and ``comparison.image_comparison`` on real Mitsuba references.
+"""``localillum compare`` and ``comparison.measures.image_comparison`` on real Mitsuba references.
 
 Acceptance (issue 13): against a 4096 spp reference with its variance, an image scaled by 1.01 fails
 (exit 1) and an independent render of the same reference at the same spp (another seed) passes
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.image_comparison import Tolerances, compare
+from comparison.measures.image_comparison import Tolerances, compare
 from localillum.imageio import read_exr, write_exr, write_png_preview
 from localillum.scenefile import load_scene
 from localillum_cli.main import main

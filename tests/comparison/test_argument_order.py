@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.metrics import z_test
-from comparison.regression import compare_to_golden, write_golden
+from comparison.measures.metrics import z_test
+from comparison.measures.regression import compare_to_golden, write_golden
 from localillum.testing import compare_images
 
 SHAPE = (4, 5, 3)

@@ -571,8 +571,8 @@ def test_luminance():
 
 def test_comparison_functions_take_image_true_then_image_test():
     """Positional order (image_true, image_test) everywhere: a swap changes these values."""
-    from comparison.metrics import relmse
-    from comparison.sweep import measure
+    from comparison.measures.metrics import relmse
+    from comparison.sweep.points import measure
 
     reference = _blob((48, 64), 20.0, 31.0, 2.0, 2.0)  # peak 2.0
     test = _blob((48, 64), 22.0, 30.0, 1.2, 3.0)  # peak 1.2

@@ -13,9 +13,9 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison.baseline import compare_with_baseline
-from comparison.config import quick_config
-from comparison.report import run_report
+from comparison.measures.baseline import compare_with_baseline
+from comparison.report.run import run_report
+from comparison.study.config import quick_config
 from tests.support.input_probes import baseline_inputs
 
 SCENE = """
@@ -101,8 +101,8 @@ def test_a_bad_baseline_keeps_the_index_and_exits_with_one_line(
 
 def test_local_workers_are_bounded_by_the_cores() -> None:
     pytest.importorskip("distributed")
-    from comparison.distributed import WORKERS_PER_CORE, check_workers, local_worker_limit
-    from comparison.report import ReportError
+    from comparison.distributed.cluster import WORKERS_PER_CORE, check_workers, local_worker_limit
+    from comparison.report.run import ReportError
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     assert local_worker_limit() == WORKERS_PER_CORE * cores

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from support.claims import builtin, context, edited, verdict
 
+from comparison.artefact_measures.lecture import depth_step, z_fighting_fraction
 from comparison.course.claims import CONTRARY, PREDICTED, WITHIN_NOISE, judge
 from comparison.course.registry import CLAIMS_BY_KEY
 from comparison.course.shading_measures import close_up, highlight_area
 from comparison.course.speedup import paired_speedup
-from comparison.lecture_measures import depth_step, z_fighting_fraction
 from localillum.camera import camera_position
 from localillum.culling import facing
 from localillum.database import build_world

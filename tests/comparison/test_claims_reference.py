@@ -13,12 +13,12 @@ pytest.importorskip("mitsuba")
 from support.claims import builtin, context, edited, verdict
 
 from comparison.artefact_measures.context import ArtefactContext
+from comparison.artefact_measures.mirror import mirror_effect
 from comparison.course.claims import CONTRARY, PREDICTED
-from comparison.gap import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
-from comparison.gap import ChainImage, decompose, raster_shadowed_image
-from comparison.mirror_measures import mirror_effect
-from comparison.radiosity_gap import compare_radiosity
-from comparison.scene_variants import physical_scene
+from comparison.gap.chain import SHADOW_SPLIT_CHAIN_NAMES as CHAIN_NAMES
+from comparison.gap.chain import ChainImage, decompose, raster_shadowed_image
+from comparison.gap.radiosity import compare_radiosity
+from comparison.study.variants import physical_scene
 from localillum.radiosity.precompute import load_or_precompute
 from localillum.render import render
 
@@ -169,7 +169,7 @@ def test_the_cube_map_helps_only_where_there_is_something_to_reflect(tmp_path):
 
 
 def _gap_with_radiosity(ctx, max_shots: int | None = None) -> dict:
-    """The gap chain of ``ctx``'s scene and its radiosity comparison, as comparison.analysis
+    """The gap chain of ``ctx``'s scene and its radiosity comparison, as comparison.analysis.scene
     builds them (the claims stage reads ``gap["radiosity"]``)."""
     scene, config = ctx.scene, ctx.config
     physical, _ = physical_scene(scene)

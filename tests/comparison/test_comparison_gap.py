@@ -1,6 +1,6 @@
-"""Tests for comparison.gap: the telescoping decomposition adds up, closed cases, the ambient fit.
+"""Tests for comparison.gap.chain: the telescoping decomposition adds up, closed cases, the ambient fit.
 
-Independent checks: totals are recomputed with comparison.metrics (relmse, mse), not with the
+Independent checks: totals are recomputed with comparison.measures.metrics (relmse, mse), not with the
 code under test; closed forms are worked out by hand in each test.
 """
 
@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from comparison.gap import ChainImage, decompose, fit_ambient, relmse_weights
-from comparison.metrics import mse, relmse
-from comparison.scene_variants import physical_scene, with_ambient
+from comparison.gap.chain import ChainImage, decompose, fit_ambient, relmse_weights
+from comparison.measures.metrics import mse, relmse
+from comparison.study.variants import physical_scene, with_ambient
 from localillum.scenefile import parse_scene
 
 

@@ -1,4 +1,4 @@
-"""End-to-end tests of ``localillum report`` (comparison.report) on tiny scenes, with real Mitsuba.
+"""End-to-end tests of ``localillum report`` (comparison.report.run) on tiny scenes, with real Mitsuba.
 
 One batch of three scenes (two tiny valid ones, one deliberately broken file) is run through the
 real command line at 32 x 32 with --quick; the tests then check the site, the JSON, resume (a
@@ -21,12 +21,12 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison import charts
 from comparison import stability as st
-from comparison.config import QUICK_STABILITY, quick_config
-from comparison.report import run_report
-from comparison.results import read_json, to_jsonable, write_json
-from comparison.stability_report import SCENE_MEASURE_SWEEPS, report_stability
+from comparison.figures import charts
+from comparison.report.run import run_report
+from comparison.report.stability import SCENE_MEASURE_SWEEPS, report_stability
+from comparison.results.files import read_json, to_jsonable, write_json
+from comparison.study.config import QUICK_STABILITY, quick_config
 from localillum_cli.main import main
 
 BOX = """
@@ -396,7 +396,7 @@ def test_stability_chart_svg_is_reproducible(tmp_path):
 
 
 def test_a_failing_stability_sweep_is_reported_and_the_others_still_run(tmp_path):
-    from comparison.report import environment
+    from comparison.report.run import environment
 
     config = quick_config().replace(stability_sweeps=("robustness",), stability_references=("no_such_case",))
     result = report_stability(

@@ -1,4 +1,4 @@
-"""Tests for comparison.sweep and comparison.timing: Pareto front, budget pick, crossover, grid.
+"""Tests for comparison.sweep.points and comparison.sweep.timing: Pareto front, budget pick, crossover, grid.
 
 The expected fronts, picks and crossover levels are worked out by hand from the point sets, and the
 Pareto front is also checked against the definition by brute force.
@@ -11,8 +11,8 @@ import itertools
 import numpy as np
 import pytest
 
-from comparison.config import ReportConfig, quick_config
-from comparison.sweep import (
+from comparison.study.config import ReportConfig, quick_config
+from comparison.sweep.points import (
     SweepPoint,
     cheapest_within_budget,
     crossover,
@@ -20,7 +20,7 @@ from comparison.sweep import (
     rasterizer_grid,
     summarise,
 )
-from comparison.timing import time_call
+from comparison.sweep.timing import time_call
 from localillum.scenefile import parse_scene
 
 TIMES = [1.0, 2.0, 3.0, 4.0, 0.5, 2.0, 5.0, 4.0]
@@ -138,7 +138,7 @@ def test_rasterizer_grid_size_and_area_samples():
     )
     grid = rasterizer_grid(config, plain)
     levels = config.sweep_levels(plain)
-    # the study defaults of comparison.study.Study are 4..128 (6 levels): 5 are kept, ends included
+    # the study defaults of comparison.study.table.Study are 4..128 (6 levels): 5 are kept, ends included
     assert len(levels) == config.max_sweep_levels == 5 and levels[0] == 4 and levels[-1] == 128
     assert set(levels) <= {4, 8, 16, 32, 64, 128}
     base = [(label, params) for label, params in grid if "samples_per_pixel" not in params]

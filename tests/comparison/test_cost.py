@@ -1,12 +1,12 @@
-"""The report's cost model (comparison.cost, issue 20 item 3): which engine's time a raster point
+"""The report's cost model (comparison.sweep.cost, issue 20 item 3): which engine's time a raster point
 carries, how one-off work is amortised, and what a frame of each engine holds."""
 
 from __future__ import annotations
 
 import pytest
 
-from comparison.config import ReportConfig
-from comparison.cost import COST_ENGINES, Engine, FrameCost, numpy_frame_cost, point_cost, select_engine
+from comparison.study.config import ReportConfig
+from comparison.sweep.cost import COST_ENGINES, Engine, FrameCost, numpy_frame_cost, point_cost, select_engine
 
 NUMPY = FrameCost(0.050, 0.030, 0.020, (0.049, 0.050, 0.052), (0.029, 0.030, 0.031))
 GL_OK = {
@@ -85,8 +85,8 @@ def test_numpy_frame_cost_splits_the_light_passes_of_each_repeat():
 
 
 def test_the_mitsuba_1080p_estimate_is_a_fixed_cost_plus_a_cost_per_sample():
-    from comparison.sweep import SweepPoint
-    from comparison.sweep_measure import ladder_fit
+    from comparison.sweep.measure import ladder_fit
+    from comparison.sweep.points import SweepPoint
 
     def rung(integrator, spp, seconds):
         return SweepPoint(

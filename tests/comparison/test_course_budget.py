@@ -12,19 +12,19 @@ import pytest
 
 from comparison.artefact_measures import first_surface_point
 from comparison.artefacts import refinement_knee
-from comparison.budget import pick_within_budget
-from comparison.charts import gap_chart
-from comparison.config import default_config
-from comparison.convergence import noise_level, reference_noise, smallest_error
-from comparison.index_results import IndexRow
-from comparison.metrics import relmse
-from comparison.scene_variants import resized_scene
+from comparison.figures.charts import gap_chart
+from comparison.measures.convergence import noise_level, reference_noise, smallest_error
+from comparison.measures.metrics import relmse
+from comparison.results.index import IndexRow
 from comparison.site.cause_notes import alone_shares, cause_notes, share_cell
 from comparison.site.index_page import crossover_cell
 from comparison.site.stability_page import stability_rows, stability_summary
 from comparison.site.sweep_notes import budget_notes, refinement_notes, timing_notes
-from comparison.sweep import SweepPoint, crossover, summarise
-from comparison.timing import Timing
+from comparison.study.config import default_config
+from comparison.study.variants import resized_scene
+from comparison.sweep.budget import pick_within_budget
+from comparison.sweep.points import SweepPoint, crossover, summarise
+from comparison.sweep.timing import Timing
 from localillum import scenes
 from localillum.render import render
 from localillum.scenefile import load_scene

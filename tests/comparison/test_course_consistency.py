@@ -11,11 +11,11 @@ import re
 import numpy as np
 import pytest
 
-from comparison import charts
 from comparison.course.registry import CLAIMS, claims_of_scene
-from comparison.report_results import ChainImageRecord
+from comparison.figures import charts
+from comparison.results.scene import ChainImageRecord
 from comparison.site.scene_page import _images_section, noise_line
-from comparison.study import study_of
+from comparison.study.table import study_of
 from localillum import scenes
 from localillum.scenefile import load_scene
 
@@ -143,13 +143,13 @@ def test_the_attenuation_note_explains_gouraud_s_worst_row(tmp_path):
 
 def test_global_models_scores_against_the_scene_page_s_reference(tmp_path):
     pytest.importorskip("mitsuba")
-    from comparison.analysis import emitter_mask
-    from comparison.config import quick_config
-    from comparison.global_models import analyse_global_models
-    from comparison.noise_target import converged_gi
-    from comparison.report import References
-    from comparison.scene_variants import physical_scene, resized_scene
+    from comparison.analysis.global_models import analyse_global_models
+    from comparison.analysis.scene import emitter_mask
+    from comparison.report.run import References
     from comparison.site.global_models_page import write_global_models_page
+    from comparison.study.config import quick_config
+    from comparison.study.variants import physical_scene, resized_scene
+    from comparison.sweep.noise_target import converged_gi
     from localillum.render import render
 
     scene = resized_scene(load_scene(scenes.path("cornell_box")), 24)
@@ -172,13 +172,13 @@ def test_global_models_scores_against_the_scene_page_s_reference(tmp_path):
 
 
 def _level(patches: int, error: float):
-    from comparison.global_models import PatchLevel
+    from comparison.analysis.global_models import PatchLevel
 
     return PatchLevel(patches, patches, 1, True, error, error, 0.0, 0.0, {})
 
 
 def test_a_patch_rate_is_fitted_over_three_counts_or_not_at_all():
-    from comparison.global_models import patch_rate
+    from comparison.analysis.global_models import patch_rate
 
     assert patch_rate([_level(100, 0.04), _level(200, 0.02)]) is None
     assert patch_rate([_level(100, 0.04), _level(200, 0.02), _level(200, 0.021)]) is None

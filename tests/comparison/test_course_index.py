@@ -6,10 +6,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from comparison.course.topics import TOPICS, topic_of
 from comparison.site.guide_page import write_guide
 from comparison.site.summary_chart import summary_chart
 from comparison.site.topic_box import topic_box
-from comparison.topics import TOPICS, topic_of
 from localillum import scenes
 
 LECTURE = Path("/work/shared/seeds/000_77a4ce37cfaf0cd4.txt")

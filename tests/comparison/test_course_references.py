@@ -9,9 +9,9 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison.config import default_config
-from comparison.metrics import relmse
-from comparison.scene_variants import physical_scene, resized_scene
+from comparison.measures.metrics import relmse
+from comparison.study.config import default_config
+from comparison.study.variants import physical_scene, resized_scene
 from localillum import scenes
 from localillum.render import render
 from localillum.scenefile import load_scene

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from comparison.config import default_config, quick_config
-from comparison.scene_variants import resized_scene
-from comparison.sweep import sweep_settings
+from comparison.study.config import default_config, quick_config
+from comparison.study.variants import resized_scene
+from comparison.sweep.points import sweep_settings
 from localillum import scenes
 from localillum.render import render
 from localillum.scenefile import load_scene

@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from comparison.config import quick_config
-from comparison.distributed import critical_path, run_distributed_report, start_cluster
-from comparison.sweep import SweepPoint
-from comparison.sweep_measure import timing_machines_note
-from comparison.timing import Timing
+from comparison.distributed.cluster import critical_path, run_distributed_report, start_cluster
+from comparison.study.config import quick_config
+from comparison.sweep.measure import timing_machines_note
+from comparison.sweep.points import SweepPoint
+from comparison.sweep.timing import Timing
 
 distributed = pytest.importorskip("distributed")
 

@@ -85,7 +85,7 @@ def test_a_signal_while_the_cluster_starts_is_held_until_it_can_be_closed() -> N
     import multiprocessing
     import threading
 
-    from comparison.distributed import start_cluster
+    from comparison.distributed.cluster import start_cluster
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt

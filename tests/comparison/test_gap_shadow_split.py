@@ -7,16 +7,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from comparison.config import default_config, quick_config
-from comparison.gap import (
+from comparison.gap.chain import (
     SHADOW_SPLIT_CHAIN_NAMES,
     SHADOW_SPLIT_STEPS,
     ChainImage,
     decompose,
     raster_shadowed_image,
 )
-from comparison.metrics import relmse
-from comparison.sweep import rasterizer_grid, shadowed_grid
+from comparison.measures.metrics import relmse
+from comparison.study.config import default_config, quick_config
+from comparison.sweep.points import rasterizer_grid, shadowed_grid
 from localillum import RenderSettings, load_scene
 
 

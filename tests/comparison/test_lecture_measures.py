@@ -17,9 +17,14 @@ from comparison.artefact_measures import (
     orientation,
     perspective,
 )
-from comparison.config import quick_config
-from comparison.lecture_measures import depth_cue_effect, depth_step, pipeline_stages, z_fighting_fraction
-from comparison.scene_variants import resized_scene
+from comparison.artefact_measures.lecture import (
+    depth_cue_effect,
+    depth_step,
+    pipeline_stages,
+    z_fighting_fraction,
+)
+from comparison.study.config import quick_config
+from comparison.study.variants import resized_scene
 from localillum import scenes
 from localillum.scenefile import load_scene
 

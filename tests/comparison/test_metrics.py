@@ -1,4 +1,4 @@
-"""Tests for comparison.metrics: closed forms, library cross-checks, the z-test, silhouette bands."""
+"""Tests for comparison.measures.metrics: closed forms, library cross-checks, the z-test, silhouette bands."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from comparison.metrics import (
+from comparison.measures.metrics import (
     METRICS,
     compute_metrics,
     delta_e2000,

@@ -15,8 +15,8 @@ import numpy as np
 
 import reference
 from comparison.artefact_measures import ArtefactContext
-from comparison.config import quick_config
-from comparison.mirror_measures import mirror_effect, mirror_errors, mirror_mask, scaled_environment
+from comparison.artefact_measures.mirror import mirror_effect, mirror_errors, mirror_mask, scaled_environment
+from comparison.study.config import quick_config
 from localillum import scenes
 from localillum.database import build_world
 from localillum.environment import mirror_centre

@@ -12,7 +12,7 @@ import pytest
 
 from comparison.artefact_measures import ArtefactContext
 from comparison.artefacts import refinement_knee
-from comparison.sweep import SweepPoint, summarise
+from comparison.sweep.points import SweepPoint, summarise
 from localillum import RenderSettings
 from reference.render import Reference
 from reference.translate import Mapping

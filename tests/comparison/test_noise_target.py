@@ -1,4 +1,4 @@
-"""The GI reference's noise target (issue 12, item 6; ``comparison.noise_target.converged_gi``): the spp
+"""The GI reference's noise target (issue 12, item 6; ``comparison.sweep.noise_target.converged_gi``): the spp
 is raised 4x at a time while the noise is above the target, and the distributed run's sweep inputs
 score against the same raised reference as the in-process analysis."""
 
@@ -8,11 +8,11 @@ import itertools
 
 import numpy as np
 
-from comparison.analysis import sweep_inputs
-from comparison.config import quick_config
-from comparison.noise_target import converged_gi
-from comparison.report import References
-from comparison.scene_variants import physical_scene, resized_scene
+from comparison.analysis.scene import sweep_inputs
+from comparison.report.run import References
+from comparison.study.config import quick_config
+from comparison.study.variants import physical_scene, resized_scene
+from comparison.sweep.noise_target import converged_gi
 from localillum import scenes
 from localillum.render import render
 from localillum.scenefile import load_scene

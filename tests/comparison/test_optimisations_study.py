@@ -1,10 +1,10 @@
-"""comparison.optimisations: the highlight shift measure and a small study's invariants."""
+"""comparison.course.optimisations: the highlight shift measure and a small study's invariants."""
 
 import json
 
 import numpy as np
 
-from comparison.optimisations import OPTIMISATIONS, highlight_shift, measure_optimisations
+from comparison.course.optimisations import OPTIMISATIONS, highlight_shift, measure_optimisations
 from localillum import RenderSettings, scenes
 from localillum.scenefile import load_scene
 

@@ -14,7 +14,7 @@ from PIL import Image as PILImage
 
 import comparison
 import reference
-from comparison.report import References
+from comparison.report.run import References
 from localillum import RenderSettings, load_scene, render
 from localillum.display import png_bytes
 from localillum.imageio import to_display_srgb
@@ -50,7 +50,7 @@ def test_reference_render_is_the_function_and_the_module_stays_reachable() -> No
     assert callable(reference.render) and reference.render.__module__ == "reference.api"
     module = importlib.import_module("reference.render")
     assert hasattr(module, "render_reference")
-    # comparison.report reaches the module, not the function of the same name.
+    # comparison.report.run reaches the module, not the function of the same name.
     assert References(None, False).module is module
 
 

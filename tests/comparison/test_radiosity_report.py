@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.config import ReportConfig, quick_config
-from comparison.gap import ChainImage, decompose
-from comparison.metrics import relmse
-from comparison.radiosity_gap import compare_radiosity
-from comparison.study import study_of
-from comparison.sweep import SweepPoint
-from comparison.sweep_measure import measure_sweep_item, sweep_items
+from comparison.gap.chain import ChainImage, decompose
+from comparison.gap.radiosity import compare_radiosity
+from comparison.measures.metrics import relmse
+from comparison.study.config import ReportConfig, quick_config
+from comparison.study.table import study_of
+from comparison.sweep.measure import measure_sweep_item, sweep_items
+from comparison.sweep.points import SweepPoint
 from localillum.scenefile import parse_scene
 
 ENCLOSURE = """
@@ -107,7 +107,7 @@ def test_sweep_gains_radiosity_points_only_when_the_study_asks(tmp_path):
 
 
 def test_radiosity_point_keeps_its_precomputation_apart_and_cached(tmp_path):
-    from comparison.report import References
+    from comparison.report.run import References
 
     config = _config()
     scene = _scene(True, tmp_path)
@@ -171,7 +171,7 @@ ROOM = "tiny_room"
 
 @pytest.fixture(scope="module")
 def room_report(tmp_path_factory):
-    from comparison.report import run_report
+    from comparison.report.run import run_report
 
     root = tmp_path_factory.mktemp("radreport")
     path = root / f"{ROOM}.toml"
@@ -259,7 +259,7 @@ def test_global_models_page_shows_the_numbers_of_its_result(room_report):
 
 
 def test_no_global_models_page_without_a_radiosity_study(tmp_path):
-    from comparison.report import resolve_scenes
+    from comparison.report.run import resolve_scenes
     from comparison.site.global_models_page import report_global_models
 
     path = tmp_path / f"{ROOM}.toml"

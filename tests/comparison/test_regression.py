@@ -1,4 +1,4 @@
-"""Tests for comparison.regression: golden files, tight and z-test comparisons, failure diagnostics.
+"""Tests for comparison.measures.regression: golden files, tight and z-test comparisons, failure diagnostics.
 
 The goldens here are synthetic closed-form patterns written by the test itself: what is under test
 is the comparison machinery, not a renderer, so no golden produced by the code under test is
@@ -12,7 +12,7 @@ import re
 import numpy as np
 import pytest
 
-from comparison.regression import (
+from comparison.measures.regression import (
     compare_to_golden,
     compare_to_golden_ztest,
     read_golden,

@@ -13,9 +13,9 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison.baseline import changed_numbers, compare_scene
-from comparison.config import quick_config
-from comparison.report import ReportError, run_report
+from comparison.measures.baseline import changed_numbers, compare_scene
+from comparison.report.run import ReportError, run_report
+from comparison.study.config import quick_config
 from localillum.imageio import read_exr, write_exr
 from localillum_cli.main import main
 

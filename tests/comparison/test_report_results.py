@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from comparison.index_results import ReportIndex
-from comparison.report_results import SceneResult
-from comparison.stability_results import StabilityResult
+from comparison.results.index import ReportIndex
+from comparison.results.scene import SceneResult
+from comparison.results.stability import StabilityResult
 
 FIXTURES = Path(__file__).parent / "fixtures" / "report_format1"
 

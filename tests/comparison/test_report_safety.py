@@ -19,12 +19,12 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison.config import quick_config
-from comparison.report import References, environment, report_scene, resolve_scenes
-from comparison.report_layout import scene_slug
-from comparison.report_results import SceneResult
-from comparison.scene_cache import CHECKSUMS, StageCheckpoints, cache_entry, verify_checksums
+from comparison.report.cache import CHECKSUMS, StageCheckpoints, cache_entry, verify_checksums
+from comparison.report.run import References, environment, report_scene, resolve_scenes
+from comparison.results.layout import scene_slug
+from comparison.results.scene import SceneResult
 from comparison.site import write_index, write_scene_page
+from comparison.study.config import quick_config
 
 ROOT = Path(__file__).resolve().parents[2]
 PAYLOADS = [
@@ -193,7 +193,7 @@ def test_problem5_corrupt_cache_entry_is_not_reused(finished, kind: str, tmp_pat
     try:
         victim = next(p for p in sorted(entry.iterdir()) if p.name == kind or p.suffix == kind)
         victim.write_bytes(victim.read_bytes()[: len(victim.read_bytes()) // 2])  # truncated
-        from comparison.scene_cache import restore_folder
+        from comparison.report.cache import restore_folder
 
         assert (
             restore_folder(finished["cache"], finished["result"].inputs_hash, tmp_path / "restored") is None
@@ -225,8 +225,8 @@ def test_problem6_killed_scene_resumes_after_its_finished_stages(finished, tmp_p
     cache, out = finished["cache"], tmp_path / "out"
     code = (
         "import sys; from pathlib import Path\n"
-        "from comparison.config import quick_config\n"
-        "from comparison.report import References, environment, report_scene, resolve_scenes\n"
+        "from comparison.study.config import quick_config\n"
+        "from comparison.report.run import References, environment, report_scene, resolve_scenes\n"
         f"(job,) = resolve_scenes([{str(scene)!r}])\n"
         f"report_scene(job, quick_config(size=16), Path({str(out)!r}), "
         f"References(Path({str(cache)!r}), False), "
@@ -254,7 +254,7 @@ def test_problem6_killed_scene_resumes_after_its_finished_stages(finished, tmp_p
 def test_a_copy_under_another_name_is_its_own_cache_entry():
     """Issue 16's note: two scene files with equal content must not share a cached folder (the
     restored pages would link to the other scene's folder under the wrong name)."""
-    from comparison.report import scene_inputs_hash
+    from comparison.report.run import scene_inputs_hash
     from localillum.scenefile import load_scene
 
     scene = load_scene(Path(__file__).parents[2] / "scenes" / "lambert_sphere.toml")

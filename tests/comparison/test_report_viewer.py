@@ -24,8 +24,8 @@ pytest.importorskip("mitsuba")
 
 from support.browser import CHROMIUM, box_scene
 
-from comparison.config import quick_config
-from comparison.report import run_report
+from comparison.report.run import run_report
+from comparison.study.config import quick_config
 from localillum.imageio import read_exr, to_display_srgb
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")

@@ -1,11 +1,11 @@
-"""The report's [study] table: kept opaque by the scene reader, validated by comparison.study."""
+"""The report's [study] table: kept opaque by the scene reader, validated by comparison.study.table."""
 
 from pathlib import Path
 
 import pytest
 
 from comparison.artefact_measures import MEASURES as MEASURE_FUNCTIONS
-from comparison.study import MEASURES, Study, study_of
+from comparison.study.table import MEASURES, Study, study_of
 from localillum.scene import SceneError
 from localillum.scenefile import load_scene, parse_scene
 

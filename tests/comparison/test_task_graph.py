@@ -12,9 +12,8 @@ from typing import Any
 
 import pytest
 
-from comparison.config import quick_config
-from comparison.report import References, environment, resolve_scenes
-from comparison.report_tasks import (
+from comparison.distributed.task_graph import critical_path, report_graph, simulated_makespan
+from comparison.distributed.tasks import (
     inputs_task,
     reference_task,
     run_task,
@@ -22,8 +21,9 @@ from comparison.report_tasks import (
     stability_task,
     sweep_task,
 )
-from comparison.stability_report import report_stability
-from comparison.task_graph import critical_path, report_graph, simulated_makespan
+from comparison.report.run import References, environment, resolve_scenes
+from comparison.report.stability import report_stability
+from comparison.study.config import quick_config
 
 TIMING_KEYS = {"seconds", "timing", "timings", "samples", "cache_hit", "host"}
 

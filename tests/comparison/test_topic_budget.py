@@ -1,4 +1,4 @@
-"""Budgets that see the artefact (issue 21, item 2): comparison.topic_budget and the pick's rule."""
+"""Budgets that see the artefact (issue 21, item 2): comparison.sweep.topic_budget and the pick's rule."""
 
 from __future__ import annotations
 
@@ -7,13 +7,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from comparison.budget import pick_within_budget, within_budget
-from comparison.config import ReportConfig
-from comparison.scene_variants import resized_scene
-from comparison.study import BUDGET_MEASURES, parse_study, study_of
-from comparison.sweep import SweepPoint, summarise
-from comparison.timing import Timing
-from comparison.topic_budget import (
+from comparison.study.config import ReportConfig
+from comparison.study.table import BUDGET_MEASURES, parse_study, study_of
+from comparison.study.variants import resized_scene
+from comparison.sweep.budget import pick_within_budget, within_budget
+from comparison.sweep.points import SweepPoint, summarise
+from comparison.sweep.timing import Timing
+from comparison.sweep.topic_budget import (
     TOPIC_MEASURES,
     TopicMasks,
     highlight_peak_error,

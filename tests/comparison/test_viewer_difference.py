@@ -1,6 +1,6 @@
 """The viewer's difference mode, histogram and worst pixels (issue 21, scope 5), driven in headless
 Chromium on two known images (no report needed: the viewer's own files, written by
-comparison.viewer_files, on a page of comparison.site.viewer_block):
+comparison.figures.viewer_files, on a page of comparison.site.viewer_block):
 
 - |A - B| of the luminance in false colour: its percentiles and worst pixels as NumPy computes
   them from the same float32 values, the canvas colour of a pixel as the colour map gives it;
@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from support.browser import CHROMIUM
 
+from comparison.figures.viewer_files import write_viewer_files
 from comparison.site.viewer_block import viewer_script, viewer_section
-from comparison.viewer_files import write_viewer_files
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not installed (apt-get install chromium)")
 

@@ -1,4 +1,4 @@
-"""``comparison.metrics.z_test`` with ``required_fraction = 1.0`` (allowed by its docs: (0, 1]).
+"""``comparison.measures.metrics.z_test`` with ``required_fraction = 1.0`` (allowed by its docs: (0, 1]).
 
 Issue 9, item 10 reported that 1.0 "can never pass". On the current code it does pass when every
 pixel-channel accepts (the accepted fraction is an exact count ratio, n/n = 1.0, and the comparison
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from comparison.metrics import z_test
+from comparison.measures.metrics import z_test
 
 SHAPE = (64, 64, 3)
 

@@ -31,7 +31,7 @@ from support.browser import CHROMIUM
 from support.devtools import Chromium
 
 import comparison
-from comparison.scene_variants import resized_scene, scene_variant
+from comparison.study.variants import resized_scene, scene_variant
 from localillum import RenderSettings, load_scene, render, scenes
 from reference.render import render_reference
 

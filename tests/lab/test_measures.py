@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from comparison import artefacts as art
-from comparison.convergence import noise_level
-from comparison.metrics import relmse
+from comparison.measures.convergence import noise_level
+from comparison.measures.metrics import relmse
 from lab.measures import REAL_FACTOR, measure
 from lab.state import SceneLibrary, initial_state, lab_scene
 from localillum import RenderSettings, render

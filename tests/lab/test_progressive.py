@@ -138,7 +138,7 @@ def test_raster_only_changes_keep_the_passes_physical_ones_restart(library) -> N
 
 def test_a_failed_render_reports_one_line_and_others_go_on(library) -> None:
     # A mirror material mixed with a diffuse term has no Mitsuba counterpart (reference.translate).
-    from comparison.scene_variants import scene_variant
+    from comparison.study.variants import scene_variant
 
     good = apply_changes(library, initial_state(library, "lambert_sphere", 24), {"spp": 64, "pass_spp": 8})
     spec = _spec(library, good)

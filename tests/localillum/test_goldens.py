@@ -17,7 +17,7 @@ from support.golden_cases import (
     reference_case_scene,
 )
 
-from comparison.regression import compare_to_golden, compare_to_golden_ztest, read_golden
+from comparison.measures.regression import compare_to_golden, compare_to_golden_ztest, read_golden
 from localillum import render
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts" / "goldens"

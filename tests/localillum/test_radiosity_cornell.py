@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.metrics import relmse
+from comparison.measures.metrics import relmse
 from localillum import RenderSettings, load_scene, render
 from localillum.radiosity.precompute import precompute
 from reference.cache import default_cache_dir

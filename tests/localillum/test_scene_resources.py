@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.report import resolve_scenes
+from comparison.report.run import resolve_scenes
 from localillum import scenes
 from localillum.imageio import read_exr
 from localillum_cli.main import main

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
+from comparison.measures.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum import RenderSettings, load_scene, render
 from reference.render import render_reference
 

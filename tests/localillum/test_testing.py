@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.special
 
-import comparison.metrics
+import comparison.measures.metrics
 from localillum import ztest
 from localillum.imageio import read_exr
 from localillum.testing import (
@@ -36,9 +36,9 @@ def _noisy_pair(seed: int = 0, shape: tuple[int, int, int] = (24, 20, 3)) -> tup
 
 
 def test_comparison_metrics_uses_the_one_z_test() -> None:
-    assert comparison.metrics.z_test is ztest.z_test
-    assert comparison.metrics.ZTestResult is ztest.ZTestResult
-    assert comparison.metrics.mitsuba_variance_floor is ztest.mitsuba_variance_floor
+    assert comparison.measures.metrics.z_test is ztest.z_test
+    assert comparison.measures.metrics.ZTestResult is ztest.ZTestResult
+    assert comparison.measures.metrics.mitsuba_variance_floor is ztest.mitsuba_variance_floor
 
 
 def test_numpy_p_values_match_scipy_erfc_into_the_far_tail() -> None:
@@ -88,7 +88,7 @@ def test_localillum_testing_imports_neither_scipy_nor_comparison() -> None:
 
 def test_relmse_map_is_comparison_relmse() -> None:
     _, reference, image, _ = _noisy_pair()
-    metric = comparison.metrics.relmse(reference, image)
+    metric = comparison.measures.metrics.relmse(reference, image)
     np.testing.assert_array_equal(metric.error_map, relmse_map(reference, image))
     by_hand = np.mean((image - reference) ** 2 / (reference**2 + 1e-2))
     assert metric.value == pytest.approx(by_hand, rel=1e-12)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
+from comparison.measures.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum.imageio import write_exr
 from localillum.latlong import ambient_error, irradiance, lookup, to_map
 from localillum.render import render

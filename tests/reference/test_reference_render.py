@@ -224,7 +224,7 @@ def test_reference_ladder_inside_a_closed_diffuse_sphere():
     # rho = 0.5, I = pi I_p = pi at the centre of a unit sphere seen from inside: the direct
     # radiance is (rho / pi) I / r^2 = 0.5 everywhere and GI sums the geometric series
     # 0.5 / (1 - rho) = 1 (docs/FACTS.md, "Analytic checks").
-    from comparison.metrics import mitsuba_variance_floor, z_test
+    from comparison.measures.metrics import mitsuba_variance_floor, z_test
 
     scene = parse_scene(
         {
@@ -299,7 +299,7 @@ def test_area_light_surface_ids_agree_with_the_rasterizer():
     """One id scheme on both sides (docs/CONVENTIONS.md): area light k (0-based among the scene's
     area lights, in scene order) has surface id len(scene.shapes) + k, here 2 and 3 although the
     area lights are lights[1] and lights[3] (a point and an ambient light sit between them)."""
-    from comparison.metrics import silhouette_band
+    from comparison.measures.metrics import silhouette_band
     from localillum import RenderSettings, render
     from reference.render import render_aovs
 

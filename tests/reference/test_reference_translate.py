@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from support.pinhole import film_directions, pixel_subsamples, tan_half_fov
 
-from comparison.metrics import mitsuba_variance_floor, z_test
+from comparison.measures.metrics import mitsuba_variance_floor, z_test
 from localillum.camera import project_points
 from localillum.database import build_world
 from localillum.scenefile import parse_scene

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
+from comparison.measures.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum import RenderSettings, render
 from localillum.scenefile import parse_scene
 from reference.render import render_aovs, render_reference

@@ -30,7 +30,7 @@ import pytest
 
 pytest.importorskip("mitsuba")
 
-from comparison.metrics import mitsuba_variance_floor, silhouette_band, z_test
+from comparison.measures.metrics import mitsuba_variance_floor, silhouette_band, z_test
 from localillum import RenderSettings, render
 from localillum.meshio import read_mesh, read_obj
 from localillum.radiometry import empirical_intensity

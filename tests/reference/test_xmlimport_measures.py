@@ -246,7 +246,7 @@ def test_sphere_is_imported_as_the_sphere_mitsuba_renders(tmp_path: Path) -> Non
     # Mitsuba keeps a sphere's centre and radius and ignores a non-uniform to_world (it warns):
     # the import must not turn it into the ellipsoid the matrix describes. The mapping says exact,
     # so the imported scene's reference equals Mitsuba's render of the XML within the noise.
-    from comparison.metrics import mitsuba_variance_floor, z_test
+    from comparison.measures.metrics import mitsuba_variance_floor, z_test
     from reference.render import render_reference
     from reference.xmlimport.original import render_original
 

@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from comparison.config import quick_config
 from comparison.course.claims import judge
 from comparison.course.context import ClaimContext
 from comparison.course.registry import CLAIMS_BY_KEY
 from comparison.course.scene_measures import MEASURES
-from comparison.scene_variants import resized_scene, scene_variant
+from comparison.study.config import quick_config
+from comparison.study.variants import resized_scene, scene_variant
 from localillum import scenes
 from localillum.scenefile import load_scene
 
@@ -45,7 +45,7 @@ def context(
     references = None
     if integrators:
         # lazy: Mitsuba only for the claims that need a reference
-        from comparison.report import References
+        from comparison.report.run import References
 
         references = References(folder / "cache", progress=False)
         refs = {name: references.converged(scene, name, spp, 0) for name in integrators}
