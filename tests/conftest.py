@@ -20,13 +20,14 @@ ROOT = Path(__file__).resolve().parents[1]
 EXTERNAL = ROOT.parent / "shared" / "external"
 
 # Marker -> imported modules (a name or a dotted prefix) that make a test module need it.
-# comparison.report.run / comparison.stability and the command line render Mitsuba references.
+# comparison.report (the runs of a scene, the Stability page, the studies), comparison.stability
+# (its noise ladder) and the command line render Mitsuba references.
 _IMPORT_MARKERS: dict[str, tuple[str, ...]] = {
     "mitsuba": (
         "mitsuba",
         "drjit",
         "reference",
-        "comparison.report.run",
+        "comparison.report",
         "comparison.stability",
         "localillum_cli",
     ),

@@ -1,13 +1,16 @@
 """Import direction (issue 9): packages import one way, the renderer never loads Mitsuba, and no
 modules import each other (issue 24).
 
-Three independent checks. (a) import-linter reads every import statement of every module (including
+Four independent checks. (a) import-linter reads every import statement of every module (including
 the lazy ones inside functions) and checks the contracts in pyproject.toml's ``[tool.importlinter]``:
-``localillum_cli > lab > comparison > reference > localillum``, ``peers`` on ``localillum`` only, and
-``localillum`` free of Mitsuba/drjit and the report stack. (b) Each package is imported in a fresh
-interpreter and ``sys.modules`` is inspected afterwards: what the import really loads, transitive
-third-party imports included, which a static check of our own files cannot see. (c) The import graph of all five packages
-(grimp's, as import-linter reads it) has no cycle.
+``localillum_cli > lab > comparison > reference > localillum``, the layers of ``comparison``'s
+subpackages, ``peers`` on ``localillum`` only, and ``localillum`` free of Mitsuba/drjit and the
+report stack. (b) Each package is imported in a fresh interpreter and ``sys.modules`` is inspected
+afterwards: what the import really loads, transitive third-party imports included, which a static
+check of our own files cannot see. (c) The import graph of all five packages (grimp's, as
+import-linter reads it) has no cycle. (d) Condensed to ``comparison``'s subpackages, the same graph
+goes down the order of pyproject.toml's ``comparison`` layers, and those layers name every
+subpackage there is (issue 24).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -36,6 +40,7 @@ FORBIDDEN_AFTER_IMPORT: dict[str, tuple[str, ...]] = {
     # the default (in-process) report and the command line never load Dask (issue 15)
     "comparison.report.run": ("dask", "distributed"),
     "comparison.distributed.tasks": ("dask", "distributed"),
+    "comparison.distributed.task_graph": ("dask", "distributed"),
     "localillum_cli.main": ("dask", "distributed", "tornado", "mitsuba", "drjit"),
     # the lab's package and its subcommand load nothing until a lab starts (issue 22)
     "lab": ("localillum_cli", "tornado", "mitsuba", "drjit", "comparison", "reference", "ipywidgets"),
@@ -131,12 +136,11 @@ def test_strongly_connected_finds_cycles_and_only_cycles() -> None:
     assert strongly_connected({"a": ["b"], "b": []}) == []
 
 
-def test_no_import_cycle_among_project_modules() -> None:
-    """No two modules of the project import each other, directly or through others (issue 24):
-    a cycle makes import order matter and hides which stage depends on which."""
+def import_graph(*packages: str) -> dict[str, list[str]]:
+    """Module -> the project modules it imports, for ``packages`` (grimp, in a fresh interpreter)."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     done = subprocess.run(
-        [sys.executable, "-c", _GRAPH, *PACKAGES],
+        [sys.executable, "-c", _GRAPH, *packages],
         cwd=ROOT,
         env=env,
         capture_output=True,
@@ -144,8 +148,68 @@ def test_no_import_cycle_among_project_modules() -> None:
         timeout=300,
     )
     assert done.returncode == 0, f"import graph failed:\n{done.stderr}"
-    graph = json.loads(done.stdout.strip().splitlines()[-1])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_no_import_cycle_among_project_modules() -> None:
+    """No two modules of the project import each other, directly or through others (issue 24):
+    a cycle makes import order matter and hides which stage depends on which."""
+    graph = import_graph(*PACKAGES)
     assert {module.split(".")[0] for module in graph} == set(PACKAGES)  # the graph is the project's
     assert len(graph) > 100
     cycles = strongly_connected(graph)
     assert not cycles, "modules that import each other:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def comparison_layers() -> list[set[str]]:
+    """The layers of pyproject.toml's contract over ``comparison``'s subpackages, top first, each
+    a set of the subpackages in it (``a | b``: independent)."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    (contract,) = [
+        c for c in config["tool"]["importlinter"]["contracts"] if c.get("containers") == ["comparison"]
+    ]
+    assert contract["type"] == "layers" and contract.get("exhaustive") is True
+    return [{name.strip() for name in layer.split("|")} for layer in contract["layers"]]
+
+
+def subpackage_edges(graph: dict[str, list[str]], container: str) -> set[tuple[str, str]]:
+    """(importer, imported) pairs of ``container``'s children (subpackage or module) that the
+    module graph holds, each child standing for everything inside it."""
+    edges = set()
+    for module, imports in graph.items():
+        for imported in imports:
+            a, b = module.split("."), imported.split(".")
+            if a[0] == b[0] == container and len(a) > 1 and len(b) > 1 and a[1] != b[1]:
+                edges.add((a[1], b[1]))
+    return edges
+
+
+def test_subpackage_edges_condense_the_module_graph() -> None:
+    graph = {
+        "c": ["c.a.x"],
+        "c.a.x": ["c.a.y", "c.b"],
+        "c.a.y": [],
+        "c.b": ["c.d.z"],
+        "c.d.z": [],
+        "e": ["c.b"],
+    }
+    assert subpackage_edges(graph, "c") == {("a", "b"), ("b", "d")}
+
+
+def test_comparison_subpackages_import_down_their_layers() -> None:
+    """Each subpackage of ``comparison`` imports only subpackages of lower layers (never one of its
+    own layer: those are independent), the subpackage graph has no cycle, and the layers name
+    every child of ``comparison`` (``ls comparison`` is the architecture: docs/architecture.md)."""
+    layers = comparison_layers()
+    rank = {name: depth for depth, layer in enumerate(layers) for name in layer}
+    children = {
+        p.stem if p.suffix == ".py" else p.name
+        for p in (ROOT / "comparison").iterdir()
+        if (p.suffix == ".py" and p.name != "__init__.py") or (p / "__init__.py").is_file()
+    }
+    assert set(rank) == children, f"layers {sorted(rank)} vs subpackages {sorted(children)}"
+    edges = subpackage_edges(import_graph("comparison"), "comparison")
+    assert len(edges) > 20  # the graph is comparison's
+    # a strict order, so no cycle either
+    upward = sorted(f"{a} -> {b}" for a, b in edges if rank[a] >= rank[b])
+    assert not upward, "imports against the layers of comparison:\n" + "\n".join(upward)

@@ -170,7 +170,7 @@ def _frame(
 
 def analyse_global_models(scene: Any, config: ReportConfig, references: Any) -> GlobalModels:
     """The page's analysis of ``scene`` (resized as the report draws it); ``references``: the
-    report's :class:`comparison.report.run.References` (its cache holds GI and the radiosity)."""
+    report's :class:`comparison.report.scene.References` (its cache holds GI and the radiosity)."""
     cache_dir = getattr(references, "cache_dir", None)
     chosen = config.chosen_for(scene)
     exclude = emitter_mask(render(scene, config.fine), scene)

@@ -1,6 +1,6 @@
 """The per-scene analysis of the report: references, empirical gap chain, gap, sweep.
 
-:func:`analyse_scene` is called by :func:`comparison.report.run.report_scene` for one resized scene
+:func:`analyse_scene` is called by :func:`comparison.report.scene.report_scene` for one resized scene
 and returns a :class:`SceneAnalysis`: the numbers and the arrays the figures need. It writes no
 output file (the only file it touches is the timed sweep's cache entry, ``sweep_cache``, so a
 re-run does not re-time); :mod:`comparison.report.scene_figures` writes the images and charts and

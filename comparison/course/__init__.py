@@ -11,6 +11,12 @@ settle them.
   :mod:`~comparison.course.shading_measures`, :mod:`~comparison.course.viewpoint`,
   :mod:`~comparison.course.scene_measures`: the claim measures of a scene (the report's "claims"
   stage);
-- :mod:`~comparison.course.speedup`, :mod:`~comparison.report.studies`,
-  :mod:`~comparison.course.pipeline_study`: the report-level studies (optimisations, pipeline).
+- :mod:`~comparison.course.topics`: the lecture's topics and the report pages of each;
+- :mod:`~comparison.course.optimisations` (timed with :mod:`~comparison.course.speedup`),
+  :mod:`~comparison.course.pipeline_study`: the report-level studies (optimisations, pipeline);
+  :mod:`~comparison.course.study_claims`: the claims they settle. They are run, cached and written
+  by :mod:`comparison.report.studies`.
+
+Above :mod:`comparison.artefact_measures` and below :mod:`comparison.site` (which renders the
+claims): nothing here imports the site.
 """

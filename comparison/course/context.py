@@ -72,7 +72,7 @@ class ClaimContext:
     radiance (may be empty); exclude: (H, W) bool pixels left out (seen area lights) or None;
     artefacts: artefact measure name -> its JSON (the scene's ``[study] measures``); ambient: the
     ambient fit's JSON (``comparison.gap.chain.AmbientFit.to_dict``) or None; gap: the gap's JSON or None;
-    references: the report's :class:`comparison.report.run.References` (extra references, cached) or
+    references: the report's :class:`comparison.report.scene.References` (extra references, cached) or
     None; exposure: the page's display exposure [stops].
     """
 

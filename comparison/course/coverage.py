@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 from localillum import scenes as builtin_scenes
 
-from ..report.studies import OPTIMISATION_CLAIMS, PIPELINE_CLAIMS
 from .claims import Claim
 from .lecture import ITEMS, LectureItem
 from .registry import CLAIMS
 from .scene_measures import MEASURES
+from .study_claims import OPTIMISATION_CLAIMS, PIPELINE_CLAIMS
 
 __all__ = ["ItemCoverage", "coverage", "coverage_markdown"]
 

@@ -57,7 +57,8 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from localillum.parallel import THREADS_ENV
 
 from ..measures.baseline import BaselineError, check_baseline_dir
-from ..report.run import ReportError, SceneJob, default_cache, environment, resolve_scenes, run_report
+from ..report.run import ReportError, default_cache, environment, resolve_scenes, run_report
+from ..report.scene import SceneJob
 from ..results.layout import STABILITY_DIR
 from ..results.scene import SceneResult
 from ..study.config import ReportConfig

@@ -31,7 +31,8 @@ from localillum.hashing import stable_hash
 from localillum.scenefile import load_scene
 
 from ..report.cache import cache_entry
-from ..report.run import References, SceneJob, environment, scene_inputs_hash, sweep_cache_file
+from ..report.run import environment
+from ..report.scene import References, SceneJob, scene_inputs_hash, sweep_cache_file
 from ..report.stability import stability_inputs, stability_study_names
 from ..results.files import read_json
 from ..results.layout import STABILITY_DIR

@@ -17,7 +17,7 @@ sweep          one chunk of timed sweep configurations (rasterizer       (SweepP
                checkpointed in the cache, so a re-run after Ctrl-C
                resumes mid-scene
 finish         secondary metrics of the sweep into the sweep cache,      the typed SceneResult
-               then :func:`comparison.report.run.report_scene` (every
+               then :func:`comparison.report.scene.report_scene` (every
                reference and the sweep are cache hits) into a scratch
                folder; the finished folder is kept in the cache
 stability      one study of the Stability page (an empirical sweep or a  StabilityEntry
@@ -66,7 +66,8 @@ from localillum.scenefile import load_scene
 from ..analysis.global_models import GlobalModels, analyse_global_models
 from ..analysis.scene import sweep_inputs
 from ..report.cache import StageCheckpoints
-from ..report.run import References, SceneJob, environment, report_scene, scene_inputs_hash, sweep_cache_file
+from ..report.run import environment
+from ..report.scene import References, SceneJob, report_scene, scene_inputs_hash, sweep_cache_file
 from ..report.stability import report_stability, run_stability_study
 from ..results.layout import STABILITY_DIR
 from ..results.scene import SceneResult

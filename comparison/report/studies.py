@@ -23,39 +23,19 @@ from localillum.hashing import stable_hash
 from localillum.imageio import write_png_preview
 from localillum.scenefile import load_scene
 
-from ..course.claims import AbImage, Measured
-from ..course.optimisations import OptimisationStudy, measure_optimisations
-from ..course.pipeline_study import PipelineStudy, clipping_camera, study_pipeline
-from ..course.registry import CLAIMS_BY_KEY
+from ..course.optimisations import measure_optimisations
+from ..course.pipeline_study import clipping_camera, study_pipeline
+from ..course.study_claims import PIPELINE_PICTURES, optimisation_study_claims, pipeline_study_claims
 from ..results.files import code_digest, read_json, write_json
 from ..site.course_pages import write_pipeline_page
 from ..site.optimisations_page import write_optimisations_page
 from ..study.config import ReportConfig
 from ..study.variants import resized_scene
 
-__all__ = ["COURSE_JSON", "OPTIMISATION_CLAIMS", "PIPELINE_CLAIMS", "run_course_studies"]
+__all__ = ["COURSE_JSON", "run_course_studies"]
 
 #: The file of the report-level claims (report folder).
 COURSE_JSON = "course.json"
-
-#: comparison.course.optimisations row key -> the registry's claim.
-OPTIMISATION_CLAIMS = {
-    "baked_floor": "opt1_baked_floor",
-    "light_constants": "opt2_light_constants",
-    "grey_light": "opt2_grey_light",
-    "one_light": "opt2_light_count",
-    "non_local_viewer": "opt3_non_local",
-    "prenormalised_normals": "opt4_prenormalised",
-    "flat": "flat_faster",
-    "gouraud_not_phong": "phong_expensive",
-    "one_sided": "opt6_one_sided",
-    "zero_specular": "opt7_zero_specular",
-    "static_lighting": "opt8_static",
-}
-
-
-#: The claims the pipeline study settles (:func:`_pipeline_claims`).
-PIPELINE_CLAIMS = ("pipeline_stages", "backface_half", "clipping_cuts", "zbuffer_resolution")
 
 
 def _settings(config: ReportConfig) -> dict[str, Any]:
@@ -106,90 +86,6 @@ def _inputs_hash(config: ReportConfig) -> str:
             "settings": _settings(config),
         }
     )
-
-
-def _optimisation_claims(study: OptimisationStudy) -> dict[str, list[dict[str, Any]]]:
-    out: dict[str, list[dict[str, Any]]] = {}
-    tag = f"{study.width}x{study.height}"
-    for row in study.rows:
-        key = OPTIMISATION_CLAIMS.get(row.key)
-        if key is None:
-            continue
-        images = (
-            AbImage(CLAIMS_BY_KEY[key].ab[0], f"optimisations/{tag}_{row.key}_without.png"),
-            AbImage(CLAIMS_BY_KEY[key].ab[1], f"optimisations/{tag}_{row.key}_with.png"),
-        )
-        measured = Measured(
-            key,
-            row.speedup,
-            row.speed.noise,
-            f"{row.speed.statement()}; image {row.verdict.split(';')[0] if row.same_image_claimed else 'changes'}: "
-            f"max |difference| {row.max_abs:.2g}, mean dE00 {row.delta_e2000:.3g}.",
-            images,
-            {"speed": row.speed.to_json(), "row": row.key},
-        )
-        out[key] = [
-            {**measured.to_json(CLAIMS_BY_KEY[key].rule), "page": f"optimisations.html#opt-{row.key}"}
-        ]
-    return out
-
-
-def _pipeline_claims(study: PipelineStudy) -> dict[str, list[dict[str, Any]]]:
-    counts = study.counts
-    largest = max(study.stages, key=lambda s: s[2])
-    share = largest[2] / study.frame if study.frame > 0 else 0.0
-    picture = {name: AbImage(label, f"pipeline/{name}.png") for name, label in _PICTURES}
-    fighting = dict(study.z_fighting)
-    items = [
-        Measured(
-            "pipeline_stages",
-            share,
-            largest[3] / study.frame if study.frame > 0 else 0.0,
-            f"The largest stage is {largest[1]}: {1e3 * largest[2]:.3g} ms of a {1e3 * study.frame:.3g} ms frame "
-            f"(median of {study.frames}; {counts['triangles']} triangles at tessellation {study.tessellation}).",
-            tuple(picture[n] for n in ("wireframe", "back_faces", "clipped", "depth_buffer")),
-        ),
-        Measured(
-            "backface_half",
-            counts["back_facing"] / counts["triangles"],
-            0.0,
-            f"{counts['back_facing']} of {counts['triangles']} triangles face away from the camera and are culled.",
-            (picture["back_faces"],),
-        ),
-        Measured(
-            "clipping_cuts",
-            float(counts["faces_cut"]),
-            0.0,
-            f"The clip planes cut {counts['faces_cut']} faces into {counts['triangles_from_cuts']} triangles and "
-            f"drop {counts['dropped_outside']} faces wholly outside; {counts['after_clipping']} triangles reach "
-            "the projection.",
-            (picture["clipped"],),
-        ),
-        Measured(
-            "zbuffer_resolution",
-            fighting[4.0],
-            0.0,
-            f"At the farthest visible depth {study.depth_range[1]:.3g} one float32 depth step is "
-            f"{study.z_step:.2g} scene units: squares 4 steps apart z-fight on {100 * fighting[4.0]:.1f}% "
-            f"of their pixels, 0.25 steps apart on {100 * fighting[0.25]:.1f}%.",
-            (picture["z_fighting_4"], picture["z_fighting_0.25"]),
-        ),
-    ]
-    assert tuple(m.claim for m in items) == PIPELINE_CLAIMS
-    return {m.claim: [{**m.to_json(CLAIMS_BY_KEY[m.claim].rule), "page": "pipeline.html"}] for m in items}
-
-
-#: The pipeline page's pictures: (file stem, label).
-_PICTURES = (
-    ("frame", "the frame"),
-    ("wireframe", "wireframe: every projected triangle"),
-    ("back_faces", "back faces (culled), tinted red"),
-    ("clipped", "clipped polygons (yellow)"),
-    ("depth_buffer", "depth buffer z in [0, 1], stretched"),
-    ("view_depth", "view depth d, linear"),
-    ("z_fighting_4", "two squares 4 depth steps apart"),
-    ("z_fighting_0.25", "0.25 depth steps apart: z-fighting"),
-)
 
 
 def _restore(cached: Path, out: Path) -> dict[str, Any] | None:
@@ -248,14 +144,14 @@ def run_course_studies(config: ReportConfig, out: Path, cache_dir: Path | None) 
     pipeline = study_pipeline(clipping_camera(heavy), settings, frames=options["pipeline_frames"])
     folder = out / "pipeline"
     folder.mkdir(parents=True, exist_ok=True)
-    for stem, _ in _PICTURES:
+    for stem, _ in PIPELINE_PICTURES:
         write_png_preview(
             folder / f"{stem}.png", pipeline.images[stem], tonemap="reinhard" if stem == "frame" else "clip"
         )
     write_json(out / "pipeline.json", pipeline.to_json())
     timed["pipeline"] = time.perf_counter() - start
-    claims = {**_optimisation_claims(study), **_pipeline_claims(pipeline)}
-    write_pipeline_page(out, pipeline, claims, _PICTURES)
+    claims = {**optimisation_study_claims(study), **pipeline_study_claims(pipeline)}
+    write_pipeline_page(out, pipeline, claims, PIPELINE_PICTURES)
     done = {"claims": claims, "seconds": time.perf_counter() - started, "stages": timed, "options": options}
     write_json(out / COURSE_JSON, done)
     if cache_dir is not None:

@@ -22,8 +22,8 @@ from comparison.course.claims import (
 )
 from comparison.course.registry import CLAIMS, CLAIMS_BY_KEY, SPEED, claims_of_scene
 from comparison.course.scene_measures import MEASURES
+from comparison.course.study_claims import OPTIMISATION_CLAIMS, PIPELINE_CLAIMS
 from comparison.course.topics import TOPICS
-from comparison.report.studies import OPTIMISATION_CLAIMS, PIPELINE_CLAIMS
 from localillum import scenes
 
 LECTURE = Path("/work/shared/seeds/000_77a4ce37cfaf0cd4.txt")

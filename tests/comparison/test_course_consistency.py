@@ -145,7 +145,7 @@ def test_global_models_scores_against_the_scene_page_s_reference(tmp_path):
     pytest.importorskip("mitsuba")
     from comparison.analysis.global_models import analyse_global_models
     from comparison.analysis.scene import emitter_mask
-    from comparison.report.run import References
+    from comparison.report.scene import References
     from comparison.site.global_models_page import write_global_models_page
     from comparison.study.config import quick_config
     from comparison.study.variants import physical_scene, resized_scene

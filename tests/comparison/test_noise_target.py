@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 
 from comparison.analysis.scene import sweep_inputs
-from comparison.report.run import References
+from comparison.report.scene import References
 from comparison.study.config import quick_config
 from comparison.study.variants import physical_scene, resized_scene
 from comparison.sweep.noise_target import converged_gi

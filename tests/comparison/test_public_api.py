@@ -14,7 +14,7 @@ from PIL import Image as PILImage
 
 import comparison
 import reference
-from comparison.report.run import References
+from comparison.report.scene import References
 from localillum import RenderSettings, load_scene, render
 from localillum.display import png_bytes
 from localillum.imageio import to_display_srgb

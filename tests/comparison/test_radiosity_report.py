@@ -107,7 +107,7 @@ def test_sweep_gains_radiosity_points_only_when_the_study_asks(tmp_path):
 
 
 def test_radiosity_point_keeps_its_precomputation_apart_and_cached(tmp_path):
-    from comparison.report.run import References
+    from comparison.report.scene import References
 
     config = _config()
     scene = _scene(True, tmp_path)

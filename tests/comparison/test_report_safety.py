@@ -20,7 +20,8 @@ import pytest
 pytest.importorskip("mitsuba")
 
 from comparison.report.cache import CHECKSUMS, StageCheckpoints, cache_entry, verify_checksums
-from comparison.report.run import References, environment, report_scene, resolve_scenes
+from comparison.report.run import environment, resolve_scenes
+from comparison.report.scene import References, report_scene
 from comparison.results.layout import scene_slug
 from comparison.results.scene import SceneResult
 from comparison.site import write_index, write_scene_page
@@ -226,7 +227,8 @@ def test_problem6_killed_scene_resumes_after_its_finished_stages(finished, tmp_p
     code = (
         "import sys; from pathlib import Path\n"
         "from comparison.study.config import quick_config\n"
-        "from comparison.report.run import References, environment, report_scene, resolve_scenes\n"
+        "from comparison.report.run import environment, resolve_scenes\n"
+        "from comparison.report.scene import References, report_scene\n"
         f"(job,) = resolve_scenes([{str(scene)!r}])\n"
         f"report_scene(job, quick_config(size=16), Path({str(out)!r}), "
         f"References(Path({str(cache)!r}), False), "
@@ -254,7 +256,7 @@ def test_problem6_killed_scene_resumes_after_its_finished_stages(finished, tmp_p
 def test_a_copy_under_another_name_is_its_own_cache_entry():
     """Issue 16's note: two scene files with equal content must not share a cached folder (the
     restored pages would link to the other scene's folder under the wrong name)."""
-    from comparison.report.run import scene_inputs_hash
+    from comparison.report.scene import scene_inputs_hash
     from localillum.scenefile import load_scene
 
     scene = load_scene(Path(__file__).parents[2] / "scenes" / "lambert_sphere.toml")

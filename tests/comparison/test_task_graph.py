@@ -21,7 +21,8 @@ from comparison.distributed.tasks import (
     stability_task,
     sweep_task,
 )
-from comparison.report.run import References, environment, resolve_scenes
+from comparison.report.run import environment, resolve_scenes
+from comparison.report.scene import References
 from comparison.report.stability import report_stability
 from comparison.study.config import quick_config
 

@@ -45,7 +45,7 @@ def context(
     references = None
     if integrators:
         # lazy: Mitsuba only for the claims that need a reference
-        from comparison.report.run import References
+        from comparison.report.scene import References
 
         references = References(folder / "cache", progress=False)
         refs = {name: references.converged(scene, name, spp, 0) for name in integrators}
