@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from comparison.analysis import emitter_mask
-from comparison.convergence import noise_level
-from comparison.metrics import relmse, silhouette_band
+from comparison.analysis.scene import emitter_mask
+from comparison.measures.convergence import noise_level
+from comparison.measures.metrics import relmse, silhouette_band
 from localillum import RenderSettings, load_scene, render
 from localillum.radiosity.precompute import precompute
 from localillum.radiosity.storage import VertexRadiance

@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from comparison.budget import complexity, pick_within_budget, timing_interval
-from comparison.gap import ChainImage, decompose, fit_ambient
-from comparison.metrics import METRICS, mse, silhouette_band, ssim
+from comparison.gap.chain import ChainImage, decompose, fit_ambient
+from comparison.measures.metrics import METRICS, mse, silhouette_band, ssim
+from comparison.sweep.budget import complexity, pick_within_budget, timing_interval
 
 
 @dataclass(frozen=True)

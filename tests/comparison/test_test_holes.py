@@ -1,11 +1,11 @@
 """Issue 24, item 3: holes in the test net, each closed by a test that fails on the wrong code.
 
-- the budget rule at exactly the budget (``comparison.budget.pick_within_budget``,
+- the budget rule at exactly the budget (``comparison.sweep.budget.pick_within_budget``,
   ``comparison.sweep.cheapest_within_budget``): a point whose error equals the budget meets it;
 - the gap chain's shadow split as the analysis builds it, by image name (``comparison.gap``):
   each step is the difference of the two named images it stands for;
 - one noise-floor function: every relative noise level of a reference in ``comparison`` is
-  ``comparison.convergence.noise_level`` (no module computes its own copy).
+  ``comparison.measures.convergence.noise_level`` (no module computes its own copy).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from comparison.budget import pick_within_budget
-from comparison.convergence import noise_level
-from comparison.gap import SHADOW_SPLIT_CHAIN_NAMES, ChainImage, decompose, raster_shadowed_image
+from comparison.gap.chain import SHADOW_SPLIT_CHAIN_NAMES, ChainImage, decompose, raster_shadowed_image
+from comparison.measures.convergence import noise_level
 from comparison.sweep import cheapest_within_budget
+from comparison.sweep.budget import pick_within_budget
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -121,7 +121,9 @@ def test_one_noise_floor_function():
         for path in sorted((ROOT / "comparison").rglob("*.py"))
         if path.name != "convergence.py" and (lines := _own_noise_floors(path))
     }
-    assert offenders == {}, f"compute the noise floor with comparison.convergence.noise_level: {offenders}"
+    assert offenders == {}, (
+        f"compute the noise floor with comparison.measures.convergence.noise_level: {offenders}"
+    )
     # And the function is the mean relative variance the report states.
     rng = np.random.default_rng(1)
     image, variance = rng.uniform(0, 2, (4, 5, 3)), rng.uniform(0, 1e-3, (4, 5, 3))

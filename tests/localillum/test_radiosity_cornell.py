@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comparison.analysis import emitter_mask
-from comparison.metrics import relmse
+from comparison.analysis.scene import emitter_mask
+from comparison.measures.metrics import relmse
 from localillum import RenderSettings, load_scene, render
 from localillum.radiosity.precompute import precompute
 from localillum.scenefile import parse_scene
