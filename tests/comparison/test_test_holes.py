@@ -1,7 +1,7 @@
 """Issue 24, item 3: holes in the test net, each closed by a test that fails on the wrong code.
 
 - the budget rule at exactly the budget (``comparison.sweep.budget.pick_within_budget``,
-  ``comparison.sweep.cheapest_within_budget``): a point whose error equals the budget meets it;
+  ``comparison.sweep.points.cheapest_within_budget``): a point whose error equals the budget meets it;
 - the gap chain's shadow split as the analysis builds it, by image name (``comparison.gap``):
   each step is the difference of the two named images it stands for;
 - one noise-floor function: every relative noise level of a reference in ``comparison`` is
@@ -20,8 +20,8 @@ import pytest
 
 from comparison.gap.chain import SHADOW_SPLIT_CHAIN_NAMES, ChainImage, decompose, raster_shadowed_image
 from comparison.measures.convergence import noise_level
-from comparison.sweep import cheapest_within_budget
 from comparison.sweep.budget import pick_within_budget
+from comparison.sweep.points import cheapest_within_budget
 
 ROOT = Path(__file__).resolve().parents[2]
 
