@@ -17,6 +17,12 @@ recently used dropped) so that coming back resumes it. While a raster frame is b
 worker waits (:meth:`ReferenceWorker.pause`): the raster answers a slider first, the reference
 refines while the page is idle. A job whose render fails reports its one-line error to its
 subscribers and stops; the worker carries on with the others.
+
+While a worker lives it must be the process's only thread that drives Mitsuba: a
+``render_reference`` from another thread between two of its passes made the next pass crash
+(a segmentation fault in a Python BSDF's ``eval_pdf``, or ``drjit.custom(_RenderOp)`` failing),
+even with :func:`reference.variant.mitsuba_lock` serialising the calls. The lab keeps it so (its
+raster is NumPy); the lock only keeps other code from rendering at the same instant.
 """
 
 from __future__ import annotations

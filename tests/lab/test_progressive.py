@@ -81,6 +81,10 @@ def test_passes_are_render_reference_and_the_result_is_cached(library, tmp_path:
         {"spp": 64, "pass_spp": 8, "seed": 3, "k_s": 0.6},
     )
     spec = _spec(library, state)
+    # The expected references first: while a worker holds a loaded Mitsuba scene, no other thread
+    # may drive Mitsuba (lab.progressive's docstring; interleaved, the worker's next pass crashed).
+    after_three = render_reference(spec.scene, "gi", 24, 3, batches=3, progress=False)
+    after_eight = render_reference(spec.scene, "gi", 64, 3, batches=8, progress=False)
     inbox = Inbox()
     worker = ReferenceWorker(inbox, cache_dir=tmp_path / "cache", threads=1, min_interval=0.0)
     worker.start()
@@ -89,11 +93,10 @@ def test_passes_are_render_reference_and_the_result_is_cached(library, tmp_path:
         first = inbox.wait("a", lambda u: u.passes == 1)
         assert first.variance is None and first.spp == 8 and not first.done
         third = inbox.wait("a", lambda u: u.passes == 3)
-        expected = render_reference(spec.scene, "gi", 24, 3, batches=3, progress=False)
-        _same(third.reference, expected)
+        _same(third.reference, after_three)
         done = inbox.wait("a", lambda u: u.done)
         assert done.spp == 64 and done.passes == 8 and not done.cache_hit
-        _same(done.reference, render_reference(spec.scene, "gi", 64, 3, batches=8, progress=False))
+        _same(done.reference, after_eight)
         assert list((tmp_path / "cache").rglob("*.exr"))
     finally:
         worker.stop()
