@@ -8,7 +8,8 @@ a :class:`Measured` (value, its noise, how the noise was obtained, the A/B pair)
 turns it into one of :data:`VERDICTS`:
 
 - "as the lecture predicts": the value is on the predicted side of the bound by more than
-  ``Rule.k`` times its noise;
+  ``Rule.k`` times its noise, and by more than ``Rule.tolerance`` (the spread between runs that
+  the noise does not hold: timings; 0 elsewhere);
 - "contrary to the lecture": it is on the other side by more than that;
 - "within noise": the bound lies within ``k`` noise of the value: the measurement cannot tell;
 - "no prediction": the claim only names a stage or a method (its rule is None); the page shows
@@ -51,21 +52,29 @@ VERDICTS = (PREDICTED, CONTRARY, WITHIN_NOISE, NO_PREDICTION, NOT_MEASURED)
 @dataclass(frozen=True)
 class Rule:
     """The lecture predicts ``value`` ``direction`` ("above" or "below") ``bound``; a side counts
-    when it is more than ``k`` noise away from the bound."""
+    when it is more than ``k`` noise and more than ``tolerance`` (in the value's unit) away from
+    the bound."""
 
     direction: str
     bound: float
     k: float = 2.0
+    tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         if self.direction not in ("above", "below"):
             raise ValueError(f"Rule.direction: expected 'above' or 'below', got {self.direction!r}")
         if not (math.isfinite(self.bound) and self.k > 0):
             raise ValueError(f"Rule: expected a finite bound and k > 0, got {self.bound}, {self.k}")
+        if not (math.isfinite(self.tolerance) and self.tolerance >= 0):
+            raise ValueError(f"Rule.tolerance: expected a finite number >= 0, got {self.tolerance}")
 
     def text(self, unit: str = "") -> str:
         unit = f" {unit}" if unit else ""
-        return f"the lecture predicts a value {self.direction} {self.bound:g}{unit} (by more than {self.k:g} noise)"
+        beyond = f" and {self.tolerance:g}{unit}" if self.tolerance else ""
+        return (
+            f"the lecture predicts a value {self.direction} {self.bound:g}{unit} "
+            f"(by more than {self.k:g} noise{beyond})"
+        )
 
 
 @dataclass(frozen=True)
@@ -147,7 +156,7 @@ def judge(rule: Rule | None, value: float | None, noise: float) -> str:
         return NO_PREDICTION
     if value is None or not math.isfinite(value) or not math.isfinite(noise) or noise < 0:
         return NOT_MEASURED
-    margin = rule.k * noise
+    margin = max(rule.k * noise, rule.tolerance)
     above, below = value - margin > rule.bound, value + margin < rule.bound
     if rule.direction == "above":
         return PREDICTED if above else CONTRARY if below else WITHIN_NOISE

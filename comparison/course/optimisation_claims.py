@@ -7,6 +7,7 @@ scene (``lights_directional``)."""
 from __future__ import annotations
 
 from .claims import Claim, Rule
+from .speedup import SAME_SPEED
 
 __all__ = ["DETERMINISTIC", "OPTIMISATION_CLAIMS", "SPEED", "TIMED"]
 
@@ -17,9 +18,10 @@ TIMED = (
     "the speed-up's standard error from interleaved timed pairs (median of the log ratios, "
     "1.4826 MAD, 1.2533/sqrt(pairs)); pairs are added until the interval excludes 1 or the cap"
 )
-#: Speed claims need 3 noise: the repeats stop when the interval excludes 1, so it is looked at
-#: several times (comparison.course.speedup).
-SPEED = Rule("above", 1.0, k=3.0)
+#: Speed claims need 3 noise (the repeats stop when the interval excludes 1, so it is looked at
+#: several times) and a speed-up at least SAME_SPEED away from 1 (the spread between runs that
+#: the interval does not hold; comparison.course.speedup).
+SPEED = Rule("above", 1.0, k=3.0, tolerance=SAME_SPEED)
 
 OPTIMISATION_CLAIMS: tuple[Claim, ...] = (
     Claim(

@@ -271,7 +271,7 @@ def _camera_path(scene: Scene, frames: int) -> list[Scene]:
 
 
 def _verdict(row: dict[str, Any], claim_same: bool, speed: SpeedUp) -> str:
-    faster = "faster" if speed.low > 1.0 else "slower" if speed.high < 1.0 else "no measurable difference"
+    faster = speed.direction
     if claim_same:
         same = row["max_abs"] <= 1e-5
         return (

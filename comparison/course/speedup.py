@@ -14,6 +14,12 @@ interval speed-up +- ``k`` standard errors lies wholly above or below 1, or when
 of timing are spent; at the cap the page says "no measurable difference". Looking several times
 at an interval raises the chance of a false "faster"; ``k`` = 3 at five looks keeps it under
 1.5 % per optimisation (each look 0.27 %).
+
+The interval holds the noise of one run's pairs, not the spread between runs (the machine's state,
+other jobs, the CPU's clock): two consecutive cold reports on this 2-core machine gave the same
+speed-ups up to 4.8 % apart (flat vs Gouraud: 1.69 and 1.61, each with an interval of +-4 %). A
+speed-up within :data:`SAME_SPEED` of 1 is therefore called "no difference of 5 % or more" even
+where its interval excludes 1: a verdict that the next run can turn over is not one.
 """
 
 from __future__ import annotations
@@ -27,10 +33,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LOOKS", "SpeedUp", "paired_speedup"]
+__all__ = ["LOOKS", "SAME_SPEED", "SpeedUp", "paired_speedup"]
 
 #: Pair counts after which the interval is looked at.
 LOOKS = (12, 24, 48, 96, 192)
+#: Speed-ups within this fraction of 1 are "no difference" (the module docstring: run-to-run spread).
+SAME_SPEED = 0.05
 
 
 @dataclass(frozen=True)
@@ -64,14 +72,25 @@ class SpeedUp:
     def measurable(self) -> bool:
         return self.low > 1.0 or self.high < 1.0
 
+    @property
+    def direction(self) -> str:
+        """ "faster" or "slower" (the interval excludes 1 and the speed-up is at least
+        :data:`SAME_SPEED` away from it), "no difference of 5 % or more" (it excludes 1, within
+        SAME_SPEED) or "no measurable difference" (the interval holds 1)."""
+        if not self.measurable:
+            return "no measurable difference"
+        if self.low > 1.0 and self.speedup >= 1.0 + SAME_SPEED:
+            return "faster"
+        if self.high < 1.0 and self.speedup <= 1.0 - SAME_SPEED:
+            return "slower"
+        return f"no difference of {100 * SAME_SPEED:g} % or more"
+
     def statement(self) -> str:
         what = f"{self.stage} stage" if self.stage else "frame"
         interval = f"{what} {self.speedup:.3g} x ({self.low:.3g}-{self.high:.3g}, +-{self.k:g} se, {self.pairs} pairs)"
-        if self.low > 1.0:
-            return f"faster: {interval}"
-        if self.high < 1.0:
-            return f"slower: {interval}"
-        return f"no measurable difference: {interval}, stopped at the cap"
+        if not self.measurable:
+            return f"no measurable difference: {interval}, stopped at the cap"
+        return f"{self.direction}: {interval}"
 
     def to_json(self) -> dict[str, Any]:
         return {

@@ -12,6 +12,7 @@ from pathlib import Path
 from localillum.imageio import write_png_preview
 
 from ..course.optimisations import JND_DELTA_E2000, OptimisationRow, OptimisationStudy
+from ..course.speedup import SAME_SPEED
 from ..results.files import write_json, write_text
 from .markup import fmt, html_table, page, stylesheet
 
@@ -25,12 +26,9 @@ def speed_cell(row: OptimisationRow) -> str:
     """The speed-up of the stages the optimisation acts on, its interval and the stopping reason;
     the frame's speed-up from the same pairs beside it."""
     s = row.speed
-    word = (
-        '<span class="ok">faster</span>'
-        if s.low > 1.0
-        else '<span class="failed">slower</span>'
-        if s.high < 1.0
-        else "no measurable difference"
+    direction = s.direction
+    word = {"faster": '<span class="ok">faster</span>', "slower": '<span class="failed">slower</span>'}.get(
+        direction, html.escape(direction)
     )
     stage = ""
     if s.stage_without is not None and s.stage_with is not None:
@@ -120,7 +118,10 @@ def write_optimisations_page(
         "until the speed-up's interval (&plusmn;3 standard errors of the median log ratio) excludes 1 "
         "or the cap. The verdict is that of the stages the optimisation acts on (the lighting is the "
         "shading stage: its effect is not diluted by the rest of the frame); the frame's speed-up from "
-        "the same pairs is shown below it; at the cap the page says &ldquo;no measurable difference&rdquo;. Optimisation 8 "
+        "the same pairs is shown below it; at the cap the page says &ldquo;no measurable difference&rdquo;. "
+        f"A speed-up within {100 * SAME_SPEED:g} % of 1 is &ldquo;no difference of {100 * SAME_SPEED:g} % or "
+        "more&rdquo; even where its interval excludes 1: the interval holds one run's noise, and two "
+        "consecutive runs on this machine moved a speed-up by up to 4.8 %. Optimisation 8 "
         "per frame over a camera path, its precomputation spread over the frames. A difference counts "
         f"as noticeable above a mean CIEDE2000 of {JND_DELTA_E2000:g} (about one just-noticeable "
         "difference: Sharma, Wu &amp; Dalal 2005). Timings come from a shared machine: compare the "

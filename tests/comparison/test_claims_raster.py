@@ -13,7 +13,7 @@ from comparison.artefact_measures.lecture import depth_step, z_fighting_fraction
 from comparison.course.claims import CONTRARY, PREDICTED, WITHIN_NOISE, judge
 from comparison.course.registry import CLAIMS_BY_KEY
 from comparison.course.shading_measures import close_up, highlight_area
-from comparison.course.speedup import paired_speedup
+from comparison.course.speedup import SpeedUp, paired_speedup
 from localillum.camera import camera_position
 from localillum.culling import facing
 from localillum.database import build_world
@@ -168,3 +168,21 @@ def test_speed_rule_is_measurable_only_for_a_real_difference():
     assert judge(rule, slow.speedup, slow.noise) == PREDICTED and slow.low > 1
     same = paired_speedup(lambda _i: time.sleep(0.002), lambda _i: time.sleep(0.002), max_seconds=0.5)
     assert judge(rule, same.speedup, same.noise) == WITHIN_NOISE and same.stopped == "cap"
+
+
+@pytest.mark.parametrize(
+    ("speedup", "low", "high", "expected"),
+    [
+        (1.69, 1.62, 1.76, "faster"),
+        (1.06, 1.02, 1.10, "faster"),
+        (1.03, 1.01, 1.05, "no difference of 5 % or more"),  # excludes 1, within 5 %
+        (0.992, 0.985, 0.9996, "no difference of 5 % or more"),  # opt6 on the first cold run
+        (0.995, 0.988, 1.002, "no measurable difference"),  # opt6 on the second
+        (0.90, 0.85, 0.94, "slower"),
+        (0.96, 0.94, 0.98, "no difference of 5 % or more"),
+    ],
+)
+def test_a_speed_up_within_5_percent_is_no_difference(speedup, low, high, expected):
+    speed = SpeedUp(speedup, 0.01, low, high, 3.0, 12, "interval excludes 1", 1.0, 1.0)
+    assert speed.direction == expected
+    assert speed.statement().startswith(expected)

@@ -46,6 +46,14 @@ TESTS = Path(__file__).resolve().parent
         (Rule("above", 1.0), None, 0.1, NOT_MEASURED),
         (Rule("above", 1.0), 2.0, math.inf, NOT_MEASURED),
         (None, 2.0, 0.1, NO_PREDICTION),
+        # The tolerance: a side counts only beyond max(k noise, tolerance).
+        (Rule("above", 1.0, k=3.0, tolerance=0.05), 0.992, 0.0025, WITHIN_NOISE),  # opt6 on run 1
+        (Rule("above", 1.0, k=3.0, tolerance=0.05), 0.94, 0.0025, CONTRARY),
+        (Rule("above", 1.0, k=3.0, tolerance=0.05), 1.04, 0.001, WITHIN_NOISE),
+        (Rule("above", 1.0, k=3.0, tolerance=0.05), 1.09, 0.01, PREDICTED),
+        (Rule("above", 1.0, k=3.0, tolerance=0.05), 1.09, 0.05, WITHIN_NOISE),  # the noise decides
+        (Rule("below", 0.01, tolerance=0.005), 0.004, 1e-4, PREDICTED),
+        (Rule("below", 0.01, tolerance=0.005), 0.006, 1e-4, WITHIN_NOISE),
     ],
 )
 def test_judge(rule, value, noise, expected):
@@ -57,6 +65,17 @@ def test_rules_refuse_nonsense():
         Rule("over", 1.0)
     with pytest.raises(ValueError, match="finite"):
         Rule("above", math.inf)
+    with pytest.raises(ValueError, match="tolerance"):
+        Rule("above", 1.0, tolerance=-0.1)
+
+
+def test_speed_claims_need_the_run_to_run_tolerance():
+    """Two consecutive cold reports put opt6's speed-up at 0.992 +- 0.0025 and 0.995 +- 0.0024:
+    without a tolerance the first is "contrary", the second "within noise"."""
+    assert SPEED.tolerance == 0.05 and SPEED.k == 3.0
+    assert {judge(SPEED, 0.9921, 0.0025), judge(SPEED, 0.9951, 0.0024)} == {WITHIN_NOISE}
+    timed = [c for c in CLAIMS if c.unit == "x faster"]
+    assert len(timed) >= 8 and all(c.rule is SPEED for c in timed)
 
 
 def test_a_measurement_carries_its_verdict():
