@@ -238,3 +238,6 @@ def test_excluded_pixels_leave_every_mean():
     fit = fit_ambient(image_true=truth, base=base, basis=basis, scene_ambient=np.zeros(3), exclude=exclude)
     assert fit.best_ambient == pytest.approx(0.3)
     assert fit.relmse_best == pytest.approx(0.0, abs=1e-20)
+    # The errors are those of the included pixels alone (mean over them, not over the image).
+    assert fit.relmse_without == pytest.approx(relmse(truth, base, exclude=exclude).value, rel=1e-12)
+    assert fit.relmse_scene == pytest.approx(fit.relmse_without, rel=1e-12)

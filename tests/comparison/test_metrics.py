@@ -448,3 +448,15 @@ def test_silhouette_band_between_two_objects_and_bool_masks():
         silhouette_band(ids.astype(float), 1)
     with pytest.raises(ValueError, match="width_px"):
         silhouette_band(ids, -1)
+
+
+def test_flip_records_the_display_settings_of_ldr_only():
+    """LDR-FLIP compares display images: its info states the exposure and tone map it used (the
+    defaults: 0 stops, clip); HDR-FLIP works on linear radiance and has none."""
+    rng = np.random.default_rng(5)
+    a = rng.uniform(0.0, 1.0, (16, 16, 3))
+    b = a * 1.1
+    ldr = flip_ldr(a, b)
+    assert (ldr.info["exposure"], ldr.info["tonemap"]) == (0.0, "clip")
+    assert flip_ldr(a, b, exposure=1.0).info["exposure"] == 1.0
+    assert "tonemap" not in flip_hdr(a, b).info and "exposure" not in flip_hdr(a, b).info

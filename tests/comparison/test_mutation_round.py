@@ -78,6 +78,10 @@ def test_the_pick_reports_ties_and_single_repeats():
     assert pick_within_budget(touching, 0.02).tied == (0, 1)
     alone = pick_within_budget(points[:1], 0.02)
     assert alone.tied == (0,) and alone.reason == "#0 is the fastest configuration within the budget."
+    # A noisy point whose range starts below the fastest's and reaches into it ties as well: the
+    # overlap is low <= the fastest's high and high >= the fastest's low.
+    noisy = [points[0], _Point("rasterizer", {"shading": "flat"}, 1.02, 0.015, _Timing((0.5, 1.6)))]
+    assert pick_within_budget(noisy, 0.02).tied == (0, 1)
 
 
 # ---- gap ----------------------------------------------------------------------------------------
