@@ -366,3 +366,16 @@ def test_the_error_estimate_scales_with_area_only_and_stays_finite():
     black = error_estimate(small, np.zeros((small.count, 3)))
     assert np.isfinite(black).all() and (black == 0).all()
     assert refine(small, small_world, field(small, 1.0), 0) is small
+
+
+def test_the_error_estimate_is_zero_on_emitters_and_never_negative():
+    from localillum.radiosity.refinement import error_estimate
+
+    source = radiosity_world(parse_scene(_area_cube(0.5)), RenderSettings(tessellation=4))
+    patches = build_patches(source, patches=128)
+    emitting = np.asarray(patches.emitting)
+    assert emitting.any() and (~emitting).any()
+    reflected = np.random.default_rng(3).uniform(0.0, 2.0, (patches.count, 3))
+    estimate = error_estimate(patches, reflected)
+    assert estimate.shape == (patches.count,) and (estimate >= 0).all()
+    assert (estimate[emitting] == 0).all() and (estimate[~emitting] > 0).any()
