@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -211,6 +212,21 @@ def _stats(solution: Solution, hemicubes: int, clock: dict[str, float]) -> dict[
     }
 
 
+def _read_solution(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]] | None:
+    """(reflected, parent, bary, stats) of a stored solution, or None when the file is not one
+    this module wrote: truncated, not a zip, a missing array, stats that are not JSON, or object
+    arrays (never unpickled: a cache folder may be shared). The caller recomputes and replaces it."""
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            reflected = np.array(stored["reflected"])
+            parent = np.array(stored["parent"])
+            bary = np.array(stored["bary"])
+            stats = json.loads(str(stored["stats"]))
+    except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile):
+        return None
+    return (reflected, parent, bary, stats) if isinstance(stats, dict) else None
+
+
 def load_or_precompute(
     scene: Scene,
     settings: RenderSettings,
@@ -226,12 +242,9 @@ def load_or_precompute(
     key = solution_key(scene, settings)
     folder = Path(cache_dir) / "radiosity"
     path = folder / f"{key}.npz"
-    if path.is_file():
-        with np.load(path, allow_pickle=False) as stored:
-            reflected = np.array(stored["reflected"])
-            parent = np.array(stored["parent"])
-            bary = np.array(stored["bary"])
-            stats = json.loads(str(stored["stats"]))
+    stored = _read_solution(path) if path.is_file() else None
+    if stored is not None:
+        reflected, parent, bary, stats = stored
         world = world if world is not None else build_world(scene, settings)
         source = radiosity_world(scene, settings)
         if parent.size == 0 or int(parent.max()) < source.triangle_count:

@@ -408,3 +408,51 @@ def test_precompute_meshes_the_light_by_distance_and_reports_its_rounds(tmp_path
     assert again.stats.get("cache_hit")
     np.testing.assert_array_equal(again.patches.faces, first.patches.faces)
     np.testing.assert_array_equal(again.vertex.values, first.vertex.values)
+
+
+class _Unpickled(Exception):
+    pass
+
+
+class _Trap:
+    """Unpickling this object raises: a cache entry that gets unpickled fails the test."""
+
+    def __reduce__(self):
+        return (_raise_unpickled, ())
+
+
+def _raise_unpickled():
+    raise _Unpickled("a radiosity cache entry was unpickled")
+
+
+@pytest.mark.parametrize("damage", ["pickled", "truncated", "not a zip", "missing array", "stats not JSON"])
+def test_a_damaged_cache_entry_is_recomputed_and_never_unpickled(tmp_path, damage):
+    scene = parse_scene(box_scene(light=True))
+    settings = RenderSettings(
+        tessellation=4, radiosity_patches=48, hemicube_resolution=16, radiosity_tolerance=1e-2
+    )
+    fresh = load_or_precompute(scene, settings, tmp_path)
+    path = tmp_path / "radiosity" / f"{solution_key(scene, settings)}.npz"
+    good = path.read_bytes()
+    if damage == "pickled":
+        np.savez(path, reflected=np.array([_Trap()], dtype=object), parent=np.zeros(1), bary=np.zeros(1))
+    elif damage == "truncated":
+        path.write_bytes(good[: len(good) // 2])
+    elif damage == "not a zip":
+        path.write_text("not an npz")
+    elif damage == "missing array":
+        np.savez(path, reflected=fresh.reflected)
+    else:
+        np.savez(
+            path,
+            reflected=fresh.reflected,
+            parent=np.asarray(fresh.patches.parent),
+            bary=np.asarray(fresh.patches.bary),
+            stats=np.array("{not json"),
+        )
+    again = load_or_precompute(scene, settings, tmp_path)
+    assert not again.stats.get("cache_hit")
+    assert again.reflected.tobytes() == fresh.reflected.tobytes()
+    # Replaced by the recomputed entry, which the next run reuses.
+    third = load_or_precompute(scene, settings, tmp_path)
+    assert third.stats.get("cache_hit") and third.reflected.tobytes() == fresh.reflected.tobytes()
