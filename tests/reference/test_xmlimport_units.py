@@ -10,9 +10,11 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from localillum import RenderSettings, render
 from reference.xmlimport import import_xml
+from reference.xmlimport.materials import lobe_albedo
 
 SENSOR = (
     '<sensor type="perspective"><float name="fov" value="30"/>'
@@ -79,3 +81,24 @@ def test_emitters_placed_by_to_world(tmp_path: Path) -> None:
     np.testing.assert_allclose(
         lights["directional"].direction, np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0), atol=1e-6
     )
+
+
+@pytest.mark.parametrize(("theta", "n"), [(0.0, 1.0), (30.0, 10.0), (60.0, 100.0), (15.0, 400.0)])
+def test_the_fit_s_lobe_albedo_is_the_local_blinn_lobe_integrated_over_outgoing_directions(theta, n):
+    """``lobe_albedo`` (a half-vector grid) against an independent quadrature over the outgoing
+    hemisphere of the normalised Blinn-Phong lobe, (n + 8) / (8 pi) (n . h)^n cos(theta_o) (the
+    constant as Akenine-Moller et al. give it): the fit's k_s divides by this albedo, so a wrong
+    normalisation there moves k_s and the stated sizes with it, which the size check cannot see."""
+    wi = np.array([math.sin(math.radians(theta)), 0.0, math.cos(math.radians(theta))])
+    cells = 1200
+    t = (np.arange(cells) + 0.5) * (math.pi / 2 / cells)
+    p = (np.arange(2 * cells) + 0.5) * (math.pi / cells)
+    tt, pp = np.meshgrid(t, p, indexing="ij")
+    wo = np.stack([np.sin(tt) * np.cos(pp), np.sin(tt) * np.sin(pp), np.cos(tt)], -1)
+    h = wo + wi
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    f = (n + 8.0) / (8.0 * math.pi) * np.clip(h[..., 2], 0.0, None) ** n
+    d_omega = np.sin(tt) * (math.pi / 2 / cells) * (math.pi / cells)
+    expected = float(np.sum(f * wo[..., 2] * d_omega))
+    assert expected > 0.2
+    assert lobe_albedo(theta, n) == pytest.approx(expected, rel=2e-3)
