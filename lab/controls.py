@@ -99,6 +99,12 @@ def _c(name: str, symbol: str, label: str, kind: str, target: str, group: str, *
     return Control(name, symbol, label, kind, target, group, **extra)
 
 
+def _coefficient(name: str, what: str) -> Control:
+    """A reflection coefficient k_a, k_d or k_s of the edited material, in [0, 1]."""
+    label = f"{what} reflection coefficient (largest channel; colour kept)"
+    return _c(name, name, label, "float", "material", "material", minimum=0.0, maximum=1.0, step=0.01)
+
+
 #: Every control, in the page's order.
 CONTROLS: tuple[Control, ...] = (
     _c("scene", "scene", "scene (built-in or given on the command line)", "choice", "lab", "scene"),
@@ -114,39 +120,9 @@ CONTROLS: tuple[Control, ...] = (
         step=16,
     ),
     _c("material", "material", "material the k sliders edit", "choice", "lab", "material"),
-    _c(
-        "k_a",
-        "k_a",
-        "ambient reflection coefficient (largest channel; colour kept)",
-        "float",
-        "material",
-        "material",
-        minimum=0.0,
-        maximum=1.0,
-        step=0.01,
-    ),
-    _c(
-        "k_d",
-        "k_d",
-        "diffuse reflection coefficient (largest channel; colour kept)",
-        "float",
-        "material",
-        "material",
-        minimum=0.0,
-        maximum=1.0,
-        step=0.01,
-    ),
-    _c(
-        "k_s",
-        "k_s",
-        "specular reflection coefficient (largest channel; colour kept)",
-        "float",
-        "material",
-        "material",
-        minimum=0.0,
-        maximum=1.0,
-        step=0.01,
-    ),
+    _coefficient("k_a", "ambient"),
+    _coefficient("k_d", "diffuse"),
+    _coefficient("k_s", "specular"),
     _c(
         "n",
         "n",
